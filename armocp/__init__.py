@@ -1,0 +1,18 @@
+"""armocp: optimal control of flexible rotating arms (CasADi model, simulation, analysis)."""
+
+from .inputs import CallableTorque as CallableTorque
+from .inputs import SinusoidalTorque as SinusoidalTorque
+from .inputs import TabulatedTorque as TabulatedTorque
+from .inputs import TorqueInput as TorqueInput
+from .inputs import cycloidal_torque as cycloidal_torque
+from .model import ArmModel as ArmModel
+from .modes import cantilever_root as cantilever_root
+from .modes import modal_integrals as modal_integrals
+from .modes import mode_shape as mode_shape
+from .modes import paper_betas as paper_betas
+from .parameters import ArmParameters as ArmParameters
+from .simulate import IntegrationError as IntegrationError
+from .simulate import Trajectory as Trajectory
+from .simulate import simulate as simulate
+
+__version__ = "0.1.0"

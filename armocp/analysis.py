@@ -1,0 +1,43 @@
+"""Post-processing of time histories: residual amplitude and oscillation frequency."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["residual_amplitude", "oscillation_frequency"]
+
+
+def residual_amplitude(t: ArrayLike, y: ArrayLike, t_start: float) -> float:
+    """Largest |y - mean| for t > t_start (same unit as y)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    sel = t > t_start
+    if np.count_nonzero(sel) < 2:
+        raise ValueError(f"fewer than 2 samples after t_start={t_start!r}")
+    return float(np.max(np.abs(y[sel] - y[sel].mean())))
+
+
+def oscillation_frequency(t: ArrayLike, y: ArrayLike, t_start: float = -np.inf) -> float:
+    """Dominant angular frequency [rad/s] of y for t > t_start.
+
+    Found as the peak of the zero-padded, Hann-windowed spectrum of the mean-removed signal,
+    refined by parabolic interpolation of the log-magnitude around the peak. Needs a uniform
+    time grid and at least two periods. Returns nan for a signal that is constant.
+    """
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    sel = t > t_start
+    t, y = t[sel], y[sel] - y[sel].mean()
+    if t.size < 8:
+        raise ValueError("need at least 8 samples")
+    dt = np.diff(t)
+    if np.ptp(dt) > 1e-6 * dt.mean():
+        raise ValueError("oscillation_frequency needs a uniform time grid")
+    if not np.any(y):
+        return float("nan")
+    n = 16 * 2 ** int(np.ceil(np.log2(t.size)))
+    spec = np.abs(np.fft.rfft(y * np.hanning(t.size), n))
+    k = int(np.argmax(spec[1:])) + 1
+    if 1 <= k < spec.size - 1:
+        a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
+        k = k + 0.5 * (a - c) / (a - 2 * b + c)
+    return float(2 * np.pi * k / (n * dt.mean()))

@@ -1,0 +1,240 @@
+"""Hub torque inputs: callables of time in N m that an integrator can also evaluate in CasADi.
+
+Every input evaluates in numpy (``torque(t)``) and as a CasADi expression of time
+(``torque.expression(t)``), and lists its ``breakpoints``: the times where it or its slope jumps.
+``simulate`` integrates each piece between breakpoints separately, restarting the integrator
+there, so a jump is integrated across exactly instead of being smeared by the adaptive step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicSpline, PPoly
+
+__all__ = ["TorqueInput", "SinusoidalTorque", "TabulatedTorque", "CallableTorque", "ConstantTorque",
+           "cycloidal_torque", "as_torque"]
+
+
+class TorqueInput:
+    """Base class. Subclasses define ``evaluate`` (numpy) and ``expression`` (CasADi)."""
+
+    #: times [s] where the torque or one of its first derivatives jumps (sorted); the integrator restarts there
+    breakpoints: NDArray[np.float64] = np.empty(0)
+
+    def __call__(self, t: ArrayLike) -> NDArray[np.float64] | float:
+        """Torque [N m] at time(s) t [s]; numpy-vectorised, a float for a scalar t."""
+        arr = np.asarray(t, dtype=float)
+        out = self.evaluate(np.atleast_1d(arr))
+        return float(out[0]) if arr.ndim == 0 else out.reshape(arr.shape)
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        raise NotImplementedError
+
+    def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        """The torque as a CasADi expression of time (for integrators and transcriptions)."""
+        raise NotImplementedError
+
+
+class SinusoidalTorque(TorqueInput):
+    """T(t) = amplitude sin(2 pi t / duration) for 0 <= t < duration, 0 otherwise.
+
+    Parameters
+    ----------
+    amplitude : float
+        Peak torque [N m].
+    duration : float
+        Length of the manoeuvre [s], > 0.
+    """
+
+    def __init__(self, amplitude: float, duration: float) -> None:
+        if not (math.isfinite(amplitude)):
+            raise ValueError(f"amplitude={amplitude!r} must be finite")
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration={duration!r} must be finite and > 0 [s]")
+        self.amplitude = float(amplitude)
+        self.duration = float(duration)
+        self.breakpoints = np.array([0.0, self.duration])
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        on = (t >= 0.0) & (t < self.duration)
+        return np.where(on, self.amplitude * np.sin(2.0 * np.pi * t / self.duration), 0.0)
+
+    def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        on = ca.logic_and(t >= 0.0, t < self.duration)
+        return ca.if_else(on, self.amplitude * ca.sin(2.0 * math.pi / self.duration * t), 0.0)
+
+    def __repr__(self) -> str:
+        return f"SinusoidalTorque(amplitude={self.amplitude:.6g} N m, duration={self.duration:g} s)"
+
+
+def cycloidal_torque(model: object, angle: float, duration: float) -> SinusoidalTorque:
+    """The paper's inverse-dynamics positioning torque for the rigid-body inertia.
+
+    theta follows the cycloidal profile theta(t) = angle (t/tau - sin(2 pi t/tau)/(2 pi)), which
+    starts and ends at rest; T = J theta'' with J the polar inertia of hub and straight arm
+    (``params.rigid_inertia``), so T = J angle (2 pi / tau^2) sin(2 pi t / tau), zero after tau.
+
+    Parameters
+    ----------
+    model : ArmModel or ArmParameters
+    angle : float
+        Rotation [rad].
+    duration : float
+        Manoeuvre time tau [s].
+    """
+    params = getattr(model, "params", model)
+    inertia = getattr(params, "rigid_inertia", None)
+    if inertia is None:
+        raise TypeError(f"model must be an ArmModel or ArmParameters, got {type(model).__name__}")
+    if not math.isfinite(angle):
+        raise ValueError(f"angle={angle!r} must be finite [rad]")
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration={duration!r} must be finite and > 0 [s]")
+    return SinusoidalTorque(inertia * angle * 2.0 * math.pi / duration**2, duration)
+
+
+class TabulatedTorque(TorqueInput):
+    """Torque interpolated from a table, ``fill`` outside the table's time range.
+
+    Parameters
+    ----------
+    t : array, shape (n,)
+        Strictly increasing times [s], n >= 2.
+    torque : array, shape (n,)
+        Torque [N m] at those times.
+    kind : {"linear", "cubic"}
+        Piecewise-linear or not-a-knot cubic spline interpolation.
+    fill : float
+        Torque outside [t[0], t[-1]) (default 0).
+    """
+
+    def __init__(self, t: ArrayLike, torque: ArrayLike, *, kind: Literal["linear", "cubic"] = "linear",
+                 fill: float = 0.0) -> None:
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(torque, dtype=float)
+        if t.ndim != 1 or t.shape != y.shape or t.size < 2:
+            raise ValueError(f"t and torque must be 1-D of equal length >= 2; got shapes {t.shape}, {y.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+            raise ValueError("t and torque must be finite")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("t must be strictly increasing")
+        if kind == "linear":
+            slopes = np.diff(y) / np.diff(t)
+            c = np.zeros((4, t.size - 1))
+            c[2], c[3] = slopes, y[:-1]
+            self._pp = PPoly(c, t, extrapolate=False)
+        elif kind == "cubic":
+            if t.size < 4:
+                raise ValueError("kind='cubic' needs at least 4 points")
+            spline = CubicSpline(t, y)
+            self._pp = PPoly(spline.c, spline.x, extrapolate=False)
+        else:
+            raise ValueError(f"kind={kind!r}: allowed 'linear' or 'cubic'")
+        self.kind = kind
+        self.fill = float(fill)
+        # the linear interpolant has a slope jump at every knot; the cubic spline is C2 inside
+        self.breakpoints = t.copy() if kind == "linear" else t[[0, -1]].copy()
+        self.t_table, self.torque_table = t.copy(), y.copy()
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        inside = (t >= self.t_table[0]) & (t < self.t_table[-1])     # [t_0, t_n): the table ends at t_n
+        return np.where(inside, self._pp(np.where(inside, t, self.t_table[0])), self.fill)
+
+    def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        x, c = self._pp.x, self._pp.c
+        out = self.fill
+        for k in range(c.shape[1] - 1, -1, -1):         # nested if_else, last piece innermost
+            s = t - x[k]
+            piece = c[3, k] + s * (c[2, k] + s * (c[1, k] + s * c[0, k]))
+            out = ca.if_else(ca.logic_and(t >= x[k], t < x[k + 1]), piece, out)
+        return out
+
+    def __repr__(self) -> str:
+        return f"TabulatedTorque({self.t_table.size} points, kind={self.kind!r}, t in [{self.t_table[0]:g}, {self.t_table[-1]:g}] s)"
+
+
+class _PyCallback(ca.Callback):
+    def __init__(self, fn: Callable[[float], float]) -> None:
+        ca.Callback.__init__(self)
+        self._fn = fn
+        self.construct("user_torque", {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def eval(self, arg: list) -> list:
+        value = float(self._fn(float(arg[0])))
+        if not math.isfinite(value):
+            raise ValueError(f"the torque function returned {value!r} at t={float(arg[0])!r}")
+        return [value]
+
+
+class CallableTorque(TorqueInput):
+    """Any Python function T(t) -> N m. Slower than the built-in inputs (called back from CasADi).
+
+    Parameters
+    ----------
+    fn : callable
+        Scalar function of time [s] returning torque [N m].
+    breakpoints : array, optional
+        Times where fn or its derivatives jump, so the integrator restarts there.
+    """
+
+    def __init__(self, fn: Callable[[float], float], *, breakpoints: ArrayLike = ()) -> None:
+        if not callable(fn):
+            raise TypeError(f"fn must be callable, got {type(fn).__name__}")
+        self.fn = fn
+        self.breakpoints = np.sort(np.asarray(breakpoints, dtype=float).ravel())
+        self._callback = _PyCallback(fn)
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.array([float(self.fn(float(ti))) for ti in t])
+
+    def expression(self, t: ca.SX | ca.MX) -> ca.MX:
+        if not isinstance(t, ca.MX):
+            raise TypeError("CallableTorque is a CasADi callback: call expression() with an MX time symbol")
+        return self._callback(t)
+
+    def __repr__(self) -> str:
+        return f"CallableTorque({getattr(self.fn, '__name__', self.fn)!r})"
+
+
+class ConstantTorque(TorqueInput):
+    """T(t) = value for all t [N m]."""
+
+    def __init__(self, value: float) -> None:
+        if not math.isfinite(value):
+            raise ValueError(f"value={value!r} must be finite")
+        self.value = float(value)
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.full(t.shape, self.value)
+
+    def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        return self.value + 0 * t
+
+    def __repr__(self) -> str:
+        return f"ConstantTorque({self.value:g} N m)"
+
+
+def as_torque(torque: object) -> TorqueInput:
+    """Accept a TorqueInput, a number (constant torque), or a Python callable of t."""
+    if isinstance(torque, TorqueInput):
+        return torque
+    if isinstance(torque, (int, float)) and not isinstance(torque, bool):
+        value = float(torque)
+        if not math.isfinite(value):
+            raise ValueError(f"torque={torque!r} must be finite")
+        return ConstantTorque(value)
+    if callable(torque):
+        return CallableTorque(torque)
+    raise TypeError(f"torque must be a TorqueInput, a number or a callable of t; got {type(torque).__name__}")

@@ -1,0 +1,332 @@
+"""The hub-arm-base model as CasADi functions: M(g) g'' = f(g, g') + B T.
+
+``formulation="derived"`` builds the Lagrangian from the energies of the seed paper and lets
+CasADi do the Euler-Lagrange step:
+
+* kinematics of eq. (1) (with the (3,3) entry of A(theta) equal to 1, as eq. (6) shows),
+* axial shortening from the inextensibility condition, u/l = 1/2 int_0^xi (w'^2 + w'^4/4),
+  the fourth-order expansion of eq. (10) (eq. (11) prints 1/2 for the inner 1/4; eq. (20) has 1/4),
+* hub kinetic energy eq. (8), curvature energy eq. (17), base springs eq. (18), work T dtheta (27).
+
+The kinetic energy is kept whole (no truncation in q beyond that of u), so energy is an exact
+invariant of the equations. Integrals over the span use Gauss-Legendre quadrature with
+precomputed mode values at the nodes and a spectral cumulative-integration matrix for u; the
+number of nodes resolves the highest mode to machine precision.
+
+``formulation="paper"`` encodes the printed eqs. (29)-(32) for one mode, with the unambiguous
+typos corrected (see :data:`PAPER_CORRECTIONS` and docs/model.md).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .modes import (
+    cantilever_root,
+    cumulative_matrix,
+    default_nodes,
+    gauss_legendre,
+    mode_shape,
+    paper_betas,
+    validate_modes,
+)
+from .parameters import ArmParameters
+
+__all__ = ["ArmModel", "PAPER_CORRECTIONS"]
+
+Formulation = Literal["derived", "paper"]
+
+#: Typos in eqs. (29)-(32) that ``formulation="paper"`` corrects, each fixed by the paper itself
+#: (the symmetric entry of the mass matrix printed in another equation, or dimensions).
+PAPER_CORRECTIONS: dict[str, str] = {
+    "eq29_theta_ddot_beta3_sign": (
+        "(29): the theta'' bracket prints '- beta3 cos(Psi) cos(theta) q'; the symmetric entry, the "
+        "X'' bracket of (32), has '+ beta3 cos(Psi) cos(theta) q'. Sign taken from (32)."),
+    "eq29_stray_parenthesis": "(29): '+ 2 beta4 sin(theta)) q q' theta'' read as '+ 2 beta4 sin(theta) q q' theta''.",
+    "eq31_beta2_beta2": "(31): 'beta2 beta2 q' is dimensionally beta^2 beta2 q (the elastic term of (25)).",
+    "eq31_theta_ddot_is_Y_ddot": (
+        "(31): '[beta3 cos(Psi) cos(theta) - beta4 sin(theta) q] theta''' is the Y'' coupling (the "
+        "symmetric entry, the q'' bracket of (30), is that expression); read theta'' as Y''."),
+    "eq32_theta_ddot": "(32): the leading '[C0 + ...] theta' is theta'' (the inertia term).",
+    "eq32_Y_ddot_sin": (
+        "(32): the Y'' bracket prints 'beta3 cos(Psi) cos(theta) q'; the symmetric entry, the theta'' "
+        "bracket of (30), has sin(theta). sin(theta) taken from (30)."),
+}
+
+
+class ArmModel:
+    """Equations of motion of the flexible arm on a rotating hub with a compliant base.
+
+    Parameters
+    ----------
+    params : ArmParameters
+        Physical parameters (SI).
+    modes : tuple of int
+        Cantilever mode numbers used as assumed modes, e.g. ``(1,)`` or ``(1, 2, 3)``.
+    formulation : {"derived", "paper"}
+        ``"derived"``: Euler-Lagrange equations of the energies by automatic differentiation.
+        ``"paper"``: eqs. (29)-(32) as printed (one mode only), unambiguous typos corrected.
+    nodes : int, optional
+        Quadrature nodes along the span (derived formulation); the default resolves the highest mode.
+
+    Notes
+    -----
+    Generalised coordinates g = (Xb, Yb, theta, q_1..q_N) with Xb = X/l, Yb = Y/l (dropped for a
+    rigid base), w = v/l = sum q_i Phi_i(xi). The state is x = (g, g'); time is in seconds,
+    M(g) is in kg m^2, the torque T in N m acts on theta alone.
+
+    Examples
+    --------
+    >>> model = ArmModel(ArmParameters.paper(), modes=(1,))
+    >>> model.state_names
+    ('X', 'Y', 'theta', 'q1', 'X_dot', 'Y_dot', 'theta_dot', 'q1_dot')
+    """
+
+    def __init__(self, params: ArmParameters, modes: Sequence[int] = (1,),
+                 formulation: Formulation = "derived", *, nodes: int | None = None) -> None:
+        if not isinstance(params, ArmParameters):
+            raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
+        self.params = params
+        self.modes = validate_modes(modes)
+        if formulation not in ("derived", "paper"):
+            raise ValueError(f"formulation={formulation!r}: allowed 'derived' or 'paper'")
+        if formulation == "paper" and len(self.modes) != 1:
+            raise ValueError(f"formulation='paper' has one mode (eqs. 29-32); modes={self.modes!r}: use one mode")
+        self.formulation: Formulation = formulation
+        if nodes is None:
+            nodes = default_nodes(self.modes)
+        if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 8:
+            raise ValueError(f"nodes={nodes!r}: give an integer >= 8")
+        self.nodes = nodes
+
+        self.rigid_base = params.rigid_base
+        n_modes = len(self.modes)
+        names = ([] if self.rigid_base else ["X", "Y"]) + ["theta"] + [f"q{m}" for m in self.modes]
+        self.coordinate_names: tuple[str, ...] = tuple(names)
+        self.state_names: tuple[str, ...] = tuple(names + [f"{n}_dot" for n in names])
+        self.n_dof = len(names)
+        self.n_states = 2 * self.n_dof
+        self.n_modes = n_modes
+        self.i_theta = self.coordinate_names.index("theta")
+        self.i_q = slice(self.i_theta + 1, self.n_dof)
+        self.i_base = slice(0, 0 if self.rigid_base else 2)
+        self.output_names: tuple[str, ...] = (
+            "tip_deflection", "hub_angle", "hub_speed", "base_X", "base_Y", "root_moment")
+        self.natural_frequencies = np.array([params.beta * cantilever_root(m) ** 2 for m in self.modes])
+
+        g = ca.SX.sym("g", self.n_dof)
+        gd = ca.SX.sym("g_dot", self.n_dof)
+        T = ca.SX.sym("T")
+        self._g, self._gd, self._T = g, gd, T
+
+        kinetic, potential = self._energies(g, gd)
+        if formulation == "derived":
+            lagrangian = kinetic - potential
+            M = ca.hessian(lagrangian, gd)[0]
+            momentum = ca.gradient(lagrangian, gd)
+            f = ca.gradient(lagrangian, g) - ca.jtimes(momentum, g, gd)
+        else:
+            M, f = self._paper_equations(g, gd)
+        damping = self._damping_force(gd)
+        f = f - damping
+        B = np.zeros(self.n_dof)
+        B[self.i_theta] = 1.0
+        self.input_matrix: NDArray[np.float64] = B
+
+        x = ca.vertcat(g, gd)
+        self._x = x
+        M = ca.simplify(M) if self.n_dof <= 4 else M
+        gdd = ca.solve(M, f + B * T)
+        self._xdot = ca.vertcat(gd, gdd)
+        self._mass_expr, self._force_expr = M, f
+
+        #: M(g) [kg m^2 per unit coordinate], shape (n_dof, n_dof)
+        self.mass_matrix = ca.Function("mass_matrix", [g], [M], ["g"], ["M"])
+        #: f(g, g') without the torque: M g'' = f + B T
+        self.forces = ca.Function("forces", [g, gd], [f], ["g", "g_dot"], ["f"])
+        #: x' = ode(x, T)
+        self.ode = ca.Function("ode", [x, T], [self._xdot], ["x", "T"], ["x_dot"])
+        energy = kinetic + potential
+        #: total mechanical energy [J]
+        self.energy = ca.Function("energy", [x], [energy], ["x"], ["E"])
+        #: kinetic and potential energy [J]
+        self.energy_parts = ca.Function("energy_parts", [x], [kinetic, potential], ["x"], ["KE", "PE"])
+        #: power of the torque minus the damping dissipation [W]: dE/dt for the derived model
+        self.power = ca.Function("power", [x, T], [T * gd[self.i_theta] - ca.dot(damping, gd)],
+                                 ["x", "T"], ["P"])
+        self.outputs = ca.Function("outputs", [x], [self._output_expr(x)], ["x"], ["y"])
+
+    # ------------------------------------------------------------------ energies
+    def _mode_tables(self, xi: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        shapes = [mode_shape(m) for m in self.modes]
+        return tuple(np.stack([s(xi, k) for s in shapes], axis=1) for k in (0, 1, 2))
+
+    def _split(self, g: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        if self.rigid_base:
+            zero = ca.SX(0)
+            return zero, zero, g[self.i_theta], g[self.i_q]
+        return g[0], g[1], g[self.i_theta], g[self.i_q]
+
+    def _energies(self, g: ca.SX, gd: ca.SX) -> tuple[ca.SX, ca.SX]:
+        p = self.params
+        l, mb = p.length, p.arm_mass
+        X, Y, th, q = self._split(g)
+        Xd, Yd, thd, qd = self._split(gd)
+        xi, wq = gauss_legendre(self.nodes)
+        Q = cumulative_matrix(self.nodes)
+        P, D1, D2 = self._mode_tables(xi)
+        cP, sP = math.cos(p.setting_angle), math.sin(p.setting_angle)
+
+        w, wd = ca.mtimes(P, q), ca.mtimes(P, qd)
+        w1 = ca.mtimes(D1, q)
+        w2 = ca.mtimes(D2, q)
+        u = self._shortening(q, w1, D1, Q)                      # u/l at the nodes
+        ud = ca.jtimes(u, q, qd)
+
+        a, ad = p.C + xi - u, -ud                              # radial coordinate / l
+        b, bd = cP * w, cP * wd                                # in-plane lateral / l
+        # velocity in the hub frame (radial, tangential, out of plane); base velocity rotated once
+        ct, st = ca.cos(th), ca.sin(th)
+        v_radial = Xd * ct + Yd * st
+        v_tangential = Yd * ct - Xd * st
+        vx = v_radial + ad - thd * b
+        vy = v_tangential + bd + thd * a
+        vz = sP * wd
+        kinetic_arm = 0.5 * mb * l**2 * ca.dot(wq, vx**2 + vy**2 + vz**2)
+        kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
+        bending = 0.5 * p.flexural_rigidity / l * ca.dot(wq, w2**2 + (w1 * w2) ** 2)
+        springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
+        return kinetic_arm + kinetic_hub, bending + springs
+
+    def _shortening(self, q: ca.SX, w1: ca.SX, D1: NDArray[np.float64], Q: NDArray[np.float64]) -> ca.SX:
+        """u/l = int_0^xi (w'^2/2 + w'^4/8) at the nodes.
+
+        Either as Q f (cost K^2) or, when cheaper (few modes), as a polynomial in q whose
+        coefficients are the cumulative integrals of the mode-slope products at the nodes.
+        """
+        n, K = self.n_modes, self.nodes
+        monomials = [list(itertools.combinations_with_replacement(range(n), d)) for d in (2, 4)]
+        if K * sum(len(m) for m in monomials) >= K * K:
+            return ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)
+        terms = []
+        for factor, monos in zip((0.5, 0.125), monomials):
+            for alpha in monos:
+                counts = np.bincount(alpha, minlength=n)
+                multinomial = math.factorial(len(alpha)) / math.prod(math.factorial(c) for c in counts)
+                coeff = factor * multinomial * (Q @ np.prod(D1[:, list(alpha)], axis=1))
+                terms.append(coeff * math.prod(q[i] for i in alpha))
+        return sum(terms[1:], terms[0])
+
+    def _damping_force(self, gd: ca.SX) -> ca.SX:
+        p = self.params
+        force = ca.SX.zeros(self.n_dof)
+        if p.damping_ratio == 0.0:
+            return force
+        beta1 = np.array([paper_betas(m)["beta1"] for m in self.modes])
+        c = 2.0 * p.damping_ratio * self.natural_frequencies * p.arm_mass * p.length**2 * beta1
+        force[self.i_q] = c * gd[self.i_q]
+        return force
+
+    # ------------------------------------------------------------------ paper's eqs (29)-(32)
+    def _paper_equations(self, g: ca.SX, gd: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """Eqs. (29)-(32) as printed, corrected per PAPER_CORRECTIONS; returns (M, f) in SI."""
+        p = self.params
+        b = paper_betas(self.modes[0])
+        b1, b2, b3, b4, b5, b6, b7, b8, b9 = (b[f"beta{i}"] for i in range(1, 10))
+        C, mu, beta = p.C, p.mu, p.beta
+        C0 = C + 1.0 / 3.0 + C**2 * (1.0 + mu / 2.0)
+        cP = math.cos(p.setting_angle)
+        X, Y, th, q = self._split(g)
+        Xd, Yd, thd, qd = self._split(gd)
+        q, qd = q[0], qd[0]
+        ct, st = ca.cos(th), ca.sin(th)
+        h = 0.5 * (1.0 + 2.0 * C)
+        S1 = 0.0 if self.rigid_base else p.S1
+        S2 = 0.0 if self.rigid_base else p.S2
+        K = C * b4 - b6 + b1 * cP**2          # the paper's (C b4 - b6 + b1 cos^2 Psi)
+
+        # each row: coefficients of (X'', Y'', theta'', q'') and the remaining terms
+        # (29)
+        mX = [1 + mu, 0, -(h * st + b3 * cP * ct * q - 0.5 * b4 * st * q**2), -(b3 * cP * st + b4 * ct * q)]
+        rX = (beta**2 * S1 * X + (-h * ct + b3 * cP * st * q + 0.5 * b4 * q**2 * ct) * thd**2
+              - 2 * b3 * cP * ct * qd * thd + 2 * b4 * st * q * qd * thd - b4 * ct * qd**2)
+        # (30)
+        mY = [0, 1 + mu, (h * ct - b3 * cP * st * q - 0.5 * b4 * ct * q**2), (b3 * cP * ct - b4 * st * q)]
+        rY = (beta**2 * S2 * Y - (h * st + b3 * cP * ct * q - 0.5 * b4 * st * q**2) * thd**2
+              - 2 * b4 * ct * q * qd * thd - 2 * b3 * cP * st * qd * thd - b4 * st * qd**2)
+        # (31)
+        mq = [-(b3 * cP * st + b4 * ct * q), (b3 * cP * ct - b4 * st * q), 0, b1 + b8 * q**2]
+        rq = (beta**2 * b2 - K * thd**2) * q + b8 * q * qd**2 + 2 * beta**2 * b9 * q**3
+        # (32)
+        mth = [-(h * st + b3 * cP * ct * q - 0.5 * b4 * st * q**2), (h * ct - b3 * cP * st * q - 0.5 * b4 * ct * q**2),
+               C0 + K * q**2, cP * (b7 - C * b3 + 0.5 * b5 * q**2)]
+        rth = b5 * cP * q * qd**2 + 2 * K * q * qd * thd
+
+        rows = [mX, mY, mth, mq]
+        rest = [rX, rY, rth, rq]
+        keep = [2, 3] if self.rigid_base else [0, 1, 2, 3]
+        scale = p.arm_mass * p.length**2      # the printed equations are divided by m_b l^2
+        M = ca.SX.zeros(self.n_dof, self.n_dof)
+        f = ca.SX.zeros(self.n_dof)
+        for i, r in enumerate(keep):
+            for j, c in enumerate(keep):
+                M[i, j] = scale * rows[r][c]
+            f[i] = -scale * rest[r]
+        return M, f
+
+    # ------------------------------------------------------------------ outputs
+    def _output_expr(self, x: ca.SX) -> ca.SX:
+        p = self.params
+        g = x[: self.n_dof]
+        X, Y, th, q = self._split(g)
+        d2_root = np.array([mode_shape(m)(0.0, 2) for m in self.modes])
+        tip = p.length * ca.sum1(q)
+        root_moment = p.flexural_rigidity / p.length * ca.dot(d2_root, q)
+        return ca.vertcat(tip, th, x[self.n_dof + self.i_theta], p.length * X, p.length * Y, root_moment)
+
+    # ------------------------------------------------------------------ numeric helpers
+    def state(self, **values: float) -> NDArray[np.float64]:
+        """A state vector with the named entries set (others zero), e.g. ``model.state(q1=0.01)``.
+
+        ``X``/``Y`` are the dimensionless base coordinates X/l, Y/l like the state itself.
+        """
+        x = np.zeros(self.n_states)
+        for name, value in values.items():
+            if name not in self.state_names:
+                raise ValueError(f"unknown state {name!r}; allowed: {', '.join(self.state_names)}")
+            x[self.state_names.index(name)] = float(value)
+        return x
+
+    def slope(self, q: ArrayLike, xi: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Largest |w'| over the span for each column of modal coordinates q (shape (N, n))."""
+        q = np.atleast_2d(np.asarray(q, dtype=float).T).T if np.ndim(q) == 1 else np.asarray(q, dtype=float)
+        if xi is None:
+            xi = np.linspace(0.0, 1.0, 201)
+        D1 = np.stack([mode_shape(m)(xi, 1) for m in self.modes], axis=1)
+        return np.abs(D1 @ q).max(axis=0)
+
+    def dae(self) -> dict[str, ca.SX]:
+        """Semi-explicit ODE for ``casadi.integrator``: {'x', 'p' (torque), 'ode'}."""
+        return {"x": self._x, "p": self._T, "ode": self._xdot}
+
+    def implicit_dae(self) -> dict[str, ca.SX]:
+        """Index-1 DAE with the accelerations as algebraic states: x' = (g', a), 0 = M a - f - B T."""
+        a = ca.SX.sym("g_ddot", self.n_dof)
+        alg = ca.mtimes(self._mass_expr, a) - self._force_expr - self.input_matrix * self._T
+        return {"x": self._x, "z": a, "p": self._T, "ode": ca.vertcat(self._gd, a), "alg": alg}
+
+    def symbols(self) -> dict[str, ca.SX]:
+        """The SX symbols and expressions behind the functions (g, g_dot, T, M, f, x, x_dot)."""
+        return {"g": self._g, "g_dot": self._gd, "T": self._T, "M": self._mass_expr,
+                "f": self._force_expr, "x": self._x, "x_dot": self._xdot}
+
+    def __repr__(self) -> str:
+        return (f"ArmModel(modes={self.modes}, formulation={self.formulation!r}, "
+                f"rigid_base={self.rigid_base}, n_states={self.n_states})")

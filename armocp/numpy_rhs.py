@@ -1,0 +1,107 @@
+"""A hand-written numpy right-hand side of the derived equations: the second, independent route.
+
+The CasADi model differentiates the Lagrangian automatically. Here the same equations are
+written out by hand with the projection (Newton-Euler) form of Lagrange's equations: for a
+material point whose hub-frame velocity is v = J(g) g', the generalised inertia force is
+J^T A, with A the hub-frame components of the inertial acceleration,
+
+    A = J g'' + h,   h_radial     = -g'^T (d2u/dq2) g' - 2 theta' b' - theta'^2 a
+                     h_tangential =  2 theta' a' - theta'^2 b,      h_out = 0,
+
+(a = C + xi - u, b = cos(Psi) w: radial and in-plane lateral coordinates / l). Nothing here is
+shared with :mod:`armocp.model` but the mode tables, so agreement of the two is a real check.
+It also serves as the scipy right-hand side in ``benchmarks/``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .model import ArmModel
+from .modes import cumulative_matrix, gauss_legendre, mode_shape
+
+__all__ = ["NumpyRHS"]
+
+
+class NumpyRHS:
+    """x' = rhs(t, x) of ``model`` (derived formulation) in plain numpy, for scipy's ``solve_ivp``."""
+
+    def __init__(self, model: ArmModel, torque: object = None) -> None:
+        p = model.params
+        self.model = model
+        self.torque = torque
+        xi, w = gauss_legendre(model.nodes)
+        self.xi, self.w = xi, w
+        self.Q = cumulative_matrix(model.nodes)
+        shapes = [mode_shape(m) for m in model.modes]
+        self.P = np.stack([s(xi) for s in shapes], axis=1)
+        self.D1 = np.stack([s(xi, 1) for s in shapes], axis=1)
+        self.D2 = np.stack([s(xi, 2) for s in shapes], axis=1)
+        self.mb_l2 = p.arm_mass * p.length**2
+        self.cP, self.sP = math.cos(p.setting_angle), math.sin(p.setting_angle)
+        n = model.n_dof
+        self.hub = np.zeros((n, n))
+        if not model.rigid_base:
+            self.hub[0, 0] = self.hub[1, 1] = p.hub_mass * p.length**2
+            self.spring = np.array([p.K_X, p.K_Y]) * p.length**2
+        self.hub[model.i_theta, model.i_theta] = 0.5 * p.hub_mass * p.hub_radius**2
+        self.EI_l = p.flexural_rigidity / p.length
+        self.C = p.C
+        self.rigid = model.rigid_base
+        self.iq = model.i_q
+        self.ith = model.i_theta
+        if p.damping_ratio:
+            beta1 = np.diag((self.P * w[:, None]).T @ self.P)
+            self.damping = 2 * p.damping_ratio * model.natural_frequencies * self.mb_l2 * beta1
+        else:
+            self.damping = None
+
+    def mass_and_force(self, x: NDArray[np.float64], T: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """M(g) and the right-hand side f + B T, with M g'' = f + B T."""
+        n = self.model.n_dof
+        g, gd = x[:n], x[n:]
+        q, qd = g[self.iq], gd[self.iq]
+        th, thd = g[self.ith], gd[self.ith]
+        w1 = self.D1 @ q
+        w1d = self.D1 @ qd
+        u = self.Q @ (0.5 * w1**2 + 0.125 * w1**4)
+        U = self.Q @ ((w1 + 0.5 * w1**3)[:, None] * self.D1)          # du_k/dq, (K, N)
+        Uqq = self.Q @ ((1.0 + 1.5 * w1**2) * w1d**2)                 # qd^T d2u_k/dq2 qd, (K,)
+        a = self.C + self.xi - u
+        ad = -(U @ qd)
+        b = self.cP * (self.P @ q)
+        bd = self.cP * (self.P @ qd)
+        ct, st = math.cos(th), math.sin(th)
+        K = self.xi.size
+        Jx = np.zeros((K, n))
+        Jy = np.zeros((K, n))
+        Jz = np.zeros((K, n))
+        if not self.rigid:
+            Jx[:, 0], Jx[:, 1] = ct, st
+            Jy[:, 0], Jy[:, 1] = -st, ct
+        Jx[:, self.ith], Jy[:, self.ith] = -b, a
+        Jx[:, self.iq] = -U
+        Jy[:, self.iq] = self.cP * self.P
+        Jz[:, self.iq] = self.sP * self.P
+        hx = -Uqq - 2.0 * thd * bd - thd**2 * a
+        hy = 2.0 * thd * ad - thd**2 * b
+        W = self.w[:, None] * self.mb_l2
+        M = self.hub + (Jx * W).T @ Jx + (Jy * W).T @ Jy + (Jz * W).T @ Jz
+        f = -((Jx * W).T @ hx + (Jy * W).T @ hy)
+        w2 = self.D2 @ q
+        f[self.iq] -= self.EI_l * (((w2 * (1.0 + w1**2)) * self.w) @ self.D2 + ((w1 * w2**2) * self.w) @ self.D1)
+        if not self.rigid:
+            f[:2] -= self.spring * g[:2]
+        if self.damping is not None:
+            f[self.iq] -= self.damping * qd
+        f[self.ith] += T
+        return M, f
+
+    def __call__(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        T = 0.0 if self.torque is None else float(self.torque(t))
+        M, f = self.mass_and_force(x, T)
+        n = self.model.n_dof
+        return np.concatenate([x[n:], np.linalg.solve(M, f)])

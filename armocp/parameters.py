@@ -1,0 +1,170 @@
+"""Physical parameters of the hub-arm-base system (SI units, validated)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+__all__ = ["ArmParameters"]
+
+
+def _check(name: str, value: Any, *, low: float, high: float = math.inf,
+           low_open: bool = False, allow_inf: bool = False) -> float:
+    """Return ``value`` as a float or raise a ValueError naming the field and the allowed range."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name}={value!r} is not a real number; allowed: {_range(low, high, low_open, allow_inf)}")
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
+        raise ValueError(f"{name}={value!r} is not finite; allowed: {_range(low, high, low_open, allow_inf)}")
+    if value < low or (low_open and value == low) or value > high:
+        raise ValueError(f"{name}={value!r} is out of range; allowed: {_range(low, high, low_open, allow_inf)}")
+    return value
+
+
+def _range(low: float, high: float, low_open: bool, allow_inf: bool) -> str:
+    left = "(" if low_open else "["
+    if math.isinf(high):
+        right = "inf]" if allow_inf else "inf)"
+        return f"{left}{low:g}, {right}"
+    return f"{left}{low:g}, {high:.10g}]"
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmParameters:
+    """Parameters of a flexible arm clamped to a rotating hub on a compliant base.
+
+    Parameters
+    ----------
+    length : float
+        Arm length l [m], > 0.
+    flexural_rigidity : float
+        EI [N m^2], > 0.
+    mass_per_length : float
+        rho*A [kg/m], > 0.
+    hub_radius : float
+        R_H [m], >= 0.
+    hub_mass : float
+        m_H [kg], >= 0 (a uniform disc: polar inertia m_H R_H^2 / 2).
+    setting_angle : float
+        Psi [rad] in [0, pi/2]; 0 is in-plane (lead-lag), pi/2 is flapwise.
+    S1, S2 : float
+        Dimensionless base stiffness K_X l^3/EI, K_Y l^3/EI, > 0; ``math.inf`` is a rigid base.
+        A rigid base needs both to be infinite.
+    damping_ratio : float
+        Modal damping ratio zeta of every arm mode, in [0, 1) (default 0: undamped).
+
+    Examples
+    --------
+    >>> p = ArmParameters.paper(setting_angle=math.pi / 4)
+    >>> round(p.beta, 6)
+    1.525149
+    """
+
+    length: float
+    flexural_rigidity: float
+    mass_per_length: float
+    hub_radius: float
+    hub_mass: float
+    setting_angle: float = 0.0
+    S1: float = math.inf
+    S2: float = math.inf
+    damping_ratio: float = 0.0
+
+    def __post_init__(self) -> None:
+        checks = {
+            "length": dict(low=0.0, low_open=True),
+            "flexural_rigidity": dict(low=0.0, low_open=True),
+            "mass_per_length": dict(low=0.0, low_open=True),
+            "hub_radius": dict(low=0.0),
+            "hub_mass": dict(low=0.0),
+            "setting_angle": dict(low=0.0, high=math.pi / 2),
+            "S1": dict(low=0.0, low_open=True, allow_inf=True),
+            "S2": dict(low=0.0, low_open=True, allow_inf=True),
+            "damping_ratio": dict(low=0.0, high=0.999999),
+        }
+        for name, kw in checks.items():
+            object.__setattr__(self, name, _check(name, getattr(self, name), **kw))
+        if math.isinf(self.S1) != math.isinf(self.S2):
+            raise ValueError(
+                f"S1={self.S1!r}, S2={self.S2!r}: a rigid base needs both S1 and S2 = inf; "
+                "a base rigid in one direction only is not modelled (use a large finite value, e.g. 1e9)"
+            )
+
+    # ----------------------------------------------------------------- constructors
+    @classmethod
+    def paper(cls, **overrides: float) -> ArmParameters:
+        """Table 1 of Hamdan & El-Sinawi with Psi = 0 and S1 = S2 = 1e6; keyword overrides allowed.
+
+        Table 1: l = 3 m, EI = 756 N m^2, rho*A = 4.0125 kg/m, R_H = 0.2 m, m_H = 50 kg.
+        """
+        values = dict(length=3.0, flexural_rigidity=756.0, mass_per_length=4.0125,
+                      hub_radius=0.2, hub_mass=50.0, setting_angle=0.0, S1=1e6, S2=1e6,
+                      damping_ratio=0.0)
+        unknown = sorted(set(overrides) - set(values))
+        if unknown:
+            raise ValueError(f"unknown ArmParameters field(s) {unknown}; allowed: {sorted(values)}")
+        values.update(overrides)
+        return cls(**values)
+
+    @classmethod
+    def from_stiffness(cls, *, length: float, flexural_rigidity: float, mass_per_length: float,
+                       hub_radius: float, hub_mass: float, K_X: float, K_Y: float,
+                       setting_angle: float = 0.0, damping_ratio: float = 0.0) -> ArmParameters:
+        """Build from dimensional base stiffness K_X, K_Y [N/m] (``math.inf`` for a rigid base)."""
+        K_X = _check("K_X", K_X, low=0.0, low_open=True, allow_inf=True)
+        K_Y = _check("K_Y", K_Y, low=0.0, low_open=True, allow_inf=True)
+        ei = _check("flexural_rigidity", flexural_rigidity, low=0.0, low_open=True)
+        ln = _check("length", length, low=0.0, low_open=True)
+        return cls(length=ln, flexural_rigidity=ei, mass_per_length=mass_per_length,
+                   hub_radius=hub_radius, hub_mass=hub_mass, setting_angle=setting_angle,
+                   S1=K_X * ln**3 / ei, S2=K_Y * ln**3 / ei, damping_ratio=damping_ratio)
+
+    def replace(self, **changes: float) -> ArmParameters:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    # ----------------------------------------------------------------- derived groups
+    @property
+    def arm_mass(self) -> float:
+        """m_b = rho*A*l [kg]."""
+        return self.mass_per_length * self.length
+
+    @property
+    def beta(self) -> float:
+        """Frequency parameter beta = sqrt(EI / (m_b l^3)) [rad/s]."""
+        return math.sqrt(self.flexural_rigidity / (self.arm_mass * self.length**3))
+
+    @property
+    def C(self) -> float:
+        """Hub radius ratio R_H / l."""
+        return self.hub_radius / self.length
+
+    @property
+    def mu(self) -> float:
+        """Hub-to-arm mass ratio m_H / m_b."""
+        return self.hub_mass / self.arm_mass
+
+    @property
+    def K_X(self) -> float:
+        """Base stiffness K_X = S1 EI / l^3 [N/m]."""
+        return self.S1 * self.flexural_rigidity / self.length**3
+
+    @property
+    def K_Y(self) -> float:
+        """Base stiffness K_Y = S2 EI / l^3 [N/m]."""
+        return self.S2 * self.flexural_rigidity / self.length**3
+
+    @property
+    def rigid_base(self) -> bool:
+        """True when S1 = S2 = inf (the model then has no base coordinates)."""
+        return math.isinf(self.S1)
+
+    @property
+    def rigid_inertia(self) -> float:
+        """Polar inertia of hub and straight arm about the hub axis [kg m^2].
+
+        m_b l^2 (1/3 + C + C^2) + m_H R_H^2 / 2 = m_b l^2 C_0 with the paper's C_0.
+        """
+        C = self.C
+        return self.arm_mass * self.length**2 * (1.0 / 3.0 + C + C**2) + 0.5 * self.hub_mass * self.hub_radius**2

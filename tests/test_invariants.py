@@ -1,0 +1,52 @@
+"""Energy invariants of the derived equations: constant with no torque, dE/dt = T theta' with it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
+
+
+@pytest.mark.parametrize("case,method,rtol,atol", [
+    ("paper", "cvodes_adams", 1e-10, 1e-14),
+    ("rigid", "cvodes_adams", 1e-12, 1e-14),
+])
+def test_energy_constant_without_torque(case, method, rtol, atol):
+    """20 s of free vibration from a 3 cm tip deflection: relative energy drift < 1e-8.
+
+    BDF (method='cvodes') is dissipative on this undamped oscillator: its drift grows linearly,
+    ~4e-7 at rtol 1e-10 and ~1e-8 at 1e-12 (see README); Adams meets the bar (flexible base at
+    rtol 1e-10, rigid base at rtol 1e-12).
+    """
+    kw = {} if case == "paper" else dict(S1=math.inf, S2=math.inf)
+    m = ArmModel(ArmParameters.paper(**kw), (1,))
+    tr = simulate(m, 0.0, 20.0, x0=m.state(q1=0.01), rtol=rtol, atol=atol, method=method)
+    drift = np.abs(tr.energy / tr.energy[0] - 1.0).max()
+    assert drift < 1e-8
+    assert tr.energy[0] > 0.01 and np.abs(tr.work).max() == 0.0
+
+
+@pytest.mark.parametrize("modes,damping", [((1,), 0.0), ((1, 2), 0.0), ((1,), 0.02)])
+def test_energy_gain_equals_torque_work(modes, damping):
+    """E(t) - E(0) = int (T theta' - damping power) dt along the paper's manoeuvre (1e-7 relative)."""
+    m = ArmModel(ArmParameters.paper(damping_ratio=damping), modes)
+    T = cycloidal_torque(m, math.radians(22.5), 5.0)
+    tr = simulate(m, T, 7.0, rtol=1e-9, atol=1e-12, t_eval=np.linspace(0, 7, 7001))
+    gained = tr.energy - tr.energy[0]
+    scale = np.abs(gained).max()
+    assert np.abs(gained - tr.work).max() <= 1e-7 * scale
+    # an independent check of the integrator's work quadrature: Simpson on the dense output
+    from scipy.integrate import simpson
+    power = tr.u * tr.hub_speed
+    if damping == 0.0:
+        assert simpson(power, x=tr.t) == pytest.approx(tr.work[-1], rel=1e-6)
+    else:
+        assert tr.work[-1] < simpson(power, x=tr.t)          # damping dissipates
+
+
+def test_damping_makes_energy_decay():
+    m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf, damping_ratio=0.05), (1,))
+    tr = simulate(m, 0.0, 5.0, x0=m.state(q1=0.01), rtol=1e-10, atol=1e-13)
+    assert np.all(np.diff(tr.energy) <= 1e-14 * tr.energy[0])
+    assert tr.energy[-1] < 0.5 * tr.energy[0]
