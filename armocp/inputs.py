@@ -156,7 +156,8 @@ class TabulatedTorque(TorqueInput):
         return out
 
     def __repr__(self) -> str:
-        return f"TabulatedTorque({self.t_table.size} points, kind={self.kind!r}, t in [{self.t_table[0]:g}, {self.t_table[-1]:g}] s)"
+        t = self.t_table
+        return f"TabulatedTorque({t.size} points, kind={self.kind!r}, t in [{t[0]:g}, {t[-1]:g}) s)"
 
 
 class _PyCallback(ca.Callback):

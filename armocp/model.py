@@ -163,6 +163,12 @@ class ArmModel:
                                  ["x", "T"], ["P"])
         self.outputs = ca.Function("outputs", [x], [self._output_expr(x)], ["x"], ["y"])
 
+    @staticmethod
+    def state_names_for(params: ArmParameters, modes: Sequence[int]) -> tuple[str, ...]:
+        """The state names a model of these parameters and modes has (without building it)."""
+        names = ([] if params.rigid_base else ["X", "Y"]) + ["theta"] + [f"q{m}" for m in validate_modes(modes)]
+        return tuple(names + [f"{n}_dot" for n in names])
+
     # ------------------------------------------------------------------ energies
     def _mode_tables(self, xi: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
         shapes = [mode_shape(m) for m in self.modes]

@@ -1,0 +1,268 @@
+"""Problem files (TOML): schema, validation and loading.
+
+A problem file has these tables (every key optional unless marked):
+
+``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate"
+``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
+                 all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
+                 any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
+                 instead of S1/S2, ``inf`` for a rigid base
+``[model]``      ``modes`` (list of int, default [1]), ``formulation`` ("derived" | "paper"),
+                 ``nodes`` (int)
+``[torque]``     ``kind`` = "cycloidal" (``angle_deg`` or ``angle`` [rad], ``duration`` [s]),
+                 "tabulated" (``t`` [s], ``torque`` [N m], ``interpolation`` "linear" | "cubic"),
+                 or "constant" (``value`` [N m])
+``[simulate]``   ``t_final`` [s] (required), ``rtol``, ``atol``, ``method``, ``samples_per_second``,
+                 ``initial`` (table of state name -> value, e.g. {q1 = 0.01})
+``[output]``     ``plots``, ``csv``, ``npz`` (bool)
+
+Errors are :class:`ProblemError` (a ValueError) naming the file, the key, the value and what is
+allowed, with the closest valid key suggested for a misspelt one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torque
+from .model import ArmModel
+from .parameters import ArmParameters
+from .simulate import METHODS
+
+__all__ = ["Problem", "ProblemError", "load_problem", "parse_problem"]
+
+PARAMETER_FIELDS = ("length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
+                    "S1", "S2", "damping_ratio")
+
+SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
+    "problem": {"name": str, "description": str, "task": str},
+    "parameters": {"preset": str, **{k: float for k in PARAMETER_FIELDS}, "setting_angle_deg": float,
+                   "K_X": float, "K_Y": float},
+    "model": {"modes": list, "formulation": str, "nodes": int},
+    "torque": {"kind": str, "angle": float, "angle_deg": float, "duration": float, "t": list, "torque": list,
+               "interpolation": str, "value": float},
+    "simulate": {"t_final": float, "rtol": float, "atol": float, "method": str, "samples_per_second": float,
+                 "initial": dict},
+    "output": {"plots": bool, "csv": bool, "npz": bool},
+}
+TASKS = ("simulate",)
+
+
+class ProblemError(ValueError):
+    """A problem file that cannot be used; the message names file, key, value and what is allowed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A validated problem: everything needed to run it."""
+
+    name: str
+    description: str
+    task: str
+    params: ArmParameters
+    modes: tuple[int, ...]
+    formulation: str
+    nodes: int | None
+    torque: TorqueInput
+    manoeuvre_end: float
+    t_final: float
+    rtol: float
+    atol: float
+    method: str
+    samples_per_second: float
+    initial: dict[str, float]
+    outputs: dict[str, bool]
+    source: str
+
+    def model(self) -> ArmModel:
+        return ArmModel(self.params, self.modes, self.formulation, nodes=self.nodes)
+
+    def t_eval(self) -> np.ndarray:
+        n = max(201, int(round(self.samples_per_second * self.t_final)) + 1)
+        return np.linspace(0.0, self.t_final, n)
+
+
+def _suggest(key: str, allowed: list[str]) -> str:
+    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _type_ok(value: Any, typ: type) -> bool:
+    if typ is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if typ is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    return isinstance(value, typ)
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ProblemError(f"{path}: no such problem file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ProblemError(f"{path}: cannot read: {err}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ProblemError(f"{path}: not valid TOML: {err}") from None
+    return parse_problem(data, source=str(path))
+
+
+def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem:
+    """Validate a problem given as a dict (the parsed TOML)."""
+    def fail(key: str, msg: str) -> ProblemError:
+        return ProblemError(f"{source}: {key}: {msg}")
+
+    if not isinstance(data, dict):
+        raise fail("<top>", "a problem must be a table")
+    for table, content in data.items():
+        if table not in SCHEMA:
+            raise fail(table, f"unknown table{_suggest(table, list(SCHEMA))}; allowed: {', '.join(SCHEMA)}")
+        if not isinstance(content, dict):
+            raise fail(table, f"must be a table [{table}], got {type(content).__name__}")
+        for key, value in content.items():
+            if key not in SCHEMA[table]:
+                raise fail(f"{table}.{key}", f"unknown key{_suggest(key, list(SCHEMA[table]))}; "
+                                             f"allowed: {', '.join(SCHEMA[table])}")
+            typ = SCHEMA[table][key]
+            if not _type_ok(value, typ):
+                raise fail(f"{table}.{key}", f"{value!r} has type {type(value).__name__}; expected {typ.__name__}")
+    get = lambda t, k, d=None: data.get(t, {}).get(k, d)  # noqa: E731
+
+    task = get("problem", "task", "simulate")
+    if task not in TASKS:
+        raise fail("problem.task", f"{task!r} is not a task; allowed: {', '.join(TASKS)}")
+
+    # parameters
+    prm = dict(data.get("parameters", {}))
+    preset = prm.pop("preset", "paper")
+    if preset not in ("paper", "none"):
+        raise fail("parameters.preset", f"{preset!r}; allowed: 'paper', 'none'")
+    if "setting_angle_deg" in prm:
+        if "setting_angle" in prm:
+            raise fail("parameters.setting_angle_deg", "give setting_angle [rad] or setting_angle_deg, not both")
+        prm["setting_angle"] = math.radians(prm.pop("setting_angle_deg"))
+    for k, s in (("K_X", "S1"), ("K_Y", "S2")):
+        if k in prm and s in prm:
+            raise fail(f"parameters.{k}", f"give {s} or {k}, not both")
+    try:
+        if preset == "paper":
+            base = ArmParameters.paper()
+        else:
+            missing = [k for k in PARAMETER_FIELDS[:5] if k not in prm]
+            if missing:
+                raise fail("parameters", f"preset 'none' needs {', '.join(missing)}")
+            base = ArmParameters(**{k: prm[k] for k in PARAMETER_FIELDS[:5]})
+        fields = {k: float(v) for k, v in prm.items() if k in PARAMETER_FIELDS}
+        l_, ei = fields.get("length", base.length), fields.get("flexural_rigidity", base.flexural_rigidity)
+        for k, s in (("K_X", "S1"), ("K_Y", "S2")):
+            if k in prm:
+                if not (prm[k] > 0):
+                    raise fail(f"parameters.{k}", f"{prm[k]!r} must be > 0 [N/m] (inf for a rigid base)")
+                fields[s] = prm[k] * l_**3 / ei
+        params = base.replace(**fields)
+    except ProblemError:
+        raise
+    except ValueError as err:
+        field = str(err).split("=")[0]
+        raise fail(f"parameters.{field}", str(err)) from None
+
+    # model
+    modes = get("model", "modes", [1])
+    from .modes import validate_modes
+    try:
+        modes = validate_modes(tuple(modes))
+    except ValueError as err:
+        raise fail("model.modes", str(err)) from None
+    formulation = get("model", "formulation", "derived")
+    if formulation not in ("derived", "paper"):
+        raise fail("model.formulation", f"{formulation!r}; allowed: 'derived', 'paper'")
+    if formulation == "paper" and len(modes) != 1:
+        raise fail("model.modes", f"{list(modes)}: formulation 'paper' takes exactly one mode")
+    nodes = get("model", "nodes")
+    if nodes is not None and nodes < 8:
+        raise fail("model.nodes", f"{nodes!r} must be >= 8")
+
+    # torque
+    tq = data.get("torque", {"kind": "cycloidal"})
+    kind = tq.get("kind", "cycloidal")
+    allowed_by_kind = {"cycloidal": {"kind", "angle", "angle_deg", "duration"},
+                       "tabulated": {"kind", "t", "torque", "interpolation"},
+                       "constant": {"kind", "value"}}
+    if kind not in allowed_by_kind:
+        raise fail("torque.kind", f"{kind!r}; allowed: {', '.join(allowed_by_kind)}")
+    extra = set(tq) - allowed_by_kind[kind]
+    if extra:
+        raise fail(f"torque.{sorted(extra)[0]}", f"not used by torque kind {kind!r}; "
+                                                f"allowed: {', '.join(sorted(allowed_by_kind[kind]))}")
+    try:
+        if kind == "cycloidal":
+            if "angle" in tq and "angle_deg" in tq:
+                raise fail("torque.angle_deg", "give angle [rad] or angle_deg, not both")
+            angle = tq["angle"] if "angle" in tq else math.radians(tq.get("angle_deg", 22.5))
+            duration = tq.get("duration", 5.0)
+            for key, value in (("angle", angle), ("duration", duration)):
+                if not math.isfinite(value) or (key == "duration" and value <= 0):
+                    raise fail(f"torque.{key}", f"{value!r} must be finite" + (" and > 0 [s]" if key == "duration" else ""))
+            torque: TorqueInput = cycloidal_torque(params, angle, duration)
+            manoeuvre_end = float(duration)
+        elif kind == "tabulated":
+            if "t" not in tq or "torque" not in tq:
+                raise fail("torque", "kind 'tabulated' needs both t [s] and torque [N m] lists")
+            interp = tq.get("interpolation", "linear")
+            if interp not in ("linear", "cubic"):
+                raise fail("torque.interpolation", f"{interp!r}; allowed: 'linear', 'cubic'")
+            for key in ("t", "torque"):
+                if not all(_type_ok(v, float) for v in tq[key]):
+                    raise fail(f"torque.{key}", "must be a list of numbers")
+            torque = TabulatedTorque(tq["t"], tq["torque"], kind=interp)
+            manoeuvre_end = float(tq["t"][-1])
+        else:
+            if "value" not in tq:
+                raise fail("torque.value", "kind 'constant' needs value [N m]")
+            torque = ConstantTorque(tq["value"])
+            manoeuvre_end = 0.0
+    except ProblemError:
+        raise
+    except ValueError as err:
+        raise fail("torque", str(err)) from None
+
+    # simulate
+    if "t_final" not in data.get("simulate", {}):
+        raise fail("simulate.t_final", "required: end time of the simulation [s]")
+    t_final = float(get("simulate", "t_final"))
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise fail("simulate.t_final", f"{t_final!r} must be finite and > 0 [s]")
+    rtol, atol = float(get("simulate", "rtol", 1e-10)), float(get("simulate", "atol", 1e-12))
+    for key, value in (("rtol", rtol), ("atol", atol)):
+        if not (math.isfinite(value) and 0 < value < 1):
+            raise fail(f"simulate.{key}", f"{value!r} must be in (0, 1)")
+    method = get("simulate", "method", "cvodes")
+    if method not in METHODS:
+        raise fail("simulate.method", f"{method!r}; allowed: {', '.join(METHODS)}")
+    sps = float(get("simulate", "samples_per_second", 100.0))
+    if not (math.isfinite(sps) and 1 <= sps <= 1e5):
+        raise fail("simulate.samples_per_second", f"{sps!r} must be in [1, 1e5]")
+    initial = dict(get("simulate", "initial", {}))
+    coords = ArmModel.state_names_for(params, modes)
+    for key, value in initial.items():
+        if key not in coords:
+            raise fail(f"simulate.initial.{key}", f"unknown state{_suggest(key, list(coords))}; allowed: {', '.join(coords)}")
+        if not _type_ok(value, float) or not math.isfinite(value):
+            raise fail(f"simulate.initial.{key}", f"{value!r} must be a finite number")
+    out = {k: bool(get("output", k, True)) for k in ("plots", "csv", "npz")}
+    name = get("problem", "name", Path(source).stem)
+    return Problem(name=name, description=get("problem", "description", ""), task=task, params=params, modes=modes,
+                   formulation=formulation, nodes=nodes, torque=torque, manoeuvre_end=manoeuvre_end, t_final=t_final,
+                   rtol=rtol, atol=atol, method=method, samples_per_second=sps,
+                   initial={k: float(v) for k, v in initial.items()}, outputs=out, source=source)

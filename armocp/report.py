@@ -1,0 +1,49 @@
+"""The figures that matter about a manoeuvre, as a plain dict (JSON-ready)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.integrate import trapezoid
+
+from .analysis import oscillation_frequency, residual_amplitude
+from .simulate import Trajectory
+
+__all__ = ["manoeuvre_summary"]
+
+
+def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
+    """Summary of a rest-to-rest manoeuvre that ends at ``t_end`` [s], the rest being the coast.
+
+    Keys (SI; angles also in degrees): final hub angle, peak and residual (t > t_end) tip
+    deflection, frequency of the residual tip oscillation, residual base amplitude, peak torque,
+    torque energy int T^2 dt, work int T theta' dt, largest slope |w'|.
+    """
+    t = traj.t
+    if not t[0] <= t_end < t[-1]:
+        raise ValueError(f"t_end={t_end!r} must lie inside the trajectory's time span [{t[0]:g}, {t[-1]:g}) s")
+    tip = traj.tip_deflection
+    coast = t > t_end
+    out: dict[str, Any] = {
+        "final_hub_angle_rad": float(traj.hub_angle[-1]),
+        "final_hub_angle_deg": math.degrees(float(traj.hub_angle[-1])),
+        "peak_tip_deflection_m": float(np.abs(tip).max()),
+        "residual_tip_amplitude_m": residual_amplitude(t, tip, t_end),
+        "residual_hub_speed_amplitude_rad_s": residual_amplitude(t, traj.hub_speed, t_end),
+        "peak_torque_Nm": float(np.abs(traj.u).max()),
+        "torque_energy_N2m2s": float(trapezoid(traj.u**2, t)),
+        "work_J": float(traj.work[-1]),
+        "max_slope": float(traj.max_slope),
+        "coast_s": float(t[-1] - t_end),
+    }
+    for name in ("base_X", "base_Y"):
+        y = traj.outputs[name]
+        out[f"residual_{name}_amplitude_m"] = residual_amplitude(t, y, t_end) if np.any(y) else 0.0
+    uniform = np.ptp(np.diff(t[coast])) <= 1e-6 * np.diff(t[coast]).mean() if coast.sum() > 8 else False
+    freq = float("nan")
+    if uniform and out["residual_tip_amplitude_m"] > 0:
+        freq = oscillation_frequency(t, tip, t_end)
+    out["residual_tip_frequency_rad_s"] = freq
+    return out

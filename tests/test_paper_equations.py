@@ -1,0 +1,86 @@
+"""The derived equations against the paper's printed eqs. (29)-(32), term by term."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armocp import ArmModel, ArmParameters, paper_betas
+from armocp.terms import compare_formulations, equation_terms
+
+# Terms (up to the paper's cubic order) where the printed equations, after the typo corrections
+# in armocp.model.PAPER_CORRECTIONS, still differ from the derivation. docs/model.md explains each.
+EXPECTED_DIFFERENCES = {
+    "X": set(),
+    "Y": set(),
+    "theta": {"q1^2*theta_ddot", "q1*q1_dot*theta_dot",      # C beta4 sign: (C - xi) for -(C + xi) in (20)
+              "q1_ddot",                                      # beta7 definition and C beta3 sign
+              "q1^2*q1_ddot", "q1*q1_dot^2"},                 # beta5: inner upper limit 1 for xi
+    "q1": {"q1*theta_dot^2",                                  # C beta4 sign
+           "theta_ddot", "q1^2*theta_ddot",                   # missing from (31) (present in (32))
+           "X_ddot*q1^3", "Y_ddot*q1^3", "q1^3*theta_dot^2"},  # quartic terms of L dropped by (25)
+}
+
+
+@pytest.fixture(scope="module", params=[0.0, 0.6])
+def comparison(request):
+    p = ArmParameters.paper(setting_angle=request.param)
+    return compare_formulations(ArmModel(p, (1,)), ArmModel(p, (1,), "paper")), p
+
+
+@pytest.mark.parametrize("eq", ["X", "Y", "theta", "q1"])
+def test_printed_equations_differ_exactly_in_the_named_terms(comparison, eq):
+    c, _ = comparison
+    assert set(c.differ[eq]) == EXPECTED_DIFFERENCES[eq]
+    assert len(c.agree[eq]) >= 7          # the rest agree to 1e-9
+
+
+def test_differences_are_explained_by_the_stated_causes(comparison):
+    c, p = comparison
+    b = paper_betas(1)
+    C, cP = p.C, math.cos(p.setting_angle)
+    # derived coefficients, from the corrected integrals
+    d = {k: v[0] for k, v in c.differ["theta"].items()}
+    assert d["q1_ddot"] == pytest.approx(cP * (C * b["beta3"] + b["beta7_derived"]), rel=1e-10)
+    assert d["q1^2*q1_ddot"] == pytest.approx(0.5 * cP * b["beta5_derived"], rel=1e-10)
+    assert d["q1*q1_dot^2"] == pytest.approx(cP * b["beta5_derived"], rel=1e-10)
+    assert d["q1^2*theta_ddot"] == pytest.approx(b["beta1"] * cP**2 - C * b["beta4"] - b["beta6"], rel=1e-10)
+    q = {k: v for k, v in c.differ["q1"].items()}
+    assert q["theta_ddot"][1] == 0.0 and q["theta_ddot"][0] == pytest.approx(d["q1_ddot"], rel=1e-12)  # symmetric M
+    assert q["q1*theta_dot^2"][0] == pytest.approx(-d["q1^2*theta_ddot"], rel=1e-10)
+
+
+def test_hub_radius_sign_error_vanishes_with_C_zero():
+    p = ArmParameters.paper(hub_radius=0.0)
+    c = compare_formulations(ArmModel(p, (1,)), ArmModel(p, (1,), "paper"))
+    assert "q1^2*theta_ddot" in c.agree["theta"] and "q1*theta_dot^2" in c.agree["q1"]
+
+
+def test_flapwise_removes_in_plane_couplings():
+    p = ArmParameters.paper(setting_angle=math.pi / 2)
+    terms = equation_terms(ArmModel(p, (1,)), [0.4])
+    assert abs(terms["q1"]["theta_ddot"][0]) < 1e-15 and abs(terms["theta"]["q1_ddot"][0]) < 1e-15
+
+
+def test_terms_reproduce_the_equations():
+    """The monomial expansion is complete to cubic order: it rebuilds the residual at a small state."""
+    m = ArmModel(ArmParameters.paper(setting_angle=0.3), (1,))
+    theta = 0.7
+    terms = equation_terms(m, [theta])
+    rng = np.random.default_rng(3)
+    eps = 1e-3
+    vals = dict(zip(["X", "Y", "q1"], eps * rng.normal(size=3)))
+    for n in m.coordinate_names:
+        vals[f"{n}_dot"], vals[f"{n}_ddot"] = eps * rng.normal(), eps * rng.normal()
+    vals["T"] = eps
+    g = np.array([vals["X"], vals["Y"], theta, vals["q1"]])
+    gd = np.array([vals[f"{n}_dot"] for n in m.coordinate_names])
+    gdd = np.array([vals[f"{n}_ddot"] for n in m.coordinate_names])
+    scale = m.params.arm_mass * m.params.length**2
+    r = (np.array(m.mass_matrix(g)) @ gdd - np.array(m.forces(g, gd)).ravel() - m.input_matrix * vals["T"]) / scale
+    for i, eq in enumerate(m.coordinate_names):
+        total = 0.0
+        for mono, coeff in terms[eq].items():
+            factors = [f.split("^") for f in mono.split("*")]
+            total += coeff[0] * math.prod(vals[f[0]] ** (int(f[1]) if len(f) > 1 else 1) for f in factors)
+        assert total == pytest.approx(r[i], rel=1e-6, abs=1e-14)     # remainder is O(eps^5)
