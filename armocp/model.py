@@ -75,6 +75,10 @@ class ArmModel:
         ``"paper"``: eqs. (29)-(32) as printed (one mode only), unambiguous typos corrected.
     nodes : int, optional
         Quadrature nodes along the span (derived formulation); the default resolves the highest mode.
+    span_integrals : {"auto", "monomial", "nodes"}
+        How the span integrals enter the expressions: precomputed over a monomial basis of the axial
+        shortening (compact for up to 3 modes) or summed over the quadrature nodes. Same equations;
+        "auto" takes the cheaper one.
 
     Notes
     -----
@@ -90,7 +94,8 @@ class ArmModel:
     """
 
     def __init__(self, params: ArmParameters, modes: Sequence[int] = (1,),
-                 formulation: Formulation = "derived", *, nodes: int | None = None) -> None:
+                 formulation: Formulation = "derived", *, nodes: int | None = None,
+                 span_integrals: Literal["auto", "monomial", "nodes"] = "auto") -> None:
         if not isinstance(params, ArmParameters):
             raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
         self.params = params
@@ -105,6 +110,11 @@ class ArmModel:
         if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 8:
             raise ValueError(f"nodes={nodes!r}: give an integer >= 8")
         self.nodes = nodes
+        if span_integrals not in ("auto", "monomial", "nodes"):
+            raise ValueError(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
+        if span_integrals == "auto":
+            span_integrals = "monomial" if len(self.modes) <= 3 else "nodes"
+        self.span_integrals = span_integrals
 
         self.rigid_base = params.rigid_base
         n_modes = len(self.modes)
@@ -181,6 +191,20 @@ class ArmModel:
         return g[0], g[1], g[self.i_theta], g[self.i_q]
 
     def _energies(self, g: ca.SX, gd: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """Kinetic and potential energy [J] of the state (g, g').
+
+        A material point at xi has, in the hub frame, radial coordinate a = C + xi - u and in-plane
+        lateral coordinate b = cos(Psi) w (both / l), out-of-plane sin(Psi) w. Its velocity is linear in
+        nu = (V_radial, V_tangential, theta', q') with V the base velocity rotated into the hub frame:
+
+            v_radial     = V_r - theta' b - (du/dq) q'
+            v_tangential = V_t + theta' a + cos(Psi) Phi q'
+            v_out        = sin(Psi) Phi q'
+
+        so the arm's kinetic energy is 1/2 m_b l^2 nu^T M_r(q) nu with M_r the span integral of the
+        products of these coefficients. Writing it in this quadratic form before the automatic
+        differentiation keeps the expressions small; it is the same energy as 1/2 int rho A |R_P'|^2.
+        """
         p = self.params
         l, mb = p.length, p.arm_mass
         X, Y, th, q = self._split(g)
@@ -188,47 +212,75 @@ class ArmModel:
         xi, wq = gauss_legendre(self.nodes)
         Q = cumulative_matrix(self.nodes)
         P, D1, D2 = self._mode_tables(xi)
-        cP, sP = math.cos(p.setting_angle), math.sin(p.setting_angle)
+        cP = math.cos(p.setting_angle)
 
-        w, wd = ca.mtimes(P, q), ca.mtimes(P, qd)
         w1 = ca.mtimes(D1, q)
         w2 = ca.mtimes(D2, q)
-        u = self._shortening(q, w1, D1, Q)                      # u/l at the nodes
-        ud = ca.jtimes(u, q, qd)
+        c = p.C + xi                                                             # a = c - u
+        Mpp = (P.T * wq) @ P                                                     # int Phi_i Phi_j
+        if self.span_integrals == "monomial":
+            # few modes: precomputed integrals over a monomial basis of u (the span quadrature is
+            # done once in numpy; the expressions carry no per-node terms)
+            alphas, Cu = self._shortening_basis(D1, Q)
+            m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
+            dm = ca.jacobian(m, q)                                                   # (n_m, N)
+            WCu = wq @ Cu
+            G = (Cu.T * wq) @ Cu                                  # int u_a u_b over the monomials
+            int_a = float(wq @ c) - ca.dot(WCu, m)
+            int_b = cP * ca.dot(wq @ P, q)
+            int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m) + ca.bilin(G, m, m)
+            m_r_q = -ca.mtimes(WCu[None, :], dm)
+            m_theta_q = cP * (ca.mtimes(ca.mtimes(q.T, (P.T * wq) @ Cu), dm)
+                              + ((wq * c) @ P)[None, :] - ca.mtimes(m.T, (Cu.T * wq) @ P))
+            m_q_q = ca.mtimes(dm.T, ca.mtimes(G, dm)) + Mpp
+            int_bb = cP**2 * ca.bilin(Mpp, q, q)
+        else:
+            # many modes: quadrature at the nodes
+            u = ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)
+            U = ca.jacobian(u, q)
+            a = c - u
+            b = cP * ca.mtimes(P, q)
+            Wa, Wb = wq * a, wq * b
+            int_a, int_b = ca.sum1(Wa), ca.sum1(Wb)
+            int_aa, int_bb = ca.dot(Wa, a), ca.dot(Wb, b)
+            m_r_q = -ca.mtimes(wq[None, :], U)
+            m_theta_q = ca.mtimes(Wb.T, U) + cP * ca.mtimes(Wa.T, ca.DM(P))
+            m_q_q = ca.mtimes(U.T, ca.mtimes(ca.diag(wq), U)) + Mpp
+        m_r_theta = -int_b                                       # V_r-theta'
+        m_t_theta = int_a                                        # V_t-theta'
+        m_t_q = cP * (wq @ P)[None, :]                           # V_t-q' (constant)
+        m_theta_theta = int_aa + int_bb
 
-        a, ad = p.C + xi - u, -ud                              # radial coordinate / l
-        b, bd = cP * w, cP * wd                                # in-plane lateral / l
-        # velocity in the hub frame (radial, tangential, out of plane); base velocity rotated once
         ct, st = ca.cos(th), ca.sin(th)
-        v_radial = Xd * ct + Yd * st
-        v_tangential = Yd * ct - Xd * st
-        vx = v_radial + ad - thd * b
-        vy = v_tangential + bd + thd * a
-        vz = sP * wd
-        kinetic_arm = 0.5 * mb * l**2 * ca.dot(wq, vx**2 + vy**2 + vz**2)
+        Vr = Xd * ct + Yd * st
+        Vt = Yd * ct - Xd * st
+        quad = (Vr**2 + Vt**2
+                + 2 * Vr * (m_r_theta * thd + ca.mtimes(m_r_q, qd))
+                + 2 * Vt * (m_t_theta * thd + ca.mtimes(ca.DM(m_t_q), qd))
+                + m_theta_theta * thd**2 + 2 * thd * ca.mtimes(m_theta_q, qd)
+                + ca.mtimes(qd.T, ca.mtimes(m_q_q, qd)))
+        kinetic_arm = 0.5 * mb * l**2 * quad
         kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
         bending = 0.5 * p.flexural_rigidity / l * ca.dot(wq, w2**2 + (w1 * w2) ** 2)
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
         return kinetic_arm + kinetic_hub, bending + springs
 
-    def _shortening(self, q: ca.SX, w1: ca.SX, D1: NDArray[np.float64], Q: NDArray[np.float64]) -> ca.SX:
-        """u/l = int_0^xi (w'^2/2 + w'^4/8) at the nodes.
+    def _shortening_basis(self, D1: NDArray[np.float64], Q: NDArray[np.float64]
+                          ) -> tuple[list[tuple[int, ...]], NDArray[np.float64]]:
+        """u/l = int_0^xi (w'^2/2 + w'^4/8) at the nodes as Cu m(q).
 
-        Either as Q f (cost K^2) or, when cheaper (few modes), as a polynomial in q whose
-        coefficients are the cumulative integrals of the mode-slope products at the nodes.
+        m(q) are the monomials of degree 2 and 4 of the modal coordinates (``alphas``: index tuples),
+        Cu (K, n_m) their coefficients: cumulative integrals of the products of mode slopes.
         """
-        n, K = self.n_modes, self.nodes
-        monomials = [list(itertools.combinations_with_replacement(range(n), d)) for d in (2, 4)]
-        if K * sum(len(m) for m in monomials) >= K * K:
-            return ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)
-        terms = []
-        for factor, monos in zip((0.5, 0.125), monomials):
-            for alpha in monos:
+        n = self.n_modes
+        alphas, columns = [], []
+        for factor, degree in ((0.5, 2), (0.125, 4)):
+            for alpha in itertools.combinations_with_replacement(range(n), degree):
                 counts = np.bincount(alpha, minlength=n)
-                multinomial = math.factorial(len(alpha)) / math.prod(math.factorial(c) for c in counts)
-                coeff = factor * multinomial * (Q @ np.prod(D1[:, list(alpha)], axis=1))
-                terms.append(coeff * math.prod(q[i] for i in alpha))
-        return sum(terms[1:], terms[0])
+                multinomial = math.factorial(degree) / math.prod(math.factorial(c) for c in counts)
+                alphas.append(alpha)
+                columns.append(factor * multinomial * (Q @ np.prod(D1[:, list(alpha)], axis=1)))
+        return alphas, np.stack(columns, axis=1)
 
     def _damping_force(self, gd: ca.SX) -> ca.SX:
         p = self.params

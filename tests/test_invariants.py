@@ -10,7 +10,7 @@ from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
 
 @pytest.mark.parametrize("case,method,rtol,atol", [
     ("paper", "cvodes_adams", 1e-10, 1e-14),
-    ("rigid", "cvodes_adams", 1e-12, 1e-14),
+    ("rigid", "cvodes_adams", 1e-12, 1e-16),
 ])
 def test_energy_constant_without_torque(case, method, rtol, atol):
     """20 s of free vibration from a 3 cm tip deflection: relative energy drift < 1e-8.
