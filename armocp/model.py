@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import Literal
 
 import casadi as ca
@@ -39,9 +39,21 @@ from .modes import (
 )
 from .parameters import ArmParameters
 
-__all__ = ["ArmModel", "PAPER_CORRECTIONS"]
+__all__ = ["ArmModel", "PAPER_CORRECTIONS", "PAPER_FIXES"]
 
 Formulation = Literal["derived", "paper"]
+
+#: Errors in the printed equations beyond typos, which ``paper_fixes`` can repair one by one to
+#: measure what each costs (docs/model.md). With all four the printed equations agree with the
+#: derivation up to the quartic Lagrangian terms that eq. (25) drops.
+PAPER_FIXES: dict[str, str] = {
+    "eq31_theta_ddot": ("(31) has no theta'' term; restore cos(Psi) (beta7 - C beta3 + beta5 q^2/2) theta'', "
+                        "the symmetric partner of the q'' term of (32)."),
+    "beta5_inner_limit": "beta5 of (26) integrates Phi'^2 from 0 to 1; the derivation gives 0 to xi.",
+    "beta7_definition": "beta7 of (26) is int xi int_0^xi Phi; the derivation gives int xi Phi.",
+    "hub_radius_sign": ("(20) has theta'^2 (C - xi) for -theta'^2 (C + xi), flipping the sign of C beta4; and "
+                        "(25) has (beta7 - C beta3) for (beta7 + C beta3)."),
+}
 
 #: Typos in eqs. (29)-(32) that ``formulation="paper"`` corrects, each fixed by the paper itself
 #: (the symmetric entry of the mass matrix printed in another equation, or dimensions).
@@ -73,6 +85,8 @@ class ArmModel:
     formulation : {"derived", "paper"}
         ``"derived"``: Euler-Lagrange equations of the energies by automatic differentiation.
         ``"paper"``: eqs. (29)-(32) as printed (one mode only), unambiguous typos corrected.
+    paper_fixes : collection of str
+        With ``formulation="paper"``: repair some of the errors of :data:`PAPER_FIXES` too.
     nodes : int, optional
         Quadrature nodes along the span (derived formulation); the default resolves the highest mode.
     span_integrals : {"auto", "monomial", "nodes"}
@@ -95,7 +109,8 @@ class ArmModel:
 
     def __init__(self, params: ArmParameters, modes: Sequence[int] = (1,),
                  formulation: Formulation = "derived", *, nodes: int | None = None,
-                 span_integrals: Literal["auto", "monomial", "nodes"] = "auto") -> None:
+                 span_integrals: Literal["auto", "monomial", "nodes"] = "auto",
+                 paper_fixes: Collection[str] = ()) -> None:
         if not isinstance(params, ArmParameters):
             raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
         self.params = params
@@ -105,6 +120,13 @@ class ArmModel:
         if formulation == "paper" and len(self.modes) != 1:
             raise ValueError(f"formulation='paper' has one mode (eqs. 29-32); modes={self.modes!r}: use one mode")
         self.formulation: Formulation = formulation
+        fixes = frozenset(paper_fixes)
+        unknown = sorted(fixes - set(PAPER_FIXES))
+        if unknown:
+            raise ValueError(f"paper_fixes={sorted(fixes)!r}: unknown {unknown}; allowed: {', '.join(PAPER_FIXES)}")
+        if fixes and formulation != "paper":
+            raise ValueError("paper_fixes apply to formulation='paper' only")
+        self.paper_fixes = fixes
         if nodes is None:
             nodes = default_nodes(self.modes)
         if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 8:
@@ -298,6 +320,12 @@ class ArmModel:
         p = self.params
         b = paper_betas(self.modes[0])
         b1, b2, b3, b4, b5, b6, b7, b8, b9 = (b[f"beta{i}"] for i in range(1, 10))
+        fixes = self.paper_fixes
+        if "beta5_inner_limit" in fixes:
+            b5 = b["beta5_derived"]
+        if "beta7_definition" in fixes:
+            b7 = b["beta7_derived"]
+        sC = -1.0 if "hub_radius_sign" in fixes else 1.0
         C, mu, beta = p.C, p.mu, p.beta
         C0 = C + 1.0 / 3.0 + C**2 * (1.0 + mu / 2.0)
         cP = math.cos(p.setting_angle)
@@ -308,7 +336,8 @@ class ArmModel:
         h = 0.5 * (1.0 + 2.0 * C)
         S1 = 0.0 if self.rigid_base else p.S1
         S2 = 0.0 if self.rigid_base else p.S2
-        K = C * b4 - b6 + b1 * cP**2          # the paper's (C b4 - b6 + b1 cos^2 Psi)
+        K = sC * C * b4 - b6 + b1 * cP**2     # printed (C b4 - b6 + b1 cos^2 Psi)
+        couple = cP * (b7 - sC * C * b3 + 0.5 * b5 * q**2)   # printed cos(Psi) (beta7 - C beta3 + beta5 q^2 / 2)
 
         # each row: coefficients of (X'', Y'', theta'', q'') and the remaining terms
         # (29)
@@ -320,11 +349,12 @@ class ArmModel:
         rY = (beta**2 * S2 * Y - (h * st + b3 * cP * ct * q - 0.5 * b4 * st * q**2) * thd**2
               - 2 * b4 * ct * q * qd * thd - 2 * b3 * cP * st * qd * thd - b4 * st * qd**2)
         # (31)
-        mq = [-(b3 * cP * st + b4 * ct * q), (b3 * cP * ct - b4 * st * q), 0, b1 + b8 * q**2]
+        mq = [-(b3 * cP * st + b4 * ct * q), (b3 * cP * ct - b4 * st * q),
+              couple if "eq31_theta_ddot" in fixes else 0, b1 + b8 * q**2]
         rq = (beta**2 * b2 - K * thd**2) * q + b8 * q * qd**2 + 2 * beta**2 * b9 * q**3
         # (32)
         mth = [-(h * st + b3 * cP * ct * q - 0.5 * b4 * st * q**2), (h * ct - b3 * cP * st * q - 0.5 * b4 * ct * q**2),
-               C0 + K * q**2, cP * (b7 - C * b3 + 0.5 * b5 * q**2)]
+               C0 + K * q**2, couple]
         rth = b5 * cP * q * qd**2 + 2 * K * q * qd * thd
 
         rows = [mX, mY, mth, mq]
@@ -369,6 +399,22 @@ class ArmModel:
             xi = np.linspace(0.0, 1.0, 201)
         D1 = np.stack([mode_shape(m)(xi, 1) for m in self.modes], axis=1)
         return np.abs(D1 @ q).max(axis=0)
+
+    def linear_matrices(self, x0: ArrayLike | None = None) -> tuple[NDArray[np.float64], ...]:
+        """Mass, damping and stiffness matrices (M, D, K) of the linearisation at state x0 (default rest).
+
+        M g'' + D g' + K g = B T to first order about x0, with D = -df/dg', K = -df/dg, all by
+        automatic differentiation; shape (n_dof, n_dof) each. x0 should be an equilibrium.
+        """
+        x0 = np.zeros(self.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
+        if x0.shape != (self.n_states,):
+            raise ValueError(f"x0 must have shape ({self.n_states},)")
+        if not hasattr(self, "_linear_fn"):
+            f = self.forces(self._g, self._gd)
+            self._linear_fn = ca.Function("linear", [self._x], [
+                self._mass_expr, -ca.jacobian(f, self._gd), -ca.jacobian(f, self._g)])
+        M, D, K = (np.array(v) for v in self._linear_fn(x0))
+        return M, D, K
 
     def dae(self) -> dict[str, ca.SX]:
         """Semi-explicit ODE for ``casadi.integrator``: {'x', 'p' (torque), 'ode'}."""

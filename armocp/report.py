@@ -43,7 +43,8 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
         out[f"residual_{name}_amplitude_m"] = residual_amplitude(t, y, t_end) if np.any(y) else 0.0
     uniform = np.ptp(np.diff(t[coast])) <= 1e-6 * np.diff(t[coast]).mean() if coast.sum() > 8 else False
     freq = float("nan")
-    if uniform and out["residual_tip_amplitude_m"] > 0:
+    # no frequency for a coast without vibration (e.g. flapwise arms, which the torque does not excite)
+    if uniform and out["residual_tip_amplitude_m"] > 1e-15:
         freq = oscillation_frequency(t, tip, t_end)
     out["residual_tip_frequency_rad_s"] = freq
     return out

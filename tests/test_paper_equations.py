@@ -84,3 +84,18 @@ def test_terms_reproduce_the_equations():
             factors = [f.split("^") for f in mono.split("*")]
             total += coeff[0] * math.prod(vals[f[0]] ** (int(f[1]) if len(f) > 1 else 1) for f in factors)
         assert total == pytest.approx(r[i], rel=1e-6, abs=1e-14)     # remainder is O(eps^5)
+
+
+def test_all_fixes_leave_only_the_dropped_quartic_terms():
+    from armocp.model import PAPER_FIXES
+    p = ArmParameters.paper(setting_angle=0.6)
+    c = compare_formulations(ArmModel(p, (1,)), ArmModel(p, (1,), "paper", paper_fixes=PAPER_FIXES))
+    differ = {eq: set(t) for eq, t in c.differ.items()}
+    assert differ == {"X": set(), "Y": set(), "theta": set(), "q1": {"X_ddot*q1^3", "Y_ddot*q1^3", "q1^3*theta_dot^2"}}
+
+
+def test_bad_paper_fixes():
+    with pytest.raises(ValueError, match="unknown"):
+        ArmModel(ArmParameters.paper(), (1,), "paper", paper_fixes=["beta8"])
+    with pytest.raises(ValueError, match="formulation='paper' only"):
+        ArmModel(ArmParameters.paper(), (1,), paper_fixes=["beta5_inner_limit"])
