@@ -22,8 +22,9 @@ class UserError(Exception):
 
 
 def bundled_problems_dir() -> Path:
-    """The problems/ folder of a source checkout (next to the package)."""
-    return Path(__file__).resolve().parent.parent / "problems"
+    """The bundled problems/ folder: ./problems if there is one, else the one beside the package source."""
+    here = Path.cwd() / "problems"
+    return here if here.is_dir() else Path(__file__).resolve().parent.parent / "problems"
 
 
 def _jsonable(obj: Any) -> Any:
