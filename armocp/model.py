@@ -421,7 +421,11 @@ class ArmModel:
         return {"x": self._x, "p": self._T, "ode": self._xdot}
 
     def implicit_dae(self) -> dict[str, ca.SX]:
-        """Index-1 DAE with the accelerations as algebraic states: x' = (g', a), 0 = M a - f - B T."""
+        """Index-1 DAE with the accelerations as algebraic states: x' = (g', a), 0 = M a - f - B T.
+
+        For IDAS pass ``z0 = ode(x0, T)[n_dof:]`` as the guess and the options
+        ``calc_ic=True, suppress_algebraic=True`` (with ``calc_ic=False`` IDASolve fails here).
+        """
         a = ca.SX.sym("g_ddot", self.n_dof)
         alg = ca.mtimes(self._mass_expr, a) - self._force_expr - self.input_matrix * self._T
         return {"x": self._x, "z": a, "p": self._T, "ode": ca.vertcat(self._gd, a), "alg": alg}

@@ -122,3 +122,23 @@ def test_unknown_state_name():
     m = ArmModel(ArmParameters.paper(), (1,))
     with pytest.raises(ValueError, match="unknown state 'q2'"):
         m.state(q2=1.0)
+
+
+@pytest.mark.parametrize("form", ["dae", "implicit_dae"])
+def test_public_dae_forms_run_in_casadi_integrator(form):
+    """Both DAE forms, handed straight to casadi.integrator, give the same constant-torque response."""
+    m = ArmModel(ArmParameters.paper(), (1,))
+    dae = getattr(m, form)()
+    solver = "cvodes" if form == "dae" else "idas"
+    opts = {"reltol": 1e-10, "abstol": 1e-12}
+    if form == "implicit_dae":
+        opts.update(calc_ic=True, suppress_algebraic=True)      # as the docstring advises
+    F = ca.integrator("F", solver, dae, 0.0, [0.5, 1.0], opts)
+    x0 = m.state(q1=0.002)
+    args = {"x0": x0, "p": 1.5}
+    if form == "implicit_dae":
+        args["z0"] = np.array(m.ode(x0, 1.5)).ravel()[m.n_dof:]
+    xf = np.array(F(**args)["xf"])[:, -1]
+    from armocp import simulate
+    ref = simulate(m, 1.5, 1.0, x0=x0, rtol=1e-10, atol=1e-12, t_eval=[0.0, 1.0]).x[:, -1]
+    np.testing.assert_allclose(xf, ref, rtol=1e-6, atol=1e-9)
