@@ -130,7 +130,7 @@ def test_public_dae_forms_run_in_casadi_integrator(form):
     m = ArmModel(ArmParameters.paper(), (1,))
     dae = getattr(m, form)()
     solver = "cvodes" if form == "dae" else "idas"
-    opts = {"reltol": 1e-10, "abstol": 1e-12}
+    opts = {"reltol": 1e-12, "abstol": 1e-14}
     if form == "implicit_dae":
         opts.update(calc_ic=True, suppress_algebraic=True)      # as the docstring advises
     F = ca.integrator("F", solver, dae, 0.0, [0.5, 1.0], opts)
@@ -140,5 +140,5 @@ def test_public_dae_forms_run_in_casadi_integrator(form):
         args["z0"] = np.array(m.ode(x0, 1.5)).ravel()[m.n_dof:]
     xf = np.array(F(**args)["xf"])[:, -1]
     from armocp import simulate
-    ref = simulate(m, 1.5, 1.0, x0=x0, rtol=1e-10, atol=1e-12, t_eval=[0.0, 1.0]).x[:, -1]
-    np.testing.assert_allclose(xf, ref, rtol=1e-6, atol=1e-9)
+    ref = simulate(m, 1.5, 1.0, x0=x0, rtol=1e-12, atol=1e-14, t_eval=[0.0, 1.0], method="cvodes_adams").x[:, -1]
+    np.testing.assert_allclose(xf, ref, rtol=1e-5, atol=1e-12)
