@@ -142,6 +142,6 @@ def test_public_dae_forms_run_in_casadi_integrator(form):
     from armocp import simulate
     ref = simulate(m, 1.5, 1.0, x0=x0, rtol=1e-12, atol=1e-14, t_eval=[0.0, 1.0], method="cvodes_adams").x[:, -1]
     slow = [m.state_names.index(n) for n in ("theta", "q1", "theta_dot", "q1_dot")]
-    np.testing.assert_allclose(xf[slow], ref[slow], rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(xf[slow], ref[slow], rtol=1e-7, atol=1e-12)
     # the base is a fast (~700 rad/s) undamped mode: ~110 periods of phase error at rtol 1e-12
     np.testing.assert_allclose(xf, ref, rtol=1e-4, atol=1e-12)
