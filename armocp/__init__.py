@@ -8,6 +8,12 @@ from .inputs import SinusoidalTorque as SinusoidalTorque
 from .inputs import TabulatedTorque as TabulatedTorque
 from .inputs import TorqueInput as TorqueInput
 from .inputs import cycloidal_torque as cycloidal_torque
+from .linear import campbell as campbell
+from .linear import equilibrium as equilibrium
+from .linear import floquet as floquet
+from .linear import linearize as linearize
+from .linear import southwell as southwell
+from .linear import stability_map as stability_map
 from .model import ArmModel as ArmModel
 from .modes import cantilever_root as cantilever_root
 from .modes import modal_integrals as modal_integrals

@@ -212,7 +212,7 @@ class ArmModel:
             return zero, zero, g[self.i_theta], g[self.i_q]
         return g[0], g[1], g[self.i_theta], g[self.i_q]
 
-    def _energies(self, g: ca.SX, gd: ca.SX) -> tuple[ca.SX, ca.SX]:
+    def _energies(self, g: ca.SX, gd: ca.SX, *, quadratic: bool = False) -> tuple[ca.SX, ca.SX]:
         """Kinetic and potential energy [J] of the state (g, g').
 
         A material point at xi has, in the hub frame, radial coordinate a = C + xi - u and in-plane
@@ -240,10 +240,10 @@ class ArmModel:
         w2 = ca.mtimes(D2, q)
         c = p.C + xi                                                             # a = c - u
         Mpp = (P.T * wq) @ P                                                     # int Phi_i Phi_j
-        if self.span_integrals == "monomial":
+        if self.span_integrals == "monomial" or quadratic:
             # few modes: precomputed integrals over a monomial basis of u (the span quadrature is
             # done once in numpy; the expressions carry no per-node terms)
-            alphas, Cu = self._shortening_basis(D1, Q)
+            alphas, Cu = self._shortening_basis(D1, Q, degrees=(2,) if quadratic else (2, 4))
             m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
             dm = ca.jacobian(m, q)                                                   # (n_m, N)
             WCu = wq @ Cu
@@ -287,7 +287,7 @@ class ArmModel:
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
         return kinetic_arm + kinetic_hub, bending + springs
 
-    def _shortening_basis(self, D1: NDArray[np.float64], Q: NDArray[np.float64]
+    def _shortening_basis(self, D1: NDArray[np.float64], Q: NDArray[np.float64], degrees: tuple[int, ...] = (2, 4)
                           ) -> tuple[list[tuple[int, ...]], NDArray[np.float64]]:
         """u/l = int_0^xi (w'^2/2 + w'^4/8) at the nodes as Cu m(q).
 
@@ -297,6 +297,8 @@ class ArmModel:
         n = self.n_modes
         alphas, columns = [], []
         for factor, degree in ((0.5, 2), (0.125, 4)):
+            if degree not in degrees:
+                continue
             for alpha in itertools.combinations_with_replacement(range(n), degree):
                 counts = np.bincount(alpha, minlength=n)
                 multinomial = math.factorial(degree) / math.prod(math.factorial(c) for c in counts)
@@ -304,14 +306,18 @@ class ArmModel:
                 columns.append(factor * multinomial * (Q @ np.prod(D1[:, list(alpha)], axis=1)))
         return alphas, np.stack(columns, axis=1)
 
-    def _damping_force(self, gd: ca.SX) -> ca.SX:
+    @property
+    def damping_coefficients(self) -> NDArray[np.float64]:
+        """Modal damping c_i = 2 zeta omega_i m_b l^2 int Phi_i^2 [kg m^2/s] of each mode, shape (N,)."""
         p = self.params
-        force = ca.SX.zeros(self.n_dof)
-        if p.damping_ratio == 0.0:
-            return force
         beta1 = np.array([paper_betas(m)["beta1"] for m in self.modes])
-        c = 2.0 * p.damping_ratio * self.natural_frequencies * p.arm_mass * p.length**2 * beta1
-        force[self.i_q] = c * gd[self.i_q]
+        return 2.0 * p.damping_ratio * self.natural_frequencies * p.arm_mass * p.length**2 * beta1
+
+    def _damping_force(self, gd: ca.SX) -> ca.SX:
+        force = ca.SX.zeros(self.n_dof)
+        if self.params.damping_ratio == 0.0:
+            return force
+        force[self.i_q] = self.damping_coefficients * gd[self.i_q]
         return force
 
     # ------------------------------------------------------------------ paper's eqs (29)-(32)
@@ -399,6 +405,20 @@ class ArmModel:
             xi = np.linspace(0.0, 1.0, 201)
         D1 = np.stack([mode_shape(m)(xi, 1) for m in self.modes], axis=1)
         return np.abs(D1 @ q).max(axis=0)
+
+    def lagrangian(self, g: ca.SX, gd: ca.SX, *, quadratic: bool = False) -> ca.SX:
+        """The Lagrangian KE - PE [J] as a CasADi expression of (g, g') (derived formulation).
+
+        ``quadratic=True`` keeps only the quadratic part of the axial shortening u: the terms it drops
+        are of fourth order in the modal coordinates, so the Lagrangian's second derivatives at q = 0
+        (all that a linearisation about an undeflected arm needs) are unchanged, and the expression is
+        much smaller for many modes.
+        """
+        if self.formulation != "derived":
+            raise ValueError("the printed equations (formulation='paper') have no Lagrangian here; "
+                             "use formulation='derived'")
+        kinetic, potential = self._energies(g, gd, quadratic=quadratic)
+        return kinetic - potential
 
     def linear_matrices(self, x0: ArrayLike | None = None) -> tuple[NDArray[np.float64], ...]:
         """Mass, damping and stiffness matrices (M, D, K) of the linearisation at state x0 (default rest).

@@ -1,0 +1,212 @@
+"""Linear analysis: python-control models, Campbell diagrams, Southwell, Floquet."""
+
+import math
+
+import casadi as ca
+import control
+import numpy as np
+import pytest
+from conftest import read_table
+from scipy.optimize import brentq
+
+from armocp import ArmModel, ArmParameters
+from armocp.linear import campbell, equilibrium, floquet, linearize, linearize_trajectory, monodromy, southwell, stability_map
+
+RIGID = dict(S1=math.inf, S2=math.inf)
+WRIGHT = [{k: (float(v) if v else None) for k, v in r.items()} for r in read_table("rotating_cantilever_flapwise_wright1982.csv")]
+
+
+@pytest.fixture(scope="module")
+def flap8():
+    p = ArmParameters.paper(hub_radius=0.0, setting_angle=math.pi / 2, **RIGID)
+    return ArmModel(p, tuple(range(1, 9)))
+
+
+@pytest.mark.parametrize("row", WRIGHT, ids=[f"gamma={r['gamma']:g}" for r in WRIGHT])
+def test_flapwise_frequencies_match_wright_1982(flap8, row):
+    beta = flap8.params.beta
+    res = campbell(flap8, [row["gamma"] * beta])
+    w = np.sort(res.frequencies[0]) / beta
+    for k in range(3):
+        ref = row[f"mode{k + 1}"]
+        if ref is not None:
+            assert w[k] == pytest.approx(ref, rel=1e-3)
+
+
+def test_convergence_with_modes_is_monotone_from_above():
+    """Rayleigh-Ritz: more modes lower the frequencies towards Wright's values (gamma = 12)."""
+    errs = []
+    for n in (2, 3, 5, 8):
+        p = ArmParameters.paper(hub_radius=0.0, setting_angle=math.pi / 2, **RIGID)
+        m = ArmModel(p, tuple(range(1, n + 1)))
+        w = np.sort(campbell(m, [12 * p.beta]).frequencies[0])[0] / p.beta
+        errs.append(w - 13.170)
+    assert all(e > -2e-3 for e in errs) and errs[0] > errs[1] > errs[2] > errs[3] - 1e-3
+    assert errs[0] > 1e-2 and abs(errs[3]) < 1.3e-3
+
+
+@pytest.mark.parametrize("psi", [0.0, 0.4, 1.0])
+def test_in_plane_relation_omega2_minus_Omega2_cos2psi(psi):
+    """Prescribed speed, rigid base: omega^2(Psi) = omega^2(90 deg) - Omega^2 cos^2 Psi for every mode."""
+    base = ArmParameters.paper(**RIGID)
+    speeds = np.array([0.0, 3.0, 8.0, 15.0])
+    flap = campbell(ArmModel(base.replace(setting_angle=math.pi / 2), (1, 2, 3)), speeds).frequencies
+    other = campbell(ArmModel(base.replace(setting_angle=psi), (1, 2, 3)), speeds).frequencies
+    expected = np.sqrt(np.maximum(flap**2 - (speeds[:, None] * math.cos(psi)) ** 2, 0))
+    np.testing.assert_allclose(other, expected, rtol=1e-9)
+
+
+def test_southwell_coefficients_of_the_uniform_cantilever(flap8):
+    k = southwell(flap8)
+    # Southwell coefficient of the first flapwise mode of a uniform cantilever, hub radius 0: 1.193
+    assert k[0] == pytest.approx(1.1933, rel=1e-3)
+    # consistency with the Campbell curve: omega^2 ~ omega0^2 + K Omega^2 at small speed
+    beta = flap8.params.beta
+    w = np.sort(campbell(flap8, [0.0, 0.05 * beta]).frequencies, axis=1)
+    assert (w[1, 0] ** 2 - w[0, 0] ** 2) / (0.05 * beta) ** 2 == pytest.approx(k[0], rel=1e-3)
+
+
+def test_free_hub_at_rest_two_routes():
+    """Poles of linearize(hub='free') = eigenvalues of the Jacobian of the full nonlinear ODE at rest."""
+    m = ArmModel(ArmParameters.paper(), (1, 2))
+    sys = linearize(m, 0.0, hub="free")
+    A, _ = linearize_trajectory(m, np.zeros(m.n_states))
+    a, b = control.poles(sys), np.linalg.eigvals(A)
+    np.testing.assert_allclose(np.sort(a.imag), np.sort(b.imag), rtol=1e-9, atol=1e-6)
+    assert np.abs(a.real).max() < 1e-6 and np.abs(b.real).max() < 1e-6     # undamped
+    assert sys.ninputs == 1 and sys.input_labels == ["T"]
+    assert "tip_deflection" in sys.output_labels and "q1" in sys.state_labels
+
+
+def test_free_hub_frequencies_between_clamped_and_pinned():
+    """The free-hub arm frequency lies above the clamped one and below the pinned-free beam limit
+    (hub inertia -> 0 gives pinned-free: p = 3.9266, omega = beta p^2)."""
+    p = ArmParameters.paper(**RIGID)
+    m = ArmModel(p, (1, 2, 3, 4, 5))
+    w_free = campbell(m, [0.0], hub="free").frequencies[0]
+    w_clamped = campbell(m, [0.0], hub="prescribed").frequencies[0]
+    pinned = p.beta * 3.926602**2
+    assert np.sort(w_clamped)[0] < np.sort(w_free)[0] < pinned
+    # a vanishing hub (no radius, no mass) converges to the pinned-free beam
+    bare = ArmModel(p.replace(hub_radius=0.0, hub_mass=0.0), (1, 2, 3, 4, 5, 6))
+    w_bare = np.sort(campbell(bare, [0.0], hub="free").frequencies[0])[0]
+    assert w_bare == pytest.approx(pinned, rel=2e-3)
+
+
+def test_equilibrium_base_displaced_by_centrifugal_load():
+    p = ArmParameters.paper(S1=100.0, S2=100.0)
+    m = ArmModel(p, (1,))
+    Om = 2.0
+    h = equilibrium(m, Om)
+    # radial force balance: K r l = (m_b (C + 1/2) + (m_b + m_H) r) l Omega^2
+    mb, mh = p.arm_mass, p.hub_mass
+    r = mb * (p.C + 0.5) * Om**2 / (p.K_X - (mb + mh) * Om**2)
+    assert h[0] == pytest.approx(r, rel=1e-9) and abs(h[1]) < 1e-14 and np.all(h[3:] == 0)
+
+
+def test_damping_carried_through():
+    m = ArmModel(ArmParameters.paper(damping_ratio=0.02, **RIGID), (1,))
+    poles = control.poles(linearize(m, 0.0, hub="prescribed"))
+    osc = poles[np.abs(poles.imag) > 1]
+    zeta = -osc.real / np.abs(osc)
+    np.testing.assert_allclose(zeta, 0.02, rtol=1e-9)
+
+
+def test_hub_radius_effect_derived_vs_printed():
+    """A larger hub stiffens the rotating arm (derived); the printed equations soften it."""
+    speeds = [0.0, 10.0]
+    for C in (0.2, 0.5):
+        p = ArmParameters.paper(hub_radius=3.0 * C, **RIGID)
+        d = campbell(ArmModel(p, (1,)), speeds).frequencies[:, 0]
+        pp = campbell(ArmModel(p, (1,), "paper"), speeds).frequencies[:, 0]
+        assert d[1] > d[0] and pp[1] < pp[0]
+    p0 = ArmParameters.paper(hub_radius=0.0, **RIGID)
+    np.testing.assert_allclose(campbell(ArmModel(p0, (1,)), speeds).frequencies,
+                               campbell(ArmModel(p0, (1,), "paper"), speeds).frequencies, rtol=1e-9)
+
+
+def test_campbell_tracks_modes_through_crossings():
+    """With a soft isotropic base, arm and base modes cross or veer; tracked columns stay continuous."""
+    m = ArmModel(ArmParameters.paper(S1=300.0, S2=300.0), (1,))
+    res = campbell(m, np.linspace(0, 6, 121))
+    jumps = np.abs(np.diff(res.frequencies, axis=0)).max(axis=0)
+    assert np.all(jumps < 0.5)                     # no column jumps between modes
+
+
+def test_stability_map_and_first_unstable_speed():
+    """Lead-lag (Psi = 0) with a printed-equation hub sign error diverges; the derived model does not."""
+    speeds = np.linspace(0.0, 12.0, 25)
+    smap = stability_map(lambda c: ArmModel(ArmParameters.paper(hub_radius=3 * c, **RIGID), (1,), "paper"),
+                         speeds, "C", [0.0, 0.5])
+    # printed (31): stiffness beta^2 beta2 - (C beta4 - beta6 + beta1) Omega^2 vanishes at the divergence speed
+    from armocp import paper_betas
+    b, p = paper_betas(1), ArmParameters.paper()
+    divergence = math.sqrt(p.beta**2 * b["beta2"] / (0.5 * b["beta4"] - b["beta6"] + b["beta1"]))
+    assert np.isnan(smap.first_unstable_speed[0])
+    assert divergence <= smap.first_unstable_speed[1] <= divergence + 0.5 + 1e-12
+    good = stability_map(lambda c: ArmModel(ArmParameters.paper(hub_radius=3 * c, **RIGID), (1,)), speeds, "C", [0.5])
+    assert np.isnan(good.first_unstable_speed[0])
+
+
+# ------------------------------------------------------------------ Floquet
+def mathieu_trace(delta, eps=0.2):
+    z, t = ca.SX.sym("z", 2), ca.SX.sym("t")
+    rhs = ca.Function("m", [z, t], [ca.vertcat(z[1], -(delta + eps * ca.cos(t)) * z[0])])
+    return float(np.trace(monodromy(rhs, 2, 2 * math.pi)))
+
+
+def hill_boundaries(eps, half):
+    """Transition curves of x'' + (delta + eps cos t) x = 0 by Hill's determinant (independent route)."""
+    k = np.arange(-20, 21) + (0.5 if half else 0.0)
+    T = np.diag(k**2) - 0.5 * eps * (np.eye(k.size, k=1) + np.eye(k.size, k=-1))
+    return np.sort(np.linalg.eigvalsh(T))
+
+
+@pytest.mark.parametrize("tongue,guess", [(1, 0.25), (2, 1.0)])
+def test_floquet_reproduces_mathieu_tongues(tongue, guess):
+    eps = 0.2
+    ev = hill_boundaries(eps, half=(tongue == 1))
+    near = ev[np.argsort(np.abs(ev - guess))[:2]]
+    lo, hi = np.sort(near)
+    target = -2.0 if tongue == 1 else 2.0
+    a = brentq(lambda d: mathieu_trace(d) - target, lo - 0.04, (lo + hi) / 2, xtol=1e-12)
+    b = brentq(lambda d: mathieu_trace(d) - target, (lo + hi) / 2, hi + 0.04, xtol=1e-12)
+    assert abs(a - lo) < 1e-4 and abs(b - hi) < 1e-4
+    assert abs(mathieu_trace((a + b) / 2)) > 2.0            # inside the tongue: unstable
+    assert abs(mathieu_trace(b + 0.05)) < 2.0                # outside: stable
+
+
+def test_floquet_isotropic_equals_lti():
+    m = ArmModel(ArmParameters.paper(S1=100.0, S2=100.0), (1,))
+    r = floquet(m, 4.0)
+    lam = np.linalg.eigvals(linearize(m, 4.0).A)
+    mu = np.exp(lam * r.period)
+    np.testing.assert_allclose(np.sort(np.angle(r.multipliers)), np.sort(np.angle(mu)), atol=1e-6)
+    np.testing.assert_allclose(np.abs(r.multipliers), 1.0, atol=1e-6)
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("speed", [math.nan, math.inf, "fast"])
+def test_bad_speed(speed):
+    with pytest.raises(ValueError, match="hub_speed"):
+        linearize(ArmModel(ArmParameters.paper(), (1,)), speed)
+
+
+def test_anisotropic_base_points_to_floquet():
+    m = ArmModel(ArmParameters.paper(S1=100.0, S2=1e6), (1,))
+    for fn in (lambda: linearize(m, 1.0), lambda: campbell(m, [1.0])):
+        with pytest.raises(ValueError, match="floquet"):
+            fn()
+
+
+def test_non_equilibrium_operating_point_rejected():
+    m = ArmModel(ArmParameters.paper(S1=100.0, S2=100.0), (1,))
+    with pytest.raises(ValueError, match="not an equilibrium"):
+        linearize(m, 2.0, operating_point=[0.0, 0.0, 0.0, 0.0])   # base not displaced
+    h = equilibrium(m, 2.0)
+    assert linearize(m, 2.0, operating_point=h).nstates == 8
+
+
+def test_bad_hub():
+    with pytest.raises(ValueError, match="hub="):
+        linearize(ArmModel(ArmParameters.paper(), (1,)), 0.0, hub="clamped")
