@@ -256,6 +256,11 @@ class ArmModel:
                               + ((wq * c) @ P)[None, :] - ca.mtimes(m.T, (Cu.T * wq) @ P))
             m_q_q = ca.mtimes(dm.T, ca.mtimes(G, dm)) + Mpp
             int_bb = cP**2 * ca.bilin(Mpp, q, q)
+            if quadratic:
+                # drop the parts of degree >= 3 in (q, q') alone: zero second derivatives at q = 0
+                int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m)
+                m_theta_q = cP * ca.DM(((wq * c) @ P)[None, :])
+                m_q_q = ca.DM(Mpp)
         else:
             # many modes: quadrature at the nodes
             u = ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)

@@ -210,3 +210,16 @@ def test_non_equilibrium_operating_point_rejected():
 def test_bad_hub():
     with pytest.raises(ValueError, match="hub="):
         linearize(ArmModel(ArmParameters.paper(), (1,)), 0.0, hub="clamped")
+
+
+@pytest.mark.parametrize("Om", [5.0, 8.0, 20.0])
+def test_isotropic_base_whirl_frequencies(Om):
+    """Flapwise arm (rigid in the plane), isotropic base: rotating-frame base frequencies |sqrt(K/m) +- Omega|."""
+    p = ArmParameters.paper(S1=100.0, S2=100.0, setting_angle=math.pi / 2)
+    m = ArmModel(p, (1,))
+    lam = control.poles(linearize(m, Om))
+    wb = math.sqrt(p.K_X / (p.arm_mass + p.hub_mass))
+    w = np.sort(np.abs(lam.imag[lam.imag > 1e-9]))
+    base = np.sort([abs(wb - Om), wb + Om])
+    assert np.min(np.abs(w[:, None] - base[None, :]), axis=0).max() < 1e-9 * (wb + Om)
+    assert np.abs(lam.real).max() < 1e-9 or Om < 7.6     # the compressed-arm divergence band is 6.72-7.6
