@@ -36,7 +36,8 @@ from .model import ArmModel
 from .modes import mode_shape
 
 __all__ = ["RotatingFrame", "linearize", "equilibrium", "campbell", "CampbellResult", "stability_map",
-           "StabilityMap", "southwell", "floquet", "FloquetResult", "monodromy"]
+           "StabilityMap", "southwell", "floquet", "FloquetResult", "monodromy", "floquet_sweep", "FloquetSweep",
+           "linearize_trajectory"]
 
 Hub = Literal["prescribed", "free"]
 
@@ -510,6 +511,26 @@ class FloquetResult:
         return self.max_multiplier <= 1.0 + 1e-7
 
 
+def _frozen_equilibrium(fr: RotatingFrame, Om: float) -> NDArray:
+    """Equilibrium of the rotating-frame equations frozen at t = 0 (a starting guess for shooting)."""
+    n = fr.n
+    h = np.zeros(n)
+    unknown = [i for i in range(n) if i != fr.i_phi]
+    for _ in range(30):
+        z = np.r_[h, np.zeros(n)]
+        acc = np.array(fr.ode(z, 0.0, Om, 0.0)).ravel()[n:]
+        if np.abs(acc[unknown]).max() < 1e-12 * max(1.0, Om**2):
+            break
+        J = np.empty((n, n))
+        eps = 1e-7
+        for j in range(n):                      # a guess only: finite differences are enough here
+            dz = z.copy()
+            dz[j] += eps
+            J[:, j] = (np.array(fr.ode(dz, 0.0, Om, 0.0)).ravel()[n:] - acc) / eps
+        h[unknown] -= np.linalg.lstsq(J[np.ix_(unknown, unknown)], acc[unknown], rcond=None)[0]
+    return h
+
+
 def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol: float = 1e-10,
             atol: float = 1e-12, max_newton: int = 20) -> FloquetResult:
     """Floquet analysis of steady rotation on an anisotropic base (S1 != S2).
@@ -535,18 +556,79 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     F = ca.integrator("floquet", "cvodes", {"x": ca.vertcat(z, ca.vec(Z)), "t": t,
                                             "ode": ca.vertcat(zd, ca.vec(ca.mtimes(A, Z)))},
                       0.0, period, {"reltol": rtol, "abstol": atol, "max_num_steps": 10**7})
-    # Newton shooting for the periodic orbit; phi(0) = 0 (phi is cyclic), phi(T) = 0 asks for a
-    # mean hub speed of Omega on a free hub
+    # Newton shooting for the periodic orbit, from the frozen-time (t = 0) equilibrium, with step
+    # halving. phi(0) = 0 (phi is cyclic); a prescribed hub also has phi' = 0; on a free hub
+    # phi(T) = 0 asks for a mean hub speed of Omega.
+    n = fr.n
     x = np.zeros(n2)
-    free = [i for i in range(n2) if i != fr.i_phi]
+    x[:n] = _frozen_equilibrium(fr, Om)
+    fixed = {fr.i_phi} | ({n + fr.i_phi} if fr.hub == "prescribed" else set())
+    free = [i for i in range(n2) if i not in fixed]
     eye = np.eye(n2).ravel(order="F")
+
+    def shoot(x0):
+        out = np.array(F(x0=np.r_[x0, eye])["xf"]).ravel()
+        return out[:n2] - x0, out[n2:].reshape((n2, n2), order="F")
+
+    r, Mo = shoot(x)
     for _ in range(max_newton):
-        out = np.array(F(x0=np.r_[x, eye])["xf"]).ravel()
-        Mo = out[n2:].reshape((n2, n2), order="F")
-        r = out[:n2] - x
-        if np.abs(r).max() <= 1e-10 * max(1e-6, np.abs(x).max()):
+        if np.abs(r).max() <= 1e-10 * max(1e-3, np.abs(x).max()):
             break
-        x[free] += np.linalg.lstsq((Mo - np.eye(n2))[:, free], -r, rcond=None)[0]
+        step = np.zeros(n2)
+        step[free] = np.linalg.lstsq((Mo - np.eye(n2))[:, free], -r, rcond=None)[0]
+        for _ in range(20):
+            r_new, Mo_new = shoot(x + step)
+            if np.abs(r_new).max() < np.abs(r).max():
+                break
+            step *= 0.5
+        x, r, Mo = x + step, r_new, Mo_new
     else:
-        raise ValueError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (shooting did not converge)")
+        raise ValueError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (shooting did not converge; "
+                         f"residual {np.abs(r).max():.2e})")
     return FloquetResult(period=period, monodromy=Mo, multipliers=np.linalg.eigvals(Mo))
+
+
+@dataclasses.dataclass(frozen=True)
+class FloquetSweep:
+    """Largest Floquet multiplier over hub speeds, and the unstable speed ranges."""
+
+    hub_speeds: NDArray[np.float64]
+    max_multiplier: NDArray[np.float64]
+    growth: NDArray[np.float64]            # log(max |mu|) / period [1/s]
+    unstable_ranges: list[tuple[float, float]]
+    hub: str
+
+    @property
+    def no_orbit(self) -> NDArray[np.float64]:
+        """Speeds where no periodic steady rotation was found."""
+        return self.hub_speeds[np.isnan(self.max_multiplier)]
+
+
+def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed", *, tol: float = 1e-5,
+                  rtol: float = 1e-10, atol: float = 1e-12) -> FloquetSweep:
+    """:func:`floquet` at each speed; speeds whose growth rate exceeds ``tol`` [1/s] are unstable.
+
+    ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable speeds. Where no
+    periodic steady rotation exists (shooting fails near a resonance of the 2 Omega base forcing)
+    the multiplier is nan; ``no_orbit`` lists those speeds.
+    """
+    speeds = np.asarray(hub_speeds, dtype=float).ravel()
+    if speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
+        raise ValueError("hub_speeds must be finite and > 0 [rad/s]")
+    mu = np.full(speeds.size, np.nan)
+    for i, s in enumerate(speeds):
+        try:
+            mu[i] = floquet(model, float(s), hub, rtol=rtol, atol=atol).max_multiplier
+        except ValueError:
+            pass                     # no periodic steady state (a forced resonance): reported as nan
+    growth = np.log(mu) * speeds / math.pi
+    bad = growth > tol
+    ranges, start = [], None
+    for i, b in enumerate(bad):
+        if b and start is None:
+            start = i
+        if start is not None and (not b or i == bad.size - 1):
+            end = i if b else i - 1
+            ranges.append((float(speeds[start]), float(speeds[end])))
+            start = None
+    return FloquetSweep(hub_speeds=speeds, max_multiplier=mu, growth=growth, unstable_ranges=ranges, hub=hub)

@@ -223,3 +223,28 @@ def test_isotropic_base_whirl_frequencies(Om):
     base = np.sort([abs(wb - Om), wb + Om])
     assert np.min(np.abs(w[:, None] - base[None, :]), axis=0).max() < 1e-9 * (wb + Om)
     assert np.abs(lam.real).max() < 1e-9 or Om < 7.6     # the compressed-arm divergence band is 6.72-7.6
+
+
+def test_anisotropic_base_unstable_between_its_critical_speeds():
+    """Classical result for rotors on anisotropic supports: steady rotation is unstable between the two
+    critical speeds sqrt(K_X/m) and sqrt(K_Y/m) (here 6.7 and 13.4 rad/s) and stable below them."""
+    from armocp.linear import floquet_sweep
+    p = ArmParameters.paper(S1=100.0, S2=400.0)
+    m = ArmModel(p, (1,))
+    mt = p.arm_mass + p.hub_mass
+    lo, hi = math.sqrt(p.K_X / mt), math.sqrt(p.K_Y / mt)
+    res = floquet_sweep(m, [0.5 * lo, 0.5 * (lo + hi)])
+    assert res.growth[0] < 1e-6 and res.growth[1] > 0.1
+    assert res.unstable_ranges == [(0.5 * (lo + hi), 0.5 * (lo + hi))]
+
+
+def test_python_control_operations_work():
+    sys = linearize(ArmModel(ArmParameters.paper(damping_ratio=0.01), (1, 2)), 0.0, hub="free")
+    tip = sys[sys.output_labels.index("tip_deflection"), 0]
+    w = np.logspace(0, 3, 50)
+    resp = control.frequency_response(tip, w)
+    assert np.all(np.isfinite(np.abs(resp.frdata)))
+    with np.errstate(invalid="ignore", divide="ignore"):      # the hub's rigid-body poles have wn = 0
+        wn, zeta, _ = control.damp(sys, doprint=False)
+    assert np.nanmax(zeta[wn > 1]) == pytest.approx(0.01, rel=0.5)       # arm modes carry the damping
+    assert np.all(np.isfinite(control.zeros(tip)))
