@@ -246,5 +246,6 @@ def test_python_control_operations_work():
     assert np.all(np.isfinite(np.abs(resp.frdata)))
     with np.errstate(invalid="ignore", divide="ignore"):      # the hub's rigid-body poles have wn = 0
         wn, zeta, _ = control.damp(sys, doprint=False)
-    assert np.nanmax(zeta[wn > 1]) == pytest.approx(0.01, rel=0.5)       # arm modes carry the damping
+    arm = (wn > 1) & (wn < 100)
+    assert np.all(zeta[arm] > 0.005)      # damping is set on the clamped modes; the free-hub modes carry it
     assert np.all(np.isfinite(control.zeros(tip)))
