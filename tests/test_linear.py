@@ -225,9 +225,9 @@ def test_isotropic_base_whirl_frequencies(Om):
     assert np.abs(lam.real).max() < 1e-9 or Om < 7.6     # the compressed-arm divergence band is 6.72-7.6
 
 
-def test_anisotropic_base_unstable_between_its_critical_speeds():
-    """Classical result for rotors on anisotropic supports: steady rotation is unstable between the two
-    critical speeds sqrt(K_X/m) and sqrt(K_Y/m) (here 6.7 and 13.4 rad/s) and stable below them."""
+def test_anisotropic_base_stable_below_and_unstable_between_its_critical_speeds():
+    """Soft anisotropic base (critical speeds sqrt(K/m) = 6.7 and 13.4 rad/s): steady rotation is stable
+    well below the first and unstable midway between them (growth > 0.1 /s); the sweep reports it."""
     from armocp.linear import floquet_sweep
     p = ArmParameters.paper(S1=100.0, S2=400.0)
     m = ArmModel(p, (1,))
