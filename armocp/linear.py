@@ -229,14 +229,15 @@ def equilibrium(model: ArmModel, hub_speed: float, hub: Hub = "prescribed") -> N
     zero); the arm stays straight (no lateral load in steady rotation).
     """
     Om = _check_speed(hub_speed)
-    _check_isotropic(model, "equilibrium")
+    _check_isotropic(model, "equilibrium", [Om])
     fr = _frame(model, _check_hub(hub))
     return _solve_equilibrium(fr, Om, np.zeros(fr.n))
 
 
-def _check_isotropic(model: ArmModel, what: str) -> None:
+def _check_isotropic(model: ArmModel, what: str, speeds: ArrayLike = (1.0,)) -> None:
     p = model.params
-    if not p.rigid_base and p.S1 != p.S2:
+    at_rest = np.all(np.asarray(speeds, dtype=float) == 0.0)     # at rest the frames coincide: LTI for any base
+    if not p.rigid_base and p.S1 != p.S2 and not at_rest:
         raise ValueError(f"{what} needs a rigid or isotropic base (S1 == S2); S1={p.S1:g}, S2={p.S2:g} makes steady "
                          "rotation periodic in the rotating frame: use armocp.floquet(model, hub_speed) instead")
 
@@ -270,7 +271,7 @@ def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", 
     """
     Om = _check_speed(hub_speed)
     hub = _check_hub(hub)
-    _check_isotropic(model, "linearize")
+    _check_isotropic(model, "linearize", [Om])
     fr = _frame(model, hub)
     if operating_point is None:
         h = _solve_equilibrium(fr, Om, np.zeros(fr.n))
@@ -382,7 +383,7 @@ def campbell(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed") ->
     if speeds.size == 0 or not np.all(np.isfinite(speeds)):
         raise ValueError("hub_speeds must be a non-empty array of finite speeds [rad/s]")
     hub = _check_hub(hub)
-    _check_isotropic(model, "campbell")
+    _check_isotropic(model, "campbell", speeds)
     fr = _frame(model, hub)
     n_modes = fr.n - 1                       # phi is a rigid-body (free) or driven (prescribed) coordinate
     freqs = np.full((speeds.size, n_modes), np.nan)

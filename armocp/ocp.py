@@ -31,7 +31,7 @@ from .inputs import TorqueInput, cycloidal_torque
 from .model import ArmModel
 from .simulate import Trajectory, simulate
 
-__all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque",
+__all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "solve_refined",
            "solve_rest_to_rest", "verify"]
 
 OBJECTIVES = ("effort", "rate", "jerk")
@@ -459,3 +459,28 @@ def verify(problem: RestToRest, torque: PiecewiseQuadraticTorque, x_mesh: NDArra
         mismatch = float(np.abs((x_mesh - sim) / scale).max())
     return Verification(residual_tip_amplitude=float(np.abs(tip).max()), residual_base_amplitude=float(base.max()),
                         final_angle_error=angle_error, state_mismatch=mismatch, coast=coast, trajectory=traj)
+
+
+def solve_refined(problem: RestToRest, method: Collocation | None = None, *, residual_tol: float = 1e-6,
+                  max_intervals: int = 640, **kwargs: Any) -> OcpResult:
+    """Solve, verify, and double the number of intervals until the verified residual tip amplitude
+    is below ``residual_tol`` [m] (or ``max_intervals`` is reached; then the status says so).
+
+    ``result.stats["refinement"]`` lists (intervals, verified residual [m]) for every mesh tried.
+    """
+    method = method or Collocation(intervals=20)
+    history = []
+    while True:
+        res = solve_rest_to_rest(problem, method, **kwargs)
+        resid = res.verification.residual_tip_amplitude if res.verification else math.inf
+        history.append((method.intervals, resid))
+        if (res.success and resid <= residual_tol) or 2 * method.intervals > max_intervals:
+            break
+        method = dataclasses.replace(method, intervals=2 * method.intervals)
+    stats = {**res.stats, "refinement": history}
+    status, message = res.status, res.message
+    if res.success and resid > residual_tol:
+        status = "not_converged"
+        message = (f"verified residual {resid:.3g} m is above residual_tol = {residual_tol:g} m at the largest mesh "
+                   f"({method.intervals} intervals); raise max_intervals or the degree")
+    return dataclasses.replace(res, status=status, message=message, stats=stats)

@@ -249,3 +249,11 @@ def test_python_control_operations_work():
     arm = (wn > 1) & (wn < 100)
     assert np.all(zeta[arm] > 0.005)      # damping is set on the clamped modes; the free-hub modes carry it
     assert np.all(np.isfinite(control.zeros(tip)))
+
+
+def test_anisotropic_base_at_rest_is_lti():
+    """At rest the rotating and inertial frames coincide, so any base linearises; poles = ODE Jacobian."""
+    m = ArmModel(ArmParameters.paper(S1=100.0, S2=1e6), (1,))
+    a = control.poles(linearize(m, 0.0, hub="free"))
+    b = np.linalg.eigvals(linearize_trajectory(m, np.zeros(m.n_states))[0])
+    np.testing.assert_allclose(np.sort(a.imag), np.sort(b.imag), rtol=1e-9, atol=1e-6)

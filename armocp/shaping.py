@@ -1,0 +1,96 @@
+"""Input shapers (ZV, ZVD, extra-insensitive) designed on the model's first flexible mode.
+
+A shaper is a train of impulses (amplitudes A_i summing to 1 at times t_i); the shaped torque is
+sum A_i T(t - t_i). Designed on the linearised free-hub first mode at rest (frequency omega,
+damping ratio zeta), it cancels that mode's residual vibration for the linear model; the nonlinear
+model, the other modes and the base are measured by simulation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .inputs import TorqueInput
+from .model import ArmModel
+
+__all__ = ["first_mode", "zv", "zvd", "ei", "ShapedTorque", "shaped_torque"]
+
+
+def first_mode(model: ArmModel) -> tuple[float, float]:
+    """(omega [rad/s], zeta) of the lowest flexible mode of the free-hub model at rest."""
+    from .linear import linearize
+    lam = np.linalg.eigvals(linearize(model, 0.0, hub="free").A)
+    osc = lam[lam.imag > 1e-9 * max(1.0, np.abs(lam).max())]
+    k = int(np.argmin(np.abs(osc)))
+    wn = float(abs(osc[k]))
+    return wn, max(0.0, float(-osc[k].real / wn))
+
+
+def _damped(omega: float, zeta: float) -> tuple[float, float]:
+    if not (math.isfinite(omega) and omega > 0):
+        raise ValueError(f"omega={omega!r} must be > 0 [rad/s]")
+    if not (math.isfinite(zeta) and 0 <= zeta < 1):
+        raise ValueError(f"zeta={zeta!r} must be in [0, 1)")
+    wd = omega * math.sqrt(1 - zeta**2)
+    return math.pi / wd, math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+
+
+def zv(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
+    """Zero-vibration shaper: amplitudes (1, K)/(1 + K) at times (0, pi/omega_d)."""
+    half, K = _damped(omega, zeta)
+    A = np.array([1.0, K]) / (1.0 + K)
+    return A, np.array([0.0, half])
+
+
+def zvd(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
+    """Zero-vibration-derivative shaper: (1, 2K, K^2)/(1 + K)^2 at (0, pi/omega_d, 2 pi/omega_d)."""
+    half, K = _damped(omega, zeta)
+    A = np.array([1.0, 2 * K, K**2]) / (1.0 + K) ** 2
+    return A, np.array([0.0, half, 2 * half])
+
+
+def ei(omega: float, zeta: float = 0.0, V: float = 0.05) -> tuple[NDArray, NDArray]:
+    """Extra-insensitive shaper (Singhose), tolerable residual V, undamped design with the damped period."""
+    if not 0 < V < 1:
+        raise ValueError(f"V={V!r} must be in (0, 1)")
+    half, _ = _damped(omega, zeta)
+    A = np.array([(1 + V) / 4, (1 - V) / 2, (1 + V) / 4])
+    return A, np.array([0.0, half, 2 * half])
+
+
+class ShapedTorque(TorqueInput):
+    """sum_i A_i T(t - t_i): a torque convolved with an impulse train (amplitudes summing to 1)."""
+
+    def __init__(self, torque: TorqueInput, amplitudes: ArrayLike, times: ArrayLike) -> None:
+        A = np.asarray(amplitudes, dtype=float).ravel()
+        t = np.asarray(times, dtype=float).ravel()
+        if A.shape != t.shape or A.size == 0 or not np.all(np.isfinite(A)) or np.any(t < 0):
+            raise ValueError("amplitudes and times must be finite, of equal length, times >= 0")
+        self.base, self.amplitudes, self.times = torque, A, t
+        self.breakpoints = np.unique(np.concatenate([torque.breakpoints + ti for ti in t]))
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        return sum(a * self.base.evaluate(t - ti) for a, ti in zip(self.amplitudes, self.times))
+
+    def expression(self, t):
+        return sum(a * self.base.expression(t - ti) for a, ti in zip(self.amplitudes, self.times)) + 0 * t
+
+    @property
+    def duration(self) -> float:
+        return float(getattr(self.base, "duration", self.base.breakpoints.max()) + self.times.max())
+
+    def __repr__(self) -> str:
+        return f"ShapedTorque({self.base!r}, {self.amplitudes.size} impulses over {self.times.max():.4g} s)"
+
+
+def shaped_torque(model: ArmModel, torque: TorqueInput, kind: str = "zv") -> ShapedTorque:
+    """``torque`` shaped by a ZV, ZVD or EI shaper designed on the model's first flexible mode."""
+    shapers = {"zv": zv, "zvd": zvd, "ei": ei}
+    if kind not in shapers:
+        raise ValueError(f"kind={kind!r}: allowed {', '.join(shapers)}")
+    w, z = first_mode(model)
+    A, t = shapers[kind](w, z)
+    return ShapedTorque(torque, A, t)

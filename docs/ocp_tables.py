@@ -1,0 +1,68 @@
+"""Print the tables of docs/ocp.md: the paper's torque, input shapers and the optimal torque.
+
+    python docs/ocp_tables.py
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+import armocp
+from armocp.ocp import Collocation, RestToRest, solve_refined
+from armocp.report import manoeuvre_summary
+from armocp.shaping import shaped_torque
+
+ANGLE = math.radians(22.5)
+
+
+def sim_summary(model, torque, t_end):
+    tf = t_end + 5.0
+    tr = armocp.simulate(model, torque, tf, t_eval=np.linspace(0, tf, int(200 * tf) + 1), rtol=1e-10, atol=1e-13)
+    s = manoeuvre_summary(tr, t_end)
+    base = max(s["residual_base_X_amplitude_m"], s["residual_base_Y_amplitude_m"])
+    return s, base
+
+
+def main() -> None:
+    import sys
+    only = sys.argv[1:]
+    cases = [("mode 1, Ψ = 0, S = 1e6 (paper)", {}, (1,)),
+             ("mode 3", {}, (3,)),
+             ("modes (1, 2, 3)", {}, (1, 2, 3)),
+             ("mode 1, Ψ = 45°", {"setting_angle": math.radians(45)}, (1,)),
+             ("mode 1, S1 = 100, S2 = 1e6", {"S1": 100.0}, (1,))]
+    print("case | torque | duration [s] | residual tip [m] | residual base [m] | final angle error [rad] "
+          "| peak torque [N m] | torque energy [N² m² s] | notes")
+    print("---|---|---|---|---|---|---|---|---")
+    for label, kw, modes in cases:
+        if only and not any(o in label for o in only):
+            continue
+        model = armocp.ArmModel(armocp.ArmParameters.paper(**kw), modes)
+        base = armocp.cycloidal_torque(model, ANGLE, 5.0)
+        rows = [("paper (cycloidal)", base, 5.0, "")]
+        for kind in ("zv", "zvd", "ei"):
+            S = shaped_torque(model, base, kind)
+            rows.append((kind.upper(), S, S.duration, ""))
+        for name, torque, tend, note in rows:
+            s, b = sim_summary(model, torque, tend)
+            err = abs(s["final_hub_angle_rad"] - ANGLE)
+            print(f"{label} | {name} | {tend:.4f} | {s['residual_tip_amplitude_m']:.3e} | {b:.3e} | {err:.2e} | "
+                  f"{s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
+        t0 = time.perf_counter()
+        r = solve_refined(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), residual_tol=1e-6, max_intervals=160)
+        wall = time.perf_counter() - t0
+        v = r.verification
+        tv = v.trajectory
+        s = manoeuvre_summary(tv, 5.0)
+        b = max(s["residual_base_X_amplitude_m"], s["residual_base_Y_amplitude_m"])
+        note = (f"{r.status}; meshes {[n for n, _ in r.stats['refinement']]}; {wall:.1f} s; base "
+                f"{'rigid' if 'rigid' in r.stats['transcription_base'] else 'flexible'} in the NLP")
+        print(f"{label} | optimal (Radau 5) | 5.0000 | {v.residual_tip_amplitude:.3e} | {b:.3e} | "
+              f"{v.final_angle_error:.2e} | {s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""Rest-to-rest optimal control: verified residual, convergence order, failures, baselines."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
+from armocp.ocp import Collocation, PiecewiseQuadraticTorque, RestToRest, solve_refined, solve_rest_to_rest
+from armocp.report import manoeuvre_summary
+from armocp.shaping import ShapedTorque, first_mode, shaped_torque, zv, zvd
+
+ANGLE = math.radians(22.5)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return ArmModel(ArmParameters.paper(), (1,))
+
+
+@pytest.fixture(scope="module")
+def paper_solution(paper):
+    return solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(40, 5, "radau"))
+
+
+def test_paper_case_verified_below_one_micrometre(paper, paper_solution):
+    r = paper_solution
+    assert r.success, r.message
+    v = r.verification
+    assert v.residual_tip_amplitude < 1e-6 and v.final_angle_error < 1e-6
+    assert v.coast >= 5.0 and v.trajectory.t[-1] >= 10.0
+    # the paper's torque leaves ~1.5 mm: the optimal one is > 1000 times quieter
+    tr = simulate(paper, cycloidal_torque(paper, ANGLE, 5.0), 10.0, t_eval=np.linspace(0, 10, 2001), rtol=1e-10, atol=1e-13)
+    assert manoeuvre_summary(tr, 5.0)["residual_tip_amplitude_m"] > 1000 * v.residual_tip_amplitude
+    assert "rigid in the transcription" in r.stats["transcription_base"]
+
+
+def test_torque_is_replayed_exactly(paper_solution):
+    T = paper_solution.torque
+    t = np.linspace(0, 5, 2001)
+    assert T(0.0) == pytest.approx(0.0, abs=1e-9) and T(5.0) == 0.0 and T(7.0) == 0.0
+    assert abs(T.end_torque) < 1e-8 and abs(T.end_rate) < 1e-8            # zero at the end, continuous
+    import casadi as ca
+    ts = ca.SX.sym("t")
+    f = ca.Function("f", [ts], [T.expression(ts)])
+    np.testing.assert_allclose(np.array(f.map(t.size)(t)).ravel(), T(t), atol=1e-12)
+    # the collocation states at the mesh equal the re-simulation of the replayed torque
+    assert paper_solution.verification.state_mismatch < 1e-3
+
+
+@pytest.mark.parametrize("scheme,degree,order", [("radau", 4, 7), ("legendre", 3, 6)])
+def test_collocation_convergence_order(scheme, degree, order):
+    """State mismatch at the mesh falls at the scheme's order (2s - 1 Radau, 2s Legendre), rigid base."""
+    m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    pr = RestToRest(m, ANGLE, 5.0)
+    e = [solve_rest_to_rest(pr, Collocation(n, degree, scheme)).verification.state_mismatch for n in (80, 160)]
+    slope = math.log2(e[0] / e[1])
+    assert order - 1.0 <= slope <= order + 1.0
+
+
+def test_refinement_reaches_the_tolerance(paper):
+    r = solve_refined(RestToRest(paper, ANGLE, 5.0), Collocation(10, 5), residual_tol=1e-6)
+    assert r.success and r.verification.residual_tip_amplitude <= 1e-6
+    ns = [n for n, _ in r.stats["refinement"]]
+    assert ns[0] == 10 and all(b == 2 * a for a, b in zip(ns, ns[1:]))
+
+
+def test_infeasible_request_reports_status():
+    m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    r = solve_rest_to_rest(RestToRest(m, ANGLE, 0.5, torque_bound=1.0), Collocation(20, 3), max_iter=300)
+    assert r.status in ("infeasible", "failed", "iteration_limit") and not r.success
+    assert "T| <= 1" in r.message or "violation" in r.message
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(angle=math.nan), "angle"), (dict(duration=0.0), "duration"), (dict(torque_bound=-1.0), "torque_bound"),
+    (dict(objective={"energy": 1.0}), "objective"), (dict(objective={"jerk": 0.0}), "objective")])
+def test_bad_problem(paper, kw, match):
+    args = dict(angle=ANGLE, duration=5.0) | kw
+    with pytest.raises(ValueError, match=match):
+        RestToRest(paper, **args)
+
+
+@pytest.mark.parametrize("kw,match", [(dict(intervals=1), "intervals"), (dict(degree=8), "degree"),
+                                      (dict(scheme="trapezoid"), "scheme")])
+def test_bad_collocation(kw, match):
+    with pytest.raises(ValueError, match=match):
+        Collocation(**kw)
+
+
+def test_piecewise_quadratic_torque():
+    T = PiecewiseQuadraticTorque([0.0, 1.0, 2.0], 0.0, 1.0, [2.0, -2.0])
+    assert T(0.5) == pytest.approx(0.5 + 0.25) and T(1.0) == pytest.approx(2.0)
+    assert T(1.5) == pytest.approx(2.0 + 3.0 * 0.5 - 0.25) and T(2.5) == 0.0
+
+
+# ------------------------------------------------------------------ shapers
+def test_shapers_cancel_the_linear_first_mode(paper):
+    w, z = first_mode(paper)
+    assert w == pytest.approx(20.6105, rel=1e-5) and z == 0.0
+    A, t = zv(w)
+    assert A.sum() == pytest.approx(1.0) and t[1] == pytest.approx(math.pi / w)
+    A, t = zvd(w, 0.05)
+    assert A.sum() == pytest.approx(1.0) and len(t) == 3
+    base = cycloidal_torque(paper, ANGLE, 5.0)
+    for kind in ("zv", "zvd"):
+        S = shaped_torque(paper, base, kind)
+        tf = S.duration
+        tr = simulate(paper, S, tf + 5.0, t_eval=np.linspace(0, tf + 5, int(200 * (tf + 5)) + 1), rtol=1e-10, atol=1e-13)
+        assert manoeuvre_summary(tr, tf)["residual_tip_amplitude_m"] < 1e-7     # 1.5 mm unshaped
+    with pytest.raises(ValueError, match="kind"):
+        shaped_torque(paper, base, "zvdd")
+    with pytest.raises(ValueError):
+        ShapedTorque(base, [0.5, 0.5], [0.0])
