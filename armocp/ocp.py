@@ -341,10 +341,12 @@ def _transcription_problem(problem: RestToRest, method: Collocation) -> tuple[Re
     if model.rigid_base:
         return problem, "rigid"
     p = model.params
-    omega = math.sqrt(max(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))
+    # the softest direction decides: with one direction resolved (e.g. S1 = 100, S2 = 1e6) IPOPT
+    # converges on the full model (5-6 iterations measured); with both far above the mesh it stalls
+    omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))
     wh = omega * problem.duration / method.intervals
     if wh <= UNRESOLVED_OMEGA_H:
-        return problem, f"flexible (base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
+        return problem, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
     rigid = ArmModel(p.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation, nodes=model.nodes)
     note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
             f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base")

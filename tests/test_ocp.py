@@ -112,3 +112,12 @@ def test_shapers_cancel_the_linear_first_mode(paper):
         shaped_torque(paper, base, "zvdd")
     with pytest.raises(ValueError):
         ShapedTorque(base, [0.5, 0.5], [0.0])
+
+
+def test_soft_anisotropic_base_solved_on_the_flexible_model():
+    """S1 = 100, S2 = 1e6: the soft direction is resolved, so the NLP keeps the flexible base."""
+    m = ArmModel(ArmParameters.paper(S1=100.0), (1,))
+    r = solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), Collocation(40, 5))
+    assert r.success and r.stats["transcription_base"].startswith("flexible")
+    v = r.verification
+    assert v.residual_tip_amplitude < 1e-6 and v.final_angle_error < 1e-6 and v.residual_base_amplitude < 1e-8
