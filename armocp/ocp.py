@@ -170,7 +170,7 @@ class Verification:
 class OcpResult:
     """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification."""
 
-    status: str                    # "solved", "infeasible", "iteration_limit", "failed"
+    status: str                    # "solved", "infeasible", "iteration_limit", "time_limit", "failed", "not_converged"
     message: str
     cost: float
     torque: PiecewiseQuadraticTorque
@@ -354,7 +354,7 @@ def _transcription_problem(problem: RestToRest, method: Collocation) -> tuple[Re
 
 
 def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, coast: float = 5.0,
-                       max_iter: int = 500, tol: float = 1e-9, verbose: bool = False,
+                       max_iter: int = 500, tol: float = 1e-9, max_time: float = 120.0, verbose: bool = False,
                        verify_result: bool = True) -> OcpResult:
     """Solve the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
 
@@ -387,7 +387,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     z0 = _initial_guess(problem, sizes, info, warm, guess_torque)
     nlp = {"x": z, "f": cost, "g": g}
     opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.constr_viol_tol": tol,
-            "ipopt.mu_strategy": "adaptive",
+            "ipopt.mu_strategy": "adaptive", "ipopt.max_cpu_time": float(max_time),
             "ipopt.print_level": 5 if verbose else 0, "print_time": False,
             "ipopt.linear_solver": "mumps", "ipopt.hessian_approximation": "exact"}
     solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
@@ -399,6 +399,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     ret = st.get("return_status", "")
     status = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "solved",
               "Infeasible_Problem_Detected": "infeasible", "Maximum_Iterations_Exceeded": "iteration_limit",
+              "Maximum_CpuTime_Exceeded": "time_limit",
               "Restoration_Failed": "failed"}.get(ret, "failed")
     zs = np.array(sol["x"]).ravel()
     ny, N1 = sizes["Ys"]
@@ -413,6 +414,11 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
              "solve_time": t_solve, "n_variables": int(z.shape[0]), "n_constraints": int(g.shape[0]),
              "intervals": N, "degree": method.degree, "scheme": method.scheme}
     stats["transcription_base"] = base_note
+    w_arm = _highest_arm_frequency(model)
+    stats["arm_omega_h"] = w_arm * info["h"]
+    if status != "solved" and w_arm * info["h"] > UNRESOLVED_OMEGA_H:
+        message += (f"; the arm's highest mode ({w_arm:.4g} rad/s) is not resolved by the mesh (omega h = "
+                    f"{w_arm * info['h']:.3g}): use at least {resolving_intervals(problem):d} intervals")
     ver = verify(full, torque, Y[: model.n_states], tm, coast=coast, state_names=model.state_names) \
         if verify_result else None
     return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
@@ -463,14 +469,36 @@ def verify(problem: RestToRest, torque: PiecewiseQuadraticTorque, x_mesh: NDArra
                         final_angle_error=angle_error, state_mismatch=mismatch, coast=coast, trajectory=traj)
 
 
+def _highest_arm_frequency(model: ArmModel) -> float:
+    """Largest free-hub arm frequency at rest, rigid base [rad/s] (what the mesh must resolve)."""
+    cache = model.__dict__
+    if "_highest_arm_frequency" not in cache:
+        from .linear import campbell
+        rigid = model if model.rigid_base else ArmModel(model.params.replace(S1=math.inf, S2=math.inf), model.modes,
+                                                        model.formulation, nodes=model.nodes)
+        cache["_highest_arm_frequency"] = float(np.nanmax(campbell(rigid, [0.0], hub="free").frequencies))
+    return cache["_highest_arm_frequency"]
+
+
+def resolving_intervals(problem: RestToRest, omega_h: float = 8.0) -> int:
+    """Intervals for which the arm's highest mode has omega h <= omega_h (IPOPT stalls on unresolved modes)."""
+    return max(2, math.ceil(_highest_arm_frequency(problem.model) * problem.duration / omega_h))
+
+
 def solve_refined(problem: RestToRest, method: Collocation | None = None, *, residual_tol: float = 1e-6,
                   max_intervals: int = 640, **kwargs: Any) -> OcpResult:
     """Solve, verify, and double the number of intervals until the verified residual tip amplitude
     is below ``residual_tol`` [m] (or ``max_intervals`` is reached; then the status says so).
 
+    The first mesh has at least :func:`resolving_intervals` intervals (omega h <= 8 for the arm's
+    highest free-hub mode): on coarser meshes unresolved arm modes make IPOPT stall.
+
     ``result.stats["refinement"]`` lists (intervals, verified residual [m]) for every mesh tried.
     """
     method = method or Collocation(intervals=20)
+    start = resolving_intervals(problem)
+    if method.intervals < start:            # never start on a mesh that cannot carry the arm's modes
+        method = dataclasses.replace(method, intervals=start)
     history = []
     while True:
         res = solve_rest_to_rest(problem, method, **kwargs)

@@ -52,7 +52,7 @@ def main() -> None:
             print(f"{label} | {name} | {tend:.4f} | {s['residual_tip_amplitude_m']:.3e} | {b:.3e} | {err:.2e} | "
                   f"{s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
         t0 = time.perf_counter()
-        r = solve_refined(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), residual_tol=1e-6, max_intervals=160)
+        r = solve_refined(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), residual_tol=1e-6, max_intervals=320)
         wall = time.perf_counter() - t0
         v = r.verification
         tv = v.trajectory
