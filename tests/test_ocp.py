@@ -59,10 +59,14 @@ def test_collocation_convergence_order(scheme, degree, order):
 
 
 def test_refinement_reaches_the_tolerance(paper):
-    r = solve_refined(RestToRest(paper, ANGLE, 5.0), Collocation(10, 5), residual_tol=1e-6)
+    from armocp.ocp import resolving_intervals
+    pr = RestToRest(paper, ANGLE, 5.0)
+    r = solve_refined(pr, Collocation(4, 5), residual_tol=1e-6)
     assert r.success and r.verification.residual_tip_amplitude <= 1e-6
     ns = [n for n, _ in r.stats["refinement"]]
-    assert ns[0] == 10 and all(b == 2 * a for a, b in zip(ns, ns[1:]))
+    # starts on the first mesh that resolves the arm (omega h <= 8: 13 intervals for 20.6 rad/s), then doubles
+    assert ns[0] == resolving_intervals(pr) == math.ceil(20.6105 * 5.0 / 8.0)
+    assert all(b == 2 * a for a, b in zip(ns, ns[1:])) and len(ns) >= 2
 
 
 def test_infeasible_request_reports_status():
