@@ -46,10 +46,14 @@ def run_problem(path: str | Path, out: str | Path, *, force: bool = False, quiet
     error never leaves a partial result; an existing ``out`` is replaced only with ``force``.
     """
     from .problems import load_problem
+    return run_loaded(load_problem(path), out, force=force, quiet=quiet)
+
+
+def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: bool = False) -> dict[str, Any]:
+    """Run a validated :class:`armocp.problems.Problem` (see :func:`run_problem`)."""
     from .report import manoeuvre_summary
     from .simulate import IntegrationError, simulate
 
-    problem = load_problem(path)
     out = Path(out)
     if out.exists() and not force:
         raise UserError(f"{out} exists; use --force to overwrite it")
@@ -131,35 +135,15 @@ def _cmd_list(args: argparse.Namespace) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> None:
-    """A quick simulation of the paper's manoeuvre with a few overrides, through a temporary problem."""
+    """A quick simulation of the paper's manoeuvre with a few overrides (validated like a problem file)."""
     doc = {"problem": {"name": "simulate", "description": "armocp simulate"},
            "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2},
            "model": {"modes": args.modes, "formulation": args.formulation},
            "torque": {"kind": "cycloidal", "angle_deg": args.angle_deg, "duration": args.duration},
            "simulate": {"t_final": args.t_final, "rtol": args.rtol}}
     from .problems import parse_problem
-    parse_problem(doc, source="command line")      # validates and reports like a file would
-    with tempfile.TemporaryDirectory() as d:
-        path = Path(d) / "simulate.toml"
-        path.write_text(_to_toml(doc))
-        run_problem(path, args.out or Path("results") / "simulate", force=args.force)
-
-
-def _to_toml(doc: dict[str, dict[str, Any]]) -> str:
-    lines = []
-    for table, content in doc.items():
-        lines.append(f"[{table}]")
-        for k, v in content.items():
-            if isinstance(v, str):
-                lines.append(f"{k} = {json.dumps(v)}")
-            elif isinstance(v, float) and math.isinf(v):
-                lines.append(f"{k} = {'inf' if v > 0 else '-inf'}")
-            elif isinstance(v, (list, tuple)):
-                lines.append(f"{k} = [{', '.join(str(x) for x in v)}]")
-            else:
-                lines.append(f"{k} = {v!r}")
-        lines.append("")
-    return "\n".join(lines)
+    problem = parse_problem(doc, source="command line")   # validates and reports like a file would
+    run_loaded(problem, args.out or Path("results") / "simulate", force=args.force)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline, PPoly
 
-__all__ = ["TorqueInput", "SinusoidalTorque", "TabulatedTorque", "CallableTorque", "ConstantTorque",
+__all__ = ["TorqueInput", "SinusoidalTorque", "PiecewisePolynomialTorque", "TabulatedTorque", "CallableTorque",
+           "ConstantTorque",
            "cycloidal_torque", "as_torque"]
 
 
@@ -99,7 +100,35 @@ def cycloidal_torque(model: object, angle: float, duration: float) -> Sinusoidal
     return SinusoidalTorque(inertia * angle * 2.0 * math.pi / duration**2, duration)
 
 
-class TabulatedTorque(TorqueInput):
+class PiecewisePolynomialTorque(TorqueInput):
+    """A scipy ``PPoly`` on [x_0, x_n), ``fill`` outside; breakpoints at every knot by default.
+
+    The CasADi expression is a nested ``if_else`` over the pieces (Horner form on each).
+    """
+
+    def __init__(self, ppoly: PPoly, *, fill: float = 0.0, breakpoints: ArrayLike | None = None) -> None:
+        self._pp = PPoly(ppoly.c, ppoly.x, extrapolate=False)
+        self.fill = float(fill)
+        self.breakpoints = np.asarray(ppoly.x if breakpoints is None else breakpoints, dtype=float).copy()
+
+    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = self._pp.x
+        inside = (t >= x[0]) & (t < x[-1])          # [x_0, x_n): the torque ends at x_n
+        return np.where(inside, self._pp(np.where(inside, t, x[0])), self.fill)
+
+    def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        x, c = self._pp.x, self._pp.c
+        out = self.fill
+        for k in range(c.shape[1] - 1, -1, -1):         # nested if_else, last piece innermost
+            s = t - x[k]
+            piece = c[0, k]
+            for j in range(1, c.shape[0]):
+                piece = piece * s + c[j, k]
+            out = ca.if_else(ca.logic_and(t >= x[k], t < x[k + 1]), piece, out)
+        return out
+
+
+class TabulatedTorque(PiecewisePolynomialTorque):
     """Torque interpolated from a table, ``fill`` outside the table's time range.
 
     Parameters
@@ -125,35 +154,18 @@ class TabulatedTorque(TorqueInput):
         if np.any(np.diff(t) <= 0):
             raise ValueError("t must be strictly increasing")
         if kind == "linear":
-            slopes = np.diff(y) / np.diff(t)
-            c = np.zeros((4, t.size - 1))
-            c[2], c[3] = slopes, y[:-1]
-            self._pp = PPoly(c, t, extrapolate=False)
+            pp = PPoly(np.vstack([np.diff(y) / np.diff(t), y[:-1]]), t)
         elif kind == "cubic":
             if t.size < 4:
                 raise ValueError("kind='cubic' needs at least 4 points")
             spline = CubicSpline(t, y)
-            self._pp = PPoly(spline.c, spline.x, extrapolate=False)
+            pp = PPoly(spline.c, spline.x)
         else:
             raise ValueError(f"kind={kind!r}: allowed 'linear' or 'cubic'")
-        self.kind = kind
-        self.fill = float(fill)
         # the linear interpolant has a slope jump at every knot; the cubic spline is C2 inside
-        self.breakpoints = t.copy() if kind == "linear" else t[[0, -1]].copy()
+        super().__init__(pp, fill=fill, breakpoints=t if kind == "linear" else t[[0, -1]])
+        self.kind = kind
         self.t_table, self.torque_table = t.copy(), y.copy()
-
-    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        inside = (t >= self.t_table[0]) & (t < self.t_table[-1])     # [t_0, t_n): the table ends at t_n
-        return np.where(inside, self._pp(np.where(inside, t, self.t_table[0])), self.fill)
-
-    def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
-        x, c = self._pp.x, self._pp.c
-        out = self.fill
-        for k in range(c.shape[1] - 1, -1, -1):         # nested if_else, last piece innermost
-            s = t - x[k]
-            piece = c[3, k] + s * (c[2, k] + s * (c[1, k] + s * c[0, k]))
-            out = ca.if_else(ca.logic_and(t >= x[k], t < x[k + 1]), piece, out)
-        return out
 
     def __repr__(self) -> str:
         t = self.t_table

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PPoly
 
-from .inputs import TorqueInput, cycloidal_torque
+from .inputs import PiecewisePolynomialTorque, TorqueInput, cycloidal_torque
 from .model import ArmModel
 from .simulate import Trajectory, simulate
 
@@ -37,11 +37,11 @@ __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQ
 OBJECTIVES = ("effort", "rate", "jerk")
 
 
-class PiecewiseQuadraticTorque(TorqueInput):
+class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
     """C1 piecewise-quadratic torque on [t_0, t_n], zero outside: the exact torque an OCP optimised.
 
     Built from knot times, the torque and its rate at the first knot, and the constant second
-    derivative (jerk) on each interval.
+    derivative (jerk) on each interval; ``simulate`` restarts at every knot.
     """
 
     def __init__(self, knots: ArrayLike, T0: float, dT0: float, jerk: ArrayLike) -> None:
@@ -55,27 +55,15 @@ class PiecewiseQuadraticTorque(TorqueInput):
         for k in range(jerk.size):
             c[:, k] = (0.5 * jerk[k], dT, T)
             T, dT = T + dT * h[k] + 0.5 * jerk[k] * h[k] ** 2, dT + jerk[k] * h[k]
-        self._pp = PPoly(c, knots, extrapolate=False)
+        super().__init__(PPoly(c, knots))
         self.knots, self.jerk = knots, jerk
-        self.breakpoints = knots.copy()
         self.end_torque, self.end_rate = T, dT
 
-    def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        inside = (t >= self.knots[0]) & (t < self.knots[-1])
-        return np.where(inside, self._pp(np.where(inside, t, self.knots[0])), 0.0)
-
     def rate(self, t: ArrayLike) -> NDArray[np.float64]:
+        """T' [N m/s] at t."""
         t = np.asarray(t, dtype=float)
         inside = (t >= self.knots[0]) & (t < self.knots[-1])
         return np.where(inside, self._pp.derivative()(np.where(inside, t, self.knots[0])), 0.0)
-
-    def expression(self, t):
-        x, c = self._pp.x, self._pp.c
-        out = 0.0
-        for k in range(c.shape[1] - 1, -1, -1):
-            s = t - x[k]
-            out = ca.if_else(ca.logic_and(t >= x[k], t < x[k + 1]), c[2, k] + s * (c[1, k] + s * c[0, k]), out)
-        return out
 
     def __repr__(self) -> str:
         return f"PiecewiseQuadraticTorque({self.jerk.size} pieces on [{self.knots[0]:g}, {self.knots[-1]:g}] s)"

@@ -45,7 +45,6 @@ def main() -> None:
     ours = statistics.median(times)
 
     rhs = NumpyRHS(model)
-    n = model.n_dof                                    # (theta, q1..q8)
     nq = model.n_modes
 
     def update(t, x, u, params):
@@ -72,7 +71,6 @@ def main() -> None:
     print(f"python-control linearize (finite differences) + eig: {theirs:.3f} s")
     print(f"ratio python-control / armocp = {theirs / ours:.1f}x; largest frequency difference {diff:.1e} "
           "(relative to the largest frequency)")
-    del n
 
 
 if __name__ == "__main__":
