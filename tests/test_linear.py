@@ -126,11 +126,21 @@ def test_hub_radius_effect_derived_vs_printed():
 
 
 def test_campbell_tracks_modes_through_crossings():
-    """With a soft isotropic base, arm and base modes cross or veer; tracked columns stay continuous."""
-    m = ArmModel(ArmParameters.paper(S1=300.0, S2=300.0), (1,))
-    res = campbell(m, np.linspace(0, 6, 121))
-    jumps = np.abs(np.diff(res.frequencies, axis=0)).max(axis=0)
-    assert np.all(jumps < 0.5)                     # no column jumps between modes
+    """Flapwise arm on a soft isotropic base: the flap mode crosses the base whirl |omega_b - Omega|
+    (between 3 and 5 rad/s), so sorting by value would swap columns. The tracked flap column must equal,
+    at every speed, the rigid-base arm whose hub radius is C + r (r: the base's steady radial offset)."""
+    p = ArmParameters.paper(S1=300.0, S2=300.0, setting_angle=math.pi / 2)
+    m = ArmModel(p, (1,))
+    speeds = np.linspace(0, 10, 101)
+    res = campbell(m, speeds)
+    k = int(np.argmin(np.abs(res.frequencies[0] - m.natural_frequencies[0])))
+    order0 = np.argsort(res.frequencies[30])
+    order1 = np.argsort(res.frequencies[50])
+    assert list(order0) != list(order1)                      # a crossing happens in between
+    for i in (30, 50, 70, 100):
+        r = equilibrium(m, speeds[i])[0]
+        arm = ArmModel(p.replace(S1=math.inf, S2=math.inf, hub_radius=p.hub_radius + r * p.length), (1,))
+        assert res.frequencies[i, k] == pytest.approx(campbell(arm, [speeds[i]]).frequencies[0, 0], rel=1e-10)
 
 
 def test_stability_map_and_first_unstable_speed():
@@ -222,7 +232,7 @@ def test_isotropic_base_whirl_frequencies(Om):
     w = np.sort(np.abs(lam.imag[lam.imag > 1e-9]))
     base = np.sort([abs(wb - Om), wb + Om])
     assert np.min(np.abs(w[:, None] - base[None, :]), axis=0).max() < 1e-9 * (wb + Om)
-    assert np.abs(lam.real).max() < 1e-9 or Om < 7.6     # the compressed-arm divergence band is 6.72-7.6
+    assert np.abs(lam.real).max() < 1e-9      # stable below and above the critical speed (band 6.72-7.6 excluded)
 
 
 def test_anisotropic_base_stable_below_and_unstable_between_its_critical_speeds():

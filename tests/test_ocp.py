@@ -72,8 +72,8 @@ def test_refinement_reaches_the_tolerance(paper):
 def test_infeasible_request_reports_status():
     m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
     r = solve_rest_to_rest(RestToRest(m, ANGLE, 0.5, torque_bound=1.0), Collocation(20, 3), max_iter=300)
-    assert r.status in ("infeasible", "failed", "iteration_limit") and not r.success
-    assert "T| <= 1" in r.message or "violation" in r.message
+    assert r.status == "infeasible" and not r.success
+    assert "not possible within |T| <= 1 N m" in r.message and "interval" in r.message
 
 
 @pytest.mark.parametrize("kw,match", [
