@@ -125,3 +125,15 @@ def test_soft_anisotropic_base_solved_on_the_flexible_model():
     assert r.success and r.stats["transcription_base"].startswith("flexible")
     v = r.verification
     assert v.residual_tip_amplitude < 1e-6 and v.final_angle_error < 1e-6 and v.residual_base_amplitude < 1e-8
+
+
+def test_collocation_and_multiple_shooting_agree_on_the_cost():
+    """Two routes to the same optimum (same torque parametrisation): the cost difference shrinks as the
+    collocation degree rises and is < 1e-5 relative at degree 5 on 40 intervals."""
+    from armocp.ocp import solve_multiple_shooting
+    m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    pr = RestToRest(m, ANGLE, 5.0)
+    ms = solve_multiple_shooting(pr, 40)
+    assert ms.success and ms.verification.residual_tip_amplitude < 1e-8
+    diff = [abs(solve_rest_to_rest(pr, Collocation(40, d), verify_result=False).cost - ms.cost) / ms.cost for d in (3, 5, 7)]
+    assert diff[0] > diff[1] > diff[2] and diff[1] < 1e-5
