@@ -266,8 +266,10 @@ def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", 
 
     Examples
     --------
-    >>> sys = linearize(ArmModel(ArmParameters.paper(), (1,)), 0.0, hub="free")   # doctest: +SKIP
-    >>> control.poles(sys)                                                         # doctest: +SKIP
+    >>> import armocp
+    >>> sys = armocp.linearize(armocp.ArmModel(armocp.ArmParameters.paper(), (1,)), 0.0, hub="free")
+    >>> sys.input_labels, sys.nstates
+    (['T'], 8)
     """
     Om = _check_speed(hub_speed)
     hub = _check_hub(hub)

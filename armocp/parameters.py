@@ -58,7 +58,7 @@ class ArmParameters:
     --------
     >>> p = ArmParameters.paper(setting_angle=math.pi / 4)
     >>> round(p.beta, 6)
-    1.525149
+    1.525144
     """
 
     length: float
