@@ -27,18 +27,6 @@ def bundled_problems_dir() -> Path:
     return here if here.is_dir() else Path(__file__).resolve().parent.parent / "problems"
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if hasattr(obj, "item"):
-        return _jsonable(obj.item())
-    return obj
-
-
 def run_problem(path: str | Path, out: str | Path, *, force: bool = False, quiet: bool = False) -> dict[str, Any]:
     """Run a problem file and write its outputs to ``out``; returns the summary dict.
 
@@ -52,7 +40,7 @@ def run_problem(path: str | Path, out: str | Path, *, force: bool = False, quiet
 def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: bool = False) -> dict[str, Any]:
     """Run a validated :class:`armocp.problems.Problem` (see :func:`run_problem`)."""
     from .report import manoeuvre_summary
-    from .simulate import IntegrationError, simulate
+    from .simulate import IntegrationError, jsonable, simulate
 
     out = Path(out)
     if out.exists() and not force:
@@ -80,7 +68,7 @@ def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: boo
             summary["manoeuvre"] = manoeuvre_summary(traj, problem.manoeuvre_end)
         summary["simulation"] = {k: traj.stats[k] for k in ("method", "rtol", "atol", "nsteps", "nfevals",
                                                              "wall_time", "restarts_at") if k in traj.stats}
-        (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        (tmp / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
         if problem.outputs["csv"]:
             traj.save(tmp / "trajectory.csv")
         if problem.outputs["npz"]:

@@ -91,7 +91,7 @@ class Trajectory:
                      max_slope=self.max_slope, state_names=np.array(self.state_names),
                      output_names=np.array(list(self.outputs)),
                      outputs=np.array([self.outputs[k] for k in self.outputs]).reshape(len(self.outputs), -1),
-                     meta=json.dumps({"stats": _jsonable(self.stats), "status": self.status,
+                     meta=json.dumps({"stats": jsonable(self.stats), "status": self.status,
                                       "message": self.message}))
         elif path.suffix == ".csv":
             columns = {"t": self.t, **{n: self.x[i] for i, n in enumerate(self.state_names)},
@@ -139,12 +139,17 @@ class IntegrationError(RuntimeError):
         self.status = "integrator_failure"
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
+    """obj with numpy scalars and arrays turned into Python numbers and lists; non-finite floats -> None."""
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
     if isinstance(obj, (np.floating, float)):
         return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, (np.integer,)):
+    if isinstance(obj, np.integer):
         return int(obj)
     return obj
 
