@@ -516,22 +516,10 @@ class FloquetResult:
 
 def _frozen_equilibrium(fr: RotatingFrame, Om: float) -> NDArray:
     """Equilibrium of the rotating-frame equations frozen at t = 0 (a starting guess for shooting)."""
-    n = fr.n
-    h = np.zeros(n)
-    unknown = [i for i in range(n) if i != fr.i_phi]
-    for _ in range(30):
-        z = np.r_[h, np.zeros(n)]
-        acc = np.array(fr.ode(z, 0.0, Om, 0.0)).ravel()[n:]
-        if np.abs(acc[unknown]).max() < 1e-12 * max(1.0, Om**2):
-            break
-        J = np.empty((n, n))
-        eps = 1e-7
-        for j in range(n):                      # a guess only: finite differences are enough here
-            dz = z.copy()
-            dz[j] += eps
-            J[:, j] = (np.array(fr.ode(dz, 0.0, Om, 0.0)).ravel()[n:] - acc) / eps
-        h[unknown] -= np.linalg.lstsq(J[np.ix_(unknown, unknown)], acc[unknown], rcond=None)[0]
-    return h
+    try:
+        return _solve_equilibrium(fr, Om, np.zeros(fr.n))
+    except ValueError:
+        return np.zeros(fr.n)
 
 
 def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol: float = 1e-10,
