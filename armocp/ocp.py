@@ -35,7 +35,7 @@ __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQ
            "solve_multiple_shooting",
            "solve_rest_to_rest", "verify"]
 
-OBJECTIVES = ("effort", "rate", "jerk")
+OBJECTIVES = ("effort", "rate", "jerk", "time")
 
 
 class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
@@ -88,9 +88,12 @@ class RestToRest:
     zero_end_torque : bool
         T = T' = 0 at both ends (default), so the torque is continuous with zero outside.
     objective : dict
-        Weights of "effort" (int T^2 dt), "rate" (int T'^2 dt), "jerk" (int T''^2 dt). The rest
-        conditions (all modal coordinates, base displacements and velocities zero at the end) are
-        constraints.
+        Weights of "effort" (int T^2 dt), "rate" (int T'^2 dt), "jerk" (int T''^2 dt) and, with
+        ``free_time``, "time" (t_f / duration). The rest conditions (all modal coordinates, base
+        displacements and velocities zero at the end) are constraints.
+    free_time : bool
+        The final time is a decision variable (``duration`` is the initial guess); with a "time"
+        weight and a torque bound this is the minimum-time problem.
     """
 
     model: ArmModel
@@ -100,6 +103,7 @@ class RestToRest:
     rate_bound: float = math.inf
     zero_end_torque: bool = True
     objective: dict[str, float] = dataclasses.field(default_factory=lambda: {"jerk": 1.0})
+    free_time: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, ArmModel):
@@ -114,6 +118,10 @@ class RestToRest:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
                 raise ValueError(f"{name}={v!r} must be > 0 (math.inf for no bound)")
+        if "time" in self.objective and not self.free_time:
+            raise ValueError("objective 'time' needs free_time=True")
+        if self.free_time and "time" in self.objective and math.isinf(self.torque_bound):
+            raise ValueError("a minimum-time problem needs a finite torque_bound (the time can shrink without limit)")
         if not self.objective or any(k not in OBJECTIVES for k in self.objective):
             raise ValueError(f"objective={self.objective!r}: give weights for {', '.join(OBJECTIVES)}")
         if any(not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0) for w in self.objective.values()) \
@@ -179,7 +187,7 @@ def _transcribe(problem: RestToRest, method: Collocation, nominal: NDArray[np.fl
     model = problem.model
     n, nd = model.n_states, model.n_dof
     N, d = method.intervals, method.degree
-    h = problem.duration / N
+    h = ca.SX.sym("h")                               # interval length (tf / N; tf may be a variable)
     tau = np.array([0.0] + ca.collocation_points(d, method.scheme))
     # Lagrange basis on tau: C[j, r] = d l_j / dtau at tau_r, D[j] = l_j(1), B[j] = int_0^1 l_j
     C = np.zeros((d + 1, d + 1))
@@ -234,20 +242,23 @@ def _transcribe(problem: RestToRest, method: Collocation, nominal: NDArray[np.fl
     L0 = w.get("effort", 0.0) * (y0[n] / Tn) ** 2 + w.get("rate", 0.0) * (y0[n + 1] / ys[n + 1]) ** 2
     L0 = L0 + w.get("jerk", 0.0) * (u / us) ** 2
     quad = h * (Bq[0] * L0 + sum(Bq[r] * integrand[r - 1] for r in range(1, d + 1)))   # exact to degree d
-    interval = ca.Function("interval", [Y0, Yc, Ac, U], [ca.vertcat(*eqs), y_end / ys, quad])
+    interval = ca.Function("interval", [Y0, Yc, Ac, U, h], [ca.vertcat(*eqs), y_end / ys, quad])
     mapped = interval.map(N)
 
     Ys = ca.MX.sym("Ys", ny, N + 1)
     Ycs = ca.MX.sym("Ycs", ny, N * d)
     Acs = ca.MX.sym("Acs", nd, N * d)
     Us = ca.MX.sym("Us", 1, N)
-    ceq, yend, q = mapped(Ys[:, :N], Ycs, Acs, Us)
+    tfs = ca.MX.sym("tf")                                       # final time / duration (scaled)
+    tf = tfs * problem.duration if problem.free_time else problem.duration
+    ceq, yend, q = mapped(Ys[:, :N], Ycs, Acs, Us, ca.repmat(tf / N, 1, N))
     g_cont = ca.vec(yend - Ys[:, 1:])
     g_all = ca.vertcat(ca.vec(ceq), g_cont)
-    cost = ca.sum2(q)
-    z = ca.vertcat(ca.vec(Ys), ca.vec(Ycs), ca.vec(Acs), ca.vec(Us))
-    sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(nd, N * d), Us=(1, N))
-    info = dict(scale_y=ys, scale_a=an, scale_u=us, h=h, tau=tau, n_eq_interval=ceq.shape[0],
+    cost = ca.sum2(q) + (w.get("time", 0.0) * tfs if problem.free_time else 0)
+    parts = [ca.vec(Ys), ca.vec(Ycs), ca.vec(Acs), ca.vec(Us)] + ([tfs] if problem.free_time else [])
+    z = ca.vertcat(*parts)
+    sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(nd, N * d), Us=(1, N), tf=(1, 1 if problem.free_time else 0))
+    info = dict(scale_y=ys, scale_a=an, scale_u=us, h=problem.duration / N, tau=tau, n_eq_interval=ceq.shape[0],
                 n_colloc=ny, n_alg=nd)
     return z, g_all, cost, sizes, info
 
@@ -278,7 +289,9 @@ def _bounds(problem: RestToRest, sizes: dict, info: dict) -> tuple[NDArray, NDAr
     hi["Acs"] = np.full(sizes["Acs"], np.inf)
     lo["Us"] = np.full(sizes["Us"], -np.inf)
     hi["Us"] = np.full(sizes["Us"], np.inf)
-    order = ("Ys", "Ycs", "Acs", "Us")
+    lo["tf"] = np.full(sizes["tf"], 0.05)          # t_f in [0.05, 10] x duration
+    hi["tf"] = np.full(sizes["tf"], 10.0)
+    order = ("Ys", "Ycs", "Acs", "Us", "tf")
     return (np.concatenate([lo[k].ravel(order="F") for k in order]),
             np.concatenate([hi[k].ravel(order="F") for k in order]))
 
@@ -311,7 +324,8 @@ def _initial_guess(problem: RestToRest, sizes: dict, info: dict, traj: Trajector
     Ac[:nb] = 0.0
     Tm = torque(tm)
     jerk = np.gradient(np.gradient(Tm, tm), tm)[:N] / us
-    return np.concatenate([Y.ravel(order="F"), Yc.ravel(order="F"), Ac.ravel(order="F"), jerk.ravel()])
+    return np.concatenate([Y.ravel(order="F"), Yc.ravel(order="F"), Ac.ravel(order="F"), jerk.ravel(),
+                           np.ones(sizes["tf"][1])])
 
 
 #: a base mode with omega h above this is not resolved by the mesh (see _transcription_problem)
@@ -402,7 +416,8 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     Y = zs[: ny * N1].reshape((ny, N1), order="F") * info["scale_y"][:, None]
     off = ny * N1 + ny * N * method.degree + model.n_dof * N * method.degree
     jerk = zs[off: off + N] * info["scale_u"]
-    tm = np.arange(N1) * info["h"]
+    tf = zs[off + N] * problem.duration if problem.free_time else problem.duration
+    tm = np.linspace(0.0, tf, N1)
     torque = PiecewiseQuadraticTorque(tm, Y[model.n_states, 0], Y[model.n_states + 1, 0], jerk)
     message = _message(status, ret, np.array(sol["g"]).ravel(), info, sizes, problem)
     stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
@@ -414,7 +429,9 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     if status != "solved" and w_arm * info["h"] > UNRESOLVED_OMEGA_H:
         message += (f"; the arm's highest mode ({w_arm:.4g} rad/s) is not resolved by the mesh (omega h = "
                     f"{w_arm * info['h']:.3g}): use at least {resolving_intervals(problem):d} intervals")
-    ver = verify(full, torque, Y[: model.n_states], tm, coast=coast, state_names=model.state_names) \
+    stats["final_time"] = tf
+    full_tf = dataclasses.replace(full, duration=tf) if problem.free_time else full
+    ver = verify(full_tf, torque, Y[: model.n_states], tm, coast=coast, state_names=model.state_names) \
         if verify_result else None
     return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
                      x=Y[: model.n_states], stats=stats, verification=ver)

@@ -137,3 +137,24 @@ def test_collocation_and_multiple_shooting_agree_on_the_cost():
     assert ms.success and ms.verification.residual_tip_amplitude < 1e-8
     diff = [abs(solve_rest_to_rest(pr, Collocation(40, d), verify_result=False).cost - ms.cost) / ms.cost for d in (3, 5, 7)]
     assert diff[0] > diff[1] > diff[2] and diff[1] < 1e-5
+
+
+def test_minimum_time_under_a_torque_bound(paper):
+    """|T| <= 5 N m: the minimum rest-to-rest time lies above the rigid-body bang-bang time and below the
+    time of the cycloid whose peak torque is 5 N m; the torque bound is active."""
+    J = paper.params.rigid_inertia
+    pr = RestToRest(paper, ANGLE, 5.0, torque_bound=5.0, free_time=True, objective={"time": 1.0, "jerk": 1e-6})
+    r = solve_rest_to_rest(pr, Collocation(40, 5))
+    assert r.success, r.message
+    tf = r.stats["final_time"]
+    assert 2 * math.sqrt(ANGLE * J / 5.0) < tf < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
+    peak = np.abs(r.torque(np.linspace(0, tf, 20001))).max()
+    assert 4.99 < peak < 5.0 * 1.005            # bound enforced at the collocation points only
+    assert r.verification.residual_tip_amplitude < 1e-5 and r.verification.final_angle_error < 1e-5
+
+
+def test_minimum_time_needs_a_bound(paper):
+    with pytest.raises(ValueError, match="finite torque_bound"):
+        RestToRest(paper, ANGLE, 5.0, free_time=True, objective={"time": 1.0})
+    with pytest.raises(ValueError, match="free_time"):
+        RestToRest(paper, ANGLE, 5.0, objective={"time": 1.0})
