@@ -82,7 +82,8 @@ class RestToRest:
     duration : float
         Manoeuvre time [s].
     torque_bound : float
-        |T| <= torque_bound [N m] (inf: none).
+        |T| <= torque_bound [N m] (inf: none), enforced on the whole interval, not only at the
+        collocation points (see :func:`solve_rest_to_rest`).
     rate_bound : float
         |T'| <= rate_bound [N m/s] (inf: none).
     zero_end_torque : bool
@@ -94,6 +95,16 @@ class RestToRest:
     free_time : bool
         The final time is a decision variable (``duration`` is the initial guess); with a "time"
         weight and a torque bound this is the minimum-time problem.
+    robust_models : tuple of ArmModel
+        Further models (e.g. EI +- 10 %, other S or Psi) driven by the *same* torque. ``model``
+        keeps the exact rest-to-rest constraints; for each robust model the mechanical energy
+        left at the end, E_j(t_f), is penalised, measured in units of E_1um, the strain energy of
+        a 1 um tip deflection in the first mode (so sqrt(E_j / E_1um) reads as an equivalent
+        residual amplitude in um).
+    robust_measure : {"worst", "sum"}
+        Minimise the largest (epigraph form) or the summed E_j / E_1um.
+    robust_weight : float
+        Weight of that term against the other objective terms (each O(1) for a smooth manoeuvre).
     """
 
     model: ArmModel
@@ -104,6 +115,9 @@ class RestToRest:
     zero_end_torque: bool = True
     objective: dict[str, float] = dataclasses.field(default_factory=lambda: {"jerk": 1.0})
     free_time: bool = False
+    robust_models: tuple[ArmModel, ...] = ()
+    robust_measure: Literal["worst", "sum"] = "worst"
+    robust_weight: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, ArmModel):
@@ -118,6 +132,8 @@ class RestToRest:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
                 raise ValueError(f"{name}={v!r} must be > 0 (math.inf for no bound)")
+        if not isinstance(self.objective, dict):
+            raise TypeError(f"objective must be a dict of weights, got {type(self.objective).__name__}")
         if "time" in self.objective and not self.free_time:
             raise ValueError("objective 'time' needs free_time=True")
         if self.free_time and "time" in self.objective and math.isinf(self.torque_bound):
@@ -127,6 +143,22 @@ class RestToRest:
         if any(not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0) for w in self.objective.values()) \
                 or not any(w > 0 for w in self.objective.values()):
             raise ValueError(f"objective={self.objective!r}: weights must be finite, >= 0, not all zero")
+        if isinstance(self.robust_models, ArmModel):
+            raise TypeError("robust_models must be a sequence of ArmModel (wrap a single model in a tuple)")
+        object.__setattr__(self, "robust_models", tuple(self.robust_models))
+        for k, m in enumerate(self.robust_models):
+            if not isinstance(m, ArmModel):
+                raise TypeError(f"robust_models[{k}] must be an ArmModel, got {type(m).__name__}")
+        if self.robust_measure not in ("worst", "sum"):
+            raise ValueError(f"robust_measure={self.robust_measure!r}: allowed 'worst', 'sum'")
+        w = self.robust_weight
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w > 0):
+            raise ValueError(f"robust_weight={w!r} must be a finite number > 0")
+
+    @property
+    def models(self) -> tuple[ArmModel, ...]:
+        """The nominal model first, then the robust models."""
+        return (self.model, *self.robust_models)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,7 +197,10 @@ class Verification:
 
 @dataclasses.dataclass(frozen=True)
 class OcpResult:
-    """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification."""
+    """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification.
+
+    ``robust`` holds the verification of each robust model (same torque), in the order given.
+    """
 
     status: str                    # "solved", "infeasible", "iteration_limit", "time_limit", "failed", "not_converged"
     message: str
@@ -175,280 +210,445 @@ class OcpResult:
     x: NDArray[np.float64]          # model states at the mesh times (n_states, n_intervals + 1)
     stats: dict[str, Any]
     verification: Verification | None
+    robust: tuple[Verification, ...] = ()
 
     @property
     def success(self) -> bool:
         return self.status == "solved"
 
+    @property
+    def final_time(self) -> float:
+        return float(self.t[-1])
 
-def _transcribe(problem: RestToRest, method: Collocation, nominal: NDArray[np.float64],
-                nominal_acc: NDArray[np.float64], row_scale: NDArray[np.float64]):
-    """The NLP: variables, bounds, constraints (with scaling), objective."""
-    model = problem.model
-    n, nd = model.n_states, model.n_dof
-    N, d = method.intervals, method.degree
-    h = ca.SX.sym("h")                               # interval length (tf / N; tf may be a variable)
-    tau = np.array([0.0] + ca.collocation_points(d, method.scheme))
-    # Lagrange basis on tau: C[j, r] = d l_j / dtau at tau_r, D[j] = l_j(1), B[j] = int_0^1 l_j
+
+def _lagrange_tables(d: int, scheme: str) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Collocation points tau (with 0), derivative matrix C[j, r] = l_j'(tau_r), D[j] = l_j(1), B[j] = int l_j."""
+    tau = np.array([0.0] + ca.collocation_points(d, scheme))
     C = np.zeros((d + 1, d + 1))
     D = np.zeros(d + 1)
-    Bq = np.zeros(d + 1)
+    B = np.zeros(d + 1)
     for j in range(d + 1):
         p = np.poly1d([1.0])
         for r in range(d + 1):
             if r != j:
                 p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
         D[j] = p(1.0)
-        dp = np.polyder(p)
-        C[j] = dp(tau)
-        Bq[j] = np.polyint(p)(1.0)
+        C[j] = np.polyder(p)(tau)
+        B[j] = np.polyint(p)(1.0)
+    return tau, C, D, B
 
-    # augmented state y = (x, T, T'), control u = T'' on each interval; scaled variables
-    ny = n + 2
-    ys = np.r_[nominal, 1.0, 1.0]                  # nominal magnitudes of y
-    Tn = max(1.0, problem.model.params.rigid_inertia * abs(problem.angle) / problem.duration**2 * 2 * math.pi)
-    ys[n], ys[n + 1] = Tn, Tn / problem.duration * 2 * math.pi
-    us = ys[n + 1] / problem.duration * 2 * math.pi
-    an = nominal_acc                                                  # acceleration nominal
 
-    Y0 = ca.SX.sym("Y0", ny)                        # scaled state at the interval start
-    Yc = ca.SX.sym("Yc", ny, d)                     # scaled state at collocation points
-    Ac = ca.SX.sym("Ac", nd, d)                     # scaled accelerations at collocation points
-    U = ca.SX.sym("U")                              # scaled jerk
-    y0 = Y0 * ys
-    yc = Yc * ys[:, None]
-    ac = Ac * an[:, None]
-    u = U * us
-    eqs = []
-    M_fun, f_fun = model.mass_matrix, model.forces
-    force_scale = row_scale
+@dataclasses.dataclass
+class _Nlp:
+    """A built collocation NLP (reused for every problem with the same structure and mesh)."""
+
+    solver: Any
+    models: tuple[ArmModel, ...]
+    sizes: dict[str, tuple[int, int]]
+    layout: dict[str, Any]
+    build_time: float
+    n_variables: int
+    n_constraints: int
+
+
+def _structure(problem: RestToRest, method: Collocation) -> tuple:
+    return (method.intervals, method.degree, method.scheme, problem.free_time, math.isfinite(problem.torque_bound),
+            problem.robust_measure if problem.robust_models else None)
+
+
+def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict) -> _Nlp:
+    """Transcribe: the per-interval constraints as one SX function, mapped over the mesh.
+
+    Everything that changes between problems of the same structure (duration, scales, weights)
+    is an NLP parameter, so the solver is built once per model set, mesh and option set.
+    """
+    t0 = time.perf_counter()
+    N, d = method.intervals, method.degree
+    tau, C, D, Bq = _lagrange_tables(d, method.scheme)
+    ns = [m.n_states for m in models]
+    nds = [m.n_dof for m in models]
+    xo = np.r_[0, np.cumsum(ns)]                     # state offsets of each model in y
+    ao = np.r_[0, np.cumsum(nds)]                    # acceleration offsets
+    nx, na = int(xo[-1]), int(ao[-1])
+    iT, idT = nx, nx + 1
+    ny = nx + 2                                      # y = (x_1, ..., x_m, T, T'), u = T''
+
+    # parameters (SX inside the interval function, MX outside)
+    Y0, Yc, Ac, U = ca.SX.sym("Y0", ny), ca.SX.sym("Yc", ny, d), ca.SX.sym("Ac", na, d), ca.SX.sym("U")
+    h, ys, an, us, rs, w = (ca.SX.sym("h"), ca.SX.sym("ys", ny), ca.SX.sym("an", na), ca.SX.sym("us"),
+                            ca.SX.sym("rs", na), ca.SX.sym("w", 3))
+    y0, yc, ac, u = Y0 * ys, Yc * ca.repmat(ys, 1, d), Ac * ca.repmat(an, 1, d), U * us
     yall = ca.horzcat(y0, yc)
+    eqs = []
     for r in range(1, d + 1):
         ydot = ca.mtimes(yall, C[:, r]) / h
-        x_r = yc[:n, r - 1]
-        g, gd = x_r[:nd], x_r[nd:]
-        a_r = ac[:, r - 1]
-        T_r, dT_r = yc[n, r - 1], yc[n + 1, r - 1]
-        rhs = ca.vertcat(gd, a_r, dT_r, u)
-        eqs.append((ydot - rhs) / ys)                                   # collocation, scaled
-        eqs.append((ca.mtimes(M_fun(g), a_r) - f_fun(g, gd) - model.input_matrix * T_r) / force_scale)
+        rhs = []
+        for k, m in enumerate(models):
+            x_r = yc[xo[k]:xo[k + 1], r - 1]
+            rhs.append(ca.vertcat(x_r[m.n_dof:], ac[ao[k]:ao[k + 1], r - 1]))
+        rhs.append(ca.vertcat(yc[idT, r - 1], u))
+        eqs.append((ydot - ca.vertcat(*rhs)) / ys)                        # collocation rows, scaled
+        for k, m in enumerate(models):
+            x_r = yc[xo[k]:xo[k + 1], r - 1]
+            g_, gd_ = x_r[:m.n_dof], x_r[m.n_dof:]
+            res = ca.mtimes(m.mass_matrix(g_), ac[ao[k]:ao[k + 1], r - 1]) - m.forces(g_, gd_) \
+                - m.input_matrix * yc[iT, r - 1]
+            eqs.append(res / rs[ao[k]:ao[k + 1]])                          # equations of motion, scaled
     y_end = ca.mtimes(yall, D)
-    w = problem.objective
-    integrand = []
-    for r in range(1, d + 1):
-        T_r, dT_r = yc[n, r - 1], yc[n + 1, r - 1]
-        integrand.append(w.get("effort", 0.0) * (T_r / Tn) ** 2 + w.get("rate", 0.0) * (dT_r / ys[n + 1]) ** 2
-                         + w.get("jerk", 0.0) * (u / us) ** 2)
-    L0 = w.get("effort", 0.0) * (y0[n] / Tn) ** 2 + w.get("rate", 0.0) * (y0[n + 1] / ys[n + 1]) ** 2
-    L0 = L0 + w.get("jerk", 0.0) * (u / us) ** 2
-    quad = h * (Bq[0] * L0 + sum(Bq[r] * integrand[r - 1] for r in range(1, d + 1)))   # exact to degree d
-    interval = ca.Function("interval", [Y0, Yc, Ac, U, h], [ca.vertcat(*eqs), y_end / ys, quad])
-    mapped = interval.map(N)
 
-    Ys = ca.MX.sym("Ys", ny, N + 1)
-    Ycs = ca.MX.sym("Ycs", ny, N * d)
-    Acs = ca.MX.sym("Acs", nd, N * d)
-    Us = ca.MX.sym("Us", 1, N)
-    tfs = ca.MX.sym("tf")                                       # final time / duration (scaled)
-    tf = tfs * problem.duration if problem.free_time else problem.duration
-    ceq, yend, q = mapped(Ys[:, :N], Ycs, Acs, Us, ca.repmat(tf / N, 1, N))
-    g_cont = ca.vec(yend - Ys[:, 1:])
-    g_all = ca.vertcat(ca.vec(ceq), g_cont)
-    cost = ca.sum2(q) + (w.get("time", 0.0) * tfs if problem.free_time else 0)
-    parts = [ca.vec(Ys), ca.vec(Ycs), ca.vec(Acs), ca.vec(Us)] + ([tfs] if problem.free_time else [])
-    z = ca.vertcat(*parts)
-    sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(nd, N * d), Us=(1, N), tf=(1, 1 if problem.free_time else 0))
-    info = dict(scale_y=ys, scale_a=an, scale_u=us, h=problem.duration / N, tau=tau, n_eq_interval=ceq.shape[0],
-                n_colloc=ny, n_alg=nd)
-    return z, g_all, cost, sizes, info
+    def lag(T_, dT_):
+        return w[0] * (T_ / ys[iT]) ** 2 + w[1] * (dT_ / ys[idT]) ** 2 + w[2] * (u / us) ** 2
+
+    quad = h * (Bq[0] * lag(y0[iT], y0[idT]) + sum(Bq[r] * lag(yc[iT, r - 1], yc[idT, r - 1]) for r in range(1, d + 1)))
+    # |T| between the knots: T is quadratic with T'' = u, so |T(s)| <= max(|T_k|, |T_k+1|) + |u| h^2 / 8
+    dev = u * h**2 / 8
+    bound_rows = ca.vertcat(y0[iT] + dev, y0[iT] - dev, y_end[iT] + dev, y_end[iT] - dev) / ys[iT]
+    interval = ca.Function("interval", [Y0, Yc, Ac, U, h, ys, an, us, rs, w],
+                           [ca.vertcat(*eqs), y_end / ys, quad, bound_rows])
+
+    # the NLP
+    n_w = 3 + 2 + max(len(models) - 1, 0)            # weights(3), time weight, robust weight, E_1um per robust model
+    P = ca.MX.sym("P", 1 + ny + na + 1 + na + n_w)
+    off = np.cumsum([0, 1, ny, na, 1, na])
+    duration, ysP, anP, usP, rsP = (P[off[0]], P[off[1]:off[2]], P[off[2]:off[3]], P[off[3]], P[off[4]:off[5]])
+    wP = P[off[5]:off[5] + 3]
+    w_time, w_rob, e_ref = P[off[5] + 3], P[off[5] + 4], P[off[5] + 5:]
+    free, bounded, measure = problem.free_time, math.isfinite(problem.torque_bound), \
+        (problem.robust_measure if len(models) > 1 else None)
+    Ys, Ycs, Acs, Us = (ca.MX.sym("Ys", ny, N + 1), ca.MX.sym("Ycs", ny, N * d), ca.MX.sym("Acs", na, N * d),
+                        ca.MX.sym("Us", 1, N))
+    tfs = ca.MX.sym("tf", 1 if free else 0)
+    tf = tfs * duration if free else duration
+    s = ca.MX.sym("s", 1 if measure == "worst" else 0)
+    rep = lambda v: ca.repmat(v, 1, N)  # noqa: E731
+    ceq, yend, q, brows = interval.map(N)(Ys[:, :N], Ycs, Acs, Us, rep(tf / N), rep(ysP), rep(anP), rep(usP), rep(rsP),
+                                          rep(wP))
+    groups = [("equations", ca.vec(ceq)), ("continuity", ca.vec(yend - Ys[:, 1:]))]
+    if bounded:
+        groups.append(("torque_bound", ca.vec(brows)))
+    cost = ca.sum2(q) + (w_time * tfs if free else 0)
+    if len(models) > 1:
+        xend = Ys[:, N] * ysP
+        rel = ca.vertcat(*[m.energy(xend[xo[k]:xo[k + 1]]) / e_ref[k - 1] for k, m in enumerate(models) if k > 0])
+        if measure == "worst":
+            groups.append(("robust", s - rel))
+            cost = cost + w_rob * s
+        else:
+            cost = cost + w_rob * ca.sum1(rel)
+    z = ca.vertcat(ca.vec(Ys), ca.vec(Ycs), ca.vec(Acs), ca.vec(Us), tfs, s)
+    g = ca.vertcat(*[gr for _, gr in groups])
+    solver = ca.nlpsol("rest_to_rest", "ipopt", {"x": z, "f": cost, "g": g, "p": P}, opts)
+    sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(na, N * d), Us=(1, N), tf=(1, int(free)),
+                 s=(1, int(measure == "worst")))
+    layout = dict(tau=tau, xo=xo, ao=ao, iT=iT, idT=idT, ny=ny, na=na, groups=[(nm, gr.shape[0]) for nm, gr in groups],
+                  n_eq_interval=int(ceq.shape[0]), n_param=int(P.shape[0]), param_offsets=off)
+    return _Nlp(solver=solver, models=models, sizes=sizes, layout=layout, build_time=time.perf_counter() - t0,
+                n_variables=int(z.shape[0]), n_constraints=int(g.shape[0]))
 
 
-def _bounds(problem: RestToRest, sizes: dict, info: dict) -> tuple[NDArray, NDArray]:
-    model = problem.model
-    n = model.n_states
-    ys = info["scale_y"]
-    lo, hi = {}, {}
-    ny, N1 = sizes["Ys"]
-    lo["Ys"] = np.full((ny, N1), -np.inf)
-    hi["Ys"] = np.full((ny, N1), np.inf)
-    lo["Ycs"] = np.full(sizes["Ycs"], -np.inf)
-    hi["Ycs"] = np.full(sizes["Ycs"], np.inf)
+def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict) -> tuple[_Nlp, bool]:
+    """The cached NLP for this structure (built on the first request); True if it was cached."""
+    cache = problem.model.__dict__.setdefault("_ocp_nlp_cache", [])
+    key = (_structure(problem, method), tuple(sorted(opts.items())))
+    for entry_models, entry_key, nlp in cache:
+        if entry_key == key and len(entry_models) == len(models) and all(a is b for a, b in zip(entry_models, models)):
+            return nlp, True
+    nlp = _build_nlp(problem, models, method, opts)
+    cache.append((models, key, nlp))
+    del cache[:-8]                                   # keep the last few meshes
+    return nlp, False
+
+
+def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Variable and constraint bounds (scaled)."""
+    sizes, lay = nlp.sizes, nlp.layout
+    iT, idT, xo = lay["iT"], lay["idT"], lay["xo"]
+    lo = {k: np.full(v, -np.inf) for k, v in sizes.items()}
+    hi = {k: np.full(v, np.inf) for k, v in sizes.items()}
     for key in ("Ys", "Ycs"):
-        lo[key][n] = -problem.torque_bound / ys[n]
-        hi[key][n] = problem.torque_bound / ys[n]
-        lo[key][n + 1] = -problem.rate_bound / ys[n + 1]
-        hi[key][n + 1] = problem.rate_bound / ys[n + 1]
-    start = np.zeros(ny)
-    end = np.zeros(ny)
-    end[model.i_theta] = problem.angle / ys[model.i_theta]
-    fix = list(range(n)) + ([n, n + 1] if problem.zero_end_torque else [])
-    for i in fix:
-        lo["Ys"][i, 0] = hi["Ys"][i, 0] = start[i]
-        lo["Ys"][i, -1] = hi["Ys"][i, -1] = end[i]
-    lo["Acs"] = np.full(sizes["Acs"], -np.inf)
-    hi["Acs"] = np.full(sizes["Acs"], np.inf)
-    lo["Us"] = np.full(sizes["Us"], -np.inf)
-    hi["Us"] = np.full(sizes["Us"], np.inf)
-    lo["tf"] = np.full(sizes["tf"], 0.05)          # t_f in [0.05, 10] x duration
-    hi["tf"] = np.full(sizes["tf"], 10.0)
-    order = ("Ys", "Ycs", "Acs", "Us", "tf")
-    return (np.concatenate([lo[k].ravel(order="F") for k in order]),
-            np.concatenate([hi[k].ravel(order="F") for k in order]))
+        lo[key][iT], hi[key][iT] = -problem.torque_bound / scale_y[iT], problem.torque_bound / scale_y[iT]
+        lo[key][idT], hi[key][idT] = -problem.rate_bound / scale_y[idT], problem.rate_bound / scale_y[idT]
+    lo["Ys"][: xo[-1], 0] = hi["Ys"][: xo[-1], 0] = 0.0          # every model starts at rest
+    nominal = nlp.models[0]                                      # the model the NLP carries
+    end = np.zeros(nominal.n_states)
+    end[nominal.i_theta] = problem.angle / scale_y[nominal.i_theta]
+    lo["Ys"][: xo[1], -1] = hi["Ys"][: xo[1], -1] = end          # the nominal model ends at rest at the angle
+    if problem.zero_end_torque:
+        for i in (iT, idT):
+            lo["Ys"][i, [0, -1]] = hi["Ys"][i, [0, -1]] = 0.0
+    lo["tf"][:], hi["tf"][:] = 0.05, 10.0                         # t_f in [0.05, 10] x duration
+    lo["s"][:] = 0.0
+    order = ("Ys", "Ycs", "Acs", "Us", "tf", "s")
+    lbz = np.concatenate([lo[k].ravel(order="F") for k in order])
+    ubz = np.concatenate([hi[k].ravel(order="F") for k in order])
+    lbg, ubg = [], []
+    for name, size in lay["groups"]:
+        if name == "torque_bound":
+            lbg.append(np.full(size, -problem.torque_bound / scale_y[iT]))
+            ubg.append(np.full(size, problem.torque_bound / scale_y[iT]))
+        elif name == "robust":
+            lbg.append(np.zeros(size))
+            ubg.append(np.full(size, np.inf))
+        else:
+            lbg.append(np.zeros(size))
+            ubg.append(np.zeros(size))
+    return lbz, ubz, np.concatenate(lbg), np.concatenate(ubg)
 
 
-def _initial_guess(problem: RestToRest, sizes: dict, info: dict, traj: Trajectory, torque: TorqueInput) -> NDArray:
-    model = problem.model
+def _guess_torque(problem: RestToRest, initial_guess: Any) -> tuple[TorqueInput, float]:
+    """The warm-start torque and its duration."""
+    if initial_guess is None:
+        return cycloidal_torque(problem.model, problem.angle, problem.duration), problem.duration
+    if isinstance(initial_guess, OcpResult):
+        T = initial_guess.torque
+        tf = initial_guess.final_time
+        if problem.free_time:
+            return T, tf
+        s = problem.duration / tf                  # stretch the previous torque to this duration
+        return PiecewiseQuadraticTorque(T.knots * s, T(T.knots[0]), T.rate(T.knots[:1])[0] / s, T.jerk / s**2), \
+            problem.duration
+    if isinstance(initial_guess, TorqueInput):
+        return initial_guess, problem.duration
+    raise TypeError(f"initial_guess must be None, an OcpResult or a TorqueInput, got {type(initial_guess).__name__}")
+
+
+def _torque_rate(torque: TorqueInput, t: NDArray, tf: float) -> NDArray:
+    if isinstance(torque, PiecewiseQuadraticTorque):
+        return torque.rate(t)
+    dt = 1e-6
+    return (torque(np.minimum(t + dt, tf - 1e-12)) - torque(np.maximum(t - dt, 0.0))) / (2 * dt)
+
+
+def _torque_jerk(torque: TorqueInput, tm: NDArray) -> NDArray:
+    mid = 0.5 * (tm[1:] + tm[:-1])
+    if isinstance(torque, PiecewiseQuadraticTorque):
+        return torque._pp.derivative(2)(mid)
+    Tm = torque(tm)
+    return np.gradient(np.gradient(Tm, tm), tm)[:-1]
+
+
+def _scales(problem: RestToRest, models: tuple[ArmModel, ...], warms: list[Trajectory], torque_scale: float,
+            tf: float) -> tuple[NDArray, NDArray, float, NDArray]:
+    """Variable scales (state, acceleration, jerk) and equation-of-motion row scales from the warm start."""
+    ys, an, rs = [], [], []
+    for m, warm in zip(models, warms):
+        nominal = np.maximum(np.abs(warm.x).max(axis=1), 1e-12)
+        nominal[m.i_theta] = max(nominal[m.i_theta], abs(problem.angle))
+        xdot = np.array(m.ode.map(warm.t.size)(warm.x, warm.u))
+        acc = xdot[m.n_dof:]
+        nom_acc = np.maximum(np.abs(acc).max(axis=1), 1e-12)
+        # equation-of-motion rows scaled by the largest of their inertia, force and torque terms
+        Ma = _inertia_force(m, warm.x[:m.n_dof], acc)
+        fr = np.array(m.forces.map(warm.t.size)(warm.x[:m.n_dof], warm.x[m.n_dof:]))
+        row = np.maximum(np.maximum(np.abs(Ma).max(axis=1), np.abs(fr).max(axis=1)),
+                         np.abs(np.outer(m.input_matrix, warm.u)).max(axis=1))
+        ys.append(nominal)
+        an.append(nom_acc)
+        rs.append(np.maximum(row, 1e-12 * row.max()))
+    dT = torque_scale / tf * 2 * math.pi
+    us = dT / tf * 2 * math.pi
+    return np.concatenate(ys + [[torque_scale, dT]]), np.concatenate(an), us, np.concatenate(rs)
+
+
+def _inertia_force(model: ArmModel, G: NDArray, A: NDArray) -> NDArray:
+    """M(g) a for every column of G, A."""
+    cache = model.__dict__
+    if "_inertia_force" not in cache:
+        g, a = ca.SX.sym("g", model.n_dof), ca.SX.sym("a", model.n_dof)
+        cache["_inertia_force"] = ca.Function("Ma", [g, a], [ca.mtimes(model.mass_matrix(g), a)])
+    return np.array(cache["_inertia_force"].map(G.shape[1])(G, A))
+
+
+def _initial_point(nlp: _Nlp, warms: list[Trajectory], torque: TorqueInput, tf: float, ys: NDArray, an: NDArray,
+                   us: float, models: tuple[ArmModel, ...]) -> NDArray:
+    sizes, lay = nlp.sizes, nlp.layout
     N = sizes["Us"][1]
-    h, tau = info["h"], info["tau"]
-    ys, an, us = info["scale_y"], info["scale_a"], info["scale_u"]
+    h = tf / N
+    tau = lay["tau"]
     tm = np.arange(N + 1) * h
     tc = (np.arange(N)[:, None] * h + tau[None, 1:] * h).ravel()
 
-    def aug(t):
-        x = np.array([np.interp(t, traj.t, traj.x[i]) for i in range(model.n_states)])
-        T = torque(t)
-        dt = 1e-6
-        dT = (torque(np.minimum(t + dt, problem.duration - 1e-12)) - torque(np.maximum(t - dt, 0.0))) / (2 * dt)
-        return np.vstack([x, T, dT])
+    def states(t):
+        rows = []
+        for m, warm in zip(models, warms):
+            x = np.array([np.interp(t, warm.t, warm.x[i]) for i in range(m.n_states)])
+            # the base ringing of the warm start (hundreds of rad/s) is not something the mesh can
+            # carry: start the base at rest and let the solver find its quasi-static response
+            nb = m.i_base.stop
+            x[:nb] = 0.0
+            x[m.n_dof:m.n_dof + nb] = 0.0
+            rows.append(x)
+        return np.vstack(rows + [torque(t), _torque_rate(torque, t, tf)])
 
-    Y = aug(tm) / ys[:, None]
-    Yc = aug(tc) / ys[:, None]
-    acc = np.array([np.gradient(traj.x[model.n_dof + i], traj.t) for i in range(model.n_dof)])
-    Ac = np.array([np.interp(tc, traj.t, acc[i]) for i in range(model.n_dof)]) / an[:, None]
-    # the base ringing of the warm start (hundreds of rad/s) is not something the mesh can carry:
-    # start the base at rest and let the solver find its quasi-static response
-    nb = model.i_base.stop
-    for arr in (Y, Yc):
-        arr[:nb] = 0.0
-        arr[model.n_dof:model.n_dof + nb] = 0.0
-    Ac[:nb] = 0.0
-    Tm = torque(tm)
-    jerk = np.gradient(np.gradient(Tm, tm), tm)[:N] / us
-    return np.concatenate([Y.ravel(order="F"), Yc.ravel(order="F"), Ac.ravel(order="F"), jerk.ravel(),
-                           np.ones(sizes["tf"][1])])
+    Y = states(tm) / ys[:, None]
+    Yc = states(tc) / ys[:, None]
+    acc = []
+    for m, warm in zip(models, warms):
+        a = np.array([np.interp(tc, warm.t, np.gradient(warm.x[m.n_dof + i], warm.t)) for i in range(m.n_dof)])
+        a[:m.i_base.stop] = 0.0
+        acc.append(a)
+    Ac = np.vstack(acc) / an[:, None]
+    jerk = _torque_jerk(torque, tm) / us
+    parts = [Y, Yc, Ac, jerk, np.ones(sizes["tf"][1]), np.zeros(sizes["s"][1])]
+    return np.concatenate([np.ravel(p, order="F") for p in parts])
 
 
-#: a base mode with omega h above this is not resolved by the mesh (see _transcription_problem)
+#: a base mode with omega h above this is not resolved by the mesh (see _nlp_model)
 UNRESOLVED_OMEGA_H = 10.0
 
 
-def _transcription_problem(problem: RestToRest, method: Collocation) -> tuple[RestToRest, str]:
-    """The problem the NLP is built on, and a note on how the base is treated.
+def _nlp_model(model: ArmModel, duration: float, intervals: int) -> tuple[ArmModel, str]:
+    """The model the NLP is built on, and a note on how the base is treated.
 
     Base modes far above what the mesh resolves (omega h > 10; with S = 1e6 they sit near
     700 rad/s) make the collocation equations stiff to the point where IPOPT stalls, and the
     optimiser could only exploit them wrongly. For such a base the transcription uses the rigid
     base; the verification always re-simulates the full model, so what the base does is measured.
     """
-    model = problem.model
     if model.rigid_base:
-        return problem, "rigid"
+        return model, "rigid"
     p = model.params
     # the softest direction decides: with one direction resolved (e.g. S1 = 100, S2 = 1e6) IPOPT
     # converges on the full model (5-6 iterations measured); with both far above the mesh it stalls
     omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))
-    wh = omega * problem.duration / method.intervals
+    wh = omega * duration / intervals
     if wh <= UNRESOLVED_OMEGA_H:
-        return problem, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
-    rigid = ArmModel(p.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation, nodes=model.nodes)
+        return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
+    cache = model.__dict__
+    if "_rigid_twin" not in cache:
+        cache["_rigid_twin"] = ArmModel(p.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation,
+                                        nodes=model.nodes)
     note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
             f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base")
-    return dataclasses.replace(problem, model=rigid), note
+    return cache["_rigid_twin"], note
+
+
+def _energy_1um(model: ArmModel) -> float:
+    """Strain energy of a 1 um tip deflection in the model's first mode [J] (robust-objective unit)."""
+    x = np.zeros(model.n_states)
+    x[model.i_q.start] = 1e-6
+    return float(model.energy(x))
 
 
 def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, coast: float = 5.0,
-                       max_iter: int = 500, tol: float = 1e-9, max_time: float = 120.0, verbose: bool = False,
-                       verify_result: bool = True) -> OcpResult:
+                       initial_guess: OcpResult | TorqueInput | None = None, max_iter: int = 500, tol: float = 1e-9,
+                       max_time: float = 120.0, verbose: bool = False, verify_result: bool = True) -> OcpResult:
     """Solve the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
+
+    ``initial_guess``: None (the cycloidal torque), a previous :class:`OcpResult` (any mesh; its
+    final time too for a free-time problem) or any TorqueInput; the warm start is its forward
+    simulation. ``verbose`` prints IPOPT's iteration log live.
+
+    The torque bound holds on the whole manoeuvre: besides |T| <= bound at every mesh and
+    collocation point, |T_k| + |T''| h^2 / 8 <= bound at both ends of every interval, a sufficient
+    condition for the quadratic piece (conservative by at most |T''| h^2 / 8, which vanishes as h^2).
+
+    The NLP is built once per model set, mesh and option set, and cached on the model: later
+    problems with the same structure (other angles, durations, bounds, weights) reuse it
+    (``stats["nlp_cached"]``, ``stats["nlp_build_time"]``).
 
     Never raises for solver failures: the status says what happened and the last iterate is returned.
     """
     if not isinstance(problem, RestToRest):
         raise TypeError(f"problem must be a RestToRest, got {type(problem).__name__}")
     method = method or Collocation()
+    if not isinstance(method, Collocation):
+        raise TypeError(f"method must be a Collocation, got {type(method).__name__}")
     t0 = time.perf_counter()
-    full = problem
-    problem, base_note = _transcription_problem(problem, method)
-    model = problem.model
-    guess_torque = cycloidal_torque(model, problem.angle, problem.duration)
-    warm = simulate(model, guess_torque, problem.duration, t_eval=np.linspace(0, problem.duration, 20 * method.intervals + 1),
-                    rtol=1e-8, atol=1e-11)
-    # variables and constraints scaled by the magnitudes of the warm start (cycloidal torque)
-    nominal = np.maximum(np.abs(warm.x).max(axis=1), 1e-12)
-    nominal[model.i_theta] = max(nominal[model.i_theta], abs(problem.angle))
-    xdot = np.array(model.ode.map(warm.t.size)(warm.x, warm.u))
-    nominal_acc = np.maximum(np.abs(xdot[model.n_dof:]).max(axis=1), 1e-12)
-    # equation-of-motion rows scaled by the largest of their inertia, force and torque terms
-    nd = model.n_dof
-    Ma = np.array([np.array(model.mass_matrix(x[:nd])) @ a for x, a in zip(warm.x.T, xdot[nd:].T)]).T
-    fr = np.array(model.forces.map(warm.t.size)(warm.x[:nd], warm.x[nd:]))
-    row_scale = np.maximum(np.maximum(np.abs(Ma).max(axis=1), np.abs(fr).max(axis=1)),
-                           np.abs(np.outer(model.input_matrix, warm.u)).max(axis=1))
-    row_scale = np.maximum(row_scale, 1e-12 * row_scale.max())
-    z, g, cost, sizes, info = _transcribe(problem, method, nominal, nominal_acc, row_scale)
-    lbz, ubz = _bounds(problem, sizes, info)
-    z0 = _initial_guess(problem, sizes, info, warm, guess_torque)
-    nlp = {"x": z, "f": cost, "g": g}
-    opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.constr_viol_tol": tol,
+    guess, tf0 = _guess_torque(problem, initial_guess)
+    pairs = [_nlp_model(m, tf0, method.intervals) for m in problem.models]
+    models = tuple(m for m, _ in pairs)
+    warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
+             for m in models]
+    Tn = max(1.0, problem.model.params.rigid_inertia * abs(problem.angle) / tf0**2 * 2 * math.pi)
+    ys, an, us, rs = _scales(problem, models, warms, Tn, tf0)
+    opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol), "ipopt.constr_viol_tol": float(tol),
             "ipopt.mu_strategy": "adaptive", "ipopt.max_cpu_time": float(max_time),
-            "ipopt.print_level": 5 if verbose else 0, "print_time": False,
-            "ipopt.linear_solver": "mumps", "ipopt.hessian_approximation": "exact"}
-    solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
+            "ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.linear_solver": "mumps",
+            "ipopt.hessian_approximation": "exact"}
+    nlp, cached = _nlp_for(problem, models, method, opts)
+    w = problem.objective
+    e_ref = [_energy_1um(m) for m in problem.robust_models]
+    # the objective is normalised by the problem's own magnitudes (not the warm start's), so it is
+    # the same function whatever the guess: (T / T_n)^2, (T' / T'_n)^2, (T'' / T''_n)^2, t_f / duration
+    T_n = max(1.0, problem.model.params.rigid_inertia * abs(problem.angle) / problem.duration**2 * 2 * math.pi)
+    dT_n = T_n / problem.duration * 2 * math.pi
+    u_n = dT_n / problem.duration * 2 * math.pi
+    iT = nlp.layout["iT"]
+    weights = [w.get("effort", 0.0) * (ys[iT] / T_n) ** 2, w.get("rate", 0.0) * (ys[iT + 1] / dT_n) ** 2,
+               w.get("jerk", 0.0) * (us / u_n) ** 2, w.get("time", 0.0) * tf0 / problem.duration, problem.robust_weight]
+    P = np.concatenate([[tf0], ys, an, [us], rs, weights, e_ref])
+    lbz, ubz, lbg, ubg = _bounds(problem, nlp, ys)
+    z0 = _initial_point(nlp, warms, guess, tf0, ys, an, us, models)
     t_build = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
-        sol = solver(x0=np.clip(z0, lbz, ubz), lbx=lbz, ubx=ubz, lbg=0.0, ubg=0.0)
+        sol = nlp.solver(x0=np.clip(z0, lbz, ubz), p=P, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
     except RuntimeError as err:      # an evaluation error IPOPT could not recover from: report, keep the guess
-        sol = {"x": np.clip(z0, lbz, ubz), "f": np.nan, "g": np.full(g.shape[0], np.nan)}
+        sol = {"x": np.clip(z0, lbz, ubz), "f": np.nan, "g": np.full(nlp.n_constraints, np.nan)}
         solver_error = str(err).strip().splitlines()[-1]
     else:
         solver_error = ""
     t_solve = time.perf_counter() - t1
-    st = solver.stats()
+    st = nlp.solver.stats()
     ret = st.get("return_status", "") if not solver_error else f"evaluation error: {solver_error}"
     status = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "solved",
               "Infeasible_Problem_Detected": "infeasible", "Maximum_Iterations_Exceeded": "iteration_limit",
               "Maximum_CpuTime_Exceeded": "time_limit",
               "Restoration_Failed": "failed"}.get(ret, "failed")
     zs = np.array(sol["x"]).ravel()
+    sizes, lay = nlp.sizes, nlp.layout
     ny, N1 = sizes["Ys"]
     N = N1 - 1
-    Y = zs[: ny * N1].reshape((ny, N1), order="F") * info["scale_y"][:, None]
-    off = ny * N1 + ny * N * method.degree + model.n_dof * N * method.degree
-    jerk = zs[off: off + N] * info["scale_u"]
-    tf = zs[off + N] * problem.duration if problem.free_time else problem.duration
+    Y = zs[: ny * N1].reshape((ny, N1), order="F") * ys[:, None]
+    off = ny * N1 + ny * N * method.degree + lay["na"] * N * method.degree
+    jerk = zs[off: off + N] * us
+    tf = zs[off + N] * tf0 if problem.free_time else tf0
     tm = np.linspace(0.0, tf, N1)
-    torque = PiecewiseQuadraticTorque(tm, Y[model.n_states, 0], Y[model.n_states + 1, 0], jerk)
-    message = _message(status, ret, np.array(sol["g"]).ravel(), info, sizes, problem)
+    torque = PiecewiseQuadraticTorque(tm, Y[lay["iT"], 0], Y[lay["idT"], 0], jerk)
+    message = _message(status, ret, np.array(sol["g"]).ravel(), nlp, problem, tf / N)
     stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
-             "solve_time": t_solve, "n_variables": int(z.shape[0]), "n_constraints": int(g.shape[0]),
-             "intervals": N, "degree": method.degree, "scheme": method.scheme}
-    stats["transcription_base"] = base_note
-    w_arm = _highest_arm_frequency(model)
-    stats["arm_omega_h"] = w_arm * info["h"]
-    if status != "solved" and w_arm * info["h"] > UNRESOLVED_OMEGA_H:
+             "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
+             "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
+             "intervals": N, "degree": method.degree, "scheme": method.scheme,
+             "transcription_base": pairs[0][1], "final_time": tf,
+             "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
+    w_arm = _highest_arm_frequency(problem.model)
+    stats["arm_omega_h"] = w_arm * tf / N
+    if status != "solved" and w_arm * tf / N > UNRESOLVED_OMEGA_H:
         message += (f"; the arm's highest mode ({w_arm:.4g} rad/s) is not resolved by the mesh (omega h = "
-                    f"{w_arm * info['h']:.3g}): use at least {resolving_intervals(problem):d} intervals")
-    stats["final_time"] = tf
-    full_tf = dataclasses.replace(full, duration=tf) if problem.free_time else full
-    ver = verify(full_tf, torque, Y[: model.n_states], tm, coast=coast, state_names=model.state_names) \
-        if verify_result else None
+                    f"{w_arm * tf / N:.3g}): use at least {resolving_intervals(problem):d} intervals")
+    full_tf = dataclasses.replace(problem, duration=tf) if tf != problem.duration else problem
+    ver, robust = None, ()
+    if verify_result:
+        xo = lay["xo"]
+        ver = verify(full_tf, torque, Y[: xo[1]], tm, coast=coast, state_names=models[0].state_names)
+        robust = tuple(verify(dataclasses.replace(full_tf, model=m, robust_models=()), torque,
+                              Y[xo[k + 1]: xo[k + 2]], tm, coast=coast, state_names=models[k + 1].state_names)
+                       for k, m in enumerate(problem.robust_models))
     return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
-                     x=Y[: model.n_states], stats=stats, verification=ver)
+                     x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)
 
 
-def _message(status: str, ret: str, gval: NDArray, info: dict, sizes: dict, problem: RestToRest) -> str:
+def _message(status: str, ret: str, gval: NDArray, nlp: _Nlp, problem: RestToRest, h: float) -> str:
     if status == "solved":
         return "optimal solution found"
-    N = sizes["Us"][1]
-    per = info["n_eq_interval"]
-    ceq = gval[: per * N].reshape((per, N), order="F")
-    worst = np.unravel_index(np.argmax(np.abs(ceq)), ceq.shape)
-    block = info["n_colloc"] + info["n_alg"]
-    kind = "collocation (state continuity inside an interval)" if worst[0] % block < info["n_colloc"] \
-        else "equations of motion"
-    t_worst = worst[1] * info["h"]
-    what = (f"the largest remaining violation is in the {kind} on interval {worst[1]} (t = {t_worst:.3g} s)")
+    lay = nlp.layout
+    N = nlp.sizes["Us"][1]
+    per = lay["n_eq_interval"]
+    what = "the constraint values are not available"
+    if np.all(np.isfinite(gval)) and gval.size:
+        ceq = np.abs(gval[: per * N].reshape((per, N), order="F"))
+        worst = np.unravel_index(np.argmax(ceq), ceq.shape)
+        block = lay["ny"] + lay["na"]
+        row = worst[0] % block
+        if row < lay["ny"]:
+            kind = "collocation (state continuity inside an interval)"
+        else:
+            k = int(np.searchsorted(lay["ao"], row - lay["ny"], side="right")) - 1
+            kind = "equations of motion" + (f" of model {k} (0 = nominal)" if len(nlp.models) > 1 else "")
+        what = (f"the largest remaining violation ({ceq[worst]:.3g}, scaled) is in the {kind} on interval {worst[1]} "
+                f"(t = {worst[1] * h:.3g} s)")
     hint = ""
     if status == "infeasible":
         hint = (f": turning {math.degrees(problem.angle):.4g} deg in {problem.duration:g} s at rest at both ends is not "
@@ -498,27 +698,37 @@ def resolving_intervals(problem: RestToRest, omega_h: float = 8.0) -> int:
 
 
 def solve_refined(problem: RestToRest, method: Collocation | None = None, *, residual_tol: float = 1e-6,
-                  max_intervals: int = 640, **kwargs: Any) -> OcpResult:
+                  max_intervals: int = 640, progress: bool = False, **kwargs: Any) -> OcpResult:
     """Solve, verify, and double the number of intervals until the verified residual tip amplitude
-    is below ``residual_tol`` [m] (or ``max_intervals`` is reached; then the status says so).
+    (of the nominal model) is below ``residual_tol`` [m] (or ``max_intervals`` is reached; then the
+    status says so). Each mesh is warm-started from the solution on the previous one.
 
     The first mesh has at least :func:`resolving_intervals` intervals (omega h <= 8 for the arm's
     highest free-hub mode): on coarser meshes unresolved arm modes make IPOPT stall.
 
-    ``result.stats["refinement"]`` lists (intervals, verified residual [m]) for every mesh tried.
+    ``result.stats["refinement"]`` lists (intervals, verified residual [m]) for every mesh tried;
+    ``progress`` shows a progress bar (one step per mesh) on stderr.
     """
+    from tqdm.auto import tqdm
+
     method = method or Collocation(intervals=20)
     start = resolving_intervals(problem)
     if method.intervals < start:            # never start on a mesh that cannot carry the arm's modes
         method = dataclasses.replace(method, intervals=start)
     history = []
-    while True:
-        res = solve_rest_to_rest(problem, method, **kwargs)
-        resid = res.verification.residual_tip_amplitude if res.verification else math.inf
-        history.append((method.intervals, resid))
-        if (res.success and resid <= residual_tol) or 2 * method.intervals > max_intervals:
-            break
-        method = dataclasses.replace(method, intervals=2 * method.intervals)
+    guess = kwargs.pop("initial_guess", None)
+    steps = 1 + max(0, math.floor(math.log2(max_intervals / method.intervals)))
+    with tqdm(total=steps, desc="mesh refinement", unit="mesh", disable=not progress, leave=False) as bar:
+        while True:
+            res = solve_rest_to_rest(problem, method, initial_guess=guess, **kwargs)
+            resid = res.verification.residual_tip_amplitude if res.verification else math.inf
+            history.append((method.intervals, resid))
+            bar.update(1)
+            bar.set_postfix(intervals=method.intervals, residual=f"{resid:.2e} m")
+            if (res.success and resid <= residual_tol) or 2 * method.intervals > max_intervals:
+                break
+            guess = res if res.success else guess
+            method = dataclasses.replace(method, intervals=2 * method.intervals)
     stats = {**res.stats, "refinement": history}
     status, message = res.status, res.message
     if res.success and resid > residual_tol:
