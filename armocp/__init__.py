@@ -24,6 +24,8 @@ from .report import manoeuvre_summary as manoeuvre_summary
 from .simulate import IntegrationError as IntegrationError
 from .simulate import Trajectory as Trajectory
 from .simulate import simulate as simulate
+from .sweep import SweepResult as SweepResult
+from .sweep import sweep as sweep
 from .terms import compare_formulations as compare_formulations
 
 __version__ = "0.1.0"
