@@ -15,6 +15,7 @@ from typing import Any
 __all__ = ["main", "run_problem"]
 
 EXIT_USAGE = 2
+EXIT_NOT_SOLVED = 1
 
 
 class UserError(Exception):
@@ -27,55 +28,35 @@ def bundled_problems_dir() -> Path:
     return here if here.is_dir() else Path(__file__).resolve().parent.parent / "problems"
 
 
-def run_problem(path: str | Path, out: str | Path, *, force: bool = False, quiet: bool = False) -> dict[str, Any]:
+def run_problem(path: str | Path, out: str | Path, *, force: bool = False, quiet: bool = False,
+                verbose: bool = False) -> dict[str, Any]:
     """Run a problem file and write its outputs to ``out``; returns the summary dict.
 
     The directory is written in a temporary sibling and renamed into place at the end, so an
     error never leaves a partial result; an existing ``out`` is replaced only with ``force``.
     """
     from .problems import load_problem
-    return run_loaded(load_problem(path), out, force=force, quiet=quiet)
+    return run_loaded(load_problem(path), out, force=force, quiet=quiet, verbose=verbose)
 
 
-def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: bool = False) -> dict[str, Any]:
-    """Run a validated :class:`armocp.problems.Problem` (see :func:`run_problem`)."""
-    from .report import manoeuvre_summary
-    from .simulate import IntegrationError, jsonable, simulate
+def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: bool = False,
+               verbose: bool = False) -> dict[str, Any]:
+    """Run a validated :class:`armocp.problems.Problem` (see :func:`run_problem`).
 
+    ``verbose`` shows IPOPT's iteration log live (OCP tasks); unless ``quiet``, long work shows a
+    progress bar on stderr and the summary is printed at the end.
+    """
     out = Path(out)
     if out.exists() and not force:
         raise UserError(f"{out} exists; use --force to overwrite it")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        model = problem.model()
-        x0 = model.state(**problem.initial) if problem.initial else None
-        try:
-            traj = simulate(model, problem.torque, problem.t_final, t_eval=problem.t_eval(), x0=x0,
-                            rtol=problem.rtol, atol=problem.atol, method=problem.method)
-        except IntegrationError as err:
-            raise UserError(str(err)) from None
-        summary: dict[str, Any] = {
-            "problem": problem.name, "description": problem.description, "source": problem.source,
-            "task": problem.task, "modes": list(problem.modes), "formulation": problem.formulation,
-            "parameters": {k: getattr(problem.params, k) for k in (
-                "length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
-                "S1", "S2", "damping_ratio")},
-            "torque": repr(problem.torque),
-            "linear_clamped_frequencies_rad_s": [float(w) for w in model.natural_frequencies],
-        }
-        if problem.manoeuvre_end < problem.t_final:
-            summary["manoeuvre"] = manoeuvre_summary(traj, problem.manoeuvre_end)
-        summary["simulation"] = {k: traj.stats[k] for k in ("method", "rtol", "atol", "nsteps", "nfevals",
-                                                             "wall_time", "restarts_at") if k in traj.stats}
+        runner = {"simulate": _run_simulate, "rest_to_rest": _run_ocp, "minimum_time": _run_ocp,
+                  "campbell": _run_campbell}[problem.task]
+        summary, printer = runner(problem, tmp, quiet=quiet, verbose=verbose)
+        from .simulate import jsonable
         (tmp / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
-        if problem.outputs["csv"]:
-            traj.save(tmp / "trajectory.csv")
-        if problem.outputs["npz"]:
-            traj.save(tmp / "trajectory.npz")
-        if problem.outputs["plots"]:
-            from .plotting import plot_trajectory
-            plot_trajectory(traj, tmp / "trajectory.png", title=problem.name)
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)
@@ -83,17 +64,221 @@ def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: boo
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     if not quiet:
-        _print_summary(summary, out)
+        printer(summary, out)
     return summary
+
+
+def _header(problem: Any, model: Any) -> dict[str, Any]:
+    return {
+        "problem": problem.name, "description": problem.description, "source": problem.source,
+        "task": problem.task, "modes": list(problem.modes), "formulation": problem.formulation,
+        "parameters": {k: getattr(problem.params, k) for k in (
+            "length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
+            "S1", "S2", "damping_ratio")},
+        "linear_clamped_frequencies_rad_s": [float(w) for w in model.natural_frequencies],
+    }
+
+
+def _save_trajectory(problem: Any, traj: Any, tmp: Path, title: str) -> None:
+    if problem.outputs["csv"]:
+        traj.save(tmp / "trajectory.csv")
+    if problem.outputs["npz"]:
+        traj.save(tmp / "trajectory.npz")
+    if problem.outputs["plots"]:
+        from .plotting import plot_trajectory
+        plot_trajectory(traj, tmp / "trajectory.png", title=title)
+
+
+def _run_simulate(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[dict[str, Any], Any]:
+    from .report import manoeuvre_summary
+    from .simulate import IntegrationError, simulate
+
+    model = problem.model()
+    x0 = model.state(**problem.initial) if problem.initial else None
+    try:
+        traj = simulate(model, problem.torque, problem.t_final, t_eval=problem.t_eval(), x0=x0,
+                        rtol=problem.rtol, atol=problem.atol, method=problem.method)
+    except IntegrationError as err:
+        raise UserError(str(err)) from None
+    summary = _header(problem, model)
+    summary["torque"] = repr(problem.torque)
+    if problem.manoeuvre_end < problem.t_final:
+        summary["manoeuvre"] = manoeuvre_summary(traj, problem.manoeuvre_end)
+    summary["simulation"] = {k: traj.stats[k] for k in ("method", "rtol", "atol", "nsteps", "nfevals",
+                                                         "wall_time", "restarts_at") if k in traj.stats}
+    _save_trajectory(problem, traj, tmp, problem.name)
+    return summary, _print_summary
+
+
+def _length(x: float) -> str:
+    """A length [m] in the unit that shows it (m, mm, um, nm)."""
+    if not math.isfinite(x):
+        return f"{x}"
+    for unit, f in (("m", 1.0), ("mm", 1e3), ("um", 1e6), ("nm", 1e9)):
+        if abs(x) * f >= 1.0 or unit == "nm":
+            return f"{x * f:.4g} {unit}"
+    return f"{x:.4g} m"  # pragma: no cover
+
+
+def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[dict[str, Any], Any]:
+    import numpy as np
+
+    from .inputs import cycloidal_torque
+    from .model import ArmModel
+    from .ocp import Collocation, RestToRest, minimum_time, solve_refined
+    from .shaping import shaped_torque
+
+    o = problem.options
+    model = problem.model()
+    method = Collocation(o["intervals"], o["degree"], o["scheme"])
+    common = dict(coast=o["coast"], max_time=o["max_time"], verbose=verbose)
+    robust_models: tuple = ()
+    if problem.task == "rest_to_rest":
+        if "robust" in o:
+            robust_models = tuple(ArmModel(problem.params.with_rigidity_error(f), problem.modes, problem.formulation,
+                                           nodes=problem.nodes) for f in o["robust"]["rigidity_factors"])
+        rb = o.get("robust", {})
+        pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
+                        zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
+                        robust_measure=rb.get("measure", "worst"), robust_weight=rb.get("weight", 1.0))
+        res = solve_refined(pr, method, residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
+                            progress=not quiet, **common)
+        paper_duration = o["duration"]
+    else:
+        res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"],
+                           residual_tol=o["residual_tol"], method=method, smoothing=o["smoothing"], **common)
+        # the paper's cycloid at the duration where its peak equals the bound
+        paper_duration = math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(o["angle"]) / o["torque_bound"])
+    if res.verification is None:                   # pragma: no cover - verification is always requested here
+        raise UserError(f"the OCP did not produce a result: {res.status}: {res.message}")
+    v = res.verification
+    tf = res.final_time
+    summary = _header(problem, model)
+    stats = {k: res.stats[k] for k in ("ipopt_status", "iterations", "construction_time", "solve_time", "nlp_cached",
+                                       "n_variables", "n_constraints", "intervals", "degree", "scheme",
+                                       "transcription_base", "final_time", "peak_torque", "refinement", "smoothing")
+             if k in res.stats}
+    summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost, "angle_rad": o["angle"],
+                      "torque_bound_Nm": o["torque_bound"], "rate_bound_Nm_s": o["rate_bound"], "stats": stats,
+                      "verification": {"residual_tip_amplitude_m": v.residual_tip_amplitude,
+                                       "residual_base_amplitude_m": v.residual_base_amplitude,
+                                       "final_angle_error_rad": v.final_angle_error,
+                                       "state_mismatch": v.state_mismatch, "coast_s": v.coast}}
+    if robust_models:
+        summary["robust"] = [{"rigidity_factor": f, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
+                             for f, rv in zip(o["robust"]["rigidity_factors"], res.robust)]
+    # baselines beside the optimal torque, simulated the same way (rtol 1e-10, the same coast)
+    from .report import manoeuvre_summary
+    from .simulate import simulate
+    paper = cycloidal_torque(model, o["angle"], paper_duration)
+    runs = {"optimal": (res.torque, tf, v.trajectory)}
+    for name in o["compare"]:
+        T = paper if name == "paper" else shaped_torque(model, paper, name)
+        te = paper_duration if name == "paper" else T.duration
+        t_end = te + o["coast"]
+        runs[name] = (T, te, simulate(model, T, t_end, t_eval=np.linspace(0.0, t_end, int(200 * t_end) + 1),
+                                      rtol=1e-10, atol=1e-13))
+    comparison = {}
+    for name in [*o["compare"], "optimal"]:
+        _, te, traj = runs[name]
+        m = manoeuvre_summary(traj, te)
+        comparison[name] = {"manoeuvre_end_s": te, **{k: m[k] for k in (
+            "residual_tip_amplitude_m", "peak_tip_deflection_m", "peak_torque_Nm", "torque_energy_N2m2s")}}
+    comparison["optimal"]["residual_tip_amplitude_m"] = v.residual_tip_amplitude   # the same figure, unrounded
+    summary["comparison"] = comparison
+    _save_trajectory(problem, v.trajectory, tmp, f"{problem.name}: optimal torque, verified")
+    t = v.trajectory.t
+    if problem.outputs["csv"]:
+        names = list(comparison)
+        np.savetxt(tmp / "torque.csv", np.column_stack([t] + [runs[n][0](t) for n in names]), delimiter=",",
+                   header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
+    if problem.outputs["plots"]:
+        from .plotting import plot_trajectory
+        names = list(comparison)
+        plot_trajectory([runs[n][2] for n in names], tmp / "comparison.png",
+                        title=f"{problem.name}: optimal and baseline torques", labels=names)
+    return summary, _print_ocp
+
+
+def _print_ocp(summary: dict[str, Any], out: Path) -> None:
+    o = summary["ocp"]
+    st = o["stats"]
+    print(f"{summary['problem']}: {summary['task']}, modes {summary['modes']}, {summary['description']}")
+    print(f"  status                   {o['status']}: {o['message']}")
+    mesh = st.get("refinement")
+    print(f"  NLP                      {st['intervals']} x {st['scheme']}-{st['degree']}, {st['iterations']} iterations, "
+          f"construction {st['construction_time']:.3f} s, solve {st['solve_time']:.3f} s"
+          + (f"; meshes {[n for n, _ in mesh]}" if mesh else ""))
+    if "smoothing" in st:
+        print("  minimum time tries       " + "; ".join(f"w {w:g}: {tf:.4f} s, {_length(r)}" for w, tf, r, _ in st["smoothing"]))
+    ver = o["verification"]
+    print(f"  verified (CVODES 1e-10)  residual tip {_length(ver['residual_tip_amplitude_m'])}, final angle error "
+          f"{ver['final_angle_error_rad']:.2e} rad, base {_length(ver['residual_base_amplitude_m'])}")
+    comp = summary["comparison"]
+    names = list(comp)
+    print("  " + f"{'':26s}" + "".join(f"{n:>15s}" for n in names))
+    for key, label, fmt in (("manoeuvre_end_s", "duration [s]", lambda x: f"{x:.4f}"),
+                            ("residual_tip_amplitude_m", "residual tip", _length),
+                            ("peak_tip_deflection_m", "peak tip deflection", _length),
+                            ("peak_torque_Nm", "peak torque [N m]", lambda x: f"{x:.4f}"),
+                            ("torque_energy_N2m2s", "int T^2 dt [N^2 m^2 s]", lambda x: f"{x:.4f}")):
+        print("  " + f"{label:26s}" + "".join(f"{fmt(comp[n][key]):>15s}" for n in names))
+    if "paper" in comp and comp["optimal"]["residual_tip_amplitude_m"] > 0:
+        ratio = comp["paper"]["residual_tip_amplitude_m"] / comp["optimal"]["residual_tip_amplitude_m"]
+        print(f"  the optimal torque leaves {ratio:.3g} times less residual vibration than the paper's")
+    for r in summary.get("robust", []):
+        print(f"  robust model EI x {r['rigidity_factor']:<6g}   residual tip {_length(r['residual_tip_amplitude_m'])}")
+    print(f"  written to               {out}/")
+
+
+def _run_campbell(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[dict[str, Any], Any]:
+    import numpy as np
+
+    from .linear import campbell
+    o = problem.options
+    model = problem.model()
+    speeds = np.linspace(0.0, o["speed_max"], o["n_speeds"])
+    try:
+        res = campbell(model, speeds, hub=o["hub"])
+    except ValueError as err:
+        raise UserError(str(err)) from None
+    summary = _header(problem, model)
+    unstable = speeds[np.any(res.growth > 1e-8, axis=1)]
+    summary["campbell"] = {"hub": o["hub"], "speed_max_rad_s": o["speed_max"], "n_speeds": o["n_speeds"],
+                           "frequencies_at_rest_rad_s": res.frequencies[0].tolist(),
+                           "frequencies_at_speed_max_rad_s": res.frequencies[-1].tolist(),
+                           "unstable_speeds_rad_s": [float(unstable.min()), float(unstable.max())] if unstable.size else []}
+    if problem.outputs["csv"]:
+        k = res.frequencies.shape[1]
+        np.savetxt(tmp / "campbell.csv", np.column_stack([speeds, res.frequencies, res.growth]), delimiter=",",
+                   header=",".join(["hub_speed [rad/s]"] + [f"omega_{i + 1} [rad/s]" for i in range(k)]
+                                   + [f"growth_{i + 1} [1/s]" for i in range(k)]), comments="")
+    if problem.outputs["npz"]:
+        np.savez(tmp / "campbell.npz", hub_speeds=speeds, frequencies=res.frequencies, growth=res.growth)
+    if problem.outputs["plots"]:
+        res.plot(tmp / "campbell.png", title=problem.name)
+    return summary, _print_campbell
+
+
+def _print_campbell(summary: dict[str, Any], out: Path) -> None:
+    c = summary["campbell"]
+    print(f"{summary['problem']}: Campbell diagram, modes {summary['modes']}, {c['hub']} hub, "
+          f"0 ... {c['speed_max_rad_s']:g} rad/s")
+    print("  at rest                  " + ", ".join(f"{w:.4f}" for w in c["frequencies_at_rest_rad_s"]) + " rad/s")
+    print(f"  at {c['speed_max_rad_s']:<8g} rad/s        " + ", ".join(f"{w:.4f}" for w in c["frequencies_at_speed_max_rad_s"])
+          + " rad/s")
+    u = c["unstable_speeds_rad_s"]
+    print("  unstable speeds          " + (f"{u[0]:g} ... {u[1]:g} rad/s" if u else "none on the grid"))
+    print(f"  written to               {out}/")
 
 
 def _print_summary(summary: dict[str, Any], out: Path) -> None:
     print(f"{summary['problem']}: modes {summary['modes']}, {summary['formulation']} model, {summary['torque']}")
     m = summary.get("manoeuvre")
     if m:
-        print(f"  final hub angle          {m['final_hub_angle_deg']:.5f} deg")
-        print(f"  peak tip deflection      {1e3 * m['peak_tip_deflection_m']:.4f} mm")
-        print(f"  residual tip amplitude   {1e3 * m['residual_tip_amplitude_m']:.4f} mm "
+        print(f"  final hub angle          {m['final_hub_angle_deg']:.5f} deg (at the end of the run)")
+        print(f"  peak tip deflection      {_length(m['peak_tip_deflection_m'])}")
+        print(f"  residual tip amplitude   {_length(m['residual_tip_amplitude_m'])} "
               f"(over the {m['coast_s']:.3g} s coast after the manoeuvre)")
         f = m["residual_tip_frequency_rad_s"]
         if f is not None and math.isfinite(f):
@@ -104,8 +289,9 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
     print(f"  written to               {out}/")
 
 
-def _cmd_run(args: argparse.Namespace) -> None:
-    run_problem(args.file, args.out or Path("results") / Path(args.file).stem, force=args.force)
+def _cmd_run(args: argparse.Namespace) -> dict[str, Any]:
+    return run_problem(args.file, args.out or Path("results") / Path(args.file).stem, force=args.force,
+                       verbose=args.verbose)
 
 
 def _cmd_list(args: argparse.Namespace) -> None:
@@ -122,16 +308,46 @@ def _cmd_list(args: argparse.Namespace) -> None:
         print(f"{f.name:32s} {desc}")
 
 
-def _cmd_simulate(args: argparse.Namespace) -> None:
-    """A quick simulation of the paper's manoeuvre with a few overrides (validated like a problem file)."""
-    doc = {"problem": {"name": "simulate", "description": "armocp simulate"},
+def _shortcut(args: argparse.Namespace, name: str, task_tables: dict[str, Any]) -> dict[str, Any]:
+    """Build a problem from command-line options, validate it like a file, run it."""
+    doc = {"problem": {"name": name, "description": f"armocp {name}", "task": task_tables.pop("task")},
            "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2},
-           "model": {"modes": args.modes, "formulation": args.formulation},
-           "torque": {"kind": "cycloidal", "angle_deg": args.angle_deg, "duration": args.duration},
-           "simulate": {"t_final": args.t_final, "rtol": args.rtol}}
+           "model": {"modes": args.modes, "formulation": getattr(args, "formulation", "derived")}, **task_tables}
     from .problems import parse_problem
     problem = parse_problem(doc, source="command line")   # validates and reports like a file would
-    run_loaded(problem, args.out or Path("results") / "simulate", force=args.force)
+    return run_loaded(problem, args.out or Path("results") / name, force=args.force,
+                      verbose=getattr(args, "verbose", False))
+
+
+def _cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
+    """A quick simulation of the paper's manoeuvre with a few overrides."""
+    return _shortcut(args, "simulate", {
+        "task": "simulate", "torque": {"kind": "cycloidal", "angle_deg": args.angle_deg, "duration": args.duration},
+        "simulate": {"t_final": args.t_final, "rtol": args.rtol}})
+
+
+def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
+    """The optimal rest-to-rest torque for the paper's arm with a few overrides."""
+    ocp = {"angle_deg": args.angle_deg, "duration": args.duration, "intervals": args.intervals,
+           "degree": args.degree, "residual_tol": args.residual_tol, "compare": ["paper", "zv", "zvd"]}
+    if args.torque_bound is not None:
+        ocp["torque_bound"] = args.torque_bound
+    return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp})
+
+
+def _cmd_campbell(args: argparse.Namespace) -> dict[str, Any]:
+    """A Campbell diagram of the paper's arm with a few overrides."""
+    return _shortcut(args, "campbell", {"task": "campbell", "campbell": {
+        "speed_max": args.speed_max, "n_speeds": args.n_speeds, "hub": args.hub}})
+
+
+def _common(p: argparse.ArgumentParser, name: str) -> None:
+    p.add_argument("--modes", type=int, nargs="+", default=[1], help="assumed mode numbers (default 1)")
+    p.add_argument("--setting-angle-deg", type=float, default=0.0, help="setting angle Psi [deg] (default 0)")
+    p.add_argument("--S1", type=float, default=1e6, help="dimensionless base stiffness (default 1e6; inf: rigid)")
+    p.add_argument("--S2", type=float, default=1e6)
+    p.add_argument("--out", help=f"output directory (default results/{name})")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output directory")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -140,10 +356,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a problem file", description="Run a problem file (TOML) and write "
-                         "summary.json, trajectory.csv/.npz and plots to the output directory.")
+                         "summary.json, time series (CSV, NPZ) and plots to the output directory. Exit codes: 0 "
+                         "done, 1 an OCP that did not solve (outputs written, the status says why), 2 bad input.")
     run.add_argument("file", help="problem file (.toml)")
     run.add_argument("--out", help="output directory (default results/<file stem>)")
     run.add_argument("--force", action="store_true", help="overwrite an existing output directory")
+    run.add_argument("--verbose", action="store_true", help="show IPOPT's iteration log live (OCP tasks)")
     run.set_defaults(func=_cmd_run)
 
     ls = sub.add_parser("list", help="list the bundled problem files")
@@ -151,18 +369,31 @@ def build_parser() -> argparse.ArgumentParser:
     ls.set_defaults(func=_cmd_list)
 
     sim = sub.add_parser("simulate", help="simulate the paper's cycloidal manoeuvre with overrides")
-    sim.add_argument("--modes", type=int, nargs="+", default=[1], help="assumed mode numbers (default 1)")
+    _common(sim, "simulate")
     sim.add_argument("--formulation", choices=["derived", "paper"], default="derived")
-    sim.add_argument("--setting-angle-deg", type=float, default=0.0)
-    sim.add_argument("--S1", type=float, default=1e6, help="dimensionless base stiffness (inf: rigid)")
-    sim.add_argument("--S2", type=float, default=1e6)
     sim.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg]")
     sim.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s]")
     sim.add_argument("--t-final", type=float, default=10.0, help="end of simulation [s]")
     sim.add_argument("--rtol", type=float, default=1e-10)
-    sim.add_argument("--out", help="output directory (default results/simulate)")
-    sim.add_argument("--force", action="store_true")
     sim.set_defaults(func=_cmd_simulate)
+
+    sol = sub.add_parser("solve", help="optimal rest-to-rest torque (verified) with overrides")
+    _common(sol, "solve")
+    sol.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg]")
+    sol.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s]")
+    sol.add_argument("--torque-bound", type=float, help="|T| bound [N m] (default none)")
+    sol.add_argument("--intervals", type=int, default=40, help="collocation intervals of the first mesh")
+    sol.add_argument("--degree", type=int, default=5, help="Radau collocation degree 1..7")
+    sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m]")
+    sol.add_argument("--verbose", action="store_true", help="show IPOPT's iteration log live")
+    sol.set_defaults(func=_cmd_solve)
+
+    cam = sub.add_parser("campbell", help="Campbell diagram (frequencies against hub speed)")
+    _common(cam, "campbell")
+    cam.add_argument("--speed-max", type=float, default=30.0, help="largest hub speed [rad/s]")
+    cam.add_argument("--n-speeds", type=int, default=121)
+    cam.add_argument("--hub", choices=["prescribed", "free"], default="free")
+    cam.set_defaults(func=_cmd_campbell)
     return parser
 
 
@@ -177,10 +408,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from .problems import ProblemError
     try:
-        args.func(args)
+        result = args.func(args)
     except (UserError, ProblemError) as err:
         print(f"armocp: error: {err}", file=sys.stderr)
         return EXIT_USAGE
+    # an OCP that ran but did not reach its goal (infeasible, iteration limit, residual above the
+    # tolerance) has written its outputs and says why; the exit code tells scripts
+    if isinstance(result, dict) and result.get("ocp", {}).get("status", "solved") != "solved":
+        return EXIT_NOT_SOLVED
     return 0
 
 

@@ -31,7 +31,7 @@ from .inputs import PiecewisePolynomialTorque, TorqueInput, cycloidal_torque
 from .model import ArmModel
 from .simulate import Trajectory, simulate
 
-__all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "solve_refined",
+__all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "minimum_time", "solve_refined",
            "solve_multiple_shooting",
            "solve_rest_to_rest", "verify"]
 
@@ -701,7 +701,8 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
                   max_intervals: int = 640, progress: bool = False, **kwargs: Any) -> OcpResult:
     """Solve, verify, and double the number of intervals until the verified residual tip amplitude
     (of the nominal model) is below ``residual_tol`` [m] (or ``max_intervals`` is reached; then the
-    status says so). Each mesh is warm-started from the solution on the previous one.
+    status says so). Each mesh is warm-started from the solution on the previous one; a mesh on
+    which the NLP is not solved (infeasible, iteration or time limit) ends the loop with its status.
 
     The first mesh has at least :func:`resolving_intervals` intervals (omega h <= 8 for the arm's
     highest free-hub mode): on coarser meshes unresolved arm modes make IPOPT stall.
@@ -725,9 +726,10 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
             history.append((method.intervals, resid))
             bar.update(1)
             bar.set_postfix(intervals=method.intervals, residual=f"{resid:.2e} m")
-            if (res.success and resid <= residual_tol) or 2 * method.intervals > max_intervals:
+            # a finer mesh does not make an infeasible or failed NLP solvable: stop and report it
+            if not res.success or resid <= residual_tol or 2 * method.intervals > max_intervals:
                 break
-            guess = res if res.success else guess
+            guess = res
             method = dataclasses.replace(method, intervals=2 * method.intervals)
     stats = {**res.stats, "refinement": history}
     status, message = res.status, res.message
@@ -819,3 +821,44 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     ver = verify(problem, torque, X[:n], tm, coast=coast) if verify_result else None
     return OcpResult(status=status, message="optimal solution found" if status == "solved" else f"IPOPT: {ret}",
                      cost=float(sol["f"]), torque=torque, t=tm, x=X[:n], stats=stats, verification=ver)
+
+
+def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bound: float = math.inf,
+                 residual_tol: float = 1e-6, method: Collocation | None = None,
+                 smoothing: tuple[float, ...] = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2), **kwargs: Any) -> OcpResult:
+    """The shortest rest-to-rest manoeuvre under |T| <= torque_bound whose *verified* residual tip
+    amplitude is below ``residual_tol`` [m].
+
+    Solves the free-final-time problem with the objective t_f / t_guess + w int (T''/T''_n)^2 dt for
+    the smoothing weights w in ``smoothing``, smallest first, and returns the first whose
+    re-simulation (flexible base included) meets the tolerance: the time-optimal torque is
+    bang-bang-like, and the faster its switches the more it excites what the NLP does not carry
+    (the stiff base when it is rigid in the transcription). The initial guess is the cycloidal
+    torque at the duration where its peak equals the bound (feasible for the rigid arm).
+
+    ``result.stats["smoothing"]`` lists (w, t_f [s], verified residual [m], status) for each try;
+    the status is "not_converged" when no weight meets the tolerance (the last result is returned).
+    """
+    if isinstance(torque_bound, bool) or not isinstance(torque_bound, (int, float)) or \
+            not (math.isfinite(torque_bound) and torque_bound > 0):
+        raise ValueError(f"torque_bound={torque_bound!r} must be a finite number > 0 [N m]")
+    if not smoothing or any(not (isinstance(w, (int, float)) and w > 0 and math.isfinite(w)) for w in smoothing):
+        raise ValueError(f"smoothing={smoothing!r} must be a non-empty sequence of weights > 0")
+    method = method or Collocation(80, 5)
+    guess = math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound) * 1.05
+    history, res = [], None
+    for w in sorted(smoothing):
+        problem = RestToRest(model, angle, guess, torque_bound=torque_bound, rate_bound=rate_bound, free_time=True,
+                             objective={"time": 1.0, "jerk": float(w)})
+        res = solve_rest_to_rest(problem, method, **kwargs)
+        resid = res.verification.residual_tip_amplitude if res.verification else math.inf
+        history.append((float(w), res.final_time, resid, res.status))
+        if res.success and resid <= residual_tol:
+            break
+    stats = {**res.stats, "smoothing": history}
+    status, message = res.status, res.message
+    if not (res.success and history[-1][2] <= residual_tol):
+        status = "not_converged"
+        message = (f"no smoothing weight in {tuple(smoothing)} met residual_tol = {residual_tol:g} m "
+                   f"(last: {history[-1][2]:.3g} m, {history[-1][3]}); raise the weights or the mesh")
+    return dataclasses.replace(res, status=status, message=message, stats=stats)

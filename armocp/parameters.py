@@ -124,6 +124,20 @@ class ArmParameters:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
+    def with_rigidity_error(self, factor: float) -> ArmParameters:
+        """EI x ``factor`` at the same *physical* base stiffness K (S = K l^3 / EI scales by 1 / factor).
+
+        The model-error case of a robustness study: the arm is stiffer or softer than designed for,
+        the base is not.
+
+        >>> p = ArmParameters.paper().with_rigidity_error(1.1)
+        >>> round(p.flexural_rigidity, 6), round(p.K_X / ArmParameters.paper().K_X, 12)
+        (831.6, 1.0)
+        """
+        factor = _check("factor", factor, low=0.0, low_open=True)
+        return self.replace(flexural_rigidity=self.flexural_rigidity * factor, S1=self.S1 / factor,
+                            S2=self.S2 / factor)
+
     # ----------------------------------------------------------------- derived groups
     @property
     def arm_mass(self) -> float:

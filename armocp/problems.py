@@ -2,7 +2,8 @@
 
 A problem file has these tables (every key optional unless marked):
 
-``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate"
+``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate" (default) |
+                 "rest_to_rest" | "minimum_time" | "campbell"
 ``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
                  all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
                  any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
@@ -14,7 +15,22 @@ A problem file has these tables (every key optional unless marked):
                  or "constant" (``value`` [N m])
 ``[simulate]``   ``t_final`` [s] (required), ``rtol``, ``atol``, ``method``, ``samples_per_second``,
                  ``initial`` (table of state name -> value, e.g. {q1 = 0.01})
+``[ocp]``        (tasks rest_to_rest, minimum_time) ``angle_deg`` or ``angle`` [rad] (default 22.5 deg),
+                 ``duration`` [s] (rest_to_rest; default 5), ``torque_bound`` [N m] (required by
+                 minimum_time), ``rate_bound`` [N m/s], ``zero_end_torque`` (bool), ``objective``
+                 (table of weights: effort, rate, jerk), ``intervals``, ``degree`` (1..7), ``scheme``
+                 ("radau" | "legendre"), ``residual_tol`` [m] (default 1e-6: the mesh is refined until
+                 the verified residual is below it), ``max_intervals``, ``coast`` [s] (>= 5),
+                 ``max_time`` [s] (CPU limit per NLP), ``smoothing`` (minimum_time: list of jerk
+                 weights tried in turn), ``compare`` (list of "paper", "zv", "zvd", "ei": baselines
+                 simulated beside the optimal torque; default ["paper"])
+``[robust]``     (rest_to_rest) ``rigidity_factors`` (list of EI factors for the extra models, the base
+                 stiffness kept), ``measure`` ("worst" | "sum"), ``weight``
+``[campbell]``   ``speed_max`` [rad/s] (required), ``n_speeds`` (default 101), ``hub``
+                 ("prescribed" | "free")
 ``[output]``     ``plots``, ``csv``, ``npz`` (bool)
+
+Tables that the task does not use are errors (``[ocp]`` in a simulate problem, ...).
 
 Errors are :class:`ProblemError` (a ValueError) naming the file, the key, the value and what is
 allowed, with the closest valid key suggested for a misspelt one.
@@ -50,9 +66,19 @@ SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
                "interpolation": str, "value": float},
     "simulate": {"t_final": float, "rtol": float, "atol": float, "method": str, "samples_per_second": float,
                  "initial": dict},
+    "ocp": {"angle": float, "angle_deg": float, "duration": float, "torque_bound": float, "rate_bound": float,
+            "zero_end_torque": bool, "objective": dict, "intervals": int, "degree": int, "scheme": str,
+            "residual_tol": float, "max_intervals": int, "coast": float, "max_time": float, "smoothing": list,
+            "compare": list},
+    "robust": {"rigidity_factors": list, "measure": str, "weight": float},
+    "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
-TASKS = ("simulate",)
+TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell")
+#: the tables each task reads besides problem, parameters, model, output
+TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
+               "campbell": ("campbell",)}
+COMPARE = ("paper", "zv", "zvd", "ei")
 
 
 class ProblemError(ValueError):
@@ -70,7 +96,7 @@ class Problem:
     modes: tuple[int, ...]
     formulation: str
     nodes: int | None
-    torque: TorqueInput
+    torque: TorqueInput | None
     manoeuvre_end: float
     t_final: float
     rtol: float
@@ -80,6 +106,7 @@ class Problem:
     initial: dict[str, float]
     outputs: dict[str, bool]
     source: str
+    options: dict[str, Any] = dataclasses.field(default_factory=dict)   # the task's own validated options
 
     def model(self) -> ArmModel:
         return ArmModel(self.params, self.modes, self.formulation, nodes=self.nodes)
@@ -141,7 +168,11 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
 
     task = get("problem", "task", "simulate")
     if task not in TASKS:
-        raise fail("problem.task", f"{task!r} is not a task; allowed: {', '.join(TASKS)}")
+        raise fail("problem.task", f"{task!r} is not a task{_suggest(task, list(TASKS))}; allowed: {', '.join(TASKS)}")
+    for table in data:
+        if table in ("torque", "simulate", "ocp", "robust", "campbell") and table not in TASK_TABLES[task]:
+            raise fail(table, f"table [{table}] is not used by task {task!r} (it reads "
+                              f"{', '.join(f'[{t}]' for t in TASK_TABLES[task])})")
 
     # parameters
     prm = dict(data.get("parameters", {}))
@@ -193,7 +224,23 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
     if nodes is not None and nodes < 8:
         raise fail("model.nodes", f"{nodes!r} must be >= 8")
 
-    # torque
+    if task == "simulate":
+        torque, manoeuvre_end, sim = _parse_simulate(data, params, modes, fail)
+        options: dict[str, Any] = {}
+    else:
+        torque, manoeuvre_end = None, 0.0
+        sim = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes", samples_per_second=200.0, initial={})
+        options = _parse_campbell(data, fail) if task == "campbell" else _parse_ocp(data, task, fail)
+    out = {k: bool(get("output", k, True)) for k in ("plots", "csv", "npz")}
+    name = get("problem", "name", Path(source).stem)
+    return Problem(name=name, description=get("problem", "description", ""), task=task, params=params, modes=modes,
+                   formulation=formulation, nodes=nodes, torque=torque, manoeuvre_end=manoeuvre_end, outputs=out,
+                   source=source, options=options, **sim)
+
+
+def _parse_simulate(data: dict[str, Any], params: ArmParameters, modes: tuple[int, ...], fail) -> tuple:
+    """[torque] and [simulate] of a simulate task."""
+    get = lambda t, k, d=None: data.get(t, {}).get(k, d)  # noqa: E731
     tq = data.get("torque", {"kind": "cycloidal"})
     kind = tq.get("kind", "cycloidal")
     allowed_by_kind = {"cycloidal": {"kind", "angle", "angle_deg", "duration"},
@@ -241,8 +288,8 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
     if "t_final" not in data.get("simulate", {}):
         raise fail("simulate.t_final", "required: end time of the simulation [s]")
     t_final = float(get("simulate", "t_final"))
-    if not (math.isfinite(t_final) and t_final > 0):
-        raise fail("simulate.t_final", f"{t_final!r} must be finite and > 0 [s]")
+    if not (math.isfinite(t_final) and 0 < t_final <= 1e4):
+        raise fail("simulate.t_final", f"{t_final!r} must be in (0, 1e4] [s]")
     rtol, atol = float(get("simulate", "rtol", 1e-10)), float(get("simulate", "atol", 1e-12))
     for key, value in (("rtol", rtol), ("atol", atol)):
         if not (math.isfinite(value) and 0 < value < 1):
@@ -253,6 +300,9 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
     sps = float(get("simulate", "samples_per_second", 100.0))
     if not (math.isfinite(sps) and 1 <= sps <= 1e5):
         raise fail("simulate.samples_per_second", f"{sps!r} must be in [1, 1e5]")
+    if sps * t_final > 2e6:
+        raise fail("simulate.samples_per_second", f"{sps!r} x t_final {t_final!r} s gives more than 2e6 output samples; "
+                                                  "lower one of them")
     initial = dict(get("simulate", "initial", {}))
     coords = ArmModel.state_names_for(params, modes)
     for key, value in initial.items():
@@ -260,9 +310,106 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
             raise fail(f"simulate.initial.{key}", f"unknown state{_suggest(key, list(coords))}; allowed: {', '.join(coords)}")
         if not _type_ok(value, float) or not math.isfinite(value):
             raise fail(f"simulate.initial.{key}", f"{value!r} must be a finite number")
-    out = {k: bool(get("output", k, True)) for k in ("plots", "csv", "npz")}
-    name = get("problem", "name", Path(source).stem)
-    return Problem(name=name, description=get("problem", "description", ""), task=task, params=params, modes=modes,
-                   formulation=formulation, nodes=nodes, torque=torque, manoeuvre_end=manoeuvre_end, t_final=t_final,
-                   rtol=rtol, atol=atol, method=method, samples_per_second=sps,
-                   initial={k: float(v) for k, v in initial.items()}, outputs=out, source=source)
+    sim = dict(t_final=t_final, rtol=rtol, atol=atol, method=method, samples_per_second=sps,
+               initial={k: float(v) for k, v in initial.items()})
+    return torque, manoeuvre_end, sim
+
+
+def _number(value: Any, key: str, fail, *, low: float | None = None, high: float | None = None, low_open: bool = False,
+            allow_inf: bool = False) -> float:
+    value = float(value)
+    ok = (math.isfinite(value) or (allow_inf and value == math.inf))
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value <= high
+    if not ok:
+        lo = "" if low is None else (f"> {low:g}" if low_open else f">= {low:g}")
+        hi = "" if high is None else f"<= {high:g}"
+        rng = " and ".join(x for x in (lo, hi) if x) or "finite"
+        raise fail(key, f"{value!r} must be {rng}" + (" (inf for none)" if allow_inf else ""))
+    return value
+
+
+def _parse_ocp(data: dict[str, Any], task: str, fail) -> dict[str, Any]:
+    """[ocp] (and [robust]) of a rest_to_rest or minimum_time task."""
+    o = data.get("ocp", {})
+    opts: dict[str, Any] = {}
+    if "angle" in o and "angle_deg" in o:
+        raise fail("ocp.angle_deg", "give angle [rad] or angle_deg, not both")
+    opts["angle"] = _number(o["angle"], "ocp.angle", fail) if "angle" in o else \
+        math.radians(_number(o.get("angle_deg", 22.5), "ocp.angle_deg", fail))
+    if opts["angle"] == 0.0:
+        raise fail("ocp.angle_deg", "0 is not a manoeuvre: give a nonzero rotation")
+    if task == "minimum_time":
+        if "duration" in o:
+            raise fail("ocp.duration", "task 'minimum_time' finds the duration; remove the key")
+        if "torque_bound" not in o:
+            raise fail("ocp.torque_bound", "required by task 'minimum_time' [N m]")
+        for key in ("objective", "zero_end_torque"):
+            if key in o:
+                raise fail(f"ocp.{key}", "not used by task 'minimum_time' (objective: time + smoothing)")
+    else:
+        if "smoothing" in o:
+            raise fail("ocp.smoothing", "used by task 'minimum_time' only")
+        opts["duration"] = _number(o.get("duration", 5.0), "ocp.duration", fail, low=0.0, low_open=True, high=1e3)
+    opts["torque_bound"] = _number(o.get("torque_bound", math.inf), "ocp.torque_bound", fail, low=0.0, low_open=True,
+                                   allow_inf=True)
+    opts["rate_bound"] = _number(o.get("rate_bound", math.inf), "ocp.rate_bound", fail, low=0.0, low_open=True,
+                                 allow_inf=True)
+    opts["zero_end_torque"] = bool(o.get("zero_end_torque", True))
+    objective = o.get("objective", {"jerk": 1.0})
+    for k, v in objective.items():
+        if k not in ("effort", "rate", "jerk"):
+            raise fail(f"ocp.objective.{k}", f"unknown weight{_suggest(k, ['effort', 'rate', 'jerk'])}; "
+                                             "allowed: effort, rate, jerk")
+        if not _type_ok(v, float):
+            raise fail(f"ocp.objective.{k}", f"{v!r} has type {type(v).__name__}; expected float")
+        _number(v, f"ocp.objective.{k}", fail, low=0.0)
+    if task == "rest_to_rest" and not any(v > 0 for v in objective.values()):
+        raise fail("ocp.objective", f"{objective!r}: at least one weight must be > 0")
+    opts["objective"] = {k: float(v) for k, v in objective.items()}
+    opts["intervals"] = int(_number(o.get("intervals", 40 if task == "rest_to_rest" else 80), "ocp.intervals", fail,
+                                    low=2, high=2000))
+    opts["degree"] = int(_number(o.get("degree", 5), "ocp.degree", fail, low=1, high=7))
+    scheme = o.get("scheme", "radau")
+    if scheme not in ("radau", "legendre"):
+        raise fail("ocp.scheme", f"{scheme!r}; allowed: 'radau', 'legendre'")
+    opts["scheme"] = scheme
+    opts["residual_tol"] = _number(o.get("residual_tol", 1e-6), "ocp.residual_tol", fail, low=0.0, low_open=True, high=1.0)
+    opts["max_intervals"] = int(_number(o.get("max_intervals", 320), "ocp.max_intervals", fail, low=2, high=5000))
+    opts["coast"] = _number(o.get("coast", 5.0), "ocp.coast", fail, low=5.0, high=1e3)
+    opts["max_time"] = _number(o.get("max_time", 120.0), "ocp.max_time", fail, low=0.0, low_open=True, high=1e5)
+    if task == "minimum_time":
+        sm = o.get("smoothing", [1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
+        if not sm or not all(_type_ok(v, float) for v in sm):
+            raise fail("ocp.smoothing", f"{sm!r} must be a non-empty list of numbers")
+        opts["smoothing"] = tuple(_number(v, "ocp.smoothing", fail, low=0.0, low_open=True) for v in sm)
+    compare = o.get("compare", ["paper"])
+    for c in compare:
+        if c not in COMPARE:
+            raise fail("ocp.compare", f"{c!r}; allowed: {', '.join(map(repr, COMPARE))}")
+    opts["compare"] = tuple(dict.fromkeys(compare))
+    r = data.get("robust")
+    if r is not None:
+        factors = r.get("rigidity_factors")
+        if not factors or not all(_type_ok(v, float) for v in factors):
+            raise fail("robust.rigidity_factors", f"{factors!r} must be a non-empty list of EI factors (e.g. [0.9, 1.1])")
+        factors = tuple(_number(v, "robust.rigidity_factors", fail, low=0.0, low_open=True, high=10.0) for v in factors)
+        measure = r.get("measure", "worst")
+        if measure not in ("worst", "sum"):
+            raise fail("robust.measure", f"{measure!r}; allowed: 'worst', 'sum'")
+        weight = _number(r.get("weight", 1.0), "robust.weight", fail, low=0.0, low_open=True)
+        opts["robust"] = dict(rigidity_factors=factors, measure=measure, weight=weight)
+    return opts
+
+
+def _parse_campbell(data: dict[str, Any], fail) -> dict[str, Any]:
+    c = data.get("campbell", {})
+    if "speed_max" not in c:
+        raise fail("campbell.speed_max", "required: largest hub speed [rad/s]")
+    hub = c.get("hub", "prescribed")
+    if hub not in ("prescribed", "free"):
+        raise fail("campbell.hub", f"{hub!r}; allowed: 'prescribed', 'free'")
+    return dict(speed_max=_number(c["speed_max"], "campbell.speed_max", fail, low=0.0, low_open=True, high=1e4),
+                n_speeds=int(_number(c.get("n_speeds", 101), "campbell.n_speeds", fail, low=2, high=10000)), hub=hub)

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from scipy.integrate import trapezoid
 
 from .analysis import oscillation_frequency, residual_amplitude
-from .simulate import Trajectory
+from .inputs import TorqueInput
+from .model import ArmModel
+from .simulate import Trajectory, simulate
 
-__all__ = ["manoeuvre_summary"]
+__all__ = ["manoeuvre_summary", "residual_table"]
 
 
 def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
@@ -48,3 +51,27 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
         freq = oscillation_frequency(t, tip, t_end)
     out["residual_tip_frequency_rad_s"] = freq
     return out
+
+
+def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Mapping[str, ArmModel], *,
+                   coast: float = 5.0, rtol: float = 1e-10, atol: float = 1e-13,
+                   samples_per_second: float = 200.0) -> list[dict[str, Any]]:
+    """Every torque on every model: the residual vibration each leaves (a model-error study).
+
+    ``torques`` maps a name to (torque, manoeuvre end [s]); ``models`` maps a label to a model.
+    Each pair is simulated to end + ``coast`` at ``rtol``; one row per pair with the torque's
+    and the model's names and the :func:`manoeuvre_summary` figures.
+    """
+    if not torques or not models:
+        raise ValueError("residual_table needs at least one torque and one model")
+    rows = []
+    for label, model in models.items():
+        if not isinstance(model, ArmModel):
+            raise TypeError(f"models[{label!r}] must be an ArmModel, got {type(model).__name__}")
+        for name, (torque, t_end) in torques.items():
+            tf = t_end + coast
+            n = int(samples_per_second * tf) + 1
+            traj = simulate(model, torque, tf, t_eval=np.linspace(0.0, tf, n), rtol=rtol, atol=atol)
+            rows.append({"torque": name, "model": label, "manoeuvre_end_s": float(t_end),
+                         **manoeuvre_summary(traj, t_end)})
+    return rows

@@ -13,15 +13,86 @@ from armocp.report import manoeuvre_summary
 PROBLEMS = sorted((Path(__file__).resolve().parent.parent / "problems").glob("*.toml"))
 
 
+OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
+           "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
+           "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
+           "campbell": ("campbell.csv", "campbell.npz", "campbell.png")}
+
+
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])
 def test_run_every_bundled_problem(path, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    for f in ("trajectory.csv", "trajectory.npz", "trajectory.png"):
-        assert (out / f).is_file()
-    assert summary["problem"] == load_problem(path).name
+    problem = load_problem(path)
+    for f in OUTPUTS[problem.task]:
+        assert (out / f).is_file(), f
+    assert summary["problem"] == problem.name and summary["task"] == problem.task
+    if problem.task in ("rest_to_rest", "minimum_time"):
+        assert summary["ocp"]["status"] == "solved"
+        assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
     assert "written to" in capsys.readouterr().out
+
+
+def test_bundled_problems_cover_the_paper_and_the_tasks():
+    tasks = {load_problem(p).task for p in PROBLEMS}
+    assert tasks == {"simulate", "rest_to_rest", "minimum_time", "campbell"}
+    sims = [load_problem(p) for p in PROBLEMS if load_problem(p).task == "simulate"]
+    cases = {(round(math.degrees(p.params.setting_angle)), p.modes, p.params.S1, p.params.S2) for p in sims}
+    for psi in (0, 90):
+        for mode in ((1,), (3,)):
+            for base in ((1e6, 1e6), (100.0, 100.0), (100.0, 1e6)):     # the paper's, "low" (our choice), S1 = 100
+                assert (psi, mode, *base) in cases, (psi, mode, base)
+    assert (45, (1,), 1e6, 1e6) in cases and (45, (3,), 1e6, 1e6) in cases
+    assert any(p.params.rigid_base for p in sims)
+
+
+def test_ocp_summary_matches_the_api(tmp_path, capsys):
+    from armocp.ocp import Collocation, RestToRest, solve_rest_to_rest
+    path = Path(__file__).resolve().parent.parent / "problems" / "rest_to_rest.toml"
+    out = tmp_path / "r"
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    m = ArmModel(ArmParameters.paper(), (1,))
+    r = solve_rest_to_rest(RestToRest(m, math.radians(22.5), 5.0), Collocation(40, 5, "radau"))
+    assert s["ocp"]["verification"]["residual_tip_amplitude_m"] == pytest.approx(r.verification.residual_tip_amplitude,
+                                                                                 rel=1e-6)
+    assert s["ocp"]["verification"]["residual_tip_amplitude_m"] < 1e-6
+    assert s["ocp"]["verification"]["final_angle_error_rad"] < 1e-6
+    assert s["comparison"]["optimal"]["peak_torque_Nm"] == pytest.approx(r.stats["peak_torque"], rel=1e-3)
+    tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 10.0, rtol=1e-10, atol=1e-13,
+                  t_eval=np.linspace(0, 10, 2001))
+    ref = manoeuvre_summary(tr, 5.0)
+    assert s["comparison"]["paper"]["residual_tip_amplitude_m"] == pytest.approx(ref["residual_tip_amplitude_m"], rel=1e-6)
+    assert "times less residual vibration than the paper's" in printed
+    # the torque table replays the optimal torque
+    header = (out / "torque.csv").read_text().splitlines()[0].split(",")
+    tab = np.loadtxt(out / "torque.csv", delimiter=",", skiprows=1)
+    assert header[0] == "t [s]" and "optimal [N m]" in header and "paper [N m]" in header
+    np.testing.assert_allclose(tab[:, header.index("optimal [N m]")], r.torque(tab[:, 0]), atol=1e-9)
+    np.testing.assert_allclose(tab[:, header.index("paper [N m]")], cycloidal_torque(m, math.radians(22.5), 5.0)(tab[:, 0]),
+                               atol=1e-12)
+
+
+def test_campbell_summary_matches_the_api(tmp_path):
+    from armocp import campbell
+    out = tmp_path / "c"
+    assert main(["campbell", "--modes", "1", "2", "--speed-max", "10", "--n-speeds", "11", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    ref = campbell(ArmModel(ArmParameters.paper(), (1, 2)), np.linspace(0, 10, 11), hub="free")
+    np.testing.assert_allclose(s["campbell"]["frequencies_at_speed_max_rad_s"], ref.frequencies[-1], rtol=1e-12)
+    tab = np.loadtxt(out / "campbell.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(tab[:, 1:1 + ref.frequencies.shape[1]], ref.frequencies, rtol=1e-12)
+
+
+def test_solve_shortcut_reports_an_unsolved_ocp_with_exit_1(tmp_path, capsys):
+    out = tmp_path / "inf"
+    code = main(["solve", "--duration", "0.5", "--torque-bound", "1", "--intervals", "20", "--residual-tol", "1e-3",
+                 "--out", str(out)])
+    assert code == 1
+    s = json.loads((out / "summary.json").read_text())
+    assert s["ocp"]["status"] == "infeasible" and "|T| <= 1 N m" in s["ocp"]["message"]
 
 
 def test_summary_figures_match_the_api(tmp_path):
@@ -79,6 +150,18 @@ BAD = [
     ("[simulate]\nt_final = 1.0\ninitial = {q3 = 0.1}\n", "simulate.initial.q3", "unknown state"),
     ("[simulate]\nt_final = \"10\"\n", "simulate.t_final", "expected float"),
     ("not toml = = 1", "not valid TOML", ""),
+    ("[problem]\ntask = \"rest_to_rest\"\n[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
+    ("[problem]\ntask = \"rest2rest\"\n", "problem.task", "did you mean 'rest_to_rest'"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = -1.0\n", "ocp.duration", "> 0"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree", "<= 7"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ncompare = [\"zz\"]\n", "ocp.compare", "allowed"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = []\n", "robust.rigidity_factors", "non-empty"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
+    ("[problem]\ntask = \"campbell\"\n[campbell]\nn_speeds = 10\n", "campbell.speed_max", "required"),
+    ("[problem]\ntask = \"campbell\"\n[campbell]\nspeed_max = 10.0\nhub = \"fixed\"\n", "campbell.hub", "allowed"),
+    ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
 ]
 
 

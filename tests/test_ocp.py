@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
-from armocp.ocp import Collocation, PiecewiseQuadraticTorque, RestToRest, solve_refined, solve_rest_to_rest
+from armocp.ocp import Collocation, PiecewiseQuadraticTorque, RestToRest, minimum_time, solve_refined, solve_rest_to_rest
 from armocp.report import manoeuvre_summary
 from armocp.shaping import ShapedTorque, first_mode, shaped_torque, zv, zvd
 
@@ -141,16 +141,67 @@ def test_collocation_and_multiple_shooting_agree_on_the_cost():
 
 def test_minimum_time_under_a_torque_bound(paper):
     """|T| <= 5 N m: the minimum rest-to-rest time lies above the rigid-body bang-bang time and below the
-    time of the cycloid whose peak torque is 5 N m; the torque bound is active."""
+    time of the cycloid whose peak torque is 5 N m; the bound is active and holds *between* the knots."""
     J = paper.params.rigid_inertia
     pr = RestToRest(paper, ANGLE, 5.0, torque_bound=5.0, free_time=True, objective={"time": 1.0, "jerk": 1e-6})
     r = solve_rest_to_rest(pr, Collocation(40, 5))
     assert r.success, r.message
     tf = r.stats["final_time"]
     assert 2 * math.sqrt(ANGLE * J / 5.0) < tf < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
-    peak = np.abs(r.torque(np.linspace(0, tf, 20001))).max()
-    assert 4.99 < peak < 5.0 * 1.005            # bound enforced at the collocation points only
-    assert r.verification.residual_tip_amplitude < 1e-5 and r.verification.final_angle_error < 1e-5
+    peak = np.abs(r.torque(np.linspace(0, tf, 200001))).max()
+    assert 5.0 * (1 - 1e-3) < peak <= 5.0 * (1 + 1e-8)      # active, and never exceeded on a fine sampling
+    assert r.verification.final_angle_error < 1e-5
+
+
+def test_minimum_time_meets_the_verified_residual_bar(paper):
+    """armocp.ocp.minimum_time: the shortest slew whose re-simulation (flexible base) leaves < 1 um."""
+    J = paper.params.rigid_inertia
+    r = minimum_time(paper, ANGLE, 5.0, smoothing=(1e-4, 1e-3))
+    assert r.success, r.message
+    assert r.verification.residual_tip_amplitude < 1e-6 and r.verification.final_angle_error < 1e-6
+    assert 2 * math.sqrt(ANGLE * J / 5.0) < r.final_time < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
+    tries = r.stats["smoothing"]
+    assert tries[-1][2] < 1e-6 and all(t[2] >= 1e-6 for t in tries[:-1])
+    # a smaller smoothing weight gives a shorter manoeuvre (the price of the residual bar)
+    assert all(a[1] < b[1] for a, b in zip(tries, tries[1:]))
+
+
+def test_robust_ocp_is_insensitive_to_stiffness_error(paper):
+    """One torque for EI x (0.9, 1, 1.1): each model at rest to < 1 um, where the nominal optimum leaves
+    tens of um at EI x 0.9."""
+    others = tuple(ArmModel(paper.params.with_rigidity_error(f), (1,)) for f in (0.9, 1.1))
+    r = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0, robust_models=others), Collocation(40, 5))
+    assert r.success, r.message
+    assert r.verification.residual_tip_amplitude < 1e-6 and r.verification.final_angle_error < 1e-6
+    assert len(r.robust) == 2 and all(v.residual_tip_amplitude < 1e-6 for v in r.robust)
+    from armocp.ocp import verify
+    nominal = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(40, 5))
+    off = verify(RestToRest(others[0], ANGLE, 5.0), nominal.torque)
+    assert off.residual_tip_amplitude > 30 * r.robust[0].residual_tip_amplitude
+    with pytest.raises(TypeError, match="robust_models"):
+        RestToRest(paper, ANGLE, 5.0, robust_models=paper)
+    with pytest.raises(ValueError, match="robust_measure"):
+        RestToRest(paper, ANGLE, 5.0, robust_models=others, robust_measure="max")
+
+
+def test_nlp_is_reused_for_problems_of_the_same_structure(paper_solution):
+    """A second angle on the same mesh reuses the built NLP and gives what a freshly built NLP gives."""
+    m = ArmModel(ArmParameters.paper(), (1,))
+    fresh = solve_rest_to_rest(RestToRest(m, math.radians(10.0), 4.0), Collocation(40, 5), verify_result=False)
+    assert not fresh.stats["nlp_cached"]
+    again = solve_rest_to_rest(RestToRest(m, math.radians(10.0), 4.0), Collocation(40, 5), verify_result=False)
+    assert again.stats["nlp_cached"] and again.cost == pytest.approx(fresh.cost, rel=1e-12)
+    other = ArmModel(ArmParameters.paper(), (1,))
+    reused = solve_rest_to_rest(RestToRest(other, ANGLE, 5.0), Collocation(40, 5), verify_result=False)
+    assert reused.cost == pytest.approx(paper_solution.cost, rel=1e-9)
+
+
+def test_warm_start_from_a_previous_mesh(paper, paper_solution):
+    r = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(80, 5), initial_guess=paper_solution)
+    assert r.success and r.stats["iterations"] <= 5
+    assert r.verification.residual_tip_amplitude < 1e-6
+    with pytest.raises(TypeError, match="initial_guess"):
+        solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(20, 5), initial_guess=[1.0])
 
 
 def test_minimum_time_needs_a_bound(paper):
