@@ -53,7 +53,7 @@ def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: boo
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         runner = {"simulate": _run_simulate, "rest_to_rest": _run_ocp, "minimum_time": _run_ocp,
-                  "campbell": _run_campbell}[problem.task]
+                  "campbell": _run_campbell, "sweep": _run_sweep}[problem.task]
         summary, printer = runner(problem, tmp, quiet=quiet, verbose=verbose)
         from .simulate import jsonable
         (tmp / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
@@ -270,6 +270,80 @@ def _print_campbell(summary: dict[str, Any], out: Path) -> None:
     u = c["unstable_speeds_rad_s"]
     print("  unstable speeds          " + (f"{u[0]:g} ... {u[1]:g} rad/s" if u else "none on the grid"))
     print(f"  written to               {out}/")
+
+
+def _dig(summary: dict[str, Any], path: str) -> Any:
+    value: Any = summary
+    for part in path.split("."):
+        value = value[int(part)] if isinstance(value, list) else value[part]
+    return value
+
+
+def sweep_case(case: int, document: dict[str, Any], out: str, outputs: tuple[str, ...]) -> dict[str, Any]:
+    """One case of a sweep problem: run it into ``out`` (quietly) and pick ``outputs`` from its summary."""
+    from .problems import parse_problem
+    summary = run_loaded(parse_problem(document, source=f"sweep case {case}"), out, quiet=True)
+    row = {}
+    for path in outputs:
+        try:
+            row[path] = _dig(summary, path)
+        except (KeyError, IndexError, TypeError, ValueError):
+            raise KeyError(f"{path!r} is not in the summary of a {document['problem']['task']} case") from None
+    return row
+
+
+def _run_sweep(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[dict[str, Any], Any]:
+    import numpy as np
+
+    from .sweep import sweep
+    o = problem.options
+    cases = [{"case": i, "document": doc, "out": str(tmp / "cases" / f"{i:03d}"), "outputs": o["outputs"]}
+             for i, doc in enumerate(o["documents"])]
+    (tmp / "cases").mkdir()
+    res = sweep(sweep_case, cases, executor="serial" if o["executor"] == "serial" else None, progress=not quiet)
+    rows = []
+    for i, v in enumerate(o["values"]):
+        row = {"case": i, o["parameter"]: v, "error": res.column("error")[i]}
+        for path in o["outputs"]:
+            col = res.column(path) if path in res.outputs else np.full(len(cases), np.nan)
+            row[path] = col[i].item() if hasattr(col[i], "item") else col[i]
+        rows.append(row)
+    summary = {"problem": problem.name, "description": problem.description, "source": problem.source, "task": "sweep",
+               "base_task": o["base_task"], "parameter": o["parameter"], "n_cases": len(rows),
+               "n_failed": int(res.n_failed), "wall_time_s": res.elapsed, "rows": rows}
+    if problem.outputs["csv"]:
+        import csv
+        with open(tmp / "sweep.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
+    numeric = [p for p in o["outputs"] if all(isinstance(r[p], (int, float)) and not isinstance(r[p], bool) for r in rows)]
+    if problem.outputs["plots"] and numeric and all(isinstance(v, (int, float)) for v in o["values"]):
+        from .plotting import _plt
+        plt = _plt()
+        fig, axes = plt.subplots(len(numeric), 1, figsize=(7, 2.4 * len(numeric)), sharex=True, squeeze=False,
+                                 constrained_layout=True)
+        for ax, path in zip(axes[:, 0], numeric):
+            ax.plot(o["values"], [r[path] for r in rows], "o-")
+            ax.set_ylabel(path.split(".")[-1], fontsize=8)
+            ax.grid(alpha=0.3)
+        axes[-1, 0].set_xlabel(o["parameter"])
+        fig.suptitle(problem.name)
+        fig.savefig(tmp / "sweep.png", dpi=120)
+        plt.close(fig)
+    return summary, _print_sweep
+
+
+def _print_sweep(summary: dict[str, Any], out: Path) -> None:
+    rows = summary["rows"]
+    cols = [k for k in rows[0] if k not in ("case", "error")]
+    print(f"{summary['problem']}: sweep of {summary['base_task']} over {summary['parameter']}, {summary['n_cases']} cases, "
+          f"{summary['n_failed']} failed, {summary['wall_time_s']:.1f} s")
+    print("  " + "".join(f"{c.split('.')[-1][:22]:>24s}" for c in cols))
+    for r in rows:
+        cells = [f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols]
+        print("  " + "".join(f"{c:>24s}" for c in cells) + (f"   error: {r['error']}" if r["error"] else ""))
+    print(f"  written to               {out}/ (sweep.csv, one result directory per case in cases/)")
 
 
 def _print_summary(summary: dict[str, Any], out: Path) -> None:

@@ -3,7 +3,7 @@
 A problem file has these tables (every key optional unless marked):
 
 ``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate" (default) |
-                 "rest_to_rest" | "minimum_time" | "campbell"
+                 "rest_to_rest" | "minimum_time" | "campbell" | "sweep"
 ``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
                  all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
                  any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
@@ -28,6 +28,10 @@ A problem file has these tables (every key optional unless marked):
                  stiffness kept), ``measure`` ("worst" | "sum"), ``weight``
 ``[campbell]``   ``speed_max`` [rad/s] (required), ``n_speeds`` (default 101), ``hub``
                  ("prescribed" | "free")
+``[sweep]``      (task sweep) ``task`` (the task run per case, default "simulate"), ``parameter``
+                 (a dotted key of the other tables, e.g. "parameters.setting_angle_deg"), ``values``
+                 (list), ``outputs`` (dotted summary.json keys recorded per case), ``executor``
+                 ("process" | "serial"); the other tables are the base problem
 ``[output]``     ``plots``, ``csv``, ``npz`` (bool)
 
 Tables that the task does not use are errors (``[ocp]`` in a simulate problem, ...).
@@ -41,6 +45,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -72,12 +77,23 @@ SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
             "compare": list},
     "robust": {"rigidity_factors": list, "measure": str, "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
+    "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
-TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell")
+TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
-               "campbell": ("campbell",)}
+               "campbell": ("campbell",), "sweep": ("sweep",)}
+#: what a sweep records per case by default (dotted paths into each case's summary.json)
+SWEEP_OUTPUTS = {
+    "simulate": ("manoeuvre.residual_tip_amplitude_m", "manoeuvre.residual_tip_frequency_rad_s",
+                 "manoeuvre.peak_tip_deflection_m", "manoeuvre.peak_torque_Nm"),
+    "rest_to_rest": ("ocp.status", "ocp.verification.residual_tip_amplitude_m", "ocp.verification.final_angle_error_rad",
+                     "ocp.stats.peak_torque", "ocp.stats.iterations"),
+    "minimum_time": ("ocp.status", "ocp.stats.final_time", "ocp.verification.residual_tip_amplitude_m",
+                     "ocp.stats.peak_torque"),
+    "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
+}
 COMPARE = ("paper", "zv", "zvd", "ei")
 
 
@@ -169,10 +185,18 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
     task = get("problem", "task", "simulate")
     if task not in TASKS:
         raise fail("problem.task", f"{task!r} is not a task{_suggest(task, list(TASKS))}; allowed: {', '.join(TASKS)}")
+    allowed_tables = TASK_TABLES[task]
+    if task == "sweep":
+        base = data.get("sweep", {}).get("task", "simulate")
+        if base not in TASKS or base == "sweep":
+            raise fail("sweep.task", f"{base!r}; allowed: {', '.join(t for t in TASKS if t != 'sweep')}")
+        allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
-        if table in ("torque", "simulate", "ocp", "robust", "campbell") and table not in TASK_TABLES[task]:
+        if table in ("torque", "simulate", "ocp", "robust", "campbell", "sweep") and table not in allowed_tables:
             raise fail(table, f"table [{table}] is not used by task {task!r} (it reads "
-                              f"{', '.join(f'[{t}]' for t in TASK_TABLES[task])})")
+                              f"{', '.join(f'[{t}]' for t in allowed_tables)})")
+    if task == "sweep":
+        return _parse_sweep(data, source, fail)
 
     # parameters
     prm = dict(data.get("parameters", {}))
@@ -413,3 +437,46 @@ def _parse_campbell(data: dict[str, Any], fail) -> dict[str, Any]:
         raise fail("campbell.hub", f"{hub!r}; allowed: 'prescribed', 'free'")
     return dict(speed_max=_number(c["speed_max"], "campbell.speed_max", fail, low=0.0, low_open=True, high=1e4),
                 n_speeds=int(_number(c.get("n_speeds", 101), "campbell.n_speeds", fail, low=2, high=10000)), hub=hub)
+
+
+def _parse_sweep(data: dict[str, Any], source: str, fail) -> Problem:
+    """A sweep: one base problem (the other tables) and a parameter that takes each of ``values``.
+
+    Every case is validated here, before anything runs; an error names the case.
+    """
+    sw = data.get("sweep", {})
+    base_task = sw.get("task", "simulate")
+    if "parameter" not in sw or "values" not in sw:
+        raise fail("sweep", "needs parameter (a dotted key such as 'parameters.setting_angle_deg') and values (a list)")
+    parameter = sw["parameter"]
+    parts = parameter.split(".")
+    if len(parts) != 2 or parts[0] not in SCHEMA or parts[0] in ("problem", "sweep", "output") \
+            or parts[1] not in SCHEMA[parts[0]]:
+        keys = [f"{t}.{k}" for t in SCHEMA if t not in ("problem", "sweep", "output") for k in SCHEMA[t]]
+        raise fail("sweep.parameter", f"{parameter!r} is not a key{_suggest(parameter, keys)}; give table.key, e.g. "
+                                      "'parameters.setting_angle_deg', 'ocp.duration', 'model.modes'")
+    values = sw["values"]
+    if not values or len(values) > 10000:
+        raise fail("sweep.values", f"{len(values)} values: give 1 to 10000")
+    outputs = sw.get("outputs", list(SWEEP_OUTPUTS[base_task]))
+    if not outputs or not all(isinstance(o, str) and re.fullmatch(r"[A-Za-z_][\w]*(\.[\w]+)*", o) for o in outputs):
+        raise fail("sweep.outputs", f"{outputs!r} must be a non-empty list of dotted summary.json keys, "
+                                    f"e.g. {list(SWEEP_OUTPUTS[base_task])}")
+    executor = sw.get("executor", "process")
+    if executor not in ("process", "serial"):
+        raise fail("sweep.executor", f"{executor!r}; allowed: 'process', 'serial'")
+    documents = []
+    for i, value in enumerate(values):
+        doc = {t: dict(v) for t, v in data.items() if t != "sweep"}
+        doc.setdefault("problem", {})["task"] = base_task
+        doc.setdefault(parts[0], {})[parts[1]] = value
+        try:
+            parse_problem(doc, source=f"{source} (sweep case {i}: {parameter} = {value!r})")
+        except ProblemError:
+            raise
+        documents.append(doc)
+    first = parse_problem(documents[0], source=source)
+    name = data.get("problem", {}).get("name", Path(source).stem)
+    return dataclasses.replace(first, name=name, task="sweep", options=dict(
+        base_task=base_task, parameter=parameter, values=list(values), outputs=tuple(outputs), executor=executor,
+        documents=documents))

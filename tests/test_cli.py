@@ -16,7 +16,8 @@ PROBLEMS = sorted((Path(__file__).resolve().parent.parent / "problems").glob("*.
 OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
            "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
            "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
-           "campbell": ("campbell.csv", "campbell.npz", "campbell.png")}
+           "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
+           "sweep": ("sweep.csv", "sweep.png")}
 
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])
@@ -36,7 +37,7 @@ def test_run_every_bundled_problem(path, tmp_path, capsys):
 
 def test_bundled_problems_cover_the_paper_and_the_tasks():
     tasks = {load_problem(p).task for p in PROBLEMS}
-    assert tasks == {"simulate", "rest_to_rest", "minimum_time", "campbell"}
+    assert tasks == {"simulate", "rest_to_rest", "minimum_time", "campbell", "sweep"}
     sims = [load_problem(p) for p in PROBLEMS if load_problem(p).task == "simulate"]
     cases = {(round(math.degrees(p.params.setting_angle)), p.modes, p.params.S1, p.params.S2) for p in sims}
     for psi in (0, 90):
@@ -73,6 +74,26 @@ def test_ocp_summary_matches_the_api(tmp_path, capsys):
     np.testing.assert_allclose(tab[:, header.index("optimal [N m]")], r.torque(tab[:, 0]), atol=1e-9)
     np.testing.assert_allclose(tab[:, header.index("paper [N m]")], cycloidal_torque(m, math.radians(22.5), 5.0)(tab[:, 0]),
                                atol=1e-12)
+
+
+def test_sweep_rows_match_single_runs(tmp_path):
+    doc = ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"simulate\"\nparameter = \"parameters.setting_angle_deg\"\n"
+           "values = [0.0, 45.0]\nexecutor = \"serial\"\n[torque]\nkind = \"cycloidal\"\n[simulate]\nt_final = 7.0\n")
+    f = tmp_path / "sw.toml"
+    f.write_text(doc)
+    out = tmp_path / "sw"
+    assert main(["run", str(f), "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_cases"] == 2 and s["n_failed"] == 0
+    for row, psi in zip(s["rows"], (0.0, 45.0)):
+        m = ArmModel(ArmParameters.paper(setting_angle=math.radians(psi)), (1,))
+        tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 7.0, rtol=1e-10, atol=1e-12,
+                      t_eval=np.linspace(0, 7, 701))
+        ref = manoeuvre_summary(tr, 5.0)
+        assert row["manoeuvre.residual_tip_amplitude_m"] == pytest.approx(ref["residual_tip_amplitude_m"], rel=1e-9)
+        assert (out / "cases" / f"{row['case']:03d}" / "summary.json").is_file()
+    header = (out / "sweep.csv").read_text().splitlines()[0]
+    assert header.startswith("case,parameters.setting_angle_deg,error,manoeuvre.residual_tip_amplitude_m")
 
 
 def test_campbell_summary_matches_the_api(tmp_path):
@@ -162,6 +183,12 @@ BAD = [
     ("[problem]\ntask = \"campbell\"\n[campbell]\nn_speeds = 10\n", "campbell.speed_max", "required"),
     ("[problem]\ntask = \"campbell\"\n[campbell]\nspeed_max = 10.0\nhub = \"fixed\"\n", "campbell.hub", "allowed"),
     ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angel_deg\"\nvalues = [1.0]\n"
+     "[simulate]\nt_final = 1.0\n", "sweep.parameter", "did you mean 'parameters.setting_angle_deg'"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0, 120.0]\n"
+     "[simulate]\nt_final = 1.0\n", "sweep case 1", "setting_angle"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"campbell\"\nparameter = \"campbell.speed_max\"\nvalues = [1.0]\n"
+     "[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
 ]
 
 
