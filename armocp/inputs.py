@@ -41,6 +41,11 @@ class TorqueInput:
         """The torque as a CasADi expression of time (for integrators and transcriptions)."""
         raise NotImplementedError
 
+    def expression_on(self, t: ca.SX | ca.MX, t0: float, t1: float) -> ca.SX | ca.MX:
+        """An expression equal to the torque on [t0, t1], a stretch with no breakpoint inside
+        (what an integrator between two restarts needs); by default the whole expression."""
+        return self.expression(t)
+
 
 class SinusoidalTorque(TorqueInput):
     """T(t) = amplitude sin(2 pi t / duration) for 0 <= t < duration, 0 otherwise.
@@ -115,6 +120,22 @@ class PiecewisePolynomialTorque(TorqueInput):
         x = self._pp.x
         inside = (t >= x[0]) & (t < x[-1])          # [x_0, x_n): the torque ends at x_n
         return np.where(inside, self._pp(np.where(inside, t, x[0])), self.fill)
+
+    def expression_on(self, t: ca.SX | ca.MX, t0: float, t1: float) -> ca.SX | ca.MX:
+        """The one polynomial piece that covers [t0, t1] (``fill`` outside the table): O(1) in the
+        number of pieces, where :meth:`expression` nests an ``if_else`` over all of them."""
+        x, c = self._pp.x, self._pp.c
+        mid = 0.5 * (t0 + t1)
+        if not x[0] <= mid < x[-1]:
+            return self.fill + 0 * t
+        k = int(np.searchsorted(x, mid, side="right")) - 1
+        if not (x[k] - 1e-12 * max(1.0, abs(x[k])) <= t0 and t1 <= x[k + 1] + 1e-12 * max(1.0, abs(x[k + 1]))):
+            return self.expression(t)                     # [t0, t1] straddles a knot: the general form
+        s = t - x[k]
+        piece = c[0, k] + 0 * t
+        for j in range(1, c.shape[0]):
+            piece = piece * s + c[j, k]
+        return piece
 
     def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
         x, c = self._pp.x, self._pp.c

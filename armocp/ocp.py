@@ -199,6 +199,10 @@ class Verification:
 class OcpResult:
     """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification.
 
+    ``cost`` is the NLP's objective, dimensionless: each term is normalised by the manoeuvre's own
+    magnitudes (T_n = 2 pi I angle / duration^2, T'_n = 2 pi T_n / duration, T''_n = 2 pi T'_n /
+    duration), e.g. int (T'' / T''_n)^2 dt for the jerk objective.
+
     ``robust`` holds the verification of each robust model (same torque), in the order given.
     """
 
@@ -564,7 +568,8 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     ys, an, us, rs = _scales(problem, models, warms, Tn, tf0)
     opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol), "ipopt.constr_viol_tol": float(tol),
             "ipopt.mu_strategy": "adaptive", "ipopt.max_cpu_time": float(max_time),
-            "ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.linear_solver": "mumps",
+            "ipopt.print_level": 5 if verbose else 0, "ipopt.sb": "yes", "print_time": False,
+            "ipopt.linear_solver": "mumps",
             "ipopt.hessian_approximation": "exact"}
     nlp, cached = _nlp_for(problem, models, method, opts)
     w = problem.objective
@@ -783,7 +788,7 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     nlp = {"x": ca.vertcat(ca.vec(Xs), Us), "f": cost, "g": ca.vec(gap)}
     solver = ca.nlpsol("shooting", "ipopt", nlp, {
         "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10, "ipopt.print_level": 0, "print_time": False,
-        "ipopt.hessian_approximation": "limited-memory", "ipopt.max_cpu_time": float(max_time)})
+        "ipopt.hessian_approximation": "limited-memory", "ipopt.sb": "yes", "ipopt.max_cpu_time": float(max_time)})
     lb = np.full((n + 2, N + 1), -np.inf)
     ub = np.full((n + 2, N + 1), np.inf)
     lb[n], ub[n] = -problem.torque_bound / Tn, problem.torque_bound / Tn

@@ -78,6 +78,10 @@ class ShapedTorque(TorqueInput):
     def expression(self, t):
         return sum(a * self.base.expression(t - ti) for a, ti in zip(self.amplitudes, self.times)) + 0 * t
 
+    def expression_on(self, t, t0: float, t1: float):
+        return sum(a * self.base.expression_on(t - ti, t0 - ti, t1 - ti)
+                   for a, ti in zip(self.amplitudes, self.times)) + 0 * t
+
     @property
     def duration(self) -> float:
         return float(getattr(self.base, "duration", self.base.breakpoints.max()) + self.times.max())

@@ -166,7 +166,7 @@ def _build_integrator(model: ArmModel, torque: TorqueInput, grid: NDArray[np.flo
     sym = ca.MX if isinstance(torque, CallableTorque) else ca.SX
     x = sym.sym("x", model.n_states)
     t = sym.sym("t")
-    T = torque.expression(t)
+    T = torque.expression_on(t, float(grid[0]), float(grid[-1]))
     dae: dict[str, Any] = {"x": x, "t": t, "quad": model.power(x, T)}
     solver = "cvodes" if method.startswith("cvodes") else "idas"
     if method == "idas_implicit":

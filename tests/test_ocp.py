@@ -50,11 +50,15 @@ def test_torque_is_replayed_exactly(paper_solution):
 
 @pytest.mark.parametrize("scheme,degree,order", [("radau", 4, 7), ("legendre", 3, 6)])
 def test_collocation_convergence_order(scheme, degree, order):
-    """State mismatch at the mesh falls at the scheme's order (2s - 1 Radau, 2s Legendre), rigid base."""
+    """State mismatch at the mesh and verified residual fall at the scheme's order (2s - 1 Radau, 2s Legendre),
+    rigid base."""
     m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
     pr = RestToRest(m, ANGLE, 5.0)
-    e = [solve_rest_to_rest(pr, Collocation(n, degree, scheme)).verification.state_mismatch for n in (80, 160)]
-    slope = math.log2(e[0] / e[1])
+    v = [solve_rest_to_rest(pr, Collocation(n, degree, scheme)).verification for n in (80, 160)]
+    slope = math.log2(v[0].state_mismatch / v[1].state_mismatch)
+    assert order - 1.0 <= slope <= order + 1.0
+    # the verified residual falls at the same order (measured 6.5 and 5.9)
+    slope = math.log2(v[0].residual_tip_amplitude / v[1].residual_tip_amplitude)
     assert order - 1.0 <= slope <= order + 1.0
 
 
