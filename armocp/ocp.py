@@ -501,7 +501,7 @@ def _initial_point(nlp: _Nlp, warms: list[Trajectory], torque: TorqueInput, tf: 
 UNRESOLVED_OMEGA_H = 10.0
 
 
-def _nlp_model(model: ArmModel, duration: float, intervals: int) -> tuple[ArmModel, str]:
+def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "auto") -> tuple[ArmModel, str]:
     """The model the NLP is built on, and a note on how the base is treated.
 
     Base modes far above what the mesh resolves (omega h > 10; with S = 1e6 they sit near
@@ -512,18 +512,21 @@ def _nlp_model(model: ArmModel, duration: float, intervals: int) -> tuple[ArmMod
     if model.rigid_base:
         return model, "rigid"
     p = model.params
+    if base == "flexible":
+        return model, "flexible (requested)"
     # the softest direction decides: with one direction resolved (e.g. S1 = 100, S2 = 1e6) IPOPT
     # converges on the full model (5-6 iterations measured); with both far above the mesh it stalls
     omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))
     wh = omega * duration / intervals
-    if wh <= UNRESOLVED_OMEGA_H:
+    if base == "auto" and wh <= UNRESOLVED_OMEGA_H:
         return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
     cache = model.__dict__
     if "_rigid_twin" not in cache:
         cache["_rigid_twin"] = ArmModel(p.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation,
                                         nodes=model.nodes)
     note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
-            f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base")
+            f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base"
+            if base == "auto" else "rigid in the transcription (requested); the verification re-simulates the flexible base")
     return cache["_rigid_twin"], note
 
 
@@ -535,8 +538,9 @@ def _energy_1um(model: ArmModel) -> float:
 
 
 def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, coast: float = 5.0,
-                       initial_guess: OcpResult | TorqueInput | None = None, max_iter: int = 500, tol: float = 1e-9,
-                       max_time: float = 120.0, verbose: bool = False, verify_result: bool = True) -> OcpResult:
+                       initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto", max_iter: int = 500,
+                       tol: float = 1e-9, max_time: float = 120.0, verbose: bool = False,
+                       verify_result: bool = True) -> OcpResult:
     """Solve the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
 
     ``initial_guess``: None (the cycloidal torque), a previous :class:`OcpResult` (any mesh; its
@@ -558,9 +562,11 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     method = method or Collocation()
     if not isinstance(method, Collocation):
         raise TypeError(f"method must be a Collocation, got {type(method).__name__}")
+    if base not in ("auto", "flexible", "rigid"):
+        raise ValueError(f"base={base!r}: allowed 'auto', 'flexible', 'rigid'")
     t0 = time.perf_counter()
     guess, tf0 = _guess_torque(problem, initial_guess)
-    pairs = [_nlp_model(m, tf0, method.intervals) for m in problem.models]
+    pairs = [_nlp_model(m, tf0, method.intervals, base) for m in problem.models]
     models = tuple(m for m, _ in pairs)
     warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
              for m in models]

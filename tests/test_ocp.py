@@ -129,6 +129,12 @@ def test_soft_anisotropic_base_solved_on_the_flexible_model():
     assert r.success and r.stats["transcription_base"].startswith("flexible")
     v = r.verification
     assert v.residual_tip_amplitude < 1e-6 and v.final_angle_error < 1e-6 and v.residual_base_amplitude < 1e-8
+    # the same problem with the base forced rigid in the NLP: the real base then spoils the manoeuvre
+    rigid = solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), Collocation(40, 5), base="rigid")
+    assert rigid.success and rigid.stats["transcription_base"].startswith("rigid")
+    assert rigid.verification.residual_tip_amplitude > 10 * v.residual_tip_amplitude
+    with pytest.raises(ValueError, match="base="):
+        solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), Collocation(40, 5), base="soft")
 
 
 def test_collocation_and_multiple_shooting_agree_on_the_cost():
