@@ -350,7 +350,8 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
     print(f"{summary['problem']}: modes {summary['modes']}, {summary['formulation']} model, {summary['torque']}")
     m = summary.get("manoeuvre")
     if m:
-        print(f"  final hub angle          {m['final_hub_angle_deg']:.5f} deg (at the end of the run)")
+        print(f"  final hub angle          {m['final_hub_angle_deg']:.5f} deg at the end of the run, "
+              f"{m['coast_mean_hub_angle_deg']:.5f} deg mean over the coast")
         print(f"  peak tip deflection      {_length(m['peak_tip_deflection_m'])}")
         print(f"  residual tip amplitude   {_length(m['residual_tip_amplitude_m'])} "
               f"(over the {m['coast_s']:.3g} s coast after the manoeuvre)")

@@ -20,7 +20,8 @@ __all__ = ["manoeuvre_summary", "residual_table"]
 def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
     """Summary of a rest-to-rest manoeuvre that ends at ``t_end`` [s], the rest being the coast.
 
-    Keys (SI; angles also in degrees): final hub angle, peak and residual (t > t_end) tip
+    Keys (SI; angles also in degrees): final hub angle (at the last sample) and its mean over the
+    coast, peak and residual (t > t_end) tip
     deflection, frequency of the residual tip oscillation, residual base amplitude, peak torque,
     torque energy int T^2 dt, work int T theta' dt, largest slope |w'|.
     """
@@ -32,6 +33,9 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
     out: dict[str, Any] = {
         "final_hub_angle_rad": float(traj.hub_angle[-1]),
         "final_hub_angle_deg": math.degrees(float(traj.hub_angle[-1])),
+        # the hub keeps oscillating with the arm after the manoeuvre: the value at the last sample
+        # is a snapshot; the coast mean is where it settles
+        "coast_mean_hub_angle_deg": math.degrees(float(np.mean(traj.hub_angle[coast]))) if coast.any() else math.nan,
         "peak_tip_deflection_m": float(np.abs(tip).max()),
         "residual_tip_amplitude_m": residual_amplitude(t, tip, t_end),
         "residual_hub_speed_amplitude_rad_s": residual_amplitude(t, traj.hub_speed, t_end),
