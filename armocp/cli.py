@@ -22,12 +22,6 @@ class UserError(Exception):
     """An error in what the user asked for: printed as one line, exit code 2."""
 
 
-def bundled_problems_dir() -> Path:
-    """The bundled problems/ folder: ./problems if there is one, else the one beside the package source."""
-    here = Path.cwd() / "problems"
-    return here if here.is_dir() else Path(__file__).resolve().parent.parent / "problems"
-
-
 def run_problem(path: str | Path, out: str | Path, *, force: bool = False, quiet: bool = False,
                 verbose: bool = False) -> dict[str, Any]:
     """Run a problem file and write its outputs to ``out``; returns the summary dict.
@@ -184,7 +178,6 @@ def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[di
         m = manoeuvre_summary(traj, te)
         comparison[name] = {"manoeuvre_end_s": te, **{k: m[k] for k in (
             "residual_tip_amplitude_m", "peak_tip_deflection_m", "peak_torque_Nm", "torque_energy_N2m2s")}}
-    comparison["optimal"]["residual_tip_amplitude_m"] = v.residual_tip_amplitude   # the same figure, unrounded
     summary["comparison"] = comparison
     _save_trajectory(problem, v.trajectory, tmp, f"{problem.name}: optimal torque, verified")
     t = v.trajectory.t
@@ -216,7 +209,7 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
           f"{ver['final_angle_error_rad']:.2e} rad, base {_length(ver['residual_base_amplitude_m'])}")
     comp = summary["comparison"]
     names = list(comp)
-    print("  " + f"{'':26s}" + "".join(f"{n:>15s}" for n in names))
+    print("  " + f"{'(coast: max |tip - mean|)':26s}" + "".join(f"{n:>15s}" for n in names))
     for key, label, fmt in (("manoeuvre_end_s", "duration [s]", lambda x: f"{x:.4f}"),
                             ("residual_tip_amplitude_m", "residual tip", _length),
                             ("peak_tip_deflection_m", "peak tip deflection", _length),
@@ -371,6 +364,8 @@ def _cmd_run(args: argparse.Namespace) -> dict[str, Any]:
 
 def _cmd_list(args: argparse.Namespace) -> None:
     import tomllib
+
+    from .problems import bundled_problems_dir
     folder = Path(args.dir) if args.dir else bundled_problems_dir()
     files = sorted(folder.glob("*.toml"))
     if not files:

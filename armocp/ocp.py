@@ -182,7 +182,9 @@ class Collocation:
 class Verification:
     """The optimal torque re-simulated by CVODES (rtol 1e-10) over the manoeuvre and a coast.
 
-    residual_tip_amplitude [m] and residual_base_amplitude [m] over the coast, final_angle_error
+    residual_tip_amplitude [m]: largest |tip deflection| over the coast (the amplitude about the
+    rest state; :func:`armocp.manoeuvre_summary` reports the largest |tip - mean|, which differs by
+    the coast's mean offset, ~1 % here), residual_base_amplitude [m] likewise, final_angle_error
     [rad] at the end of the manoeuvre, state_mismatch: largest |x_collocation - x_simulated| at the
     mesh points, each state scaled by its largest magnitude along the manoeuvre (dimensionless).
     """
@@ -668,7 +670,7 @@ def _message(status: str, ret: str, gval: NDArray, nlp: _Nlp, problem: RestToRes
     return f"IPOPT: {ret}{hint}; {what}"
 
 
-def verify(problem: RestToRest, torque: PiecewiseQuadraticTorque, x_mesh: NDArray | None = None,
+def verify(problem: RestToRest, torque: TorqueInput, x_mesh: NDArray | None = None,
            t_mesh: NDArray | None = None, *, coast: float = 5.0,
            state_names: tuple[str, ...] | None = None) -> Verification:
     """Re-simulate ``torque`` at rtol 1e-10 to t = duration + coast and measure what it leaves."""
@@ -721,7 +723,7 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
     ``result.stats["refinement"]`` lists (intervals, verified residual [m]) for every mesh tried;
     ``progress`` shows a progress bar (one step per mesh) on stderr.
     """
-    from tqdm.auto import tqdm
+    from tqdm.std import tqdm
 
     method = method or Collocation(intervals=20)
     start = resolving_intervals(problem)

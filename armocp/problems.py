@@ -57,7 +57,7 @@ from .model import ArmModel
 from .parameters import ArmParameters
 from .simulate import METHODS
 
-__all__ = ["Problem", "ProblemError", "load_problem", "parse_problem"]
+__all__ = ["Problem", "ProblemError", "bundled_problems_dir", "load_problem", "parse_problem"]
 
 PARAMETER_FIELDS = ("length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
                     "S1", "S2", "damping_ratio")
@@ -130,6 +130,26 @@ class Problem:
     def t_eval(self) -> np.ndarray:
         n = max(201, int(round(self.samples_per_second * self.t_final)) + 1)
         return np.linspace(0.0, self.t_final, n)
+
+
+def bundled_problems_dir() -> Path:
+    """The bundled problems/ folder: ``$ARMOCP_PROBLEMS`` if set, else ./problems or a parent's
+    problems/ (a checkout, e.g. from notebooks/), else the one beside the package source (editable
+    install). Raises ProblemError naming the places looked in when none has the bundled files.
+    """
+    import os
+    tried = []
+    env = os.environ.get("ARMOCP_PROBLEMS")
+    candidates = [Path(env)] if env else []
+    here = Path.cwd().resolve()
+    candidates += [d / "problems" for d in (here, *list(here.parents)[:2])]
+    candidates.append(Path(__file__).resolve().parent.parent / "problems")
+    for c in candidates:
+        tried.append(str(c))
+        if (c / "paper_case.toml").is_file():
+            return c
+    raise ProblemError("the bundled problem files were not found (looked in " + ", ".join(tried) +
+                       "); run from a checkout of armocp or set ARMOCP_PROBLEMS to its problems/ folder")
 
 
 def _suggest(key: str, allowed: list[str]) -> str:

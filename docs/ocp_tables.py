@@ -8,10 +8,8 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-
 import armocp
-from armocp.ocp import Collocation, RestToRest, solve_refined
+from armocp.ocp import Collocation, RestToRest, solve_refined, verify
 from armocp.report import manoeuvre_summary
 from armocp.shaping import shaped_torque
 
@@ -19,11 +17,11 @@ ANGLE = math.radians(22.5)
 
 
 def sim_summary(model, torque, t_end):
-    tf = t_end + 5.0
-    tr = armocp.simulate(model, torque, tf, t_eval=np.linspace(0, tf, int(200 * tf) + 1), rtol=1e-10, atol=1e-13)
-    s = manoeuvre_summary(tr, t_end)
-    base = max(s["residual_base_X_amplitude_m"], s["residual_base_Y_amplitude_m"])
-    return s, base
+    """Every torque measured the same way: verify() (max |tip| and |base| over a 5 s coast, the angle
+    error at the end of the manoeuvre), plus peak torque and torque energy from the same run."""
+    v = verify(RestToRest(model, ANGLE, t_end), torque, coast=5.0)
+    s = manoeuvre_summary(v.trajectory, t_end)
+    return s, v
 
 
 def main() -> None:
@@ -47,20 +45,17 @@ def main() -> None:
             S = shaped_torque(model, base, kind)
             rows.append((kind.upper(), S, S.duration, ""))
         for name, torque, tend, note in rows:
-            s, b = sim_summary(model, torque, tend)
-            err = abs(s["final_hub_angle_rad"] - ANGLE)
-            print(f"{label} | {name} | {tend:.4f} | {s['residual_tip_amplitude_m']:.3e} | {b:.3e} | {err:.2e} | "
-                  f"{s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
+            s, v = sim_summary(model, torque, tend)
+            print(f"{label} | {name} | {tend:.4f} | {v.residual_tip_amplitude:.3e} | {v.residual_base_amplitude:.3e} | "
+                  f"{v.final_angle_error:.2e} | {s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
         t0 = time.perf_counter()
         r = solve_refined(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), residual_tol=1e-6, max_intervals=320)
         wall = time.perf_counter() - t0
         v = r.verification
-        tv = v.trajectory
-        s = manoeuvre_summary(tv, 5.0)
-        b = max(s["residual_base_X_amplitude_m"], s["residual_base_Y_amplitude_m"])
+        s = manoeuvre_summary(v.trajectory, 5.0)
         note = (f"{r.status}; meshes {[n for n, _ in r.stats['refinement']]}; {wall:.1f} s; base "
                 f"{'rigid' if 'rigid' in r.stats['transcription_base'] else 'flexible'} in the NLP")
-        print(f"{label} | optimal (Radau 5) | 5.0000 | {v.residual_tip_amplitude:.3e} | {b:.3e} | "
+        print(f"{label} | optimal (Radau 5) | 5.0000 | {v.residual_tip_amplitude:.3e} | {v.residual_base_amplitude:.3e} | "
               f"{v.final_angle_error:.2e} | {s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
 
 

@@ -48,6 +48,9 @@ def test_notebook_is_committed_without_outputs(path):
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.delenv("ARMOCP_GALLERY", raising=False)
+    # the kernel runs in a temporary directory, and a non-editable install has no problems/ beside
+    # the package: point notebooks that read problem files at this checkout's
+    monkeypatch.setenv("ARMOCP_PROBLEMS", str(ROOT / "problems"))
     nb = nbformat.read(path, as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell(_WHICH_PYTHON))
     client = nbclient.NotebookClient(nb, kernel_name=KERNEL, timeout=int(BUDGET_S),
