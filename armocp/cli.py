@@ -47,7 +47,7 @@ def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: boo
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         runner = {"simulate": _run_simulate, "rest_to_rest": _run_ocp, "minimum_time": _run_ocp,
-                  "campbell": _run_campbell, "sweep": _run_sweep}[problem.task]
+                  "campbell": _run_campbell, "floquet": _run_floquet, "sweep": _run_sweep}[problem.task]
         summary, printer = runner(problem, tmp, quiet=quiet, verbose=verbose)
         from .simulate import jsonable
         (tmp / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
@@ -262,6 +262,56 @@ def _print_campbell(summary: dict[str, Any], out: Path) -> None:
           + " rad/s")
     u = c["unstable_speeds_rad_s"]
     print("  unstable speeds          " + (f"{u[0]:g} ... {u[1]:g} rad/s" if u else "none on the grid"))
+    print(f"  written to               {out}/")
+
+
+def _run_floquet(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[dict[str, Any], Any]:
+    import numpy as np
+    from tqdm.std import tqdm
+
+    from .linear import floquet_sweep
+    o = problem.options
+    model = problem.model()
+    speeds = np.asarray(o["speeds"], dtype=float)
+    mult, growth = np.full(speeds.size, np.nan), np.full(speeds.size, np.nan)
+    for i, w in enumerate(tqdm(speeds, desc="floquet", unit="speed", disable=quiet, leave=False)):
+        fs = floquet_sweep(model, [float(w)], hub=o["hub"])      # nan where no periodic orbit is found
+        mult[i], growth[i] = fs.max_multiplier[0], fs.growth[0]
+    summary = _header(problem, model)
+    summary["floquet"] = {"hub": o["hub"], "speeds_rad_s": speeds.tolist(), "max_multiplier": mult.tolist(),
+                          "growth_rate_1_s": growth.tolist(),
+                          "largest_growth_rate_1_s": float(np.nanmax(growth)) if np.isfinite(growth).any() else None,
+                          "unstable_speeds_rad_s": speeds[growth > 1e-5].tolist(),
+                          "no_orbit_speeds_rad_s": speeds[np.isnan(mult)].tolist()}
+    if problem.outputs["csv"]:
+        np.savetxt(tmp / "floquet.csv", np.column_stack([speeds, mult, growth]), delimiter=",",
+                   header="hub_speed [rad/s],max |multiplier|,growth rate [1/s]", comments="")
+    if problem.outputs["plots"]:
+        from .plotting import _plt
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+        ax.plot(speeds, growth, "o-")
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        for w in speeds[np.isnan(mult)]:
+            ax.axvline(w, color="r", ls=":", lw=0.8)
+        ax.set_xlabel("hub speed Ω [rad/s]")
+        ax.set_ylabel("growth rate ln|μ|/T [1/s]")
+        ax.set_title(f"{problem.name}: Floquet (dotted: no periodic orbit found)")
+        ax.grid(alpha=0.3)
+        fig.savefig(tmp / "floquet.png", dpi=120)
+        plt.close(fig)
+    return summary, _print_floquet
+
+
+def _print_floquet(summary: dict[str, Any], out: Path) -> None:
+    f = summary["floquet"]
+    print(f"{summary['problem']}: Floquet stability, modes {summary['modes']}, {f['hub']} hub, S1 = "
+          f"{summary['parameters']['S1']:g}, S2 = {summary['parameters']['S2']:g}")
+    for w, m, g in zip(f["speeds_rad_s"], f["max_multiplier"], f["growth_rate_1_s"]):
+        state = "no periodic orbit found" if m is None or not math.isfinite(m) else ("unstable" if g > 1e-5 else "stable")
+        mm = m if m is not None else float("nan")
+        gg = g if g is not None else float("nan")
+        print(f"  {w:8.4g} rad/s   max |mu| {mm:.10f}   growth {gg:+.3e} 1/s   {state}")
     print(f"  written to               {out}/")
 
 

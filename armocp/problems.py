@@ -3,7 +3,7 @@
 A problem file has these tables (every key optional unless marked):
 
 ``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate" (default) |
-                 "rest_to_rest" | "minimum_time" | "campbell" | "sweep"
+                 "rest_to_rest" | "minimum_time" | "campbell" | "floquet" | "sweep"
 ``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
                  all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
                  any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
@@ -28,6 +28,8 @@ A problem file has these tables (every key optional unless marked):
                  stiffness kept), ``measure`` ("worst" | "sum"), ``weight``
 ``[campbell]``   ``speed_max`` [rad/s] (required), ``n_speeds`` (default 101), ``hub``
                  ("prescribed" | "free")
+``[floquet]``    ``speeds`` (list of hub speeds [rad/s], required), ``hub`` ("prescribed" | "free"):
+                 Floquet stability of steady rotation (any base, anisotropic included)
 ``[sweep]``      (task sweep) ``task`` (the task run per case, default "simulate"), ``parameter``
                  (a dotted key of the other tables, e.g. "parameters.setting_angle_deg"), ``values``
                  (list), ``outputs`` (dotted summary.json keys recorded per case), ``executor``
@@ -77,13 +79,14 @@ SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
             "compare": list},
     "robust": {"rigidity_factors": list, "measure": str, "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
+    "floquet": {"speeds": list, "hub": str},
     "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
-TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "sweep")
+TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
-               "campbell": ("campbell",), "sweep": ("sweep",)}
+               "campbell": ("campbell",), "floquet": ("floquet",), "sweep": ("sweep",)}
 #: what a sweep records per case by default (dotted paths into each case's summary.json)
 SWEEP_OUTPUTS = {
     "simulate": ("manoeuvre.residual_tip_amplitude_m", "manoeuvre.residual_tip_frequency_rad_s",
@@ -93,6 +96,7 @@ SWEEP_OUTPUTS = {
     "minimum_time": ("ocp.status", "ocp.stats.final_time", "ocp.verification.residual_tip_amplitude_m",
                      "ocp.stats.peak_torque"),
     "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
+    "floquet": ("floquet.largest_growth_rate_1_s",),
 }
 COMPARE = ("paper", "zv", "zvd", "ei")
 
@@ -212,7 +216,7 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
             raise fail("sweep.task", f"{base!r}; allowed: {', '.join(t for t in TASKS if t != 'sweep')}")
         allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
-        if table in ("torque", "simulate", "ocp", "robust", "campbell", "sweep") and table not in allowed_tables:
+        if table in ("torque", "simulate", "ocp", "robust", "campbell", "floquet", "sweep") and table not in allowed_tables:
             raise fail(table, f"table [{table}] is not used by task {task!r} (it reads "
                               f"{', '.join(f'[{t}]' for t in allowed_tables)})")
     if task == "sweep":
@@ -274,7 +278,8 @@ def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem
     else:
         torque, manoeuvre_end = None, 0.0
         sim = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes", samples_per_second=200.0, initial={})
-        options = _parse_campbell(data, fail) if task == "campbell" else _parse_ocp(data, task, fail)
+        options = {"campbell": _parse_campbell, "floquet": _parse_floquet}.get(task, lambda d, f: _parse_ocp(d, task, f))(
+            data, fail)
     out = {k: bool(get("output", k, True)) for k in ("plots", "csv", "npz")}
     name = get("problem", "name", Path(source).stem)
     return Problem(name=name, description=get("problem", "description", ""), task=task, params=params, modes=modes,
@@ -500,3 +505,15 @@ def _parse_sweep(data: dict[str, Any], source: str, fail) -> Problem:
     return dataclasses.replace(first, name=name, task="sweep", options=dict(
         base_task=base_task, parameter=parameter, values=list(values), outputs=tuple(outputs), executor=executor,
         documents=documents))
+
+
+def _parse_floquet(data: dict[str, Any], fail) -> dict[str, Any]:
+    f = data.get("floquet", {})
+    speeds = f.get("speeds")
+    if not speeds or not all(_type_ok(v, float) for v in speeds) or len(speeds) > 1000:
+        raise fail("floquet.speeds", f"{speeds!r} must be a list of 1 to 1000 hub speeds > 0 [rad/s] (required)")
+    speeds = [_number(v, "floquet.speeds", fail, low=0.0, low_open=True, high=1e4) for v in speeds]
+    hub = f.get("hub", "prescribed")
+    if hub not in ("prescribed", "free"):
+        raise fail("floquet.hub", f"{hub!r}; allowed: 'prescribed', 'free'")
+    return dict(speeds=speeds, hub=hub)

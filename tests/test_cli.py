@@ -17,6 +17,7 @@ OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
            "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
            "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
            "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
+           "floquet": ("floquet.csv", "floquet.png"),
            "sweep": ("sweep.csv", "sweep.png")}
 
 
@@ -29,6 +30,9 @@ def test_run_every_bundled_problem(path, tmp_path, capsys):
     for f in OUTPUTS[problem.task]:
         assert (out / f).is_file(), f
     assert summary["problem"] == problem.name and summary["task"] == problem.task
+    if problem.task == "floquet":      # docs/linear.md: stable at 5, 10, 20 rad/s, unstable at 7.5 (6.7 /s)
+        f = summary["floquet"]
+        assert f["unstable_speeds_rad_s"] == [7.5] and f["largest_growth_rate_1_s"] == pytest.approx(6.70, abs=0.05)
     if problem.task in ("rest_to_rest", "minimum_time"):
         assert summary["ocp"]["status"] == "solved"
         assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
@@ -37,7 +41,7 @@ def test_run_every_bundled_problem(path, tmp_path, capsys):
 
 def test_bundled_problems_cover_the_paper_and_the_tasks():
     tasks = {load_problem(p).task for p in PROBLEMS}
-    assert tasks == {"simulate", "rest_to_rest", "minimum_time", "campbell", "sweep"}
+    assert tasks == {"simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "sweep"}
     sims = [load_problem(p) for p in PROBLEMS if load_problem(p).task == "simulate"]
     cases = {(round(math.degrees(p.params.setting_angle)), p.modes, p.params.S1, p.params.S2) for p in sims}
     for psi in (0, 90):
@@ -181,6 +185,8 @@ BAD = [
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
     ("[problem]\ntask = \"campbell\"\n[campbell]\nn_speeds = 10\n", "campbell.speed_max", "required"),
+    ("[problem]\ntask = \"floquet\"\n[floquet]\nspeeds = [0.0]\n", "floquet.speeds", "> 0"),
+    ("[problem]\ntask = \"floquet\"\n[floquet]\nhub = \"free\"\n", "floquet.speeds", "required"),
     ("[problem]\ntask = \"campbell\"\n[campbell]\nspeed_max = 10.0\nhub = \"fixed\"\n", "campbell.hub", "allowed"),
     ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
     ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angel_deg\"\nvalues = [1.0]\n"
