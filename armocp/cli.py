@@ -41,19 +41,31 @@ def run_loaded(problem: Any, out: str | Path, *, force: bool = False, quiet: boo
     progress bar on stderr and the summary is printed at the end.
     """
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out} exists and is not a directory")
     if out.exists() and not force:
         raise UserError(f"{out} exists; use --force to overwrite it")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)                      # mkdtemp makes it 0700; the result is an ordinary directory
     try:
         runner = {"simulate": _run_simulate, "rest_to_rest": _run_ocp, "minimum_time": _run_ocp,
                   "campbell": _run_campbell, "floquet": _run_floquet, "sweep": _run_sweep}[problem.task]
-        summary, printer = runner(problem, tmp, quiet=quiet, verbose=verbose)
+        try:
+            summary, printer = runner(problem, tmp, quiet=quiet, verbose=verbose)
+        except ValueError as err:                  # a request the physics or the solver options cannot take
+            raise UserError(str(err)) from None
         from .simulate import jsonable
         (tmp / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
-        if out.exists():
-            shutil.rmtree(out)
+        old = None
+        if out.exists():                           # keep the old result until the new one is in place
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            os.replace(out, old / "result")
         os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -523,7 +535,7 @@ def _version() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 ok, 2 user error)."""
+    """Entry point; returns the exit code (0 done, 1 an OCP or sweep case not solved, 2 bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     from .problems import ProblemError
@@ -533,9 +545,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"armocp: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     # an OCP that ran but did not reach its goal (infeasible, iteration limit, residual above the
-    # tolerance) has written its outputs and says why; the exit code tells scripts
-    if isinstance(result, dict) and result.get("ocp", {}).get("status", "solved") != "solved":
-        return EXIT_NOT_SOLVED
+    # tolerance), or a sweep with failed or unsolved cases, has written its outputs and says why;
+    # the exit code tells scripts
+    if isinstance(result, dict):
+        unsolved = result.get("ocp", {}).get("status", "solved") != "solved"
+        failed_cases = result.get("n_failed", 0) > 0 or any(
+            r.get("ocp.status", "solved") != "solved" for r in result.get("rows", []))
+        if unsolved or failed_cases:
+            return EXIT_NOT_SOLVED
     return 0
 
 

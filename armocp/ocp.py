@@ -128,6 +128,8 @@ class RestToRest:
                 raise ValueError(f"{name}={v!r} must be a finite number")
         if self.duration <= 0:
             raise ValueError(f"duration={self.duration!r} must be > 0 [s]")
+        if self.angle == 0:
+            raise ValueError("angle=0 is not a manoeuvre: give a nonzero rotation [rad]")
         for name in ("torque_bound", "rate_bound"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
@@ -201,7 +203,7 @@ class Verification:
 class OcpResult:
     """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification.
 
-    ``cost`` is the NLP's objective, dimensionless: each term is normalised by the manoeuvre's own
+    ``cost`` is the NLP's objective [s]: time integrals of dimensionless ratios, each normalised by the manoeuvre's own
     magnitudes (T_n = 2 pi I angle / duration^2, T'_n = 2 pi T_n / duration, T''_n = 2 pi T'_n /
     duration), e.g. int (T'' / T''_n)^2 dt for the jerk objective.
 
@@ -347,7 +349,7 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
     sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(na, N * d), Us=(1, N), tf=(1, int(free)),
                  s=(1, int(measure == "worst")))
     layout = dict(tau=tau, xo=xo, ao=ao, iT=iT, idT=idT, ny=ny, na=na, groups=[(nm, gr.shape[0]) for nm, gr in groups],
-                  n_eq_interval=int(ceq.shape[0]), n_param=int(P.shape[0]), param_offsets=off)
+                  n_eq_interval=int(ceq.shape[0]))
     return _Nlp(solver=solver, models=models, sizes=sizes, layout=layout, build_time=time.perf_counter() - t0,
                 n_variables=int(z.shape[0]), n_constraints=int(g.shape[0]))
 
@@ -382,7 +384,7 @@ def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray) -> tuple[NDArray, 
     if problem.zero_end_torque:
         for i in (iT, idT):
             lo["Ys"][i, [0, -1]] = hi["Ys"][i, [0, -1]] = 0.0
-    lo["tf"][:], hi["tf"][:] = 0.05, 10.0                         # t_f in [0.05, 10] x duration
+    lo["tf"][:], hi["tf"][:] = 0.05, 10.0                         # t_f in [0.05, 10] x the guessed duration
     lo["s"][:] = 0.0
     order = ("Ys", "Ycs", "Acs", "Us", "tf", "s")
     lbz = np.concatenate([lo[k].ravel(order="F") for k in order])
@@ -408,11 +410,14 @@ def _guess_torque(problem: RestToRest, initial_guess: Any) -> tuple[TorqueInput,
     if isinstance(initial_guess, OcpResult):
         T = initial_guess.torque
         tf = initial_guess.final_time
-        if problem.free_time:
+        # the previous torque scaled in amplitude to this angle and stretched to this duration:
+        # T_new(t) = k T(t / s) turns k s^2 times the previous angle (for the rigid arm)
+        s = 1.0 if problem.free_time else problem.duration / tf
+        k = problem.angle / initial_guess.stats.get("angle", problem.angle) / s**2
+        if s == 1.0 and k == 1.0:
             return T, tf
-        s = problem.duration / tf                  # stretch the previous torque to this duration
-        return PiecewiseQuadraticTorque(T.knots * s, T(T.knots[0]), T.rate(T.knots[:1])[0] / s, T.jerk / s**2), \
-            problem.duration
+        return PiecewiseQuadraticTorque(T.knots * s, k * T(T.knots[0]), k * T.rate(T.knots[:1])[0] / s,
+                                        k * T.jerk / s**2), tf * s
     if isinstance(initial_guess, TorqueInput):
         return initial_guess, problem.duration
     raise TypeError(f"initial_guess must be None, an OcpResult or a TorqueInput, got {type(initial_guess).__name__}")
@@ -422,15 +427,16 @@ def _torque_rate(torque: TorqueInput, t: NDArray, tf: float) -> NDArray:
     if isinstance(torque, PiecewiseQuadraticTorque):
         return torque.rate(t)
     dt = 1e-6
-    return (torque(np.minimum(t + dt, tf - 1e-12)) - torque(np.maximum(t - dt, 0.0))) / (2 * dt)
+    hi, lo = np.minimum(t + dt, tf - 1e-12), np.maximum(t - dt, 0.0)
+    return (torque(hi) - torque(lo)) / (hi - lo)
 
 
 def _torque_jerk(torque: TorqueInput, tm: NDArray) -> NDArray:
     mid = 0.5 * (tm[1:] + tm[:-1])
     if isinstance(torque, PiecewiseQuadraticTorque):
         return torque._pp.derivative(2)(mid)
-    Tm = torque(tm)
-    return np.gradient(np.gradient(Tm, tm), tm)[:-1]
+    d2 = np.gradient(np.gradient(torque(tm), tm), tm)
+    return 0.5 * (d2[1:] + d2[:-1])                   # at the interval midpoints
 
 
 def _scales(problem: RestToRest, models: tuple[ArmModel, ...], warms: list[Trajectory], torque_scale: float,
@@ -624,7 +630,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
              "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
              "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
              "intervals": N, "degree": method.degree, "scheme": method.scheme,
-             "transcription_base": pairs[0][1], "final_time": tf,
+             "transcription_base": pairs[0][1], "final_time": tf, "angle": problem.angle,
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
     w_arm = _highest_arm_frequency(problem.model)
     stats["arm_omega_h"] = w_arm * tf / N
@@ -727,6 +733,10 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
 
     method = method or Collocation(intervals=20)
     start = resolving_intervals(problem)
+    if start > max_intervals:
+        raise ValueError(f"resolving the arm's highest mode over {problem.duration:g} s needs at least {start} intervals, "
+                         f"more than max_intervals={max_intervals}: shorten the manoeuvre, use fewer modes or raise "
+                         "max_intervals")
     if method.intervals < start:            # never start on a mesh that cannot carry the arm's modes
         method = dataclasses.replace(method, intervals=start)
     history = []
@@ -857,6 +867,8 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
         raise ValueError(f"torque_bound={torque_bound!r} must be a finite number > 0 [N m]")
     if not smoothing or any(not (isinstance(w, (int, float)) and w > 0 and math.isfinite(w)) for w in smoothing):
         raise ValueError(f"smoothing={smoothing!r} must be a non-empty sequence of weights > 0")
+    if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not math.isfinite(angle) or angle == 0:
+        raise ValueError(f"angle={angle!r} must be a finite, nonzero rotation [rad]")
     method = method or Collocation(80, 5)
     guess = math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound) * 1.05
     history, res = [], None

@@ -395,15 +395,15 @@ def _parse_ocp(data: dict[str, Any], task: str, fail) -> dict[str, Any]:
             raise fail("ocp.duration", "task 'minimum_time' finds the duration; remove the key")
         if "torque_bound" not in o:
             raise fail("ocp.torque_bound", "required by task 'minimum_time' [N m]")
-        for key in ("objective", "zero_end_torque"):
+        for key in ("objective", "zero_end_torque", "max_intervals"):
             if key in o:
-                raise fail(f"ocp.{key}", "not used by task 'minimum_time' (objective: time + smoothing)")
+                raise fail(f"ocp.{key}", "not used by task 'minimum_time' (objective: time + smoothing, one mesh)")
     else:
         if "smoothing" in o:
             raise fail("ocp.smoothing", "used by task 'minimum_time' only")
         opts["duration"] = _number(o.get("duration", 5.0), "ocp.duration", fail, low=0.0, low_open=True, high=1e3)
     opts["torque_bound"] = _number(o.get("torque_bound", math.inf), "ocp.torque_bound", fail, low=0.0, low_open=True,
-                                   allow_inf=True)
+                                   allow_inf=task != "minimum_time")
     opts["rate_bound"] = _number(o.get("rate_bound", math.inf), "ocp.rate_bound", fail, low=0.0, low_open=True,
                                  allow_inf=True)
     opts["zero_end_torque"] = bool(o.get("zero_end_torque", True))

@@ -186,6 +186,10 @@ BAD = [
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
     ("[problem]\ntask = \"campbell\"\n[campbell]\nn_speeds = 10\n", "campbell.speed_max", "required"),
     ("[problem]\ntask = \"floquet\"\n[floquet]\nspeeds = [0.0]\n", "floquet.speeds", "> 0"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "> 0"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nmax_intervals = 100\n", "ocp.max_intervals",
+     "not used"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\n", "", "max_intervals"),
     ("[problem]\ntask = \"floquet\"\n[floquet]\nhub = \"free\"\n", "floquet.speeds", "required"),
     ("[problem]\ntask = \"campbell\"\n[campbell]\nspeed_max = 10.0\nhub = \"fixed\"\n", "campbell.hub", "allowed"),
     ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
@@ -205,7 +209,8 @@ def test_bad_problem_files_give_one_line_and_exit_2(text, key, msg, tmp_path, ca
     out = tmp_path / "out"
     assert main(["run", str(f), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and str(f) in err and key in err and msg in err
+    assert len(err.splitlines()) == 1 and key in err and msg in err
+    assert str(f) in err or "needs at least" in err          # a load error names the file; a run error what to change
     assert not out.exists() and not list(tmp_path.glob(".out.*"))
 
 
@@ -217,3 +222,37 @@ def test_parse_problem_rigid_and_stiffness_keys():
     assert q.params.S1 == pytest.approx(2.8e7 * 27 / 756)
     with pytest.raises(ProblemError, match="not both"):
         parse_problem({"parameters": {"K_X": 1.0, "S1": 1.0}, "simulate": {"t_final": 1.0}})
+
+
+def test_a_failure_during_the_run_leaves_no_partial_output(tmp_path, monkeypatch):
+    import armocp.cli as cli
+
+    def broken(problem, tmp, *, quiet, verbose):
+        (tmp / "trajectory.csv").write_text("half a result")
+        raise RuntimeError("integrator exploded")
+
+    monkeypatch.setattr(cli, "_run_simulate", broken)
+    paper_case = Path(__file__).resolve().parent.parent / "problems" / "paper_case.toml"
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="exploded"):
+        cli.run_problem(paper_case, out)
+    assert not out.exists() and not list(tmp_path.glob(".out.*"))
+    # an existing result survives a failed --force run
+    monkeypatch.undo()
+    assert main(["run", str(paper_case), "--out", str(out)]) == 0
+    before = (out / "summary.json").read_text()
+    monkeypatch.setattr(cli, "_run_simulate", broken)
+    with pytest.raises(RuntimeError):
+        cli.run_problem(paper_case, out, force=True)
+    assert (out / "summary.json").read_text() == before and not list(tmp_path.glob(".out.*"))
+    assert oct(out.stat().st_mode & 0o777) != oct(0o700)
+
+
+def test_a_sweep_with_failed_cases_exits_1(tmp_path):
+    doc = ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0]\n"
+           "executor = \"serial\"\noutputs = [\"manoeuvre.no_such_key\"]\n[simulate]\nt_final = 6.0\n")
+    f = tmp_path / "sw.toml"
+    f.write_text(doc)
+    assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 1
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["n_failed"] == 1 and "no_such_key" in s["rows"][0]["error"]

@@ -166,12 +166,13 @@ def test_minimum_time_under_a_torque_bound(paper):
 def test_minimum_time_meets_the_verified_residual_bar(paper):
     """armocp.ocp.minimum_time: the shortest slew whose re-simulation (flexible base) leaves < 1 um."""
     J = paper.params.rigid_inertia
-    r = minimum_time(paper, ANGLE, 5.0, smoothing=(1e-4, 1e-3))
+    r = minimum_time(paper, ANGLE, 5.0, smoothing=(1e-5, 1e-3))
     assert r.success, r.message
     assert r.verification.residual_tip_amplitude < 1e-6 and r.verification.final_angle_error < 1e-6
     assert 2 * math.sqrt(ANGLE * J / 5.0) < r.final_time < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
     tries = r.stats["smoothing"]
-    assert tries[-1][2] < 1e-6 and all(t[2] >= 1e-6 for t in tries[:-1])
+    # w = 1e-5 is faster but misses the bar (measured 3.5 um: the stiff base the NLP takes as rigid)
+    assert len(tries) == 2 and tries[0][2] > 1e-6 and tries[1][2] < 1e-6
     # a smaller smoothing weight gives a shorter manoeuvre (the price of the residual bar)
     assert all(a[1] < b[1] for a, b in zip(tries, tries[1:]))
 
@@ -194,24 +195,44 @@ def test_robust_ocp_is_insensitive_to_stiffness_error(paper):
         RestToRest(paper, ANGLE, 5.0, robust_models=others, robust_measure="max")
 
 
-def test_nlp_is_reused_for_problems_of_the_same_structure(paper_solution):
-    """A second angle on the same mesh reuses the built NLP and gives what a freshly built NLP gives."""
+def test_nlp_is_reused_for_problems_of_the_same_structure():
+    """Problems that differ in angle, duration, bounds, weights and end conditions share one built NLP
+    on a model, and each gives what a freshly built NLP (a new model) gives for it."""
     m = ArmModel(ArmParameters.paper(), (1,))
-    fresh = solve_rest_to_rest(RestToRest(m, math.radians(10.0), 4.0), Collocation(40, 5), verify_result=False)
-    assert not fresh.stats["nlp_cached"]
-    again = solve_rest_to_rest(RestToRest(m, math.radians(10.0), 4.0), Collocation(40, 5), verify_result=False)
-    assert again.stats["nlp_cached"] and again.cost == pytest.approx(fresh.cost, rel=1e-12)
-    other = ArmModel(ArmParameters.paper(), (1,))
-    reused = solve_rest_to_rest(RestToRest(other, ANGLE, 5.0), Collocation(40, 5), verify_result=False)
-    assert reused.cost == pytest.approx(paper_solution.cost, rel=1e-9)
+    first = solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), Collocation(30, 4), verify_result=False)
+    assert first.success and not first.stats["nlp_cached"]
+    variants = [dict(angle=math.radians(10.0), duration=4.0),
+                dict(angle=ANGLE, duration=5.0, rate_bound=6.0, objective={"jerk": 1.0, "effort": 0.5}),
+                dict(angle=-ANGLE, duration=6.0, zero_end_torque=False, objective={"rate": 1.0})]
+    for kw in variants:
+        reused = solve_rest_to_rest(RestToRest(m, **kw), Collocation(30, 4), verify_result=False)
+        fresh = solve_rest_to_rest(RestToRest(ArmModel(ArmParameters.paper(), (1,)), **kw), Collocation(30, 4),
+                                   verify_result=False)
+        assert reused.stats["nlp_cached"] and not fresh.stats["nlp_cached"], kw
+        assert reused.success and fresh.success, kw
+        assert reused.cost == pytest.approx(fresh.cost, rel=1e-9), kw
+        assert reused.cost != pytest.approx(first.cost, rel=1e-3), kw       # a different problem was solved
+        np.testing.assert_allclose(reused.x, fresh.x, rtol=0, atol=1e-9 * np.abs(fresh.x).max())
 
 
 def test_warm_start_from_a_previous_mesh(paper, paper_solution):
     r = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(80, 5), initial_guess=paper_solution)
     assert r.success and r.stats["iterations"] <= 5
     assert r.verification.residual_tip_amplitude < 1e-6
+    # a result stretched to another duration and angle is a valid warm start too
+    other = solve_rest_to_rest(RestToRest(paper, 0.5 * ANGLE, 4.0), Collocation(40, 5), initial_guess=paper_solution)
+    assert other.success and other.verification.residual_tip_amplitude < 1e-6
     with pytest.raises(TypeError, match="initial_guess"):
         solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(20, 5), initial_guess=[1.0])
+
+
+def test_zero_angle_and_unresolvable_meshes_are_rejected(paper):
+    with pytest.raises(ValueError, match="nonzero"):
+        RestToRest(paper, 0.0, 5.0)
+    with pytest.raises(ValueError, match="nonzero"):
+        minimum_time(paper, 0.0, 5.0)
+    with pytest.raises(ValueError, match="max_intervals"):
+        solve_refined(RestToRest(paper, ANGLE, 500.0), max_intervals=320)
 
 
 def test_minimum_time_needs_a_bound(paper):
