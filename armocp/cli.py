@@ -131,7 +131,7 @@ def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[di
 
     from .inputs import cycloidal_torque
     from .model import ArmModel
-    from .ocp import Collocation, RestToRest, minimum_time, solve_refined
+    from .ocp import Collocation, RestToRest, cycloid_duration, minimum_time, solve_refined
     from .shaping import shaped_torque
 
     o = problem.options
@@ -154,7 +154,7 @@ def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[di
         res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"],
                            residual_tol=o["residual_tol"], method=method, smoothing=o["smoothing"], **common)
         # the paper's cycloid at the duration where its peak equals the bound
-        paper_duration = math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(o["angle"]) / o["torque_bound"])
+        paper_duration = cycloid_duration(model, o["angle"], o["torque_bound"])
     if res.verification is None:                   # pragma: no cover - verification is always requested here
         raise UserError(f"the OCP did not produce a result: {res.status}: {res.message}")
     v = res.verification
@@ -299,9 +299,8 @@ def _run_floquet(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tupl
         np.savetxt(tmp / "floquet.csv", np.column_stack([speeds, mult, growth]), delimiter=",",
                    header="hub_speed [rad/s],max |multiplier|,growth rate [1/s]", comments="")
     if problem.outputs["plots"]:
-        from .plotting import _plt
-        plt = _plt()
-        fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+        from .plotting import _finish, _plt
+        fig, ax = _plt().subplots(figsize=(7, 3.5), constrained_layout=True)
         ax.plot(speeds, growth, "o-")
         ax.axhline(0.0, color="0.5", lw=0.8)
         for w in speeds[np.isnan(mult)]:
@@ -310,8 +309,7 @@ def _run_floquet(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tupl
         ax.set_ylabel("growth rate ln|μ|/T [1/s]")
         ax.set_title(f"{problem.name}: Floquet (dotted: no periodic orbit found)")
         ax.grid(alpha=0.3)
-        fig.savefig(tmp / "floquet.png", dpi=120)
-        plt.close(fig)
+        _finish(fig, tmp / "floquet.png")
     return summary, _print_floquet
 
 
@@ -374,9 +372,8 @@ def _run_sweep(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[
             w.writerows({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
     numeric = [p for p in o["outputs"] if all(isinstance(r[p], (int, float)) and not isinstance(r[p], bool) for r in rows)]
     if problem.outputs["plots"] and numeric and all(isinstance(v, (int, float)) for v in o["values"]):
-        from .plotting import _plt
-        plt = _plt()
-        fig, axes = plt.subplots(len(numeric), 1, figsize=(7, 2.4 * len(numeric)), sharex=True, squeeze=False,
+        from .plotting import _finish, _plt
+        fig, axes = _plt().subplots(len(numeric), 1, figsize=(7, 2.4 * len(numeric)), sharex=True, squeeze=False,
                                  constrained_layout=True)
         for ax, path in zip(axes[:, 0], numeric):
             ax.plot(o["values"], [r[path] for r in rows], "o-")
@@ -384,8 +381,7 @@ def _run_sweep(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel(o["parameter"])
         fig.suptitle(problem.name)
-        fig.savefig(tmp / "sweep.png", dpi=120)
-        plt.close(fig)
+        _finish(fig, tmp / "sweep.png")
     return summary, _print_sweep
 
 

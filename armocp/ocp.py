@@ -505,6 +505,27 @@ def _initial_point(nlp: _Nlp, warms: list[Trajectory], torque: TorqueInput, tf: 
     return np.concatenate([np.ravel(p, order="F") for p in parts])
 
 
+def _torque_scale(model: ArmModel, angle: float, duration: float) -> float:
+    """T_n = 2 pi I angle / duration^2 [N m] (at least 1): the peak of the cycloid, the torque unit of the NLP."""
+    return max(1.0, model.params.rigid_inertia * abs(angle) / duration**2 * 2 * math.pi)
+
+
+def cycloid_duration(model: ArmModel, angle: float, torque_bound: float) -> float:
+    """The duration [s] at which the paper's cycloidal torque for ``angle`` peaks at ``torque_bound``."""
+    return math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound)
+
+
+def _rigid_twin(model: ArmModel) -> ArmModel:
+    """The same arm on a rigid base (cached on the model)."""
+    if model.rigid_base:
+        return model
+    cache = model.__dict__
+    if "_rigid_twin" not in cache:
+        cache["_rigid_twin"] = ArmModel(model.params.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation,
+                                        nodes=model.nodes)
+    return cache["_rigid_twin"]
+
+
 #: a base mode with omega h above this is not resolved by the mesh (see _nlp_model)
 UNRESOLVED_OMEGA_H = 10.0
 
@@ -528,14 +549,10 @@ def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "au
     wh = omega * duration / intervals
     if base == "auto" and wh <= UNRESOLVED_OMEGA_H:
         return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
-    cache = model.__dict__
-    if "_rigid_twin" not in cache:
-        cache["_rigid_twin"] = ArmModel(p.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation,
-                                        nodes=model.nodes)
     note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
             f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base"
             if base == "auto" else "rigid in the transcription (requested); the verification re-simulates the flexible base")
-    return cache["_rigid_twin"], note
+    return _rigid_twin(model), note
 
 
 def _energy_1um(model: ArmModel) -> float:
@@ -578,7 +595,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     models = tuple(m for m, _ in pairs)
     warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
              for m in models]
-    Tn = max(1.0, problem.model.params.rigid_inertia * abs(problem.angle) / tf0**2 * 2 * math.pi)
+    Tn = _torque_scale(problem.model, problem.angle, tf0)
     ys, an, us, rs = _scales(problem, models, warms, Tn, tf0)
     opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol), "ipopt.constr_viol_tol": float(tol),
             "ipopt.mu_strategy": "adaptive", "ipopt.max_cpu_time": float(max_time),
@@ -590,7 +607,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     e_ref = [_energy_1um(m) for m in problem.robust_models]
     # the objective is normalised by the problem's own magnitudes (not the warm start's), so it is
     # the same function whatever the guess: (T / T_n)^2, (T' / T'_n)^2, (T'' / T''_n)^2, t_f / duration
-    T_n = max(1.0, problem.model.params.rigid_inertia * abs(problem.angle) / problem.duration**2 * 2 * math.pi)
+    T_n = _torque_scale(problem.model, problem.angle, problem.duration)
     dT_n = T_n / problem.duration * 2 * math.pi
     u_n = dT_n / problem.duration * 2 * math.pi
     iT = nlp.layout["iT"]
@@ -705,9 +722,7 @@ def _highest_arm_frequency(model: ArmModel) -> float:
     cache = model.__dict__
     if "_highest_arm_frequency" not in cache:
         from .linear import campbell
-        rigid = model if model.rigid_base else ArmModel(model.params.replace(S1=math.inf, S2=math.inf), model.modes,
-                                                        model.formulation, nodes=model.nodes)
-        cache["_highest_arm_frequency"] = float(np.nanmax(campbell(rigid, [0.0], hub="free").frequencies))
+        cache["_highest_arm_frequency"] = float(np.nanmax(campbell(_rigid_twin(model), [0.0], hub="free").frequencies))
     return cache["_highest_arm_frequency"]
 
 
@@ -786,7 +801,7 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     x = ca.SX.sym("x", n + 2)
     u = ca.SX.sym("u")
     w = problem.objective
-    Tn = max(1.0, model.params.rigid_inertia * abs(problem.angle) / problem.duration**2 * 2 * math.pi)
+    Tn = _torque_scale(model, problem.angle, problem.duration)
     dTn = Tn / problem.duration * 2 * math.pi
     un = dTn / problem.duration * 2 * math.pi
     ode = ca.vertcat(model.ode(x[:n], x[n]), x[n + 1], u)
@@ -870,7 +885,7 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
     if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not math.isfinite(angle) or angle == 0:
         raise ValueError(f"angle={angle!r} must be a finite, nonzero rotation [rad]")
     method = method or Collocation(80, 5)
-    guess = math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound) * 1.05
+    guess = cycloid_duration(model, angle, torque_bound) * 1.05
     history, res = [], None
     for w in sorted(smoothing):
         problem = RestToRest(model, angle, guess, torque_bound=torque_bound, rate_bound=rate_bound, free_time=True,

@@ -26,6 +26,14 @@ def _plt():
     return plt
 
 
+def _finish(fig, path: str | Path | None):
+    """Write the figure as a PNG and close it when ``path`` is given; return it."""
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        _plt().close(fig)
+    return fig
+
+
 def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: str = "", labels: Sequence[str] = ()):
     """Hub angle, hub speed, base X and Y, tip deflection and torque against time.
 
@@ -51,10 +59,7 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
         axes[0, 0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    if path is not None:
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-    return fig
+    return _finish(fig, path)
 
 
 def plot_tip(trajs: Sequence[Trajectory], labels: Sequence[str], path: str | Path | None = None, *, title: str = ""):
@@ -69,7 +74,4 @@ def plot_tip(trajs: Sequence[Trajectory], labels: Sequence[str], path: str | Pat
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title)
-    if path is not None:
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-    return fig
+    return _finish(fig, path)
