@@ -126,8 +126,10 @@ class PiecewisePolynomialTorque(TorqueInput):
         number of pieces, where :meth:`expression` nests an ``if_else`` over all of them."""
         x, c = self._pp.x, self._pp.c
         mid = 0.5 * (t0 + t1)
-        if not x[0] <= mid < x[-1]:
+        if t1 <= x[0] or t0 >= x[-1]:                     # wholly outside the table
             return self.fill + 0 * t
+        if not x[0] <= mid < x[-1]:                       # overlaps an end without a breakpoint there
+            return self.expression(t)
         k = int(np.searchsorted(x, mid, side="right")) - 1
         if not (x[k] - 1e-12 * max(1.0, abs(x[k])) <= t0 and t1 <= x[k + 1] + 1e-12 * max(1.0, abs(x[k + 1]))):
             return self.expression(t)                     # [t0, t1] straddles a knot: the general form
