@@ -18,6 +18,7 @@ re-simulating the replayed torque with CVODES at rtol 1e-10 over the manoeuvre a
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from typing import Any, Literal
@@ -229,8 +230,9 @@ class OcpResult:
         return float(self.t[-1])
 
 
+@functools.cache
 def _lagrange_tables(d: int, scheme: str) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Collocation points tau (with 0), derivative matrix C[j, r] = l_j'(tau_r), D[j] = l_j(1), B[j] = int l_j."""
+    """Collocation points tau (with 0), derivative matrix C[j, r] = l_j'(tau_r), D[j] = l_j(1), B[j] = int l_j (read-only)."""
     tau = np.array([0.0] + ca.collocation_points(d, scheme))
     C = np.zeros((d + 1, d + 1))
     D = np.zeros(d + 1)
@@ -243,6 +245,8 @@ def _lagrange_tables(d: int, scheme: str) -> tuple[NDArray, NDArray, NDArray, ND
         D[j] = p(1.0)
         C[j] = np.polyder(p)(tau)
         B[j] = np.polyint(p)(1.0)
+    for a in (tau, C, D, B):
+        a.flags.writeable = False
     return tau, C, D, B
 
 
@@ -264,12 +268,20 @@ def _structure(problem: RestToRest, method: Collocation) -> tuple:
             problem.robust_measure if problem.robust_models else None)
 
 
-def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict) -> _Nlp:
+def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict,
+               derivatives: str = "structured") -> _Nlp:
     """Transcribe: the per-interval constraints as one SX function, mapped over the mesh.
 
     Everything that changes between problems of the same structure (duration, scales, weights)
     is an NLP parameter, so the solver is built once per model set, mesh and option set.
+
+    ``derivatives="structured"`` (default) hands IPOPT derivatives assembled from one interval's
+    SX Jacobian and Lagrangian Hessian, mapped over the mesh (see :func:`_structured_derivatives`);
+    ``"casadi"`` lets nlpsol derive them from the mapped graph (the same numbers, several times
+    slower to build and to evaluate; kept for the cross-check in the tests).
     """
+    if derivatives not in ("structured", "casadi"):
+        raise ValueError(f"derivatives={derivatives!r}: allowed 'structured', 'casadi'")
     t0 = time.perf_counter()
     N, d = method.intervals, method.degree
     tau, C, D, Bq = _lagrange_tables(d, method.scheme)
@@ -334,24 +346,117 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
     groups = [("equations", ca.vec(ceq)), ("continuity", ca.vec(yend - Ys[:, 1:]))]
     if bounded:
         groups.append(("torque_bound", ca.vec(brows)))
-    cost = ca.sum2(q) + (w_time * tfs if free else 0)
+    n_interval_rows = sum(int(gr.shape[0]) for _, gr in groups)
+    cost_rest = w_time * tfs if free else ca.MX(0)  # the objective beyond the interval quadratures
+    rest = []                                        # constraint rows beyond the interval functions
     if len(models) > 1:
         xend = Ys[:, N] * ysP
         rel = ca.vertcat(*[m.energy(xend[xo[k]:xo[k + 1]]) / e_ref[k - 1] for k, m in enumerate(models) if k > 0])
         if measure == "worst":
+            rest.append(s - rel)
             groups.append(("robust", s - rel))
-            cost = cost + w_rob * s
+            cost_rest = cost_rest + w_rob * s
         else:
-            cost = cost + w_rob * ca.sum1(rel)
+            cost_rest = cost_rest + w_rob * ca.sum1(rel)
+    cost = ca.sum2(q) + cost_rest
     z = ca.vertcat(ca.vec(Ys), ca.vec(Ycs), ca.vec(Acs), ca.vec(Us), tfs, s)
     g = ca.vertcat(*[gr for _, gr in groups])
-    solver = ca.nlpsol("rest_to_rest", "ipopt", {"x": z, "f": cost, "g": g, "p": P}, opts)
+    nlp = {"x": z, "f": cost, "g": g, "p": P}
+    if derivatives == "structured":
+        sx = dict(Y0=Y0, Yc=Yc, Ac=Ac, U=U, h=h, pars=[ys, an, us, rs, w],
+                  rows=ca.vertcat(*eqs, y_end / ys, *([bound_rows] if bounded else [])), quad=quad)
+        mx = dict(z=z, P=P, g=g, cost=cost, Ys=Ys, Ycs=Ycs, Acs=Acs, Us=Us, tf_over_N=tf / N,
+                  h_per_tfs=duration / N if free else None, pars=[ysP, anP, usP, rsP, wP],
+                  rest=ca.vertcat(*rest) if rest else ca.MX(0, 1), cost_rest=cost_rest,
+                  n_interval_rows=n_interval_rows, n_eq=int(ceq.shape[0]))
+        opts = {**opts, **_structured_derivatives(sx, mx, N, ny, na, d, bounded), "calc_lam_p": False}
+    solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
     sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(na, N * d), Us=(1, N), tf=(1, int(free)),
                  s=(1, int(measure == "worst")))
     layout = dict(tau=tau, xo=xo, ao=ao, iT=iT, idT=idT, ny=ny, na=na, groups=[(nm, gr.shape[0]) for nm, gr in groups],
                   n_eq_interval=int(ceq.shape[0]))
     return _Nlp(solver=solver, models=models, sizes=sizes, layout=layout, build_time=time.perf_counter() - t0,
                 n_variables=int(z.shape[0]), n_constraints=int(g.shape[0]))
+
+
+def _structured_derivatives(sx: dict, mx: dict, N: int, ny: int, na: int, d: int, bounded: bool) -> dict[str, ca.Function]:
+    """IPOPT's derivative functions assembled from one interval's SX derivatives.
+
+    Per interval k the decision variables are v_k = (Y_k, vec Yc_k, vec Ac_k, U_k) and, for a free
+    final time, t_f (through h = t_f / N); the rows are c_k = (collocation and motion equations,
+    y_end / ys, torque-bound rows) and the quadrature of the objective. One SX Jacobian of c_k, one
+    gradient of the quadrature and one Hessian of sigma quad_k + lambda_k . c_k are built for a
+    single interval and mapped over the mesh; their blocks are placed in the NLP's matrices by
+    constant sparse selections (rows R, variables S): J = R blkdiag(J_k) S + the continuity -I,
+    H = S^T blkdiag(H_k) S. What couples the intervals otherwise (the robust epigraph rows, the
+    time weight) is differentiated by CasADi on its small MX expression. This is what nlpsol
+    would compute from the mapped graph, but its forward derivatives of the whole interval
+    function in dozens of directions are large SX functions, slow to generate and to evaluate.
+    """
+    free = mx["h_per_tfs"] is not None
+    v = ca.vertcat(sx["Y0"], ca.vec(sx["Yc"]), ca.vec(sx["Ac"]), sx["U"])
+    nv = int(v.shape[0])
+    wrt = ca.vertcat(v, sx["h"]) if free else v
+    nvh = nv + int(free)
+    dh = ca.SX.sym("dh")                             # dh / dtfs (free time), 1 otherwise
+    scale = ca.vertcat(ca.DM.ones(nv), dh) if free else ca.DM.ones(nv)
+    rows, quad = sx["rows"], sx["quad"]
+    nc = int(rows.shape[0])
+    ins = [sx["Y0"], sx["Yc"], sx["Ac"], sx["U"], sx["h"], *sx["pars"], dh]
+    jac = ca.jacobian(rows, wrt) * ca.repmat(scale.T, nc, 1)
+    gq = ca.gradient(quad, wrt) * scale
+    lam, sigma = ca.SX.sym("lam", nc), ca.SX.sym("sigma")
+    hess = ca.hessian(sigma * quad + ca.dot(lam, rows), wrt)[0] * ca.mtimes(scale, scale.T)
+    f_jac = ca.Function("interval_jac", ins, [jac])
+    f_grad = ca.Function("interval_grad", ins, [gq])
+    f_hess = ca.Function("interval_hess", ins + [lam, sigma], [hess])
+
+    # selection of each interval's variables in z (rows k * nvh + j) and of its rows in g
+    n_eq = mx["n_eq"]
+    nb = 4 if bounded else 0
+    oYc = ny * (N + 1)
+    oAc = oYc + ny * N * d
+    oU = oAc + na * N * d
+    otf = oU + N
+    nz = int(mx["z"].shape[0])
+    local = np.r_[np.arange(ny), oYc + np.arange(ny * d), oAc + np.arange(na * d), oU]
+    step = np.r_[np.full(ny, ny), np.full(ny * d, ny * d), np.full(na * d, na * d), 1]
+    cols = (local[None, :] + np.arange(N)[:, None] * step[None, :])
+    if free:
+        cols = np.hstack([cols, np.full((N, 1), otf)])
+    S = ca.DM(ca.Sparsity.triplet(N * nvh, nz, list(range(N * nvh)), cols.ravel().tolist()), 1.0)
+    k, i = np.divmod(np.arange(N * nc), nc)
+    grow = np.where(i < n_eq, k * n_eq + i,
+                    np.where(i < n_eq + ny, n_eq * N + k * ny + (i - n_eq), (n_eq + ny) * N + k * nb + (i - n_eq - ny)))
+    n_rows = mx["n_interval_rows"]
+    R = ca.DM(ca.Sparsity.triplet(n_rows, N * nc, grow.tolist(), list(range(N * nc))), 1.0)
+    kk, ii = np.divmod(np.arange(N * ny), ny)        # continuity: - Y_{k+1}
+    cont = ca.DM(ca.Sparsity.triplet(n_rows, nz, (n_eq * N + kk * ny + ii).tolist(), ((kk + 1) * ny + ii).tolist()), -1.0)
+    blk = lambda f: ca.diagcat(*[ca.DM(f.sparsity_out(0), 1.0)] * N).sparsity()  # noqa: E731
+    sp_jac, sp_hess = blk(f_jac), blk(f_hess)
+
+    z, P, g = mx["z"], mx["P"], mx["g"]
+    rep = lambda x: ca.repmat(x, 1, N)  # noqa: E731
+    args = [mx["Ys"][:, :N], mx["Ycs"], mx["Acs"], mx["Us"], rep(mx["tf_over_N"]), *[rep(p) for p in mx["pars"]],
+            rep(mx["h_per_tfs"] if free else ca.MX(1))]
+    rest, cost_rest = mx["rest"], mx["cost_rest"]
+
+    J = ca.mtimes(R, ca.mtimes(ca.sparsity_cast(f_jac.map(N)(*args), sp_jac), S)) + cont
+    if rest.shape[0]:
+        J = ca.vertcat(J, ca.jacobian(rest, z))
+    grad = ca.mtimes(S.T, ca.vec(f_grad.map(N)(*args))) + ca.gradient(cost_rest, z)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    parts = [ca.reshape(lam_g[:n_eq * N], n_eq, N), ca.reshape(lam_g[n_eq * N:(n_eq + ny) * N], ny, N)]
+    if bounded:
+        parts.append(ca.reshape(lam_g[(n_eq + ny) * N:n_rows], nb, N))
+    Hb = ca.sparsity_cast(f_hess.map(N)(*args, ca.vertcat(*parts), rep(lam_f)), sp_hess)
+    H = ca.mtimes(S.T, ca.mtimes(Hb, S))
+    lag_rest = lam_f * cost_rest + (ca.dot(lam_g[n_rows:], rest) if rest.shape[0] else 0)
+    H = H + ca.hessian(lag_rest, z)[0]
+    return {"jac_g": ca.Function("nlp_jac_g", [z, P], [g, J], ["x", "p"], ["g", "jac_g_x"]),
+            "grad_f": ca.Function("nlp_grad_f", [z, P], [mx["cost"], grad], ["x", "p"], ["f", "grad_f_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [z, P, lam_f, lam_g], [ca.triu(H)],
+                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
 
 
 def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict) -> tuple[_Nlp, bool]:
@@ -367,8 +472,9 @@ def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocat
     return nlp, False
 
 
-def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Variable and constraint bounds (scaled)."""
+def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray, free_base_end: bool = False
+            ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Variable and constraint bounds (scaled); ``free_base_end``: no end condition on the base (see _nlp_model)."""
     sizes, lay = nlp.sizes, nlp.layout
     iT, idT, xo = lay["iT"], lay["idT"], lay["xo"]
     lo = {k: np.full(v, -np.inf) for k, v in sizes.items()}
@@ -381,6 +487,9 @@ def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray) -> tuple[NDArray, 
     end = np.zeros(nominal.n_states)
     end[nominal.i_theta] = problem.angle / scale_y[nominal.i_theta]
     lo["Ys"][: xo[1], -1] = hi["Ys"][: xo[1], -1] = end          # the nominal model ends at rest at the angle
+    if free_base_end:
+        for i in range(nominal.i_base.start, nominal.i_base.stop):
+            lo["Ys"][[i, nominal.n_dof + i], -1], hi["Ys"][[i, nominal.n_dof + i], -1] = -np.inf, np.inf
     if problem.zero_end_torque:
         for i in (iT, idT):
             lo["Ys"][i, [0, -1]] = hi["Ys"][i, [0, -1]] = 0.0
@@ -530,29 +639,35 @@ def _rigid_twin(model: ArmModel) -> ArmModel:
 UNRESOLVED_OMEGA_H = 10.0
 
 
-def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "auto") -> tuple[ArmModel, str]:
-    """The model the NLP is built on, and a note on how the base is treated.
+def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "auto") -> tuple[ArmModel, str, bool]:
+    """The model the NLP is built on, a note on how the base is treated, and whether the base's end state is free.
 
     Base modes far above what the mesh resolves (omega h > 10; with S = 1e6 they sit near
-    700 rad/s) make the collocation equations stiff to the point where IPOPT stalls, and the
-    optimiser could only exploit them wrongly. For such a base the transcription uses the rigid
-    base; the verification always re-simulates the full model, so what the base does is measured.
+    700 rad/s) cannot be carried by the mesh. By default ("auto") the transcription then uses the
+    rigid base; the verification always re-simulates the full model, so what the base does is
+    measured (with S = 1e6 it leaves ~1e-7 m at the tip: the compliance detunes the arm's mode).
+    ``base="flexible"`` keeps the compliant base: the L-stable Radau scheme damps the unresolved
+    base modes, so what the mesh carries is the base's quasi-static response, and an end
+    condition on it would only repeat the arm's rest conditions in ill-conditioned form (IPOPT
+    stalls in restoration, measured); the base's end state is then left free, and the residual
+    falls to a few nm at 60 x Radau-5 (measured). With one direction resolved (e.g. S1 = 100,
+    S2 = 1e6) the full model is used with its end conditions (IPOPT converges in 5-6 iterations).
     """
     if model.rigid_base:
-        return model, "rigid"
+        return model, "rigid", False
     p = model.params
-    if base == "flexible":
-        return model, "flexible (requested)"
-    # the softest direction decides: with one direction resolved (e.g. S1 = 100, S2 = 1e6) IPOPT
-    # converges on the full model (5-6 iterations measured); with both far above the mesh it stalls
-    omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))
+    omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))      # the softest direction decides
     wh = omega * duration / intervals
-    if base == "auto" and wh <= UNRESOLVED_OMEGA_H:
-        return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})"
+    resolved = wh <= UNRESOLVED_OMEGA_H
+    if base == "auto" and resolved or base == "flexible" and resolved:
+        return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})", False
+    if base == "flexible":
+        return model, (f"flexible (requested): base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
+                       f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh, so the base's end state is free"), True
     note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
             f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base"
             if base == "auto" else "rigid in the transcription (requested); the verification re-simulates the flexible base")
-    return _rigid_twin(model), note
+    return _rigid_twin(model), note, False
 
 
 def _energy_1um(model: ArmModel) -> float:
@@ -592,7 +707,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     t0 = time.perf_counter()
     guess, tf0 = _guess_torque(problem, initial_guess)
     pairs = [_nlp_model(m, tf0, method.intervals, base) for m in problem.models]
-    models = tuple(m for m, _ in pairs)
+    models = tuple(m for m, _, _ in pairs)
     warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
              for m in models]
     Tn = _torque_scale(problem.model, problem.angle, tf0)
@@ -614,8 +729,13 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     weights = [w.get("effort", 0.0) * (ys[iT] / T_n) ** 2, w.get("rate", 0.0) * (ys[iT + 1] / dT_n) ** 2,
                w.get("jerk", 0.0) * (us / u_n) ** 2, w.get("time", 0.0) * tf0 / problem.duration, problem.robust_weight]
     P = np.concatenate([[tf0], ys, an, [us], rs, weights, e_ref])
-    lbz, ubz, lbg, ubg = _bounds(problem, nlp, ys)
+    lbz, ubz, lbg, ubg = _bounds(problem, nlp, ys, free_base_end=pairs[0][2])
     z0 = _initial_point(nlp, warms, guess, tf0, ys, an, us, models)
+    if nlp.sizes["s"][1]:           # the epigraph variable starts feasible: the warm start's worst E_j / E_1um
+        ny_, n1_ = nlp.sizes["Ys"]
+        y_end = z0[: ny_ * n1_].reshape((ny_, n1_), order="F")[:, -1] * ys
+        xo_ = nlp.layout["xo"]
+        z0[-1] = max(float(m.energy(y_end[xo_[k + 1]:xo_[k + 2]])) / e for k, (m, e) in enumerate(zip(models[1:], e_ref)))
     t_build = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:

@@ -3,11 +3,16 @@
 The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, mode 1): turn 22.5 deg in 5 s from rest to rest,
 minimising int T''^2 dt with T = T' = 0 at both ends.
 
-* armocp: ``solve_rest_to_rest(RestToRest(model, angle, 5), Collocation(40, 5, "radau"))``. Its NLP
-  takes the stiff base as rigid (``stats["transcription_base"]``); construction and solve times are
-  its own ``stats``, and the wall time of the whole call includes the warm-start simulation and the
-  verification. The NLP is cached on the model, so two rows: a fresh model every run (the NLP is
-  built: the first solve a user sees) and repeats on one model (cached). Medians of repeated runs.
+* armocp: ``solve_rest_to_rest(RestToRest(model, angle, 5), method, base=...)`` on two meshes that
+  meet the 1 um bar: 40 x Radau-5 with the stiff base taken as rigid in the NLP (``base="auto"``;
+  its residual floor, ~1e-7 m, is the base compliance detuning the arm's mode) and 60 x Radau-5
+  with the flexible base in the NLP (``base="flexible"``: the unresolved base modes are damped by
+  the L-stable scheme and the base's end state is left free), which reaches a few nm. Times are
+  its own ``stats``: the NLP build (symbolic transcription, derivatives, IPOPT set-up), the
+  initial guess (warm-start simulation, scales, initial point) and the solve; the wall time of the
+  whole call adds the verification. The NLP is cached on the model, so two rows each: a fresh
+  model every run (the NLP is built: the first solve a user sees) and repeats on one model
+  (cached). Medians of repeated runs.
 * python-control: ``OptimalControlProblem`` + ``compute_trajectory`` (what ``solve_optimal_trajectory``
   does, split to time the construction) on an ``nlsys`` of the same rigid-base equations (the
   model's CasADi ``ode`` called from numpy), augmented by T and T' as states with the jerk T'' as
@@ -77,31 +82,41 @@ def jerk_cost(pp: PPoly) -> float:
     return float(np.sum(0.5 * (b - a)[:, None] * wg[None, :] * d2(t) ** 2))
 
 
-def run_armocp(repeats: int, rigid: armocp.ArmModel) -> tuple[dict, dict, str]:
+#: armocp's runs: (label, mesh, base treatment); both meshes meet the 1 um bar
+ARMOCP_RUNS = [("armocp 40 x Radau-5, rigid-base NLP", Collocation(40, 5, "radau"), "auto"),
+               ("armocp 60 x Radau-5, flexible-base NLP", Collocation(60, 5, "radau"), "flexible")]
+
+
+def run_armocp(repeats: int, rigid: armocp.ArmModel) -> list[dict]:
     """Rows for a first solve on a fresh model (the NLP is built) and for repeats on one model (the NLP cached)."""
-    method = Collocation(40, 5, "radau")
     paper = lambda: armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
-    cached_model = paper()
-    solve_rest_to_rest(RestToRest(cached_model, ANGLE, DURATION), method)      # first-call costs; fills its cache
+    solve_rest_to_rest(RestToRest(paper(), ANGLE, DURATION), Collocation(10, 3))    # first-call costs of the process
     rows = []
-    for label, cached in (("armocp 40 x Radau-5, NLP built", False), ("armocp 40 x Radau-5, NLP cached", True)):
-        build, solve, wall = [], [], []
-        for _ in range(repeats):
-            problem = RestToRest(cached_model if cached else paper(), ANGLE, DURATION)
-            t0 = time.perf_counter()
-            res = solve_rest_to_rest(problem, method)
-            wall.append(time.perf_counter() - t0)
-            build.append(res.stats["construction_time"])
-            solve.append(res.stats["solve_time"])
-            if res.stats["nlp_cached"] != cached:
-                raise RuntimeError(f"{label}: stats['nlp_cached'] = {res.stats['nlp_cached']}")
-        cost = float(np.sum(res.torque.jerk**2 * np.diff(res.torque.knots)))      # T'' is constant per interval
-        rows.append(dict(name=label, build=statistics.median(build), solve=statistics.median(solve),
-                         wall=statistics.median(wall), iterations=res.stats["iterations"], success=res.success,
-                         status=res.status, cost=cost, residual=res.verification.residual_tip_amplitude,
-                         angle_error=res.verification.final_angle_error, n_var=res.stats["n_variables"],
-                         residual_rigid=verify(RestToRest(rigid, ANGLE, DURATION), res.torque).residual_tip_amplitude))
-    return rows[0], rows[1], res.stats["transcription_base"]
+    for name, method, base in ARMOCP_RUNS:
+        cached_model = paper()
+        solve_rest_to_rest(RestToRest(cached_model, ANGLE, DURATION), method, base=base)      # fills its cache
+        for cached in (False, True):
+            build, guess, solve, wall = [], [], [], []
+            for _ in range(repeats):
+                problem = RestToRest(cached_model if cached else paper(), ANGLE, DURATION)
+                t0 = time.perf_counter()
+                res = solve_rest_to_rest(problem, method, base=base)
+                wall.append(time.perf_counter() - t0)
+                nlp_build = 0.0 if cached else res.stats["nlp_build_time"]
+                build.append(nlp_build)
+                guess.append(res.stats["construction_time"] - nlp_build)
+                solve.append(res.stats["solve_time"])
+                if res.stats["nlp_cached"] != cached:
+                    raise RuntimeError(f"{name}: stats['nlp_cached'] = {res.stats['nlp_cached']}")
+            cost = float(np.sum(res.torque.jerk**2 * np.diff(res.torque.knots)))      # T'' is constant per interval
+            rows.append(dict(name=f"{name}, {'NLP cached' if cached else 'NLP built'}", build=statistics.median(build),
+                             guess=statistics.median(guess), solve=statistics.median(solve), wall=statistics.median(wall),
+                             iterations=res.stats["iterations"], success=res.success, status=res.status, cost=cost,
+                             residual=res.verification.residual_tip_amplitude, cached=cached,
+                             angle_error=res.verification.final_angle_error, n_var=res.stats["n_variables"],
+                             note=res.stats["transcription_base"],
+                             residual_rigid=verify(RestToRest(rigid, ANGLE, DURATION), res.torque).residual_tip_amplitude))
+    return rows
 
 
 class PeerProblem:
@@ -194,7 +209,7 @@ def main() -> None:
     repeats = 5
     load = os.getloadavg()[0]
     rigid = armocp.ArmModel(armocp.ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
-    cold, ours, base_note = run_armocp(repeats, rigid)
+    ours = run_armocp(repeats, rigid)
     model = armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
     peer = PeerProblem(rigid)
     variants = [("collocation", 41, None, 100)]            # (trajectory method, time points, Bezier size, maxiter)
@@ -202,41 +217,46 @@ def main() -> None:
         variants += [("collocation", 81, None, 100), ("shooting", 11, None, 30)]
     if args.bezier:
         variants += [("shooting", 21, 10, 30)]
-    peers = [run_peer(peer, model, rigid, method, points, basis=basis, maxiter=maxiter) | {"maxiter": maxiter}
+    peers = [run_peer(peer, model, rigid, method, points, basis=basis, maxiter=maxiter) | {"maxiter": maxiter, "guess": 0.0}
              for method, points, basis, maxiter in variants]
 
     print(f"paper case, mode 1, {math.degrees(ANGLE):g} deg in {DURATION:g} s, rest to rest, min int T''^2 dt")
-    print(f"armocp NLP: {base_note}")
-    print(f"armocp: medians of {repeats} runs (built: a fresh model each run); python-control: one run each; "
+    for r in ours[::2]:
+        print(f"{r['name'].rsplit(',', 1)[0]}: {r['note']}")
+    print(f"armocp: medians of {repeats} runs (NLP built: a fresh model each run); python-control: one run each; "
           f"load average {load:.1f} at the start, {os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores)")
-    print(f"{'run':50s} {'vars':>5s} {'build [s]':>9s} {'solve [s]':>9s} {'total [s]':>9s} {'wall [s]':>8s} "
-          f"{'iter':>5s} {'ok':>3s} {'cost':>8s} {'resid tip [m]':>13s} {'angle err':>9s} {'rigid [m]':>9s} {'ratio':>7s}")
-    base = cold["build"] + cold["solve"]
-    for r in [cold, ours, *peers]:
-        total = r["build"] + r["solve"]
-        print(f"{r['name']:50s} {r['n_var']:5d} {r['build']:9.3f} {r['solve']:9.3f} {total:9.3f} {r['wall']:8.3f} "
-              f"{r['iterations']:5d} {'yes' if r['success'] else 'no':>3s} {r['cost']:8.2f} {r['residual']:13.3e} "
-              f"{r['angle_error']:9.2e} {r['residual_rigid']:9.2e} {total / base:7.1f}x")
-    print("total: build + solve; wall: armocp's whole solve_rest_to_rest call (warm-start simulation, NLP, verification),")
-    print("python-control's build + solve (its verification is not counted); ratio: total / total of armocp, NLP built")
+    print(f"{'run':58s} {'vars':>5s} {'NLP [s]':>8s} {'guess [s]':>9s} {'solve [s]':>9s} {'total [s]':>9s} "
+          f"{'wall [s]':>8s} {'iter':>5s} {'ok':>3s} {'cost':>8s} {'resid tip [m]':>13s} {'angle err':>9s} {'rigid [m]':>9s}")
+    total = lambda r: r["build"] + r["guess"] + r["solve"]  # noqa: E731
+    for r in [*ours, *peers]:
+        print(f"{r['name']:58s} {r['n_var']:5d} {r['build']:8.3f} {r['guess']:9.3f} {r['solve']:9.3f} {total(r):9.3f} "
+              f"{r['wall']:8.3f} {r['iterations']:5d} {'yes' if r['success'] else 'no':>3s} {r['cost']:8.2f} "
+              f"{r['residual']:13.3e} {r['angle_error']:9.2e} {r['residual_rigid']:9.2e}")
+    print("NLP: building the NLP and its solver (0 when cached); guess: armocp's warm-start simulation, scaling and initial")
+    print("point (python-control's initial guess is prepared before its timer starts: 0 here); total: NLP + guess + solve;")
+    print("wall: armocp's whole solve_rest_to_rest call (with the verification), python-control's build + solve")
     print("cost: int T''^2 dt of the replayed torque [N^2 m^2 / s^3]; resid tip, angle err [rad]: re-simulated on the")
-    print("full model (paper base); rigid: residual tip amplitude re-simulated on the rigid-base model both NLPs see")
+    print("full model (paper base); rigid: residual tip amplitude re-simulated on the rigid-base model")
     for r in peers:
-        print(f"  {r['name']}: {r['status']} (maxiter {r['maxiter']}, {r['simulations']} system simulations); "
-              f"total / armocp cached total {(r['build'] + r['solve']) / (ours['build'] + ours['solve']):.0f}x, "
-              f"/ armocp wall {(r['build'] + r['solve']) / cold['wall']:.0f}x")
+        print(f"  {r['name']}: {r['status']} (maxiter {r['maxiter']}, {r['simulations']} system simulations)")
 
     print("issue targets, as measured:")
-    for r in (cold, ours):
-        total = r["build"] + r["solve"]
-        print(f"  {r['name']}: construction + solve < 1 s: {total:.3f} s -> {'met' if total < 1.0 else 'not met'}; "
-              f"construction shorter than solve: {r['build']:.3f} vs {r['solve']:.3f} s -> "
-              f"{'met' if r['build'] < r['solve'] else 'not met'}")
-    for r in peers:
-        ratio = (r["build"] + r["solve"]) / base
-        better = cold["residual"] < r["residual"]
-        print(f"  >= 50x faster than {r['name']} at a better verified residual: {ratio:.0f}x, residual "
-              f"{cold['residual']:.2e} vs {r['residual']:.2e} m -> {'met' if ratio >= 50 and better else 'not met'}")
+    for r in ours:
+        if r["cached"]:
+            continue
+        print(f"  {r['name']}: construction + solve < 1 s: {total(r):.3f} s -> {'met' if total(r) < 1.0 else 'not met'}; "
+              f"NLP construction shorter than the solve: {r['build']:.3f} vs {r['solve']:.3f} s -> "
+              f"{'met' if r['build'] < r['solve'] else 'not met'} (with the guess: {r['build'] + r['guess']:.3f} s -> "
+              f"{'met' if r['build'] + r['guess'] < r['solve'] else 'not met'})")
+    for p in peers:
+        for r in ours:
+            if r["cached"]:
+                continue
+            ratio = total(p) / total(r)
+            better = r["residual"] < p["residual"]
+            print(f"  {r['name']} vs {p['name']}: {ratio:.0f}x faster, residual {r['residual']:.2e} vs "
+                  f"{p['residual']:.2e} m -> {'met' if ratio >= 50 and better else 'not met'}")
+
 
 if __name__ == "__main__":
     main()

@@ -154,7 +154,10 @@ def test_minimum_time_under_a_torque_bound(paper):
     time of the cycloid whose peak torque is 5 N m; the bound is active and holds *between* the knots."""
     J = paper.params.rigid_inertia
     pr = RestToRest(paper, ANGLE, 5.0, torque_bound=5.0, free_time=True, objective={"time": 1.0, "jerk": 1e-6})
-    r = solve_rest_to_rest(pr, Collocation(40, 5))
+    # 80 intervals (minimum_time's default): at 40, IPOPT's path from the cycloid is sensitive to rounding
+    # (measured: with nlpsol's own derivatives 3 of 4 initial durations converge, with the structured ones,
+    # equal to 1e-16 at the iterates, 0 of 4; at 80 all 8 converge in 32-46 iterations)
+    r = solve_rest_to_rest(pr, Collocation(80, 5))
     assert r.success, r.message
     tf = r.stats["final_time"]
     assert 2 * math.sqrt(ANGLE * J / 5.0) < tf < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
@@ -240,3 +243,56 @@ def test_minimum_time_needs_a_bound(paper):
         RestToRest(paper, ANGLE, 5.0, free_time=True, objective={"time": 1.0})
     with pytest.raises(ValueError, match="free_time"):
         RestToRest(paper, ANGLE, 5.0, objective={"time": 1.0})
+
+
+@pytest.mark.parametrize("variant", ["rigid_bounded", "flexible_free_time", "rigid_minimum_time", "robust_worst",
+                                     "robust_sum_legendre"])
+def test_structured_derivatives_equal_casadis(variant):
+    """The assembled Jacobian, gradient and Lagrangian Hessian equal what nlpsol derives from the mapped graph."""
+    import casadi as ca
+
+    from armocp.ocp import _build_nlp
+
+    soft = ArmModel(ArmParameters.paper(S1=100.0, S2=100.0), (1, 2))
+    rigid = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    others = (ArmModel(rigid.params.with_rigidity_error(0.9), (1,)), ArmModel(rigid.params.with_rigidity_error(1.1), (1,)))
+    problem, method = {
+        "rigid_bounded": (RestToRest(rigid, 0.4, 5.0, torque_bound=5.0, objective={"jerk": 1.0, "effort": 0.3}),
+                          Collocation(6, 3)),
+        "flexible_free_time": (RestToRest(soft, 0.4, 5.0, torque_bound=5.0, free_time=True,
+                                          objective={"time": 1.0, "rate": 0.1}), Collocation(5, 4)),
+        "rigid_minimum_time": (RestToRest(rigid, 0.4, 5.0, torque_bound=5.0, free_time=True,
+                                          objective={"time": 1.0, "jerk": 1e-6}), Collocation(5, 5)),
+        "robust_worst": (RestToRest(rigid, 0.4, 5.0, robust_models=others), Collocation(4, 2)),
+        "robust_sum_legendre": (RestToRest(rigid, 0.4, 5.0, robust_models=others, robust_measure="sum",
+                                           torque_bound=5.0), Collocation(4, 3, "legendre")),
+    }[variant]
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    mine, ref = (_build_nlp(problem, problem.models, method, opts, derivatives=kind) for kind in ("structured", "casadi"))
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0.5, 1.5, mine.n_variables)
+    p = rng.uniform(0.5, 1.5, mine.solver.size1_in("p"))
+    lam_g = rng.normal(size=mine.n_constraints)
+    names = {"jac_g": ("nlp_jac_g", 1), "grad_f": ("nlp_grad_f", 1), "hess_lag": ("nlp_hess_l", 0)}
+    for fn, (name, out) in names.items():
+        f_mine, f_ref = mine.solver.get_function(name), ref.solver.get_function(name)
+        args = [x, p] + ([0.7, lam_g] if fn == "hess_lag" else [])
+        a, b = np.array(ca.densify(f_mine(*args)[out] if f_mine.n_out() > 1 else f_mine(*args))), \
+            np.array(ca.densify(f_ref(*args)[out] if f_ref.n_out() > 1 else f_ref(*args)))
+        assert a.shape == b.shape
+        assert np.abs(a).max() > 0
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10 * np.abs(b).max(), err_msg=fn)
+
+
+def test_flexible_base_in_the_nlp_lowers_the_residual_floor(paper):
+    """base="flexible" on the paper's stiff base: the unresolved base's end state is free, IPOPT converges in a
+    few iterations, and the verified residual falls well below the ~1e-7 m floor of the rigid-base NLP
+    (measured at 60 x Radau-5: 4.3 nm flexible, 1.0e-7 m rigid at 80 intervals)."""
+    r = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(60, 5), base="flexible")
+    assert r.success and r.stats["iterations"] <= 10, r.message
+    assert "end state is free" in r.stats["transcription_base"]
+    assert r.verification.residual_tip_amplitude < 2e-8
+    assert r.verification.final_angle_error < 1e-7
+    rigid = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(60, 5))
+    assert rigid.stats["transcription_base"].startswith("rigid")
+    assert r.verification.residual_tip_amplitude < 0.2 * rigid.verification.residual_tip_amplitude
