@@ -137,7 +137,7 @@ def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[di
     o = problem.options
     model = problem.model()
     method = Collocation(o["intervals"], o["degree"], o["scheme"])
-    common = dict(coast=o["coast"], max_time=o["max_time"], verbose=verbose)
+    common = dict(coast=o["coast"], max_time=o["max_time"], verbose=verbose, base=o["base"])
     robust_models: tuple = ()
     if problem.task == "rest_to_rest":
         if "robust" in o:
@@ -457,7 +457,7 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
 def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
     """The optimal rest-to-rest torque for the paper's arm with a few overrides."""
     ocp = {"angle_deg": args.angle_deg, "duration": args.duration, "intervals": args.intervals,
-           "degree": args.degree, "residual_tol": args.residual_tol, "compare": ["paper", "zv", "zvd"]}
+           "degree": args.degree, "residual_tol": args.residual_tol, "base": args.base, "compare": ["paper", "zv", "zvd"]}
     if args.torque_bound is not None:
         ocp["torque_bound"] = args.torque_bound
     return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp})
@@ -513,6 +513,8 @@ def build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--intervals", type=int, default=40, help="collocation intervals of the first mesh")
     sol.add_argument("--degree", type=int, default=5, help="Radau collocation degree 1..7")
     sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m]")
+    sol.add_argument("--base", choices=["auto", "flexible", "rigid"], default="auto",
+                     help="the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
     sol.add_argument("--verbose", action="store_true", help="show IPOPT's iteration log live")
     sol.set_defaults(func=_cmd_solve)
 

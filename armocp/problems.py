@@ -76,7 +76,7 @@ SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "ocp": {"angle": float, "angle_deg": float, "duration": float, "torque_bound": float, "rate_bound": float,
             "zero_end_torque": bool, "objective": dict, "intervals": int, "degree": int, "scheme": str,
             "residual_tol": float, "max_intervals": int, "coast": float, "max_time": float, "smoothing": list,
-            "compare": list},
+            "compare": list, "base": str},
     "robust": {"rigidity_factors": list, "measure": str, "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "floquet": {"speeds": list, "hub": str},
@@ -425,6 +425,11 @@ def _parse_ocp(data: dict[str, Any], task: str, fail) -> dict[str, Any]:
     if scheme not in ("radau", "legendre"):
         raise fail("ocp.scheme", f"{scheme!r}; allowed: 'radau', 'legendre'")
     opts["scheme"] = scheme
+    base = o.get("base", "auto")
+    if base not in ("auto", "flexible", "rigid"):
+        raise fail("ocp.base", f"{base!r}; allowed: 'auto' (a base the mesh does not resolve is rigid in the NLP), "
+                               f"'flexible', 'rigid'")
+    opts["base"] = base
     opts["residual_tol"] = _number(o.get("residual_tol", 1e-6), "ocp.residual_tol", fail, low=0.0, low_open=True, high=1.0)
     opts["max_intervals"] = int(_number(o.get("max_intervals", 320), "ocp.max_intervals", fail, low=2, high=5000))
     opts["coast"] = _number(o.get("coast", 5.0), "ocp.coast", fail, low=5.0, high=1e3)

@@ -3,11 +3,12 @@
 The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, mode 1): turn 22.5 deg in 5 s from rest to rest,
 minimising int T''^2 dt with T = T' = 0 at both ends.
 
-* armocp: ``solve_rest_to_rest(RestToRest(model, angle, 5), method, base=...)`` on two meshes that
+* armocp: ``solve_rest_to_rest(RestToRest(model, angle, 5), method, base=...)`` on three meshes that
   meet the 1 um bar: 40 x Radau-5 with the stiff base taken as rigid in the NLP (``base="auto"``;
   its residual floor, ~1e-7 m, is the base compliance detuning the arm's mode) and 60 x Radau-5
-  with the flexible base in the NLP (``base="flexible"``: the unresolved base modes are damped by
-  the L-stable scheme and the base's end state is left free), which reaches a few nm. Times are
+  and 30 x Radau-7 (the bundled problems/rest_to_rest.toml) with the flexible base in the NLP
+  (``base="flexible"``: the unresolved base modes are damped by the L-stable scheme and the base's
+  end state is left free), which reach a few nm and below 1 nm. Times are
   its own ``stats``: the NLP build (symbolic transcription, derivatives, IPOPT set-up), the
   initial guess (warm-start simulation, scales, initial point) and the solve; the wall time of the
   whole call adds the verification. The NLP is cached on the model, so two rows each: a fresh
@@ -84,7 +85,8 @@ def jerk_cost(pp: PPoly) -> float:
 
 #: armocp's runs: (label, mesh, base treatment); both meshes meet the 1 um bar
 ARMOCP_RUNS = [("armocp 40 x Radau-5, rigid-base NLP", Collocation(40, 5, "radau"), "auto"),
-               ("armocp 60 x Radau-5, flexible-base NLP", Collocation(60, 5, "radau"), "flexible")]
+               ("armocp 60 x Radau-5, flexible-base NLP", Collocation(60, 5, "radau"), "flexible"),
+               ("armocp 30 x Radau-7, flexible-base NLP", Collocation(30, 7, "radau"), "flexible")]
 
 
 def run_armocp(repeats: int, rigid: armocp.ArmModel) -> list[dict]:

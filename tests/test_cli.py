@@ -60,7 +60,8 @@ def test_ocp_summary_matches_the_api(tmp_path, capsys):
     printed = capsys.readouterr().out
     s = json.loads((out / "summary.json").read_text())
     m = ArmModel(ArmParameters.paper(), (1,))
-    r = solve_rest_to_rest(RestToRest(m, math.radians(22.5), 5.0), Collocation(40, 5, "radau"))
+    r = solve_rest_to_rest(RestToRest(m, math.radians(22.5), 5.0), Collocation(30, 7, "radau"), base="flexible")
+    assert "end state is free" in r.stats["transcription_base"]
     assert s["ocp"]["verification"]["residual_tip_amplitude_m"] == pytest.approx(r.verification.residual_tip_amplitude,
                                                                                  rel=1e-6)
     assert s["ocp"]["verification"]["residual_tip_amplitude_m"] < 1e-6
@@ -181,6 +182,7 @@ BAD = [
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree", "<= 7"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ncompare = [\"zz\"]\n", "ocp.compare", "allowed"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nbase = \"soft\"\n", "ocp.base", "allowed: 'auto'"),
     ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = []\n", "robust.rigidity_factors", "non-empty"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
