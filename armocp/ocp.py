@@ -268,6 +268,25 @@ def _structure(problem: RestToRest, method: Collocation) -> tuple:
             problem.robust_measure if problem.robust_models else None)
 
 
+def _motion_rows(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """One collocation point's equations of motion (M(g) a - f(g, g') - B T) / rs in scaled variables
+    (x / ys, a / an, T / yT), with their Jacobian and the Hessian of lambda . rows (cached on the model)."""
+    cache = model.__dict__
+    if "_motion_rows" not in cache:
+        n, nd = model.n_states, model.n_dof
+        X, A, Tq = ca.SX.sym("X", n), ca.SX.sym("A", nd), ca.SX.sym("T")
+        ys, an, yT, rs = ca.SX.sym("ys", n), ca.SX.sym("an", nd), ca.SX.sym("yT"), ca.SX.sym("rs", nd)
+        x, a = X * ys, A * an
+        g, gd = x[:nd], x[nd:]
+        res = (ca.mtimes(model.mass_matrix(g), a) - model.forces(g, gd) - model.input_matrix * (Tq * yT)) / rs
+        wrt, lam = ca.vertcat(X, A, Tq), ca.SX.sym("lam", nd)
+        pars = [X, A, Tq, ys, an, yT, rs]
+        cache["_motion_rows"] = (ca.Function("motion", pars, [res]),
+                                 ca.Function("motion_jac", pars, [ca.jacobian(res, wrt)]),
+                                 ca.Function("motion_hess", pars + [lam], [ca.hessian(ca.dot(lam, res), wrt)[0]]))
+    return cache["_motion_rows"]
+
+
 def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict,
                derivatives: str = "structured") -> _Nlp:
     """Transcribe: the per-interval constraints as one SX function, mapped over the mesh.
@@ -299,7 +318,8 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
                             ca.SX.sym("rs", na), ca.SX.sym("w", 3))
     y0, yc, ac, u = Y0 * ys, Yc * ca.repmat(ys, 1, d), Ac * ca.repmat(an, 1, d), U * us
     yall = ca.horzcat(y0, yc)
-    eqs = []
+    points = [_motion_rows(m) for m in models]       # each model's equations of motion at one point, scaled
+    eqs, pieces = [], []                             # pieces: how each block of rows depends on the variables
     for r in range(1, d + 1):
         ydot = ca.mtimes(yall, C[:, r]) / h
         rhs = []
@@ -308,12 +328,14 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
             rhs.append(ca.vertcat(x_r[m.n_dof:], ac[ao[k]:ao[k + 1], r - 1]))
         rhs.append(ca.vertcat(yc[idT, r - 1], u))
         eqs.append((ydot - ca.vertcat(*rhs)) / ys)                        # collocation rows, scaled
-        for k, m in enumerate(models):
-            x_r = yc[xo[k]:xo[k + 1], r - 1]
-            g_, gd_ = x_r[:m.n_dof], x_r[m.n_dof:]
-            res = ca.mtimes(m.mass_matrix(g_), ac[ao[k]:ao[k + 1], r - 1]) - m.forces(g_, gd_) \
-                - m.input_matrix * yc[iT, r - 1]
-            eqs.append(res / rs[ao[k]:ao[k + 1]])                          # equations of motion, scaled
+        pieces.append(("linear", eqs[-1]))
+        for k in range(len(models)):
+            args = (Yc[xo[k]:xo[k + 1], r - 1], Ac[ao[k]:ao[k + 1], r - 1], Yc[iT, r - 1], ys[xo[k]:xo[k + 1]],
+                    an[ao[k]:ao[k + 1]], ys[iT], rs[ao[k]:ao[k + 1]])
+            eqs.append(points[k][0](*args))                                # equations of motion, scaled
+            cols = np.r_[ny + (r - 1) * ny + np.arange(xo[k], xo[k + 1]),
+                         ny + ny * d + (r - 1) * na + np.arange(ao[k], ao[k + 1]), ny + (r - 1) * ny + iT]
+            pieces.append(("motion", points[k], args, cols))
     y_end = ca.mtimes(yall, D)
 
     def lag(T_, dT_):
@@ -363,8 +385,8 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
     g = ca.vertcat(*[gr for _, gr in groups])
     nlp = {"x": z, "f": cost, "g": g, "p": P}
     if derivatives == "structured":
-        sx = dict(Y0=Y0, Yc=Yc, Ac=Ac, U=U, h=h, pars=[ys, an, us, rs, w],
-                  rows=ca.vertcat(*eqs, y_end / ys, *([bound_rows] if bounded else [])), quad=quad)
+        pieces += [("linear", y_end / ys)] + ([("linear", bound_rows)] if bounded else [])
+        sx = dict(Y0=Y0, Yc=Yc, Ac=Ac, U=U, h=h, pars=[ys, an, us, rs, w], pieces=pieces, quad=quad)
         mx = dict(z=z, P=P, g=g, cost=cost, Ys=Ys, Ycs=Ycs, Acs=Acs, Us=Us, tf_over_N=tf / N,
                   h_per_tfs=duration / N if free else None, pars=[ysP, anP, usP, rsP, wP],
                   rest=ca.vertcat(*rest) if rest else ca.MX(0, 1), cost_rest=cost_rest,
@@ -400,13 +422,31 @@ def _structured_derivatives(sx: dict, mx: dict, N: int, ny: int, na: int, d: int
     nvh = nv + int(free)
     dh = ca.SX.sym("dh")                             # dh / dtfs (free time), 1 otherwise
     scale = ca.vertcat(ca.DM.ones(nv), dh) if free else ca.DM.ones(nv)
-    rows, quad = sx["rows"], sx["quad"]
-    nc = int(rows.shape[0])
+    quad = sx["quad"]
+    # the rows block by block: linear ones (collocation, end value, bounds) differentiated here, the
+    # equations of motion through each model's one-point derivatives, placed at their columns
+    blocks, lams, lin_lag = [], [], 0
+    hess_motion = ca.SX(nvh, nvh)
+    for piece in sx["pieces"]:
+        if piece[0] == "linear":
+            rows_ = piece[1]
+            lam_ = ca.SX.sym("lam", rows_.shape[0])
+            blocks.append(ca.jacobian(rows_, wrt))
+            lin_lag = lin_lag + ca.dot(lam_, rows_)
+        else:
+            _, (_, jac_k, hess_k), args, cols = piece
+            lam_ = ca.SX.sym("lam", jac_k.size1_out(0))
+            J_ = ca.SX(jac_k.size1_out(0), nvh)
+            J_[:, cols.tolist()] = jac_k(*args)
+            blocks.append(J_)
+            hess_motion[cols.tolist(), cols.tolist()] += hess_k(*args, lam_)
+        lams.append(lam_)
+    lam, sigma = ca.vertcat(*lams), ca.SX.sym("sigma")
+    nc = int(lam.shape[0])
     ins = [sx["Y0"], sx["Yc"], sx["Ac"], sx["U"], sx["h"], *sx["pars"], dh]
-    jac = ca.jacobian(rows, wrt) * ca.repmat(scale.T, nc, 1)
+    jac = ca.vertcat(*blocks) * ca.repmat(scale.T, nc, 1)
     gq = ca.gradient(quad, wrt) * scale
-    lam, sigma = ca.SX.sym("lam", nc), ca.SX.sym("sigma")
-    hess = ca.hessian(sigma * quad + ca.dot(lam, rows), wrt)[0] * ca.mtimes(scale, scale.T)
+    hess = (ca.hessian(sigma * quad + lin_lag, wrt)[0] + hess_motion) * ca.mtimes(scale, scale.T)
     f_jac = ca.Function("interval_jac", ins, [jac])
     f_grad = ca.Function("interval_grad", ins, [gq])
     f_hess = ca.Function("interval_hess", ins + [lam, sigma], [hess])
@@ -863,6 +903,12 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
 
     ``result.stats["refinement"]`` lists (intervals, verified residual [m]) for every mesh tried;
     ``progress`` shows a progress bar (one step per mesh) on stderr.
+
+    With ``base="auto"`` (the default) a stiff base the mesh does not resolve is rigid in the NLP,
+    which leaves a floor (~1e-7 m for the paper's case: the compliance detunes the arm's mode).
+    When doubling the mesh no longer halves the verified residual above the tolerance, the same
+    mesh is solved again with the compliant base in the NLP (``base="flexible"``, warm-started) and
+    the refinement goes on from there; ``stats["base_switch"]`` is the mesh where that happened.
     """
     from tqdm.std import tqdm
 
@@ -876,7 +922,9 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
         method = dataclasses.replace(method, intervals=start)
     history = []
     guess = kwargs.pop("initial_guess", None)
-    steps = 1 + max(0, math.floor(math.log2(max_intervals / method.intervals)))
+    kwargs.setdefault("base", "auto")
+    base_switch = None
+    steps = 2 + max(0, math.floor(math.log2(max_intervals / method.intervals)))
     with tqdm(total=steps, desc="mesh refinement", unit="mesh", disable=not progress, leave=False) as bar:
         while True:
             res = solve_rest_to_rest(problem, method, initial_guess=guess, **kwargs)
@@ -885,11 +933,18 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
             bar.update(1)
             bar.set_postfix(intervals=method.intervals, residual=f"{resid:.2e} m")
             # a finer mesh does not make an infeasible or failed NLP solvable: stop and report it
-            if not res.success or resid <= residual_tol or 2 * method.intervals > max_intervals:
+            if not res.success or resid <= residual_tol:
                 break
             guess = res
+            stalled = len(history) >= 2 and resid > 0.5 * history[-2][1]
+            if kwargs["base"] == "auto" and stalled and res.stats["transcription_base"].startswith("rigid in the"):
+                kwargs["base"] = "flexible"            # the rigid-base floor: carry the compliant base, same mesh
+                base_switch = method.intervals
+                continue
+            if 2 * method.intervals > max_intervals:
+                break
             method = dataclasses.replace(method, intervals=2 * method.intervals)
-    stats = {**res.stats, "refinement": history}
+    stats = {**res.stats, "refinement": history, "base_switch": base_switch}
     status, message = res.status, res.message
     if res.success and resid > residual_tol:
         status = "not_converged"

@@ -296,3 +296,15 @@ def test_flexible_base_in_the_nlp_lowers_the_residual_floor(paper):
     rigid = solve_rest_to_rest(RestToRest(paper, ANGLE, 5.0), Collocation(60, 5))
     assert rigid.stats["transcription_base"].startswith("rigid")
     assert r.verification.residual_tip_amplitude < 0.2 * rigid.verification.residual_tip_amplitude
+
+
+def test_refinement_switches_to_the_flexible_base_at_the_rigid_floor(paper):
+    """residual_tol = 1e-8 is below the rigid-base NLP's floor (~1e-7 m): doubling stalls (157 -> 101 nm
+    measured), so the same mesh is solved with the compliant base in the NLP, which meets it (0.34 nm)."""
+    r = solve_refined(RestToRest(paper, ANGLE, 5.0), Collocation(40, 5), residual_tol=1e-8)
+    assert r.success, r.message
+    meshes = [n for n, _ in r.stats["refinement"]]
+    assert meshes == [40, 80, 80] and r.stats["base_switch"] == 80
+    assert r.stats["refinement"][1][1] > 0.5 * r.stats["refinement"][0][1]       # the stall that triggered it
+    assert r.verification.residual_tip_amplitude < 1e-8
+    assert "flexible" in r.stats["transcription_base"]
