@@ -699,10 +699,10 @@ def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "au
     omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))      # the softest direction decides
     wh = omega * duration / intervals
     resolved = wh <= UNRESOLVED_OMEGA_H
-    if base == "auto" and resolved or base == "flexible" and resolved:
+    if resolved and base in ("auto", "flexible"):
         return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})", False
     if base == "flexible":
-        return model, (f"flexible (requested): base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
+        return model, (f"flexible in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
                        f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh, so the base's end state is free"), True
     note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
             f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base"
@@ -734,6 +734,11 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     The NLP is built once per model set, mesh and option set, and cached on the model: later
     problems with the same structure (other angles, durations, bounds, weights) reuse it
     (``stats["nlp_cached"]``, ``stats["nlp_build_time"]``).
+
+    ``base``: how a compliant base enters the NLP (the verification always simulates the full
+    model): "auto" takes a base the mesh does not resolve (omega h > 10) as rigid, "flexible"
+    keeps it (an unresolved base's end state is then free: see :func:`_nlp_model`), "rigid"
+    always takes it as rigid.
 
     Never raises for solver failures: the status says what happened and the last iterate is returned.
     """

@@ -48,15 +48,17 @@ def main() -> None:
             s, v = sim_summary(model, torque, tend)
             print(f"{label} | {name} | {tend:.4f} | {v.residual_tip_amplitude:.3e} | {v.residual_base_amplitude:.3e} | "
                   f"{v.final_angle_error:.2e} | {s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
-        t0 = time.perf_counter()
-        r = solve_refined(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), residual_tol=1e-6, max_intervals=320)
-        wall = time.perf_counter() - t0
-        v = r.verification
-        s = manoeuvre_summary(v.trajectory, 5.0)
-        note = (f"{r.status}; meshes {[n for n, _ in r.stats['refinement']]}; {wall:.1f} s; base "
-                f"{'rigid' if 'rigid' in r.stats['transcription_base'] else 'flexible'} in the NLP")
-        print(f"{label} | optimal (Radau 5) | 5.0000 | {v.residual_tip_amplitude:.3e} | {v.residual_base_amplitude:.3e} | "
-              f"{v.final_angle_error:.2e} | {s['peak_torque_Nm']:.4f} | {s['torque_energy_N2m2s']:.4f} | {note}")
+        for tol in (1e-6, 1e-8):      # below ~1e-7 m the refinement moves a stiff base into the NLP
+            t0 = time.perf_counter()
+            r = solve_refined(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), residual_tol=tol, max_intervals=320)
+            wall = time.perf_counter() - t0
+            v = r.verification
+            s = manoeuvre_summary(v.trajectory, 5.0)
+            note = (f"{r.status}; meshes {[n for n, _ in r.stats['refinement']]}; {wall:.1f} s; base "
+                    f"{'rigid' if 'rigid' in r.stats['transcription_base'] else 'flexible'} in the NLP")
+            print(f"{label} | optimal (Radau 5, tol {tol:g} m) | 5.0000 | {v.residual_tip_amplitude:.3e} | "
+                  f"{v.residual_base_amplitude:.3e} | {v.final_angle_error:.2e} | {s['peak_torque_Nm']:.4f} | "
+                  f"{s['torque_energy_N2m2s']:.4f} | {note}")
 
 
 if __name__ == "__main__":
