@@ -690,7 +690,8 @@ def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "au
     base modes, so what the mesh carries is the base's quasi-static response, and an end
     condition on it would only repeat the arm's rest conditions in ill-conditioned form (IPOPT
     stalls in restoration, measured); the base's end state is then left free, and the residual
-    falls to a few nm at 60 x Radau-5 (measured). With one direction resolved (e.g. S1 = 100,
+    falls to a few nm at 60 x Radau-5 (measured; the Legendre scheme, A- but not L-stable, converged
+    too: 60 x Legendre-5, 2 iterations, 0.22 nm verified). With one direction resolved (e.g. S1 = 100,
     S2 = 1e6) the full model is used with its end conditions (IPOPT converges in 5-6 iterations).
     """
     if model.rigid_base:
