@@ -162,7 +162,8 @@ def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[di
     summary = _header(problem, model)
     stats = {k: res.stats[k] for k in ("ipopt_status", "iterations", "construction_time", "solve_time", "nlp_cached",
                                        "n_variables", "n_constraints", "intervals", "degree", "scheme",
-                                       "transcription_base", "final_time", "peak_torque", "refinement", "smoothing")
+                                       "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
+                                       "refinement", "smoothing")
              if k in res.stats}
     summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost, "angle_rad": o["angle"],
                       "torque_bound_Nm": o["torque_bound"], "rate_bound_Nm_s": o["rate_bound"], "stats": stats,

@@ -813,7 +813,8 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
              "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
              "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
              "intervals": N, "degree": method.degree, "scheme": method.scheme,
-             "transcription_base": pairs[0][1], "final_time": tf, "angle": problem.angle,
+             "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
+             "final_time": tf, "angle": problem.angle,
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
     w_arm = _highest_arm_frequency(problem.model)
     stats["arm_omega_h"] = w_arm * tf / N
@@ -943,7 +944,8 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
                 break
             guess = res
             stalled = len(history) >= 2 and resid > 0.5 * history[-2][1]
-            if kwargs["base"] == "auto" and stalled and res.stats["transcription_base"].startswith("rigid in the"):
+            rigid_floor = kwargs["base"] == "auto" and not problem.model.rigid_base and res.stats["base_in_nlp"] == "rigid"
+            if stalled and rigid_floor:
                 kwargs["base"] = "flexible"            # the rigid-base floor: carry the compliant base, same mesh
                 base_switch = method.intervals
                 continue
