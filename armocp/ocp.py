@@ -370,12 +370,10 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
         groups.append(("torque_bound", ca.vec(brows)))
     n_interval_rows = sum(int(gr.shape[0]) for _, gr in groups)
     cost_rest = w_time * tfs if free else ca.MX(0)  # the objective beyond the interval quadratures
-    rest = []                                        # constraint rows beyond the interval functions
     if len(models) > 1:
         xend = Ys[:, N] * ysP
         rel = ca.vertcat(*[m.energy(xend[xo[k]:xo[k + 1]]) / e_ref[k - 1] for k, m in enumerate(models) if k > 0])
         if measure == "worst":
-            rest.append(s - rel)
             groups.append(("robust", s - rel))
             cost_rest = cost_rest + w_rob * s
         else:
@@ -389,7 +387,7 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
         sx = dict(Y0=Y0, Yc=Yc, Ac=Ac, U=U, h=h, pars=[ys, an, us, rs, w], pieces=pieces, quad=quad)
         mx = dict(z=z, P=P, g=g, cost=cost, Ys=Ys, Ycs=Ycs, Acs=Acs, Us=Us, tf_over_N=tf / N,
                   h_per_tfs=duration / N if free else None, pars=[ysP, anP, usP, rsP, wP],
-                  rest=ca.vertcat(*rest) if rest else ca.MX(0, 1), cost_rest=cost_rest,
+                  rest=g[n_interval_rows:], cost_rest=cost_rest,
                   n_interval_rows=n_interval_rows, n_eq=int(ceq.shape[0]))
         opts = {**opts, **_structured_derivatives(sx, mx, N, ny, na, d, bounded), "calc_lam_p": False}
     solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
