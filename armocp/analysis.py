@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import InvalidArgument
+
 __all__ = ["residual_amplitude", "oscillation_frequency"]
 
 
@@ -13,7 +15,7 @@ def residual_amplitude(t: ArrayLike, y: ArrayLike, t_start: float) -> float:
     t, y = np.asarray(t, float), np.asarray(y, float)
     sel = t > t_start
     if np.count_nonzero(sel) < 2:
-        raise ValueError(f"fewer than 2 samples after t_start={t_start!r}")
+        raise InvalidArgument(f"fewer than 2 samples after t_start={t_start!r}")
     return float(np.max(np.abs(y[sel] - y[sel].mean())))
 
 
@@ -28,10 +30,10 @@ def oscillation_frequency(t: ArrayLike, y: ArrayLike, t_start: float = -np.inf) 
     sel = t > t_start
     t, y = t[sel], y[sel] - y[sel].mean()
     if t.size < 8:
-        raise ValueError("need at least 8 samples")
+        raise InvalidArgument("need at least 8 samples")
     dt = np.diff(t)
     if np.ptp(dt) > 1e-6 * dt.mean():
-        raise ValueError("oscillation_frequency needs a uniform time grid")
+        raise InvalidArgument("oscillation_frequency needs a uniform time grid")
     if not np.any(y):
         return float("nan")
     n = 16 * 2 ** int(np.ceil(np.log2(t.size)))

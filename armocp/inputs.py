@@ -17,9 +17,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline, PPoly
 
-__all__ = ["TorqueInput", "SinusoidalTorque", "PiecewisePolynomialTorque", "TabulatedTorque", "CallableTorque",
-           "ConstantTorque",
-           "cycloidal_torque", "as_torque"]
+from .errors import InvalidArgument, InvalidType
+
+__all__ = ["TorqueInput", "SinusoidalTorque", "PiecewisePolynomialTorque", "PiecewiseQuadraticTorque", "TabulatedTorque",
+           "CallableTorque", "ConstantTorque", "cycloidal_torque", "as_torque"]
 
 
 class TorqueInput:
@@ -60,9 +61,9 @@ class SinusoidalTorque(TorqueInput):
 
     def __init__(self, amplitude: float, duration: float) -> None:
         if not (math.isfinite(amplitude)):
-            raise ValueError(f"amplitude={amplitude!r} must be finite")
+            raise InvalidArgument(f"amplitude={amplitude!r} must be finite")
         if not (math.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration={duration!r} must be finite and > 0 [s]")
+            raise InvalidArgument(f"duration={duration!r} must be finite and > 0 [s]")
         self.amplitude = float(amplitude)
         self.duration = float(duration)
         self.breakpoints = np.array([0.0, self.duration])
@@ -97,11 +98,11 @@ def cycloidal_torque(model: object, angle: float, duration: float) -> Sinusoidal
     params = getattr(model, "params", model)
     inertia = getattr(params, "rigid_inertia", None)
     if inertia is None:
-        raise TypeError(f"model must be an ArmModel or ArmParameters, got {type(model).__name__}")
+        raise InvalidType(f"model must be an ArmModel or ArmParameters, got {type(model).__name__}")
     if not math.isfinite(angle):
-        raise ValueError(f"angle={angle!r} must be finite [rad]")
+        raise InvalidArgument(f"angle={angle!r} must be finite [rad]")
     if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration={duration!r} must be finite and > 0 [s]")
+        raise InvalidArgument(f"duration={duration!r} must be finite and > 0 [s]")
     return SinusoidalTorque(inertia * angle * 2.0 * math.pi / duration**2, duration)
 
 
@@ -151,6 +152,38 @@ class PiecewisePolynomialTorque(TorqueInput):
         return out
 
 
+class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
+    """C1 piecewise-quadratic torque on [t_0, t_n], zero outside: the exact torque an OCP optimised.
+
+    Built from knot times, the torque and its rate at the first knot, and the constant second
+    derivative (jerk) on each interval; ``simulate`` restarts at every knot.
+    """
+
+    def __init__(self, knots: ArrayLike, T0: float, dT0: float, jerk: ArrayLike) -> None:
+        knots = np.asarray(knots, dtype=float)
+        jerk = np.asarray(jerk, dtype=float)
+        if knots.ndim != 1 or knots.size != jerk.size + 1 or np.any(np.diff(knots) <= 0):
+            raise InvalidArgument("knots must be increasing with one more entry than jerk")
+        h = np.diff(knots)
+        c = np.zeros((3, jerk.size))
+        T, dT = float(T0), float(dT0)
+        for k in range(jerk.size):
+            c[:, k] = (0.5 * jerk[k], dT, T)
+            T, dT = T + dT * h[k] + 0.5 * jerk[k] * h[k] ** 2, dT + jerk[k] * h[k]
+        super().__init__(PPoly(c, knots))
+        self.knots, self.jerk = knots, jerk
+        self.end_torque, self.end_rate = T, dT
+
+    def rate(self, t: ArrayLike) -> NDArray[np.float64]:
+        """T' [N m/s] at t."""
+        t = np.asarray(t, dtype=float)
+        inside = (t >= self.knots[0]) & (t < self.knots[-1])
+        return np.where(inside, self._pp.derivative()(np.where(inside, t, self.knots[0])), 0.0)
+
+    def __repr__(self) -> str:
+        return f"PiecewiseQuadraticTorque({self.jerk.size} pieces on [{self.knots[0]:g}, {self.knots[-1]:g}] s)"
+
+
 class TabulatedTorque(PiecewisePolynomialTorque):
     """Torque interpolated from a table, ``fill`` outside the table's time range.
 
@@ -171,20 +204,20 @@ class TabulatedTorque(PiecewisePolynomialTorque):
         t = np.asarray(t, dtype=float)
         y = np.asarray(torque, dtype=float)
         if t.ndim != 1 or t.shape != y.shape or t.size < 2:
-            raise ValueError(f"t and torque must be 1-D of equal length >= 2; got shapes {t.shape}, {y.shape}")
+            raise InvalidArgument(f"t and torque must be 1-D of equal length >= 2; got shapes {t.shape}, {y.shape}")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
-            raise ValueError("t and torque must be finite")
+            raise InvalidArgument("t and torque must be finite")
         if np.any(np.diff(t) <= 0):
-            raise ValueError("t must be strictly increasing")
+            raise InvalidArgument("t must be strictly increasing")
         if kind == "linear":
             pp = PPoly(np.vstack([np.diff(y) / np.diff(t), y[:-1]]), t)
         elif kind == "cubic":
             if t.size < 4:
-                raise ValueError("kind='cubic' needs at least 4 points")
+                raise InvalidArgument("kind='cubic' needs at least 4 points")
             spline = CubicSpline(t, y)
             pp = PPoly(spline.c, spline.x)
         else:
-            raise ValueError(f"kind={kind!r}: allowed 'linear' or 'cubic'")
+            raise InvalidArgument(f"kind={kind!r}: allowed 'linear' or 'cubic'")
         # the linear interpolant has a slope jump at every knot; the cubic spline is C2 inside
         super().__init__(pp, fill=fill, breakpoints=t if kind == "linear" else t[[0, -1]])
         self.kind = kind
@@ -210,7 +243,7 @@ class _PyCallback(ca.Callback):
     def eval(self, arg: list) -> list:
         value = float(self._fn(float(arg[0])))
         if not math.isfinite(value):
-            raise ValueError(f"the torque function returned {value!r} at t={float(arg[0])!r}")
+            raise InvalidArgument(f"the torque function returned {value!r} at t={float(arg[0])!r}")
         return [value]
 
 
@@ -227,7 +260,7 @@ class CallableTorque(TorqueInput):
 
     def __init__(self, fn: Callable[[float], float], *, breakpoints: ArrayLike = ()) -> None:
         if not callable(fn):
-            raise TypeError(f"fn must be callable, got {type(fn).__name__}")
+            raise InvalidType(f"fn must be callable, got {type(fn).__name__}")
         self.fn = fn
         self.breakpoints = np.sort(np.asarray(breakpoints, dtype=float).ravel())
         self._callback = _PyCallback(fn)
@@ -237,7 +270,7 @@ class CallableTorque(TorqueInput):
 
     def expression(self, t: ca.SX | ca.MX) -> ca.MX:
         if not isinstance(t, ca.MX):
-            raise TypeError("CallableTorque is a CasADi callback: call expression() with an MX time symbol")
+            raise InvalidType("CallableTorque is a CasADi callback: call expression() with an MX time symbol")
         return self._callback(t)
 
     def __repr__(self) -> str:
@@ -249,7 +282,7 @@ class ConstantTorque(TorqueInput):
 
     def __init__(self, value: float) -> None:
         if not math.isfinite(value):
-            raise ValueError(f"value={value!r} must be finite")
+            raise InvalidArgument(f"value={value!r} must be finite")
         self.value = float(value)
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -269,8 +302,8 @@ def as_torque(torque: object) -> TorqueInput:
     if isinstance(torque, (int, float)) and not isinstance(torque, bool):
         value = float(torque)
         if not math.isfinite(value):
-            raise ValueError(f"torque={torque!r} must be finite")
+            raise InvalidArgument(f"torque={torque!r} must be finite")
         return ConstantTorque(value)
     if callable(torque):
         return CallableTorque(torque)
-    raise TypeError(f"torque must be a TorqueInput, a number or a callable of t; got {type(torque).__name__}")
+    raise InvalidType(f"torque must be a TorqueInput, a number or a callable of t; got {type(torque).__name__}")

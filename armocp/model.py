@@ -21,13 +21,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Collection, Sequence
-from typing import Literal
+from collections.abc import Callable, Collection, Sequence
+from typing import Any, Literal, TypeVar
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _validate
+from .errors import InvalidArgument, InvalidType
 from .modes import (
     cantilever_root,
     cumulative_matrix,
@@ -42,6 +44,7 @@ from .parameters import ArmParameters
 __all__ = ["ArmModel", "PAPER_CORRECTIONS", "PAPER_FIXES"]
 
 Formulation = Literal["derived", "paper"]
+T = TypeVar("T")
 
 #: Errors in the printed equations beyond typos, which ``paper_fixes`` can repair one by one to
 #: measure what each costs (docs/model.md). With all four the printed equations agree with the
@@ -112,28 +115,26 @@ class ArmModel:
                  span_integrals: Literal["auto", "monomial", "nodes"] = "auto",
                  paper_fixes: Collection[str] = ()) -> None:
         if not isinstance(params, ArmParameters):
-            raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
+            raise InvalidType(f"params must be ArmParameters, got {type(params).__name__}")
         self.params = params
         self.modes = validate_modes(modes)
         if formulation not in ("derived", "paper"):
-            raise ValueError(f"formulation={formulation!r}: allowed 'derived' or 'paper'")
+            raise InvalidArgument(f"formulation={formulation!r}: allowed 'derived' or 'paper'")
         if formulation == "paper" and len(self.modes) != 1:
-            raise ValueError(f"formulation='paper' has one mode (eqs. 29-32); modes={self.modes!r}: use one mode")
+            raise InvalidArgument(f"formulation='paper' has one mode (eqs. 29-32); modes={self.modes!r}: use one mode")
         self.formulation: Formulation = formulation
         fixes = frozenset(paper_fixes)
         unknown = sorted(fixes - set(PAPER_FIXES))
         if unknown:
-            raise ValueError(f"paper_fixes={sorted(fixes)!r}: unknown {unknown}; allowed: {', '.join(PAPER_FIXES)}")
+            raise InvalidArgument(f"paper_fixes={sorted(fixes)!r}: unknown {unknown}; allowed: {', '.join(PAPER_FIXES)}")
         if fixes and formulation != "paper":
-            raise ValueError("paper_fixes apply to formulation='paper' only")
+            raise InvalidArgument("paper_fixes apply to formulation='paper' only")
         self.paper_fixes = fixes
         if nodes is None:
             nodes = default_nodes(self.modes)
-        if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 8:
-            raise ValueError(f"nodes={nodes!r}: give an integer >= 8")
-        self.nodes = nodes
+        self.nodes = _validate.integer("nodes", nodes, low=8)
         if span_integrals not in ("auto", "monomial", "nodes"):
-            raise ValueError(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
+            raise InvalidArgument(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
         if span_integrals == "auto":
             span_integrals = "monomial" if len(self.modes) <= 3 else "nodes"
         self.span_integrals = span_integrals
@@ -172,6 +173,9 @@ class ArmModel:
         B[self.i_theta] = 1.0
         self.input_matrix: NDArray[np.float64] = B
 
+        #: objects derived from this model and kept with it (NLPs, rotating frames, Jacobians): see :meth:`cached`
+        self._cache: dict[str, Any] = {}
+
         x = ca.vertcat(g, gd)
         self._x = x
         M = ca.simplify(M) if self.n_dof <= 4 else M
@@ -194,6 +198,29 @@ class ArmModel:
         self.power = ca.Function("power", [x, T], [T * gd[self.i_theta] - ca.dot(damping, gd)],
                                  ["x", "T"], ["P"])
         self.outputs = ca.Function("outputs", [x], [self._output_expr(x)], ["x"], ["y"])
+
+    def cached(self, key: str, build: Callable[[], T]) -> T:
+        """The object kept under ``key``, built by ``build()`` on the first request.
+
+        The model's own store of what is derived from it and costly to rebuild: the NLPs of
+        :mod:`armocp.ocp` (per mesh), the rotating frames of :mod:`armocp.linear`, Jacobians. The
+        model is immutable, so what is derived from it stays valid.
+
+        Parameters
+        ----------
+        key : str
+            Name of the derived object, e.g. ``"ocp.motion_rows"``.
+        build : callable
+            Called without arguments to build it when it is not stored yet.
+
+        Returns
+        -------
+        object
+            The stored object.
+        """
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
 
     @staticmethod
     def state_names_for(params: ArmParameters, modes: Sequence[int]) -> tuple[str, ...]:
@@ -399,7 +426,7 @@ class ArmModel:
         x = np.zeros(self.n_states)
         for name, value in values.items():
             if name not in self.state_names:
-                raise ValueError(f"unknown state {name!r}; allowed: {', '.join(self.state_names)}")
+                raise InvalidArgument(f"unknown state {name!r}; allowed: {', '.join(self.state_names)}")
             x[self.state_names.index(name)] = float(value)
         return x
 
@@ -420,7 +447,7 @@ class ArmModel:
         much smaller for many modes.
         """
         if self.formulation != "derived":
-            raise ValueError("the printed equations (formulation='paper') have no Lagrangian here; "
+            raise InvalidArgument("the printed equations (formulation='paper') have no Lagrangian here; "
                              "use formulation='derived'")
         kinetic, potential = self._energies(g, gd, quadratic=quadratic)
         return kinetic - potential
@@ -433,12 +460,12 @@ class ArmModel:
         """
         x0 = np.zeros(self.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
         if x0.shape != (self.n_states,):
-            raise ValueError(f"x0 must have shape ({self.n_states},)")
-        if not hasattr(self, "_linear_fn"):
+            raise InvalidArgument(f"x0 must have shape ({self.n_states},)")
+        def build() -> ca.Function:
             f = self.forces(self._g, self._gd)
-            self._linear_fn = ca.Function("linear", [self._x], [
-                self._mass_expr, -ca.jacobian(f, self._gd), -ca.jacobian(f, self._g)])
-        M, D, K = (np.array(v) for v in self._linear_fn(x0))
+            return ca.Function("linear", [self._x], [self._mass_expr, -ca.jacobian(f, self._gd), -ca.jacobian(f, self._g)])
+
+        M, D, K = (np.array(v) for v in self.cached("model.linear_matrices", build)(x0))
         return M, D, K
 
     def dae(self) -> dict[str, ca.SX]:

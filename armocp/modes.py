@@ -11,11 +11,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
+
+from .errors import InvalidArgument
 
 __all__ = ["cantilever_root", "cantilever_gamma", "ModeShape", "ModalIntegrals",
            "mode_shape", "modal_integrals", "paper_betas", "gauss_legendre", "cumulative_matrix",
@@ -27,14 +30,14 @@ def validate_modes(modes: object) -> tuple[int, ...]:
     if isinstance(modes, (int, np.integer)) and not isinstance(modes, bool):
         modes = (int(modes),)
     if not isinstance(modes, (tuple, list)) or len(modes) == 0:
-        raise ValueError(f"modes={modes!r}: give a non-empty tuple of positive mode numbers, e.g. (1,) or (1, 2, 3)")
+        raise InvalidArgument(f"modes={modes!r}: give a non-empty tuple of positive mode numbers, e.g. (1,) or (1, 2, 3)")
     out = []
     for m in modes:
-        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
-            raise ValueError(f"modes={tuple(modes)!r}: mode number {m!r} is not a positive integer")
+        if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m < 1:
+            raise InvalidArgument(f"modes={tuple(modes)!r}: mode number {m!r} is not a positive integer")
         out.append(int(m))
     if len(set(out)) != len(out):
-        raise ValueError(f"modes={tuple(modes)!r}: mode numbers must be unique")
+        raise InvalidArgument(f"modes={tuple(modes)!r}: mode numbers must be unique")
     return tuple(out)
 
 
@@ -100,7 +103,7 @@ class ModeShape:
 
     def __call__(self, xi: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
         if derivative not in (0, 1, 2, 3, 4):
-            raise ValueError(f"derivative={derivative!r}: allowed 0, 1, 2, 3, 4")
+            raise InvalidArgument(f"derivative={derivative!r}: allowed 0, 1, 2, 3, 4")
         xi = np.asarray(xi, dtype=float)
         return self._scale * self._raw(xi, derivative)
 

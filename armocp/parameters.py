@@ -6,28 +6,16 @@ import dataclasses
 import math
 from typing import Any
 
+from . import _validate
+from .errors import InvalidArgument
+
 __all__ = ["ArmParameters"]
 
 
 def _check(name: str, value: Any, *, low: float, high: float = math.inf,
            low_open: bool = False, allow_inf: bool = False) -> float:
-    """Return ``value`` as a float or raise a ValueError naming the field and the allowed range."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name}={value!r} is not a real number; allowed: {_range(low, high, low_open, allow_inf)}")
-    value = float(value)
-    if math.isnan(value) or (math.isinf(value) and not allow_inf):
-        raise ValueError(f"{name}={value!r} is not finite; allowed: {_range(low, high, low_open, allow_inf)}")
-    if value < low or (low_open and value == low) or value > high:
-        raise ValueError(f"{name}={value!r} is out of range; allowed: {_range(low, high, low_open, allow_inf)}")
-    return value
-
-
-def _range(low: float, high: float, low_open: bool, allow_inf: bool) -> str:
-    left = "(" if low_open else "["
-    if math.isinf(high):
-        right = "inf]" if allow_inf else "inf)"
-        return f"{left}{low:g}, {right}"
-    return f"{left}{low:g}, {high:.10g}]"
+    """``value`` as a float in the allowed range (see :func:`armocp._validate.real`)."""
+    return _validate.real(name, value, low=low, high=high, low_open=low_open, allow_inf=allow_inf)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,7 +74,7 @@ class ArmParameters:
         for name, kw in checks.items():
             object.__setattr__(self, name, _check(name, getattr(self, name), **kw))
         if math.isinf(self.S1) != math.isinf(self.S2):
-            raise ValueError(
+            raise InvalidArgument(
                 f"S1={self.S1!r}, S2={self.S2!r}: a rigid base needs both S1 and S2 = inf; "
                 "a base rigid in one direction only is not modelled (use a large finite value, e.g. 1e9)"
             )
@@ -103,7 +91,7 @@ class ArmParameters:
                       damping_ratio=0.0)
         unknown = sorted(set(overrides) - set(values))
         if unknown:
-            raise ValueError(f"unknown ArmParameters field(s) {unknown}; allowed: {sorted(values)}")
+            raise InvalidArgument(f"unknown ArmParameters field(s) {unknown}; allowed: {sorted(values)}")
         values.update(overrides)
         return cls(**values)
 

@@ -54,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ProblemError
 from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torque
 from .model import ArmModel
 from .parameters import ArmParameters
@@ -99,10 +100,6 @@ SWEEP_OUTPUTS = {
     "floquet": ("floquet.largest_growth_rate_1_s",),
 }
 COMPARE = ("paper", "zv", "zvd", "ei")
-
-
-class ProblemError(ValueError):
-    """A problem file that cannot be used; the message names file, key, value and what is allowed."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -10,6 +10,7 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from .analysis import oscillation_frequency, residual_amplitude
+from .errors import InvalidArgument, InvalidType
 from .inputs import TorqueInput
 from .model import ArmModel
 from .simulate import Trajectory, simulate
@@ -27,7 +28,7 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
     """
     t = traj.t
     if not t[0] <= t_end < t[-1]:
-        raise ValueError(f"t_end={t_end!r} must lie inside the trajectory's time span [{t[0]:g}, {t[-1]:g}) s")
+        raise InvalidArgument(f"t_end={t_end!r} must lie inside the trajectory's time span [{t[0]:g}, {t[-1]:g}) s")
     tip = traj.tip_deflection
     coast = t > t_end
     out: dict[str, Any] = {
@@ -67,11 +68,11 @@ def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Map
     and the model's names and the :func:`manoeuvre_summary` figures.
     """
     if not torques or not models:
-        raise ValueError("residual_table needs at least one torque and one model")
+        raise InvalidArgument("residual_table needs at least one torque and one model")
     rows = []
     for label, model in models.items():
         if not isinstance(model, ArmModel):
-            raise TypeError(f"models[{label!r}] must be an ArmModel, got {type(model).__name__}")
+            raise InvalidType(f"models[{label!r}] must be an ArmModel, got {type(model).__name__}")
         for name, (torque, t_end) in torques.items():
             tf = t_end + coast
             n = int(samples_per_second * tf) + 1

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import InvalidArgument
 from .inputs import TorqueInput
 from .model import ArmModel
 
@@ -31,9 +32,9 @@ def first_mode(model: ArmModel) -> tuple[float, float]:
 
 def _damped(omega: float, zeta: float) -> tuple[float, float]:
     if not (math.isfinite(omega) and omega > 0):
-        raise ValueError(f"omega={omega!r} must be > 0 [rad/s]")
+        raise InvalidArgument(f"omega={omega!r} must be > 0 [rad/s]")
     if not (math.isfinite(zeta) and 0 <= zeta < 1):
-        raise ValueError(f"zeta={zeta!r} must be in [0, 1)")
+        raise InvalidArgument(f"zeta={zeta!r} must be in [0, 1)")
     wd = omega * math.sqrt(1 - zeta**2)
     return math.pi / wd, math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
 
@@ -55,7 +56,7 @@ def zvd(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
 def ei(omega: float, zeta: float = 0.0, V: float = 0.05) -> tuple[NDArray, NDArray]:
     """Extra-insensitive shaper (Singhose), tolerable residual V, undamped design with the damped period."""
     if not 0 < V < 1:
-        raise ValueError(f"V={V!r} must be in (0, 1)")
+        raise InvalidArgument(f"V={V!r} must be in (0, 1)")
     half, _ = _damped(omega, zeta)
     A = np.array([(1 + V) / 4, (1 - V) / 2, (1 + V) / 4])
     return A, np.array([0.0, half, 2 * half])
@@ -68,7 +69,7 @@ class ShapedTorque(TorqueInput):
         A = np.asarray(amplitudes, dtype=float).ravel()
         t = np.asarray(times, dtype=float).ravel()
         if A.shape != t.shape or A.size == 0 or not np.all(np.isfinite(A)) or np.any(t < 0):
-            raise ValueError("amplitudes and times must be finite, of equal length, times >= 0")
+            raise InvalidArgument("amplitudes and times must be finite, of equal length, times >= 0")
         self.base, self.amplitudes, self.times = torque, A, t
         self.breakpoints = np.unique(np.concatenate([torque.breakpoints + ti for ti in t]))
 
@@ -94,7 +95,7 @@ def shaped_torque(model: ArmModel, torque: TorqueInput, kind: str = "zv") -> Sha
     """``torque`` shaped by a ZV, ZVD or EI shaper designed on the model's first flexible mode."""
     shapers = {"zv": zv, "zvd": zvd, "ei": ei}
     if kind not in shapers:
-        raise ValueError(f"kind={kind!r}: allowed {', '.join(shapers)}")
+        raise InvalidArgument(f"kind={kind!r}: allowed {', '.join(shapers)}")
     w, z = first_mode(model)
     A, t = shapers[kind](w, z)
     return ShapedTorque(torque, A, t)

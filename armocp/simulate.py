@@ -13,6 +13,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _validate
+from .errors import IntegrationError, InvalidArgument, InvalidType
 from .inputs import CallableTorque, TorqueInput, as_torque
 from .model import ArmModel
 
@@ -100,7 +102,7 @@ class Trajectory:
             np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",", header=header,
                        comments="", fmt="%.17g")
         else:
-            raise ValueError(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
+            raise InvalidArgument(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
         return path
 
     @classmethod
@@ -126,17 +128,7 @@ class Trajectory:
             return cls(t=col["t"], x=np.array([col[n] for n in names]), u=col["torque"],
                        outputs={n: col[n] for n in out_names}, energy=col["energy"], work=col["work"],
                        max_slope=float("nan"), state_names=names, stats={})
-        raise ValueError(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
-
-
-class IntegrationError(RuntimeError):
-    """The integrator stopped before t_final. ``t_reached`` [s] and ``partial`` (a Trajectory up to it)."""
-
-    def __init__(self, message: str, t_reached: float, partial: Trajectory | None) -> None:
-        super().__init__(message)
-        self.t_reached = t_reached
-        self.partial = partial
-        self.status = "integrator_failure"
+        raise InvalidArgument(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
 
 
 def jsonable(obj: Any) -> Any:
@@ -152,12 +144,6 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, np.integer):
         return int(obj)
     return obj
-
-
-def _check_positive(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name}={value!r} must be a finite number > 0")
-    return float(value)
 
 
 def _build_integrator(model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64], method: str,
@@ -229,31 +215,25 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
         The integrator failed; carries ``t_reached`` and the ``partial`` trajectory up to it.
     """
     if not isinstance(model, ArmModel):
-        raise TypeError(f"model must be an ArmModel, got {type(model).__name__}")
+        raise InvalidType(f"model must be an ArmModel, got {type(model).__name__}")
     torque = as_torque(torque)
-    t0 = float(t0)
-    if not math.isfinite(t0):
-        raise ValueError(f"t0={t0!r} must be finite")
-    if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) or not math.isfinite(t_final) \
-            or t_final <= t0:
-        raise ValueError(f"t_final={t_final!r} must be a finite number > t0 = {t0:g} [s]")
-    t_final = float(t_final)
-    rtol = _check_positive("rtol", rtol)
-    atol = _check_positive("atol", atol)
+    t0 = _validate.real("t0", t0, unit="s")
+    t_final = _validate.real("t_final", t_final, low=t0, low_open=True, unit="s")
+    rtol = _validate.positive("rtol", rtol)
+    atol = _validate.positive("atol", atol)
     if method not in METHODS:
-        raise ValueError(f"method={method!r}: allowed {', '.join(METHODS)}")
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-        raise ValueError(f"max_steps={max_steps!r} must be a positive integer")
+        raise InvalidArgument(f"method={method!r}: allowed {', '.join(METHODS)}")
+    max_steps = _validate.integer("max_steps", max_steps, low=1)
     if t_eval is None:
         t_eval = np.linspace(t0, t_final, max(201, int(round(100 * (t_final - t0))) + 1))
     t_eval = np.asarray(t_eval, dtype=float).ravel()
     if t_eval.size == 0 or not np.all(np.isfinite(t_eval)) or np.any(np.diff(t_eval) <= 0):
-        raise ValueError("t_eval must be a non-empty, finite, strictly increasing array")
+        raise InvalidArgument("t_eval must be a non-empty, finite, strictly increasing array")
     if t_eval[0] < t0 - 1e-12 or t_eval[-1] > t_final + 1e-12:
-        raise ValueError(f"t_eval must lie in [t0, t_final] = [{t0:g}, {t_final:g}]")
+        raise InvalidArgument(f"t_eval must lie in [t0, t_final] = [{t0:g}, {t_final:g}]")
     x0 = np.zeros(model.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
     if x0.shape != (model.n_states,) or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be finite with shape ({model.n_states},) ordered as {model.state_names}")
+        raise InvalidArgument(f"x0 must be finite with shape ({model.n_states},) ordered as {model.state_names}")
 
     bps = torque.breakpoints[(torque.breakpoints > t0) & (torque.breakpoints < t_final)]
     grid = np.union1d(t_eval, [t0, t_final])

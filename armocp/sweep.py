@@ -49,6 +49,8 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm.std import tqdm
 
+from .errors import InvalidArgument, InvalidType
+
 if TYPE_CHECKING:
     from distributed import Client
 
@@ -113,7 +115,7 @@ class SweepResult:
         width = len(self.columns)
         for i, row in enumerate(self.rows):
             if len(row) != width:
-                raise ValueError(f"row {i} has {len(row)} cells; the columns {self.columns} need {width}")
+                raise InvalidArgument(f"row {i} has {len(row)} cells; the columns {self.columns} need {width}")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SweepResult):
@@ -166,7 +168,7 @@ class SweepResult:
         column), object otherwise (e.g. strings with nan where a case failed).
         """
         if name not in self.columns:
-            raise ValueError(f"no column {name!r}; the columns are {list(self.columns)}")
+            raise InvalidArgument(f"no column {name!r}; the columns are {list(self.columns)}")
         k = self.columns.index(name)
         cells = [row[k] for row in self.rows]
         if cells and all(isinstance(c, bool) for c in cells):
@@ -214,16 +216,16 @@ class SweepResult:
         with open(path, newline="", encoding="utf-8") as fh:
             table = list(csv.reader(fh))
         if not table:
-            raise ValueError(f"{path}: empty file; expected a header line written by SweepResult.to_csv")
+            raise InvalidArgument(f"{path}: empty file; expected a header line written by SweepResult.to_csv")
         header = tuple(table[0])
         if header.count(ERROR) != 1:
-            raise ValueError(f"{path}: the header {list(header)} needs exactly one {ERROR!r} column "
+            raise InvalidArgument(f"{path}: the header {list(header)} needs exactly one {ERROR!r} column "
                              "(between the parameters and the outputs), as SweepResult.to_csv writes")
         k = header.index(ERROR)
         rows = []
         for line, cells in enumerate(table[1:], start=2):
             if len(cells) != len(header):
-                raise ValueError(f"{path}, line {line}: {len(cells)} cells for {len(header)} columns")
+                raise InvalidArgument(f"{path}, line {line}: {len(cells)} cells for {len(header)} columns")
             rows.append(tuple(c if j == k else _parse_cell(c) for j, c in enumerate(cells)))
         return cls(parameters=header[:k], outputs=header[k + 1:], rows=tuple(rows),
                    n_failed=sum(row[k] != "" for row in rows),
@@ -266,7 +268,7 @@ def _scalar(value: object) -> Scalar:
         return int(value)
     if isinstance(value, numbers.Real):
         return float(value)
-    raise TypeError(f"{value!r} ({type(value).__name__}) is not a float, int, str or bool")
+    raise InvalidType(f"{value!r} ({type(value).__name__}) is not a float, int, str or bool")
 
 
 def _normalise(value: object, parameters: Iterable[str]) -> dict[str, Scalar]:
@@ -275,27 +277,29 @@ def _normalise(value: object, parameters: Iterable[str]) -> dict[str, Scalar]:
         try:
             return {"value": _scalar(value)}
         except TypeError:
-            raise TypeError(f"function returned {type(value).__name__} {value!r:.80}; return a mapping of scalar results "
+            raise InvalidType(f"function returned {type(value).__name__} {value!r:.80}; return a mapping of scalar results "
                             "(name -> float, int, str or bool) or a single number") from None
     taken = set(parameters) | {ERROR}
     out = {}
     for key, item in value.items():
         if not isinstance(key, str) or not key:
-            raise TypeError(f"function returned a result named {key!r}; result names must be non-empty strings")
+            raise InvalidType(f"function returned a result named {key!r}; result names must be non-empty strings")
         if key in taken:
-            raise ValueError(f"function returned a result named {key!r}, which is "
+            raise InvalidArgument(f"function returned a result named {key!r}, which is "
                              f"{'reserved' if key == ERROR else 'the name of a parameter'}; rename the result")
         try:
             out[key] = _scalar(item)
         except TypeError as exc:
-            raise TypeError(f"result {key!r}: {exc}; return one scalar per name "
+            raise InvalidType(f"result {key!r}: {exc}; return one scalar per name "
                             "(e.g. float(x), or one name per element of an array)") from None
     return out
 
 
 def _error_text(exc: BaseException) -> str:
     cls = type(exc)
-    name = cls.__qualname__ if cls.__module__ == "builtins" else f"{cls.__module__}.{cls.__qualname__}"
+    # builtins and armocp's own errors by their short name (e.g. "InvalidType"), anything else qualified
+    short = cls.__module__ == "builtins" or cls.__module__.split(".")[0] == "armocp"
+    name = cls.__qualname__ if short else f"{cls.__module__}.{cls.__qualname__}"
     return f"{name}: {exc}"
 
 
@@ -314,41 +318,41 @@ def _cases(grid: object) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
     """(parameter names, cases) of a grid: the Cartesian product of a mapping, or explicit cases."""
     if isinstance(grid, Mapping):
         if not grid:
-            raise ValueError("grid is empty; give {name: [values, ...], ...} or a list of cases [{name: value, ...}, ...]")
+            raise InvalidArgument("grid is empty; give {name: [values, ...], ...} or a list of cases [{name: value, ...}, ...]")
         names = tuple(grid)
         _check_names(names, "grid")
         values = []
         for name, vals in grid.items():
             if isinstance(vals, (str, bytes)):
-                raise TypeError(f"grid[{name!r}] = {vals!r} is a string, not a sequence of values; write [{vals!r}]")
+                raise InvalidType(f"grid[{name!r}] = {vals!r} is a string, not a sequence of values; write [{vals!r}]")
             if isinstance(vals, np.ndarray):
                 if vals.ndim != 1:
-                    raise TypeError(f"grid[{name!r}] is an array of shape {vals.shape}; give a 1-d sequence of values")
+                    raise InvalidType(f"grid[{name!r}] is an array of shape {vals.shape}; give a 1-d sequence of values")
                 vals = list(vals)
             elif not isinstance(vals, Sequence):
                 hint = (" (a set has no order; use sorted(...))" if isinstance(vals, (set, frozenset))
                         else f"; to run one value write [{vals!r}]" if not isinstance(vals, Iterable) else "; use list(...)")
-                raise TypeError(f"grid[{name!r}] = {vals!r:.60} ({type(vals).__name__}) is not a sequence of values{hint}")
+                raise InvalidType(f"grid[{name!r}] = {vals!r:.60} ({type(vals).__name__}) is not a sequence of values{hint}")
             if len(vals) == 0:
-                raise ValueError(f"grid[{name!r}] has no values, so the grid has no cases")
+                raise InvalidArgument(f"grid[{name!r}] has no values, so the grid has no cases")
             values.append(vals)
         return names, [dict(zip(names, combo)) for combo in itertools.product(*values)]
     if isinstance(grid, (str, bytes)) or not isinstance(grid, Sequence):
-        raise TypeError(f"grid must be a mapping {{name: [values, ...]}} or a sequence of cases [{{name: value}}, ...]; "
+        raise InvalidType(f"grid must be a mapping {{name: [values, ...]}} or a sequence of cases [{{name: value}}, ...]; "
                         f"got {type(grid).__name__}")
     if len(grid) == 0:
-        raise ValueError("grid is an empty sequence of cases; give at least one case {name: value, ...}")
+        raise InvalidArgument("grid is an empty sequence of cases; give at least one case {name: value, ...}")
     cases = []
     for i, case in enumerate(grid):
         if not isinstance(case, Mapping):
-            raise TypeError(f"grid[{i}] is {type(case).__name__} {case!r:.60}; each case must be a mapping {{name: value}}")
+            raise InvalidType(f"grid[{i}] is {type(case).__name__} {case!r:.60}; each case must be a mapping {{name: value}}")
         cases.append(dict(case))
     names = tuple(cases[0])
     _check_names(names, "grid[0]")
     for i, case in enumerate(cases[1:], start=1):
         if set(case) != set(names):
             missing, extra = sorted(set(names) - set(case)), sorted(set(case) - set(names))
-            raise ValueError(f"grid[{i}] has the parameters {sorted(case)}, grid[0] has {sorted(names)} "
+            raise InvalidArgument(f"grid[{i}] has the parameters {sorted(case)}, grid[0] has {sorted(names)} "
                              f"(missing {missing}, extra {extra}); every case needs the same parameters")
     return names, [{n: case[n] for n in names} for case in cases]
 
@@ -356,9 +360,9 @@ def _cases(grid: object) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
 def _check_names(names: Sequence[object], where: str) -> None:
     for name in names:
         if not isinstance(name, str) or not name:
-            raise TypeError(f"{where} has the parameter name {name!r}; parameter names must be non-empty strings")
+            raise InvalidType(f"{where} has the parameter name {name!r}; parameter names must be non-empty strings")
         if name == ERROR:
-            raise ValueError(f"{where} has a parameter named {ERROR!r}, which is reserved for the error column; rename it")
+            raise InvalidArgument(f"{where} has a parameter named {ERROR!r}, which is reserved for the error column; rename it")
 
 
 def _check_signature(function: Callable[..., Any], names: tuple[str, ...]) -> None:
@@ -370,7 +374,7 @@ def _check_signature(function: Callable[..., Any], names: tuple[str, ...]) -> No
     try:
         sig.bind(**dict.fromkeys(names))
     except TypeError as exc:
-        raise TypeError(f"function {_name(function)}{sig} cannot be called with the grid's parameters "
+        raise InvalidType(f"function {_name(function)}{sig} cannot be called with the grid's parameters "
                         f"{list(names)}: {exc}") from None
 
 
@@ -384,18 +388,18 @@ def _check_picklable(function: Callable[..., Any], cases: list[dict[str, Any]], 
               "notebook cell), or use executor='serial', a ThreadPoolExecutor or a dask Client")
     main = sys.modules.get("__main__")
     if getattr(function, "__module__", None) == "__main__" and not hasattr(main, "__file__"):
-        raise TypeError(f"function {_name(function)} is defined in an interactive session, which the worker processes "
+        raise InvalidType(f"function {_name(function)} is defined in an interactive session, which the worker processes "
                         f"of {where} cannot import; {advice}")
     try:
         pickle.dumps(function)
     except Exception as exc:
-        raise TypeError(f"function {_name(function)} cannot be pickled for {where} ({_error_text(exc)}); {advice}") from None
+        raise InvalidType(f"function {_name(function)} cannot be pickled for {where} ({_error_text(exc)}); {advice}") from None
     for i, case in enumerate(cases):
         for key, value in case.items():
             try:
                 pickle.dumps(value)
             except Exception as exc:
-                raise TypeError(f"parameter {key!r} of case {i} ({value!r:.60}) cannot be pickled for {where} "
+                raise InvalidType(f"parameter {key!r} of case {i} ({value!r:.60}) cannot be pickled for {where} "
                                 f"({_error_text(exc)}); pass something picklable (e.g. the numbers a model is "
                                 "built from) or use executor='serial' or a ThreadPoolExecutor") from None
 
@@ -458,7 +462,7 @@ def sweep(function: Callable[..., Any], grid: Mapping[str, Sequence[Any]] | Sequ
 
     >>> def tip(length, load):
     ...     if length <= 0:
-    ...         raise ValueError(f"length={length} must be > 0")
+    ...         raise InvalidArgument(f"length={length} must be > 0")
     ...     return {"deflection": load * length**3 / 3.0, "long": length > 1.5}
     >>> res = sweep(tip, {"length": [1.0, 2.0], "load": [0.5, 1.0]}, executor="serial", progress=False)
     >>> res.columns
@@ -482,16 +486,16 @@ def sweep(function: Callable[..., Any], grid: Mapping[str, Sequence[Any]] | Sequ
     pool) or ``sweep(tip, grid, executor=distributed.Client(...))``.
     """
     if not callable(function):
-        raise TypeError(f"function must be callable; got {type(function).__name__} {function!r:.60}")
+        raise InvalidType(f"function must be callable; got {type(function).__name__} {function!r:.60}")
     names, cases = _cases(grid)
     _check_signature(function, names)
     if errors not in ("record", "raise"):
-        raise ValueError(f"errors={errors!r}; allowed: 'record' (an error column and nan results) or 'raise'")
+        raise InvalidArgument(f"errors={errors!r}; allowed: 'record' (an error column and nan results) or 'raise'")
     if max_workers is not None:
         if isinstance(max_workers, bool) or not isinstance(max_workers, numbers.Integral) or max_workers < 1:
-            raise ValueError(f"max_workers={max_workers!r}; allowed: a positive integer, or None for the available CPUs")
+            raise InvalidArgument(f"max_workers={max_workers!r}; allowed: a positive integer, or None for the available CPUs")
         if executor is not None:
-            raise ValueError(f"max_workers={max_workers} applies to the default process pool (executor=None) only; "
+            raise InvalidArgument(f"max_workers={max_workers} applies to the default process pool (executor=None) only; "
                              f"size the executor you pass ({type(executor).__name__}) yourself")
     kind, label = _resolve_executor(executor, max_workers, function, cases)
     record = errors == "record"
@@ -523,7 +527,7 @@ def _resolve_executor(executor: object, max_workers: int | None, function: Calla
     """(kind, label) of an executor argument: kind is "serial", "default", "executor" or "dask"."""
     if isinstance(executor, str):
         if executor != "serial":
-            raise ValueError(f"executor={executor!r}; the only string allowed is 'serial' (in this process)")
+            raise InvalidArgument(f"executor={executor!r}; the only string allowed is 'serial' (in this process)")
         return "serial", "serial"
     if executor is None:
         workers = min(int(max_workers or _available_cpus()), len(cases))
@@ -537,9 +541,9 @@ def _resolve_executor(executor: object, max_workers: int | None, function: Calla
     client_type = _dask_client_type()
     if client_type is not None and isinstance(executor, client_type):
         if getattr(executor, "asynchronous", False):
-            raise ValueError("executor is an asynchronous dask Client; sweep needs a synchronous one (asynchronous=False)")
+            raise InvalidArgument("executor is an asynchronous dask Client; sweep needs a synchronous one (asynchronous=False)")
         return "dask", "distributed.Client"
-    raise TypeError(f"executor must be None (a process pool), 'serial', a concurrent.futures.Executor or a "
+    raise InvalidType(f"executor must be None (a process pool), 'serial', a concurrent.futures.Executor or a "
                     f"dask distributed.Client; got {type(executor).__module__}.{type(executor).__qualname__}")
 
 

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import InvalidArgument
 from .model import ArmModel
 
 __all__ = ["equation_terms", "compare_formulations", "TermComparison"]
@@ -106,7 +107,7 @@ def compare_formulations(derived: ArmModel, other: ArmModel, *, theta: ArrayLike
                          rtol: float = 1e-9) -> TermComparison:
     """Compare two models' equations monomial by monomial, at a few hub angles."""
     if derived.coordinate_names != other.coordinate_names:
-        raise ValueError("the models have different coordinates; compare models with the same base and modes")
+        raise InvalidArgument("the models have different coordinates; compare models with the same base and modes")
     theta = np.asarray(theta, dtype=float)
     a = equation_terms(derived, theta)
     b = equation_terms(other, theta)

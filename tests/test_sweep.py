@@ -156,7 +156,7 @@ def test_a_failing_case_records_its_error_and_nan_results_and_the_sweep_goes_on(
     assert err[0] == "" and err[4] == ""
     assert err[1].startswith("ZeroDivisionError: ")
     assert err[2] == "test_sweep.ArmError: negative x=-1"
-    assert err[3].startswith("TypeError: function returned list [1.0, 2.0]; return a mapping of scalar results")
+    assert err[3].startswith("InvalidType: function returned list [1.0, 2.0]; return a mapping of scalar results")
     assert res.failed.tolist() == [False, True, True, True, False]
     inv = res.column("inverse")
     assert inv.dtype == np.float64 and inv[0] == 0.5 and inv[4] == 0.25 and np.isnan(inv[1:4]).all()

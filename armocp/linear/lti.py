@@ -1,0 +1,80 @@
+"""Linear time-invariant models about steady rotation (python-control StateSpace), and Jacobians along a trajectory."""
+
+from __future__ import annotations
+
+import casadi as ca
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InvalidArgument
+from ..model import ArmModel
+from .frame import Hub, _check_hub, _check_isotropic, _check_speed, _frame, _solve_equilibrium
+
+
+def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", *,
+              operating_point: ArrayLike | None = None) -> control.StateSpace:
+    """Linear time-invariant model about steady rotation, as a python-control ``StateSpace``.
+
+    Parameters
+    ----------
+    model : ArmModel
+    hub_speed : float
+        Steady hub speed Omega [rad/s] (0: at rest).
+    hub : {"prescribed", "free"}
+        Ideal drive (input: hub angular acceleration [rad/s^2]) or free hub (input: torque T [N m]).
+    operating_point : array, optional
+        Rotating-frame coordinates h to linearise about (default: the relative equilibrium).
+        Raises ValueError when it is not an equilibrium.
+
+    Returns
+    -------
+    control.StateSpace
+        States (r, s, phi, q_i, and their rates; r, s: base displacement in hub axes / l, phi: hub
+        angle relative to Omega t), outputs tip_deflection [m], hub_angle [rad] (phi),
+        root_moment [N m], base_radial, base_tangential [m]. Modal damping, if set, is in A.
+
+    Examples
+    --------
+    >>> import armocp
+    >>> sys = armocp.linearize(armocp.ArmModel(armocp.ArmParameters.paper(), (1,)), 0.0, hub="free")
+    >>> sys.input_labels, sys.nstates
+    (['T'], 8)
+    """
+    Om = _check_speed(hub_speed)
+    hub = _check_hub(hub)
+    _check_isotropic(model, "linearize", [Om])
+    fr = _frame(model, hub)
+    if operating_point is None:
+        h = _solve_equilibrium(fr, Om, np.zeros(fr.n))
+    else:
+        h = np.asarray(operating_point, dtype=float).ravel()
+        if h.shape != (fr.n,) or not np.all(np.isfinite(h)):
+            raise InvalidArgument(f"operating_point must be finite with shape ({fr.n},) ordered as {fr.coordinate_names}")
+        res, J = fr.static_residual(h, Om)
+        res[fr.i_phi] = 0.0
+        if np.abs(res).max() > 1e-8 * max(1.0, np.abs(J).max()):
+            raise InvalidArgument(f"operating_point is not an equilibrium at hub_speed={Om:g} rad/s (static residual "
+                             f"{np.abs(res).max():.3g}); omit it to use the relative equilibrium, or use "
+                             "armocp.linear.linearize_trajectory for a point along a trajectory")
+    A, B = fr.state_space(h, Om)
+    D = np.zeros((fr.C.shape[0], 1))
+    return control.ss(A, B, fr.C, D, states=list(fr.state_names), inputs=[fr.input_name],
+                      outputs=list(fr.output_names), name=f"arm_{hub}_{Om:g}")
+
+
+def linearize_trajectory(model: ArmModel, x: ArrayLike, torque: float = 0.0) -> tuple[NDArray, NDArray]:
+    """Jacobians (A, B) of the inertial-frame ODE x' = f(x, T) at a state x (e.g. along an OCP solution).
+
+    For time-varying linear analysis along a trajectory; shapes (n_states, n_states) and (n_states, 1).
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    if x.shape != (model.n_states,):
+        raise InvalidArgument(f"x must have shape ({model.n_states},)")
+    def build() -> ca.Function:
+        xs, T = ca.SX.sym("x", model.n_states), ca.SX.sym("T")
+        e = model.ode(xs, T)
+        return ca.Function("ode_jac", [xs, T], [ca.jacobian(e, xs), ca.jacobian(e, T)])
+
+    A, B = model.cached("linear.ode_jacobian", build)(x, float(torque))
+    return np.array(A), np.array(B)

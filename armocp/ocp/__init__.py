@@ -1,0 +1,41 @@
+"""Rest-to-rest optimal control: declare a problem, transcribe it, solve it, verify the torque.
+
+    problem = RestToRest(model, angle, duration, torque_bound=..., objective={"jerk": 1.0})
+    result = solve_rest_to_rest(problem, Collocation(intervals=60, degree=5, scheme="radau"))
+    result.torque(t); result.verification
+
+The package keeps the jobs apart: :mod:`.problem` declares (``RestToRest``, ``Collocation``),
+:mod:`.collocation` and :mod:`.derivatives` transcribe, :mod:`.warmstart` scales and starts,
+:mod:`.nlp_model` decides which model the NLP carries, :mod:`.solve` solves, :mod:`.verification`
+re-simulates, :mod:`.result` holds the answer, :mod:`.drivers` builds mesh refinement and minimum
+time on top, and :mod:`.shooting` is the second method (multiple shooting with CVODES).
+
+The torque is a state: T and T' are states and the jerk T'' is piecewise constant on the mesh, so
+T is a C1 piecewise quadratic that :class:`~armocp.inputs.PiecewiseQuadraticTorque` replays
+*exactly* in :func:`armocp.simulate` (which restarts at every knot). The dynamics are collocated in
+the implicit form M(g) a = f(g, g') + B T with the accelerations a as algebraic unknowns at the
+collocation points (no symbolic inverse of M), the per-interval constraints built once and applied
+with CasADi ``map`` so the NLP grows linearly with the number of intervals. Every result is
+verified by re-simulating the replayed torque with CVODES at rtol 1e-10 over the manoeuvre and a coast.
+"""
+
+from ..inputs import PiecewiseQuadraticTorque as PiecewiseQuadraticTorque
+from .collocation import _build_nlp as _build_nlp
+from .derivatives import _structured_derivatives as _structured_derivatives
+from .drivers import minimum_time as minimum_time
+from .drivers import solve_refined as solve_refined
+from .nlp_model import UNRESOLVED_OMEGA_H as UNRESOLVED_OMEGA_H
+from .nlp_model import resolving_intervals as resolving_intervals
+from .problem import OBJECTIVES as OBJECTIVES
+from .problem import Collocation as Collocation
+from .problem import RestToRest as RestToRest
+from .problem import cycloid_duration as cycloid_duration
+from .result import OcpResult as OcpResult
+from .result import Verification as Verification
+from .shooting import solve_multiple_shooting as solve_multiple_shooting
+from .solve import solve_rest_to_rest as solve_rest_to_rest
+from .verification import verify as verify
+
+__all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "minimum_time",
+           "solve_refined", "solve_multiple_shooting", "solve_rest_to_rest", "verify", "resolving_intervals",
+           "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H"]

@@ -1,0 +1,67 @@
+"""Which model the NLP carries: how a compliant base enters the transcription, and what the mesh must resolve."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import ArmModel
+from .problem import RestToRest
+
+
+def _rigid_twin(model: ArmModel) -> ArmModel:
+    """The same arm on a rigid base (cached on the model)."""
+    if model.rigid_base:
+        return model
+    return model.cached("ocp.rigid_twin", lambda: ArmModel(model.params.replace(S1=math.inf, S2=math.inf), model.modes,
+                                                           model.formulation, nodes=model.nodes))
+
+
+#: a base mode with omega h above this is not resolved by the mesh (see _nlp_model)
+UNRESOLVED_OMEGA_H = 10.0
+
+
+def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "auto") -> tuple[ArmModel, str, bool]:
+    """The model the NLP is built on, a note on how the base is treated, and whether the base's end state is free.
+
+    Base modes far above what the mesh resolves (omega h > 10; with S = 1e6 they sit near
+    700 rad/s) cannot be carried by the mesh. By default ("auto") the transcription then uses the
+    rigid base; the verification always re-simulates the full model, so what the base does is
+    measured (with S = 1e6 it leaves ~1e-7 m at the tip: the compliance detunes the arm's mode).
+    ``base="flexible"`` keeps the compliant base: the L-stable Radau scheme damps the unresolved
+    base modes, so what the mesh carries is the base's quasi-static response, and an end
+    condition on it would only repeat the arm's rest conditions in ill-conditioned form (IPOPT
+    stalls in restoration, measured); the base's end state is then left free, and the residual
+    falls to a few nm at 60 x Radau-5 (measured; the Legendre scheme, A- but not L-stable, converged
+    too: 60 x Legendre-5, 2 iterations, 0.22 nm verified). With one direction resolved (e.g. S1 = 100,
+    S2 = 1e6) the full model is used with its end conditions (IPOPT converges in 5-6 iterations).
+    """
+    if model.rigid_base:
+        return model, "rigid", False
+    p = model.params
+    omega = math.sqrt(min(p.K_X, p.K_Y) / (p.arm_mass + p.hub_mass))      # the softest direction decides
+    wh = omega * duration / intervals
+    resolved = wh <= UNRESOLVED_OMEGA_H
+    if resolved and base in ("auto", "flexible"):
+        return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})", False
+    if base == "flexible":
+        return model, (f"flexible in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
+                       f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh, so the base's end state is free"), True
+    note = (f"rigid in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
+            f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh; the verification re-simulates the flexible base"
+            if base == "auto" else "rigid in the transcription (requested); the verification re-simulates the flexible base")
+    return _rigid_twin(model), note, False
+
+
+def _highest_arm_frequency(model: ArmModel) -> float:
+    """Largest free-hub arm frequency at rest, rigid base [rad/s] (what the mesh must resolve)."""
+    from ..linear import campbell
+
+    return model.cached("ocp.highest_arm_frequency",
+                        lambda: float(np.nanmax(campbell(_rigid_twin(model), [0.0], hub="free").frequencies)))
+
+
+def resolving_intervals(problem: RestToRest, omega_h: float = 8.0) -> int:
+    """Intervals for which the arm's highest mode has omega h <= omega_h (IPOPT stalls on unresolved modes)."""
+    return max(2, math.ceil(_highest_arm_frequency(problem.model) * problem.duration / omega_h))

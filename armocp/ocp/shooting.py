@@ -1,0 +1,99 @@
+"""Multiple shooting with CVODES on every interval: the cross-check route."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InvalidArgument, InvalidType
+from ..inputs import PiecewiseQuadraticTorque, cycloidal_torque
+from ..simulate import simulate
+from .problem import RestToRest, _torque_scale
+from .result import OcpResult
+from .verification import verify
+
+
+def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: float = 1e-10, atol: float = 1e-12,
+                            max_iter: int = 200, max_time: float = 120.0, coast: float = 5.0,
+                            verify_result: bool = True) -> OcpResult:
+    """The same problem by multiple shooting with CVODES on each interval: the cross-check route.
+
+    Same torque parametrisation as the collocation (T, T' states, jerk constant per interval), so
+    both converge to the same optimum; the integrator resolves every mode, the stiff base included.
+    IPOPT uses a limited-memory Hessian (second-order integrator sensitivities are costly).
+    Demonstrated on a rigid base; on the paper's stiff base the iterates wander until the
+    integrator fails (status "failed"), which is not solved yet.
+    """
+    if not isinstance(problem, RestToRest):
+        raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
+    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 2:
+        raise InvalidArgument(f"intervals={intervals!r} must be an integer >= 2")
+    model = problem.model
+    n = model.n_states
+    N = intervals
+    h = problem.duration / N
+    t0 = time.perf_counter()
+    x = ca.SX.sym("x", n + 2)
+    u = ca.SX.sym("u")
+    w = problem.objective
+    Tn = _torque_scale(model, problem.angle, problem.duration)
+    dTn = Tn / problem.duration * 2 * math.pi
+    un = dTn / problem.duration * 2 * math.pi
+    ode = ca.vertcat(model.ode(x[:n], x[n]), x[n + 1], u)
+    quad = (w.get("effort", 0.0) * (x[n] / Tn) ** 2 + w.get("rate", 0.0) * (x[n + 1] / dTn) ** 2
+            + w.get("jerk", 0.0) * (u / un) ** 2)
+    F = ca.integrator("shoot", "cvodes", {"x": x, "p": u, "ode": ode, "quad": quad}, 0.0, h,
+                      {"reltol": rtol, "abstol": atol, "max_num_steps": 10**6})
+    warm = simulate(model, cycloidal_torque(model, problem.angle, problem.duration), problem.duration,
+                    t_eval=np.linspace(0, problem.duration, N + 1), rtol=1e-8, atol=1e-11)
+    scale = np.r_[np.maximum(np.abs(warm.x).max(axis=1), 1e-12), Tn, dTn]
+    scale[model.i_theta] = max(scale[model.i_theta], abs(problem.angle))
+    Xs = ca.MX.sym("X", n + 2, N + 1)
+    Us = ca.MX.sym("U", N)
+    res = F.map(N, "serial")(x0=Xs[:, :N] * scale[:, None], p=Us.T * un)
+    gap = (res["xf"] - Xs[:, 1:] * scale[:, None]) / scale[:, None]
+    cost = ca.sum2(res["qf"])
+    nlp = {"x": ca.vertcat(ca.vec(Xs), Us), "f": cost, "g": ca.vec(gap)}
+    solver = ca.nlpsol("shooting", "ipopt", nlp, {
+        "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10, "ipopt.print_level": 0, "print_time": False,
+        "ipopt.hessian_approximation": "limited-memory", "ipopt.sb": "yes", "ipopt.max_cpu_time": float(max_time)})
+    lb = np.full((n + 2, N + 1), -np.inf)
+    ub = np.full((n + 2, N + 1), np.inf)
+    lb[n], ub[n] = -problem.torque_bound / Tn, problem.torque_bound / Tn
+    lb[n + 1], ub[n + 1] = -problem.rate_bound / dTn, problem.rate_bound / dTn
+    fix = list(range(n)) + ([n, n + 1] if problem.zero_end_torque else [])
+    end = np.zeros(n + 2)
+    end[model.i_theta] = problem.angle / scale[model.i_theta]
+    for i in fix:
+        lb[i, 0] = ub[i, 0] = 0.0
+        lb[i, -1] = ub[i, -1] = end[i]
+    X0 = np.vstack([warm.x, warm.u, np.gradient(warm.u, warm.t)]) / scale[:, None]
+    X0[n + 1, -1] = 0.0
+    t_build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    z0 = np.r_[np.clip(X0, lb, ub).ravel(order="F"), np.zeros(N)]
+    try:
+        sol = solver(x0=z0, lbx=np.r_[lb.ravel(order="F"), np.full(N, -np.inf)],
+                     ubx=np.r_[ub.ravel(order="F"), np.full(N, np.inf)], lbg=0.0, ubg=0.0)
+        ret = solver.stats().get("return_status", "")
+    except RuntimeError as err:      # e.g. the integrator failing at a wild iterate: report, keep the guess
+        sol = {"x": z0, "f": np.nan}
+        ret = "evaluation error: " + str(err).strip().splitlines()[-1]
+    t_solve = time.perf_counter() - t1
+    st = solver.stats()
+    status = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "solved",
+              "Infeasible_Problem_Detected": "infeasible", "Maximum_Iterations_Exceeded": "iteration_limit",
+              "Maximum_CpuTime_Exceeded": "time_limit"}.get(ret, "failed")
+    z = np.array(sol["x"]).ravel()
+    X = z[: (n + 2) * (N + 1)].reshape((n + 2, N + 1), order="F") * scale[:, None]
+    jerk = z[(n + 2) * (N + 1):] * un
+    tm = np.arange(N + 1) * h
+    torque = PiecewiseQuadraticTorque(tm, X[n, 0], X[n + 1, 0], jerk)
+    stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
+             "solve_time": t_solve, "intervals": N, "method": "multiple shooting (CVODES)"}
+    ver = verify(problem, torque, X[:n], tm, coast=coast) if verify_result else None
+    return OcpResult(status=status, message="optimal solution found" if status == "solved" else f"IPOPT: {ret}",
+                     cost=float(sol["f"]), torque=torque, t=tm, x=X[:n], stats=stats, verification=ver)

@@ -1,0 +1,134 @@
+"""The front door of the collocation method: transcribe, warm-start, solve with IPOPT, verify."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ..errors import InvalidArgument, InvalidType
+from ..inputs import PiecewiseQuadraticTorque, TorqueInput
+from ..simulate import simulate
+from .collocation import _bounds, _message, _nlp_for
+from .nlp_model import UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
+from .problem import Collocation, RestToRest, _torque_scale
+from .result import OcpResult
+from .verification import verify
+from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
+
+
+def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, coast: float = 5.0,
+                       initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto", max_iter: int = 500,
+                       tol: float = 1e-9, max_time: float = 120.0, verbose: bool = False,
+                       verify_result: bool = True) -> OcpResult:
+    """Solve the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
+
+    ``initial_guess``: None (the cycloidal torque), a previous :class:`OcpResult` (any mesh; its
+    final time too for a free-time problem) or any TorqueInput; the warm start is its forward
+    simulation. ``verbose`` prints IPOPT's iteration log live.
+
+    The torque bound holds on the whole manoeuvre: besides |T| <= bound at every mesh and
+    collocation point, |T_k| + |T''| h^2 / 8 <= bound at both ends of every interval, a sufficient
+    condition for the quadratic piece (conservative by at most |T''| h^2 / 8, which vanishes as h^2).
+
+    The NLP is built once per model set, mesh and option set, and cached on the model: later
+    problems with the same structure (other angles, durations, bounds, weights) reuse it
+    (``stats["nlp_cached"]``, ``stats["nlp_build_time"]``).
+
+    ``base``: how a compliant base enters the NLP (the verification always simulates the full
+    model): "auto" takes a base the mesh does not resolve (omega h > 10) as rigid, "flexible"
+    keeps it (an unresolved base's end state is then free: see :func:`_nlp_model`), "rigid"
+    always takes it as rigid.
+
+    Never raises for solver failures: the status says what happened and the last iterate is returned.
+    """
+    if not isinstance(problem, RestToRest):
+        raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
+    method = method or Collocation()
+    if not isinstance(method, Collocation):
+        raise InvalidType(f"method must be a Collocation, got {type(method).__name__}")
+    if base not in ("auto", "flexible", "rigid"):
+        raise InvalidArgument(f"base={base!r}: allowed 'auto', 'flexible', 'rigid'")
+    t0 = time.perf_counter()
+    guess, tf0 = _guess_torque(problem, initial_guess)
+    pairs = [_nlp_model(m, tf0, method.intervals, base) for m in problem.models]
+    models = tuple(m for m, _, _ in pairs)
+    warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
+             for m in models]
+    Tn = _torque_scale(problem.model, problem.angle, tf0)
+    ys, an, us, rs = _scales(problem, models, warms, Tn, tf0)
+    opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol), "ipopt.constr_viol_tol": float(tol),
+            "ipopt.mu_strategy": "adaptive", "ipopt.max_cpu_time": float(max_time),
+            "ipopt.print_level": 5 if verbose else 0, "ipopt.sb": "yes", "print_time": False,
+            "ipopt.linear_solver": "mumps",
+            "ipopt.hessian_approximation": "exact"}
+    nlp, cached = _nlp_for(problem, models, method, opts)
+    w = problem.objective
+    e_ref = [_energy_1um(m) for m in problem.robust_models]
+    # the objective is normalised by the problem's own magnitudes (not the warm start's), so it is
+    # the same function whatever the guess: (T / T_n)^2, (T' / T'_n)^2, (T'' / T''_n)^2, t_f / duration
+    T_n = _torque_scale(problem.model, problem.angle, problem.duration)
+    dT_n = T_n / problem.duration * 2 * math.pi
+    u_n = dT_n / problem.duration * 2 * math.pi
+    iT = nlp.layout["iT"]
+    weights = [w.get("effort", 0.0) * (ys[iT] / T_n) ** 2, w.get("rate", 0.0) * (ys[iT + 1] / dT_n) ** 2,
+               w.get("jerk", 0.0) * (us / u_n) ** 2, w.get("time", 0.0) * tf0 / problem.duration, problem.robust_weight]
+    P = np.concatenate([[tf0], ys, an, [us], rs, weights, e_ref])
+    lbz, ubz, lbg, ubg = _bounds(problem, nlp, ys, free_base_end=pairs[0][2])
+    z0 = _initial_point(nlp, warms, guess, tf0, ys, an, us, models)
+    if nlp.sizes["s"][1]:           # the epigraph variable starts feasible: the warm start's worst E_j / E_1um
+        ny_, n1_ = nlp.sizes["Ys"]
+        y_end = z0[: ny_ * n1_].reshape((ny_, n1_), order="F")[:, -1] * ys
+        xo_ = nlp.layout["xo"]
+        z0[-1] = max(float(m.energy(y_end[xo_[k + 1]:xo_[k + 2]])) / e for k, (m, e) in enumerate(zip(models[1:], e_ref)))
+    t_build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    try:
+        sol = nlp.solver(x0=np.clip(z0, lbz, ubz), p=P, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+    except RuntimeError as err:      # an evaluation error IPOPT could not recover from: report, keep the guess
+        sol = {"x": np.clip(z0, lbz, ubz), "f": np.nan, "g": np.full(nlp.n_constraints, np.nan)}
+        solver_error = str(err).strip().splitlines()[-1]
+    else:
+        solver_error = ""
+    t_solve = time.perf_counter() - t1
+    st = nlp.solver.stats()
+    ret = st.get("return_status", "") if not solver_error else f"evaluation error: {solver_error}"
+    status = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "solved",
+              "Infeasible_Problem_Detected": "infeasible", "Maximum_Iterations_Exceeded": "iteration_limit",
+              "Maximum_CpuTime_Exceeded": "time_limit",
+              "Restoration_Failed": "failed"}.get(ret, "failed")
+    zs = np.array(sol["x"]).ravel()
+    sizes, lay = nlp.sizes, nlp.layout
+    ny, N1 = sizes["Ys"]
+    N = N1 - 1
+    Y = zs[: ny * N1].reshape((ny, N1), order="F") * ys[:, None]
+    off = ny * N1 + ny * N * method.degree + lay["na"] * N * method.degree
+    jerk = zs[off: off + N] * us
+    tf = zs[off + N] * tf0 if problem.free_time else tf0
+    tm = np.linspace(0.0, tf, N1)
+    torque = PiecewiseQuadraticTorque(tm, Y[lay["iT"], 0], Y[lay["idT"], 0], jerk)
+    message = _message(status, ret, np.array(sol["g"]).ravel(), nlp, problem, tf / N)
+    stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
+             "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
+             "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
+             "intervals": N, "degree": method.degree, "scheme": method.scheme,
+             "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
+             "final_time": tf, "angle": problem.angle,
+             "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
+    w_arm = _highest_arm_frequency(problem.model)
+    stats["arm_omega_h"] = w_arm * tf / N
+    if status != "solved" and w_arm * tf / N > UNRESOLVED_OMEGA_H:
+        message += (f"; the arm's highest mode ({w_arm:.4g} rad/s) is not resolved by the mesh (omega h = "
+                    f"{w_arm * tf / N:.3g}): use at least {resolving_intervals(problem):d} intervals")
+    full_tf = dataclasses.replace(problem, duration=tf) if tf != problem.duration else problem
+    ver, robust = None, ()
+    if verify_result:
+        xo = lay["xo"]
+        ver = verify(full_tf, torque, Y[: xo[1]], tm, coast=coast, state_names=models[0].state_names)
+        robust = tuple(verify(dataclasses.replace(full_tf, model=m, robust_models=()), torque,
+                              Y[xo[k + 1]: xo[k + 2]], tm, coast=coast, state_names=models[k + 1].state_names)
+                       for k, m in enumerate(problem.robust_models))
+    return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
+                     x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)
