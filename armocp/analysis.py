@@ -7,16 +7,35 @@ from numpy.typing import ArrayLike
 
 from .errors import InvalidArgument
 
-__all__ = ["residual_amplitude", "oscillation_frequency"]
+__all__ = ["residual_amplitude", "oscillation_frequency", "RESIDUAL_DEFINITION"]
+
+#: The one definition of the residual that every table, summary and verification of armocp reports.
+RESIDUAL_DEFINITION = ("largest |y(t)| over the coast, t_end <= t <= t_end + coast: the deviation from the rest state "
+                       "(undeflected arm, base at its spring's rest) that the manoeuvre leaves")
 
 
 def residual_amplitude(t: ArrayLike, y: ArrayLike, t_start: float) -> float:
-    """Largest |y - mean| for t > t_start (same unit as y)."""
+    """The residual of y after ``t_start``: the largest |y(t)| for t >= t_start (see :data:`RESIDUAL_DEFINITION`).
+
+    Parameters
+    ----------
+    t : array, shape (n,)
+        Time [s], increasing.
+    y : array, shape (n,)
+        A signal whose rest value is 0 (tip deflection, base displacement, hub speed).
+    t_start : float
+        End of the manoeuvre [s].
+
+    Returns
+    -------
+    float
+        Same unit as y.
+    """
     t, y = np.asarray(t, float), np.asarray(y, float)
-    sel = t > t_start
+    sel = t >= t_start
     if np.count_nonzero(sel) < 2:
         raise InvalidArgument(f"fewer than 2 samples after t_start={t_start!r}")
-    return float(np.max(np.abs(y[sel] - y[sel].mean())))
+    return float(np.max(np.abs(y[sel])))
 
 
 def oscillation_frequency(t: ArrayLike, y: ArrayLike, t_start: float = -np.inf) -> float:

@@ -137,7 +137,8 @@ def _run_ocp(problem: Any, tmp: Path, *, quiet: bool, verbose: bool) -> tuple[di
     o = problem.options
     model = problem.model()
     method = Collocation(o["intervals"], o["degree"], o["scheme"])
-    common = dict(coast=o["coast"], max_time=o["max_time"], verbose=verbose, base=o["base"])
+    from .ocp import SolverOptions
+    common = dict(coast=o["coast"], options=SolverOptions(max_time=o["max_time"], verbose=verbose), base=o["base"])
     robust_models: tuple = ()
     if problem.task == "rest_to_rest":
         if "robust" in o:

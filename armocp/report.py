@@ -7,15 +7,57 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import trapezoid
 
+from . import _validate
 from .analysis import oscillation_frequency, residual_amplitude
 from .errors import InvalidArgument, InvalidType
 from .inputs import TorqueInput
 from .model import ArmModel
 from .simulate import Trajectory, simulate
 
-__all__ = ["manoeuvre_summary", "residual_table"]
+__all__ = ["manoeuvre_summary", "replay", "residual_table", "REPLAY_RTOL", "REPLAY_ATOL"]
+
+#: Tolerances of every verification run: the re-simulation of a torque that armocp reports on.
+REPLAY_RTOL, REPLAY_ATOL = 1e-10, 1e-13
+
+
+def replay(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0, samples_per_second: float = 200.0,
+           extra_times: ArrayLike = (), rtol: float = REPLAY_RTOL, atol: float = REPLAY_ATOL) -> Trajectory:
+    """Re-simulate a manoeuvre that ends at ``t_end`` from rest, through a coast after it.
+
+    The one verification run of armocp: the OCP's verification, the baselines printed beside an
+    optimal torque and :func:`residual_table` all call it, so their residuals are comparable.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model to replay the torque on (need not be the one it was designed on).
+    torque : TorqueInput, callable or number
+        Hub torque [N m].
+    t_end : float
+        End of the manoeuvre [s].
+    coast : float
+        Time simulated after ``t_end`` [s].
+    samples_per_second : float
+        Output rate of the uniform time grid [1/s].
+    extra_times : array
+        Further output times [s] (e.g. the mesh of an OCP).
+    rtol, atol : float
+        Integrator tolerances (default: :data:`REPLAY_RTOL`, :data:`REPLAY_ATOL`).
+
+    Returns
+    -------
+    Trajectory
+        From 0 to ``t_end + coast``.
+    """
+    t_end = _validate.positive("t_end", t_end, unit="s")
+    coast = _validate.positive("coast", coast, unit="s")
+    tf = t_end + coast
+    grid = np.linspace(0.0, tf, int(samples_per_second * tf) + 1)
+    t_eval = np.union1d(grid, np.asarray(extra_times, dtype=float))
+    return simulate(model, torque, tf, t_eval=t_eval, rtol=rtol, atol=atol)
 
 
 def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
@@ -74,9 +116,7 @@ def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Map
         if not isinstance(model, ArmModel):
             raise InvalidType(f"models[{label!r}] must be an ArmModel, got {type(model).__name__}")
         for name, (torque, t_end) in torques.items():
-            tf = t_end + coast
-            n = int(samples_per_second * tf) + 1
-            traj = simulate(model, torque, tf, t_eval=np.linspace(0.0, tf, n), rtol=rtol, atol=atol)
+            traj = replay(model, torque, t_end, coast=coast, samples_per_second=samples_per_second, rtol=rtol, atol=atol)
             rows.append({"torque": name, "model": label, "manoeuvre_end_s": float(t_end),
                          **manoeuvre_summary(traj, t_end)})
     return rows

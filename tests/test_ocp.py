@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 
 from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
-from armocp.ocp import Collocation, PiecewiseQuadraticTorque, RestToRest, minimum_time, solve_refined, solve_rest_to_rest
+from armocp.ocp import (
+    Collocation,
+    PiecewiseQuadraticTorque,
+    RestToRest,
+    SolverOptions,
+    minimum_time,
+    solve_refined,
+    solve_rest_to_rest,
+)
 from armocp.report import manoeuvre_summary
 from armocp.shaping import ShapedTorque, first_mode, shaped_torque, zv, zvd
 
@@ -75,7 +83,7 @@ def test_refinement_reaches_the_tolerance(paper):
 
 def test_infeasible_request_reports_status():
     m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
-    r = solve_rest_to_rest(RestToRest(m, ANGLE, 0.5, torque_bound=1.0), Collocation(20, 3), max_iter=300)
+    r = solve_rest_to_rest(RestToRest(m, ANGLE, 0.5, torque_bound=1.0), Collocation(20, 3), options=SolverOptions(max_iter=300))
     assert r.status == "infeasible" and not r.success
     assert "not possible within |T| <= 1 N m" in r.message and "interval" in r.message
 

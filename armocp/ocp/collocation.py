@@ -222,7 +222,7 @@ def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray, free_base_end: boo
 
 
 def _message(status: str, ret: str, gval: NDArray, nlp: _Nlp, problem: RestToRest, h: float) -> str:
-    if status == "solved":
+    if status == "solved":  # a Status (a str)
         return "optimal solution found"
     lay = nlp.layout
     N = nlp.sizes["Us"][1]

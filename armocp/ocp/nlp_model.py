@@ -18,6 +18,9 @@ def _rigid_twin(model: ArmModel) -> ArmModel:
                                                            model.formulation, nodes=model.nodes))
 
 
+#: how a compliant base may enter the NLP (see _nlp_model)
+BASES = ("auto", "flexible", "rigid")
+
 #: a base mode with omega h above this is not resolved by the mesh (see _nlp_model)
 UNRESOLVED_OMEGA_H = 10.0
 

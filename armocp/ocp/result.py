@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -12,13 +14,74 @@ from ..inputs import PiecewiseQuadraticTorque
 from ..simulate import Trajectory
 
 
+class Status(enum.StrEnum):
+    """How an OCP solve ended. A ``str``: ``result.status == "solved"`` works, and JSON writes the value."""
+
+    SOLVED = "solved"                    #: the NLP converged (and, for the drivers, the verified residual met the bar)
+    INFEASIBLE = "infeasible"            #: IPOPT found the constraints infeasible (e.g. a torque bound too low)
+    ITERATION_LIMIT = "iteration_limit"  #: SolverOptions.max_iter reached
+    TIME_LIMIT = "time_limit"            #: SolverOptions.max_time reached
+    FAILED = "failed"                    #: any other solver failure (restoration failed, evaluation error, ...)
+    NOT_CONVERGED = "not_converged"      #: every NLP solved, but the verified residual stayed above the bar
+
+
+#: IPOPT's return_status -> Status (anything not listed is FAILED)
+IPOPT_STATUS: Mapping[str, Status] = {
+    "Solve_Succeeded": Status.SOLVED, "Solved_To_Acceptable_Level": Status.SOLVED,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE, "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Status.TIME_LIMIT, "Maximum_WallTime_Exceeded": Status.TIME_LIMIT,
+}
+
+
+def status_from_ipopt(return_status: str) -> Status:
+    """The :class:`Status` of an IPOPT ``return_status`` string.
+
+    Parameters
+    ----------
+    return_status : str
+        ``solver.stats()["return_status"]``.
+
+    Returns
+    -------
+    Status
+    """
+    return IPOPT_STATUS.get(return_status, Status.FAILED)
+
+
+#: Every key an :class:`OcpResult`'s ``stats`` can hold, with its meaning and unit (the one place they are written down).
+STATS_KEYS: Mapping[str, str] = {
+    "method": "the method that solved it, e.g. 'collocation (Radau-5, 40 intervals)' or 'multiple shooting (CVODES)'",
+    "ipopt_status": "IPOPT's return_status, or 'evaluation error: ...'",
+    "iterations": "IPOPT iterations",
+    "construction_time": "wall time before IPOPT starts: NLP (if not cached), warm-start simulation, scaling [s]",
+    "solve_time": "wall time inside IPOPT [s]",
+    "verification_time": "wall time of the verification runs [s]",
+    "nlp_cached": "True when the NLP was reused from the model's cache",
+    "nlp_build_time": "wall time that building this NLP took (when it was built) [s]",
+    "n_variables": "NLP variables",
+    "n_constraints": "NLP constraints",
+    "intervals": "mesh intervals",
+    "degree": "collocation degree",
+    "scheme": "'radau' or 'legendre'",
+    "transcription_base": "how the base entered the NLP, in words",
+    "base_in_nlp": "'rigid' or 'flexible': the base the NLP carried",
+    "final_time": "end of the manoeuvre [s]",
+    "angle": "rotation [rad]",
+    "peak_torque": "largest |T| of the optimal torque [N m]",
+    "arm_omega_h": "the arm's highest free-hub frequency times the interval length (> ~8: not resolved by the mesh)",
+    "refinement": "solve_refined: (intervals, verified residual [m]) for every mesh tried",
+    "base_switch": "solve_refined: the mesh on which the base moved into the NLP, or None",
+    "smoothing": "minimum_time: (jerk weight, final time [s], verified residual [m], status) for every weight tried",
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class Verification:
     """The optimal torque re-simulated by CVODES (rtol 1e-10) over the manoeuvre and a coast.
 
-    residual_tip_amplitude [m]: largest |tip deflection| over the coast (the amplitude about the
-    rest state; :func:`armocp.manoeuvre_summary` reports the largest |tip - mean|, which differs by
-    the coast's mean offset, ~1 % here), residual_base_amplitude [m] likewise, final_angle_error
+    residual_tip_amplitude [m]: largest |tip deflection| over the coast (the one residual of armocp,
+    :data:`armocp.analysis.RESIDUAL_DEFINITION`, as in :func:`armocp.manoeuvre_summary`),
+    residual_base_amplitude [m] likewise for the base displacement, final_angle_error
     [rad] at the end of the manoeuvre, state_mismatch: largest |x_collocation - x_simulated| at the
     mesh points, each state scaled by its largest magnitude along the manoeuvre (dimensionless).
     """
@@ -42,7 +105,7 @@ class OcpResult:
     ``robust`` holds the verification of each robust model (same torque), in the order given.
     """
 
-    status: str                    # "solved", "infeasible", "iteration_limit", "time_limit", "failed", "not_converged"
+    status: Status
     message: str
     cost: float
     torque: PiecewiseQuadraticTorque
@@ -54,7 +117,7 @@ class OcpResult:
 
     @property
     def success(self) -> bool:
-        return self.status == "solved"
+        return self.status == Status.SOLVED
 
     @property
     def final_time(self) -> float:

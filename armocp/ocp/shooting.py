@@ -8,16 +8,21 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..errors import InvalidArgument, InvalidType
+from .. import _validate
+from ..errors import InvalidType
 from ..inputs import PiecewiseQuadraticTorque, cycloidal_torque
 from ..simulate import simulate
+from .options import SolverOptions
 from .problem import RestToRest, _torque_scale
-from .result import OcpResult
+from .result import OcpResult, Status, status_from_ipopt
 from .verification import verify
+
+#: IPOPT settings of the shooting NLP unless given: a tighter tolerance and fewer iterations than collocation's
+SHOOTING_OPTIONS = SolverOptions(tol=1e-10, max_iter=200)
 
 
 def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: float = 1e-10, atol: float = 1e-12,
-                            max_iter: int = 200, max_time: float = 120.0, coast: float = 5.0,
+                            options: SolverOptions | None = None, coast: float = 5.0,
                             verify_result: bool = True) -> OcpResult:
     """The same problem by multiple shooting with CVODES on each interval: the cross-check route.
 
@@ -29,8 +34,8 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
-    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 2:
-        raise InvalidArgument(f"intervals={intervals!r} must be an integer >= 2")
+    intervals = _validate.integer("intervals", intervals, low=2)
+    options = _validate.instance("options", options if options is not None else SHOOTING_OPTIONS, SolverOptions)
     model = problem.model
     n = model.n_states
     N = intervals
@@ -57,9 +62,7 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     gap = (res["xf"] - Xs[:, 1:] * scale[:, None]) / scale[:, None]
     cost = ca.sum2(res["qf"])
     nlp = {"x": ca.vertcat(ca.vec(Xs), Us), "f": cost, "g": ca.vec(gap)}
-    solver = ca.nlpsol("shooting", "ipopt", nlp, {
-        "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10, "ipopt.print_level": 0, "print_time": False,
-        "ipopt.hessian_approximation": "limited-memory", "ipopt.sb": "yes", "ipopt.max_cpu_time": float(max_time)})
+    solver = ca.nlpsol("shooting", "ipopt", nlp, {**options.ipopt(), "ipopt.hessian_approximation": "limited-memory"})
     lb = np.full((n + 2, N + 1), -np.inf)
     ub = np.full((n + 2, N + 1), np.inf)
     lb[n], ub[n] = -problem.torque_bound / Tn, problem.torque_bound / Tn
@@ -84,9 +87,7 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
         ret = "evaluation error: " + str(err).strip().splitlines()[-1]
     t_solve = time.perf_counter() - t1
     st = solver.stats()
-    status = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "solved",
-              "Infeasible_Problem_Detected": "infeasible", "Maximum_Iterations_Exceeded": "iteration_limit",
-              "Maximum_CpuTime_Exceeded": "time_limit"}.get(ret, "failed")
+    status = status_from_ipopt(ret)
     z = np.array(sol["x"]).ravel()
     X = z[: (n + 2) * (N + 1)].reshape((n + 2, N + 1), order="F") * scale[:, None]
     jerk = z[(n + 2) * (N + 1):] * un
@@ -95,5 +96,5 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
              "solve_time": t_solve, "intervals": N, "method": "multiple shooting (CVODES)"}
     ver = verify(problem, torque, X[:n], tm, coast=coast) if verify_result else None
-    return OcpResult(status=status, message="optimal solution found" if status == "solved" else f"IPOPT: {ret}",
+    return OcpResult(status=status, message="optimal solution found" if status == Status.SOLVED else f"IPOPT: {ret}",
                      cost=float(sol["f"]), torque=torque, t=tm, x=X[:n], stats=stats, verification=ver)

@@ -8,26 +8,28 @@ import time
 
 import numpy as np
 
-from ..errors import InvalidArgument, InvalidType
+from .. import _validate
+from ..errors import InvalidType
 from ..inputs import PiecewiseQuadraticTorque, TorqueInput
 from ..simulate import simulate
 from .collocation import _bounds, _message, _nlp_for
-from .nlp_model import UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
+from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
+from .options import SolverOptions
 from .problem import Collocation, RestToRest, _torque_scale
-from .result import OcpResult
+from .result import OcpResult, Status, status_from_ipopt
 from .verification import verify
 from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
 
 
-def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, coast: float = 5.0,
-                       initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto", max_iter: int = 500,
-                       tol: float = 1e-9, max_time: float = 120.0, verbose: bool = False,
+def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
+                       coast: float = 5.0, initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
                        verify_result: bool = True) -> OcpResult:
     """Solve the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
 
     ``initial_guess``: None (the cycloidal torque), a previous :class:`OcpResult` (any mesh; its
     final time too for a free-time problem) or any TorqueInput; the warm start is its forward
-    simulation. ``verbose`` prints IPOPT's iteration log live.
+    simulation. ``options`` (:class:`SolverOptions`) sets IPOPT's tolerance, limits, linear solver
+    and verbosity.
 
     The torque bound holds on the whole manoeuvre: besides |T| <= bound at every mesh and
     collocation point, |T_k| + |T''| h^2 / 8 <= bound at both ends of every interval, a sufficient
@@ -49,8 +51,9 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     method = method or Collocation()
     if not isinstance(method, Collocation):
         raise InvalidType(f"method must be a Collocation, got {type(method).__name__}")
-    if base not in ("auto", "flexible", "rigid"):
-        raise InvalidArgument(f"base={base!r}: allowed 'auto', 'flexible', 'rigid'")
+    options = _validate.instance("options", options if options is not None else SolverOptions(), SolverOptions)
+    _validate.choice("base", base, BASES)
+    coast = _validate.positive("coast", coast, unit="s")
     t0 = time.perf_counter()
     guess, tf0 = _guess_torque(problem, initial_guess)
     pairs = [_nlp_model(m, tf0, method.intervals, base) for m in problem.models]
@@ -59,12 +62,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
              for m in models]
     Tn = _torque_scale(problem.model, problem.angle, tf0)
     ys, an, us, rs = _scales(problem, models, warms, Tn, tf0)
-    opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol), "ipopt.constr_viol_tol": float(tol),
-            "ipopt.mu_strategy": "adaptive", "ipopt.max_cpu_time": float(max_time),
-            "ipopt.print_level": 5 if verbose else 0, "ipopt.sb": "yes", "print_time": False,
-            "ipopt.linear_solver": "mumps",
-            "ipopt.hessian_approximation": "exact"}
-    nlp, cached = _nlp_for(problem, models, method, opts)
+    nlp, cached = _nlp_for(problem, models, method, options.ipopt())
     w = problem.objective
     e_ref = [_energy_1um(m) for m in problem.robust_models]
     # the objective is normalised by the problem's own magnitudes (not the warm start's), so it is
@@ -95,10 +93,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     t_solve = time.perf_counter() - t1
     st = nlp.solver.stats()
     ret = st.get("return_status", "") if not solver_error else f"evaluation error: {solver_error}"
-    status = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "solved",
-              "Infeasible_Problem_Detected": "infeasible", "Maximum_Iterations_Exceeded": "iteration_limit",
-              "Maximum_CpuTime_Exceeded": "time_limit",
-              "Restoration_Failed": "failed"}.get(ret, "failed")
+    status = status_from_ipopt(ret)
     zs = np.array(sol["x"]).ravel()
     sizes, lay = nlp.sizes, nlp.layout
     ny, N1 = sizes["Ys"]
@@ -110,7 +105,8 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
     tm = np.linspace(0.0, tf, N1)
     torque = PiecewiseQuadraticTorque(tm, Y[lay["iT"], 0], Y[lay["idT"], 0], jerk)
     message = _message(status, ret, np.array(sol["g"]).ravel(), nlp, problem, tf / N)
-    stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
+    stats = {"method": f"collocation ({method.scheme.capitalize()}-{method.degree}, {N} intervals)",
+             "ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
              "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
              "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
              "intervals": N, "degree": method.degree, "scheme": method.scheme,
@@ -119,16 +115,18 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
     w_arm = _highest_arm_frequency(problem.model)
     stats["arm_omega_h"] = w_arm * tf / N
-    if status != "solved" and w_arm * tf / N > UNRESOLVED_OMEGA_H:
+    if status != Status.SOLVED and w_arm * tf / N > UNRESOLVED_OMEGA_H:
         message += (f"; the arm's highest mode ({w_arm:.4g} rad/s) is not resolved by the mesh (omega h = "
                     f"{w_arm * tf / N:.3g}): use at least {resolving_intervals(problem):d} intervals")
     full_tf = dataclasses.replace(problem, duration=tf) if tf != problem.duration else problem
     ver, robust = None, ()
+    t2 = time.perf_counter()
     if verify_result:
         xo = lay["xo"]
         ver = verify(full_tf, torque, Y[: xo[1]], tm, coast=coast, state_names=models[0].state_names)
         robust = tuple(verify(dataclasses.replace(full_tf, model=m, robust_models=()), torque,
                               Y[xo[k + 1]: xo[k + 2]], tm, coast=coast, state_names=models[k + 1].state_names)
                        for k, m in enumerate(problem.robust_models))
+    stats["verification_time"] = time.perf_counter() - t2
     return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
                      x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)

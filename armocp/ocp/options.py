@@ -1,0 +1,62 @@
+"""Solver settings of an OCP solve, as one frozen object."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from .. import _validate
+
+__all__ = ["SolverOptions", "LINEAR_SOLVERS"]
+
+#: linear solvers of IPOPT that CasADi's bundled build has
+LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma86", "ma97")
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT's settings for one NLP solve.
+
+    Parameters
+    ----------
+    tol : float
+        Convergence tolerance of IPOPT (``tol`` and ``constr_viol_tol``), on the scaled NLP.
+    max_iter : int
+        Iteration limit; reaching it gives ``Status.ITERATION_LIMIT``.
+    max_time : float
+        Wall-clock limit of each NLP solve [s]; reaching it gives ``Status.TIME_LIMIT``.
+    linear_solver : {"mumps", "ma27", "ma57", "ma86", "ma97"}
+        IPOPT's linear solver (the HSL ones need the HSL library).
+    verbose : bool
+        Print IPOPT's iteration log live.
+
+    Examples
+    --------
+    >>> SolverOptions(max_time=30.0).max_iter
+    500
+    """
+
+    tol: float = 1e-9
+    max_iter: int = 500
+    max_time: float = 120.0
+    linear_solver: str = "mumps"
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tol", _validate.positive("tol", self.tol))
+        object.__setattr__(self, "max_iter", _validate.integer("max_iter", self.max_iter, low=1))
+        object.__setattr__(self, "max_time", _validate.positive("max_time", self.max_time, unit="s"))
+        _validate.choice("linear_solver", self.linear_solver, LINEAR_SOLVERS)
+        _validate.flag("verbose", self.verbose)
+
+    def ipopt(self) -> dict[str, Any]:
+        """The options dict for ``casadi.nlpsol(..., "ipopt", ...)``.
+
+        Returns
+        -------
+        dict
+        """
+        return {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.constr_viol_tol": self.tol,
+                "ipopt.mu_strategy": "adaptive", "ipopt.max_wall_time": self.max_time,
+                "ipopt.max_cpu_time": 1e6, "ipopt.print_level": 5 if self.verbose else 0, "ipopt.sb": "yes",
+                "print_time": False, "ipopt.linear_solver": self.linear_solver, "ipopt.hessian_approximation": "exact"}
