@@ -2,8 +2,14 @@
 
 Every input evaluates in numpy (``torque(t)``) and as a CasADi expression of time
 (``torque.expression(t)``), and lists its ``breakpoints``: the times where it or its slope jumps.
-``simulate`` integrates each piece between breakpoints separately, restarting the integrator
-there, so a jump is integrated across exactly instead of being smeared by the adaptive step.
+
+For the integrator an input is also *piecewise parametric*: on each stretch between two of its
+``piece_times`` it is ``piece_expression(t, c)`` with a parameter vector ``c =
+piece_parameters(t0, t1)`` that is constant on the stretch (a polynomial piece's coefficients, a
+sinusoid's on/off switch). :func:`armocp.simulate` builds one integrator for the whole run whose
+piecewise-constant input is that vector: it stops exactly at every change (and, where the torque
+itself jumps, restarts there), so jumps are integrated across exactly instead of being smeared by
+the adaptive step, and the expression stays O(1) in the number of pieces.
 """
 
 from __future__ import annotations
@@ -42,10 +48,43 @@ class TorqueInput:
         """The torque as a CasADi expression of time (for integrators and transcriptions)."""
         raise NotImplementedError
 
-    def expression_on(self, t: ca.SX | ca.MX, t0: float, t1: float) -> ca.SX | ca.MX:
-        """An expression equal to the torque on [t0, t1], a stretch with no breakpoint inside
-        (what an integrator between two restarts needs); by default the whole expression."""
+    #: length of the parameter vector of :meth:`piece_expression` (0: the whole expression of time)
+    n_piece_parameters: int = 0
+
+    @property
+    def piece_times(self) -> NDArray[np.float64]:
+        """Times [s] where the piece parameters change (sorted; the breakpoints by default)."""
+        return self.breakpoints
+
+    def piece_expression(self, t: ca.SX | ca.MX, c: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        """The torque [N m] on one stretch as an expression of time and the stretch's parameters.
+
+        Parameters
+        ----------
+        t : SX or MX
+            Time [s].
+        c : SX or MX, shape (n_piece_parameters,)
+            The stretch's parameters (see :meth:`piece_parameters`).
+
+        Returns
+        -------
+        SX or MX
+        """
         return self.expression(t)
+
+    def piece_parameters(self, t0: float, t1: float) -> NDArray[np.float64]:
+        """The parameters of :meth:`piece_expression` on [t0, t1], a stretch with no piece time inside.
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Ends of the stretch [s].
+
+        Returns
+        -------
+        ndarray, shape (n_piece_parameters,)
+        """
+        return np.empty(0)
 
 
 class SinusoidalTorque(TorqueInput):
@@ -75,6 +114,15 @@ class SinusoidalTorque(TorqueInput):
     def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
         on = ca.logic_and(t >= 0.0, t < self.duration)
         return ca.if_else(on, self.amplitude * ca.sin(2.0 * math.pi / self.duration * t), 0.0)
+
+    n_piece_parameters = 1   # on (1) or off (0)
+
+    def piece_expression(self, t: ca.SX | ca.MX, c: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        return c[0] * self.amplitude * ca.sin(2.0 * math.pi / self.duration * t)
+
+    def piece_parameters(self, t0: float, t1: float) -> NDArray[np.float64]:
+        mid = 0.5 * (t0 + t1)
+        return np.array([1.0 if 0.0 <= mid < self.duration else 0.0])
 
     def __repr__(self) -> str:
         return f"SinusoidalTorque(amplitude={self.amplitude:.6g} N m, duration={self.duration:g} s)"
@@ -122,23 +170,33 @@ class PiecewisePolynomialTorque(TorqueInput):
         inside = (t >= x[0]) & (t < x[-1])          # [x_0, x_n): the torque ends at x_n
         return np.where(inside, self._pp(np.where(inside, t, x[0])), self.fill)
 
-    def expression_on(self, t: ca.SX | ca.MX, t0: float, t1: float) -> ca.SX | ca.MX:
-        """The one polynomial piece that covers [t0, t1] (``fill`` outside the table): O(1) in the
-        number of pieces, where :meth:`expression` nests an ``if_else`` over all of them."""
+    @property
+    def piece_times(self) -> NDArray[np.float64]:
+        """Every knot of the table (the parameters change at each; ``breakpoints`` may list fewer)."""
+        return np.union1d(self._pp.x, self.breakpoints)
+
+    @property
+    def n_piece_parameters(self) -> int:   # type: ignore[override]
+        return 1 + self._pp.c.shape[0]     # the piece's start, then its coefficients (highest power first)
+
+    def piece_expression(self, t: ca.SX | ca.MX, c: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        """Horner form of the piece that starts at c[0] with coefficients c[1:] (highest power first)."""
+        s = t - c[0]
+        piece = c[1] + 0 * t
+        for j in range(2, self.n_piece_parameters):
+            piece = piece * s + c[j]
+        return piece
+
+    def piece_parameters(self, t0: float, t1: float) -> NDArray[np.float64]:
         x, c = self._pp.x, self._pp.c
         mid = 0.5 * (t0 + t1)
-        if t1 <= x[0] or t0 >= x[-1]:                     # wholly outside the table
-            return self.fill + 0 * t
-        if not x[0] <= mid < x[-1]:                       # overlaps an end without a breakpoint there
-            return self.expression(t)
+        out = np.zeros(self.n_piece_parameters)
+        if not x[0] <= mid < x[-1]:                       # outside the table: the fill value
+            out[-1] = self.fill
+            return out
         k = int(np.searchsorted(x, mid, side="right")) - 1
-        if not (x[k] - 1e-12 * max(1.0, abs(x[k])) <= t0 and t1 <= x[k + 1] + 1e-12 * max(1.0, abs(x[k + 1]))):
-            return self.expression(t)                     # [t0, t1] straddles a knot: the general form
-        s = t - x[k]
-        piece = c[0, k] + 0 * t
-        for j in range(1, c.shape[0]):
-            piece = piece * s + c[j, k]
-        return piece
+        out[0], out[1:] = x[k], c[:, k]
+        return out
 
     def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
         x, c = self._pp.x, self._pp.c
@@ -232,6 +290,8 @@ class _PyCallback(ca.Callback):
     def __init__(self, fn: Callable[[float], float]) -> None:
         ca.Callback.__init__(self)
         self._fn = fn
+        #: why the last evaluation failed, in words ("" when it did not): read by simulate for its error
+        self.failure = ""
         self.construct("user_torque", {"enable_fd": False})
 
     def get_n_in(self) -> int:
@@ -241,9 +301,15 @@ class _PyCallback(ca.Callback):
         return 1
 
     def eval(self, arg: list) -> list:
-        value = float(self._fn(float(arg[0])))
+        t = float(arg[0])
+        try:
+            value = float(self._fn(t))
+        except Exception as exc:
+            self.failure = f"the torque function raised {type(exc).__name__}: {exc} at t = {t:.6g} s"
+            raise
         if not math.isfinite(value):
-            raise InvalidArgument(f"the torque function returned {value!r} at t={float(arg[0])!r}")
+            self.failure = f"the torque function returned {value!r} at t = {t:.6g} s"
+            raise InvalidArgument(self.failure)
         return [value]
 
 

@@ -93,9 +93,12 @@ class ArmModel:
     nodes : int, optional
         Quadrature nodes along the span (derived formulation); the default resolves the highest mode.
     span_integrals : {"auto", "monomial", "nodes"}
-        How the span integrals enter the expressions: precomputed over a monomial basis of the axial
-        shortening (compact for up to 3 modes) or summed over the quadrature nodes. Same equations;
-        "auto" takes the cheaper one.
+        How the span integrals enter the expressions. "monomial": precomputed over a monomial basis of
+        the axial shortening, as scalar (SX) expressions (compact for one or two modes; the basis grows
+        like N^4). "nodes": quadrature sums over the span's nodes written as dense matrix operations
+        (MX), whose graph does not grow with the modes or nodes, with a numerical (not symbolic)
+        solve of M g'' = f + B T. Same equations; "auto" takes the one that simulates faster
+        (monomial up to 2 modes, measured in benchmarks/bench_simulate.py).
 
     Notes
     -----
@@ -136,7 +139,7 @@ class ArmModel:
         if span_integrals not in ("auto", "monomial", "nodes"):
             raise InvalidArgument(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
         if span_integrals == "auto":
-            span_integrals = "monomial" if len(self.modes) <= 3 else "nodes"
+            span_integrals = "monomial" if len(self.modes) <= 2 else "nodes"     # measured crossover
         self.span_integrals = span_integrals
 
         self.rigid_base = params.rigid_base
@@ -154,9 +157,14 @@ class ArmModel:
             "tip_deflection", "hub_angle", "hub_speed", "base_X", "base_Y", "root_moment")
         self.natural_frequencies = np.array([params.beta * cantilever_root(m) ** 2 for m in self.modes])
 
-        g = ca.SX.sym("g", self.n_dof)
-        gd = ca.SX.sym("g_dot", self.n_dof)
-        T = ca.SX.sym("T")
+        # the node form is built from dense matrix operations (MX): the graph does not grow with the
+        # number of nodes or modes; the monomial form and the printed equations are scalar (SX)
+        sym = ca.MX if self.span_integrals == "nodes" and formulation == "derived" else ca.SX
+        #: the symbol type of the model's functions: SX (scalar expressions) or MX (matrix operations)
+        self.symbolic = sym
+        g = sym.sym("g", self.n_dof)
+        gd = sym.sym("g_dot", self.n_dof)
+        T = sym.sym("T")
         self._g, self._gd, self._T = g, gd, T
 
         kinetic, potential = self._energies(g, gd)
@@ -178,8 +186,9 @@ class ArmModel:
 
         x = ca.vertcat(g, gd)
         self._x = x
-        M = ca.simplify(M) if self.n_dof <= 4 else M
-        gdd = ca.solve(M, f + B * T)
+        M = ca.simplify(M) if self.n_dof <= 4 and sym is ca.SX else M
+        # a few dofs: a symbolic solve is cheap and fastest to evaluate; the MX form solves numerically
+        gdd = ca.solve(M, f + B * T) if sym is ca.SX else ca.solve(M, f + B * T, "qr")
         self._xdot = ca.vertcat(gd, gdd)
         self._mass_expr, self._force_expr = M, f
 
@@ -235,7 +244,7 @@ class ArmModel:
 
     def _split(self, g: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         if self.rigid_base:
-            zero = ca.SX(0)
+            zero = type(g)(0)
             return zero, zero, g[self.i_theta], g[self.i_q]
         return g[0], g[1], g[self.i_theta], g[self.i_q]
 
@@ -254,6 +263,8 @@ class ArmModel:
         products of these coefficients. Writing it in this quadratic form before the automatic
         differentiation keeps the expressions small; it is the same energy as 1/2 int rho A |R_P'|^2.
         """
+        if self.span_integrals == "nodes" and not quadratic:
+            return self._node_energies(g, gd)
         p = self.params
         l, mb = p.length, p.arm_mass
         X, Y, th, q = self._split(g)
@@ -267,39 +278,26 @@ class ArmModel:
         w2 = ca.mtimes(D2, q)
         c = p.C + xi                                                             # a = c - u
         Mpp = (P.T * wq) @ P                                                     # int Phi_i Phi_j
-        if self.span_integrals == "monomial" or quadratic:
-            # few modes: precomputed integrals over a monomial basis of u (the span quadrature is
-            # done once in numpy; the expressions carry no per-node terms)
-            alphas, Cu = self._shortening_basis(D1, Q, degrees=(2,) if quadratic else (2, 4))
-            m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
-            dm = ca.jacobian(m, q)                                                   # (n_m, N)
-            WCu = wq @ Cu
-            G = (Cu.T * wq) @ Cu                                  # int u_a u_b over the monomials
-            int_a = float(wq @ c) - ca.dot(WCu, m)
-            int_b = cP * ca.dot(wq @ P, q)
-            int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m) + ca.bilin(G, m, m)
-            m_r_q = -ca.mtimes(WCu[None, :], dm)
-            m_theta_q = cP * (ca.mtimes(ca.mtimes(q.T, (P.T * wq) @ Cu), dm)
-                              + ((wq * c) @ P)[None, :] - ca.mtimes(m.T, (Cu.T * wq) @ P))
-            m_q_q = ca.mtimes(dm.T, ca.mtimes(G, dm)) + Mpp
-            int_bb = cP**2 * ca.bilin(Mpp, q, q)
-            if quadratic:
-                # drop the parts of degree >= 3 in (q, q') alone: zero second derivatives at q = 0
-                int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m)
-                m_theta_q = cP * ca.DM(((wq * c) @ P)[None, :])
-                m_q_q = ca.DM(Mpp)
-        else:
-            # many modes: quadrature at the nodes
-            u = ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)
-            U = ca.jacobian(u, q)
-            a = c - u
-            b = cP * ca.mtimes(P, q)
-            Wa, Wb = wq * a, wq * b
-            int_a, int_b = ca.sum1(Wa), ca.sum1(Wb)
-            int_aa, int_bb = ca.dot(Wa, a), ca.dot(Wb, b)
-            m_r_q = -ca.mtimes(wq[None, :], U)
-            m_theta_q = ca.mtimes(Wb.T, U) + cP * ca.mtimes(Wa.T, ca.DM(P))
-            m_q_q = ca.mtimes(U.T, ca.mtimes(ca.diag(wq), U)) + Mpp
+        # the monomial form: precomputed integrals over a monomial basis of u (the span quadrature is
+        # done once in numpy; the expressions carry no per-node terms)
+        alphas, Cu = self._shortening_basis(D1, Q, degrees=(2,) if quadratic else (2, 4))
+        m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
+        dm = ca.jacobian(m, q)                                                   # (n_m, N)
+        WCu = wq @ Cu
+        G = (Cu.T * wq) @ Cu                                  # int u_a u_b over the monomials
+        int_a = float(wq @ c) - ca.dot(WCu, m)
+        int_b = cP * ca.dot(wq @ P, q)
+        int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m) + ca.bilin(G, m, m)
+        m_r_q = -ca.mtimes(WCu[None, :], dm)
+        m_theta_q = cP * (ca.mtimes(ca.mtimes(q.T, (P.T * wq) @ Cu), dm)
+                          + ((wq * c) @ P)[None, :] - ca.mtimes(m.T, (Cu.T * wq) @ P))
+        m_q_q = ca.mtimes(dm.T, ca.mtimes(G, dm)) + Mpp
+        int_bb = cP**2 * ca.bilin(Mpp, q, q)
+        if quadratic:
+            # drop the parts of degree >= 3 in (q, q') alone: zero second derivatives at q = 0
+            int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m)
+            m_theta_q = cP * ca.DM(((wq * c) @ P)[None, :])
+            m_q_q = ca.DM(Mpp)
         m_r_theta = -int_b                                       # V_r-theta'
         m_t_theta = int_a                                        # V_t-theta'
         m_t_q = cP * (wq @ P)[None, :]                           # V_t-q' (constant)
@@ -316,6 +314,42 @@ class ArmModel:
         kinetic_arm = 0.5 * mb * l**2 * quad
         kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
         bending = 0.5 * p.flexural_rigidity / l * ca.dot(wq, w2**2 + (w1 * w2) ** 2)
+        springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
+        return kinetic_arm + kinetic_hub, bending + springs
+
+    def _node_energies(self, g: ca.SX | ca.MX, gd: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ca.SX | ca.MX]:
+        """Kinetic and potential energy [J] as quadrature sums over the span's nodes (any number of modes).
+
+        The same energy as the monomial form of :meth:`_energies`, written with the velocity of each
+        node: in the hub frame, with V the base velocity rotated into it,
+
+            v_radial     = V_r - theta' b - u',     v_tangential = V_t + theta' (c - u) + cos(Psi) w',
+            v_out        = sin(Psi) w',             KE_arm = 1/2 m_b l^2 sum_k W_k |v_k|^2,
+
+        u = Q (w'^2/2 + w'^4/8) and u' = Q ((w' + w'^3/2) w'_t) at the nodes (Q: the cumulative
+        integration matrix). Every span quantity is a dense matrix product with a constant table, so
+        with MX symbols the expression is a few dozen matrix operations whatever the number of nodes
+        and modes, and its derivatives (by automatic differentiation) are too.
+        """
+        p = self.params
+        l, mb = p.length, p.arm_mass
+        X, Y, th, q = self._split(g)
+        Xd, Yd, thd, qd = self._split(gd)
+        xi, wq = gauss_legendre(self.nodes)
+        P, D1, D2 = (ca.DM(a) for a in self._mode_tables(xi))
+        Q, W = ca.DM(cumulative_matrix(self.nodes)), ca.DM(wq)
+        cP, sP = math.cos(p.setting_angle), math.sin(p.setting_angle)
+        w1, w1d, w2 = ca.mtimes(D1, q), ca.mtimes(D1, qd), ca.mtimes(D2, q)
+        u = ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)
+        ud = ca.mtimes(Q, (w1 + 0.5 * w1**3) * w1d)
+        b, wd = cP * ca.mtimes(P, q), ca.mtimes(P, qd)
+        ct, st = ca.cos(th), ca.sin(th)
+        Vr, Vt = Xd * ct + Yd * st, Yd * ct - Xd * st
+        v_r = Vr - thd * b - ud
+        v_t = Vt + thd * (ca.DM(p.C + xi) - u) + cP * wd
+        kinetic_arm = 0.5 * mb * l**2 * ca.dot(W, v_r**2 + v_t**2 + (sP * wd) ** 2)
+        kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
+        bending = 0.5 * p.flexural_rigidity / l * ca.dot(W, w2**2 + (w1 * w2) ** 2)
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
         return kinetic_arm + kinetic_hub, bending + springs
 
@@ -345,12 +379,11 @@ class ArmModel:
         beta1 = np.array([paper_betas(m)["beta1"] for m in self.modes])
         return 2.0 * p.damping_ratio * self.natural_frequencies * p.arm_mass * p.length**2 * beta1
 
-    def _damping_force(self, gd: ca.SX) -> ca.SX:
-        force = ca.SX.zeros(self.n_dof)
-        if self.params.damping_ratio == 0.0:
-            return force
-        force[self.i_q] = self.damping_coefficients * gd[self.i_q]
-        return force
+    def _damping_force(self, gd: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        c = np.zeros(self.n_dof)
+        if self.params.damping_ratio != 0.0:
+            c[self.i_q] = self.damping_coefficients
+        return ca.DM(c) * gd
 
     # ------------------------------------------------------------------ paper's eqs (29)-(32)
     def _paper_equations(self, g: ca.SX, gd: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -414,7 +447,7 @@ class ArmModel:
         X, Y, th, q = self._split(g)
         d2_root = np.array([mode_shape(m)(0.0, 2) for m in self.modes])
         tip = p.length * ca.sum1(q)
-        root_moment = p.flexural_rigidity / p.length * ca.dot(d2_root, q)
+        root_moment = p.flexural_rigidity / p.length * ca.dot(ca.DM(d2_root), q)
         return ca.vertcat(tip, th, x[self.n_dof + self.i_theta], p.length * X, p.length * Y, root_moment)
 
     # ------------------------------------------------------------------ numeric helpers
@@ -478,7 +511,7 @@ class ArmModel:
         For IDAS pass ``z0 = ode(x0, T)[n_dof:]`` as the guess and the options
         ``calc_ic=True, suppress_algebraic=True`` (with ``calc_ic=False`` IDASolve fails here).
         """
-        a = ca.SX.sym("g_ddot", self.n_dof)
+        a = self.symbolic.sym("g_ddot", self.n_dof)
         alg = ca.mtimes(self._mass_expr, a) - self._force_expr - self.input_matrix * self._T
         return {"x": self._x, "z": a, "p": self._T, "ode": ca.vertcat(self._gd, a), "alg": alg}
 

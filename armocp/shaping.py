@@ -79,9 +79,21 @@ class ShapedTorque(TorqueInput):
     def expression(self, t):
         return sum(a * self.base.expression(t - ti) for a, ti in zip(self.amplitudes, self.times)) + 0 * t
 
-    def expression_on(self, t, t0: float, t1: float):
-        return sum(a * self.base.expression_on(t - ti, t0 - ti, t1 - ti)
-                   for a, ti in zip(self.amplitudes, self.times)) + 0 * t
+    @property
+    def piece_times(self) -> NDArray[np.float64]:
+        return np.unique(np.concatenate([self.base.piece_times + ti for ti in self.times]))
+
+    @property
+    def n_piece_parameters(self) -> int:   # type: ignore[override]
+        return self.amplitudes.size * self.base.n_piece_parameters
+
+    def piece_expression(self, t, c):
+        n = self.base.n_piece_parameters
+        return sum(a * self.base.piece_expression(t - ti, c[i * n:(i + 1) * n])
+                   for i, (a, ti) in enumerate(zip(self.amplitudes, self.times))) + 0 * t
+
+    def piece_parameters(self, t0: float, t1: float) -> NDArray[np.float64]:
+        return np.concatenate([self.base.piece_parameters(t0 - ti, t1 - ti) for ti in self.times])
 
     @property
     def duration(self) -> float:

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
+from ._quiet import captured_stderr
 from .errors import IntegrationError, InvalidArgument, InvalidType
 from .inputs import CallableTorque, TorqueInput, as_torque
 from .model import ArmModel
@@ -146,15 +147,22 @@ def jsonable(obj: Any) -> Any:
     return obj
 
 
-def _build_integrator(model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64], method: str,
-                      opts: dict[str, Any]) -> ca.Function:
-    """Integrator over ``grid`` (one piece between breakpoints), with the work as a quadrature."""
-    sym = ca.MX if isinstance(torque, CallableTorque) else ca.SX
-    x = sym.sym("x", model.n_states)
-    t = sym.sym("t")
-    T = torque.expression_on(t, float(grid[0]), float(grid[-1]))
-    dae: dict[str, Any] = {"x": x, "t": t, "quad": model.power(x, T)}
-    solver = "cvodes" if method.startswith("cvodes") else "idas"
+def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The DAE of the whole run and the solver options it needs.
+
+    The torque enters through the piecewise-constant input u = (piece index, piece parameters), so
+    one integrator covers every piece; the work T theta' - damping power is a quadrature. With
+    ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
+    added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
+    """
+    needs_mx = model.symbolic is ca.MX or isinstance(torque, CallableTorque) or \
+        isinstance(getattr(torque, "base", None), CallableTorque)
+    sym = ca.MX if needs_mx else ca.SX
+    x, t = sym.sym("x", model.n_states), sym.sym("t")
+    u = sym.sym("u", 1 + torque.n_piece_parameters)
+    T = torque.piece_expression(t, u[1:]) + 0 * t
+    dae: dict[str, Any] = {"x": x, "t": t, "u": u, "quad": model.power(x, T)}
+    opts: dict[str, Any] = {}
     if method == "idas_implicit":
         n = model.n_dof
         a = sym.sym("a", n)
@@ -163,23 +171,62 @@ def _build_integrator(model: ArmModel, torque: TorqueInput, grid: NDArray[np.flo
         dae.update(z=a, ode=ca.vertcat(x[n:], a), alg=ca.mtimes(M, a) - f - model.input_matrix * T)
         # z0 = M^-1 (f + B T) is supplied as the guess; the accelerations are left out of the
         # error test (index-1 DAE). calc_ic=False fails in IDASolve here, so IDAS polishes z0.
-        opts = {**opts, "calc_ic": True, "suppress_algebraic": True}
+        opts.update(calc_ic=True, suppress_algebraic=True)
     else:
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
-        opts = {**opts, "linear_multistep_method": "adams"}
-    return ca.integrator("sim", solver, dae, float(grid[0]), list(grid[1:]), opts)
+        opts["linear_multistep_method"] = "adams"
+    if jumps:
+        dae["zero"] = 1 + 0 * t
+    return dae, opts
 
 
-def _integrate_piece(model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64], method: str,
-                     opts: dict[str, Any], x0: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], dict]:
-    """States (n_states, len(grid) - 1) and work increments at grid[1:], and the integrator statistics."""
-    integrator = _build_integrator(model, torque, grid, method, opts)
-    args: dict[str, Any] = {"x0": x0}
-    if method == "idas_implicit":
-        args["z0"] = _consistent_acceleration(model, x0, float(torque(grid[0])))
-    res = integrator(**args)
-    return np.array(res["xf"]), np.array(res["qf"]).ravel(), integrator.stats()
+def _jumps(torque: TorqueInput, times: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The times among ``times`` where the torque's value jumps (not only its slope)."""
+    if times.size == 0:
+        return times
+    eps = 1e-8 * np.maximum(1.0, np.abs(times))
+    at = np.asarray(torque(times), dtype=float)
+    d1 = np.abs(at - np.asarray(torque(times - eps), dtype=float))
+    d2 = np.abs(at - np.asarray(torque(times - 0.01 * eps), dtype=float))
+    scale = max(1.0, float(np.abs(at).max()))
+    return times[(d1 > 1e-12 * scale) & (d2 > 0.5 * d1)]          # a slope gives d2 = d1 / 100
+
+
+class _Run:
+    """One simulation's integrator over its whole time grid (built once; re-used on sub-grids only to
+    locate a failure)."""
+
+    def __init__(self, model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64], method: str,
+                 opts: dict[str, Any]) -> None:
+        self.model, self.torque, self.grid, self.method = model, torque, grid, method
+        t0, tf = grid[0], grid[-1]
+        pt = torque.piece_times
+        self.piece_times = pt[(pt > t0) & (pt < tf)]
+        self.restarts = _jumps(torque, self.piece_times)
+        dae, extra = _dae(model, torque, method, self.restarts.size > 0)
+        self.dae, self.opts = dae, {**opts, **extra}
+        mid = 0.5 * (grid[1:] + grid[:-1])
+        piece = np.searchsorted(self.piece_times, mid, side="right")
+        U = np.zeros((1 + torque.n_piece_parameters, mid.size))
+        U[0] = piece
+        if torque.n_piece_parameters:
+            edges = np.r_[t0, self.piece_times, tf]
+            for k in np.unique(piece):
+                U[1:, piece == k] = torque.piece_parameters(float(edges[k]), float(edges[k + 1]))[:, None]
+        self.U = U
+
+    def integrate(self, a: int, b: int, x0: NDArray[np.float64]) -> tuple[NDArray, NDArray, dict[str, Any]]:
+        """States at grid[a + 1 .. b], the work gained since grid[a], the integrator statistics."""
+        grid = self.grid
+        with captured_stderr():              # CasADi's own messages: the caller reports the failure
+            F = ca.integrator("simulate", "idas" if self.method.startswith("idas") else "cvodes", self.dae,
+                              float(grid[a]), [float(v) for v in grid[a + 1:b + 1]], self.opts)
+        args: dict[str, Any] = {"x0": x0, "u": self.U[:, a:b]}
+        if self.method == "idas_implicit":
+            args["z0"] = _consistent_acceleration(self.model, x0, float(self.torque(grid[a])))
+        res = F(**args)
+        return np.array(res["xf"]).reshape(self.model.n_states, -1), np.array(res["qf"]).ravel(), F.stats()
 
 
 def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLike | None = None,
@@ -191,8 +238,9 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     ----------
     model : ArmModel
     torque : TorqueInput, callable T(t) [N m], or a number
-        E.g. :func:`armocp.cycloidal_torque`. Breakpoints of the torque are put on the time grid and
-        the integrator restarts there, so jumps are integrated across exactly.
+        E.g. :func:`armocp.cycloidal_torque`. One integrator covers the whole run; the torque's
+        breakpoints and piece times are on its time grid, so it stops exactly at each, and where the
+        torque itself jumps it restarts there: jumps are integrated across exactly.
     t_final : float
         End time [s].
     t_eval : array, optional
@@ -235,7 +283,8 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     if x0.shape != (model.n_states,) or not np.all(np.isfinite(x0)):
         raise InvalidArgument(f"x0 must be finite with shape ({model.n_states},) ordered as {model.state_names}")
 
-    bps = torque.breakpoints[(torque.breakpoints > t0) & (torque.breakpoints < t_final)]
+    times = np.union1d(torque.breakpoints, torque.piece_times)
+    bps = times[(times > t0) & (times < t_final)]
     grid = np.union1d(t_eval, [t0, t_final])
     # a breakpoint closer than 1e-10 s to an output time would make a degenerate interval
     gap = np.min(np.abs(grid[None, :] - bps[:, None]), axis=1) if bps.size else bps
@@ -243,26 +292,26 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     opts = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps}
 
     start = time.perf_counter()
-    bounds = np.unique(np.r_[0, np.searchsorted(grid, bps), grid.size - 1])   # breakpoints are on the grid
-    xs, work = [x0[:, None]], [np.zeros(1)]
-    stats: dict[str, Any] = {}
-    x, w = x0, 0.0
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        idx = np.arange(a, b + 1)
+    run = _Run(model, torque, grid, method, opts)
+    with captured_stderr() as noise:
         try:
-            xk, qk, st = _integrate_piece(model, torque, grid[idx], method, opts, x)
+            xs, work, st = run.integrate(0, grid.size - 1, x0)
         except RuntimeError as err:
-            _raise_partial(model, torque, grid, int(idx[0]), np.hstack(xs), np.concatenate(work), method,
-                           opts, str(err), t_eval)
-        xs.append(xk)
-        work.append(w + qk)
-        x, w = xk[:, -1], w + qk[-1]
-        for key, value in st.items():
-            if isinstance(value, (int, float)) and key in _SUMMED:
-                stats[key] = stats.get(key, 0) + value
+            failure = str(err)
+        else:
+            failure = ""
+    if failure:
+        _raise_partial(run, x0, failure, noise.lines(), t_eval)
+    restarted = run.restarts.size > 0
+    stats: dict[str, Any] = {key: st[key] for key in _SUMMED if key in st}
+    if restarted:         # SUNDIALS' own counters restart with the solver; CasADi's call counts do not
+        for key in ("nsteps", "nfevals", "nlinsetups", "netfails", "nniters", "nncfails"):
+            stats.pop(key, None)
     stats.update(wall_time=time.perf_counter() - start, method=method, rtol=rtol, atol=atol,
-                 pieces=len(bounds) - 1, restarts_at=[float(b) for b in bps])
-    return _trajectory(model, torque, grid, np.hstack(xs), np.concatenate(work), t_eval, stats)
+                 rhs_evaluations=int(st.get("n_call_daeF", 0)), jacobian_evaluations=int(st.get("n_call_jacF", 0)),
+                 integrators=1, pieces=int(run.piece_times.size + 1),
+                 restarts_at=[float(b) for b in run.restarts], equations=model.symbolic.__name__)
+    return _trajectory(model, torque, grid, np.hstack([x0[:, None], xs]), np.r_[0.0, work], t_eval, stats)
 
 
 _SUMMED = ("nsteps", "nfevals", "nlinsetups", "netfails", "nniters", "nncfails", "n_call_jacF",
@@ -289,28 +338,45 @@ def _trajectory(model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64],
                       stats=stats, status=status, message=message)
 
 
-def _raise_partial(model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64], k0: int,
-                   xs: NDArray[np.float64], work: NDArray[np.float64], method: str, opts: dict[str, Any],
-                   message: str, t_eval: NDArray[np.float64]) -> None:
-    """Re-run the failed piece interval by interval to find where the integrator stops; raise with the partial result."""
-    x, w = xs[:, -1], float(work[-1])
-    xs_list, work_list = [xs], [work]
-    reason = message.strip().splitlines()[-1] if message.strip() else "integrator failure"
-    k = k0
-    while k < grid.size - 1:
-        try:
-            xk, qk, _ = _integrate_piece(model, torque, grid[k:k + 2], method, opts, x)
-        except RuntimeError:
-            break
-        x, w = xk[:, -1], w + float(qk[-1])
-        xs_list.append(xk)
-        work_list.append(np.array([w]))
-        k += 1
+def _raise_partial(run: _Run, x0: NDArray[np.float64], message: str, noise: list[str],
+                   t_eval: NDArray[np.float64]) -> None:
+    """Integrate chunk by chunk, then interval by interval, to find where the integrator stops; raise
+    an IntegrationError that says why, with the trajectory up to there."""
+    grid, method = run.grid, run.method
+    xs_list, work_list = [x0[:, None]], [np.zeros(1)]
+    x, w, k = x0, 0.0, 0
+    for step in (max(1, (grid.size - 1) // 16), 1):
+        while k < grid.size - 1:
+            b = min(k + step, grid.size - 1)
+            try:
+                with captured_stderr() as more:
+                    xk, qk, _ = run.integrate(k, b, x)
+            except RuntimeError:
+                noise = noise + more.lines()
+                break
+            xs_list.append(xk)
+            work_list.append(w + qk)
+            x, w, k = xk[:, -1], w + float(qk[-1]), b
     t_reached = float(grid[k])
-    partial = _trajectory(model, torque, grid[:k + 1], np.hstack(xs_list), np.concatenate(work_list),
+    cause = _cause(run.torque, message, noise)
+    partial = _trajectory(run.model, run.torque, grid[:k + 1], np.hstack(xs_list), np.concatenate(work_list),
                           t_eval[t_eval <= t_reached + 1e-12], {"method": method},
-                          status="integrator_failure", message=reason)
-    raise IntegrationError(
-        f"{method} integrator stopped at t = {t_reached:.6g} s of {grid[-1]:.6g} s: {reason}. "
-        "Try a larger max_steps, looser rtol/atol, or method='cvodes' for stiff cases; "
-        "the trajectory up to that time is in .partial", t_reached, partial)
+                          status="integrator_failure", message=cause)
+    hint = ("" if "torque function" in cause else
+            " Try a larger max_steps, looser rtol/atol, or method='cvodes' for stiff cases.")
+    raise IntegrationError(f"{method} integrator stopped at t = {t_reached:.6g} s of {grid[-1]:.6g} s: {cause}.{hint} "
+                           "The trajectory up to that time is in .partial", t_reached, partial, cause=cause)
+
+
+def _cause(torque: TorqueInput, message: str, noise: list[str]) -> str:
+    """What stopped the integrator, in words: the torque's own failure if it had one, else the solver's message."""
+    for tq in (torque, getattr(torque, "base", None)):
+        cb = getattr(tq, "_callback", None)
+        if cb is not None and cb.failure:
+            return cb.failure
+    for line in noise:                                   # e.g. "rhs failed: the torque function returned nan ..."
+        if "torque function" in line:
+            return line.split(": ", 1)[-1]
+    sundials = [ln for ln in noise if ln.startswith("At t")]   # CVODES's own diagnosis
+    last = message.strip().splitlines()[-1] if message.strip() else "integrator failure"
+    return f"{last} ({sundials[-1]})" if sundials else last

@@ -1,0 +1,58 @@
+"""Keep what CasADi and SUNDIALS print from C++ off the user's terminal, and hand it to the caller.
+
+CasADi's solvers write their warnings and error traces to the process's file descriptor 2 (not to
+Python's ``sys.stderr``), e.g. an integrator failure is printed twice before the exception reaches
+Python. :func:`captured_stderr` points descriptor 2 at a temporary file for the duration of a
+call, so armocp can put the cause into the exception it raises and show nothing else.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import tempfile
+import threading
+from collections.abc import Iterator
+
+__all__ = ["captured_stderr", "Captured"]
+
+_lock = threading.RLock()
+
+
+class Captured:
+    """What was written to descriptor 2 inside :func:`captured_stderr` (``text``, set on exit)."""
+
+    def __init__(self) -> None:
+        self.text = ""
+
+    def lines(self) -> list[str]:
+        """The non-empty lines, stripped."""
+        return [ln.strip() for ln in self.text.splitlines() if ln.strip()]
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[Captured]:
+    """Redirect file descriptor 2 to a temporary file inside the block; the text is in the yielded object.
+
+    Nested or concurrent uses are serialised by a lock (descriptor 2 belongs to the process). Where
+    descriptor 2 cannot be redirected (no such descriptor, e.g. some embedded interpreters), the
+    block runs unchanged and nothing is captured.
+    """
+    out = Captured()
+    with _lock:
+        try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError, AttributeError):
+            yield out
+            return
+        with tempfile.TemporaryFile(mode="w+b") as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield out
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                tmp.seek(0)
+                out.text = tmp.read().decode("utf-8", errors="replace")
