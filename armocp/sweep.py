@@ -478,7 +478,7 @@ def sweep(function: Callable[..., Any], grid: Mapping[str, Sequence[Any]] | Sequ
 
     >>> bad = sweep(tip, [{"length": 2.0, "load": 1.0}, {"length": 0.0, "load": 1.0}], executor="serial", progress=False)
     >>> bad.rows[1]
-    (0.0, 1.0, 'ValueError: length=0.0 must be > 0', nan, nan)
+    (0.0, 1.0, 'InvalidArgument: length=0.0 must be > 0', nan, nan)
     >>> bad.n_failed, bad.column("deflection")
     (1, array([2.66666667,        nan]))
 
