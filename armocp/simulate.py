@@ -86,7 +86,22 @@ class Trajectory:
 
     # --------------------------------------------------------------- persistence
     def save(self, path: str | Path) -> Path:
-        """Write to ``.npz`` (everything) or ``.csv`` (time series with a header). Returns the path."""
+        """Write to ``.npz`` (everything) or ``.csv`` (time series, a header naming each column and its unit).
+
+        The CSV header reads ``t [s],X [-],Y [-],theta [rad],q1 [-],X_dot [1/s],...,torque [N m],
+        tip_deflection [m],hub_angle [rad],hub_speed [rad/s],base_X [m],base_Y [m],root_moment [N m],
+        energy [J],work [J]``: X, Y are the base displacement over the arm length (X/l, Y/l), q_i the
+        tip deflection of mode i over the arm length, their rates in 1/s.
+
+        Parameters
+        ----------
+        path : path
+            Ends in ``.npz`` or ``.csv``.
+
+        Returns
+        -------
+        Path
+        """
         path = Path(path)
         if path.suffix == ".npz":
             np.savez(path, t=self.t, x=self.x, u=self.u, energy=self.energy, work=self.work,
@@ -96,10 +111,17 @@ class Trajectory:
                      meta=json.dumps({"stats": jsonable(self.stats), "status": self.status,
                                       "message": self.message}))
         elif path.suffix == ".csv":
-            columns = {"t": self.t, **{n: self.x[i] for i, n in enumerate(self.state_names)},
-                       "torque": self.u, **self.outputs, "energy": self.energy, "work": self.work}
-            header = ",".join(columns)
-            np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",", header=header,
+            def state_unit(name: str) -> str:        # coordinates X/l, Y/l, theta, q_i = tip_i / l, and their rates
+                base = name.removesuffix("_dot")
+                unit = "rad" if base == "theta" else ""
+                return (f"{unit}/s" if unit else "1/s") if name.endswith("_dot") else (unit or "-")
+            output_units = {"tip_deflection": "m", "hub_angle": "rad", "hub_speed": "rad/s", "base_X": "m",
+                            "base_Y": "m", "root_moment": "N m"}
+            columns = {"t [s]": self.t, **{f"{n} [{state_unit(n)}]": self.x[i] for i, n in enumerate(self.state_names)},
+                       "torque [N m]": self.u,
+                       **{(f"{n} [{output_units[n]}]" if n in output_units else n): y for n, y in self.outputs.items()},
+                       "energy [J]": self.energy, "work [J]": self.work}
+            np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns),
                        comments="", fmt="%.17g")
         else:
             raise InvalidArgument(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
@@ -107,7 +129,20 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
-        """Read a trajectory written by :meth:`save` (.npz or .csv)."""
+        """Read a trajectory written by :meth:`save` (.npz or .csv).
+
+        A CSV header may name its columns with units (``t [s],X [-],...``, as :meth:`save` writes)
+        or without (``t,X,...``, as earlier versions of armocp wrote).
+
+        Parameters
+        ----------
+        path : path
+            Ends in ``.npz`` or ``.csv``.
+
+        Returns
+        -------
+        Trajectory
+        """
         path = Path(path)
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as d:
@@ -119,7 +154,8 @@ class Trajectory:
                            stats=meta["stats"], status=meta["status"], message=meta["message"])
         if path.suffix == ".csv":
             with open(path) as fh:
-                header = fh.readline().strip().split(",")
+                # "name [unit]" or a bare "name"
+                header = [cell.split(" [", 1)[0].strip() for cell in fh.readline().strip().split(",")]
             data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
             col = {n: data[:, i] for i, n in enumerate(header)}
             i_torque = header.index("torque")

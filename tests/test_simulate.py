@@ -1,4 +1,5 @@
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +167,26 @@ def test_bad_tabulated():
         TabulatedTorque([0, 1], [0, 1], kind="spline")
     with pytest.raises(TypeError, match="torque must be"):
         simulate(ArmModel(ArmParameters.paper(), (1,)), "fast", 1.0)
+
+
+def test_csv_header_names_every_unit_and_old_headers_still_load(model, tmp_path):
+    tr = simulate(model, cycloidal_torque(model, math.radians(22.5), 5.0), 0.5, t_eval=np.linspace(0, 0.5, 6),
+                  rtol=1e-10, atol=1e-12)
+    header = (tr.save(tmp_path / "t.csv")).read_text().splitlines()[0].split(",")
+    assert header == ["t [s]", "X [-]", "Y [-]", "theta [rad]", "q1 [-]", "X_dot [1/s]", "Y_dot [1/s]", "theta_dot [rad/s]",
+                      "q1_dot [1/s]", "torque [N m]", "tip_deflection [m]", "hub_angle [rad]", "hub_speed [rad/s]",
+                      "base_X [m]", "base_Y [m]", "root_moment [N m]", "energy [J]", "work [J]"]
+    # tests/data/trajectory_header_v0.csv: this run (paper's arm, mode 1, 22.5 deg in 5 s, rtol 1e-10, atol 1e-12),
+    # saved by Trajectory.save before the header had units ("t,X,Y,theta,...")
+    path = Path(__file__).parent / "data" / "trajectory_header_v0.csv"
+    old, table = Trajectory.load(path), np.loadtxt(path, delimiter=",", skiprows=1)
+    assert old.state_names == tr.state_names and list(old.outputs) == list(tr.outputs)
+    np.testing.assert_array_equal(old.t, table[:, 0])
+    np.testing.assert_array_equal(old.x, table[:, 1:9].T)
+    np.testing.assert_array_equal(old.u, table[:, 9])
+    np.testing.assert_array_equal(old.outputs["tip_deflection"], table[:, 10])
+    np.testing.assert_array_equal(old.outputs["root_moment"], table[:, 15])
+    np.testing.assert_array_equal(old.work, table[:, 17])
+    new = Trajectory.load(tmp_path / "t.csv")
+    np.testing.assert_array_equal(new.x, tr.x)
+    np.testing.assert_array_equal(new.work, tr.work)
