@@ -17,3 +17,12 @@ def test_plots_write_png(tmp_path):
     for name in "abcd":
         data = (tmp_path / f"{name}.png").read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_campbell_plot_has_a_legend_for_the_speed_lines():
+    m = ArmModel(ArmParameters.paper(), (1,))
+    ax = campbell(m, np.linspace(0, 5, 6)).plot()
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[-2:] == ["ω = Ω (once per revolution)", "ω = 2Ω (twice per revolution)"]
+    assert labels[0] == "mode 1"
+    assert ax.get_lines()[-2].get_linestyle() != ax.get_lines()[-1].get_linestyle()   # told apart by style too

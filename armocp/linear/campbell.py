@@ -27,6 +27,24 @@ class CampbellResult:
     hub: str
 
     def plot(self, path=None, *, ax=None, speed_line: bool = True, title: str = ""):
+        """The Campbell diagram: each tracked mode's frequency against hub speed, with a legend.
+
+        Parameters
+        ----------
+        path : path, optional
+            Write a PNG there (when the axes are this method's own; the figure is then closed).
+        ax : matplotlib Axes, optional
+            Draw into these axes instead of a new figure.
+        speed_line : bool
+            Draw the lines ω = Ω (dotted) and ω = 2Ω (dash-dotted), where a mode meets the
+            once- and twice-per-revolution excitation.
+        title : str
+            Title (default: "Campbell diagram (<hub> hub)").
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         import matplotlib
         matplotlib.use("Agg") if path is not None and ax is None else None
         import matplotlib.pyplot as plt
@@ -36,12 +54,13 @@ class CampbellResult:
         for k in range(self.frequencies.shape[1]):
             ax.plot(self.hub_speeds, self.frequencies[:, k], lw=1.2, label=f"mode {k + 1}")
         if speed_line:
-            for n in (1, 2):
-                ax.plot(self.hub_speeds, n * self.hub_speeds, "k:", lw=0.8)
+            for n, style, label in ((1, "k:", "ω = Ω (once per revolution)"), (2, "k-.", "ω = 2Ω (twice per revolution)")):
+                ax.plot(self.hub_speeds, n * self.hub_speeds, style, lw=0.8, label=label)
         ax.set_xlabel("hub speed Ω [rad/s]")
         ax.set_ylabel("natural frequency ω [rad/s]")
         ax.set_title(title or f"Campbell diagram ({self.hub} hub)")
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
         if own and path is not None:
             ax.figure.savefig(path, dpi=120)
             plt.close(ax.figure)
