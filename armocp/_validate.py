@@ -14,7 +14,7 @@ from typing import Any
 
 from .errors import InvalidArgument, InvalidType
 
-__all__ = ["real", "positive", "integer", "choice", "flag", "instance", "interval_text"]
+__all__ = ["number", "real", "positive", "integer", "choice", "flag", "instance", "interval_text"]
 
 
 def _is_real(value: Any) -> bool:
@@ -31,6 +31,25 @@ def interval_text(low: float, high: float, *, low_open: bool = False, high_open:
         right = f"{high:.10g}" + (")" if high_open else "]")
     lo = "-inf" if math.isinf(low) else f"{low:g}"
     return f"{left}{lo}, {right}" + (f" {unit}" if unit else "")
+
+
+def number(name: str, value: Any) -> float:
+    """``value`` as a float if it is a real number (not a bool); nan and +-inf pass (:func:`real` checks ranges).
+
+    Parameters
+    ----------
+    name : str
+        The argument's name as the user wrote it.
+    value : object
+        What was given.
+
+    Returns
+    -------
+    float
+    """
+    if not _is_real(value):
+        raise InvalidArgument(f"{name}={value!r} is not a real number; allowed: a number")
+    return float(value)
 
 
 def real(name: str, value: Any, *, low: float = -math.inf, high: float = math.inf, low_open: bool = False,

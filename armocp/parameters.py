@@ -4,18 +4,35 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 from . import _validate
 from .errors import InvalidArgument
 
-__all__ = ["ArmParameters"]
+__all__ = ["ArmParameters", "LIMITS"]
 
 
 def _check(name: str, value: Any, *, low: float, high: float = math.inf,
            low_open: bool = False, allow_inf: bool = False) -> float:
     """``value`` as a float in the allowed range (see :func:`armocp._validate.real`)."""
     return _validate.real(name, value, low=low, high=high, low_open=low_open, allow_inf=allow_inf)
+
+
+#: The allowed range of every field of :class:`ArmParameters` (keywords of :func:`armocp._validate.real`): the one
+#: place the rules are written (problem files derive their ``_deg`` ranges from it).
+LIMITS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
+    "length": MappingProxyType(dict(low=0.0, low_open=True)),
+    "flexural_rigidity": MappingProxyType(dict(low=0.0, low_open=True)),
+    "mass_per_length": MappingProxyType(dict(low=0.0, low_open=True)),
+    "hub_radius": MappingProxyType(dict(low=0.0)),
+    "hub_mass": MappingProxyType(dict(low=0.0)),
+    "setting_angle": MappingProxyType(dict(low=0.0, high=math.pi / 2)),
+    "S1": MappingProxyType(dict(low=0.0, low_open=True, allow_inf=True)),
+    "S2": MappingProxyType(dict(low=0.0, low_open=True, allow_inf=True)),
+    "damping_ratio": MappingProxyType(dict(low=0.0, high=0.999999)),
+})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,18 +77,7 @@ class ArmParameters:
     damping_ratio: float = 0.0
 
     def __post_init__(self) -> None:
-        checks = {
-            "length": dict(low=0.0, low_open=True),
-            "flexural_rigidity": dict(low=0.0, low_open=True),
-            "mass_per_length": dict(low=0.0, low_open=True),
-            "hub_radius": dict(low=0.0),
-            "hub_mass": dict(low=0.0),
-            "setting_angle": dict(low=0.0, high=math.pi / 2),
-            "S1": dict(low=0.0, low_open=True, allow_inf=True),
-            "S2": dict(low=0.0, low_open=True, allow_inf=True),
-            "damping_ratio": dict(low=0.0, high=0.999999),
-        }
-        for name, kw in checks.items():
+        for name, kw in LIMITS.items():
             object.__setattr__(self, name, _check(name, getattr(self, name), **kw))
         if math.isinf(self.S1) != math.isinf(self.S2):
             raise InvalidArgument(

@@ -1,16 +1,18 @@
-"""Time-history plots in the layout of the paper's Figs. 4-21 (SI units, labelled axes)."""
+"""Plots: time histories in the layout of the paper's Figs. 4-21, Floquet growth rates, sweeps (SI units, labelled axes)."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from .errors import InvalidArgument
 from .simulate import Trajectory
 
-__all__ = ["plot_trajectory", "plot_tip"]
+__all__ = ["plot_trajectory", "plot_tip", "plot_growth_rates", "plot_sweep"]
 
 
 def _plt():
@@ -74,4 +76,76 @@ def plot_tip(trajs: Sequence[Trajectory], labels: Sequence[str], path: str | Pat
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title)
+    return _finish(fig, path)
+
+
+def plot_growth_rates(hub_speeds: ArrayLike, growth: ArrayLike, path: str | Path | None = None, *, title: str = ""):
+    """Floquet growth rate ln|mu| / T [1/s] against hub speed [rad/s]; speeds without a periodic orbit dotted.
+
+    Parameters
+    ----------
+    hub_speeds : array, shape (n,)
+        Hub speeds [rad/s].
+    growth : array, shape (n,)
+        Growth rate of the largest multiplier [1/s] (> 0: unstable); nan where no periodic orbit
+        was found (drawn as a dotted red vertical line).
+    path : path, optional
+        Write a PNG there (and close the figure).
+    title : str
+        Title; " (dotted: no periodic orbit found)" is added when there are such speeds.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    plt = _plt()
+    speeds, growth = np.asarray(hub_speeds, dtype=float), np.asarray(growth, dtype=float)
+    fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+    ax.plot(speeds, growth, "o-", label="growth rate")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    no_orbit = speeds[np.isnan(growth)]
+    for k, w in enumerate(no_orbit):
+        ax.axvline(w, color="r", ls=":", lw=0.8, label="no periodic orbit found" if k == 0 else None)
+    ax.set_xlabel("hub speed Ω [rad/s]")
+    ax.set_ylabel("growth rate ln|μ|/T [1/s]")
+    ax.set_title(title + (" (dotted: no periodic orbit found)" if no_orbit.size else ""))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _finish(fig, path)
+
+
+def plot_sweep(values: Sequence[float], columns: Mapping[str, Sequence[float]], path: str | Path | None = None, *,
+               parameter: str = "", title: str = ""):
+    """One panel per result of a sweep against the swept parameter.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The swept parameter's values (the x axis).
+    columns : mapping of str to sequence of float
+        Each result's values, one per parameter value; the key (e.g. a dotted summary key whose
+        last part names the unit, ``..._m``) labels the panel.
+    path : path, optional
+        Write a PNG there (and close the figure).
+    parameter : str
+        Name of the swept parameter (the x label).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    plt = _plt()
+    if not columns:
+        raise InvalidArgument("plot_sweep needs at least one column of results")
+    fig, axes = plt.subplots(len(columns), 1, figsize=(7, 2.4 * len(columns)), sharex=True, squeeze=False,
+                             constrained_layout=True)
+    for ax, (name, ys) in zip(axes[:, 0], columns.items()):
+        ax.plot(values, ys, "o-")
+        ax.set_ylabel(name.split(".")[-1], fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel(parameter)
+    if title:
+        fig.suptitle(title)
     return _finish(fig, path)

@@ -21,7 +21,7 @@ A problem file has these tables (every key optional unless marked):
                  (table of weights: effort, rate, jerk), ``intervals``, ``degree`` (1..7), ``scheme``
                  ("radau" | "legendre"), ``residual_tol`` [m] (default 1e-6: the mesh is refined until
                  the verified residual is below it), ``max_intervals``, ``coast`` [s] (>= 5),
-                 ``max_time`` [s] (CPU limit per NLP), ``smoothing`` (minimum_time: list of jerk
+                 ``max_time`` [s] (wall-clock limit per NLP), ``smoothing`` (minimum_time: list of jerk
                  weights tried in turn), ``compare`` (list of "paper", "zv", "zvd", "ei": baselines
                  simulated beside the optimal torque; default ["paper"])
 ``[robust]``     (rest_to_rest) ``rigidity_factors`` (list of EI factors for the extra models, the base
@@ -38,34 +38,49 @@ A problem file has these tables (every key optional unless marked):
 
 Tables that the task does not use are errors (``[ocp]`` in a simulate problem, ...).
 
-Errors are :class:`ProblemError` (a ValueError) naming the file, the key, the value and what is
-allowed, with the closest valid key suggested for a misspelt one.
+Validation happens here, once: the values go through :mod:`armocp._validate` and through the
+objects that own the rules (:class:`~armocp.ArmParameters`, :class:`~armocp.ArmModel`,
+:class:`~armocp.ocp.RestToRest`, :class:`~armocp.ocp.Collocation`,
+:class:`~armocp.ocp.SolverOptions`, the torques), whose errors come back as :class:`ProblemError`
+naming the file, the key, the value and what is allowed, with the closest valid key suggested for a
+misspelt one. A key ending in ``_deg`` is checked and reported in degrees.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
+import json
 import math
+import os
 import re
 import tomllib
+import typing
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
-from .errors import ProblemError
+from . import _validate
+from .errors import InvalidArgument, InvalidType, ProblemError
 from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torque
+from .linear.frame import Hub
 from .model import ArmModel
-from .parameters import ArmParameters
+from .modes import validate_modes
+from .ocp import BASES, OBJECTIVES, Collocation, RestToRest, SolverOptions
+from .parameters import LIMITS, ArmParameters
 from .simulate import METHODS
 
-__all__ = ["Problem", "ProblemError", "bundled_problems_dir", "load_problem", "parse_problem"]
+__all__ = ["Problem", "ProblemError", "bundled_problems_dir", "find_problem", "load_problem", "parse_problem"]
+
+T = TypeVar("T")
 
 PARAMETER_FIELDS = ("length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
                     "S1", "S2", "damping_ratio")
 
-SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
+SCHEMA: dict[str, dict[str, type]] = {
     "problem": {"name": str, "description": str, "task": str},
     "parameters": {"preset": str, **{k: float for k in PARAMETER_FIELDS}, "setting_angle_deg": float,
                    "K_X": float, "K_Y": float},
@@ -100,11 +115,21 @@ SWEEP_OUTPUTS = {
     "floquet": ("floquet.largest_growth_rate_1_s",),
 }
 COMPARE = ("paper", "zv", "zvd", "ei")
+HUBS: tuple[str, ...] = typing.get_args(Hub)
+#: the weights a problem file may give in [ocp] objective ("time" is minimum_time's own)
+FILE_OBJECTIVES = tuple(k for k in OBJECTIVES if k != "time")
+#: the file a folder of bundled problems has (how bundled_problems_dir recognises one)
+_MARKER = "paper_case.toml"
 
 
 @dataclasses.dataclass(frozen=True)
 class Problem:
-    """A validated problem: everything needed to run it."""
+    """A validated problem: everything needed to run it.
+
+    ``options`` holds the task's own validated options (for the OCP tasks a
+    :class:`~armocp.ocp.Collocation` under ``"method"`` and :class:`~armocp.ocp.SolverOptions`
+    under ``"solver"``; for a sweep the validated case problems under ``"cases"``).
+    """
 
     name: str
     description: str
@@ -123,54 +148,138 @@ class Problem:
     initial: dict[str, float]
     outputs: dict[str, bool]
     source: str
-    options: dict[str, Any] = dataclasses.field(default_factory=dict)   # the task's own validated options
+    options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    #: the model built while validating, kept for the run (not pickled: a process-pool worker builds its own)
+    _built: dict[str, ArmModel] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
     def model(self) -> ArmModel:
-        return ArmModel(self.params, self.modes, self.formulation, nodes=self.nodes)
+        """The problem's model (built once, when the problem was validated).
+
+        Returns
+        -------
+        ArmModel
+        """
+        if "model" not in self._built:
+            self._built["model"] = ArmModel(self.params, self.modes, self.formulation, nodes=self.nodes)
+        return self._built["model"]
 
     def t_eval(self) -> np.ndarray:
+        """The output times of a simulate task [s], ``samples_per_second`` apart (at least 201).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
         n = max(201, int(round(self.samples_per_second * self.t_final)) + 1)
         return np.linspace(0.0, self.t_final, n)
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_built"] = {}                  # CasADi expressions do not pickle; the model is rebuilt on demand
+        return state
 
+
+# --------------------------------------------------------------------------- finding problem files
 def bundled_problems_dir() -> Path:
-    """The bundled problems/ folder: ``$ARMOCP_PROBLEMS`` if set, else ./problems or a parent's
-    problems/ (a checkout, e.g. from notebooks/), else the one beside the package source (editable
-    install). Raises ProblemError naming the places looked in when none has the bundled files.
+    """The folder of bundled problem files.
+
+    Looked for in this order: ``$ARMOCP_PROBLEMS`` if set, ``./problems`` or a parent's
+    ``problems/`` (a checkout, e.g. from ``notebooks/``), the copy installed with the package
+    (``armocp/bundled_problems`` in a wheel), and ``problems/`` beside the package source (a
+    checkout or an editable install). A folder counts when it holds ``paper_case.toml``.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ProblemError
+        Naming the places looked in, when none has the bundled files.
     """
-    import os
     tried = []
     env = os.environ.get("ARMOCP_PROBLEMS")
     candidates = [Path(env)] if env else []
     here = Path.cwd().resolve()
     candidates += [d / "problems" for d in (here, *list(here.parents)[:2])]
-    candidates.append(Path(__file__).resolve().parent.parent / "problems")
+    package = Path(__file__).resolve().parent
+    candidates += [package / "bundled_problems", package.parent / "problems"]
     for c in candidates:
         tried.append(str(c))
-        if (c / "paper_case.toml").is_file():
+        if (c / _MARKER).is_file():
             return c
     raise ProblemError("the bundled problem files were not found (looked in " + ", ".join(tried) +
-                       "); run from a checkout of armocp or set ARMOCP_PROBLEMS to its problems/ folder")
+                       "); reinstall armocp, run from a checkout or set ARMOCP_PROBLEMS to a problems/ folder")
 
 
-def _suggest(key: str, allowed: list[str]) -> str:
-    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+def find_problem(name: str | os.PathLike[str]) -> Path:
+    """The problem file that ``name`` means: a path to a file, or the name of a bundled problem.
+
+    A path that exists wins. Otherwise a bare name without a folder (``rest_to_rest`` or
+    ``rest_to_rest.toml``) is looked up in :func:`bundled_problems_dir`.
+
+    Parameters
+    ----------
+    name : str or path
+        A file, or a bundled problem's name.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ProblemError
+        ``name`` is a directory, or neither a file nor a bundled problem (the bundled names are listed).
+    """
+    path = Path(name)
+    bare = len(path.parts) == 1 and path.suffix in ("", ".toml")
+    if path.is_dir():
+        hint = ""
+        if bare:
+            folder = _bundled_or_none()
+            if folder is not None and (folder / f"{path.stem}.toml").is_file():
+                hint = f" (the bundled problem {path.stem!r} is {folder / f'{path.stem}.toml'})"
+        raise ProblemError(f"{path}: is a directory, not a problem file; give a .toml file{hint}")
+    if path.is_file():
+        return path
+    if bare:
+        folder = _bundled_or_none()
+        if folder is not None:
+            found = folder / f"{path.stem}.toml"
+            if found.is_file():
+                return found
+            names = sorted(f.stem for f in folder.glob("*.toml"))
+            raise ProblemError(f"{path}: no such problem file, nor a bundled problem of that name"
+                               f"{_suggest(path.stem, names)}; bundled: {', '.join(names)}")
+    raise ProblemError(f"{path}: no such problem file")
 
 
-def _type_ok(value: Any, typ: type) -> bool:
-    if typ is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    if typ is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    return isinstance(value, typ)
+def _bundled_or_none() -> Path | None:
+    try:
+        return bundled_problems_dir()
+    except ProblemError:
+        return None
 
 
-def load_problem(path: str | Path) -> Problem:
-    """Read and validate a problem file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ProblemError(f"{path}: no such problem file")
+def load_problem(path: str | os.PathLike[str]) -> Problem:
+    """Read and validate a problem file.
+
+    Parameters
+    ----------
+    path : str or path
+        A problem file, or the name of a bundled problem (see :func:`find_problem`).
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemError
+        The file cannot be found or read, is not TOML, or is not a valid problem.
+    """
+    path = find_problem(path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
@@ -182,340 +291,368 @@ def load_problem(path: str | Path) -> Problem:
     return parse_problem(data, source=str(path))
 
 
-def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem:
-    """Validate a problem given as a dict (the parsed TOML)."""
-    def fail(key: str, msg: str) -> ProblemError:
-        return ProblemError(f"{source}: {key}: {msg}")
+# --------------------------------------------------------------------------- checks
+def _suggest(key: str, allowed: list[str]) -> str:
+    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
+
+_TYPE_CHECKS: dict[type, Callable[[str, Any], Any]] = {
+    float: _validate.number,
+    int: _validate.integer,
+    bool: _validate.flag,
+    str: lambda name, v: _validate.instance(f"{name}={v!r}", v, str),
+    list: lambda name, v: _validate.instance(f"{name}={v!r:.60}", v, list),
+    dict: lambda name, v: _validate.instance(f"{name}={v!r:.60}", v, dict),
+}
+
+
+class _Checker:
+    """Runs checks for one problem document and turns their errors into ProblemErrors naming the file and key."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, msg: str) -> ProblemError:
+        return ProblemError(f"{self.source}: {key}: {msg}")
+
+    def __call__(self, check: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+        """``check(*args, **kwargs)`` (an :mod:`armocp._validate` function whose first argument is the key)."""
+        try:
+            return check(*args, **kwargs)
+        except (InvalidArgument, InvalidType) as err:
+            raise ProblemError(f"{self.source}: {err}") from None
+
+    def build(self, make: Callable[[], T], keys: Mapping[str, str], default: str) -> T:
+        """``make()``, an object that validates its own arguments; its error names an argument, mapped to a key."""
+        try:
+            return make()
+        except ProblemError:
+            raise
+        except (InvalidArgument, InvalidType) as err:
+            match = re.match(r"\w+", str(err))
+            key = keys.get(match.group(0), default) if match else default
+            raise self.fail(key, str(err)) from None
+
+
+def parse_problem(data: dict[str, Any], *, source: str = "<problem>") -> Problem:
+    """Validate a problem given as a dict (the parsed TOML).
+
+    Parameters
+    ----------
+    data : dict
+        The tables of the problem.
+    source : str
+        Where it came from (a file name), the start of every error message.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemError
+        Naming the source, the key, the value and what is allowed.
+    """
+    return _parse(data, source, {})
+
+
+def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
+    check = _Checker(source)
     if not isinstance(data, dict):
-        raise fail("<top>", "a problem must be a table")
+        raise check.fail("<top>", "a problem must be a table")
     for table, content in data.items():
         if table not in SCHEMA:
-            raise fail(table, f"unknown table{_suggest(table, list(SCHEMA))}; allowed: {', '.join(SCHEMA)}")
+            raise check.fail(table, f"unknown table{_suggest(table, list(SCHEMA))}; allowed: {', '.join(SCHEMA)}")
         if not isinstance(content, dict):
-            raise fail(table, f"must be a table [{table}], got {type(content).__name__}")
+            raise check.fail(table, f"must be a table [{table}], got {type(content).__name__}")
         for key, value in content.items():
             if key not in SCHEMA[table]:
-                raise fail(f"{table}.{key}", f"unknown key{_suggest(key, list(SCHEMA[table]))}; "
-                                             f"allowed: {', '.join(SCHEMA[table])}")
-            typ = SCHEMA[table][key]
-            if not _type_ok(value, typ):
-                raise fail(f"{table}.{key}", f"{value!r} has type {type(value).__name__}; expected {typ.__name__}")
-    get = lambda t, k, d=None: data.get(t, {}).get(k, d)  # noqa: E731
+                raise check.fail(f"{table}.{key}", f"unknown key{_suggest(key, list(SCHEMA[table]))}; "
+                                                   f"allowed: {', '.join(SCHEMA[table])}")
+            check(_TYPE_CHECKS[SCHEMA[table][key]], f"{table}.{key}", value)
+    get = data.get("problem", {}).get
 
-    task = get("problem", "task", "simulate")
+    task = get("task", "simulate")
     if task not in TASKS:
-        raise fail("problem.task", f"{task!r} is not a task{_suggest(task, list(TASKS))}; allowed: {', '.join(TASKS)}")
+        raise check.fail("problem.task", f"{task!r} is not a task{_suggest(task, list(TASKS))}; allowed: {', '.join(TASKS)}")
     allowed_tables = TASK_TABLES[task]
     if task == "sweep":
         base = data.get("sweep", {}).get("task", "simulate")
-        if base not in TASKS or base == "sweep":
-            raise fail("sweep.task", f"{base!r}; allowed: {', '.join(t for t in TASKS if t != 'sweep')}")
+        check(_validate.choice, "sweep.task", base, [t for t in TASKS if t != "sweep"])
         allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
         if table in ("torque", "simulate", "ocp", "robust", "campbell", "floquet", "sweep") and table not in allowed_tables:
-            raise fail(table, f"table [{table}] is not used by task {task!r} (it reads "
-                              f"{', '.join(f'[{t}]' for t in allowed_tables)})")
+            raise check.fail(table, f"table [{table}] is not used by task {task!r} (it reads "
+                                    f"{', '.join(f'[{t}]' for t in allowed_tables)})")
     if task == "sweep":
-        return _parse_sweep(data, source, fail)
+        return _parse_sweep(data, source, check, models)
 
-    # parameters
-    prm = dict(data.get("parameters", {}))
-    preset = prm.pop("preset", "paper")
-    if preset not in ("paper", "none"):
-        raise fail("parameters.preset", f"{preset!r}; allowed: 'paper', 'none'")
+    params = _parameters(data.get("parameters", {}), check)
+    model = _model(data.get("model", {}), params, check, models)
+    nodes = data.get("model", {}).get("nodes")             # None: the model's default
+    sim: dict[str, Any] = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes", samples_per_second=200.0, initial={})
+    torque, manoeuvre_end, options = None, 0.0, {}
+    if task == "simulate":
+        torque, manoeuvre_end = _torque(data.get("torque", {"kind": "cycloidal"}), params, check)
+        sim = _simulate(data.get("simulate", {}), model, check)
+    elif task == "campbell":
+        options = _campbell(data.get("campbell", {}), check)
+    elif task == "floquet":
+        options = _floquet(data.get("floquet", {}), check)
+    else:
+        options = _ocp(data, task, model, check)
+    problem = Problem(name=get("name", Path(source).stem), description=get("description", ""), task=task, params=params,
+                      modes=model.modes, formulation=model.formulation, nodes=nodes, torque=torque,
+                      manoeuvre_end=manoeuvre_end,
+                      outputs={k: data.get("output", {}).get(k, True) for k in ("plots", "csv", "npz")},
+                      source=source, options=options, **sim)
+    problem._built["model"] = model
+    return problem
+
+
+def _parameters(prm: dict[str, Any], check: _Checker) -> ArmParameters:
+    """[parameters]: ArmParameters states the rules; _deg and K keys are checked in their own units."""
+    prm = dict(prm)
+    preset = check(_validate.choice, "parameters.preset", prm.pop("preset", "paper"), ("paper", "none"))
     if "setting_angle_deg" in prm:
         if "setting_angle" in prm:
-            raise fail("parameters.setting_angle_deg", "give setting_angle [rad] or setting_angle_deg, not both")
-        prm["setting_angle"] = math.radians(prm.pop("setting_angle_deg"))
+            raise check.fail("parameters.setting_angle_deg", "give setting_angle [rad] or setting_angle_deg, not both")
+        rule = LIMITS["setting_angle"]                 # the one rule, in radians, shown in degrees
+        deg = check(_validate.real, "parameters.setting_angle_deg", prm.pop("setting_angle_deg"),
+                    low=math.degrees(rule["low"]), high=math.degrees(rule["high"]), unit="deg")
+        prm["setting_angle"] = math.radians(deg)
+    stiffness = {}
     for k, s in (("K_X", "S1"), ("K_Y", "S2")):
-        if k in prm and s in prm:
-            raise fail(f"parameters.{k}", f"give {s} or {k}, not both")
-    try:
-        if preset == "paper":
-            base = ArmParameters.paper()
-        else:
-            missing = [k for k in PARAMETER_FIELDS[:5] if k not in prm]
-            if missing:
-                raise fail("parameters", f"preset 'none' needs {', '.join(missing)}")
-            base = ArmParameters(**{k: prm[k] for k in PARAMETER_FIELDS[:5]})
-        fields = {k: float(v) for k, v in prm.items() if k in PARAMETER_FIELDS}
-        l_, ei = fields.get("length", base.length), fields.get("flexural_rigidity", base.flexural_rigidity)
-        for k, s in (("K_X", "S1"), ("K_Y", "S2")):
-            if k in prm:
-                if not (prm[k] > 0):
-                    raise fail(f"parameters.{k}", f"{prm[k]!r} must be > 0 [N/m] (inf for a rigid base)")
-                fields[s] = prm[k] * l_**3 / ei
-        params = base.replace(**fields)
-    except ProblemError:
-        raise
-    except ValueError as err:
-        field = str(err).split("=")[0]
-        raise fail(f"parameters.{field}", str(err)) from None
-
-    # model
-    modes = get("model", "modes", [1])
-    from .modes import validate_modes
-    try:
-        modes = validate_modes(tuple(modes))
-    except ValueError as err:
-        raise fail("model.modes", str(err)) from None
-    formulation = get("model", "formulation", "derived")
-    if formulation not in ("derived", "paper"):
-        raise fail("model.formulation", f"{formulation!r}; allowed: 'derived', 'paper'")
-    if formulation == "paper" and len(modes) != 1:
-        raise fail("model.modes", f"{list(modes)}: formulation 'paper' takes exactly one mode")
-    nodes = get("model", "nodes")
-    if nodes is not None and nodes < 8:
-        raise fail("model.nodes", f"{nodes!r} must be >= 8")
-
-    if task == "simulate":
-        torque, manoeuvre_end, sim = _parse_simulate(data, params, modes, fail)
-        options: dict[str, Any] = {}
+        if k in prm:
+            if s in prm:
+                raise check.fail(f"parameters.{k}", f"give {s} or {k}, not both")
+            # S = K l^3 / EI with l^3 / EI > 0: K has the range of S
+            stiffness[s] = check(_validate.real, f"parameters.{k}", prm.pop(k), **LIMITS[s], unit="N/m")
+    keys = {k: f"parameters.{k}" for k in PARAMETER_FIELDS}
+    if preset == "none":
+        missing = [k for k in PARAMETER_FIELDS[:5] if k not in prm]
+        if missing:
+            raise check.fail("parameters", f"preset 'none' needs {', '.join(missing)}")
+        params = check.build(lambda: ArmParameters(**prm), keys, "parameters")
     else:
-        torque, manoeuvre_end = None, 0.0
-        sim = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes", samples_per_second=200.0, initial={})
-        options = {"campbell": _parse_campbell, "floquet": _parse_floquet}.get(task, lambda d, f: _parse_ocp(d, task, f))(
-            data, fail)
-    out = {k: bool(get("output", k, True)) for k in ("plots", "csv", "npz")}
-    name = get("problem", "name", Path(source).stem)
-    return Problem(name=name, description=get("problem", "description", ""), task=task, params=params, modes=modes,
-                   formulation=formulation, nodes=nodes, torque=torque, manoeuvre_end=manoeuvre_end, outputs=out,
-                   source=source, options=options, **sim)
+        params = check.build(lambda: ArmParameters.paper(**prm), keys, "parameters")
+    if stiffness:
+        scale = params.length**3 / params.flexural_rigidity
+        params = check.build(lambda: params.replace(**{s: k * scale for s, k in stiffness.items()}),
+                             {"S1": "parameters.K_X", "S2": "parameters.K_Y"}, "parameters")
+    return params
 
 
-def _parse_simulate(data: dict[str, Any], params: ArmParameters, modes: tuple[int, ...], fail) -> tuple:
-    """[torque] and [simulate] of a simulate task."""
-    get = lambda t, k, d=None: data.get(t, {}).get(k, d)  # noqa: E731
-    tq = data.get("torque", {"kind": "cycloidal"})
-    kind = tq.get("kind", "cycloidal")
+def _model(m: dict[str, Any], params: ArmParameters, check: _Checker, models: dict[tuple, ArmModel]) -> ArmModel:
+    """[model]: ArmModel states the rules (the model is built here, once, and kept for the run)."""
+    keys = {"modes": "model.modes", "formulation": "model.formulation", "nodes": "model.nodes"}
+    modes = check.build(lambda: validate_modes(m.get("modes", [1])), keys, "model.modes")
+    formulation, nodes = m.get("formulation", "derived"), m.get("nodes")
+    key = (params, modes, formulation, nodes)
+    if key not in models:
+        models[key] = check.build(lambda: ArmModel(params, modes, formulation, nodes=nodes), keys, "model")
+    return models[key]
+
+
+def _numbers(key: str, values: list[Any], check: _Checker) -> list[float]:
+    return [check(_validate.number, f"{key}[{i}]", v) for i, v in enumerate(values)]
+
+
+def _angle(table: dict[str, Any], name: str, check: _Checker) -> tuple[float, str]:
+    """(angle [rad], the key it came from) of ``angle`` [rad] or ``angle_deg`` (default 22.5, checked in degrees)."""
+    if "angle" in table and "angle_deg" in table:
+        raise check.fail(f"{name}.angle_deg", "give angle [rad] or angle_deg, not both")
+    if "angle" in table:
+        return check(_validate.real, f"{name}.angle", table["angle"], unit="rad"), f"{name}.angle"
+    return math.radians(check(_validate.real, f"{name}.angle_deg", table.get("angle_deg", 22.5), unit="deg")), \
+        f"{name}.angle_deg"
+
+
+def _torque(tq: dict[str, Any], params: ArmParameters, check: _Checker) -> tuple[TorqueInput, float]:
+    """[torque] of a simulate task: the torque and the end of the manoeuvre [s]; the torque classes state the rules."""
     allowed_by_kind = {"cycloidal": {"kind", "angle", "angle_deg", "duration"},
                        "tabulated": {"kind", "t", "torque", "interpolation"},
                        "constant": {"kind", "value"}}
-    if kind not in allowed_by_kind:
-        raise fail("torque.kind", f"{kind!r}; allowed: {', '.join(allowed_by_kind)}")
+    kind = check(_validate.choice, "torque.kind", tq.get("kind", "cycloidal"), allowed_by_kind)
     extra = set(tq) - allowed_by_kind[kind]
     if extra:
-        raise fail(f"torque.{sorted(extra)[0]}", f"not used by torque kind {kind!r}; "
-                                                f"allowed: {', '.join(sorted(allowed_by_kind[kind]))}")
-    try:
-        if kind == "cycloidal":
-            if "angle" in tq and "angle_deg" in tq:
-                raise fail("torque.angle_deg", "give angle [rad] or angle_deg, not both")
-            angle = tq["angle"] if "angle" in tq else math.radians(tq.get("angle_deg", 22.5))
-            duration = tq.get("duration", 5.0)
-            for key, value in (("angle", angle), ("duration", duration)):
-                if not math.isfinite(value) or (key == "duration" and value <= 0):
-                    raise fail(f"torque.{key}", f"{value!r} must be finite" + (" and > 0 [s]" if key == "duration" else ""))
-            torque: TorqueInput = cycloidal_torque(params, angle, duration)
-            manoeuvre_end = float(duration)
-        elif kind == "tabulated":
-            if "t" not in tq or "torque" not in tq:
-                raise fail("torque", "kind 'tabulated' needs both t [s] and torque [N m] lists")
-            interp = tq.get("interpolation", "linear")
-            if interp not in ("linear", "cubic"):
-                raise fail("torque.interpolation", f"{interp!r}; allowed: 'linear', 'cubic'")
-            for key in ("t", "torque"):
-                if not all(_type_ok(v, float) for v in tq[key]):
-                    raise fail(f"torque.{key}", "must be a list of numbers")
-            torque = TabulatedTorque(tq["t"], tq["torque"], kind=interp)
-            manoeuvre_end = float(tq["t"][-1])
-        else:
-            if "value" not in tq:
-                raise fail("torque.value", "kind 'constant' needs value [N m]")
-            torque = ConstantTorque(tq["value"])
-            manoeuvre_end = 0.0
-    except ProblemError:
-        raise
-    except ValueError as err:
-        raise fail("torque", str(err)) from None
+        raise check.fail(f"torque.{sorted(extra)[0]}", f"not used by torque kind {kind!r}; "
+                                                      f"allowed: {', '.join(sorted(allowed_by_kind[kind]))}")
+    if kind == "cycloidal":
+        angle, angle_key = _angle(tq, "torque", check)
+        duration = tq.get("duration", 5.0)
+        torque = check.build(lambda: cycloidal_torque(params, angle, duration),
+                             {"angle": angle_key, "duration": "torque.duration"}, "torque")
+        return torque, float(duration)
+    if kind == "tabulated":
+        if "t" not in tq or "torque" not in tq:
+            raise check.fail("torque", "kind 'tabulated' needs both t [s] and torque [N m] lists")
+        t, y = _numbers("torque.t", tq["t"], check), _numbers("torque.torque", tq["torque"], check)
+        torque = check.build(lambda: TabulatedTorque(t, y, kind=tq.get("interpolation", "linear")),
+                             {"kind": "torque.interpolation", "t": "torque.t"}, "torque")
+        return torque, float(t[-1])
+    if "value" not in tq:
+        raise check.fail("torque.value", "kind 'constant' needs value [N m]")
+    return check.build(lambda: ConstantTorque(tq["value"]), {"value": "torque.value"}, "torque.value"), 0.0
 
-    # simulate
-    if "t_final" not in data.get("simulate", {}):
-        raise fail("simulate.t_final", "required: end time of the simulation [s]")
-    t_final = float(get("simulate", "t_final"))
-    if not (math.isfinite(t_final) and 0 < t_final <= 1e4):
-        raise fail("simulate.t_final", f"{t_final!r} must be in (0, 1e4] [s]")
-    rtol, atol = float(get("simulate", "rtol", 1e-10)), float(get("simulate", "atol", 1e-12))
-    for key, value in (("rtol", rtol), ("atol", atol)):
-        if not (math.isfinite(value) and 0 < value < 1):
-            raise fail(f"simulate.{key}", f"{value!r} must be in (0, 1)")
-    method = get("simulate", "method", "cvodes")
-    if method not in METHODS:
-        raise fail("simulate.method", f"{method!r}; allowed: {', '.join(METHODS)}")
-    sps = float(get("simulate", "samples_per_second", 100.0))
-    if not (math.isfinite(sps) and 1 <= sps <= 1e5):
-        raise fail("simulate.samples_per_second", f"{sps!r} must be in [1, 1e5]")
+
+def _simulate(s: dict[str, Any], model: ArmModel, check: _Checker) -> dict[str, Any]:
+    """[simulate]: the file's limits on a run (simulate() itself takes any t_final > 0 and tolerances > 0)."""
+    if "t_final" not in s:
+        raise check.fail("simulate.t_final", "required: end time of the simulation [s]")
+    t_final = check(_validate.real, "simulate.t_final", s["t_final"], low=0.0, low_open=True, high=1e4, unit="s")
+    rtol, atol = (check(_validate.real, f"simulate.{k}", s.get(k, d), low=0.0, high=1.0, low_open=True, high_open=True)
+                  for k, d in (("rtol", 1e-10), ("atol", 1e-12)))
+    method = check(_validate.choice, "simulate.method", s.get("method", "cvodes"), METHODS)
+    sps = check(_validate.real, "simulate.samples_per_second", s.get("samples_per_second", 100.0), low=1.0, high=1e5,
+                unit="1/s")
     if sps * t_final > 2e6:
-        raise fail("simulate.samples_per_second", f"{sps!r} x t_final {t_final!r} s gives more than 2e6 output samples; "
-                                                  "lower one of them")
-    initial = dict(get("simulate", "initial", {}))
-    coords = ArmModel.state_names_for(params, modes)
-    for key, value in initial.items():
-        if key not in coords:
-            raise fail(f"simulate.initial.{key}", f"unknown state{_suggest(key, list(coords))}; allowed: {', '.join(coords)}")
-        if not _type_ok(value, float) or not math.isfinite(value):
-            raise fail(f"simulate.initial.{key}", f"{value!r} must be a finite number")
-    sim = dict(t_final=t_final, rtol=rtol, atol=atol, method=method, samples_per_second=sps,
-               initial={k: float(v) for k, v in initial.items()})
-    return torque, manoeuvre_end, sim
+        raise check.fail("simulate.samples_per_second", f"{sps!r} x t_final {t_final!r} s gives more than 2e6 output "
+                                                        "samples; lower one of them")
+    initial = {}
+    for key, value in s.get("initial", {}).items():
+        if key not in model.state_names:
+            raise check.fail(f"simulate.initial.{key}", f"unknown state{_suggest(key, list(model.state_names))}; "
+                                                        f"allowed: {', '.join(model.state_names)}")
+        initial[key] = check(_validate.real, f"simulate.initial.{key}", value)
+    return dict(t_final=t_final, rtol=rtol, atol=atol, method=method, samples_per_second=sps, initial=initial)
 
 
-def _number(value: Any, key: str, fail, *, low: float | None = None, high: float | None = None, low_open: bool = False,
-            allow_inf: bool = False) -> float:
-    value = float(value)
-    ok = (math.isfinite(value) or (allow_inf and value == math.inf))
-    if ok and low is not None:
-        ok = value > low if low_open else value >= low
-    if ok and high is not None:
-        ok = value <= high
-    if not ok:
-        lo = "" if low is None else (f"> {low:g}" if low_open else f">= {low:g}")
-        hi = "" if high is None else f"<= {high:g}"
-        rng = " and ".join(x for x in (lo, hi) if x) or "finite"
-        raise fail(key, f"{value!r} must be {rng}" + (" (inf for none)" if allow_inf else ""))
-    return value
+def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: _Checker) -> dict[str, Any]:
+    """[ocp] (and [robust]) of a rest_to_rest or minimum_time task.
 
-
-def _parse_ocp(data: dict[str, Any], task: str, fail) -> dict[str, Any]:
-    """[ocp] (and [robust]) of a rest_to_rest or minimum_time task."""
+    RestToRest, Collocation and SolverOptions state the rules of what they hold; the limits here are the
+    file's own (mesh sizes, coast, tolerance) and those of the drivers (solve_refined, minimum_time).
+    """
     o = data.get("ocp", {})
     opts: dict[str, Any] = {}
-    if "angle" in o and "angle_deg" in o:
-        raise fail("ocp.angle_deg", "give angle [rad] or angle_deg, not both")
-    opts["angle"] = _number(o["angle"], "ocp.angle", fail) if "angle" in o else \
-        math.radians(_number(o.get("angle_deg", 22.5), "ocp.angle_deg", fail))
-    if opts["angle"] == 0.0:
-        raise fail("ocp.angle_deg", "0 is not a manoeuvre: give a nonzero rotation")
+    opts["angle"], angle_key = _angle(o, "ocp", check)
     if task == "minimum_time":
         if "duration" in o:
-            raise fail("ocp.duration", "task 'minimum_time' finds the duration; remove the key")
+            raise check.fail("ocp.duration", "task 'minimum_time' finds the duration; remove the key")
         if "torque_bound" not in o:
-            raise fail("ocp.torque_bound", "required by task 'minimum_time' [N m]")
+            raise check.fail("ocp.torque_bound", "required by task 'minimum_time' [N m]")
         for key in ("objective", "zero_end_torque", "max_intervals"):
             if key in o:
-                raise fail(f"ocp.{key}", "not used by task 'minimum_time' (objective: time + smoothing, one mesh)")
-    else:
-        if "smoothing" in o:
-            raise fail("ocp.smoothing", "used by task 'minimum_time' only")
-        opts["duration"] = _number(o.get("duration", 5.0), "ocp.duration", fail, low=0.0, low_open=True, high=1e3)
-    opts["torque_bound"] = _number(o.get("torque_bound", math.inf), "ocp.torque_bound", fail, low=0.0, low_open=True,
-                                   allow_inf=task != "minimum_time")
-    opts["rate_bound"] = _number(o.get("rate_bound", math.inf), "ocp.rate_bound", fail, low=0.0, low_open=True,
-                                 allow_inf=True)
-    opts["zero_end_torque"] = bool(o.get("zero_end_torque", True))
+                raise check.fail(f"ocp.{key}", "not used by task 'minimum_time' (objective: time + smoothing, one mesh)")
+    elif "smoothing" in o:
+        raise check.fail("ocp.smoothing", "used by task 'minimum_time' only")
+    opts["torque_bound"] = o.get("torque_bound", math.inf)
+    opts["rate_bound"] = o.get("rate_bound", math.inf)
+    opts["zero_end_torque"] = o.get("zero_end_torque", True)
     objective = o.get("objective", {"jerk": 1.0})
     for k, v in objective.items():
-        if k not in ("effort", "rate", "jerk"):
-            raise fail(f"ocp.objective.{k}", f"unknown weight{_suggest(k, ['effort', 'rate', 'jerk'])}; "
-                                             "allowed: effort, rate, jerk")
-        if not _type_ok(v, float):
-            raise fail(f"ocp.objective.{k}", f"{v!r} has type {type(v).__name__}; expected float")
-        _number(v, f"ocp.objective.{k}", fail, low=0.0)
-    if task == "rest_to_rest" and not any(v > 0 for v in objective.values()):
-        raise fail("ocp.objective", f"{objective!r}: at least one weight must be > 0")
+        if k not in FILE_OBJECTIVES:
+            raise check.fail(f"ocp.objective.{k}", f"unknown weight{_suggest(k, list(FILE_OBJECTIVES))}; "
+                                                   f"allowed: {', '.join(FILE_OBJECTIVES)}")
+        check(_validate.number, f"ocp.objective.{k}", v)
     opts["objective"] = {k: float(v) for k, v in objective.items()}
-    opts["intervals"] = int(_number(o.get("intervals", 40 if task == "rest_to_rest" else 80), "ocp.intervals", fail,
-                                    low=2, high=2000))
-    opts["degree"] = int(_number(o.get("degree", 5), "ocp.degree", fail, low=1, high=7))
-    scheme = o.get("scheme", "radau")
-    if scheme not in ("radau", "legendre"):
-        raise fail("ocp.scheme", f"{scheme!r}; allowed: 'radau', 'legendre'")
-    opts["scheme"] = scheme
-    base = o.get("base", "auto")
-    if base not in ("auto", "flexible", "rigid"):
-        raise fail("ocp.base", f"{base!r}; allowed: 'auto' (a base the mesh does not resolve is rigid in the NLP), "
-                               f"'flexible', 'rigid'")
-    opts["base"] = base
-    opts["residual_tol"] = _number(o.get("residual_tol", 1e-6), "ocp.residual_tol", fail, low=0.0, low_open=True, high=1.0)
-    opts["max_intervals"] = int(_number(o.get("max_intervals", 320), "ocp.max_intervals", fail, low=2, high=5000))
-    opts["coast"] = _number(o.get("coast", 5.0), "ocp.coast", fail, low=5.0, high=1e3)
-    opts["max_time"] = _number(o.get("max_time", 120.0), "ocp.max_time", fail, low=0.0, low_open=True, high=1e5)
+    intervals = check(_validate.integer, "ocp.intervals", o.get("intervals", 40 if task == "rest_to_rest" else 80),
+                      high=2000)
+    opts["method"] = check.build(lambda: Collocation(intervals, o.get("degree", 5), o.get("scheme", "radau")),
+                                 {"intervals": "ocp.intervals", "degree": "ocp.degree", "scheme": "ocp.scheme"}, "ocp")
+    opts["base"] = check(_validate.choice, "ocp.base", o.get("base", "auto"), BASES)
+    opts["residual_tol"] = check(_validate.real, "ocp.residual_tol", o.get("residual_tol", 1e-6), low=0.0, low_open=True,
+                                 high=1.0, unit="m")
+    opts["max_intervals"] = check(_validate.integer, "ocp.max_intervals", o.get("max_intervals", 320), low=2, high=5000)
+    opts["coast"] = check(_validate.real, "ocp.coast", o.get("coast", 5.0), low=5.0, high=1e3, unit="s")
+    opts["solver"] = check.build(lambda: SolverOptions(max_time=o.get("max_time", 120.0)), {"max_time": "ocp.max_time"},
+                                 "ocp.max_time")
+    compare = o.get("compare", ["paper"])
+    for i, c in enumerate(compare):
+        check(_validate.choice, f"ocp.compare[{i}]", c, COMPARE)
+    opts["compare"] = tuple(dict.fromkeys(compare))
+    keys = {"angle": angle_key, "duration": "ocp.duration", "torque_bound": "ocp.torque_bound",
+            "rate_bound": "ocp.rate_bound", "objective": "ocp.objective", "robust_measure": "robust.measure",
+            "robust_weight": "robust.weight"}
     if task == "minimum_time":
         sm = o.get("smoothing", [1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
-        if not sm or not all(_type_ok(v, float) for v in sm):
-            raise fail("ocp.smoothing", f"{sm!r} must be a non-empty list of numbers")
-        opts["smoothing"] = tuple(_number(v, "ocp.smoothing", fail, low=0.0, low_open=True) for v in sm)
-    compare = o.get("compare", ["paper"])
-    for c in compare:
-        if c not in COMPARE:
-            raise fail("ocp.compare", f"{c!r}; allowed: {', '.join(map(repr, COMPARE))}")
-    opts["compare"] = tuple(dict.fromkeys(compare))
+        if not sm:
+            raise check.fail("ocp.smoothing", "[] must be a non-empty list of jerk weights > 0")
+        opts["smoothing"] = tuple(check(_validate.positive, f"ocp.smoothing[{i}]", v) for i, v in enumerate(sm))
+        # the problems minimum_time solves: the duration is its first guess, replaced by the solve
+        for w in opts["smoothing"]:
+            check.build(lambda w=w: RestToRest(model, opts["angle"], 1.0, torque_bound=opts["torque_bound"],
+                                               rate_bound=opts["rate_bound"], free_time=True,
+                                               objective={"time": 1.0, "jerk": w}),
+                        keys | {"objective": "ocp.smoothing"}, "ocp.torque_bound")
+        return opts
+    opts["duration"] = o.get("duration", 5.0)
     r = data.get("robust")
     if r is not None:
         factors = r.get("rigidity_factors")
-        if not factors or not all(_type_ok(v, float) for v in factors):
-            raise fail("robust.rigidity_factors", f"{factors!r} must be a non-empty list of EI factors (e.g. [0.9, 1.1])")
-        factors = tuple(_number(v, "robust.rigidity_factors", fail, low=0.0, low_open=True, high=10.0) for v in factors)
-        measure = r.get("measure", "worst")
-        if measure not in ("worst", "sum"):
-            raise fail("robust.measure", f"{measure!r}; allowed: 'worst', 'sum'")
-        weight = _number(r.get("weight", 1.0), "robust.weight", fail, low=0.0, low_open=True)
-        opts["robust"] = dict(rigidity_factors=factors, measure=measure, weight=weight)
+        if not factors:
+            raise check.fail("robust.rigidity_factors", f"{factors!r} must be a non-empty list of EI factors "
+                                                        "(e.g. [0.9, 1.1])")
+        factors = tuple(check(_validate.real, f"robust.rigidity_factors[{i}]", f, high=10.0)
+                        for i, f in enumerate(factors))
+        for i, f in enumerate(factors):
+            check.build(lambda f=f: model.params.with_rigidity_error(f), {}, f"robust.rigidity_factors[{i}]")
+        opts["robust"] = dict(rigidity_factors=factors, measure=r.get("measure", "worst"), weight=r.get("weight", 1.0))
+    rb = opts.get("robust", {})
+    check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
+                                   rate_bound=opts["rate_bound"], zero_end_torque=opts["zero_end_torque"],
+                                   objective=opts["objective"], robust_measure=rb.get("measure", "worst"),
+                                   robust_weight=rb.get("weight", 1.0)), keys, "ocp")
     return opts
 
 
-def _parse_campbell(data: dict[str, Any], fail) -> dict[str, Any]:
-    c = data.get("campbell", {})
+def _campbell(c: dict[str, Any], check: _Checker) -> dict[str, Any]:
     if "speed_max" not in c:
-        raise fail("campbell.speed_max", "required: largest hub speed [rad/s]")
-    hub = c.get("hub", "prescribed")
-    if hub not in ("prescribed", "free"):
-        raise fail("campbell.hub", f"{hub!r}; allowed: 'prescribed', 'free'")
-    return dict(speed_max=_number(c["speed_max"], "campbell.speed_max", fail, low=0.0, low_open=True, high=1e4),
-                n_speeds=int(_number(c.get("n_speeds", 101), "campbell.n_speeds", fail, low=2, high=10000)), hub=hub)
+        raise check.fail("campbell.speed_max", "required: largest hub speed [rad/s]")
+    return dict(speed_max=check(_validate.real, "campbell.speed_max", c["speed_max"], low=0.0, low_open=True, high=1e4,
+                                unit="rad/s"),
+                n_speeds=check(_validate.integer, "campbell.n_speeds", c.get("n_speeds", 101), low=2, high=10000),
+                hub=check(_validate.choice, "campbell.hub", c.get("hub", "prescribed"), HUBS))
 
 
-def _parse_sweep(data: dict[str, Any], source: str, fail) -> Problem:
+def _floquet(f: dict[str, Any], check: _Checker) -> dict[str, Any]:
+    speeds = f.get("speeds")
+    if not speeds or len(speeds) > 1000:
+        raise check.fail("floquet.speeds", f"{speeds!r:.60} must be a list of 1 to 1000 hub speeds > 0 [rad/s] (required)")
+    speeds = [check(_validate.real, f"floquet.speeds[{i}]", v, low=0.0, low_open=True, high=1e4, unit="rad/s")
+              for i, v in enumerate(speeds)]
+    return dict(speeds=speeds, hub=check(_validate.choice, "floquet.hub", f.get("hub", "prescribed"), HUBS))
+
+
+def _parse_sweep(data: dict[str, Any], source: str, check: _Checker, models: dict[tuple, ArmModel]) -> Problem:
     """A sweep: one base problem (the other tables) and a parameter that takes each of ``values``.
 
-    Every case is validated here, before anything runs; an error names the case.
+    Every case is validated here, once, before anything runs (an error names the case); the
+    validated case problems are what the sweep runs.
     """
     sw = data.get("sweep", {})
     base_task = sw.get("task", "simulate")
     if "parameter" not in sw or "values" not in sw:
-        raise fail("sweep", "needs parameter (a dotted key such as 'parameters.setting_angle_deg') and values (a list)")
+        raise check.fail("sweep", "needs parameter (a dotted key such as 'parameters.setting_angle_deg') and values (a list)")
     parameter = sw["parameter"]
     parts = parameter.split(".")
     if len(parts) != 2 or parts[0] not in SCHEMA or parts[0] in ("problem", "sweep", "output") \
             or parts[1] not in SCHEMA[parts[0]]:
         keys = [f"{t}.{k}" for t in SCHEMA if t not in ("problem", "sweep", "output") for k in SCHEMA[t]]
-        raise fail("sweep.parameter", f"{parameter!r} is not a key{_suggest(parameter, keys)}; give table.key, e.g. "
-                                      "'parameters.setting_angle_deg', 'ocp.duration', 'model.modes'")
+        raise check.fail("sweep.parameter", f"{parameter!r} is not a key{_suggest(parameter, keys)}; give table.key, e.g. "
+                                            "'parameters.setting_angle_deg', 'ocp.duration', 'model.modes'")
     values = sw["values"]
     if not values or len(values) > 10000:
-        raise fail("sweep.values", f"{len(values)} values: give 1 to 10000")
+        raise check.fail("sweep.values", f"{len(values)} values: give 1 to 10000")
     outputs = sw.get("outputs", list(SWEEP_OUTPUTS[base_task]))
     if not outputs or not all(isinstance(o, str) and re.fullmatch(r"[A-Za-z_][\w]*(\.[\w]+)*", o) for o in outputs):
-        raise fail("sweep.outputs", f"{outputs!r} must be a non-empty list of dotted summary.json keys, "
-                                    f"e.g. {list(SWEEP_OUTPUTS[base_task])}")
-    executor = sw.get("executor", "process")
-    if executor not in ("process", "serial"):
-        raise fail("sweep.executor", f"{executor!r}; allowed: 'process', 'serial'")
-    documents = []
+        raise check.fail("sweep.outputs", f"{outputs!r} must be a non-empty list of dotted summary.json keys, "
+                                          f"e.g. {list(SWEEP_OUTPUTS[base_task])}")
+    executor = check(_validate.choice, "sweep.executor", sw.get("executor", "process"), ("process", "serial"))
+    cases = []
     for i, value in enumerate(values):
         doc = {t: dict(v) for t, v in data.items() if t != "sweep"}
         doc.setdefault("problem", {})["task"] = base_task
         doc.setdefault(parts[0], {})[parts[1]] = value
-        try:
-            parse_problem(doc, source=f"{source} (sweep case {i}: {parameter} = {value!r})")
-        except ProblemError:
-            raise
-        documents.append(doc)
-    first = parse_problem(documents[0], source=source)
+        cases.append(_parse(doc, f"{source} (sweep case {i}: {parameter} = {value!r})", models))
+    # what identifies the sweep's cases (a resumed sweep must be the same sweep)
+    ident = json.dumps({t: v for t, v in data.items() if t not in ("problem", "output")}, sort_keys=True, default=repr)
+    first = cases[0]
     name = data.get("problem", {}).get("name", Path(source).stem)
-    return dataclasses.replace(first, name=name, task="sweep", options=dict(
-        base_task=base_task, parameter=parameter, values=list(values), outputs=tuple(outputs), executor=executor,
-        documents=documents))
-
-
-def _parse_floquet(data: dict[str, Any], fail) -> dict[str, Any]:
-    f = data.get("floquet", {})
-    speeds = f.get("speeds")
-    if not speeds or not all(_type_ok(v, float) for v in speeds) or len(speeds) > 1000:
-        raise fail("floquet.speeds", f"{speeds!r} must be a list of 1 to 1000 hub speeds > 0 [rad/s] (required)")
-    speeds = [_number(v, "floquet.speeds", fail, low=0.0, low_open=True, high=1e4) for v in speeds]
-    hub = f.get("hub", "prescribed")
-    if hub not in ("prescribed", "free"):
-        raise fail("floquet.hub", f"{hub!r}; allowed: 'prescribed', 'free'")
-    return dict(speeds=speeds, hub=hub)
+    return dataclasses.replace(first, name=name, description=data.get("problem", {}).get("description", ""),
+                               task="sweep", source=source, options=dict(
+                                   base_task=base_task, parameter=parameter, values=list(values), outputs=tuple(outputs),
+                                   executor=executor, cases=tuple(cases),
+                                   fingerprint=hashlib.sha256(ident.encode()).hexdigest()[:16]))

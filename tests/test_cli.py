@@ -1,115 +1,88 @@
+"""The armocp command: exit codes from the error hierarchy, printed tables, bundled problems by name, early checks,
+interrupting and resuming a sweep. What the tasks compute is tested in tests/test_tasks.py."""
+
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from armocp import ArmModel, ArmParameters, Trajectory, cycloidal_torque, simulate
-from armocp.cli import main
-from armocp.problems import ProblemError, load_problem, parse_problem
-from armocp.report import manoeuvre_summary
+from armocp.analysis import RESIDUAL_DEFINITION
+from armocp.cli import main, run_problem
+from armocp.tasks import STATUS_FILE, TASKS
 
-PROBLEMS = sorted((Path(__file__).resolve().parent.parent / "problems").glob("*.toml"))
-
-
-OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
-           "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
-           "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
-           "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
-           "floquet": ("floquet.csv", "floquet.png"),
-           "sweep": ("sweep.csv", "sweep.png")}
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_CASE = ROOT / "problems" / "paper_case.toml"
 
 
-@pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])
-def test_run_every_bundled_problem(path, tmp_path, capsys):
-    out = tmp_path / "out"
-    assert main(["run", str(path), "--out", str(out)]) == 0
-    summary = json.loads((out / "summary.json").read_text())
-    problem = load_problem(path)
-    for f in OUTPUTS[problem.task]:
-        assert (out / f).is_file(), f
-    assert summary["problem"] == problem.name and summary["task"] == problem.task
-    if problem.task == "floquet":      # docs/linear.md: stable at 5, 10, 20 rad/s, unstable at 7.5 (6.7 /s)
-        f = summary["floquet"]
-        assert f["unstable_speeds_rad_s"] == [7.5] and f["largest_growth_rate_1_s"] == pytest.approx(6.70, abs=0.05)
-    if problem.task in ("rest_to_rest", "minimum_time"):
-        assert summary["ocp"]["status"] == "solved"
-        assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
-    assert "written to" in capsys.readouterr().out
-
-
-def test_bundled_problems_cover_the_paper_and_the_tasks():
-    tasks = {load_problem(p).task for p in PROBLEMS}
-    assert tasks == {"simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "sweep"}
-    sims = [load_problem(p) for p in PROBLEMS if load_problem(p).task == "simulate"]
-    cases = {(round(math.degrees(p.params.setting_angle)), p.modes, p.params.S1, p.params.S2) for p in sims}
-    for psi in (0, 90):
-        for mode in ((1,), (3,)):
-            for base in ((1e6, 1e6), (100.0, 100.0), (100.0, 1e6)):     # the paper's, "low" (our choice), S1 = 100
-                assert (psi, mode, *base) in cases, (psi, mode, base)
-    assert (45, (1,), 1e6, 1e6) in cases and (45, (3,), 1e6, 1e6) in cases
-    assert any(p.params.rigid_base for p in sims)
-
-
-def test_ocp_summary_matches_the_api(tmp_path, capsys):
-    from armocp.ocp import Collocation, RestToRest, solve_rest_to_rest
-    path = Path(__file__).resolve().parent.parent / "problems" / "rest_to_rest.toml"
-    out = tmp_path / "r"
-    assert main(["run", str(path), "--out", str(out)]) == 0
+def test_run_prints_the_summary_and_exits_0(tmp_path, capsys):
+    out = tmp_path / "pc"
+    assert main(["run", str(PAPER_CASE), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    s = json.loads((out / "summary.json").read_text())
-    m = ArmModel(ArmParameters.paper(), (1,))
-    r = solve_rest_to_rest(RestToRest(m, math.radians(22.5), 5.0), Collocation(30, 7, "radau"), base="flexible")
-    assert "end state is free" in r.stats["transcription_base"]
-    assert s["ocp"]["verification"]["residual_tip_amplitude_m"] == pytest.approx(r.verification.residual_tip_amplitude,
-                                                                                 rel=1e-6)
-    assert s["ocp"]["verification"]["residual_tip_amplitude_m"] < 1e-6
-    assert s["ocp"]["verification"]["final_angle_error_rad"] < 1e-6
-    assert s["comparison"]["optimal"]["peak_torque_Nm"] == pytest.approx(r.stats["peak_torque"], rel=1e-3)
-    tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 10.0, rtol=1e-10, atol=1e-13,
-                  t_eval=np.linspace(0, 10, 2001))
-    ref = manoeuvre_summary(tr, 5.0)
-    assert s["comparison"]["paper"]["residual_tip_amplitude_m"] == pytest.approx(ref["residual_tip_amplitude_m"], rel=1e-6)
+    assert "residual tip amplitude" in printed and "largest |tip deflection| over the 5 s coast" in printed
+    assert f"written to               {out}/" in printed and (out / "summary.json").is_file()
+
+
+def test_the_ocp_table_names_the_residual_definition(tmp_path, capsys):
+    assert main(["run", str(ROOT / "problems" / "rest_to_rest.toml"), "--out", str(tmp_path / "r")]) == 0
+    printed = capsys.readouterr().out
+    assert "(residual: max |tip|, coast)" in printed and "max |tip - mean|" not in printed
     assert "times less residual vibration than the paper's" in printed
-    # the torque table replays the optimal torque
-    header = (out / "torque.csv").read_text().splitlines()[0].split(",")
-    tab = np.loadtxt(out / "torque.csv", delimiter=",", skiprows=1)
-    assert header[0] == "t [s]" and "optimal [N m]" in header and "paper [N m]" in header
-    np.testing.assert_allclose(tab[:, header.index("optimal [N m]")], r.torque(tab[:, 0]), atol=1e-9)
-    np.testing.assert_allclose(tab[:, header.index("paper [N m]")], cycloidal_torque(m, math.radians(22.5), 5.0)(tab[:, 0]),
-                               atol=1e-12)
 
 
-def test_sweep_rows_match_single_runs(tmp_path):
-    doc = ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"simulate\"\nparameter = \"parameters.setting_angle_deg\"\n"
-           "values = [0.0, 45.0]\nexecutor = \"serial\"\n[torque]\nkind = \"cycloidal\"\n[simulate]\nt_final = 7.0\n")
-    f = tmp_path / "sw.toml"
-    f.write_text(doc)
-    out = tmp_path / "sw"
-    assert main(["run", str(f), "--out", str(out)]) == 0
-    s = json.loads((out / "summary.json").read_text())
-    assert s["n_cases"] == 2 and s["n_failed"] == 0
-    for row, psi in zip(s["rows"], (0.0, 45.0)):
-        m = ArmModel(ArmParameters.paper(setting_angle=math.radians(psi)), (1,))
-        tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 7.0, rtol=1e-10, atol=1e-12,
-                      t_eval=np.linspace(0, 7, 701))
-        ref = manoeuvre_summary(tr, 5.0)
-        assert row["manoeuvre.residual_tip_amplitude_m"] == pytest.approx(ref["residual_tip_amplitude_m"], rel=1e-9)
-        assert (out / "cases" / f"{row['case']:03d}" / "summary.json").is_file()
-    header = (out / "sweep.csv").read_text().splitlines()[0]
-    assert header.startswith("case,parameters.setting_angle_deg,error,manoeuvre.residual_tip_amplitude_m")
+def test_run_problem_is_the_tasks_run_problem(tmp_path):
+    s = run_problem(PAPER_CASE, tmp_path / "o")
+    assert s["task"] == "simulate" and json.loads((tmp_path / "o" / "summary.json").read_text())["problem"] == "paper_case"
 
 
-def test_campbell_summary_matches_the_api(tmp_path):
-    from armocp import campbell
-    out = tmp_path / "c"
-    assert main(["campbell", "--modes", "1", "2", "--speed-max", "10", "--n-speeds", "11", "--out", str(out)]) == 0
-    s = json.loads((out / "summary.json").read_text())
-    ref = campbell(ArmModel(ArmParameters.paper(), (1, 2)), np.linspace(0, 10, 11), hub="free")
-    np.testing.assert_allclose(s["campbell"]["frequencies_at_speed_max_rad_s"], ref.frequencies[-1], rtol=1e-12)
-    tab = np.loadtxt(out / "campbell.csv", delimiter=",", skiprows=1)
-    np.testing.assert_allclose(tab[:, 1:1 + ref.frequencies.shape[1]], ref.frequencies, rtol=1e-12)
+# --------------------------------------------------------------------------- exit codes
+def test_an_existing_output_is_an_armocp_error_exit_2_one_line(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    assert main(["run", str(PAPER_CASE), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("armocp: error: ") and "exists" in err and "--force" in err and len(err.strip().splitlines()) == 1
+    assert not any(out.iterdir())
+
+
+def test_a_bad_problem_file_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
+    f = tmp_path / "bad.toml"
+    f.write_text("[parameters]\nlenght = 3.0\n[simulate]\nt_final = 1.0\n")
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"armocp: error: {f}: parameters.lenght: unknown key (did you mean 'length'?); allowed: " \
+                  "preset, length, flexural_rigidity, mass_per_length, hub_radius, hub_mass, setting_angle, S1, S2, " \
+                  "damping_ratio, setting_angle_deg, K_X, K_Y"
+    assert not out.exists() and not list(tmp_path.glob(".out.*"))
+
+
+def test_an_error_found_while_solving_exits_2_naming_the_file(tmp_path, capsys):
+    f = tmp_path / "long.toml"
+    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\n")
+    assert main(["run", str(f), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"armocp: error: {f}: ") and "max_intervals" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("bug", [ZeroDivisionError("division by zero"), ValueError("a ValueError that is not armocp's")])
+def test_a_bug_is_a_traceback_and_exit_1_not_a_usage_error(bug, tmp_path, monkeypatch, capsys):
+    def broken(problem, out, *, progress=False):
+        raise bug
+
+    monkeypatch.setitem(TASKS, "simulate", broken)
+    out = tmp_path / "o"
+    assert main(["run", str(PAPER_CASE), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback (most recent call last)" in err and f"{type(bug).__name__}: {bug}" in err
+    assert "this is a bug in armocp" in err and "armocp: error:" not in err
+    assert not out.exists()
 
 
 def test_solve_shortcut_reports_an_unsolved_ocp_with_exit_1(tmp_path, capsys):
@@ -121,135 +94,6 @@ def test_solve_shortcut_reports_an_unsolved_ocp_with_exit_1(tmp_path, capsys):
     assert s["ocp"]["status"] == "infeasible" and "|T| <= 1 N m" in s["ocp"]["message"]
 
 
-def test_summary_figures_match_the_api(tmp_path):
-    path = Path(__file__).resolve().parent.parent / "problems" / "paper_case.toml"
-    out = tmp_path / "pc"
-    assert main(["run", str(path), "--out", str(out)]) == 0
-    summary = json.loads((out / "summary.json").read_text())
-    m = ArmModel(ArmParameters.paper(), (1,))
-    tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 10.0, rtol=1e-10, atol=1e-12,
-                  t_eval=np.linspace(0, 10, 2001))
-    ref = manoeuvre_summary(tr, 5.0)
-    for key in ("final_hub_angle_deg", "peak_tip_deflection_m", "residual_tip_amplitude_m",
-                "residual_tip_frequency_rad_s", "peak_torque_Nm"):
-        assert summary["manoeuvre"][key] == pytest.approx(ref[key], rel=1e-9)
-    back = Trajectory.load(out / "trajectory.npz")
-    np.testing.assert_allclose(back.x, tr.x, rtol=0, atol=1e-15)
-
-
-def test_refuses_to_overwrite(tmp_path, capsys):
-    path = str(PROBLEMS[0])
-    out = tmp_path / "o"
-    out.mkdir()
-    assert main(["run", path, "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "exists" in err and "--force" in err and len(err.strip().splitlines()) == 1
-    assert not any(out.iterdir())
-
-
-def test_list(capsys):
-    assert main(["list"]) == 0
-    assert "paper_case.toml" in capsys.readouterr().out
-
-
-def test_simulate_shortcut(tmp_path, capsys):
-    out = tmp_path / "s"
-    assert main(["simulate", "--modes", "1", "--t-final", "6", "--setting-angle-deg", "45", "--out", str(out)]) == 0
-    s = json.loads((out / "summary.json").read_text())
-    assert s["parameters"]["setting_angle"] == pytest.approx(math.pi / 4)
-
-
-BAD = [
-    ("[parameters]\nlenght = 3.0\n[simulate]\nt_final = 1.0\n", "parameters.lenght", "did you mean 'length'"),
-    ("[paramters]\n", "paramters", "did you mean 'parameters'"),
-    ("[parameters]\nlength = -1.0\n[simulate]\nt_final = 1.0\n", "parameters.length", "out of range"),
-    ("[parameters]\nsetting_angle_deg = 120.0\n[simulate]\nt_final = 1.0\n", "parameters.setting_angle", "allowed"),
-    ("[parameters]\nS1 = inf\n[simulate]\nt_final = 1.0\n", "parameters", "rigid base needs both"),
-    ("[model]\nmodes = [1, 1]\n[simulate]\nt_final = 1.0\n", "model.modes", "unique"),
-    ("[model]\nmodes = \"1\"\n[simulate]\nt_final = 1.0\n", "model.modes", "expected list"),
-    ("[model]\nformulation = \"paper\"\nmodes = [1, 2]\n[simulate]\nt_final = 1.0\n", "model.modes", "one mode"),
-    ("[torque]\nkind = \"step\"\n[simulate]\nt_final = 1.0\n", "torque.kind", "allowed"),
-    ("[torque]\nkind = \"cycloidal\"\nvalue = 2.0\n[simulate]\nt_final = 1.0\n", "torque.value", "not used"),
-    ("[torque]\nkind = \"cycloidal\"\nduration = 0.0\n[simulate]\nt_final = 1.0\n", "torque.duration", "> 0"),
-    ("[simulate]\nrtol = 1e-8\n", "simulate.t_final", "required"),
-    ("[simulate]\nt_final = 1.0\nmethod = \"rk4\"\n", "simulate.method", "cvodes"),
-    ("[simulate]\nt_final = 1.0\ninitial = {q3 = 0.1}\n", "simulate.initial.q3", "unknown state"),
-    ("[simulate]\nt_final = \"10\"\n", "simulate.t_final", "expected float"),
-    ("not toml = = 1", "not valid TOML", ""),
-    ("[problem]\ntask = \"rest_to_rest\"\n[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
-    ("[problem]\ntask = \"rest2rest\"\n", "problem.task", "did you mean 'rest_to_rest'"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = -1.0\n", "ocp.duration", "> 0"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree", "<= 7"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ncompare = [\"zz\"]\n", "ocp.compare", "allowed"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nbase = \"soft\"\n", "ocp.base", "allowed: 'auto'"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = []\n", "robust.rigidity_factors", "non-empty"),
-    ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
-    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
-    ("[problem]\ntask = \"campbell\"\n[campbell]\nn_speeds = 10\n", "campbell.speed_max", "required"),
-    ("[problem]\ntask = \"floquet\"\n[floquet]\nspeeds = [0.0]\n", "floquet.speeds", "> 0"),
-    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "> 0"),
-    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nmax_intervals = 100\n", "ocp.max_intervals",
-     "not used"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\n", "", "max_intervals"),
-    ("[problem]\ntask = \"floquet\"\n[floquet]\nhub = \"free\"\n", "floquet.speeds", "required"),
-    ("[problem]\ntask = \"campbell\"\n[campbell]\nspeed_max = 10.0\nhub = \"fixed\"\n", "campbell.hub", "allowed"),
-    ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
-    ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angel_deg\"\nvalues = [1.0]\n"
-     "[simulate]\nt_final = 1.0\n", "sweep.parameter", "did you mean 'parameters.setting_angle_deg'"),
-    ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0, 120.0]\n"
-     "[simulate]\nt_final = 1.0\n", "sweep case 1", "setting_angle"),
-    ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"campbell\"\nparameter = \"campbell.speed_max\"\nvalues = [1.0]\n"
-     "[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
-]
-
-
-@pytest.mark.parametrize("text,key,msg", BAD)
-def test_bad_problem_files_give_one_line_and_exit_2(text, key, msg, tmp_path, capsys):
-    f = tmp_path / "bad.toml"
-    f.write_text(text)
-    out = tmp_path / "out"
-    assert main(["run", str(f), "--out", str(out)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and key in err and msg in err
-    assert str(f) in err or "needs at least" in err          # a load error names the file; a run error what to change
-    assert not out.exists() and not list(tmp_path.glob(".out.*"))
-
-
-def test_parse_problem_rigid_and_stiffness_keys():
-    p = parse_problem({"parameters": {"S1": math.inf, "S2": math.inf, "setting_angle_deg": 90.0},
-                       "simulate": {"t_final": 1.0}})
-    assert p.params.rigid_base and p.params.setting_angle == pytest.approx(math.pi / 2)
-    q = parse_problem({"parameters": {"K_X": 2.8e7, "K_Y": 2.8e7}, "simulate": {"t_final": 1.0}})
-    assert q.params.S1 == pytest.approx(2.8e7 * 27 / 756)
-    with pytest.raises(ProblemError, match="not both"):
-        parse_problem({"parameters": {"K_X": 1.0, "S1": 1.0}, "simulate": {"t_final": 1.0}})
-
-
-def test_a_failure_during_the_run_leaves_no_partial_output(tmp_path, monkeypatch):
-    import armocp.cli as cli
-
-    def broken(problem, tmp, *, quiet, verbose):
-        (tmp / "trajectory.csv").write_text("half a result")
-        raise RuntimeError("integrator exploded")
-
-    monkeypatch.setattr(cli, "_run_simulate", broken)
-    paper_case = Path(__file__).resolve().parent.parent / "problems" / "paper_case.toml"
-    out = tmp_path / "out"
-    with pytest.raises(RuntimeError, match="exploded"):
-        cli.run_problem(paper_case, out)
-    assert not out.exists() and not list(tmp_path.glob(".out.*"))
-    # an existing result survives a failed --force run
-    monkeypatch.undo()
-    assert main(["run", str(paper_case), "--out", str(out)]) == 0
-    before = (out / "summary.json").read_text()
-    monkeypatch.setattr(cli, "_run_simulate", broken)
-    with pytest.raises(RuntimeError):
-        cli.run_problem(paper_case, out, force=True)
-    assert (out / "summary.json").read_text() == before and not list(tmp_path.glob(".out.*"))
-    assert oct(out.stat().st_mode & 0o777) != oct(0o700)
-
-
 def test_a_sweep_with_failed_cases_exits_1(tmp_path):
     doc = ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0]\n"
            "executor = \"serial\"\noutputs = [\"manoeuvre.no_such_key\"]\n[simulate]\nt_final = 6.0\n")
@@ -258,3 +102,103 @@ def test_a_sweep_with_failed_cases_exits_1(tmp_path):
     assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 1
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["n_failed"] == 1 and "no_such_key" in s["rows"][0]["error"]
+
+
+# --------------------------------------------------------------------------- finding problems, checking early
+def test_list(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "paper_case.toml" in out and "armocp run NAME" in out
+
+
+def test_a_bundled_problem_runs_by_name_from_any_directory(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("ARMOCP_PROBLEMS", raising=False)
+    assert main(["run", "paper_case"]) == 0
+    assert json.loads((tmp_path / "results" / "paper_case" / "summary.json").read_text())["problem"] == "paper_case"
+
+
+def test_a_directory_as_the_problem_file_says_it_is_a_directory(tmp_path, capsys):
+    assert main(["run", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert f"{tmp_path}: is a directory, not a problem file" in capsys.readouterr().err
+
+
+def test_simulate_shortcut(tmp_path):
+    out = tmp_path / "s"
+    assert main(["simulate", "--modes", "1", "--t-final", "6", "--setting-angle-deg", "45", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["parameters"]["setting_angle"] == pytest.approx(math.pi / 4)
+
+
+@pytest.mark.parametrize("value", ["nan", "95", "-1"])
+def test_a_setting_angle_in_degrees_is_reported_in_degrees(value, tmp_path, capsys):
+    assert main(["simulate", "--setting-angle-deg", value, "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("armocp: error: command line: parameters.setting_angle_deg=")
+    assert err.endswith("allowed: [0, 90] deg") and "1.57" not in err
+
+
+def test_campbell_shortcut(tmp_path):
+    out = tmp_path / "c"
+    assert main(["campbell", "--modes", "1", "2", "--speed-max", "10", "--n-speeds", "11", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["campbell"]["hub"] == "free" and len(s["campbell"]["frequencies_at_rest_rad_s"]) == 4
+
+
+# --------------------------------------------------------------------------- interrupting a sweep
+def _sweep(tmp_path, executor, values, t_final):
+    f = tmp_path / "sw.toml"
+    f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\n"
+                 f"values = [{', '.join(map(repr, values))}]\nexecutor = \"{executor}\"\n"
+                 f"[simulate]\nt_final = {t_final!r}\n")
+    return f
+
+
+def test_ctrl_c_in_a_sweep_exits_130_and_says_how_to_resume(tmp_path, monkeypatch, capsys):
+    real = TASKS["simulate"]
+
+    def interrupted(problem, out, *, progress=False):
+        if "sweep case 1:" in problem.source:
+            raise KeyboardInterrupt
+        return real(problem, out)
+
+    f = _sweep(tmp_path, "serial", (0.0, 45.0, 90.0), 6.0)
+    out = tmp_path / "o"
+    monkeypatch.setitem(TASKS, "simulate", interrupted)
+    assert main(["run", str(f), "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert "armocp: interrupted" in err and f"kept 1 of 3 cases in {out}/cases/" in err
+    assert f"armocp run {f} --out {out} --resume" in err
+    monkeypatch.undo()
+    assert main(["run", str(f), "--out", str(out), "--resume"]) == 0
+    assert "(2 run now, the others resumed)" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_table(tmp_path):
+    """A real Ctrl-C (SIGINT to the process group) during a sweep on worker processes, then --resume."""
+    values = tuple(float(v) for v in range(0, 91, 10))          # 10 cases, ~1 s each on 2 workers
+    f = _sweep(tmp_path, "process", values, 30.0)
+    out = tmp_path / "o"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen([sys.executable, "-m", "armocp.cli", "run", str(f), "--out", str(out)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (out / "cases" / "001").is_dir():                    # some cases have finished
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    status = json.loads((out / STATUS_FILE).read_text())
+    assert status["state"] == "stopped" and 0 < status["n_done"] < len(values), status
+    assert "--resume" in stderr and not (out / "sweep.csv").exists()
+    done = subprocess.run([sys.executable, "-m", "armocp.cli", "run", str(f), "--out", str(out), "--resume"], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert f"({len(status['missing'])} run now, the others resumed)" in done.stdout
+    (tmp_path / "ref").mkdir()
+    reference = _sweep(tmp_path / "ref", "serial", values, 30.0)
+    assert main(["run", str(reference), "--out", str(tmp_path / "ref" / "o")]) == 0
+    assert (out / "sweep.csv").read_text() == (tmp_path / "ref" / "o" / "sweep.csv").read_text()
+    assert json.loads((out / "summary.json").read_text())["residual_definition"] == RESIDUAL_DEFINITION

@@ -1,9 +1,10 @@
 import math
 
 import numpy as np
+import pytest
 
 from armocp import ArmModel, ArmParameters, campbell, cycloidal_torque, simulate, stability_map
-from armocp.plotting import plot_tip, plot_trajectory
+from armocp.plotting import plot_growth_rates, plot_sweep, plot_tip, plot_trajectory
 
 
 def test_plots_write_png(tmp_path):
@@ -26,3 +27,18 @@ def test_campbell_plot_has_a_legend_for_the_speed_lines():
     assert labels[-2:] == ["ω = Ω (once per revolution)", "ω = 2Ω (twice per revolution)"]
     assert labels[0] == "mode 1"
     assert ax.get_lines()[-2].get_linestyle() != ax.get_lines()[-1].get_linestyle()   # told apart by style too
+
+
+def test_growth_rate_and_sweep_plots(tmp_path):
+    fig = plot_growth_rates([5.0, 7.5, 10.0], [-1e-9, 6.7, math.nan], tmp_path / "g.png", title="f")
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["growth rate", "no periodic orbit found"]
+    assert ax.get_title() == "f (dotted: no periodic orbit found)" and ax.get_ylabel() == "growth rate ln|μ|/T [1/s]"
+    fig = plot_sweep([0.0, 45.0], {"manoeuvre.residual_tip_amplitude_m": [1e-3, 2e-3], "a.b_rad_s": [1.0, 2.0]},
+                     tmp_path / "s.png", parameter="parameters.setting_angle_deg", title="sw")
+    assert [a.get_ylabel() for a in fig.axes] == ["residual_tip_amplitude_m", "b_rad_s"]
+    assert fig.axes[-1].get_xlabel() == "parameters.setting_angle_deg"
+    for name in "gs":
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="at least one column"):
+        plot_sweep([1.0], {})

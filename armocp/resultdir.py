@@ -1,0 +1,104 @@
+"""Result directories on disk: checked before any work starts, written atomically.
+
+A task writes its result into a temporary sibling of the output directory and
+:func:`write_result_dir` renames it into place only when everything is written, so an error (or
+Ctrl-C) never leaves half a result; an existing directory is replaced only with ``force``, and is
+kept until the new one is complete. This module imports nothing heavy: the command line calls
+:func:`check_output` before loading CasADi.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+from .errors import InvalidArgument
+
+__all__ = ["check_output", "write_result_dir"]
+
+T = TypeVar("T")
+
+
+def check_output(out: str | os.PathLike[str], *, force: bool = False, resume: bool = False) -> Path:
+    """Check that ``out`` may be written, before any work starts.
+
+    Parameters
+    ----------
+    out : path
+        The output directory.
+    force : bool
+        An existing directory may be replaced.
+    resume : bool
+        An existing directory is the one to continue (a sweep's ``--resume``).
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    InvalidArgument
+        ``out`` exists and is not a directory, or exists and neither ``force`` nor ``resume`` is given.
+    """
+    out = Path(out)
+    if force and resume:
+        raise InvalidArgument("force=True and resume=True: choose one (--force starts again, --resume continues)")
+    if out.exists() and not out.is_dir():
+        raise InvalidArgument(f"{out} exists and is not a directory; give another output directory")
+    if out.exists() and not (force or resume):
+        raise InvalidArgument(f"{out} exists; use --force to overwrite it (or another --out)")
+    return out
+
+
+def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, force: bool = False) -> T:
+    """Write a result directory atomically: ``fill(tmp)`` on a fresh temporary sibling, then rename it to ``out``.
+
+    Parameters
+    ----------
+    out : path
+        The result directory to create (its parent is created if needed).
+    fill : callable
+        Called with the empty temporary directory; writes the files there and returns what the caller
+        wants back (e.g. a summary dict).
+    force : bool
+        Replace an existing ``out``; the old one is kept until the new one is in place.
+
+    Returns
+    -------
+    object
+        What ``fill`` returned.
+
+    Raises
+    ------
+    InvalidArgument
+        From :func:`check_output`, before ``fill`` is called.
+
+    Notes
+    -----
+    If ``fill`` raises (anything, ``KeyboardInterrupt`` included) the temporary directory is removed
+    and ``out`` is as it was. The directory gets the permissions of an ordinary one (the umask's).
+    """
+    out = check_output(out, force=force)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)                      # mkdtemp makes it 0700; the result is an ordinary directory
+    try:
+        value = fill(tmp)
+        old = None
+        if out.exists():                           # keep the old result until the new one is in place
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            os.replace(out, old / "result")
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return value

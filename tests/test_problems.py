@@ -1,0 +1,226 @@
+"""Problem files: validation messages (file, key, value, what is allowed), the rules left to the objects
+that own them, degrees in _deg keys, finding bundled problems, sweeps validated once."""
+
+import dataclasses
+import math
+import pickle
+from pathlib import Path
+
+import pytest
+
+from armocp import ArmModel
+from armocp.parameters import LIMITS
+from armocp.problems import (
+    Problem,
+    ProblemError,
+    bundled_problems_dir,
+    find_problem,
+    load_problem,
+    parse_problem,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+
+# (document, the key the message must name, a piece of what it must say)
+BAD = [
+    ("[parameters]\nlenght = 3.0\n[simulate]\nt_final = 1.0\n", "parameters.lenght", "did you mean 'length'"),
+    ("[paramters]\n", "paramters", "did you mean 'parameters'"),
+    ("[parameters]\nlength = -1.0\n[simulate]\nt_final = 1.0\n", "parameters.length", "length=-1.0 is out of range; "
+     "allowed: (0, inf)"),
+    ("[parameters]\nsetting_angle_deg = 120.0\n[simulate]\nt_final = 1.0\n", "parameters.setting_angle_deg=120.0",
+     "allowed: [0, 90] deg"),
+    ("[parameters]\nsetting_angle_deg = nan\n[simulate]\nt_final = 1.0\n", "parameters.setting_angle_deg=nan",
+     "allowed: [0, 90] deg"),
+    ("[parameters]\nsetting_angle = 2.0\n[simulate]\nt_final = 1.0\n", "parameters.setting_angle",
+     "allowed: [0, 1.570796327]"),
+    ("[parameters]\nS1 = inf\n[simulate]\nt_final = 1.0\n", "parameters.S1", "rigid base needs both"),
+    ("[parameters]\nK_X = -5.0\n[simulate]\nt_final = 1.0\n", "parameters.K_X=-5.0", "allowed: (0, inf] N/m"),
+    ("[parameters]\nK_X = inf\n[simulate]\nt_final = 1.0\n", "parameters.K_X", "rigid base needs both"),
+    ("[parameters]\npreset = \"none\"\nlength = 3.0\n[simulate]\nt_final = 1.0\n", "parameters", "needs flexural_rigidity"),
+    ("[model]\nmodes = [1, 1]\n[simulate]\nt_final = 1.0\n", "model.modes", "unique"),
+    ("[model]\nmodes = \"1\"\n[simulate]\nt_final = 1.0\n", "model.modes='1'", "must be list"),
+    ("[model]\nformulation = \"paper\"\nmodes = [1, 2]\n[simulate]\nt_final = 1.0\n", "model.formulation", "one mode"),
+    ("[model]\nformulation = \"printed\"\n[simulate]\nt_final = 1.0\n", "model.formulation", "allowed 'derived' or 'paper'"),
+    ("[model]\nnodes = 3\n[simulate]\nt_final = 1.0\n", "model.nodes", "nodes=3 is out of range"),
+    ("[torque]\nkind = \"step\"\n[simulate]\nt_final = 1.0\n", "torque.kind='step'", "allowed: 'cycloidal'"),
+    ("[torque]\nkind = \"cycloidal\"\nvalue = 2.0\n[simulate]\nt_final = 1.0\n", "torque.value", "not used"),
+    ("[torque]\nkind = \"cycloidal\"\nduration = 0.0\n[simulate]\nt_final = 1.0\n", "torque.duration", "> 0"),
+    ("[torque]\nkind = \"cycloidal\"\nangle_deg = inf\n[simulate]\nt_final = 1.0\n", "torque.angle_deg=inf",
+     "allowed: (-inf, inf) deg"),
+    ("[torque]\nkind = \"tabulated\"\nt = [0.0, 1.0]\ntorque = [0.0, \"a\"]\n[simulate]\nt_final = 2.0\n",
+     "torque.torque[1]='a'", "not a real number"),
+    ("[torque]\nkind = \"tabulated\"\nt = [1.0, 0.0]\ntorque = [0.0, 1.0]\n[simulate]\nt_final = 2.0\n", "torque",
+     "strictly increasing"),
+    ("[torque]\nkind = \"tabulated\"\nt = [0.0, 1.0]\ntorque = [0.0, 1.0]\ninterpolation = \"spline\"\n"
+     "[simulate]\nt_final = 2.0\n", "torque.interpolation", "kind='spline'"),
+    ("[torque]\nkind = \"constant\"\nvalue = nan\n[simulate]\nt_final = 1.0\n", "torque.value", "must be finite"),
+    ("[simulate]\nrtol = 1e-8\n", "simulate.t_final", "required"),
+    ("[simulate]\nt_final = 1.0\nmethod = \"rk4\"\n", "simulate.method='rk4'", "'cvodes'"),
+    ("[simulate]\nt_final = 1.0\ninitial = {q3 = 0.1}\n", "simulate.initial.q3", "unknown state"),
+    ("[simulate]\nt_final = \"10\"\n", "simulate.t_final='10'", "not a real number"),
+    ("[simulate]\nt_final = 2e4\n", "simulate.t_final=20000.0", "allowed: (0, 10000] s"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
+    ("[problem]\ntask = \"rest2rest\"\n", "problem.task", "did you mean 'rest_to_rest'"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = -1.0\n", "ocp.duration", "duration=-1.0 must be > 0"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nangle_deg = 0.0\n", "ocp.angle_deg", "not a manoeuvre"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerk = 0.0}\n", "ocp.objective", "not all zero"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree", "degree=9 must be an integer in 1..7"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nintervals = 1\n", "ocp.intervals", "intervals=1 must be an integer >= 2"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nscheme = \"gauss\"\n", "ocp.scheme", "allowed 'radau', 'legendre'"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nrate_bound = 0.0\n", "ocp.rate_bound", "must be > 0"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nmax_time = -1.0\n", "ocp.max_time", "max_time=-1.0 is out of range"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ncompare = [\"zz\"]\n", "ocp.compare[0]='zz'", "allowed"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nbase = \"soft\"\n", "ocp.base='soft'", "allowed: 'auto'"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = []\n", "robust.rigidity_factors", "non-empty"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = [0.0]\n", "robust.rigidity_factors[0]",
+     "factor=0.0 is out of range"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = [0.9]\nmeasure = \"mean\"\n", "robust.measure",
+     "allowed 'worst', 'sum'"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "needs a finite torque_bound"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = -2.0\n", "ocp.torque_bound", "torque_bound=-2.0 must be > 0"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nsmoothing = [0.0]\n", "ocp.smoothing[0]=0.0",
+     "allowed: (0, inf)"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nmax_intervals = 100\n", "ocp.max_intervals",
+     "not used"),
+    ("[problem]\ntask = \"campbell\"\n[campbell]\nn_speeds = 10\n", "campbell.speed_max", "required"),
+    ("[problem]\ntask = \"campbell\"\n[campbell]\nspeed_max = 10.0\nhub = \"fixed\"\n", "campbell.hub='fixed'",
+     "allowed: 'prescribed', 'free'"),
+    ("[problem]\ntask = \"floquet\"\n[floquet]\nspeeds = [0.0]\n", "floquet.speeds[0]=0.0", "allowed: (0, 10000] rad/s"),
+    ("[problem]\ntask = \"floquet\"\n[floquet]\nhub = \"free\"\n", "floquet.speeds", "required"),
+    ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angel_deg\"\nvalues = [1.0]\n"
+     "[simulate]\nt_final = 1.0\n", "sweep.parameter", "did you mean 'parameters.setting_angle_deg'"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0, 120.0]\n"
+     "[simulate]\nt_final = 1.0\n", "sweep case 1: parameters.setting_angle_deg = 120.0", "allowed: [0, 90] deg"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"campbell\"\nparameter = \"campbell.speed_max\"\nvalues = [1.0]\n"
+     "[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
+    ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"sweep\"\nparameter = \"model.modes\"\nvalues = [[1]]\n",
+     "sweep.task='sweep'", "allowed: 'simulate'"),
+]
+
+
+@pytest.mark.parametrize("text,key,msg", BAD)
+def test_a_bad_problem_file_is_one_line_naming_file_key_and_what_is_allowed(text, key, msg, tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ProblemError) as info:
+        load_problem(f)
+    err = str(info.value)
+    assert err.startswith(str(f)) and len(err.splitlines()) == 1
+    assert key in err and msg in err, err
+
+
+def test_a_deg_key_is_checked_in_degrees_from_the_parameters_own_rule(tmp_path):
+    # the range comes from ArmParameters' rule for setting_angle, converted (not written twice)
+    rule = LIMITS["setting_angle"]
+    with pytest.raises(ProblemError) as info:
+        parse_problem({"parameters": {"setting_angle_deg": 90.5}, "simulate": {"t_final": 1.0}}, source="f.toml")
+    assert f"allowed: [{math.degrees(rule['low']):g}, {math.degrees(rule['high']):.10g}] deg" in str(info.value)
+    assert "rad" not in str(info.value)
+    # the ends are allowed: 90 deg is pi/2 exactly
+    p = parse_problem({"parameters": {"setting_angle_deg": 90.0}, "simulate": {"t_final": 1.0}})
+    assert p.params.setting_angle == math.pi / 2
+
+
+def test_parse_problem_rigid_and_stiffness_keys():
+    p = parse_problem({"parameters": {"S1": math.inf, "S2": math.inf, "setting_angle_deg": 90.0},
+                       "simulate": {"t_final": 1.0}})
+    assert p.params.rigid_base and p.params.setting_angle == pytest.approx(math.pi / 2)
+    q = parse_problem({"parameters": {"K_X": 2.8e7, "K_Y": 2.8e7}, "simulate": {"t_final": 1.0}})
+    assert q.params.S1 == pytest.approx(2.8e7 * 27 / 756) and q.params.K_X == pytest.approx(2.8e7)
+    r = parse_problem({"parameters": {"K_X": 2.8e7}, "simulate": {"t_final": 1.0}})
+    assert r.params.S2 == 1e6                      # the other direction keeps the preset's S2 exactly
+    with pytest.raises(ProblemError, match="not both"):
+        parse_problem({"parameters": {"K_X": 1.0, "S1": 1.0}, "simulate": {"t_final": 1.0}})
+
+
+def test_bundled_problems_cover_the_paper_and_the_tasks():
+    problems = [load_problem(p) for p in PROBLEMS]
+    assert {p.task for p in problems} == {"simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "sweep"}
+    sims = [p for p in problems if p.task == "simulate"]
+    cases = {(round(math.degrees(p.params.setting_angle)), p.modes, p.params.S1, p.params.S2) for p in sims}
+    for psi in (0, 90):
+        for mode in ((1,), (3,)):
+            for base in ((1e6, 1e6), (100.0, 100.0), (100.0, 1e6)):     # the paper's, "low" (our choice), S1 = 100
+                assert (psi, mode, *base) in cases, (psi, mode, base)
+    assert (45, (1,), 1e6, 1e6) in cases and (45, (3,), 1e6, 1e6) in cases
+    assert any(p.params.rigid_base for p in sims)
+
+
+# --------------------------------------------------------------------------- finding problem files
+def test_a_bundled_problem_is_found_by_its_name_from_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("ARMOCP_PROBLEMS", raising=False)
+    assert find_problem("rest_to_rest") == bundled_problems_dir() / "rest_to_rest.toml"
+    assert find_problem("rest_to_rest.toml") == bundled_problems_dir() / "rest_to_rest.toml"
+    assert load_problem("paper_case").name == "paper_case"
+
+
+def test_an_explicit_path_wins_over_a_bundled_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper_case.toml").write_text('[problem]\nname = "mine"\n[simulate]\nt_final = 1.0\n')
+    assert find_problem("paper_case.toml") == Path("paper_case.toml")
+    assert load_problem("paper_case.toml").name == "mine"
+    assert load_problem("paper_case").name == "paper_case"          # no such file here: the bundled one
+
+
+def test_unknown_name_lists_the_bundled_problems(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ProblemError) as info:
+        find_problem("rest_to_rst")
+    err = str(info.value)
+    assert err.startswith("rest_to_rst: no such problem file") and "did you mean 'rest_to_rest'" in err
+    assert "paper_case" in err and "sweep_setting_angle" in err
+    with pytest.raises(ProblemError, match=r"^sub/x.toml: no such problem file$"):
+        find_problem("sub/x.toml")
+
+
+def test_a_directory_is_not_a_problem_file(tmp_path, monkeypatch):
+    with pytest.raises(ProblemError, match=r"is a directory, not a problem file; give a .toml file$"):
+        load_problem(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rest_to_rest").mkdir()
+    with pytest.raises(ProblemError, match=r"rest_to_rest: is a directory.*the bundled problem 'rest_to_rest' is "):
+        load_problem("rest_to_rest")
+
+
+def test_bundled_problems_dir_follows_the_environment(tmp_path, monkeypatch):
+    (tmp_path / "paper_case.toml").write_text((ROOT / "problems" / "paper_case.toml").read_text())
+    monkeypatch.setenv("ARMOCP_PROBLEMS", str(tmp_path))
+    assert bundled_problems_dir() == tmp_path
+    monkeypatch.setenv("ARMOCP_PROBLEMS", str(tmp_path / "nowhere"))
+    monkeypatch.chdir(tmp_path.parent)
+    assert (bundled_problems_dir() / "paper_case.toml").is_file()      # falls back to the installed copy
+
+
+# --------------------------------------------------------------------------- validated once
+SWEEP = {"problem": {"task": "sweep"}, "sweep": {"parameter": "ocp.duration", "values": [4.0, 5.0]},
+         "ocp": {"intervals": 30}}
+
+
+def test_a_sweep_holds_its_validated_cases_and_they_share_one_model():
+    sw = parse_problem({**SWEEP, "sweep": {**SWEEP["sweep"], "task": "rest_to_rest"}}, source="s.toml")
+    cases = sw.options["cases"]
+    assert [c.options["duration"] for c in cases] == [4.0, 5.0] and all(isinstance(c, Problem) for c in cases)
+    assert cases[0].source == "s.toml (sweep case 0: ocp.duration = 4.0)"
+    assert cases[0].model() is cases[1].model()            # one model for the cases that share its parameters
+    assert isinstance(cases[0].model(), ArmModel)
+
+
+def test_a_problem_travels_to_a_worker_without_its_model():
+    p = load_problem(ROOT / "problems" / "paper_case.toml")
+    back = pickle.loads(pickle.dumps(p))
+    assert not back._built and repr(back.torque) == repr(p.torque)
+    assert dataclasses.replace(back, torque=p.torque) == p
+    assert back.model().state_names == p.model().state_names
+
+
+def test_the_ocp_options_are_the_solvers_own_objects():
+    from armocp.ocp import Collocation, SolverOptions
+    p = load_problem(ROOT / "problems" / "rest_to_rest.toml")
+    assert p.options["method"] == Collocation(30, 7, "radau")
+    assert p.options["solver"] == SolverOptions(max_time=120.0)

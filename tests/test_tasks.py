@@ -1,0 +1,278 @@
+"""The tasks of problem files: summaries against the API, atomic results, sweeps kept case by case and resumed."""
+
+import importlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import armocp.report
+from armocp import ArmModel, ArmParameters, Trajectory, cycloidal_torque, simulate
+from armocp.analysis import RESIDUAL_DEFINITION
+from armocp.errors import InvalidArgument, ProblemError
+from armocp.problems import load_problem, parse_problem
+from armocp.report import manoeuvre_summary
+from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest"}      # > 10 s each on 2 cores
+
+OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
+           "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
+           "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
+           "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
+           "floquet": ("floquet.csv", "floquet.png"),
+           "sweep": ("sweep.csv", "sweep.png", STATUS_FILE)}
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in PROBLEMS],
+                         ids=[p.stem for p in PROBLEMS])
+def test_run_every_bundled_problem(path, tmp_path):
+    out = tmp_path / "out"
+    returned = run_problem(path, out)
+    summary = json.loads((out / "summary.json").read_text())
+    problem = load_problem(path)
+    for f in OUTPUTS[problem.task]:
+        assert (out / f).is_file(), f
+    assert summary["problem"] == problem.name and summary["task"] == problem.task == returned["task"]
+    if problem.task == "floquet":      # docs/linear.md: stable at 5, 10, 20 rad/s, unstable at 7.5 (6.7 /s)
+        f = summary["floquet"]
+        assert f["unstable_speeds_rad_s"] == [7.5] and f["largest_growth_rate_1_s"] == pytest.approx(6.70, abs=0.05)
+    if problem.task in ("rest_to_rest", "minimum_time"):
+        assert summary["ocp"]["status"] == "solved"
+        assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
+    if problem.task in ("simulate", "rest_to_rest", "minimum_time"):
+        assert summary["residual_definition"] == RESIDUAL_DEFINITION
+
+
+def test_ocp_summary_matches_the_api_and_names_its_units(tmp_path, monkeypatch):
+    from armocp.ocp import Collocation, RestToRest, solve_rest_to_rest
+    replays = []
+    real_replay = armocp.report.replay
+
+    def spy(model, torque, t_end, **kw):
+        replays.append((type(torque).__name__, t_end, kw))
+        return real_replay(model, torque, t_end, **kw)
+
+    monkeypatch.setattr(armocp.report, "replay", spy)
+    out = tmp_path / "r"
+    run_problem(ROOT / "problems" / "rest_to_rest.toml", out)
+    s = json.loads((out / "summary.json").read_text())
+    m = ArmModel(ArmParameters.paper(), (1,))
+    r = solve_rest_to_rest(RestToRest(m, math.radians(22.5), 5.0), Collocation(30, 7, "radau"), base="flexible")
+    ver = s["ocp"]["verification"]
+    assert ver["residual_tip_amplitude_m"] == pytest.approx(r.verification.residual_tip_amplitude, rel=1e-6)
+    assert ver["residual_tip_amplitude_m"] < 1e-6 and ver["final_angle_error_rad"] < 1e-6
+    assert s["ocp"]["cost"] == pytest.approx(r.cost, rel=1e-6) and s["ocp"]["cost_unit"].startswith("s ")
+    assert ver["state_mismatch_unit"].startswith("1 (dimensionless")
+    assert s["residual_definition"] == RESIDUAL_DEFINITION
+    assert s["comparison"]["optimal"]["peak_torque_Nm"] == pytest.approx(r.stats["peak_torque"], rel=1e-3)
+    # every baseline is replayed by report.replay (paper, zv, zvd; the verification replays the optimum too)
+    kinds = [k for k, _, _ in replays]
+    assert kinds.count("SinusoidalTorque") == 1 and kinds.count("ShapedTorque") == 2
+    assert all(kw.get("coast") == 5.0 for k, _, kw in replays if k != "PiecewiseQuadraticTorque")
+    tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 10.0, rtol=1e-10, atol=1e-13,
+                  t_eval=np.linspace(0, 10, 2001))
+    ref = manoeuvre_summary(tr, 5.0)
+    assert s["comparison"]["paper"]["residual_tip_amplitude_m"] == pytest.approx(ref["residual_tip_amplitude_m"], rel=1e-6)
+    # the torque table replays the optimal torque
+    header = (out / "torque.csv").read_text().splitlines()[0].split(",")
+    tab = np.loadtxt(out / "torque.csv", delimiter=",", skiprows=1)
+    assert header[0] == "t [s]" and "optimal [N m]" in header and "paper [N m]" in header
+    np.testing.assert_allclose(tab[:, header.index("optimal [N m]")], r.torque(tab[:, 0]), atol=1e-9)
+    np.testing.assert_allclose(tab[:, header.index("paper [N m]")], cycloidal_torque(m, math.radians(22.5), 5.0)(tab[:, 0]),
+                               atol=1e-12)
+
+
+def test_summary_figures_match_the_api(tmp_path):
+    out = tmp_path / "pc"
+    run_problem(ROOT / "problems" / "paper_case.toml", out)
+    summary = json.loads((out / "summary.json").read_text())
+    m = ArmModel(ArmParameters.paper(), (1,))
+    tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 10.0, rtol=1e-10, atol=1e-12,
+                  t_eval=np.linspace(0, 10, 2001))
+    ref = manoeuvre_summary(tr, 5.0)
+    for key in ("final_hub_angle_deg", "peak_tip_deflection_m", "residual_tip_amplitude_m",
+                "residual_tip_frequency_rad_s", "peak_torque_Nm"):
+        assert summary["manoeuvre"][key] == pytest.approx(ref[key], rel=1e-9)
+    back = Trajectory.load(out / "trajectory.npz")
+    np.testing.assert_allclose(back.x, tr.x, rtol=0, atol=1e-15)
+    header = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert header.startswith("t [s],X [-],Y [-],theta [rad],q1 [-],X_dot [1/s],Y_dot [1/s],theta_dot [rad/s],q1_dot [1/s],"
+                             "torque [N m],tip_deflection [m],hub_angle [rad],hub_speed [rad/s],base_X [m],base_Y [m],")
+    np.testing.assert_array_equal(Trajectory.load(out / "trajectory.csv").x, back.x)
+
+
+def test_campbell_summary_matches_the_api(tmp_path):
+    from armocp import campbell
+    problem = parse_problem({"problem": {"task": "campbell"}, "model": {"modes": [1, 2]},
+                             "campbell": {"speed_max": 10.0, "n_speeds": 11, "hub": "free"}})
+    s = run(problem, tmp_path / "c")
+    ref = campbell(ArmModel(ArmParameters.paper(), (1, 2)), np.linspace(0, 10, 11), hub="free")
+    np.testing.assert_allclose(s["campbell"]["frequencies_at_speed_max_rad_s"], ref.frequencies[-1], rtol=1e-12)
+    tab = np.loadtxt(tmp_path / "c" / "campbell.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(tab[:, 1:1 + ref.frequencies.shape[1]], ref.frequencies, rtol=1e-12)
+
+
+def test_a_failure_during_the_run_leaves_no_partial_output(tmp_path, monkeypatch):
+    def broken(problem, out, *, progress=False):
+        (out / "trajectory.csv").write_text("half a result")
+        raise RuntimeError("integrator exploded")
+
+    paper_case = ROOT / "problems" / "paper_case.toml"
+    out = tmp_path / "out"
+    monkeypatch.setitem(TASKS, "simulate", broken)
+    with pytest.raises(RuntimeError, match="exploded"):
+        run_problem(paper_case, out)
+    assert not out.exists() and not list(tmp_path.glob(".out.*"))
+    # an existing result survives a failed --force run
+    monkeypatch.undo()
+    run_problem(paper_case, out)
+    before = (out / "summary.json").read_text()
+    monkeypatch.setitem(TASKS, "simulate", broken)
+    with pytest.raises(RuntimeError):
+        run_problem(paper_case, out, force=True)
+    assert (out / "summary.json").read_text() == before and not list(tmp_path.glob(".out.*"))
+    assert oct(out.stat().st_mode & 0o777) != oct(0o700)
+
+
+def test_an_existing_output_is_refused_before_anything_runs(tmp_path, monkeypatch):
+    monkeypatch.setitem(TASKS, "simulate", lambda *a, **k: pytest.fail("the task ran"))
+    (tmp_path / "o").mkdir()
+    with pytest.raises(InvalidArgument, match=r"o exists; use --force"):
+        run_problem(ROOT / "problems" / "paper_case.toml", tmp_path / "o")
+    with pytest.raises(InvalidArgument, match=r"resume=True \(--resume\) continues a sweep"):
+        run_problem(ROOT / "problems" / "paper_case.toml", tmp_path / "p", resume=True)
+
+
+def test_a_request_the_solver_refuses_names_the_file(tmp_path):
+    f = tmp_path / "long.toml"
+    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\n")
+    with pytest.raises(ProblemError, match=rf"^{f}: resolving the arm's highest mode .* more than max_intervals=320"):
+        run_problem(f, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+# --------------------------------------------------------------------------- sweeps
+def _sweep_file(tmp_path, values=(0.0, 15.0, 30.0, 45.0, 60.0), executor="serial", t_final=6.0):
+    f = tmp_path / "sw.toml"
+    f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"simulate\"\nparameter = \"parameters.setting_angle_deg\"\n"
+                 f"values = [{', '.join(map(repr, values))}]\nexecutor = \"{executor}\"\n[torque]\nkind = \"cycloidal\"\n"
+                 f"[simulate]\nt_final = {t_final!r}\n")
+    return f
+
+
+def test_sweep_rows_match_single_runs(tmp_path):
+    out = tmp_path / "sw"
+    s = run_problem(_sweep_file(tmp_path, values=(0.0, 45.0), t_final=7.0), out)
+    assert s["n_cases"] == 2 and s["n_failed"] == 0 and s["cases_run"] == 2
+    for row, psi in zip(s["rows"], (0.0, 45.0)):
+        m = ArmModel(ArmParameters.paper(setting_angle=math.radians(psi)), (1,))
+        tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 7.0, rtol=1e-10, atol=1e-12,
+                      t_eval=np.linspace(0, 7, 701))
+        ref = manoeuvre_summary(tr, 5.0)
+        assert row["manoeuvre.residual_tip_amplitude_m"] == pytest.approx(ref["residual_tip_amplitude_m"], rel=1e-9)
+        assert (out / "cases" / f"{row['case']:03d}" / "summary.json").is_file()
+    header = (out / "sweep.csv").read_text().splitlines()[0]
+    assert header.startswith("case,parameters.setting_angle_deg,error,manoeuvre.residual_tip_amplitude_m")
+    assert s["residual_definition"] == RESIDUAL_DEFINITION
+    assert json.loads((out / STATUS_FILE).read_text())["state"] == "complete"
+
+
+def test_a_sweep_case_runs_its_validated_problem_without_parsing_again(tmp_path, monkeypatch):
+    problem = load_problem(_sweep_file(tmp_path, values=(0.0, 30.0)))
+    import armocp.problems
+
+    def no_parsing(*args, **kwargs):
+        raise AssertionError("a sweep case was parsed again")
+
+    monkeypatch.setattr(armocp.problems, "_parse", no_parsing)
+    monkeypatch.setattr(armocp.problems, "parse_problem", no_parsing)
+    s = run(problem, tmp_path / "o")
+    assert s["n_failed"] == 0 and len(s["rows"]) == 2
+
+
+def test_a_failing_output_key_is_the_error_of_its_row(tmp_path):
+    f = tmp_path / "sw.toml"
+    f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0]\n"
+                 "executor = \"serial\"\noutputs = [\"manoeuvre.no_such_key\", \"parameters\"]\n[simulate]\nt_final = 6.0\n")
+    s = run_problem(f, tmp_path / "o")
+    assert s["n_failed"] == 1 and "'manoeuvre.no_such_key' is not in the summary of a simulate case" in s["rows"][0]["error"]
+
+
+def test_an_interrupted_sweep_keeps_its_cases_and_resumes_to_the_uninterrupted_table(tmp_path, monkeypatch):
+    f = _sweep_file(tmp_path)
+    reference = tmp_path / "reference"
+    full = run_problem(f, reference)
+
+    ran = []
+    real = TASKS["simulate"]
+
+    def interrupted_at_case_2(problem, out, *, progress=False):
+        ran.append(problem.source)
+        if "sweep case 2:" in problem.source:
+            raise KeyboardInterrupt
+        return real(problem, out, progress=progress)
+
+    monkeypatch.setitem(TASKS, "simulate", interrupted_at_case_2)
+    out = tmp_path / "sw"
+    with pytest.raises(KeyboardInterrupt):
+        run_problem(f, out)
+    status = json.loads((out / STATUS_FILE).read_text())
+    assert status["state"] == "stopped" and status["stopped_by"] == "KeyboardInterrupt"
+    assert status["n_done"] == 2 and status["missing"] == [2, 3, 4]
+    assert sorted(p.name for p in (out / "cases").iterdir()) == ["000", "001"]      # no half-written case
+    assert not (out / "summary.json").exists() and not (out / "sweep.csv").exists()
+
+    monkeypatch.setitem(TASKS, "simulate", lambda problem, out, *, progress=False: (ran.append(problem.source),
+                                                                                      real(problem, out))[1])
+    ran.clear()
+    with pytest.raises(InvalidArgument, match="exists; use --force"):
+        run_problem(f, out)                                   # neither --resume nor --force
+    resumed = run_problem(f, out, resume=True)
+    assert [s.split("sweep case ")[1][0] for s in ran] == ["2", "3", "4"]            # only the missing cases
+    assert resumed["cases_run"] == 3 and json.loads((out / STATUS_FILE).read_text())["state"] == "complete"
+    assert (out / "sweep.csv").read_text() == (reference / "sweep.csv").read_text()
+    assert resumed["rows"] == full["rows"]
+    assert json.loads((out / "summary.json").read_text())["rows"] == json.loads((reference / "summary.json").read_text())["rows"]
+    ran.clear()
+    again = run_problem(f, out, resume=True)                  # nothing missing: only the table is written again
+    assert ran == [] and again["cases_run"] == 0 and again["rows"] == full["rows"]
+
+
+def test_a_lost_worker_keeps_the_finished_cases(tmp_path, monkeypatch):
+    """The executor failing part-way (a killed worker, a lost Dask worker) leaves what finished, and a status."""
+    from concurrent.futures.process import BrokenProcessPool
+    sweep_module = importlib.import_module("armocp.sweep")   # armocp.sweep is the function
+    real = sweep_module.sweep
+
+    def dies_after_two(function, grid, **kw):
+        real(function, grid[:2], **kw)
+        raise BrokenProcessPool("A process in the process pool was terminated abruptly")
+
+    monkeypatch.setattr(sweep_module, "sweep", dies_after_two)
+    f = _sweep_file(tmp_path, values=(0.0, 30.0, 60.0))
+    out = tmp_path / "sw"
+    with pytest.raises(BrokenProcessPool):
+        run_problem(f, out)
+    status = json.loads((out / STATUS_FILE).read_text())
+    assert status["state"] == "stopped" and status["missing"] == [2] and "terminated abruptly" in status["stopped_by"]
+    monkeypatch.undo()
+    assert run_problem(f, out, resume=True)["cases_run"] == 1
+
+
+def test_resume_refuses_another_sweep_and_a_foreign_directory(tmp_path):
+    out = tmp_path / "sw"
+    run_problem(_sweep_file(tmp_path, values=(0.0,)), out)
+    with pytest.raises(InvalidArgument, match="holds another sweep"):
+        run_problem(_sweep_file(tmp_path, values=(0.0, 10.0)), out, resume=True)
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    with pytest.raises(InvalidArgument, match="is not a sweep's output directory"):
+        run_problem(_sweep_file(tmp_path, values=(0.0,)), tmp_path / "other", resume=True)
+    assert (tmp_path / "other" / "notes.txt").read_text() == "mine"
+    with pytest.raises(InvalidArgument, match="choose one"):
+        run_problem(_sweep_file(tmp_path, values=(0.0,)), out, resume=True, force=True)
