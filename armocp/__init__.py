@@ -1,31 +1,115 @@
-"""armocp: optimal control of flexible rotating arms (CasADi model, simulation, analysis)."""
+"""armocp: optimal control of flexible rotating arms (CasADi model, simulation, analysis).
 
-from .analysis import oscillation_frequency as oscillation_frequency
-from .analysis import residual_amplitude as residual_amplitude
-from .inputs import CallableTorque as CallableTorque
-from .inputs import ConstantTorque as ConstantTorque
-from .inputs import SinusoidalTorque as SinusoidalTorque
-from .inputs import TabulatedTorque as TabulatedTorque
-from .inputs import TorqueInput as TorqueInput
-from .inputs import cycloidal_torque as cycloidal_torque
-from .linear import campbell as campbell
-from .linear import equilibrium as equilibrium
-from .linear import floquet as floquet
-from .linear import linearize as linearize
-from .linear import southwell as southwell
-from .linear import stability_map as stability_map
-from .model import ArmModel as ArmModel
-from .modes import cantilever_root as cantilever_root
-from .modes import modal_integrals as modal_integrals
-from .modes import mode_shape as mode_shape
-from .modes import paper_betas as paper_betas
-from .parameters import ArmParameters as ArmParameters
-from .report import manoeuvre_summary as manoeuvre_summary
-from .simulate import IntegrationError as IntegrationError
-from .simulate import Trajectory as Trajectory
-from .simulate import simulate as simulate
-from .sweep import SweepResult as SweepResult
-from .sweep import sweep as sweep
-from .terms import compare_formulations as compare_formulations
+The public names below are imported on first use (PEP 562), so ``import armocp`` and the ``armocp``
+command start without loading CasADi, SciPy and python-control until something needs them (the
+command line checks its arguments and output directory first). Each name and the module it comes
+from are listed once, in ``_EXPORTS``; the imports under ``TYPE_CHECKING`` say the same to
+type checkers and editors.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .analysis import oscillation_frequency as oscillation_frequency
+    from .analysis import residual_amplitude as residual_amplitude
+    from .inputs import CallableTorque as CallableTorque
+    from .inputs import ConstantTorque as ConstantTorque
+    from .inputs import SinusoidalTorque as SinusoidalTorque
+    from .inputs import TabulatedTorque as TabulatedTorque
+    from .inputs import TorqueInput as TorqueInput
+    from .inputs import cycloidal_torque as cycloidal_torque
+    from .linear import campbell as campbell
+    from .linear import equilibrium as equilibrium
+    from .linear import floquet as floquet
+    from .linear import linearize as linearize
+    from .linear import southwell as southwell
+    from .linear import stability_map as stability_map
+    from .model import ArmModel as ArmModel
+    from .modes import cantilever_root as cantilever_root
+    from .modes import modal_integrals as modal_integrals
+    from .modes import mode_shape as mode_shape
+    from .modes import paper_betas as paper_betas
+    from .parameters import ArmParameters as ArmParameters
+    from .report import manoeuvre_summary as manoeuvre_summary
+    from .simulate import IntegrationError as IntegrationError
+    from .simulate import Trajectory as Trajectory
+    from .simulate import simulate as simulate
+    from .sweep import SweepResult as SweepResult
+    from .sweep import sweep as sweep
+    from .terms import compare_formulations as compare_formulations
+
+#: public name -> the submodule that defines it
+_EXPORTS: dict[str, str] = {
+    "oscillation_frequency": "analysis",
+    "residual_amplitude": "analysis",
+    "CallableTorque": "inputs",
+    "ConstantTorque": "inputs",
+    "SinusoidalTorque": "inputs",
+    "TabulatedTorque": "inputs",
+    "TorqueInput": "inputs",
+    "cycloidal_torque": "inputs",
+    "campbell": "linear",
+    "equilibrium": "linear",
+    "floquet": "linear",
+    "linearize": "linear",
+    "southwell": "linear",
+    "stability_map": "linear",
+    "ArmModel": "model",
+    "cantilever_root": "modes",
+    "modal_integrals": "modes",
+    "mode_shape": "modes",
+    "paper_betas": "modes",
+    "ArmParameters": "parameters",
+    "manoeuvre_summary": "report",
+    "IntegrationError": "simulate",
+    "Trajectory": "simulate",
+    "simulate": "simulate",
+    "SweepResult": "sweep",
+    "sweep": "sweep",
+    "compare_formulations": "terms",
+}
+
+#: the subpackages and modules reachable as attributes (``armocp.ocp`` after ``import armocp``)
+_SUBMODULES = frozenset({"analysis", "cli", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
+                         "parameters", "plotting", "problems", "report", "resultdir", "shaping", "simulate", "sweep",
+                         "tasks", "terms"})
+
+__all__ = [*_EXPORTS, "__version__"]
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value              # later look-ups are ordinary attribute access
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'armocp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS, *_SUBMODULES})
+
+
+class _Package(types.ModuleType):
+    """armocp itself: ``armocp.simulate`` and ``armocp.sweep`` stay the functions when their modules load.
+
+    Loading a submodule sets it as an attribute of its package; for the two public functions named like the
+    module that defines them that would hide the function, so those assignments are dropped (the modules
+    stay in ``sys.modules``, where ``from armocp.simulate import Trajectory`` finds them).
+    """
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _EXPORTS and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

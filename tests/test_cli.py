@@ -123,6 +123,18 @@ def test_a_directory_as_the_problem_file_says_it_is_a_directory(tmp_path, capsys
     assert f"{tmp_path}: is a directory, not a problem file" in capsys.readouterr().err
 
 
+def test_the_existing_output_is_refused_before_casadi_is_imported(tmp_path):
+    (tmp_path / "o").mkdir()
+    code = ("import sys, time; t = time.perf_counter(); from armocp.cli import main; "
+            f"c = main(['run', {str(ROOT / 'problems' / 'rest_to_rest.toml')!r}, '--out', {str(tmp_path / 'o')!r}]); "
+            "print(c, 'casadi' in sys.modules, 'numpy' in sys.modules, time.perf_counter() - t)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
+    exit_code, casadi, numpy_, seconds = done.stdout.split()
+    assert (exit_code, casadi, numpy_) == ("2", "False", "False"), done.stdout
+    assert "exists; use --force" in done.stderr
+    assert float(seconds) < 1.0
+
+
 def test_simulate_shortcut(tmp_path):
     out = tmp_path / "s"
     assert main(["simulate", "--modes", "1", "--t-final", "6", "--setting-angle-deg", "45", "--out", str(out)]) == 0
