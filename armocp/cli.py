@@ -3,7 +3,8 @@
 This module parses arguments, calls :mod:`armocp.tasks` and prints the summaries; nothing else.
 Exit codes: 0 done; 1 an OCP that ran but did not solve, or a sweep with failed cases (outputs
 written, the summary says why), or a bug (the traceback is printed); 2 an error in what was asked
-(any :class:`~armocp.errors.ArmocpError`: one line on stderr); 130 interrupted (Ctrl-C).
+(any :class:`~armocp.errors.ArmocpError`: one line on stderr); 130 interrupted (Ctrl-C); 141 the
+reader of the output went away (``armocp list | head``).
 
 The output directory is checked before the numerical modules (CasADi, SciPy, python-control) are
 imported, so a refused ``--out`` is reported at once.
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -28,6 +30,7 @@ EXIT_NOT_SOLVED = 1
 EXIT_BUG = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141          # what a shell reports for a command killed by SIGPIPE (128 + 13)
 
 
 def run_problem(path: Any, out: Any, *, force: bool = False, resume: bool = False, progress: bool = False,
@@ -331,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
     int
         The exit code: 0 done; 1 an OCP or sweep case not solved (outputs written), or a bug
         (traceback printed); 2 an :class:`~armocp.errors.ArmocpError` (one line on stderr);
-        130 interrupted.
+        130 interrupted; 141 stdout closed by its reader.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -344,6 +347,10 @@ def main(argv: list[str] | None = None) -> int:
         print("armocp: interrupted", file=sys.stderr)
         _sweep_hint(args)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:                          # the reader went away (armocp list | head): not a bug
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())        # so that flushing stdout at exit does not fail again
+        return EXIT_BROKEN_PIPE
     except Exception:                                # a bug: show where, do not dress it up as bad input
         traceback.print_exc()
         print("armocp: this is a bug in armocp (not in what you asked for); please report it with the traceback above",

@@ -214,3 +214,15 @@ def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_ta
     assert main(["run", str(reference), "--out", str(tmp_path / "ref" / "o")]) == 0
     assert (out / "sweep.csv").read_text() == (tmp_path / "ref" / "o" / "sweep.csv").read_text()
     assert json.loads((out / "summary.json").read_text())["residual_definition"] == RESIDUAL_DEFINITION
+
+
+def test_a_closed_pipe_is_not_a_bug(monkeypatch, capsys):
+    """armocp list | head: the reader closes the pipe; the command ends quietly (141), no traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)                                   # the reader has gone: every write fails with EPIPE
+    with os.fdopen(write_end, "w", buffering=1) as closed:
+        monkeypatch.setattr(sys, "stdout", closed)
+        assert main(["list"]) == 141
+        monkeypatch.undo()
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "bug" not in err
