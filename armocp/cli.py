@@ -13,7 +13,6 @@ imported, so a refused ``--out`` is reported at once.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -33,8 +32,8 @@ EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141          # what a shell reports for a command killed by SIGPIPE (128 + 13)
 
 
-def run_problem(path: Any, out: Any, *, force: bool = False, resume: bool = False, progress: bool = False,
-                verbose: bool = False) -> dict[str, Any]:
+def run_problem(path: str | os.PathLike[str], out: str | os.PathLike[str], *, force: bool = False, resume: bool = False,
+                progress: bool = False, verbose: bool = False) -> dict[str, Any]:
     """:func:`armocp.tasks.run_problem` (kept here for scripts that import it from the command line's module).
 
     Parameters
@@ -307,17 +306,13 @@ def _version() -> str:
 def _sweep_hint(args: argparse.Namespace) -> None:
     """After a sweep stopped early: what it kept and how to go on."""
     out = getattr(args, "out_dir", None)
-    status_file = out / "sweep_status.json" if out is not None else None
-    if status_file is None or not status_file.is_file():
+    if out is None or "armocp.tasks" not in sys.modules:           # stopped before any task started
         return
-    try:
-        status = json.loads(status_file.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return
-    if status.get("state") == "complete":
+    status = sys.modules["armocp.tasks"].read_sweep_status(out)
+    if status is None or status.get("state") == "complete":
         return
     print(f"armocp: the sweep kept {status['n_done']} of {status['n_cases']} cases in {out}/cases/ "
-          f"({status_file.name} lists the missing ones); run the rest with: armocp run {args.file} --out {out} --resume",
+          f"(sweep_status.json lists the missing ones); run the rest with: armocp run {args.file} --out {out} --resume",
           file=sys.stderr)
 
 

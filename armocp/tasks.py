@@ -32,8 +32,8 @@ from .problems import Problem, load_problem
 from .resultdir import check_output, write_result_dir
 from .simulate import Trajectory, jsonable
 
-__all__ = ["TASKS", "STATUS_FILE", "run", "run_problem", "run_simulate", "run_rest_to_rest", "run_minimum_time",
-           "run_campbell", "run_floquet", "run_sweep", "sweep_case"]
+__all__ = ["TASKS", "STATUS_FILE", "run", "run_problem", "read_sweep_status", "run_simulate", "run_rest_to_rest",
+           "run_minimum_time", "run_campbell", "run_floquet", "run_sweep", "sweep_case"]
 
 #: a sweep's record of which cases are done and which are missing (see :func:`run_sweep`)
 STATUS_FILE = "sweep_status.json"
@@ -541,6 +541,26 @@ def run_sweep(problem: Problem, out: Path, *, progress: bool = False, resume: bo
     return summary
 
 
+def read_sweep_status(out: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The ``sweep_status.json`` of a sweep's directory, or None when there is none (or it cannot be read).
+
+    Parameters
+    ----------
+    out : path
+        The sweep's output directory.
+
+    Returns
+    -------
+    dict or None
+        ``state`` ("running", "stopped", "complete"), ``n_cases``, ``n_done``, ``missing`` (case
+        indices), ``failed`` (case index -> error), ``stopped_by``, ``source``, ``fingerprint``.
+    """
+    try:
+        return json.loads((Path(out) / STATUS_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
 def _finished(case_dir: Path) -> bool:
     return (case_dir / "summary.json").is_file()
 
@@ -551,10 +571,9 @@ def _check_resumable(problem: Problem, out: Path, status_path: Path) -> None:
             raise InvalidArgument(f"{out} is not a sweep's output directory (no {STATUS_FILE}); cannot resume it "
                                   "(give another --out, or --force to replace it)")
         return
-    try:
-        status = json.loads(status_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as err:
-        raise InvalidArgument(f"{status_path}: cannot read it ({err}); cannot resume (use --force to start again)") from None
+    status = read_sweep_status(out)
+    if status is None:
+        raise InvalidArgument(f"{status_path}: cannot read it; cannot resume (use --force to start again)")
     if status.get("fingerprint") != problem.options["fingerprint"] or status.get("n_cases") != len(problem.options["cases"]):
         raise InvalidArgument(f"{out} holds another sweep (its cases differ from {problem.source}'s); cannot resume it "
                               "(give another --out, or --force to start again)")
