@@ -24,6 +24,7 @@ from .collocation import _build_nlp as _build_nlp
 from .derivatives import _structured_derivatives as _structured_derivatives
 from .drivers import minimum_time as minimum_time
 from .drivers import solve_refined as solve_refined
+from .multiple_shooting import solve_multiple_shooting as solve_multiple_shooting
 from .nlp_model import BASES as BASES
 from .nlp_model import UNRESOLVED_OMEGA_H as UNRESOLVED_OMEGA_H
 from .nlp_model import resolving_intervals as resolving_intervals
@@ -31,15 +32,18 @@ from .options import SolverOptions as SolverOptions
 from .problem import OBJECTIVES as OBJECTIVES
 from .problem import Collocation as Collocation
 from .problem import RestToRest as RestToRest
+from .problem import SingleShooting as SingleShooting
 from .problem import cycloid_duration as cycloid_duration
 from .result import STATS_KEYS as STATS_KEYS
 from .result import OcpResult as OcpResult
 from .result import Status as Status
 from .result import Verification as Verification
-from .shooting import solve_multiple_shooting as solve_multiple_shooting
+from .solve import default_method as default_method
+from .solve import richer_model as richer_model
 from .solve import solve_rest_to_rest as solve_rest_to_rest
 from .verification import verify as verify
 
 __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "minimum_time",
            "solve_refined", "solve_multiple_shooting", "solve_rest_to_rest", "verify", "resolving_intervals",
-           "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS"]
+           "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS",
+           "SingleShooting", "default_method", "richer_model"]

@@ -6,6 +6,7 @@ import dataclasses
 import math
 from typing import Literal
 
+from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..model import ArmModel
 
@@ -120,6 +121,36 @@ class Collocation:
             raise InvalidArgument(f"degree={self.degree!r} must be an integer in 1..7")
         if self.scheme not in ("radau", "legendre"):
             raise InvalidArgument(f"scheme={self.scheme!r}: allowed 'radau', 'legendre'")
+
+
+@dataclasses.dataclass(frozen=True)
+class SingleShooting:
+    """Single shooting: the torque on its own grid of ``intervals`` pieces, the model integrated whole.
+
+    The integrator resolves every mode (and the stiff base), so the cost does not follow the highest
+    mode; the terminal state is driven to rest by Newton iterations whose Jacobian is the
+    linearised model's (updated by Broyden's rule), each iteration one simulation per model. See
+    :func:`armocp.ocp.single_shooting.solve_single_shooting`.
+
+    Parameters
+    ----------
+    intervals : int, optional
+        Torque pieces (constant jerk on each). Default: 60, or three per terminal condition if more.
+    max_iter : int
+        Newton iterations at most (each: one simulation of every model).
+    rtol : float
+        Integrator tolerance of the iterations (the verification runs at 1e-10 regardless).
+    """
+
+    intervals: int | None = None
+    max_iter: int = 15
+    rtol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        if self.intervals is not None:
+            _validate.integer("intervals", self.intervals, low=4, high=5000)
+        _validate.integer("max_iter", self.max_iter, low=1, high=1000)
+        _validate.real("rtol", self.rtol, low=1e-14, high=1e-4)
 
 
 def _torque_scale(model: ArmModel, angle: float, duration: float) -> float:

@@ -71,8 +71,32 @@ STATS_KEYS: Mapping[str, str] = {
     "arm_omega_h": "the arm's highest free-hub frequency times the interval length (> ~8: not resolved by the mesh)",
     "refinement": "solve_refined: (intervals, verified residual [m]) for every mesh tried",
     "base_switch": "solve_refined: the mesh on which the base moved into the NLP, or None",
+    "richer_verification_time": "wall time of the verification on the richer model [s]",
+    "shooting": "single shooting: (predicted residual tip amplitude [m], angle error [rad]) per Newton iteration",
     "smoothing": "minimum_time: (jerk weight, final time [s], verified residual [m], status) for every weight tried",
 }
+
+
+#: the verified residual has converged in modes when the richer model's is at most this factor above the
+#: design model's, or below :data:`RESIDUAL_FLOOR`
+MODE_CONVERGENCE = 2.0
+#: residual tip amplitudes below this [m] are at the verification's own accuracy (rtol 1e-10): not told apart
+RESIDUAL_FLOOR = 1e-9
+
+
+def residual_converged(design: float, richer: float) -> bool:
+    """The convergence verdict of :attr:`OcpResult.mode_converged`.
+
+    Parameters
+    ----------
+    design, richer : float
+        Verified residual tip amplitudes [m] on the design model and on the richer model.
+
+    Returns
+    -------
+    bool
+    """
+    return richer <= max(MODE_CONVERGENCE * design, RESIDUAL_FLOOR)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,6 +127,12 @@ class OcpResult:
     duration), e.g. int (T'' / T''_n)^2 dt for the jerk objective.
 
     ``robust`` holds the verification of each robust model (same torque), in the order given.
+
+    ``richer`` is the verification of the same torque on a richer model than the design model: the
+    design modes plus the next ones (``richer_modes``), the same parameters (the compliant base
+    included). A residual measured on the design model says how well the problem was solved; the
+    one on the richer model how well the arm will stop. ``mode_converged`` says whether adding the
+    modes left the residual where it was (see :data:`MODE_CONVERGENCE`).
     """
 
     status: Status
@@ -114,10 +144,20 @@ class OcpResult:
     stats: dict[str, Any]
     verification: Verification | None
     robust: tuple[Verification, ...] = ()
+    richer: Verification | None = None
+    richer_modes: tuple[int, ...] = ()
 
     @property
     def success(self) -> bool:
+        """True when the status is ``Status.SOLVED``."""
         return self.status == Status.SOLVED
+
+    @property
+    def mode_converged(self) -> bool | None:
+        """Whether the verified residual has converged in modes (None without a richer verification)."""
+        if self.richer is None or self.verification is None:
+            return None
+        return residual_converged(self.verification.residual_tip_amplitude, self.richer.residual_tip_amplitude)
 
     @property
     def final_time(self) -> float:

@@ -11,17 +11,113 @@ import numpy as np
 from .. import _validate
 from ..errors import InvalidType
 from ..inputs import PiecewiseQuadraticTorque, TorqueInput
+from ..model import ArmModel
 from ..simulate import simulate
 from .collocation import _bounds, _message, _nlp_for
 from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
 from .options import SolverOptions
-from .problem import Collocation, RestToRest, _torque_scale
+from .problem import Collocation, RestToRest, SingleShooting, _torque_scale
 from .result import OcpResult, Status, status_from_ipopt
+from .single_shooting import solve_single_shooting
 from .verification import verify
 from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
 
 
-def solve_rest_to_rest(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
+def default_method(problem: RestToRest) -> Collocation | SingleShooting:
+    """The method :func:`solve_rest_to_rest` takes when none is given (chosen by measurement, docs/ocp.md).
+
+    Direct collocation for one mode (40 x Radau-5: its NLP is small and IPOPT converges in two
+    iterations) and for free-time problems; single shooting otherwise, whose cost does not follow
+    the highest mode (a collocation mesh must resolve it).
+
+    Parameters
+    ----------
+    problem : RestToRest
+
+    Returns
+    -------
+    Collocation or SingleShooting
+    """
+    if problem.free_time or problem.model.n_modes == 1 or problem.model.formulation != "derived":
+        return Collocation(40, 5)
+    return SingleShooting()
+
+
+def richer_model(model: ArmModel, extra: int = 2) -> ArmModel:
+    """The model a result is also verified on: the design modes plus the ``extra`` next mode numbers.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+    extra : int
+        Modes to add (the next ones after the highest design mode).
+
+    Returns
+    -------
+    ArmModel
+        Same parameters (the compliant base included), derived formulation; cached on the design model.
+    """
+    extra = _validate.integer("extra", extra, low=1, high=20)
+    top = max(model.modes)
+    modes = tuple(sorted(set(model.modes) | set(range(top + 1, top + 1 + extra))))
+    return model.cached(f"ocp.richer_model.{extra}", lambda: ArmModel(model.params, modes))
+
+
+def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting | None = None, *,
+                       options: SolverOptions | None = None, coast: float = 5.0,
+                       initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
+                       verify_result: bool = True, richer_modes: int = 2) -> OcpResult:
+    """Solve a rest-to-rest problem and verify the torque by re-simulation, on the design model and on a richer one.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        What to solve.
+    method : Collocation or SingleShooting, optional
+        How; default :func:`default_method` (collocation for one mode and for free time, single
+        shooting otherwise).
+    options : SolverOptions, optional
+        IPOPT's settings (collocation); ``max_time`` also bounds single shooting's iterations.
+    coast : float
+        Coast simulated after the manoeuvre by the verification [s].
+    initial_guess : OcpResult or TorqueInput, optional
+        Warm start of collocation (single shooting starts from the linear model's optimum).
+    base : {"auto", "flexible", "rigid"}
+        How a compliant base enters a collocation NLP (see :func:`_solve_collocation`).
+    verify_result : bool
+        Re-simulate the torque (on the design model, the robust models and the richer model).
+    richer_modes : int
+        Modes the richer model adds to the design model's (0: no richer verification).
+
+    Returns
+    -------
+    OcpResult
+        ``verification`` on the design model, ``richer`` on the richer model, ``mode_converged``.
+    """
+    if not isinstance(problem, RestToRest):
+        raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
+    method = method if method is not None else default_method(problem)
+    richer_modes = _validate.integer("richer_modes", richer_modes, low=0, high=20)
+    if isinstance(method, SingleShooting):
+        res = solve_single_shooting(problem, method, options=options, coast=coast, verify_result=verify_result)
+    elif isinstance(method, Collocation):
+        res = _solve_collocation(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
+                                 verify_result=verify_result)
+    else:
+        raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
+    if not (verify_result and richer_modes and res.verification is not None):
+        return res
+    t0 = time.perf_counter()
+    rich = richer_model(problem.model, richer_modes)
+    full = dataclasses.replace(problem, model=rich, robust_models=(), duration=res.final_time,
+                               free_time=False, objective={"jerk": 1.0})
+    ver = verify(full, res.torque, coast=coast)
+    stats = {**res.stats, "richer_verification_time": time.perf_counter() - t0}
+    return dataclasses.replace(res, richer=ver, richer_modes=rich.modes, stats=stats)
+
+
+def _solve_collocation(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
                        coast: float = 5.0, initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
                        verify_result: bool = True) -> OcpResult:
     """Solve the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.

@@ -1,0 +1,385 @@
+"""Single shooting by Newton iterations: the torque on a coarse grid, the model integrated whole.
+
+A rest-to-rest manoeuvre of the arm is nearly linear in the torque: the hub turns through a large
+angle, but in the hub-fixed frame the equations depend on the rotation only through the small
+centrifugal and Coriolis terms of the hub speed, and on the deflection only through the small
+geometric nonlinearity. So the map from the torque to the terminal state is close to the one of
+the linearised free-hub model at rest, which costs a matrix exponential to evaluate.
+
+The method:
+
+* the torque is the C1 piecewise quadratic of the collocation method (jerk u_k constant on each of
+  P equal intervals, T(0) = T'(0) = 0), replayed exactly by :func:`armocp.simulate`;
+* the terminal state z(t_f) in the hub-fixed frame (base displacement r, s, hub angle phi, modal
+  coordinates q, their rates, and T, T') is predicted by the linearised model, z = S u (S by the
+  exact discretisation of the linear model with the jerk as input);
+* each Newton iteration simulates the full model (every mode, the stiff base) with the current
+  torque, measures the terminal residual r and solves the quadratic programme
+
+      min  J(u + d) + w_v E(r + S d) / E_1um   s.t.  (phi, phi', T, T') of r + S d = 0,  bounds,
+
+  where J is the manoeuvre's objective (the weights of effort, rate, jerk, normalised as in
+  collocation) and E the vibration energy left at t_f (the linear model's 1/2 z^T diag(K, M) z,
+  in units of the strain energy of a 1 um tip deflection). The rigid-body conditions are exact;
+  the vibration energy is a stiff penalty (w_v = 1e10), so modes the coarse torque can hardly
+  reach (the base at ~700 rad/s) cost no wild torque. S is refined by Broyden's rank-one update
+  from each step's observed change of the residual.
+
+The residual is measured, never modelled: the last iteration's simulation is the full model's, and
+the result is verified by re-simulation at rtol 1e-10 like every other method's. The NLP is tiny
+(P variables) and its cost does not grow with the highest mode; each iteration costs one
+simulation of the full model per model (nominal and robust).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from .. import _validate
+from .._quiet import captured_stderr
+from ..errors import InvalidArgument, InvalidType
+from ..inputs import PiecewiseQuadraticTorque
+from ..model import ArmModel
+from ..simulate import simulate
+from .options import SolverOptions
+from .problem import RestToRest, SingleShooting, _torque_scale
+from .result import OcpResult, Status
+from .verification import verify
+
+__all__ = ["solve_single_shooting", "default_intervals"]
+
+#: weight of the squared residual tip amplitude (per um^2) against the O(1) manoeuvre objective
+VIBRATION_WEIGHT = 1e10
+#: the iterations stop when the predicted residual tip amplitude [um] and angle error [rad] are below these
+#: (1 nm and 1e-9 rad: the accuracy of the verification itself, RESIDUAL_FLOOR)
+SETTLED_AMPLITUDE, SETTLED_ANGLE = 1e-3, 1e-9
+
+
+class _Linear:
+    """The linearised free-hub model at rest in the hub-fixed frame (cached on the model)."""
+
+    def __init__(self, model: ArmModel) -> None:
+        from ..linear import linearize
+
+        sys = linearize(model, 0.0, hub="free")
+        self.A, self.B = np.asarray(sys.A), np.asarray(sys.B)
+        M, _, K = model.linear_matrices()
+        n = model.n_dof
+        self.n = n
+        self.i_phi = model.i_theta
+        # the flexible modes of the free hub at rest (mass-normalised), each weighted by its tip deflection:
+        # row pairs Qr with |Qr z| = the residual tip amplitudes [um] of the modes, root-sum-square
+        lam, Phi = scipy.linalg.eigh(K, M)
+        flexible = lam > 1e-9 * lam.max()
+        w = np.sqrt(lam[flexible])
+        Phi = Phi[:, flexible]
+        tip = model.params.length * Phi[model.i_q].sum(axis=0) / 1e-6          # um per unit modal coordinate
+        rows = Phi.T @ M
+        self.Qr = np.vstack([np.hstack([tip[:, None] * rows, np.zeros_like(rows)]),
+                             np.hstack([np.zeros_like(rows), (tip / w)[:, None] * rows])])
+        self.frequencies = w
+
+
+def _linear(model: ArmModel) -> _Linear:
+    return model.cached("ocp.single_shooting.linear", lambda: _Linear(model))
+
+
+def default_intervals(model: ArmModel) -> int:
+    """Torque pieces by default: 60, or three per terminal condition (2 n_dof + 2) if more."""
+    return max(60, 3 * (2 * model.n_dof + 2))
+
+
+def torque_knots(duration: float, intervals: int) -> NDArray:
+    """Knots of the torque grid [s]: ``intervals`` pieces whose lengths vary by +-25 % around the mean.
+
+    On a uniform grid a piecewise polynomial has no content at omega h = 2 pi m: a mode at such a
+    frequency cannot be reached by the torque (measured: mode 3 of the paper's arm, 106 rad/s, with
+    42 pieces over 5 s needs a torque 30 times larger). Lengths that vary along the grid (by the
+    golden-ratio sequence, deterministic) leave no frequency unreachable.
+    """
+    k = np.arange(intervals)
+    h = 1.0 + 0.25 * np.sin(2 * math.pi * ((k * 0.6180339887498949) % 1.0))
+    return np.r_[0.0, np.cumsum(h)] * (duration / h.sum())
+
+
+def _sensitivity(lin: _Linear, h: NDArray) -> NDArray:
+    """S (2 n + 2, P): terminal (z, T, T') per unit jerk on each interval, exact for the linear model."""
+    n2 = 2 * lin.n
+    nz = n2 + 2
+    A = np.zeros((nz + 1, nz + 1))
+    A[:n2, :n2] = lin.A
+    A[:n2, n2] = lin.B[:, 0]
+    A[n2, n2 + 1] = 1.0                  # T' = dT/dt
+    A[n2 + 1, nz] = 1.0                  # jerk drives T'
+    P = h.size
+    S = np.empty((nz, P))
+    prop = np.eye(nz)                    # the propagation from the end of interval k to t_f
+    for k in range(P - 1, -1, -1):
+        E = scipy.linalg.expm(A * h[k])
+        S[:, k] = prop @ E[:nz, nz]
+        prop = prop @ E[:nz, :nz]
+    return S
+
+
+def _torque_maps(h: NDArray) -> tuple[NDArray, NDArray]:
+    """T and T' at the knots as linear maps of the jerks (T(0) = T'(0) = 0), shapes (P + 1, P)."""
+    P = h.size
+    Lt, Ld = np.zeros((P + 1, P)), np.zeros((P + 1, P))
+    for k in range(P):
+        Ld[k + 1] = Ld[k]
+        Ld[k + 1, k] += h[k]
+        Lt[k + 1] = Lt[k] + Ld[k] * h[k]
+        Lt[k + 1, k] += 0.5 * h[k] ** 2
+    return Lt, Ld
+
+
+def _objective(problem: RestToRest, h: NDArray, Lt: NDArray, Ld: NDArray, u_n: float) -> NDArray:
+    """H (P, P) with J = 1/2 v^T H v, v = u / u_n: the collocation method's normalised objective."""
+    w = problem.objective
+    T_n = _torque_scale(problem.model, problem.angle, problem.duration)
+    dT_n = T_n / problem.duration * 2 * math.pi
+    P = h.size
+    H = np.zeros((P, P))
+    if w.get("jerk", 0.0):
+        H += 2 * w["jerk"] * np.diag(h)
+    xg, wg = np.polynomial.legendre.leggauss(3)
+    for k in range(P):
+        jk = np.zeros(P)
+        jk[k] = 1.0
+        for sq, wq in zip(0.5 * (xg + 1.0) * h[k], 0.5 * h[k] * wg):
+            if w.get("effort", 0.0):
+                row = (Lt[k] + Ld[k] * sq + 0.5 * jk * sq * sq) * u_n / T_n
+                H += 2 * w["effort"] * wq * np.outer(row, row)
+            if w.get("rate", 0.0):
+                row = (Ld[k] + jk * sq) * u_n / dT_n
+                H += 2 * w["rate"] * wq * np.outer(row, row)
+    return H
+
+
+def _terminal(model: ArmModel, x: NDArray) -> NDArray:
+    """The state at t_f in the hub-fixed frame of the linear model: (r, s, theta, q, rates)."""
+    n = model.n_dof
+    g, gd = x[:n].copy(), x[n:].copy()
+    if not model.rigid_base:
+        th, thd = g[model.i_theta], gd[model.i_theta]
+        c, s = math.cos(th), math.sin(th)
+        R = np.array([[c, -s], [s, c]])
+        rs = R.T @ g[:2]
+        g[:2] = rs
+        gd[:2] = R.T @ gd[:2] - thd * np.array([-rs[1], rs[0]])
+    return np.r_[g, gd]
+
+
+def _bound_rows(problem: RestToRest, Lt: NDArray, Ld: NDArray, h: NDArray, u_n: float) -> tuple[NDArray, NDArray]:
+    """Rows L and limits l (|L v| <= l) of the torque and rate bounds, whole intervals included."""
+    P = Lt.shape[1]
+    rows, lim = [], []
+    if math.isfinite(problem.torque_bound):
+        # T is quadratic on each interval: |T| <= max(|T_k|, |T_k+1|) + |u| h^2 / 8 (as in collocation)
+        for k in range(P):
+            dev = np.zeros(P)
+            dev[k] = h[k] ** 2 / 8
+            for end in (Lt[k], Lt[k + 1]):
+                for sgn in (1.0, -1.0):
+                    rows.append((end + sgn * dev) * u_n)
+                    lim.append(problem.torque_bound)
+    if math.isfinite(problem.rate_bound):
+        for k in range(1, P):
+            rows.append(Ld[k] * u_n)
+            lim.append(problem.rate_bound)
+    if not rows:
+        return np.zeros((0, P)), np.zeros(0)
+    return np.array(rows), np.array(lim)
+
+
+def _psd_sqrt(A: NDArray) -> NDArray:
+    """R with R' R = A for a symmetric positive semidefinite A (negative round-off clipped)."""
+    lam, V = np.linalg.eigh(0.5 * (A + A.T))
+    return (V * np.sqrt(np.clip(lam, 0.0, None))).T
+
+
+def _step(Hr: NDArray, v: NDArray, S: NDArray, r: NDArray, Qr: NDArray, exact: NDArray,
+          L: NDArray, lim: NDArray, weight: float) -> tuple[NDArray, str]:
+    """The step d of  min 1/2 |Hr (v + d)|^2 + weight/2 |Qr (r + S d)|^2  s.t. the exact rows of r + S d = 0
+    and |L (v + d)| <= lim, with Hr' Hr = H and Qr' Qr = Q: solved as a least-squares problem (QR), whose
+    conditioning is that of the square root of the normal equations'."""
+    nz = Qr.shape[1]
+    Ae, be = S[exact], -r[exact]
+    d_p = np.linalg.lstsq(Ae, be, rcond=None)[0]
+    Z = scipy.linalg.null_space(Ae)
+    sw = math.sqrt(weight)
+    A = np.vstack([Hr @ Z, sw * Qr @ S[:nz] @ Z])
+    b = np.r_[-Hr @ (v + d_p), -sw * Qr @ (r[:nz] + S[:nz] @ d_p)]
+    if L.shape[0] == 0:
+        y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
+        return d_p + Z @ y, ""
+    # with bounds: the QP in y (the exact rows are already in d_p and Z)
+    G = A.T @ A
+    g = -A.T @ b
+    scale = max(1.0, float(np.abs(G).max()))
+    Lz = L @ Z
+    qp = {"h": ca.Sparsity.dense(G.shape), "a": ca.Sparsity.dense(*Lz.shape)}
+    with captured_stderr():
+        solver = ca.conic("shooting_qp", "qpoases", qp, {"printLevel": "none", "error_on_fail": False})
+        base = L @ (v + d_p)
+        sol = solver(h=G / scale, g=g / scale, a=Lz, lba=-lim - base, uba=lim - base)
+    ok = solver.stats().get("success", False)
+    return d_p + Z @ np.array(sol["x"]).ravel(), "" if ok else str(solver.stats().get("return_status", "QP failed"))
+
+
+def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = None, *,
+                          options: SolverOptions | None = None, coast: float = 5.0,
+                          initial_guess: object = None, verify_result: bool = True) -> OcpResult:
+    """Solve a fixed-time rest-to-rest problem by single shooting with Newton iterations (see the module).
+
+    Parameters
+    ----------
+    problem : RestToRest
+        A fixed-time problem (``free_time=False``), nominal model and optional robust models (their
+        terminal vibration energies enter the objective, summed, with ``robust_weight``).
+    method : SingleShooting, optional
+        Torque grid, iteration limit and integrator tolerance.
+    options : SolverOptions, optional
+        ``max_time`` bounds the wall time of the iterations; ``tol`` is the relative change of the
+        residual energy below which the iterations count as stalled.
+    coast : float
+        Coast of the verification [s].
+    initial_guess : None
+        Not used (the first iterate is the linear model's optimum); accepted for a common signature.
+    verify_result : bool
+        Re-simulate the torque at rtol 1e-10 over the manoeuvre and the coast.
+
+    Returns
+    -------
+    OcpResult
+        ``stats["shooting"]`` lists, per iteration, (predicted residual tip amplitude [m], angle error [rad]).
+    """
+    if not isinstance(problem, RestToRest):
+        raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
+    if problem.free_time:
+        raise InvalidArgument("free_time=True: single shooting solves fixed-time problems; use "
+                                        "minimum_time(...) or Collocation()")
+    method = method or SingleShooting()
+    options = options or SolverOptions()
+    coast = _validate.positive("coast", coast, unit="s")
+    t_start = time.perf_counter()
+    model, tf = problem.model, problem.duration
+    P = method.intervals or default_intervals(model)
+    knots = torque_knots(tf, P)
+    h = np.diff(knots)
+    T_n = _torque_scale(model, problem.angle, tf)
+    u_n = T_n / tf**2 * (2 * math.pi) ** 2
+    Lt, Ld = _torque_maps(h)
+    H = _objective(problem, h, Lt, Ld, u_n)
+    L, lim = _bound_rows(problem, Lt, Ld, h, u_n)
+    Hr = _psd_sqrt(H)
+    models = problem.models
+    lins = [_linear(m) for m in models]
+    Ss = [_sensitivity(lin, h) * u_n for lin in lins]          # per unit v
+    targets = []
+    for m in models:
+        zt = np.zeros(2 * m.n_dof + 2)
+        zt[m.i_theta] = problem.angle
+        targets.append(zt)
+    lin0 = lins[0]
+    exact = np.array([lin0.i_phi, lin0.n + lin0.i_phi, 2 * lin0.n, 2 * lin0.n + 1])
+    # the robust models' residuals join the nominal one's, weighted; one stacked system
+    weights = [math.sqrt(VIBRATION_WEIGHT)] + [math.sqrt(VIBRATION_WEIGHT * problem.robust_weight)] * (len(models) - 1)
+    t_build = time.perf_counter() - t_start
+
+    def stacked(rs: list[NDArray]) -> tuple[NDArray, NDArray, NDArray]:
+        """One system: residuals, sensitivities and energy weights of every model."""
+        r = np.concatenate([rs[0][:-2]] + [ri[:-2] for ri in rs[1:]] + [rs[0][-2:]])
+        S = np.vstack([Ss[0][:-2]] + [Si[:-2] for Si in Ss[1:]] + [Ss[0][-2:]])
+        Qr = scipy.linalg.block_diag(*[w * lin.Qr for w, lin in zip(weights, lins)])
+        return r, S, Qr
+
+    def residuals(v: NDArray, rtol: float) -> list[NDArray]:
+        torque = _torque(v, knots, u_n)
+        out = []
+        for m, zt in zip(models, targets):
+            tr = simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=rtol, atol=rtol * 1e-3)
+            z = _terminal(m, tr.x[:, -1])
+            out.append(np.r_[z - zt[:-2], Lt[-1] @ v * u_n, Ld[-1] @ v * u_n])
+        return out
+
+    n_exact_rows = exact.copy()
+    n_exact_rows[2:] = sum(2 * m.n_dof for m in models) + np.array([0, 1])   # T, T' rows at the end
+
+    def amplitude(rs: list[NDArray]) -> float:
+        """Residual tip amplitude of the nominal model's flexible modes (root-sum-square) [um], predicted
+        from its terminal state by the linear model."""
+        return float(np.linalg.norm(lin0.Qr @ rs[0][:-2]))
+
+    v = np.zeros(P)
+    rs0 = [np.r_[-zt[:-2], 0.0, 0.0] for zt in targets]        # the linear model from rest: z = S v
+    r, S, Qr = stacked(rs0)
+    history, message, status = [], "", Status.SOLVED
+    t_solve0 = time.perf_counter()
+    d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
+    v = v + d
+    best, best_v, worse = math.inf, v, 0
+    it, rtol, stepped = 0, method.rtol, False
+    while True:
+        rs = residuals(v, rtol)
+        r_new = stacked(rs)[0]
+        amp, angle_error = amplitude(rs), abs(float(rs[0][lin0.i_phi]))
+        history.append((amp * 1e-6, angle_error))
+        merit = amp * 1e-6 + angle_error * problem.model.params.length
+        if merit < best:
+            best, best_v, worse = merit, v, 0
+        else:
+            worse += 1
+        if stepped:                              # Broyden: S learns the change it did not predict
+            S = S + np.outer(r_new - r - S @ d, d) / float(d @ d)
+        stepped = False
+        r = r_new
+        it += 1
+        if qp_error:
+            status, message = Status.FAILED, f"the QP of iteration {it} failed: {qp_error}"
+            break
+        if amp < SETTLED_AMPLITUDE and angle_error < SETTLED_ANGLE:
+            message = f"terminal residual settled after {it} iterations"
+            break
+        if worse >= 2:
+            message = f"terminal residual at its floor after {it} iterations (the integrator's accuracy)"
+            break
+        if it >= method.max_iter:
+            status = Status.ITERATION_LIMIT
+            message = f"{method.max_iter} Newton iterations without the residual settling"
+            break
+        if time.perf_counter() - t_start > options.max_time:
+            status = Status.TIME_LIMIT
+            message = f"max_time = {options.max_time:g} s reached after {it} iterations"
+            break
+        d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
+        v, stepped = v + d, True
+    v = best_v
+    t_solve = time.perf_counter() - t_solve0
+    torque = _torque(v, knots, u_n)
+    cost = 0.5 * float(v @ H @ v)
+    ver, robust = None, ()
+    t2 = time.perf_counter()
+    if verify_result:
+        ver = verify(problem, torque, coast=coast)
+        robust = tuple(verify(RestToRest(m, problem.angle, tf), torque, coast=coast) for m in problem.robust_models)
+    stats = {"method": f"single shooting ({P} torque pieces, {it} Newton iterations)", "iterations": it,
+             "construction_time": t_build, "solve_time": t_solve, "verification_time": time.perf_counter() - t2,
+             "intervals": P, "final_time": tf, "angle": problem.angle, "base_in_nlp": "flexible" if not model.rigid_base
+             else "rigid", "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * P + 1))).max()),
+             "shooting": history}
+    x_knots = (np.array([np.interp(knots, ver.trajectory.t, row) for row in ver.trajectory.x]) if ver is not None
+               else np.full((model.n_states, knots.size), np.nan))
+    return OcpResult(status=status, message=message, cost=cost, torque=torque, t=knots, x=x_knots, stats=stats,
+                     verification=ver, robust=robust)
+
+
+def _torque(v: NDArray, knots: NDArray, u_n: float) -> PiecewiseQuadraticTorque:
+    return PiecewiseQuadraticTorque(knots, 0.0, 0.0, v * u_n)
+
