@@ -9,15 +9,24 @@ call, so armocp can put the cause into the exception it raises and show nothing 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
 import tempfile
 import threading
 from collections.abc import Iterator
 
-__all__ = ["captured_stderr", "Captured"]
+__all__ = ["captured_stderr", "captured_output", "Captured"]
 
 _lock = threading.RLock()
+
+
+def _flush_c_streams() -> None:
+    """fflush(NULL): what C code buffered in stdio (e.g. a solver's banner) goes out before descriptors move back."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no C library to call
+        pass
 
 
 class Captured:
@@ -52,7 +61,32 @@ def captured_stderr() -> Iterator[Captured]:
             try:
                 yield out
             finally:
+                _flush_c_streams()
                 os.dup2(saved, 2)
                 os.close(saved)
                 tmp.seek(0)
                 out.text = tmp.read().decode("utf-8", errors="replace")
+
+
+@contextlib.contextmanager
+def captured_output() -> Iterator[Captured]:
+    """As :func:`captured_stderr`, for descriptors 1 and 2 both (solvers that print banners to stdout)."""
+    out = Captured()
+    with _lock, captured_stderr() as err:
+        try:
+            sys.stdout.flush()
+            saved = os.dup(1)
+        except (OSError, ValueError, AttributeError):
+            yield out
+            return
+        with tempfile.TemporaryFile(mode="w+b") as tmp:
+            os.dup2(tmp.fileno(), 1)
+            try:
+                yield out
+            finally:
+                _flush_c_streams()
+                os.dup2(saved, 1)
+                os.close(saved)
+                tmp.seek(0)
+                out.text = tmp.read().decode("utf-8", errors="replace")
+    out.text += err.text

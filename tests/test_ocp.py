@@ -177,7 +177,7 @@ def test_minimum_time_under_a_torque_bound(paper):
 def test_minimum_time_meets_the_verified_residual_bar(paper):
     """armocp.ocp.minimum_time: the shortest slew whose re-simulation (flexible base) leaves < 1 um."""
     J = paper.params.rigid_inertia
-    r = minimum_time(paper, ANGLE, 5.0, smoothing=(1e-5, 1e-3))
+    r = minimum_time(paper, ANGLE, 5.0, smoothing=(1e-5, 1e-3), method=Collocation(80, 5))
     assert r.success, r.message
     assert r.verification.residual_tip_amplitude < 1e-6 and r.verification.final_angle_error < 1e-6
     assert 2 * math.sqrt(ANGLE * J / 5.0) < r.final_time < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
@@ -243,7 +243,7 @@ def test_zero_angle_and_unresolvable_meshes_are_rejected(paper):
     with pytest.raises(ValueError, match="nonzero"):
         minimum_time(paper, 0.0, 5.0)
     with pytest.raises(ValueError, match="max_intervals"):
-        solve_refined(RestToRest(paper, ANGLE, 500.0), max_intervals=320)
+        solve_refined(RestToRest(paper, ANGLE, 500.0), Collocation(20, 5), max_intervals=320)
 
 
 def test_minimum_time_needs_a_bound(paper):

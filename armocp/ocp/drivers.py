@@ -11,15 +11,16 @@ from ..inputs import TorqueInput
 from ..model import ArmModel
 from .nlp_model import resolving_intervals
 from .options import SolverOptions
-from .problem import Collocation, RestToRest, cycloid_duration
-from .result import OcpResult, Status
-from .solve import solve_rest_to_rest
+from .problem import Collocation, RestToRest, SingleShooting, cycloid_duration
+from .result import OcpResult, Status, residual_converged
+from .single_shooting import linear_feasible
+from .solve import default_method, solve_rest_to_rest, verify_richer
 
 
-def solve_refined(problem: RestToRest, method: Collocation | None = None, *, residual_tol: float = 1e-6,
-                  max_intervals: int = 640, progress: bool = False, options: SolverOptions | None = None,
-                  coast: float = 5.0, base: str = "auto", initial_guess: OcpResult | TorqueInput | None = None
-                  ) -> OcpResult:
+def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | None = None, *,
+                  residual_tol: float = 1e-6, max_intervals: int = 640, progress: bool = False,
+                  options: SolverOptions | None = None, coast: float = 5.0, base: str = "auto",
+                  initial_guess: OcpResult | TorqueInput | None = None, richer_modes: int = 2) -> OcpResult:
     """Solve, verify, and double the number of intervals until the verified residual tip amplitude
     (of the nominal model) is below ``residual_tol`` [m] (or ``max_intervals`` is reached; then the
     status says so). Each mesh is warm-started from the solution on the previous one; a mesh on
@@ -42,7 +43,11 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
     """
     from tqdm.std import tqdm
 
-    method = method or Collocation(intervals=20)
+    residual_tol = _validate.positive("residual_tol", residual_tol, unit="m")
+    method = method if method is not None else default_method(problem)
+    if isinstance(method, SingleShooting):       # no mesh to refine: its residual is at the integrator's floor
+        res = solve_rest_to_rest(problem, method, options=options, coast=coast, richer_modes=richer_modes)
+        return _against_tolerance(res, residual_tol, "single shooting")
     start = resolving_intervals(problem)
     if start > max_intervals:
         raise InvalidArgument(f"resolving the arm's highest mode over {problem.duration:g} s needs at least {start} intervals, "
@@ -57,7 +62,8 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
     steps = 2 + max(0, math.floor(math.log2(max_intervals / method.intervals)))
     with tqdm(total=steps, desc="mesh refinement", unit="mesh", disable=not progress, leave=False) as bar:
         while True:
-            res = solve_rest_to_rest(problem, method, initial_guess=guess, options=options, coast=coast, base=base)
+            res = solve_rest_to_rest(problem, method, initial_guess=guess, options=options, coast=coast, base=base,
+                                     richer_modes=0)
             resid = res.verification.residual_tip_amplitude if res.verification else math.inf
             history.append((method.intervals, resid))
             bar.update(1)
@@ -81,13 +87,78 @@ def solve_refined(problem: RestToRest, method: Collocation | None = None, *, res
         status = Status.NOT_CONVERGED
         message = (f"verified residual {resid:.3g} m is above residual_tol = {residual_tol:g} m at the largest mesh "
                    f"({method.intervals} intervals); raise max_intervals or the degree")
-    return dataclasses.replace(res, status=status, message=message, stats=stats)
+    res = dataclasses.replace(res, status=status, message=message, stats=stats)
+    return verify_richer(problem, res, richer_modes, coast=coast)
+
+
+def _against_tolerance(res: OcpResult, residual_tol: float, what: str) -> OcpResult:
+    """``res`` with status NOT_CONVERGED when its verified residual is above ``residual_tol``."""
+    resid = res.verification.residual_tip_amplitude if res.verification else math.inf
+    if res.success and resid > residual_tol:
+        return dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
+            f"verified residual {resid:.3g} m is above residual_tol = {residual_tol:g} m ({what}: the residual is at "
+            "its floor; use more torque pieces or a longer duration)"))
+    return res
+
+
+def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | None = None, *,
+                    residual_tol: float = 1e-6, max_modes: int = 8, step: int = 2, options: SolverOptions | None = None,
+                    coast: float = 5.0) -> OcpResult:
+    """A design on a model converged in modes: modes added until the richer model's residual stops changing.
+
+    Designs on ``problem.model``, verifies on the richer model (its modes plus ``step`` more); while
+    the richer model's residual is above both ``residual_tol`` and :data:`MODE_CONVERGENCE` times the
+    design model's, designs again on the richer model's modes (up to ``max_modes``).
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem on the first design model (its robust models keep their modes).
+    method : Collocation or SingleShooting, optional
+        As :func:`solve_rest_to_rest` (default: :func:`default_method` for each model).
+    residual_tol : float
+        Residual tip amplitude [m] on the richer model below which the design counts as converged.
+    max_modes : int
+        Largest number of design modes tried.
+    step : int
+        Modes added per round (and the richer model's extra modes).
+    options : SolverOptions, optional
+        IPOPT's settings.
+    coast : float
+        Coast of the verifications [s].
+
+    Returns
+    -------
+    OcpResult
+        The last design; ``stats["mode_ladder"]`` lists (design modes, design residual [m], richer
+        modes, richer residual [m]) per round; the status is NOT_CONVERGED when ``max_modes`` was
+        reached first.
+    """
+    residual_tol = _validate.positive("residual_tol", residual_tol, unit="m")
+    max_modes = _validate.integer("max_modes", max_modes, low=1, high=30)
+    step = _validate.integer("step", step, low=1, high=10)
+    ladder, current = [], problem
+    while True:
+        res = solve_rest_to_rest(current, method, options=options, coast=coast, richer_modes=step)
+        d = res.verification.residual_tip_amplitude if res.verification else math.inf
+        r = res.richer.residual_tip_amplitude if res.richer else math.inf
+        ladder.append((current.model.modes, d, res.richer_modes, r))
+        done = r <= residual_tol or residual_converged(d, r)
+        if done or not res.success or len(res.richer_modes) > max_modes:
+            break
+        current = dataclasses.replace(current, model=ArmModel(current.model.params, res.richer_modes))
+    stats = {**res.stats, "mode_ladder": ladder}
+    if res.success and not done:
+        return dataclasses.replace(res, stats=stats, status=Status.NOT_CONVERGED, message=(
+            f"the residual on modes {res.richer_modes} ({r:.3g} m) is above residual_tol = {residual_tol:g} m and has not "
+            f"converged in modes up to max_modes = {max_modes}"))
+    return dataclasses.replace(res, stats=stats)
 
 
 def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bound: float = math.inf,
-                 residual_tol: float = 1e-6, method: Collocation | None = None,
+                 residual_tol: float = 1e-6, method: Collocation | SingleShooting | None = None,
                  smoothing: tuple[float, ...] = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2), options: SolverOptions | None = None,
-                 coast: float = 5.0, base: str = "auto") -> OcpResult:
+                 coast: float = 5.0, base: str = "auto", richer_modes: int = 2) -> OcpResult:
     """The shortest rest-to-rest manoeuvre under |T| <= torque_bound whose *verified* residual tip
     amplitude is below ``residual_tol`` [m].
 
@@ -101,6 +172,14 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
     ``result.stats["smoothing"]`` lists (w, t_f [s], verified residual [m], status) for each try;
     the status is "not_converged" when no weight meets the tolerance (the last result is returned).
     ``options``, ``coast`` and ``base`` are those of :func:`solve_rest_to_rest`.
+
+    With ``method=SingleShooting(...)`` (the default for the derived formulation) the minimum
+    duration is found instead by bisection on the linearised model's problem (is there a torque of
+    the method's pieces within the bounds that leaves the linear arm less than residual_tol / 10?), which costs no
+    simulation; the full model is then solved by single shooting at that duration, lengthened in
+    steps of 0.5 % while the Newton iterations find no torque within the bounds
+    (``stats["bisection"]``: the bracket [s] after each step). ``smoothing`` is not used then: every
+    mode's terminal state is driven to rest, whatever the torque's switches excite.
     """
     torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m")
     angle = _validate.real("angle", angle, unit="rad")
@@ -110,13 +189,17 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
         raise InvalidArgument(f"smoothing={smoothing!r} must be a non-empty sequence of weights > 0")
     smoothing = tuple(_validate.positive("smoothing", w) for w in smoothing)
     residual_tol = _validate.positive("residual_tol", residual_tol, unit="m")
-    method = method or Collocation(80, 5)
+    if method is None:
+        method = SingleShooting() if model.formulation == "derived" else Collocation(80, 5)
+    if isinstance(method, SingleShooting):
+        return _minimum_time_shooting(model, angle, torque_bound, rate_bound, residual_tol, method, options, coast,
+                                      richer_modes)
     guess = cycloid_duration(model, angle, torque_bound) * 1.05
     history, res = [], None
     for w in sorted(smoothing):
         problem = RestToRest(model, angle, guess, torque_bound=torque_bound, rate_bound=rate_bound, free_time=True,
                              objective={"time": 1.0, "jerk": float(w)})
-        res = solve_rest_to_rest(problem, method, options=options, coast=coast, base=base)
+        res = solve_rest_to_rest(problem, method, options=options, coast=coast, base=base, richer_modes=0)
         resid = res.verification.residual_tip_amplitude if res.verification else math.inf
         history.append((float(w), res.final_time, resid, res.status))
         if res.success and resid <= residual_tol:
@@ -127,4 +210,34 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
         status = Status.NOT_CONVERGED
         message = (f"no smoothing weight in {tuple(smoothing)} met residual_tol = {residual_tol:g} m "
                    f"(last: {history[-1][2]:.3g} m, {history[-1][3]}); raise the weights or the mesh")
-    return dataclasses.replace(res, status=status, message=message, stats=stats)
+    res = dataclasses.replace(res, status=status, message=message, stats=stats)
+    return verify_richer(RestToRest(model, angle, res.final_time), res, richer_modes, coast=coast)
+
+
+def _minimum_time_shooting(model: ArmModel, angle: float, torque_bound: float, rate_bound: float, residual_tol: float,
+                           method: SingleShooting, options: SolverOptions | None, coast: float,
+                           richer_modes: int) -> OcpResult:
+    """minimum_time by bisection on the linearised problem, then single shooting on the full model."""
+    def problem(tf: float) -> RestToRest:
+        return RestToRest(model, angle, tf, torque_bound=torque_bound, rate_bound=rate_bound)
+
+    lo = 2 * math.sqrt(abs(angle) * model.params.rigid_inertia / torque_bound)      # bang-bang: infeasible below
+    hi = cycloid_duration(model, angle, torque_bound) * 1.02
+    while not linear_feasible(problem(hi), method, amplitude=0.1 * residual_tol):
+        lo, hi = hi, hi * 1.5
+        if hi > 100 * lo:
+            raise InvalidArgument(f"no duration up to {hi:.4g} s turns {math.degrees(angle):.4g} deg within the bounds")
+    bracket = [(lo, hi)]
+    while hi - lo > 1e-4 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if linear_feasible(problem(mid), method, amplitude=0.1 * residual_tol) else (mid, hi)
+        bracket.append((lo, hi))
+    tf, res = hi, None
+    for _ in range(20):
+        res = solve_rest_to_rest(problem(tf), method, options=options, coast=coast, richer_modes=0)
+        if res.status != Status.INFEASIBLE and not (res.status == Status.FAILED and "QP" in res.message):
+            break
+        tf *= 1.005
+    res = _against_tolerance(res, residual_tol, "minimum time by single shooting")
+    res = dataclasses.replace(res, stats={**res.stats, "bisection": bracket, "linear_minimum_time": hi})
+    return verify_richer(problem(res.final_time), res, richer_modes, coast=coast)

@@ -42,7 +42,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from .. import _validate
-from .._quiet import captured_stderr
+from .._quiet import captured_output
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import PiecewiseQuadraticTorque
 from ..model import ArmModel
@@ -52,7 +52,7 @@ from .problem import RestToRest, SingleShooting, _torque_scale
 from .result import OcpResult, Status
 from .verification import verify
 
-__all__ = ["solve_single_shooting", "default_intervals"]
+__all__ = ["solve_single_shooting", "default_intervals", "linear_feasible", "torque_knots"]
 
 #: weight of the squared residual tip amplitude (per um^2) against the O(1) manoeuvre objective
 VIBRATION_WEIGHT = 1e10
@@ -225,7 +225,7 @@ def _step(Hr: NDArray, v: NDArray, S: NDArray, r: NDArray, Qr: NDArray, exact: N
     scale = max(1.0, float(np.abs(G).max()))
     Lz = L @ Z
     qp = {"h": ca.Sparsity.dense(G.shape), "a": ca.Sparsity.dense(*Lz.shape)}
-    with captured_stderr():
+    with captured_output():              # qpOASES prints its banner to stdout
         solver = ca.conic("shooting_qp", "qpoases", qp, {"printLevel": "none", "error_on_fail": False})
         base = L @ (v + d_p)
         sol = solver(h=G / scale, g=g / scale, a=Lz, lba=-lim - base, uba=lim - base)
@@ -265,6 +265,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     if problem.free_time:
         raise InvalidArgument("free_time=True: single shooting solves fixed-time problems; use "
                                         "minimum_time(...) or Collocation()")
+    if problem.robust_models and problem.robust_measure == "worst":
+        raise InvalidArgument("robust_measure='worst': single shooting minimises the summed residuals of the robust "
+                              "models; use robust_measure='sum' or Collocation()")
     method = method or SingleShooting()
     options = options or SolverOptions()
     coast = _validate.positive("coast", coast, unit="s")
@@ -322,7 +325,17 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     r, S, Qr = stacked(rs0)
     history, message, status = [], "", Status.SOLVED
     t_solve0 = time.perf_counter()
+    bang_bang = 2 * math.sqrt(abs(problem.angle) * model.params.rigid_inertia / problem.torque_bound)
+    infeasible = (f"turning {math.degrees(problem.angle):.4g} deg in {tf:g} s at rest at both ends is not possible within "
+                  f"|T| <= {problem.torque_bound:g} N m, |T'| <= {problem.rate_bound:g} N m/s")
+    if tf < bang_bang:           # even the rigid arm's bang-bang torque is too slow
+        return _unsolved(problem, knots, Status.INFEASIBLE, f"{infeasible}: the rigid arm needs at least {bang_bang:.4g} s "
+                         "(bang-bang); raise the bounds or the duration", time.perf_counter() - t_start)
     d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
+    if qp_error:
+        return _unsolved(problem, knots, Status.INFEASIBLE, f"{infeasible} with a torque of {P} pieces (the linearised "
+                         f"model's problem has no solution: {qp_error}); raise the bounds, the duration or the torque "
+                         "pieces", time.perf_counter() - t_start)
     v = v + d
     best, best_v, worse = math.inf, v, 0
     it, rtol, stepped = 0, method.rtol, False
@@ -378,6 +391,57 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
                else np.full((model.n_states, knots.size), np.nan))
     return OcpResult(status=status, message=message, cost=cost, torque=torque, t=knots, x=x_knots, stats=stats,
                      verification=ver, robust=robust)
+
+
+def linear_feasible(problem: RestToRest, method: SingleShooting | None = None, *, amplitude: float = 1e-9) -> bool:
+    """Whether the linearised model has a torque of the method's pieces within the bounds that ends at rest.
+
+    The question :func:`armocp.ocp.minimum_time` bisects on: it costs matrix exponentials and one
+    QP, no simulation.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        A fixed-time problem with bounds.
+    method : SingleShooting, optional
+        The torque grid.
+    amplitude : float
+        Residual tip amplitude [m] (root-sum-square over the modes) that counts as at rest.
+
+    Returns
+    -------
+    bool
+    """
+    method = method or SingleShooting()
+    model, tf = problem.model, problem.duration
+    P = method.intervals or default_intervals(model)
+    knots = torque_knots(tf, P)
+    h = np.diff(knots)
+    T_n = _torque_scale(model, problem.angle, tf)
+    u_n = T_n / tf**2 * (2 * math.pi) ** 2
+    Lt, Ld = _torque_maps(h)
+    L, lim = _bound_rows(problem, Lt, Ld, h, u_n)
+    lin = _linear(model)
+    S = _sensitivity(lin, h) * u_n
+    nz = 2 * model.n_dof
+    r = np.zeros(nz + 2)
+    r[model.i_theta] = -problem.angle
+    exact = np.array([lin.i_phi, lin.n + lin.i_phi, nz, nz + 1])
+    Hr = _psd_sqrt(_objective(problem, h, Lt, Ld, u_n))
+    d, error = _step(Hr, np.zeros(P), S, r, math.sqrt(VIBRATION_WEIGHT) * lin.Qr, exact, L, lim, 1.0)
+    left = r + S @ d
+    return not error and float(np.linalg.norm(lin.Qr @ left[:nz])) * 1e-6 <= amplitude
+
+
+def _unsolved(problem: RestToRest, knots: NDArray, status: Status, message: str, elapsed: float) -> OcpResult:
+    """A result without a torque worth verifying (zero torque), with its status and message."""
+    model = problem.model
+    torque = _torque(np.zeros(knots.size - 1), knots, 1.0)
+    stats = {"method": f"single shooting ({knots.size - 1} torque pieces)", "iterations": 0, "construction_time": elapsed,
+             "solve_time": 0.0, "intervals": knots.size - 1, "final_time": problem.duration, "angle": problem.angle,
+             "peak_torque": 0.0, "shooting": []}
+    return OcpResult(status=status, message=message, cost=math.nan, torque=torque, t=knots,
+                     x=np.full((model.n_states, knots.size), np.nan), stats=stats, verification=None)
 
 
 def _torque(v: NDArray, knots: NDArray, u_n: float) -> PiecewiseQuadraticTorque:

@@ -26,9 +26,10 @@ from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
 def default_method(problem: RestToRest) -> Collocation | SingleShooting:
     """The method :func:`solve_rest_to_rest` takes when none is given (chosen by measurement, docs/ocp.md).
 
-    Direct collocation for one mode (40 x Radau-5: its NLP is small and IPOPT converges in two
-    iterations) and for free-time problems; single shooting otherwise, whose cost does not follow
-    the highest mode (a collocation mesh must resolve it).
+    Single shooting, whose cost does not follow the highest mode (a collocation mesh must resolve
+    it) and whose residual reaches the verification's own floor (~1 nm) for 1 to 8 modes; direct
+    collocation (40 x Radau-5) for what single shooting does not solve: free final time, a robust
+    design by the worst case, the printed equations.
 
     Parameters
     ----------
@@ -38,7 +39,8 @@ def default_method(problem: RestToRest) -> Collocation | SingleShooting:
     -------
     Collocation or SingleShooting
     """
-    if problem.free_time or problem.model.n_modes == 1 or problem.model.formulation != "derived":
+    worst = bool(problem.robust_models) and problem.robust_measure == "worst"
+    if problem.free_time or worst or problem.model.formulation != "derived":
         return Collocation(40, 5)
     return SingleShooting()
 
@@ -106,7 +108,28 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
                                  verify_result=verify_result)
     else:
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
-    if not (verify_result and richer_modes and res.verification is not None):
+    return verify_richer(problem, res, richer_modes if verify_result else 0, coast=coast)
+
+
+def verify_richer(problem: RestToRest, res: OcpResult, richer_modes: int, *, coast: float = 5.0) -> OcpResult:
+    """``res`` with its torque also verified on :func:`richer_model` (``richer_modes`` more modes; 0: unchanged).
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem ``res`` solves.
+    res : OcpResult
+        A verified result.
+    richer_modes : int
+        Modes the richer model adds.
+    coast : float
+        Coast of the verification [s].
+
+    Returns
+    -------
+    OcpResult
+    """
+    if not richer_modes or res.verification is None:
         return res
     t0 = time.perf_counter()
     rich = richer_model(problem.model, richer_modes)
