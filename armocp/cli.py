@@ -88,26 +88,37 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
     print(f"{summary['problem']}: {summary['task']}, modes {summary['modes']}, {summary['description']}")
     print(f"  status                   {o['status']}: {o['message']}")
     mesh = st.get("refinement")
-    print(f"  NLP                      {st['intervals']} x {st['scheme']}-{st['degree']}, {st['iterations']} iterations, "
+    print(f"  method                   {st.get('method', '')}, {st['iterations']} iterations, "
           f"construction {st['construction_time']:.3f} s, solve {st['solve_time']:.3f} s"
           + (f"; meshes {[n for n, _ in mesh]}" if mesh else ""))
+    for modes, d, rmodes, r in st.get("mode_ladder", []):
+        print(f"  converged design         modes {list(modes)}: {_length(d)}; on modes {list(rmodes)}: {_length(r)}")
     if "smoothing" in st:
         print("  minimum time tries       " + "; ".join(f"w {w:g}: {tf:.4f} s, {_length(r)}" for w, tf, r, _ in st["smoothing"]))
-    ver = o["verification"]
-    print(f"  verified (CVODES 1e-10)  residual tip {_length(ver['residual_tip_amplitude_m'])}, final angle error "
-          f"{ver['final_angle_error_rad']:.2e} rad, base {_length(ver['residual_base_amplitude_m'])}")
+    ver, rich = o["verification"], o.get("richer")
+    design = o.get("design_modes", summary["modes"])
+    print(f"  verified (CVODES 1e-10)  modes {design}: residual tip {_length(ver['residual_tip_amplitude_m'])}, final "
+          f"angle error {ver['final_angle_error_rad']:.2e} rad, base {_length(ver['residual_base_amplitude_m'])}")
+    if rich:
+        verdict = "converged in modes" if rich["mode_converged"] else "not converged in modes"
+        if not rich["mode_converged"] and rich["residual_tip_amplitude_m"] <= o.get("residual_tol_m", 0.0):
+            verdict += f", below the bar of {_length(o['residual_tol_m'])}"
+        print(f"  verified on richer model modes {rich['modes']}: residual tip {_length(rich['residual_tip_amplitude_m'])} "
+              f"({verdict})")
     comp = summary["comparison"]
     names = list(comp)
-    print("  " + f"{'(residual: max |tip|, coast)':28s}" + "".join(f"{n:>15s}" for n in names))
-    for key, label, fmt in (("manoeuvre_end_s", "duration [s]", lambda x: f"{x:.4f}"),
-                            ("residual_tip_amplitude_m", "residual tip", _length),
-                            ("peak_tip_deflection_m", "peak tip deflection", _length),
-                            ("peak_torque_Nm", "peak torque [N m]", lambda x: f"{x:.4f}"),
-                            ("torque_energy_N2m2s", "int T^2 dt [N^2 m^2 s]", lambda x: f"{x:.4f}")):
-        print("  " + f"{label:28s}" + "".join(f"{fmt(comp[n][key]):>15s}" for n in names))
-    if "paper" in comp and comp["optimal"]["residual_tip_amplitude_m"] > 0:
-        ratio = comp["paper"]["residual_tip_amplitude_m"] / comp["optimal"]["residual_tip_amplitude_m"]
-        print(f"  the optimal torque leaves {ratio:.3g} times less residual vibration than the paper's")
+    print("  " + f"{'(residual: max |tip|, coast)':30s}" + "".join(f"{n:>15s}" for n in names))
+    rows = [("manoeuvre_end_s", "duration [s]", lambda x: f"{x:.4f}"),
+            ("residual_tip_amplitude_m", f"residual tip, {len(design)} modes", _length)]
+    if rich:
+        rows.append(("richer_residual_tip_amplitude_m", f"residual tip, {len(rich['modes'])} modes", _length))
+    rows += [("peak_tip_deflection_m", "peak tip deflection", _length),
+             ("peak_torque_Nm", "peak torque [N m]", lambda x: f"{x:.4f}"),
+             ("torque_energy_N2m2s", "int T^2 dt [N^2 m^2 s]", lambda x: f"{x:.4f}")]
+    for key, label, fmt in rows:
+        print("  " + f"{label:30s}" + "".join(f"{fmt(comp[n][key]):>15s}" for n in names))
+    if "best" in o:
+        print(f"  {o['best']['verdict']}")
     for r in summary.get("robust", []):
         print(f"  robust model EI x {r['rigidity_factor']:<6g}   residual tip {_length(r['residual_tip_amplitude_m'])}")
     print(f"  written to               {out}/")

@@ -18,9 +18,13 @@ A problem file has these tables (every key optional unless marked):
 ``[ocp]``        (tasks rest_to_rest, minimum_time) ``angle_deg`` or ``angle`` [rad] (default 22.5 deg),
                  ``duration`` [s] (rest_to_rest; default 5), ``torque_bound`` [N m] (required by
                  minimum_time), ``rate_bound`` [N m/s], ``zero_end_torque`` (bool), ``objective``
-                 (table of weights: effort, rate, jerk), ``intervals``, ``degree`` (1..7), ``scheme``
-                 ("radau" | "legendre"), ``residual_tol`` [m] (default 1e-6: the mesh is refined until
-                 the verified residual is below it), ``max_intervals``, ``coast`` [s] (>= 5),
+                 (table of weights: effort, rate, jerk), ``method`` ("auto" | "collocation" |
+                 "shooting"; auto: the library's default, see docs/ocp.md), ``intervals`` (collocation
+                 mesh or shooting torque pieces), ``degree`` (1..7), ``scheme`` ("radau" | "legendre"),
+                 ``residual_tol`` [m] (default 1e-6: collocation's mesh is refined until the verified
+                 residual is below it), ``max_intervals``, ``coast`` [s] (>= 5), ``richer_modes``
+                 (default 2: the torque is also verified on the design modes plus these), ``converged``
+                 (bool: add modes until the richer model's residual settles), ``max_modes`` (default 8),
                  ``max_time`` [s] (wall-clock limit per NLP), ``smoothing`` (minimum_time: list of jerk
                  weights tried in turn), ``compare`` (list of "paper", "zv", "zvd", "ei": baselines
                  simulated beside the optimal torque; default ["paper"])
@@ -69,7 +73,7 @@ from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torq
 from .linear.frame import Hub
 from .model import ArmModel
 from .modes import validate_modes
-from .ocp import BASES, OBJECTIVES, Collocation, RestToRest, SolverOptions
+from .ocp import BASES, OBJECTIVES, Collocation, RestToRest, SingleShooting, SolverOptions, default_method_for
 from .parameters import LIMITS, ArmParameters
 from .simulate import METHODS
 
@@ -92,7 +96,7 @@ SCHEMA: dict[str, dict[str, type]] = {
     "ocp": {"angle": float, "angle_deg": float, "duration": float, "torque_bound": float, "rate_bound": float,
             "zero_end_torque": bool, "objective": dict, "intervals": int, "degree": int, "scheme": str,
             "residual_tol": float, "max_intervals": int, "coast": float, "max_time": float, "smoothing": list,
-            "compare": list, "base": str},
+            "compare": list, "base": str, "method": str, "richer_modes": int, "converged": bool, "max_modes": int},
     "robust": {"rigidity_factors": list, "measure": str, "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "floquet": {"speeds": list, "hub": str},
@@ -114,6 +118,8 @@ SWEEP_OUTPUTS = {
     "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
     "floquet": ("floquet.largest_growth_rate_1_s",),
 }
+#: [ocp] method: "auto" (the library's default), "collocation", "shooting" (single shooting)
+OCP_METHODS = ("auto", "collocation", "shooting")
 COMPARE = ("paper", "zv", "zvd", "ei")
 HUBS: tuple[str, ...] = typing.get_args(Hub)
 #: the weights a problem file may give in [ocp] objective ("time" is minimum_time's own)
@@ -548,10 +554,33 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: _Checker) -> d
                                                    f"allowed: {', '.join(FILE_OBJECTIVES)}")
         check(_validate.number, f"ocp.objective.{k}", v)
     opts["objective"] = {k: float(v) for k, v in objective.items()}
-    intervals = check(_validate.integer, "ocp.intervals", o.get("intervals", 40 if task == "rest_to_rest" else 80),
-                      high=2000)
-    opts["method"] = check.build(lambda: Collocation(intervals, o.get("degree", 5), o.get("scheme", "radau")),
-                                 {"intervals": "ocp.intervals", "degree": "ocp.degree", "scheme": "ocp.scheme"}, "ocp")
+    kind = check(_validate.choice, "ocp.method", o.get("method", "auto"), OCP_METHODS)
+    collocation_keys = [k for k in ("degree", "scheme", "max_intervals", "base", "smoothing") if k in o]
+    if kind == "auto" and collocation_keys:             # the file speaks of a collocation mesh
+        kind = "collocation"
+    elif kind == "auto" and task == "minimum_time":     # the library's defaults (docs/ocp.md)
+        kind = "shooting" if model.formulation == "derived" else "collocation"
+    elif kind == "auto":
+        worst = "robust" in data and data["robust"].get("measure", "worst") == "worst"
+        kind = "collocation" if isinstance(default_method_for(model, robust_worst=worst), Collocation) else "shooting"
+    if kind == "shooting":
+        if collocation_keys:
+            raise check.fail(f"ocp.{collocation_keys[0]}", "is a collocation setting; method is 'shooting' (set method = "
+                                                          "'collocation' to use it)")
+        pieces = o.get("intervals")
+        if pieces is not None:
+            check(_validate.integer, "ocp.intervals", pieces, low=4, high=5000)
+        opts["method"] = check.build(lambda: SingleShooting(pieces), {"intervals": "ocp.intervals"}, "ocp")
+    else:
+        intervals = check(_validate.integer, "ocp.intervals", o.get("intervals", 40 if task == "rest_to_rest" else 80),
+                          high=2000)
+        opts["method"] = check.build(lambda: Collocation(intervals, o.get("degree", 5), o.get("scheme", "radau")),
+                                     {"intervals": "ocp.intervals", "degree": "ocp.degree", "scheme": "ocp.scheme"}, "ocp")
+    opts["richer_modes"] = check(_validate.integer, "ocp.richer_modes", o.get("richer_modes", 2), low=0, high=20)
+    opts["converged"] = o.get("converged", False)
+    opts["max_modes"] = check(_validate.integer, "ocp.max_modes", o.get("max_modes", 8), low=1, high=30)
+    if opts["converged"] and task != "rest_to_rest":
+        raise check.fail("ocp.converged", "used by task 'rest_to_rest' only")
     opts["base"] = check(_validate.choice, "ocp.base", o.get("base", "auto"), BASES)
     opts["residual_tol"] = check(_validate.real, "ocp.residual_tol", o.get("residual_tol", 1e-6), low=0.0, low_open=True,
                                  high=1.0, unit="m")

@@ -28,11 +28,31 @@ def test_run_prints_the_summary_and_exits_0(tmp_path, capsys):
     assert f"written to               {out}/" in printed and (out / "summary.json").is_file()
 
 
-def test_the_ocp_table_names_the_residual_definition(tmp_path, capsys):
+@pytest.mark.slow
+def test_the_main_job_prints_both_models_and_which_torque_is_best(tmp_path, capsys):
+    """The bundled main job: designed on five modes, every torque replayed on five and on seven modes."""
     assert main(["run", str(ROOT / "problems" / "rest_to_rest.toml"), "--out", str(tmp_path / "r")]) == 0
     printed = capsys.readouterr().out
     assert "(residual: max |tip|, coast)" in printed and "max |tip - mean|" not in printed
-    assert "times less residual vibration than the paper's" in printed
+    assert "residual tip, 5 modes" in printed and "residual tip, 7 modes" in printed
+    assert "on the richer model the optimal torque leaves the least residual" in printed
+    s = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert s["ocp"]["richer"]["modes"] == [1, 2, 3, 4, 5, 6, 7] and s["ocp"]["best"]["optimal_is_best"]
+    comp = s["comparison"]
+    assert comp["optimal"]["richer_residual_tip_amplitude_m"] < 1e-6 < comp["zvd"]["richer_residual_tip_amplitude_m"]
+
+
+def test_a_baseline_better_than_the_optimal_torque_is_named(tmp_path):
+    """'Optimal' means best, or says so: the verdict names the better baseline (no ratio that hides it)."""
+    from armocp.tasks import best_torque
+    comp = {"paper": {"residual_tip_amplitude_m": 1e-3, "richer_residual_tip_amplitude_m": 1e-3},
+            "zv": {"residual_tip_amplitude_m": 2e-8, "richer_residual_tip_amplitude_m": 3e-8},
+            "optimal": {"residual_tip_amplitude_m": 1e-9, "richer_residual_tip_amplitude_m": 2e-7}}
+    b = best_torque(comp)
+    assert b["design"] == "optimal" and b["richer"] == "zv" and not b["optimal_is_best"]
+    assert "zv torque leaves less residual" in b["verdict"] and "times less" not in b["verdict"]
+    only_design = {k: {"residual_tip_amplitude_m": v["residual_tip_amplitude_m"]} for k, v in comp.items()}
+    assert best_torque(only_design)["optimal_is_best"]
 
 
 def test_run_problem_is_the_tasks_run_problem(tmp_path):
@@ -64,7 +84,7 @@ def test_a_bad_problem_file_exits_2_with_one_line_and_writes_nothing(tmp_path, c
 
 def test_an_error_found_while_solving_exits_2_naming_the_file(tmp_path, capsys):
     f = tmp_path / "long.toml"
-    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\n")
+    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\nmethod = \"collocation\"\n")
     assert main(["run", str(f), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"armocp: error: {f}: ") and "max_intervals" in err and len(err.splitlines()) == 1

@@ -67,7 +67,15 @@ BAD = [
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerk = 0.0}\n", "ocp.objective", "not all zero"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree", "degree=9 must be an integer in 1..7"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nintervals = 1\n", "ocp.intervals", "intervals=1 must be an integer >= 2"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nintervals = 1\nmethod = \"collocation\"\n", "ocp.intervals",
+     "intervals=1 must be an integer >= 2"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nintervals = 1\nmethod = \"shooting\"\n", "ocp.intervals",
+     "allowed: an integer in [4, 5000]"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 5\nmethod = \"shooting\"\n", "ocp.degree",
+     "is a collocation setting"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nmethod = \"newton\"\n", "ocp.method", "'auto', 'collocation', 'shooting'"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nconverged = true\n", "ocp.converged",
+     "'rest_to_rest' only"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nscheme = \"gauss\"\n", "ocp.scheme", "allowed 'radau', 'legendre'"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nrate_bound = 0.0\n", "ocp.rate_bound", "must be > 0"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nmax_time = -1.0\n", "ocp.max_time", "max_time=-1.0 is out of range"),
@@ -220,7 +228,8 @@ def test_a_problem_travels_to_a_worker_without_its_model():
 
 
 def test_the_ocp_options_are_the_solvers_own_objects():
-    from armocp.ocp import Collocation, SolverOptions
+    from armocp.ocp import Collocation, SingleShooting, SolverOptions
     p = load_problem(ROOT / "problems" / "rest_to_rest.toml")
-    assert p.options["method"] == Collocation(30, 7, "radau")
+    assert p.options["method"] == SingleShooting()              # method = "auto" on five modes
+    assert load_problem(ROOT / "problems" / "robust_rest_to_rest.toml").options["method"] == Collocation(40, 5, "radau")
     assert p.options["solver"] == SolverOptions(max_time=120.0)

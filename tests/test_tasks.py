@@ -48,6 +48,27 @@ def test_run_every_bundled_problem(path, tmp_path):
         assert summary["residual_definition"] == RESIDUAL_DEFINITION
 
 
+ONE_MODE_COLLOCATION = """[problem]
+name = "rest_to_rest"
+task = "rest_to_rest"
+
+[model]
+modes = [1]
+
+[ocp]
+angle_deg = 22.5
+duration = 5.0
+objective = { jerk = 1.0 }
+method = "collocation"
+intervals = 30
+degree = 7
+scheme = "radau"
+base = "flexible"
+residual_tol = 1e-6
+compare = ["paper", "zv", "zvd"]
+"""
+
+
 def test_ocp_summary_matches_the_api_and_names_its_units(tmp_path, monkeypatch):
     from armocp.ocp import Collocation, RestToRest, solve_rest_to_rest
     replays = []
@@ -59,10 +80,14 @@ def test_ocp_summary_matches_the_api_and_names_its_units(tmp_path, monkeypatch):
 
     monkeypatch.setattr(armocp.report, "replay", spy)
     out = tmp_path / "r"
-    run_problem(ROOT / "problems" / "rest_to_rest.toml", out)
+    f = tmp_path / "one_mode.toml"       # the earlier main job: one mode, 30 x Radau-7, the base in the NLP
+    f.write_text(ONE_MODE_COLLOCATION)
+    run_problem(f, out)
     s = json.loads((out / "summary.json").read_text())
     m = ArmModel(ArmParameters.paper(), (1,))
     r = solve_rest_to_rest(RestToRest(m, math.radians(22.5), 5.0), Collocation(30, 7, "radau"), base="flexible")
+    assert s["ocp"]["richer"]["residual_tip_amplitude_m"] == pytest.approx(r.richer.residual_tip_amplitude, rel=1e-6)
+    assert s["comparison"]["paper"]["richer_residual_tip_amplitude_m"] > 1e-4          # 3 modes: ~0.5 mm
     ver = s["ocp"]["verification"]
     assert ver["residual_tip_amplitude_m"] == pytest.approx(r.verification.residual_tip_amplitude, rel=1e-6)
     assert ver["residual_tip_amplitude_m"] < 1e-6 and ver["final_angle_error_rad"] < 1e-6
@@ -72,7 +97,7 @@ def test_ocp_summary_matches_the_api_and_names_its_units(tmp_path, monkeypatch):
     assert s["comparison"]["optimal"]["peak_torque_Nm"] == pytest.approx(r.stats["peak_torque"], rel=1e-3)
     # every baseline is replayed by report.replay (paper, zv, zvd; the verification replays the optimum too)
     kinds = [k for k, _, _ in replays]
-    assert kinds.count("SinusoidalTorque") == 1 and kinds.count("ShapedTorque") == 2
+    assert kinds.count("SinusoidalTorque") == 2 and kinds.count("ShapedTorque") == 4   # design and richer model
     assert all(kw.get("coast") == 5.0 for k, _, kw in replays if k != "PiecewiseQuadraticTorque")
     tr = simulate(m, cycloidal_torque(m, math.radians(22.5), 5.0), 10.0, rtol=1e-10, atol=1e-13,
                   t_eval=np.linspace(0, 10, 2001))
@@ -150,7 +175,7 @@ def test_an_existing_output_is_refused_before_anything_runs(tmp_path, monkeypatc
 
 def test_a_request_the_solver_refuses_names_the_file(tmp_path):
     f = tmp_path / "long.toml"
-    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\n")
+    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\nmethod = \"collocation\"\n")
     with pytest.raises(ProblemError, match=rf"^{f}: resolving the arm's highest mode .* more than max_intervals=320"):
         run_problem(f, tmp_path / "out")
     assert not (tmp_path / "out").exists()

@@ -23,6 +23,7 @@ from ..inputs import PiecewiseQuadraticTorque as PiecewiseQuadraticTorque
 from .collocation import _build_nlp as _build_nlp
 from .derivatives import _structured_derivatives as _structured_derivatives
 from .drivers import minimum_time as minimum_time
+from .drivers import solve_converged as solve_converged
 from .drivers import solve_refined as solve_refined
 from .multiple_shooting import solve_multiple_shooting as solve_multiple_shooting
 from .nlp_model import BASES as BASES
@@ -39,6 +40,7 @@ from .result import OcpResult as OcpResult
 from .result import Status as Status
 from .result import Verification as Verification
 from .solve import default_method as default_method
+from .solve import default_method_for as default_method_for
 from .solve import richer_model as richer_model
 from .solve import solve_rest_to_rest as solve_rest_to_rest
 from .verification import verify as verify
@@ -46,4 +48,5 @@ from .verification import verify as verify
 __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "minimum_time",
            "solve_refined", "solve_multiple_shooting", "solve_rest_to_rest", "verify", "resolving_intervals",
            "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS",
-           "SingleShooting", "default_method", "richer_model"]
+           "SingleShooting", "default_method", "richer_model", "solve_converged",
+           "default_method_for"]

@@ -40,7 +40,27 @@ def default_method(problem: RestToRest) -> Collocation | SingleShooting:
     Collocation or SingleShooting
     """
     worst = bool(problem.robust_models) and problem.robust_measure == "worst"
-    if problem.free_time or worst or problem.model.formulation != "derived":
+    return default_method_for(problem.model, free_time=problem.free_time, robust_worst=worst)
+
+
+def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst: bool = False
+                       ) -> Collocation | SingleShooting:
+    """:func:`default_method` from what it depends on (for callers that have no RestToRest yet, e.g. problem files).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+    free_time : bool
+        A free final time (minimum time).
+    robust_worst : bool
+        Robust models, with the worst case as the measure.
+
+    Returns
+    -------
+    Collocation or SingleShooting
+    """
+    if free_time or robust_worst or model.formulation != "derived":
         return Collocation(40, 5)
     return SingleShooting()
 
