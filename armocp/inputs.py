@@ -36,16 +36,50 @@ class TorqueInput:
     breakpoints: NDArray[np.float64] = np.empty(0)
 
     def __call__(self, t: ArrayLike) -> NDArray[np.float64] | float:
-        """Torque [N m] at time(s) t [s]; numpy-vectorised, a float for a scalar t."""
+        """Torque [N m] at time(s) t [s]; numpy-vectorised, a float for a scalar t.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time(s) [s], any shape.
+
+        Returns
+        -------
+        float or ndarray
+            Torque [N m]: a float for a scalar t, else an array of t's shape.
+        """
         arr = np.asarray(t, dtype=float)
         out = self.evaluate(np.atleast_1d(arr))
         return float(out[0]) if arr.ndim == 0 else out.reshape(arr.shape)
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The torque at an array of times (what :meth:`__call__` calls; subclasses define it).
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Times [s].
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Torque [N m].
+        """
         raise NotImplementedError
 
     def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
-        """The torque as a CasADi expression of time (for integrators and transcriptions)."""
+        """The torque as a CasADi expression of time (for integrators and transcriptions).
+
+        Parameters
+        ----------
+        t : SX or MX
+            Time [s], a scalar symbol.
+
+        Returns
+        -------
+        SX or MX
+            Torque [N m].
+        """
         raise NotImplementedError
 
     #: length of the parameter vector of :meth:`piece_expression` (0: the whole expression of time)
@@ -96,6 +130,11 @@ class SinusoidalTorque(TorqueInput):
         Peak torque [N m].
     duration : float
         Length of the manoeuvre [s], > 0.
+
+    Raises
+    ------
+    InvalidArgument
+        ``amplitude`` not finite, or ``duration`` not finite and > 0.
     """
 
     def __init__(self, amplitude: float, duration: float) -> None:
@@ -138,10 +177,23 @@ def cycloidal_torque(model: object, angle: float, duration: float) -> Sinusoidal
     Parameters
     ----------
     model : ArmModel or ArmParameters
+        Its ``rigid_inertia`` J [kg m^2] scales the torque.
     angle : float
         Rotation [rad].
     duration : float
         Manoeuvre time tau [s].
+
+    Returns
+    -------
+    SinusoidalTorque
+        Amplitude J angle 2 pi / tau^2 [N m], on [0, tau).
+
+    Raises
+    ------
+    InvalidType
+        ``model`` is neither an ArmModel nor ArmParameters.
+    InvalidArgument
+        ``angle`` not finite, or ``duration`` not finite and > 0.
     """
     params = getattr(model, "params", model)
     inertia = getattr(params, "rigid_inertia", None)
@@ -158,6 +210,15 @@ class PiecewisePolynomialTorque(TorqueInput):
     """A scipy ``PPoly`` on [x_0, x_n), ``fill`` outside; breakpoints at every knot by default.
 
     The CasADi expression is a nested ``if_else`` over the pieces (Horner form on each).
+
+    Parameters
+    ----------
+    ppoly : scipy.interpolate.PPoly
+        The torque [N m] as a piecewise polynomial of time [s] (its knots ``x``, coefficients ``c``).
+    fill : float
+        Torque [N m] outside [x_0, x_n).
+    breakpoints : array, optional
+        Times [s] where the torque or its slope jumps (default: every knot).
     """
 
     def __init__(self, ppoly: PPoly, *, fill: float = 0.0, breakpoints: ArrayLike | None = None) -> None:
@@ -180,7 +241,20 @@ class PiecewisePolynomialTorque(TorqueInput):
         return 1 + self._pp.c.shape[0]     # the piece's start, then its coefficients (highest power first)
 
     def piece_expression(self, t: ca.SX | ca.MX, c: ca.SX | ca.MX) -> ca.SX | ca.MX:
-        """Horner form of the piece that starts at c[0] with coefficients c[1:] (highest power first)."""
+        """Horner form of the piece that starts at c[0] with coefficients c[1:] (highest power first).
+
+        Parameters
+        ----------
+        t : SX or MX
+            Time [s].
+        c : SX or MX, shape (n_piece_parameters,)
+            The piece's start [s], then its coefficients (highest power first).
+
+        Returns
+        -------
+        SX or MX
+            Torque [N m].
+        """
         s = t - c[0]
         piece = c[1] + 0 * t
         for j in range(2, self.n_piece_parameters):
@@ -215,6 +289,22 @@ class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
 
     Built from knot times, the torque and its rate at the first knot, and the constant second
     derivative (jerk) on each interval; ``simulate`` restarts at every knot.
+
+    Parameters
+    ----------
+    knots : array, shape (n + 1,)
+        Knot times [s], strictly increasing.
+    T0 : float
+        Torque at the first knot [N m].
+    dT0 : float
+        Torque rate at the first knot [N m/s].
+    jerk : array, shape (n,)
+        Second derivative of the torque on each interval [N m/s^2].
+
+    Raises
+    ------
+    InvalidArgument
+        ``knots`` not increasing, or not one entry longer than ``jerk``.
     """
 
     def __init__(self, knots: ArrayLike, T0: float, dT0: float, jerk: ArrayLike) -> None:
@@ -233,7 +323,18 @@ class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
         self.end_torque, self.end_rate = T, dT
 
     def rate(self, t: ArrayLike) -> NDArray[np.float64]:
-        """T' [N m/s] at t."""
+        """T' [N m/s] at t.
+
+        Parameters
+        ----------
+        t : array_like
+            Time(s) [s].
+
+        Returns
+        -------
+        ndarray
+            Torque rate [N m/s], of t's shape; 0 outside the knots.
+        """
         t = np.asarray(t, dtype=float)
         inside = (t >= self.knots[0]) & (t < self.knots[-1])
         return np.where(inside, self._pp.derivative()(np.where(inside, t, self.knots[0])), 0.0)
@@ -255,6 +356,12 @@ class TabulatedTorque(PiecewisePolynomialTorque):
         Piecewise-linear or not-a-knot cubic spline interpolation.
     fill : float
         Torque outside [t[0], t[-1]) (default 0).
+
+    Raises
+    ------
+    InvalidArgument
+        Shapes that do not match, fewer than 2 points (4 for ``"cubic"``), values not finite, times
+        not strictly increasing, or an unknown ``kind``.
     """
 
     def __init__(self, t: ArrayLike, torque: ArrayLike, *, kind: Literal["linear", "cubic"] = "linear",
@@ -321,7 +428,12 @@ class CallableTorque(TorqueInput):
     fn : callable
         Scalar function of time [s] returning torque [N m].
     breakpoints : array, optional
-        Times where fn or its derivatives jump, so the integrator restarts there.
+        Times [s] where fn or its derivatives jump, so the integrator restarts there.
+
+    Raises
+    ------
+    InvalidType
+        ``fn`` is not callable.
     """
 
     def __init__(self, fn: Callable[[float], float], *, breakpoints: ArrayLike = ()) -> None:
@@ -335,6 +447,23 @@ class CallableTorque(TorqueInput):
         return np.array([float(self.fn(float(ti))) for ti in t])
 
     def expression(self, t: ca.SX | ca.MX) -> ca.MX:
+        """The torque as a CasADi callback of time (MX only).
+
+        Parameters
+        ----------
+        t : MX
+            Time [s].
+
+        Returns
+        -------
+        MX
+            Torque [N m], evaluated by calling ``fn`` back from CasADi.
+
+        Raises
+        ------
+        InvalidType
+            ``t`` is not an MX symbol (a Python callback has no SX expression).
+        """
         if not isinstance(t, ca.MX):
             raise InvalidType("CallableTorque is a CasADi callback: call expression() with an MX time symbol")
         return self._callback(t)
@@ -344,7 +473,18 @@ class CallableTorque(TorqueInput):
 
 
 class ConstantTorque(TorqueInput):
-    """T(t) = value for all t [N m]."""
+    """T(t) = value for all t [N m].
+
+    Parameters
+    ----------
+    value : float
+        The torque [N m], finite.
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not finite.
+    """
 
     def __init__(self, value: float) -> None:
         if not math.isfinite(value):
@@ -362,7 +502,25 @@ class ConstantTorque(TorqueInput):
 
 
 def as_torque(torque: object) -> TorqueInput:
-    """Accept a TorqueInput, a number (constant torque), or a Python callable of t."""
+    """Accept a TorqueInput, a number (constant torque), or a Python callable of t.
+
+    Parameters
+    ----------
+    torque : TorqueInput, float or callable
+        A torque input; a number [N m] (a :class:`ConstantTorque`); or a function of time [s]
+        returning N m (a :class:`CallableTorque`).
+
+    Returns
+    -------
+    TorqueInput
+
+    Raises
+    ------
+    InvalidArgument
+        A number that is not finite.
+    InvalidType
+        Anything else (a bool, a string, ...).
+    """
     if isinstance(torque, TorqueInput):
         return torque
     if isinstance(torque, (int, float)) and not isinstance(torque, bool):

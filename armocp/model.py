@@ -100,6 +100,14 @@ class ArmModel:
         solve of M g'' = f + B T. Same equations; "auto" takes the one that simulates faster
         (monomial up to 2 modes, measured in benchmarks/bench_simulate.py).
 
+    Raises
+    ------
+    InvalidType
+        ``params`` is not :class:`ArmParameters`.
+    InvalidArgument
+        Bad ``modes``, an unknown ``formulation``, ``span_integrals`` or paper fix, paper fixes without
+        ``formulation="paper"``, the printed equations with more than one mode, or ``nodes`` < 8.
+
     Notes
     -----
     Generalised coordinates g = (Xb, Yb, theta, q_1..q_N) with Xb = X/l, Yb = Y/l (dropped for a
@@ -233,7 +241,25 @@ class ArmModel:
 
     @staticmethod
     def state_names_for(params: ArmParameters, modes: Sequence[int]) -> tuple[str, ...]:
-        """The state names a model of these parameters and modes has (without building it)."""
+        """The state names a model of these parameters and modes has (without building it).
+
+        Parameters
+        ----------
+        params : ArmParameters
+            The parameters (a rigid base has no X, Y).
+        modes : sequence of int
+            The assumed modes.
+
+        Returns
+        -------
+        tuple of str
+            As :attr:`state_names` of ``ArmModel(params, modes)``.
+
+        Raises
+        ------
+        InvalidArgument
+            Bad ``modes``.
+        """
         names = ([] if params.rigid_base else ["X", "Y"]) + ["theta"] + [f"q{m}" for m in validate_modes(modes)]
         return tuple(names + [f"{n}_dot" for n in names])
 
@@ -455,6 +481,21 @@ class ArmModel:
         """A state vector with the named entries set (others zero), e.g. ``model.state(q1=0.01)``.
 
         ``X``/``Y`` are the dimensionless base coordinates X/l, Y/l like the state itself.
+
+        Parameters
+        ----------
+        **values : float
+            Entries by state name (see :attr:`state_names`): X, Y [-], theta [rad], q_i [-], and
+            their rates [1/s, rad/s].
+
+        Returns
+        -------
+        ndarray, shape (n_states,)
+
+        Raises
+        ------
+        InvalidArgument
+            A name that is not a state.
         """
         x = np.zeros(self.n_states)
         for name, value in values.items():
@@ -464,7 +505,20 @@ class ArmModel:
         return x
 
     def slope(self, q: ArrayLike, xi: ArrayLike | None = None) -> NDArray[np.float64]:
-        """Largest |w'| over the span for each column of modal coordinates q (shape (N, n))."""
+        """Largest |w'| over the span for each column of modal coordinates q (shape (N, n)).
+
+        Parameters
+        ----------
+        q : array, shape (N,) or (N, n)
+            Modal coordinates q_i [-] (one column per sample).
+        xi : array, optional
+            Span positions xi = s/l where the slope is evaluated (default: 201 points on [0, 1]).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Largest |w'| (dimensionless slope) of each column.
+        """
         q = np.atleast_2d(np.asarray(q, dtype=float).T).T if np.ndim(q) == 1 else np.asarray(q, dtype=float)
         if xi is None:
             xi = np.linspace(0.0, 1.0, 201)
@@ -478,6 +532,25 @@ class ArmModel:
         are of fourth order in the modal coordinates, so the Lagrangian's second derivatives at q = 0
         (all that a linearisation about an undeflected arm needs) are unchanged, and the expression is
         much smaller for many modes.
+
+        Parameters
+        ----------
+        g : SX or MX, shape (n_dof,)
+            Generalised coordinates.
+        gd : SX or MX, shape (n_dof,)
+            Their rates [1/s].
+        quadratic : bool
+            Keep only the quadratic part of the axial shortening.
+
+        Returns
+        -------
+        SX or MX
+            KE - PE [J].
+
+        Raises
+        ------
+        InvalidArgument
+            The model is ``formulation="paper"``.
         """
         if self.formulation != "derived":
             raise InvalidArgument("the printed equations (formulation='paper') have no Lagrangian here; "
@@ -490,6 +563,22 @@ class ArmModel:
 
         M g'' + D g' + K g = B T to first order about x0, with D = -df/dg', K = -df/dg, all by
         automatic differentiation; shape (n_dof, n_dof) each. x0 should be an equilibrium.
+
+        Parameters
+        ----------
+        x0 : array, shape (n_states,), optional
+            The state to linearise about (default: at rest, all zero).
+
+        Returns
+        -------
+        M, D, K : ndarray, shape (n_dof, n_dof)
+            Mass [kg m^2], damping [kg m^2/s] and stiffness [N m] matrices, per unit of the
+            (dimensionless) generalised coordinates.
+
+        Raises
+        ------
+        InvalidArgument
+            ``x0`` of the wrong shape.
         """
         x0 = np.zeros(self.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
         if x0.shape != (self.n_states,):
@@ -502,7 +591,13 @@ class ArmModel:
         return M, D, K
 
     def dae(self) -> dict[str, ca.SX]:
-        """Semi-explicit ODE for ``casadi.integrator``: {'x', 'p' (torque), 'ode'}."""
+        """Semi-explicit ODE for ``casadi.integrator``: {'x', 'p' (torque), 'ode'}.
+
+        Returns
+        -------
+        dict of str to SX or MX
+            ``x``: the state; ``p``: the torque T [N m]; ``ode``: x'.
+        """
         return {"x": self._x, "p": self._T, "ode": self._xdot}
 
     def implicit_dae(self) -> dict[str, ca.SX]:
@@ -510,13 +605,26 @@ class ArmModel:
 
         For IDAS pass ``z0 = ode(x0, T)[n_dof:]`` as the guess and the options
         ``calc_ic=True, suppress_algebraic=True`` (with ``calc_ic=False`` IDASolve fails here).
+
+        Returns
+        -------
+        dict of str to SX or MX
+            ``x``: the state; ``z``: the accelerations g''; ``p``: the torque T [N m]; ``ode``: x';
+            ``alg``: M g'' - f - B T.
         """
         a = self.symbolic.sym("g_ddot", self.n_dof)
         alg = ca.mtimes(self._mass_expr, a) - self._force_expr - self.input_matrix * self._T
         return {"x": self._x, "z": a, "p": self._T, "ode": ca.vertcat(self._gd, a), "alg": alg}
 
     def symbols(self) -> dict[str, ca.SX]:
-        """The SX symbols and expressions behind the functions (g, g_dot, T, M, f, x, x_dot)."""
+        """The SX symbols and expressions behind the functions (g, g_dot, T, M, f, x, x_dot).
+
+        Returns
+        -------
+        dict of str to SX or MX
+            Keys ``g``, ``g_dot``, ``T``, ``M``, ``f``, ``x``, ``x_dot`` (MX for the node form, see
+            :attr:`symbolic`).
+        """
         return {"g": self._g, "g_dot": self._gd, "T": self._T, "M": self._mass_expr,
                 "f": self._force_expr, "x": self._x, "x_dot": self._xdot}
 

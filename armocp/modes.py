@@ -26,7 +26,22 @@ __all__ = ["cantilever_root", "cantilever_gamma", "ModeShape", "ModalIntegrals",
 
 
 def validate_modes(modes: object) -> tuple[int, ...]:
-    """Return ``modes`` as a tuple of positive unique ints, or raise a ValueError that says why."""
+    """Return ``modes`` as a tuple of positive unique ints, or raise a ValueError that says why.
+
+    Parameters
+    ----------
+    modes : int or sequence of int
+        Cantilever mode numbers, e.g. ``(1, 2, 3)``; a single int is one mode.
+
+    Returns
+    -------
+    tuple of int
+
+    Raises
+    ------
+    InvalidArgument
+        Empty, not a tuple or list, a number that is not a positive integer, or repeated numbers.
+    """
     if isinstance(modes, (int, np.integer)) and not isinstance(modes, bool):
         modes = (int(modes),)
     if not isinstance(modes, (tuple, list)) or len(modes) == 0:
@@ -47,6 +62,21 @@ def cantilever_root(n: int) -> float:
 
     Solved as cos(p) + 1/cosh(p) = 0, which is O(1) everywhere; the root lies within
     0.35 of (n - 1/2) pi for every n.
+
+    Parameters
+    ----------
+    n : int
+        Mode number, >= 1.
+
+    Returns
+    -------
+    float
+        p_n (dimensionless); the clamped frequency of mode n is beta p_n^2 [rad/s].
+
+    Raises
+    ------
+    InvalidArgument
+        ``n`` is not a positive integer.
     """
     n = validate_modes((n,))[0]
     centre = (n - 0.5) * math.pi
@@ -65,7 +95,23 @@ def _exp_terms(p: float) -> tuple[float, float]:
 
 
 def cantilever_gamma(n: int) -> float:
-    """gamma_n = (sinh p - sin p)/(cosh p + cos p) of mode n, eq. (24)."""
+    """gamma_n = (sinh p - sin p)/(cosh p + cos p) of mode n, eq. (24).
+
+    Parameters
+    ----------
+    n : int
+        Mode number, >= 1.
+
+    Returns
+    -------
+    float
+        gamma_n (dimensionless), computed without cancellation.
+
+    Raises
+    ------
+    InvalidArgument
+        ``n`` is not a positive integer.
+    """
     return _exp_terms(cantilever_root(n))[0]
 
 
@@ -74,6 +120,20 @@ class ModeShape:
     """Cantilever mode n, Phi(0) = Phi'(0) = 0, Phi''(1) = Phi'''(1) = 0, normalised to Phi(1) = 1.
 
     Call ``shape(xi, derivative=k)`` for the k-th derivative with respect to xi = s/l (k = 0..4).
+    Build one with :func:`mode_shape`, which computes the fields.
+
+    Parameters
+    ----------
+    n : int
+        Mode number.
+    p : float
+        Root p_n of cos(p) cosh(p) + 1 = 0.
+    gamma : float
+        gamma_n of eq. (24).
+    _c : float
+        (1 - gamma) e^p, computed without cancellation (internal).
+    _scale : float
+        1 / the tip value of the unnormalised shape (internal).
     """
 
     n: int
@@ -102,6 +162,25 @@ class ModeShape:
         return p**k * base
 
     def __call__(self, xi: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
+        """The mode shape or one of its derivatives at span positions xi.
+
+        Parameters
+        ----------
+        xi : array_like
+            Span position xi = s/l in [0, 1], any shape.
+        derivative : {0, 1, 2, 3, 4}
+            Order of the derivative with respect to xi.
+
+        Returns
+        -------
+        ndarray
+            d^k Phi_n / dxi^k at xi (dimensionless), of xi's shape.
+
+        Raises
+        ------
+        InvalidArgument
+            ``derivative`` not in 0..4.
+        """
         if derivative not in (0, 1, 2, 3, 4):
             raise InvalidArgument(f"derivative={derivative!r}: allowed 0, 1, 2, 3, 4")
         xi = np.asarray(xi, dtype=float)
@@ -110,7 +189,23 @@ class ModeShape:
 
 @functools.cache
 def mode_shape(n: int) -> ModeShape:
-    """The normalised cantilever mode n (see :class:`ModeShape`)."""
+    """The normalised cantilever mode n (see :class:`ModeShape`).
+
+    Parameters
+    ----------
+    n : int
+        Mode number, >= 1.
+
+    Returns
+    -------
+    ModeShape
+        Normalised to Phi(1) = 1.
+
+    Raises
+    ------
+    InvalidArgument
+        ``n`` is not a positive integer.
+    """
     p = cantilever_root(n)
     gamma, c = _exp_terms(p)
     shape = ModeShape(n=n, p=p, gamma=gamma, _c=c, _scale=1.0)
@@ -120,7 +215,18 @@ def mode_shape(n: int) -> ModeShape:
 
 @functools.cache
 def gauss_legendre(n_nodes: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Gauss-Legendre nodes and weights on [0, 1]."""
+    """Gauss-Legendre nodes and weights on [0, 1].
+
+    Parameters
+    ----------
+    n_nodes : int
+        Number of nodes.
+
+    Returns
+    -------
+    xi, w : ndarray, shape (n_nodes,)
+        Nodes in (0, 1) and weights summing to 1.
+    """
     x, w = np.polynomial.legendre.leggauss(n_nodes)
     return 0.5 * (x + 1.0), 0.5 * w
 
@@ -130,6 +236,15 @@ def cumulative_matrix(n_nodes: int) -> NDArray[np.float64]:
     """Matrix Q with (Q f)_k = integral from 0 to xi_k of the interpolant of f, at Gauss-Legendre nodes.
 
     Exact for polynomials of degree < n_nodes (spectral accuracy for smooth integrands).
+
+    Parameters
+    ----------
+    n_nodes : int
+        Number of Gauss-Legendre nodes on [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (n_nodes, n_nodes)
     """
     xi, _ = gauss_legendre(n_nodes)
     t = 2.0 * xi - 1.0
@@ -153,14 +268,24 @@ def default_nodes(modes: Sequence[int]) -> int:
 class ModalIntegrals:
     """Integrals over xi in [0, 1] of products of the modes ``modes`` (index order as given).
 
-    Attributes (N = number of modes; h_ij(xi) = integral_0^xi Phi_i' Phi_j')
+    N is the number of modes; h_ij(xi) = integral_0^xi Phi_i' Phi_j'. Every integral is dimensionless.
+
+    Attributes
     ----------
-    mass : (N, N) integral Phi_i Phi_j                 (diagonal: the paper's beta_1)
-    stiffness : (N, N) integral Phi_i'' Phi_j''        (diagonal: beta_2 = p^4 beta_1)
-    first_moment : (N,) integral Phi_i                 (beta_3)
-    xi_moment : (N,) integral xi Phi_i
-    shortening : (N, N) integral h_ij                  (beta_4)
-    shortening_moment : (N, N) integral xi h_ij        (beta_6)
+    modes : tuple of int
+        The mode numbers, in the order of the rows and columns.
+    mass : ndarray, shape (N, N)
+        integral Phi_i Phi_j (diagonal: the paper's beta_1).
+    stiffness : ndarray, shape (N, N)
+        integral Phi_i'' Phi_j'' (diagonal: beta_2 = p^4 beta_1).
+    first_moment : ndarray, shape (N,)
+        integral Phi_i (beta_3).
+    xi_moment : ndarray, shape (N,)
+        integral xi Phi_i.
+    shortening : ndarray, shape (N, N)
+        integral h_ij (beta_4).
+    shortening_moment : ndarray, shape (N, N)
+        integral xi h_ij (beta_6).
     """
 
     modes: tuple[int, ...]
@@ -178,7 +303,22 @@ def _nodes_for(modes: Sequence[int]) -> int:
 
 @functools.cache
 def modal_integrals(modes: tuple[int, ...]) -> ModalIntegrals:
-    """Modal integrals of ``modes`` by Gauss-Legendre quadrature (>= 13 significant digits)."""
+    """Modal integrals of ``modes`` by Gauss-Legendre quadrature (>= 13 significant digits).
+
+    Parameters
+    ----------
+    modes : tuple of int
+        Mode numbers (a tuple: the results are cached).
+
+    Returns
+    -------
+    ModalIntegrals
+
+    Raises
+    ------
+    InvalidArgument
+        Bad ``modes``.
+    """
     modes = validate_modes(modes)
     K = _nodes_for(modes)
     xi, w = gauss_legendre(K)
@@ -204,6 +344,21 @@ def paper_betas(n: int) -> dict[str, float]:
     ``beta5`` and ``beta7`` are returned as printed in eq. (26); the integrals that the
     derivation actually produces are returned as ``beta5_derived`` = int Phi h(xi) (inner
     upper limit xi, not 1) and ``beta7_derived`` = int xi Phi (no inner integral).
+
+    Parameters
+    ----------
+    n : int
+        Mode number, >= 1.
+
+    Returns
+    -------
+    dict of str to float
+        ``beta1`` ... ``beta9``, ``beta5_derived``, ``beta7_derived`` (dimensionless).
+
+    Raises
+    ------
+    InvalidArgument
+        ``n`` is not a positive integer.
     """
     K = _nodes_for((n,))
     xi, w = gauss_legendre(K)

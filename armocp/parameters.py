@@ -59,6 +59,11 @@ class ArmParameters:
     damping_ratio : float
         Modal damping ratio zeta of every arm mode, in [0, 1) (default 0: undamped).
 
+    Raises
+    ------
+    InvalidArgument
+        A field outside its range (:data:`LIMITS`), or a base rigid in one direction only.
+
     Examples
     --------
     >>> p = ArmParameters.paper(setting_angle=math.pi / 4)
@@ -91,6 +96,21 @@ class ArmParameters:
         """Table 1 of Hamdan & El-Sinawi with Psi = 0 and S1 = S2 = 1e6; keyword overrides allowed.
 
         Table 1: l = 3 m, EI = 756 N m^2, rho*A = 4.0125 kg/m, R_H = 0.2 m, m_H = 50 kg.
+
+        Parameters
+        ----------
+        **overrides : float
+            Fields to set to other values, by name (``setting_angle=...``, ``S1=...``: any field of
+            :class:`ArmParameters`, in its unit).
+
+        Returns
+        -------
+        ArmParameters
+
+        Raises
+        ------
+        InvalidArgument
+            An override that is not a field, or a value outside its range.
         """
         values = dict(length=3.0, flexural_rigidity=756.0, mass_per_length=4.0125,
                       hub_radius=0.2, hub_mass=50.0, setting_angle=0.0, S1=1e6, S2=1e6,
@@ -105,7 +125,37 @@ class ArmParameters:
     def from_stiffness(cls, *, length: float, flexural_rigidity: float, mass_per_length: float,
                        hub_radius: float, hub_mass: float, K_X: float, K_Y: float,
                        setting_angle: float = 0.0, damping_ratio: float = 0.0) -> ArmParameters:
-        """Build from dimensional base stiffness K_X, K_Y [N/m] (``math.inf`` for a rigid base)."""
+        """Build from dimensional base stiffness K_X, K_Y [N/m] (``math.inf`` for a rigid base).
+
+        Parameters
+        ----------
+        length : float
+            Arm length l [m], > 0.
+        flexural_rigidity : float
+            EI [N m^2], > 0.
+        mass_per_length : float
+            rho*A [kg/m], > 0.
+        hub_radius : float
+            R_H [m], >= 0.
+        hub_mass : float
+            m_H [kg], >= 0.
+        K_X, K_Y : float
+            Base stiffness [N/m], > 0; both ``math.inf`` for a rigid base.
+        setting_angle : float
+            Psi [rad] in [0, pi/2].
+        damping_ratio : float
+            Modal damping ratio in [0, 1).
+
+        Returns
+        -------
+        ArmParameters
+            With S1 = K_X l^3 / EI, S2 = K_Y l^3 / EI.
+
+        Raises
+        ------
+        InvalidArgument
+            A value outside its range.
+        """
         K_X = _check("K_X", K_X, low=0.0, low_open=True, allow_inf=True)
         K_Y = _check("K_Y", K_Y, low=0.0, low_open=True, allow_inf=True)
         ei = _check("flexural_rigidity", flexural_rigidity, low=0.0, low_open=True)
@@ -115,7 +165,24 @@ class ArmParameters:
                    S1=K_X * ln**3 / ei, S2=K_Y * ln**3 / ei, damping_ratio=damping_ratio)
 
     def replace(self, **changes: float) -> ArmParameters:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : float
+            New values of fields, by name, in their units.
+
+        Returns
+        -------
+        ArmParameters
+
+        Raises
+        ------
+        InvalidArgument
+            A new value outside its range.
+        TypeError
+            A name that is not a field (from :func:`dataclasses.replace`).
+        """
         return dataclasses.replace(self, **changes)
 
     def with_rigidity_error(self, factor: float) -> ArmParameters:
@@ -124,6 +191,22 @@ class ArmParameters:
         The model-error case of a robustness study: the arm is stiffer or softer than designed for,
         the base is not.
 
+        Parameters
+        ----------
+        factor : float
+            EI of the copy over EI of this one, > 0.
+
+        Returns
+        -------
+        ArmParameters
+
+        Raises
+        ------
+        InvalidArgument
+            ``factor`` is not a finite number > 0.
+
+        Examples
+        --------
         >>> p = ArmParameters.paper().with_rigidity_error(1.1)
         >>> round(p.flexural_rigidity, 6), round(p.K_X / ArmParameters.paper().K_X, 12)
         (831.6, 1.0)

@@ -33,15 +33,33 @@ class Trajectory:
 
     Attributes
     ----------
-    t : ndarray, shape (n,) -- time [s]
-    x : ndarray, shape (n_states, n) -- state (g, g'), names in ``state_names``
-    u : ndarray, shape (n,) -- hub torque [N m]
-    outputs : dict of name -> ndarray, shape (n,) -- tip_deflection [m], hub_angle [rad],
-        hub_speed [rad/s], base_X, base_Y [m], root_moment [N m]
-    energy : ndarray, shape (n,) -- total mechanical energy [J]
-    work : ndarray, shape (n,) -- integral of (T theta' - damping power) from t[0] [J]
-    max_slope : float -- largest |w'| over the span at the output times (small-slope check)
-    stats : dict -- integrator statistics (steps, function evaluations, wall time)
+    t : ndarray, shape (n,)
+        Time [s].
+    x : ndarray, shape (n_states, n)
+        State (g, g'), names in ``state_names``.
+    u : ndarray, shape (n,)
+        Hub torque [N m].
+    outputs : dict of str to ndarray, shape (n,)
+        tip_deflection [m], hub_angle [rad], hub_speed [rad/s], base_X, base_Y [m], root_moment [N m].
+    energy : ndarray, shape (n,)
+        Total mechanical energy [J].
+    work : ndarray, shape (n,)
+        Integral of (T theta' - damping power) from t[0] [J].
+    max_slope : float
+        Largest |w'| over the span at the output times (small-slope check); nan when loaded from CSV.
+    state_names : tuple of str
+        Name of each row of ``x``.
+    stats : dict
+        Integrator statistics (steps, function evaluations, wall time).
+    status : str
+        ``"success"``, or ``"integrator_failure"`` for the partial trajectory of an
+        :class:`IntegrationError`.
+    message : str
+        Why the integration stopped ("" on success).
+    success : bool
+        ``status == "success"``.
+    tip_deflection, hub_angle, hub_speed : ndarray, shape (n,)
+        The outputs of those names [m], [rad], [rad/s].
     """
 
     t: NDArray[np.float64]
@@ -58,6 +76,7 @@ class Trajectory:
 
     @property
     def success(self) -> bool:
+        """``status == "success"``."""
         return self.status == "success"
 
     @property
@@ -67,20 +86,56 @@ class Trajectory:
 
     @property
     def hub_angle(self) -> NDArray[np.float64]:
+        """Hub angle theta [rad], shape (n,)."""
         return self.outputs["hub_angle"]
 
     @property
     def hub_speed(self) -> NDArray[np.float64]:
+        """Hub speed theta' [rad/s], shape (n,)."""
         return self.outputs["hub_speed"]
 
     def state(self, name: str) -> NDArray[np.float64]:
-        """One state's time history, by name (see ``state_names``)."""
+        """One state's time history, by name (see ``state_names``).
+
+        Parameters
+        ----------
+        name : str
+            A state name, e.g. ``"q1"``, ``"theta_dot"``.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            In the state's unit (X, Y, q_i dimensionless, theta [rad], rates per second).
+
+        Raises
+        ------
+        KeyError
+            ``name`` is not a state.
+        """
         if name not in self.state_names:
             raise KeyError(f"unknown state {name!r}; available: {', '.join(self.state_names)}")
         return self.x[self.state_names.index(name)]
 
     def sample(self, name: str, t: ArrayLike) -> NDArray[np.float64]:
-        """Linear interpolation of an output, a state, ``u`` or ``energy`` at times t [s]."""
+        """Linear interpolation of an output, a state, ``u`` or ``energy`` at times t [s].
+
+        Parameters
+        ----------
+        name : str
+            An output name, a state name, ``"u"``, ``"energy"`` or ``"work"``.
+        t : array_like
+            Times [s] (held at the end values outside the trajectory).
+
+        Returns
+        -------
+        ndarray
+            Of t's shape, in the series' unit.
+
+        Raises
+        ------
+        KeyError
+            ``name`` is none of these.
+        """
         series = {"u": self.u, "energy": self.energy, "work": self.work, **self.outputs}
         y = series[name] if name in series else self.state(name)
         return np.interp(np.asarray(t, dtype=float), self.t, y)
@@ -102,6 +157,11 @@ class Trajectory:
         Returns
         -------
         Path
+
+        Raises
+        ------
+        InvalidArgument
+            Another suffix.
         """
         path = Path(path)
         if path.suffix == ".npz":
@@ -143,6 +203,12 @@ class Trajectory:
         Returns
         -------
         Trajectory
+            From a CSV without ``max_slope`` (nan) and ``stats`` (empty).
+
+        Raises
+        ------
+        InvalidArgument
+            Another suffix.
         """
         path = Path(path)
         if path.suffix == ".npz":
@@ -273,6 +339,7 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     Parameters
     ----------
     model : ArmModel
+        The model to integrate.
     torque : TorqueInput, callable T(t) [N m], or a number
         E.g. :func:`armocp.cycloidal_torque`. One integrator covers the whole run; the torque's
         breakpoints and piece times are on its time grid, so it stops exactly at each, and where the
@@ -283,9 +350,12 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
         Output times [s] in [t0, t_final] (default: 100 per second, at least 201 points).
     x0 : array, shape (n_states,), optional
         Initial state (default: at rest, all zero). Build one with ``model.state(q1=...)``.
+    t0 : float
+        Initial time [s].
     rtol, atol : float
         Integrator tolerances.
     method : {"cvodes", "cvodes_adams", "idas", "idas_implicit"}
+        The integrator (see :data:`METHODS`).
     max_steps : int
         Integrator step limit per output interval.
 
@@ -297,6 +367,10 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     ------
     IntegrationError
         The integrator failed; carries ``t_reached`` and the ``partial`` trajectory up to it.
+    InvalidType
+        ``model`` is not an ArmModel, or ``torque`` is neither a torque input, a number nor a callable.
+    InvalidArgument
+        A value outside what is allowed (times, tolerances, ``method``, ``t_eval``, ``x0``, ``max_steps``).
     """
     if not isinstance(model, ArmModel):
         raise InvalidType(f"model must be an ArmModel, got {type(model).__name__}")
