@@ -30,6 +30,11 @@ def residual_amplitude(t: ArrayLike, y: ArrayLike, t_start: float) -> float:
     -------
     float
         Same unit as y.
+
+    Raises
+    ------
+    InvalidArgument
+        Fewer than 2 samples at or after ``t_start``.
     """
     t, y = np.asarray(t, float), np.asarray(y, float)
     sel = t >= t_start
@@ -44,6 +49,25 @@ def oscillation_frequency(t: ArrayLike, y: ArrayLike, t_start: float = -np.inf) 
     Found as the peak of the zero-padded, Hann-windowed spectrum of the mean-removed signal,
     refined by parabolic interpolation of the log-magnitude around the peak. Needs a uniform
     time grid and at least two periods. Returns nan for a signal that is constant.
+
+    Parameters
+    ----------
+    t : array, shape (n,)
+        Time [s], uniform and increasing (after ``t_start``).
+    y : array, shape (n,)
+        The signal (any unit).
+    t_start : float
+        Only samples with t > ``t_start`` [s] are used (default: all).
+
+    Returns
+    -------
+    float
+        Angular frequency [rad/s]; nan if y is constant after ``t_start``.
+
+    Raises
+    ------
+    InvalidArgument
+        Fewer than 8 samples after ``t_start``, or a time grid that is not uniform.
     """
     t, y = np.asarray(t, float), np.asarray(y, float)
     sel = t > t_start

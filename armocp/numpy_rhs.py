@@ -27,7 +27,15 @@ __all__ = ["NumpyRHS"]
 
 
 class NumpyRHS:
-    """x' = rhs(t, x) of ``model`` (derived formulation) in plain numpy, for scipy's ``solve_ivp``."""
+    """x' = rhs(t, x) of ``model`` (derived formulation) in plain numpy, for scipy's ``solve_ivp``.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model whose equations are written out (its parameters, modes and nodes are used).
+    torque : callable, optional
+        Hub torque T(t) [N m] of time [s] (default: none, T = 0).
+    """
 
     def __init__(self, model: ArmModel, torque: object = None) -> None:
         p = model.params
@@ -60,7 +68,22 @@ class NumpyRHS:
             self.damping = None
 
     def mass_and_force(self, x: NDArray[np.float64], T: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """M(g) and the right-hand side f + B T, with M g'' = f + B T."""
+        """M(g) and the right-hand side f + B T, with M g'' = f + B T.
+
+        Parameters
+        ----------
+        x : ndarray, shape (n_states,)
+            State (g, g').
+        T : float
+            Hub torque [N m].
+
+        Returns
+        -------
+        M : ndarray, shape (n_dof, n_dof)
+            Mass matrix [kg m^2 per unit coordinate].
+        f : ndarray, shape (n_dof,)
+            Generalised forces with the torque [N m per unit coordinate].
+        """
         n = self.model.n_dof
         g, gd = x[:n], x[n:]
         q, qd = g[self.iq], gd[self.iq]
@@ -101,6 +124,20 @@ class NumpyRHS:
         return M, f
 
     def __call__(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """x' at (t, x), in the call convention of ``scipy.integrate.solve_ivp``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (the torque's argument).
+        x : ndarray, shape (n_states,)
+            State (g, g').
+
+        Returns
+        -------
+        ndarray, shape (n_states,)
+            (g', g'') with g'' = M^-1 (f + B T).
+        """
         T = 0.0 if self.torque is None else float(self.torque(t))
         M, f = self.mass_and_force(x, T)
         n = self.model.n_dof

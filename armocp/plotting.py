@@ -41,6 +41,21 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
 
     ``traj`` may be one Trajectory or a sequence of them (overlaid, named by ``labels``).
     Returns the matplotlib Figure; writes a PNG when ``path`` is given.
+
+    Parameters
+    ----------
+    traj : Trajectory or sequence of Trajectory
+        The time histories to draw (overlaid); time in s, angles drawn in deg, base in µm, tip in mm.
+    path : path, optional
+        Write a PNG there (and close the figure).
+    title : str
+        Figure title.
+    labels : sequence of str
+        Legend entry of each trajectory (no legend when empty).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     plt = _plt()
     trajs = [traj] if isinstance(traj, Trajectory) else list(traj)
@@ -65,7 +80,23 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
 
 
 def plot_tip(trajs: Sequence[Trajectory], labels: Sequence[str], path: str | Path | None = None, *, title: str = ""):
-    """Tip deflection [mm] of several trajectories against time (the paper's Figs. 8-21)."""
+    """Tip deflection [mm] of several trajectories against time (the paper's Figs. 8-21).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The time histories to overlay.
+    labels : sequence of str
+        Legend entry of each trajectory, in the same order.
+    path : path, optional
+        Write a PNG there (and close the figure).
+    title : str
+        Axes title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
     for tr, lab in zip(trajs, labels):
@@ -135,6 +166,11 @@ def plot_sweep(values: Sequence[float], columns: Mapping[str, Sequence[float]], 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    InvalidArgument
+        ``columns`` is empty.
     """
     plt = _plt()
     if not columns:

@@ -51,6 +51,11 @@ def replay(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0,
     -------
     Trajectory
         From 0 to ``t_end + coast``.
+
+    Raises
+    ------
+    InvalidArgument
+        ``t_end`` or ``coast`` not a finite number > 0 (and whatever :func:`armocp.simulate` raises).
     """
     t_end = _validate.positive("t_end", t_end, unit="s")
     coast = _validate.positive("coast", coast, unit="s")
@@ -67,6 +72,28 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
     coast, peak and residual (t > t_end) tip
     deflection, frequency of the residual tip oscillation, residual base amplitude, peak torque,
     torque energy int T^2 dt, work int T theta' dt, largest slope |w'|.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The manoeuvre and the coast after it, from rest.
+    t_end : float
+        End of the manoeuvre [s], inside the trajectory's time span.
+
+    Returns
+    -------
+    dict of str to float
+        Each key names its unit: ``final_hub_angle_rad``, ``final_hub_angle_deg``,
+        ``coast_mean_hub_angle_deg``, ``peak_tip_deflection_m``, ``residual_tip_amplitude_m``,
+        ``residual_hub_speed_amplitude_rad_s``, ``peak_torque_Nm``, ``torque_energy_N2m2s``,
+        ``work_J``, ``max_slope``, ``coast_s``, ``residual_base_X_amplitude_m``,
+        ``residual_base_Y_amplitude_m``, ``residual_tip_frequency_rad_s`` (nan without a uniform
+        coast of more than 8 samples or without vibration).
+
+    Raises
+    ------
+    InvalidArgument
+        ``t_end`` outside the trajectory's time span.
     """
     t = traj.t
     if not t[0] <= t_end < t[-1]:
@@ -108,6 +135,32 @@ def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Map
     ``torques`` maps a name to (torque, manoeuvre end [s]); ``models`` maps a label to a model.
     Each pair is simulated to end + ``coast`` at ``rtol``; one row per pair with the torque's
     and the model's names and the :func:`manoeuvre_summary` figures.
+
+    Parameters
+    ----------
+    torques : mapping of str to (TorqueInput, float)
+        Name -> (torque [N m], end of its manoeuvre [s]).
+    models : mapping of str to ArmModel
+        Label -> model to replay every torque on.
+    coast : float
+        Time simulated after each manoeuvre's end [s].
+    rtol, atol : float
+        Integrator tolerances.
+    samples_per_second : float
+        Output rate of the replay [1/s].
+
+    Returns
+    -------
+    list of dict
+        One row per (model, torque): ``torque``, ``model``, ``manoeuvre_end_s`` and the
+        :func:`manoeuvre_summary` keys.
+
+    Raises
+    ------
+    InvalidArgument
+        No torque or no model.
+    InvalidType
+        A model that is not an ArmModel.
     """
     if not torques or not models:
         raise InvalidArgument("residual_table needs at least one torque and one model")

@@ -21,7 +21,20 @@ __all__ = ["first_mode", "zv", "zvd", "ei", "ShapedTorque", "shaped_torque"]
 
 
 def first_mode(model: ArmModel) -> tuple[float, float]:
-    """(omega [rad/s], zeta) of the lowest flexible mode of the free-hub model at rest."""
+    """(omega [rad/s], zeta) of the lowest flexible mode of the free-hub model at rest.
+
+    Parameters
+    ----------
+    model : ArmModel
+        Linearised at rest with a free hub (:func:`armocp.linearize`).
+
+    Returns
+    -------
+    omega : float
+        Undamped natural frequency [rad/s].
+    zeta : float
+        Damping ratio (dimensionless), >= 0.
+    """
     from .linear import linearize
     lam = np.linalg.eigvals(linearize(model, 0.0, hub="free").A)
     osc = lam[lam.imag > 1e-9 * max(1.0, np.abs(lam).max())]
@@ -40,21 +53,83 @@ def _damped(omega: float, zeta: float) -> tuple[float, float]:
 
 
 def zv(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
-    """Zero-vibration shaper: amplitudes (1, K)/(1 + K) at times (0, pi/omega_d)."""
+    """Zero-vibration shaper: amplitudes (1, K)/(1 + K) at times (0, pi/omega_d).
+
+    Parameters
+    ----------
+    omega : float
+        Natural frequency of the mode to cancel [rad/s], > 0.
+    zeta : float
+        Its damping ratio, in [0, 1).
+
+    Returns
+    -------
+    amplitudes : ndarray, shape (2,)
+        Impulse amplitudes (dimensionless), summing to 1.
+    times : ndarray, shape (2,)
+        Impulse times [s], the first at 0.
+
+    Raises
+    ------
+    InvalidArgument
+        ``omega`` not finite and > 0, or ``zeta`` not in [0, 1).
+    """
     half, K = _damped(omega, zeta)
     A = np.array([1.0, K]) / (1.0 + K)
     return A, np.array([0.0, half])
 
 
 def zvd(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
-    """Zero-vibration-derivative shaper: (1, 2K, K^2)/(1 + K)^2 at (0, pi/omega_d, 2 pi/omega_d)."""
+    """Zero-vibration-derivative shaper: (1, 2K, K^2)/(1 + K)^2 at (0, pi/omega_d, 2 pi/omega_d).
+
+    Parameters
+    ----------
+    omega : float
+        Natural frequency of the mode to cancel [rad/s], > 0.
+    zeta : float
+        Its damping ratio, in [0, 1).
+
+    Returns
+    -------
+    amplitudes : ndarray, shape (3,)
+        Impulse amplitudes (dimensionless), summing to 1.
+    times : ndarray, shape (3,)
+        Impulse times [s], the first at 0.
+
+    Raises
+    ------
+    InvalidArgument
+        ``omega`` not finite and > 0, or ``zeta`` not in [0, 1).
+    """
     half, K = _damped(omega, zeta)
     A = np.array([1.0, 2 * K, K**2]) / (1.0 + K) ** 2
     return A, np.array([0.0, half, 2 * half])
 
 
 def ei(omega: float, zeta: float = 0.0, V: float = 0.05) -> tuple[NDArray, NDArray]:
-    """Extra-insensitive shaper (Singhose), tolerable residual V, undamped design with the damped period."""
+    """Extra-insensitive shaper (Singhose), tolerable residual V, undamped design with the damped period.
+
+    Parameters
+    ----------
+    omega : float
+        Natural frequency of the mode to cancel [rad/s], > 0.
+    zeta : float
+        Its damping ratio, in [0, 1).
+    V : float
+        Tolerable residual vibration, a fraction of the unshaped one, in (0, 1).
+
+    Returns
+    -------
+    amplitudes : ndarray, shape (3,)
+        Impulse amplitudes (dimensionless), summing to 1.
+    times : ndarray, shape (3,)
+        Impulse times [s], the first at 0.
+
+    Raises
+    ------
+    InvalidArgument
+        ``omega`` not finite and > 0, or ``zeta`` not in [0, 1), or ``V`` not in (0, 1).
+    """
     if not 0 < V < 1:
         raise InvalidArgument(f"V={V!r} must be in (0, 1)")
     half, _ = _damped(omega, zeta)
@@ -63,7 +138,22 @@ def ei(omega: float, zeta: float = 0.0, V: float = 0.05) -> tuple[NDArray, NDArr
 
 
 class ShapedTorque(TorqueInput):
-    """sum_i A_i T(t - t_i): a torque convolved with an impulse train (amplitudes summing to 1)."""
+    """sum_i A_i T(t - t_i): a torque convolved with an impulse train (amplitudes summing to 1).
+
+    Parameters
+    ----------
+    torque : TorqueInput
+        The torque to shape [N m].
+    amplitudes : array, shape (k,)
+        Impulse amplitudes A_i (dimensionless).
+    times : array, shape (k,)
+        Impulse times t_i [s], >= 0.
+
+    Raises
+    ------
+    InvalidArgument
+        Amplitudes and times not finite, of different lengths, empty, or a time < 0.
+    """
 
     def __init__(self, torque: TorqueInput, amplitudes: ArrayLike, times: ArrayLike) -> None:
         A = np.asarray(amplitudes, dtype=float).ravel()
@@ -97,6 +187,7 @@ class ShapedTorque(TorqueInput):
 
     @property
     def duration(self) -> float:
+        """End of the shaped torque [s]: the base torque's duration (or last breakpoint) plus the last impulse time."""
         return float(getattr(self.base, "duration", self.base.breakpoints.max()) + self.times.max())
 
     def __repr__(self) -> str:
@@ -104,7 +195,27 @@ class ShapedTorque(TorqueInput):
 
 
 def shaped_torque(model: ArmModel, torque: TorqueInput, kind: str = "zv") -> ShapedTorque:
-    """``torque`` shaped by a ZV, ZVD or EI shaper designed on the model's first flexible mode."""
+    """``torque`` shaped by a ZV, ZVD or EI shaper designed on the model's first flexible mode.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The shaper is designed on its first flexible mode (:func:`first_mode`).
+    torque : TorqueInput
+        The torque to shape [N m].
+    kind : {"zv", "zvd", "ei"}
+        The shaper (:func:`zv`, :func:`zvd`, :func:`ei` with its default V).
+
+    Returns
+    -------
+    ShapedTorque
+        Longer than ``torque`` by one (ZV) or two (ZVD, EI) half damped periods.
+
+    Raises
+    ------
+    InvalidArgument
+        An unknown ``kind``.
+    """
     shapers = {"zv": zv, "zvd": zvd, "ei": ei}
     if kind not in shapers:
         raise InvalidArgument(f"kind={kind!r}: allowed {', '.join(shapers)}")

@@ -55,6 +55,19 @@ def equation_terms(model: ArmModel, theta: ArrayLike) -> dict[str, dict[str, NDA
     Returns ``{equation: {monomial: coefficients at each theta}}``. Equations are named by their
     coordinate (``"X"``, ``"Y"``, ``"theta"``, ``"q1"``) and written as
     (M g'' - f - B T) / (m_b l^2) = 0, so the torque enters as ``-1/(m_b l^2)`` times T.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The equations to expand (either formulation).
+    theta : array_like, shape (k,)
+        Hub angles [rad] at which the coefficients (functions of theta) are evaluated.
+
+    Returns
+    -------
+    dict of str to dict of str to ndarray, shape (k,)
+        ``{equation: {monomial: coefficient at each theta}}``; monomials are named like
+        ``"q1^2*theta_ddot"``.
     """
     n = model.n_dof
     g = ca.SX.sym("g", n)
@@ -89,13 +102,29 @@ def equation_terms(model: ArmModel, theta: ArrayLike) -> dict[str, dict[str, NDA
 
 @dataclasses.dataclass(frozen=True)
 class TermComparison:
-    """Result of :func:`compare_formulations`: which monomials agree, which do not, and by how much."""
+    """Result of :func:`compare_formulations`: which monomials agree, which do not, and by how much.
+
+    Attributes
+    ----------
+    agree : dict of str to list of str
+        Equation -> the monomials whose coefficients agree.
+    differ : dict of str to dict of str to (float, float)
+        Equation -> monomial -> (derived, other) coefficient at the hub angle where they differ most.
+    theta : ndarray, shape (k,)
+        The hub angles compared [rad].
+    """
 
     agree: dict[str, list[str]]
     differ: dict[str, dict[str, tuple[float, float]]]     # eq -> monomial -> (derived, other) at theta_ref
     theta: NDArray[np.float64]
 
     def table(self) -> str:
+        """The differing terms as a text table (equation, term, derived and other coefficient).
+
+        Returns
+        -------
+        str
+        """
         lines = [f"{'equation':8s} {'term':28s} {'derived':>14s} {'paper':>14s}"]
         for eq, terms in self.differ.items():
             for mono, (a, b) in terms.items():
@@ -105,7 +134,28 @@ class TermComparison:
 
 def compare_formulations(derived: ArmModel, other: ArmModel, *, theta: ArrayLike = (0.3, 1.1, 2.5),
                          rtol: float = 1e-9) -> TermComparison:
-    """Compare two models' equations monomial by monomial, at a few hub angles."""
+    """Compare two models' equations monomial by monomial, at a few hub angles.
+
+    Parameters
+    ----------
+    derived : ArmModel
+        The reference equations (normally ``formulation="derived"``).
+    other : ArmModel
+        The equations to compare with it (e.g. ``formulation="paper"``), same coordinates.
+    theta : array_like, shape (k,)
+        Hub angles [rad] at which the coefficients are compared.
+    rtol : float
+        Relative tolerance for a coefficient to agree (relative to the larger of the two).
+
+    Returns
+    -------
+    TermComparison
+
+    Raises
+    ------
+    InvalidArgument
+        The models have different coordinates.
+    """
     if derived.coordinate_names != other.coordinate_names:
         raise InvalidArgument("the models have different coordinates; compare models with the same base and modes")
     theta = np.asarray(theta, dtype=float)
