@@ -11,8 +11,8 @@ Where the cases run (``executor=``):
   started with the ``"spawn"`` method and shut down at the end. Spawn, not fork: the parent may
   hold threads (CasADi, BLAS, a progress bar, a Dask client) and forking a threaded process is
   unsafe (Python 3.12+ warns about it, 3.14 no longer forks by default); spawn behaves the same
-  on Linux, macOS and Windows. Each worker imports armocp afresh (about a second), so the
-  function must be importable: defined at module level in a module, not a lambda, a local
+  on Linux, macOS and Windows. Each worker imports armocp afresh (what that costs: docs/problems.md),
+  so the function must be importable: defined at module level in a module, not a lambda, a local
   function or a function typed into an interactive session. To reuse workers over several
   sweeps, or to choose another start method, pass your own pool.
 * ``"serial"``: in this process, in grid order (for debugging, doctests and tiny sweeps).
@@ -76,6 +76,10 @@ Outcome: TypeAlias = tuple[dict[str, Scalar], str]
 class SweepResult:
     """The table of a sweep: one row per case, in grid order.
 
+    ``result == other`` compares the tables exactly: the names, and every cell's type and value
+    bit for bit (nan equals nan, 0.0 does not equal -0.0, 1 does not equal 1.0).
+    ``pandas.DataFrame(result.rows, columns=result.columns)`` gives a data frame.
+
     Attributes
     ----------
     parameters : tuple of str
@@ -98,9 +102,10 @@ class SweepResult:
         What ran the cases, e.g. ``"serial"`` or ``"ProcessPoolExecutor(spawn, 4 workers)"``
         (not compared by ``==``).
 
-    ``result == other`` compares the tables exactly: the names, and every cell's type and value
-    bit for bit (nan equals nan, 0.0 does not equal -0.0, 1 does not equal 1.0).
-    ``pandas.DataFrame(result.rows, columns=result.columns)`` gives a data frame.
+    Raises
+    ------
+    InvalidArgument
+        A row whose number of cells is not the number of columns.
     """
 
     parameters: tuple[str, ...]
@@ -166,6 +171,20 @@ class SweepResult:
         float64 for numbers (ints and floats, nan where a case failed), int64 when every cell is an
         int, bool when every cell is a bool, str when every cell is a string (the ``"error"``
         column), object otherwise (e.g. strings with nan where a case failed).
+
+        Parameters
+        ----------
+        name : str
+            A column name (see :attr:`columns`).
+
+        Returns
+        -------
+        ndarray, shape (n_cases,)
+
+        Raises
+        ------
+        InvalidArgument
+            No column of that name.
         """
         if name not in self.columns:
             raise InvalidArgument(f"no column {name!r}; the columns are {list(self.columns)}")
@@ -191,6 +210,16 @@ class SweepResult:
         Floats are written as ``repr`` (the shortest text that reads back to the same double, plus
         ``nan``, ``inf``, ``-inf``), so :meth:`from_csv` gives back the same numbers bit for bit.
         The file is replaced atomically (written next to it, then renamed).
+
+        Parameters
+        ----------
+        path : path
+            The CSV file to write (its directory must exist).
+
+        Returns
+        -------
+        Path
+            ``path``.
         """
         path = Path(path)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -212,6 +241,22 @@ class SweepResult:
         The ``"error"`` column separates the parameters from the outputs. A cell that reads as an
         integer becomes an int, as a float a float, ``True``/``False`` a bool, anything else stays
         a string (so a string result that looks like a number comes back as a number).
+
+        Parameters
+        ----------
+        path : path
+            A CSV file written by :meth:`to_csv`.
+
+        Returns
+        -------
+        SweepResult
+            Its ``cases`` are the rows' parameter cells; ``elapsed`` is nan.
+
+        Raises
+        ------
+        InvalidArgument
+            An empty file, a header without exactly one ``"error"`` column, or a line with another
+            number of cells than the header.
         """
         with open(path, newline="", encoding="utf-8") as fh:
             table = list(csv.reader(fh))
@@ -455,6 +500,16 @@ def sweep(function: Callable[..., Any], grid: Mapping[str, Sequence[Any]] | Sequ
     -------
     SweepResult
         One row per case, in grid order; ``n_failed`` counts the cases that raised.
+
+    Raises
+    ------
+    InvalidType
+        ``function`` not callable or not able to take the grid's parameters, a grid of the wrong
+        shape, an executor of an unknown kind, or (for a process pool) a function or case that
+        cannot be pickled.
+    InvalidArgument
+        An empty grid, cases with different parameters, a reserved parameter name (``"error"``), or
+        bad ``errors``, ``max_workers`` or ``executor`` values.
 
     Examples
     --------
