@@ -27,7 +27,12 @@ class Captured:
         self.text = ""
 
     def lines(self) -> list[str]:
-        """The non-empty lines, stripped."""
+        """The non-empty lines, stripped.
+
+        Returns
+        -------
+        list of str
+        """
         return [ln.strip() for ln in self.text.splitlines() if ln.strip()]
 
 
@@ -38,6 +43,11 @@ def captured_stderr() -> Iterator[Captured]:
     Nested or concurrent uses are serialised by a lock (descriptor 2 belongs to the process). Where
     descriptor 2 cannot be redirected (no such descriptor, e.g. some embedded interpreters), the
     block runs unchanged and nothing is captured.
+
+    Yields
+    ------
+    Captured
+        Its ``text`` is set when the block ends.
     """
     out = Captured()
     with _lock:

@@ -23,7 +23,23 @@ def _is_real(value: Any) -> bool:
 
 def interval_text(low: float, high: float, *, low_open: bool = False, high_open: bool = False,
                   allow_inf: bool = False, unit: str = "") -> str:
-    """The allowed range as text, e.g. ``(0, inf)``, ``[0, 90] deg``."""
+    """The allowed range as text, e.g. ``(0, inf)``, ``[0, 90] deg``.
+
+    Parameters
+    ----------
+    low, high : float
+        Bounds of the range (``-inf``/``inf`` for none).
+    low_open, high_open : bool
+        The bound itself is excluded.
+    allow_inf : bool
+        ``+inf`` is allowed: the range is closed at ``inf``.
+    unit : str
+        Unit appended to the text, e.g. ``"deg"``.
+
+    Returns
+    -------
+    str
+    """
     left = "(" if low_open or math.isinf(low) else "["
     if math.isinf(high):
         right = "inf]" if allow_inf else "inf)"
@@ -46,6 +62,11 @@ def number(name: str, value: Any) -> float:
     Returns
     -------
     float
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not a real number (a bool is not).
     """
     if not _is_real(value):
         raise InvalidArgument(f"{name}={value!r} is not a real number; allowed: a number")
@@ -74,6 +95,11 @@ def real(name: str, value: Any, *, low: float = -math.inf, high: float = math.in
     Returns
     -------
     float
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not a real number, not finite (``+inf`` with ``allow_inf`` aside) or out of range.
     """
     allowed = interval_text(low, high, low_open=low_open, high_open=high_open, allow_inf=allow_inf, unit=unit)
     if not _is_real(value):
@@ -103,6 +129,11 @@ def positive(name: str, value: Any, *, unit: str = "", allow_inf: bool = False) 
     Returns
     -------
     float
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not a real number > 0.
     """
     return real(name, value, low=0.0, low_open=True, allow_inf=allow_inf, unit=unit)
 
@@ -122,6 +153,11 @@ def integer(name: str, value: Any, *, low: int | None = None, high: int | None =
     Returns
     -------
     int
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not an integer (a bool is not) or out of range.
     """
     lo = "-inf" if low is None else str(low)
     hi = "inf" if high is None else str(high)
@@ -149,6 +185,11 @@ def choice(name: str, value: Any, allowed: Iterable[str]) -> str:
     Returns
     -------
     str
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not one of ``allowed``.
     """
     allowed = tuple(allowed)
     if not isinstance(value, str) or value not in allowed:
@@ -169,6 +210,11 @@ def flag(name: str, value: Any) -> bool:
     Returns
     -------
     bool
+
+    Raises
+    ------
+    InvalidArgument
+        ``value`` is not a bool.
     """
     if not isinstance(value, bool):
         raise InvalidArgument(f"{name}={value!r} is not a bool; allowed: True, False")
@@ -191,6 +237,11 @@ def instance(name: str, value: Any, cls: type | tuple[type, ...]) -> Any:
     -------
     object
         ``value``.
+
+    Raises
+    ------
+    InvalidType
+        ``value`` is not an instance of ``cls``.
     """
     if not isinstance(value, cls):
         names = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))

@@ -49,6 +49,11 @@ def run_problem(path: str | os.PathLike[str], out: str | os.PathLike[str], *, fo
     -------
     dict
         The summary.
+
+    Raises
+    ------
+    ArmocpError
+        What :func:`armocp.tasks.run_problem` raises.
     """
     from .tasks import run_problem as run
     return run(path, out, force=force, resume=resume, progress=progress, verbose=verbose)

@@ -44,6 +44,17 @@ class AnalysisError(ArmocpError, ValueError):
 class IntegrationError(ArmocpError, RuntimeError):
     """The integrator stopped before the end time.
 
+    Parameters
+    ----------
+    message : str
+        What happened, for a person: where the integrator stopped and why.
+    t_reached : float
+        Time [s] up to which the integration succeeded.
+    partial : Trajectory or None
+        The trajectory up to ``t_reached`` (None after pickling: it stays in the process that raised).
+    cause : str
+        What stopped the integrator, in words.
+
     Attributes
     ----------
     t_reached : float

@@ -129,6 +129,47 @@ class Problem:
     ``options`` holds the task's own validated options (for the OCP tasks a
     :class:`~armocp.ocp.Collocation` under ``"method"`` and :class:`~armocp.ocp.SolverOptions`
     under ``"solver"``; for a sweep the validated case problems under ``"cases"``).
+
+    Built by :func:`parse_problem` and :func:`load_problem`, which validate every value; the
+    constructor itself checks nothing.
+
+    Attributes
+    ----------
+    name : str
+        ``[problem] name`` (default: the file's stem).
+    description : str
+        ``[problem] description``.
+    task : str
+        ``"simulate"``, ``"rest_to_rest"``, ``"minimum_time"``, ``"campbell"``, ``"floquet"`` or ``"sweep"``.
+    params : ArmParameters
+        From ``[parameters]``.
+    modes : tuple of int
+        ``[model] modes``.
+    formulation : str
+        ``[model] formulation``: ``"derived"`` or ``"paper"``.
+    nodes : int or None
+        ``[model] nodes`` (None: the model's default).
+    torque : TorqueInput or None
+        The ``[torque]`` of a simulate task [N m] (None for the other tasks).
+    manoeuvre_end : float
+        End of the simulate task's manoeuvre [s] (0 for a constant torque and the other tasks).
+    t_final : float
+        ``[simulate] t_final`` [s] (0 for the other tasks).
+    rtol, atol : float
+        ``[simulate]`` integrator tolerances.
+    method : str
+        ``[simulate]`` integrator (see :data:`armocp.simulate.METHODS`).
+    samples_per_second : float
+        ``[simulate]`` output rate [1/s].
+    initial : dict of str to float
+        ``[simulate] initial``: state name -> initial value (in the state's unit).
+    outputs : dict of str to bool
+        ``[output]``: which of ``plots``, ``csv``, ``npz`` to write.
+    source : str
+        Where the problem came from (the file, or e.g. ``"s.toml (sweep case 0: ocp.duration = 4.0)"``),
+        as error messages name it.
+    options : dict
+        The task's own validated options (see above).
     """
 
     name: str

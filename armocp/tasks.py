@@ -125,6 +125,13 @@ def run_problem(path: str | os.PathLike[str], out: str | os.PathLike[str], *, fo
     -------
     dict
         The summary.
+
+    Raises
+    ------
+    ProblemError
+        The file cannot be found or read, or is not a valid problem (:func:`armocp.problems.load_problem`).
+    ArmocpError
+        What :func:`run` raises.
     """
     return run(load_problem(path), out, force=force, resume=resume, progress=progress, verbose=verbose)
 
