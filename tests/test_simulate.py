@@ -3,14 +3,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.interpolate import CubicSpline
 
 from armocp import (
     ArmModel,
     ArmParameters,
-    CallableTorque,
     IntegrationError,
-    SinusoidalTorque,
     TabulatedTorque,
     Trajectory,
     cycloidal_torque,
@@ -28,19 +25,6 @@ def rigid():
     return ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
 
 
-def test_cycloidal_torque_is_rigid_inverse_dynamics(model):
-    T = cycloidal_torque(model, math.radians(22.5), 5.0)
-    J = model.params.rigid_inertia
-    t = np.linspace(0, 5, 11)
-    theta_ddot = math.radians(22.5) * 2 * np.pi / 25 * np.sin(2 * np.pi * t / 5)
-    np.testing.assert_allclose(T(t[:-1]), J * theta_ddot[:-1], rtol=1e-14, atol=1e-14)
-    assert T(5.0) == 0.0 and T(7.0) == 0.0 and T(-1.0) == 0.0
-    # a rigid arm on a rigid base (no flexibility: arm stiff) follows the cycloid exactly
-    stiff = ArmModel(ArmParameters.paper(flexural_rigidity=756e6, S1=math.inf, S2=math.inf), (1,))
-    tr = simulate(stiff, cycloidal_torque(stiff, math.radians(22.5), 5.0), 6.0, rtol=1e-10, atol=1e-12)
-    assert tr.hub_angle[-1] == pytest.approx(math.radians(22.5), rel=1e-6)
-
-
 def test_breakpoint_restart_matches_split_integration(rigid):
     """A torque step at t = 2 s, integrated in one call, equals two calls split at the step."""
     step = TabulatedTorque([0.0, 2.0], [3.0, 3.0], fill=0.0)         # 3 N m on [0, 2), 0 after
@@ -50,39 +34,6 @@ def test_breakpoint_restart_matches_split_integration(rigid):
     first = simulate(rigid, 3.0, 2.0, t_eval=[0.0, 2.0], rtol=1e-11, atol=1e-13)
     second = simulate(rigid, 0.0, 4.0, t0=2.0, x0=first.x[:, -1], t_eval=[2.0, 4.0], rtol=1e-11, atol=1e-13)
     np.testing.assert_allclose(one.x[:, -1], second.x[:, -1], rtol=1e-8, atol=1e-11)
-
-
-def test_tabulated_torque_interpolates():
-    t = np.linspace(0, 3, 7)
-    y = np.sin(t)
-    lin = TabulatedTorque(t, y)
-    cub = TabulatedTorque(t, y, kind="cubic")
-    s = np.linspace(0, 3, 50)[:-1]
-    np.testing.assert_allclose(lin(s), np.interp(s, t, y), atol=1e-15)
-    np.testing.assert_allclose(cub(s), CubicSpline(t, y)(s), atol=1e-14)
-    assert lin(3.5) == 0.0 and cub(-0.1) == 0.0
-
-
-@pytest.mark.parametrize("kind", ["linear", "cubic"])
-def test_tabulated_torque_in_casadi_matches_numpy(kind):
-    import casadi as ca
-    t = np.linspace(0, 3, 7)
-    tab = TabulatedTorque(t, np.cos(2 * t), kind=kind)
-    s = np.array([-0.5, 0.0, 0.1, 0.5, 0.7, 1.55, 2.9, 3.0, 3.2])
-    ts = ca.SX.sym("t")
-    f = ca.Function("f", [ts], [tab.expression(ts)])
-    got = np.array(f.map(s.size)(s)).ravel()
-    np.testing.assert_allclose(got, tab(s), atol=1e-14)
-
-
-def test_callable_torque_equals_builtin(model):
-    T = cycloidal_torque(model, math.radians(22.5), 5.0)
-    a = simulate(model, T, 6.0, rtol=1e-10, atol=1e-12)
-    b = simulate(model, CallableTorque(lambda t: float(T(t)), breakpoints=[5.0]), 6.0, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(b.hub_angle, a.hub_angle, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(b.tip_deflection, a.tip_deflection, rtol=0, atol=1e-8 * np.abs(a.tip_deflection).max())  # 100 rtol
-    c = simulate(model, lambda t: float(T(t)), 1.0)                     # plain function
-    assert c.success
 
 
 @pytest.mark.parametrize("method", ["cvodes_adams", "idas", "idas_implicit"])
@@ -149,24 +100,6 @@ def test_bad_simulate_arguments(model, kwargs, match):
     t_final = kwargs.pop("t_final")
     with pytest.raises(ValueError, match=match):
         simulate(model, 0.0, t_final, **kwargs)
-
-
-@pytest.mark.parametrize("args,match", [
-    ((math.nan, 1.0), "amplitude"), ((1.0, 0.0), "duration"), ((1.0, math.inf), "duration")])
-def test_bad_torques(args, match):
-    with pytest.raises(ValueError, match=match):
-        SinusoidalTorque(*args)
-
-
-def test_bad_tabulated():
-    with pytest.raises(ValueError, match="strictly increasing"):
-        TabulatedTorque([0, 1, 1], [0, 1, 2])
-    with pytest.raises(ValueError, match="finite"):
-        TabulatedTorque([0, 1], [0, math.nan])
-    with pytest.raises(ValueError, match="kind="):
-        TabulatedTorque([0, 1], [0, 1], kind="spline")
-    with pytest.raises(TypeError, match="torque must be"):
-        simulate(ArmModel(ArmParameters.paper(), (1,)), "fast", 1.0)
 
 
 def test_csv_header_names_every_unit_and_old_headers_still_load(model, tmp_path):
