@@ -145,3 +145,10 @@ def test_public_dae_forms_run_in_casadi_integrator(form):
     np.testing.assert_allclose(xf[slow], ref[slow], rtol=1e-7, atol=1e-12)
     # the base is a fast (~700 rad/s) undamped mode: ~110 periods of phase error at rtol 1e-12
     np.testing.assert_allclose(xf, ref, rtol=1e-4, atol=1e-12)
+
+
+def test_bad_paper_fixes():
+    with pytest.raises(ValueError, match="unknown"):
+        ArmModel(ArmParameters.paper(), (1,), "paper", paper_fixes=["beta8"])
+    with pytest.raises(ValueError, match="formulation='paper' only"):
+        ArmModel(ArmParameters.paper(), (1,), paper_fixes=["beta5_inner_limit"])
