@@ -53,6 +53,7 @@ def test_flapwise_arm_is_not_excited():
     assert s["final_hub_angle_deg"] == pytest.approx(22.5, abs=1e-7)    # a rigid body follows the cycloid (rtol 1e-10)
 
 
+@pytest.mark.slow          # three 10 s simulations up to 5 modes: 5-8 s alone on 2 cores, ~15 s on a busy machine
 def test_mode_convergence_of_residual():
     res = {modes: run(modes)[2]["residual_tip_amplitude_m"] for modes in [(1,), (1, 2, 3), (1, 2, 3, 4, 5)]}
     assert res[(1, 2, 3)] == pytest.approx(res[(1, 2, 3, 4, 5)], rel=0.03)

@@ -87,6 +87,7 @@ def test_fifty_cases_identical_in_process_and_in_a_process_pool(in_process):
     assert pooled == in_process and pooled.cases == in_process.cases
 
 
+@pytest.mark.slow          # 12-13 s on 2 cores
 def test_fifty_cases_identical_on_a_local_dask_cluster(in_process):
     distributed = pytest.importorskip("distributed")
     with (distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,

@@ -18,7 +18,7 @@ from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
-SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest"}      # > 10 s each on 2 cores
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle"}      # > 10 s each on 2 cores
 
 OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
            "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
