@@ -80,7 +80,13 @@ def captured_stderr() -> Iterator[Captured]:
 
 @contextlib.contextmanager
 def captured_output() -> Iterator[Captured]:
-    """As :func:`captured_stderr`, for descriptors 1 and 2 both (solvers that print banners to stdout)."""
+    """As :func:`captured_stderr`, for descriptors 1 and 2 both (solvers that print banners to stdout).
+
+    Yields
+    ------
+    Captured
+        Its ``text`` (stdout, then stderr) is set when the block ends.
+    """
     out = Captured()
     with _lock, captured_stderr() as err:
         try:

@@ -102,6 +102,18 @@ def torque_knots(duration: float, intervals: int) -> NDArray:
     frequency cannot be reached by the torque (measured: mode 3 of the paper's arm, 106 rad/s, with
     42 pieces over 5 s needs a torque 30 times larger). Lengths that vary along the grid (by the
     golden-ratio sequence, deterministic) leave no frequency unreachable.
+
+    Parameters
+    ----------
+    duration : float
+        Length of the manoeuvre [s].
+    intervals : int
+        Number of pieces.
+
+    Returns
+    -------
+    ndarray, shape (intervals + 1,)
+        Knot times [s] from 0 to ``duration``.
     """
     k = np.arange(intervals)
     h = 1.0 + 0.25 * np.sin(2 * math.pi * ((k * 0.6180339887498949) % 1.0))
