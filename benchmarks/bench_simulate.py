@@ -1,10 +1,13 @@
-"""Simulation speed: armocp (CasADi CVODES) against scipy solve_ivp with a hand-written numpy RHS.
+"""Simulation speed against the number of modes, and against scipy's LSODA at equal accuracy.
 
-The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, mode 1, cycloidal torque 22.5 deg in 5 s)
-to 10 s. Both sides integrate the same equations (armocp.numpy_rhs is the hand-written
-projection form, checked against the CasADi model in tests/test_model.py) in two pieces split
-at the end of the manoeuvre, at the same tolerances; the error of each run is measured against
-a reference at rtol 1e-12. Prints medians of repeated runs and the ratios; asserts nothing.
+The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, cycloidal torque 22.5 deg in 5 s) to 10 s at
+rtol 1e-8 (atol 1e-10, the defaults), for N = 1, 2, 3, 5, 8, 12 modes: the time of the whole
+``simulate`` call including the model's and the integrator's build (a fresh model each run),
+CVODES's steps (None when the run restarted: its counters restart with it), right-hand-side and
+Jacobian evaluations. Then, at 5 modes, armocp against scipy ``solve_ivp`` (LSODA) on the
+hand-written numpy right-hand side of the same equations (``armocp.numpy_rhs``), each run's tip
+error measured against a reference at rtol 1e-12: the ratio at equal measured accuracy.
+Medians of repeated runs; prints, asserts nothing.
 
     python benchmarks/bench_simulate.py [--quick]
 """
@@ -22,6 +25,9 @@ from scipy.integrate import solve_ivp
 import armocp
 from armocp.numpy_rhs import NumpyRHS
 
+ANGLE, DURATION, T_FINAL = math.radians(22.5), 5.0, 10.0
+BARS = {1: 0.05, 5: 0.25, 8: 0.6}          # the issue's targets [s]
+
 
 def timed(fn, repeats):
     times, out = [], None
@@ -32,12 +38,31 @@ def timed(fn, repeats):
     return statistics.median(times), out
 
 
-def scipy_run(rhs, method, rtol, atol, t_eval):
-    pieces = []
-    x0 = np.zeros(rhs.model.n_states)
-    for a, b in ((0.0, 5.0), (5.0, 10.0)):
+def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
+    p = armocp.ArmParameters.paper()
+    print(f"simulate: paper's torque, {T_FINAL:g} s, rtol 1e-8, model + integrator built each run (median of {repeats})")
+    print(f"{'modes':>5s} {'eqs':>4s} {'time [s]':>9s} {'bar [s]':>8s} {'steps':>7s} {'RHS evals':>10s} {'Jac evals':>10s} "
+          f"{'RHS [s]':>8s} {'Jac [s]':>8s} {'residual tip [m]':>17s}")
+    for n in sizes:
+        modes = tuple(range(1, n + 1))
+
+        def run(modes=modes):
+            model = armocp.ArmModel(p, modes)
+            return model, armocp.simulate(model, armocp.cycloidal_torque(model, ANGLE, DURATION), T_FINAL, rtol=1e-8)
+        t, (model, tr) = timed(run, repeats if n <= 8 else 1)
+        st = tr.stats
+        bar = BARS.get(n)
+        resid = np.abs(tr.tip_deflection[tr.t >= DURATION]).max()
+        print(f"{n:5d} {model.symbolic.__name__:>4s} {t:9.3f} {bar if bar else '':>8} {st.get('nsteps', 'n/a'):>7} "
+              f"{st['rhs_evaluations']:10d} {st['jacobian_evaluations']:10d} {st.get('t_wall_daeF', math.nan):8.3f} "
+              f"{st.get('t_wall_jacF', math.nan):8.3f} {resid:17.4e}" + (f"  {'met' if t <= bar else 'NOT met'}" if bar else ""))
+
+
+def scipy_run(rhs, rtol, atol, t_eval):
+    pieces, x0 = [], np.zeros(rhs.model.n_states)
+    for a, b in ((0.0, DURATION), (DURATION, T_FINAL)):
         te = t_eval[(t_eval >= a) & (t_eval <= b)]
-        sol = solve_ivp(rhs, (a, b), x0, method=method, rtol=rtol, atol=atol, t_eval=te)
+        sol = solve_ivp(rhs, (a, b), x0, method="LSODA", rtol=rtol, atol=atol, t_eval=te)
         if not sol.success:
             raise RuntimeError(sol.message)
         x0 = sol.y[:, -1]
@@ -45,55 +70,46 @@ def scipy_run(rhs, method, rtol, atol, t_eval):
     return np.hstack(pieces)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, no Radau")
-    args = ap.parse_args()
-    rep_fast, rep_slow = (3, 1) if args.quick else (7, 3)
-
+def lsoda_comparison(repeats: int, n: int = 5) -> None:
     p = armocp.ArmParameters.paper()
-    build1, model = timed(lambda: armocp.ArmModel(p, (1,)), rep_fast)
-    build5, _ = timed(lambda: armocp.ArmModel(p, (1, 2, 3, 4, 5)), rep_fast)
-    torque = armocp.cycloidal_torque(model, math.radians(22.5), 5.0)
-    t_eval = np.linspace(0.0, 10.0, 1001)
-    ref = armocp.simulate(model, torque, 10.0, t_eval=t_eval, rtol=1e-12, atol=1e-14, method="cvodes_adams")
-    tip_ref = ref.tip_deflection
-
-    def error(x):
-        tip = 3.0 * x[model.i_q.start]
-        return float(np.abs(tip - tip_ref).max() / np.abs(tip_ref).max())
-
-    rows = []
-    for method in ("cvodes", "cvodes_adams"):
-        for r in (1e-8, 3e-9, 1e-9, 1e-10):
-            t, tr = timed(lambda m=method, r=r: armocp.simulate(model, torque, 10.0, t_eval=t_eval, rtol=r,
-                                                                atol=r * 1e-2, method=m), rep_fast)
-            rows.append((f"armocp {method}", r, t, error(tr.x)))
+    model = armocp.ArmModel(p, tuple(range(1, n + 1)))
+    torque = armocp.cycloidal_torque(model, ANGLE, DURATION)
+    t_eval = np.linspace(0.0, T_FINAL, 1001)
+    ref = armocp.simulate(model, torque, T_FINAL, t_eval=t_eval, rtol=1e-12, atol=1e-14).tip_deflection
+    err = lambda tip: float(np.abs(tip - ref).max() / np.abs(ref).max())  # noqa: E731
+    ours = []
+    for r in (1e-8, 1e-9, 1e-10):
+        t, tr = timed(lambda r=r: armocp.simulate(armocp.ArmModel(p, model.modes), torque, T_FINAL, t_eval=t_eval,
+                                                  rtol=r, atol=r * 1e-2), repeats)
+        ours.append(("armocp cvodes", r, t, err(tr.tip_deflection)))
     rhs = NumpyRHS(model, torque)
-    scipy_methods = ["LSODA"] if args.quick else ["LSODA", "Radau"]
-    for method in scipy_methods:
-        for r in (1e-8, 1e-9):
-            if method == "Radau" and r < 1e-8:
-                continue
-            t, x = timed(lambda m=method, r=r: scipy_run(rhs, m, r, r * 1e-2, t_eval), rep_slow)
-            rows.append((f"scipy {method}", r, t, error(x)))
-
-    print(f"model build: 1 mode {1e3 * build1:.1f} ms, 5 modes {1e3 * build5:.1f} ms (median of {rep_fast})")
-    print(f"{'run':22s} {'rtol':>7s} {'time [s]':>9s} {'tip error':>10s}")
-    for name, r, t, e in rows:
-        print(f"{name:22s} {r:7.0e} {t:9.4f} {e:10.2e}")
-    ours = [row for row in rows if row[0].startswith("armocp")]
-    theirs = [row for row in rows if row[0].startswith("scipy")]
-    same = {row[0]: row for row in theirs if row[1] == 1e-8}
-    print(f"ratio at rtol 1e-8 (same tolerance): LSODA / armocp cvodes = {same['scipy LSODA'][2] / ours[0][2]:.1f}x")
-    print("ratio at equal accuracy (each scipy run against the fastest armocp run with no larger error):")
+    theirs = []
+    for r in (1e-8, 1e-9):
+        t, x = timed(lambda r=r: scipy_run(rhs, r, r * 1e-2, t_eval), 1)
+        theirs.append(("scipy LSODA", r, t, err(model.params.length * x[model.i_q].sum(axis=0))))
+    print(f"\n{n} modes against scipy solve_ivp (LSODA, numpy right-hand side), tip error against rtol 1e-12")
+    print(f"{'run':16s} {'rtol':>7s} {'time [s]':>9s} {'tip error':>10s}")
+    for name, r, t, e in ours + theirs:
+        print(f"{name:16s} {r:7.0e} {t:9.3f} {e:10.2e}")
     for name, r, t, e in theirs:
         match = [row for row in ours if row[3] <= e]
         if match:
             b = min(match, key=lambda row: row[2])
-            print(f"  {name} rtol {r:g} ({t:.3f} s, error {e:.2e}) / {b[0]} rtol {b[1]:g} ({b[2]:.3f} s): {t / b[2]:.1f}x")
+            print(f"  {name} rtol {r:g} ({t:.2f} s, error {e:.1e}) / armocp rtol {b[1]:g} ({b[2]:.3f} s, error {b[3]:.1e}): "
+                  f"{t / b[2]:.1f}x (bar: >= 20x)")
         else:
-            print(f"  {name} rtol {r:g}: no armocp run in this table is as accurate")
+            print(f"  {name} rtol {r:g}: no armocp run in the table is as accurate")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="one repeat, up to 8 modes, no LSODA")
+    args = ap.parse_args()
+    repeats = 1 if args.quick else 3
+    modes_table(repeats, (1, 2, 3, 5, 8) if args.quick else (1, 2, 3, 5, 8, 12))
+    if not args.quick:
+        lsoda_comparison(repeats)
+
 
 if __name__ == "__main__":
     main()

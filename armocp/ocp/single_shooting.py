@@ -59,6 +59,8 @@ VIBRATION_WEIGHT = 1e10
 #: the iterations stop when the predicted residual tip amplitude [um] and angle error [rad] are below these
 #: (1 nm and 1e-9 rad: the accuracy of the verification itself, RESIDUAL_FLOOR)
 SETTLED_AMPLITUDE, SETTLED_ANGLE = 1e-3, 1e-9
+#: [m] a residual that stops decreasing above this is not the integrator's floor: the iterations failed
+STALL_AMPLITUDE = 1e-7
 
 
 class _Linear:
@@ -372,8 +374,19 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         if amp < SETTLED_AMPLITUDE and angle_error < SETTLED_ANGLE:
             message = f"terminal residual settled after {it} iterations"
             break
-        if worse >= 2:
-            message = f"terminal residual at its floor after {it} iterations (the integrator's accuracy)"
+        best_amp = min(a for a, _ in history)
+        if worse >= 4 or (worse >= 2 and best_amp <= STALL_AMPLITUDE):
+            if best_amp <= STALL_AMPLITUDE:
+                message = f"terminal residual at its floor after {it} iterations (the integrator's accuracy)"
+            elif L.shape[0]:
+                status = Status.INFEASIBLE
+                message = (f"{infeasible}: the terminal residual stopped at {best_amp:.3g} m with the bounds active "
+                           f"(no torque of {P} pieces within them brings the arm to rest); raise the bounds or the duration")
+            else:
+                status = Status.NOT_CONVERGED
+                message = (f"the terminal residual stopped at {best_amp:.3g} m after {it} iterations: the linearised "
+                           "model does not predict this manoeuvre well enough (too large a rotation or deflection "
+                           "for its time); try Collocation()")
             break
         if it >= method.max_iter:
             status = Status.ITERATION_LIMIT
