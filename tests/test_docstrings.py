@@ -63,20 +63,6 @@ UNDOCUMENTED_OCP_LINEAR: frozenset[str] = frozenset({
     "armocp.linear.stability.StabilityMap",
     "armocp.linear.stability.StabilityMap.plot",
     "armocp.linear.stability.stability_map",
-    "armocp.ocp.drivers.minimum_time",
-    "armocp.ocp.drivers.solve_refined",
-    "armocp.ocp.multiple_shooting.solve_multiple_shooting",
-    "armocp.ocp.nlp_model.resolving_intervals",
-    "armocp.ocp.problem.Collocation",
-    "armocp.ocp.problem.RestToRest",
-    "armocp.ocp.problem.cycloid_duration",
-    "armocp.ocp.result.OcpResult",
-    "armocp.ocp.result.OcpResult.final_time",
-    "armocp.ocp.result.Verification",
-    "armocp.ocp.single_shooting.default_intervals",
-    "armocp.ocp.single_shooting.solve_single_shooting",
-    "armocp.ocp.solve.solve_rest_to_rest",
-    "armocp.ocp.verification.verify",
 })
 
 

@@ -40,6 +40,40 @@ def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | No
 
     ``options``, ``coast``, ``base`` and ``initial_guess`` are those of :func:`solve_rest_to_rest`
     (the guess is used on the first mesh).
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem.
+    method : Collocation or SingleShooting, optional
+        The first mesh (collocation) or the shooting method (solved once: no mesh to refine);
+        default :func:`default_method`.
+    residual_tol : float
+        Verified residual tip amplitude [m] to reach.
+    max_intervals : int
+        Largest mesh.
+    progress : bool
+        A progress bar over the meshes on stderr.
+    options : SolverOptions, optional
+        IPOPT's settings.
+    coast : float
+        Coast of the verification [s].
+    base : {"auto", "flexible", "rigid"}
+        How a compliant base enters the NLP.
+    initial_guess : OcpResult or TorqueInput, optional
+        Warm start of the first mesh.
+    richer_modes : int
+        Modes the richer verification adds (0: none).
+
+    Returns
+    -------
+    OcpResult
+        The last mesh's result, also verified on the richer model.
+
+    Raises
+    ------
+    InvalidArgument
+        A first mesh that cannot resolve the arm's modes within ``max_intervals``, or a bad argument.
     """
     from tqdm.std import tqdm
 
@@ -180,6 +214,41 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
     steps of 0.5 % while the Newton iterations find no torque within the bounds
     (``stats["bisection"]``: the bracket [s] after each step). ``smoothing`` is not used then: every
     mode's terminal state is driven to rest, whatever the torque's switches excite.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+    angle : float
+        Rotation [rad], nonzero.
+    torque_bound : float
+        |T| <= torque_bound [N m].
+    rate_bound : float
+        |T'| <= rate_bound [N m/s] (inf: none).
+    residual_tol : float
+        Verified residual tip amplitude [m] the manoeuvre must meet.
+    method : Collocation or SingleShooting, optional
+        The method (default: single shooting for the derived formulation).
+    smoothing : tuple of float
+        Jerk weights tried in turn (collocation only).
+    options : SolverOptions, optional
+        IPOPT's settings.
+    coast : float
+        Coast of the verification [s].
+    base : {"auto", "flexible", "rigid"}
+        How a compliant base enters a collocation NLP.
+    richer_modes : int
+        Modes the richer verification adds (0: none).
+
+    Returns
+    -------
+    OcpResult
+        Its ``final_time`` is the minimum duration found.
+
+    Raises
+    ------
+    InvalidArgument
+        A bad argument, or no duration found that turns the arm within the bounds.
     """
     torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m")
     angle = _validate.real("angle", angle, unit="rad")

@@ -31,6 +31,30 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     IPOPT uses a limited-memory Hessian (second-order integrator sensitivities are costly).
     Demonstrated on a rigid base; on the paper's stiff base the iterates wander until the
     integrator fails (status "failed"), which is not solved yet.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        A fixed-time problem.
+    intervals : int
+        Shooting intervals (one constant jerk each).
+    rtol, atol : float
+        CVODES tolerances on each interval.
+    options : SolverOptions, optional
+        IPOPT's settings (default :data:`SHOOTING_OPTIONS`).
+    coast : float
+        Coast of the verification [s].
+    verify_result : bool
+        Re-simulate the torque.
+
+    Returns
+    -------
+    OcpResult
+
+    Raises
+    ------
+    InvalidType
+        ``problem`` is not a RestToRest.
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")

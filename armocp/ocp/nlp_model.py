@@ -66,5 +66,17 @@ def _highest_arm_frequency(model: ArmModel) -> float:
 
 
 def resolving_intervals(problem: RestToRest, omega_h: float = 8.0) -> int:
-    """Intervals for which the arm's highest mode has omega h <= omega_h (IPOPT stalls on unresolved modes)."""
+    """Intervals for which the arm's highest mode has omega h <= omega_h (IPOPT stalls on unresolved modes).
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem (its model and duration).
+    omega_h : float
+        Largest omega h allowed for the arm's highest free-hub mode.
+
+    Returns
+    -------
+    int
+    """
     return max(2, math.ceil(_highest_arm_frequency(problem.model) * problem.duration / omega_h))

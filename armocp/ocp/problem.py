@@ -48,6 +48,13 @@ class RestToRest:
         Minimise the largest (epigraph form) or the summed E_j / E_1um.
     robust_weight : float
         Weight of that term against the other objective terms (each O(1) for a smooth manoeuvre).
+
+    Raises
+    ------
+    InvalidArgument
+        A value outside what is allowed (the message names it).
+    InvalidType
+        A model that is not an ArmModel, an objective that is not a dict.
     """
 
     model: ArmModel
@@ -108,7 +115,22 @@ class RestToRest:
 
 @dataclasses.dataclass(frozen=True)
 class Collocation:
-    """Direct collocation on ``intervals`` equal intervals with ``degree`` points (Radau IIA or Legendre)."""
+    """Direct collocation on ``intervals`` equal intervals with ``degree`` points (Radau IIA or Legendre).
+
+    Parameters
+    ----------
+    intervals : int
+        Mesh intervals, >= 2.
+    degree : int
+        Collocation points per interval, 1..7.
+    scheme : {"radau", "legendre"}
+        Radau IIA (L-stable, the default) or Gauss-Legendre points.
+
+    Raises
+    ------
+    InvalidArgument
+        A value outside those ranges.
+    """
 
     intervals: int = 60
     degree: int = 5
@@ -159,5 +181,20 @@ def _torque_scale(model: ArmModel, angle: float, duration: float) -> float:
 
 
 def cycloid_duration(model: ArmModel, angle: float, torque_bound: float) -> float:
-    """The duration [s] at which the paper's cycloidal torque for ``angle`` peaks at ``torque_bound``."""
+    """The duration [s] at which the paper's cycloidal torque for ``angle`` peaks at ``torque_bound``.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model (its rigid-body inertia).
+    angle : float
+        Rotation [rad].
+    torque_bound : float
+        Peak torque [N m].
+
+    Returns
+    -------
+    float
+        Duration [s].
+    """
     return math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound)

@@ -103,11 +103,22 @@ def residual_converged(design: float, richer: float) -> bool:
 class Verification:
     """The optimal torque re-simulated by CVODES (rtol 1e-10) over the manoeuvre and a coast.
 
-    residual_tip_amplitude [m]: largest |tip deflection| over the coast (the one residual of armocp,
-    :data:`armocp.analysis.RESIDUAL_DEFINITION`, as in :func:`armocp.manoeuvre_summary`),
-    residual_base_amplitude [m] likewise for the base displacement, final_angle_error
-    [rad] at the end of the manoeuvre, state_mismatch: largest |x_collocation - x_simulated| at the
-    mesh points, each state scaled by its largest magnitude along the manoeuvre (dimensionless).
+    Parameters
+    ----------
+    residual_tip_amplitude : float
+        Largest |tip deflection| over the coast [m] (the one residual of armocp,
+        :data:`armocp.analysis.RESIDUAL_DEFINITION`, as in :func:`armocp.manoeuvre_summary`).
+    residual_base_amplitude : float
+        The same for the base displacement [m].
+    final_angle_error : float
+        |theta - angle| at the end of the manoeuvre [rad].
+    state_mismatch : float
+        Largest |x_transcription - x_simulated| at the mesh points, each state scaled by its
+        largest magnitude along the manoeuvre (dimensionless; nan when the method has no mesh states).
+    coast : float
+        Time simulated after the manoeuvre [s].
+    trajectory : Trajectory
+        The re-simulation.
     """
 
     residual_tip_amplitude: float
@@ -122,9 +133,10 @@ class Verification:
 class OcpResult:
     """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification.
 
-    ``cost`` is the NLP's objective [s]: time integrals of dimensionless ratios, each normalised by the manoeuvre's own
-    magnitudes (T_n = 2 pi I angle / duration^2, T'_n = 2 pi T_n / duration, T''_n = 2 pi T'_n /
-    duration), e.g. int (T'' / T''_n)^2 dt for the jerk objective.
+    ``cost`` is the objective: time integrals [s] of dimensionless ratios, each normalised by the
+    manoeuvre's own magnitudes (T_n = 2 pi I angle / duration^2, T'_n = 2 pi T_n / duration,
+    T''_n = 2 pi T'_n / duration), e.g. int (T'' / T''_n)^2 dt for the jerk objective; a free-time
+    problem adds the dimensionless t_f / duration (so its cost mixes the two).
 
     ``robust`` holds the verification of each robust model (same torque), in the order given.
 
@@ -133,6 +145,31 @@ class OcpResult:
     included). A residual measured on the design model says how well the problem was solved; the
     one on the richer model how well the arm will stop. ``mode_converged`` says whether adding the
     modes left the residual where it was (see :data:`MODE_CONVERGENCE`).
+
+    Parameters
+    ----------
+    status : Status
+        How the solve ended.
+    message : str
+        What happened, in words (the cause, for an unsolved problem).
+    cost : float
+        The objective (see above).
+    torque : PiecewiseQuadraticTorque
+        The optimal torque [N m], zero outside the manoeuvre.
+    t : ndarray, shape (n_knots,)
+        Mesh or torque-grid times [s].
+    x : ndarray, shape (n_states, n_knots)
+        The model's states at ``t`` (the transcription's, or the verification's for shooting).
+    stats : dict
+        Solver statistics; the keys are documented in :data:`STATS_KEYS`.
+    verification : Verification or None
+        The torque re-simulated on the design model.
+    robust : tuple of Verification
+        The same on each robust model.
+    richer : Verification or None
+        The same on the richer model.
+    richer_modes : tuple of int
+        The richer model's modes.
     """
 
     status: Status
@@ -161,4 +198,5 @@ class OcpResult:
 
     @property
     def final_time(self) -> float:
+        """End of the manoeuvre [s] (the duration, or the optimised one of a free-time problem)."""
         return float(self.t[-1])

@@ -93,7 +93,17 @@ def _linear(model: ArmModel) -> _Linear:
 
 
 def default_intervals(model: ArmModel) -> int:
-    """Torque pieces by default: 60, or three per terminal condition (2 n_dof + 2) if more."""
+    """Torque pieces by default: 60, or three per terminal condition (2 n_dof + 2) if more.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+
+    Returns
+    -------
+    int
+    """
     return max(60, 3 * (2 * model.n_dof + 2))
 
 
@@ -273,6 +283,13 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     -------
     OcpResult
         ``stats["shooting"]`` lists, per iteration, (predicted residual tip amplitude [m], angle error [rad]).
+
+    Raises
+    ------
+    InvalidType
+        ``problem`` is not a RestToRest.
+    InvalidArgument
+        A free-time problem, or a robust design by the worst case (use Collocation).
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")

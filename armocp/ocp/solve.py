@@ -116,6 +116,11 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     -------
     OcpResult
         ``verification`` on the design model, ``richer`` on the richer model, ``mode_converged``.
+
+    Raises
+    ------
+    InvalidType
+        ``problem`` or ``method`` of the wrong type.
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")

@@ -15,7 +15,27 @@ from .result import Verification
 def verify(problem: RestToRest, torque: TorqueInput, x_mesh: NDArray | None = None,
            t_mesh: NDArray | None = None, *, coast: float = 5.0,
            state_names: tuple[str, ...] | None = None) -> Verification:
-    """Re-simulate ``torque`` at rtol 1e-10 to t = duration + coast and measure what it leaves."""
+    """Re-simulate ``torque`` at rtol 1e-10 to t = duration + coast and measure what it leaves.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The model, angle and duration to verify against.
+    torque : TorqueInput
+        The torque [N m].
+    x_mesh : ndarray, shape (n_states, n_mesh), optional
+        States a transcription predicted at ``t_mesh``, compared with the simulation.
+    t_mesh : ndarray, shape (n_mesh,), optional
+        Their times [s].
+    coast : float
+        Time simulated after the manoeuvre [s].
+    state_names : tuple of str, optional
+        Names of the rows of ``x_mesh`` (default: the model's states).
+
+    Returns
+    -------
+    Verification
+    """
     model = problem.model
     tf = problem.duration
     traj = replay(model, torque, tf, coast=coast, extra_times=t_mesh if t_mesh is not None else ())
