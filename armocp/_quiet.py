@@ -1,8 +1,9 @@
 """Keep what CasADi and SUNDIALS print from C++ off the user's terminal, and hand it to the caller.
 
-CasADi's solvers write their warnings and error traces to the process's file descriptor 2 (not to
-Python's ``sys.stderr``), e.g. an integrator failure is printed twice before the exception reaches
-Python. :func:`captured_stderr` points descriptor 2 at a temporary file for the duration of a
+CasADi's solvers write their warnings and error traces through Python's ``sys.stderr`` (CasADi's
+own messages) and the process's file descriptor 2 (SUNDIALS, C libraries), e.g. an integrator
+failure is printed twice before the exception reaches Python. :func:`captured_stderr` swaps
+``sys.stderr`` for a buffer and points descriptor 2 at a temporary file for the duration of a
 call, so armocp can put the cause into the exception it raises and show nothing else.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import io
 import os
 import sys
 import tempfile
@@ -66,16 +68,19 @@ def captured_stderr() -> Iterator[Captured]:
         except (OSError, ValueError, AttributeError):
             yield out
             return
+        python_stderr, buffer = sys.stderr, io.StringIO()
         with tempfile.TemporaryFile(mode="w+b") as tmp:
             os.dup2(tmp.fileno(), 2)
+            sys.stderr = buffer
             try:
                 yield out
             finally:
+                sys.stderr = python_stderr
                 _flush_c_streams()
                 os.dup2(saved, 2)
                 os.close(saved)
                 tmp.seek(0)
-                out.text = tmp.read().decode("utf-8", errors="replace")
+                out.text = buffer.getvalue() + tmp.read().decode("utf-8", errors="replace")
 
 
 @contextlib.contextmanager

@@ -152,3 +152,26 @@ def test_bad_paper_fixes():
         ArmModel(ArmParameters.paper(), (1,), "paper", paper_fixes=["beta8"])
     with pytest.raises(ValueError, match="formulation='paper' only"):
         ArmModel(ArmParameters.paper(), (1,), paper_fixes=["beta5_inner_limit"])
+
+
+@pytest.mark.parametrize("modes", [(1,), (1, 2), (1, 2, 3)])
+@pytest.mark.parametrize("base", ["paper", "rigid"])
+def test_the_node_form_in_matrix_operations_is_the_monomial_form(modes, base):
+    """Two writings of one Lagrangian: scalar monomials (SX) and dense node sums (MX, numerical solve)."""
+    import casadi as ca
+    p = ArmParameters.paper(setting_angle=0.6, damping_ratio=0.02)
+    if base == "rigid":
+        p = p.replace(S1=math.inf, S2=math.inf)
+    a = ArmModel(p, modes, span_integrals="monomial")
+    b = ArmModel(p, modes, span_integrals="nodes")
+    assert a.symbolic is ca.SX and b.symbolic is ca.MX
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        x = rng.normal(size=a.n_states) * np.r_[np.full(a.n_dof, 0.01), np.full(a.n_dof, 0.3)]
+        Ma, Mb = np.array(a.mass_matrix(x[:a.n_dof])), np.array(b.mass_matrix(x[:a.n_dof]))
+        np.testing.assert_allclose(Mb, Ma, rtol=0, atol=1e-13 * np.abs(Ma).max())
+        fa, fb = np.array(a.forces(x[:a.n_dof], x[a.n_dof:])), np.array(b.forces(x[:a.n_dof], x[a.n_dof:]))
+        np.testing.assert_allclose(fb, fa, rtol=0, atol=1e-11 * np.abs(fa).max())
+        ya, yb = np.array(a.ode(x, 1.3)).ravel(), np.array(b.ode(x, 1.3)).ravel()
+        np.testing.assert_allclose(yb, ya, rtol=0, atol=1e-10 * np.abs(ya).max())
+        assert float(b.energy(x)) == pytest.approx(float(a.energy(x)), rel=1e-13)

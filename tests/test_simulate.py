@@ -123,3 +123,30 @@ def test_csv_header_names_every_unit_and_old_headers_still_load(model, tmp_path)
     new = Trajectory.load(tmp_path / "t.csv")
     np.testing.assert_array_equal(new.x, tr.x)
     np.testing.assert_array_equal(new.work, tr.work)
+
+
+def test_a_torque_returning_nan_says_so_and_keeps_casadi_quiet(model, capfd):
+    def bad(t):
+        return math.nan if t > 0.5 else 1.0
+    with pytest.raises(IntegrationError) as info:
+        simulate(model, bad, 1.0)
+    err = info.value
+    assert "the torque function returned nan at t = " in str(err) and err.cause.startswith("the torque function")
+    assert 0.4 <= err.t_reached <= 0.6 and err.partial is not None and err.partial.t[-1] <= err.t_reached + 1e-12
+    captured = capfd.readouterr()
+    assert "CV_RHSFUNC_FAIL" not in captured.err and "rhs failed" not in captured.err
+
+
+def test_one_integrator_covers_a_torque_of_many_pieces(model):
+    from armocp.inputs import PiecewiseQuadraticTorque
+    knots = np.linspace(0.0, 2.0, 201)
+    jerk = np.sin(np.arange(200))
+    T = PiecewiseQuadraticTorque(knots, 0.0, 0.0, jerk)
+    tr = simulate(model, T, 3.0, rtol=1e-9, atol=1e-12)
+    # its end torque is not zero: the one jump, where the integrator restarts
+    assert tr.stats["integrators"] == 1 and tr.stats["pieces"] == 201 and tr.stats["restarts_at"] == [2.0]
+    # the same run split by hand at t = 1 s: a second call from the first one's end state
+    a = simulate(model, T, 1.0, t_eval=[0.0, 1.0], rtol=1e-11, atol=1e-14)
+    b = simulate(model, T, 3.0, t0=1.0, x0=a.x[:, -1], t_eval=[1.0, 3.0], rtol=1e-11, atol=1e-14)
+    whole = simulate(model, T, 3.0, t_eval=[0.0, 1.0, 3.0], rtol=1e-11, atol=1e-14)
+    np.testing.assert_allclose(whole.x[:, -1], b.x[:, -1], rtol=1e-7, atol=1e-11)   # the base rings at ~1e-12

@@ -1,0 +1,109 @@
+"""armocp.ocp.single_shooting: the method, against collocation and the physics, and its failure modes."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armocp import ArmModel, ArmParameters
+from armocp.ocp import (
+    Collocation,
+    RestToRest,
+    SingleShooting,
+    Status,
+    default_method,
+    minimum_time,
+    richer_model,
+    solve_converged,
+    solve_rest_to_rest,
+)
+from armocp.ocp.single_shooting import linear_feasible, torque_knots
+
+ANGLE = math.radians(22.5)
+
+
+@pytest.fixture(scope="module")
+def rigid2():
+    return ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1, 2))
+
+
+def test_the_knots_vary_and_cover_the_manoeuvre():
+    k = torque_knots(5.0, 60)
+    h = np.diff(k)
+    assert k[0] == 0.0 and k[-1] == pytest.approx(5.0, abs=1e-14) and np.all(h > 0)
+    assert 0.7 < h.min() / h.mean() < 0.8 and 1.2 < h.max() / h.mean() < 1.3      # +-25 %: no uniform grid
+
+
+def test_single_shooting_brings_two_modes_to_rest_and_agrees_with_collocation(rigid2):
+    """The same objective, two transcriptions: costs within the difference the torque grids allow."""
+    pr = RestToRest(rigid2, ANGLE, 5.0)
+    s = solve_rest_to_rest(pr, SingleShooting(), richer_modes=0)
+    assert s.success, s.message
+    assert s.verification.residual_tip_amplitude < 1e-8 and s.verification.final_angle_error < 1e-8
+    c = solve_rest_to_rest(pr, Collocation(80, 5), richer_modes=0)
+    assert c.success
+    # 60 shooting pieces against 80 x 5 collocation points: the optimum's cost, to a few per cent
+    assert s.cost == pytest.approx(c.cost, rel=0.05)
+    assert np.abs(s.torque(np.linspace(0, 5, 201)) - c.torque(np.linspace(0, 5, 201))).max() < 0.05 * 5.3
+
+
+def test_the_residual_on_the_design_model_is_not_the_one_on_the_richer_model(rigid2):
+    r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0))
+    assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0)), SingleShooting)
+    assert r.richer_modes == (1, 2, 3, 4) and richer_model(rigid2).modes == (1, 2, 3, 4)
+    # two modes: the design is at rest; modes 3 and 4, not in the design, ring (~10 um)
+    assert r.verification.residual_tip_amplitude < 1e-8 < 1e-6 < r.richer.residual_tip_amplitude
+    assert r.mode_converged is False
+
+
+def test_a_torque_bound_holds_between_the_knots(rigid2):
+    r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, torque_bound=5.0), SingleShooting(), richer_modes=0)
+    assert r.success, r.message
+    peak = np.abs(r.torque(np.linspace(0, 5, 200001))).max()
+    assert 4.99 < peak <= 5.0 * (1 + 1e-8)
+    assert r.verification.residual_tip_amplitude < 1e-8
+
+
+def test_an_infeasible_bound_is_reported_before_any_simulation(rigid2):
+    r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, torque_bound=1.0), SingleShooting())
+    assert r.status == Status.INFEASIBLE and r.verification is None
+    assert "not possible within |T| <= 1 N m" in r.message and "bang-bang" in r.message
+    assert not linear_feasible(RestToRest(rigid2, ANGLE, 3.9, torque_bound=5.0))
+    assert linear_feasible(RestToRest(rigid2, ANGLE, 5.0, torque_bound=5.0))
+
+
+def test_minimum_time_lies_between_the_bang_bang_and_the_cycloid(rigid2):
+    J = rigid2.params.rigid_inertia
+    r = minimum_time(rigid2, ANGLE, 5.0, richer_modes=0)
+    assert r.success, r.message
+    assert 2 * math.sqrt(ANGLE * J / 5.0) < r.final_time < math.sqrt(2 * math.pi * J * ANGLE / 5.0)
+    assert np.abs(r.torque(np.linspace(0, r.final_time, 100001))).max() <= 5.0 * (1 + 1e-8)
+    assert r.verification.residual_tip_amplitude < 1e-6
+    lo, hi = r.stats["bisection"][-1]
+    assert hi - lo <= 1e-4 * hi
+
+
+def test_a_robust_design_brings_every_model_to_rest(rigid2):
+    p = rigid2.params
+    others = tuple(ArmModel(p.with_rigidity_error(f), rigid2.modes) for f in (0.9, 1.1))
+    r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, robust_models=others, robust_measure="sum"), richer_modes=0)
+    assert r.success and len(r.robust) == 2
+    assert all(v.residual_tip_amplitude < 1e-7 for v in (r.verification, *r.robust))
+    with pytest.raises(ValueError, match="worst"):
+        solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, robust_models=others), SingleShooting())
+    assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0, robust_models=others)), Collocation)
+
+
+def test_a_converged_design_adds_modes_until_the_richer_residual_settles():
+    model = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    r = solve_converged(RestToRest(model, ANGLE, 5.0), residual_tol=1e-6, max_modes=6)
+    ladder = r.stats["mode_ladder"]
+    assert r.success and len(ladder) >= 2 and ladder[0][0] == (1,)
+    assert ladder[0][3] > 1e-6 >= ladder[-1][3]           # one mode leaves ~0.3 mm on three; the last rests
+    assert r.richer.residual_tip_amplitude <= 1e-6
+
+
+def test_free_time_is_refused_with_the_method_that_solves_it(rigid2):
+    with pytest.raises(ValueError, match="free_time"):
+        solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, torque_bound=5.0, free_time=True,
+                                      objective={"time": 1.0, "jerk": 1e-3}), SingleShooting())
