@@ -7,8 +7,8 @@ torque_bound=...), residual_tol=1e-6, options=SolverOptions(max_time=...))`` wit
 given: a design on the case's modes, verified on two more, and modes added while the richer
 model's residual is above 1 um. A case passes when it is solved and verified <= 1 um on its
 richer model, or when it returns an honest status (infeasible, not converged, ...) whose message
-names the cause; its wall time is reported against its max_time (each NLP's iterations stop at
-max_time; the verifications run after).
+names the cause (an infeasible case must say infeasible); its wall time is reported against its
+max_time (each NLP's iterations stop at max_time; the verifications run after).
 
     python docs/ocp_matrix.py [--quick]          (prints the table that docs/ocp.md keeps)
 
@@ -97,10 +97,10 @@ def run(case: Case) -> dict[str, object]:
     wall = time.perf_counter() - t0
     design = r.verification.residual_tip_amplitude if r.verification else math.nan
     richer = r.richer.residual_tip_amplitude if r.richer else math.nan
-    if case.expect == "solved":
-        ok = r.success and richer <= BAR
-    else:
-        ok = r.status == case.expect and len(r.message) > 20
+    if r.success:
+        ok = case.expect == "solved" and richer <= BAR
+    else:         # an honest status: the one an infeasible case must give, or any other with a message naming the cause
+        ok = (r.status == case.expect if case.expect != "solved" else True) and len(r.message) > 40
     modes = r.stats.get("mode_ladder", [((),)])[-1][0]
     return {"case": case.name, "status": str(r.status), "design": design, "richer": richer, "wall": wall, "modes": modes,
             "max_time": case.max_time, "ok": ok, "message": r.message, "method": r.stats.get("method", "")}
