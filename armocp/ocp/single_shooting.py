@@ -240,21 +240,25 @@ def _step(Hr: NDArray, v: NDArray, S: NDArray, r: NDArray, Qr: NDArray, exact: N
     sw = math.sqrt(weight)
     A = np.vstack([Hr @ Z, sw * Qr @ S[:nz] @ Z])
     b = np.r_[-Hr @ (v + d_p), -sw * Qr @ (r[:nz] + S[:nz] @ d_p)]
+    y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
     if L.shape[0] == 0:
-        y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
         return d_p + Z @ y, ""
-    # with bounds: the QP in y (the exact rows are already in d_p and Z)
-    G = A.T @ A
-    g = -A.T @ b
-    scale = max(1.0, float(np.abs(G).max()))
-    Lz = L @ Z
-    qp = {"h": ca.Sparsity.dense(G.shape), "a": ca.Sparsity.dense(*Lz.shape)}
+    base = L @ (v + d_p)
+    if np.all(np.abs(base + L @ (Z @ y)) <= lim * (1 + 1e-9)):
+        return d_p + Z @ y, ""            # the bounds are not active
+    # with bounds: the QP in whitened coordinates w = Sigma V' y, whose Hessian is the identity (A = U Sigma V'):
+    # the conditioning moves into the bound rows, which an active-set method takes well
+    U, sig, Vt = np.linalg.svd(A, full_matrices=False)
+    keep = sig > 1e-12 * sig[0]
+    U, sig, Vt = U[:, keep], sig[keep], Vt[keep]
+    M = (L @ Z) @ (Vt.T / sig)
+    qp = {"h": ca.Sparsity.dense(sig.size, sig.size), "a": ca.Sparsity.dense(*M.shape)}
     with captured_output():              # qpOASES prints its banner to stdout
-        solver = ca.conic("shooting_qp", "qpoases", qp, {"printLevel": "none", "error_on_fail": False})
-        base = L @ (v + d_p)
-        sol = solver(h=G / scale, g=g / scale, a=Lz, lba=-lim - base, uba=lim - base)
+        solver = ca.conic("shooting_qp", "qpoases", qp, {"printLevel": "none", "error_on_fail": False, "nWSR": 20000})
+        sol = solver(h=np.eye(sig.size), g=-(U.T @ b), a=M, lba=-lim - base, uba=lim - base)
     ok = solver.stats().get("success", False)
-    return d_p + Z @ np.array(sol["x"]).ravel(), "" if ok else str(solver.stats().get("return_status", "QP failed"))
+    w = np.array(sol["x"]).ravel()
+    return d_p + Z @ (Vt.T @ (w / sig)), "" if ok else str(solver.stats().get("return_status", "QP failed"))
 
 
 def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = None, *,
