@@ -211,9 +211,11 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
     duration is found instead by bisection on the linearised model's problem (is there a torque of
     the method's pieces within the bounds that leaves the linear arm less than residual_tol / 10?), which costs no
     simulation; the full model is then solved by single shooting at that duration, lengthened in
-    steps of 0.5 % while the Newton iterations find no torque within the bounds
-    (``stats["bisection"]``: the bracket [s] after each step). ``smoothing`` is not used then: every
-    mode's terminal state is driven to rest, whatever the torque's switches excite.
+    steps of 0.5 % while the Newton iterations find no torque within the bounds, and in steps of 2 %
+    while the residual on the richer model (``richer_modes`` more) is above ``residual_tol``: a
+    near-bang-bang torque rings the modes a design does not carry, and the bar is the arm's
+    (``stats["bisection"]``: the bracket [s] after each step; ``stats["lengthening"]``: (t_f [s],
+    richer residual [m], status) per try). ``smoothing`` is not used then.
 
     Parameters
     ----------
@@ -301,12 +303,24 @@ def _minimum_time_shooting(model: ArmModel, angle: float, torque_bound: float, r
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if linear_feasible(problem(mid), method, amplitude=0.1 * residual_tol) else (mid, hi)
         bracket.append((lo, hi))
-    tf, res = hi, None
-    for _ in range(20):
+    tf, res, tries = hi, None, []
+    for _ in range(40):
         res = solve_rest_to_rest(problem(tf), method, options=options, coast=coast, richer_modes=0)
-        if res.status != Status.INFEASIBLE and not (res.status == Status.FAILED and "QP" in res.message):
+        if res.status == Status.INFEASIBLE or (res.status == Status.FAILED and "QP" in res.message):
+            tries.append((tf, math.nan, str(res.status)))
+            tf *= 1.005
+            continue
+        res = verify_richer(problem(tf), res, richer_modes, coast=coast)
+        rich = res.richer.residual_tip_amplitude if res.richer else 0.0
+        tries.append((tf, rich, str(res.status)))
+        # the bar holds on the richer model too: a faster, harder torque rings the modes the design does not have
+        if not res.success or rich <= residual_tol:
             break
-        tf *= 1.005
+        tf *= 1.02
     res = _against_tolerance(res, residual_tol, "minimum time by single shooting")
-    res = dataclasses.replace(res, stats={**res.stats, "bisection": bracket, "linear_minimum_time": hi})
-    return verify_richer(problem(res.final_time), res, richer_modes, coast=coast)
+    if res.success and res.richer is not None and res.richer.residual_tip_amplitude > residual_tol:
+        res = dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
+            f"the residual on the richer model (modes {res.richer_modes}) stayed above residual_tol = {residual_tol:g} m "
+            f"up to t_f = {tf:.4g} s; design on more modes"))
+    return dataclasses.replace(res, stats={**res.stats, "bisection": bracket, "linear_minimum_time": hi,
+                                           "lengthening": tries})

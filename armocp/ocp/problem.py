@@ -162,17 +162,23 @@ class SingleShooting:
         Newton iterations at most (each: one simulation of every model).
     rtol : float
         Integrator tolerance of the iterations (the verification runs at 1e-10 regardless).
+    linear_modes : int
+        Modes beyond the design model's (the next ones) that the torque also brings to rest, through
+        their linearised model only: the design model's residual is measured, theirs predicted; the
+        richer model's verification measures them. 0: the design modes only.
     """
 
     intervals: int | None = None
     max_iter: int = 15
     rtol: float = 1e-10
+    linear_modes: int = 2
 
     def __post_init__(self) -> None:
         if self.intervals is not None:
             _validate.integer("intervals", self.intervals, low=4, high=5000)
         _validate.integer("max_iter", self.max_iter, low=1, high=1000)
         _validate.real("rtol", self.rtol, low=1e-14, high=1e-4)
+        _validate.integer("linear_modes", self.linear_modes, low=0, high=20)
 
 
 def _torque_scale(model: ArmModel, angle: float, duration: float) -> float:

@@ -73,6 +73,10 @@ STATS_KEYS: Mapping[str, str] = {
     "base_switch": "solve_refined: the mesh on which the base moved into the NLP, or None",
     "richer_verification_time": "wall time of the verification on the richer model [s]",
     "shooting": "single shooting: (predicted residual tip amplitude [m], angle error [rad]) per Newton iteration",
+    "bisection": "minimum_time by single shooting: the bracket (lo, hi) [s] of the linearised minimum time per step",
+    "linear_minimum_time": "minimum_time by single shooting: the linearised problem's minimum duration [s]",
+    "lengthening": "minimum_time by single shooting: (t_f [s], richer residual [m], status) per full-model try",
+    "mode_ladder": "solve_converged: (design modes, residual [m], richer modes, richer residual [m]) per round",
     "smoothing": "minimum_time: (jerk weight, final time [s], verified residual [m], status) for every weight tried",
 }
 

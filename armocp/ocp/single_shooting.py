@@ -327,15 +327,17 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         targets.append(zt)
     lin0 = lins[0]
     exact = np.array([lin0.i_phi, lin0.n + lin0.i_phi, 2 * lin0.n, 2 * lin0.n + 1])
+    S_ext, Qr_ext, target_ext = _extra_modes(model, method.linear_modes, h, u_n, problem.angle, lin0)
     # the robust models' residuals join the nominal one's, weighted; one stacked system
     weights = [math.sqrt(VIBRATION_WEIGHT)] + [math.sqrt(VIBRATION_WEIGHT * problem.robust_weight)] * (len(models) - 1)
     t_build = time.perf_counter() - t_start
 
-    def stacked(rs: list[NDArray]) -> tuple[NDArray, NDArray, NDArray]:
-        """One system: residuals, sensitivities and energy weights of every model."""
-        r = np.concatenate([rs[0][:-2]] + [ri[:-2] for ri in rs[1:]] + [rs[0][-2:]])
-        S = np.vstack([Ss[0][:-2]] + [Si[:-2] for Si in Ss[1:]] + [Ss[0][-2:]])
-        Qr = scipy.linalg.block_diag(*[w * lin.Qr for w, lin in zip(weights, lins)])
+    def stacked(rs: list[NDArray], v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """One system: residuals, sensitivities and tip-amplitude weights of every model, then the extra
+        modes' linear prediction, then T, T' at the end."""
+        r = np.concatenate([rs[0][:-2]] + [ri[:-2] for ri in rs[1:]] + [S_ext @ v - target_ext, rs[0][-2:]])
+        S = np.vstack([Ss[0][:-2]] + [Si[:-2] for Si in Ss[1:]] + [S_ext, Ss[0][-2:]])
+        Qr = scipy.linalg.block_diag(*[w * lin.Qr for w, lin in zip(weights, lins)], weights[0] * Qr_ext)
         return r, S, Qr
 
     def residuals(v: NDArray, rtol: float) -> list[NDArray]:
@@ -348,7 +350,7 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         return out
 
     n_exact_rows = exact.copy()
-    n_exact_rows[2:] = sum(2 * m.n_dof for m in models) + np.array([0, 1])   # T, T' rows at the end
+    n_exact_rows[2:] = sum(2 * m.n_dof for m in models) + S_ext.shape[0] + np.array([0, 1])   # T, T' at the end
 
     def amplitude(rs: list[NDArray]) -> float:
         """Residual tip amplitude of the nominal model's flexible modes (root-sum-square) [um], predicted
@@ -357,7 +359,7 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
 
     v = np.zeros(P)
     rs0 = [np.r_[-zt[:-2], 0.0, 0.0] for zt in targets]        # the linear model from rest: z = S v
-    r, S, Qr = stacked(rs0)
+    r, S, Qr = stacked(rs0, v)
     history, message, status = [], "", Status.SOLVED
     t_solve0 = time.perf_counter()
     bang_bang = 2 * math.sqrt(abs(problem.angle) * model.params.rigid_inertia / problem.torque_bound)
@@ -376,7 +378,7 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     it, rtol, stepped = 0, method.rtol, False
     while True:
         rs = residuals(v, rtol)
-        r_new = stacked(rs)[0]
+        r_new = stacked(rs, v)[0]
         amp, angle_error = amplitude(rs), abs(float(rs[0][lin0.i_phi]))
         history.append((amp * 1e-6, angle_error))
         merit = amp * 1e-6 + angle_error * problem.model.params.length
@@ -437,6 +439,32 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
                else np.full((model.n_states, knots.size), np.nan))
     return OcpResult(status=status, message=message, cost=cost, torque=torque, t=knots, x=x_knots, stats=stats,
                      verification=ver, robust=robust)
+
+
+def _extra_modes(model: ArmModel, extra: int, h: NDArray, u_n: float, angle: float, lin0: _Linear
+                 ) -> tuple[NDArray, NDArray, NDArray]:
+    """The linear prediction of the terminal state of the modes a richer model (``extra`` more) adds.
+
+    Returns S (2 n_rich, P) per unit v, Qr rows of the flexible modes it adds (no design-model mode
+    within 10 % of their frequency; the tip amplitude [um] of each), and the target; empty arrays
+    for ``extra = 0``.
+    """
+    P = h.size
+    if not extra:
+        return np.zeros((0, P)), np.zeros((0, 0)), np.zeros(0)
+    from .solve import richer_model
+
+    rich = richer_model(model, extra)
+    lin = _linear(rich)
+    S = _sensitivity(lin, h)[:-2] * u_n
+    n_m = lin.frequencies.size
+    # the richer model's modes that the design model does not have: no design frequency within 10 %
+    f0 = lin0.frequencies
+    new = np.array([j for j, w in enumerate(lin.frequencies) if f0.size == 0 or np.min(np.abs(f0 - w)) > 0.1 * w], int)
+    Qr = lin.Qr[np.r_[new, n_m + new]]
+    target = np.zeros(2 * rich.n_dof)
+    target[rich.i_theta] = angle
+    return S, Qr, target
 
 
 def linear_feasible(problem: RestToRest, method: SingleShooting | None = None, *, amplitude: float = 1e-9) -> bool:
