@@ -51,8 +51,8 @@ def test_the_residual_on_the_design_model_is_not_the_one_on_the_richer_model(rig
     r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0))
     assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0)), SingleShooting)
     assert r.richer_modes == (1, 2, 3, 4) and richer_model(rigid2).modes == (1, 2, 3, 4)
-    # two modes: the design is at rest; modes 3 and 4, not in the design, ring (~10 um)
-    assert r.verification.residual_tip_amplitude < 1e-8 < 1e-6 < r.richer.residual_tip_amplitude
+    # two modes: the design is at rest; on modes 1-4 the truncation of the two-mode basis shows (~1e-6 m)
+    assert r.verification.residual_tip_amplitude < 1e-8 < r.richer.residual_tip_amplitude
     assert r.mode_converged is False
 
 
@@ -96,11 +96,15 @@ def test_a_robust_design_brings_every_model_to_rest(rigid2):
 
 def test_a_converged_design_adds_modes_until_the_richer_residual_settles():
     model = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
-    r = solve_converged(RestToRest(model, ANGLE, 5.0), residual_tol=1e-6, max_modes=6)
+    # the design modes only (no linearised extra modes): one mode leaves ~0.3 mm on three, so modes are added
+    r = solve_converged(RestToRest(model, ANGLE, 5.0), SingleShooting(linear_modes=0), residual_tol=1e-6, max_modes=6)
     ladder = r.stats["mode_ladder"]
     assert r.success and len(ladder) >= 2 and ladder[0][0] == (1,)
-    assert ladder[0][3] > 1e-6 >= ladder[-1][3]           # one mode leaves ~0.3 mm on three; the last rests
+    assert ladder[0][3] > 1e-4 and 1e-6 >= ladder[-1][3]
     assert r.richer.residual_tip_amplitude <= 1e-6
+    # with the default, modes 2 and 3 are brought to rest through their linear model: one round suffices
+    d = solve_converged(RestToRest(model, ANGLE, 5.0), residual_tol=1e-6, max_modes=6)
+    assert d.success and len(d.stats["mode_ladder"]) == 1 and d.richer.residual_tip_amplitude <= 1e-6
 
 
 def test_free_time_is_refused_with_the_method_that_solves_it(rigid2):
