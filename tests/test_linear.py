@@ -10,7 +10,17 @@ from conftest import read_table
 from scipy.optimize import brentq
 
 from armocp import ArmModel, ArmParameters
-from armocp.linear import campbell, equilibrium, floquet, linearize, linearize_trajectory, monodromy, southwell, stability_map
+from armocp.linear import (
+    RotatingFrame,
+    campbell,
+    equilibrium,
+    floquet,
+    linearize,
+    linearize_trajectory,
+    monodromy,
+    southwell,
+    stability_map,
+)
 
 RIGID = dict(S1=math.inf, S2=math.inf)
 WRIGHT = [{k: (float(v) if v else None) for k, v in r.items()} for r in read_table("rotating_cantilever_flapwise_wright1982.csv")]
@@ -156,6 +166,39 @@ def test_stability_map_and_first_unstable_speed():
     assert divergence <= smap.first_unstable_speed[1] <= divergence + 0.5 + 1e-12
     good = stability_map(lambda c: ArmModel(ArmParameters.paper(hub_radius=3 * c, **RIGID), (1,)), speeds, "C", [0.5])
     assert np.isnan(good.first_unstable_speed[0])
+
+
+@pytest.mark.parametrize("hub", ["prescribed", "free"])
+def test_lagrangian_state_spaces_equal_the_jacobian_of_the_exact_rotating_frame_ode(hub):
+    """Two routes to A at many speeds at once: second derivatives of the quadratic rotating-frame
+    Lagrangian (mapped over the speeds) and, one speed at a time, the Jacobian of the exact
+    transformed ODE (symbolic solve of the node-form model's mass matrix, 3 modes, displaced base)."""
+    m = ArmModel(ArmParameters.paper(S1=300.0, S2=300.0), (1, 2, 3))
+    assert m.symbolic is ca.MX
+    fr = RotatingFrame(m, hub)
+    speeds = np.array([0.0, 2.0, 5.0, 9.0, 14.0])
+    H = np.array([equilibrium(m, w, hub) for w in speeds])
+    assert np.abs(H[1:, 0]).min() > 1e-4                      # the base is displaced: not a trivial point
+    A, B = fr.state_spaces(H, speeds)
+    z = ca.SX.sym("z", 2 * fr.n)
+    w, u = ca.SX.sym("w"), ca.SX.sym("u")
+    zd = fr.ode(z, u, w, 0.0)
+    jac = ca.Function("ode_jacobian", [z, u, w], [ca.jacobian(zd, z), ca.jacobian(zd, u)])
+    for i, Om in enumerate(speeds):
+        A_ref, B_ref = (np.array(v) for v in jac(np.r_[H[i], np.zeros(fr.n)], 0.0, Om))
+        np.testing.assert_allclose(A[i], A_ref, rtol=0, atol=1e-9 * np.abs(A_ref).max())
+        np.testing.assert_allclose(B[i], B_ref, rtol=0, atol=1e-9 * np.abs(B_ref).max())
+
+
+def test_campbell_at_all_speeds_equals_campbell_at_each_speed():
+    """The mapped evaluation and the batched Newton and eig give, speed by speed, what one speed alone gives."""
+    m = ArmModel(ArmParameters.paper(S1=300.0, S2=300.0, setting_angle=0.3), (1, 2))
+    speeds = np.linspace(0.0, 12.0, 7)
+    together = campbell(m, speeds, hub="free")
+    for i, Om in enumerate(speeds):
+        alone = campbell(m, [Om], hub="free")
+        np.testing.assert_allclose(np.sort(together.frequencies[i]), np.sort(alone.frequencies[0]), rtol=1e-12)
+        np.testing.assert_allclose(np.sort(together.growth[i]), np.sort(alone.growth[0]), rtol=0, atol=1e-9)
 
 
 # ------------------------------------------------------------------ Floquet

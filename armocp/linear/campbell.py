@@ -10,7 +10,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import InvalidArgument
 from ..model import ArmModel
-from .frame import Hub, RotatingFrame, _check_hub, _check_isotropic, _frame, _solve_equilibrium
+from .frame import Hub, RotatingFrame, _check_hub, _check_isotropic, _frame, _solve_equilibria
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,10 +67,10 @@ class CampbellResult:
         return ax
 
 
-def _modes_of(A: NDArray, n: int, n_modes: int) -> tuple[NDArray, NDArray, NDArray]:
-    """The n_modes modes of A (one per conjugate pair, or a divergent real pair): frequency [rad/s],
-    real part [1/s] and the position part of the eigenvector (unit norm)."""
-    lam, V = np.linalg.eig(A)
+def _modes_of(lam: NDArray, V: NDArray, n: int, n_modes: int) -> tuple[NDArray, NDArray, NDArray]:
+    """The n_modes modes among the eigenvalues lam and eigenvectors V of one A (one per conjugate
+    pair, or a divergent real pair): frequency [rad/s], real part [1/s] and the position part of the
+    eigenvector (unit norm)."""
     scale = max(1.0, np.abs(lam).max())
     rigid = np.abs(lam) <= 1e-7 * scale
     osc = (lam.imag > 1e-9 * scale) & ~rigid
@@ -86,21 +86,41 @@ def _modes_of(A: NDArray, n: int, n_modes: int) -> tuple[NDArray, NDArray, NDArr
 
 
 def _reduced(A: NDArray, fr: RotatingFrame) -> tuple[NDArray, int]:
-    """Drop phi and phi' for a prescribed hub (phi'' = u decouples); keep them for a free hub."""
+    """Drop phi and phi' for a prescribed hub (phi'' = u decouples); keep them for a free hub.
+    A: shape (N, 2n, 2n), one state matrix per speed."""
     if fr.hub == "free":
         return A, fr.n
     k = [i for i in range(fr.n) if i != fr.i_phi]
     kk = k + [fr.n + i for i in k]
-    return A[np.ix_(kk, kk)], fr.n - 1
+    return A[:, kk][:, :, kk], fr.n - 1
 
 
 def campbell(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed") -> CampbellResult:
     """Natural frequencies [rad/s] at each hub speed, tracked by eigenvector continuity (MAC).
 
-    Each speed is linearised about its own relative equilibrium (continued from the previous one).
-    Modes are matched between neighbouring speeds by the modal assurance criterion (Hungarian
-    assignment), not sorted by value, so crossings and veerings stay visible. Column k of the result
-    follows the mode that is k-th lowest at the first speed.
+    Each speed is linearised about its own relative equilibrium. Modes are matched between
+    neighbouring speeds by the modal assurance criterion (Hungarian assignment), not sorted by
+    value, so crossings and veerings stay visible. Column k of the result follows the mode that is
+    k-th lowest at the first speed.
+
+    The equilibria (Newton from the undeflected arm; a speed where that fails is continued from the
+    previous speed's equilibrium), the second-order matrices and the eigenvalues are computed for
+    all speeds at once (one mapped CasADi evaluation per Newton iteration, one batched ``eig``).
+
+    Parameters
+    ----------
+    model : ArmModel
+        A model with a rigid or isotropic base (an anisotropic base needs :func:`floquet`).
+    hub_speeds : array, shape (n_speeds,)
+        Hub speeds Omega [rad/s], in the order the modes are tracked.
+    hub : {"prescribed", "free"}
+        Ideal drive (phi is not a mode) or torque-free hub.
+
+    Returns
+    -------
+    CampbellResult
+        frequencies and growth rates, shape (n_speeds, n_modes); n_modes = n - 1 (r, s, q_i, and
+        with a free hub the hub's own mode instead of a rigid-body pair).
     """
     speeds = np.asarray(hub_speeds, dtype=float).ravel()
     if speeds.size == 0 or not np.all(np.isfinite(speeds)):
@@ -109,14 +129,14 @@ def campbell(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed") ->
     _check_isotropic(model, "campbell", speeds)
     fr = _frame(model, hub)
     n_modes = fr.n - 1                       # phi is a rigid-body (free) or driven (prescribed) coordinate
+    _, blocks = _solve_equilibria(fr, speeds)
+    A, n = _reduced(fr._linearisations(blocks)[0], fr)
+    lam, V = np.linalg.eig(A)
     freqs = np.full((speeds.size, n_modes), np.nan)
     growth = np.full((speeds.size, n_modes), np.nan)
     prev = None
-    h = np.zeros(fr.n)
-    for i, Om in enumerate(speeds):
-        h = _solve_equilibrium(fr, Om, h)
-        A, n = _reduced(fr.state_space(h, Om)[0], fr)
-        w, sig, vec = _modes_of(A, n, n_modes)
+    for i in range(speeds.size):
+        w, sig, vec = _modes_of(lam[i], V[i], n, n_modes)
         if prev is None:
             order = np.argsort(w)
             cols = np.arange(order.size)
