@@ -7,6 +7,7 @@ import control
 import numpy as np
 import pytest
 from conftest import read_table
+from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from armocp import ArmModel, ArmParameters
@@ -236,6 +237,78 @@ def test_floquet_isotropic_equals_lti():
     mu = np.exp(lam * r.period)
     np.testing.assert_allclose(np.sort(np.angle(r.multipliers)), np.sort(np.angle(mu)), atol=1e-6)
     np.testing.assert_allclose(np.abs(r.multipliers), 1.0, atol=1e-6)
+
+
+PAPER_BASE = dict(S1=100.0, S2=1e6)        # the paper's anisotropic base (Figs. 18-21)
+
+
+@pytest.fixture(scope="module")
+def paper_base():
+    return ArmModel(ArmParameters.paper(**PAPER_BASE), (1,))
+
+
+def test_floquet_unstable_speed_of_the_paper_base_as_the_replaced_route_found(paper_base):
+    """7.5 rad/s: docs/floquet_map.csv holds 16.51989356 from armocp 0.1.0's route (state and variational
+    equations by CVODES BDF in every Newton shot, rtol 1e-9); the route of Adams state shots, Broyden
+    updates and one monodromy integration finds the same orbit and multiplier."""
+    r = floquet(paper_base, 7.5)
+    assert r.max_multiplier == pytest.approx(16.51989356, rel=1e-8)
+    assert np.log(r.max_multiplier) / r.period == pytest.approx(6.695406521, rel=1e-8)
+
+
+def test_floquet_adams_and_bdf_agree(paper_base):
+    """Two CVODES methods (Adams orders 1-12, BDF 1-5) give the same orbit and multipliers at 10 rad/s."""
+    a = floquet(paper_base, 10.0, rtol=1e-11, atol=1e-13, method="adams")
+    b = floquet(paper_base, 10.0, rtol=1e-11, atol=1e-13, method="bdf")
+    np.testing.assert_allclose(a.orbit, b.orbit, rtol=0, atol=1e-9 * np.abs(a.orbit).max())
+    np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), rtol=0, atol=1e-7)
+
+
+def test_floquet_orbit_and_monodromy_match_an_explicit_runge_kutta(paper_base):
+    """At 20 rad/s the returned orbit closes and the monodromy matrix is reproduced by scipy's DOP853
+    (explicit Runge-Kutta of order 8, an independent integrator) on the exact rotating-frame ODE."""
+    Om = 20.0
+    r = floquet(paper_base, Om)
+    fr = RotatingFrame(paper_base, "prescribed")
+    n2 = 2 * fr.n
+    z, t = ca.SX.sym("z", n2), ca.SX.sym("t")
+    zd = fr.ode(z, 0.0, Om, t)
+    f = ca.Function("f", [z, t], [zd, ca.jacobian(zd, z)])
+
+    def rhs(time, y):
+        dz, A = f(y[:n2], time)
+        return np.r_[np.array(dz).ravel(), (np.array(A) @ y[n2:].reshape(n2, n2, order="F")).ravel(order="F")]
+
+    sol = solve_ivp(rhs, (0.0, r.period), np.r_[r.orbit, np.eye(n2).ravel(order="F")], method="DOP853",
+                    rtol=1e-12, atol=1e-14)
+    end = sol.y[:, -1]
+    assert np.abs(end[:n2] - r.orbit).max() < 1e-9 * np.abs(r.orbit).max()
+    M = end[n2:].reshape(n2, n2, order="F")
+    np.testing.assert_allclose(r.monodromy, M, rtol=0, atol=1e-7 * np.abs(M).max())
+    np.testing.assert_allclose(np.sort(np.abs(r.multipliers)), np.sort(np.abs(np.linalg.eigvals(M))), rtol=0, atol=1e-7)
+
+
+def test_floquet_prescribed_hub_keeps_the_exact_double_multiplier_one(paper_base):
+    """phi'' = 0: the monodromy matrix is block-triangular with the Jordan block [[1, T], [0, 1]] of (phi, phi').
+    Its multipliers are the exact pair 1 (eigvals of the whole matrix would split it by the square root of
+    the round-off) and the eigenvalues of the rest, which below the critical speeds of the undamped base
+    lie on the unit circle to the integration's accuracy."""
+    r = floquet(paper_base, 20.0)
+    fr = RotatingFrame(paper_base, "prescribed")
+    i, j = fr.i_phi, fr.n + fr.i_phi
+    expected = np.zeros((2, 2 * fr.n))
+    expected[0, i], expected[0, j], expected[1, j] = 1.0, r.period, 1.0
+    np.testing.assert_allclose(r.monodromy[[i, j]], expected, rtol=0, atol=1e-12)
+    assert np.count_nonzero(r.multipliers == 1.0) == 2
+    rest = [k for k in range(2 * fr.n) if k not in (i, j)]
+    np.testing.assert_allclose(np.sort_complex(r.multipliers[r.multipliers != 1.0]),
+                               np.sort_complex(np.linalg.eigvals(r.monodromy[np.ix_(rest, rest)])), rtol=1e-12)
+    assert np.abs(np.abs(r.multipliers) - 1.0).max() < 1e-8
+
+
+def test_floquet_bad_method(paper_base):
+    with pytest.raises(ValueError, match="method='rk4'"):
+        floquet(paper_base, 5.0, method="rk4")
 
 
 # ------------------------------------------------------------------ bad input

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Literal
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import _validate
+from .._quiet import captured_stderr
 from ..errors import AnalysisError, InvalidArgument
 from ..model import ArmModel
 from .frame import Hub, RotatingFrame, _check_hub, _check_speed, _frame, _solve_equilibrium
@@ -32,9 +35,11 @@ def monodromy(rhs: ca.Function, n: int, period: float, *, rtol: float = 1e-12, a
 class FloquetResult:
     """Floquet multipliers (eigenvalues of the monodromy matrix) and exponents of a periodic system."""
 
-    period: float
-    monodromy: NDArray[np.float64]
-    multipliers: NDArray[np.complex128]
+    period: float                          # [s]
+    monodromy: NDArray[np.float64]         # (2n, 2n)
+    multipliers: NDArray[np.complex128]    # (2n,)
+    orbit: NDArray[np.float64] | None = None   # z(0) = (h, h') on the periodic orbit, (2n,) (floquet only)
+    newton_iterations: int = 0             # shooting steps (Newton and Broyden) that found the orbit
 
     @property
     def exponents(self) -> NDArray[np.complex128]:
@@ -58,61 +63,222 @@ def _frozen_equilibrium(fr: RotatingFrame, Om: float) -> NDArray:
         return np.zeros(fr.n)
 
 
+Method = Literal["adams", "bdf"]
+
+#: tolerances (relative, absolute) of the state shots whose residuals Newton drives to zero
+_STATE_TOL = (1e-13, 1e-15)
+#: tolerances of the Newton Jacobians (a step's direction, not the answer): far from the orbit, near it
+_JACOBIAN_TOL = ((1e-4, 1e-6), (1e-6, 1e-8))
+#: a periodic orbit: max |z(T) - z(0)| <= _ORBIT_TOL * max(_ORBIT_SCALE, max |z(0)|)
+_ORBIT_TOL, _ORBIT_SCALE = 1e-10, 1e-3
+
+
+class _ShotFailed(Exception):
+    """A shooting integration stopped (CVODES failure): the trial point is rejected."""
+
+
+class _Shooting:
+    """The integrators of Newton shooting over one period, for every hub speed of one rotating frame.
+
+    Time is scaled by the period, tau = t / T with T = pi / Omega, and the state by a length c,
+    z = c y (the size of the orbit, so that the tolerances are relative to it: at low speed the orbit
+    is small, r ~ Omega^2); Omega and c are the integrators' parameters, so one set serves all speeds
+    (built once per model, hub, method and tolerances):
+
+    * ``state``: the state alone, z(0) -> z(T), at rtol 1e-13 (cheap: the orbit is smooth), for the
+      shooting residuals;
+    * ``jacobians``: the state and the variational equations Z' = A(t) Z, Z(0) = I at rtol 1e-4 far
+      from the orbit and 1e-6 near it, for the directions of Newton steps;
+    * ``monodromy``: the same at the requested tolerance, once, on the converged orbit.
+    """
+
+    def __init__(self, fr: RotatingFrame, method: Method, rtol: float, atol: float) -> None:
+        n2 = 2 * fr.n
+        y, tau, Om, c = ca.SX.sym("y", n2), ca.SX.sym("tau"), ca.SX.sym("Omega"), ca.SX.sym("c")
+        T = ca.pi / Om
+        z = ca.SX.sym("z", n2)
+        zd = fr.ode(z, 0.0, Om, T * tau)
+        f = ca.Function("floquet_rhs", [z, Om, tau], [zd, ca.jacobian(zd, z)])
+        zd_y, A_y = f(c * y, Om, tau)
+        Z = ca.SX.sym("Z", n2, n2)
+        p = ca.vertcat(Om, c)
+        yd = T * zd_y / c
+        variational = {"x": ca.vertcat(y, ca.vec(Z)), "p": p, "t": tau, "ode": ca.vertcat(yd, ca.vec(T * ca.mtimes(A_y, Z)))}
+        self.n = n2
+        self.method = method
+        self.state = self._integrator("floquet_state", {"x": y, "p": p, "t": tau, "ode": yd}, *_STATE_TOL, 10**6)
+        self.jacobians = tuple(self._integrator(f"floquet_jacobian_{k}", variational, max(rtol, tol[0]), max(atol, tol[1]),
+                                                10**7) for k, tol in enumerate(_JACOBIAN_TOL))
+        self.monodromy = self._integrator("floquet_monodromy", variational, rtol, atol, 10**7)
+
+    def _integrator(self, name: str, dae: dict, rtol: float, atol: float, max_steps: int) -> ca.Function:
+        return ca.integrator(name, "cvodes", dae, 0.0, 1.0, {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps,
+                                                            "linear_multistep_method": self.method})
+
+    def _call(self, F: ca.Function, y0: NDArray, Om: float, c: float) -> NDArray:
+        try:
+            return np.array(F(x0=y0, p=[Om, c])["xf"]).ravel()
+        except RuntimeError as e:                 # CVODES stopped (too much work, step size underflow)
+            raise _ShotFailed(str(e).strip().splitlines()[-1]) from None
+
+    def residual(self, x: NDArray, Om: float, c: float) -> NDArray:
+        """z(T) - z(0) from the state shot, z(0) = x, state scale c."""
+        return c * self._call(self.state, x / c, Om, c) - x
+
+    def fundamental(self, F: ca.Function, x: NDArray, Om: float, c: float) -> tuple[NDArray, NDArray]:
+        """(z(T) - z(0), Z(T)) from the variational integrator F."""
+        out = self._call(F, np.r_[x / c, np.eye(self.n).ravel(order="F")], Om, c)
+        return c * out[:self.n] - x, out[self.n:].reshape((self.n, self.n), order="F")
+
+
+def _shooting(fr: RotatingFrame, method: Method, rtol: float, atol: float) -> _Shooting:
+    return fr.model.cached(f"linear.floquet_shooting.{fr.hub}.{method}.{rtol!r}.{atol!r}",
+                           lambda: _Shooting(fr, method, rtol, atol))
+
+
+def _periodic_orbit(shots: _Shooting, Om: float, x: NDArray, free: list[int], max_newton: int) -> tuple[NDArray, int]:
+    """Newton shooting for z(0) of the periodic orbit from the guess x; (z(0), steps taken).
+
+    A Newton step (its Jacobian integrated from the variational equations) is halved, up to 20
+    times, until the largest residual decreases. While full steps divide the residual by ten or more
+    (Newton's local convergence), the Jacobian is updated by rank one (Broyden) from the step and the
+    change of the residual instead of being integrated again; a Broyden step must at least halve the
+    residual, or the Jacobian is integrated again for it. (Broyden steps used farther from the orbit
+    led to no orbit with three modes, where Newton finds one.) ``max_newton`` bounds the Jacobians
+    integrated.
+    """
+    n2 = x.size
+    c = max(_ORBIT_SCALE, float(np.abs(x).max()))       # the state scale of the integrations
+    r = shots.residual(x, Om, c)
+    G = None                         # d residual / d z(0)[free], (n2, n_free)
+    jacobians = steps = 0
+    while np.abs(r).max() > _ORBIT_TOL * max(_ORBIT_SCALE, np.abs(x).max()):
+        size = np.abs(r).max()
+        step = np.zeros(n2)
+        if G is not None:                        # a quasi-Newton step: full, and it must halve the residual
+            step[free] = np.linalg.lstsq(G, -r, rcond=None)[0]
+            try:
+                r_new = shots.residual(x + step, Om, c)
+            except _ShotFailed:
+                r_new = np.full(n2, np.inf)
+            if not np.abs(r_new).max() <= 0.5 * size:
+                G = None
+                continue
+            full = True
+        else:
+            if jacobians == max_newton:
+                raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (shooting did not "
+                                    f"converge; residual {size:.2e})")
+            near = size <= 1e-2 * max(_ORBIT_SCALE, np.abs(x).max())
+            G = (shots.fundamental(shots.jacobians[1 if near else 0], x, Om, c)[1] - np.eye(n2))[:, free]
+            jacobians += 1
+            step[free] = np.linalg.lstsq(G, -r, rcond=None)[0]
+            full = True
+            for _ in range(20):
+                try:
+                    r_new = shots.residual(x + step, Om, c)
+                except _ShotFailed:
+                    r_new = np.full(n2, np.inf)
+                if np.abs(r_new).max() < size:
+                    break
+                step *= 0.5
+                full = False
+            if not np.all(np.isfinite(r_new)):
+                raise _ShotFailed("every trial step of a Newton iteration failed to integrate")
+        if full and np.abs(r_new).max() <= 0.1 * size:      # converging fast: update the Jacobian by rank one
+            s = step[free]
+            G = G + np.outer(r_new - r - G @ s, s) / (s @ s)
+        else:
+            G = None
+        x, r = x + step, r_new
+        steps += 1
+    return x, steps
+
+
 def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol: float = 1e-10,
-            atol: float = 1e-12, max_newton: int = 20) -> FloquetResult:
+            atol: float = 1e-12, max_newton: int = 20, method: Method = "adams") -> FloquetResult:
     """Floquet analysis of steady rotation on an anisotropic base (S1 != S2).
 
     In the rotating frame the base springs vary with 2 theta, so the equations are periodic with
     period pi / Omega (half a revolution; the multipliers over a revolution are the squares). The
-    steady rotation is a periodic orbit (the base oscillates at 2 Omega), found by Newton shooting
-    on the state and its variational equations integrated together by CVODES; the monodromy matrix
-    is their fundamental matrix over one period along that orbit. |multiplier| > 1: unstable.
-    For an isotropic base the multipliers equal exp(lambda T) of :func:`linearize`.
+    steady rotation is a periodic orbit (the base oscillates at 2 Omega), found by Newton shooting;
+    the monodromy matrix is the fundamental matrix of the variational equations over one period
+    along that orbit. |multiplier| > 1: unstable. For an isotropic base the multipliers equal
+    exp(lambda T) of :func:`linearize`. With a prescribed hub, phi and phi' (phi'' = 0) contribute
+    the exact double multiplier 1, and the others are the eigenvalues of the rest of the monodromy
+    matrix (it is block-triangular; the eigenvalues of the whole would split the Jordan block of 1 by
+    the square root of the round-off, |mu| - 1 ~ 1e-8 to 2e-7).
+
+    Newton starts from the frozen-time (t = 0) equilibrium and halves a step until the largest
+    residual decreases; the orbit is accepted when the residual max |z(T) - z(0)| is below
+    1e-10 max(1e-3, max |z(0)|), as before. What changed is what each step costs: the residuals come
+    from integrating the state alone (rtol 1e-13 relative to the orbit's size), the Jacobians from
+    the variational equations at rtol 1e-4 far from the orbit and 1e-6 near it (a step's direction
+    needs no more), with Broyden updates between them while full steps halve the residual, and the
+    variational equations are integrated at ``rtol`` once, on the converged orbit, for the monodromy
+    matrix. The integrators (time scaled by the period; the speed and the orbit's size parameters)
+    are built on the first call and kept with the model for every speed.
+
+    Parameters
+    ----------
+    model : ArmModel
+    hub_speed : float
+        Steady hub speed Omega > 0 [rad/s].
+    hub : {"prescribed", "free"}
+        Ideal drive (phi' = 0) or torque-free hub (phi(T) = 0: a mean speed of Omega).
+    rtol, atol : float
+        CVODES tolerances of the monodromy integration.
+    max_newton : int
+        Jacobians integrated (Newton iterations) before giving up.
+    method : {"adams", "bdf"}
+        CVODES's linear multistep method. Over one period the rotating-frame equations are
+        oscillatory, not stiff (the base's 670-735 rad/s modes are undamped and must be resolved
+        either way), and Adams (orders up to 12) takes 3-4x fewer steps than BDF (up to 5) for a
+        monodromy matrix about ten times more accurate at the same rtol (docs/linear.md).
+
+    Returns
+    -------
+    FloquetResult
+        The period [s], the monodromy matrix (2n, 2n) of z = (h, h'), its eigenvalues, the orbit's
+        z(0) and the number of shooting steps (Newton and Broyden).
+
+    Raises
+    ------
+    AnalysisError
+        No periodic steady rotation found (shooting did not converge, or an integration failed).
     """
     Om = _check_speed(hub_speed)
     if Om <= 0:
         raise InvalidArgument(f"hub_speed={Om!r}: Floquet analysis needs a positive speed (period pi / Omega)")
+    if method not in ("adams", "bdf"):
+        raise InvalidArgument(f"method={method!r}: allowed 'adams' or 'bdf'")
+    max_newton = _validate.integer("max_newton", max_newton, low=0)
     fr = _frame(model, _check_hub(hub))
-    period = math.pi / Om
-    n2 = 2 * fr.n
-    z = ca.SX.sym("z", n2)
-    Z = ca.SX.sym("Z", n2, n2)
-    t = ca.SX.sym("t")
-    zd = fr.ode(z, 0.0, Om, t)
-    A = ca.jacobian(zd, z)
-    F = ca.integrator("floquet", "cvodes", {"x": ca.vertcat(z, ca.vec(Z)), "t": t,
-                                            "ode": ca.vertcat(zd, ca.vec(ca.mtimes(A, Z)))},
-                      0.0, period, {"reltol": rtol, "abstol": atol, "max_num_steps": 10**7})
-    # Newton shooting for the periodic orbit, from the frozen-time (t = 0) equilibrium, with step
-    # halving. phi(0) = 0 (phi is cyclic); a prescribed hub also has phi' = 0; on a free hub
-    # phi(T) = 0 asks for a mean hub speed of Omega.
+    shots = _shooting(fr, method, rtol, atol)
     n = fr.n
-    x = np.zeros(n2)
+    # phi(0) = 0 (phi is cyclic); a prescribed hub also has phi' = 0; on a free hub phi(T) = 0 asks
+    # for a mean hub speed of Omega.
+    x = np.zeros(2 * n)
     x[:n] = _frozen_equilibrium(fr, Om)
     fixed = {fr.i_phi} | ({n + fr.i_phi} if fr.hub == "prescribed" else set())
-    free = [i for i in range(n2) if i not in fixed]
-    eye = np.eye(n2).ravel(order="F")
-
-    def shoot(x0):
-        out = np.array(F(x0=np.r_[x0, eye])["xf"]).ravel()
-        return out[:n2] - x0, out[n2:].reshape((n2, n2), order="F")
-
-    r, Mo = shoot(x)
-    for _ in range(max_newton):
-        if np.abs(r).max() <= 1e-10 * max(1e-3, np.abs(x).max()):
-            break
-        step = np.zeros(n2)
-        step[free] = np.linalg.lstsq((Mo - np.eye(n2))[:, free], -r, rcond=None)[0]
-        for _ in range(20):
-            r_new, Mo_new = shoot(x + step)
-            if np.abs(r_new).max() < np.abs(r).max():
-                break
-            step *= 0.5
-        x, r, Mo = x + step, r_new, Mo_new
+    free = [i for i in range(2 * n) if i not in fixed]
+    with captured_stderr():                       # CVODES's warnings about failing trial steps
+        try:
+            x, iterations = _periodic_orbit(shots, Om, x, free, max_newton)
+            Mo = shots.fundamental(shots.monodromy, x, Om, max(_ORBIT_SCALE, float(np.abs(x).max())))[1]
+        except _ShotFailed as e:
+            raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (an integration over one "
+                                f"period failed: {e})") from None
+    if fr.hub == "prescribed":
+        # phi'' = 0: the rows of phi and phi' are exactly (phi + T phi', phi'), a Jordan block of multiplier 1
+        # whose eigenvalues eigvals would split by the square root of the round-off; the others are the
+        # eigenvalues of the remaining block (M is block-triangular)
+        k = [i for i in range(2 * n) if i not in fixed]
+        multipliers = np.r_[np.linalg.eigvals(Mo[np.ix_(k, k)]), 1.0, 1.0].astype(complex)
     else:
-        raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (shooting did not converge; "
-                         f"residual {np.abs(r).max():.2e})")
-    return FloquetResult(period=period, monodromy=Mo, multipliers=np.linalg.eigvals(Mo))
+        multipliers = np.linalg.eigvals(Mo)
+    return FloquetResult(period=math.pi / Om, monodromy=Mo, multipliers=multipliers, orbit=x,
+                         newton_iterations=iterations)
 
 
 @dataclasses.dataclass(frozen=True)
