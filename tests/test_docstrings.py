@@ -42,25 +42,7 @@ from armocp.errors import ArmocpError
 # expected failure that must keep failing (xfail strict), so an entry that starts to pass fails the
 # test until it is removed here. No other package may be listed (test_allowlist_is_only_ocp_and_linear_...).
 # What is wrong with an entry: python -m pytest tests/test_docstrings.py --runxfail -k <name>
-UNDOCUMENTED_OCP_LINEAR: frozenset[str] = frozenset({
-    "armocp.linear.campbell.CampbellResult",
-    "armocp.linear.campbell.campbell",
-    "armocp.linear.campbell.southwell",
-    "armocp.linear.floquet.FloquetResult",
-    "armocp.linear.floquet.FloquetResult.max_multiplier",
-    "armocp.linear.floquet.FloquetResult.stable",
-    "armocp.linear.floquet.FloquetSweep",
-    "armocp.linear.floquet.floquet",
-    "armocp.linear.floquet.floquet_sweep",
-    "armocp.linear.floquet.monodromy",
-    "armocp.linear.frame.RotatingFrame",
-    "armocp.linear.frame.RotatingFrame.second_order",
-    "armocp.linear.lti.linearize",
-    "armocp.linear.lti.linearize_trajectory",
-    "armocp.linear.stability.StabilityMap",
-    "armocp.linear.stability.StabilityMap.plot",
-    "armocp.linear.stability.stability_map",
-})
+UNDOCUMENTED_OCP_LINEAR: frozenset[str] = frozenset()
 
 
 # --------------------------------------------------------------------------- the public surface

@@ -19,6 +19,18 @@ class CampbellResult:
 
     hub_speeds : (n_speeds,) [rad/s]; frequencies : (n_speeds, n_modes) [rad/s] (imaginary parts);
     growth : (n_speeds, n_modes) real parts [1/s] (> 0: unstable); column k follows one mode.
+
+    Parameters
+    ----------
+    hub_speeds : ndarray, shape (n_speeds,)
+        Hub speeds Omega [rad/s], in the order the modes were tracked.
+    frequencies : ndarray, shape (n_speeds, n_modes)
+        Natural frequencies omega [rad/s] (imaginary parts of the eigenvalues); column k follows one
+        mode, the k-th lowest at the first speed.
+    growth : ndarray, shape (n_speeds, n_modes)
+        Real parts of the same eigenvalues [1/s] (> 0: unstable), columns as in ``frequencies``.
+    hub : str
+        ``"prescribed"`` or ``"free"``, as passed to :func:`campbell`.
     """
 
     hub_speeds: NDArray[np.float64]
@@ -121,6 +133,14 @@ def campbell(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed") ->
     CampbellResult
         frequencies and growth rates, shape (n_speeds, n_modes); n_modes = n - 1 (r, s, q_i, and
         with a free hub the hub's own mode instead of a rigid-body pair).
+
+    Raises
+    ------
+    InvalidArgument
+        ``hub_speeds`` is empty or not finite, ``hub`` is neither "prescribed" nor "free", or the base
+        is anisotropic (S1 != S2) at a speed other than 0.
+    AnalysisError
+        No relative equilibrium found at one of the speeds (beyond a divergence speed).
     """
     speeds = np.asarray(hub_speeds, dtype=float).ravel()
     if speeds.size == 0 or not np.all(np.isfinite(speeds)):
@@ -156,6 +176,28 @@ def southwell(model: ArmModel, *, hub: Hub = "prescribed", step: float | None = 
 
     Richardson extrapolation of (omega^2(Omega) - omega^2(0)) / Omega^2 from two small speeds cancels
     the Omega^4 term. Dimensionless: omega^2 = omega_0^2 + K Omega^2.
+
+    Parameters
+    ----------
+    model : ArmModel
+        A model with a rigid or isotropic base.
+    hub : {"prescribed", "free"}
+        Ideal drive (phi is not a mode) or torque-free hub.
+    step : float or None
+        The smaller of the two small positive speeds h [rad/s] extrapolated from (the other is 2 h);
+        default ``1e-3 * model.params.beta``.
+
+    Returns
+    -------
+    ndarray, shape (n_modes,)
+        The Southwell coefficients K_i [-], in the order of the frequencies at rest omega_0 (lowest first).
+
+    Raises
+    ------
+    InvalidArgument
+        ``hub`` is neither "prescribed" nor "free", or the base is anisotropic (S1 != S2).
+    AnalysisError
+        No relative equilibrium found at the speed h or 2 h.
     """
     hub = _check_hub(hub)
     h = step if step is not None else 1e-3 * model.params.beta

@@ -21,6 +21,22 @@ def monodromy(rhs: ca.Function, n: int, period: float, *, rtol: float = 1e-12, a
     """Monodromy matrix of the linear periodic system z' = A(t) z, with A given by ``rhs(z, t) -> A(t) z``.
 
     Integrates the n x n fundamental matrix over one period with CVODES (all columns at once).
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        ``rhs(z, t) -> A(t) z`` for z of shape (n,) and time t [s]; callable on CasADi SX symbols.
+    n : int
+        Dimension of the state z.
+    period : float
+        Period T [s] of A(t): the integration runs from t = 0 to t = T.
+    rtol, atol : float
+        CVODES relative and absolute tolerances.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The monodromy matrix Z(T), with Z' = A(t) Z and Z(0) = I.
     """
     Z = ca.SX.sym("Z", n, n)
     t = ca.SX.sym("t")
@@ -33,7 +49,21 @@ def monodromy(rhs: ca.Function, n: int, period: float, *, rtol: float = 1e-12, a
 
 @dataclasses.dataclass(frozen=True)
 class FloquetResult:
-    """Floquet multipliers (eigenvalues of the monodromy matrix) and exponents of a periodic system."""
+    """Floquet multipliers (eigenvalues of the monodromy matrix) and exponents of a periodic system.
+
+    Parameters
+    ----------
+    period : float
+        Period T [s] of the system (pi / Omega for steady rotation on an anisotropic base).
+    monodromy : ndarray, shape (2n, 2n)
+        Monodromy matrix: the fundamental matrix of z = (h, h') over one period.
+    multipliers : ndarray of complex, shape (2n,)
+        Floquet multipliers mu (|mu| > 1: unstable).
+    orbit : ndarray, shape (2n,), or None
+        z(0) = (h, h') on the periodic orbit (set by :func:`floquet`; None otherwise).
+    newton_iterations : int
+        Shooting steps (Newton and Broyden) that found the orbit.
+    """
 
     period: float                          # [s]
     monodromy: NDArray[np.float64]         # (2n, 2n)
@@ -48,10 +78,12 @@ class FloquetResult:
 
     @property
     def max_multiplier(self) -> float:
+        """Largest modulus of the multipliers, max |mu| [-]."""
         return float(np.abs(self.multipliers).max())
 
     @property
     def stable(self) -> bool:
+        """Whether no multiplier lies outside the unit circle, up to round-off: max |mu| <= 1 + 1e-7."""
         return self.max_multiplier <= 1.0 + 1e-7
 
 
@@ -222,6 +254,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     Parameters
     ----------
     model : ArmModel
+        The model, normally with an anisotropic base (S1 != S2).
     hub_speed : float
         Steady hub speed Omega > 0 [rad/s].
     hub : {"prescribed", "free"}
@@ -244,6 +277,9 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
 
     Raises
     ------
+    InvalidArgument
+        ``hub_speed`` is not a finite number > 0, ``hub`` is neither "prescribed" nor "free",
+        ``method`` is neither "adams" nor "bdf", or ``max_newton`` is not an integer >= 0.
     AnalysisError
         No periodic steady rotation found (shooting did not converge, or an integration failed).
     """
@@ -283,7 +319,21 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
 
 @dataclasses.dataclass(frozen=True)
 class FloquetSweep:
-    """Largest Floquet multiplier over hub speeds, and the unstable speed ranges."""
+    """Largest Floquet multiplier over hub speeds, and the unstable speed ranges.
+
+    Parameters
+    ----------
+    hub_speeds : ndarray, shape (n_speeds,)
+        Hub speeds Omega [rad/s].
+    max_multiplier : ndarray, shape (n_speeds,)
+        Largest |mu| [-] at each speed; nan where no periodic steady rotation was found.
+    growth : ndarray, shape (n_speeds,)
+        log(max |mu|) / period [1/s], the period being pi / Omega; nan where ``max_multiplier`` is.
+    unstable_ranges : list of (float, float)
+        (first, last) grid speeds [rad/s] of each run of speeds whose growth exceeds the sweep's ``tol``.
+    hub : str
+        ``"prescribed"`` or ``"free"``, as passed to :func:`floquet_sweep`.
+    """
 
     hub_speeds: NDArray[np.float64]
     max_multiplier: NDArray[np.float64]
@@ -304,6 +354,29 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
     ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable speeds. Where no
     periodic steady rotation exists (shooting fails near a resonance of the 2 Omega base forcing)
     the multiplier is nan; ``no_orbit`` lists those speeds.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model, normally with an anisotropic base (S1 != S2).
+    hub_speeds : array, shape (n_speeds,)
+        Hub speeds Omega > 0 [rad/s].
+    hub : {"prescribed", "free"}
+        Ideal drive or torque-free hub (see :func:`floquet`).
+    tol : float
+        Growth rate [1/s] above which a speed counts as unstable.
+    rtol, atol : float
+        CVODES tolerances of each monodromy integration.
+
+    Returns
+    -------
+    FloquetSweep
+        max |mu| and the growth rate at each speed, and the unstable speed ranges.
+
+    Raises
+    ------
+    InvalidArgument
+        ``hub_speeds`` is empty, not finite or not all > 0, or ``hub`` is neither "prescribed" nor "free".
     """
     speeds = np.asarray(hub_speeds, dtype=float).ravel()
     if speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):

@@ -61,6 +61,19 @@ class RotatingFrame:
     Omega)`` gives the linearisation matrices (M, D, K) of the derived formulation's rotating-frame
     Lagrangian at (h, h' = 0), by automatic differentiation; :meth:`state_spaces` and
     :meth:`static_residuals` evaluate them at many speeds in one call (``casadi.Function.map``).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model (any base and formulation; ``second_order`` needs the derived formulation).
+    hub : {"prescribed", "free"}
+        Ideal drive (input: hub angular acceleration phi'' [rad/s^2]) or torque-free hub (input:
+        torque T [N m]).
+
+    Raises
+    ------
+    InvalidArgument
+        ``hub`` is neither "prescribed" nor "free".
     """
 
     def __init__(self, model: ArmModel, hub: Hub) -> None:
@@ -202,6 +215,11 @@ class RotatingFrame:
             Mass, gyroscopic-plus-damping and stiffness matrices (SI per unit coordinate).
         L_h : ndarray, shape (n,)
             Gradient of the Lagrangian in h (zero at an equilibrium).
+
+        Raises
+        ------
+        InvalidArgument
+            The model has the printed formulation (no Lagrangian), or ``h`` does not have shape (n,).
         """
         if self._second is None:
             raise InvalidArgument("second_order needs the derived formulation (the printed equations have no Lagrangian)")

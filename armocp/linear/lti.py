@@ -19,6 +19,7 @@ def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", 
     Parameters
     ----------
     model : ArmModel
+        A model with a rigid or isotropic base (any base at ``hub_speed=0``).
     hub_speed : float
         Steady hub speed Omega [rad/s] (0: at rest).
     hub : {"prescribed", "free"}
@@ -33,6 +34,16 @@ def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", 
         States (r, s, phi, q_i, and their rates; r, s: base displacement in hub axes / l, phi: hub
         angle relative to Omega t), outputs tip_deflection [m], hub_angle [rad] (phi),
         root_moment [N m], base_radial, base_tangential [m]. Modal damping, if set, is in A.
+
+    Raises
+    ------
+    InvalidArgument
+        ``hub_speed`` is not a finite number, ``hub`` is neither "prescribed" nor "free", the base is
+        anisotropic (S1 != S2) at a nonzero speed, or ``operating_point`` has the wrong shape, is not
+        finite or is not an equilibrium at ``hub_speed``.
+    AnalysisError
+        No relative equilibrium found at ``hub_speed`` (beyond a divergence speed), when
+        ``operating_point`` is omitted.
 
     Examples
     --------
@@ -67,6 +78,28 @@ def linearize_trajectory(model: ArmModel, x: ArrayLike, torque: float = 0.0) -> 
     """Jacobians (A, B) of the inertial-frame ODE x' = f(x, T) at a state x (e.g. along an OCP solution).
 
     For time-varying linear analysis along a trajectory; shapes (n_states, n_states) and (n_states, 1).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model whose ODE is differentiated (any base and formulation).
+    x : array, shape (n_states,)
+        Inertial-frame state, ordered as ``model.state_names``: X, Y [-] (absent for a rigid base),
+        theta [rad], q_i [-], then their rates [1/s, rad/s].
+    torque : float
+        Hub torque T [N m].
+
+    Returns
+    -------
+    A : ndarray, shape (n_states, n_states)
+        Jacobian of f in x at (x, T) (f in units of the state per second).
+    B : ndarray, shape (n_states, 1)
+        Jacobian of f in T at (x, T) (units of the state per second, per N m).
+
+    Raises
+    ------
+    InvalidArgument
+        ``x`` does not have shape (n_states,).
     """
     x = np.asarray(x, dtype=float).ravel()
     if x.shape != (model.n_states,):
