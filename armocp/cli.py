@@ -233,10 +233,12 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
 
 def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
     """The optimal rest-to-rest torque for the paper's arm with a few overrides."""
-    ocp = {"angle_deg": args.angle_deg, "duration": args.duration, "intervals": args.intervals,
-           "degree": args.degree, "residual_tol": args.residual_tol, "base": args.base, "compare": ["paper", "zv", "zvd"]}
-    if args.torque_bound is not None:
-        ocp["torque_bound"] = args.torque_bound
+    ocp = {"angle_deg": args.angle_deg, "duration": args.duration, "method": args.method,
+           "residual_tol": args.residual_tol, "compare": ["paper", "zv", "zvd"], "richer_modes": args.richer_modes}
+    # the collocation settings only when given (given, they choose collocation under method "auto")
+    for key in ("intervals", "degree", "base", "torque_bound"):
+        if getattr(args, key) is not None:
+            ocp[key] = getattr(args, key)
     return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp})
 
 
@@ -297,11 +299,15 @@ def build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg]")
     sol.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s]")
     sol.add_argument("--torque-bound", type=float, help="|T| bound [N m] (default none)")
-    sol.add_argument("--intervals", type=int, default=40, help="collocation intervals of the first mesh")
-    sol.add_argument("--degree", type=int, default=5, help="Radau collocation degree 1..7")
+    sol.add_argument("--method", choices=["auto", "collocation", "shooting"], default="auto",
+                     help="auto (default: single shooting, or collocation when --degree/--base are given), collocation, "
+                          "shooting")
+    sol.add_argument("--intervals", type=int, help="collocation intervals of the first mesh, or shooting's torque pieces")
+    sol.add_argument("--degree", type=int, help="Radau collocation degree 1..7 (collocation)")
+    sol.add_argument("--richer-modes", type=int, default=2, help="modes added for the richer verification (default 2)")
     sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m]")
-    sol.add_argument("--base", choices=["auto", "flexible", "rigid"], default="auto",
-                     help="the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
+    sol.add_argument("--base", choices=["auto", "flexible", "rigid"],
+                     help="collocation: the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
     sol.add_argument("--verbose", action="store_true", help="show IPOPT's iteration log live")
     sol.set_defaults(func=_cmd_solve)
 
