@@ -101,6 +101,10 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
     if "smoothing" in st:
         print("  minimum time tries       " + "; ".join(f"w {w:g}: {tf:.4f} s, {_length(r)}" for w, tf, r, _ in st["smoothing"]))
     ver, rich = o["verification"], o.get("richer")
+    if ver is None:
+        print("  no torque to verify")
+        print(f"  written to               {out}/")
+        return
     design = o.get("design_modes", summary["modes"])
     print(f"  verified (CVODES 1e-10)  modes {design}: residual tip {_length(ver['residual_tip_amplitude_m'])}, final "
           f"angle error {ver['final_angle_error_rad']:.2e} rad, base {_length(ver['residual_base_amplitude_m'])}")

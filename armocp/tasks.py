@@ -320,6 +320,14 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: fl
                                        "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
                                        "refinement", "smoothing", "shooting", "bisection", "mode_ladder")
              if k in res.stats}
+    if v is None:            # no torque came out (e.g. bounds found infeasible before any simulation)
+        summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost,
+                          "cost_unit": COST_UNIT[problem.task], "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"],
+                          "rate_bound_Nm_s": o["rate_bound"], "stats": stats, "verification": None, "richer": None,
+                          "design_modes": list(model.modes), "residual_tol_m": o["residual_tol"]}
+        summary["residual_definition"] = RESIDUAL_DEFINITION
+        summary["comparison"] = {}
+        return summary
     summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost, "cost_unit": COST_UNIT[problem.task],
                       "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"], "rate_bound_Nm_s": o["rate_bound"],
                       "stats": stats,
