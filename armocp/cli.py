@@ -220,7 +220,8 @@ def _shortcut(args: argparse.Namespace, name: str, task_tables: dict[str, Any]) 
     args.out_dir = out
     check_output(out, force=args.force)                             # before the heavy imports
     doc = {"problem": {"name": name, "description": f"armocp {name}", "task": task_tables.pop("task")},
-           "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2},
+           "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2,
+                          "tip_mass": args.tip_mass, "tip_inertia": args.tip_inertia},
            "model": {"modes": args.modes, "formulation": getattr(args, "formulation", "derived")}, **task_tables}
     from .problems import parse_problem
     from .tasks import run
@@ -257,6 +258,9 @@ def _common(p: argparse.ArgumentParser, name: str) -> None:
     p.add_argument("--setting-angle-deg", type=float, default=0.0, help="setting angle Psi [deg] (default 0)")
     p.add_argument("--S1", type=float, default=1e6, help="dimensionless base stiffness (default 1e6; inf: rigid)")
     p.add_argument("--S2", type=float, default=1e6)
+    p.add_argument("--tip-mass", type=float, default=0.0, help="payload mass at the tip [kg] (default 0)")
+    p.add_argument("--tip-inertia", type=float, default=0.0,
+                   help="payload moment of inertia about its centre [kg m^2] (default 0)")
     p.add_argument("--out", help=f"output directory (default results/{name})")
     p.add_argument("--force", action="store_true", help="overwrite an existing output directory")
 

@@ -31,12 +31,13 @@ from numpy.typing import ArrayLike, NDArray
 from . import _validate
 from .errors import InvalidArgument, InvalidType
 from .modes import (
-    cantilever_root,
+    ModeShape,
     cumulative_matrix,
     default_nodes,
     gauss_legendre,
     mode_shape,
     paper_betas,
+    payload_mode_shape,
     validate_modes,
 )
 from .parameters import ArmParameters
@@ -44,6 +45,7 @@ from .parameters import ArmParameters
 __all__ = ["ArmModel", "PAPER_CORRECTIONS", "PAPER_FIXES"]
 
 Formulation = Literal["derived", "paper"]
+Basis = Literal["auto", "clamped_free", "payload"]
 T = TypeVar("T")
 
 #: Errors in the printed equations beyond typos, which ``paper_fixes`` can repair one by one to
@@ -99,6 +101,12 @@ class ArmModel:
         (MX), whose graph does not grow with the modes or nodes, with a numerical (not symbolic)
         solve of M g'' = f + B T. Same equations; "auto" takes the one that simulates faster
         (monomial up to 2 modes, measured in benchmarks/bench_simulate.py).
+    basis : {"auto", "clamped_free", "payload"}
+        The assumed modes Phi_n: "clamped_free", the cantilever's (zero moment and shear at the tip);
+        "payload", the exact modes of the clamped arm carrying its own tip payload
+        (:func:`armocp.modes.payload_mode_shape`; the same as "clamped_free" without a payload).
+        A tip payload, its rotary inertia above all, makes the cantilever's modes converge slowly
+        (docs/model.md, "A payload at the tip"); "auto" takes "payload" when there is one.
 
     Raises
     ------
@@ -106,7 +114,8 @@ class ArmModel:
         ``params`` is not :class:`ArmParameters`.
     InvalidArgument
         Bad ``modes``, an unknown ``formulation``, ``span_integrals`` or paper fix, paper fixes without
-        ``formulation="paper"``, the printed equations with more than one mode, or ``nodes`` < 8.
+        ``formulation="paper"``, the printed equations with more than one mode or a payload, an unknown
+        ``basis``, or ``nodes`` < 8.
 
     Notes
     -----
@@ -124,7 +133,7 @@ class ArmModel:
     def __init__(self, params: ArmParameters, modes: Sequence[int] = (1,),
                  formulation: Formulation = "derived", *, nodes: int | None = None,
                  span_integrals: Literal["auto", "monomial", "nodes"] = "auto",
-                 paper_fixes: Collection[str] = ()) -> None:
+                 paper_fixes: Collection[str] = (), basis: Basis = "auto") -> None:
         if not isinstance(params, ArmParameters):
             raise InvalidType(f"params must be ArmParameters, got {type(params).__name__}")
         self.params = params
@@ -133,6 +142,9 @@ class ArmModel:
             raise InvalidArgument(f"formulation={formulation!r}: allowed 'derived' or 'paper'")
         if formulation == "paper" and len(self.modes) != 1:
             raise InvalidArgument(f"formulation='paper' has one mode (eqs. 29-32); modes={self.modes!r}: use one mode")
+        if formulation == "paper" and params.has_payload:
+            raise InvalidArgument(f"formulation='paper' has no payload (eqs. 29-32); tip_mass={params.tip_mass!r}, "
+                                  f"tip_inertia={params.tip_inertia!r}: use formulation='derived'")
         self.formulation: Formulation = formulation
         fixes = frozenset(paper_fixes)
         unknown = sorted(fixes - set(PAPER_FIXES))
@@ -163,7 +175,23 @@ class ArmModel:
         self.i_base = slice(0, 0 if self.rigid_base else 2)
         self.output_names: tuple[str, ...] = (
             "tip_deflection", "hub_angle", "hub_speed", "base_X", "base_Y", "root_moment")
-        self.natural_frequencies = np.array([params.beta * cantilever_root(m) ** 2 for m in self.modes])
+        if basis not in ("auto", "clamped_free", "payload"):
+            raise InvalidArgument(f"basis={basis!r}: allowed 'auto', 'clamped_free' or 'payload'")
+        if basis == "auto":
+            basis = "payload" if params.has_payload else "clamped_free"
+        if basis == "payload" and formulation == "paper":
+            raise InvalidArgument("basis='payload' needs formulation='derived' (eqs. 29-32 use the cantilever's mode)")
+        self.basis: Basis = basis
+        mu, j = params.tip_mass / params.arm_mass, params.tip_inertia / (params.arm_mass * params.length**2)
+        #: the assumed modes Phi_n(xi), normalised to Phi_n(1) = 1 (see ``basis``)
+        self.mode_shapes: tuple[ModeShape, ...] = tuple(
+            payload_mode_shape(m, mu, j) if basis == "payload" else mode_shape(m) for m in self.modes)
+        #: clamped-hub frequencies beta p_n^2 [rad/s] of the arm and its payload at rest (exact, whatever the basis)
+        self.natural_frequencies = np.array([params.beta * payload_mode_shape(m, mu, j).p ** 2 for m in self.modes])
+        #: the assumed modes' values and slopes at the tip, Phi_i(1) and Phi_i'(1), shape (2, N)
+        self._tip_values = np.array([[float(s(1.0, k)) for s in self.mode_shapes] for k in (0, 1)])
+        #: Phi_i(1): the tip deflection is l sum_i Phi_i(1) q_i [m] (1 for the cantilever's modes)
+        self.tip_values: NDArray[np.float64] = self._tip_values[0].copy()
 
         # the node form is built from dense matrix operations (MX): the graph does not grow with the
         # number of nodes or modes; the monomial form and the printed equations are scalar (SX)
@@ -265,8 +293,7 @@ class ArmModel:
 
     # ------------------------------------------------------------------ energies
     def _mode_tables(self, xi: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        shapes = [mode_shape(m) for m in self.modes]
-        return tuple(np.stack([s(xi, k) for s in shapes], axis=1) for k in (0, 1, 2))
+        return tuple(np.stack([s(xi, k) for s in self.mode_shapes], axis=1) for k in (0, 1, 2))
 
     def _split(self, g: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         if self.rigid_base:
@@ -309,6 +336,7 @@ class ArmModel:
         alphas, Cu = self._shortening_basis(D1, Q, degrees=(2,) if quadratic else (2, 4))
         m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
         dm = ca.jacobian(m, q)                                                   # (n_m, N)
+        u_tip = ca.dot(ca.DM(self._shortening_basis(D1, wq[None, :], degrees=(2,) if quadratic else (2, 4))[1].ravel()), m)
         WCu = wq @ Cu
         G = (Cu.T * wq) @ Cu                                  # int u_a u_b over the monomials
         int_a = float(wq @ c) - ca.dot(WCu, m)
@@ -339,9 +367,10 @@ class ArmModel:
                 + ca.mtimes(qd.T, ca.mtimes(m_q_q, qd)))
         kinetic_arm = 0.5 * mb * l**2 * quad
         kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
+        kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ca.dot(ca.gradient(u_tip, q), qd), quadratic)
         bending = 0.5 * p.flexural_rigidity / l * ca.dot(wq, w2**2 + (w1 * w2) ** 2)
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
-        return kinetic_arm + kinetic_hub, bending + springs
+        return kinetic_arm + kinetic_hub + kinetic_tip, bending + springs
 
     def _node_energies(self, g: ca.SX | ca.MX, gd: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ca.SX | ca.MX]:
         """Kinetic and potential energy [J] as quadrature sums over the span's nodes (any number of modes).
@@ -375,9 +404,40 @@ class ArmModel:
         v_t = Vt + thd * (ca.DM(p.C + xi) - u) + cP * wd
         kinetic_arm = 0.5 * mb * l**2 * ca.dot(W, v_r**2 + v_t**2 + (sP * wd) ** 2)
         kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
+        u_tip = ca.dot(W, 0.5 * w1**2 + 0.125 * w1**4)
+        ud_tip = ca.dot(W, (w1 + 0.5 * w1**3) * w1d)
+        kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ud_tip, False)
         bending = 0.5 * p.flexural_rigidity / l * ca.dot(W, w2**2 + (w1 * w2) ** 2)
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
-        return kinetic_arm + kinetic_hub, bending + springs
+        return kinetic_arm + kinetic_hub + kinetic_tip, bending + springs
+
+    def _tip_kinetic(self, Vr: Any, Vt: Any, thd: Any, q: Any, qd: Any, u: Any, ud: Any, quadratic: bool) -> Any:
+        """Kinetic energy [J] of the payload at the tip (0 without one).
+
+        The tip's velocity is that of the span's material points at xi = 1 (:meth:`_node_energies`),
+        with u = u(1), u' = u'(1) the tip's axial shortening and its rate. The payload's angular
+        velocity is theta' e_z + phi' n, with phi = asin(w'(1)) ~ s + s^3/6 the slope angle of the
+        tip (s = w'(1)) and n = cos(Psi) e_z - sin(Psi) e_t the normal of the bending plane, so
+        |omega|^2 = (theta' + cos(Psi) phi')^2 + (sin(Psi) phi')^2 with phi' = s' (1 + s^2/2).
+        ``quadratic``: keep the terms of degree <= 2 in (q, q') (as :meth:`_energies` does).
+        """
+        p = self.params
+        if not p.has_payload:
+            return 0.0
+        l, cP, sP, a0 = p.length, math.cos(p.setting_angle), math.sin(p.setting_angle), p.C + 1.0
+        tip, slope = ca.DM(self._tip_values[0]), ca.DM(self._tip_values[1])
+        w, wd = ca.dot(tip, q), ca.dot(tip, qd)
+        s, sd = ca.dot(slope, q), ca.dot(slope, qd)
+        b = cP * w
+        if quadratic:
+            v2 = (Vr**2 + Vt**2 + 2 * Vr * (-thd * b - ud) + 2 * Vt * (thd * (a0 - u) + cP * wd)
+                  + thd**2 * (a0**2 - 2 * a0 * u + b**2) + 2 * thd * cP * a0 * wd + wd**2)
+            omega2 = thd**2 + 2 * cP * thd * sd + sd**2
+        else:
+            v2 = (Vr - thd * b - ud) ** 2 + (Vt + thd * (a0 - u) + cP * wd) ** 2 + (sP * wd) ** 2
+            phid = sd * (1 + 0.5 * s**2)
+            omega2 = (thd + cP * phid) ** 2 + (sP * phid) ** 2
+        return 0.5 * p.tip_mass * l**2 * v2 + 0.5 * p.tip_inertia * omega2
 
     def _shortening_basis(self, D1: NDArray[np.float64], Q: NDArray[np.float64], degrees: tuple[int, ...] = (2, 4)
                           ) -> tuple[list[tuple[int, ...]], NDArray[np.float64]]:
@@ -400,10 +460,17 @@ class ArmModel:
 
     @property
     def damping_coefficients(self) -> NDArray[np.float64]:
-        """Modal damping c_i = 2 zeta omega_i m_b l^2 int Phi_i^2 [kg m^2/s] of each mode, shape (N,)."""
+        """Modal damping c_i = 2 zeta omega_i m_i [kg m^2/s] of each mode, shape (N,).
+
+        m_i = m_b l^2 int Phi_i^2 + m_t l^2 Phi_i(1)^2 + J_t Phi_i'(1)^2 is the modal mass with the
+        payload, omega_i the clamped frequency of :attr:`natural_frequencies`.
+        """
         p = self.params
-        beta1 = np.array([paper_betas(m)["beta1"] for m in self.modes])
-        return 2.0 * p.damping_ratio * self.natural_frequencies * p.arm_mass * p.length**2 * beta1
+        xi, wq = gauss_legendre(self.nodes)
+        P = self._mode_tables(xi)[0]
+        modal_mass = (p.arm_mass * p.length**2 * (wq @ P**2) + p.tip_mass * p.length**2 * self._tip_values[0] ** 2
+                      + p.tip_inertia * self._tip_values[1] ** 2)
+        return 2.0 * p.damping_ratio * self.natural_frequencies * modal_mass
 
     def _damping_force(self, gd: ca.SX | ca.MX) -> ca.SX | ca.MX:
         c = np.zeros(self.n_dof)
@@ -471,8 +538,8 @@ class ArmModel:
         p = self.params
         g = x[: self.n_dof]
         X, Y, th, q = self._split(g)
-        d2_root = np.array([mode_shape(m)(0.0, 2) for m in self.modes])
-        tip = p.length * ca.sum1(q)
+        d2_root = np.array([s(0.0, 2) for s in self.mode_shapes])
+        tip = p.length * ca.dot(ca.DM(self.tip_values), q)
         root_moment = p.flexural_rigidity / p.length * ca.dot(ca.DM(d2_root), q)
         return ca.vertcat(tip, th, x[self.n_dof + self.i_theta], p.length * X, p.length * Y, root_moment)
 
@@ -522,7 +589,7 @@ class ArmModel:
         q = np.atleast_2d(np.asarray(q, dtype=float).T).T if np.ndim(q) == 1 else np.asarray(q, dtype=float)
         if xi is None:
             xi = np.linspace(0.0, 1.0, 201)
-        D1 = np.stack([mode_shape(m)(xi, 1) for m in self.modes], axis=1)
+        D1 = np.stack([s(xi, 1) for s in self.mode_shapes], axis=1)
         return np.abs(D1 @ q).max(axis=0)
 
     def lagrangian(self, g: ca.SX, gd: ca.SX, *, quadratic: bool = False) -> ca.SX:
@@ -629,5 +696,5 @@ class ArmModel:
                 "f": self._force_expr, "x": self._x, "x_dot": self._xdot}
 
     def __repr__(self) -> str:
-        return (f"ArmModel(modes={self.modes}, formulation={self.formulation!r}, "
+        return (f"ArmModel(modes={self.modes}, formulation={self.formulation!r}, basis={self.basis!r}, "
                 f"rigid_base={self.rigid_base}, n_states={self.n_states})")

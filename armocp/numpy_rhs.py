@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .model import ArmModel
-from .modes import cumulative_matrix, gauss_legendre, mode_shape
+from .modes import cumulative_matrix, gauss_legendre
 
 __all__ = ["NumpyRHS"]
 
@@ -44,7 +44,7 @@ class NumpyRHS:
         xi, w = gauss_legendre(model.nodes)
         self.xi, self.w = xi, w
         self.Q = cumulative_matrix(model.nodes)
-        shapes = [mode_shape(m) for m in model.modes]
+        shapes = model.mode_shapes
         self.P = np.stack([s(xi) for s in shapes], axis=1)
         self.D1 = np.stack([s(xi, 1) for s in shapes], axis=1)
         self.D2 = np.stack([s(xi, 2) for s in shapes], axis=1)
@@ -61,9 +61,11 @@ class NumpyRHS:
         self.rigid = model.rigid_base
         self.iq = model.i_q
         self.ith = model.i_theta
+        self.tip = np.array([s(1.0) for s in shapes])            # Phi_i(1)
+        self.tip_slope = np.array([s(1.0, 1) for s in shapes])   # Phi_i'(1)
+        self.m_t_l2, self.J_t = p.tip_mass * p.length**2, p.tip_inertia
         if p.damping_ratio:
-            beta1 = np.diag((self.P * w[:, None]).T @ self.P)
-            self.damping = 2 * p.damping_ratio * model.natural_frequencies * self.mb_l2 * beta1
+            self.damping = model.damping_coefficients        # a definition (modal damping), not a derivation
         else:
             self.damping = None
 
@@ -114,6 +116,8 @@ class NumpyRHS:
         W = self.w[:, None] * self.mb_l2
         M = self.hub + (Jx * W).T @ Jx + (Jy * W).T @ Jy + (Jz * W).T @ Jz
         f = -((Jx * W).T @ hx + (Jy * W).T @ hy)
+        if self.m_t_l2 or self.J_t:
+            self._add_payload(M, f, q, qd, thd, w1, w1d, ct, st)
         w2 = self.D2 @ q
         f[self.iq] -= self.EI_l * (((w2 * (1.0 + w1**2)) * self.w) @ self.D2 + ((w1 * w2**2) * self.w) @ self.D1)
         if not self.rigid:
@@ -122,6 +126,37 @@ class NumpyRHS:
             f[self.iq] -= self.damping * qd
         f[self.ith] += T
         return M, f
+
+    def _add_payload(self, M: NDArray[np.float64], f: NDArray[np.float64], q: NDArray[np.float64],
+                     qd: NDArray[np.float64], thd: float, w1: NDArray[np.float64], w1d: NDArray[np.float64],
+                     ct: float, st: float) -> None:
+        """Add the payload's inertia to M and f (in place): a point mass at the tip, whose J and h are
+        those of the span's points at xi = 1, and a rotary inertia whose two angular rates,
+        theta' + cos(Psi) phi' and sin(Psi) phi' (phi = s + s^3/6, s = w'(1)), are time derivatives
+        of functions of g, so that their inertia force is J_t J_k^T (J_k g'' + J_k' g')."""
+        n = self.model.n_dof
+        u = self.w @ (0.5 * w1**2 + 0.125 * w1**4)
+        U = self.w @ ((w1 + 0.5 * w1**3)[:, None] * self.D1)
+        Uqq = self.w @ ((1.0 + 1.5 * w1**2) * w1d**2)
+        a, ad = self.C + 1.0 - u, -(U @ qd)
+        b, bd = self.cP * (self.tip @ q), self.cP * (self.tip @ qd)
+        jx, jy, jz = np.zeros(n), np.zeros(n), np.zeros(n)
+        if not self.rigid:
+            jx[0], jx[1], jy[0], jy[1] = ct, st, -st, ct
+        jx[self.ith], jy[self.ith] = -b, a
+        jx[self.iq], jy[self.iq], jz[self.iq] = -U, self.cP * self.tip, self.sP * self.tip
+        hx = -Uqq - 2.0 * thd * bd - thd**2 * a
+        hy = 2.0 * thd * ad - thd**2 * b
+        M += self.m_t_l2 * (np.outer(jx, jx) + np.outer(jy, jy) + np.outer(jz, jz))
+        f -= self.m_t_l2 * (jx * hx + jy * hy)
+        slope, slope_rate = self.tip_slope @ q, self.tip_slope @ qd
+        for k, c in ((0, self.cP), (1, self.sP)):
+            jk = np.zeros(n)
+            if k == 0:
+                jk[self.ith] = 1.0
+            jk[self.iq] = c * (1.0 + 0.5 * slope**2) * self.tip_slope
+            M += self.J_t * np.outer(jk, jk)
+            f -= self.J_t * jk * (c * slope * slope_rate**2)
 
     def __call__(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """x' at (t, x), in the call convention of ``scipy.integrate.solve_ivp``.

@@ -11,7 +11,7 @@ from typing import Any
 from . import _validate
 from .errors import InvalidArgument
 
-__all__ = ["ArmParameters", "LIMITS"]
+__all__ = ["ArmParameters", "LIMITS", "UNITS"]
 
 
 def _check(name: str, value: Any, *, low: float, high: float = math.inf,
@@ -32,6 +32,14 @@ LIMITS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
     "S1": MappingProxyType(dict(low=0.0, low_open=True, allow_inf=True)),
     "S2": MappingProxyType(dict(low=0.0, low_open=True, allow_inf=True)),
     "damping_ratio": MappingProxyType(dict(low=0.0, high=0.999999)),
+    "tip_mass": MappingProxyType(dict(low=0.0)),
+    "tip_inertia": MappingProxyType(dict(low=0.0)),
+})
+
+#: The unit of every field of :class:`ArmParameters` ("1": dimensionless), as summaries print them.
+UNITS: Mapping[str, str] = MappingProxyType({
+    "length": "m", "flexural_rigidity": "N m^2", "mass_per_length": "kg/m", "hub_radius": "m", "hub_mass": "kg",
+    "setting_angle": "rad", "S1": "1", "S2": "1", "damping_ratio": "1", "tip_mass": "kg", "tip_inertia": "kg m^2",
 })
 
 
@@ -58,6 +66,11 @@ class ArmParameters:
         A rigid base needs both to be infinite.
     damping_ratio : float
         Modal damping ratio zeta of every arm mode, in [0, 1) (default 0: undamped).
+    tip_mass : float
+        Payload mass m_t [kg] at the tip (xi = 1), >= 0 (default 0: no payload).
+    tip_inertia : float
+        Payload moment of inertia J_t [kg m^2] about its centre at the tip, >= 0, the same about
+        every axis through it (default 0). It turns with the hub and with the slope of the tip.
 
     Raises
     ------
@@ -80,6 +93,8 @@ class ArmParameters:
     S1: float = math.inf
     S2: float = math.inf
     damping_ratio: float = 0.0
+    tip_mass: float = 0.0
+    tip_inertia: float = 0.0
 
     def __post_init__(self) -> None:
         for name, kw in LIMITS.items():
@@ -114,7 +129,7 @@ class ArmParameters:
         """
         values = dict(length=3.0, flexural_rigidity=756.0, mass_per_length=4.0125,
                       hub_radius=0.2, hub_mass=50.0, setting_angle=0.0, S1=1e6, S2=1e6,
-                      damping_ratio=0.0)
+                      damping_ratio=0.0, tip_mass=0.0, tip_inertia=0.0)
         unknown = sorted(set(overrides) - set(values))
         if unknown:
             raise InvalidArgument(f"unknown ArmParameters field(s) {unknown}; allowed: {sorted(values)}")
@@ -124,7 +139,8 @@ class ArmParameters:
     @classmethod
     def from_stiffness(cls, *, length: float, flexural_rigidity: float, mass_per_length: float,
                        hub_radius: float, hub_mass: float, K_X: float, K_Y: float,
-                       setting_angle: float = 0.0, damping_ratio: float = 0.0) -> ArmParameters:
+                       setting_angle: float = 0.0, damping_ratio: float = 0.0, tip_mass: float = 0.0,
+                       tip_inertia: float = 0.0) -> ArmParameters:
         """Build from dimensional base stiffness K_X, K_Y [N/m] (``math.inf`` for a rigid base).
 
         Parameters
@@ -145,6 +161,10 @@ class ArmParameters:
             Psi [rad] in [0, pi/2].
         damping_ratio : float
             Modal damping ratio in [0, 1).
+        tip_mass : float
+            Payload mass m_t [kg], >= 0.
+        tip_inertia : float
+            Payload moment of inertia J_t [kg m^2] about its centre, >= 0.
 
         Returns
         -------
@@ -162,7 +182,8 @@ class ArmParameters:
         ln = _check("length", length, low=0.0, low_open=True)
         return cls(length=ln, flexural_rigidity=ei, mass_per_length=mass_per_length,
                    hub_radius=hub_radius, hub_mass=hub_mass, setting_angle=setting_angle,
-                   S1=K_X * ln**3 / ei, S2=K_Y * ln**3 / ei, damping_ratio=damping_ratio)
+                   S1=K_X * ln**3 / ei, S2=K_Y * ln**3 / ei, damping_ratio=damping_ratio, tip_mass=tip_mass,
+                   tip_inertia=tip_inertia)
 
     def replace(self, **changes: float) -> ArmParameters:
         """A copy with some fields changed (validated again).
@@ -252,10 +273,17 @@ class ArmParameters:
         return math.isinf(self.S1)
 
     @property
-    def rigid_inertia(self) -> float:
-        """Polar inertia of hub and straight arm about the hub axis [kg m^2].
+    def has_payload(self) -> bool:
+        """True when a tip mass or a tip inertia is set."""
+        return self.tip_mass > 0.0 or self.tip_inertia > 0.0
 
-        m_b l^2 (1/3 + C + C^2) + m_H R_H^2 / 2 = m_b l^2 C_0 with the paper's C_0.
+    @property
+    def rigid_inertia(self) -> float:
+        """Polar inertia of hub, straight arm and payload about the hub axis [kg m^2].
+
+        m_b l^2 (1/3 + C + C^2) + m_H R_H^2 / 2 = m_b l^2 C_0 with the paper's C_0, plus
+        m_t (R_H + l)^2 + J_t for a payload.
         """
         C = self.C
-        return self.arm_mass * self.length**2 * (1.0 / 3.0 + C + C**2) + 0.5 * self.hub_mass * self.hub_radius**2
+        return (self.arm_mass * self.length**2 * (1.0 / 3.0 + C + C**2) + 0.5 * self.hub_mass * self.hub_radius**2
+                + self.tip_mass * (self.hub_radius + self.length) ** 2 + self.tip_inertia)

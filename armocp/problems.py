@@ -7,9 +7,9 @@ A problem file has these tables (every key optional unless marked):
 ``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
                  all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
                  any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
-                 instead of S1/S2, ``inf`` for a rigid base
+                 instead of S1/S2, ``inf`` for a rigid base; a payload: ``tip_mass`` [kg], ``tip_inertia`` [kg m^2]
 ``[model]``      ``modes`` (list of int, default [1]), ``formulation`` ("derived" | "paper"),
-                 ``nodes`` (int)
+                 ``nodes`` (int), ``basis`` ("auto" | "clamped_free" | "payload")
 ``[torque]``     ``kind`` = "cycloidal" (``angle_deg`` or ``angle`` [rad], ``duration`` [s]),
                  "tabulated" (``t`` [s], ``torque`` [N m], ``interpolation`` "linear" | "cubic"),
                  or "constant" (``value`` [N m])
@@ -82,13 +82,13 @@ __all__ = ["Problem", "ProblemError", "bundled_problems_dir", "find_problem", "l
 T = TypeVar("T")
 
 PARAMETER_FIELDS = ("length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
-                    "S1", "S2", "damping_ratio")
+                    "S1", "S2", "damping_ratio", "tip_mass", "tip_inertia")
 
 SCHEMA: dict[str, dict[str, type]] = {
     "problem": {"name": str, "description": str, "task": str},
     "parameters": {"preset": str, **{k: float for k in PARAMETER_FIELDS}, "setting_angle_deg": float,
                    "K_X": float, "K_Y": float},
-    "model": {"modes": list, "formulation": str, "nodes": int},
+    "model": {"modes": list, "formulation": str, "nodes": int, "basis": str},
     "torque": {"kind": str, "angle": float, "angle_deg": float, "duration": float, "t": list, "torque": list,
                "interpolation": str, "value": float},
     "simulate": {"t_final": float, "rtol": float, "atol": float, "method": str, "samples_per_second": float,
@@ -155,6 +155,8 @@ class Problem:
         ``[model] formulation``: ``"derived"`` or ``"paper"``.
     nodes : int or None
         ``[model] nodes`` (None: the model's default).
+    basis : str
+        ``[model] basis`` (``"auto"``, ``"clamped_free"`` or ``"payload"``; see :class:`ArmModel`).
     torque : TorqueInput or None
         The ``[torque]`` of a simulate task [N m] (None for the other tasks).
     manoeuvre_end : float
@@ -185,6 +187,7 @@ class Problem:
     modes: tuple[int, ...]
     formulation: str
     nodes: int | None
+    basis: str
     torque: TorqueInput | None
     manoeuvre_end: float
     t_final: float
@@ -207,7 +210,7 @@ class Problem:
         ArmModel
         """
         if "model" not in self._built:
-            self._built["model"] = ArmModel(self.params, self.modes, self.formulation, nodes=self.nodes)
+            self._built["model"] = ArmModel(self.params, self.modes, self.formulation, nodes=self.nodes, basis=self.basis)
         return self._built["model"]
 
     def t_eval(self) -> np.ndarray:
@@ -450,7 +453,7 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
     else:
         options = _ocp(data, task, model, check)
     problem = Problem(name=get("name", Path(source).stem), description=get("description", ""), task=task, params=params,
-                      modes=model.modes, formulation=model.formulation, nodes=nodes, torque=torque,
+                      modes=model.modes, formulation=model.formulation, nodes=nodes, basis=model.basis, torque=torque,
                       manoeuvre_end=manoeuvre_end,
                       outputs={k: data.get("output", {}).get(k, True) for k in ("plots", "csv", "npz")},
                       source=source, options=options, **sim)
@@ -493,12 +496,12 @@ def _parameters(prm: dict[str, Any], check: _Checker) -> ArmParameters:
 
 def _model(m: dict[str, Any], params: ArmParameters, check: _Checker, models: dict[tuple, ArmModel]) -> ArmModel:
     """[model]: ArmModel states the rules (the model is built here, once, and kept for the run)."""
-    keys = {"modes": "model.modes", "formulation": "model.formulation", "nodes": "model.nodes"}
+    keys = {"modes": "model.modes", "formulation": "model.formulation", "nodes": "model.nodes", "basis": "model.basis"}
     modes = check.build(lambda: validate_modes(m.get("modes", [1])), keys, "model.modes")
-    formulation, nodes = m.get("formulation", "derived"), m.get("nodes")
-    key = (params, modes, formulation, nodes)
+    formulation, nodes, basis = m.get("formulation", "derived"), m.get("nodes"), m.get("basis", "auto")
+    key = (params, modes, formulation, nodes, basis)
     if key not in models:
-        models[key] = check.build(lambda: ArmModel(params, modes, formulation, nodes=nodes), keys, "model")
+        models[key] = check.build(lambda: ArmModel(params, modes, formulation, nodes=nodes, basis=basis), keys, "model")
     return models[key]
 
 

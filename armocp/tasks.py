@@ -28,7 +28,8 @@ import numpy as np
 from .analysis import RESIDUAL_DEFINITION
 from .errors import InvalidArgument, ProblemError
 from .model import ArmModel
-from .problems import Problem, load_problem
+from .parameters import UNITS as PARAMETER_UNITS
+from .problems import PARAMETER_FIELDS, Problem, load_problem
 from .resultdir import check_output, write_result_dir
 from .simulate import Trajectory, jsonable
 
@@ -173,9 +174,9 @@ def _header(problem: Problem, model: ArmModel) -> dict[str, Any]:
     return {
         "problem": problem.name, "description": problem.description, "source": problem.source,
         "task": problem.task, "modes": list(problem.modes), "formulation": problem.formulation,
-        "parameters": {k: getattr(problem.params, k) for k in (
-            "length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
-            "S1", "S2", "damping_ratio")},
+        "basis": model.basis,
+        "parameters": {k: getattr(problem.params, k) for k in PARAMETER_FIELDS},
+        "parameter_units": dict(PARAMETER_UNITS),
         "linear_clamped_frequencies_rad_s": [float(w) for w in model.natural_frequencies],
     }
 
@@ -256,7 +257,7 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
     model = problem.model()
     robust = o.get("robust", {})
     robust_models = tuple(ArmModel(problem.params.with_rigidity_error(f), problem.modes, problem.formulation,
-                                   nodes=problem.nodes) for f in robust.get("rigidity_factors", ()))
+                                   nodes=problem.nodes, basis=problem.basis) for f in robust.get("rigidity_factors", ()))
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
                     robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))

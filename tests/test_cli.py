@@ -78,7 +78,7 @@ def test_a_bad_problem_file_exits_2_with_one_line_and_writes_nothing(tmp_path, c
     err = capsys.readouterr().err.strip()
     assert err == f"armocp: error: {f}: parameters.lenght: unknown key (did you mean 'length'?); allowed: " \
                   "preset, length, flexural_rigidity, mass_per_length, hub_radius, hub_mass, setting_angle, S1, S2, " \
-                  "damping_ratio, setting_angle_deg, K_X, K_Y"
+                  "damping_ratio, tip_mass, tip_inertia, setting_angle_deg, K_X, K_Y"
     assert not out.exists() and not list(tmp_path.glob(".out.*"))
 
 

@@ -11,7 +11,6 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _validate
 from ..errors import AnalysisError, InvalidArgument
 from ..model import ArmModel
-from ..modes import mode_shape
 
 Hub = Literal["prescribed", "free"]
 
@@ -98,9 +97,9 @@ class RotatingFrame:
 
         # outputs: tip deflection [m], hub angle perturbation phi [rad], root moment [N m], base r, s [m]
         p = model.params
-        d2 = np.array([mode_shape(m)(0.0, 2) for m in model.modes])
+        d2 = np.array([s(0.0, 2) for s in model.mode_shapes])
         C = np.zeros((3 + n_base, 2 * n))
-        C[0, n_base + 1:n] = p.length
+        C[0, n_base + 1:n] = p.length * model.tip_values
         C[1, n_base] = 1.0
         C[2, n_base + 1:n] = p.flexural_rigidity / p.length * d2
         if n_base:

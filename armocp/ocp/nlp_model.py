@@ -15,7 +15,7 @@ def _rigid_twin(model: ArmModel) -> ArmModel:
     if model.rigid_base:
         return model
     return model.cached("ocp.rigid_twin", lambda: ArmModel(model.params.replace(S1=math.inf, S2=math.inf), model.modes,
-                                                           model.formulation, nodes=model.nodes))
+                                                           model.formulation, nodes=model.nodes, basis=model.basis))
 
 
 #: how a compliant base may enter the NLP (see _nlp_model)

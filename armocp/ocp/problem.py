@@ -42,8 +42,8 @@ class RestToRest:
         Further models (e.g. EI +- 10 %, other S or Psi) driven by the *same* torque. ``model``
         keeps the exact rest-to-rest constraints; for each robust model the mechanical energy
         left at the end, E_j(t_f), is penalised, measured in units of E_1um, the strain energy of
-        a 1 um tip deflection in the first mode (so sqrt(E_j / E_1um) reads as an equivalent
-        residual amplitude in um).
+        the first mode at a tip deflection of 1e-6 l (so sqrt(E_j / E_1um) reads as an equivalent
+        residual amplitude in units of 1e-6 l).
     robust_measure : {"worst", "sum"}
         Minimise the largest (epigraph form) or the summed E_j / E_1um.
     robust_weight : float

@@ -81,7 +81,7 @@ class _Linear:
         flexible = lam > 1e-9 * lam.max()
         w = np.sqrt(lam[flexible])
         Phi = Phi[:, flexible]
-        tip = model.params.length * Phi[model.i_q].sum(axis=0) / 1e-6          # um per unit modal coordinate
+        tip = model.params.length * (model.tip_values @ Phi[model.i_q]) / 1e-6    # um per unit modal coordinate
         rows = Phi.T @ M
         self.Qr = np.vstack([np.hstack([tip[:, None] * rows, np.zeros_like(rows)]),
                              np.hstack([np.zeros_like(rows), (tip / w)[:, None] * rows])])

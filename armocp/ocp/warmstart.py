@@ -121,7 +121,10 @@ def _initial_point(nlp: _Nlp, warms: list[Trajectory], torque: TorqueInput, tf: 
 
 
 def _energy_1um(model: ArmModel) -> float:
-    """Strain energy of a 1 um tip deflection in the model's first mode [J] (robust-objective unit)."""
+    """Strain energy of the first modal coordinate at 1e-6 / Phi_1(1) [J] (robust-objective unit).
+
+    For the cantilever's modes (Phi_1(1) = 1) a tip deflection of 1e-6 l.
+    """
     x = np.zeros(model.n_states)
-    x[model.i_q.start] = 1e-6
+    x[model.i_q.start] = 1e-6 / model.tip_values[0]
     return float(model.energy(x))
