@@ -402,9 +402,13 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
             if best_amp <= STALL_AMPLITUDE:
                 message = f"terminal residual at its floor after {it} iterations (the integrator's accuracy)"
             elif L.shape[0]:
-                status = Status.INFEASIBLE
-                message = (f"{infeasible}: the terminal residual stopped at {best_amp:.3g} m with the bounds active "
-                           f"(no torque of {P} pieces within them brings the arm to rest); raise the bounds or the duration")
+                # not a proof of infeasibility: 90 deg in 2 s under |T| <= 100 N m stalls here at 2.7e-7 m,
+                # and the collocation NLP solves it (docs/ocp.md, the matrix)
+                status = Status.NOT_CONVERGED
+                message = (f"the terminal residual stopped at {best_amp:.3g} m after {it} iterations with the bounds "
+                           f"active: either no torque of {P} pieces within |T| <= {problem.torque_bound:g} N m, "
+                           f"|T'| <= {problem.rate_bound:g} N m/s brings the arm to rest in {tf:g} s, or the "
+                           "linearised steps cannot find it; raise the bounds or the duration, or try Collocation()")
             else:
                 status = Status.NOT_CONVERGED
                 message = (f"the terminal residual stopped at {best_amp:.3g} m after {it} iterations: the linearised "
