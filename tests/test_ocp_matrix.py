@@ -36,3 +36,12 @@ def test_a_matrix_case_is_solved_and_verified_or_says_why_not(name):
     assert row["wall"] <= case.max_time + 60.0          # iterations stop at max_time; verification runs after
     if case.expect != "solved":
         assert "not possible within |T|" in row["message"]
+
+
+@pytest.mark.slow
+def test_a_design_that_misses_its_own_bar_but_not_the_callers_climbs_the_mode_ladder():
+    """180 deg in 5 s: single shooting's iterations stall at ~2e-7 m on three modes (its own bar is 1 nm),
+    within residual_tol = 1 um, so the ladder goes on and the design on five modes passes on seven."""
+    row = matrix.run(next(c for c in matrix.CASES if c.name == "180 deg"))
+    assert row["ok"] and row["status"] == "solved" and row["richer"] <= matrix.BAR, row
+    assert "within residual_tol" in row["message"] and len(row["modes"]) >= 5

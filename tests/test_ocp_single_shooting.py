@@ -107,6 +107,26 @@ def test_a_converged_design_adds_modes_until_the_richer_residual_settles():
     assert d.success and len(d.stats["mode_ladder"]) == 1 and d.richer.residual_tip_amplitude <= 1e-6
 
 
+def test_the_mode_ladder_shares_max_time_and_stops_before_a_design_it_cannot_finish(monkeypatch):
+    """The rigid-base 1-mode design leaves ~0.3 mm on three modes, so the ladder would climb; on a clock
+    where each reading advances 40 s and max_time = 100 s, the first design gets the 60 s left, and the
+    next one (predicted at twice the first's 40 s) is not started: TIME_LIMIT after one round."""
+    import types
+
+    from armocp.ocp import SolverOptions, drivers
+    readings = iter(range(0, 4000, 40))
+    monkeypatch.setattr(drivers, "time", types.SimpleNamespace(perf_counter=lambda: float(next(readings))))
+    seen = []
+    real = drivers.solve_rest_to_rest
+    monkeypatch.setattr(drivers, "solve_rest_to_rest", lambda *a, **k: seen.append(k["options"].max_time) or real(*a, **k))
+    model = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    r = solve_converged(RestToRest(model, ANGLE, 5.0), SingleShooting(linear_modes=0), residual_tol=1e-6,
+                        options=SolverOptions(max_time=100.0))
+    assert seen == [60.0]
+    assert r.status == Status.TIME_LIMIT and "max_time = 100 s would be passed" in r.message
+    assert "modes (1, 2, 3)" in r.message and len(r.stats["mode_ladder"]) == 1 and r.verification is not None
+
+
 def test_free_time_is_refused_with_the_method_that_solves_it(rigid2):
     with pytest.raises(ValueError, match="free_time"):
         solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, torque_bound=5.0, free_time=True,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 from .. import _validate
 from ..errors import InvalidArgument
@@ -142,7 +143,9 @@ def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | 
 
     Designs on ``problem.model``, verifies on the richer model (its modes plus ``step`` more); while
     the richer model's residual is above both ``residual_tol`` and :data:`MODE_CONVERGENCE` times the
-    design model's, designs again on the richer model's modes (up to ``max_modes``).
+    design model's, designs again on the richer model's modes (up to ``max_modes``). A design that
+    missed its method's own bar (``not_converged``, ``iteration_limit``) but whose verified residual is within
+    ``residual_tol`` counts as solved (its message says so).
 
     Parameters
     ----------
@@ -157,7 +160,8 @@ def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | 
     step : int
         Modes added per round (and the richer model's extra modes).
     options : SolverOptions, optional
-        IPOPT's settings.
+        The solver's settings; ``max_time`` [s] is the budget of the whole ladder (each design gets what the
+        earlier ones left; the status is TIME_LIMIT when it runs out before the residual converged).
     coast : float
         Coast of the verifications [s].
 
@@ -171,15 +175,34 @@ def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | 
     residual_tol = _validate.positive("residual_tol", residual_tol, unit="m")
     max_modes = _validate.integer("max_modes", max_modes, low=1, high=30)
     step = _validate.integer("step", step, low=1, high=10)
-    ladder, current = [], problem
+    options = options or SolverOptions()
+    ladder, current, t_start = [], problem, time.perf_counter()
     while True:
-        res = solve_rest_to_rest(current, method, options=options, coast=coast, richer_modes=step)
+        # the whole ladder shares max_time: each design gets what the earlier ones left
+        rung_start = time.perf_counter()
+        left = options.max_time - (rung_start - t_start)
+        res = solve_rest_to_rest(current, method, options=dataclasses.replace(options, max_time=max(left, 1.0)),
+                                 coast=coast, richer_modes=step)
         d = res.verification.residual_tip_amplitude if res.verification else math.inf
+        if res.status in (Status.NOT_CONVERGED, Status.ITERATION_LIMIT) and d <= residual_tol:
+            # the method's own bar (single shooting: 1 nm) was missed, the caller's was not: keep climbing
+            res = dataclasses.replace(res, status=Status.SOLVED, message=(
+                f"{res.message}; its verified residual on the design model, {d:.3g} m, is within residual_tol = "
+                f"{residual_tol:g} m"))
         r = res.richer.residual_tip_amplitude if res.richer else math.inf
         ladder.append((current.model.modes, d, res.richer_modes, r))
         done = r <= residual_tol or residual_converged(d, r)
         if done or not res.success or len(res.richer_modes) > max_modes:
             break
+        now = time.perf_counter()
+        elapsed = now - t_start
+        # a design on `step` more modes costs about twice the last one (benchmarks/bench_ocp_modes.py): do not
+        # start what cannot end within max_time
+        if elapsed + 2.0 * (now - rung_start) > options.max_time:
+            return dataclasses.replace(res, stats={**res.stats, "mode_ladder": ladder}, status=Status.TIME_LIMIT, message=(
+                f"max_time = {options.max_time:g} s would be passed by a design on modes {res.richer_modes} after "
+                f"{elapsed:.0f} s on {len(ladder)} mode set(s): the residual on modes {res.richer_modes} is {r:.3g} m, "
+                f"above residual_tol = {residual_tol:g} m"))
         current = dataclasses.replace(current, model=ArmModel(current.model.params, res.richer_modes))
     stats = {**res.stats, "mode_ladder": ladder}
     if res.success and not done:
