@@ -206,3 +206,23 @@ def test_payload_in_problem_files_and_summary(tmp_path):
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert s["parameters"]["tip_mass"] == 6.0 and s["parameters"]["tip_inertia"] == 0.5
     assert s["parameter_units"]["tip_inertia"] == "kg m^2" and s["basis"] == "payload"
+
+
+@pytest.mark.slow
+def test_a_design_robust_over_the_payload_beats_the_nominal_one_off_nominal():
+    """Two modes, payloads 0.5 and 1.5 m_b beside the nominal m_b: the robust torque (single shooting,
+    summed terminal energies) leaves far less than the nominal design at the off-nominal payloads, and
+    both bring the nominal arm to rest."""
+    from armocp.ocp import RestToRest, solve_rest_to_rest, verify
+    p0 = ArmParameters.paper()
+    arm = lambda r: ArmModel(p0.replace(tip_mass=r * p0.arm_mass), (1, 2))          # noqa: E731
+    angle = math.radians(22.5)
+    nominal = solve_rest_to_rest(RestToRest(arm(1.0), angle, 5.0), richer_modes=0)
+    robust = solve_rest_to_rest(RestToRest(arm(1.0), angle, 5.0, robust_models=(arm(0.5), arm(1.5)),
+                                           robust_measure="sum"), richer_modes=0)
+    assert nominal.success and robust.success
+    assert robust.verification.residual_tip_amplitude < 1e-7 and nominal.verification.residual_tip_amplitude < 1e-7
+    for r in (0.5, 1.5):
+        off_nominal = verify(RestToRest(arm(r), angle, 5.0), nominal.torque).residual_tip_amplitude
+        off_robust = verify(RestToRest(arm(r), angle, 5.0), robust.torque).residual_tip_amplitude
+        assert off_nominal > 1e-5 and off_robust < 1e-3 * off_nominal
