@@ -17,6 +17,19 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # pragma: no cover
     from .analysis import oscillation_frequency as oscillation_frequency
     from .analysis import residual_amplitude as residual_amplitude
+    from .closed_loop import ClosedLoopComparison as ClosedLoopComparison
+    from .closed_loop import ClosedLoopMetrics as ClosedLoopMetrics
+    from .closed_loop import ClosedLoopRun as ClosedLoopRun
+    from .closed_loop import LoopAnalysis as LoopAnalysis
+    from .closed_loop import PDController as PDController
+    from .closed_loop import TrackingController as TrackingController
+    from .closed_loop import closed_loop_metrics as closed_loop_metrics
+    from .closed_loop import compare_closed_loop as compare_closed_loop
+    from .closed_loop import design_tracking_controller as design_tracking_controller
+    from .closed_loop import loop_analysis as loop_analysis
+    from .closed_loop import pd_hub_controller as pd_hub_controller
+    from .closed_loop import simulate_closed_loop as simulate_closed_loop
+    from .closed_loop import torque_pulse as torque_pulse
     from .inputs import CallableTorque as CallableTorque
     from .inputs import ConstantTorque as ConstantTorque
     from .inputs import SinusoidalTorque as SinusoidalTorque
@@ -47,6 +60,19 @@ if TYPE_CHECKING:  # pragma: no cover
 _EXPORTS: dict[str, str] = {
     "oscillation_frequency": "analysis",
     "residual_amplitude": "analysis",
+    "ClosedLoopComparison": "closed_loop",
+    "ClosedLoopMetrics": "closed_loop",
+    "ClosedLoopRun": "closed_loop",
+    "LoopAnalysis": "closed_loop",
+    "PDController": "closed_loop",
+    "TrackingController": "closed_loop",
+    "closed_loop_metrics": "closed_loop",
+    "compare_closed_loop": "closed_loop",
+    "design_tracking_controller": "closed_loop",
+    "loop_analysis": "closed_loop",
+    "pd_hub_controller": "closed_loop",
+    "simulate_closed_loop": "closed_loop",
+    "torque_pulse": "closed_loop",
     "CallableTorque": "inputs",
     "ConstantTorque": "inputs",
     "SinusoidalTorque": "inputs",
@@ -75,7 +101,7 @@ _EXPORTS: dict[str, str] = {
 }
 
 #: the subpackages and modules reachable as attributes (``armocp.ocp`` after ``import armocp``)
-_SUBMODULES = frozenset({"analysis", "cli", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
+_SUBMODULES = frozenset({"analysis", "cli", "closed_loop", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
                          "parameters", "plotting", "problems", "report", "resultdir", "shaping", "simulate", "sweep",
                          "tasks", "terms"})
 

@@ -1,0 +1,172 @@
+"""The loop closed on a linear plant: discrete poles, their continuous equivalents, margins at the plant input."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from typing import TYPE_CHECKING
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _validate
+from ..model import ArmModel
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .design import TrackingController
+
+__all__ = ["LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY"]
+
+#: A closed-loop pole is stable when |z| < 1 - STABILITY_TOLERANCE.
+STABILITY_TOLERANCE = 1e-9
+
+#: The margins are read from the loop's frequency response on 4000 log-spaced frequencies from this value
+#: [rad/s] to 0.999 times the Nyquist frequency pi / T_s (below it the rigid-body double integrator keeps
+#: |L| >> 1). ``control.stability_margins`` of the state-space loop itself goes through a transfer function,
+#: whose polynomial coefficients at order ~20 put spurious crossings everywhere.
+MARGIN_LOWEST_FREQUENCY = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopAnalysis:
+    """The tracking controller around a plant's linearisation (free hub, at rest), in discrete time.
+
+    Attributes
+    ----------
+    plant_modes : tuple of int
+        The plant model's modes.
+    poles : ndarray, shape (n_cl,), complex
+        Closed-loop poles z (discrete, sample time ``sample_time``), sorted by ``frequencies``.
+    frequencies : ndarray, shape (n_cl,)
+        Their continuous equivalents' natural frequencies |ln z| / T_s [rad/s].
+    damping_ratios : ndarray, shape (n_cl,)
+        Their continuous equivalents' damping ratios -Re(ln z) / |ln z| [-] (1 for a pole at z = 0).
+    largest_pole_magnitude : float
+        max |z| [-].
+    stable : bool
+        Every pole has |z| < 1 - :data:`STABILITY_TOLERANCE`.
+    gain_margin_db : float
+        Gain margin [dB] of the loop broken at the torque input (inf when the phase never crosses -180 deg):
+        ``control.stability_margins`` of the loop's frequency response (:data:`MARGIN_LOWEST_FREQUENCY`).
+    phase_margin_deg : float
+        Phase margin [deg] (inf when the gain never crosses 1).
+    phase_crossover : float
+        Frequency [rad/s] of the gain margin (nan without one).
+    gain_crossover : float
+        Frequency [rad/s] of the phase margin (nan without one).
+    decoupled_states : tuple of str
+        Plant states the loop can neither move nor see (left out: their poles are the open loop's).
+    sample_time : float
+        Sample time [s].
+    loop : control.StateSpace
+        The loop transfer function at the plant input, controller x plant (negative-feedback convention).
+    closed_loop : control.StateSpace
+        ``control.feedback(plant, controller)``: from a torque added at the plant input [N m] to the sensors.
+    message : str
+        A sentence on stability and margins.
+    """
+
+    plant_modes: tuple[int, ...]
+    poles: NDArray[np.complex128]
+    frequencies: NDArray[np.float64]
+    damping_ratios: NDArray[np.float64]
+    largest_pole_magnitude: float
+    stable: bool
+    gain_margin_db: float
+    phase_margin_deg: float
+    phase_crossover: float
+    gain_crossover: float
+    decoupled_states: tuple[str, ...]
+    sample_time: float
+    loop: control.StateSpace
+    closed_loop: control.StateSpace
+    message: str
+
+    def table(self) -> str:
+        """The closed-loop poles as text: |z|, frequency [rad/s], damping ratio, one line per pole pair.
+
+        Returns
+        -------
+        str
+        """
+        lines = ["      |z|   freq [rad/s]   damping [-]"]
+        for z, w, zeta in zip(self.poles, self.frequencies, self.damping_ratios):
+            if z.imag < -1e-12:
+                continue
+            lines.append(f"  {abs(z):8.6f}   {w:12.4f}   {zeta:11.5f}")
+        return "\n".join(lines)
+
+
+def _plant_system(model: ArmModel, sensors: tuple[str, ...], Ts: float) -> tuple[control.StateSpace, tuple[str, ...]]:
+    from ..linear import linearize
+    from .design import _decoupled_states
+
+    sys = model.cached("closed_loop.plant_linearisation", lambda: linearize(model, 0.0, hub="free"))
+    labels = list(sys.output_labels)
+    C = np.vstack([sys.C[labels.index(s)] for s in sensors])
+    A, B = np.asarray(sys.A), np.asarray(sys.B)
+    out = _decoupled_states(A, B, C)
+    keep = ~out
+    names = tuple(np.asarray(sys.state_labels)[out])
+    plant = control.ss(A[np.ix_(keep, keep)], B[keep], C[:, keep], np.zeros((len(sensors), 1)))
+    return control.c2d(plant, Ts, "zoh"), names
+
+
+def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalysis:
+    """Close the controller's loop on a plant model's linearisation (free hub, at rest) and analyse it.
+
+    The plant may differ from the design model (other modes, EI, base); only the sensors' signals and
+    the torque pass between them, as in :func:`armocp.closed_loop.simulate_closed_loop`.
+
+    Parameters
+    ----------
+    controller : TrackingController
+        From :func:`armocp.closed_loop.design_tracking_controller`.
+    plant : ArmModel
+        The plant whose linearisation the loop is closed on.
+
+    Returns
+    -------
+    LoopAnalysis
+
+    Raises
+    ------
+    InvalidType
+        ``plant`` is not an ArmModel.
+    """
+    plant = _validate.instance("plant", plant, ArmModel)
+    Ts = controller.sample_time
+    Pd, decoupled = _plant_system(plant, controller.sensors, Ts)
+    Cs = controller.controller_system()
+    Cneg = control.ss(Cs.A, Cs.B, -Cs.C, -Cs.D, Ts)          # y -> -dT: the negative-feedback convention
+    Pd = control.ss(Pd.A, Pd.B, Pd.C, Pd.D, Ts)
+    loop = control.series(Pd, Cneg)                           # dT -> y -> -dT
+    closed = control.feedback(Pd, Cneg)
+    z = np.asarray(control.poles(closed), dtype=complex)
+    s = np.log(np.where(z == 0, 1e-300, z)) / Ts
+    w = np.abs(s)
+    zeta = np.where(w > 0, -s.real / np.where(w > 0, w, 1.0), 1.0)
+    order = np.lexsort((-z.imag, w))
+    z, w, zeta = z[order], w[order], zeta[order]
+    rho = float(np.abs(z).max())
+    stable = rho < 1.0 - STABILITY_TOLERANCE
+    omega = np.logspace(math.log10(MARGIN_LOWEST_FREQUENCY), math.log10(0.999 * math.pi / Ts), 4000)
+    response = np.asarray(loop.frequency_response(omega).complex).ravel()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, _, wpc, wgc, _ = control.stability_margins(control.FRD(response, omega, smooth=True))
+    gm_db = 20.0 * math.log10(gm) if gm is not None and np.isfinite(gm) and gm > 0 else math.inf
+    pm = float(pm) if pm is not None and np.isfinite(pm) else math.inf
+    wpc = float(wpc) if wpc is not None and np.isfinite(wpc) else math.nan
+    wgc = float(wgc) if wgc is not None and np.isfinite(wgc) else math.nan
+    worst = int(np.argmax(np.abs(z)))
+    verdict = ("stable" if stable else
+               f"UNSTABLE: a pole at |z| = {abs(z[worst]):.6f} ({w[worst]:.4g} rad/s, damping {zeta[worst]:.3g})")
+    message = (f"{verdict}; max |z| = {rho:.6f}; gain margin {gm_db:.3g} dB at {wpc:.4g} rad/s, phase margin "
+               f"{pm:.3g} deg at {wgc:.4g} rad/s (loop broken at the torque input)")
+    return LoopAnalysis(plant_modes=plant.modes, poles=z, frequencies=w, damping_ratios=zeta,
+                        largest_pole_magnitude=rho, stable=bool(stable), gain_margin_db=gm_db, phase_margin_deg=pm,
+                        phase_crossover=wpc, gain_crossover=wgc, decoupled_states=decoupled, sample_time=Ts,
+                        loop=loop, closed_loop=closed, message=message)

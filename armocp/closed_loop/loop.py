@@ -1,0 +1,309 @@
+"""Sample-and-hold closed loop on the nonlinear CasADi model."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _validate
+from .._quiet import captured_stderr
+from ..errors import InvalidArgument, InvalidType
+from ..inputs import TorqueInput, as_torque
+from ..model import ArmModel
+from .design import SENSORS, PDController, TrackingController
+
+__all__ = ["ClosedLoopRun", "simulate_closed_loop", "torque_pulse", "NOISE_ORDER"]
+
+#: The order in which each sample's noise is drawn from ``numpy.random.default_rng(seed)``, one draw per
+#: sensor whether it is used or not: runs with the same seed see the same encoder noise.
+NOISE_ORDER: tuple[str, ...] = tuple(SENSORS)
+
+Configuration = Literal["feedforward", "pd", "lqg", "lqg_only"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ClosedLoopRun:
+    """One sample-and-hold run on the nonlinear model, at the sample times.
+
+    Attributes
+    ----------
+    configuration : str
+        ``"feedforward"`` (no feedback), ``"pd"`` (PD hub loop alone), ``"lqg"`` (feedforward + LQR/Kalman)
+        or ``"lqg_only"`` (LQR/Kalman around a zero feedforward, tracking the reference).
+    t : ndarray, shape (n,)
+        Sample times t_k = k T_s [s].
+    x : ndarray, shape (n_states, n)
+        The plant's state at t_k (``state_names``).
+    torque : ndarray, shape (n,)
+        Motor torque held over [t_k, t_k+1) [N m], after saturation (the last entry repeats the one before).
+    disturbance : ndarray, shape (n,)
+        External disturbance torque held over [t_k, t_k+1) [N m].
+    tip_deflection, hub_angle : ndarray, shape (n,)
+        The plant's tip deflection [m] and hub angle [rad] at t_k (true values, no noise).
+    measurements : dict of str to ndarray, shape (n,)
+        What the sensors read (with noise) at t_k, in their units.
+    estimate : ndarray, shape (n_est, n)
+        The Kalman estimate x_hat of the tracking error (the controller's ``state_names``); empty (0, n)
+        without an estimator.
+    reference_hub_angle : ndarray, shape (n,)
+        The reference hub angle [rad] at t_k (nan without a reference).
+    saturated_samples : int
+        Samples at which the torque bound clipped the command.
+    plant_modes : tuple of int
+        The plant's modes.
+    state_names : tuple of str
+        Names of the rows of ``x``.
+    sample_time : float
+        [s].
+    torque_bound : float
+        [N m] (inf: none).
+    stats : dict
+        ``wall_time`` [s], ``integrator_calls``, ``rtol``, ``atol``, ``seed``, ``noise``.
+    status : str
+        ``"success"`` or ``"integrator_failure"`` (the arrays then stop at the last sample reached).
+    message : str
+        Why it stopped ("" on success).
+    """
+
+    configuration: str
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    torque: NDArray[np.float64]
+    disturbance: NDArray[np.float64]
+    tip_deflection: NDArray[np.float64]
+    hub_angle: NDArray[np.float64]
+    measurements: dict[str, NDArray[np.float64]]
+    estimate: NDArray[np.float64]
+    reference_hub_angle: NDArray[np.float64]
+    saturated_samples: int
+    plant_modes: tuple[int, ...]
+    state_names: tuple[str, ...]
+    sample_time: float
+    torque_bound: float
+    stats: dict[str, Any]
+    status: str = "success"
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        """``status == "success"``."""
+        return self.status == "success"
+
+
+def torque_pulse(amplitude: float, start: float, duration: float) -> TorqueInput:
+    """A rectangular torque pulse: ``amplitude`` for start <= t < start + duration, 0 elsewhere.
+
+    A step is a pulse with ``duration=math.inf``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Torque [N m], finite.
+    start : float
+        Onset [s], finite.
+    duration : float
+        Length [s], > 0 (inf: a step).
+
+    Returns
+    -------
+    TorqueInput
+        Vectorised callable of time [s] -> N m.
+
+    Raises
+    ------
+    InvalidArgument
+        A non-finite amplitude or start, a duration that is not > 0.
+    """
+    from ..inputs import TabulatedTorque
+
+    amplitude = _validate.real("amplitude", amplitude, unit="N m")
+    start = _validate.real("start", start, unit="s")
+    duration = _validate.positive("duration", duration, unit="s", allow_inf=True)
+    end = start + (duration if math.isfinite(duration) else 1e12)   # a step: on for 1e12 s
+    return TabulatedTorque([start, end], [amplitude, amplitude])
+
+
+def _integrator(plant: ArmModel, Ts: float, rtol: float, atol: float) -> ca.Function:
+    def build() -> ca.Function:
+        with captured_stderr():
+            return ca.integrator("closed_loop_plant", "cvodes", plant.dae(), 0.0, Ts,
+                                 {"reltol": rtol, "abstol": atol, "max_num_steps": 100_000})
+    return plant.cached(f"closed_loop.integrator.{Ts!r}.{rtol!r}.{atol!r}", build)
+
+
+def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: float, *,
+                         controller: TrackingController | PDController | None = None,
+                         reference: ClosedLoopRun | None = None, sample_time: float | None = None,
+                         torque_bound: float = math.inf, disturbance: object | None = None, noise: bool = True,
+                         seed: int = 0, rtol: float = 1e-8, atol: float = 1e-10) -> ClosedLoopRun:
+    """Run the sample-and-hold loop on the nonlinear model from rest.
+
+    At each sample t_k: the sensors read the plant (plus Gaussian noise, ``noise=True``); the controller
+    computes the motor torque T_k = T_ff(t_k) - K (x_hat_k - x_ref(t_k)) (LQR/Kalman), or
+    K_p (theta_ref(t_k) - theta_k) - K_d theta_dot_k (PD), or T_ff(t_k) (none); T_k is saturated at
+    +-``torque_bound`` and held, with the disturbance torque d(t_k) added as an external hub torque,
+    over [t_k, t_k+1) while one CVODES integrator (built once, the torque a parameter) carries the
+    plant's state on.
+
+    Parameters
+    ----------
+    plant : ArmModel
+        The true plant (any modes, parameters; need not be the design model).
+    feedforward : TorqueInput, callable, number or None
+        T_ff [N m], sampled at t_k and held; None: zero.
+    t_final : float
+        End of the run [s], > 0; the run has round(t_final / T_s) samples after t = 0.
+    controller : TrackingController, PDController or None
+        The feedback; None: feedforward alone.
+    reference : ClosedLoopRun, optional
+        The design model's nominal run under the same feedforward, without feedback (what
+        ``simulate_closed_loop(controller.model, feedforward, t_final, sample_time=..., noise=False)``
+        returns); computed here when a controller needs it and none is given (on the controller's design
+        model; on ``plant`` for a PD loop, which has no model of its own). It gives y_ref(t_k) for
+        the Kalman filter and theta_ref(t_k) for the PD loop.
+    sample_time : float, optional
+        [s], > 0; default the controller's (required without one).
+    torque_bound : float
+        Saturation of the motor torque [N m], > 0 (inf: none).
+    disturbance : TorqueInput, callable, number or None
+        External hub torque d(t) [N m] (e.g. :func:`torque_pulse`), sampled at t_k and held.
+    noise : bool
+        Add the sensors' noise (the controller's ``noise_std``) to the measurements.
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the noise (drawn in :data:`NOISE_ORDER`).
+    rtol, atol : float
+        CVODES tolerances, > 0.
+
+    Returns
+    -------
+    ClosedLoopRun
+        ``status="integrator_failure"`` (arrays up to the last sample reached) if CVODES stops.
+
+    Raises
+    ------
+    InvalidArgument
+        ``t_final``, ``sample_time``, ``torque_bound``, ``rtol`` or ``atol`` not > 0; no sample time; a
+        sample time that differs from the controller's or the reference's; a negative seed.
+    InvalidType
+        ``plant`` not an ArmModel, a controller of another type, an unusable feedforward or disturbance.
+    """
+    plant = _validate.instance("plant", plant, ArmModel)
+    t_final = _validate.positive("t_final", t_final, unit="s")
+    torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m", allow_inf=True)
+    rtol = _validate.positive("rtol", rtol)
+    atol = _validate.positive("atol", atol)
+    seed = _validate.integer("seed", seed, low=0)
+    noise = _validate.flag("noise", noise)
+    if controller is not None and not isinstance(controller, (TrackingController, PDController)):
+        raise InvalidType(f"controller must be TrackingController, PDController or None, got "
+                          f"{type(controller).__name__}")
+    if sample_time is None:
+        if controller is None:
+            raise InvalidArgument("sample_time=None without a controller; allowed: a sample time > 0 [s]")
+        sample_time = controller.sample_time
+    Ts = _validate.positive("sample_time", sample_time, unit="s")
+    if controller is not None and not math.isclose(Ts, controller.sample_time, rel_tol=1e-12):
+        raise InvalidArgument(f"sample_time={Ts!r} differs from the controller's {controller.sample_time!r} s; "
+                              "allowed: the controller's sample time")
+    ff = None if feedforward is None else as_torque(feedforward)
+    dist = None if disturbance is None else as_torque(disturbance)
+    n = int(round(t_final / Ts))
+    t = np.arange(n + 1) * Ts
+
+    if controller is not None and reference is None:
+        design = controller.model if isinstance(controller, TrackingController) else plant
+        reference = simulate_closed_loop(design, ff, t_final, sample_time=Ts, noise=False, rtol=rtol, atol=atol)
+    if reference is not None:
+        if not math.isclose(reference.sample_time, Ts, rel_tol=1e-12) or reference.t.size < n + 1:
+            raise InvalidArgument(f"reference has sample time {reference.sample_time!r} s and {reference.t.size} "
+                                  f"samples; allowed: sample time {Ts!r} s and at least {n + 1} samples")
+    u_ff = np.zeros(n + 1) if ff is None else np.asarray(ff(t), dtype=float).reshape(n + 1)
+    d = np.zeros(n + 1) if dist is None else np.asarray(dist(t), dtype=float).reshape(n + 1)
+
+    if isinstance(controller, TrackingController):
+        configuration = "lqg" if ff is not None else "lqg_only"
+        sensors = controller.sensors
+        sigma = dict(zip(sensors, controller.noise_std))
+    elif isinstance(controller, PDController):
+        configuration, sensors, sigma = "pd", ("hub_angle",), {"hub_angle": controller.noise_std}
+    else:
+        configuration, sensors, sigma = "feedforward", ("hub_angle", "root_moment"), {}
+    if not noise:
+        sigma = {}
+    ref_y = {}
+    if reference is not None:
+        ref_y = {s: reference.measurements[s][: n + 1] for s in SENSORS}
+
+    F = _integrator(plant, Ts, rtol, atol)
+    out_rows = {s: plant.output_names.index(s) for s in ("tip_deflection", "hub_angle", "root_moment")}
+    rng = np.random.default_rng(seed)
+    X = np.zeros((plant.n_states, n + 1))
+    T = np.zeros(n + 1)
+    Y = {s: np.zeros(n + 1) for s in SENSORS}
+    tip, hub = np.zeros(n + 1), np.zeros(n + 1)
+    n_est = len(controller.state_names) if isinstance(controller, TrackingController) else 0
+    est = np.zeros((n_est, n + 1))
+    x = np.zeros(plant.n_states)
+    # controller memory
+    xbar = np.zeros(n_est)
+    f = 0.0
+    theta_prev = 0.0
+    saturated = 0
+    status, message, last = "success", "", n
+    start = time.perf_counter()
+    for k in range(n + 1):
+        X[:, k] = x
+        y = np.array(plant.outputs(x)).ravel()
+        tip[k], hub[k] = y[out_rows["tip_deflection"]], y[out_rows["hub_angle"]]
+        draws = rng.standard_normal(len(NOISE_ORDER))
+        for i, s in enumerate(NOISE_ORDER):
+            Y[s][k] = y[out_rows[s]] + sigma.get(s, 0.0) * draws[i]
+        if isinstance(controller, TrackingController):
+            dy = np.array([Y[s][k] - ref_y[s][k] for s in sensors])
+            C, M = controller.C, controller.estimator_gain
+            xhat = xbar + M @ (dy - C @ xbar)
+            est[:, k] = xhat
+            K = controller.gain
+            if controller.rolloff is None:
+                dT = -float(K @ xhat)
+            else:
+                a = controller.filter_pole
+                dT = f
+                f = a * f + (1.0 - a) * (-float(K[:-1] @ xhat) - float(K[-1]) * f)
+            command = u_ff[k] + dT
+        elif isinstance(controller, PDController):
+            theta = Y["hub_angle"][k]
+            rate = 0.0 if k == 0 else (theta - theta_prev) / Ts
+            theta_prev = theta
+            command = controller.kp * (ref_y["hub_angle"][k] - theta) - controller.kd * rate
+        else:
+            command = u_ff[k]
+        applied = min(max(command, -torque_bound), torque_bound)
+        saturated += applied != command
+        T[k] = applied
+        if isinstance(controller, TrackingController):
+            xbar = controller.A_d @ xhat + controller.B_d[:, 0] * (applied - u_ff[k])
+        if k == n:
+            break
+        try:
+            with captured_stderr():
+                x = np.array(F(x0=x, p=applied + d[k])["xf"]).ravel()
+        except RuntimeError as err:
+            status, message, last = "integrator_failure", f"CVODES stopped in [{t[k]:.6g}, {t[k + 1]:.6g}] s: {err}", k
+            break
+    keep = slice(0, last + 1)
+    ref_theta = reference.hub_angle[: n + 1][keep] if reference is not None else np.full(last + 1, np.nan)
+    stats = {"wall_time": time.perf_counter() - start, "integrator_calls": last, "rtol": rtol, "atol": atol,
+             "seed": seed, "noise": noise}
+    return ClosedLoopRun(configuration=configuration, t=t[keep], x=X[:, keep], torque=T[keep], disturbance=d[keep],
+                         tip_deflection=tip[keep], hub_angle=hub[keep],
+                         measurements={s: Y[s][keep] for s in SENSORS}, estimate=est[:, keep],
+                         reference_hub_angle=ref_theta, saturated_samples=int(saturated), plant_modes=plant.modes,
+                         state_names=plant.state_names, sample_time=Ts, torque_bound=torque_bound, stats=stats,
+                         status=status, message=message)

@@ -1,0 +1,234 @@
+"""What a closed-loop run leaves: residual vibration one second after the manoeuvre, settling, torque, angle;
+and the comparison of the three configurations on one plant."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .. import _validate
+from ..errors import InvalidArgument
+from ..model import ArmModel
+from .design import PDController, TrackingController, pd_hub_controller
+from .loop import ClosedLoopRun, simulate_closed_loop
+
+__all__ = ["RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION", "ClosedLoopMetrics", "closed_loop_metrics",
+           "ClosedLoopComparison", "compare_closed_loop"]
+
+#: The residual vibration of a closed-loop run (``delay`` 1 s and ``window`` 2 s by default).
+RESIDUAL_AFTER_DEFINITION = ("largest |tip deflection| at the samples t_k in [t_end + delay, t_end + delay + window]: "
+                             "the vibration left one second (delay) after the end of the manoeuvre")
+
+#: The settling time of a closed-loop run.
+SETTLING_DEFINITION = ("time after t_end of the last sample at which |tip deflection| exceeds the band, 1 % of the "
+                       "run's peak |tip deflection| unless given; 0 if it never does after t_end, inf if it still does "
+                       "at the last sample")
+
+
+@dataclasses.dataclass(frozen=True)
+class ClosedLoopMetrics:
+    """The figures of one closed-loop run.
+
+    Attributes
+    ----------
+    configuration : str
+        The run's configuration (see :class:`~armocp.closed_loop.ClosedLoopRun`).
+    residual_tip : float
+        :data:`RESIDUAL_AFTER_DEFINITION` [m].
+    settling_time : float
+        :data:`SETTLING_DEFINITION` [s after t_end].
+    settling_band : float
+        The band [m].
+    peak_torque : float
+        max |motor torque| [N m].
+    final_angle_error : float
+        Hub angle at the last sample minus the target angle [rad].
+    peak_tip : float
+        max |tip deflection| over the run [m].
+    saturated_samples : int
+        Samples at which the torque bound clipped the command.
+    t_end, delay, window : float
+        End of the manoeuvre, and the residual's delay and window [s].
+    """
+
+    configuration: str
+    residual_tip: float
+    settling_time: float
+    settling_band: float
+    peak_torque: float
+    final_angle_error: float
+    peak_tip: float
+    saturated_samples: int
+    t_end: float
+    delay: float
+    window: float
+
+
+def closed_loop_metrics(run: ClosedLoopRun, t_end: float, target_angle: float, *, delay: float = 1.0,
+                        window: float = 2.0, band: float | None = None) -> ClosedLoopMetrics:
+    """Measure a run: residual tip vibration after the manoeuvre, settling time, peak torque, final angle error.
+
+    Parameters
+    ----------
+    run : ClosedLoopRun
+        From :func:`~armocp.closed_loop.simulate_closed_loop`.
+    t_end : float
+        End of the manoeuvre [s].
+    target_angle : float
+        The hub angle the manoeuvre should reach [rad].
+    delay : float
+        Start of the residual's window after ``t_end`` [s], >= 0.
+    window : float
+        Length of the residual's window [s], > 0; the run must reach ``t_end + delay + window``.
+    band : float, optional
+        Settling band [m], > 0 (default 1 % of the run's peak |tip deflection|).
+
+    Returns
+    -------
+    ClosedLoopMetrics
+
+    Raises
+    ------
+    InvalidArgument
+        A bad ``t_end``, ``delay``, ``window`` or ``band``, or a run that stops before the window ends.
+    """
+    t_end = _validate.positive("t_end", t_end, unit="s")
+    target_angle = _validate.real("target_angle", target_angle, unit="rad")
+    delay = _validate.real("delay", delay, low=0.0, unit="s")
+    window = _validate.positive("window", window, unit="s")
+    t, tip = run.t, np.abs(run.tip_deflection)
+    stop = t_end + delay + window
+    if t[-1] < stop - 1e-9 * max(1.0, stop):
+        raise InvalidArgument(f"the run ends at {t[-1]:.6g} s, before the residual's window ends at "
+                              f"t_end + delay + window = {stop:.6g} s; allowed: a run of at least {stop:.6g} s")
+    sel = (t >= t_end + delay - 1e-9) & (t <= stop + 1e-9)
+    peak = float(tip.max())
+    band = 0.01 * peak if band is None else _validate.positive("band", band, unit="m")
+    over = np.nonzero((tip > band) & (t >= t_end - 1e-9))[0]
+    if over.size == 0:
+        settling = 0.0
+    elif over[-1] == t.size - 1:
+        settling = math.inf
+    else:
+        settling = float(t[over[-1]] - t_end)
+    return ClosedLoopMetrics(configuration=run.configuration, residual_tip=float(tip[sel].max()),
+                             settling_time=settling, settling_band=band, peak_torque=float(np.abs(run.torque).max()),
+                             final_angle_error=float(run.hub_angle[-1] - target_angle), peak_tip=peak,
+                             saturated_samples=run.saturated_samples, t_end=t_end, delay=delay, window=window)
+
+
+_LABELS = {"feedforward": "FF alone", "pd": "PD alone", "lqg": "FF + LQR/Kalman", "lqg_only": "LQR/Kalman alone"}
+
+
+@dataclasses.dataclass(frozen=True)
+class ClosedLoopComparison:
+    """The three configurations on one plant, with the same noise seed, disturbance and torque bound.
+
+    Attributes
+    ----------
+    rows : tuple of ClosedLoopMetrics
+        Feedforward alone, PD alone, feedforward + LQR/Kalman, in that order.
+    runs : tuple of ClosedLoopRun
+        The runs behind the rows.
+    plant_modes : tuple of int
+        The plant's modes.
+    controller : TrackingController
+        The LQR/Kalman design.
+    pd : PDController
+        The PD design.
+    """
+
+    rows: tuple[ClosedLoopMetrics, ...]
+    runs: tuple[ClosedLoopRun, ...]
+    plant_modes: tuple[int, ...]
+    controller: TrackingController
+    pd: PDController
+
+    @property
+    def improvement(self) -> float:
+        """Residual of feedforward alone over that of feedforward + LQR/Kalman [-]."""
+        return self.rows[0].residual_tip / self.rows[2].residual_tip
+
+    def table(self) -> str:
+        """The rows as a printable text table (residual :data:`RESIDUAL_AFTER_DEFINITION`).
+
+        Returns
+        -------
+        str
+        """
+        r0 = self.rows[0]
+        head = (f"{'':18s}{'residual tip':>14s}{'settling':>12s}{'peak torque':>13s}{'final angle err':>17s}"
+                f"{'sat.':>6s}\n{'':18s}{f'[m] @+{r0.delay:g} s':>14s}{'[s]':>12s}{'[N m]':>13s}{'[rad]':>17s}"
+                f"{'[-]':>6s}")
+        lines = [head]
+        for r in self.rows:
+            lines.append(f"{_LABELS.get(r.configuration, r.configuration):18s}{r.residual_tip:14.3e}"
+                         f"{r.settling_time:12.3f}{r.peak_torque:13.4f}{r.final_angle_error:17.3e}"
+                         f"{r.saturated_samples:6d}")
+        return "\n".join(lines)
+
+
+def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedforward: object, t_end: float,
+                        target_angle: float, *, pd: PDController | None = None, torque_bound: float = math.inf,
+                        disturbance: object | None = None, noise: bool = True, seed: int = 0, delay: float = 1.0,
+                        window: float = 2.0) -> ClosedLoopComparison:
+    """Run feedforward alone, PD alone and feedforward + LQR/Kalman on the same plant and measure each.
+
+    The three runs share the plant, the seed (the same encoder noise), the disturbance and the torque
+    bound; they last ``t_end + delay + window``. The reference (the design model's nominal run under
+    the feedforward) is computed once: it gives the Kalman filter its y_ref and the PD loop its
+    theta_ref.
+
+    Parameters
+    ----------
+    controller : TrackingController
+        The LQR/Kalman design (its model is the design model).
+    plant : ArmModel
+        The true plant.
+    feedforward : TorqueInput or callable
+        The feedforward torque T_ff(t) [N m], e.g. an :class:`~armocp.ocp.OcpResult`'s ``torque``.
+    t_end : float
+        End of the manoeuvre [s].
+    target_angle : float
+        The hub angle the manoeuvre should reach [rad].
+    pd : PDController, optional
+        Default :func:`~armocp.closed_loop.pd_hub_controller` of the design model at the controller's
+        sample time and encoder noise.
+    torque_bound : float
+        Saturation of the motor torque [N m].
+    disturbance : TorqueInput, callable, number or None
+        External hub torque [N m].
+    noise : bool
+        Sensor noise on.
+    seed : int
+        Noise seed.
+    delay, window : float
+        Of the residual (:data:`RESIDUAL_AFTER_DEFINITION`) [s].
+
+    Returns
+    -------
+    ClosedLoopComparison
+
+    Raises
+    ------
+    InvalidArgument
+        Bad times, bound or seed (as :func:`simulate_closed_loop`, :func:`closed_loop_metrics`).
+    """
+    t_end = _validate.positive("t_end", t_end, unit="s")
+    delay = _validate.real("delay", delay, low=0.0, unit="s")
+    window = _validate.positive("window", window, unit="s")
+    t_final = t_end + delay + window
+    Ts = controller.sample_time
+    if pd is None:
+        encoder = dict(zip(controller.sensors, controller.noise_std)).get("hub_angle", 1e-5)
+        pd = pd_hub_controller(controller.model, sample_time=Ts, noise_std=encoder)
+    ref = simulate_closed_loop(controller.model, feedforward, t_final, sample_time=Ts, noise=False)
+    common = dict(t_final=t_final, reference=ref, torque_bound=torque_bound, disturbance=disturbance, noise=noise,
+                  seed=seed)
+    runs = (simulate_closed_loop(plant, feedforward, sample_time=Ts, **common),
+            simulate_closed_loop(plant, None, controller=pd, **common),
+            simulate_closed_loop(plant, feedforward, controller=controller, **common))
+    rows = tuple(closed_loop_metrics(r, t_end, target_angle, delay=delay, window=window) for r in runs)
+    return ClosedLoopComparison(rows=rows, runs=runs, plant_modes=plant.modes, controller=controller, pd=pd)
