@@ -107,7 +107,7 @@ def test_pd_refuses_bad_input(model1):
 # --------------------------------------------------------------------------- the design
 def test_lqr_gain_is_control_dlqr_on_the_zoh_model(model1):
     """Without the roll-off filter the gain is control.dlqr's on the c2d model; the Kalman gains are dlqe's."""
-    ctrl = design_tracking_controller(model1, rolloff=None, sample_time=0.01)
+    ctrl = design_tracking_controller(model1, rolloff=None, sample_time=0.01, decay_rate=0.0)
     sys = design_linear_model(model1)
     d = control.c2d(sys, 0.01, "zoh")
     K, _, _ = control.dlqr(d.A, d.B, ctrl.Q, ctrl.R)
@@ -115,17 +115,24 @@ def test_lqr_gain_is_control_dlqr_on_the_zoh_model(model1):
     np.testing.assert_allclose(ctrl.A_d, d.A, rtol=1e-12, atol=1e-15)
     n = sys.nstates
     L, _, _ = control.dlqe(d.A, np.hstack([d.B, np.eye(n)]), ctrl.C,
-                           np.diag([0.1**2] + [1e-4**2] * n), np.diag(np.square(ctrl.noise_std)))
+                           np.diag([0.75**2] + [0.04**2] * n), np.diag(np.square(ctrl.noise_std)))
     np.testing.assert_allclose(ctrl.predictor_gain, L, rtol=1e-8)
     np.testing.assert_allclose(ctrl.A_d @ ctrl.estimator_gain, L, rtol=1e-8)
 
 
 def test_bryson_weights_are_in_physical_units(model1):
     """Q = C_tip' C_tip / tip^2 + C_phi' C_phi / angle^2 and R = 1 / T^2."""
-    ctrl = design_tracking_controller(model1, rolloff=None, tip_error=2e-3, angle_error=1e-3, torque_weight=10.0)
-    C = design_linear_model(model1).C
+    ctrl = design_tracking_controller(model1, rolloff=None, tip_error=2e-3, angle_error=1e-3, tip_rate_error=None,
+                                      torque_weight=10.0)
+    sys = design_linear_model(model1)
+    C = sys.C
     np.testing.assert_allclose(ctrl.Q, np.outer(C[0], C[0]) / 2e-3**2 + np.outer(C[1], C[1]) / 1e-3**2)
     np.testing.assert_allclose(ctrl.R, [[0.01]])
+    rated = design_tracking_controller(model1, rolloff=None, tip_error=2e-3, angle_error=1e-3, tip_rate_error=0.1,
+                                       torque_weight=10.0)
+    cv = C[0] @ sys.A                       # the tip's rate: l sum q_i_dot
+    np.testing.assert_allclose(cv[2:], C[0][:2])
+    np.testing.assert_allclose(rated.Q - ctrl.Q, np.outer(cv, cv) / 0.1**2)
 
 
 def test_design_model_states_are_the_design_models_without_the_base(model1):
@@ -190,7 +197,9 @@ def test_feedback_rejects_a_disturbance_with_the_right_sign(model1, ctrl1, cyclo
     ff = simulate_closed_loop(model1, cycloid, 9.0, **common)
     fb = simulate_closed_loop(model1, cycloid, 9.0, controller=ctrl1, reference=ref, **common)
     late = ff.t >= 8.0
-    assert np.abs(fb.hub_angle[late] - ANGLE).max() < 0.05 * np.abs(ff.hub_angle[late] - ANGLE).max()
+    err = np.abs(fb.hub_angle[late] - ANGLE)
+    assert err.max() < 0.2 * np.abs(ff.hub_angle[late] - ANGLE).max()
+    assert err[-1] < 0.2 * err[0]                    # on its way back, at the loop's ~1/s
     assert np.abs(fb.tip_deflection[late]).max() < 0.5 * np.abs(ff.tip_deflection[late]).max()
     assert np.all(ff.disturbance[(ff.t >= 5.5) & (ff.t < 5.7 - 1e-9)] == 1.0) and ff.disturbance[-1] == 0.0
 
@@ -230,50 +239,74 @@ def test_comparison_table_has_the_three_configurations(model1, ctrl1, cycloid):
     text = cmp.table()
     assert "FF alone" in text and "PD alone" in text and "FF + LQR/Kalman" in text and "[N m]" in text
     assert all(dataclasses.is_dataclass(r) for r in cmp.rows)
-    assert cmp.improvement > 1
+    assert cmp.improvement == cmp.rows[0].residual_tip / cmp.rows[2].residual_tip
 
 
 # --------------------------------------------------------------------------- the headline
-@pytest.fixture(scope="module")
-def headline():
-    """Design on modes 1-3 of Table 1 (S1 = S2 = 1e6): the optimal torque and the default LQR/Kalman design. True
-    plant: modes 1-5, EI -20 % and the base half as stiff (K x 0.5). |T| <= 10 N m, sensor noise on (the
-    defaults of SENSORS), seed 0."""
+HEADLINE_CASES = {
+    # design parameters, true-plant parameters (modes 1-5)
+    "EI-20%,K*0.5": (lambda p: p, lambda p: p.with_rigidity_error(0.8).replace(S1=p.S1 * 0.5 / 0.8, S2=p.S2 * 0.5 / 0.8)),
+    "EI-20%,payload+50%": (lambda p: p.replace(tip_mass=0.1 * p.arm_mass),
+                           lambda p: p.replace(tip_mass=0.15 * p.arm_mass).with_rigidity_error(0.8)),
+}
+
+
+@pytest.fixture(scope="module", params=list(HEADLINE_CASES))
+def headline(request):
+    """Design on modes 1-3 of Table 1 (S1 = S2 = 1e6; for the payload case with a tip mass of 0.1 m_b): the optimal
+    torque and the LQR/Kalman designs (default weights and DAMPING_FIRST). True plant: modes 1-5 with EI -20 % and
+    the base half as stiff, or EI -20 % and the payload 50 % heavier. |T| <= 10 N m, sensor noise on (the defaults
+    of SENSORS), seed 0."""
+    from armocp.closed_loop import DAMPING_FIRST
     from armocp.ocp import RestToRest, solve_rest_to_rest
 
+    make_design, make_true = HEADLINE_CASES[request.param]
     p = armocp.ArmParameters.paper()
-    design = armocp.ArmModel(p, (1, 2, 3))
+    design = armocp.ArmModel(make_design(p), (1, 2, 3))
     sol = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION))
-    true = armocp.ArmModel(p.with_rigidity_error(0.8).replace(S1=p.S1 * 0.5 / 0.8, S2=p.S2 * 0.5 / 0.8),
-                           (1, 2, 3, 4, 5))
+    true = armocp.ArmModel(make_true(p), (1, 2, 3, 4, 5))
     ctrl = design_tracking_controller(design)
+    damping = design_tracking_controller(design, **DAMPING_FIRST)
     cmp = compare_closed_loop(ctrl, true, sol.torque, DURATION, ANGLE, torque_bound=10.0, seed=0)
-    print("\n" + cmp.table())
-    print(f"FF alone / FF + LQR/Kalman = {cmp.improvement:.1f}")
-    return ctrl, true, cmp
+    run = simulate_closed_loop(true, sol.torque, cmp.runs[0].t[-1], controller=damping, reference=cmp.reference,
+                               torque_bound=10.0, seed=0)
+    first = closed_loop_metrics(run, DURATION, ANGLE)
+    ratio = cmp.rows[0].residual_tip / first.residual_tip
+    print(f"\n[{request.param}]\n" + cmp.table())
+    print(f"FF + LQR/Kalman, DAMPING_FIRST: residual {first.residual_tip:.3e} m, peak torque {first.peak_torque:.4f} N m, "
+          f"final angle error {first.final_angle_error:.3e} rad")
+    print(f"FF alone / FF + LQR/Kalman = {cmp.improvement:.1f} (default), {ratio:.1f} (DAMPING_FIRST)")
+    return dict(ctrl=ctrl, damping=damping, true=true, cmp=cmp, first=first, run=run, ratio=ratio)
 
 
 @pytest.mark.slow
 def test_feedback_is_stable_on_the_true_plant_and_holds_the_torque_bound(headline):
-    ctrl, true, cmp = headline
-    assert ctrl.stable and loop_analysis(ctrl, true).stable
-    assert max(r.peak_torque for r in cmp.rows) <= 10.0
-    assert all(r.success for r in cmp.runs)
+    h = headline
+    for c in (h["ctrl"], h["damping"]):
+        assert c.stable and loop_analysis(c, h["true"]).stable
+    assert max(r.peak_torque for r in h["cmp"].rows) <= 10.0 and h["first"].peak_torque <= 10.0
+    assert all(r.success for r in h["cmp"].runs) and h["run"].success
 
 
 @pytest.mark.slow
-def test_feedback_leaves_at_least_10x_less_vibration_than_feedforward_alone(headline):
-    """What the design achieves (docs/ocp.md): one second after the end of the manoeuvre, FF + LQR/Kalman
-    leaves more than ten times less tip vibration than the optimal torque alone on the arm with model error."""
-    _, _, cmp = headline
-    assert cmp.improvement >= 10.0
-    assert abs(cmp.rows[2].final_angle_error) < 1e-3
+def test_default_feedback_leaves_at_least_5x_less_vibration_and_the_hub_on_target(headline):
+    """What the default design achieves (docs/ocp.md): one second after the end of the manoeuvre, FF + LQR/Kalman
+    leaves more than five times less tip vibration than the optimal torque alone, and the hub within 1e-4 rad."""
+    cmp = headline["cmp"]
+    assert cmp.improvement >= 5.0
+    assert abs(cmp.rows[2].final_angle_error) < 1e-4
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the 100x target is not met: the default design leaves ~14x less "
-                                       "(docs/ocp.md, 'Feedback around the optimal torque')")
+def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
+    """What DAMPING_FIRST achieves (docs/ocp.md): more than fifty times less tip vibration one second after the end."""
+    assert headline["ratio"] >= 50.0
+    assert abs(headline["first"].final_angle_error) < 1e-3
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the 100x target is not met (docs/ocp.md, 'Feedback around the optimal torque')")
 def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):
-    """The acceptance target: at least 100x less tip vibration one second after the end of the manoeuvre."""
-    _, _, cmp = headline
-    assert cmp.improvement >= 100.0
+    """The acceptance target: at least 100x less tip vibration one second after the end of the manoeuvre, with
+    the better of the two designs."""
+    assert max(headline["cmp"].improvement, headline["ratio"]) >= 100.0

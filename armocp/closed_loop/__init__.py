@@ -10,6 +10,7 @@ three configurations (feedforward alone, PD alone, feedforward + LQR/Kalman) on 
 from .analysis import STABILITY_TOLERANCE as STABILITY_TOLERANCE
 from .analysis import LoopAnalysis as LoopAnalysis
 from .analysis import loop_analysis as loop_analysis
+from .design import DAMPING_FIRST as DAMPING_FIRST
 from .design import SENSORS as SENSORS
 from .design import PDController as PDController
 from .design import TrackingController as TrackingController
@@ -27,7 +28,7 @@ from .metrics import ClosedLoopMetrics as ClosedLoopMetrics
 from .metrics import closed_loop_metrics as closed_loop_metrics
 from .metrics import compare_closed_loop as compare_closed_loop
 
-__all__ = ["SENSORS", "TrackingController", "design_tracking_controller", "design_linear_model", "PDController",
+__all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model", "PDController",
            "pd_hub_controller", "LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "ClosedLoopRun",
            "simulate_closed_loop", "torque_pulse", "NOISE_ORDER", "ClosedLoopMetrics", "closed_loop_metrics",
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION"]

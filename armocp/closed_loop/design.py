@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, Literal
 
 import control
@@ -25,7 +26,7 @@ from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..model import ArmModel
 
-__all__ = ["SENSORS", "TrackingController", "design_tracking_controller", "PDController", "pd_hub_controller",
+__all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "PDController", "pd_hub_controller",
            "design_linear_model"]
 
 #: The measurements a real arm has: name -> (unit, default noise standard deviation in that unit).
@@ -36,6 +37,14 @@ __all__ = ["SENSORS", "TrackingController", "design_tracking_controller", "PDCon
 SENSORS: Mapping[str, tuple[str, float]] = {"hub_angle": ("rad", 1e-6), "root_moment": ("N m", 1e-3)}
 
 Method = Literal["discrete", "continuous"]
+
+#: Weights for ``design_tracking_controller(model, **DAMPING_FIRST)``: found by the same search as the defaults
+#: without the 1/s decay bound on the slow poles. The hub-angle loop is then very slow (gain crossover near
+#: 0.14 rad/s): the feedback nearly only damps the arm, leaves the hub angle to the feedforward, and lets a torque
+#: disturbance push the hub away for seconds.
+DAMPING_FIRST: Mapping[str, Any] = MappingProxyType(dict(
+    tip_error=2.5e-4, angle_error=0.15, tip_rate_error=0.17, torque_weight=0.17, rolloff=460.0, torque_noise=0.075,
+    state_noise=1e-2, decay_rate=0.0))
 
 
 def _check_model(name: str, model: Any) -> ArmModel:
@@ -280,14 +289,22 @@ def _matrix(name: str, value: ArrayLike, shape: tuple[int, int], unit: str) -> N
 
 def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
                                sensors: Sequence[str] = ("hub_angle", "root_moment"),
-                               noise_std: Mapping[str, float] | None = None, tip_error: float = 2e-3,
-                               angle_error: float = 1e-3, tip_rate_error: float | None = None,
-                               torque_weight: float = 10.0,
-                               Q: ArrayLike | None = None, R: ArrayLike | None = None,
-                               rolloff: float | None = 20.0, torque_noise: float = 0.1, state_noise: float = 1e-4,
-                               decay_rate: float = 0.0, method: Method = "discrete",
+                               noise_std: Mapping[str, float] | None = None, tip_error: float = 1e-4,
+                               angle_error: float = 0.08, tip_rate_error: float | None = 7.5e-3,
+                               torque_weight: float = 0.125, Q: ArrayLike | None = None, R: ArrayLike | None = None,
+                               rolloff: float | None = 160.0, torque_noise: float = 0.75, state_noise: float = 0.04,
+                               decay_rate: float = 1.35, method: Method = "discrete",
                                gain: ArrayLike | None = None) -> TrackingController:
     """Design the LQR + Kalman tracking controller on the design model's linearisation.
+
+    The default weights are Bryson's rule with the values a random search on the linear loop chose
+    (docs/closed_loop_tuning.py): the largest worst-case ratio of residual vibration without and with feedback
+    over true plants with EI x 0.8, EI x 1.2 and (EI x 0.8, base K x 0.5), 5 modes, for the design on modes 1-3
+    of Table 1, with the loop stable on those plants and the nominal one at 0.7 and 1.4 times the gain, and every
+    closed-loop pole below 40 rad/s decaying at 1/s or faster. They damp the arm hard (0.1 mm of tip error or
+    7.5 mm/s of tip rate are worth 0.125 N m) and hold the hub angle loosely (0.08 rad, with the prescribed
+    decay rate 1.35/s): the feedforward brings the hub to its angle. :data:`DAMPING_FIRST` holds the hub more
+    loosely still and damps more. A model far from Table 1 deserves its own weights.
 
     Parameters
     ----------

@@ -138,6 +138,8 @@ class ClosedLoopComparison:
         The LQR/Kalman design.
     pd : PDController
         The PD design.
+    reference : ClosedLoopRun
+        The design model's nominal run under the feedforward (y_ref, theta_ref of the loops).
     """
 
     rows: tuple[ClosedLoopMetrics, ...]
@@ -145,6 +147,7 @@ class ClosedLoopComparison:
     plant_modes: tuple[int, ...]
     controller: TrackingController
     pd: PDController
+    reference: ClosedLoopRun
 
     @property
     def improvement(self) -> float:
@@ -231,4 +234,5 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
             simulate_closed_loop(plant, None, controller=pd, **common),
             simulate_closed_loop(plant, feedforward, controller=controller, **common))
     rows = tuple(closed_loop_metrics(r, t_end, target_angle, delay=delay, window=window) for r in runs)
-    return ClosedLoopComparison(rows=rows, runs=runs, plant_modes=plant.modes, controller=controller, pd=pd)
+    return ClosedLoopComparison(rows=rows, runs=runs, plant_modes=plant.modes, controller=controller, pd=pd,
+                                reference=ref)
