@@ -4,8 +4,9 @@ Design model: modes 1-3 of Table 1 (S1 = S2 = 1e6) and the optimal torque on it 
 candidate set of weights is designed (``design_tracking_controller`` at 5 ms, the default sensors and noise)
 and scored on the zero-order-hold linearisations (free hub, at rest) of four true plants, modes 1-5: Table 1,
 EI x 0.8, EI x 1.2, and EI x 0.8 with the base half as stiff. A candidate is kept only if the loop is stable on
-all four with the controller's gain scaled by 0.7, 1 and 1.4 (3 dB either way). Its score is the worst, over
-the three plants with model error, of
+all four with the controller's gain scaled by 0.7, 1 and 1.4 (3 dB either way) and, unless
+``--no-decay-bound``, if every closed-loop pole below 40 rad/s decays at 1/s or faster. Its score is the worst,
+over the three plants with model error, of
 
     (largest |tip| over [6, 8] s under the feedforward alone) / (the same with feedback + 3 x the tip's RMS
     due to sensor noise, from the discrete Lyapunov equation)
@@ -15,7 +16,12 @@ the nonlinear figures are in docs/ocp.md). The search perturbs the best set so f
 ``numpy.random.default_rng(seed)``). The acceptance case's plant is one of the four, so these weights are
 tuned for this family of model errors, not for any other.
 
-Run: ``python docs/closed_loop_tuning.py [iterations] [seed]`` (about 0.5 s per candidate).
+The defaults of ``design_tracking_controller`` came from several chained runs of this search (each started
+from the best of the one before, seeds 5-12, a few hundred candidates each; the first from Bryson's rule with
+tip 2 mm, hub 1 mrad, 10 N m, which is not robustly stable and scores 0), ``DAMPING_FIRST`` from runs with
+``--no-decay-bound``; a single run from ``START`` need not reach them.
+
+Run: ``python docs/closed_loop_tuning.py [iterations] [seed] [--no-decay-bound]`` (about 0.5 s per candidate).
 """
 
 from __future__ import annotations
@@ -81,12 +87,16 @@ class Scorer:
         return (np.block([[A + gain * np.outer(B, cs.D @ Cp), gain * np.outer(B, cs.C)], [cs.B @ Cp, cs.A]]),
                 np.vstack([np.outer(B, cs.D), cs.B]), cs, rows)
 
-    def score(self, weights: dict) -> tuple[float, dict]:
+    def score(self, weights: dict, decay_bound: bool = True) -> tuple[float, dict]:
         """The worst ratio over the plants with model error (0 if not robustly stable), and each plant's."""
         ctrl = design_tracking_controller(self.design, sample_time=TS, **weights)
         for A, B, C in self.plants.values():
             for g in (0.7, 1.0, 1.4):
-                if np.abs(np.linalg.eigvals(self._closed(ctrl, A, B, C, g)[0])).max() >= 1 - 1e-9:
+                z = np.linalg.eigvals(self._closed(ctrl, A, B, C, g)[0])
+                if np.abs(z).max() >= 1 - 1e-9:
+                    return 0.0, {}
+                s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / TS
+                if decay_bound and g == 1.0 and (-s.real[np.abs(s) < 40.0]).min() < 1.0:
                     return 0.0, {}
         ratios = {}
         for name, (A, B, C) in self.plants.items():
@@ -106,11 +116,11 @@ class Scorer:
         return min(v for k, v in ratios.items() if k != "nominal"), ratios
 
 
-def main(iterations: int = 200, seed: int = 0) -> None:
+def main(iterations: int = 200, seed: int = 0, decay_bound: bool = True) -> None:
     scorer = Scorer()
     rng = np.random.default_rng(seed)
     best = dict(START)
-    best_score, _ = scorer.score(best)
+    best_score, _ = scorer.score(best, decay_bound)
     print(f"start {best_score:.2f}")
     for i in range(iterations):
         step = 0.35 if i < iterations // 2 else 0.15
@@ -123,7 +133,7 @@ def main(iterations: int = 200, seed: int = 0) -> None:
             else:
                 trial[k] = v * 10 ** rng.normal(0.0, step)
         try:
-            score, ratios = scorer.score(trial)
+            score, ratios = scorer.score(trial, decay_bound)
         except (ValueError, np.linalg.LinAlgError, control.ControlArgument):
             continue
         if score > best_score:
@@ -134,4 +144,5 @@ def main(iterations: int = 200, seed: int = 0) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:3]))
+    numbers = [int(a) for a in sys.argv[1:] if not a.startswith("--")][:2]
+    main(*numbers, decay_bound="--no-decay-bound" not in sys.argv[1:])

@@ -276,7 +276,8 @@ def headline(request):
     print(f"FF + LQR/Kalman, DAMPING_FIRST: residual {first.residual_tip:.3e} m, peak torque {first.peak_torque:.4f} N m, "
           f"final angle error {first.final_angle_error:.3e} rad")
     print(f"FF alone / FF + LQR/Kalman = {cmp.improvement:.1f} (default), {ratio:.1f} (DAMPING_FIRST)")
-    return dict(ctrl=ctrl, damping=damping, true=true, cmp=cmp, first=first, run=run, ratio=ratio)
+    return dict(ctrl=ctrl, damping=damping, true=true, cmp=cmp, first=first, run=run, ratio=ratio, design=design,
+                torque=sol.torque)
 
 
 @pytest.mark.slow
@@ -289,6 +290,7 @@ def test_feedback_is_stable_on_the_true_plant_and_holds_the_torque_bound(headlin
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
 def test_default_feedback_leaves_at_least_5x_less_vibration_and_the_hub_on_target(headline):
     """What the default design achieves (docs/ocp.md): one second after the end of the manoeuvre, FF + LQR/Kalman
     leaves more than five times less tip vibration than the optimal torque alone, and the hub within 1e-4 rad."""
@@ -298,6 +300,7 @@ def test_default_feedback_leaves_at_least_5x_less_vibration_and_the_hub_on_targe
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
 def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
     """What DAMPING_FIRST achieves (docs/ocp.md): more than fifty times less tip vibration one second after the end."""
     assert headline["ratio"] >= 50.0
@@ -305,8 +308,47 @@ def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the 100x target is not met (docs/ocp.md, 'Feedback around the optimal torque')")
+@pytest.mark.parametrize("headline", ["EI-20%,payload+50%"], indirect=True)
+def test_with_a_heavier_payload_feedback_brings_the_hub_to_its_angle(headline):
+    """The optimal torque alone leaves the heavier arm 2 deg short of its angle (and a smaller residual than the loop
+    that brings it there: docs/ocp.md); the default loop ends within 1e-4 rad."""
+    ff, _, fb = headline["cmp"].rows
+    assert abs(ff.final_angle_error) > 1e-2
+    assert abs(fb.final_angle_error) < 1e-4
+
+
+#: Precision sensors: a 2^24-count encoder (quantum 3.7e-7 rad / sqrt(12) = 1.1e-7 rad, taken as 2e-7 rad) and a
+#: strain gauge read to 2e-4 N m (0.002 % of a 10 N m range).
+PRECISION_SENSORS = {"hub_angle": 2e-7, "root_moment": 2e-4}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
+def test_with_precision_sensors_damping_first_feedback_leaves_100x_less_vibration(headline):
+    """The acceptance target, met with DAMPING_FIRST once the sensors are precise enough (its residual with the
+    default sensors is their noise floor): one second after the end of the manoeuvre, on the 5-mode arm with EI
+    -20 % and the base half as stiff, |T| <= 10 N m, noise on, at least 100x less tip vibration than the optimal
+    torque alone."""
+    from armocp.closed_loop import DAMPING_FIRST
+
+    h = headline
+    ctrl = design_tracking_controller(h["design"], noise_std=PRECISION_SENSORS, **DAMPING_FIRST)
+    assert loop_analysis(ctrl, h["true"]).stable
+    ff = h["cmp"].rows[0]
+    run = simulate_closed_loop(h["true"], h["torque"], h["cmp"].runs[0].t[-1], controller=ctrl,
+                               reference=h["cmp"].reference, torque_bound=10.0, seed=0)
+    m = closed_loop_metrics(run, DURATION, ANGLE)
+    print(f"\nprecision sensors, DAMPING_FIRST: residual {m.residual_tip:.3e} m, peak torque {m.peak_torque:.4f} N m, "
+          f"final angle error {m.final_angle_error:.3e} rad; FF alone {ff.residual_tip:.3e} m: "
+          f"ratio {ff.residual_tip / m.residual_tip:.1f}")
+    assert m.peak_torque <= 10.0
+    assert ff.residual_tip / m.residual_tip >= 100.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="with the default sensors the 100x target is not met "
+                                       "(docs/ocp.md, 'Feedback around the optimal torque')")
 def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):
-    """The acceptance target: at least 100x less tip vibration one second after the end of the manoeuvre, with
-    the better of the two designs."""
+    """The acceptance target with the default sensors: at least 100x less tip vibration one second after the end
+    of the manoeuvre, with the better of the two designs."""
     assert max(headline["cmp"].improvement, headline["ratio"]) >= 100.0
