@@ -175,8 +175,34 @@ def _print_sweep(summary: dict[str, Any], out: Path) -> None:
     print(f"  written to               {out}/ (sweep.csv, one result directory per case in cases/)")
 
 
+def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
+    o, c = summary["ocp"], summary["closed_loop"]
+    print(f"{summary['problem']}: closed loop, design modes {summary['modes']}; feedforward: {o['status']} "
+          f"({_length(o['residual_tip_amplitude_m']) if o['residual_tip_amplitude_m'] is not None else 'no torque'} "
+          "on the design model)")
+    if c["status"] != "done":
+        print(f"  {c['message']}")
+        print(f"  written to               {out}/")
+        return
+    p = c["plant"]
+    print(f"  true plant               modes {p['modes']}, EI x {p['rigidity_factor']:g}, base K x "
+          f"{p['base_stiffness_factor']:g}, payload {p['tip_mass_kg']:g} kg, {p['tip_inertia_kg_m2']:g} kg m^2")
+    print(f"  loop                     {c['loop']['message']}")
+    r0 = c["rows"][0]
+    print(f"  (residual: largest |tip| over [t_end + {r0['delay']:g} s, t_end + {r0['delay'] + r0['window']:g} s]; "
+          "settling: after t_end, last time above 1 % of the peak)")
+    print(f"  {'':22s}{'residual tip':>14s}{'settling [s]':>14s}{'peak torque':>13s}{'final angle err':>17s}")
+    for r in c["rows"]:
+        settle = "never" if r["settling_time"] is None or r["settling_time"] == float("inf") else f"{r['settling_time']:.3f}"
+        print(f"  {r['configuration']:22s}{_length(r['residual_tip']):>14s}{settle:>14s}{r['peak_torque']:13.4f}"
+              f"{r['final_angle_error']:17.3e}")
+    print(f"  feedforward + feedback leaves {c['improvement']:.3g} times less tip vibration than the feedforward alone")
+    print(f"  written to               {out}/")
+
+
 _PRINTERS = {"simulate": _print_summary, "rest_to_rest": _print_ocp, "minimum_time": _print_ocp,
-             "campbell": _print_campbell, "floquet": _print_floquet, "sweep": _print_sweep}
+             "campbell": _print_campbell, "floquet": _print_floquet, "closed_loop": _print_closed_loop,
+             "sweep": _print_sweep}
 
 
 def _report(summary: dict[str, Any], out: Path) -> dict[str, Any]:

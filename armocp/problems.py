@@ -3,7 +3,7 @@
 A problem file has these tables (every key optional unless marked):
 
 ``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate" (default) |
-                 "rest_to_rest" | "minimum_time" | "campbell" | "floquet" | "sweep"
+                 "rest_to_rest" | "minimum_time" | "campbell" | "floquet" | "closed_loop" | "sweep"
 ``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
                  all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
                  any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
@@ -34,6 +34,8 @@ A problem file has these tables (every key optional unless marked):
                  ("prescribed" | "free")
 ``[floquet]``    ``speeds`` (list of hub speeds [rad/s], required), ``hub`` ("prescribed" | "free"):
                  Floquet stability of steady rotation (any base, anisotropic included)
+``[closed_loop]`` (task closed_loop, with ``[ocp]`` for the feedforward) the loop, the true plant
+                 (``[closed_loop.plant]``) and a disturbance pulse: see :mod:`armocp.closed_loop.task`
 ``[sweep]``      (task sweep) ``task`` (the task run per case, default "simulate"), ``parameter``
                  (a dotted key of the other tables, e.g. "parameters.setting_angle_deg"), ``values``
                  (list), ``outputs`` (dotted summary.json keys recorded per case), ``executor``
@@ -68,6 +70,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from . import _validate
+from .closed_loop.task import CLOSED_LOOP_KEYS, parse_closed_loop
 from .errors import InvalidArgument, InvalidType, ProblemError
 from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torque
 from .linear.frame import Hub
@@ -100,13 +103,15 @@ SCHEMA: dict[str, dict[str, type]] = {
     "robust": {"rigidity_factors": list, "measure": str, "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "floquet": {"speeds": list, "hub": str},
+    "closed_loop": CLOSED_LOOP_KEYS,
     "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
-TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "sweep")
+TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
-               "campbell": ("campbell",), "floquet": ("floquet",), "sweep": ("sweep",)}
+               "campbell": ("campbell",), "floquet": ("floquet",), "closed_loop": ("ocp", "closed_loop"),
+               "sweep": ("sweep",)}
 #: what a sweep records per case by default (dotted paths into each case's summary.json)
 SWEEP_OUTPUTS = {
     "simulate": ("manoeuvre.residual_tip_amplitude_m", "manoeuvre.residual_tip_frequency_rad_s",
@@ -432,7 +437,8 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         check(_validate.choice, "sweep.task", base, [t for t in TASKS if t != "sweep"])
         allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
-        if table in ("torque", "simulate", "ocp", "robust", "campbell", "floquet", "sweep") and table not in allowed_tables:
+        if table in ("torque", "simulate", "ocp", "robust", "campbell", "floquet", "closed_loop", "sweep") and \
+                table not in allowed_tables:
             raise check.fail(table, f"table [{table}] is not used by task {task!r} (it reads "
                                     f"{', '.join(f'[{t}]' for t in allowed_tables)})")
     if task == "sweep":
@@ -450,6 +456,9 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         options = _campbell(data.get("campbell", {}), check)
     elif task == "floquet":
         options = _floquet(data.get("floquet", {}), check)
+    elif task == "closed_loop":             # the feedforward: the [ocp] table's rest-to-rest torque
+        options = _ocp(data, "rest_to_rest", model, check)
+        options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail)
     else:
         options = _ocp(data, task, model, check)
     problem = Problem(name=get("name", Path(source).stem), description=get("description", ""), task=task, params=params,

@@ -515,8 +515,33 @@ def run_floquet(problem: Problem, out: Path, *, progress: bool = False) -> dict[
 
 
 #: the tasks that write one result (what a sweep case runs)
+def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
+    """Task ``closed_loop``: the optimal torque as feedforward with an LQR/Kalman loop on a true plant.
+
+    See :func:`armocp.closed_loop.task.run_closed_loop` (it writes ``closed_loop.csv``, ``.npz``, ``.png``).
+
+    Parameters
+    ----------
+    problem : Problem
+        A validated closed_loop problem.
+    out : Path
+        The (empty) directory to write into.
+    progress : bool
+        Unused (the loop has no progress bar).
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
+    from .closed_loop.task import run_closed_loop as run_task
+
+    return run_task(problem, out, _header(problem, problem.model()))
+
+
 TASKS: Mapping[str, Task] = {"simulate": run_simulate, "rest_to_rest": run_rest_to_rest,
-                             "minimum_time": run_minimum_time, "campbell": run_campbell, "floquet": run_floquet}
+                             "minimum_time": run_minimum_time, "campbell": run_campbell, "floquet": run_floquet,
+                             "closed_loop": run_closed_loop}
 
 
 # --------------------------------------------------------------------------- sweeps

@@ -18,13 +18,14 @@ from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
-SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle"}      # > 10 s each on 2 cores
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "closed_loop"}   # > 10 s each on 2 cores
 
 OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
            "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
            "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
            "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
            "floquet": ("floquet.csv", "floquet.png"),
+           "closed_loop": ("closed_loop.csv", "closed_loop.npz", "closed_loop.png"),
            "sweep": ("sweep.csv", "sweep.png", STATUS_FILE)}
 
 

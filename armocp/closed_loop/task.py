@@ -1,0 +1,228 @@
+"""The problem-file task ``closed_loop``: the optimal torque as feedforward, an LQR/Kalman loop around it,
+run on a true plant beside the feedforward alone and a PD hub loop.
+
+The ``[closed_loop]`` table (every key optional):
+
+``sample_time`` [s] (default 0.005), ``sensors`` (list from :data:`~armocp.closed_loop.SENSORS`,
+default ["hub_angle", "root_moment"]), ``noise_std`` (table sensor -> standard deviation in the
+sensor's unit), ``weights`` ("default" | "damping_first"), ``torque_bound`` [N m] (default inf),
+``noise`` (bool, default true), ``seed`` (int >= 0), ``delay`` and ``window`` [s] of the residual
+(:data:`~armocp.closed_loop.RESIDUAL_AFTER_DEFINITION`, defaults 1 and 2);
+``[closed_loop.plant]``: the true arm, ``modes`` (default the design modes plus two),
+``rigidity_factor`` (EI x factor at the same base stiffness K, default 1), ``base_stiffness_factor``
+(K x factor, default 1), ``tip_mass`` [kg] and ``tip_inertia`` [kg m^2] (default the design's);
+``[closed_loop.disturbance]``: a torque pulse ``amplitude`` [N m], ``start`` [s], ``duration`` [s].
+The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import _validate
+from ..model import ArmModel
+from .design import DAMPING_FIRST, SENSORS
+
+__all__ = ["CLOSED_LOOP_KEYS", "parse_closed_loop", "run_closed_loop"]
+
+#: the keys of ``[closed_loop]`` and their types (the nested tables ``plant`` and ``disturbance`` are checked here)
+CLOSED_LOOP_KEYS: dict[str, type] = {"sample_time": float, "sensors": list, "noise_std": dict, "weights": str,
+                                     "torque_bound": float, "noise": bool, "seed": int, "delay": float,
+                                     "window": float, "plant": dict, "disturbance": dict}
+_PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia")
+_DISTURBANCE_KEYS = ("amplitude", "start", "duration")
+WEIGHTS = ("default", "damping_first")
+
+
+def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: Callable[[str, str], Exception]
+                      ) -> dict[str, Any]:
+    """The validated options of ``[closed_loop]`` (see the module docstring).
+
+    Parameters
+    ----------
+    table : dict
+        The ``[closed_loop]`` table of the problem file.
+    model : ArmModel
+        The design model (its modes and parameters are the plant's defaults).
+    check : callable
+        The problem's checker: ``check(validator, key, value, **limits)`` raises a ProblemError naming the key.
+    fail : callable
+        ``fail(key, message)``: the ProblemError to raise.
+
+    Returns
+    -------
+    dict
+        ``sample_time``, ``sensors``, ``noise_std``, ``weights``, ``torque_bound``, ``noise``, ``seed``,
+        ``delay``, ``window``, ``plant`` (modes and parameters), ``disturbance`` (or None).
+    """
+    c = table
+    o: dict[str, Any] = {}
+    o["sample_time"] = check(_validate.real, "closed_loop.sample_time", c.get("sample_time", 0.005), low=0.0,
+                             low_open=True, high=1.0, unit="s")
+    sensors = c.get("sensors", ["hub_angle", "root_moment"])
+    if not sensors:
+        raise fail("closed_loop.sensors", f"[] must name at least one sensor; allowed: {', '.join(SENSORS)}")
+    o["sensors"] = tuple(dict.fromkeys(check(_validate.choice, f"closed_loop.sensors[{i}]", s, SENSORS)
+                                       for i, s in enumerate(sensors)))
+    noise_std = {}
+    for k, v in c.get("noise_std", {}).items():
+        if k not in o["sensors"]:
+            raise fail(f"closed_loop.noise_std.{k}", f"not a sensor of this loop; allowed: {', '.join(o['sensors'])}")
+        noise_std[k] = check(_validate.real, f"closed_loop.noise_std.{k}", v, low=0.0, low_open=True, unit=SENSORS[k][0])
+    o["noise_std"] = noise_std
+    o["weights"] = check(_validate.choice, "closed_loop.weights", c.get("weights", "default"), WEIGHTS)
+    o["torque_bound"] = check(_validate.positive, "closed_loop.torque_bound", c.get("torque_bound", math.inf),
+                              unit="N m", allow_inf=True)
+    o["noise"] = c.get("noise", True)
+    o["seed"] = check(_validate.integer, "closed_loop.seed", c.get("seed", 0), low=0)
+    o["delay"] = check(_validate.real, "closed_loop.delay", c.get("delay", 1.0), low=0.0, high=100.0, unit="s")
+    o["window"] = check(_validate.real, "closed_loop.window", c.get("window", 2.0), low=0.0, low_open=True, high=100.0,
+                        unit="s")
+    plant = c.get("plant", {})
+    for k in plant:
+        if k not in _PLANT_KEYS:
+            raise fail(f"closed_loop.plant.{k}", f"unknown key; allowed: {', '.join(_PLANT_KEYS)}")
+    from ..modes import validate_modes
+    default_modes = tuple(range(1, max(model.modes) + 3))
+    modes = plant.get("modes", list(default_modes))
+    try:
+        modes = validate_modes(modes)
+    except ValueError as err:
+        raise fail("closed_loop.plant.modes", str(err)) from None
+    p = model.params
+    factor = check(_validate.real, "closed_loop.plant.rigidity_factor", plant.get("rigidity_factor", 1.0), low=0.0,
+                   low_open=True, high=10.0)
+    k_factor = check(_validate.real, "closed_loop.plant.base_stiffness_factor", plant.get("base_stiffness_factor", 1.0),
+                     low=0.0, low_open=True, high=1e6)
+    tip_mass = check(_validate.real, "closed_loop.plant.tip_mass", plant.get("tip_mass", p.tip_mass), low=0.0, unit="kg")
+    tip_inertia = check(_validate.real, "closed_loop.plant.tip_inertia", plant.get("tip_inertia", p.tip_inertia),
+                        low=0.0, unit="kg m^2")
+    true = p.with_rigidity_error(factor)
+    if not true.rigid_base:
+        true = true.replace(S1=true.S1 * k_factor, S2=true.S2 * k_factor)
+    o["plant"] = {"modes": modes, "params": true.replace(tip_mass=tip_mass, tip_inertia=tip_inertia),
+                  "rigidity_factor": factor, "base_stiffness_factor": k_factor}
+    d = c.get("disturbance")
+    if d is not None:
+        missing = [k for k in _DISTURBANCE_KEYS if k not in d]
+        unknown = [k for k in d if k not in _DISTURBANCE_KEYS]
+        if missing or unknown:
+            raise fail("closed_loop.disturbance", f"a torque pulse needs exactly {', '.join(_DISTURBANCE_KEYS)}"
+                       + (f"; missing {', '.join(missing)}" if missing else "")
+                       + (f"; unknown {', '.join(unknown)}" if unknown else ""))
+        d = {"amplitude": check(_validate.real, "closed_loop.disturbance.amplitude", d["amplitude"], low=-1e6, high=1e6,
+                                unit="N m"),
+             "start": check(_validate.real, "closed_loop.disturbance.start", d["start"], low=0.0, high=1e4, unit="s"),
+             "duration": check(_validate.positive, "closed_loop.disturbance.duration", d["duration"], unit="s",
+                               allow_inf=True)}
+    o["disturbance"] = d
+    return o
+
+
+def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str, Any]:
+    """Task ``closed_loop``: design the feedforward and the loop, run the three configurations on the plant.
+
+    Writes ``closed_loop.csv`` and ``.npz`` (every configuration's torque, tip deflection and hub angle
+    at the sample times) and ``closed_loop.png``.
+
+    Parameters
+    ----------
+    problem : Problem
+        A validated closed_loop problem.
+    out : Path
+        The (empty) directory to write into.
+    header : dict
+        The summary's header (problem, parameters, model), which the summary extends.
+
+    Returns
+    -------
+    dict
+        The summary: the OCP's status and residuals, the controller's and the loop's status, margins
+        and poles, the plant, the three rows of :class:`~armocp.closed_loop.ClosedLoopComparison` and
+        the improvement of feedforward + feedback over feedforward alone.
+    """
+    from ..ocp import RestToRest, solve_rest_to_rest
+    from .analysis import loop_analysis
+    from .design import design_tracking_controller, pd_hub_controller
+    from .loop import torque_pulse
+    from .metrics import RESIDUAL_AFTER_DEFINITION, SETTLING_DEFINITION, compare_closed_loop
+
+    o, c = problem.options, problem.options["closed_loop"]
+    model = problem.model()
+    pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
+                    zero_end_torque=o["zero_end_torque"], objective=o["objective"])
+    res = solve_rest_to_rest(pr, o["method"], options=o["solver"], coast=o["coast"], richer_modes=o["richer_modes"])
+    summary = dict(header)
+    summary["ocp"] = {"status": res.status, "message": res.message,
+                      "residual_tip_amplitude_m": res.verification.residual_tip_amplitude if res.verification else None,
+                      "richer_residual_tip_amplitude_m": res.richer.residual_tip_amplitude if res.richer else None}
+    if res.verification is None:
+        summary["closed_loop"] = {"status": "not_run", "message": f"no feedforward torque: {res.message}"}
+        return summary
+    weights = dict(DAMPING_FIRST) if c["weights"] == "damping_first" else {}
+    ctrl = design_tracking_controller(model, sample_time=c["sample_time"], sensors=c["sensors"],
+                                      noise_std=c["noise_std"] or None, **weights)
+    plant = ArmModel(c["plant"]["params"], c["plant"]["modes"])
+    analysis = loop_analysis(ctrl, plant)
+    pd = pd_hub_controller(model, sample_time=c["sample_time"])
+    d = c["disturbance"]
+    dist = torque_pulse(d["amplitude"], d["start"], d["duration"]) if d else None
+    cmp = compare_closed_loop(ctrl, plant, res.torque, o["duration"], o["angle"], pd=pd, torque_bound=c["torque_bound"],
+                              disturbance=dist, noise=c["noise"], seed=c["seed"], delay=c["delay"], window=c["window"])
+    pp = c["plant"]["params"]
+    summary["closed_loop"] = {
+        "status": "done", "controller_status": ctrl.status, "controller_message": ctrl.message,
+        "sample_time_s": c["sample_time"], "sensors": list(c["sensors"]), "noise_std": c["noise_std"],
+        "weights": c["weights"], "torque_bound_Nm": c["torque_bound"], "noise": c["noise"], "seed": c["seed"],
+        "disturbance": d,
+        "plant": {"modes": list(plant.modes), "rigidity_factor": c["plant"]["rigidity_factor"],
+                  "base_stiffness_factor": c["plant"]["base_stiffness_factor"], "tip_mass_kg": pp.tip_mass,
+                  "tip_inertia_kg_m2": pp.tip_inertia, "S1": pp.S1, "S2": pp.S2},
+        "loop": {"stable": analysis.stable, "message": analysis.message,
+                 "largest_pole_magnitude": analysis.largest_pole_magnitude,
+                 "gain_margin_dB": analysis.gain_margin_db, "phase_margin_deg": analysis.phase_margin_deg,
+                 "gain_crossover_rad_s": analysis.gain_crossover, "phase_crossover_rad_s": analysis.phase_crossover},
+        "residual_definition": RESIDUAL_AFTER_DEFINITION, "settling_definition": SETTLING_DEFINITION,
+        "units": {"residual_tip": "m", "settling_time": "s after t_end", "settling_band": "m", "peak_torque": "N m",
+                  "final_angle_error": "rad", "peak_tip": "m", "t_end": "s", "delay": "s", "window": "s"},
+        "rows": [dataclasses.asdict(r) for r in cmp.rows],
+        "improvement": cmp.improvement,
+    }
+    _save_runs(problem, cmp, out)
+    return summary
+
+
+def _save_runs(problem: Any, cmp: Any, out: Path) -> None:
+    """closed_loop.csv / .npz (one time grid: the sample times) and closed_loop.png."""
+    n = min(r.t.size for r in cmp.runs)
+    cols = {"t_s": cmp.runs[0].t[:n]}
+    for r in cmp.runs:
+        cols[f"{r.configuration}_torque_Nm"] = r.torque[:n]
+        cols[f"{r.configuration}_tip_m"] = r.tip_deflection[:n]
+        cols[f"{r.configuration}_hub_angle_rad"] = r.hub_angle[:n]
+    if problem.outputs["csv"]:
+        data = np.column_stack(list(cols.values()))
+        np.savetxt(out / "closed_loop.csv", data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+    if problem.outputs["npz"]:
+        np.savez(out / "closed_loop.npz", **cols)
+    if problem.outputs["plots"]:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, axes = plt.subplots(2, 1, figsize=(8.5, 6.0), sharex=True, constrained_layout=True)
+        for r in cmp.runs:
+            axes[0].semilogy(r.t[:n], np.maximum(np.abs(r.tip_deflection[:n]), 1e-12), lw=0.8, label=r.configuration)
+            axes[1].plot(r.t[:n], r.torque[:n], lw=0.8, label=r.configuration)
+        axes[0].set(ylabel="|tip deflection| [m]", title=f"{problem.name}: closed loop on the true plant")
+        axes[1].set(xlabel="time t [s]", ylabel="motor torque [N m]")
+        for ax in axes:
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=8)
+        fig.savefig(out / "closed_loop.png", dpi=110)
+        plt.close(fig)

@@ -1,0 +1,67 @@
+"""The problem-file task closed_loop: validation of [closed_loop] and one run end to end."""
+
+import json
+import math
+
+import pytest
+
+from armocp.problems import ProblemError, find_problem, load_problem, parse_problem
+
+BASE = {"problem": {"task": "closed_loop"}, "model": {"modes": [1]}, "ocp": {"angle_deg": 22.5, "duration": 5.0}}
+
+
+def doc(**closed_loop):
+    return {**BASE, "closed_loop": closed_loop}
+
+
+@pytest.mark.parametrize("table,key", [
+    ({"sample_time": -0.01}, "closed_loop.sample_time"),
+    ({"sensors": []}, "closed_loop.sensors"),
+    ({"sensors": ["tip_camera"]}, "closed_loop.sensors[0]"),
+    ({"noise_std": {"hub_angle": -1e-6}}, "closed_loop.noise_std.hub_angle"),
+    ({"sensors": ["hub_angle"], "noise_std": {"root_moment": 1e-3}}, "closed_loop.noise_std.root_moment"),
+    ({"weights": "aggressive"}, "closed_loop.weights"),
+    ({"torque_bound": 0.0}, "closed_loop.torque_bound"),
+    ({"seed": -1}, "closed_loop.seed"),
+    ({"plant": {"tip_mass": -2.0}}, "closed_loop.plant.tip_mass"),
+    ({"plant": {"rigidity_factor": 0.0}}, "closed_loop.plant.rigidity_factor"),
+    ({"plant": {"stiffness": 2.0}}, "closed_loop.plant.stiffness"),
+    ({"plant": {"modes": [0]}}, "closed_loop.plant.modes"),
+    ({"disturbance": {"amplitude": 1.0}}, "closed_loop.disturbance"),
+    ({"window": 0.0}, "closed_loop.window"),
+])
+def test_bad_closed_loop_tables_name_the_key(table, key):
+    with pytest.raises(ProblemError, match=f"t.toml: {key.replace('[', '.').replace(']', '.')}"):
+        parse_problem(doc(**table), source="t.toml")
+
+
+def test_the_closed_loop_table_is_only_for_its_task():
+    with pytest.raises(ProblemError, match=r"table \[closed_loop\] is not used by task 'rest_to_rest'"):
+        parse_problem({**doc(), "problem": {"task": "rest_to_rest"}}, source="t.toml")
+
+
+def test_the_plant_defaults_to_the_design_arm_with_two_more_modes():
+    p = parse_problem(doc(plant={"rigidity_factor": 0.8, "tip_mass": 3.0}), source="t.toml")
+    plant = p.options["closed_loop"]["plant"]
+    assert plant["modes"] == (1, 2, 3) and plant["params"].tip_mass == 3.0
+    assert plant["params"].flexural_rigidity == pytest.approx(0.8 * 756.0)
+    assert plant["params"].K_X == pytest.approx(p.params.K_X)          # EI error at the same base stiffness
+
+
+@pytest.mark.slow
+def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
+    """problems/closed_loop.toml: EI - 20 %, 5-mode plant, noise on, |T| <= 10 N m (about 40 s)."""
+    from armocp.tasks import run
+    problem = load_problem(find_problem("closed_loop"))
+    s = run(problem, tmp_path / "o")
+    c = s["closed_loop"]
+    assert c["status"] == "done" and c["controller_status"] == "stable" and c["loop"]["stable"]
+    rows = {r["configuration"]: r for r in c["rows"]}
+    assert set(rows) == {"feedforward", "pd", "lqg"}
+    assert rows["lqg"]["peak_torque"] <= 10.0 + 1e-9
+    assert c["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["lqg"]["residual_tip"])
+    assert c["improvement"] > 10.0
+    written = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert written["closed_loop"]["units"]["residual_tip"] == "m"
+    assert {"closed_loop.csv", "closed_loop.npz", "closed_loop.png"} <= {f.name for f in (tmp_path / "o").iterdir()}
+    assert math.isfinite(written["closed_loop"]["loop"]["phase_margin_deg"])
