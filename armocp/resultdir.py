@@ -14,11 +14,11 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from .errors import InvalidArgument
 
-__all__ = ["check_output", "write_result_dir"]
+__all__ = ["check_output", "write_json", "write_result_dir"]
 
 T = TypeVar("T")
 
@@ -102,3 +102,33 @@ def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, 
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return value
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """``obj`` as JSON (non-finite floats as null), replacing ``path`` atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (its directory must exist).
+    obj : object
+        JSON-ready after :func:`armocp.simulate.jsonable` (numpy arrays and scalars, tuples, paths).
+    """
+    import json
+
+    from .simulate import jsonable  # here, not above: this module must import nothing heavy
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(json.dumps(jsonable(obj), indent=2) + "\n")
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

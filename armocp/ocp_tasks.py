@@ -1,0 +1,215 @@
+"""The OCP tasks of a problem file: ``rest_to_rest`` and ``minimum_time``, beside the baselines.
+
+Re-exported by :mod:`armocp.tasks`, whose :func:`~armocp.tasks.run` runs them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._task_common import header as _header
+from ._task_common import save_trajectory as _save_trajectory
+from .analysis import RESIDUAL_DEFINITION
+from .model import ArmModel
+from .problems import Problem
+
+__all__ = ["COST_UNIT", "STATE_MISMATCH_UNIT", "run_rest_to_rest", "run_minimum_time", "best_torque"]
+
+#: units of the dimensionless or composite figures of an OCP summary
+COST_UNIT = {"rest_to_rest": "s (time integral of the weighted, dimensionless torque ratios (T^(k) / T^(k)_n)^2; "
+                             "see armocp.ocp.OcpResult)",
+             "minimum_time": "t_f / t_guess (dimensionless) + smoothing weight x time integral of (T'' / T''_n)^2 [s]"}
+STATE_MISMATCH_UNIT = ("1 (dimensionless: largest |x_collocation - x_simulated| at the mesh points, each state scaled "
+                       "by its largest magnitude)")
+
+
+def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
+    """Task ``rest_to_rest``: the optimal torque (mesh refined until verified), beside the baselines.
+
+    Writes the verified trajectory, ``torque.csv`` (every torque on one time grid) and
+    ``comparison.png``. An OCP that does not solve still writes everything; its status says why.
+
+    Parameters
+    ----------
+    problem : Problem
+        A validated rest_to_rest problem.
+    out : Path
+        The (empty) directory to write into.
+    progress : bool
+        A progress bar over the meshes on stderr.
+
+    Returns
+    -------
+    dict
+        The summary: the OCP's status, statistics and verification, the robust models' residuals
+        and the comparison with the baselines (see :func:`_ocp_summary`).
+    """
+    from .ocp import RestToRest, solve_converged, solve_refined
+
+    o = problem.options
+    model = problem.model()
+    robust = o.get("robust", {})
+    robust_models = tuple(ArmModel(problem.params.with_rigidity_error(f), problem.modes, problem.formulation,
+                                   nodes=problem.nodes, basis=problem.basis) for f in robust.get("rigidity_factors", ()))
+    pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
+                    zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
+                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))
+    if o["converged"]:
+        res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
+                              step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
+        model = ArmModel(problem.params, res.stats["mode_ladder"][-1][0]) if res.stats.get("mode_ladder") else model
+    else:
+        res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
+                            progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
+                            richer_modes=o["richer_modes"])
+    summary = _ocp_summary(problem, model, res, o["duration"], out)
+    if robust_models:
+        summary["robust"] = [{"rigidity_factor": f, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
+                             for f, rv in zip(robust["rigidity_factors"], res.robust)]
+    return summary
+
+
+def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
+    """Task ``minimum_time``: the shortest verified manoeuvre under the torque bound, beside the baselines.
+
+    The paper's cycloid is compared at the duration where its peak equals the bound. Writes what
+    :func:`run_rest_to_rest` writes.
+
+    Parameters
+    ----------
+    problem : Problem
+        A validated minimum_time problem.
+    out : Path
+        The (empty) directory to write into.
+    progress : bool
+        Unused: :func:`armocp.ocp.minimum_time` shows no progress bar (the argument of every :class:`Task`).
+
+    Returns
+    -------
+    dict
+        The summary (as :func:`run_rest_to_rest`'s, without robust models).
+    """
+    from .ocp import cycloid_duration, minimum_time
+
+    o = problem.options
+    model = problem.model()
+    res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"], residual_tol=o["residual_tol"],
+                       method=o["method"], smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
+                       coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
+    return _ocp_summary(problem, model, res, cycloid_duration(model, o["angle"], o["torque_bound"]), out)
+
+
+def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: float, out: Path) -> dict[str, Any]:
+    """The summary and files of an OCP task; the baselines are replayed as the verification replays the optimum."""
+    from .inputs import cycloidal_torque
+    from .report import manoeuvre_summary, replay
+    from .shaping import shaped_torque
+
+    o = problem.options
+    v = res.verification
+    summary = _header(problem, model)
+    stats = {k: res.stats[k] for k in ("method", "ipopt_status", "iterations", "construction_time", "solve_time",
+                                       "verification_time", "richer_verification_time", "nlp_cached",
+                                       "n_variables", "n_constraints", "intervals", "degree", "scheme",
+                                       "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
+                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder")
+             if k in res.stats}
+    if v is None:            # no torque came out (e.g. bounds found infeasible before any simulation)
+        summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost,
+                          "cost_unit": COST_UNIT[problem.task], "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"],
+                          "rate_bound_Nm_s": o["rate_bound"], "stats": stats, "verification": None, "richer": None,
+                          "design_modes": list(model.modes), "residual_tol_m": o["residual_tol"]}
+        summary["residual_definition"] = RESIDUAL_DEFINITION
+        summary["comparison"] = {}
+        return summary
+    summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost, "cost_unit": COST_UNIT[problem.task],
+                      "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"], "rate_bound_Nm_s": o["rate_bound"],
+                      "stats": stats,
+                      "verification": {"residual_tip_amplitude_m": v.residual_tip_amplitude,
+                                       "residual_base_amplitude_m": v.residual_base_amplitude,
+                                       "final_angle_error_rad": v.final_angle_error,
+                                       "state_mismatch": v.state_mismatch, "state_mismatch_unit": STATE_MISMATCH_UNIT,
+                                       "coast_s": v.coast}}
+    rich = res.richer
+    summary["ocp"]["design_modes"] = list(model.modes)
+    summary["ocp"]["residual_tol_m"] = o["residual_tol"]
+    summary["ocp"]["richer"] = None if rich is None else {
+        "modes": list(res.richer_modes), "residual_tip_amplitude_m": rich.residual_tip_amplitude,
+        "residual_base_amplitude_m": rich.residual_base_amplitude, "final_angle_error_rad": rich.final_angle_error,
+        "mode_converged": res.mode_converged}
+    summary["residual_definition"] = RESIDUAL_DEFINITION
+    paper = cycloidal_torque(model, o["angle"], paper_duration)
+    runs = {"optimal": (res.torque, res.final_time, v.trajectory, rich.trajectory if rich else None)}
+    richer_model = None
+    if rich is not None:
+        from .ocp import richer_model as _richer
+        richer_model = _richer(model, len(res.richer_modes) - model.n_modes)
+    for name in o["compare"]:
+        T = paper if name == "paper" else shaped_torque(model, paper, name)
+        te = paper_duration if name == "paper" else T.duration
+        runs[name] = (T, te, replay(model, T, te, coast=o["coast"]),
+                      replay(richer_model, T, te, coast=o["coast"]) if richer_model is not None else None)
+    comparison = {}
+    for name in [*o["compare"], "optimal"]:
+        _, te, traj, traj_rich = runs[name]
+        m = manoeuvre_summary(traj, te)
+        comparison[name] = {"manoeuvre_end_s": te, **{k: m[k] for k in (
+            "residual_tip_amplitude_m", "peak_tip_deflection_m", "peak_torque_Nm", "torque_energy_N2m2s")}}
+        if traj_rich is not None:
+            comparison[name]["richer_residual_tip_amplitude_m"] = manoeuvre_summary(traj_rich, te)["residual_tip_amplitude_m"]
+    summary["comparison"] = comparison
+    summary["ocp"]["best"] = best_torque(comparison)
+    _save_trajectory(problem, v.trajectory, out, f"{problem.name}: optimal torque, verified")
+    names = list(comparison)
+    if problem.outputs["csv"]:
+        t = v.trajectory.t
+        np.savetxt(out / "torque.csv", np.column_stack([t] + [runs[n][0](t) for n in names]), delimiter=",",
+                   header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
+    if problem.outputs["plots"]:
+        from .plotting import plot_trajectory
+        plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
+                        title=f"{problem.name}: optimal and baseline torques", labels=names)
+    return summary
+
+
+def best_torque(comparison: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Which torque of an OCP task's comparison leaves the least residual, on each model, in words.
+
+    Parameters
+    ----------
+    comparison : dict
+        ``summary["comparison"]``: per torque name, its residuals on the design model
+        (``residual_tip_amplitude_m``) and, when verified, on the richer model
+        (``richer_residual_tip_amplitude_m``).
+
+    Returns
+    -------
+    dict
+        ``design`` and ``richer``: the name of the best torque on each model (``richer`` None
+        without a richer verification); ``optimal_is_best``: on the richer model if there is one,
+        else on the design model; ``verdict``: one sentence that says it plainly.
+    """
+    def best(key: str) -> str | None:
+        rows = {n: c[key] for n, c in comparison.items() if key in c}
+        return min(rows, key=rows.get) if rows else None
+
+    design, richer = best("residual_tip_amplitude_m"), best("richer_residual_tip_amplitude_m")
+    judged, key, where = (richer, "richer_residual_tip_amplitude_m", "the richer model") if richer else \
+        (design, "residual_tip_amplitude_m", "the design model")
+    opt = comparison["optimal"][key]
+    if judged == "optimal":
+        others = {n: c[key] for n, c in comparison.items() if n != "optimal"}
+        if others and opt > 0:
+            n, r = min(others.items(), key=lambda kv: kv[1])
+            verdict = (f"on {where} the optimal torque leaves the least residual: {opt:.3g} m, {r / opt:.3g} times less "
+                       f"than the next best ({n}, {r:.3g} m)")
+        else:
+            verdict = f"on {where} the optimal torque leaves {opt:.3g} m"
+    else:
+        verdict = (f"on {where} the {judged} torque leaves less residual ({comparison[judged][key]:.3g} m) than the "
+                   f"optimal one ({opt:.3g} m): the optimal torque is not the best here (designed on fewer modes than "
+                   "the arm needs, or its residual is at the verification's floor)")
+    return {"design": design, "richer": richer, "optimal_is_best": judged == "optimal", "verdict": verdict}
