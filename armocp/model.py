@@ -310,7 +310,6 @@ class ArmModel:
         alphas, Cu = self._shortening_basis(D1, Q, degrees=(2,) if quadratic else (2, 4))
         m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
         dm = ca.jacobian(m, q)                                                   # (n_m, N)
-        u_tip = ca.dot(ca.DM(self._shortening_basis(D1, wq[None, :], degrees=(2,) if quadratic else (2, 4))[1].ravel()), m)
         WCu = wq @ Cu
         G = (Cu.T * wq) @ Cu                                  # int u_a u_b over the monomials
         int_a = float(wq @ c) - ca.dot(WCu, m)
@@ -341,7 +340,10 @@ class ArmModel:
                 + ca.mtimes(qd.T, ca.mtimes(m_q_q, qd)))
         kinetic_arm = 0.5 * mb * l**2 * quad
         kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
-        kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ca.dot(ca.gradient(u_tip, q), qd), quadratic)
+        kinetic_tip = 0.0
+        if p.has_payload:           # u(1) over the same monomials: the full span integral instead of Q's rows
+            u_tip = ca.dot(ca.DM(self._shortening_basis(D1, wq[None, :], degrees=(2,) if quadratic else (2, 4))[1].ravel()), m)
+            kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ca.dot(ca.gradient(u_tip, q), qd), quadratic)
         bending = 0.5 * p.flexural_rigidity / l * ca.dot(wq, w2**2 + (w1 * w2) ** 2)
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
         return kinetic_arm + kinetic_hub + kinetic_tip, bending + springs
@@ -378,15 +380,17 @@ class ArmModel:
         v_t = Vt + thd * (ca.DM(p.C + xi) - u) + cP * wd
         kinetic_arm = 0.5 * mb * l**2 * ca.dot(W, v_r**2 + v_t**2 + (sP * wd) ** 2)
         kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
-        u_tip = ca.dot(W, 0.5 * w1**2 + 0.125 * w1**4)
-        ud_tip = ca.dot(W, (w1 + 0.5 * w1**3) * w1d)
-        kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ud_tip, False)
+        kinetic_tip = 0.0
+        if p.has_payload:
+            u_tip = ca.dot(W, 0.5 * w1**2 + 0.125 * w1**4)
+            ud_tip = ca.dot(W, (w1 + 0.5 * w1**3) * w1d)
+            kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ud_tip, False)
         bending = 0.5 * p.flexural_rigidity / l * ca.dot(W, w2**2 + (w1 * w2) ** 2)
         springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
         return kinetic_arm + kinetic_hub + kinetic_tip, bending + springs
 
     def _tip_kinetic(self, Vr: Any, Vt: Any, thd: Any, q: Any, qd: Any, u: Any, ud: Any, quadratic: bool) -> Any:
-        """Kinetic energy [J] of the payload at the tip (0 without one).
+        """Kinetic energy [J] of the payload at the tip.
 
         The tip's velocity is that of the span's material points at xi = 1 (:meth:`_node_energies`),
         with u = u(1), u' = u'(1) the tip's axial shortening and its rate. The payload's angular
@@ -396,8 +400,6 @@ class ArmModel:
         ``quadratic``: keep the terms of degree <= 2 in (q, q') (as :meth:`_energies` does).
         """
         p = self.params
-        if not p.has_payload:
-            return 0.0
         l, cP, sP, a0 = p.length, math.cos(p.setting_angle), math.sin(p.setting_angle), p.C + 1.0
         tip, slope = ca.DM(self._tip_values[0]), ca.DM(self._tip_values[1])
         w, wd = ca.dot(tip, q), ca.dot(tip, qd)
