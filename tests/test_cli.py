@@ -206,6 +206,15 @@ def test_ctrl_c_in_a_sweep_exits_130_and_says_how_to_resume(tmp_path, monkeypatc
     assert "(2 run now, the others resumed)" in capsys.readouterr().out
 
 
+def _as_from_a_terminal() -> None:
+    """In the child, before exec: SIGINT as a command started from a shell has it (default action, not
+    blocked). An ignored or blocked signal is inherited through exec, and the test process's may be
+    either, depending on what ran before it in the same session (in the full suite, SIGINT reached the
+    child and was not acted on); Python installs its KeyboardInterrupt handler only over the default."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_table(tmp_path):
     """A real Ctrl-C (SIGINT to the process group) during a sweep on worker processes, then --resume."""
@@ -214,7 +223,8 @@ def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_ta
     out = tmp_path / "o"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen([sys.executable, "-m", "armocp.cli", "run", str(f), "--out", str(out)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_as_from_a_terminal)
     deadline = time.monotonic() + 120
     while not (out / "cases" / "001").is_dir():                    # some cases have finished
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
