@@ -63,5 +63,7 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
     assert c["improvement"] > 10.0
     written = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert written["closed_loop"]["units"]["residual_tip"] == "m"
+    assert written["closed_loop"]["noise_std"] == {"hub_angle": 1e-6, "root_moment": 1e-3}
+    assert written["closed_loop"]["noise_std_units"] == {"hub_angle": "rad", "root_moment": "N m"}
     assert {"closed_loop.csv", "closed_loop.npz", "closed_loop.png"} <= {f.name for f in (tmp_path / "o").iterdir()}
     assert math.isfinite(written["closed_loop"]["loop"]["phase_margin_deg"])

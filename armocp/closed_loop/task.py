@@ -178,7 +178,9 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     pp = c["plant"]["params"]
     summary["closed_loop"] = {
         "status": "done", "controller_status": ctrl.status, "controller_message": ctrl.message,
-        "sample_time_s": c["sample_time"], "sensors": list(c["sensors"]), "noise_std": c["noise_std"],
+        "sample_time_s": c["sample_time"], "sensors": list(c["sensors"]),
+        "noise_std": {k: c["noise_std"].get(k, SENSORS[k][1]) for k in c["sensors"]},        # what the loop used
+        "noise_std_units": {k: SENSORS[k][0] for k in c["sensors"]},
         "weights": c["weights"], "torque_bound_Nm": c["torque_bound"], "noise": c["noise"], "seed": c["seed"],
         "disturbance": d,
         "plant": {"modes": list(plant.modes), "rigidity_factor": c["plant"]["rigidity_factor"],
