@@ -11,7 +11,8 @@ CasADi do the Euler-Lagrange step:
 The kinetic energy is kept whole (no truncation in q beyond that of u), so energy is an exact
 invariant of the equations. Integrals over the span use Gauss-Legendre quadrature with
 precomputed mode values at the nodes and a spectral cumulative-integration matrix for u; the
-number of nodes resolves the highest mode to machine precision.
+number of nodes resolves the highest mode to machine precision. The energies are built in
+:mod:`armocp.energies`; this module turns them into the equations of motion and their functions.
 
 ``formulation="paper"`` encodes the printed eqs. (29)-(32) for one mode, with the unambiguous
 typos corrected (see :data:`PAPER_CORRECTIONS` and docs/model.md).
@@ -19,8 +20,6 @@ typos corrected (see :data:`PAPER_CORRECTIONS` and docs/model.md).
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections.abc import Callable, Collection, Sequence
 from typing import Any, Literal, TypeVar
 
@@ -29,16 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
+from .energies import damping_force, energies, mode_tables, shortening_basis, split
 from .errors import InvalidArgument, InvalidType
-from .modes import (
-    ModeShape,
-    cumulative_matrix,
-    default_nodes,
-    gauss_legendre,
-    mode_shape,
-    payload_mode_shape,
-    validate_modes,
-)
+from .modes import ModeShape, default_nodes, gauss_legendre, mode_shape, payload_mode_shape, validate_modes
 from .paper_equations import PAPER_CORRECTIONS as PAPER_CORRECTIONS
 from .paper_equations import PAPER_FIXES as PAPER_FIXES
 from .paper_equations import paper_equations
@@ -185,7 +177,7 @@ class ArmModel:
             f = ca.gradient(lagrangian, g) - ca.jtimes(momentum, g, gd)
         else:
             M, f = paper_equations(self, g, gd)
-        damping = self._damping_force(gd)
+        damping = damping_force(self, gd)
         f = f - damping
         B = np.zeros(self.n_dof)
         B[self.i_theta] = 1.0
@@ -265,174 +257,24 @@ class ArmModel:
         names = ([] if params.rigid_base else ["X", "Y"]) + ["theta"] + [f"q{m}" for m in validate_modes(modes)]
         return tuple(names + [f"{n}_dot" for n in names])
 
-    # ------------------------------------------------------------------ energies
+    # ------------------------------------------------------------------ energies (armocp.energies)
+    # built in armocp.energies; these stay for their callers: _split for paper_equations and the outputs,
+    # _mode_tables for notebooks/04, _energies and _shortening_basis as the hooks a subclass overrides
+    # (notebooks/04_model_fidelity.ipynb does; armocp.energies.energies takes the basis from the model)
     def _mode_tables(self, xi: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        return tuple(np.stack([s(xi, k) for s in self.mode_shapes], axis=1) for k in (0, 1, 2))
+        return mode_tables(self, xi)
 
     def _split(self, g: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-        if self.rigid_base:
-            zero = type(g)(0)
-            return zero, zero, g[self.i_theta], g[self.i_q]
-        return g[0], g[1], g[self.i_theta], g[self.i_q]
+        return split(self, g)
 
     def _energies(self, g: ca.SX, gd: ca.SX, *, quadratic: bool = False) -> tuple[ca.SX, ca.SX]:
-        """Kinetic and potential energy [J] of the state (g, g').
-
-        A material point at xi has, in the hub frame, radial coordinate a = C + xi - u and in-plane
-        lateral coordinate b = cos(Psi) w (both / l), out-of-plane sin(Psi) w. Its velocity is linear in
-        nu = (V_radial, V_tangential, theta', q') with V the base velocity rotated into the hub frame:
-
-            v_radial     = V_r - theta' b - (du/dq) q'
-            v_tangential = V_t + theta' a + cos(Psi) Phi q'
-            v_out        = sin(Psi) Phi q'
-
-        so the arm's kinetic energy is 1/2 m_b l^2 nu^T M_r(q) nu with M_r the span integral of the
-        products of these coefficients. Writing it in this quadratic form before the automatic
-        differentiation keeps the expressions small; it is the same energy as 1/2 int rho A |R_P'|^2.
-        """
-        if self.span_integrals == "nodes" and not quadratic:
-            return self._node_energies(g, gd)
-        p = self.params
-        l, mb = p.length, p.arm_mass
-        X, Y, th, q = self._split(g)
-        Xd, Yd, thd, qd = self._split(gd)
-        xi, wq = gauss_legendre(self.nodes)
-        Q = cumulative_matrix(self.nodes)
-        P, D1, D2 = self._mode_tables(xi)
-        cP = math.cos(p.setting_angle)
-
-        w1 = ca.mtimes(D1, q)
-        w2 = ca.mtimes(D2, q)
-        c = p.C + xi                                                             # a = c - u
-        Mpp = (P.T * wq) @ P                                                     # int Phi_i Phi_j
-        # the monomial form: precomputed integrals over a monomial basis of u (the span quadrature is
-        # done once in numpy; the expressions carry no per-node terms)
-        alphas, Cu = self._shortening_basis(D1, Q, degrees=(2,) if quadratic else (2, 4))
-        m = ca.vertcat(*[math.prod(q[i] for i in alpha) for alpha in alphas])   # monomials of q
-        dm = ca.jacobian(m, q)                                                   # (n_m, N)
-        WCu = wq @ Cu
-        G = (Cu.T * wq) @ Cu                                  # int u_a u_b over the monomials
-        int_a = float(wq @ c) - ca.dot(WCu, m)
-        int_b = cP * ca.dot(wq @ P, q)
-        int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m) + ca.bilin(G, m, m)
-        m_r_q = -ca.mtimes(WCu[None, :], dm)
-        m_theta_q = cP * (ca.mtimes(ca.mtimes(q.T, (P.T * wq) @ Cu), dm)
-                          + ((wq * c) @ P)[None, :] - ca.mtimes(m.T, (Cu.T * wq) @ P))
-        m_q_q = ca.mtimes(dm.T, ca.mtimes(G, dm)) + Mpp
-        int_bb = cP**2 * ca.bilin(Mpp, q, q)
-        if quadratic:
-            # drop the parts of degree >= 3 in (q, q') alone: zero second derivatives at q = 0
-            int_aa = float(wq @ c**2) - 2 * ca.dot((wq * c) @ Cu, m)
-            m_theta_q = cP * ca.DM(((wq * c) @ P)[None, :])
-            m_q_q = ca.DM(Mpp)
-        m_r_theta = -int_b                                       # V_r-theta'
-        m_t_theta = int_a                                        # V_t-theta'
-        m_t_q = cP * (wq @ P)[None, :]                           # V_t-q' (constant)
-        m_theta_theta = int_aa + int_bb
-
-        ct, st = ca.cos(th), ca.sin(th)
-        Vr = Xd * ct + Yd * st
-        Vt = Yd * ct - Xd * st
-        quad = (Vr**2 + Vt**2
-                + 2 * Vr * (m_r_theta * thd + ca.mtimes(m_r_q, qd))
-                + 2 * Vt * (m_t_theta * thd + ca.mtimes(ca.DM(m_t_q), qd))
-                + m_theta_theta * thd**2 + 2 * thd * ca.mtimes(m_theta_q, qd)
-                + ca.mtimes(qd.T, ca.mtimes(m_q_q, qd)))
-        kinetic_arm = 0.5 * mb * l**2 * quad
-        kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
-        kinetic_tip = 0.0
-        if p.has_payload:           # u(1) over the same monomials: the full span integral instead of Q's rows
-            u_tip = ca.dot(ca.DM(self._shortening_basis(D1, wq[None, :], degrees=(2,) if quadratic else (2, 4))[1].ravel()), m)
-            kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ca.dot(ca.gradient(u_tip, q), qd), quadratic)
-        bending = 0.5 * p.flexural_rigidity / l * ca.dot(wq, w2**2 + (w1 * w2) ** 2)
-        springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
-        return kinetic_arm + kinetic_hub + kinetic_tip, bending + springs
-
-    def _node_energies(self, g: ca.SX | ca.MX, gd: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ca.SX | ca.MX]:
-        """Kinetic and potential energy [J] as quadrature sums over the span's nodes (any number of modes).
-
-        The same energy as the monomial form of :meth:`_energies`, written with the velocity of each
-        node: in the hub frame, with V the base velocity rotated into it,
-
-            v_radial     = V_r - theta' b - u',     v_tangential = V_t + theta' (c - u) + cos(Psi) w',
-            v_out        = sin(Psi) w',             KE_arm = 1/2 m_b l^2 sum_k W_k |v_k|^2,
-
-        u = Q (w'^2/2 + w'^4/8) and u' = Q ((w' + w'^3/2) w'_t) at the nodes (Q: the cumulative
-        integration matrix). Every span quantity is a dense matrix product with a constant table, so
-        with MX symbols the expression is a few dozen matrix operations whatever the number of nodes
-        and modes, and its derivatives (by automatic differentiation) are too.
-        """
-        p = self.params
-        l, mb = p.length, p.arm_mass
-        X, Y, th, q = self._split(g)
-        Xd, Yd, thd, qd = self._split(gd)
-        xi, wq = gauss_legendre(self.nodes)
-        P, D1, D2 = (ca.DM(a) for a in self._mode_tables(xi))
-        Q, W = ca.DM(cumulative_matrix(self.nodes)), ca.DM(wq)
-        cP, sP = math.cos(p.setting_angle), math.sin(p.setting_angle)
-        w1, w1d, w2 = ca.mtimes(D1, q), ca.mtimes(D1, qd), ca.mtimes(D2, q)
-        u = ca.mtimes(Q, 0.5 * w1**2 + 0.125 * w1**4)
-        ud = ca.mtimes(Q, (w1 + 0.5 * w1**3) * w1d)
-        b, wd = cP * ca.mtimes(P, q), ca.mtimes(P, qd)
-        ct, st = ca.cos(th), ca.sin(th)
-        Vr, Vt = Xd * ct + Yd * st, Yd * ct - Xd * st
-        v_r = Vr - thd * b - ud
-        v_t = Vt + thd * (ca.DM(p.C + xi) - u) + cP * wd
-        kinetic_arm = 0.5 * mb * l**2 * ca.dot(W, v_r**2 + v_t**2 + (sP * wd) ** 2)
-        kinetic_hub = 0.5 * p.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p.hub_mass * p.hub_radius**2 * thd**2
-        kinetic_tip = 0.0
-        if p.has_payload:
-            u_tip = ca.dot(W, 0.5 * w1**2 + 0.125 * w1**4)
-            ud_tip = ca.dot(W, (w1 + 0.5 * w1**3) * w1d)
-            kinetic_tip = self._tip_kinetic(Vr, Vt, thd, q, qd, u_tip, ud_tip, False)
-        bending = 0.5 * p.flexural_rigidity / l * ca.dot(W, w2**2 + (w1 * w2) ** 2)
-        springs = 0.0 if self.rigid_base else 0.5 * l**2 * (p.K_X * X**2 + p.K_Y * Y**2)
-        return kinetic_arm + kinetic_hub + kinetic_tip, bending + springs
-
-    def _tip_kinetic(self, Vr: Any, Vt: Any, thd: Any, q: Any, qd: Any, u: Any, ud: Any, quadratic: bool) -> Any:
-        """Kinetic energy [J] of the payload at the tip.
-
-        The tip's velocity is that of the span's material points at xi = 1 (:meth:`_node_energies`),
-        with u = u(1), u' = u'(1) the tip's axial shortening and its rate. The payload's angular
-        velocity is theta' e_z + phi' n, with phi = asin(w'(1)) ~ s + s^3/6 the slope angle of the
-        tip (s = w'(1)) and n = cos(Psi) e_z - sin(Psi) e_t the normal of the bending plane, so
-        |omega|^2 = (theta' + cos(Psi) phi')^2 + (sin(Psi) phi')^2 with phi' = s' (1 + s^2/2).
-        ``quadratic``: keep the terms of degree <= 2 in (q, q') (as :meth:`_energies` does).
-        """
-        p = self.params
-        l, cP, sP, a0 = p.length, math.cos(p.setting_angle), math.sin(p.setting_angle), p.C + 1.0
-        tip, slope = ca.DM(self._tip_values[0]), ca.DM(self._tip_values[1])
-        w, wd = ca.dot(tip, q), ca.dot(tip, qd)
-        s, sd = ca.dot(slope, q), ca.dot(slope, qd)
-        b = cP * w
-        if quadratic:
-            v2 = (Vr**2 + Vt**2 + 2 * Vr * (-thd * b - ud) + 2 * Vt * (thd * (a0 - u) + cP * wd)
-                  + thd**2 * (a0**2 - 2 * a0 * u + b**2) + 2 * thd * cP * a0 * wd + wd**2)
-            omega2 = thd**2 + 2 * cP * thd * sd + sd**2
-        else:
-            v2 = (Vr - thd * b - ud) ** 2 + (Vt + thd * (a0 - u) + cP * wd) ** 2 + (sP * wd) ** 2
-            phid = sd * (1 + 0.5 * s**2)
-            omega2 = (thd + cP * phid) ** 2 + (sP * phid) ** 2
-        return 0.5 * p.tip_mass * l**2 * v2 + 0.5 * p.tip_inertia * omega2
+        """Kinetic and potential energy [J] of the state (g, g'): :func:`armocp.energies.energies`."""
+        return energies(self, g, gd, quadratic=quadratic)
 
     def _shortening_basis(self, D1: NDArray[np.float64], Q: NDArray[np.float64], degrees: tuple[int, ...] = (2, 4)
                           ) -> tuple[list[tuple[int, ...]], NDArray[np.float64]]:
-        """u/l = int_0^xi (w'^2/2 + w'^4/8) at the nodes as Cu m(q).
-
-        m(q) are the monomials of degree 2 and 4 of the modal coordinates (``alphas``: index tuples),
-        Cu (K, n_m) their coefficients: cumulative integrals of the products of mode slopes.
-        """
-        n = self.n_modes
-        alphas, columns = [], []
-        for factor, degree in ((0.5, 2), (0.125, 4)):
-            if degree not in degrees:
-                continue
-            for alpha in itertools.combinations_with_replacement(range(n), degree):
-                counts = np.bincount(alpha, minlength=n)
-                multinomial = math.factorial(degree) / math.prod(math.factorial(c) for c in counts)
-                alphas.append(alpha)
-                columns.append(factor * multinomial * (Q @ np.prod(D1[:, list(alpha)], axis=1)))
-        return alphas, np.stack(columns, axis=1)
+        """u/l at the nodes as Cu m(q) over monomials m of q: :func:`armocp.energies.shortening_basis`."""
+        return shortening_basis(self, D1, Q, degrees)
 
     @property
     def damping_coefficients(self) -> NDArray[np.float64]:
@@ -447,12 +289,6 @@ class ArmModel:
         modal_mass = (p.arm_mass * p.length**2 * (wq @ P**2) + p.tip_mass * p.length**2 * self._tip_values[0] ** 2
                       + p.tip_inertia * self._tip_values[1] ** 2)
         return 2.0 * p.damping_ratio * self.natural_frequencies * modal_mass
-
-    def _damping_force(self, gd: ca.SX | ca.MX) -> ca.SX | ca.MX:
-        c = np.zeros(self.n_dof)
-        if self.params.damping_ratio != 0.0:
-            c[self.i_q] = self.damping_coefficients
-        return ca.DM(c) * gd
 
     # ------------------------------------------------------------------ paper's eqs (29)-(32)
     # ------------------------------------------------------------------ outputs
