@@ -50,6 +50,9 @@ objects that own the rules (:class:`~armocp.ArmParameters`, :class:`~armocp.ArmM
 :class:`~armocp.ocp.SolverOptions`, the torques), whose errors come back as :class:`ProblemError`
 naming the file, the key, the value and what is allowed, with the closest valid key suggested for a
 misspelt one. A key ending in ``_deg`` is checked and reported in degrees.
+
+Which file a name means (a path, or a bundled problem's name) is :mod:`armocp.problem_files`' job;
+:func:`find_problem` and :func:`bundled_problems_dir` are re-exported here.
 """
 
 from __future__ import annotations
@@ -74,6 +77,10 @@ from .inputs import TorqueInput
 from .model import ArmModel
 from .modes import validate_modes
 from .parameters import LIMITS, ArmParameters
+from .problem_files import _MARKER as _MARKER
+from .problem_files import _bundled_or_none as _bundled_or_none
+from .problem_files import bundled_problems_dir as bundled_problems_dir
+from .problem_files import find_problem as find_problem
 from .problem_tables import COMPARE as COMPARE
 from .problem_tables import FILE_OBJECTIVES as FILE_OBJECTIVES
 from .problem_tables import HUBS as HUBS
@@ -123,8 +130,6 @@ SWEEP_OUTPUTS = {
     "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
     "floquet": ("floquet.largest_growth_rate_1_s",),
 }
-#: the file a folder of bundled problems has (how bundled_problems_dir recognises one)
-_MARKER = "paper_case.toml"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,89 +231,6 @@ class Problem:
         state = dict(self.__dict__)
         state["_built"] = {}                  # CasADi expressions do not pickle; the model is rebuilt on demand
         return state
-
-
-# --------------------------------------------------------------------------- finding problem files
-def bundled_problems_dir() -> Path:
-    """The folder of bundled problem files.
-
-    Looked for in this order: ``$ARMOCP_PROBLEMS`` if set, ``./problems`` or a parent's
-    ``problems/`` (a checkout, e.g. from ``notebooks/``), the copy installed with the package
-    (``armocp/bundled_problems`` in a wheel), and ``problems/`` beside the package source (a
-    checkout or an editable install). A folder counts when it holds ``paper_case.toml``.
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    ProblemError
-        Naming the places looked in, when none has the bundled files.
-    """
-    tried = []
-    env = os.environ.get("ARMOCP_PROBLEMS")
-    candidates = [Path(env)] if env else []
-    here = Path.cwd().resolve()
-    candidates += [d / "problems" for d in (here, *list(here.parents)[:2])]
-    package = Path(__file__).resolve().parent
-    candidates += [package / "bundled_problems", package.parent / "problems"]
-    for c in candidates:
-        tried.append(str(c))
-        if (c / _MARKER).is_file():
-            return c
-    raise ProblemError("the bundled problem files were not found (looked in " + ", ".join(tried) +
-                       "); reinstall armocp, run from a checkout or set ARMOCP_PROBLEMS to a problems/ folder")
-
-
-def find_problem(name: str | os.PathLike[str]) -> Path:
-    """The problem file that ``name`` means: a path to a file, or the name of a bundled problem.
-
-    A path that exists wins. Otherwise a bare name without a folder (``rest_to_rest`` or
-    ``rest_to_rest.toml``) is looked up in :func:`bundled_problems_dir`.
-
-    Parameters
-    ----------
-    name : str or path
-        A file, or a bundled problem's name.
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    ProblemError
-        ``name`` is a directory, or neither a file nor a bundled problem (the bundled names are listed).
-    """
-    path = Path(name)
-    bare = len(path.parts) == 1 and path.suffix in ("", ".toml")
-    if path.is_dir():
-        hint = ""
-        if bare:
-            folder = _bundled_or_none()
-            if folder is not None and (folder / f"{path.stem}.toml").is_file():
-                hint = f" (the bundled problem {path.stem!r} is {folder / f'{path.stem}.toml'})"
-        raise ProblemError(f"{path}: is a directory, not a problem file; give a .toml file{hint}")
-    if path.is_file():
-        return path
-    if bare:
-        folder = _bundled_or_none()
-        if folder is not None:
-            found = folder / f"{path.stem}.toml"
-            if found.is_file():
-                return found
-            names = sorted(f.stem for f in folder.glob("*.toml"))
-            raise ProblemError(f"{path}: no such problem file, nor a bundled problem of that name"
-                               f"{_suggest(path.stem, names)}; bundled: {', '.join(names)}")
-    raise ProblemError(f"{path}: no such problem file")
-
-
-def _bundled_or_none() -> Path | None:
-    try:
-        return bundled_problems_dir()
-    except ProblemError:
-        return None
 
 
 def load_problem(path: str | os.PathLike[str]) -> Problem:

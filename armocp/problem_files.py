@@ -1,0 +1,103 @@
+"""Finding problem files: the folder of bundled problems and the file a name means.
+
+A problem is given as a path to a TOML file or as the name of a bundled problem (``rest_to_rest``);
+:func:`find_problem` says which file that is, :func:`bundled_problems_dir` where the bundled ones
+are (a checkout's ``problems/``, the copy installed as ``armocp.bundled_problems``, or
+``$ARMOCP_PROBLEMS``). Reading and validating the file is :mod:`armocp.problems`' job, which
+re-exports both functions.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .errors import ProblemError
+from .problem_tables import _suggest
+
+__all__ = ["bundled_problems_dir", "find_problem"]
+
+#: the file a folder of bundled problems has (how bundled_problems_dir recognises one)
+_MARKER = "paper_case.toml"
+
+
+def bundled_problems_dir() -> Path:
+    """The folder of bundled problem files.
+
+    Looked for in this order: ``$ARMOCP_PROBLEMS`` if set, ``./problems`` or a parent's
+    ``problems/`` (a checkout, e.g. from ``notebooks/``), the copy installed with the package
+    (``armocp/bundled_problems`` in a wheel), and ``problems/`` beside the package source (a
+    checkout or an editable install). A folder counts when it holds ``paper_case.toml``.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ProblemError
+        Naming the places looked in, when none has the bundled files.
+    """
+    tried = []
+    env = os.environ.get("ARMOCP_PROBLEMS")
+    candidates = [Path(env)] if env else []
+    here = Path.cwd().resolve()
+    candidates += [d / "problems" for d in (here, *list(here.parents)[:2])]
+    package = Path(__file__).resolve().parent
+    candidates += [package / "bundled_problems", package.parent / "problems"]
+    for c in candidates:
+        tried.append(str(c))
+        if (c / _MARKER).is_file():
+            return c
+    raise ProblemError("the bundled problem files were not found (looked in " + ", ".join(tried) +
+                       "); reinstall armocp, run from a checkout or set ARMOCP_PROBLEMS to a problems/ folder")
+
+
+def find_problem(name: str | os.PathLike[str]) -> Path:
+    """The problem file that ``name`` means: a path to a file, or the name of a bundled problem.
+
+    A path that exists wins. Otherwise a bare name without a folder (``rest_to_rest`` or
+    ``rest_to_rest.toml``) is looked up in :func:`bundled_problems_dir`.
+
+    Parameters
+    ----------
+    name : str or path
+        A file, or a bundled problem's name.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ProblemError
+        ``name`` is a directory, or neither a file nor a bundled problem (the bundled names are listed).
+    """
+    path = Path(name)
+    bare = len(path.parts) == 1 and path.suffix in ("", ".toml")
+    if path.is_dir():
+        hint = ""
+        if bare:
+            folder = _bundled_or_none()
+            if folder is not None and (folder / f"{path.stem}.toml").is_file():
+                hint = f" (the bundled problem {path.stem!r} is {folder / f'{path.stem}.toml'})"
+        raise ProblemError(f"{path}: is a directory, not a problem file; give a .toml file{hint}")
+    if path.is_file():
+        return path
+    if bare:
+        folder = _bundled_or_none()
+        if folder is not None:
+            found = folder / f"{path.stem}.toml"
+            if found.is_file():
+                return found
+            names = sorted(f.stem for f in folder.glob("*.toml"))
+            raise ProblemError(f"{path}: no such problem file, nor a bundled problem of that name"
+                               f"{_suggest(path.stem, names)}; bundled: {', '.join(names)}")
+    raise ProblemError(f"{path}: no such problem file")
+
+
+def _bundled_or_none() -> Path | None:
+    try:
+        return bundled_problems_dir()
+    except ProblemError:
+        return None
