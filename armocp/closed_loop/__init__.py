@@ -1,7 +1,7 @@
 """Feedback around the optimal trajectory: design, closed-loop simulation, metrics and comparison.
 
-The package keeps the jobs apart: :mod:`.design` designs the controllers (LQR + Kalman filter on the
-tracking error, on armocp's linearisation; the PD hub loop they are compared with), :mod:`.analysis`
+The package keeps the jobs apart: :mod:`.design` designs the LQR + Kalman filter on the tracking error,
+on armocp's linearisation; :mod:`.pd` the PD hub loop it is compared with; :mod:`.analysis`
 closes a controller's loop on a plant's linearisation (poles, margins), :mod:`.loop` runs the
 sample-and-hold loop on the nonlinear CasADi model, :mod:`.metrics` measures a run and compares the
 three configurations (feedforward alone, PD alone, feedforward + LQR/Kalman) on one plant.
@@ -12,11 +12,9 @@ from .analysis import LoopAnalysis as LoopAnalysis
 from .analysis import loop_analysis as loop_analysis
 from .design import DAMPING_FIRST as DAMPING_FIRST
 from .design import SENSORS as SENSORS
-from .design import PDController as PDController
 from .design import TrackingController as TrackingController
 from .design import design_linear_model as design_linear_model
 from .design import design_tracking_controller as design_tracking_controller
-from .design import pd_hub_controller as pd_hub_controller
 from .loop import NOISE_ORDER as NOISE_ORDER
 from .loop import ClosedLoopRun as ClosedLoopRun
 from .loop import simulate_closed_loop as simulate_closed_loop
@@ -27,6 +25,8 @@ from .metrics import ClosedLoopComparison as ClosedLoopComparison
 from .metrics import ClosedLoopMetrics as ClosedLoopMetrics
 from .metrics import closed_loop_metrics as closed_loop_metrics
 from .metrics import compare_closed_loop as compare_closed_loop
+from .pd import PDController as PDController
+from .pd import pd_hub_controller as pd_hub_controller
 
 __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model", "PDController",
            "pd_hub_controller", "LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "ClosedLoopRun",

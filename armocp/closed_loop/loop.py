@@ -16,7 +16,8 @@ from .._quiet import captured_stderr
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput, as_torque
 from ..model import ArmModel
-from .design import SENSORS, PDController, TrackingController
+from .design import SENSORS, TrackingController
+from .pd import PDController
 
 __all__ = ["ClosedLoopRun", "simulate_closed_loop", "torque_pulse", "NOISE_ORDER"]
 

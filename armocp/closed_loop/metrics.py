@@ -11,8 +11,9 @@ import numpy as np
 from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
-from .design import PDController, TrackingController, pd_hub_controller
+from .design import TrackingController
 from .loop import ClosedLoopRun, simulate_closed_loop
+from .pd import PDController, pd_hub_controller
 
 __all__ = ["RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION", "ClosedLoopMetrics", "closed_loop_metrics",
            "ClosedLoopComparison", "compare_closed_loop"]

@@ -149,9 +149,10 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     """
     from ..ocp import RestToRest, solve_rest_to_rest
     from .analysis import loop_analysis
-    from .design import design_tracking_controller, pd_hub_controller
+    from .design import design_tracking_controller
     from .loop import torque_pulse
     from .metrics import RESIDUAL_AFTER_DEFINITION, SETTLING_DEFINITION, compare_closed_loop
+    from .pd import pd_hub_controller
 
     o, c = problem.options, problem.options["closed_loop"]
     model = problem.model()
