@@ -10,6 +10,7 @@ It prints
 
 * the quasi-static tip deflection per unit hub angular acceleration of the true arm (the flexible
   coordinates with q'' = 0 under a steady hub acceleration): what any hub motion after the end costs;
+  beside it the static cantilever under the same inertial loads (beam theory, an independent check);
 * for each controller, the hub-angle error at the end of the manoeuvre, the tip deflection, the hub
   acceleration and their ratio at t_end + 0.5 s and t_end + 1 s, and the slowest closed-loop poles;
 * the hub acceleration the 100x bar allows one second after the end.
@@ -44,20 +45,29 @@ def discrete_plant(params: armocp.ArmParameters, modes: tuple[int, ...]):
 
 
 def quasi_static_tip(s) -> float:
-    """Tip deflection [m] per unit hub acceleration [rad/s^2] with q'' = 0, q' = 0, at rest."""
+    """Tip deflection [m] per unit hub acceleration [rad/s^2] with q'' = 0 and the base at rest (velocities 0)."""
     names = list(s.state_labels)
     n = len(names) // 2
     A, B = np.asarray(s.A), np.asarray(s.B)
     iphi = names.index("phi")
-    iq = [i for i, name in enumerate(names[:n]) if name.startswith("q")]
+    iq = [i for i, name in enumerate(names[:n]) if name != "phi"]  # q and the base coordinates, at rest
     rows = [n + iphi] + [n + i for i in iq]
-    unknowns = np.column_stack([A[rows][:, iq], B[rows]])          # q and the torque that holds it
+    unknowns = np.column_stack([A[rows][:, iq], B[rows]])          # q, the base and the torque that holds them
     rhs = np.zeros(len(rows))
     rhs[0] = 1.0
     sol = np.linalg.solve(unknowns, rhs)
     x = np.zeros(2 * n)
     x[iq] = sol[:-1]
     return float(np.asarray(s.C)[list(s.output_labels).index("tip_deflection")] @ x)
+
+
+def cantilever_tip(q: armocp.ArmParameters) -> float:
+    """The same [m per rad/s^2] from beam theory: a clamped Euler-Bernoulli cantilever under the inertial loads of a
+    unit hub acceleration, m (r + x) along the span (a uniform part m r and a linear part m x), m_t (r + l) and
+    J_t at the tip: m r l^4 / (8 EI) + 11 m l^5 / (120 EI) + m_t (r + l) l^3 / (3 EI) + J_t l^2 / (2 EI)."""
+    m, r, length, EI = q.mass_per_length, q.hub_radius, q.length, q.flexural_rigidity
+    return (m * r * length**4 / 8 + 11 * m * length**5 / 120 + q.tip_mass * (r + length) * length**3 / 3
+            + q.tip_inertia * length**2 / 2) / EI
 
 
 def main() -> None:
@@ -71,7 +81,8 @@ def main() -> None:
     A, B, C, s = discrete_plant(true, (1, 2, 3, 4, 5))
     Ar, Br, Cr, _ = discrete_plant(p, (1, 2, 3))
     qs = quasi_static_tip(s)
-    print(f"true arm (payload 1.5 m_t, EI x 0.8, modes 1-5): quasi-static tip {qs:+.4f} m per rad/s^2 of hub acceleration")
+    print(f"true arm (payload 1.5 m_t, EI x 0.8, modes 1-5): quasi-static tip {qs:+.4f} m per rad/s^2 of hub acceleration; "
+          f"static cantilever under the same inertial loads: {cantilever_tip(true):.4f} m per rad/s^2")
 
     x, ref = np.zeros(Ar.shape[0]), np.zeros((t.size, 2))
     for k in range(t.size):

@@ -133,6 +133,39 @@ def test_free_hub_frequencies_agree_in_the_two_bases():
     assert free(p, 3, "clamped_free")[0] > free(p, 6, "clamped_free")[0] > ref[0]
 
 
+def quasi_static_tip(model):
+    """Tip deflection [m] per unit hub acceleration [rad/s^2] of the linearisation at rest: q'' = 0, the base at
+    rest, the hub accelerating at 1 rad/s^2: M[:, theta] + K g = b T solved for g (theta excluded) and T."""
+    M, _, K = model.linear_matrices()
+    i = model.i_theta
+    rows = [k for k in range(model.n_dof) if k != i]
+    g = np.linalg.solve(K[np.ix_(rows, rows)], -M[rows, i])
+    q = g[[rows.index(k) for k in range(model.n_dof)[model.i_q]]]
+    return -model.params.length * float(model.tip_values @ q)
+
+
+def cantilever_tip(p):
+    """Beam theory: a clamped Euler-Bernoulli cantilever under the inertial loads of a unit hub acceleration,
+    bending at the setting angle psi to the plane of rotation: (m r cos psi l^4 / 8 + 11 m l^5 / 120 cos psi
+    + m_t (r + l) cos psi l^3 / 3 + J_t cos psi l^2 / 2) / EI."""
+    m, r, l_, EI = p.mass_per_length, p.hub_radius, p.length, p.flexural_rigidity
+    return math.cos(p.setting_angle) * (m * r * l_**4 / 8 + 11 * m * l_**5 / 120 + p.tip_mass * (r + l_) * l_**3 / 3
+                                        + p.tip_inertia * l_**2 / 2) / EI
+
+
+@pytest.mark.parametrize("extra,rel", [(dict(), 5e-6), (dict(tip_mass=12.0375), 1e-7),
+                                       (dict(tip_mass=12.0375, tip_inertia=10.83), 3e-7),
+                                       (dict(tip_mass=1.8, setting_angle=0.785), 1e-6),
+                                       (dict(tip_mass=1.8, S1=math.inf, S2=math.inf), 1e-6)])
+def test_quasi_static_deflection_under_hub_acceleration_is_the_cantilevers(extra, rel):
+    """A steady hub acceleration bends the arm like a static cantilever under its inertial loads: the
+    linearisation (5 modes, the basis ``auto`` picks) agrees with beam theory, payload and rotary inertia
+    included, as closely as 5 modes allow (bare arm 2.3e-6; one mode is 0.5 % off)."""
+    p = ArmParameters.paper().replace(**extra)
+    assert quasi_static_tip(ArmModel(p, (1, 2, 3, 4, 5))) == pytest.approx(cantilever_tip(p), rel=rel)
+    assert abs(quasi_static_tip(ArmModel(p, (1,))) / cantilever_tip(p) - 1) > 10 * rel
+
+
 def test_rigid_inertia_includes_the_payload():
     p = RIGID.replace(tip_mass=3.0, tip_inertia=0.4)
     assert p.rigid_inertia == pytest.approx(RIGID.rigid_inertia + 3.0 * (0.2 + 3.0) ** 2 + 0.4, rel=1e-15)
