@@ -94,6 +94,20 @@ def test_a_robust_design_brings_every_model_to_rest(rigid2):
     assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0, robust_models=others)), Collocation)
 
 
+@pytest.mark.slow
+def test_a_robust_design_returns_the_iterate_best_for_every_model_not_the_nominal_one():
+    """EI x 0.80 ... 1.20 (eight models beside the nominal, one mode, the paper's base): the torque is the
+    iterate with the smallest summed objective. Choosing it by the nominal model's residual alone returned
+    the first iterate, 1.8e-7 m on EI x 0.8, against 2.7e-8 m."""
+    p = ArmParameters.paper()
+    nominal = ArmModel(p, (1,))
+    others = tuple(ArmModel(p.with_rigidity_error(f), (1,)) for f in (0.80, 0.85, 0.90, 0.95, 1.05, 1.10, 1.15, 1.20))
+    r = solve_rest_to_rest(RestToRest(nominal, ANGLE, 5.0, robust_models=others, robust_measure="sum"), richer_modes=0)
+    assert r.success and r.stats["iterations"] >= 2
+    assert max(v.residual_tip_amplitude for v in r.robust) < 5e-8
+    assert r.verification.residual_tip_amplitude < 1e-8
+
+
 def test_a_converged_design_adds_modes_until_the_richer_residual_settles():
     model = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
     # the design modes only (no linearised extra modes): one mode leaves ~0.3 mm on three, so modes are added
