@@ -3,12 +3,15 @@
     python docs/robust_modes_table.py [--runs 5]
 
 For each design (1 or 5 modes; uncertain EI x 0.80 ... 1.20, or uncertain base stiffness
-S x 0.5 ... 2 at the paper's S = 1e6): one torque for the nominal model and eight others
-(``robust_measure="sum"``, solved by the default method, single shooting, within
-``SolverOptions(max_time=600)``), solved ``--runs`` times (wall times and statuses of every run),
-then re-simulated (CVODES, rtol 1e-10, 5 s coast) on the richer models (design modes + 2) at 17
-points of the range, half of them between the design points, beside the nominal design and
-the ZVD shaper. Prints markdown tables; asserts nothing.
+S x 0.5 ... 2 at the paper's S = 1e6): one torque for the nominal model and the others
+(EI: sixteen, every 0.025; S: eight; ``robust_measure="sum"``, solved by the default method, single
+shooting, within ``SolverOptions(max_time=600)``), solved ``--runs`` times (wall times and statuses of
+every run), then re-simulated (CVODES, rtol 1e-10, 5 s coast) on the richer models (design modes + 2)
+at the points of the range (EI: 33, every 0.0125; S: 17), half of them between the design points,
+beside the nominal design and the ZVD shaper. Prints markdown tables; asserts nothing.
+
+Eight EI points (every 0.05) left 1.1-5.6 um between them on 5 modes: the torque zeroed each design
+point and rang in between; sixteen hold the whole range (docs/ocp.md).
 """
 
 from __future__ import annotations
@@ -22,8 +25,8 @@ from armocp.ocp import RestToRest, SolverOptions, richer_model, solve_rest_to_re
 from armocp.shaping import shaped_torque
 
 ANGLE, DURATION = math.radians(22.5), 5.0
-EI_DESIGN = (0.80, 0.85, 0.90, 0.95, 1.05, 1.10, 1.15, 1.20)
-EI_CHECK = tuple(round(0.8 + 0.025 * k, 4) for k in range(17))
+EI_DESIGN = tuple(round(0.8 + 0.025 * k, 4) for k in range(17) if k != 8)      # 1.0 is the nominal model
+EI_CHECK = tuple(round(0.8 + 0.0125 * k, 5) for k in range(33))
 S_DESIGN = (0.5, 0.6, 0.7, 0.85, 1.2, 1.4, 1.7, 2.0)
 S_CHECK = tuple(round(0.5 * 4 ** (k / 16), 4) for k in range(17))
 
