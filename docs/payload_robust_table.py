@@ -4,14 +4,15 @@ Table 1 arm on the paper's base (S1 = S2 = 1e6), 22.5 deg in 5 s. The payload (a
 tip) is nominally the arm's own mass m_b and lies anywhere in [0, 2 m_b]. Designed on 5 modes
 (each model in its payload basis, ``basis="auto"``; a 3-mode design leaves 17 um on 5 modes at the
 nominal payload): the optimal torque for the nominal payload, the torque robust over the range
-(single shooting, ``robust_measure="sum"`` over the payloads 0, 0.25, ..., 2 m_b beside the
-nominal), and the paper's cycloid and the ZV, ZVD and EI shapers designed at the nominal payload.
-Each is verified (``armocp.report.replay``, rtol 1e-10) on the 7-mode model at payloads 0, 0.125,
-..., 2 m_b: the residual (largest |tip deflection| over the 5 s coast after the torque ends) and
+(single shooting, ``robust_measure="sum"`` over the sixteen payloads of ``DESIGN`` beside the
+nominal: dense at the light end, where the first frequency moves fastest), and the paper's cycloid
+and the ZVD shaper designed at the nominal payload. Each is verified (``armocp.report.replay``,
+rtol 1e-10) on the 7-mode model at the 31 payloads of ``CHECK`` (the design points and the points
+between): the residual (largest |tip deflection| over the 5 s coast after the torque ends) and
 the hub angle at the end (a heavier arm turns less under the same torque: what only feedback
 corrects).
 
-    python docs/payload_robust_table.py [--figure docs/payload_robust.png]
+    python docs/payload_robust_table.py [--figure docs/payload_robust.png]    (about 25 min on 2 cores)
 """
 
 from __future__ import annotations
@@ -32,8 +33,9 @@ P0 = armocp.ArmParameters.paper()
 MB = P0.arm_mass
 ANGLE, DURATION, COAST = math.radians(22.5), 5.0, 5.0
 NOMINAL = 1.0                                    # payload / m_b
-DESIGN = (0.0, 0.25, 0.5, 0.75, 1.25, 1.5, 1.75, 2.0)   # the robust design's other payloads / m_b
-CHECK = tuple(np.round(np.arange(0.0, 2.0001, 0.125), 3))       # the design points and the points between
+DESIGN = (0.0, 0.015625, 0.03125, 0.046875, 0.0625, 0.09375, 0.125, 0.1875, 0.25, 0.375, 0.5, 0.75, 1.25, 1.5, 1.75, 2.0)
+CHECK = tuple(np.round(np.concatenate([np.arange(0.0, 0.0625, 0.0078125), np.arange(0.0625, 0.125, 0.015625),
+                                       np.arange(0.125, 0.5, 0.0625), np.arange(0.5, 2.0001, 0.125)]), 7))   # 31
 DESIGN_MODES, CHECK_MODES = (1, 2, 3, 4, 5), (1, 2, 3, 4, 5, 6, 7)
 BAR = 1e-6
 
@@ -62,13 +64,13 @@ def main() -> None:
     torques["optimal (nominal)"] = (opt.torque, DURATION)
     t0 = time.perf_counter()
     rob = solve_rest_to_rest(RestToRest(nominal, ANGLE, DURATION, robust_models=tuple(model(r, DESIGN_MODES) for r in DESIGN),
-                                        robust_measure="sum"), options=SolverOptions(max_time=900.0))
+                                        robust_measure="sum"), options=SolverOptions(max_time=1500.0))
     print(f"robust optimal over payloads {(NOMINAL,) + DESIGN} m_b: {rob.status}, {time.perf_counter() - t0:.1f} s; "
           f"{rob.message}")
     torques["robust optimal"] = (rob.torque, DURATION)
     paper = armocp.cycloidal_torque(nominal, ANGLE, DURATION)
     torques["paper (cycloid)"] = (paper, DURATION)
-    for kind in ("zv", "zvd", "ei"):
+    for kind in ("zvd",):
         s = shaped_torque(nominal, paper, kind)
         torques[kind.upper()] = (s, s.duration)
     peak = {k: float(np.abs(T(np.linspace(0.0, te, 4001))).max()) for k, (T, te) in torques.items()}
