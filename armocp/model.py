@@ -30,11 +30,12 @@ from numpy.typing import ArrayLike, NDArray
 from . import _validate
 from .energies import damping_force, energies, mode_tables, shortening_basis, split
 from .errors import InvalidArgument, InvalidType
-from .modes import ModeShape, default_nodes, gauss_legendre, mode_shape, payload_mode_shape, validate_modes
+from .modes import ModeShape, default_nodes, gauss_legendre, mode_shape, validate_modes
 from .paper_equations import PAPER_CORRECTIONS as PAPER_CORRECTIONS
 from .paper_equations import PAPER_FIXES as PAPER_FIXES
 from .paper_equations import paper_equations
 from .parameters import ArmParameters
+from .payload_modes import payload_mode_shape
 
 __all__ = ["ArmModel", "PAPER_CORRECTIONS", "PAPER_FIXES"]
 
@@ -70,7 +71,7 @@ class ArmModel:
     basis : {"auto", "clamped_free", "payload"}
         The assumed modes Phi_n: "clamped_free", the cantilever's (zero moment and shear at the tip);
         "payload", the exact modes of the clamped arm carrying its own tip payload
-        (:func:`armocp.modes.payload_mode_shape`; the same as "clamped_free" without a payload).
+        (:func:`armocp.payload_modes.payload_mode_shape`; the same as "clamped_free" without a payload).
         A tip payload, its rotary inertia above all, makes the cantilever's modes converge slowly
         (docs/model.md, "A payload at the tip"); "auto" takes "payload" when there is one.
 

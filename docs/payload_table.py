@@ -2,7 +2,7 @@
 
 Hub clamped, rigid base, at rest: the clamped-free beam carrying a tip mass mu m_b and a rotary
 inertia j m_b l^2, whose exact frequencies are beta p_n^2 with p_n the roots of
-:func:`armocp.modes.payload_frequency_determinant`. The model's are the eigenvalues of its
+:func:`armocp.payload_modes.payload_frequency_determinant`. The model's are the eigenvalues of its
 linearisation (:meth:`ArmModel.linear_matrices`, the hub row and column removed), for N assumed
 modes of either basis. With the hub free (its inertia m_H R_H^2 / 2 + the arm's), the exact
 frequencies are not in closed form here: the two bases at 14 modes are the reference.
@@ -18,7 +18,7 @@ import numpy as np
 import scipy.linalg as sl
 
 import armocp
-from armocp.modes import payload_root
+from armocp.payload_modes import payload_root
 
 P0 = armocp.ArmParameters.paper(S1=math.inf, S2=math.inf)       # Table 1, rigid base
 

@@ -236,7 +236,7 @@ def test_the_surface_is_walked():
     """The walk finds the functions, classes, methods and properties of every package, ocp and linear too."""
     assert {"armocp.simulate.simulate", "armocp.model.ArmModel", "armocp.model.ArmModel.linear_matrices",
             "armocp.parameters.ArmParameters.paper", "armocp.parameters.ArmParameters.beta",
-            "armocp.inputs.TorqueInput.__call__", "armocp.tasks.run_problem"} <= set(SURFACE)
+            "armocp.inputs.base.TorqueInput.__call__", "armocp.tasks.run_problem"} <= set(SURFACE)
     assert any(q.startswith("armocp.ocp.") for q in SURFACE) and any(q.startswith("armocp.linear.") for q in SURFACE)
 
 

@@ -11,8 +11,9 @@ from scipy.optimize import brentq
 
 from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
 from armocp.errors import InvalidArgument, InvalidType
-from armocp.modes import gauss_legendre, mode_shape, payload_frequency_determinant, payload_mode_shape, payload_root
+from armocp.modes import gauss_legendre, mode_shape
 from armocp.numpy_rhs import NumpyRHS
+from armocp.payload_modes import payload_frequency_determinant, payload_mode_shape, payload_root
 from armocp.problems import ProblemError, parse_problem
 
 RIGID = ArmParameters.paper(S1=math.inf, S2=math.inf)
