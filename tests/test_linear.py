@@ -22,6 +22,7 @@ from armocp.linear import (
     southwell,
     stability_map,
 )
+from armocp.linear.floquet import _frozen_equilibrium, _quasi_static_start, _shooting
 
 RIGID = dict(S1=math.inf, S2=math.inf)
 WRIGHT = [{k: (float(v) if v else None) for k, v in r.items()} for r in read_table("rotating_cantilever_flapwise_wright1982.csv")]
@@ -304,6 +305,38 @@ def test_floquet_prescribed_hub_keeps_the_exact_double_multiplier_one(paper_base
     np.testing.assert_allclose(np.sort_complex(r.multipliers[r.multipliers != 1.0]),
                                np.sort_complex(np.linalg.eigvals(r.monodromy[np.ix_(rest, rest)])), rtol=1e-12)
     assert np.abs(np.abs(r.multipliers) - 1.0).max() < 1e-8
+
+
+def test_floquet_compiled_and_interpreted_right_hand_sides_agree(monkeypatch):
+    """With a C compiler the variational equations are compiled and solved by functional iteration at
+    1/100 of the tolerances; without one (ARMOCP_JIT=0) they are interpreted and solved by Newton. The
+    two routes find the same orbit and multipliers (1 rad/s on the paper's base)."""
+    fast = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1,)), 1.0)
+    monkeypatch.setenv("ARMOCP_JIT", "0")
+    slow_model = ArmModel(ArmParameters.paper(**PAPER_BASE), (1,))
+    slow = floquet(slow_model, 1.0)
+    assert not _shooting(RotatingFrame(slow_model, "prescribed"), "adams", 1e-10, 1e-12).compiled
+    np.testing.assert_allclose(fast.orbit, slow.orbit, rtol=0, atol=1e-9 * np.abs(slow.orbit).max())
+    np.testing.assert_allclose(np.sort_complex(fast.multipliers), np.sort_complex(slow.multipliers), rtol=0, atol=1e-7)
+    assert abs(fast.max_multiplier - 1.0) < 1e-7 and abs(slow.max_multiplier - 1.0) < 1e-7
+
+
+def test_at_low_speed_shooting_starts_on_the_quasi_static_motion(paper_base):
+    """At 0.3 rad/s (base forcing 0.6 rad/s, the frozen system's slowest frequency 5.4 rad/s) the base
+    follows the frozen equilibrium: starting from it with its rate puts the first shot 100 times
+    closer to the orbit than the frozen equilibrium at rest, and one Newton step finds the orbit.
+    Near the base's frequencies (7.5 rad/s) the motion is not quasi-static: no such start."""
+    Om = 0.3
+    fr = RotatingFrame(paper_base, "prescribed")
+    h0 = _frozen_equilibrium(fr, Om)
+    start = _quasi_static_start(fr, Om, h0)
+    shots = _shooting(fr, "adams", 1e-10, 1e-12)
+    c = float(np.abs(h0).max())
+    at_rest = np.abs(shots.residual(np.r_[h0, np.zeros(fr.n)], Om, c)).max()
+    assert np.abs(shots.residual(start, Om, c)).max() < 1e-2 * at_rest
+    r = floquet(paper_base, Om)
+    assert r.newton_iterations == 1 and abs(r.max_multiplier - 1.0) < 1e-7
+    assert _quasi_static_start(fr, 7.5, _frozen_equilibrium(fr, 7.5)) is None
 
 
 def test_floquet_bad_method(paper_base):

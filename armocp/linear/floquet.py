@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
+from .._compiled import compiled
 from .._quiet import captured_stderr
 from ..errors import AnalysisError, InvalidArgument
 from ..model import ArmModel
@@ -95,6 +96,58 @@ def _frozen_equilibrium(fr: RotatingFrame, Om: float) -> NDArray:
         return np.zeros(fr.n)
 
 
+#: the quasi-static start is used when the base forcing 2 Omega is this many times slower than the frozen system
+_QUASI_STATIC_SEPARATION = 3.0
+
+
+def _quasi_static_start(fr: RotatingFrame, Om: float, h0: NDArray) -> NDArray | None:
+    """z(0) = (h, h') of the quasi-static motion, or None where the forcing is not slow.
+
+    At a low speed the base, forced at 2 Omega, follows the equilibrium of the equations frozen at
+    each instant (the springs turned to that instant's angle): h(t) ~ h_eq(t). When 2 Omega is
+    below a third of every frequency of the frozen linearisation at t = 0 (all of them oscillatory),
+    this returns h_eq(0) and its rate (a central difference over +-1e-3 / Omega): a start on the
+    periodic orbit up to O((2 Omega / omega)^2), where the frozen equilibrium at rest (h' = 0) is a
+    start that sets the base ringing at every shot. None otherwise (near and above the base's
+    frequencies the motion is not quasi-static).
+    """
+    n = fr.n
+    keep = [i for i in range(n) if i != fr.i_phi]
+
+    def build() -> ca.Function:
+        h, z, Om_s, t = ca.SX.sym("h", n), ca.SX.sym("z", 2 * n), ca.SX.sym("Omega"), ca.SX.sym("t")
+        zd = fr.ode(z, 0.0, Om_s, t)
+        A = ca.Function("A", [z, Om_s, t], [ca.jacobian(zd, z)])(ca.vertcat(h, ca.SX.zeros(n)), Om_s, t)
+        acc = fr.ode(ca.vertcat(h, ca.SX.zeros(n)), 0.0, Om_s, t)[n:][keep]
+        return ca.Function("floquet_frozen", [h, Om_s, t], [acc, ca.jacobian(acc, h)[:, keep], A])
+
+    f = fr.model.cached(f"linear.floquet_frozen.{fr.hub}", build)
+
+    def equilibrium(t: float) -> NDArray | None:
+        h = h0.copy()
+        for _ in range(30):
+            r, J, _A = (np.array(v) for v in f(h, Om, t))
+            try:
+                step = np.linalg.solve(J, r.ravel())
+            except np.linalg.LinAlgError:
+                return None
+            h[keep] -= step
+            if np.abs(step).max() <= 1e-14 * max(_ORBIT_SCALE, float(np.abs(h).max())):
+                return h
+        return None
+
+    A = np.array(f(h0, Om, 0.0)[2])
+    lam = np.linalg.eigvals(A)
+    lam = lam[np.abs(lam) > 1e-9 * max(1.0, float(np.abs(lam).max()))]      # phi's double zero aside
+    if lam.size == 0 or np.any(np.abs(lam.real) > 1e-6 * np.abs(lam)) or 2 * Om * _QUASI_STATIC_SEPARATION > np.abs(lam).min():
+        return None
+    d = 1e-3 / Om
+    h, hp, hm = equilibrium(0.0), equilibrium(d), equilibrium(-d)
+    if h is None or hp is None or hm is None:
+        return None
+    return np.r_[h, (hp - hm) / (2 * d)]
+
+
 Method = Literal["adams", "bdf"]
 
 #: tolerances (relative, absolute) of the state shots whose residuals Newton drives to zero
@@ -103,6 +156,19 @@ _STATE_TOL = (1e-13, 1e-15)
 _JACOBIAN_TOL = ((1e-4, 1e-6), (1e-6, 1e-8))
 #: a periodic orbit: max |z(T) - z(0)| <= _ORBIT_TOL * max(_ORBIT_SCALE, max |z(0)|)
 _ORBIT_TOL, _ORBIT_SCALE = 1e-10, 1e-3
+
+
+#: how much tighter the tolerances of functional iteration are than Newton's for the same multipliers
+_FUNCTIONAL_TIGHTER = 100.0
+
+
+def _compiled_dae(name: str, dae: dict) -> tuple[dict, bool]:
+    """The DAE with its right-hand side compiled (an MX call of the compiled function), if a compiler works."""
+    f, ok = compiled(f"{name}_rhs", [dae["t"], dae["x"], dae["p"]], [dae["ode"]])
+    if not ok:
+        return dae, False
+    t, x, p = (ca.MX.sym(k, dae[k].sparsity()) for k in ("t", "x", "p"))
+    return {"x": x, "p": p, "t": t, "ode": f(t, x, p)}, True
 
 
 class _ShotFailed(Exception):
@@ -135,17 +201,30 @@ class _Shooting:
         Z = ca.SX.sym("Z", n2, n2)
         p = ca.vertcat(Om, c)
         yd = T * zd_y / c
-        variational = {"x": ca.vertcat(y, ca.vec(Z)), "p": p, "t": tau, "ode": ca.vertcat(yd, ca.vec(T * ca.mtimes(A_y, Z)))}
+        x_var = ca.vertcat(y, ca.vec(Z))
+        variational = {"x": x_var, "p": p, "t": tau, "ode": ca.vertcat(yd, ca.vec(T * ca.mtimes(A_y, Z)))}
         self.n = n2
         self.method = method
-        self.state = self._integrator("floquet_state", {"x": y, "p": p, "t": tau, "ode": yd}, *_STATE_TOL, 10**6)
-        self.jacobians = tuple(self._integrator(f"floquet_jacobian_{k}", variational, max(rtol, tol[0]), max(atol, tol[1]),
-                                                10**7) for k, tol in enumerate(_JACOBIAN_TOL))
-        self.monodromy = self._integrator("floquet_monodromy", variational, rtol, atol, 10**7)
+        self.compiled = False
+        if method == "adams":
+            variational, self.compiled = _compiled_dae("floquet_variational", variational)
+        # the state shots stay interpreted, with Newton iterations: compiled they took as long (measured)
+        self.state = self._integrator("floquet_state", {"x": y, "p": p, "t": tau, "ode": yd}, *_STATE_TOL, 10**6, False)
+        # compiled, the variational equations are solved by functional iteration, which needs no
+        # Jacobian (CasADi's of a compiled function is interpreted) but 100 times tighter
+        # tolerances for the same accuracy of the multipliers (docs/linear.md, Speed: Floquet analysis)
+        tighten = _FUNCTIONAL_TIGHTER if self.compiled else 1.0
+        self.jacobians = tuple(self._integrator(f"floquet_jacobian_{k}", variational, max(rtol, tol[0]) / tighten,
+                                                max(atol, tol[1]) / tighten, 10**7, self.compiled)
+                               for k, tol in enumerate(_JACOBIAN_TOL))
+        self.monodromy = self._integrator("floquet_monodromy", variational, rtol / tighten, atol / tighten, 10**7,
+                                          self.compiled)
 
-    def _integrator(self, name: str, dae: dict, rtol: float, atol: float, max_steps: int) -> ca.Function:
-        return ca.integrator(name, "cvodes", dae, 0.0, 1.0, {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps,
-                                                            "linear_multistep_method": self.method})
+    def _integrator(self, name: str, dae: dict, rtol: float, atol: float, max_steps: int, functional: bool) -> ca.Function:
+        options = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps, "linear_multistep_method": self.method}
+        if functional:
+            options["nonlinear_solver_iteration"] = "functional"
+        return ca.integrator(name, "cvodes", dae, 0.0, 1.0, options)
 
     def _call(self, F: ca.Function, y0: NDArray, Om: float, c: float) -> NDArray:
         try:
@@ -241,15 +320,19 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     matrix (it is block-triangular; the eigenvalues of the whole would split the Jordan block of 1 by
     the square root of the round-off, |mu| - 1 ~ 1e-8 to 2e-7).
 
-    Newton starts from the frozen-time (t = 0) equilibrium and halves a step until the largest
-    residual decreases; the orbit is accepted when the residual max |z(T) - z(0)| is below
-    1e-10 max(1e-3, max |z(0)|), as before. What changed is what each step costs: the residuals come
+    Newton starts from the frozen-time (t = 0) equilibrium (at low speed, where the base follows
+    it quasi-statically, with its rate of change) and halves a step until the largest residual
+    decreases; the orbit is accepted when the residual max |z(T) - z(0)| is below 1e-10
+    max(1e-3, max |z(0)|), as before. What changed is what each step costs: the residuals come
     from integrating the state alone (rtol 1e-13 relative to the orbit's size), the Jacobians from
     the variational equations at rtol 1e-4 far from the orbit and 1e-6 near it (a step's direction
     needs no more), with Broyden updates between them while full steps halve the residual, and the
     variational equations are integrated at ``rtol`` once, on the converged orbit, for the monodromy
     matrix. The integrators (time scaled by the period; the speed and the orbit's size parameters)
-    are built on the first call and kept with the model for every speed.
+    are built on the first call and kept with the model for every speed. Where a C compiler works
+    and the system is small (one mode), the variational equations are compiled and integrated with
+    functional iteration at rtol / 100 (more accurate than the interpreted route at rtol, and about
+    four times faster; ``ARMOCP_JIT=0`` turns it off; docs/linear.md, "Speed: Floquet analysis").
 
     Parameters
     ----------
@@ -298,9 +381,15 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     x[:n] = _frozen_equilibrium(fr, Om)
     fixed = {fr.i_phi} | ({n + fr.i_phi} if fr.hub == "prescribed" else set())
     free = [i for i in range(2 * n) if i not in fixed]
+    start = _quasi_static_start(fr, Om, x[:n])
     with captured_stderr():                       # CVODES's warnings about failing trial steps
         try:
-            x, iterations = _periodic_orbit(shots, Om, x, free, max_newton)
+            try:
+                x, iterations = _periodic_orbit(shots, Om, x if start is None else start, free, max_newton)
+            except (AnalysisError, _ShotFailed):
+                if start is None:
+                    raise
+                x, iterations = _periodic_orbit(shots, Om, x, free, max_newton)    # the frozen start after all
             Mo = shots.fundamental(shots.monodromy, x, Om, max(_ORBIT_SCALE, float(np.abs(x).max())))[1]
         except _ShotFailed as e:
             raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (an integration over one "
