@@ -4,8 +4,8 @@ Table 1 arm on the paper's base (S1 = S2 = 1e6), 22.5 deg in 5 s. The payload (a
 tip) is nominally the arm's own mass m_b and lies anywhere in [0, 2 m_b]. Designed on 5 modes
 (each model in its payload basis, ``basis="auto"``; a 3-mode design leaves 17 um on 5 modes at the
 nominal payload): the optimal torque for the nominal payload, the torque robust over the range
-(single shooting, ``robust_measure="sum"`` over the sixteen payloads of ``DESIGN`` beside the
-nominal: dense at the light end, where the first frequency moves fastest), and the paper's cycloid
+(single shooting on 120 torque pieces, ``robust_measure="sum"`` over the 21 payloads of ``DESIGN``
+beside the nominal: dense at the light end, where the first frequency moves fastest), and the paper's cycloid
 and the ZVD shaper designed at the nominal payload. Each is verified (``armocp.report.replay``,
 rtol 1e-10) on the 7-mode model at the 31 payloads of ``CHECK`` (the design points and the points
 between): the residual (largest |tip deflection| over the 5 s coast after the torque ends) and
@@ -25,7 +25,7 @@ import numpy as np
 
 import armocp
 from armocp.analysis import RESIDUAL_DEFINITION
-from armocp.ocp import RestToRest, SolverOptions, solve_rest_to_rest
+from armocp.ocp import RestToRest, SingleShooting, SolverOptions, solve_rest_to_rest
 from armocp.report import replay
 from armocp.shaping import shaped_torque
 
@@ -33,7 +33,10 @@ P0 = armocp.ArmParameters.paper()
 MB = P0.arm_mass
 ANGLE, DURATION, COAST = math.radians(22.5), 5.0, 5.0
 NOMINAL = 1.0                                    # payload / m_b
-DESIGN = (0.0, 0.015625, 0.03125, 0.046875, 0.0625, 0.09375, 0.125, 0.1875, 0.25, 0.375, 0.5, 0.75, 1.25, 1.5, 1.75, 2.0)
+DESIGN = (0.0, 0.0078125, 0.015625, 0.0234375, 0.03125, 0.0390625, 0.046875, 0.0625, 0.078125, 0.09375, 0.109375,
+          0.125, 0.1875, 0.25, 0.375, 0.5, 0.75, 1.25, 1.5, 1.75, 2.0)                  # 21, beside the nominal 1.0
+#: the robust torque's grid: 60 pieces (the default) cannot quiet 22 models at once (1.8 um at no payload)
+ROBUST_PIECES = 120
 CHECK = tuple(np.round(np.concatenate([np.arange(0.0, 0.0625, 0.0078125), np.arange(0.0625, 0.125, 0.015625),
                                        np.arange(0.125, 0.5, 0.0625), np.arange(0.5, 2.0001, 0.125)]), 7))   # 31
 DESIGN_MODES, CHECK_MODES = (1, 2, 3, 4, 5), (1, 2, 3, 4, 5, 6, 7)
@@ -64,7 +67,8 @@ def main() -> None:
     torques["optimal (nominal)"] = (opt.torque, DURATION)
     t0 = time.perf_counter()
     rob = solve_rest_to_rest(RestToRest(nominal, ANGLE, DURATION, robust_models=tuple(model(r, DESIGN_MODES) for r in DESIGN),
-                                        robust_measure="sum"), options=SolverOptions(max_time=1500.0))
+                                        robust_measure="sum"), SingleShooting(intervals=ROBUST_PIECES),
+                             options=SolverOptions(max_time=1500.0))
     print(f"robust optimal over payloads {(NOMINAL,) + DESIGN} m_b: {rob.status}, {time.perf_counter() - t0:.1f} s; "
           f"{rob.message}")
     torques["robust optimal"] = (rob.torque, DURATION)

@@ -286,7 +286,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         best_amp = min(a for a, _ in history)
         if worse >= 4 or (worse >= 2 and best_amp <= STALL_AMPLITUDE):
             if best_amp <= STALL_AMPLITUDE:
-                message = f"terminal residual at its floor after {it} iterations (the integrator's accuracy)"
+                message = (f"the robust objective stopped decreasing after {it} iterations, the nominal model's "
+                           "terminal residual at its floor (the integrator's accuracy)" if robust else
+                           f"terminal residual at its floor after {it} iterations (the integrator's accuracy)")
             elif L.shape[0]:
                 # not a proof of infeasibility: 90 deg in 2 s under |T| <= 100 N m stalls here at 2.7e-7 m,
                 # and the collocation NLP solves it (docs/ocp.md, the matrix)
