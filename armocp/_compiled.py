@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import atexit
 import functools
+import multiprocessing.util
 import os
 import shutil
 import tempfile
@@ -54,10 +55,22 @@ def compiler() -> str | None:
     return None
 
 
+def _remove(path: str, owner: int) -> None:
+    if os.getpid() == owner:                 # a forked child inherits the registration, not the directory
+        shutil.rmtree(path, ignore_errors=True)
+
+
 @functools.cache
 def _directory() -> str:
+    """This process's directory for generated C and libraries, removed when the process that made it exits.
+
+    ``atexit`` covers the main process; ``multiprocessing.util.Finalize`` covers worker processes (a
+    process pool's, which leave by ``os._exit`` and skip ``atexit``). A forked child that inherits
+    the parent's directory compiles into it and leaves its removal to the parent.
+    """
     path = tempfile.mkdtemp(prefix="armocp_jit_")
-    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    atexit.register(_remove, path, os.getpid())
+    multiprocessing.util.Finalize(None, _remove, args=(path, os.getpid()), exitpriority=0)
     return path
 
 

@@ -2,6 +2,9 @@
 with a warning when the compiler fails, nothing written where the user works."""
 
 import os
+import subprocess
+import sys
+import textwrap
 import warnings
 
 import casadi as ca
@@ -70,3 +73,26 @@ def test_a_function_too_large_to_pay_for_its_compiling_stays_interpreted():
         y = ca.sin(y) + k
     f, ok = compiled("armocp_test_large", [x], [y])
     assert not ok and f.n_instructions() > _compiled.MAX_INSTRUCTIONS
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_worker_processes_that_compiled_leave_no_directory_behind(tmp_path):
+    """A process pool's workers leave by os._exit (no atexit): their directories go all the same."""
+    script = tmp_path / "pool.py"
+    script.write_text(textwrap.dedent("""
+        import concurrent.futures as cf, multiprocessing as mp, sys
+        import casadi as ca
+        def work(k):
+            from armocp._compiled import compiled, _directory
+            x = ca.SX.sym("x")
+            return compiled(f"armocp_test_w{k}", [x], [ca.sin(x) * k])[1], _directory()
+        if __name__ == "__main__":
+            with cf.ProcessPoolExecutor(2, mp_context=mp.get_context(sys.argv[1])) as ex:
+                print("\\n".join(d for ok, d in ex.map(work, range(4)) if ok))
+    """))
+    for method in ("fork", "spawn"):
+        out = subprocess.run([sys.executable, str(script), method], capture_output=True, text=True, check=True,
+                             env=dict(os.environ, TMPDIR=str(tmp_path)))
+        used = set(out.stdout.split())
+        assert used and all(d.startswith(str(tmp_path)) for d in used)
+        assert not any(os.path.exists(d) for d in used), method
