@@ -158,7 +158,7 @@ _JACOBIAN_TOL = ((1e-4, 1e-6), (1e-6, 1e-8))
 _ORBIT_TOL, _ORBIT_SCALE = 1e-10, 1e-3
 
 
-#: how much tighter the tolerances of functional iteration are than Newton's for the same multipliers
+#: how much tighter functional iteration's tolerances are than the Newton route's (measured: its monodromy is more accurate)
 _FUNCTIONAL_TIGHTER = 100.0
 
 
@@ -201,8 +201,7 @@ class _Shooting:
         Z = ca.SX.sym("Z", n2, n2)
         p = ca.vertcat(Om, c)
         yd = T * zd_y / c
-        x_var = ca.vertcat(y, ca.vec(Z))
-        variational = {"x": x_var, "p": p, "t": tau, "ode": ca.vertcat(yd, ca.vec(T * ca.mtimes(A_y, Z)))}
+        variational = {"x": ca.vertcat(y, ca.vec(Z)), "p": p, "t": tau, "ode": ca.vertcat(yd, ca.vec(T * ca.mtimes(A_y, Z)))}
         self.n = n2
         self.method = method
         self.compiled = False
@@ -211,8 +210,8 @@ class _Shooting:
         # the state shots stay interpreted, with Newton iterations: compiled they took as long (measured)
         self.state = self._integrator("floquet_state", {"x": y, "p": p, "t": tau, "ode": yd}, *_STATE_TOL, 10**6, False)
         # compiled, the variational equations are solved by functional iteration, which needs no
-        # Jacobian (CasADi's of a compiled function is interpreted) but 100 times tighter
-        # tolerances for the same accuracy of the multipliers (docs/linear.md, Speed: Floquet analysis)
+        # Jacobian (CasADi's of a compiled function is interpreted), at 100 times tighter tolerances:
+        # a monodromy matrix more accurate than Newton's at rtol (docs/linear.md, Speed: Floquet analysis)
         tighten = _FUNCTIONAL_TIGHTER if self.compiled else 1.0
         self.jacobians = tuple(self._integrator(f"floquet_jacobian_{k}", variational, max(rtol, tol[0]) / tighten,
                                                 max(atol, tol[1]) / tighten, 10**7, self.compiled)
