@@ -86,7 +86,7 @@ def _simulate(s: dict[str, Any], model: ArmModel, check: Any) -> dict[str, Any]:
     t_final = check(_validate.real, "simulate.t_final", s["t_final"], low=0.0, low_open=True, high=1e4, unit="s")
     rtol, atol = (check(_validate.real, f"simulate.{k}", s.get(k, d), low=0.0, high=1.0, low_open=True, high_open=True)
                   for k, d in (("rtol", 1e-10), ("atol", 1e-12)))
-    method = check(_validate.choice, "simulate.method", s.get("method", "cvodes"), METHODS)
+    method = check(_validate.choice, "simulate.method", s.get("method", "cvodes_adams"), METHODS)
     sps = check(_validate.real, "simulate.samples_per_second", s.get("samples_per_second", 100.0), low=1.0, high=1e5,
                 unit="1/s")
     if sps * t_final > 2e6:

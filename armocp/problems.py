@@ -359,7 +359,7 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
     params = _parameters(data.get("parameters", {}), check)
     model = _model(data.get("model", {}), params, check, models)
     nodes = data.get("model", {}).get("nodes")             # None: the model's default
-    sim: dict[str, Any] = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes", samples_per_second=200.0, initial={})
+    sim: dict[str, Any] = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes_adams", samples_per_second=200.0, initial={})
     torque, manoeuvre_end, options = None, 0.0, {}
     if task == "simulate":
         torque, manoeuvre_end = _torque(data.get("torque", {"kind": "cycloidal"}), params, check)

@@ -22,8 +22,10 @@ from .model import ArmModel
 __all__ = ["simulate", "Trajectory", "IntegrationError", "METHODS"]
 
 Method = Literal["cvodes", "cvodes_adams", "idas", "idas_implicit"]
-#: integrator choices: CVODES BDF (stiff, default), CVODES Adams (non-stiff), IDAS on the ODE,
-#: IDAS on the implicit form M(g) a = f + B T with the accelerations as algebraic states.
+#: integrator choices: CVODES BDF ("cvodes"), CVODES Adams-Moulton ("cvodes_adams", the default: on this
+#: undamped, oscillatory arm it takes fewer steps than BDF and does not dissipate energy; docs/model.md
+#: measures both), IDAS on the ODE, IDAS on the implicit form M(g) a = f + B T with the accelerations
+#: as algebraic states.
 METHODS: tuple[str, ...] = ("cvodes", "cvodes_adams", "idas", "idas_implicit")
 
 
@@ -333,7 +335,7 @@ class _Run:
 
 def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLike | None = None,
              x0: ArrayLike | None = None, t0: float = 0.0, rtol: float = 1e-8, atol: float = 1e-10,
-             method: Method = "cvodes", max_steps: int = 200_000) -> Trajectory:
+             method: Method = "cvodes_adams", max_steps: int = 200_000) -> Trajectory:
     """Integrate the model from t0 to t_final under a hub torque.
 
     Parameters
@@ -354,8 +356,8 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
         Initial time [s].
     rtol, atol : float
         Integrator tolerances.
-    method : {"cvodes", "cvodes_adams", "idas", "idas_implicit"}
-        The integrator (see :data:`METHODS`).
+    method : {"cvodes_adams", "cvodes", "idas", "idas_implicit"}
+        The integrator (see :data:`METHODS`): Adams (default) or BDF in CVODES, IDAS.
     max_steps : int
         Integrator step limit per output interval.
 
@@ -473,7 +475,8 @@ def _raise_partial(run: _Run, x0: NDArray[np.float64], message: str, noise: list
                           t_eval[t_eval <= t_reached + 1e-12], {"method": method},
                           status="integrator_failure", message=cause)
     hint = ("" if "torque function" in cause else
-            " Try a larger max_steps, looser rtol/atol, or method='cvodes' for stiff cases.")
+            " Try a larger max_steps, looser rtol/atol" + (", or method='cvodes' (BDF) for stiff cases." if method != "cvodes"
+                                                            else "."))
     raise IntegrationError(f"{method} integrator stopped at t = {t_reached:.6g} s of {grid[-1]:.6g} s: {cause}.{hint} "
                            "The trajectory up to that time is in .partial", t_reached, partial, cause=cause)
 

@@ -4,7 +4,8 @@ The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, cycloidal torque 22.5 deg in 
 rtol 1e-8 (atol 1e-10, the defaults), for N = 1, 2, 3, 5, 8, 12 modes: the time of the whole
 ``simulate`` call including the model's and the integrator's build (a fresh model each run),
 CVODES's steps (None when the run restarted: its counters restart with it), right-hand-side and
-Jacobian evaluations. Then, at 5 modes, armocp against scipy ``solve_ivp`` (LSODA) on the
+Jacobian evaluations, with simulate's default integrator (CVODES Adams). Then, at 5 modes, armocp
+(Adams, and BDF with ``method="cvodes"``) against scipy ``solve_ivp`` (LSODA) on the
 hand-written numpy right-hand side of the same equations (``armocp.numpy_rhs``), each run's tip
 error measured against a reference at rtol 1e-12: the ratio at equal measured accuracy.
 Medians of repeated runs; prints, asserts nothing.
@@ -40,7 +41,8 @@ def timed(fn, repeats):
 
 def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
     p = armocp.ArmParameters.paper()
-    print(f"simulate: paper's torque, {T_FINAL:g} s, rtol 1e-8, model + integrator built each run (median of {repeats})")
+    print(f"simulate (default: CVODES Adams): paper's torque, {T_FINAL:g} s, rtol 1e-8, model + integrator built each run "
+          f"(median of {repeats})")
     print(f"{'modes':>5s} {'eqs':>4s} {'time [s]':>9s} {'bar [s]':>8s} {'steps':>7s} {'RHS evals':>10s} {'Jac evals':>10s} "
           f"{'RHS [s]':>8s} {'Jac [s]':>8s} {'residual tip [m]':>17s}")
     for n in sizes:
@@ -78,10 +80,12 @@ def lsoda_comparison(repeats: int, n: int = 5) -> None:
     ref = armocp.simulate(model, torque, T_FINAL, t_eval=t_eval, rtol=1e-12, atol=1e-14).tip_deflection
     err = lambda tip: float(np.abs(tip - ref).max() / np.abs(ref).max())  # noqa: E731
     ours = []
-    for r in (1e-8, 1e-9, 1e-10):
-        t, tr = timed(lambda r=r: armocp.simulate(armocp.ArmModel(p, model.modes), torque, T_FINAL, t_eval=t_eval,
-                                                  rtol=r, atol=r * 1e-2), repeats)
-        ours.append(("armocp cvodes", r, t, err(tr.tip_deflection)))
+    for name, method in (("armocp Adams", "cvodes_adams"), ("armocp BDF", "cvodes")):
+        for r in (1e-8, 1e-9, 1e-10):
+            t, tr = timed(lambda r=r, method=method: armocp.simulate(
+                armocp.ArmModel(p, model.modes), torque, T_FINAL, t_eval=t_eval, rtol=r, atol=r * 1e-2, method=method),
+                repeats)
+            ours.append((name, r, t, err(tr.tip_deflection)))
     rhs = NumpyRHS(model, torque)
     theirs = []
     for r in (1e-8, 1e-9):
@@ -95,7 +99,7 @@ def lsoda_comparison(repeats: int, n: int = 5) -> None:
         match = [row for row in ours if row[3] <= e]
         if match:
             b = min(match, key=lambda row: row[2])
-            print(f"  {name} rtol {r:g} ({t:.2f} s, error {e:.1e}) / armocp rtol {b[1]:g} ({b[2]:.3f} s, error {b[3]:.1e}): "
+            print(f"  {name} rtol {r:g} ({t:.2f} s, error {e:.1e}) / {b[0]} rtol {b[1]:g} ({b[2]:.3f} s, error {b[3]:.1e}): "
                   f"{t / b[2]:.1f}x (bar: >= 20x)")
         else:
             print(f"  {name} rtol {r:g}: no armocp run in the table is as accurate")

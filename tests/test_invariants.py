@@ -27,12 +27,28 @@ def test_energy_constant_without_torque(case, method, rtol, atol):
     assert tr.energy[0] > 0.01 and np.abs(tr.work).max() == 0.0
 
 
+def test_the_default_integrator_is_adams_and_keeps_the_energy_that_bdf_loses():
+    """simulate's default is Adams: the free vibration above, paper base, rtol 1e-10, with no method
+    given meets the 1e-8 drift bar (3.4e-10 measured); BDF at the same tolerances misses it (1.3e-8),
+    more than ten times Adams's drift."""
+    m = ArmModel(ArmParameters.paper(), (1,))
+    drift = {}
+    for method in (None, "cvodes"):
+        kw = {} if method is None else {"method": method}
+        tr = simulate(m, 0.0, 20.0, x0=m.state(q1=0.01), rtol=1e-10, atol=1e-14, **kw)
+        drift[method] = np.abs(tr.energy / tr.energy[0] - 1.0).max()
+        assert tr.stats["method"] == (method or "cvodes_adams")
+    assert drift[None] < 1e-8 < drift["cvodes"] and drift["cvodes"] > 10 * drift[None]
+
+
 @pytest.mark.parametrize("modes,damping", [((1,), 0.0), ((1, 2), 0.0), ((1,), 0.02)])
 def test_energy_gain_equals_torque_work(modes, damping):
     """E(t) - E(0) = int (T theta' - damping power) dt along the paper's manoeuvre (1e-7 relative)."""
     m = ArmModel(ArmParameters.paper(damping_ratio=damping), modes)
     T = cycloidal_torque(m, math.radians(22.5), 5.0)
-    tr = simulate(m, T, 7.0, rtol=1e-9, atol=1e-12, t_eval=np.linspace(0, 7, 7001))
+    # rtol 1e-10: the Simpson check below needs the dense output to ~1e-11 J of a 0.55 J peak (at 1e-9
+    # Adams's longer steps leave 3e-11 J in the Simpson sum, 3e-6 of the final 1e-5 J)
+    tr = simulate(m, T, 7.0, rtol=1e-10, atol=1e-13, t_eval=np.linspace(0, 7, 7001))
     gained = tr.energy - tr.energy[0]
     scale = np.abs(gained).max()
     assert np.abs(gained - tr.work).max() <= 1e-7 * scale

@@ -40,8 +40,14 @@ def test_a_matrix_case_is_solved_and_verified_or_says_why_not(name):
 
 @pytest.mark.slow
 def test_a_design_that_misses_its_own_bar_but_not_the_callers_climbs_the_mode_ladder():
-    """180 deg in 5 s: single shooting's iterations stall at ~2e-7 m on three modes (its own bar is 1 nm),
-    within residual_tol = 1 um, so the ladder goes on and the design on five modes passes on seven."""
+    """180 deg in 5 s: single shooting's iterations stall at ~3e-7 m on three modes (its own bar is 1 nm),
+    within residual_tol = 1 um, so the ladder goes on to five modes. Where a stalled iteration ends varies
+    with the integrator's last digits (on seven modes 3.8e-7 m with BDF, 1.24e-6 m with Adams): the result
+    is either solved within the bar or says that it has converged in modes above it, never "solved" above."""
     row = matrix.run(next(c for c in matrix.CASES if c.name == "180 deg"))
-    assert row["ok"] and row["status"] == "solved" and row["richer"] <= matrix.BAR, row
-    assert "within residual_tol" in row["message"] and len(row["modes"]) >= 5
+    assert row["ok"] and "within residual_tol" in row["message"] and len(row["modes"]) >= 5, row
+    if row["status"] == "solved":
+        assert row["richer"] <= matrix.BAR, row
+    else:
+        assert row["status"] == "not_converged" and "has converged in modes" in row["message"], row
+        assert row["richer"] > matrix.BAR, row

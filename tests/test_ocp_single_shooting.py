@@ -121,6 +121,21 @@ def test_a_converged_design_adds_modes_until_the_richer_residual_settles():
     assert d.success and len(d.stats["mode_ladder"]) == 1 and d.richer.residual_tip_amplitude <= 1e-6
 
 
+def test_a_design_converged_in_modes_above_the_callers_bar_is_not_called_solved():
+    """Psi = 75 deg, three modes: the design leaves ~1e-10 m and five modes ~5e-11 m, converged in modes (both
+    at the verification's floor), so the ladder stops; with residual_tol = 1e-11 m the richer residual is above
+    the caller's bar, and the status says so instead of "solved". At 1e-6 m the same design is solved."""
+    p = ArmParameters.paper(setting_angle=math.radians(75.0))
+    problem = RestToRest(ArmModel(p, (1, 2, 3)), math.radians(22.5), 5.0)
+    strict = solve_converged(problem, residual_tol=1e-11)
+    r = strict.richer.residual_tip_amplitude
+    assert len(strict.stats["mode_ladder"]) == 1 and strict.mode_converged and r > 1e-11
+    assert strict.status == Status.NOT_CONVERGED and not strict.success
+    assert "has converged in modes" in strict.message and "above residual_tol = 1e-11 m" in strict.message
+    assert f"{r:.3g} m" in strict.message
+    assert solve_converged(problem, residual_tol=1e-6).status == Status.SOLVED
+
+
 def test_the_mode_ladder_shares_max_time_and_stops_before_a_design_it_cannot_finish(monkeypatch):
     """The rigid-base 1-mode design leaves ~0.3 mm on three modes, so the ladder would climb; on a clock
     where each reading advances 40 s and max_time = 100 s, the first design gets the 60 s left, and the

@@ -50,7 +50,7 @@ def test_trajectory_fields_and_shapes(model):
     n = tr.t.size
     assert tr.x.shape == (model.n_states, n) and tr.u.shape == (n,) and tr.energy.shape == (n,)
     assert set(tr.outputs) == set(model.output_names)
-    assert tr.stats["nsteps"] > 0 and tr.stats["method"] == "cvodes"
+    assert tr.stats["nsteps"] > 0 and tr.stats["method"] == "cvodes_adams"
     assert 0 < tr.max_slope < 0.05
     np.testing.assert_allclose(tr.tip_deflection, 3.0 * tr.state("q1"))
     assert tr.sample("hub_angle", 3.0) == pytest.approx(tr.hub_angle[-1])
@@ -146,7 +146,9 @@ def test_one_integrator_covers_a_torque_of_many_pieces(model):
     # its end torque is not zero: the one jump, where the integrator restarts
     assert tr.stats["integrators"] == 1 and tr.stats["pieces"] == 201 and tr.stats["restarts_at"] == [2.0]
     # the same run split by hand at t = 1 s: a second call from the first one's end state
-    a = simulate(model, T, 1.0, t_eval=[0.0, 1.0], rtol=1e-11, atol=1e-14)
-    b = simulate(model, T, 3.0, t0=1.0, x0=a.x[:, -1], t_eval=[1.0, 3.0], rtol=1e-11, atol=1e-14)
-    whole = simulate(model, T, 3.0, t_eval=[0.0, 1.0, 3.0], rtol=1e-11, atol=1e-14)
+    # at rtol 1e-12: at 1e-11 each run is within ~6e-11 of a 1e-13 reference in theta', so two runs that
+    # restart at different times need not agree to the 1e-11 below
+    a = simulate(model, T, 1.0, t_eval=[0.0, 1.0], rtol=1e-12, atol=1e-15)
+    b = simulate(model, T, 3.0, t0=1.0, x0=a.x[:, -1], t_eval=[1.0, 3.0], rtol=1e-12, atol=1e-15)
+    whole = simulate(model, T, 3.0, t_eval=[0.0, 1.0, 3.0], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(whole.x[:, -1], b.x[:, -1], rtol=1e-7, atol=1e-11)   # the base rings at ~1e-12

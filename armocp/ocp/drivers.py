@@ -145,7 +145,9 @@ def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | 
     the richer model's residual is above both ``residual_tol`` and :data:`MODE_CONVERGENCE` times the
     design model's, designs again on the richer model's modes (up to ``max_modes``). A design that
     missed its method's own bar (``not_converged``, ``iteration_limit``) but whose verified residual is within
-    ``residual_tol`` counts as solved (its message says so).
+    ``residual_tol`` counts as solved (its message says so). The result is ``solved`` only when the richer
+    model's residual is within ``residual_tol``: one that has converged in modes above it is
+    ``not_converged``, with a message that says the design, not the modes, is the limit.
 
     Parameters
     ----------
@@ -209,6 +211,11 @@ def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | 
         return dataclasses.replace(res, stats=stats, status=Status.NOT_CONVERGED, message=(
             f"the residual on modes {res.richer_modes} ({r:.3g} m) is above residual_tol = {residual_tol:g} m and has not "
             f"converged in modes up to max_modes = {max_modes}"))
+    if res.success and r > residual_tol:
+        # converged in modes, but not to the caller's bar: more modes would not help, a better design would
+        return dataclasses.replace(res, stats=stats, status=Status.NOT_CONVERGED, message=(
+            f"{res.message}; the residual on modes {res.richer_modes} ({r:.3g} m) has converged in modes (design model: "
+            f"{d:.3g} m) but is above residual_tol = {residual_tol:g} m: the design, not the number of modes, limits it"))
     return dataclasses.replace(res, stats=stats)
 
 
