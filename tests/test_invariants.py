@@ -15,9 +15,9 @@ from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
 def test_energy_constant_without_torque(case, method, rtol, atol):
     """20 s of free vibration from a 3 cm tip deflection: relative energy drift < 1e-8.
 
-    BDF (method='cvodes') is dissipative on this undamped oscillator: its drift grows linearly,
-    ~4e-7 at rtol 1e-10 and ~1e-8 at 1e-12 (see README); Adams meets the bar (flexible base at
-    rtol 1e-10, rigid base at rtol 1e-12).
+    BDF (method='cvodes') is dissipative on this undamped oscillator: its drift grows linearly
+    (1.3e-8 at rtol 1e-10, atol 1e-14: docs/model.md, the integrator note); Adams, the default, meets
+    the bar (flexible base at rtol 1e-10, rigid base at rtol 1e-12).
     """
     kw = {} if case == "paper" else dict(S1=math.inf, S2=math.inf)
     m = ArmModel(ArmParameters.paper(**kw), (1,))
