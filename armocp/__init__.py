@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .closed_loop import design_tracking_controller as design_tracking_controller
     from .closed_loop import loop_analysis as loop_analysis
     from .closed_loop import pd_hub_controller as pd_hub_controller
+    from .closed_loop import simulate_adaptive_loop as simulate_adaptive_loop
     from .closed_loop import simulate_closed_loop as simulate_closed_loop
     from .closed_loop import torque_pulse as torque_pulse
     from .inputs import CallableTorque as CallableTorque
@@ -71,6 +72,7 @@ _EXPORTS: dict[str, str] = {
     "design_tracking_controller": "closed_loop",
     "loop_analysis": "closed_loop",
     "pd_hub_controller": "closed_loop",
+    "simulate_adaptive_loop": "closed_loop",
     "simulate_closed_loop": "closed_loop",
     "torque_pulse": "closed_loop",
     "CallableTorque": "inputs",

@@ -370,7 +370,8 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         options = _floquet(data.get("floquet", {}), check)
     elif task == "closed_loop":             # the feedforward: the [ocp] table's rest-to-rest torque
         options = _ocp(data, "rest_to_rest", model, check)
-        options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail)
+        options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail,
+                                                   duration=options["duration"])
     else:
         options = _ocp(data, task, model, check)
     problem = Problem(name=get("name", Path(source).stem), description=get("description", ""), task=task, params=params,

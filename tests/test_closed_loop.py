@@ -346,6 +346,35 @@ def test_with_precision_sensors_damping_first_feedback_leaves_100x_less_vibratio
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("headline", ["EI-20%,payload+50%"], indirect=True)
+def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_the_heavier_softer_arm(headline):
+    """The acceptance case: the 5-mode arm with EI -20 % and the payload 50 % heavier, |T| <= 10 N m, noise on. The
+    loop identifies the tip mass and EI at 1.5 s, re-plans the feedforward and redesigns the controller on what it
+    found (armocp.closed_loop.simulate_adaptive_loop): one second after the end it leaves at least 100x less tip
+    vibration than the optimal torque alone, the hub on its angle to 1e-4 rad. (Without re-planning no loop of
+    this package gets past 3x here: the heavier arm's hub is still being corrected after the end, docs/ocp.md.)"""
+    from armocp.closed_loop import simulate_adaptive_loop
+
+    h = headline
+    ctrl = design_tracking_controller(h["design"], noise_std=PRECISION_SENSORS)
+    ff = h["cmp"].rows[0]
+    adaptive = simulate_adaptive_loop(h["true"], h["torque"], DURATION, ANGLE, h["cmp"].runs[0].t[-1], controller=ctrl,
+                                      replan_at=1.5, torque_bound=10.0, seed=0)
+    m = closed_loop_metrics(adaptive.run, DURATION, ANGLE)
+    print(f"\n{adaptive.message}\nprecision sensors, adaptive: residual {m.residual_tip:.3e} m, settling "
+          f"{m.settling_time:.3f} s, peak torque {m.peak_torque:.4f} N m, final angle error {m.final_angle_error:.3e} "
+          f"rad; FF alone {ff.residual_tip:.3e} m: ratio {ff.residual_tip / m.residual_tip:.1f}")
+    ident = adaptive.identification
+    assert ident.tip_mass == pytest.approx(h["true"].params.tip_mass, rel=1e-2)
+    assert ident.rigidity_factor == pytest.approx(0.8, rel=1e-2)
+    assert adaptive.replan.success and adaptive.controller.stable
+    assert loop_analysis(adaptive.controller, h["true"]).stable
+    assert m.peak_torque <= 10.0
+    assert abs(m.final_angle_error) < 1e-4
+    assert ff.residual_tip / m.residual_tip >= 100.0
+
+
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="with the default sensors the 100x target is not met "
                                        "(docs/ocp.md, 'Feedback around the optimal torque')")
 def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):

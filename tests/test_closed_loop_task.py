@@ -29,6 +29,8 @@ def doc(**closed_loop):
     ({"plant": {"modes": [0]}}, "closed_loop.plant.modes"),
     ({"disturbance": {"amplitude": 1.0}}, "closed_loop.disturbance"),
     ({"window": 0.0}, "closed_loop.window"),
+    ({"replan_at": 5.0}, "closed_loop.replan_at"),
+    ({"replan_at": 0.05}, "closed_loop.replan_at"),
 ])
 def test_bad_closed_loop_tables_name_the_key(table, key):
     with pytest.raises(ProblemError, match=f"t.toml: {key.replace('[', '.').replace(']', '.')}"):
@@ -67,3 +69,27 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
     assert written["closed_loop"]["noise_std_units"] == {"hub_angle": "rad", "root_moment": "N m"}
     assert {"closed_loop.csv", "closed_loop.npz", "closed_loop.png"} <= {f.name for f in (tmp_path / "o").iterdir()}
     assert math.isfinite(written["closed_loop"]["loop"]["phase_margin_deg"])
+
+
+@pytest.mark.slow
+def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(tmp_path):
+    """One design mode, a 1-mode plant with a 1 kg payload the design does not have and EI x 0.9: the fourth row is
+    the adaptive loop, the summary says what it identified (to 1 %), and the files hold its run."""
+    from armocp.tasks import run
+    problem = parse_problem(doc(plant={"modes": [1], "tip_mass": 1.0, "rigidity_factor": 0.9}, replan_at=1.5,
+                                torque_bound=10.0), source="t.toml")
+    assert problem.options["closed_loop"]["replan_at"] == 1.5
+    s = run(problem, tmp_path / "o")
+    c = s["closed_loop"]
+    rows = {r["configuration"]: r for r in c["rows"]}
+    assert set(rows) == {"feedforward", "pd", "lqg", "lqg_replan"}
+    a = c["adaptive"]
+    assert a["identified_tip_mass_kg"] == pytest.approx(1.0, rel=1e-2)
+    assert a["identified_rigidity_factor"] == pytest.approx(0.9, rel=1e-2)
+    assert a["replan_status"] == "success" and a["replan_at_s"] == pytest.approx(1.5)
+    assert a["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["lqg_replan"]["residual_tip"])
+    assert rows["lqg_replan"]["peak_torque"] <= 10.0
+    header = (tmp_path / "o" / "closed_loop.csv").read_text().splitlines()[0]
+    assert "lqg_replan_tip_m" in header
+    written = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert written["closed_loop"]["adaptive"]["identification_status"] == "success"

@@ -4,9 +4,13 @@ The package keeps the jobs apart: :mod:`.design` designs the LQR + Kalman filter
 on armocp's linearisation; :mod:`.pd` the PD hub loop it is compared with; :mod:`.analysis`
 closes a controller's loop on a plant's linearisation (poles, margins), :mod:`.loop` runs the
 sample-and-hold loop on the nonlinear CasADi model, :mod:`.metrics` measures a run and compares the
-three configurations (feedforward alone, PD alone, feedforward + LQR/Kalman) on one plant.
+three configurations (feedforward alone, PD alone, feedforward + LQR/Kalman) on one plant;
+:mod:`.identify` fits the payload and EI to a run's measurements, :mod:`.replan` re-plans the rest of a
+manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 """
 
+from .adaptive import AdaptiveRun as AdaptiveRun
+from .adaptive import simulate_adaptive_loop as simulate_adaptive_loop
 from .analysis import STABILITY_TOLERANCE as STABILITY_TOLERANCE
 from .analysis import LoopAnalysis as LoopAnalysis
 from .analysis import loop_analysis as loop_analysis
@@ -15,6 +19,8 @@ from .design import SENSORS as SENSORS
 from .design import TrackingController as TrackingController
 from .design import design_linear_model as design_linear_model
 from .design import design_tracking_controller as design_tracking_controller
+from .identify import Identification as Identification
+from .identify import identify_arm as identify_arm
 from .loop import NOISE_ORDER as NOISE_ORDER
 from .loop import ClosedLoopRun as ClosedLoopRun
 from .loop import simulate_closed_loop as simulate_closed_loop
@@ -27,8 +33,11 @@ from .metrics import closed_loop_metrics as closed_loop_metrics
 from .metrics import compare_closed_loop as compare_closed_loop
 from .pd import PDController as PDController
 from .pd import pd_hub_controller as pd_hub_controller
+from .replan import Replan as Replan
+from .replan import replan_feedforward as replan_feedforward
 
 __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model", "PDController",
            "pd_hub_controller", "LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "ClosedLoopRun",
            "simulate_closed_loop", "torque_pulse", "NOISE_ORDER", "ClosedLoopMetrics", "closed_loop_metrics",
-           "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION"]
+           "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
+           "AdaptiveRun", "Identification", "Replan", "identify_arm", "replan_feedforward", "simulate_adaptive_loop"]

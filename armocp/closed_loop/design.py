@@ -198,6 +198,10 @@ class TrackingController:
         ``"stable"`` or ``"unstable"`` (a closed-loop pole with |z| >= 1 on the design model).
     message : str
         What the analysis found, for a person.
+    options : mapping
+        The keyword arguments of :func:`design_tracking_controller` that made it (every one, defaults
+        included): ``design_tracking_controller(other_model, **ctrl.options)`` designs the same
+        controller on another model.
     """
 
     model: ArmModel
@@ -218,6 +222,7 @@ class TrackingController:
     analysis: Any
     status: str
     message: str
+    options: Mapping[str, Any] = dataclasses.field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def stable(self) -> bool:
@@ -374,6 +379,12 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     >>> ctrl.status, ctrl.state_names
     ('stable', ('phi', 'q1', 'phi_dot', 'q1_dot'))
     """
+    options = MappingProxyType(dict(
+        sample_time=sample_time, sensors=tuple(sensors) if isinstance(sensors, (list, tuple)) else sensors,
+        noise_std=None if noise_std is None else MappingProxyType(dict(noise_std)) if isinstance(noise_std, Mapping)
+        else noise_std, tip_error=tip_error, angle_error=angle_error, tip_rate_error=tip_rate_error,
+        torque_weight=torque_weight, Q=Q, R=R, rolloff=rolloff, torque_noise=torque_noise, state_noise=state_noise,
+        decay_rate=decay_rate, method=method, gain=gain))
     model = _check_model("model", model)
     Ts = _validate.positive("sample_time", sample_time, unit="s")
     sensors = _check_sensors(sensors)
@@ -446,7 +457,8 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
 
     draft = TrackingController(model=model, sample_time=Ts, sensors=sensors, noise_std=sigma, state_names=state_names,
                                A_d=Ad, B_d=Bd, C=C, gain=K, estimator_gain=M, predictor_gain=np.asarray(L),
-                               rolloff=rolloff, Q=Qm, R=Rm, method=method, analysis=None, status="", message="")
+                               rolloff=rolloff, Q=Qm, R=Rm, method=method, analysis=None, status="", message="",
+                               options=options)
     analysis = loop_analysis(draft, model)
     status = "stable" if analysis.stable else "unstable"
     message = (f"closed loop on the design model ({len(model.modes)} modes): {analysis.message}")

@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
 from .._quiet import captured_stderr
@@ -66,6 +66,11 @@ class ClosedLoopRun:
         [N m] (inf: none).
     stats : dict
         ``wall_time`` [s], ``integrator_calls``, ``rtol``, ``atol``, ``seed``, ``noise``.
+    controller_state : tuple
+        The LQR/Kalman controller's memory as it was at the last sample, before that sample's
+        measurement: ``(x_bar, filter torque [N m])``. Passed as ``controller_state`` to a run with
+        ``t0`` at that sample and ``x0`` the plant's state there, it continues the loop as if it had not
+        stopped (with other noise draws); () for other configurations.
     status : str
         ``"success"`` or ``"integrator_failure"`` (the arrays then stop at the last sample reached).
     message : str
@@ -88,6 +93,7 @@ class ClosedLoopRun:
     sample_time: float
     torque_bound: float
     stats: dict[str, Any]
+    controller_state: tuple = ()
     status: str = "success"
     message: str = ""
 
@@ -142,8 +148,10 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
                          controller: TrackingController | PDController | None = None,
                          reference: ClosedLoopRun | None = None, sample_time: float | None = None,
                          torque_bound: float = math.inf, disturbance: object | None = None, noise: bool = True,
-                         seed: int = 0, rtol: float = 1e-8, atol: float = 1e-10) -> ClosedLoopRun:
-    """Run the sample-and-hold loop on the nonlinear model from rest.
+                         seed: int = 0, rtol: float = 1e-8, atol: float = 1e-10, t0: float = 0.0,
+                         x0: ArrayLike | None = None,
+                         controller_state: tuple[ArrayLike, float] | None = None) -> ClosedLoopRun:
+    """Run the sample-and-hold loop on the nonlinear model, from rest or from a given state.
 
     At each sample t_k: the sensors read the plant (plus Gaussian noise, ``noise=True``); the controller
     computes the motor torque T_k = T_ff(t_k) - K (x_hat_k - x_ref(t_k)) (LQR/Kalman), or
@@ -159,15 +167,16 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     feedforward : TorqueInput, callable, number or None
         T_ff [N m], sampled at t_k and held; None: zero.
     t_final : float
-        End of the run [s], > 0; the run has round(t_final / T_s) samples after t = 0.
+        End of the run [s], > t0; the run has round((t_final - t0) / T_s) samples after t0.
     controller : TrackingController, PDController or None
         The feedback; None: feedforward alone.
     reference : ClosedLoopRun, optional
         The design model's nominal run under the same feedforward, without feedback (what
         ``simulate_closed_loop(controller.model, feedforward, t_final, sample_time=..., noise=False)``
         returns); computed here when a controller needs it and none is given (on the controller's design
-        model; on ``plant`` for a PD loop, which has no model of its own). It gives y_ref(t_k) for
-        the Kalman filter and theta_ref(t_k) for the PD loop.
+        model; on ``plant`` for a PD loop, which has no model of its own), unless the run starts from
+        ``x0``, where it must be given. It gives y_ref(t_k) for the Kalman filter and theta_ref(t_k) for
+        the PD loop; its samples start at t0.
     sample_time : float, optional
         [s], > 0; default the controller's (required without one).
     torque_bound : float
@@ -180,6 +189,13 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         Seed of ``numpy.random.default_rng`` for the noise (drawn in :data:`NOISE_ORDER`).
     rtol, atol : float
         CVODES tolerances, > 0.
+    t0 : float
+        Time of the first sample [s], finite (the samples are t0 + k T_s).
+    x0 : array, shape (plant.n_states,), optional
+        The plant's state at t0 (``plant.state_names``); default at rest.
+    controller_state : (array, float), optional
+        The LQR/Kalman controller's memory at t0, ``(x_bar, filter torque)``, e.g. a previous run's
+        ``controller_state``; default zero.
 
     Returns
     -------
@@ -189,13 +205,16 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     Raises
     ------
     InvalidArgument
-        ``t_final``, ``sample_time``, ``torque_bound``, ``rtol`` or ``atol`` not > 0; no sample time; a
-        sample time that differs from the controller's or the reference's; a negative seed.
+        ``t_final`` not > t0, ``sample_time``, ``torque_bound``, ``rtol`` or ``atol`` not > 0; no sample
+        time; a sample time or start that differs from the controller's or the reference's; a negative
+        seed; an ``x0`` or ``controller_state`` of the wrong shape or not finite; ``x0`` with a controller
+        and no reference.
     InvalidType
         ``plant`` not an ArmModel, a controller of another type, an unusable feedforward or disturbance.
     """
     plant = _validate.instance("plant", plant, ArmModel)
-    t_final = _validate.positive("t_final", t_final, unit="s")
+    t0 = _validate.real("t0", t0, unit="s")
+    t_final = _validate.real("t_final", t_final, low=t0, low_open=True, unit="s")
     torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m", allow_inf=True)
     rtol = _validate.positive("rtol", rtol)
     atol = _validate.positive("atol", atol)
@@ -214,16 +233,25 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
                               "allowed: the controller's sample time")
     ff = None if feedforward is None else as_torque(feedforward)
     dist = None if disturbance is None else as_torque(disturbance)
-    n = int(round(t_final / Ts))
-    t = np.arange(n + 1) * Ts
+    n = int(round((t_final - t0) / Ts))
+    t = t0 + np.arange(n + 1) * Ts
+    start_state = np.zeros(plant.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    if start_state.shape != (plant.n_states,) or not np.all(np.isfinite(start_state)):
+        raise InvalidArgument(f"x0 must be finite with shape ({plant.n_states},) ordered as {plant.state_names}")
+    if controller is not None and reference is None and x0 is not None:
+        raise InvalidArgument("x0 is given with a controller but no reference; allowed: the reference run from the "
+                              "same state (the design model's, without feedback)")
 
     if controller is not None and reference is None:
         design = controller.model if isinstance(controller, TrackingController) else plant
-        reference = simulate_closed_loop(design, ff, t_final, sample_time=Ts, noise=False, rtol=rtol, atol=atol)
+        reference = simulate_closed_loop(design, ff, t_final, sample_time=Ts, noise=False, rtol=rtol, atol=atol,
+                                         t0=t0)
     if reference is not None:
-        if not math.isclose(reference.sample_time, Ts, rel_tol=1e-12) or reference.t.size < n + 1:
-            raise InvalidArgument(f"reference has sample time {reference.sample_time!r} s and {reference.t.size} "
-                                  f"samples; allowed: sample time {Ts!r} s and at least {n + 1} samples")
+        if not math.isclose(reference.sample_time, Ts, rel_tol=1e-12) or reference.t.size < n + 1 or \
+                abs(reference.t[0] - t0) > 1e-9 * max(1.0, abs(t0)):
+            raise InvalidArgument(f"reference has sample time {reference.sample_time!r} s, {reference.t.size} "
+                                  f"samples from t = {reference.t[0]:g} s; allowed: sample time {Ts!r} s and at least "
+                                  f"{n + 1} samples from t0 = {t0:g} s")
     u_ff = np.zeros(n + 1) if ff is None else np.asarray(ff(t), dtype=float).reshape(n + 1)
     d = np.zeros(n + 1) if dist is None else np.asarray(dist(t), dtype=float).reshape(n + 1)
 
@@ -250,15 +278,23 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     tip, hub = np.zeros(n + 1), np.zeros(n + 1)
     n_est = len(controller.state_names) if isinstance(controller, TrackingController) else 0
     est = np.zeros((n_est, n + 1))
-    x = np.zeros(plant.n_states)
+    x = start_state
     # controller memory
     xbar = np.zeros(n_est)
     f = 0.0
+    if controller_state is not None:
+        xbar = np.asarray(controller_state[0], dtype=float).ravel()
+        f = float(controller_state[1])
+        if xbar.shape != (n_est,) or not np.all(np.isfinite(xbar)) or not math.isfinite(f):
+            raise InvalidArgument(f"controller_state must be (x_bar of {n_est} finite entries, a finite filter "
+                                  f"torque) for this controller; got shapes {xbar.shape} and {f!r}")
     theta_prev = 0.0
     saturated = 0
     status, message, last = "success", "", n
     start = time.perf_counter()
+    memory = (xbar.copy(), f)
     for k in range(n + 1):
+        memory = (xbar.copy(), f)
         X[:, k] = x
         y = np.array(plant.outputs(x)).ravel()
         tip[k], hub[k] = y[out_rows["tip_deflection"]], y[out_rows["hub_angle"]]
@@ -307,4 +343,5 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
                          measurements={s: Y[s][keep] for s in SENSORS}, estimate=est[:, keep],
                          reference_hub_angle=ref_theta, saturated_samples=int(saturated), plant_modes=plant.modes,
                          state_names=plant.state_names, sample_time=Ts, torque_bound=torque_bound, stats=stats,
+                         controller_state=memory if isinstance(controller, TrackingController) else (),
                          status=status, message=message)

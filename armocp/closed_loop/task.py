@@ -11,7 +11,9 @@ sensor's unit), ``weights`` ("default" | "damping_first"), ``torque_bound`` [N m
 ``[closed_loop.plant]``: the true arm, ``modes`` (default the design modes plus two),
 ``rigidity_factor`` (EI x factor at the same base stiffness K, default 1), ``base_stiffness_factor``
 (K x factor, default 1), ``tip_mass`` [kg] and ``tip_inertia`` [kg m^2] (default the design's);
-``[closed_loop.disturbance]``: a torque pulse ``amplitude`` [N m], ``start`` [s], ``duration`` [s].
+``[closed_loop.disturbance]``: a torque pulse ``amplitude`` [N m], ``start`` [s], ``duration`` [s];
+``replan_at`` [s] (optional): also run the adaptive loop (:func:`~armocp.closed_loop.simulate_adaptive_loop`),
+which identifies the tip mass and EI at that time and re-plans the feedforward, as a fourth row.
 The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model.
 """
 
@@ -34,14 +36,14 @@ __all__ = ["CLOSED_LOOP_KEYS", "parse_closed_loop", "run_closed_loop"]
 #: the keys of ``[closed_loop]`` and their types (the nested tables ``plant`` and ``disturbance`` are checked here)
 CLOSED_LOOP_KEYS: dict[str, type] = {"sample_time": float, "sensors": list, "noise_std": dict, "weights": str,
                                      "torque_bound": float, "noise": bool, "seed": int, "delay": float,
-                                     "window": float, "plant": dict, "disturbance": dict}
+                                     "window": float, "plant": dict, "disturbance": dict, "replan_at": float}
 _PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia")
 _DISTURBANCE_KEYS = ("amplitude", "start", "duration")
 WEIGHTS = ("default", "damping_first")
 
 
-def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: Callable[[str, str], Exception]
-                      ) -> dict[str, Any]:
+def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: Callable[[str, str], Exception],
+                      duration: float = math.inf) -> dict[str, Any]:
     """The validated options of ``[closed_loop]`` (see the module docstring).
 
     Parameters
@@ -54,12 +56,15 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
         The problem's checker: ``check(validator, key, value, **limits)`` raises a ProblemError naming the key.
     fail : callable
         ``fail(key, message)``: the ProblemError to raise.
+    duration : float
+        The manoeuvre's duration [s] (``replan_at`` must come before its end).
 
     Returns
     -------
     dict
         ``sample_time``, ``sensors``, ``noise_std``, ``weights``, ``torque_bound``, ``noise``, ``seed``,
-        ``delay``, ``window``, ``plant`` (modes and parameters), ``disturbance`` (or None).
+        ``delay``, ``window``, ``plant`` (modes and parameters), ``disturbance`` (or None), ``replan_at``
+        (or None).
     """
     c = table
     o: dict[str, Any] = {}
@@ -122,6 +127,10 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
              "duration": check(_validate.positive, "closed_loop.disturbance.duration", d["duration"], unit="s",
                                allow_inf=True)}
     o["disturbance"] = d
+    o["replan_at"] = None
+    if "replan_at" in c:       # the fit needs 20 samples
+        o["replan_at"] = check(_validate.real, "closed_loop.replan_at", c["replan_at"], low=19 * o["sample_time"],
+                               high=duration, high_open=True, unit="s")
     return o
 
 
@@ -148,10 +157,11 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         the improvement of feedforward + feedback over feedforward alone.
     """
     from ..ocp import RestToRest, solve_rest_to_rest
+    from .adaptive import simulate_adaptive_loop
     from .analysis import loop_analysis
     from .design import design_tracking_controller
     from .loop import torque_pulse
-    from .metrics import RESIDUAL_AFTER_DEFINITION, SETTLING_DEFINITION, compare_closed_loop
+    from .metrics import RESIDUAL_AFTER_DEFINITION, SETTLING_DEFINITION, closed_loop_metrics, compare_closed_loop
     from .pd import pd_hub_controller
 
     o, c = problem.options, problem.options["closed_loop"]
@@ -197,15 +207,31 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         "rows": [dataclasses.asdict(r) for r in cmp.rows],
         "improvement": cmp.improvement,
     }
-    _save_runs(problem, cmp, out)
+    runs = list(cmp.runs)
+    if c["replan_at"] is not None:
+        adaptive = simulate_adaptive_loop(plant, res.torque, o["duration"], o["angle"], cmp.runs[0].t[-1],
+                                          controller=ctrl, replan_at=c["replan_at"], torque_bound=c["torque_bound"],
+                                          disturbance=dist, noise=c["noise"], seed=c["seed"])
+        row = closed_loop_metrics(adaptive.run, o["duration"], o["angle"], delay=c["delay"], window=c["window"])
+        ident = adaptive.identification
+        summary["closed_loop"]["rows"].append(dataclasses.asdict(row))
+        summary["closed_loop"]["adaptive"] = {
+            "replan_at_s": adaptive.replan_time, "message": adaptive.message,
+            "identified_tip_mass_kg": ident.tip_mass, "identified_rigidity_factor": ident.rigidity_factor,
+            "identification_std": {"tip_mass_kg": ident.std[0], "rigidity_factor": ident.std[1]},
+            "identification_status": ident.status, "replan_status": adaptive.replan.status,
+            "second_controller_status": adaptive.controller.status,
+            "improvement": cmp.rows[0].residual_tip / row.residual_tip if row.residual_tip > 0 else math.inf}
+        runs.append(adaptive.run)
+    _save_runs(problem, runs, out)
     return summary
 
 
-def _save_runs(problem: Any, cmp: Any, out: Path) -> None:
+def _save_runs(problem: Any, runs: list[Any], out: Path) -> None:
     """closed_loop.csv / .npz (one time grid: the sample times) and closed_loop.png."""
-    n = min(r.t.size for r in cmp.runs)
-    cols = {"t_s": cmp.runs[0].t[:n]}
-    for r in cmp.runs:
+    n = min(r.t.size for r in runs)
+    cols = {"t_s": runs[0].t[:n]}
+    for r in runs:
         cols[f"{r.configuration}_torque_Nm"] = r.torque[:n]
         cols[f"{r.configuration}_tip_m"] = r.tip_deflection[:n]
         cols[f"{r.configuration}_hub_angle_rad"] = r.hub_angle[:n]
@@ -219,7 +245,7 @@ def _save_runs(problem: Any, cmp: Any, out: Path) -> None:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         fig, axes = plt.subplots(2, 1, figsize=(8.5, 6.0), sharex=True, constrained_layout=True)
-        for r in cmp.runs:
+        for r in runs:
             axes[0].semilogy(r.t[:n], np.maximum(np.abs(r.tip_deflection[:n]), 1e-12), lw=0.8, label=r.configuration)
             axes[1].plot(r.t[:n], r.torque[:n], lw=0.8, label=r.configuration)
         axes[0].set(ylabel="|tip deflection| [m]", title=f"{problem.name}: closed loop on the true plant")

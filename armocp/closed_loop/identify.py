@@ -1,0 +1,168 @@
+"""The tip mass and EI of the design model fitted to what a closed loop's sensors read (least squares)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+import scipy.optimize
+from numpy.typing import NDArray
+
+from .. import _validate
+from ..errors import InvalidArgument
+from ..model import ArmModel
+from ..parameters import ArmParameters
+from .design import TrackingController, design_linear_model
+from .loop import ClosedLoopRun
+
+__all__ = ["Identification", "identify_arm"]
+
+_SENSOR_ROWS = {"hub_angle": 1, "root_moment": 2}        # rows of design_linear_model's outputs
+
+
+def _payload(design: ArmParameters, tip_mass: float, rigidity: float) -> ArmParameters:
+    """The design's parameters with the tip mass ``tip_mass`` (J_t scaled with it) and EI x ``rigidity``."""
+    m0 = design.tip_mass
+    inertia = design.tip_inertia * (tip_mass / m0) if m0 > 0 else design.tip_inertia
+    return design.replace(tip_mass=tip_mass, tip_inertia=inertia).with_rigidity_error(rigidity)
+
+
+def _model_like(design: ArmModel, params: ArmParameters) -> ArmModel:
+    return ArmModel(params, design.modes, design.formulation, nodes=design.nodes)
+
+
+def _linear_response(model: ArmModel, Ts: float, torque: NDArray, rows: list[int],
+                     x0: NDArray | None = None) -> NDArray:
+    """Outputs ``rows`` of the zero-order-hold discretised design_linear_model at the samples, torque held."""
+    dsys = control.c2d(design_linear_model(model), Ts, "zoh")
+    A, B, C = np.asarray(dsys.A), np.asarray(dsys.B)[:, 0], np.asarray(dsys.C)[rows]
+    x = np.zeros(A.shape[0]) if x0 is None else x0
+    Y = np.empty((torque.size, len(rows)))
+    for k, u in enumerate(torque):
+        Y[k] = C @ x
+        x = A @ x + B * u
+    return Y
+
+
+@dataclasses.dataclass(frozen=True)
+class Identification:
+    """The tip mass and EI fitted to a closed-loop run's measurements.
+
+    Attributes
+    ----------
+    parameters : ArmParameters
+        The design model's parameters with the identified tip mass (the tip inertia scaled with it,
+        J_t / m_t kept) and EI (at the same physical base stiffness).
+    tip_mass : float
+        Identified tip mass [kg].
+    rigidity_factor : float
+        Identified EI over the design's EI [-].
+    std : tuple of float
+        One standard deviation of (tip_mass [kg], rigidity_factor [-]) from the fit's normal matrix
+        with the sensors' noise (what the noise alone would leave; the model's own error is not in it).
+    rms : float
+        Root mean square of the residuals in units of each sensor's noise standard deviation (1: the
+        fit explains the measurements down to their noise).
+    window : tuple of float
+        The samples used, [t_first, t_last] [s].
+    evaluations : int
+        Model evaluations of the least-squares solver.
+    status : str
+        ``"success"`` or ``"not_converged"`` (scipy's least squares stopped without converging).
+    message : str
+        For a person.
+    """
+
+    parameters: ArmParameters
+    tip_mass: float
+    rigidity_factor: float
+    std: tuple[float, float]
+    rms: float
+    window: tuple[float, float]
+    evaluations: int
+    status: str
+    message: str
+
+    @property
+    def success(self) -> bool:
+        """``status == "success"``."""
+        return self.status == "success"
+
+
+def identify_arm(run: ClosedLoopRun, controller: TrackingController, *, t_last: float | None = None) -> Identification:
+    """Fit the tip mass and EI of the controller's design model to a run's measurements (least squares).
+
+    The model of the fit is the controller's: the free-hub linearisation at rest of its design model
+    (:func:`~armocp.closed_loop.design_linear_model`, base residualised), zero-order hold at the run's
+    sample time, driven by the motor torque the run applied (an external disturbance is not known to
+    the fit), started at rest; its hub angle and root moment are compared with what the controller's
+    sensors read, each residual divided by that sensor's noise standard deviation. Two parameters:
+    the tip mass m_t (the tip inertia J_t scaled with it) and the factor on EI (the physical base
+    stiffness kept), fitted by ``scipy.optimize.least_squares`` (trust region, bounds m_t >= 0 and
+    0.2 <= EI factor <= 5). The linearisation is at rest: the fit is meant for the first seconds of a
+    manoeuvre at moderate speed (centrifugal stiffening ~ hub speed^2 / first frequency^2).
+
+    Parameters
+    ----------
+    run : ClosedLoopRun
+        A run from rest at t = 0 (:func:`~armocp.closed_loop.simulate_closed_loop`), with noise or without.
+    controller : TrackingController
+        Gives the design model, the sensors and their noise standard deviations.
+    t_last : float, optional
+        Use the samples up to this time [s] (default: all of them); at least 20 samples.
+
+    Returns
+    -------
+    Identification
+
+    Raises
+    ------
+    InvalidArgument
+        A run that does not start at t = 0, a sample time other than the controller's, fewer than 20
+        samples, non-finite measurements.
+    """
+    run = _validate.instance("run", run, ClosedLoopRun)
+    controller = _validate.instance("controller", controller, TrackingController)
+    if abs(run.t[0]) > 1e-12:
+        raise InvalidArgument(f"run starts at t = {run.t[0]:g} s; allowed: a run from rest at t = 0")
+    if not math.isclose(run.sample_time, controller.sample_time, rel_tol=1e-12):
+        raise InvalidArgument(f"run has sample time {run.sample_time!r} s, the controller {controller.sample_time!r} s;"
+                              " allowed: the same")
+    last = run.t[-1] if t_last is None else _validate.positive("t_last", t_last, unit="s")
+    n = int(np.searchsorted(run.t, last + 1e-9 * run.sample_time, side="right"))
+    if n < 20:
+        raise InvalidArgument(f"t_last={last!r} s leaves {n} samples; allowed: at least 20")
+    sensors = controller.sensors
+    sigma = np.array(controller.noise_std)
+    y = np.column_stack([run.measurements[s][:n] for s in sensors])
+    u = run.torque[:n]
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(u))):
+        raise InvalidArgument("the run's measurements or torques are not finite")
+    design = controller.model
+    params = design.params
+    rows = [_SENSOR_ROWS[s] for s in sensors]
+    m_scale = max(params.tip_mass, 0.1 * params.arm_mass)
+
+    def residual(z: NDArray) -> NDArray:
+        model = _model_like(design, _payload(params, z[0] * m_scale, z[1]))
+        return ((y - _linear_response(model, run.sample_time, u, rows)) / sigma).ravel(order="F")
+
+    start = np.array([params.tip_mass / m_scale, 1.0])
+    fit = scipy.optimize.least_squares(residual, start, bounds=([0.0, 0.2], [np.inf, 5.0]), diff_step=1e-5,
+                                       x_scale=[1.0, 1.0])
+    J = fit.jac
+    try:
+        std = np.sqrt(np.diag(np.linalg.inv(J.T @ J))) * np.array([m_scale, 1.0])
+    except np.linalg.LinAlgError:
+        std = np.array([math.inf, math.inf])
+    tip_mass, factor = float(fit.x[0] * m_scale), float(fit.x[1])
+    rms = float(np.sqrt(np.mean(fit.fun ** 2)))
+    status = "success" if fit.success else "not_converged"
+    message = (f"tip mass {tip_mass:.5g} kg (+- {std[0]:.2g}; design {params.tip_mass:.5g}), EI x {factor:.5f} "
+               f"(+- {std[1]:.2g}) from {n} samples of {', '.join(sensors)} over [0, {run.t[n - 1]:g}] s; residual "
+               f"rms {rms:.3g} noise std; {fit.message.rstrip('.')}")
+    return Identification(parameters=_payload(params, tip_mass, factor), tip_mass=tip_mass, rigidity_factor=factor,
+                          std=(float(std[0]), float(std[1])), rms=rms, window=(0.0, float(run.t[n - 1])),
+                          evaluations=int(fit.nfev), status=status, message=message)
