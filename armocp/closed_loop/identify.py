@@ -19,7 +19,6 @@ from .loop import ClosedLoopRun
 
 __all__ = ["Identification", "identify_arm"]
 
-_SENSOR_ROWS = {"hub_angle": 1, "root_moment": 2}        # rows of design_linear_model's outputs
 
 
 def _payload(design: ArmParameters, tip_mass: float, rigidity: float) -> ArmParameters:
@@ -33,12 +32,13 @@ def _model_like(design: ArmModel, params: ArmParameters) -> ArmModel:
     return ArmModel(params, design.modes, design.formulation, nodes=design.nodes)
 
 
-def _linear_response(model: ArmModel, Ts: float, torque: NDArray, rows: list[int],
-                     x0: NDArray | None = None) -> NDArray:
-    """Outputs ``rows`` of the zero-order-hold discretised design_linear_model at the samples, torque held."""
-    dsys = control.c2d(design_linear_model(model), Ts, "zoh")
+def _linear_response(model: ArmModel, Ts: float, torque: NDArray, outputs: tuple[str, ...]) -> NDArray:
+    """The named outputs of the zero-order-hold discretised design_linear_model from rest at the samples, torque held."""
+    sys = design_linear_model(model)
+    rows = [list(sys.output_labels).index(name) for name in outputs]
+    dsys = control.c2d(sys, Ts, "zoh")
     A, B, C = np.asarray(dsys.A), np.asarray(dsys.B)[:, 0], np.asarray(dsys.C)[rows]
-    x = np.zeros(A.shape[0]) if x0 is None else x0
+    x = np.zeros(A.shape[0])
     Y = np.empty((torque.size, len(rows)))
     for k, u in enumerate(torque):
         Y[k] = C @ x
@@ -142,12 +142,11 @@ def identify_arm(run: ClosedLoopRun, controller: TrackingController, *, t_last: 
         raise InvalidArgument("the run's measurements or torques are not finite")
     design = controller.model
     params = design.params
-    rows = [_SENSOR_ROWS[s] for s in sensors]
     m_scale = max(params.tip_mass, 0.1 * params.arm_mass)
 
     def residual(z: NDArray) -> NDArray:
         model = _model_like(design, _payload(params, z[0] * m_scale, z[1]))
-        return ((y - _linear_response(model, run.sample_time, u, rows)) / sigma).ravel(order="F")
+        return ((y - _linear_response(model, run.sample_time, u, sensors)) / sigma).ravel(order="F")
 
     start = np.array([params.tip_mass / m_scale, 1.0])
     fit = scipy.optimize.least_squares(residual, start, bounds=([0.0, 0.2], [np.inf, 5.0]), diff_step=1e-5,
