@@ -153,6 +153,29 @@ def test_a_handover_torque_is_part_of_the_plan(payload_design):
     assert float(plan.torque(2.0)) == pytest.approx(float(torque(2.0)) + 0.3, abs=1e-12)
 
 
+def test_a_plan_whose_model_run_fails_says_so_and_changes_nothing(payload_design, monkeypatch):
+    """When the model's own run from x_start fails (CVODES stops), the re-plan returns that status, the old torque
+    and the partial run, not an exception (here the failure is injected)."""
+    import dataclasses
+
+    import armocp.closed_loop.replan as replan_module
+
+    design, torque, _ = payload_design
+    run = simulate_closed_loop(design, torque, 1.5, sample_time=TS, noise=False)
+    real = replan_module.simulate_closed_loop
+
+    def failing(*args, **kwargs):
+        r = real(*args, **kwargs)
+        return dataclasses.replace(r, status="integrator_failure", message="CVODES stopped in [2, 2.005] s: injected")
+
+    monkeypatch.setattr(replan_module, "simulate_closed_loop", failing)
+    plan = replan_feedforward(design, run.x[:, -1], 1.5, torque, DURATION, ANGLE, sample_time=TS)
+    assert plan.status == "integrator_failure" and not plan.success
+    assert "injected" in plan.message and plan.iterations == 0
+    assert np.all(np.isnan(plan.terminal_error)) and np.all(plan.correction == 0.0)
+    np.testing.assert_allclose(plan.torque(plan.reference.t), torque(plan.reference.t), atol=1e-12)
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"t_start": 1.5025}, "t_start=1.5025 s is not a sample time"),
     ({"n_basis": 3}, "n_basis"),

@@ -53,7 +53,8 @@ class AdaptiveRun:
     replan_time : float
         [s].
     status : str
-        ``"success"``; ``"integrator_failure"`` (CVODES stopped: ``run`` up to there);
+        ``"success"``; ``"integrator_failure"`` (CVODES stopped, on the plant or on the identified model:
+        ``run`` up to there, or the first phase);
         ``"identification_failed"`` (the fit did not converge: ``run`` is the first phase, nothing
         re-planned); ``"replan_not_converged"`` (the re-plan missed its tolerance; the loop ran on with
         it); ``"unstable_redesign"`` (the controller redesigned on the identified model is unstable on it;
@@ -173,6 +174,10 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     _, f = first.controller_state
     plan = replan_feedforward(identified, x_start, replan_at, feedforward, t_end, angle, sample_time=Ts,
                               t_final=t_final, handover=f)
+    if plan.status == "integrator_failure":
+        return AdaptiveRun(run=first, identification=ident, replan=plan, controller=controller, replan_time=replan_at,
+                           status="integrator_failure", message=f"identified at t = {replan_at:g} s: {ident.message}. "
+                           f"{plan.message}")
     status = "success" if plan.success else "replan_not_converged"
     second_ctrl = controller
     if redesign:

@@ -38,7 +38,9 @@ class Replan:
     iterations : int
         Newton iterations (each one simulation of the nonlinear model).
     status : str
-        ``"success"`` (every entry of ``terminal_error`` below ``tol``) or ``"not_converged"``.
+        ``"success"`` (every entry of ``terminal_error`` below ``tol``), ``"not_converged"`` (the last
+        iterate that improved), or ``"integrator_failure"`` (the model's run under the old torque failed:
+        nothing re-planned, ``reference`` up to where it stopped).
     message : str
         For a person.
     """
@@ -109,7 +111,8 @@ def replan_feedforward(model: ArmModel, x_start: ArrayLike, t_start: float, feed
     Returns
     -------
     Replan
-        ``status="not_converged"`` with the last iterate when Newton's method does not reach ``tol``.
+        ``status="not_converged"`` with the last iterate when Newton's method does not reach ``tol``;
+        ``"integrator_failure"`` when the model's run under the old torque fails.
 
     Raises
     ------
@@ -168,23 +171,25 @@ def replan_feedforward(model: ArmModel, x_start: ArrayLike, t_start: float, feed
     w = np.arange(1, n_basis + 1, dtype=float) ** -2
     pinv = (w[:, None] * S.T) @ np.linalg.pinv(S @ (w[:, None] * S.T))
 
-    def reference(c: NDArray) -> tuple[TabulatedTorque, ClosedLoopRun, NDArray]:
+    def reference(c: NDArray) -> tuple[TabulatedTorque, ClosedLoopRun, NDArray | None]:
         torque = TabulatedTorque(t_all, base + Phi @ c, fill=0.0)
         ref = simulate_closed_loop(model, torque, t_final, sample_time=Ts, noise=False, t0=t_start, x0=x_start,
                                    rtol=rtol, atol=atol)
-        if not ref.success:
-            raise InvalidArgument(f"the model's run from x_start failed: {ref.message}")
-        return torque, ref, ref.x[rows, k_end - k0] - goal
+        return torque, ref, (ref.x[rows, k_end - k0] - goal) if ref.success else None
 
     c = np.zeros(n_basis)
     torque, ref, error = reference(c)
+    if error is None:
+        return Replan(torque=torque, correction=c, reference=ref, terminal_error=np.full(n_conditions, np.nan),
+                      iterations=0, status="integrator_failure",
+                      message=f"not re-planned: the model's run from x_start under the old torque failed ({ref.message})")
     iterations = 0
     while np.max(np.abs(error)) > tol and iterations < max_iterations:
         step = pinv @ error
         trial = reference(c - step)
         iterations += 1
-        if np.max(np.abs(trial[2])) >= np.max(np.abs(error)):
-            break                                         # Newton stopped improving
+        if trial[2] is None or np.max(np.abs(trial[2])) >= np.max(np.abs(error)):
+            break                                         # Newton stopped improving (or left the model's range)
         c = c - step
         torque, ref, error = trial
     status = "success" if np.max(np.abs(error)) <= tol else "not_converged"
