@@ -36,11 +36,13 @@ from .paper_equations import PAPER_FIXES as PAPER_FIXES
 from .paper_equations import paper_equations
 from .parameters import ArmParameters
 from .payload_modes import payload_mode_shape
+from .projection import projection_equations
 
 __all__ = ["ArmModel", "PAPER_CORRECTIONS", "PAPER_FIXES"]
 
 Formulation = Literal["derived", "paper"]
 Basis = Literal["auto", "clamped_free", "payload"]
+Equations = Literal["auto", "euler_lagrange", "projection"]
 T = TypeVar("T")
 
 
@@ -67,13 +69,22 @@ class ArmModel:
         like N^4). "nodes": quadrature sums over the span's nodes written as dense matrix operations
         (MX), whose graph does not grow with the modes or nodes, with a numerical (not symbolic)
         solve of M g'' = f + B T. Same equations; "auto" takes the one that simulates faster
-        (monomial up to 2 modes, measured in benchmarks/bench_simulate.py).
+        (monomial for one mode, measured in benchmarks/bench_simulate.py and bench_ocp_modes.py).
     basis : {"auto", "clamped_free", "payload"}
         The assumed modes Phi_n: "clamped_free", the cantilever's (zero moment and shear at the tip);
         "payload", the exact modes of the clamped arm carrying its own tip payload
         (:func:`armocp.payload_modes.payload_mode_shape`; the same as "clamped_free" without a payload).
         A tip payload, its rotary inertia above all, makes the cantilever's modes converge slowly
         (docs/model.md, "A payload at the tip"); "auto" takes "payload" when there is one.
+    equations : {"auto", "euler_lagrange", "projection"}
+        How the derived formulation turns the energies into M and f. "euler_lagrange": automatic
+        differentiation of the Lagrangian (M its Hessian in g', f its gradient in g minus the
+        rate of the momentum), the reference. "projection" (node form only): the same equations
+        written as M = J^T W J, f = -J^T W h - dV/dg over the span's nodes
+        (:mod:`armocp.projection`), two to three times cheaper to evaluate, Jacobian included;
+        the tests hold it to the Euler-Lagrange equations to rounding. "auto": "projection" for the
+        node form, "euler_lagrange" otherwise. The OCP's rigid-base twin keeps the choice; the
+        richer models of a verification, with other modes, take "auto".
 
     Raises
     ------
@@ -82,7 +93,7 @@ class ArmModel:
     InvalidArgument
         Bad ``modes``, an unknown ``formulation``, ``span_integrals`` or paper fix, paper fixes without
         ``formulation="paper"``, the printed equations with more than one mode or a payload, an unknown
-        ``basis``, or ``nodes`` < 8.
+        ``basis``, ``nodes`` < 8, an unknown ``equations`` or "projection" without the node form.
 
     Notes
     -----
@@ -100,7 +111,8 @@ class ArmModel:
     def __init__(self, params: ArmParameters, modes: Sequence[int] = (1,),
                  formulation: Formulation = "derived", *, nodes: int | None = None,
                  span_integrals: Literal["auto", "monomial", "nodes"] = "auto",
-                 paper_fixes: Collection[str] = (), basis: Basis = "auto") -> None:
+                 paper_fixes: Collection[str] = (), basis: Basis = "auto",
+                 equations: Equations = "auto") -> None:
         if not isinstance(params, ArmParameters):
             raise InvalidType(f"params must be ArmParameters, got {type(params).__name__}")
         self.params = params
@@ -126,8 +138,19 @@ class ArmModel:
         if span_integrals not in ("auto", "monomial", "nodes"):
             raise InvalidArgument(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
         if span_integrals == "auto":
-            span_integrals = "monomial" if len(self.modes) <= 2 else "nodes"     # measured crossover
+            span_integrals = "monomial" if len(self.modes) == 1 else "nodes"     # measured crossover
         self.span_integrals = span_integrals
+        if equations not in ("auto", "euler_lagrange", "projection"):
+            raise InvalidArgument(f"equations={equations!r}: allowed 'auto', 'euler_lagrange' or 'projection'")
+        node_form = span_integrals == "nodes" and formulation == "derived"
+        if equations == "projection" and not node_form:
+            raise InvalidArgument(f"equations='projection' needs the node form (formulation='derived', "
+                                  f"span_integrals='nodes'); got formulation={formulation!r}, "
+                                  f"span_integrals={span_integrals!r}")
+        if equations == "auto":
+            equations = "projection" if node_form else "euler_lagrange"
+        #: how M and f were obtained from the energies: "euler_lagrange" or "projection"
+        self.equations: Equations = equations
 
         self.rigid_base = params.rigid_base
         n_modes = len(self.modes)
@@ -171,7 +194,9 @@ class ArmModel:
         self._g, self._gd, self._T = g, gd, T
 
         kinetic, potential = self._energies(g, gd)
-        if formulation == "derived":
+        if equations == "projection":
+            M, f = projection_equations(self, g, gd)
+        elif formulation == "derived":
             lagrangian = kinetic - potential
             M = ca.hessian(lagrangian, gd)[0]
             momentum = ca.gradient(lagrangian, gd)

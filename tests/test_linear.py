@@ -78,9 +78,11 @@ def test_southwell_coefficients_of_the_uniform_cantilever(flap8):
     assert (w[1, 0] ** 2 - w[0, 0] ** 2) / (0.05 * beta) ** 2 == pytest.approx(k[0], rel=1e-3)
 
 
-def test_free_hub_at_rest_two_routes():
-    """Poles of linearize(hub='free') = eigenvalues of the Jacobian of the full nonlinear ODE at rest."""
-    m = ArmModel(ArmParameters.paper(), (1, 2))
+@pytest.mark.parametrize("modes", [(1,), (1, 2), (1, 2, 3)])
+def test_free_hub_at_rest_two_routes(modes):
+    """Poles of linearize(hub='free') = eigenvalues of the Jacobian of the full nonlinear ODE at rest
+    (scalar SX for one mode, the node form's MX from two)."""
+    m = ArmModel(ArmParameters.paper(), modes)
     sys = linearize(m, 0.0, hub="free")
     A, _ = linearize_trajectory(m, np.zeros(m.n_states))
     a, b = control.poles(sys), np.linalg.eigvals(A)

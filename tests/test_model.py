@@ -44,7 +44,7 @@ STATES = np.random.default_rng(7).normal(size=(4, 16))
 @pytest.mark.parametrize("k", range(2))
 def test_automatic_lagrange_equals_hand_written_projection(modes, kw, k):
     """Two independent routes to the same equations: CasADi AD of the Lagrangian vs. J^T A by hand."""
-    model = ArmModel(ArmParameters.paper(**kw), modes)
+    model = ArmModel(ArmParameters.paper(**kw), modes, equations="euler_lagrange")
     rhs = NumpyRHS(model)
     x = 0.03 * STATES[k, : model.n_states] / np.repeat(np.r_[[1.0] * (model.n_dof - model.n_modes),
                                                             [cantilever_root(m) for m in modes]], 2)[: model.n_states]
@@ -156,15 +156,16 @@ def test_bad_paper_fixes():
 
 @pytest.mark.parametrize("modes", [(1,), (1, 2), (1, 2, 3)])
 @pytest.mark.parametrize("base", ["paper", "rigid"])
-def test_the_node_form_in_matrix_operations_is_the_monomial_form(modes, base):
+@pytest.mark.parametrize("equations", ["euler_lagrange", "projection"])
+def test_the_node_form_in_matrix_operations_is_the_monomial_form(modes, base, equations):
     """Two writings of one Lagrangian: scalar monomials (SX) and dense node sums (MX, numerical solve)."""
     import casadi as ca
     p = ArmParameters.paper(setting_angle=0.6, damping_ratio=0.02)
     if base == "rigid":
         p = p.replace(S1=math.inf, S2=math.inf)
     a = ArmModel(p, modes, span_integrals="monomial")
-    b = ArmModel(p, modes, span_integrals="nodes")
-    assert a.symbolic is ca.SX and b.symbolic is ca.MX
+    b = ArmModel(p, modes, span_integrals="nodes", equations=equations)
+    assert a.symbolic is ca.SX and b.symbolic is ca.MX and b.equations == equations
     rng = np.random.default_rng(7)
     for _ in range(3):
         x = rng.normal(size=a.n_states) * np.r_[np.full(a.n_dof, 0.01), np.full(a.n_dof, 0.3)]

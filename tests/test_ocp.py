@@ -2,6 +2,7 @@
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -155,6 +156,17 @@ def test_collocation_and_multiple_shooting_agree_on_the_cost():
     assert ms.success and ms.verification.residual_tip_amplitude < 1e-8
     diff = [abs(solve_rest_to_rest(pr, Collocation(40, d), verify_result=False).cost - ms.cost) / ms.cost for d in (3, 5, 7)]
     assert diff[0] > diff[1] > diff[2] and diff[1] < 1e-5
+
+
+@pytest.mark.slow
+def test_multiple_shooting_builds_on_the_node_form():
+    """The node form's ODE is MX with a numerical solve (no SX evaluation): multiple shooting builds its
+    integrator in the model's own symbols and iterates (here three IPOPT iterations, then the limit)."""
+    from armocp.ocp import solve_multiple_shooting
+    m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1, 2))
+    assert m.symbolic is ca.MX
+    res = solve_multiple_shooting(RestToRest(m, ANGLE, 5.0), 6, options=SolverOptions(max_iter=3))
+    assert res.status == "iteration_limit" and res.stats["iterations"] == 3, res.message
 
 
 def test_minimum_time_under_a_torque_bound(paper):

@@ -39,15 +39,22 @@ def test_a_matrix_case_is_solved_and_verified_or_says_why_not(name):
 
 
 @pytest.mark.slow
-def test_a_design_that_misses_its_own_bar_but_not_the_callers_climbs_the_mode_ladder():
-    """180 deg in 5 s: single shooting's iterations stall at ~3e-7 m on three modes (its own bar is 1 nm),
-    within residual_tol = 1 um, so the ladder goes on to five modes. Where a stalled iteration ends varies
-    with the integrator's last digits (on seven modes 3.8e-7 m with BDF, 1.24e-6 m with Adams): the result
-    is either solved within the bar or says that it has converged in modes above it, never "solved" above."""
+def test_a_design_that_stalls_says_so_and_climbs_the_mode_ladder_only_within_residual_tol():
+    """180 deg in 5 s: single shooting's iterations stall near 1 um on three modes (its own bar is 1 nm).
+    Where a stalled iteration ends varies with the integrator's and the equations' last digits (three
+    modes: 3e-7 m, 8.6e-7 m, 1.16e-6 m in runs that differ only in rounding). Within residual_tol = 1 um
+    the ladder goes on to five modes and the result is solved within the bar or says that it has
+    converged in modes above it; above residual_tol it stops there, not_converged, naming the stall and
+    the remedy. Never "solved" above the bar."""
     row = matrix.run(next(c for c in matrix.CASES if c.name == "180 deg"))
-    assert row["ok"] and "within residual_tol" in row["message"] and len(row["modes"]) >= 5, row
-    if row["status"] == "solved":
-        assert row["richer"] <= matrix.BAR, row
+    assert row["ok"], row
+    if "within residual_tol" in row["message"]:
+        assert len(row["modes"]) >= 5, row
+        if row["status"] == "solved":
+            assert row["richer"] <= matrix.BAR, row
+        else:
+            assert row["status"] == "not_converged" and "has converged in modes" in row["message"], row
+            assert row["richer"] > matrix.BAR, row
     else:
-        assert row["status"] == "not_converged" and "has converged in modes" in row["message"], row
-        assert row["richer"] > matrix.BAR, row
+        assert row["status"] == "not_converged" and row["design"] > matrix.BAR, row
+        assert "the terminal residual stopped at" in row["message"] and "try Collocation()" in row["message"], row

@@ -105,7 +105,8 @@ def linearize_trajectory(model: ArmModel, x: ArrayLike, torque: float = 0.0) -> 
     if x.shape != (model.n_states,):
         raise InvalidArgument(f"x must have shape ({model.n_states},)")
     def build() -> ca.Function:
-        xs, T = ca.SX.sym("x", model.n_states), ca.SX.sym("T")
+        # the model's own symbol type: the node form's ODE (MX, a numerical solve) has no SX evaluation
+        xs, T = model.symbolic.sym("x", model.n_states), model.symbolic.sym("T")
         e = model.ode(xs, T)
         return ca.Function("ode_jac", [xs, T], [ca.jacobian(e, xs), ca.jacobian(e, T)])
 

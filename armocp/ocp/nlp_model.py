@@ -14,8 +14,9 @@ def _rigid_twin(model: ArmModel) -> ArmModel:
     """The same arm on a rigid base (cached on the model)."""
     if model.rigid_base:
         return model
-    return model.cached("ocp.rigid_twin", lambda: ArmModel(model.params.replace(S1=math.inf, S2=math.inf), model.modes,
-                                                           model.formulation, nodes=model.nodes, basis=model.basis))
+    return model.cached("ocp.rigid_twin", lambda: ArmModel(
+        model.params.replace(S1=math.inf, S2=math.inf), model.modes, model.formulation, nodes=model.nodes,
+        basis=model.basis, span_integrals=model.span_integrals, equations=model.equations))
 
 
 #: how a compliant base may enter the NLP (see _nlp_model)
