@@ -195,7 +195,7 @@ class ArmModel:
 
         kinetic, potential = self._energies(g, gd)
         if equations == "projection":
-            M, f = projection_equations(self, g, gd)
+            M, f = projection_equations(self, g, gd, potential)
         elif formulation == "derived":
             lagrangian = kinetic - potential
             M = ca.hessian(lagrangian, gd)[0]

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from .energies import mode_tables, node_energies
+from .energies import mode_tables
 from .modes import cumulative_matrix, gauss_legendre
 
 if TYPE_CHECKING:
@@ -44,7 +44,7 @@ if TYPE_CHECKING:
 __all__ = ["projection_equations"]
 
 
-def projection_equations(model: ArmModel, g: Any, gd: Any) -> tuple[Any, Any]:
+def projection_equations(model: ArmModel, g: Any, gd: Any, potential: Any) -> tuple[Any, Any]:
     """M(g) and f(g, g') of M g'' = f + B T (without damping and torque), in projection form.
 
     Parameters
@@ -55,6 +55,8 @@ def projection_equations(model: ArmModel, g: Any, gd: Any) -> tuple[Any, Any]:
         Generalised coordinates (a symbol).
     gd : MX or SX, shape (n_dof,)
         Their rates [1/s] (a symbol).
+    potential : MX or SX
+        The potential energy V(g) [J] (:func:`~armocp.energies.node_energies`), differentiated here.
 
     Returns
     -------
@@ -134,7 +136,6 @@ def projection_equations(model: ArmModel, g: Any, gd: Any) -> tuple[Any, Any]:
             M = M + p.tip_inertia * ca.mtimes(jk, jk.T)
             f = f - p.tip_inertia * jk * (c * s * sd**2)
 
-    _, potential = node_energies(model, g, gd)
     M = M + ca.DM(M_const)
     f = f - ca.gradient(potential, g)
     return M, f
