@@ -51,11 +51,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from .parameters import ArmParameters as ArmParameters
     from .report import manoeuvre_summary as manoeuvre_summary
     from .simulate import IntegrationError as IntegrationError
-    from .simulate import Trajectory as Trajectory
     from .simulate import simulate as simulate
     from .sweep import SweepResult as SweepResult
     from .sweep import sweep as sweep
     from .terms import compare_formulations as compare_formulations
+    from .trajectory import Trajectory as Trajectory
 
 #: public name -> the submodule that defines it
 _EXPORTS: dict[str, str] = {
@@ -95,7 +95,7 @@ _EXPORTS: dict[str, str] = {
     "ArmParameters": "parameters",
     "manoeuvre_summary": "report",
     "IntegrationError": "simulate",
-    "Trajectory": "simulate",
+    "Trajectory": "trajectory",
     "simulate": "simulate",
     "SweepResult": "sweep",
     "sweep": "sweep",
@@ -105,7 +105,7 @@ _EXPORTS: dict[str, str] = {
 #: the subpackages and modules reachable as attributes (``armocp.ocp`` after ``import armocp``)
 _SUBMODULES = frozenset({"analysis", "cli", "closed_loop", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
                          "parameters", "plotting", "problems", "report", "resultdir", "shaping", "simulate", "sweep",
-                         "tasks", "terms"})
+                         "tasks", "terms", "trajectory"})
 
 __all__ = [*_EXPORTS, "__version__"]
 

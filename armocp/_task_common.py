@@ -8,7 +8,7 @@ from typing import Any
 from .model import ArmModel
 from .parameters import UNITS as PARAMETER_UNITS
 from .problems import PARAMETER_FIELDS, Problem
-from .simulate import Trajectory
+from .trajectory import Trajectory
 
 __all__: list[str] = []
 

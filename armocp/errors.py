@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .simulate import Trajectory
+    from .trajectory import Trajectory
 
 __all__ = ["ArmocpError", "InvalidArgument", "InvalidType", "ProblemError", "IntegrationError", "AnalysisError"]
 

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import InvalidArgument
-from .simulate import Trajectory
+from .trajectory import Trajectory
 
 __all__ = ["plot_trajectory", "plot_tip", "plot_growth_rates", "plot_sweep"]
 

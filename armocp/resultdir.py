@@ -112,11 +112,11 @@ def write_json(path: Path, obj: Any) -> None:
     path : Path
         The file to write (its directory must exist).
     obj : object
-        JSON-ready after :func:`armocp.simulate.jsonable` (numpy arrays and scalars, tuples, paths).
+        JSON-ready after :func:`armocp.trajectory.jsonable` (numpy arrays and scalars, tuples, paths).
     """
     import json
 
-    from .simulate import jsonable  # here, not above: this module must import nothing heavy
+    from .trajectory import jsonable  # here, not above: this module must import nothing heavy
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:

@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import math
 import time
-from pathlib import Path
 from typing import Any, Literal
 
 import casadi as ca
@@ -14,12 +10,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
+from ._newton import JACOBIANS, Jacobian, resolve, rest_jacobian_ode
 from ._quiet import captured_stderr
 from .errors import IntegrationError, InvalidArgument, InvalidType
 from .inputs import CallableTorque, TorqueInput, as_torque
 from .model import ArmModel
+from .trajectory import Trajectory, jsonable  # noqa: F401  (jsonable: armocp.simulate.jsonable, as before)
 
-__all__ = ["simulate", "Trajectory", "IntegrationError", "METHODS"]
+__all__ = ["simulate", "Trajectory", "IntegrationError", "METHODS", "JACOBIANS"]
 
 Method = Literal["cvodes", "cvodes_adams", "idas", "idas_implicit"]
 #: integrator choices: CVODES BDF ("cvodes"), CVODES Adams-Moulton ("cvodes_adams", the default: on this
@@ -29,237 +27,18 @@ Method = Literal["cvodes", "cvodes_adams", "idas", "idas_implicit"]
 METHODS: tuple[str, ...] = ("cvodes", "cvodes_adams", "idas", "idas_implicit")
 
 
-@dataclasses.dataclass(frozen=True)
-class Trajectory:
-    """A simulated time history.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n,)
-        Time [s].
-    x : ndarray, shape (n_states, n)
-        State (g, g'), names in ``state_names``.
-    u : ndarray, shape (n,)
-        Hub torque [N m].
-    outputs : dict of str to ndarray, shape (n,)
-        tip_deflection [m], hub_angle [rad], hub_speed [rad/s], base_X, base_Y [m], root_moment [N m].
-    energy : ndarray, shape (n,)
-        Total mechanical energy [J].
-    work : ndarray, shape (n,)
-        Integral of (T theta' - damping power) from t[0] [J].
-    max_slope : float
-        Largest |w'| over the span at the output times (small-slope check); nan when loaded from CSV.
-    state_names : tuple of str
-        Name of each row of ``x``.
-    stats : dict
-        Integrator statistics (steps, function evaluations, wall time).
-    status : str
-        ``"success"``, or ``"integrator_failure"`` for the partial trajectory of an
-        :class:`IntegrationError`.
-    message : str
-        Why the integration stopped ("" on success).
-    success : bool
-        ``status == "success"``.
-    tip_deflection, hub_angle, hub_speed : ndarray, shape (n,)
-        The outputs of those names [m], [rad], [rad/s].
-    """
-
-    t: NDArray[np.float64]
-    x: NDArray[np.float64]
-    u: NDArray[np.float64]
-    outputs: dict[str, NDArray[np.float64]]
-    energy: NDArray[np.float64]
-    work: NDArray[np.float64]
-    max_slope: float
-    state_names: tuple[str, ...]
-    stats: dict[str, Any]
-    status: str = "success"
-    message: str = ""
-
-    @property
-    def success(self) -> bool:
-        """``status == "success"``."""
-        return self.status == "success"
-
-    @property
-    def tip_deflection(self) -> NDArray[np.float64]:
-        """Tip deflection l sum q_i [m], shape (n,)."""
-        return self.outputs["tip_deflection"]
-
-    @property
-    def hub_angle(self) -> NDArray[np.float64]:
-        """Hub angle theta [rad], shape (n,)."""
-        return self.outputs["hub_angle"]
-
-    @property
-    def hub_speed(self) -> NDArray[np.float64]:
-        """Hub speed theta' [rad/s], shape (n,)."""
-        return self.outputs["hub_speed"]
-
-    def state(self, name: str) -> NDArray[np.float64]:
-        """One state's time history, by name (see ``state_names``).
-
-        Parameters
-        ----------
-        name : str
-            A state name, e.g. ``"q1"``, ``"theta_dot"``.
-
-        Returns
-        -------
-        ndarray, shape (n,)
-            In the state's unit (X, Y, q_i dimensionless, theta [rad], rates per second).
-
-        Raises
-        ------
-        KeyError
-            ``name`` is not a state.
-        """
-        if name not in self.state_names:
-            raise KeyError(f"unknown state {name!r}; available: {', '.join(self.state_names)}")
-        return self.x[self.state_names.index(name)]
-
-    def sample(self, name: str, t: ArrayLike) -> NDArray[np.float64]:
-        """Linear interpolation of an output, a state, ``u`` or ``energy`` at times t [s].
-
-        Parameters
-        ----------
-        name : str
-            An output name, a state name, ``"u"``, ``"energy"`` or ``"work"``.
-        t : array_like
-            Times [s] (held at the end values outside the trajectory).
-
-        Returns
-        -------
-        ndarray
-            Of t's shape, in the series' unit.
-
-        Raises
-        ------
-        KeyError
-            ``name`` is none of these.
-        """
-        series = {"u": self.u, "energy": self.energy, "work": self.work, **self.outputs}
-        y = series[name] if name in series else self.state(name)
-        return np.interp(np.asarray(t, dtype=float), self.t, y)
-
-    # --------------------------------------------------------------- persistence
-    def save(self, path: str | Path) -> Path:
-        """Write to ``.npz`` (everything) or ``.csv`` (time series, a header naming each column and its unit).
-
-        The CSV header reads ``t [s],X [-],Y [-],theta [rad],q1 [-],X_dot [1/s],...,torque [N m],
-        tip_deflection [m],hub_angle [rad],hub_speed [rad/s],base_X [m],base_Y [m],root_moment [N m],
-        energy [J],work [J]``: X, Y are the base displacement over the arm length (X/l, Y/l), q_i the
-        tip deflection of mode i over the arm length, their rates in 1/s.
-
-        Parameters
-        ----------
-        path : path
-            Ends in ``.npz`` or ``.csv``.
-
-        Returns
-        -------
-        Path
-
-        Raises
-        ------
-        InvalidArgument
-            Another suffix.
-        """
-        path = Path(path)
-        if path.suffix == ".npz":
-            np.savez(path, t=self.t, x=self.x, u=self.u, energy=self.energy, work=self.work,
-                     max_slope=self.max_slope, state_names=np.array(self.state_names),
-                     output_names=np.array(list(self.outputs)),
-                     outputs=np.array([self.outputs[k] for k in self.outputs]).reshape(len(self.outputs), -1),
-                     meta=json.dumps({"stats": jsonable(self.stats), "status": self.status,
-                                      "message": self.message}))
-        elif path.suffix == ".csv":
-            def state_unit(name: str) -> str:        # coordinates X/l, Y/l, theta, q_i = tip_i / l, and their rates
-                base = name.removesuffix("_dot")
-                unit = "rad" if base == "theta" else ""
-                return (f"{unit}/s" if unit else "1/s") if name.endswith("_dot") else (unit or "-")
-            output_units = {"tip_deflection": "m", "hub_angle": "rad", "hub_speed": "rad/s", "base_X": "m",
-                            "base_Y": "m", "root_moment": "N m"}
-            columns = {"t [s]": self.t, **{f"{n} [{state_unit(n)}]": self.x[i] for i, n in enumerate(self.state_names)},
-                       "torque [N m]": self.u,
-                       **{(f"{n} [{output_units[n]}]" if n in output_units else n): y for n, y in self.outputs.items()},
-                       "energy [J]": self.energy, "work [J]": self.work}
-            np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns),
-                       comments="", fmt="%.17g")
-        else:
-            raise InvalidArgument(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
-        return path
-
-    @classmethod
-    def load(cls, path: str | Path) -> Trajectory:
-        """Read a trajectory written by :meth:`save` (.npz or .csv).
-
-        A CSV header may name its columns with units (``t [s],X [-],...``, as :meth:`save` writes)
-        or without (``t,X,...``, as earlier versions of armocp wrote).
-
-        Parameters
-        ----------
-        path : path
-            Ends in ``.npz`` or ``.csv``.
-
-        Returns
-        -------
-        Trajectory
-            From a CSV without ``max_slope`` (nan) and ``stats`` (empty).
-
-        Raises
-        ------
-        InvalidArgument
-            Another suffix.
-        """
-        path = Path(path)
-        if path.suffix == ".npz":
-            with np.load(path, allow_pickle=False) as d:
-                meta = json.loads(str(d["meta"]))
-                names = tuple(str(s) for s in d["state_names"])
-                outputs = {str(k): d["outputs"][i] for i, k in enumerate(d["output_names"])}
-                return cls(t=d["t"], x=d["x"], u=d["u"], outputs=outputs, energy=d["energy"],
-                           work=d["work"], max_slope=float(d["max_slope"]), state_names=names,
-                           stats=meta["stats"], status=meta["status"], message=meta["message"])
-        if path.suffix == ".csv":
-            with open(path) as fh:
-                # "name [unit]" or a bare "name"
-                header = [cell.split(" [", 1)[0].strip() for cell in fh.readline().strip().split(",")]
-            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-            col = {n: data[:, i] for i, n in enumerate(header)}
-            i_torque = header.index("torque")
-            names = tuple(header[1:i_torque])
-            out_names = header[i_torque + 1:-2]
-            return cls(t=col["t"], x=np.array([col[n] for n in names]), u=col["torque"],
-                       outputs={n: col[n] for n in out_names}, energy=col["energy"], work=col["work"],
-                       max_slope=float("nan"), state_names=names, stats={})
-        raise InvalidArgument(f"{path}: unsupported suffix {path.suffix!r}; use .npz or .csv")
-
-
-def jsonable(obj: Any) -> Any:
-    """obj with numpy scalars and arrays turned into Python numbers and lists; non-finite floats -> None."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
-def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool) -> tuple[dict[str, Any], dict[str, Any]]:
+def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
+         jacobian: str = "exact") -> tuple[dict[str, Any], dict[str, Any]]:
     """The DAE of the whole run and the solver options it needs.
 
     The torque enters through the piecewise-constant input u = (piece index, piece parameters), so
     one integrator covers every piece; the work T theta' - damping power is a quadrature. With
     ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
     added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
+    With ``jacobian="rest"`` the ODE's value is unchanged and its derivative is that of the arm at
+    rest (:func:`armocp._newton.rest_jacobian_ode`).
     """
-    needs_mx = model.symbolic is ca.MX or isinstance(torque, CallableTorque) or \
+    needs_mx = model.symbolic is ca.MX or isinstance(torque, CallableTorque) or jacobian == "rest" or \
         isinstance(getattr(torque, "base", None), CallableTorque)
     sym = ca.MX if needs_mx else ca.SX
     x, t = sym.sym("x", model.n_states), sym.sym("t")
@@ -276,6 +55,8 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool) -> tupl
         # z0 = M^-1 (f + B T) is supplied as the guess; the accelerations are left out of the
         # error test (index-1 DAE). calc_ic=False fails in IDASolve here, so IDAS polishes z0.
         opts.update(calc_ic=True, suppress_algebraic=True)
+    elif jacobian == "rest":
+        dae["ode"] = rest_jacobian_ode(model, x, T)
     else:
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
@@ -302,13 +83,14 @@ class _Run:
     locate a failure)."""
 
     def __init__(self, model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64], method: str,
-                 opts: dict[str, Any]) -> None:
+                 opts: dict[str, Any], jacobian: str = "exact") -> None:
         self.model, self.torque, self.grid, self.method = model, torque, grid, method
         t0, tf = grid[0], grid[-1]
         pt = torque.piece_times
         self.piece_times = pt[(pt > t0) & (pt < tf)]
         self.restarts = _jumps(torque, self.piece_times)
-        dae, extra = _dae(model, torque, method, self.restarts.size > 0)
+        dae, extra = _dae(model, torque, method, self.restarts.size > 0, jacobian)
+        self.jacobian = jacobian
         self.dae, self.opts = dae, {**opts, **extra}
         mid = 0.5 * (grid[1:] + grid[:-1])
         piece = np.searchsorted(self.piece_times, mid, side="right")
@@ -335,7 +117,7 @@ class _Run:
 
 def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLike | None = None,
              x0: ArrayLike | None = None, t0: float = 0.0, rtol: float = 1e-8, atol: float = 1e-10,
-             method: Method = "cvodes_adams", max_steps: int = 200_000) -> Trajectory:
+             method: Method = "cvodes_adams", max_steps: int = 200_000, jacobian: Jacobian = "auto") -> Trajectory:
     """Integrate the model from t0 to t_final under a hub torque.
 
     Parameters
@@ -360,6 +142,11 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
         The integrator (see :data:`METHODS`): Adams (default) or BDF in CVODES, IDAS.
     max_steps : int
         Integrator step limit per output interval.
+    jacobian : {"auto", "exact", "rest"}
+        The Jacobian of the Newton iterations inside the integrator (see :data:`JACOBIANS`); it
+        changes how fast they converge, not what the error test accepts. "rest" (the default on the
+        node form) is the arm's at rest, turned to the hub angle, and costs nothing; "exact" is the
+        equations' own by automatic differentiation.
 
     Returns
     -------
@@ -372,7 +159,8 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     InvalidType
         ``model`` is not an ArmModel, or ``torque`` is neither a torque input, a number nor a callable.
     InvalidArgument
-        A value outside what is allowed (times, tolerances, ``method``, ``t_eval``, ``x0``, ``max_steps``).
+        A value outside what is allowed (times, tolerances, ``method``, ``t_eval``, ``x0``, ``max_steps``,
+        ``jacobian``).
     """
     if not isinstance(model, ArmModel):
         raise InvalidType(f"model must be an ArmModel, got {type(model).__name__}")
@@ -384,6 +172,9 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     if method not in METHODS:
         raise InvalidArgument(f"method={method!r}: allowed {', '.join(METHODS)}")
     max_steps = _validate.integer("max_steps", max_steps, low=1)
+    if jacobian == "rest" and method == "idas_implicit":
+        raise InvalidArgument("jacobian='rest' needs an explicit ODE; method='idas_implicit' takes 'exact' or 'auto'")
+    jacobian = "exact" if method == "idas_implicit" and jacobian == "auto" else resolve(jacobian, model)
     if t_eval is None:
         t_eval = np.linspace(t0, t_final, max(201, int(round(100 * (t_final - t0))) + 1))
     t_eval = np.asarray(t_eval, dtype=float).ravel()
@@ -404,7 +195,7 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     opts = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps}
 
     start = time.perf_counter()
-    run = _Run(model, torque, grid, method, opts)
+    run = _Run(model, torque, grid, method, opts, jacobian)
     with captured_stderr() as noise:
         try:
             xs, work, st = run.integrate(0, grid.size - 1, x0)
@@ -419,7 +210,7 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     if restarted:         # SUNDIALS' own counters restart with the solver; CasADi's call counts do not
         for key in ("nsteps", "nfevals", "nlinsetups", "netfails", "nniters", "nncfails"):
             stats.pop(key, None)
-    stats.update(wall_time=time.perf_counter() - start, method=method, rtol=rtol, atol=atol,
+    stats.update(wall_time=time.perf_counter() - start, method=method, rtol=rtol, atol=atol, jacobian=jacobian,
                  rhs_evaluations=int(st.get("n_call_daeF", 0)), jacobian_evaluations=int(st.get("n_call_jacF", 0)),
                  integrators=1, pieces=int(run.piece_times.size + 1),
                  restarts_at=[float(b) for b in run.restarts], equations=model.symbolic.__name__)
@@ -475,8 +266,8 @@ def _raise_partial(run: _Run, x0: NDArray[np.float64], message: str, noise: list
                           t_eval[t_eval <= t_reached + 1e-12], {"method": method},
                           status="integrator_failure", message=cause)
     hint = ("" if "torque function" in cause else
-            " Try a larger max_steps, looser rtol/atol" + (", or method='cvodes' (BDF) for stiff cases." if method != "cvodes"
-                                                            else "."))
+            " Try a larger max_steps, looser rtol/atol" + (", jacobian='exact'" if run.jacobian == "rest" else "")
+            + (", or method='cvodes' (BDF) for stiff cases." if method != "cvodes" else "."))
     raise IntegrationError(f"{method} integrator stopped at t = {t_reached:.6g} s of {grid[-1]:.6g} s: {cause}.{hint} "
                            "The trajectory up to that time is in .partial", t_reached, partial, cause=cause)
 

@@ -4,7 +4,9 @@ The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, cycloidal torque 22.5 deg in 
 rtol 1e-8 (atol 1e-10, the defaults), for N = 1, 2, 3, 5, 8, 12 modes: the time of the whole
 ``simulate`` call including the model's and the integrator's build (a fresh model each run),
 CVODES's steps (None when the run restarted: its counters restart with it), right-hand-side and
-Jacobian evaluations, with simulate's default integrator (CVODES Adams). Then, at 5 modes, armocp
+Jacobian evaluations, with simulate's defaults (CVODES Adams; the Newton iterations on the node form
+use the arm's Jacobian at rest, ``jacobian="rest"``, the exact one on the one-mode scalar form),
+and the same runs with ``jacobian="exact"`` beside them. Then, at 5 modes, armocp
 (Adams, and BDF with ``method="cvodes"``) against scipy ``solve_ivp`` (LSODA) on the
 hand-written numpy right-hand side of the same equations (``armocp.numpy_rhs``), each run's tip
 error measured against a reference at rtol 1e-12: the ratio at equal measured accuracy.
@@ -43,21 +45,24 @@ def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
     p = armocp.ArmParameters.paper()
     print(f"simulate (default: CVODES Adams): paper's torque, {T_FINAL:g} s, rtol 1e-8, model + integrator built each run "
           f"(median of {repeats})")
-    print(f"{'modes':>5s} {'eqs':>4s} {'time [s]':>9s} {'bar [s]':>8s} {'steps':>7s} {'RHS evals':>10s} {'Jac evals':>10s} "
-          f"{'RHS [s]':>8s} {'Jac [s]':>8s} {'residual tip [m]':>17s}")
+    print(f"{'modes':>5s} {'eqs':>4s} {'Newton J':>8s} {'time [s]':>9s} {'bar [s]':>8s} {'steps':>7s} {'RHS evals':>10s} "
+          f"{'Jac evals':>10s} {'RHS [s]':>8s} {'Jac [s]':>8s} {'residual tip [m]':>17s}")
     for n in sizes:
         modes = tuple(range(1, n + 1))
-
-        def run(modes=modes):
-            model = armocp.ArmModel(p, modes)
-            return model, armocp.simulate(model, armocp.cycloidal_torque(model, ANGLE, DURATION), T_FINAL, rtol=1e-8)
-        t, (model, tr) = timed(run, repeats if n <= 8 else 1)
-        st = tr.stats
-        bar = BARS.get(n)
-        resid = np.abs(tr.tip_deflection[tr.t >= DURATION]).max()
-        print(f"{n:5d} {model.symbolic.__name__:>4s} {t:9.3f} {bar if bar else '':>8} {st.get('nsteps', 'n/a'):>7} "
-              f"{st['rhs_evaluations']:10d} {st['jacobian_evaluations']:10d} {st.get('t_wall_daeF', math.nan):8.3f} "
-              f"{st.get('t_wall_jacF', math.nan):8.3f} {resid:17.4e}" + (f"  {'met' if t <= bar else 'NOT met'}" if bar else ""))
+        scalar = armocp.ArmModel(p, modes).symbolic.__name__ == "SX"     # there "auto" is "exact"
+        for jacobian in ("auto",) if scalar else ("auto", "exact"):
+            def run(modes=modes, jacobian=jacobian):
+                model = armocp.ArmModel(p, modes)
+                return model, armocp.simulate(model, armocp.cycloidal_torque(model, ANGLE, DURATION), T_FINAL,
+                                              rtol=1e-8, jacobian=jacobian)
+            t, (model, tr) = timed(run, repeats if n <= 8 else 1)
+            st = tr.stats
+            bar = BARS.get(n) if jacobian == "auto" else None
+            resid = np.abs(tr.tip_deflection[tr.t >= DURATION]).max()
+            print(f"{n:5d} {model.symbolic.__name__:>4s} {st['jacobian']:>8s} {t:9.3f} {bar if bar else '':>8} "
+                  f"{st.get('nsteps', 'n/a'):>7} {st['rhs_evaluations']:10d} {st['jacobian_evaluations']:10d} "
+                  f"{st.get('t_wall_daeF', math.nan):8.3f} {st.get('t_wall_jacF', math.nan):8.3f} {resid:17.4e}"
+                  + (f"  {'met' if t <= bar else 'NOT met'}" if bar else ""))
 
 
 def scipy_run(rhs, rtol, atol, t_eval):

@@ -95,6 +95,8 @@ def test_integrator_failure_carries_partial_trajectory(model):
     (dict(t_final=2.0, x0=np.zeros(3)), "x0"),
     (dict(t_final=2.0, x0=np.full(8, np.nan)), "x0"),
     (dict(t_final=2.0, max_steps=0), "max_steps"),
+    (dict(t_final=2.0, jacobian="numeric"), "jacobian='numeric'"),
+    (dict(t_final=2.0, jacobian="rest", method="idas_implicit"), "jacobian='rest'"),
 ])
 def test_bad_simulate_arguments(model, kwargs, match):
     t_final = kwargs.pop("t_final")
@@ -152,3 +154,60 @@ def test_one_integrator_covers_a_torque_of_many_pieces(model):
     b = simulate(model, T, 3.0, t0=1.0, x0=a.x[:, -1], t_eval=[1.0, 3.0], rtol=1e-12, atol=1e-15)
     whole = simulate(model, T, 3.0, t_eval=[0.0, 1.0, 3.0], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(whole.x[:, -1], b.x[:, -1], rtol=1e-7, atol=1e-11)   # the base rings at ~1e-12
+
+
+_NEWTON_CASES = {
+    "paper": ArmParameters.paper(),
+    "anisotropic base, payload, setting angle, damping": ArmParameters.paper(
+        S1=1e4, S2=3e6, tip_mass=6.0, tip_inertia=0.4, setting_angle=math.radians(50), damping_ratio=0.03),
+    "rigid base": ArmParameters.paper(S1=math.inf, S2=math.inf),
+}
+
+
+@pytest.mark.parametrize("case", list(_NEWTON_CASES))
+def test_the_rest_jacobian_is_the_exact_one_at_rest_turned_to_any_hub_angle(case):
+    """The Newton Jacobian of jacobian="rest" equals the automatic-differentiation Jacobian of the
+    equations wherever the arm is at rest, whatever the hub angle: M(theta) = P^T M0 P with the base
+    springs fixed in space is what it assumes. Its value is the ODE's, to the last bit."""
+    import casadi as ca
+
+    from armocp._newton import rest_jacobian_ode
+
+    model = ArmModel(_NEWTON_CASES[case], (1, 2, 3))
+    x, T = ca.MX.sym("x", model.n_states), ca.MX.sym("T")
+    ode = rest_jacobian_ode(model, x, T)
+    rest = ca.Function("rest", [x, T], [ode, ca.jacobian(ode, x)])
+    exact = ca.Function("exact", [x, T], [model.ode(x, T), ca.jacobian(model.ode(x, T), x)])
+    for theta in (0.0, 0.4, 2.5, -1.9):
+        at_rest = model.state(theta=theta)
+        J_rest, J_exact = (np.array(f(at_rest, 0.0)[1]) for f in (rest, exact))
+        assert np.abs(J_rest - J_exact).max() <= 1e-9 * np.abs(J_exact).max()
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        moving = rng.standard_normal(model.n_states) * 1e-2
+        value_rest, value_exact = (np.array(f(moving, 1.3)[0]) for f in (rest, exact))
+        assert np.array_equal(value_rest, value_exact)
+        J_rest, J_exact = (np.array(f(moving, 1.3)[1]) for f in (rest, exact))
+        assert np.abs(J_rest - J_exact).max() > 1e-6 * np.abs(J_exact).max()   # a different Jacobian away from rest
+
+
+def test_the_newton_jacobian_changes_the_cost_not_the_answer():
+    """The paper's torque on three modes with either Newton Jacobian: both within their tolerance of a
+    run at rtol 1e-12, with no failed Newton iteration; "auto" takes "rest" on the node form and
+    "exact" on the one-mode scalar form, which takes "rest" when asked (through an MX wrapper)."""
+    model = ArmModel(ArmParameters.paper(), (1, 2, 3))
+    T = cycloidal_torque(model, math.radians(22.5), 5.0)
+    ref = simulate(model, T, 7.0, rtol=1e-12, atol=1e-14, jacobian="exact")
+    runs = {jac: simulate(model, T, 7.0, jacobian=jac) for jac in ("auto", "exact", "rest")}
+    assert runs["auto"].stats["jacobian"] == "rest" and runs["exact"].stats["jacobian"] == "exact"
+    scale = np.abs(ref.tip_deflection).max()
+    for tr in runs.values():
+        assert np.abs(tr.tip_deflection - ref.tip_deflection).max() < 1e-5 * scale
+        assert np.abs(tr.hub_angle - ref.hub_angle).max() < 1e-7
+        assert tr.stats["nncfails"] == 0
+    one = ArmModel(ArmParameters.paper(), (1,))
+    assert simulate(one, T, 1.0).stats["jacobian"] == "exact"
+    forced = simulate(one, cycloidal_torque(one, math.radians(22.5), 5.0), 7.0, jacobian="rest")
+    same = simulate(one, cycloidal_torque(one, math.radians(22.5), 5.0), 7.0, jacobian="exact")
+    assert forced.stats["jacobian"] == "rest"
+    assert np.abs(forced.tip_deflection - same.tip_deflection).max() < 1e-5 * np.abs(same.tip_deflection).max()

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
+from .._newton import resolve, rest_jacobian_ode
 from .._quiet import captured_stderr
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput, as_torque
@@ -137,9 +138,15 @@ def torque_pulse(amplitude: float, start: float, duration: float) -> TorqueInput
 
 
 def _integrator(plant: ArmModel, Ts: float, rtol: float, atol: float) -> ca.Function:
+    """The plant over one sample, torque held; the Newton iterations use the arm's Jacobian at rest on
+    the node form (:mod:`armocp._newton`), which leaves the solution to the error test."""
     def build() -> ca.Function:
+        dae = plant.dae()
+        if resolve("auto", plant) == "rest":
+            x, T = ca.MX.sym("x", plant.n_states), ca.MX.sym("T")
+            dae = {"x": x, "p": T, "ode": rest_jacobian_ode(plant, x, T)}
         with captured_stderr():
-            return ca.integrator("closed_loop_plant", "cvodes", plant.dae(), 0.0, Ts,
+            return ca.integrator("closed_loop_plant", "cvodes", dae, 0.0, Ts,
                                  {"reltol": rtol, "abstol": atol, "max_num_steps": 100_000})
     return plant.cached(f"closed_loop.integrator.{Ts!r}.{rtol!r}.{atol!r}", build)
 

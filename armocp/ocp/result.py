@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..inputs import PiecewiseQuadraticTorque
-from ..simulate import Trajectory
+from ..trajectory import Trajectory
 
 
 class Status(enum.StrEnum):

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from ..errors import InvalidType
 from ..inputs import PiecewiseQuadraticTorque, TorqueInput, cycloidal_torque
 from ..model import ArmModel
-from ..simulate import Trajectory
+from ..trajectory import Trajectory
 from .collocation import _Nlp
 from .problem import RestToRest
 from .result import OcpResult

@@ -1,0 +1,100 @@
+"""The Jacobian that CVODES's Newton iterations use: the equations' own, or the arm's at rest.
+
+An implicit integrator (CVODES's Adams-Moulton or BDF) solves for each step by Newton iterations
+with a Jacobian of the right-hand side that need not be exact: it changes how fast the iterations
+converge, never what the error test accepts. On the node form (MX) the exact Jacobian by automatic
+differentiation costs as much as fifteen right-hand sides and takes about half of a simulation's
+time. The Jacobian of the arm linearised at rest, turned to the current hub angle, costs nothing and
+holds what the iterations need: the stiff terms of the base springs, the bending stiffness of the
+high modes and the mass matrix that couples them (measured in benchmarks/bench_simulate.py and
+docs/model.md, "Where the time goes").
+
+Only for integrators without sensitivities: the derivative of :func:`rest_jacobian_ode` is not the
+derivative of the equations.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .errors import InvalidArgument
+from .model import ArmModel
+
+__all__ = ["JACOBIANS", "Jacobian", "resolve", "rest_jacobian_ode"]
+
+Jacobian = Literal["auto", "exact", "rest"]
+#: "exact": the equations' Jacobian by automatic differentiation; "rest": that of the arm linearised at
+#: rest, turned to the current hub angle (:func:`rest_jacobian_ode`); "auto": "rest" on the node form
+#: (MX), "exact" on the scalar forms (SX), whose exact Jacobian is cheap and which an MX wrapper
+#: would slow down
+JACOBIANS: tuple[str, ...] = ("auto", "exact", "rest")
+
+
+def resolve(jacobian: str, model: ArmModel) -> str:
+    """``jacobian`` checked, with "auto" replaced by the choice for ``model``.
+
+    Parameters
+    ----------
+    jacobian : {"auto", "exact", "rest"}
+        The requested Jacobian.
+    model : ArmModel
+        The model to integrate.
+
+    Returns
+    -------
+    str
+        "exact" or "rest".
+
+    Raises
+    ------
+    InvalidArgument
+        ``jacobian`` is not one of :data:`JACOBIANS`.
+    """
+    if jacobian not in JACOBIANS:
+        raise InvalidArgument(f"jacobian={jacobian!r}: allowed {', '.join(JACOBIANS)}")
+    if jacobian == "auto":
+        return "rest" if model.symbolic is ca.MX else "exact"
+    return jacobian
+
+
+def rest_jacobian_ode(model: ArmModel, x: ca.MX, T: ca.MX) -> ca.MX:
+    """x' = ode(x, T) in value, with d x'/d x of the arm linearised at rest and turned to the hub angle.
+
+    At rest (all zero) M0 g'' = -K0 g - D0 g' (:meth:`ArmModel.linear_matrices`). Turned by the hub
+    angle theta, the mass matrix is P^T M0 P with P = diag(R(theta)^T, I) (the kinetic energy sees the
+    base's velocity only in the hub's frame), while the base springs stay where they are, so
+    d g''/d(g, g') = -P^T M0^-1 P (K0, D0). What this leaves out (the centripetal and Coriolis
+    terms, d M/d q g'', the stiffening with the deflection) is small beside the stiff terms.
+    The value is exactly ode(x, T): the added term is a product with x - no_grad(x), which is zero.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model.
+    x : MX, shape (n_states,)
+        The state symbol.
+    T : MX
+        The hub torque [N m] (an expression; its derivative is left out too).
+
+    Returns
+    -------
+    MX, shape (n_states,)
+        x', with the derivative above.
+    """
+    n = model.n_dof
+    M0, D0, K0 = model.linear_matrices()
+    mass_inv = np.linalg.inv(M0)
+    zero = x - ca.no_grad(x)                           # value 0, derivative the identity
+    load = -(ca.mtimes(ca.DM(K0), zero[:n]) + ca.mtimes(ca.DM(D0), zero[n:]))
+    if model.rigid_base:
+        acc = ca.mtimes(ca.DM(mass_inv), load)
+    else:
+        th = ca.no_grad(x[model.i_theta])
+        c, s = ca.cos(th), ca.sin(th)
+        body = ca.vertcat(c * load[0] + s * load[1], -s * load[0] + c * load[1], load[2:])   # P load
+        a = ca.mtimes(ca.DM(mass_inv), body)
+        acc = ca.vertcat(c * a[0] - s * a[1], s * a[0] + c * a[1], a[2:])                  # P^T a
+    return ca.vertcat(x[n:], ca.no_grad(model.ode(x, T)[n:]) + acc)
