@@ -39,22 +39,17 @@ def test_a_matrix_case_is_solved_and_verified_or_says_why_not(name):
 
 
 @pytest.mark.slow
-def test_a_design_that_stalls_says_so_and_climbs_the_mode_ladder_only_within_residual_tol():
-    """180 deg in 5 s: single shooting's iterations stall near 1 um on three modes (its own bar is 1 nm).
-    Where a stalled iteration ends varies with the integrator's and the equations' last digits (three
-    modes: 3e-7 m, 8.6e-7 m, 1.16e-6 m in runs that differ only in rounding). Within residual_tol = 1 um
-    the ladder goes on to five modes and the result is solved within the bar or says that it has
-    converged in modes above it; above residual_tol it stops there, not_converged, naming the stall and
-    the remedy. Never "solved" above the bar."""
+def test_a_half_turn_goes_on_linearised_along_its_trajectory_and_is_never_solved_above_the_bar():
+    """180 deg in 5 s: the linearisation at rest predicts a half turn badly and single shooting's iterations
+    on it stalled near 1 um, wherever rounding left them (3e-7 m, 8.6e-7 m, 1.16e-6 m in runs that differed
+    only in the last digits). Now they go on linearised along the best iterate's trajectory, and the result
+    says so. Whatever the digits: solved means within the bar on the richer model, anything else is
+    not_converged with its cause named. Never "solved" above the bar."""
     row = matrix.run(next(c for c in matrix.CASES if c.name == "180 deg"))
     assert row["ok"], row
-    if "within residual_tol" in row["message"]:
-        assert len(row["modes"]) >= 5, row
-        if row["status"] == "solved":
-            assert row["richer"] <= matrix.BAR, row
-        else:
-            assert row["status"] == "not_converged" and "has converged in modes" in row["message"], row
-            assert row["richer"] > matrix.BAR, row
+    assert "linearised along the best iterate's trajectory" in row["message"], row
+    if row["status"] == "solved":
+        assert row["richer"] <= matrix.BAR, row
     else:
-        assert row["status"] == "not_converged" and row["design"] > matrix.BAR, row
-        assert "the terminal residual stopped at" in row["message"] and "try Collocation()" in row["message"], row
+        assert row["status"] == "not_converged" and row["richer"] > matrix.BAR, row
+        assert "converged in modes" in row["message"] or "the terminal residual stopped at" in row["message"], row

@@ -160,3 +160,56 @@ def test_free_time_is_refused_with_the_method_that_solves_it(rigid2):
     with pytest.raises(ValueError, match="free_time"):
         solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, torque_bound=5.0, free_time=True,
                                       objective={"time": 1.0, "jerk": 1e-3}), SingleShooting())
+
+
+def test_the_sensitivities_along_a_trajectory_predict_the_nonlinear_change_of_the_terminal_state():
+    """Two routes to d z(t_f) / d jerk_k: the model's exact Jacobian held over each torque interval
+    along the simulated trajectory, and central differences of nonlinear simulations. At rest the first
+    is the linearisation at rest itself; along a 1.5 rad turn on an anisotropic base the trajectory's
+    agrees to 0.3-1.1 % (A frozen over each interval), the linearisation at rest to 7 %."""
+    from armocp import simulate
+    from armocp.ocp.shooting_step import _linear, _sensitivity, _trajectory_sensitivity
+    from armocp.ocp.single_shooting import _terminal, _torque
+
+    model = ArmModel(ArmParameters.paper(S1=100.0, S2=1e6), (1, 2))
+    knots = torque_knots(5.0, 40)
+    h = np.diff(knots)
+    at_rest = _trajectory_sensitivity(model, np.zeros((model.n_states, h.size)), np.zeros(h.size),
+                                      np.zeros(model.n_states), h)
+    np.testing.assert_allclose(at_rest, _sensitivity(_linear(model), h), rtol=0, atol=1e-12 * np.abs(at_rest).max())
+
+    u_n = 1.0
+    mid = 0.5 * (knots[1:] + knots[:-1])
+    A = 6.0 * model.params.rigid_inertia / 5.0**2                    # T ~ A (1 - cos 2 pi t / 5) / 2: ~1.5 rad
+    v = -0.5 * A * (2 * math.pi / 5.0) ** 3 * np.sin(2 * math.pi * mid / 5.0)
+    torque = _torque(v, knots, u_n)
+    tr = simulate(model, torque, 5.0, t_eval=np.r_[0.0, mid, 5.0], rtol=1e-11, atol=1e-14)
+    assert abs(tr.hub_angle[-1]) > 1.0                                 # the hub turns by more than 57 deg
+    S = _trajectory_sensitivity(model, tr.x[:, 1:-1], np.asarray(torque(mid)), tr.x[:, -1], h)
+    S_rest = _sensitivity(_linear(model), h)
+    rows = slice(0, model.n_states)
+    for k in (3, 17, 33):
+        eps = 1e-3
+        ends = []
+        for sign in (1.0, -1.0):
+            w = v.copy()
+            w[k] += sign * eps
+            x = simulate(model, _torque(w, knots, u_n), 5.0, t_eval=[0.0, 5.0], rtol=1e-11, atol=1e-14).x[:, -1]
+            ends.append(_terminal(model, x))
+        fd = (ends[0] - ends[1]) / (2 * eps)
+        err = np.linalg.norm(S[rows, k] - fd) / np.linalg.norm(fd)
+        err_rest = np.linalg.norm(S_rest[rows, k] - fd) / np.linalg.norm(fd)
+        assert err < 0.02 and err_rest > 4 * err, (k, err, err_rest)      # measured: 1.1 % against 7 %
+
+
+def test_a_stalled_design_goes_on_with_sensitivities_along_its_trajectory():
+    """An anisotropic base (S1 = 100, S2 = 1e6): the rotation turns the soft direction under the arm and
+    the iterations on the linearisation at rest stalled at 24 um; linearised along the best iterate's
+    trajectory they settle at the verification's floor, and the result says so."""
+    model = ArmModel(ArmParameters.paper(S1=100.0, S2=1e6), (1, 2, 3))
+    sol = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), richer_modes=0)
+    assert sol.status == Status.SOLVED, sol.message
+    assert sol.stats["relinearised"] and "linearised along the best iterate's trajectory" in sol.message
+    assert sol.verification.residual_tip_amplitude < 1e-8
+    paper = solve_rest_to_rest(RestToRest(ArmModel(ArmParameters.paper(), (1, 2, 3)), ANGLE, 5.0), richer_modes=0)
+    assert paper.stats["relinearised"] == []                           # where the rest linearisation works

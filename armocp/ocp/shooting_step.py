@@ -162,3 +162,57 @@ def _step(Hr: NDArray, v: NDArray, S: NDArray, r: NDArray, Qr: NDArray, exact: N
 def _objective_value(Hr: NDArray, v: NDArray, Qr: NDArray, r: NDArray) -> float:
     """1/2 |Hr v|^2 + 1/2 |Qr r|^2 over the weighted rows of r: what :func:`_step` minimises, at v itself."""
     return 0.5 * float(np.sum((Hr @ v) ** 2)) + 0.5 * float(np.sum((Qr @ r[:Qr.shape[1]]) ** 2))
+
+
+def _trajectory_sensitivity(model: ArmModel, x_mid: NDArray, T_mid: NDArray, x_end: NDArray, h: NDArray) -> NDArray:
+    """S (2 n + 2, P): terminal (z, T, T') per unit jerk on each interval, linearised along a trajectory.
+
+    The model's exact Jacobian (A, b) at the state and torque in the middle of each interval, held over
+    the interval, propagates a jerk on it to t_f; the terminal map to the hub-fixed frame
+    (:func:`armocp.ocp.single_shooting._terminal`) is linearised at ``x_end`` by central differences.
+    What the Newton iterations fall back on when the linearisation at rest stops predicting the
+    manoeuvre (a large rotation, an anisotropic base).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+    x_mid : ndarray, shape (n_states, P)
+        The state in the middle of each interval.
+    T_mid : ndarray, shape (P,)
+        The torque there [N m].
+    x_end : ndarray, shape (n_states,)
+        The state at t_f.
+    h : ndarray, shape (P,)
+        The interval lengths [s].
+
+    Returns
+    -------
+    ndarray, shape (2 n + 2, P)
+    """
+    from .single_shooting import _terminal
+
+    def build() -> ca.Function:
+        x, T = ca.MX.sym("x", model.n_states), ca.MX.sym("T")
+        ode = model.ode(x, T)
+        return ca.Function("ode_jacobian", [x, T], [ca.jacobian(ode, x), ca.jacobian(ode, T)])
+    jac = model.cached("ocp.single_shooting.ode_jacobian", build)
+    P = h.size
+    A_all, b_all = (np.array(v) for v in jac.map(P)(x_mid, T_mid[None, :]))
+    n2 = model.n_states
+    nz = n2 + 2
+    steps = 1e-7 * np.maximum(1.0, np.abs(x_end))
+    Jz = np.column_stack([(_terminal(model, x_end + e) - _terminal(model, x_end - e)) / (2 * e[i])
+                          for i, e in enumerate(np.diag(steps))])
+    S = np.empty((nz, P))
+    prop = scipy.linalg.block_diag(Jz, np.eye(2))
+    for k in range(P - 1, -1, -1):
+        Aug = np.zeros((nz + 1, nz + 1))
+        Aug[:n2, :n2] = A_all[:, k * n2:(k + 1) * n2]
+        Aug[:n2, n2] = b_all[:, k]
+        Aug[n2, n2 + 1] = 1.0
+        Aug[n2 + 1, nz] = 1.0
+        E = scipy.linalg.expm(Aug * h[k])
+        S[:, k] = prop @ E[:nz, nz]
+        prop = prop @ E[:nz, :nz]
+    return S

@@ -65,6 +65,7 @@ from .shooting_step import (
     _sensitivity,
     _step,
     _torque_maps,
+    _trajectory_sensitivity,
 )
 from .verification import verify
 
@@ -77,6 +78,11 @@ VIBRATION_WEIGHT = 1e10
 SETTLED_AMPLITUDE, SETTLED_ANGLE = 1e-3, 1e-9
 #: [m] a residual that stops decreasing above this is not the integrator's floor: the iterations failed
 STALL_AMPLITUDE = 1e-7
+#: when the iterations stall above STALL_AMPLITUDE, they go on from the best iterate with sensitivities
+#: linearised along its trajectory, at most this many times (a single model; robust designs stop)
+RELINEARISATIONS = 3
+#: [m] ... above this best residual tip amplitude (ten times the settled one, well above the integrator's floor)
+RELINEARISE_AMPLITUDE = 1e-8
 #: robust designs: the iterations stop when the objective (torque effort + weighted residuals of every model)
 #: changes by less than this fraction of itself in one iteration, with the hub angle within ROBUST_ANGLE [rad]
 ROBUST_SETTLED, ROBUST_ANGLE = 1e-3, 1e-8
@@ -252,6 +258,17 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     best, best_v, worse = math.inf, v, 0
     it, rtol, stepped = 0, method.rtol, False
     robust, objectives = len(models) > 1, []
+    relinearised: list[int] = []
+
+    def relinearise(v: NDArray) -> NDArray:
+        """The stacked S with the design model's rows linearised along the trajectory of torque v."""
+        torque = _torque(v, knots, u_n)
+        mid = 0.5 * (knots[1:] + knots[:-1])
+        tr = simulate(model, torque, tf, t_eval=np.r_[0.0, mid, tf], rtol=rtol, atol=rtol * 1e-3)
+        Ss[0] = _trajectory_sensitivity(model, tr.x[:, 1:-1], np.asarray(torque(mid), dtype=float), tr.x[:, -1], h) * u_n
+        return stacked(rs0, v)[1]
+
+    best_r = r
     while True:
         rs = residuals(v, rtol)
         r_new = stacked(rs, v)[0]
@@ -264,7 +281,7 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         else:
             merit = amp * 1e-6 + angle_error * problem.model.params.length
         if merit < best:
-            best, best_v, worse = merit, v, 0
+            best, best_v, best_r, worse = merit, v, r_new, 0
         else:
             worse += 1
         if stepped:                              # Broyden: S learns the change it did not predict
@@ -284,7 +301,19 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
                        f"{abs(objectives[-2] - objectives[-1]) / objectives[-1]:.1e} of itself in the last one)")
             break
         best_amp = min(a for a, _ in history)
-        if worse >= 4 or (worse >= 2 and best_amp <= STALL_AMPLITUDE):
+        stalled = worse >= 4 or (worse >= 2 and best_amp <= STALL_AMPLITUDE)
+        slow = worse >= 2 or (it >= 4 and history[-1][0] > 0.5 * history[-2][0])     # stalled, or on the way
+        if (slow and best_amp > RELINEARISE_AMPLITUDE and not robust and len(relinearised) < RELINEARISATIONS
+                and time.perf_counter() - t_start < options.max_time):
+            # the linearisation at rest no longer predicts the manoeuvre: from the best iterate on, the
+            # sensitivities of its own trajectory
+            relinearised.append(it)
+            v, r, worse = best_v, best_r, 0
+            S = relinearise(v)
+            d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
+            v, stepped = v + d, False
+            continue
+        if stalled:
             if best_amp <= STALL_AMPLITUDE:
                 message = (f"the robust objective stopped decreasing after {it} iterations, the nominal model's "
                            "terminal residual at its floor (the integrator's accuracy)" if robust else
@@ -313,6 +342,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
             break
         d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
         v, stepped = v + d, True
+    if relinearised:
+        message += (f" (the linearisation at rest stalled; sensitivities linearised along the best iterate's "
+                    f"trajectory after iteration {', '.join(map(str, relinearised))})")
     v = best_v
     t_solve = time.perf_counter() - t_solve0
     torque = _torque(v, knots, u_n)
@@ -326,7 +358,7 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
              "construction_time": t_build, "solve_time": t_solve, "verification_time": time.perf_counter() - t2,
              "intervals": P, "final_time": tf, "angle": problem.angle, "base_in_nlp": "flexible" if not model.rigid_base
              else "rigid", "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * P + 1))).max()),
-             "shooting": history}
+             "shooting": history, "relinearised": relinearised}
     x_knots = (np.array([np.interp(knots, ver.trajectory.t, row) for row in ver.trajectory.x]) if ver is not None
                else np.full((model.n_states, knots.size), np.nan))
     return OcpResult(status=status, message=message, cost=cost, torque=torque, t=knots, x=x_knots, stats=stats,
