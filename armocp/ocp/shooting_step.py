@@ -4,6 +4,7 @@ the least-squares / QP step (:func:`_step`) that :mod:`armocp.ocp.single_shootin
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
@@ -46,17 +47,27 @@ def _linear(model: ArmModel) -> _Linear:
 
 def _sensitivity(lin: _Linear, h: NDArray) -> NDArray:
     """S (2 n + 2, P): terminal (z, T, T') per unit jerk on each interval, exact for the linear model."""
-    n2 = 2 * lin.n
-    nz = n2 + 2
-    A = np.zeros((nz + 1, nz + 1))
-    A[:n2, :n2] = lin.A
-    A[:n2, n2] = lin.B[:, 0]
-    A[n2, n2 + 1] = 1.0                  # T' = dT/dt
-    A[n2 + 1, nz] = 1.0                  # jerk drives T'
+    return _propagate(lambda k: (lin.A, lin.B[:, 0]), h, np.eye(2 * lin.n + 2))
+
+
+def _propagate(system: Callable[[int], tuple[NDArray, NDArray]], h: NDArray, terminal: NDArray) -> NDArray:
+    """S (2 n + 2, P): ``terminal`` times the change of (x, T, T') at t_f per unit jerk on each interval.
+
+    ``system(k)`` is (A, b) of x' = A x + b T held on interval k; T' = dT/dt and the jerk drives T'.
+    Each interval by exact discretisation (a matrix exponential), from the last one back.
+    """
     P = h.size
-    S = np.empty((nz, P))
-    prop = np.eye(nz)                    # the propagation from the end of interval k to t_f
+    nz = terminal.shape[1]
+    n2 = nz - 2
+    S = np.empty((terminal.shape[0], P))
+    prop = terminal                      # the propagation from the end of interval k to t_f
     for k in range(P - 1, -1, -1):
+        A_k, b_k = system(k)
+        A = np.zeros((nz + 1, nz + 1))
+        A[:n2, :n2] = A_k
+        A[:n2, n2] = b_k
+        A[n2, n2 + 1] = 1.0                  # T' = dT/dt
+        A[n2 + 1, nz] = 1.0                  # jerk drives T'
         E = scipy.linalg.expm(A * h[k])
         S[:, k] = prop @ E[:nz, nz]
         prop = prop @ E[:nz, :nz]
@@ -200,19 +211,7 @@ def _trajectory_sensitivity(model: ArmModel, x_mid: NDArray, T_mid: NDArray, x_e
     P = h.size
     A_all, b_all = (np.array(v) for v in jac.map(P)(x_mid, T_mid[None, :]))
     n2 = model.n_states
-    nz = n2 + 2
     steps = 1e-7 * np.maximum(1.0, np.abs(x_end))
     Jz = np.column_stack([(_terminal(model, x_end + e) - _terminal(model, x_end - e)) / (2 * e[i])
                           for i, e in enumerate(np.diag(steps))])
-    S = np.empty((nz, P))
-    prop = scipy.linalg.block_diag(Jz, np.eye(2))
-    for k in range(P - 1, -1, -1):
-        Aug = np.zeros((nz + 1, nz + 1))
-        Aug[:n2, :n2] = A_all[:, k * n2:(k + 1) * n2]
-        Aug[:n2, n2] = b_all[:, k]
-        Aug[n2, n2 + 1] = 1.0
-        Aug[n2 + 1, nz] = 1.0
-        E = scipy.linalg.expm(Aug * h[k])
-        S[:, k] = prop @ E[:nz, nz]
-        prop = prop @ E[:nz, :nz]
-    return S
+    return _propagate(lambda k: (A_all[:, k * n2:(k + 1) * n2], b_all[:, k]), h, scipy.linalg.block_diag(Jz, np.eye(2)))
