@@ -13,7 +13,8 @@ A problem file has these tables (every key optional unless marked):
 ``[torque]``     ``kind`` = "cycloidal" (``angle_deg`` or ``angle`` [rad], ``duration`` [s]),
                  "tabulated" (``t`` [s], ``torque`` [N m], ``interpolation`` "linear" | "cubic"),
                  or "constant" (``value`` [N m])
-``[simulate]``   ``t_final`` [s] (required), ``rtol``, ``atol``, ``method``, ``samples_per_second``,
+``[simulate]``   ``t_final`` [s] (required), ``rtol``, ``atol``, ``method``, ``jacobian`` (the Newton
+                 Jacobian: "auto" | "exact" | "rest"), ``samples_per_second``,
                  ``initial`` (table of state name -> value, e.g. {q1 = 0.01})
 ``[ocp]``        (tasks rest_to_rest, minimum_time) ``angle_deg`` or ``angle`` [rad] (default 22.5 deg),
                  ``duration`` [s] (rest_to_rest; default 5), ``torque_bound`` [N m] (required by
@@ -101,8 +102,8 @@ SCHEMA: dict[str, dict[str, type]] = {
     "model": {"modes": list, "formulation": str, "nodes": int, "basis": str},
     "torque": {"kind": str, "angle": float, "angle_deg": float, "duration": float, "t": list, "torque": list,
                "interpolation": str, "value": float},
-    "simulate": {"t_final": float, "rtol": float, "atol": float, "method": str, "samples_per_second": float,
-                 "initial": dict},
+    "simulate": {"t_final": float, "rtol": float, "atol": float, "method": str, "jacobian": str,
+                 "samples_per_second": float, "initial": dict},
     "ocp": {"angle": float, "angle_deg": float, "duration": float, "torque_bound": float, "rate_bound": float,
             "zero_end_torque": bool, "objective": dict, "intervals": int, "degree": int, "scheme": str,
             "residual_tol": float, "max_intervals": int, "coast": float, "max_time": float, "smoothing": list,
@@ -182,6 +183,8 @@ class Problem:
         as error messages name it.
     options : dict
         The task's own validated options (see above).
+    jacobian : str
+        ``[simulate]`` Newton Jacobian of the integrator (see :data:`armocp.simulate.JACOBIANS`).
     """
 
     name: str
@@ -203,6 +206,7 @@ class Problem:
     outputs: dict[str, bool]
     source: str
     options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    jacobian: str = "auto"
     #: the model built while validating, kept for the run (not pickled: a process-pool worker builds its own)
     _built: dict[str, ArmModel] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -359,7 +363,8 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
     params = _parameters(data.get("parameters", {}), check)
     model = _model(data.get("model", {}), params, check, models)
     nodes = data.get("model", {}).get("nodes")             # None: the model's default
-    sim: dict[str, Any] = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes_adams", samples_per_second=200.0, initial={})
+    sim: dict[str, Any] = dict(t_final=0.0, rtol=1e-10, atol=1e-13, method="cvodes_adams", jacobian="auto",
+                               samples_per_second=200.0, initial={})
     torque, manoeuvre_end, options = None, 0.0, {}
     if task == "simulate":
         torque, manoeuvre_end = _torque(data.get("torque", {"kind": "cycloidal"}), params, check)

@@ -174,13 +174,13 @@ def run_simulate(problem: Problem, out: Path, *, progress: bool = False) -> dict
     model = problem.model()
     x0 = model.state(**problem.initial) if problem.initial else None
     traj = simulate(model, problem.torque, problem.t_final, t_eval=problem.t_eval(), x0=x0, rtol=problem.rtol,
-                    atol=problem.atol, method=problem.method)
+                    atol=problem.atol, method=problem.method, jacobian=problem.jacobian)
     summary = _header(problem, model)
     summary["torque"] = repr(problem.torque)
     if problem.manoeuvre_end < problem.t_final:
         summary["manoeuvre"] = manoeuvre_summary(traj, problem.manoeuvre_end)
         summary["residual_definition"] = RESIDUAL_DEFINITION
-    summary["simulation"] = {k: traj.stats[k] for k in ("method", "rtol", "atol", "nsteps", "nfevals",
+    summary["simulation"] = {k: traj.stats[k] for k in ("method", "jacobian", "rtol", "atol", "nsteps", "nfevals",
                                                          "wall_time", "restarts_at") if k in traj.stats}
     _save_trajectory(problem, traj, out, problem.name)
     return summary

@@ -47,6 +47,16 @@ def test_run_every_bundled_problem(path, tmp_path):
         assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
     if problem.task in ("simulate", "rest_to_rest", "minimum_time"):
         assert summary["residual_definition"] == RESIDUAL_DEFINITION
+    if problem.task == "simulate":                 # "auto" resolved: exact on one mode's SX form, rest from two
+        assert summary["simulation"]["jacobian"] == ("exact" if len(problem.modes) == 1 else "rest")
+
+
+def test_a_simulate_problem_chooses_the_newton_jacobian(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[model]\nmodes = [1, 2]\n[simulate]\nt_final = 1.0\njacobian = \"exact\"\n")
+    assert load_problem(f).jacobian == "exact"
+    run_problem(f, tmp_path / "out")
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["simulation"]["jacobian"] == "exact"
 
 
 ONE_MODE_COLLOCATION = """[problem]
