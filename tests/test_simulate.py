@@ -205,6 +205,11 @@ def test_the_newton_jacobian_changes_the_cost_not_the_answer():
         assert np.abs(tr.tip_deflection - ref.tip_deflection).max() < 1e-5 * scale
         assert np.abs(tr.hub_angle - ref.hub_angle).max() < 1e-7
         assert tr.stats["nncfails"] == 0
+    for method in ("cvodes", "idas"):                                     # BDF and IDAS take it too
+        tr = simulate(model, T, 7.0, method=method)
+        assert tr.stats["jacobian"] == "rest"
+        assert np.abs(tr.tip_deflection - ref.tip_deflection).max() < 1e-5 * scale
+    assert simulate(model, T, 1.0, method="idas_implicit").stats["jacobian"] == "exact"
     one = ArmModel(ArmParameters.paper(), (1,))
     assert simulate(one, T, 1.0).stats["jacobian"] == "exact"
     forced = simulate(one, cycloidal_torque(one, math.radians(22.5), 5.0), 7.0, jacobian="rest")
