@@ -73,6 +73,8 @@ STATS_KEYS: Mapping[str, str] = {
     "base_switch": "solve_refined: the mesh on which the base moved into the NLP, or None",
     "richer_verification_time": "wall time of the verification on the richer model [s]",
     "shooting": "single shooting: (predicted residual tip amplitude [m], angle error [rad]) per Newton iteration",
+    "relinearised": "single shooting: the iterations after which the sensitivities were linearised along the best "
+                    "iterate's trajectory (empty: the linearisation at rest sufficed)",
     "bisection": "minimum_time by single shooting: the bracket (lo, hi) [s] of the linearised minimum time per step",
     "linear_minimum_time": "minimum_time by single shooting: the linearised problem's minimum duration [s]",
     "lengthening": "minimum_time by single shooting: (t_f [s], richer residual [m], status) per full-model try",

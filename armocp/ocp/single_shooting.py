@@ -167,7 +167,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     Returns
     -------
     OcpResult
-        ``stats["shooting"]`` lists, per iteration, (predicted residual tip amplitude [m], angle error [rad]).
+        ``stats["shooting"]`` lists, per iteration, (predicted residual tip amplitude [m], angle error [rad]);
+        ``stats["relinearised"]`` the iterations after which the sensitivities were linearised along the
+        best iterate's trajectory.
 
     Raises
     ------
@@ -437,7 +439,7 @@ def _unsolved(problem: RestToRest, knots: NDArray, status: Status, message: str,
     torque = _torque(np.zeros(knots.size - 1), knots, 1.0)
     stats = {"method": f"single shooting ({knots.size - 1} torque pieces)", "iterations": 0, "construction_time": elapsed,
              "solve_time": 0.0, "intervals": knots.size - 1, "final_time": problem.duration, "angle": problem.angle,
-             "peak_torque": 0.0, "shooting": []}
+             "peak_torque": 0.0, "shooting": [], "relinearised": []}
     return OcpResult(status=status, message=message, cost=math.nan, torque=torque, t=knots,
                      x=np.full((model.n_states, knots.size), np.nan), stats=stats, verification=None)
 
