@@ -20,10 +20,11 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from . import _validate
 from .errors import InvalidArgument
 from .model import ArmModel
 
-__all__ = ["JACOBIANS", "Jacobian", "resolve", "rest_jacobian_ode"]
+__all__ = ["JACOBIANS", "Jacobian", "checked", "resolve", "rest_jacobian_ode"]
 
 Jacobian = Literal["auto", "exact", "rest"]
 #: "exact": the equations' Jacobian by automatic differentiation; "rest": that of the arm linearised at
@@ -33,8 +34,35 @@ Jacobian = Literal["auto", "exact", "rest"]
 JACOBIANS: tuple[str, ...] = ("auto", "exact", "rest")
 
 
-def resolve(jacobian: str, model: ArmModel) -> str:
-    """``jacobian`` checked, with "auto" replaced by the choice for ``model``.
+def checked(name: str, jacobian: object, method: str) -> str:
+    """``jacobian`` if it is one of :data:`JACOBIANS` and fits the integrator ``method``.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name (e.g. ``"jacobian"`` or ``"simulate.jacobian"``), for the message.
+    jacobian : object
+        What was given.
+    method : str
+        The integrator (:data:`armocp.simulate.METHODS`).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InvalidArgument
+        Not one of :data:`JACOBIANS`, or "rest" with ``method="idas_implicit"`` (no explicit ODE).
+    """
+    jacobian = _validate.choice(name, jacobian, JACOBIANS)
+    if jacobian == "rest" and method == "idas_implicit":
+        raise InvalidArgument(f"{name}='rest' needs an explicit ODE; method='idas_implicit' takes 'exact' or 'auto'")
+    return jacobian
+
+
+def resolve(jacobian: str, model: ArmModel, method: str = "cvodes_adams") -> str:
+    """``jacobian`` checked (:func:`checked`), with "auto" replaced by the choice for ``model`` and ``method``.
 
     Parameters
     ----------
@@ -42,6 +70,8 @@ def resolve(jacobian: str, model: ArmModel) -> str:
         The requested Jacobian.
     model : ArmModel
         The model to integrate.
+    method : str
+        The integrator; "auto" is "exact" for ``idas_implicit``.
 
     Returns
     -------
@@ -51,12 +81,11 @@ def resolve(jacobian: str, model: ArmModel) -> str:
     Raises
     ------
     InvalidArgument
-        ``jacobian`` is not one of :data:`JACOBIANS`.
+        See :func:`checked`.
     """
-    if jacobian not in JACOBIANS:
-        raise InvalidArgument(f"jacobian={jacobian!r}: allowed {', '.join(JACOBIANS)}")
+    jacobian = checked("jacobian", jacobian, method)
     if jacobian == "auto":
-        return "rest" if model.symbolic is ca.MX else "exact"
+        return "rest" if model.symbolic is ca.MX and method != "idas_implicit" else "exact"
     return jacobian
 
 

@@ -14,12 +14,13 @@ import typing
 from typing import Any
 
 from . import _validate
+from ._newton import checked as newton_jacobian
 from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torque
 from .linear.frame import Hub
 from .model import ArmModel
 from .ocp import BASES, OBJECTIVES, Collocation, RestToRest, SingleShooting, SolverOptions, default_method_for
 from .parameters import ArmParameters
-from .simulate import JACOBIANS, METHODS
+from .simulate import METHODS
 
 __all__ = ["OCP_METHODS", "COMPARE", "HUBS", "FILE_OBJECTIVES"]
 
@@ -87,10 +88,7 @@ def _simulate(s: dict[str, Any], model: ArmModel, check: Any) -> dict[str, Any]:
     rtol, atol = (check(_validate.real, f"simulate.{k}", s.get(k, d), low=0.0, high=1.0, low_open=True, high_open=True)
                   for k, d in (("rtol", 1e-10), ("atol", 1e-12)))
     method = check(_validate.choice, "simulate.method", s.get("method", "cvodes_adams"), METHODS)
-    jacobian = check(_validate.choice, "simulate.jacobian", s.get("jacobian", "auto"), JACOBIANS)
-    if jacobian == "rest" and method == "idas_implicit":
-        raise check.fail("simulate.jacobian", "'rest' needs an explicit ODE; method 'idas_implicit' takes 'exact' or "
-                                              "'auto'")
+    jacobian = check(newton_jacobian, "simulate.jacobian", s.get("jacobian", "auto"), method)
     sps = check(_validate.real, "simulate.samples_per_second", s.get("samples_per_second", 100.0), low=1.0, high=1e5,
                 unit="1/s")
     if sps * t_final > 2e6:

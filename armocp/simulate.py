@@ -172,9 +172,7 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     if method not in METHODS:
         raise InvalidArgument(f"method={method!r}: allowed {', '.join(METHODS)}")
     max_steps = _validate.integer("max_steps", max_steps, low=1)
-    if jacobian == "rest" and method == "idas_implicit":
-        raise InvalidArgument("jacobian='rest' needs an explicit ODE; method='idas_implicit' takes 'exact' or 'auto'")
-    jacobian = "exact" if method == "idas_implicit" and jacobian == "auto" else resolve(jacobian, model)
+    jacobian = resolve(jacobian, model, method)
     if t_eval is None:
         t_eval = np.linspace(t0, t_final, max(201, int(round(100 * (t_final - t0))) + 1))
     t_eval = np.asarray(t_eval, dtype=float).ravel()

@@ -78,11 +78,11 @@ VIBRATION_WEIGHT = 1e10
 SETTLED_AMPLITUDE, SETTLED_ANGLE = 1e-3, 1e-9
 #: [m] a residual that stops decreasing above this is not the integrator's floor: the iterations failed
 STALL_AMPLITUDE = 1e-7
-#: when the iterations stall above STALL_AMPLITUDE, they go on from the best iterate with sensitivities
-#: linearised along its trajectory, at most this many times (a single model; robust designs stop)
-RELINEARISATIONS = 3
-#: [m] ... above this best residual tip amplitude (ten times the settled one, well above the integrator's floor)
-RELINEARISE_AMPLITUDE = 1e-8
+#: when the iterations stop improving (two without a better one, or from the fourth on less than halving)
+#: with the best residual tip amplitude above RELINEARISE_AMPLITUDE [m] (ten times the settled one, above the
+#: integrator's floor), they go on from the best iterate with sensitivities linearised along its trajectory,
+#: at most RELINEARISATIONS times (a single model: robust designs do not)
+RELINEARISATIONS, RELINEARISE_AMPLITUDE = 3, 1e-8
 #: robust designs: the iterations stop when the objective (torque effort + weighted residuals of every model)
 #: changes by less than this fraction of itself in one iteration, with the hub angle within ROBUST_ANGLE [rad]
 ROBUST_SETTLED, ROBUST_ANGLE = 1e-3, 1e-8
