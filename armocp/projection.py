@@ -22,7 +22,10 @@ Per point, in the hub frame (coordinates / l; a = C + xi - u, b = cos(Psi) w):
     J_tangential = (-sin th,  cos th,  a,  cos(Psi) Phi) h_tangential =  2 th' a' - th'^2 b
     J_out        = (      0,       0,  0,  sin(Psi) Phi) h_out        =  0
 
-(the base columns drop out for a rigid base). The payload adds the tip as a point of mass m_t and
+(the base columns drop out for a rigid base). The sums over the span are taken block by block: the
+hub angle's cosine and sine are the same at every point, so the base's rows of sum m J^T J and of
+sum m J^T h are sums over the nodes turned by theta, the out-of-plane and tangential P^T m P is a
+constant, and only the (q, q) block needs the product U^T diag(m) U. The payload adds the tip as a point of mass m_t and
 two angular rates, theta' + cos(Psi) phi' and sin(Psi) phi' with phi = s + s^3/6, s = w'(1), which are
 time derivatives of functions of g like the points' coordinates (see :func:`~armocp.energies.tip_kinetic`).
 """
@@ -75,7 +78,6 @@ def projection_equations(model: ArmModel, g: Any, gd: Any, potential: Any) -> tu
     P, D1, _ = mode_tables(model, xi)
     Q = cumulative_matrix(model.nodes)
     cP, sP = math.cos(p.setting_angle), math.sin(p.setting_angle)
-    K = xi.size
     ct, st = ca.cos(th), ca.sin(th)
 
     w1, w1d = ca.mtimes(ca.DM(D1), q), ca.mtimes(ca.DM(D1), qd)
@@ -96,17 +98,33 @@ def projection_equations(model: ArmModel, g: Any, gd: Any, potential: Any) -> tu
         h_t = 2.0 * thd * ad - thd**2 * b
         return J_r, J_t, h_r, h_t
 
-    # the span's nodes
+    # the span's nodes, block by block: J_r = (c, s, -b, -U), J_t = (-s, c, a, cos(Psi) P) with c, s
+    # the hub angle's cosine and sine, constant along the span, so the base's rows of sum m J^T J are
+    # sums over the nodes, and only the (q, q) block needs U^T diag(m) U
     U = ca.mtimes(ca.DM(Q), dshort)
     a = ca.DM(p.C + xi) - ca.mtimes(ca.DM(Q), shortening)
-    b = cP * ca.mtimes(ca.DM(P), q)
-    J_r, J_t, h_r, h_t = rows(a, b, U, ca.mtimes(ca.DM(Q), curvature), ca.DM(P), K)
-    m = ca.DM(p.arm_mass * l**2 * wq)
-    mJ_r, mJ_t = ca.repmat(m, 1, n) * J_r, ca.repmat(m, 1, n) * J_t
-    J_out = np.hstack([np.zeros((K, n_pre)), sP * P])           # constant
-    M_const = (J_out * (p.arm_mass * l**2 * wq)[:, None]).T @ J_out
-    M = ca.mtimes(J_r.T, mJ_r) + ca.mtimes(J_t.T, mJ_t)
-    f = -(ca.mtimes(mJ_r.T, h_r) + ca.mtimes(mJ_t.T, h_t))
+    b, bd = cP * ca.mtimes(ca.DM(P), q), cP * ca.mtimes(ca.DM(P), qd)
+    h_r = -ca.mtimes(ca.DM(Q), curvature) - 2.0 * thd * bd - thd**2 * a
+    h_t = -2.0 * thd * ca.mtimes(U, qd) - thd**2 * b
+    mass = p.arm_mass * l**2 * wq                                # the nodes' masses [kg] times l^2
+    m = ca.DM(mass)
+    mU, ma, mb, mh_r, mh_t = ca.repmat(m, 1, n_q) * U, m * a, m * b, m * h_r, m * h_t
+    M_tq = ca.mtimes(mb.T, U) + cP * ca.mtimes(ma.T, ca.DM(P))  # (theta, q)
+    M_flex = ca.blockcat([[ca.dot(b, mb) + ca.dot(a, ma), M_tq],
+                          [M_tq.T, ca.mtimes(U.T, mU)]])
+    f_flex = ca.vertcat(ca.dot(b, mh_r) - ca.dot(a, mh_t), ca.mtimes(U.T, mh_r) - cP * ca.mtimes(ca.DM(P).T, mh_t))
+    M_const = np.zeros((n, n))
+    M_const[n_pre:, n_pre:] = P.T @ (mass[:, None] * P)          # (cos^2 + sin^2)(Psi) P^T m P: out of plane too
+    if model.rigid_base:
+        M, f = M_flex, f_flex
+    else:
+        r_r = ca.horzcat(-ca.sum1(mb), -ca.sum1(mU))             # sum m (-b, -U)
+        r_t = ca.horzcat(ca.sum1(ma), cP * ca.DM(mass @ P).T)    # sum m (a, cos(Psi) P)
+        M_base = ca.vertcat(ct * r_r - st * r_t, st * r_r + ct * r_t)
+        M = ca.blockcat([[ca.DM.zeros(2, 2), M_base], [M_base.T, M_flex]])
+        f_r, f_t = ca.sum1(mh_r), ca.sum1(mh_t)
+        f = ca.vertcat(-(ct * f_r - st * f_t), -(st * f_r + ct * f_t), f_flex)
+        M_const[0, 0] = M_const[1, 1] = mass.sum()                # sum m (c^2 + s^2)
 
     # the hub: constant inertia, no h
     if not model.rigid_base:
