@@ -13,23 +13,34 @@ of the process, removed when it exits.
 
 Only the function itself is compiled, not its derivatives (CasADi derives them as interpreted
 functions when a caller asks): a derivative of a large function compiles for tens of seconds.
+
+:func:`library` is the other way, for a function used again and again (a simulation's scalar
+right-hand side and its Jacobian, tens of thousands of calls per run): compiled in the background
+from its third use in a process and kept in a cache directory (``ARMOCP_CACHE_DIR``, default
+``~/.cache/armocp``) under a name made from the function itself, so every later process that builds
+the same function loads it at once. Same switches (``ARMOCP_JIT``, ``CC``); same values.
 """
 
 from __future__ import annotations
 
 import atexit
 import functools
+import hashlib
 import multiprocessing.util
 import os
+import shlex
 import shutil
+import subprocess
 import tempfile
+import time
 import warnings
+from pathlib import Path
 
 import casadi as ca
 
 from ._quiet import captured_stderr
 
-__all__ = ["compiled", "compiler", "ENV", "MAX_INSTRUCTIONS"]
+__all__ = ["compiled", "compiler", "library", "cache_directory", "wait", "ENV", "CACHE_ENV", "MAX_INSTRUCTIONS"]
 
 #: the environment variable that turns compiling off ("0", "off", "false" or "no")
 ENV = "ARMOCP_JIT"
@@ -123,3 +134,156 @@ def compiled(name: str, inputs: list, outputs: list, input_names: list[str] | No
                       stacklevel=2)
         return interpreted, False
     return f, True
+
+
+# --- libraries kept between processes -------------------------------------------------------------
+# A function used again and again (a simulation's right-hand side: tens of thousands of calls per run)
+# pays for compiling once per machine, not once per process: its library is kept in a cache directory
+# under a name made from the function itself, so any later process that builds the same function finds
+# it. Compiling runs in the background and starts only on a function's second use in a process, so a
+# sweep over many different models never waits for, nor spends a core on, a compiler.
+
+#: the environment variable naming the cache directory (default: $XDG_CACHE_HOME/armocp or ~/.cache/armocp)
+CACHE_ENV = "ARMOCP_CACHE_DIR"
+#: compiler flags of the kept libraries (no contraction into fused multiply-adds: the same rounding as
+#: CasADi's virtual machine)
+FLAGS = ("-O2", "-ffp-contract=off", "-shared", "-fPIC")
+#: a function is compiled on this use in a process
+REUSE = 3
+_FORMAT = "1"                        # bump when the library layout changes
+
+_uses: dict[str, int] = {}
+_pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure marker, pid of the process that started it)
+_failed: set[str] = set()
+
+
+def cache_directory() -> Path:
+    """The directory of kept libraries (``ARMOCP_CACHE_DIR``, else the user's cache directory).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "armocp"
+
+
+def library(f: ca.Function) -> ca.Function | None:
+    """``f`` (an SX function) and its Jacobian from a compiled library, or None while there is none.
+
+    The first use in a process only counts; the :data:`REUSE`-th starts compiling in the background
+    (the C source of ``f`` and of ``f.jacobian()``, so that CasADi finds the Jacobian in the same
+    library); a later use returns the library's function once it is there. A library another
+    process made is used at once. None, always, for a function of more than :data:`MAX_INSTRUCTIONS`
+    instructions, without a working compiler (see :func:`compiler`) or a shell, and after compiling
+    failed (with one RuntimeWarning).
+
+    Parameters
+    ----------
+    f : casadi.Function
+        An SX function.
+
+    Returns
+    -------
+    casadi.Function or None
+        The compiled function (same inputs, outputs and values), or None: use ``f``.
+    """
+    cc = compiler()
+    if cc is None or shutil.which("sh") is None or not f.is_a("SXFunction") or f.n_instructions() > MAX_INSTRUCTIONS:
+        return None
+    key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, f.serialize())).encode()).hexdigest()[:20]
+    name = f"{f.name()}_{key}"
+    path = cache_directory() / f"{name}.so"
+    if key in _failed:
+        return None
+    if path.exists():
+        _pending.pop(key, None)
+        return _load(name, path, key)
+    pending = _pending.get(key)
+    if pending is not None:
+        _, marker, owner = pending
+        if owner == os.getpid() and marker.exists():              # the compiler failed
+            detail = marker.read_text(errors="replace").strip().splitlines()
+            marker.unlink(missing_ok=True)
+            del _pending[key]
+            _fail(key, detail[-1] if detail else f"{cc} failed")
+        return None                                               # failed, or still compiling (here or in a parent)
+    _uses[key] = _uses.get(key, 0) + 1
+    if _uses[key] >= REUSE:
+        _start(f, name, path, cc, key)
+    return None
+
+
+def _start(f: ca.Function, name: str, path: Path, cc: str, key: str) -> None:
+    """Write the C source of f (renamed ``name``) and its Jacobian, and compile it in the background."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        stem = path.parent / f"{name}_{os.getpid()}"
+        ins = f.sx_in()
+        g = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out())
+        gen = ca.CodeGenerator(f"{stem.name}.c", {"with_header": False})
+        gen.add(g)
+        gen.add(g.jacobian())
+        gen.generate(str(path.parent) + os.sep)
+    except (OSError, RuntimeError) as e:
+        _fail(key, str(e).splitlines()[-1] if str(e) else type(e).__name__)
+        return
+    # a detached job (the shell returns at once; nothing of it is left for this process to reap): the
+    # library appears under its final name only when complete (mv is atomic in one directory), or the
+    # compiler's messages under the failure marker
+    script = ('out=$1 src=$2 dst=$3 bad=$4; shift 4; '
+              '( if "$@" -o "$out" "$src" 2>"$bad.log"; then mv -f "$out" "$dst" && rm -f "$bad.log"; '
+              'else mv -f "$bad.log" "$bad"; fi; rm -f "$out" "$src" ) </dev/null >/dev/null 2>&1 &')
+    marker = Path(str(stem) + ".failed")
+    args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *shlex.split(cc), *FLAGS]
+    try:
+        subprocess.run(["sh", "-c", script, "sh", *args], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL, check=True, timeout=30)
+    except (OSError, subprocess.SubprocessError) as e:
+        _fail(key, str(e))
+        return
+    _pending[key] = (path, marker, os.getpid())
+
+
+def _load(name: str, path: Path, key: str) -> ca.Function | None:
+    try:
+        with captured_stderr():
+            return ca.external(name, str(path))
+    except RuntimeError as e:                       # not a library CasADi can load: remove it, do not retry
+        path.unlink(missing_ok=True)
+        _fail(key, str(e).splitlines()[-1] if str(e) else "could not load")
+        return None
+
+
+def _fail(key: str, detail: str) -> None:
+    _failed.add(key)
+    warnings.warn(f"compiling a simulation's right-hand side failed ({detail[:200]}); armocp uses CasADi's "
+                  f"virtual machine for it instead (slower, same results); set {ENV}=0 to skip compiling",
+                  RuntimeWarning, stacklevel=3)
+
+
+def wait(timeout: float | None = None) -> bool:
+    """Wait for this process's background compiles.
+
+    Parameters
+    ----------
+    timeout : float, optional
+        Seconds to wait at most (default: as long as it takes).
+
+    Returns
+    -------
+    bool
+        True if none is still running.
+    """
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while True:
+        running = [key for key, (path, marker, owner) in _pending.items()
+                   if owner == os.getpid() and not marker.exists() and not path.exists()]
+        if not running:
+            return True
+        if deadline is not None and time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
+from ._compiled import library
 from ._newton import JACOBIANS, Jacobian, resolve, rest_jacobian_ode
 from ._quiet import captured_stderr
 from .errors import IntegrationError, InvalidArgument, InvalidType
@@ -28,7 +29,7 @@ METHODS: tuple[str, ...] = ("cvodes", "cvodes_adams", "idas", "idas_implicit")
 
 
 def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
-         jacobian: str = "exact") -> tuple[dict[str, Any], dict[str, Any]]:
+         jacobian: str = "exact") -> tuple[dict[str, Any], dict[str, Any], bool]:
     """The DAE of the whole run and the solver options it needs.
 
     The torque enters through the piecewise-constant input u = (piece index, piece parameters), so
@@ -36,7 +37,9 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
     added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
     With ``jacobian="rest"`` the ODE's value is unchanged and its derivative is that of the arm at
-    rest (:func:`armocp._newton.rest_jacobian_ode`).
+    rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations are evaluated by a
+    compiled library once one is kept for them (:func:`armocp._compiled.library`: same values);
+    the last item returned says whether they are.
     """
     needs_mx = model.symbolic is ca.MX or isinstance(torque, CallableTorque) or jacobian == "rest" or \
         isinstance(getattr(torque, "base", None), CallableTorque)
@@ -61,9 +64,17 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
         opts["linear_multistep_method"] = "adams"
+    compiled = None
+    if sym is ca.SX and method != "idas_implicit":
+        compiled = library(ca.Function("armocp_rhs", [t, x, u], [dae["ode"], dae["quad"]], ["t", "x", "u"],
+                                       ["ode", "quad"]))
+    if compiled is not None:
+        x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
+        ode, quad = compiled(t, x, u)
+        dae = {"x": x, "t": t, "u": u, "ode": ode, "quad": quad}
     if jumps:
         dae["zero"] = 1 + 0 * t
-    return dae, opts
+    return dae, opts, compiled is not None
 
 
 def _jumps(torque: TorqueInput, times: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -89,7 +100,7 @@ class _Run:
         pt = torque.piece_times
         self.piece_times = pt[(pt > t0) & (pt < tf)]
         self.restarts = _jumps(torque, self.piece_times)
-        dae, extra = _dae(model, torque, method, self.restarts.size > 0, jacobian)
+        dae, extra, self.compiled = _dae(model, torque, method, self.restarts.size > 0, jacobian)
         self.jacobian = jacobian
         self.dae, self.opts = dae, {**opts, **extra}
         mid = 0.5 * (grid[1:] + grid[:-1])
@@ -211,7 +222,8 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     stats.update(wall_time=time.perf_counter() - start, method=method, rtol=rtol, atol=atol, jacobian=jacobian,
                  rhs_evaluations=int(st.get("n_call_daeF", 0)), jacobian_evaluations=int(st.get("n_call_jacF", 0)),
                  integrators=1, pieces=int(run.piece_times.size + 1),
-                 restarts_at=[float(b) for b in run.restarts], equations=model.symbolic.__name__)
+                 restarts_at=[float(b) for b in run.restarts], equations=model.symbolic.__name__,
+                 compiled=run.compiled)
     return _trajectory(model, torque, grid, np.hstack([x0[:, None], xs]), np.r_[0.0, work], t_eval, stats)
 
 

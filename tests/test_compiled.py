@@ -96,3 +96,78 @@ def test_worker_processes_that_compiled_leave_no_directory_behind(tmp_path):
         used = set(out.stdout.split())
         assert used and all(d.startswith(str(tmp_path)) for d in used)
         assert not any(os.path.exists(d) for d in used), method
+
+
+# --- libraries kept between processes (armocp._compiled.library), through simulate ---------------
+
+def _one_mode_run():
+    import armocp
+    model = armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
+    return armocp.simulate(model, armocp.cycloidal_torque(model, 0.3, 1.0), 1.5, rtol=1e-8)
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    """An empty cache directory and no library uses, pending compiles or failures yet in this process."""
+    monkeypatch.setenv("ARMOCP_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(_compiled, "_uses", {})
+    monkeypatch.setattr(_compiled, "_pending", {})
+    monkeypatch.setattr(_compiled, "_failed", set())
+    return tmp_path / "cache"
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_a_simulation_runs_on_a_kept_library_from_its_third_use_and_another_process_finds_it(fresh_cache):
+    runs = [_one_mode_run() for _ in range(_compiled.REUSE)]
+    assert [r.stats["compiled"] for r in runs] == [False] * _compiled.REUSE
+    assert _compiled.wait(120)
+    fast = _one_mode_run()
+    assert fast.stats["compiled"] is True
+    assert [p.suffix for p in fresh_cache.iterdir()] == [".so"]           # no C source or partial file left
+    # the same trajectory (here to the last bit: no fused multiply-adds, the same libm)
+    np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
+    np.testing.assert_allclose(fast.work, runs[0].work, rtol=1e-12, atol=1e-16)
+    assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
+    code = ("import armocp, json; m = armocp.ArmModel(armocp.ArmParameters.paper(), (1,)); "
+            "print(json.dumps(armocp.simulate(m, armocp.cycloidal_torque(m, 0.3, 1.0), 1.5).stats['compiled']))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=dict(os.environ))
+    assert out.stdout.strip() == "true"
+
+
+def test_with_compiling_turned_off_a_simulation_stays_interpreted_and_writes_nothing(fresh_cache, monkeypatch):
+    monkeypatch.setenv("ARMOCP_JIT", "0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        runs = [_one_mode_run() for _ in range(_compiled.REUSE + 1)]
+    assert not any(r.stats["compiled"] for r in runs)
+    assert not fresh_cache.exists()
+
+
+def test_a_failing_compiler_leaves_the_simulation_interpreted_with_one_warning(fresh_cache, monkeypatch):
+    monkeypatch.setattr(_compiled, "_broken", set())
+    monkeypatch.setenv("CC", "false")                     # exists, always fails
+    if compiler() is None:
+        pytest.skip("no `false` command on the PATH")
+    reference = [_one_mode_run() for _ in range(_compiled.REUSE)][0]
+    assert _compiled.wait(60)
+    with pytest.warns(RuntimeWarning, match="compiling a simulation's right-hand side failed.*virtual machine"):
+        run = _one_mode_run()
+    assert run.stats["compiled"] is False
+    np.testing.assert_array_equal(run.x, reference.x)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                    # not tried again in this process
+        assert _one_mode_run().stats["compiled"] is False
+    assert not fresh_cache.exists() or not any(fresh_cache.iterdir())
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_a_damaged_library_is_removed_and_the_simulation_stays_right(fresh_cache, monkeypatch):
+    reference = [_one_mode_run() for _ in range(_compiled.REUSE)][0]
+    assert _compiled.wait(120)
+    (library,) = fresh_cache.iterdir()
+    library.write_bytes(b"not a shared library")
+    monkeypatch.setattr(_compiled, "_failed", set())
+    with pytest.warns(RuntimeWarning, match="compiling a simulation's right-hand side failed"):
+        run = _one_mode_run()
+    assert run.stats["compiled"] is False and not library.exists()
+    np.testing.assert_array_equal(run.x, reference.x)
