@@ -196,7 +196,7 @@ def library(f: ca.Function) -> ca.Function | None:
     key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, f.serialize())).encode()).hexdigest()[:20]
     name = f"{f.name()}_{key}"
     path = cache_directory() / f"{name}.so"
-    if key in _failed:
+    if key in _failed or str(path.parent) in _failed:
         return None
     if path.exists():
         _pending.pop(key, None)
@@ -220,6 +220,10 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str) -> None:
     """Write the C source of f (renamed ``name``) and its Jacobian, and compile it in the background."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:                              # no cache here: not tried again for any function
+        _fail(str(path.parent), f"cannot use the cache directory {str(path.parent)!r}: {e.strerror or e}")
+        return
+    try:
         stem = path.parent / f"{name}_{os.getpid()}"
         ins = f.sx_in()
         g = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out())

@@ -171,3 +171,20 @@ def test_a_damaged_library_is_removed_and_the_simulation_stays_right(fresh_cache
         run = _one_mode_run()
     assert run.stats["compiled"] is False and not library.exists()
     np.testing.assert_array_equal(run.x, reference.x)
+
+
+def test_a_cache_directory_that_cannot_be_made_gives_one_warning_for_every_model(fresh_cache, monkeypatch):
+    import armocp
+    blocker = fresh_cache.parent / "a_file"
+    blocker.write_text("")
+    monkeypatch.setenv("ARMOCP_CACHE_DIR", str(blocker / "cache"))         # below a file: mkdir fails
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    with pytest.warns(RuntimeWarning, match="cannot use the cache directory"):
+        for _ in range(_compiled.REUSE):
+            assert _one_mode_run().stats["compiled"] is False
+    other = armocp.ArmModel(armocp.ArmParameters.paper(setting_angle=0.4), (1,))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(_compiled.REUSE):
+            assert armocp.simulate(other, 1.0, 0.5).stats["compiled"] is False
