@@ -140,8 +140,8 @@ def compiled(name: str, inputs: list, outputs: list, input_names: list[str] | No
 # A function used again and again (a simulation's right-hand side: tens of thousands of calls per run)
 # pays for compiling once per machine, not once per process: its library is kept in a cache directory
 # under a name made from the function itself, so any later process that builds the same function finds
-# it. Compiling runs in the background and starts only on a function's second use in a process, so a
-# sweep over many different models never waits for, nor spends a core on, a compiler.
+# it. Compiling runs in the background and starts only on a function's third use in a process (REUSE),
+# so a sweep over many different models never waits for, nor spends a core on, a compiler.
 
 #: the environment variable naming the cache directory (default: $XDG_CACHE_HOME/armocp or ~/.cache/armocp)
 CACHE_ENV = "ARMOCP_CACHE_DIR"
@@ -155,6 +155,7 @@ _FORMAT = "1"                        # bump when the library layout changes
 _uses: dict[str, int] = {}
 _pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure marker, pid of the process that started it)
 _failed: set[str] = set()
+_loaded: dict[str, ca.Function] = {}            # library path -> its function, loaded once per process
 
 
 def cache_directory() -> Path:
@@ -252,9 +253,12 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str) -> None:
 
 
 def _load(name: str, path: Path, key: str) -> ca.Function | None:
+    if str(path) in _loaded:
+        return _loaded[str(path)]
     try:
         with captured_stderr():
-            return ca.external(name, str(path))
+            _loaded[str(path)] = f = ca.external(name, str(path))
+        return f
     except RuntimeError as e:                       # not a library CasADi can load: remove it, do not retry
         path.unlink(missing_ok=True)
         _fail(key, str(e).splitlines()[-1] if str(e) else "could not load")

@@ -113,6 +113,7 @@ def fresh_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(_compiled, "_uses", {})
     monkeypatch.setattr(_compiled, "_pending", {})
     monkeypatch.setattr(_compiled, "_failed", set())
+    monkeypatch.setattr(_compiled, "_loaded", {})
     return tmp_path / "cache"
 
 
