@@ -147,10 +147,26 @@ def compiled(name: str, inputs: list, outputs: list, input_names: list[str] | No
 CACHE_ENV = "ARMOCP_CACHE_DIR"
 #: compiler flags of the kept libraries (no contraction into fused multiply-adds: the same rounding as
 #: CasADi's virtual machine)
-FLAGS = ("-O2", "-ffp-contract=off", "-shared", "-fPIC")
+FLAGS = ("-O3", "-ffp-contract=off", "-shared", "-fPIC")
 #: a function is compiled on this use in a process
 REUSE = 3
-_FORMAT = "1"                        # bump when the library layout changes
+#: CasADi's generated dense product z += x y (non-transposed), and the same sums as column updates
+#: (axpy: the same order of additions for every entry of z, so the same rounding) that the compiler
+#: vectorises; left as generated if CasADi's text differs
+DENSE_PRODUCT = ("""    for (i=0; i<ncol_y; ++i) {
+      for (j=0; j<nrow_x; ++j) {
+        for (k=0; k<ncol_x; ++k) {
+          z[j + i*nrow_x] += x[j + k*nrow_x] * y[k + i*ncol_x];
+        }
+      }
+    }""", """    for (i=0; i<ncol_y; ++i) {
+      for (k=0; k<ncol_x; ++k) {
+        for (j=0; j<nrow_x; ++j) {
+          z[j + i*nrow_x] += x[j + k*nrow_x] * y[k + i*ncol_x];
+        }
+      }
+    }""")
+_FORMAT = "2"                        # bump when the library layout changes
 
 _uses: dict[str, int] = {}
 _pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure marker, pid of the process that started it)
@@ -171,20 +187,23 @@ def cache_directory() -> Path:
     return Path(base) / "armocp"
 
 
-def library(f: ca.Function) -> ca.Function | None:
-    """``f`` (an SX function) and its Jacobian from a compiled library, or None while there is none.
+def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
+    """``f`` (and its Jacobian) from a compiled library, or None while there is none.
 
     The first use in a process only counts; the :data:`REUSE`-th starts compiling in the background
-    (the C source of ``f`` and of ``f.jacobian()``, so that CasADi finds the Jacobian in the same
-    library); a later use returns the library's function once it is there. A library another
-    process made is used at once. None, always, for a function of more than :data:`MAX_INSTRUCTIONS`
-    instructions, without a working compiler (see :func:`compiler`) or a shell, and after compiling
-    failed (with one RuntimeWarning).
+    (the C source of ``f`` and, with ``jacobian``, of ``f.jacobian()``, so that CasADi finds the
+    Jacobian in the same library); a later use returns the library's function once it is there. A
+    library another process made is used at once. None, always, for a scalar (SX) function of more
+    than :data:`MAX_INSTRUCTIONS` instructions, without a working compiler (see :func:`compiler`) or
+    a shell, and after compiling failed (with one RuntimeWarning).
 
     Parameters
     ----------
     f : casadi.Function
-        An SX function.
+        An SX function, or an MX function of dense matrix operations (its dense products are
+        generated as column updates, which the compiler vectorises: :data:`DENSE_PRODUCT`).
+    jacobian : bool
+        Compile the Jacobian too (else a caller must not differentiate the result).
 
     Returns
     -------
@@ -192,9 +211,11 @@ def library(f: ca.Function) -> ca.Function | None:
         The compiled function (same inputs, outputs and values), or None: use ``f``.
     """
     cc = compiler()
-    if cc is None or shutil.which("sh") is None or not f.is_a("SXFunction") or f.n_instructions() > MAX_INSTRUCTIONS:
+    if cc is None or shutil.which("sh") is None:
         return None
-    key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, f.serialize())).encode()).hexdigest()[:20]
+    if f.is_a("SXFunction") and f.n_instructions() > MAX_INSTRUCTIONS:
+        return None
+    key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, str(jacobian), f.serialize())).encode()).hexdigest()[:20]
     name = f"{f.name()}_{key}"
     path = cache_directory() / f"{name}.so"
     if key in _failed or str(path.parent) in _failed:
@@ -213,11 +234,11 @@ def library(f: ca.Function) -> ca.Function | None:
         return None                                               # failed, or still compiling (here or in a parent)
     _uses[key] = _uses.get(key, 0) + 1
     if _uses[key] >= REUSE:
-        _start(f, name, path, cc, key)
+        _start(f, name, path, cc, key, jacobian)
     return None
 
 
-def _start(f: ca.Function, name: str, path: Path, cc: str, key: str) -> None:
+def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: bool) -> None:
     """Write the C source of f (renamed ``name``) and its Jacobian, and compile it in the background."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -226,12 +247,14 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str) -> None:
         return
     try:
         stem = path.parent / f"{name}_{os.getpid()}"
-        ins = f.sx_in()
+        ins = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
         g = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out())
         gen = ca.CodeGenerator(f"{stem.name}.c", {"with_header": False})
         gen.add(g)
-        gen.add(g.jacobian())
-        gen.generate(str(path.parent) + os.sep)
+        if jacobian:
+            gen.add(g.jacobian())
+        source = gen.dump().replace(*DENSE_PRODUCT)
+        Path(str(stem) + ".c").write_text(source)
     except (OSError, RuntimeError) as e:
         _fail(key, str(e).splitlines()[-1] if str(e) else type(e).__name__)
         return

@@ -21,10 +21,11 @@ import casadi as ca
 import numpy as np
 
 from . import _validate
+from ._compiled import library
 from .errors import InvalidArgument
 from .model import ArmModel
 
-__all__ = ["JACOBIANS", "Jacobian", "checked", "resolve", "rest_jacobian_ode"]
+__all__ = ["JACOBIANS", "Jacobian", "checked", "resolve", "rest_jacobian_ode", "value_ode"]
 
 Jacobian = Literal["auto", "exact", "rest"]
 #: "exact": the equations' Jacobian by automatic differentiation; "rest": that of the arm linearised at
@@ -89,7 +90,27 @@ def resolve(jacobian: str, model: ArmModel, method: str = "cvodes_adams") -> str
     return jacobian
 
 
-def rest_jacobian_ode(model: ArmModel, x: ca.MX, T: ca.MX) -> ca.MX:
+def value_ode(model: ArmModel) -> tuple[ca.Function, bool]:
+    """The function that evaluates ``model.ode`` for :func:`rest_jacobian_ode`, and whether it is compiled.
+
+    A compiled library of ``model.ode`` once one is kept (:func:`armocp._compiled.library`: the same
+    values, no derivatives, which :func:`rest_jacobian_ode` never asks for), else ``model.ode``.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model.
+
+    Returns
+    -------
+    (casadi.Function, bool)
+        The function ode(x, T) -> x', and True if it is the compiled one.
+    """
+    compiled = library(model.ode, jacobian=False)
+    return (model.ode, False) if compiled is None else (compiled, True)
+
+
+def rest_jacobian_ode(model: ArmModel, x: ca.MX, T: ca.MX, ode: ca.Function | None = None) -> ca.MX:
     """x' = ode(x, T) in value, with d x'/d x of the arm linearised at rest and turned to the hub angle.
 
     At rest (all zero) M0 g'' = -K0 g - D0 g' (:meth:`ArmModel.linear_matrices`). Turned by the hub
@@ -107,6 +128,8 @@ def rest_jacobian_ode(model: ArmModel, x: ca.MX, T: ca.MX) -> ca.MX:
         The state symbol.
     T : MX
         The hub torque [N m] (an expression; its derivative is left out too).
+    ode : casadi.Function, optional
+        What evaluates the value (default ``model.ode``; :func:`value_ode` gives its compiled form).
 
     Returns
     -------
@@ -126,4 +149,5 @@ def rest_jacobian_ode(model: ArmModel, x: ca.MX, T: ca.MX) -> ca.MX:
         body = ca.vertcat(c * load[0] + s * load[1], -s * load[0] + c * load[1], load[2:])   # P load
         a = ca.mtimes(ca.DM(mass_inv), body)
         acc = ca.vertcat(c * a[0] - s * a[1], s * a[0] + c * a[1], a[2:])                  # P^T a
-    return ca.vertcat(x[n:], ca.no_grad(model.ode(x, T)[n:]) + acc)
+    ode = model.ode if ode is None else ode                     # its value only: never differentiated here
+    return ca.vertcat(x[n:], ca.no_grad(ode(x, T)[n:]) + acc)

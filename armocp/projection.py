@@ -81,9 +81,10 @@ def projection_equations(model: ArmModel, g: Any, gd: Any, potential: Any) -> tu
     ct, st = ca.cos(th), ca.sin(th)
 
     w1, w1d = ca.mtimes(ca.DM(D1), q), ca.mtimes(ca.DM(D1), qd)
-    shortening = 0.5 * w1**2 + 0.125 * w1**4                     # u' (d/dxi) of the shortening
-    slope_factor = w1 + 0.5 * w1**3                              # d(u')/d(w1)
-    curvature = (1.0 + 1.5 * w1**2) * w1d**2                     # q'^T d2(u')/dq2 q'
+    w1sq = w1 * w1                                               # products, not powers: pow() is slow
+    shortening = w1sq * (0.5 + 0.125 * w1sq)                     # u' (d/dxi) of the shortening
+    slope_factor = w1 * (1.0 + 0.5 * w1sq)                       # d(u')/d(w1)
+    curvature = (1.0 + 1.5 * w1sq) * (w1d * w1d)                 # q'^T d2(u')/dq2 q'
     dshort = ca.repmat(slope_factor, 1, n_q) * ca.DM(D1)          # d(u')/dq at the nodes, (K, N)
 
     def rows(a: Any, b: Any, U: Any, Uqq: Any, phi: Any, count: int) -> tuple[Any, Any, Any, Any]:

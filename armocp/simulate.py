@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
 from ._compiled import library
-from ._newton import JACOBIANS, Jacobian, resolve, rest_jacobian_ode
+from ._newton import JACOBIANS, Jacobian, resolve, rest_jacobian_ode, value_ode
 from ._quiet import captured_stderr
 from .errors import IntegrationError, InvalidArgument, InvalidType
 from .inputs import CallableTorque, TorqueInput, as_torque
@@ -37,9 +37,9 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
     added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
     With ``jacobian="rest"`` the ODE's value is unchanged and its derivative is that of the arm at
-    rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations are evaluated by a
-    compiled library once one is kept for them (:func:`armocp._compiled.library`: same values);
-    the last item returned says whether they are.
+    rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations, and the node form's
+    value under the rest Jacobian, are evaluated by a compiled library once one is kept for them
+    (:func:`armocp._compiled.library`: same values); the last item returned says whether they are.
     """
     needs_mx = model.symbolic is ca.MX or isinstance(torque, CallableTorque) or jacobian == "rest" or \
         isinstance(getattr(torque, "base", None), CallableTorque)
@@ -49,6 +49,7 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     T = torque.piece_expression(t, u[1:]) + 0 * t
     dae: dict[str, Any] = {"x": x, "t": t, "u": u, "quad": model.power(x, T)}
     opts: dict[str, Any] = {}
+    compiled_value = False                        # the rest Jacobian's value from a compiled model.ode
     if method == "idas_implicit":
         n = model.n_dof
         a = sym.sym("a", n)
@@ -59,7 +60,8 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         # error test (index-1 DAE). calc_ic=False fails in IDASolve here, so IDAS polishes z0.
         opts.update(calc_ic=True, suppress_algebraic=True)
     elif jacobian == "rest":
-        dae["ode"] = rest_jacobian_ode(model, x, T)
+        ode, compiled_value = value_ode(model)
+        dae["ode"] = rest_jacobian_ode(model, x, T, ode)
     else:
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
@@ -74,7 +76,7 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         dae = {"x": x, "t": t, "u": u, "ode": ode, "quad": quad}
     if jumps:
         dae["zero"] = 1 + 0 * t
-    return dae, opts, compiled is not None
+    return dae, opts, compiled is not None or compiled_value
 
 
 def _jumps(torque: TorqueInput, times: NDArray[np.float64]) -> NDArray[np.float64]:

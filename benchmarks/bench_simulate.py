@@ -3,13 +3,13 @@
 The paper's case (Table 1, Psi = 0, S1 = S2 = 1e6, cycloidal torque 22.5 deg in 5 s) to 10 s at
 rtol 1e-8 (atol 1e-10, the defaults), for N = 1, 2, 3, 5, 8, 12 modes: the time of the whole
 ``simulate`` call including the integrator's build, and apart from it the model's build (a fresh
-model each run); the one-mode (scalar) equations both interpreted (``ARMOCP_JIT=0``: their first
-uses, or a machine without a C compiler) and on their compiled library (kept in the user's cache
-directory after the first runs ever: armocp._compiled.library),
+model each run); the default both interpreted (``ARMOCP_JIT=0``: its first uses, or a machine
+without a C compiler) and on its compiled library (kept in the user's cache directory after the
+first runs ever: armocp._compiled.library; the bars are read on this row),
 CVODES's steps (None when the run restarted: its counters restart with it), right-hand-side and
 Jacobian evaluations, with simulate's defaults (CVODES Adams; the Newton iterations on the node form
 use the arm's Jacobian at rest, ``jacobian="rest"``, the exact one on the one-mode scalar form),
-and the same runs with ``jacobian="exact"`` beside them. Then, at 5 modes, armocp
+and the node form's runs with ``jacobian="exact"`` (interpreted) beside them. Then, at 5 modes, armocp
 (Adams, and BDF with ``method="cvodes"``) against scipy ``solve_ivp`` (LSODA) on the
 hand-written numpy right-hand side of the same equations (``armocp.numpy_rhs``), each run's tip
 error measured against a reference at rtol 1e-12: the ratio at equal measured accuracy.
@@ -64,8 +64,9 @@ def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
     for n in sizes:
         modes = tuple(range(1, n + 1))
         scalar = armocp.ArmModel(p, modes).symbolic.__name__ == "SX"     # there "auto" is "exact"
-        # scalar equations: interpreted (a first use, or no compiler), then on their kept library
-        variants = [("auto", True), ("auto", False)] if scalar else [("auto", False), ("exact", False)]
+        # the default interpreted (a first use, or no compiler), then on its kept library; the node
+        # form with the exact Jacobian too (never compiled)
+        variants = [("auto", True), ("auto", False)] + ([] if scalar else [("exact", True)])
         for jacobian, interpreted in variants:
             def run(modes=modes, jacobian=jacobian):
                 t0 = time.perf_counter()
@@ -75,7 +76,7 @@ def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
                                      jacobian=jacobian)
                 return t1 - t0, time.perf_counter() - t1, model, tr
             _interpreted(interpreted)
-            if scalar and not interpreted:                      # fill the library cache first, if it is empty
+            if not interpreted:                                 # fill the library cache first, if it is empty
                 for _ in range(_compiled.REUSE):
                     run()
                 _compiled.wait()
@@ -86,7 +87,7 @@ def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
             t = statistics.median(r[1] for r in results)
             model, tr = results[-1][2], results[-1][3]
             st = tr.stats
-            bar = BARS.get(n) if jacobian == "auto" and (not scalar or not interpreted) else None
+            bar = BARS.get(n) if jacobian == "auto" and not interpreted else None
             resid = np.abs(tr.tip_deflection[tr.t >= DURATION]).max()
             print(f"{n:5d} {model.symbolic.__name__:>4s} {st['jacobian']:>8s} {'yes' if st['compiled'] else 'no':>8s} "
                   f"{t_model:9.3f} {t:12.3f} {bar if bar else '':>8} "
@@ -115,12 +116,15 @@ def lsoda_comparison(repeats: int, n: int = 5) -> None:
     ref = armocp.simulate(model, torque, T_FINAL, t_eval=t_eval, rtol=1e-12, atol=1e-14).tip_deflection
     err = lambda tip: float(np.abs(tip - ref).max() / np.abs(ref).max())  # noqa: E731
     ours = []
-    for name, method in (("armocp Adams", "cvodes_adams"), ("armocp BDF", "cvodes")):
+    for name, method, interpreted in (("armocp Adams", "cvodes_adams", False), ("armocp BDF", "cvodes", False),
+                                      ("Adams interp.", "cvodes_adams", True)):
+        _interpreted(interpreted)
         for r in (1e-8, 1e-9, 1e-10):
             t, tr = timed(lambda r=r, method=method: armocp.simulate(
                 armocp.ArmModel(p, model.modes), torque, T_FINAL, t_eval=t_eval, rtol=r, atol=r * 1e-2, method=method),
                 repeats)
-            ours.append((name, r, t, err(tr.tip_deflection)))
+            ours.append((name + ("" if interpreted or tr.stats["compiled"] else " (VM)"), r, t, err(tr.tip_deflection)))
+        _interpreted(False)
     rhs = NumpyRHS(model, torque)
     theirs = []
     for r in (1e-8, 1e-9):
@@ -131,7 +135,7 @@ def lsoda_comparison(repeats: int, n: int = 5) -> None:
     for name, r, t, e in ours + theirs:
         print(f"{name:16s} {r:7.0e} {t:9.3f} {e:10.2e}")
     for name, r, t, e in theirs:
-        match = [row for row in ours if row[3] <= e]
+        match = [row for row in ours if row[3] <= e and "interp" not in row[0]]
         if match:
             b = min(match, key=lambda row: row[2])
             print(f"  {name} rtol {r:g} ({t:.2f} s, error {e:.1e}) / {b[0]} rtol {b[1]:g} ({b[2]:.3f} s, error {b[3]:.1e}): "

@@ -189,3 +189,34 @@ def test_a_cache_directory_that_cannot_be_made_gives_one_warning_for_every_model
         warnings.simplefilter("error")
         for _ in range(_compiled.REUSE):
             assert armocp.simulate(other, 1.0, 0.5).stats["compiled"] is False
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_the_node_form_value_under_the_rest_jacobian_runs_on_a_kept_library_with_the_same_trajectory(fresh_cache):
+    """The MX node form: its dense products generated as column updates (DENSE_PRODUCT), same sums."""
+    import armocp
+    model = armocp.ArmModel(armocp.ArmParameters.paper(), (1, 2, 3))
+    torque = armocp.cycloidal_torque(model, 0.3, 1.0)
+
+    def run():
+        return armocp.simulate(model, torque, 1.5, rtol=1e-8)
+
+    runs = [run() for _ in range(_compiled.REUSE)]
+    assert runs[0].stats["jacobian"] == "rest" and not any(r.stats["compiled"] for r in runs)
+    assert _compiled.wait(120)
+    fast = run()
+    assert fast.stats["compiled"] is True
+    np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
+    assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
+    (library,) = fresh_cache.iterdir()
+    assert library.suffix == ".so"
+    exact = armocp.simulate(model, torque, 1.5, rtol=1e-8, jacobian="exact")      # not this path: interpreted
+    assert exact.stats["compiled"] is False
+
+
+def test_the_dense_product_rewrite_matches_what_casadi_generates():
+    """If CasADi's generated text changes, the rewrite would silently not apply: this says so."""
+    x, y = ca.MX.sym("x", 4, 3), ca.MX.sym("y", 3, 2)
+    gen = ca.CodeGenerator("armocp_test_dense.c", {"with_header": False})
+    gen.add(ca.Function("f", [x, y], [ca.mtimes(x, y)]))
+    assert _compiled.DENSE_PRODUCT[0] in gen.dump()

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
-from .._newton import resolve, rest_jacobian_ode
+from .._newton import resolve, rest_jacobian_ode, value_ode
 from .._quiet import captured_stderr
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput, as_torque
@@ -144,7 +144,7 @@ def _integrator(plant: ArmModel, Ts: float, rtol: float, atol: float) -> ca.Func
         dae = plant.dae()
         if resolve("auto", plant) == "rest":
             x, T = ca.MX.sym("x", plant.n_states), ca.MX.sym("T")
-            dae = {"x": x, "p": T, "ode": rest_jacobian_ode(plant, x, T)}
+            dae = {"x": x, "p": T, "ode": rest_jacobian_ode(plant, x, T, value_ode(plant)[0])}
         with captured_stderr():
             return ca.integrator("closed_loop_plant", "cvodes", dae, 0.0, Ts,
                                  {"reltol": rtol, "abstol": atol, "max_num_steps": 100_000})
