@@ -140,8 +140,9 @@ def compiled(name: str, inputs: list, outputs: list, input_names: list[str] | No
 # A function used again and again (a simulation's right-hand side: tens of thousands of calls per run)
 # pays for compiling once per machine, not once per process: its library is kept in a cache directory
 # under a name made from the function itself, so any later process that builds the same function finds
-# it. Compiling runs in the background and starts only on a function's third use in a process (REUSE),
-# so a sweep over many different models never waits for, nor spends a core on, a compiler.
+# it. Compiling runs in the background, one function at a time and at a lower priority, and starts
+# only on a function's third use in a process (REUSE), so a sweep over many different models never
+# waits for a compiler, and lends it at most one core.
 
 #: the environment variable naming the cache directory (default: $XDG_CACHE_HOME/armocp or ~/.cache/armocp)
 CACHE_ENV = "ARMOCP_CACHE_DIR"
@@ -150,6 +151,8 @@ CACHE_ENV = "ARMOCP_CACHE_DIR"
 FLAGS = ("-O3", "-ffp-contract=off", "-shared", "-fPIC")
 #: a function is compiled on this use in a process
 REUSE = 3
+#: libraries kept at most (~70 kB each); beyond, the least recently used are removed
+MAX_LIBRARIES = 400
 #: CasADi's generated dense product z += x y (non-transposed), and the same sums as column updates
 #: (axpy: the same order of additions for every entry of z, so the same rounding) that the compiler
 #: vectorises; left as generated if CasADi's text differs
@@ -190,9 +193,10 @@ def cache_directory() -> Path:
 def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
     """``f`` (and its Jacobian) from a compiled library, or None while there is none.
 
-    The first use in a process only counts; the :data:`REUSE`-th starts compiling in the background
-    (the C source of ``f`` and, with ``jacobian``, of ``f.jacobian()``, so that CasADi finds the
-    Jacobian in the same library); a later use returns the library's function once it is there. A
+    The first uses in a process only count; the :data:`REUSE`-th, or the first one after it at which
+    no other compile of this process is running, starts compiling in the background (``nice``; the C
+    source of ``f`` and, with ``jacobian``, of ``f.jacobian()``, so that CasADi finds the Jacobian in
+    the same library); a later use returns the library's function once it is there. A
     library another process made is used at once. None, always, for a scalar (SX) function of more
     than :data:`MAX_INSTRUCTIONS` instructions, without a working compiler (see :func:`compiler`) or
     a shell, and after compiling failed (with one RuntimeWarning).
@@ -233,9 +237,15 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
             _fail(key, detail[-1] if detail else f"{cc} failed")
         return None                                               # failed, or still compiling (here or in a parent)
     _uses[key] = _uses.get(key, 0) + 1
-    if _uses[key] >= REUSE:
+    if _uses[key] >= REUSE and not _compiling():     # one compile at a time, so at most one core is lent
         _start(f, name, path, cc, key, jacobian)
     return None
+
+
+def _compiling() -> bool:
+    """Whether a compile this process started is still running."""
+    return any(owner == os.getpid() and not marker.exists() and not path.exists()
+               for path, marker, owner in _pending.values())
 
 
 def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: bool) -> None:
@@ -245,6 +255,7 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: b
     except OSError as e:                              # no cache here: not tried again for any function
         _fail(str(path.parent), f"cannot use the cache directory {str(path.parent)!r}: {e.strerror or e}")
         return
+    _prune(path.parent)
     try:
         stem = path.parent / f"{name}_{os.getpid()}"
         ins = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
@@ -265,7 +276,8 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: b
               '( if "$@" -o "$out" "$src" 2>"$bad.log"; then mv -f "$out" "$dst" && rm -f "$bad.log"; '
               'else mv -f "$bad.log" "$bad"; fi; rm -f "$out" "$src" ) </dev/null >/dev/null 2>&1 &')
     marker = Path(str(stem) + ".failed")
-    args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *shlex.split(cc), *FLAGS]
+    nice = ["nice", "-n", "10"] if shutil.which("nice") else []          # behind the computation that asked
+    args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *nice, *shlex.split(cc), *FLAGS]
     try:
         subprocess.run(["sh", "-c", script, "sh", *args], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL, check=True, timeout=30)
@@ -275,9 +287,23 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: b
     _pending[key] = (path, marker, os.getpid())
 
 
+def _prune(directory: Path) -> None:
+    """Remove the least recently used libraries beyond :data:`MAX_LIBRARIES` - 1 (room for one more)."""
+    try:
+        kept = sorted(directory.glob("*.so"), key=lambda p: p.stat().st_mtime)
+        for old in kept[:max(0, len(kept) - MAX_LIBRARIES + 1)]:
+            old.unlink(missing_ok=True)
+    except OSError:                                   # another process pruning too: its business
+        pass
+
+
 def _load(name: str, path: Path, key: str) -> ca.Function | None:
     if str(path) in _loaded:
         return _loaded[str(path)]
+    try:
+        os.utime(path)                                # used now: the last to be pruned
+    except OSError:
+        pass
     try:
         with captured_stderr():
             _loaded[str(path)] = f = ca.external(name, str(path))
@@ -310,9 +336,7 @@ def wait(timeout: float | None = None) -> bool:
     """
     deadline = None if timeout is None else time.monotonic() + timeout
     while True:
-        running = [key for key, (path, marker, owner) in _pending.items()
-                   if owner == os.getpid() and not marker.exists() and not path.exists()]
-        if not running:
+        if not _compiling():
             return True
         if deadline is not None and time.monotonic() > deadline:
             return False

@@ -220,3 +220,34 @@ def test_the_dense_product_rewrite_matches_what_casadi_generates():
     gen = ca.CodeGenerator("armocp_test_dense.c", {"with_header": False})
     gen.add(ca.Function("f", [x, y], [ca.mtimes(x, y)]))
     assert _compiled.DENSE_PRODUCT[0] in gen.dump()
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_one_compile_runs_at_a_time_and_the_next_starts_at_a_later_use(fresh_cache):
+    import armocp
+    models = [armocp.ArmModel(armocp.ArmParameters.paper(setting_angle=a), (1,)) for a in (0.1, 0.2)]
+    for model in models:
+        for _ in range(_compiled.REUSE):
+            armocp.simulate(model, 1.0, 0.2)
+    assert len(_compiled._pending) == 1                  # the second waits for the first
+    assert _compiled.wait(120)
+    armocp.simulate(models[1], 1.0, 0.2)                  # the slot is free: its compile starts now
+    assert len(_compiled._pending) == 2
+    assert _compiled.wait(120)
+    assert all(armocp.simulate(m, 1.0, 0.2).stats["compiled"] for m in models)
+    assert sorted(p.suffix for p in fresh_cache.iterdir()) == [".so", ".so"]
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_the_cache_keeps_the_most_recently_used_libraries(fresh_cache, monkeypatch):
+    monkeypatch.setattr(_compiled, "MAX_LIBRARIES", 3)
+    fresh_cache.mkdir(parents=True)
+    for k in range(4):                                    # four old libraries, the oldest first
+        old = fresh_cache / f"armocp_rhs_old{k}.so"
+        old.write_bytes(b"")
+        os.utime(old, (1_000_000 + k, 1_000_000 + k))
+    runs = [_one_mode_run() for _ in range(_compiled.REUSE)]
+    assert _compiled.wait(120)
+    assert _one_mode_run().stats["compiled"] and runs
+    names = sorted(p.name for p in fresh_cache.iterdir())
+    assert len(names) == 3 and "armocp_rhs_old3.so" in names and "armocp_rhs_old0.so" not in names
