@@ -272,9 +272,10 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: b
     # a detached job (the shell returns at once; nothing of it is left for this process to reap): the
     # library appears under its final name only when complete (mv is atomic in one directory), or the
     # compiler's messages under the failure marker
+    # (the rest is removed first: when either appears, nothing else of this compile is left)
     script = ('out=$1 src=$2 dst=$3 bad=$4; shift 4; '
-              '( if "$@" -o "$out" "$src" 2>"$bad.log"; then mv -f "$out" "$dst" && rm -f "$bad.log"; '
-              'else mv -f "$bad.log" "$bad"; fi; rm -f "$out" "$src" ) </dev/null >/dev/null 2>&1 &')
+              '( if "$@" -o "$out" "$src" 2>"$bad.log"; then rm -f "$src" "$bad.log"; mv -f "$out" "$dst"; '
+              'else rm -f "$out" "$src"; mv -f "$bad.log" "$bad"; fi ) </dev/null >/dev/null 2>&1 &')
     marker = Path(str(stem) + ".failed")
     nice = ["nice", "-n", "10"] if shutil.which("nice") else []          # behind the computation that asked
     args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *nice, *shlex.split(cc), *FLAGS]
