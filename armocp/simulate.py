@@ -164,6 +164,8 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     Returns
     -------
     Trajectory
+        Its ``stats`` hold the integrator's counters and times, and ``compiled``: whether a compiled
+        library evaluated the equations (:func:`armocp._compiled.library`; the same trajectory either way).
 
     Raises
     ------
