@@ -14,11 +14,12 @@ of the process, removed when it exits.
 Only the function itself is compiled, not its derivatives (CasADi derives them as interpreted
 functions when a caller asks): a derivative of a large function compiles for tens of seconds.
 
-:func:`library` is the other way, for a function used again and again (a simulation's scalar
+:func:`library` is the other way, for a function used again and again (a simulation's
 right-hand side and its Jacobian, tens of thousands of calls per run): compiled in the background
-from its third use in a process and kept in a cache directory (``ARMOCP_CACHE_DIR``, default
-``~/.cache/armocp``) under a name made from the function itself, so every later process that builds
-the same function loads it at once. Same switches (``ARMOCP_JIT``, ``CC``); same values.
+from its third use in a process, for this machine's processor where the compiler can (:data:`NATIVE`),
+and kept in a cache directory (``ARMOCP_CACHE_DIR``, default ``~/.cache/armocp``) under a name made
+from the function itself and the processor, so every later process that builds the same function
+loads it at once. Same switches (``ARMOCP_JIT``, ``CC``); same values.
 """
 
 from __future__ import annotations
@@ -149,6 +150,13 @@ CACHE_ENV = "ARMOCP_CACHE_DIR"
 #: compiler flags of the kept libraries (no contraction into fused multiply-adds: the same rounding as
 #: CasADi's virtual machine)
 FLAGS = ("-O3", "-ffp-contract=off", "-shared", "-fPIC")
+#: added where the compiler accepts them: code for this machine's processor (its wider vector units)
+#: and, in the shared library, calls that the compiler may specialise (inline and clone for the
+#: fixed sizes of each dense product), together twice as fast on the node form's right-hand side;
+#: the same sums in the same order, so the same values. The library's name includes what the
+#: compiler makes of -march=native (:func:`_target`), so a cache directory shared by different
+#: machines keeps a library per processor and none runs where it cannot
+NATIVE = ("-march=native", "-fno-semantic-interposition")
 #: a function is compiled on this use in a process
 REUSE = 3
 #: libraries kept at most (~70 kB each); beyond, the least recently used are removed
@@ -175,6 +183,39 @@ _uses: dict[str, int] = {}
 _pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure marker, pid of the process that started it)
 _failed: set[str] = set()
 _loaded: dict[str, ca.Function] = {}            # library path -> its function, loaded once per process
+
+
+@functools.cache
+def _target(cc: str) -> str:
+    """What ``cc -march=native`` compiles for here (the compiler's expanded options, without paths).
+
+    Empty where the compiler does not say (then :data:`NATIVE` is not used: :func:`_flags`).
+    """
+    try:
+        run = subprocess.run([*shlex.split(cc), NATIVE[0], "-###", "-x", "c", "-c", os.devnull], capture_output=True,
+                             text=True, timeout=20, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError, ValueError):
+        return ""
+    lines = [line for line in run.stderr.splitlines() if "-march=" in line or "-target-cpu" in line]
+    if run.returncode != 0:
+        return ""
+    return " ".join(token for line in lines for token in line.split() if "/" not in token)
+
+
+@functools.cache
+def _flags(cc: str) -> tuple[str, ...]:
+    """The compiler flags of a library: :data:`FLAGS`, and :data:`NATIVE` if a small library compiles with them."""
+    if not _target(cc):
+        return FLAGS
+    with tempfile.TemporaryDirectory(prefix="armocp_probe_") as d:
+        source = Path(d) / "probe.c"
+        source.write_text("int armocp_probe(void) { return 0; }\n")
+        try:
+            run = subprocess.run([*shlex.split(cc), *FLAGS, *NATIVE, "-o", str(Path(d) / "probe.so"), str(source)],
+                                 capture_output=True, timeout=60, stdin=subprocess.DEVNULL)
+        except (OSError, subprocess.SubprocessError):
+            return FLAGS
+    return FLAGS + NATIVE if run.returncode == 0 else FLAGS
 
 
 def cache_directory() -> Path:
@@ -219,7 +260,8 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
         return None
     if f.is_a("SXFunction") and f.n_instructions() > MAX_INSTRUCTIONS:
         return None
-    key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, str(jacobian), f.serialize())).encode()).hexdigest()[:20]
+    key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, *NATIVE, _target(cc), str(jacobian),
+                                    f.serialize())).encode()).hexdigest()[:20]
     name = f"{f.name()}_{key}"
     path = cache_directory() / f"{name}.so"
     if key in _failed or str(path.parent) in _failed:
@@ -278,7 +320,7 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: b
               'else rm -f "$out" "$src"; mv -f "$bad.log" "$bad"; fi ) </dev/null >/dev/null 2>&1 &')
     marker = Path(str(stem) + ".failed")
     nice = ["nice", "-n", "10"] if shutil.which("nice") else []          # behind the computation that asked
-    args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *nice, *shlex.split(cc), *FLAGS]
+    args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *nice, *shlex.split(cc), *_flags(cc)]
     try:
         subprocess.run(["sh", "-c", script, "sh", *args], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL, check=True, timeout=30)

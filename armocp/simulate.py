@@ -37,12 +37,13 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
     added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
     With ``jacobian="rest"`` the ODE's value is unchanged and its derivative is that of the arm at
-    rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations, and the node form's
-    value under the rest Jacobian, are evaluated by a compiled library once one is kept for them
-    (:func:`armocp._compiled.library`: same values); the last item returned says whether they are.
+    rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations, and the node form under the
+    rest Jacobian, are evaluated with their torque and Jacobian by a compiled library once one is kept
+    for them (:func:`armocp._compiled.library`: same values; under a Python torque, which cannot be
+    compiled, only the node form's ``model.ode``); the last item returned says whether they are.
     """
-    needs_mx = model.symbolic is ca.MX or isinstance(torque, CallableTorque) or jacobian == "rest" or \
-        isinstance(getattr(torque, "base", None), CallableTorque)
+    callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
+    needs_mx = model.symbolic is ca.MX or callback or jacobian == "rest"
     sym = ca.MX if needs_mx else ca.SX
     x, t = sym.sym("x", model.n_states), sym.sym("t")
     u = sym.sym("u", 1 + torque.n_piece_parameters)
@@ -59,21 +60,25 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         # z0 = M^-1 (f + B T) is supplied as the guess; the accelerations are left out of the
         # error test (index-1 DAE). calc_ic=False fails in IDASolve here, so IDAS polishes z0.
         opts.update(calc_ic=True, suppress_algebraic=True)
-    elif jacobian == "rest":
+    elif jacobian == "rest" and callback:         # a Python torque cannot be compiled: the model's ode alone
         ode, compiled_value = value_ode(model)
         dae["ode"] = rest_jacobian_ode(model, x, T, ode)
+    elif jacobian == "rest":
+        dae["ode"] = rest_jacobian_ode(model, x, T)
     else:
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
         opts["linear_multistep_method"] = "adams"
     compiled = None
-    if sym is ca.SX and method != "idas_implicit":
-        compiled = library(ca.Function("armocp_rhs", [t, x, u], [dae["ode"], dae["quad"]], ["t", "x", "u"],
-                                       ["ode", "quad"]))
+    if method != "idas_implicit" and not callback and (sym is ca.SX or jacobian == "rest"):
+        # the right-hand side and its Jacobian, torque included, in one library; the quadrature (the
+        # torque's work) stays apart: the integrator evaluates it on its own, and a library evaluates
+        # all of its outputs at every call
+        compiled = library(ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"]))
     if compiled is not None:
         x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
-        ode, quad = compiled(t, x, u)
-        dae = {"x": x, "t": t, "u": u, "ode": ode, "quad": quad}
+        T = torque.piece_expression(t, u[1:]) + 0 * t
+        dae = {"x": x, "t": t, "u": u, "ode": compiled(t, x, u), "quad": model.power(x, T)}
     if jumps:
         dae["zero"] = 1 + 0 * t
     return dae, opts, compiled is not None or compiled_value
@@ -246,7 +251,8 @@ def _trajectory(model: ArmModel, torque: TorqueInput, grid: NDArray[np.float64],
     keep = np.isin(grid, t_eval)
     t, x, work = grid[keep], xs[:, keep], work[keep]
     y = np.array(model.outputs.map(t.size)(x))
-    energy = np.array(model.energy.map(t.size)(x)).ravel()
+    energy_fn = library(model.energy, jacobian=False)                    # compiled, once it is kept
+    energy = np.array((model.energy if energy_fn is None else energy_fn).map(t.size)(x)).ravel()
     q = x[model.i_q]
     max_slope = float(model.slope(q).max()) if t.size else float("nan")
     outputs = {name: y[i] for i, name in enumerate(model.output_names)}

@@ -5,7 +5,8 @@ rtol 1e-8 (atol 1e-10, the defaults), for N = 1, 2, 3, 5, 8, 12 modes: the time 
 ``simulate`` call including the integrator's build, and apart from it the model's build (a fresh
 model each run); the default both interpreted (``ARMOCP_JIT=0``: its first uses, or a machine
 without a C compiler) and on its compiled library (kept in the user's cache directory after the
-first runs ever: armocp._compiled.library; the bars are read on this row),
+first runs ever: armocp._compiled.library; the bars are read on this row; no compile runs beside
+the timed runs),
 CVODES's steps (None when the run restarted: its counters restart with it), right-hand-side and
 Jacobian evaluations, with simulate's defaults (CVODES Adams; the Newton iterations on the node form
 use the arm's Jacobian at rest, ``jacobian="rest"``, the exact one on the one-mode scalar form),
@@ -76,9 +77,11 @@ def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
                                      jacobian=jacobian)
                 return t1 - t0, time.perf_counter() - t1, model, tr
             _interpreted(interpreted)
-            if not interpreted:                                 # fill the library cache first, if it is empty
-                for _ in range(_compiled.REUSE):
-                    run()
+            if not interpreted:                                 # fill the library cache first, if it is empty:
+                for _ in range(_compiled.REUSE):                # the right-hand side's library, then the
+                    run()                                       # energy's (one compile at a time), so that
+                _compiled.wait()                                # none runs beside the timed runs
+                run()
                 _compiled.wait()
             k = repeats if n <= 8 else 1
             results = [run() for _ in range(k)]
@@ -148,7 +151,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="one repeat, up to 8 modes, no LSODA")
     args = ap.parse_args()
-    repeats = 1 if args.quick else 3
+    repeats = 1 if args.quick else 5
     modes_table(repeats, (1, 2, 3, 5, 8) if args.quick else (1, 2, 3, 5, 8, 12))
     if not args.quick:
         lsoda_comparison(repeats)

@@ -1,6 +1,7 @@
 """Compiled CasADi functions (armocp._compiled): same values as CasADi's virtual machine, a fallback
 with a warning when the compiler fails, nothing written where the user works."""
 
+import math
 import os
 import subprocess
 import sys
@@ -124,7 +125,8 @@ def test_a_simulation_runs_on_a_kept_library_from_its_third_use_and_another_proc
     assert _compiled.wait(120)
     fast = _one_mode_run()
     assert fast.stats["compiled"] is True
-    assert [p.suffix for p in fresh_cache.iterdir()] == [".so"]           # no C source or partial file left
+    assert _compiled.wait(120)                      # the energy's library, started by this fourth run
+    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}           # no C source or partial file left
     # the same trajectory (here to the last bit: no fused multiply-adds, the same libm)
     np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
     np.testing.assert_allclose(fast.work, runs[0].work, rtol=1e-12, atol=1e-16)
@@ -208,10 +210,30 @@ def test_the_node_form_value_under_the_rest_jacobian_runs_on_a_kept_library_with
     assert fast.stats["compiled"] is True
     np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
     assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
-    (library,) = fresh_cache.iterdir()
-    assert library.suffix == ".so"
+    assert _compiled.wait(120)                      # the energy's library, started by the fourth run
+    assert sorted(p.name.split("_")[0] for p in fresh_cache.iterdir()) == ["armocp", "energy"]
+    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
     exact = armocp.simulate(model, torque, 1.5, rtol=1e-8, jacobian="exact")      # not this path: interpreted
     assert exact.stats["compiled"] is False
+
+
+def test_under_a_python_torque_the_node_form_runs_on_a_kept_library_of_the_model_alone(fresh_cache):
+    """A Python torque cannot be compiled: the library holds model.ode, and the torque is called back."""
+    import armocp
+    model = armocp.ArmModel(armocp.ArmParameters.paper(), (1, 2))
+    torque = armocp.CallableTorque(lambda t: 0.5 * math.sin(2.0 * math.pi * t) if t < 1.0 else 0.0, breakpoints=[1.0])
+
+    def run():
+        return armocp.simulate(model, torque, 1.5, rtol=1e-8)
+
+    runs = [run() for _ in range(_compiled.REUSE)]
+    assert _compiled.wait(120)
+    fast = run()
+    assert fast.stats["compiled"] is True and not runs[0].stats["compiled"]
+    np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
+    assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
+    assert _compiled.wait(120)
+    assert sorted(p.name.split("_")[0] for p in fresh_cache.iterdir()) == ["energy", "ode"]
 
 
 def test_the_dense_product_rewrite_matches_what_casadi_generates():
@@ -235,7 +257,30 @@ def test_one_compile_runs_at_a_time_and_the_next_starts_at_a_later_use(fresh_cac
     assert len(_compiled._pending) == 2
     assert _compiled.wait(120)
     assert all(armocp.simulate(m, 1.0, 0.2).stats["compiled"] for m in models)
-    assert sorted(p.suffix for p in fresh_cache.iterdir()) == [".so", ".so"]
+    assert _compiled.wait(120)                            # and the energies' libraries after them
+    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
+    assert len(list(fresh_cache.glob("armocp_rhs_*.so"))) == 2
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_libraries_are_compiled_for_this_processor_where_the_compiler_can_and_without_where_it_cannot(
+        fresh_cache, tmp_path, monkeypatch):
+    cc = compiler()
+    assert _compiled._flags(cc)[:len(_compiled.FLAGS)] == _compiled.FLAGS
+    if _compiled._target(cc):                            # gcc and clang say what -march=native means
+        assert _compiled._flags(cc) == _compiled.FLAGS + _compiled.NATIVE
+    # a compiler that refuses -march=native (an old or a cross compiler): the plain flags, still compiled
+    picky = tmp_path / "picky-cc"
+    picky.write_text('#!/bin/sh\nfor a in "$@"; do [ "$a" = -march=native ] && exit 1; done\n'
+                     f'exec {cc} "$@"\n')
+    picky.chmod(0o755)
+    monkeypatch.setenv("CC", str(picky))
+    assert _compiled._target(str(picky)) == "" and _compiled._flags(str(picky)) == _compiled.FLAGS
+    reference = [_one_mode_run() for _ in range(_compiled.REUSE)][0]
+    assert _compiled.wait(120)
+    fast = _one_mode_run()
+    assert fast.stats["compiled"] is True
+    np.testing.assert_allclose(fast.x, reference.x, rtol=1e-12, atol=1e-16)
 
 
 @pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
@@ -249,5 +294,6 @@ def test_the_cache_keeps_the_most_recently_used_libraries(fresh_cache, monkeypat
     runs = [_one_mode_run() for _ in range(_compiled.REUSE)]
     assert _compiled.wait(120)
     assert _one_mode_run().stats["compiled"] and runs
+    assert _compiled.wait(120)                            # the energy's library, started by that run
     names = sorted(p.name for p in fresh_cache.iterdir())
     assert len(names) == 3 and "armocp_rhs_old3.so" in names and "armocp_rhs_old0.so" not in names
