@@ -40,7 +40,8 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations, and the node form under the
     rest Jacobian, are evaluated with their torque and Jacobian by a compiled library once one is kept
     for them (:func:`armocp._compiled.library`: same values; under a Python torque, which cannot be
-    compiled, only the node form's ``model.ode``); the last item returned says whether they are.
+    compiled, and until the torque's library is there, the node form's ``model.ode`` from its own
+    library, shared by every torque); the last item returned says whether they are.
     """
     callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
     needs_mx = model.symbolic is ca.MX or callback or jacobian == "rest"
@@ -60,9 +61,6 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         # z0 = M^-1 (f + B T) is supplied as the guess; the accelerations are left out of the
         # error test (index-1 DAE). calc_ic=False fails in IDASolve here, so IDAS polishes z0.
         opts.update(calc_ic=True, suppress_algebraic=True)
-    elif jacobian == "rest" and callback:         # a Python torque cannot be compiled: the model's ode alone
-        ode, compiled_value = value_ode(model)
-        dae["ode"] = rest_jacobian_ode(model, x, T, ode)
     elif jacobian == "rest":
         dae["ode"] = rest_jacobian_ode(model, x, T)
     else:
@@ -75,6 +73,12 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         # torque's work) stays apart: the integrator evaluates it on its own, and a library evaluates
         # all of its outputs at every call
         compiled = library(ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"]))
+    if compiled is None and jacobian == "rest" and method != "idas_implicit":
+        # under a Python torque (never compiled), and until this torque's library is kept (a torque
+        # shaper's, used once or twice): the model's own ode, compiled after three uses under any torque
+        ode, compiled_value = value_ode(model)
+        if compiled_value:
+            dae["ode"] = rest_jacobian_ode(model, x, T, ode)
     if compiled is not None:
         x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
         T = torque.piece_expression(t, u[1:]) + 0 * t

@@ -217,7 +217,7 @@ def test_the_node_form_value_under_the_rest_jacobian_runs_on_a_kept_library_with
     assert exact.stats["compiled"] is False
 
 
-def test_under_a_python_torque_the_node_form_runs_on_a_kept_library_of_the_model_alone(fresh_cache):
+def test_under_a_python_torque_the_node_form_runs_on_a_kept_library_of_the_model_alone(fresh_cache, monkeypatch):
     """A Python torque cannot be compiled: the library holds model.ode, and the torque is called back."""
     import armocp
     model = armocp.ArmModel(armocp.ArmParameters.paper(), (1, 2))
@@ -234,6 +234,14 @@ def test_under_a_python_torque_the_node_form_runs_on_a_kept_library_of_the_model
     assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
     assert _compiled.wait(120)
     assert sorted(p.name.split("_")[0] for p in fresh_cache.iterdir()) == ["energy", "ode"]
+    # the model's library serves any other torque from its first use, until that torque has its own
+    cycloid = armocp.cycloidal_torque(model, 0.3, 1.0)
+    first = armocp.simulate(model, cycloid, 1.5, rtol=1e-8)
+    assert first.stats["compiled"] is True
+    monkeypatch.setenv("ARMOCP_JIT", "0")
+    interpreted = armocp.simulate(model, cycloid, 1.5, rtol=1e-8)
+    assert interpreted.stats["compiled"] is False
+    np.testing.assert_allclose(first.x, interpreted.x, rtol=1e-12, atol=1e-16)
 
 
 def test_the_dense_product_rewrite_matches_what_casadi_generates():
