@@ -67,22 +67,32 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
         opts["linear_multistep_method"] = "adams"
-    compiled = None
+    compiled = rhs = None
     if method != "idas_implicit" and not callback and (sym is ca.SX or jacobian == "rest"):
         # the right-hand side and its Jacobian, torque included, in one library; the quadrature (the
         # torque's work) stays apart: the integrator evaluates it on its own, and a library evaluates
         # all of its outputs at every call
-        compiled = library(ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"]))
+        rhs = ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"])
+        compiled = library(rhs)
+    if compiled is None and sym is ca.SX and rhs is not None:
+        # interpreted until the library is there, with the library's own Jacobian (the integrator's
+        # differentiation of the expression may order its sums otherwise), so the run is the same to
+        # the last bit either way
+        rhs = ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"],
+                          {"custom_jacobian": rhs.jacobian(), "jac_penalty": 0, "enable_forward": False,
+                           "enable_reverse": False, "enable_fd": False})
+    else:
+        rhs = None
     if compiled is None and jacobian == "rest" and method != "idas_implicit":
         # under a Python torque (never compiled), and until this torque's library is kept (a torque
         # shaper's, used once or twice): the model's own ode, compiled after three uses under any torque
         ode, compiled_value = value_ode(model)
         if compiled_value:
             dae["ode"] = rest_jacobian_ode(model, x, T, ode)
-    if compiled is not None:
+    if compiled is not None or rhs is not None:
         x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
         T = torque.piece_expression(t, u[1:]) + 0 * t
-        dae = {"x": x, "t": t, "u": u, "ode": compiled(t, x, u), "quad": model.power(x, T)}
+        dae = {"x": x, "t": t, "u": u, "ode": (rhs if compiled is None else compiled)(t, x, u), "quad": model.power(x, T)}
     if jumps:
         dae["zero"] = 1 + 0 * t
     return dae, opts, compiled is not None or compiled_value

@@ -137,6 +137,26 @@ def test_a_simulation_runs_on_a_kept_library_from_its_third_use_and_another_proc
     assert out.stdout.strip() == "true"
 
 
+def test_under_a_piecewise_torque_the_one_mode_run_is_the_same_to_the_last_bit_compiled_or_not(fresh_cache):
+    """The interpreted run uses the library's own Jacobian: the integrator's would order some sums otherwise."""
+    import armocp
+    from armocp.inputs import PiecewiseQuadraticTorque
+    model = armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
+    torque = PiecewiseQuadraticTorque(np.linspace(0.0, 1.0, 13), 0.0, 0.0, 40.0 * np.sin(np.arange(12.0)))
+
+    def run():
+        return armocp.simulate(model, torque, 1.5, rtol=1e-10, atol=1e-12)
+
+    runs = [run() for _ in range(_compiled.REUSE)]
+    assert _compiled.wait(120)
+    fast = run()
+    assert fast.stats["compiled"] is True and not runs[0].stats["compiled"]
+    np.testing.assert_array_equal(fast.x, runs[0].x)
+    np.testing.assert_array_equal(fast.work, runs[0].work)
+    assert fast.stats["rhs_evaluations"] == runs[0].stats["rhs_evaluations"]
+    assert fast.stats["jacobian_evaluations"] == runs[0].stats["jacobian_evaluations"]
+
+
 def test_with_compiling_turned_off_a_simulation_stays_interpreted_and_writes_nothing(fresh_cache, monkeypatch):
     monkeypatch.setenv("ARMOCP_JIT", "0")
     with warnings.catch_warnings():
