@@ -37,11 +37,9 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
     added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
     With ``jacobian="rest"`` the ODE's value is unchanged and its derivative is that of the arm at
-    rest (:func:`armocp._newton.rest_jacobian_ode`). Scalar (SX) equations, and the node form under the
-    rest Jacobian, are evaluated with their torque and Jacobian by a compiled library once one is kept
-    for them (:func:`armocp._compiled.library`: same values; under a Python torque, which cannot be
-    compiled, and until the torque's library is there, the node form's ``model.ode`` from its own
-    library, shared by every torque); the last item returned says whether they are.
+    rest (:func:`armocp._newton.rest_jacobian_ode`). What evaluates the right-hand side, compiled
+    where a library is kept (:func:`armocp._compiled.library`: the same values), is
+    :func:`_evaluator`'s choice; the last item returned says whether it is compiled.
     """
     callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
     needs_mx = model.symbolic is ca.MX or callback or jacobian == "rest"
@@ -51,7 +49,6 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     T = torque.piece_expression(t, u[1:]) + 0 * t
     dae: dict[str, Any] = {"x": x, "t": t, "u": u, "quad": model.power(x, T)}
     opts: dict[str, Any] = {}
-    compiled_value = False                        # the rest Jacobian's value from a compiled model.ode
     if method == "idas_implicit":
         n = model.n_dof
         a = sym.sym("a", n)
@@ -67,35 +64,49 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         dae["ode"] = model.ode(x, T)
     if method == "cvodes_adams":
         opts["linear_multistep_method"] = "adams"
-    compiled = rhs = None
-    if method != "idas_implicit" and not callback and (sym is ca.SX or jacobian == "rest"):
-        # the right-hand side and its Jacobian, torque included, in one library; the quadrature (the
-        # torque's work) stays apart: the integrator evaluates it on its own, and a library evaluates
-        # all of its outputs at every call
-        rhs = ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"])
-        compiled = library(rhs)
-    if compiled is None and sym is ca.SX and rhs is not None:
-        # interpreted until the library is there, with the library's own Jacobian (the integrator's
-        # differentiation of the expression may order its sums otherwise), so the run is the same to
-        # the last bit either way
-        rhs = ca.Function("armocp_rhs", [t, x, u], [dae["ode"]], ["t", "x", "u"], ["ode"],
-                          {"custom_jacobian": rhs.jacobian(), "jac_penalty": 0, "enable_forward": False,
-                           "enable_reverse": False, "enable_fd": False})
-    else:
-        rhs = None
-    if compiled is None and jacobian == "rest" and method != "idas_implicit":
-        # under a Python torque (never compiled), and until this torque's library is kept (a torque
-        # shaper's, used once or twice): the model's own ode, compiled after three uses under any torque
-        ode, compiled_value = value_ode(model)
-        if compiled_value:
-            dae["ode"] = rest_jacobian_ode(model, x, T, ode)
-    if compiled is not None or rhs is not None:
-        x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
-        T = torque.piece_expression(t, u[1:]) + 0 * t
-        dae = {"x": x, "t": t, "u": u, "ode": (rhs if compiled is None else compiled)(t, x, u), "quad": model.power(x, T)}
+    compiled = False
+    if method != "idas_implicit":
+        rhs, dae["ode"], compiled = _evaluator(model, t, x, u, T, dae["ode"], scalar=sym is ca.SX,
+                                               rest=jacobian == "rest", callback=callback)
+        if rhs is not None:
+            x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
+            T = torque.piece_expression(t, u[1:]) + 0 * t
+            dae = {"x": x, "t": t, "u": u, "ode": rhs(t, x, u), "quad": model.power(x, T)}
     if jumps:
         dae["zero"] = 1 + 0 * t
-    return dae, opts, compiled is not None or compiled_value
+    return dae, opts, compiled
+
+
+def _evaluator(model: ArmModel, t: Any, x: Any, u: Any, T: Any, ode: Any, *, scalar: bool, rest: bool,
+               callback: bool) -> tuple[ca.Function | None, Any, bool]:
+    """What evaluates the right-hand side ``ode`` = x'(t, x, u) in the integrator.
+
+    Returns (function, expression, compiled): the integrator calls the function f(t, x, u) if there is
+    one, else it evaluates the expression. The function is the kept library of the whole right-hand
+    side with its Jacobian, torque included (scalar equations, or the node form under the rest
+    Jacobian; never under a Python torque), or, on scalar equations until the library is there, the
+    same function interpreted with the library's own Jacobian: the integrator's differentiation of
+    the expression may order some sums otherwise, and the run would not be the same to the last bit
+    before and after. The quadrature (the torque's work) stays out of the library: the integrator
+    evaluates it on its own, and a library evaluates all of its outputs at every call. Without a
+    function, under the rest Jacobian, the expression takes its value from the model's own ode
+    library, shared by every torque (under a Python torque, or until this torque's library is kept:
+    a torque shaper's, used once or twice).
+    """
+    if scalar or (rest and not callback):
+        rhs = ca.Function("armocp_rhs", [t, x, u], [ode], ["t", "x", "u"], ["ode"])
+        compiled = library(rhs)
+        if compiled is not None:
+            return compiled, ode, True
+        if scalar:
+            return ca.Function("armocp_rhs", [t, x, u], [ode], ["t", "x", "u"], ["ode"],
+                               {"custom_jacobian": rhs.jacobian(), "jac_penalty": 0, "enable_forward": False,
+                                "enable_reverse": False, "enable_fd": False}), ode, False
+    if rest:
+        value, compiled = value_ode(model)
+        if compiled:
+            return None, rest_jacobian_ode(model, x, T, value), True
+    return None, ode, False
 
 
 def _jumps(torque: TorqueInput, times: NDArray[np.float64]) -> NDArray[np.float64]:
