@@ -118,8 +118,8 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
         Design the controller of the second phase on the identified model.
     second_options : mapping, optional
         Keyword arguments of :func:`~armocp.closed_loop.design_tracking_controller` that replace the
-        controller's own in the second phase's design (e.g. lighter weights once the feedforward fits:
-        less of the sensors' noise reaches the tip); only with ``redesign``.
+        controller's own in the second phase's design (other weights once the model fits; docs/ocp.md,
+        "Identify and re-plan", measures what lighter ones change); only with ``redesign``.
     torque_bound : float
         Saturation of the motor torque [N m] (inf: none).
     disturbance : TorqueInput, callable, number or None
