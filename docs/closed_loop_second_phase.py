@@ -116,7 +116,10 @@ class LinearLoop:
 
 def search(loop: LinearLoop, iterations: int, seed: int, decay_bound: float) -> None:
     def value(w):
-        r = loop.evaluate(w, decay_bound)
+        try:
+            r = loop.evaluate(w, decay_bound)
+        except (control.ControlArgument, np.linalg.LinAlgError):     # a Riccati equation without a solution
+            return None
         return None if r is None else r[0] + 3 * math.hypot(*r[1].values())
 
     rng = np.random.default_rng(seed)

@@ -120,6 +120,31 @@ def test_lqr_gain_is_control_dlqr_on_the_zoh_model(model1):
     np.testing.assert_allclose(ctrl.A_d @ ctrl.estimator_gain, L, rtol=1e-8)
 
 
+
+@pytest.fixture(scope="module")
+def payload3():
+    p = armocp.ArmParameters.paper()
+    return armocp.ArmModel(p.replace(tip_mass=0.15 * p.arm_mass).with_rigidity_error(0.8), (1, 2, 3))
+
+
+@pytest.mark.parametrize("torque_noise, decay_rate", [(1e3, 1.35), (1e4, 0.0), (0.75, 1.35)])
+def test_kalman_gain_is_the_riccati_solution_for_any_process_noise(payload3, torque_noise, decay_rate):
+    """The predictor gain solves the filter's Riccati equation (scipy), also where the process noise is large
+    enough that control.dlqe's own G QN G' fails its absolute symmetry test (torque_noise 1e3 on this arm did)."""
+    import scipy.linalg
+
+    ctrl = design_tracking_controller(payload3, torque_noise=torque_noise, decay_rate=decay_rate)
+    rho = math.exp(-decay_rate * ctrl.sample_time)
+    n = ctrl.A_d.shape[0]
+    G = np.hstack([ctrl.B_d, np.eye(n)])
+    W = G @ np.diag([torque_noise**2] + [0.04**2] * n) @ G.T
+    RN = np.diag(np.square(ctrl.noise_std))
+    A = ctrl.A_d / rho
+    P = scipy.linalg.solve_discrete_are(A.T, ctrl.C.T, 0.5 * (W + W.T) / rho**2, RN)
+    L = A @ P @ ctrl.C.T @ np.linalg.inv(ctrl.C @ P @ ctrl.C.T + RN)
+    np.testing.assert_allclose(ctrl.A_d @ ctrl.estimator_gain / rho, L, rtol=1e-6, atol=1e-9 * np.abs(L).max())
+    assert ctrl.stable
+
 def test_bryson_weights_are_in_physical_units(model1):
     """Q = C_tip' C_tip / tip^2 + C_phi' C_phi / angle^2 and R = 1 / T^2."""
     ctrl = design_tracking_controller(model1, rolloff=None, tip_error=2e-3, angle_error=1e-3, tip_rate_error=None,

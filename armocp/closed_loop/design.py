@@ -449,7 +449,11 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     if not QN.any():
         raise InvalidArgument("torque_noise=0 and state_noise=0: the Kalman filter would ignore the measurements; "
                               "allowed: either > 0")
-    _, P, _ = control.dlqe(Ad / rho, G / rho, C, QN, RN)      # rho = 1: the steady-state Kalman filter
+    # the process noise as the state's covariance, made exactly symmetric: control.dlqe forms G QN G' itself and
+    # refuses it ("QN must be a symmetric matrix") when its rounding differs by more than an absolute eps
+    W = G @ QN @ G.T
+    W = 0.5 * (W + W.T)
+    _, P, _ = control.dlqe(Ad / rho, np.eye(n) / rho, C, W, RN)    # rho = 1: the steady-state Kalman filter
     M = P @ C.T @ np.linalg.inv(C @ P @ C.T + RN)
     L = Ad @ M
 
