@@ -37,6 +37,12 @@ def ctrl1(model1):
 
 
 @pytest.fixture(scope="module")
+def payload3():
+    p = armocp.ArmParameters.paper()
+    return armocp.ArmModel(p.replace(tip_mass=0.15 * p.arm_mass).with_rigidity_error(0.8), (1, 2, 3))
+
+
+@pytest.fixture(scope="module")
 def cycloid(model1):
     return armocp.cycloidal_torque(model1, angle=ANGLE, duration=DURATION)
 
@@ -71,6 +77,24 @@ def test_unobservable_measurement_set_is_refused_naming_the_problem(model1):
     with pytest.raises(InvalidArgument, match=r"observability matrix has rank 2 of 4; unobservable mode\(s\): .*phi"):
         design_tracking_controller(model1, sensors=("root_moment",))
 
+
+
+@pytest.mark.parametrize("sample_time", [1e-4, 5e-3, 5e-2])
+def test_observability_is_decided_on_the_modes_not_on_a_sampled_rank(payload3, sample_time):
+    """At 10 kHz the sampled observability matrix's numerical rank refused the rigid-body angle of a 3-mode arm
+    measured by its encoder; the PBH test does not depend on the sample rate. The strain gauge alone still
+    misses the rigid-body angle and rate: rank 6 of 8 at every rate."""
+    ctrl = design_tracking_controller(payload3, sample_time=sample_time)
+    assert ctrl.state_names[0] == "phi" and ctrl.status in ("stable", "unstable")
+    with pytest.raises(InvalidArgument, match=r"rank 6 of 8; unobservable mode\(s\): 0 rad/s \(mostly phi"):
+        design_tracking_controller(payload3, sample_time=sample_time, sensors=("root_moment",))
+
+
+def test_a_sample_time_that_aliases_a_mode_onto_itself_is_refused(model1):
+    """Sampling at exactly twice a mode's frequency puts both eigenvalues of the pair on z = -1."""
+    w = np.abs(np.linalg.eigvals(design_linear_model(model1).A).imag).max()
+    with pytest.raises(InvalidArgument, match=r"sample_time=.* aliases the modes at .* rad/s onto one discrete pole"):
+        design_tracking_controller(model1, sample_time=math.pi / w)
 
 def test_design_refuses_a_model_that_is_not_one():
     with pytest.raises(InvalidType, match="model must be ArmModel"):
@@ -121,12 +145,6 @@ def test_lqr_gain_is_control_dlqr_on_the_zoh_model(model1):
 
 
 
-@pytest.fixture(scope="module")
-def payload3():
-    p = armocp.ArmParameters.paper()
-    return armocp.ArmModel(p.replace(tip_mass=0.15 * p.arm_mass).with_rigidity_error(0.8), (1, 2, 3))
-
-
 @pytest.mark.parametrize("torque_noise, decay_rate", [(1e3, 1.35), (1e4, 0.0), (0.75, 1.35)])
 def test_kalman_gain_is_the_riccati_solution_for_any_process_noise(payload3, torque_noise, decay_rate):
     """The predictor gain solves the filter's Riccati equation (scipy), also where the process noise is large
@@ -144,6 +162,17 @@ def test_kalman_gain_is_the_riccati_solution_for_any_process_noise(payload3, tor
     L = A @ P @ ctrl.C.T @ np.linalg.inv(ctrl.C @ P @ ctrl.C.T + RN)
     np.testing.assert_allclose(ctrl.A_d @ ctrl.estimator_gain / rho, L, rtol=1e-6, atol=1e-9 * np.abs(L).max())
     assert ctrl.stable
+
+
+def test_weights_without_a_riccati_solution_are_an_analysis_error_naming_them(model1):
+    """Weights many decades apart (found by a random probe of the options) leave the LQR Riccati equation
+    without a finite solution: an AnalysisError that names the options, not numpy's LinAlgError."""
+    from armocp.errors import AnalysisError
+
+    with pytest.raises(AnalysisError, match=r"the LQR gain's Riccati equation has no finite solution .*tip_error=5"):
+        design_tracking_controller(model1, tip_error=5.736491122002766e-08, angle_error=6.2337, tip_rate_error=0.04664,
+                                   torque_weight=12.03, rolloff=178.98, torque_noise=5.9468e-06, state_noise=2.6228,
+                                   decay_rate=4.1803, sample_time=0.0015045)
 
 def test_bryson_weights_are_in_physical_units(model1):
     """Q = C_tip' C_tip / tip^2 + C_phi' C_phi / angle^2 and R = 1 / T^2."""

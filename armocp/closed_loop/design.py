@@ -12,9 +12,10 @@ quasi-statically), so the estimator's state is (phi, q_1..q_N, and their rates) 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any, Literal
 
@@ -23,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
-from ..errors import InvalidArgument, InvalidType
+from ..errors import AnalysisError, InvalidArgument, InvalidType
 from ..model import ArmModel
 
 __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model"]
@@ -280,6 +281,21 @@ def _lqr_weights(sys: control.StateSpace, n_gain: int, tip_error: float, angle_e
     return Q, np.array([[1.0 / torque_weight**2]])
 
 
+@contextlib.contextmanager
+def _riccati(what: str, options: Mapping[str, Any]) -> Iterator[None]:
+    """A Riccati equation without a finite solution (weights or noise levels many decades apart) as an
+    :class:`~armocp.errors.AnalysisError` that names the options, not as numpy's LinAlgError."""
+    try:
+        yield
+    except np.linalg.LinAlgError as exc:
+        chosen = ", ".join(f"{k}={options[k]!r}" for k in ("tip_error", "angle_error", "tip_rate_error",
+                                                               "torque_weight", "torque_noise", "state_noise",
+                                                               "decay_rate", "sample_time") if k in options)
+        raise AnalysisError(f"no controller: {what}'s Riccati equation has no finite solution ({exc}) with "
+                            f"{chosen}; allowed: weights and noise levels closer to the defaults "
+                            f"(docs/ocp.md, 'Feedback around the optimal torque')") from exc
+
+
 def _matrix(name: str, value: ArrayLike, shape: tuple[int, int], unit: str) -> NDArray[np.float64]:
     a = np.asarray(value, dtype=float)
     if a.shape != shape or not np.all(np.isfinite(a)):
@@ -366,10 +382,13 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     InvalidArgument
         A sample time, noise standard deviation, Bryson value or roll-off frequency that is not > 0; no
         sensor, an unknown or repeated one; a measurement set from which a mode is unobservable (the
-        message names the modes); ``Q``, ``R`` or ``gain`` of the wrong shape or not PSD; an unknown
-        ``method``.
+        message names the modes); a sample time that puts two modes on one discrete pole; ``Q``, ``R`` or
+        ``gain`` of the wrong shape or not PSD; an unknown ``method``.
     InvalidType
         ``model`` is not an ArmModel; ``noise_std`` is not a mapping.
+    AnalysisError
+        The LQR or the Kalman filter's Riccati equation has no finite solution (weights or noise levels
+        many decades apart); the message names the options.
 
     Examples
     --------
@@ -409,7 +428,7 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     Ad, Bd = np.asarray(dsys.A), np.asarray(dsys.B)
     rows = {"hub_angle": 1, "root_moment": 2}
     C = np.vstack([sys.C[rows[s]] for s in sensors])
-    _check_observable(Ad, C, state_names, sensors)
+    _check_observable(np.asarray(sys.A), Ts, C, state_names, sensors)
 
     n_gain = n + (0 if rolloff is None else 1)
     if Q is None:
@@ -438,10 +457,11 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
         else:
             Aa = np.block([[np.asarray(sys.A), np.asarray(sys.B)], [np.zeros((1, n)), np.array([[-rolloff]])]])
             Ba = np.vstack([np.zeros((n, 1)), [[rolloff]]])
-        if method == "discrete":
-            K = np.asarray(control.dlqr(Aa / rho, Ba / rho, Qm, Rm)[0]).ravel()
-        else:
-            K = np.asarray(control.lqr(Aa + alpha * np.eye(Aa.shape[0]), Ba, Qm, Rm)[0]).ravel()
+        with _riccati("the LQR gain", options):
+            if method == "discrete":
+                K = np.asarray(control.dlqr(Aa / rho, Ba / rho, Qm, Rm)[0]).ravel()
+            else:
+                K = np.asarray(control.lqr(Aa + alpha * np.eye(Aa.shape[0]), Ba, Qm, Rm)[0]).ravel()
 
     G = np.hstack([Bd, np.eye(n)])
     QN = np.diag([torque_noise**2] + [state_noise**2] * n)
@@ -453,7 +473,8 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     # refuses it ("QN must be a symmetric matrix") when its rounding differs by more than an absolute eps
     W = G @ QN @ G.T
     W = 0.5 * (W + W.T)
-    _, P, _ = control.dlqe(Ad / rho, np.eye(n) / rho, C, W, RN)    # rho = 1: the steady-state Kalman filter
+    with _riccati("the Kalman gain", options):
+        _, P, _ = control.dlqe(Ad / rho, np.eye(n) / rho, C, W, RN)    # rho = 1: the steady-state Kalman filter
     M = P @ C.T @ np.linalg.inv(C @ P @ C.T + RN)
     L = Ad @ M
 
@@ -469,24 +490,33 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     return dataclasses.replace(draft, analysis=analysis, status=status, message=message)
 
 
-def _check_observable(Ad: NDArray, C: NDArray, state_names: tuple[str, ...], sensors: tuple[str, ...]) -> None:
-    """Rank of the (discrete) observability matrix, states scaled to the unit; the unobservable modes by PBH."""
-    n = Ad.shape[0]
-    O = control.obsv(Ad, C)
-    O = O / np.maximum(np.linalg.norm(O, axis=0, keepdims=True), 1e-300)
-    s = np.linalg.svd(O, compute_uv=False)
-    rank = int(np.sum(s > 1e-9 * s[0]))
-    if rank == n:
-        return
-    lam, V = np.linalg.eig(Ad)
+def _check_observable(A: NDArray, Ts: float, C: NDArray, state_names: tuple[str, ...],
+                      sensors: tuple[str, ...]) -> None:
+    """The PBH test on each eigenvalue of the continuous plant (A and the rows of C scaled to unit norm), then
+    the sampling: two modes whose eigenvalues exp(lambda T_s) coincide cannot be told apart by the sampled
+    loop. (A numerical rank of the sampled system's observability matrix refused the rigid-body angle of a
+    3-mode arm at 10 kHz: the powers of A_d = exp(A T_s) are then too nearly alike.)"""
+    n = A.shape[0]
+    lam, V = np.linalg.eig(A)
+    a = max(float(np.linalg.norm(A, 2)), 1e-300)
+    Cs = C / np.maximum(np.linalg.norm(C, axis=1, keepdims=True), 1e-300)
     blind = []
     for k, z in enumerate(lam):
-        pbh = np.vstack([z * np.eye(n) - Ad, C])
-        sv = np.linalg.svd(pbh, compute_uv=False)
+        sv = np.linalg.svd(np.vstack([(z * np.eye(n) - A) / a, Cs]), compute_uv=False)
         if sv[-1] < 1e-9 * sv[0]:
-            w = abs(np.log(complex(z))) / 1.0
             dominant = state_names[int(np.argmax(np.abs(V[:, k])))]
-            blind.append(f"|ln z| = {w:.3g} (mostly {dominant})")
+            blind.append(f"{abs(z):.3g} rad/s (mostly {dominant})")
+    if not blind:
+        zd = np.exp(lam * Ts)
+        for i in range(n):
+            for j in range(i + 1, n):
+                if abs(lam[i] - lam[j]) > 1e-6 * a and abs(zd[i] - zd[j]) < 1e-9:
+                    raise InvalidArgument(
+                        f"sample_time={Ts!r} s aliases the modes at {abs(lam[i]):.4g} and {abs(lam[j]):.4g} rad/s "
+                        f"onto one discrete pole: the sampled loop cannot tell them apart; allowed: a sample time "
+                        f"that is not a multiple of 2 pi / {abs(lam[i].imag - lam[j].imag):.4g} s")
+        return
+    rank = n - len(blind)
     raise InvalidArgument(f"sensors={sensors!r}: the observability matrix has rank {rank} of {n}; unobservable "
-                          f"mode(s): {'; '.join(sorted(set(blind))) or 'the rigid-body angle'}; allowed: a measurement set "
+                          f"mode(s): {'; '.join(sorted(set(blind)))}; allowed: a measurement set "
                           "that observes every mode, e.g. ('hub_angle',) or ('hub_angle', 'root_moment')")
