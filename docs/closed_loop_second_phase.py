@@ -29,14 +29,13 @@ from __future__ import annotations
 import math
 import sys
 
-import control
 import numpy as np
 import scipy.linalg
+from closed_loop_tuning import discrete_plant  # docs/closed_loop_tuning.py: the same ZOH plants, T_s = 5 ms
 
 import armocp
 from armocp.closed_loop import closed_loop_metrics, design_tracking_controller, simulate_adaptive_loop, simulate_closed_loop
-from armocp.closed_loop.design import _decoupled_states
-from armocp.linear import linearize
+from armocp.errors import AnalysisError
 from armocp.ocp import RestToRest, solve_rest_to_rest
 
 ANGLE, DURATION, BOUND, TS, T_FINAL = math.radians(22.5), 5.0, 10.0, 0.005, 8.0
@@ -44,16 +43,6 @@ DEFAULTS = dict(tip_error=1e-4, angle_error=0.08, tip_rate_error=7.5e-3, torque_
                 torque_noise=0.75, state_noise=0.04, decay_rate=1.35)
 QUIET = dict(tip_error=2.45e-05, angle_error=0.0676, tip_rate_error=0.00998, torque_weight=0.016, rolloff=69.3,
              torque_noise=188.0, state_noise=0.0338, decay_rate=0.0)
-
-
-def discrete_plant(params: armocp.ArmParameters, modes: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-    """(A, B, C) of the ZOH plant with outputs hub_angle, root_moment, tip_deflection; decoupled states dropped."""
-    s = linearize(armocp.ArmModel(params, modes), 0.0, hub="free")
-    labels = list(s.output_labels)
-    C = np.vstack([s.C[labels.index(n)] for n in ("hub_angle", "root_moment", "tip_deflection")])
-    keep = ~_decoupled_states(s.A, s.B, C)
-    d = control.c2d(control.ss(s.A[np.ix_(keep, keep)], s.B[keep], C[:, keep], np.zeros((3, 1))), TS)
-    return np.asarray(d.A), np.asarray(d.B)[:, 0], np.asarray(d.C)
 
 
 class LinearLoop:
@@ -118,7 +107,7 @@ def search(loop: LinearLoop, iterations: int, seed: int, decay_bound: float) -> 
     def value(w):
         try:
             r = loop.evaluate(w, decay_bound)
-        except (control.ControlArgument, np.linalg.LinAlgError):     # a Riccati equation without a solution
+        except AnalysisError:                       # a Riccati equation without a finite solution
             return None
         return None if r is None else r[0] + 3 * math.hypot(*r[1].values())
 
