@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 import scipy.linalg
-from closed_loop_tuning import discrete_plant  # docs/closed_loop_tuning.py: the same ZOH plants, T_s = 5 ms
+from closed_loop_tuning import Scorer, discrete_plant  # docs/closed_loop_tuning.py: the same ZOH plants, T_s = 5 ms
 
 import armocp
 from armocp.closed_loop import closed_loop_metrics, design_tracking_controller, simulate_adaptive_loop, simulate_closed_loop
@@ -57,20 +57,10 @@ class LinearLoop:
         self.ref = self._open_loop(*discrete_plant(heavy, (1, 2, 3)))[1]
         self.window = self.t >= DURATION + 1.0 - 1e-9
 
-    def _open_loop(self, A, B, C):
-        x, tip, y = np.zeros(A.shape[0]), np.zeros(self.t.size), np.zeros((self.t.size, 2))
-        for k in range(self.t.size):
-            out = C @ x
-            tip[k], y[k] = out[2], out[:2]
-            x = A @ x + B * self.uff[k]
-        return tip, y
+    _open_loop = Scorer._open_loop                      # uses self.t and self.uff
 
     def _closed(self, ctrl, gain: float = 1.0):
-        A, B, C = self.plant
-        cs = ctrl.controller_system()
-        Cp = C[[("hub_angle", "root_moment").index(s) for s in ctrl.sensors]]
-        return (np.block([[A + gain * np.outer(B, cs.D @ Cp), gain * np.outer(B, cs.C)], [cs.B @ Cp, cs.A]]),
-                np.vstack([np.outer(B, cs.D), cs.B]), cs)
+        return Scorer._closed(self, ctrl, *self.plant, gain)
 
     def evaluate(self, weights: dict, decay_bound: float = 0.0) -> tuple[float, dict[str, float]] | None:
         """(largest |tip| over [6, 8] s without noise, tip noise RMS per sensor), None if not robustly stable."""
@@ -83,7 +73,7 @@ class LinearLoop:
             if decay_bound and g == 1.0 and (-s.real[np.abs(s) < 40.0]).min() < decay_bound:
                 return None
         A, B, C = self.plant
-        Acl, Bv, cs = self._closed(ctrl)
+        Acl, Bv, cs, rows = self._closed(ctrl)
         n = A.shape[0]
         rms = {}
         for i, name in enumerate(ctrl.sensors):
@@ -91,7 +81,6 @@ class LinearLoop:
             var[i] = ctrl.noise_std[i] ** 2
             S = scipy.linalg.solve_discrete_lyapunov(Acl, Bv @ np.diag(var) @ Bv.T)
             rms[name] = math.sqrt(float(C[2] @ S[:n, :n] @ C[2]))
-        rows = [("hub_angle", "root_moment").index(s) for s in ctrl.sensors]
         x, z, tip = np.zeros(n), np.zeros(cs.A.shape[0]), np.zeros(self.t.size)
         for k in range(self.t.size):
             out = C @ x
