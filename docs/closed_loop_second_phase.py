@@ -57,7 +57,8 @@ class LinearLoop:
         self.ref = self._open_loop(*discrete_plant(heavy, (1, 2, 3)))[1]
         self.window = self.t >= DURATION + 1.0 - 1e-9
 
-    _open_loop = Scorer._open_loop                      # uses self.t and self.uff
+    _open_loop = Scorer._open_loop                      # use self.t, self.uff and self.ref
+    _tip = Scorer._tip
 
     def _closed(self, ctrl, gain: float = 1.0):
         return Scorer._closed(self, ctrl, *self.plant, gain)
@@ -81,14 +82,7 @@ class LinearLoop:
             var[i] = ctrl.noise_std[i] ** 2
             S = scipy.linalg.solve_discrete_lyapunov(Acl, Bv @ np.diag(var) @ Bv.T)
             rms[name] = math.sqrt(float(C[2] @ S[:n, :n] @ C[2]))
-        x, z, tip = np.zeros(n), np.zeros(cs.A.shape[0]), np.zeros(self.t.size)
-        for k in range(self.t.size):
-            out = C @ x
-            tip[k] = out[2]
-            dy = (out[:2] - self.ref[k])[rows]
-            u = float((cs.C @ z + cs.D @ dy)[0])
-            z = cs.A @ z + cs.B @ dy
-            x = A @ x + B * min(max(self.uff[k] + u, -BOUND), BOUND)
+        tip = self._tip(cs, rows, A, B, C, BOUND)
         return float(np.abs(tip[self.window]).max()), rms
 
 

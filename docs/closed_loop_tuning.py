@@ -87,6 +87,18 @@ class Scorer:
         return (np.block([[A + gain * np.outer(B, cs.D @ Cp), gain * np.outer(B, cs.C)], [cs.B @ Cp, cs.A]]),
                 np.vstack([np.outer(B, cs.D), cs.B]), cs, rows)
 
+    def _tip(self, cs, rows, A, B, C, bound: float = 10.0) -> np.ndarray:
+        """The tip under the feedforward plus the controller ``cs`` (torque saturated at ``bound``), no noise."""
+        x, z, tip = np.zeros(A.shape[0]), np.zeros(cs.A.shape[0]), np.zeros(self.t.size)
+        for k in range(self.t.size):
+            out = C @ x
+            tip[k] = out[2]
+            dy = (out[:2] - self.ref[k])[rows]
+            u = float((cs.C @ z + cs.D @ dy)[0])
+            z = cs.A @ z + cs.B @ dy
+            x = A @ x + B * min(max(self.uff[k] + u, -bound), bound)
+        return tip
+
     def score(self, weights: dict, decay_bound: bool = True) -> tuple[float, dict]:
         """The worst ratio over the plants with model error (0 if not robustly stable), and each plant's."""
         ctrl = design_tracking_controller(self.design, sample_time=TS, **weights)
@@ -104,14 +116,7 @@ class Scorer:
             S = scipy.linalg.solve_discrete_lyapunov(Acl, Bv @ np.diag(np.square(ctrl.noise_std)) @ Bv.T)
             n = A.shape[0]
             noise = math.sqrt(float(C[2] @ S[:n, :n] @ C[2]))
-            x, z, tip = np.zeros(n), np.zeros(cs.A.shape[0]), np.zeros(self.t.size)
-            for k in range(self.t.size):
-                out = C @ x
-                tip[k] = out[2]
-                dy = (out[:2] - self.ref[k])[rows]
-                u = float((cs.C @ z + cs.D @ dy)[0])
-                z = cs.A @ z + cs.B @ dy
-                x = A @ x + B * min(max(self.uff[k] + u, -10.0), 10.0)
+            tip = self._tip(cs, rows, A, B, C)
             ratios[name] = self.ff[name] / (np.abs(tip[self.window]).max() + 3 * noise)
         return min(v for k, v in ratios.items() if k != "nominal"), ratios
 
