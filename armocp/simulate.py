@@ -33,7 +33,8 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     """The DAE of the whole run and the solver options it needs.
 
     The torque enters through the piecewise-constant input u = (piece index, piece parameters), so
-    one integrator covers every piece; the work T theta' - damping power is a quadrature. With
+    one integrator covers every piece; the work T theta' - damping power is a quadrature under IDAS's
+    implicit form and the last state otherwise (in the error test, like every state). With
     ``jumps`` (the torque itself jumps somewhere) a zero-crossing function that never crosses is
     added: with it CasADi re-initialises the solver wherever u changes, a restart at each piece.
     With ``jacobian="rest"`` the ODE's value is unchanged and its derivative is that of the arm at
@@ -44,24 +45,27 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
     callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
     needs_mx = model.symbolic is ca.MX or callback or jacobian == "rest"
     sym = ca.MX if needs_mx else ca.SX
-    x, t = sym.sym("x", model.n_states), sym.sym("t")
-    u = sym.sym("u", 1 + torque.n_piece_parameters)
+    t, u = sym.sym("t"), sym.sym("u", 1 + torque.n_piece_parameters)
     T = torque.piece_expression(t, u[1:]) + 0 * t
-    dae: dict[str, Any] = {"x": x, "t": t, "u": u, "quad": model.power(x, T)}
     opts: dict[str, Any] = {}
     if method == "idas_implicit":
         n = model.n_dof
-        a = sym.sym("a", n)
+        x, a = sym.sym("x", model.n_states), sym.sym("a", n)
         M = model.mass_matrix(x[:n])
         f = model.forces(x[:n], x[n:])
-        dae.update(z=a, ode=ca.vertcat(x[n:], a), alg=ca.mtimes(M, a) - f - model.input_matrix * T)
+        dae: dict[str, Any] = {"x": x, "t": t, "u": u, "z": a, "ode": ca.vertcat(x[n:], a),
+                               "alg": ca.mtimes(M, a) - f - model.input_matrix * T, "quad": model.power(x, T)}
         # z0 = M^-1 (f + B T) is supplied as the guess; the accelerations are left out of the
         # error test (index-1 DAE). calc_ic=False fails in IDASolve here, so IDAS polishes z0.
         opts.update(calc_ic=True, suppress_algebraic=True)
-    elif jacobian == "rest":
-        dae["ode"] = rest_jacobian_ode(model, x, T)
     else:
-        dae["ode"] = model.ode(x, T)
+        # the work as the last state, not a quadrature: CVODES's quadratures and CasADi's separate
+        # call for them cost about 4 us per right-hand side, a third of a one-mode run
+        xw = sym.sym("x", model.n_states + 1)
+        x = xw[:model.n_states]
+        ode = rest_jacobian_ode(model, x, T) if jacobian == "rest" else model.ode(x, T)
+        dae = {"x": xw, "t": t, "u": u, "ode": ca.vertcat(ode, model.power(x, T))}
+        x = xw
     if method == "cvodes_adams":
         opts["linear_multistep_method"] = "adams"
     compiled = False
@@ -70,8 +74,7 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
                                                rest=jacobian == "rest", callback=callback)
         if rhs is not None:
             x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
-            T = torque.piece_expression(t, u[1:]) + 0 * t
-            dae = {"x": x, "t": t, "u": u, "ode": rhs(t, x, u), "quad": model.power(x, T)}
+            dae = {"x": x, "t": t, "u": u, "ode": rhs(t, x, u)}
     if jumps:
         dae["zero"] = 1 + 0 * t
     return dae, opts, compiled
@@ -87,8 +90,8 @@ def _evaluator(model: ArmModel, t: Any, x: Any, u: Any, T: Any, ode: Any, *, sca
     Jacobian; never under a Python torque), or, on scalar equations until the library is there, the
     same function interpreted with the library's own Jacobian: the integrator's differentiation of
     the expression may order some sums otherwise, and the run would not be the same to the last bit
-    before and after. The quadrature (the torque's work) stays out of the library: the integrator
-    evaluates it on its own, and a library evaluates all of its outputs at every call. Without a
+    before and after. The work is the last state, so it is in the library with the arm's states
+    (x' and the work's rate in one call, its Jacobian with theirs). Without a
     function, under the rest Jacobian, the expression takes its value from the model's own ode
     library, shared by every torque (under a Python torque, or until this torque's library is kept:
     a torque shaper's, used once or twice).
@@ -105,7 +108,8 @@ def _evaluator(model: ArmModel, t: Any, x: Any, u: Any, T: Any, ode: Any, *, sca
     if rest:
         value, compiled = value_ode(model)
         if compiled:
-            return None, rest_jacobian_ode(model, x, T, value), True
+            n = model.n_states                          # the node form's ode in value, then the work
+            return None, ca.vertcat(rest_jacobian_ode(model, x[:n], T, value), ode[n]), True
     return None, ode, False
 
 
@@ -151,11 +155,12 @@ class _Run:
         with captured_stderr():              # CasADi's own messages: the caller reports the failure
             F = ca.integrator("simulate", "idas" if self.method.startswith("idas") else "cvodes", self.dae,
                               float(grid[a]), [float(v) for v in grid[a + 1:b + 1]], self.opts)
-        args: dict[str, Any] = {"x0": x0, "u": self.U[:, a:b]}
+        n = self.model.n_states
         if self.method == "idas_implicit":
-            args["z0"] = _consistent_acceleration(self.model, x0, float(self.torque(grid[a])))
-        res = F(**args)
-        return np.array(res["xf"]).reshape(self.model.n_states, -1), np.array(res["qf"]).ravel(), F.stats()
+            res = F(x0=x0, u=self.U[:, a:b], z0=_consistent_acceleration(self.model, x0, float(self.torque(grid[a]))))
+            return np.array(res["xf"]).reshape(n, -1), np.array(res["qf"]).ravel(), F.stats()
+        xf = np.array(F(x0=np.r_[x0, 0.0], u=self.U[:, a:b])["xf"]).reshape(n + 1, -1)
+        return xf[:n], xf[n], F.stats()
 
 
 def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLike | None = None,

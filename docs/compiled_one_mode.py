@@ -46,8 +46,9 @@ def main():
     torque = armocp.cycloidal_torque(model, math.radians(22.5), 5.0)
     grid = np.linspace(0.0, 10.0, 1001)
     run = simulate_module._Run(model, torque, grid, "cvodes", {})
-    dae, x0 = run.dae, np.zeros(model.n_states)
-    rhs = ca.Function("rhs", [dae["x"], dae["t"], dae["u"]], [dae["ode"], dae["quad"]])
+    dae = run.dae
+    x0 = np.zeros(dae["x"].shape[0])                     # the arm's states, then the torque's work
+    rhs = ca.Function("rhs", [dae["x"], dae["t"], dae["u"]], [dae["ode"]])
     with tempfile.TemporaryDirectory() as d:
         cg = ca.CodeGenerator("armocp_rhs.c", {"with_header": False})
         cg.add(rhs)
@@ -59,9 +60,8 @@ def main():
         print(f"compile: {time.perf_counter() - t0:.2f} s ({rhs.n_instructions()} + {rhs.jacobian().n_instructions()} "
               "instructions)")
         external = ca.external("rhs", os.path.join(d, "armocp_rhs.so"))
-        x, t, u = ca.MX.sym("x", model.n_states), ca.MX.sym("t"), ca.MX.sym("u", dae["u"].shape[0])
-        ode, quad = external(x, t, u)
-        compiled = {"x": x, "t": t, "u": u, "ode": ode, "quad": quad}
+        x, t, u = ca.MX.sym("x", x0.size), ca.MX.sym("t"), ca.MX.sym("u", dae["u"].shape[0])
+        compiled = {"x": x, "t": t, "u": u, "ode": external(x, t, u)}
         print(f"{'':12s} {'method':6s} {'build [s]':>9s} {'run [s]':>8s} {'steps':>6s} {'theta(10 s) [rad]':>18s}")
         for name, system in (("interpreted", dae), ("compiled", compiled)):
             for method in ("bdf", "adams"):
