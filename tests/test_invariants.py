@@ -52,7 +52,7 @@ def test_energy_gain_equals_torque_work(modes, damping):
     gained = tr.energy - tr.energy[0]
     scale = np.abs(gained).max()
     assert np.abs(gained - tr.work).max() <= 1e-7 * scale
-    # an independent check of the integrator's work quadrature: Simpson on the dense output
+    # an independent check of the integrator's work (the last state it integrates): Simpson on the dense output
     from scipy.integrate import simpson
     power = tr.u * tr.hub_speed
     if damping == 0.0:

@@ -34,6 +34,9 @@ def test_breakpoint_restart_matches_split_integration(rigid):
     first = simulate(rigid, 3.0, 2.0, t_eval=[0.0, 2.0], rtol=1e-11, atol=1e-13)
     second = simulate(rigid, 0.0, 4.0, t0=2.0, x0=first.x[:, -1], t_eval=[2.0, 4.0], rtol=1e-11, atol=1e-13)
     np.testing.assert_allclose(one.x[:, -1], second.x[:, -1], rtol=1e-8, atol=1e-11)
+    # the work (the integrated ODE's last state) is carried across the restart, not begun again
+    assert abs(first.work[-1]) > 1e-3
+    assert one.work[-1] == pytest.approx(first.work[-1] + second.work[-1], rel=1e-8, abs=1e-13)
 
 
 @pytest.mark.parametrize("method", ["cvodes_adams", "idas", "idas_implicit"])
