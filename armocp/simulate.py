@@ -60,20 +60,19 @@ def _dae(model: ArmModel, torque: TorqueInput, method: str, jumps: bool,
         opts.update(calc_ic=True, suppress_algebraic=True)
     else:
         # the work as the last state, not a quadrature: CVODES's quadratures and CasADi's separate
-        # call for them cost about 4 us per right-hand side, a third of a one-mode run
+        # call for them cost about 4 us per right-hand side, 40 % of a one-mode run
         xw = sym.sym("x", model.n_states + 1)
         x = xw[:model.n_states]
         ode = rest_jacobian_ode(model, x, T) if jacobian == "rest" else model.ode(x, T)
         dae = {"x": xw, "t": t, "u": u, "ode": ca.vertcat(ode, model.power(x, T))}
-        x = xw
     if method == "cvodes_adams":
         opts["linear_multistep_method"] = "adams"
     compiled = False
     if method != "idas_implicit":
-        rhs, dae["ode"], compiled = _evaluator(model, t, x, u, T, dae["ode"], scalar=sym is ca.SX,
+        rhs, dae["ode"], compiled = _evaluator(model, t, dae["x"], u, T, dae["ode"], scalar=sym is ca.SX,
                                                rest=jacobian == "rest", callback=callback)
         if rhs is not None:
-            x, t, u = ca.MX.sym("x", x.shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
+            x, t, u = ca.MX.sym("x", dae["x"].shape[0]), ca.MX.sym("t"), ca.MX.sym("u", u.shape[0])
             dae = {"x": x, "t": t, "u": u, "ode": rhs(t, x, u)}
     if jumps:
         dae["zero"] = 1 + 0 * t
