@@ -13,7 +13,9 @@ use the arm's Jacobian at rest, ``jacobian="rest"``, the exact one on the one-mo
 and the node form's runs with ``jacobian="exact"`` (interpreted) beside them. Then, at 5 modes, armocp
 (Adams, and BDF with ``method="cvodes"``) against scipy ``solve_ivp`` (LSODA) on the
 hand-written numpy right-hand side of the same equations (``armocp.numpy_rhs``), each run's tip
-error measured against a reference at rtol 1e-12: the ratio at equal measured accuracy.
+error measured against a reference at rtol 1e-12: the ratio at equal measured accuracy. And what
+CasADi's own timers cost the one-mode run (two C ``clock()`` system calls around every call to the
+right-hand side or its Jacobian, measured on this machine).
 Medians of repeated runs; prints, asserts nothing.
 
     python benchmarks/bench_simulate.py [--quick]
@@ -22,6 +24,7 @@ Medians of repeated runs; prints, asserts nothing.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import math
 import os
 import statistics
@@ -99,6 +102,41 @@ def modes_table(repeats: int, sizes: tuple[int, ...]) -> None:
                   + (f"  {'met' if t <= bar else 'NOT met'}" if bar else ""))
 
 
+def clock_cost(repeats: int = 5, n: int = 200_000) -> float:
+    """The cost of one C ``clock()`` [s] on this machine (a ``clock_gettime`` system call for the process's
+    CPU time, which no vDSO serves): CasADi times every call its integrators make to the right-hand side
+    or its Jacobian with two of them (``ScopedTiming`` in ``OracleFunction::calc_function``, always on).
+    Measured through ctypes, less the cost of calling an equally trivial C function (``labs``)."""
+    libc = ctypes.CDLL(None)
+    clock, labs = libc.clock, libc.labs
+    labs.argtypes, labs.restype = [ctypes.c_long], ctypes.c_long
+
+    def per_call(fn):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - t0) / n
+    return statistics.median(per_call(clock) - per_call(lambda: labs(1)) for _ in range(repeats))
+
+
+def timer_share(repeats: int) -> None:
+    """What CasADi's per-call timers cost the one-mode run: calls x 2 clock() against the call's time."""
+    p = armocp.ArmParameters.paper()
+    c = clock_cost()
+    runs = []
+    for _ in range(repeats):
+        model = armocp.ArmModel(p, (1,))
+        t0 = time.perf_counter()
+        tr = armocp.simulate(model, armocp.cycloidal_torque(model, ANGLE, DURATION), T_FINAL, rtol=1e-8)
+        runs.append((time.perf_counter() - t0, tr.stats))
+    t, st = statistics.median(r[0] for r in runs), runs[-1][1]
+    calls = st["rhs_evaluations"] + st["jacobian_evaluations"]
+    timers = 2 * c * calls
+    print(f"\nCasADi's timers at 1 mode: clock() {c * 1e9:.0f} ns on this machine; {calls} calls to the right-hand side "
+          f"and its Jacobian, two clock() each: {timers:.3f} s of the {t:.3f} s call ({100 * timers / t:.0f} %); "
+          f"without them {t - timers:.3f} s (bar {BARS[1]:g} s)")
+
+
 def scipy_run(rhs, rtol, atol, t_eval):
     pieces, x0 = [], np.zeros(rhs.model.n_states)
     for a, b in ((0.0, DURATION), (DURATION, T_FINAL)):
@@ -153,6 +191,7 @@ def main() -> None:
     args = ap.parse_args()
     repeats = 1 if args.quick else 5
     modes_table(repeats, (1, 2, 3, 5, 8) if args.quick else (1, 2, 3, 5, 8, 12))
+    timer_share(repeats)
     if not args.quick:
         lsoda_comparison(repeats)
 
