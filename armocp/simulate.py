@@ -224,12 +224,22 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
     jacobian = resolve(jacobian, model, method)
     if t_eval is None:
         t_eval = np.linspace(t0, t_final, max(201, int(round(100 * (t_final - t0))) + 1))
-    t_eval = np.asarray(t_eval, dtype=float).ravel()
+    try:
+        if isinstance(t_eval, (str, bytes)):
+            raise TypeError
+        t_eval = np.asarray(t_eval, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"t_eval={t_eval!r} is not an array of times; allowed: a non-empty, finite, strictly "
+                              "increasing array [s]") from None
     if t_eval.size == 0 or not np.all(np.isfinite(t_eval)) or np.any(np.diff(t_eval) <= 0):
         raise InvalidArgument("t_eval must be a non-empty, finite, strictly increasing array")
     if t_eval[0] < t0 - 1e-12 or t_eval[-1] > t_final + 1e-12:
         raise InvalidArgument(f"t_eval must lie in [t0, t_final] = [{t0:g}, {t_final:g}]")
-    x0 = np.zeros(model.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    try:
+        x0 = np.zeros(model.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"x0={x0!r} is not an array of numbers; allowed: finite numbers with shape "
+                              f"({model.n_states},) ordered as {model.state_names}") from None
     if x0.shape != (model.n_states,) or not np.all(np.isfinite(x0)):
         raise InvalidArgument(f"x0 must be finite with shape ({model.n_states},) ordered as {model.state_names}")
 

@@ -13,6 +13,7 @@ from armocp import (
     cycloidal_torque,
     simulate,
 )
+from armocp.errors import InvalidArgument
 
 
 @pytest.fixture(scope="module")
@@ -100,11 +101,24 @@ def test_integrator_failure_carries_partial_trajectory(model):
     (dict(t_final=2.0, max_steps=0), "max_steps"),
     (dict(t_final=2.0, jacobian="numeric"), "jacobian='numeric'"),
     (dict(t_final=2.0, jacobian="rest", method="idas_implicit"), "jacobian='rest'"),
+    (dict(t_final=2.0, x0="abc"), r"x0='abc' is not an array of numbers"),
+    (dict(t_final=2.0, t_eval="0.1"), r"t_eval='0.1' is not an array of times"),
 ])
 def test_bad_simulate_arguments(model, kwargs, match):
     t_final = kwargs.pop("t_final")
     with pytest.raises(ValueError, match=match):
         simulate(model, 0.0, t_final, **kwargs)
+
+
+def test_a_torque_function_that_raises_is_named_with_what_it_raised(model):
+    with pytest.raises(InvalidArgument, match=r"the torque function raised TypeError: .*NoneType.* at t = 0 s"):
+        simulate(model, lambda t: None, 0.1)
+
+
+@pytest.mark.parametrize("value", [np.int64(1), np.float32(1.0), 1])
+def test_a_numpy_number_is_a_constant_torque(model, value):
+    tr = simulate(model, value, 0.1)
+    np.testing.assert_array_equal(tr.u, 1.0)
 
 
 def test_csv_header_names_every_unit_and_old_headers_still_load(model, tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 
 import casadi as ca
@@ -67,7 +68,32 @@ class CallableTorque(TorqueInput):
         self._callback = _PyCallback(fn)
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.array([float(self.fn(float(ti))) for ti in t])
+        """The function at each time, one call per time.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Times [s].
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Torque [N m] (what the function returned, as floats).
+
+        Raises
+        ------
+        InvalidArgument
+            The function raised, or returned something that is not one number: the message says what
+            and at which time.
+        """
+        out = np.empty(len(t))
+        for i, ti in enumerate(t):
+            try:
+                out[i] = float(self.fn(float(ti)))
+            except Exception as exc:         # the user's function: say which, where, and what it raised
+                raise InvalidArgument(f"the torque function raised {type(exc).__name__}: {exc} at t = {float(ti):.6g} s; "
+                                      "allowed: a function of t [s] that returns one number [N m]") from exc
+        return out
 
     def expression(self, t: ca.SX | ca.MX) -> ca.MX:
         """The torque as a CasADi callback of time (MX only).
@@ -117,7 +143,7 @@ def as_torque(torque: object) -> TorqueInput:
     """
     if isinstance(torque, TorqueInput):
         return torque
-    if isinstance(torque, (int, float)) and not isinstance(torque, bool):
+    if isinstance(torque, numbers.Real) and not isinstance(torque, (bool, np.bool_)):
         value = float(torque)
         if not math.isfinite(value):
             raise InvalidArgument(f"torque={torque!r} must be finite")
