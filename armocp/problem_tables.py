@@ -77,7 +77,9 @@ def _torque(tq: dict[str, Any], params: ArmParameters, check: Any) -> tuple[Torq
         return torque, float(t[-1])
     if "value" not in tq:
         raise check.fail("torque.value", "kind 'constant' needs value [N m]")
-    return check.build(lambda: ConstantTorque(tq["value"]), {"value": "torque.value"}, "torque.value"), 0.0
+    torque = check.build(lambda: ConstantTorque(tq["value"]), {"value": "torque.value"}, "torque.value")
+    # a torque that never stops has no "after the manoeuvre" (zero: the free response from the initial state)
+    return torque, 0.0 if float(tq["value"]) == 0.0 else math.inf
 
 
 def _simulate(s: dict[str, Any], model: ArmModel, check: Any) -> dict[str, Any]:

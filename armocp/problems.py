@@ -115,6 +115,8 @@ SCHEMA: dict[str, dict[str, type]] = {
     "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
+#: [ocp] keys of task rest_to_rest that task closed_loop does not read
+CLOSED_LOOP_UNUSED_OCP_KEYS = ("residual_tol", "max_intervals", "converged", "max_modes", "compare")
 TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
@@ -130,6 +132,8 @@ SWEEP_OUTPUTS = {
                      "ocp.stats.peak_torque"),
     "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
     "floquet": ("floquet.largest_growth_rate_1_s",),
+    "closed_loop": ("ocp.status", "closed_loop.status", "closed_loop.residual_tip_m.feedforward",
+                    "closed_loop.residual_tip_m.lqg", "closed_loop.improvement", "closed_loop.peak_torque_Nm.lqg"),
 }
 
 
@@ -165,7 +169,8 @@ class Problem:
     torque : TorqueInput or None
         The ``[torque]`` of a simulate task [N m] (None for the other tasks).
     manoeuvre_end : float
-        End of the simulate task's manoeuvre [s] (0 for a constant torque and the other tasks).
+        End of the simulate task's manoeuvre [s] (0 for the other tasks and a zero constant torque; inf for a
+        constant torque that is not zero, which has no "after the manoeuvre").
     t_final : float
         ``[simulate] t_final`` [s] (0 for the other tasks).
     rtol, atol : float
@@ -374,6 +379,11 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
     elif task == "floquet":
         options = _floquet(data.get("floquet", {}), check)
     elif task == "closed_loop":             # the feedforward: the [ocp] table's rest-to-rest torque
+        for key in CLOSED_LOOP_UNUSED_OCP_KEYS:
+            if key in data.get("ocp", {}):
+                raise check.fail(f"ocp.{key}", "not used by task 'closed_loop': its feedforward is one solve on the "
+                                               "[ocp] mesh, verified (refinement, the mode ladder and the baselines are "
+                                               "task 'rest_to_rest''s)")
         options = _ocp(data, "rest_to_rest", model, check)
         options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail,
                                                    duration=options["duration"])

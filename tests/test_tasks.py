@@ -312,3 +312,14 @@ def test_resume_refuses_another_sweep_and_a_foreign_directory(tmp_path):
     assert (tmp_path / "other" / "notes.txt").read_text() == "mine"
     with pytest.raises(InvalidArgument, match="choose one"):
         run_problem(_sweep_file(tmp_path, values=(0.0,)), out, resume=True, force=True)
+
+
+@pytest.mark.parametrize("value, has_manoeuvre", [(1.0, False), (0.0, True)])
+def test_a_constant_torque_has_no_after_the_manoeuvre_unless_it_is_zero(tmp_path, value, has_manoeuvre):
+    """A torque that never stops leaves no residual to report; a zero one is the free response from the start."""
+    problem = parse_problem({"torque": {"kind": "constant", "value": value}, "model": {"modes": [1]},
+                             "simulate": {"t_final": 0.5, "initial": {"q1": 1e-3}}, "output": {"plots": False}},
+                            source="c.toml")
+    assert problem.manoeuvre_end == (0.0 if has_manoeuvre else math.inf)
+    s = run(problem, tmp_path / "o")
+    assert ("manoeuvre" in s) == has_manoeuvre and ("residual_definition" in s) == has_manoeuvre
