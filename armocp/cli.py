@@ -160,13 +160,25 @@ def _print_floquet(summary: dict[str, Any], out: Path) -> None:
     print(f"  written to               {out}/")
 
 
+def _column_names(paths: list[str]) -> list[str]:
+    """The shortest tail of each dotted path that tells it from the others (``rows.0.residual_tip``)."""
+    names = []
+    for path in paths:
+        parts = path.split(".")
+        k = 1
+        while k < len(parts) and sum(p.split(".")[-k:] == parts[-k:] for p in paths) > 1:
+            k += 1
+        names.append(".".join(parts[-k:]))
+    return names
+
+
 def _print_sweep(summary: dict[str, Any], out: Path) -> None:
     rows = summary["rows"]
     cols = [k for k in rows[0] if k not in ("case", "error")]
     run_now = "" if summary["cases_run"] == summary["n_cases"] else f" ({summary['cases_run']} run now, the others resumed)"
     print(f"{summary['problem']}: sweep of {summary['base_task']} over {summary['parameter']}, {summary['n_cases']} cases"
           f"{run_now}, {summary['n_failed']} failed, {summary['wall_time_s']:.1f} s")
-    print("  " + "".join(f"{c.split('.')[-1][:22]:>24s}" for c in cols))
+    print("  " + "".join(f"{c[:22]:>24s}" for c in _column_names(cols)))
     for r in rows:
         cells = [f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols]
         print("  " + "".join(f"{c:>24s}" for c in cells) + (f"   error: {r['error']}" if r["error"] else ""))
@@ -197,6 +209,8 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
         print(f"  {r['configuration']:22s}{_length(r['residual_tip']):>14s}{settle:>14s}{r['peak_torque']:13.4f}"
               f"{r['final_angle_error']:17.3e}")
     print(f"  feedforward + feedback leaves {c['improvement']:.3g} times less tip vibration than the feedforward alone")
+    if "adaptive" in c:
+        print(f"  adaptive loop            {c['adaptive']['status']}: {c['adaptive']['message']}")
     print(f"  written to               {out}/")
 
 

@@ -98,7 +98,11 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
         "problem": problem.name, "description": problem.description, "source": problem.source, "task": "sweep",
         "base_task": o["base_task"], "parameter": o["parameter"], "n_cases": n, "n_failed": table.n_failed,
         "cases_run": len(todo), "wall_time_s": elapsed, "rows": rows}
-    if any("residual" in path for path in o["outputs"]):
+    if o["base_task"] == "closed_loop" and any(path.startswith("closed_loop.") and "residual" in path
+                                                for path in o["outputs"]):
+        from .closed_loop.metrics import RESIDUAL_AFTER_DEFINITION
+        summary["residual_definition"] = RESIDUAL_AFTER_DEFINITION
+    elif any("residual" in path for path in o["outputs"]):
         summary["residual_definition"] = RESIDUAL_DEFINITION
     if problem.outputs["csv"]:
         table.to_csv(out / "sweep.csv")

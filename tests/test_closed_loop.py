@@ -116,6 +116,22 @@ def test_simulation_refuses_bad_input_naming_it(model1, ctrl1, cycloid, kwargs, 
         simulate_closed_loop(model1, cycloid, t_final, **args)
 
 
+@pytest.mark.parametrize("feedforward, disturbance, match", [
+    (lambda t: float("nan"), None, r"the feedforward torque is nan at the sample t = 0 s"),
+    (0.0, lambda t: math.inf if t > 0.02 else 0.0, r"the disturbance torque is inf at the sample t = 0.025 s"),
+])
+def test_a_torque_that_is_not_finite_is_named_before_the_run(model1, ctrl1, feedforward, disturbance, match):
+    with pytest.raises(InvalidArgument, match=match):
+        simulate_closed_loop(model1, feedforward, 0.05, controller=ctrl1, disturbance=disturbance)
+
+
+def test_a_run_needs_one_sample_after_its_start_and_a_controller_state_is_a_pair(model1, ctrl1):
+    with pytest.raises(InvalidArgument, match=r"t_final=0.1 s is less than half a sample time \(0.3 s\)"):
+        simulate_closed_loop(model1, 1.0, 0.1, sample_time=0.3)
+    with pytest.raises(InvalidArgument, match=r"controller_state must be a pair"):
+        simulate_closed_loop(model1, 1.0, 0.05, controller=ctrl1, controller_state=(np.zeros(4),))
+
+
 def test_simulation_needs_a_sample_time_without_a_controller(model1, cycloid):
     with pytest.raises(InvalidArgument, match="sample_time=None without a controller"):
         simulate_closed_loop(model1, cycloid, 1.0)
@@ -285,6 +301,8 @@ def test_metrics_follow_their_definitions(model1, ctrl1, cycloid):
     assert m.final_angle_error == run.hub_angle[-1] - ANGLE
     with pytest.raises(InvalidArgument, match="before the residual's window ends"):
         closed_loop_metrics(run, 5.0, ANGLE, window=5.0)
+    with pytest.raises(InvalidArgument, match=r"window=0.001 s holds no sample time .* allowed: window >= the sample"):
+        closed_loop_metrics(run, 5.0, ANGLE, delay=0.0021, window=0.001)
 
 
 def test_comparison_table_has_the_three_configurations(model1, ctrl1, cycloid):
@@ -294,6 +312,16 @@ def test_comparison_table_has_the_three_configurations(model1, ctrl1, cycloid):
     assert "FF alone" in text and "PD alone" in text and "FF + LQR/Kalman" in text and "[N m]" in text
     assert all(dataclasses.is_dataclass(r) for r in cmp.rows)
     assert cmp.improvement == cmp.rows[0].residual_tip / cmp.rows[2].residual_tip
+    assert cmp.pd.noise_std == dict(zip(ctrl1.sensors, ctrl1.noise_std))["hub_angle"]   # the same encoder
+
+
+def test_the_default_pd_row_reads_the_controllers_encoder_or_the_default_one(model1):
+    from armocp.closed_loop import SENSORS
+    for sensors, noise, expected in ((("hub_angle", "root_moment"), {"hub_angle": 1e-2}, 1e-2),
+                                     (("hub_angle",), None, SENSORS["hub_angle"][1])):
+        ctrl = design_tracking_controller(model1, sensors=sensors, noise_std=noise)
+        cmp = compare_closed_loop(ctrl, model1, 0.0, 0.1, 0.0, delay=0.0, window=0.05)
+        assert cmp.pd.noise_std == expected
 
 
 # --------------------------------------------------------------------------- the headline

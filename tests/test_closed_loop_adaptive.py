@@ -16,7 +16,7 @@ from armocp.closed_loop import (
     simulate_adaptive_loop,
     simulate_closed_loop,
 )
-from armocp.errors import InvalidArgument
+from armocp.errors import InvalidArgument, InvalidType
 
 ANGLE, DURATION, TS = math.radians(22.5), 5.0, 0.005
 
@@ -245,3 +245,32 @@ def test_the_adaptive_loop_refuses_bad_input(payload_design, heavier):
     with pytest.raises(InvalidArgument, match="second_options without redesign"):
         simulate_adaptive_loop(heavier, torque, DURATION, ANGLE, DURATION + 1.0, controller=ctrl, redesign=False,
                                second_options={"tip_error": 1e-3})
+    # the second phase keeps the sample time and sensors; a misspelt option is named before anything runs
+    for options, match in (({"sample_tim": 0.01}, r"second_options\['sample_tim'\]: not an option"),
+                           ({"sample_time": 0.01}, r"second_options\['sample_time'\]: not an option .* sample time and "
+                                                   r"sensors stay the first phase's")):
+        with pytest.raises(InvalidArgument, match=match):
+            simulate_adaptive_loop(heavier, torque, DURATION, ANGLE, DURATION + 1.0, controller=ctrl,
+                                   second_options=options)
+    with pytest.raises(InvalidType, match="second_options must be a mapping"):
+        simulate_adaptive_loop(heavier, torque, DURATION, ANGLE, DURATION + 1.0, controller=ctrl, second_options=[1])
+    for t_end, t_final, name in ((5.0023, 6.0, "t_end"), (5.0, 6.0023, "t_final")):
+        with pytest.raises(InvalidArgument, match=rf"{name}={t_final if name == 't_final' else t_end!r} s is not a "
+                                                  "sample time of the controller"):
+            simulate_adaptive_loop(heavier, torque, t_end, ANGLE, t_final, controller=ctrl)
+
+
+def test_a_fit_that_does_not_determine_the_payload_is_not_used_for_a_replan():
+    """A design without a payload, a plant with a 1 kg one, a 1 s manoeuvre, re-planned at 0.5 s: the fit ends at the
+    tip-mass bound with a singular normal matrix (residual rms ~1e4 noise std). The run says the fit did not determine
+    the parameters and does not re-plan on them."""
+    p = armocp.ArmParameters.paper()
+    design, plant = armocp.ArmModel(p, (1,)), armocp.ArmModel(p.replace(tip_mass=1.0), (1,))
+    ctrl = design_tracking_controller(design)
+    adaptive = simulate_adaptive_loop(plant, armocp.cycloidal_torque(design, 0.3, 1.0), 1.0, 0.3, 1.5, controller=ctrl,
+                                      replan_at=0.5)
+    ident = adaptive.identification
+    assert ident.status == "not_identifiable" and not ident.success
+    assert not (ident.std[0] <= 0.1 * p.arm_mass and ident.std[1] <= 1.0)
+    assert adaptive.status == "identification_failed" and adaptive.replan is None
+    assert "does not determine the tip mass and EI" in adaptive.message

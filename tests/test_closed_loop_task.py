@@ -31,10 +31,51 @@ def doc(**closed_loop):
     ({"window": 0.0}, "closed_loop.window"),
     ({"replan_at": 5.0}, "closed_loop.replan_at"),
     ({"replan_at": 0.05}, "closed_loop.replan_at"),
+    ({"window": 0.001}, "closed_loop.window"),                          # shorter than the 5 ms sample time
+    ({"sample_time": 0.6}, "closed_loop.sample_time"),                  # fewer than 10 samples of the 5 s manoeuvre
+    ({"sensors": ["hub_angle", "hub_angle"]}, "closed_loop.sensors"),
 ])
 def test_bad_closed_loop_tables_name_the_key(table, key):
     with pytest.raises(ProblemError, match=f"t.toml: {key.replace('[', '.').replace(']', '.')}"):
         parse_problem(doc(**table), source="t.toml")
+
+
+def test_what_the_task_would_not_use_is_refused_naming_the_key():
+    """A base stiffness factor on a rigid base, [ocp] keys of rest_to_rest's refinement and baselines, a re-plan to a
+    manoeuvre end that is not a sample time: each named, none silently dropped."""
+    rigid = {**doc(plant={"base_stiffness_factor": 0.5}), "parameters": {"S1": math.inf, "S2": math.inf}}
+    with pytest.raises(ProblemError, match=r"closed_loop.plant.base_stiffness_factor: 0.5 has nothing to scale"):
+        parse_problem(rigid, source="t.toml")
+    for key, value in (("residual_tol", 1e-8), ("max_intervals", 80), ("converged", True), ("max_modes", 4),
+                       ("compare", ["zv"])):
+        bad = {**doc(), "ocp": {**BASE["ocp"], key: value}}
+        with pytest.raises(ProblemError, match=rf"t.toml: ocp.{key}: not used by task 'closed_loop'"):
+            parse_problem(bad, source="t.toml")
+    off_grid = {**doc(replan_at=1.5), "ocp": {**BASE["ocp"], "duration": 5.0021}}
+    with pytest.raises(ProblemError, match=r"closed_loop.replan_at: .* ocp.duration = 5.0021 s is not a multiple"):
+        parse_problem(off_grid, source="t.toml")
+    parse_problem({**doc(plant={"base_stiffness_factor": 1.0}), "parameters": {"S1": math.inf, "S2": math.inf}},
+                  source="t.toml")                                     # 1 changes nothing: allowed
+
+
+def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
+    """One case (a 1 s manoeuvre, one mode, the window right after the end): the sweep table names the
+    feedforward's and the loop's residuals by configuration and the closed loop's residual definition."""
+    from armocp.closed_loop.metrics import RESIDUAL_AFTER_DEFINITION
+    from armocp.tasks import run
+    problem = parse_problem({"problem": {"task": "sweep"}, "model": {"modes": [1]},
+                             "sweep": {"task": "closed_loop", "parameter": "closed_loop.seed", "values": [3]},
+                             "ocp": {"angle_deg": 10.0, "duration": 1.0},
+                             "closed_loop": {"delay": 0.1, "window": 0.2, "plant": {"modes": [1]}},
+                             "output": {"plots": False}}, source="sw.toml")
+    s = run(problem, tmp_path / "o")
+    assert s["n_failed"] == 0 and s["residual_definition"] == RESIDUAL_AFTER_DEFINITION
+    row = s["rows"][0]
+    case = json.loads(next((tmp_path / "o" / "cases").glob("*/summary.json")).read_text())["closed_loop"]
+    assert row["closed_loop.residual_tip_m.lqg"] == case["rows"][2]["residual_tip"] == case["residual_tip_m"]["lqg"]
+    assert row["closed_loop.residual_tip_m.feedforward"] == case["rows"][0]["residual_tip"]
+    assert row["closed_loop.improvement"] == pytest.approx(case["improvement"])
+    assert case["seed"] == 3 and case["pd"]["encoder_noise_std_rad"] == 1e-6
 
 
 def test_the_closed_loop_table_is_only_for_its_task():
@@ -66,6 +107,7 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
     written = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert written["closed_loop"]["units"]["residual_tip"] == "m"
     assert written["closed_loop"]["noise_std"] == {"hub_angle": 1e-6, "root_moment": 1e-3}
+    assert written["closed_loop"]["pd"]["encoder_noise_std_rad"] == 1e-6         # the PD row reads the same encoder
     assert written["closed_loop"]["noise_std_units"] == {"hub_angle": "rad", "root_moment": "N m"}
     assert {"closed_loop.csv", "closed_loop.npz", "closed_loop.png"} <= {f.name for f in (tmp_path / "o").iterdir()}
     assert math.isfinite(written["closed_loop"]["loop"]["phase_margin_deg"])

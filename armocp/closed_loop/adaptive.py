@@ -14,6 +14,7 @@ to the end with the new feedforward and reference.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import time
 from collections.abc import Mapping
@@ -23,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _validate
-from ..errors import InvalidArgument
+from ..errors import InvalidArgument, InvalidType
 from ..inputs import TabulatedTorque
 from ..model import ArmModel
 from .design import TrackingController, design_tracking_controller
@@ -75,6 +76,28 @@ class AdaptiveRun:
     def success(self) -> bool:
         """``status == "success"``."""
         return self.status == "success"
+
+
+#: what ``second_options`` may set: the second phase keeps the first one's sample time and sensors (the loop's
+#: samples and measurements go on), and designs on the identified model
+_SECOND_OPTIONS = tuple(k for k in inspect.signature(design_tracking_controller).parameters
+                        if k not in ("model", "sample_time", "sensors"))
+
+
+_FIT_FAILURES = {"not_converged": "did not converge",
+                 "not_identifiable": "does not determine the tip mass and EI to within their own scale"}
+
+
+def _check_second_options(second_options: Mapping[str, Any] | None) -> None:
+    if second_options is None:
+        return
+    if not isinstance(second_options, Mapping):
+        raise InvalidType(f"second_options must be a mapping of design_tracking_controller's keyword arguments, got "
+                          f"{type(second_options).__name__}")
+    for key in second_options:
+        if key not in _SECOND_OPTIONS:
+            raise InvalidArgument(f"second_options[{key!r}]: not an option of the second phase's design; allowed: "
+                                  f"{', '.join(_SECOND_OPTIONS)} (the sample time and sensors stay the first phase's)")
 
 
 def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, angle: float, t_final: float, *,
@@ -138,8 +161,12 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     Raises
     ------
     InvalidArgument
-        Times out of order or too early for the fit, ``second_options`` without ``redesign``, and what
+        Times out of order or too early for the fit, ``t_end`` or ``t_final`` not a sample time of the
+        controller, ``second_options`` without ``redesign`` or with a key the second phase cannot take
+        (its sample time and sensors are the first phase's), and what
         :func:`~armocp.closed_loop.simulate_closed_loop` raises.
+    InvalidType
+        ``second_options`` is not a mapping.
     """
     plant = _validate.instance("plant", plant, ArmModel)
     controller = _validate.instance("controller", controller, TrackingController)
@@ -150,7 +177,12 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     seed = _validate.integer("seed", seed, low=0)
     if second_options is not None and not redesign:
         raise InvalidArgument("second_options without redesign; allowed: second_options with redesign=True")
+    _check_second_options(second_options)
     Ts = controller.sample_time
+    for name, value in (("t_end", t_end), ("t_final", t_final)):
+        if abs(value / Ts - round(value / Ts)) > 1e-6:
+            raise InvalidArgument(f"{name}={value!r} s is not a sample time of the controller; allowed: a multiple "
+                                  f"of its sample_time={Ts!r} s")
     if round(replan_at / Ts) < 19:
         raise InvalidArgument(f"replan_at={replan_at!r} s leaves {round(replan_at / Ts) + 1} samples for the fit; "
                               f"allowed: at least 20 (replan_at >= {19 * Ts:g} s)")
@@ -165,7 +197,7 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     if not ident.success:
         return AdaptiveRun(run=first, identification=ident, replan=None, controller=controller, replan_time=replan_at,
                            status="identification_failed", message=f"not re-planned at t = {replan_at:g} s: the fit "
-                           f"did not converge ({ident.message})")
+                           f"{_FIT_FAILURES.get(ident.status, ident.status)} ({ident.message})")
     identified = _model_like(controller.model, ident.parameters)
     # the identified model's state at replan_at: its run from rest under the torque the loop applied
     applied = TabulatedTorque(np.r_[first.t, first.t[-1] + Ts], np.r_[first.torque, first.torque[-1]])

@@ -70,7 +70,10 @@ class Identification:
     evaluations : int
         Model evaluations of the least-squares solver.
     status : str
-        ``"success"`` or ``"not_converged"`` (scipy's least squares stopped without converging).
+        ``"success"``, ``"not_converged"`` (scipy's least squares stopped without converging) or
+        ``"not_identifiable"`` (converged, but one standard deviation of the tip mass exceeds
+        max(design tip mass, 0.1 arm mass), or that of the EI factor exceeds 1, or either is not finite:
+        the window does not determine them).
     message : str
         For a person.
     """
@@ -158,7 +161,10 @@ def identify_arm(run: ClosedLoopRun, controller: TrackingController, *, t_last: 
         std = np.array([math.inf, math.inf])
     tip_mass, factor = float(fit.x[0] * m_scale), float(fit.x[1])
     rms = float(np.sqrt(np.mean(fit.fun ** 2)))
-    status = "success" if fit.success else "not_converged"
+    # the data determine neither parameter to within its own scale (a singular or nearly singular normal matrix:
+    # too short or too quiet a window, or sensors that do not see the payload)
+    undetermined = not np.all(np.isfinite(std)) or std[0] > m_scale or std[1] > 1.0
+    status = "not_converged" if not fit.success else "not_identifiable" if undetermined else "success"
     message = (f"tip mass {tip_mass:.5g} kg (+- {std[0]:.2g}; design {params.tip_mass:.5g}), EI x {factor:.5f} "
                f"(+- {std[1]:.2g}) from {n} samples of {', '.join(sensors)} over [0, {run.t[n - 1]:g}] s; residual "
                f"rms {rms:.3g} noise std; {fit.message.rstrip('.')}")

@@ -174,7 +174,7 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     feedforward : TorqueInput, callable, number or None
         T_ff [N m], sampled at t_k and held; None: zero.
     t_final : float
-        End of the run [s], > t0; the run has round((t_final - t0) / T_s) samples after t0.
+        End of the run [s], > t0; the run has round((t_final - t0) / T_s) >= 1 samples after t0.
     controller : TrackingController, PDController or None
         The feedback; None: feedforward alone.
     reference : ClosedLoopRun, optional
@@ -215,7 +215,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         ``t_final`` not > t0, ``sample_time``, ``torque_bound``, ``rtol`` or ``atol`` not > 0; no sample
         time; a sample time or start that differs from the controller's or the reference's; a negative
         seed; an ``x0`` or ``controller_state`` of the wrong shape or not finite; ``x0`` with a controller
-        and no reference.
+        and no reference; ``t_final`` less than half a sample time after t0; a feedforward or disturbance
+        that is not finite at a sample time.
     InvalidType
         ``plant`` not an ArmModel, a controller of another type, an unusable feedforward or disturbance.
     """
@@ -241,6 +242,9 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     ff = None if feedforward is None else as_torque(feedforward)
     dist = None if disturbance is None else as_torque(disturbance)
     n = int(round((t_final - t0) / Ts))
+    if n < 1:
+        raise InvalidArgument(f"t_final={t_final!r} s is less than half a sample time ({Ts!r} s) after t0={t0!r} s: the "
+                              "run would have no sample after its start; allowed: t_final >= t0 + sample_time")
     t = t0 + np.arange(n + 1) * Ts
     start_state = np.zeros(plant.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
     if start_state.shape != (plant.n_states,) or not np.all(np.isfinite(start_state)):
@@ -261,6 +265,11 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
                                   f"{n + 1} samples from t0 = {t0:g} s")
     u_ff = np.zeros(n + 1) if ff is None else np.asarray(ff(t), dtype=float).reshape(n + 1)
     d = np.zeros(n + 1) if dist is None else np.asarray(dist(t), dtype=float).reshape(n + 1)
+    for name, values in (("feedforward", u_ff), ("disturbance", d)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise InvalidArgument(f"the {name} torque is {float(values[bad[0]])!r} at the sample t = {t[bad[0]]:.6g} s; "
+                                  "allowed: finite torques [N m]")
 
     if isinstance(controller, TrackingController):
         configuration = "lqg" if ff is not None else "lqg_only"
@@ -290,8 +299,13 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     xbar = np.zeros(n_est)
     f = 0.0
     if controller_state is not None:
-        xbar = np.asarray(controller_state[0], dtype=float).ravel()
-        f = float(controller_state[1])
+        try:
+            xbar_given, f_given = controller_state
+            xbar = np.asarray(xbar_given, dtype=float).ravel()
+            f = float(f_given)
+        except (TypeError, ValueError):
+            raise InvalidArgument(f"controller_state must be a pair (x_bar of {n_est} finite entries, a finite filter "
+                                  "torque), as a run's controller_state gives it") from None
         if xbar.shape != (n_est,) or not np.all(np.isfinite(xbar)) or not math.isfinite(f):
             raise InvalidArgument(f"controller_state must be (x_bar of {n_est} finite entries, a finite filter "
                                   f"torque) for this controller; got shapes {xbar.shape} and {f!r}")

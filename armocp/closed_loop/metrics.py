@@ -11,7 +11,7 @@ import numpy as np
 from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
-from .design import TrackingController
+from .design import SENSORS, TrackingController
 from .loop import ClosedLoopRun, simulate_closed_loop
 from .pd import PDController, pd_hub_controller
 
@@ -93,7 +93,8 @@ def closed_loop_metrics(run: ClosedLoopRun, t_end: float, target_angle: float, *
     Raises
     ------
     InvalidArgument
-        A bad ``t_end``, ``delay``, ``window`` or ``band``, or a run that stops before the window ends.
+        A bad ``t_end``, ``delay``, ``window`` or ``band``, a run that stops before the window ends, or a
+        window that holds none of the run's sample times.
     """
     t_end = _validate.positive("t_end", t_end, unit="s")
     target_angle = _validate.real("target_angle", target_angle, unit="rad")
@@ -105,6 +106,10 @@ def closed_loop_metrics(run: ClosedLoopRun, t_end: float, target_angle: float, *
         raise InvalidArgument(f"the run ends at {t[-1]:.6g} s, before the residual's window ends at "
                               f"t_end + delay + window = {stop:.6g} s; allowed: a run of at least {stop:.6g} s")
     sel = (t >= t_end + delay - 1e-9) & (t <= stop + 1e-9)
+    if not sel.any():
+        step = float(t[1] - t[0]) if t.size > 1 else math.nan
+        raise InvalidArgument(f"window={window!r} s holds no sample time of the run in [{t_end + delay:.6g}, "
+                              f"{stop:.6g}] s (sample time {step:.6g} s); allowed: window >= the sample time")
     peak = float(tip.max())
     band = 0.01 * peak if band is None else _validate.positive("band", band, unit="m")
     over = np.nonzero((tip > band) & (t >= t_end - 1e-9))[0]
@@ -226,7 +231,7 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
     t_final = t_end + delay + window
     Ts = controller.sample_time
     if pd is None:
-        encoder = dict(zip(controller.sensors, controller.noise_std)).get("hub_angle", 1e-5)
+        encoder = dict(zip(controller.sensors, controller.noise_std)).get("hub_angle", SENSORS["hub_angle"][1])
         pd = pd_hub_controller(controller.model, sample_time=Ts, noise_std=encoder)
     ref = simulate_closed_loop(controller.model, feedforward, t_final, sample_time=Ts, noise=False)
     common = dict(t_final=t_final, reference=ref, torque_bound=torque_bound, disturbance=disturbance, noise=noise,

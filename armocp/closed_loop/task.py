@@ -13,8 +13,15 @@ sensor's unit), ``weights`` ("default" | "damping_first"), ``torque_bound`` [N m
 (K x factor, default 1), ``tip_mass`` [kg] and ``tip_inertia`` [kg m^2] (default the design's);
 ``[closed_loop.disturbance]``: a torque pulse ``amplitude`` [N m], ``start`` [s], ``duration`` [s];
 ``replan_at`` [s] (optional): also run the adaptive loop (:func:`~armocp.closed_loop.simulate_adaptive_loop`),
-which identifies the tip mass and EI at that time and re-plans the feedforward, as a fourth row.
-The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model.
+which identifies the tip mass and EI at that time and re-plans the feedforward, as a fourth row (none
+when the loop stops at the fit: the summary's ``adaptive.status`` and message say why).
+The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model, one solve on its
+mesh, verified (``ocp.base`` is read; the refinement, mode-ladder and baseline keys of task rest_to_rest
+are refused). Also refused: a ``sample_time`` over a tenth of ``ocp.duration`` (the feedforward is sampled
+and held), a ``window`` shorter than the sample time, a sensor named twice, a ``base_stiffness_factor``
+other than 1 on a rigid base, and ``replan_at`` when ``ocp.duration`` is not a multiple of the sample time.
+The controller is designed before the OCP is solved, so a sensor set that cannot observe the arm fails
+first. The PD row's encoder is the controller's (``noise_std.hub_angle``).
 """
 
 from __future__ import annotations
@@ -73,8 +80,10 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     sensors = c.get("sensors", ["hub_angle", "root_moment"])
     if not sensors:
         raise fail("closed_loop.sensors", f"[] must name at least one sensor; allowed: {', '.join(SENSORS)}")
-    o["sensors"] = tuple(dict.fromkeys(check(_validate.choice, f"closed_loop.sensors[{i}]", s, SENSORS)
-                                       for i, s in enumerate(sensors)))
+    o["sensors"] = tuple(check(_validate.choice, f"closed_loop.sensors[{i}]", s, SENSORS) for i, s in enumerate(sensors))
+    twice = sorted({s for s in o["sensors"] if o["sensors"].count(s) > 1})
+    if twice:
+        raise fail("closed_loop.sensors", f"{sensors!r} names {', '.join(twice)} more than once; allowed: each sensor once")
     noise_std = {}
     for k, v in c.get("noise_std", {}).items():
         if k not in o["sensors"]:
@@ -87,8 +96,12 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     o["noise"] = c.get("noise", True)
     o["seed"] = check(_validate.integer, "closed_loop.seed", c.get("seed", 0), low=0)
     o["delay"] = check(_validate.real, "closed_loop.delay", c.get("delay", 1.0), low=0.0, high=100.0, unit="s")
-    o["window"] = check(_validate.real, "closed_loop.window", c.get("window", 2.0), low=0.0, low_open=True, high=100.0,
+    o["window"] = check(_validate.real, "closed_loop.window", c.get("window", 2.0), low=o["sample_time"], high=100.0,
                         unit="s")
+    Ts = o["sample_time"]
+    if duration < 10 * Ts:
+        raise fail("closed_loop.sample_time", f"{Ts!r} s samples the {duration:g} s manoeuvre fewer than 10 times (the "
+                   f"feedforward is sampled and held); allowed: sample_time <= ocp.duration / 10 = {duration / 10:g} s")
     plant = c.get("plant", {})
     for k in plant:
         if k not in _PLANT_KEYS:
@@ -109,6 +122,9 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     tip_inertia = check(_validate.real, "closed_loop.plant.tip_inertia", plant.get("tip_inertia", p.tip_inertia),
                         low=0.0, unit="kg m^2")
     true = p.with_rigidity_error(factor)
+    if k_factor != 1.0 and true.rigid_base:
+        raise fail("closed_loop.plant.base_stiffness_factor", f"{k_factor!r} has nothing to scale: the base is rigid "
+                   "(S1 = S2 = inf); allowed: 1, or a compliant base in [parameters]")
     if not true.rigid_base:
         true = true.replace(S1=true.S1 * k_factor, S2=true.S2 * k_factor)
     o["plant"] = {"modes": modes, "params": true.replace(tip_mass=tip_mass, tip_inertia=tip_inertia),
@@ -131,6 +147,9 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     if "replan_at" in c:       # the fit needs 20 samples
         o["replan_at"] = check(_validate.real, "closed_loop.replan_at", c["replan_at"], low=19 * o["sample_time"],
                                high=duration, high_open=True, unit="s")
+        if abs(duration / Ts - round(duration / Ts)) > 1e-6:
+            raise fail("closed_loop.replan_at", f"re-plans to the end of the manoeuvre, which must be a sample time: "
+                       f"ocp.duration = {duration:g} s is not a multiple of closed_loop.sample_time = {Ts:g} s")
     return o
 
 
@@ -154,7 +173,8 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     dict
         The summary: the OCP's status and residuals, the controller's and the loop's status, margins
         and poles, the plant, the three rows of :class:`~armocp.closed_loop.ClosedLoopComparison` and
-        the improvement of feedforward + feedback over feedforward alone.
+        the improvement of feedforward + feedback over feedforward alone, and each row's residual and peak
+        torque by configuration (``residual_tip_m``, ``peak_torque_Nm``).
     """
     from ..ocp import RestToRest, solve_rest_to_rest
     from .adaptive import simulate_adaptive_loop
@@ -162,13 +182,17 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     from .design import design_tracking_controller
     from .loop import torque_pulse
     from .metrics import RESIDUAL_AFTER_DEFINITION, SETTLING_DEFINITION, closed_loop_metrics, compare_closed_loop
-    from .pd import pd_hub_controller
 
     o, c = problem.options, problem.options["closed_loop"]
     model = problem.model()
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"])
-    res = solve_rest_to_rest(pr, o["method"], options=o["solver"], coast=o["coast"], richer_modes=o["richer_modes"])
+    # the controller first: a sensor set that cannot work fails here, before the OCP's solve
+    weights = dict(DAMPING_FIRST) if c["weights"] == "damping_first" else {}
+    ctrl = design_tracking_controller(model, sample_time=c["sample_time"], sensors=c["sensors"],
+                                      noise_std=c["noise_std"] or None, **weights)
+    res = solve_rest_to_rest(pr, o["method"], options=o["solver"], coast=o["coast"], base=o["base"],
+                             richer_modes=o["richer_modes"])
     summary = dict(header)
     summary["ocp"] = {"status": res.status, "message": res.message,
                       "residual_tip_amplitude_m": res.verification.residual_tip_amplitude if res.verification else None,
@@ -176,15 +200,12 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     if res.verification is None:
         summary["closed_loop"] = {"status": "not_run", "message": f"no feedforward torque: {res.message}"}
         return summary
-    weights = dict(DAMPING_FIRST) if c["weights"] == "damping_first" else {}
-    ctrl = design_tracking_controller(model, sample_time=c["sample_time"], sensors=c["sensors"],
-                                      noise_std=c["noise_std"] or None, **weights)
     plant = ArmModel(c["plant"]["params"], c["plant"]["modes"])
     analysis = loop_analysis(ctrl, plant)
-    pd = pd_hub_controller(model, sample_time=c["sample_time"])
     d = c["disturbance"]
     dist = torque_pulse(d["amplitude"], d["start"], d["duration"]) if d else None
-    cmp = compare_closed_loop(ctrl, plant, res.torque, o["duration"], o["angle"], pd=pd, torque_bound=c["torque_bound"],
+    # the PD row: the design model's PD loop at the controller's sample time and encoder noise
+    cmp = compare_closed_loop(ctrl, plant, res.torque, o["duration"], o["angle"], torque_bound=c["torque_bound"],
                               disturbance=dist, noise=c["noise"], seed=c["seed"], delay=c["delay"], window=c["window"])
     pp = c["plant"]["params"]
     summary["closed_loop"] = {
@@ -204,25 +225,37 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         "residual_definition": RESIDUAL_AFTER_DEFINITION, "settling_definition": SETTLING_DEFINITION,
         "units": {"residual_tip": "m", "settling_time": "s after t_end", "settling_band": "m", "peak_torque": "N m",
                   "final_angle_error": "rad", "peak_tip": "m", "t_end": "s", "delay": "s", "window": "s"},
+        "pd": {"kp_Nm_per_rad": cmp.pd.kp, "kd_Nm_s_per_rad": cmp.pd.kd, "bandwidth_rad_s": cmp.pd.bandwidth,
+               "damping_ratio": cmp.pd.damping_ratio, "encoder_noise_std_rad": cmp.pd.noise_std},
         "rows": [dataclasses.asdict(r) for r in cmp.rows],
         "improvement": cmp.improvement,
+        # the rows' headline figures by configuration (what a sweep over this task records)
+        "residual_tip_m": {r.configuration: r.residual_tip for r in cmp.rows},
+        "peak_torque_Nm": {r.configuration: r.peak_torque for r in cmp.rows},
     }
     runs = list(cmp.runs)
     if c["replan_at"] is not None:
         adaptive = simulate_adaptive_loop(plant, res.torque, o["duration"], o["angle"], cmp.runs[0].t[-1],
                                           controller=ctrl, replan_at=c["replan_at"], torque_bound=c["torque_bound"],
                                           disturbance=dist, noise=c["noise"], seed=c["seed"])
-        row = closed_loop_metrics(adaptive.run, o["duration"], o["angle"], delay=c["delay"], window=c["window"])
-        ident = adaptive.identification
-        summary["closed_loop"]["rows"].append(dataclasses.asdict(row))
+        ident, plan = adaptive.identification, adaptive.replan
         summary["closed_loop"]["adaptive"] = {
-            "replan_at_s": adaptive.replan_time, "message": adaptive.message,
-            "identified_tip_mass_kg": ident.tip_mass, "identified_rigidity_factor": ident.rigidity_factor,
-            "identification_std": {"tip_mass_kg": ident.std[0], "rigidity_factor": ident.std[1]},
-            "identification_status": ident.status, "replan_status": adaptive.replan.status,
-            "second_controller_status": adaptive.controller.status,
-            "improvement": cmp.rows[0].residual_tip / row.residual_tip if row.residual_tip > 0 else math.inf}
-        runs.append(adaptive.run)
+            "status": adaptive.status, "replan_at_s": adaptive.replan_time, "message": adaptive.message,
+            "identified_tip_mass_kg": ident.tip_mass if ident else None,
+            "identified_rigidity_factor": ident.rigidity_factor if ident else None,
+            "identification_std": {"tip_mass_kg": ident.std[0] if ident else None,
+                                   "rigidity_factor": ident.std[1] if ident else None},
+            "identification_status": ident.status if ident else None, "replan_status": plan.status if plan else None,
+            "second_controller_status": adaptive.controller.status, "improvement": None}
+        # a loop that stopped at the fit, or whose integrator failed, has no row: its run ends before the window
+        if adaptive.run.t[-1] >= o["duration"] + c["delay"] + c["window"] - 1e-9:
+            row = closed_loop_metrics(adaptive.run, o["duration"], o["angle"], delay=c["delay"], window=c["window"])
+            summary["closed_loop"]["rows"].append(dataclasses.asdict(row))
+            summary["closed_loop"]["residual_tip_m"][row.configuration] = row.residual_tip
+            summary["closed_loop"]["peak_torque_Nm"][row.configuration] = row.peak_torque
+            summary["closed_loop"]["adaptive"]["improvement"] = (cmp.rows[0].residual_tip / row.residual_tip
+                                                                 if row.residual_tip > 0 else math.inf)
+            runs.append(adaptive.run)
     _save_runs(problem, runs, out)
     return summary
 
