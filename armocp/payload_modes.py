@@ -89,7 +89,9 @@ def payload_root(n: int, mass_ratio: float, inertia_ratio: float) -> float:
     mu, j = _check_ratio("mass_ratio", mass_ratio), _check_ratio("inertia_ratio", inertia_ratio)
     if mu == 0.0 and j == 0.0:
         return cantilever_root(n)
-    grid = np.arange(1e-3, cantilever_root(n) + 0.05, 0.01)
+    # the first root falls like (3 / mass_ratio)^(1/4) under a heavy payload: a geometric start down to 1e-8
+    # (mass ratios up to ~1e32), then steps of 0.01, finer than the roots' spacing (~pi)
+    grid = np.r_[np.geomspace(1e-8, 1e-3, 60, endpoint=False), np.arange(1e-3, cantilever_root(n) + 0.05, 0.01)]
     values = np.array([payload_frequency_determinant(x, mu, j) for x in grid])
     crossings = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0)
     if crossings.size < n:                       # not expected: the payload lowers every root

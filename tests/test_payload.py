@@ -67,6 +67,14 @@ def test_first_root_with_a_tip_mass_matches_the_tabulated_values():
         assert payload_root(1, mu, 0.0) == pytest.approx(p1, abs=6e-5)
 
 
+@pytest.mark.parametrize("mu", [1e6, 1e10, 1e14, 1e20])
+def test_a_heavy_payload_has_the_spring_mass_and_clamped_pinned_limits(mu):
+    """Under a tip mass mu beam masses the first root tends to (3 / mu)^(1/4) (the tip mass on the beam's static
+    stiffness 3 EI / L^3) and the second to the clamped-pinned root 3.926602 (the tip barely moves)."""
+    assert payload_root(1, mu, 0.0) == pytest.approx((3.0 / mu) ** 0.25, rel=1e-6 * max(1.0, 1e8 / mu))
+    assert payload_root(2, mu, 0.0) == pytest.approx(3.9266023120, rel=1e-4)
+
+
 def test_no_payload_gives_the_cantilever():
     for n in (1, 3, 8, 15):
         assert payload_root(n, 0.0, 0.0) == mode_shape(n).p
