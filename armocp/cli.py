@@ -140,8 +140,9 @@ def _print_campbell(summary: dict[str, Any], out: Path) -> None:
     print("  at rest                  " + ", ".join(f"{w:.4f}" for w in c["frequencies_at_rest_rad_s"]) + " rad/s")
     print(f"  at {c['speed_max_rad_s']:<8g} rad/s        " + ", ".join(f"{w:.4f}" for w in c["frequencies_at_speed_max_rad_s"])
           + " rad/s")
-    u = c["unstable_speeds_rad_s"]
-    print("  unstable speeds          " + (f"{u[0]:g} ... {u[1]:g} rad/s" if u else "none on the grid"))
+    runs = c.get("unstable_ranges_rad_s", [c["unstable_speeds_rad_s"]] if c["unstable_speeds_rad_s"] else [])
+    print("  unstable speeds          " + (", ".join(f"{a:g} ... {b:g}" if b > a else f"{a:g}" for a, b in runs)
+                                           + " rad/s (grid speeds)" if runs else "none on the grid"))
     print(f"  written to               {out}/")
 
 
@@ -229,9 +230,9 @@ def _default_out(name: str) -> Path:
 
 
 def _cmd_run(args: argparse.Namespace) -> dict[str, Any]:
-    out = Path(args.out) if args.out else _default_out(Path(args.file).stem)
+    out = check_output(args.out if args.out is not None else _default_out(Path(args.file).stem), force=args.force,
+                       resume=args.resume)                          # before the heavy imports
     args.out_dir = out
-    check_output(out, force=args.force, resume=args.resume)        # before the heavy imports
     from .tasks import run_problem as run
     return _report(run(args.file, out, force=args.force, resume=args.resume, progress=True, verbose=args.verbose), out)
 
@@ -256,9 +257,8 @@ def _cmd_list(args: argparse.Namespace) -> None:
 
 def _shortcut(args: argparse.Namespace, name: str, task_tables: dict[str, Any]) -> dict[str, Any]:
     """Build a problem from command-line options, validate it like a file, run it."""
-    out = Path(args.out) if args.out else _default_out(name)
-    args.out_dir = out
-    check_output(out, force=args.force)                             # before the heavy imports
+    out = check_output(args.out if args.out is not None else _default_out(name), force=args.force)   # before the
+    args.out_dir = out                                                                                 # heavy imports
     doc = {"problem": {"name": name, "description": f"armocp {name}", "task": task_tables.pop("task")},
            "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2,
                           "tip_mass": args.tip_mass, "tip_inertia": args.tip_inertia},

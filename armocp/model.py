@@ -20,6 +20,7 @@ typos corrected (see :data:`PAPER_CORRECTIONS` and docs/model.md).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Collection, Sequence
 from typing import Any, Literal, TypeVar
 
@@ -95,6 +96,12 @@ class ArmModel:
         ``formulation="paper"``, the printed equations with more than one mode or a payload, an unknown
         ``basis``, ``nodes`` < 8, an unknown ``equations`` or "projection" without the node form.
 
+    Warns
+    -----
+    RuntimeWarning
+        ``nodes`` fewer than the default for these modes (:func:`armocp.modes.default_nodes`): the
+        highest modes' span integrals are under-resolved.
+
     Notes
     -----
     Generalised coordinates g = (Xb, Yb, theta, q_1..q_N) with Xb = X/l, Yb = Y/l (dropped for a
@@ -135,6 +142,11 @@ class ArmModel:
         if nodes is None:
             nodes = default_nodes(self.modes)
         self.nodes = _validate.integer("nodes", nodes, low=8)
+        if self.nodes < default_nodes(self.modes):
+            warnings.warn(f"nodes={self.nodes} is fewer than the {default_nodes(self.modes)} that resolve mode "
+                          f"{max(self.modes)} to machine precision: the span integrals of the highest modes (their "
+                          "frequencies, to 1 % or more) are then the quadrature's, not the arm's", RuntimeWarning,
+                          stacklevel=2)
         if span_integrals not in ("auto", "monomial", "nodes"):
             raise InvalidArgument(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
         if span_integrals == "auto":

@@ -143,8 +143,16 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
         kind = "shooting" if model.formulation == "derived" else "collocation"
     elif kind == "auto":
         worst = "robust" in data and data["robust"].get("measure", "worst") == "worst"
-        kind = "collocation" if isinstance(default_method_for(model, robust_worst=worst), Collocation) else "shooting"
+        kind = "collocation" if isinstance(default_method_for(model, robust_worst=worst,
+                                                              zero_end_torque=o.get("zero_end_torque", True)),
+                                           Collocation) else "shooting"
     if kind == "shooting":
+        if o.get("zero_end_torque", True) is False:
+            raise check.fail("ocp.zero_end_torque", "false needs method 'collocation': single shooting's torque is zero "
+                                                    "with zero rate at both ends")
+        if "robust" in data and data["robust"].get("measure", "worst") == "worst":
+            raise check.fail("robust.measure", "'worst' needs method 'collocation': single shooting minimises the "
+                                               "summed residuals (measure = 'sum')")
         if collocation_keys:
             raise check.fail(f"ocp.{collocation_keys[0]}", "is a collocation setting; method is 'shooting' (set method = "
                                                           "'collocation' to use it)")

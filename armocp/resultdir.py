@@ -43,8 +43,11 @@ def check_output(out: str | os.PathLike[str], *, force: bool = False, resume: bo
     Raises
     ------
     InvalidArgument
-        ``out`` exists and is not a directory, or exists and neither ``force`` nor ``resume`` is given.
+        ``out`` is empty, exists and is not a directory, exists and neither ``force`` nor ``resume`` is
+        given, or cannot be created (its nearest existing ancestor is a file or not writable).
     """
+    if not str(out).strip():
+        raise InvalidArgument("the output directory is empty (''); give a path, e.g. --out results/run1")
     out = Path(out)
     if force and resume:
         raise InvalidArgument("force=True and resume=True: choose one (--force starts again, --resume continues)")
@@ -52,6 +55,13 @@ def check_output(out: str | os.PathLike[str], *, force: bool = False, resume: bo
         raise InvalidArgument(f"{out} exists and is not a directory; give another output directory")
     if out.exists() and not (force or resume):
         raise InvalidArgument(f"{out} exists; use --force to overwrite it (or another --out)")
+    ancestor = out.absolute().parent
+    while not ancestor.exists():                    # the nearest existing ancestor is where it will be created
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InvalidArgument(f"cannot create {out}: {ancestor} is a file, not a directory; give another output directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise InvalidArgument(f"cannot create {out}: {ancestor} is not writable; give another output directory")
     return out
 
 
@@ -76,7 +86,7 @@ def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, 
     Raises
     ------
     InvalidArgument
-        From :func:`check_output`, before ``fill`` is called.
+        From :func:`check_output`, or the directory cannot be created, before ``fill`` is called.
 
     Notes
     -----
@@ -84,8 +94,11 @@ def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, 
     and ``out`` is as it was. The directory gets the permissions of an ordinary one (the umask's).
     """
     out = check_output(out, force=force)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as err:                          # e.g. a directory of /proc: the system says no
+        raise InvalidArgument(f"cannot create {out}: {err.strerror or err}; give another output directory") from None
     umask = os.umask(0)
     os.umask(umask)
     tmp.chmod(0o777 & ~umask)                      # mkdtemp makes it 0700; the result is an ordinary directory

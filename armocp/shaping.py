@@ -158,7 +158,7 @@ class ShapedTorque(TorqueInput):
     def __init__(self, torque: TorqueInput, amplitudes: ArrayLike, times: ArrayLike) -> None:
         A = np.asarray(amplitudes, dtype=float).ravel()
         t = np.asarray(times, dtype=float).ravel()
-        if A.shape != t.shape or A.size == 0 or not np.all(np.isfinite(A)) or np.any(t < 0):
+        if A.shape != t.shape or A.size == 0 or not np.all(np.isfinite(A)) or not np.all(np.isfinite(t)) or np.any(t < 0):
             raise InvalidArgument("amplitudes and times must be finite, of equal length, times >= 0")
         self.base, self.amplitudes, self.times = torque, A, t
         self.breakpoints = np.unique(np.concatenate([torque.breakpoints + ti for ti in t]))

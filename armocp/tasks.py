@@ -186,6 +186,17 @@ def run_simulate(problem: Problem, out: Path, *, progress: bool = False) -> dict
     return summary
 
 
+def _runs(speeds: np.ndarray, flags: np.ndarray) -> list[list[float]]:
+    """[first, last] grid speed of each run of consecutive flagged speeds (the grid in increasing order)."""
+    runs: list[list[float]] = []
+    for k in range(speeds.size):
+        if flags[k] and (k == 0 or not flags[k - 1]):
+            runs.append([float(speeds[k]), float(speeds[k])])
+        elif flags[k]:
+            runs[-1][1] = float(speeds[k])
+    return runs
+
+
 def run_campbell(problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
     """Task ``campbell``: natural frequencies against hub speed.
 
@@ -203,8 +214,9 @@ def run_campbell(problem: Problem, out: Path, *, progress: bool = False) -> dict
     Returns
     -------
     dict
-        The summary: the frequencies at both ends of the speed range [rad/s] and the range of
-        unstable speeds on the grid.
+        The summary: the frequencies at both ends of the speed range [rad/s], the lowest and highest
+        unstable speeds on the grid (``unstable_speeds_rad_s``) and each run of unstable grid speeds
+        (``unstable_ranges_rad_s``: stable speeds between two runs are not hidden).
     """
     from .linear import campbell
 
@@ -217,7 +229,8 @@ def run_campbell(problem: Problem, out: Path, *, progress: bool = False) -> dict
     summary["campbell"] = {"hub": o["hub"], "speed_max_rad_s": o["speed_max"], "n_speeds": o["n_speeds"],
                            "frequencies_at_rest_rad_s": res.frequencies[0].tolist(),
                            "frequencies_at_speed_max_rad_s": res.frequencies[-1].tolist(),
-                           "unstable_speeds_rad_s": [float(unstable.min()), float(unstable.max())] if unstable.size else []}
+                           "unstable_speeds_rad_s": [float(unstable.min()), float(unstable.max())] if unstable.size else [],
+                           "unstable_ranges_rad_s": _runs(speeds, np.any(res.growth > 1e-8, axis=1))}
     if problem.outputs["csv"]:
         k = res.frequencies.shape[1]
         np.savetxt(out / "campbell.csv", np.column_stack([speeds, res.frequencies, res.growth]), delimiter=",",

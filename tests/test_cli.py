@@ -70,6 +70,29 @@ def test_an_existing_output_is_an_armocp_error_exit_2_one_line(tmp_path, capsys)
     assert not any(out.iterdir())
 
 
+@pytest.mark.parametrize("out, match", [("afile/sub", "afile is a file, not a directory"),
+                                        ("", "the output directory is empty")])
+def test_an_output_that_cannot_be_created_is_an_armocp_error_exit_2(tmp_path, capsys, monkeypatch, out, match):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("")
+    assert main(["campbell", "--speed-max", "5", "--n-speeds", "3", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("armocp: error: ") and match in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "results").exists()
+
+
+def test_campbell_prints_each_run_of_unstable_speeds(tmp_path, capsys):
+    """A soft base (S = 100) with a prescribed hub: unstable at 7 rad/s and again from 15 to 19 rad/s, stable in between; the
+    summary lists both runs and the table does not print them as one range."""
+    out = tmp_path / "c"
+    assert main(["campbell", "--S1", "100", "--S2", "100", "--speed-max", "30", "--n-speeds", "31", "--hub",
+                 "prescribed", "--out", str(out)]) == 0
+    runs = json.loads((out / "summary.json").read_text())["campbell"]["unstable_ranges_rad_s"]
+    assert len(runs) >= 2 and all(b >= a for a, b in runs) and runs[1][0] > runs[0][1] + 1.0
+    printed = capsys.readouterr().out
+    assert ", ".join(f"{a:g} ... {b:g}" if b > a else f"{a:g}" for a, b in runs) in printed
+
+
 def test_a_bad_problem_file_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
     f = tmp_path / "bad.toml"
     f.write_text("[parameters]\nlenght = 3.0\n[simulate]\nt_final = 1.0\n")

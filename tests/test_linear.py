@@ -68,6 +68,14 @@ def test_in_plane_relation_omega2_minus_Omega2_cos2psi(psi):
     np.testing.assert_allclose(other, expected, rtol=1e-9)
 
 
+def test_a_step_or_tolerance_that_is_not_positive_is_refused(flap8):
+    with pytest.raises(ValueError, match="step=0.0"):
+        southwell(flap8, step=0.0)
+    m = ArmModel(ArmParameters.paper(), (1,))
+    with pytest.raises(ValueError, match="rtol=-1"):
+        floquet(m, 1.0, rtol=-1)
+
+
 def test_southwell_coefficients_of_the_uniform_cantilever(flap8):
     k = southwell(flap8)
     # Southwell coefficient of the first flapwise mode of a uniform cantilever, hub radius 0: 1.193
@@ -170,6 +178,10 @@ def test_stability_map_and_first_unstable_speed():
     assert divergence <= smap.first_unstable_speed[1] <= divergence + 0.5 + 1e-12
     good = stability_map(lambda c: ArmModel(ArmParameters.paper(hub_radius=3 * c, **RIGID), (1,)), speeds, "C", [0.5])
     assert np.isnan(good.first_unstable_speed[0])
+    # the lowest unstable speed, whatever the order of the grid
+    backwards = stability_map(lambda c: ArmModel(ArmParameters.paper(hub_radius=3 * c, **RIGID), (1,), "paper"),
+                              speeds[::-1], "C", [0.5])
+    assert backwards.first_unstable_speed[0] == smap.first_unstable_speed[1]
 
 
 @pytest.mark.parametrize("hub", ["prescribed", "free"])

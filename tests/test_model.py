@@ -80,6 +80,12 @@ def test_quadrature_nodes_are_converged(modes):
     assert np.abs(ya - yb).max() <= 1e-11 * np.abs(yb).max()
 
 
+def test_fewer_nodes_than_resolve_the_modes_warn():
+    """Six modes on eight span nodes (47 resolve them): the highest frequencies are the quadrature's, and it says so."""
+    with pytest.warns(RuntimeWarning, match="nodes=8 is fewer than the 47 that resolve mode 6"):
+        ArmModel(ArmParameters.paper(), (1, 2, 3, 4, 5, 6), nodes=8)
+
+
 def test_rigid_base_drops_base_coordinates():
     m = ArmModel(ArmParameters.paper(**RIGID), (1, 2))
     assert m.state_names == ("theta", "q1", "q2", "theta_dot", "q1_dot", "q2_dot")

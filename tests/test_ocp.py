@@ -98,6 +98,75 @@ def test_bad_problem(paper, kw, match):
         RestToRest(paper, **args)
 
 
+@pytest.mark.parametrize("kw,match", [
+    (dict(free_time="no", objective={"time": 1.0}, torque_bound=5.0), "free_time='no' must be True or False"),
+    (dict(zero_end_torque="no"), "zero_end_torque='no' must be True or False"),
+    (dict(objective={"jerk": True}), "weights must be finite"),
+    (dict(free_time=True, torque_bound=5.0, objective={"jerk": 1.0}), "a free final time needs a 'time' weight"),
+])
+def test_flags_and_weights_are_what_they_claim(paper, kw, match):
+    with pytest.raises(ValueError, match=match):
+        RestToRest(paper, ANGLE, 5.0, **kw)
+    with pytest.raises(TypeError, match="robust_models must be a sequence of ArmModel, got int"):
+        RestToRest(paper, ANGLE, 5.0, robust_models=5)
+
+
+def test_numpy_numbers_are_numbers(paper):
+    pr = RestToRest(paper, np.float32(0.4), np.int64(5), torque_bound=np.float64(20.0))
+    assert (pr.angle, pr.duration, pr.torque_bound) == (pytest.approx(0.4), 5.0, 20.0)
+    assert type(pr.duration) is float and Collocation(np.int64(40)).intervals == 40
+
+
+def test_a_torque_free_at_the_ends_is_solved_by_collocation_and_refused_by_single_shooting(paper):
+    """Single shooting's torque is zero with zero rate at both ends: with zero_end_torque=False the default method is
+    collocation, whose optimum uses the freedom (the effort-optimal torque does not start at zero)."""
+    from armocp.ocp import SingleShooting, default_method
+    pr = RestToRest(paper, 0.4, 5.0, objective={"effort": 1.0}, zero_end_torque=False)
+    assert isinstance(default_method(pr), Collocation)
+    with pytest.raises(ValueError, match="zero_end_torque=False: single shooting's torque is zero"):
+        solve_rest_to_rest(pr, SingleShooting())
+    r = solve_rest_to_rest(pr, richer_modes=0)
+    assert r.success and abs(r.torque(0.0)) > 1.0
+
+
+def test_a_free_final_time_is_not_set_by_the_solvers_bracket(paper):
+    """The NLP keeps t_f in [0.05, 10] x the guessed duration; a guess of 60 s for a manoeuvre whose minimum time
+    is 1.27 s puts the optimum outside it, and the solve is repeated around the bracket's end until it is not."""
+    from armocp.ocp.solve import TF_BRACKET
+    times = []
+    for guess in (2.0, 60.0):
+        r = solve_rest_to_rest(RestToRest(paper, 0.4, guess, objective={"time": 1.0}, free_time=True, torque_bound=50.0),
+                               Collocation(40, 3), richer_modes=0)
+        assert r.success
+        times.append(r.final_time)
+    assert times[1] == pytest.approx(times[0], rel=1e-6) and times[0] < TF_BRACKET[0] * 60.0
+
+
+def test_a_local_infeasibility_is_not_called_impossible(paper):
+    """Single shooting's first QP fails on 0.4 rad in 0.12 s under |T| <= 1e5 N m, which the cycloid does with
+    7.8e3 N m: the status is not_converged with local_infeasibility, not infeasible."""
+    r = solve_rest_to_rest(RestToRest(paper, 0.4, 0.12, torque_bound=1e5), richer_modes=0)
+    assert r.status == "not_converged" and r.stats["local_infeasibility"]
+    assert "not shown impossible" in r.message
+
+
+@pytest.mark.slow
+def test_refinement_goes_on_past_a_mesh_that_ipopt_finds_locally_infeasible(paper):
+    """0.4 rad in 2 s under |T| <= 20 N m: IPOPT declares 40 x Radau-5 infeasible, the linearised arm can do it, the
+    refinement goes on and solves it (about 25 s)."""
+    first = solve_rest_to_rest(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0)
+    assert first.status == "not_converged" and first.stats["local_infeasibility"]
+    r = solve_refined(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0)
+    assert r.success and r.verification.residual_tip_amplitude <= 1e-6 and r.stats["peak_torque"] <= 20.0 + 1e-6
+    assert r.stats["refinement"][0][0] == 40 and r.stats["refinement"][-1][0] > 40
+
+
+@pytest.mark.slow
+def test_a_manoeuvre_too_short_to_simulate_is_a_status_not_an_exception(paper):
+    r = solve_rest_to_rest(RestToRest(paper, 0.4, 0.001), richer_modes=0)
+    assert r.status == "failed" and "single shooting stopped" in r.message and "CV_TOO_MUCH_WORK" in r.message
+
+
 @pytest.mark.parametrize("kw,match", [(dict(intervals=1), "intervals"), (dict(degree=8), "degree"),
                                       (dict(scheme="trapezoid"), "scheme")])
 def test_bad_collocation(kw, match):
@@ -129,6 +198,11 @@ def test_shapers_cancel_the_linear_first_mode(paper):
         shaped_torque(paper, base, "zvdd")
     with pytest.raises(ValueError):
         ShapedTorque(base, [0.5, 0.5], [0.0])
+    with pytest.raises(ValueError, match="finite"):
+        ShapedTorque(base, [0.5, 0.5], [0.0, math.nan])
+    from armocp.ocp import cycloid_duration
+    with pytest.raises(ValueError, match="torque_bound=0"):
+        cycloid_duration(paper, ANGLE, 0)
 
 
 def test_soft_anisotropic_base_solved_on_the_flexible_model():
@@ -156,6 +230,23 @@ def test_collocation_and_multiple_shooting_agree_on_the_cost():
     assert ms.success and ms.verification.residual_tip_amplitude < 1e-8
     diff = [abs(solve_rest_to_rest(pr, Collocation(40, d), verify_result=False).cost - ms.cost) / ms.cost for d in (3, 5, 7)]
     assert diff[0] > diff[1] > diff[2] and diff[1] < 1e-5
+
+
+@pytest.mark.slow
+def test_multiple_shooting_holds_the_torque_bound_between_its_knots_and_refuses_what_it_does_not_solve():
+    """0.4 rad in 1.5 s under |T| <= 50 N m on a rigid base (about 20 s): the torque, quadratic on each interval,
+    stays within the bound everywhere (|T_k| + |T''| h^2 / 8 at both ends, as in the collocation); a free-time or a
+    robust problem is refused rather than solved as a fixed-time nominal one."""
+    from armocp.ocp import solve_multiple_shooting
+    p = ArmParameters.paper(S1=math.inf, S2=math.inf)
+    m = ArmModel(p, (1,))
+    r = solve_multiple_shooting(RestToRest(m, 0.4, 1.5, torque_bound=50.0), 20)
+    assert r.success and r.verification.residual_tip_amplitude < 1e-8
+    assert np.abs(r.torque(np.linspace(0.0, 1.5, 30001))).max() <= 50.0 + 1e-9
+    for kw in (dict(free_time=True, objective={"time": 1.0, "jerk": 1e-3}),
+               dict(robust_models=(ArmModel(p.with_rigidity_error(1.2), (1,)),))):
+        with pytest.raises(ValueError, match="multiple shooting solves fixed-time problems on the nominal model"):
+            solve_multiple_shooting(RestToRest(m, 0.4, 1.5, torque_bound=50.0, **kw), 20)
 
 
 @pytest.mark.slow
@@ -328,3 +419,22 @@ def test_refinement_switches_to_the_flexible_base_at_the_rigid_floor(paper):
     assert r.stats["refinement"][1][1] > 0.5 * r.stats["refinement"][0][1]       # the stall that triggered it
     assert r.verification.residual_tip_amplitude < 1e-8
     assert "flexible" in r.stats["transcription_base"]
+
+
+def test_solver_and_warm_start_options_are_checked_for_every_method(paper):
+    from armocp.ocp import SingleShooting
+    from armocp.ocp.options import _hsl_available
+    pr = RestToRest(paper, ANGLE, 5.0)
+    with pytest.raises(TypeError, match="options"):
+        solve_rest_to_rest(pr, SingleShooting(), options={"tol": 1e-6})
+    with pytest.raises(ValueError, match="base='Rigid'"):
+        solve_rest_to_rest(pr, SingleShooting(), base="Rigid")
+    with pytest.raises(TypeError, match="initial_guess must be an OcpResult or a TorqueInput, got int"):
+        solve_rest_to_rest(pr, SingleShooting(), initial_guess=5)
+    with pytest.raises(TypeError, match="problem must be a RestToRest"):
+        solve_refined("x")
+    with pytest.raises(TypeError, match="model"):
+        minimum_time("m", ANGLE, 5.0)
+    if not _hsl_available():
+        with pytest.raises(ValueError, match="linear_solver='ma27' needs the HSL library"):
+            SolverOptions(linear_solver="ma27")

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
+from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
 from .frame import Hub, RotatingFrame, _check_hub, _check_isotropic, _frame, _solve_equilibria
@@ -195,12 +196,13 @@ def southwell(model: ArmModel, *, hub: Hub = "prescribed", step: float | None = 
     Raises
     ------
     InvalidArgument
-        ``hub`` is neither "prescribed" nor "free", or the base is anisotropic (S1 != S2).
+        ``hub`` is neither "prescribed" nor "free", the base is anisotropic (S1 != S2), or ``step`` is
+        not > 0.
     AnalysisError
         No relative equilibrium found at the speed h or 2 h.
     """
     hub = _check_hub(hub)
-    h = step if step is not None else 1e-3 * model.params.beta
+    h = _validate.positive("step", step, unit="rad/s") if step is not None else 1e-3 * model.params.beta
     res = campbell(model, [0.0, h, 2 * h], hub)
     w2 = res.frequencies**2
     k1 = (w2[1] - w2[0]) / h**2

@@ -361,7 +361,8 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     ------
     InvalidArgument
         ``hub_speed`` is not a finite number > 0, ``hub`` is neither "prescribed" nor "free",
-        ``method`` is neither "adams" nor "bdf", or ``max_newton`` is not an integer >= 0.
+        ``method`` is neither "adams" nor "bdf", ``max_newton`` is not an integer >= 0, or ``rtol`` or
+        ``atol`` is not > 0.
     AnalysisError
         No periodic steady rotation found (shooting did not converge, or an integration failed).
     """
@@ -371,6 +372,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     if method not in ("adams", "bdf"):
         raise InvalidArgument(f"method={method!r}: allowed 'adams' or 'bdf'")
     max_newton = _validate.integer("max_newton", max_newton, low=0)
+    rtol, atol = _validate.positive("rtol", rtol), _validate.positive("atol", atol)
     fr = _frame(model, _check_hub(hub))
     shots = _shooting(fr, method, rtol, atol)
     n = fr.n

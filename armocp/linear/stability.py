@@ -116,6 +116,6 @@ def stability_map(model_factory, hub_speeds: ArrayLike, parameter: str, values: 
         out[i] = np.nanmax(res.growth, axis=1)
         unstable = np.flatnonzero(out[i] > tol)
         if unstable.size:
-            first[i] = speeds[unstable[0]]
+            first[i] = speeds[unstable].min()               # the lowest, in whatever order the grid came
     return StabilityMap(hub_speeds=speeds, parameter=parameter, values=vals, max_real=out,
                         first_unstable_speed=first, hub=hub)

@@ -202,7 +202,7 @@ def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray, free_base_end: boo
     if problem.zero_end_torque:
         for i in (iT, idT):
             lo["Ys"][i, [0, -1]] = hi["Ys"][i, [0, -1]] = 0.0
-    lo["tf"][:], hi["tf"][:] = 0.05, 10.0                         # t_f in [0.05, 10] x the guessed duration
+    lo["tf"][:], hi["tf"][:] = 0.05, 10.0          # t_f in [0.05, 10] x the guessed duration (solve.TF_BRACKET)
     lo["s"][:] = 0.0
     order = ("Ys", "Ycs", "Acs", "Us", "tf", "s")
     lbz = np.concatenate([lo[k].ravel(order="F") for k in order])

@@ -7,7 +7,7 @@ import math
 import time
 
 from .. import _validate
-from ..errors import InvalidArgument
+from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput
 from ..model import ArmModel
 from .nlp_model import resolving_intervals
@@ -75,9 +75,13 @@ def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | No
     ------
     InvalidArgument
         A first mesh that cannot resolve the arm's modes within ``max_intervals``, or a bad argument.
+    InvalidType
+        ``problem`` is not a RestToRest.
     """
     from tqdm.std import tqdm
 
+    if not isinstance(problem, RestToRest):
+        raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
     residual_tol = _validate.positive("residual_tol", residual_tol, unit="m")
     method = method if method is not None else default_method(problem)
     if isinstance(method, SingleShooting):       # no mesh to refine: its residual is at the integrator's floor
@@ -103,10 +107,15 @@ def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | No
             history.append((method.intervals, resid))
             bar.update(1)
             bar.set_postfix(intervals=method.intervals, residual=f"{resid:.2e} m")
-            # a finer mesh does not make an infeasible or failed NLP solvable: stop and report it
-            if not res.success or resid <= residual_tol:
+            # a finer mesh does not make an infeasible or failed NLP solvable: stop and report it (but a local
+            # infeasibility of a problem the linearised arm can do is the mesh's: refine)
+            local = res.stats.get("local_infeasibility", False) and 2 * method.intervals <= max_intervals
+            if (not res.success and not local) or resid <= residual_tol:
                 break
-            guess = res
+            guess = res if res.success else guess
+            if local:
+                method = dataclasses.replace(method, intervals=2 * method.intervals)
+                continue
             stalled = len(history) >= 2 and resid > 0.5 * history[-2][1]
             rigid_floor = base == "auto" and not problem.model.rigid_base and res.stats["base_in_nlp"] == "rigid"
             if stalled and rigid_floor:
@@ -281,7 +290,10 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
     ------
     InvalidArgument
         A bad argument, or no duration found that turns the arm within the bounds.
+    InvalidType
+        ``model`` is not an ArmModel.
     """
+    model = _validate.instance("model", model, ArmModel)
     torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m")
     angle = _validate.real("angle", angle, unit="rad")
     if angle == 0:
@@ -336,7 +348,8 @@ def _minimum_time_shooting(model: ArmModel, angle: float, torque_bound: float, r
     tf, res, tries = hi, None, []
     for _ in range(40):
         res = solve_rest_to_rest(problem(tf), method, options=options, coast=coast, richer_modes=0)
-        if res.status == Status.INFEASIBLE or (res.status == Status.FAILED and "QP" in res.message):
+        if (res.status == Status.INFEASIBLE or res.stats.get("local_infeasibility")
+                or (res.status == Status.FAILED and "QP" in res.message)):
             tries.append((tf, math.nan, str(res.status)))
             tf *= 1.005
             continue

@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 
 from .. import _validate
-from ..errors import InvalidType
+from ..errors import InvalidArgument, InvalidType
 from ..inputs import PiecewiseQuadraticTorque, cycloidal_torque
 from ..simulate import simulate
 from .options import SolverOptions
@@ -55,9 +55,14 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     ------
     InvalidType
         ``problem`` is not a RestToRest.
+    InvalidArgument
+        A free-time or robust problem (use Collocation), or a bad ``intervals``.
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
+    if problem.free_time or problem.robust_models:
+        raise InvalidArgument(("free_time=True" if problem.free_time else "robust_models") + ": multiple shooting "
+                              "solves fixed-time problems on the nominal model; use Collocation()")
     intervals = _validate.integer("intervals", intervals, low=2)
     options = _validate.instance("options", options if options is not None else SHOOTING_OPTIONS, SolverOptions)
     model = problem.model
@@ -86,7 +91,14 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     res = F.map(N, "serial")(x0=Xs[:, :N] * scale[:, None], p=Us.T * un)
     gap = (res["xf"] - Xs[:, 1:] * scale[:, None]) / scale[:, None]
     cost = ca.sum2(res["qf"])
-    nlp = {"x": ca.vertcat(ca.vec(Xs), Us), "f": cost, "g": ca.vec(gap)}
+    g = [ca.vec(gap)]
+    if math.isfinite(problem.torque_bound):
+        # T is quadratic on an interval (constant jerk): |T_k| + |T''| h^2 / 8 <= bound at both of its ends
+        # bounds it on the whole interval, as in the collocation; |a| + |b| <= B is |a + b| <= B and |a - b| <= B
+        c = un * h**2 / 8 / Tn
+        for k0 in (slice(0, N), slice(1, N + 1)):
+            g += [ca.vec(Xs[n, k0]) + c * Us, ca.vec(Xs[n, k0]) - c * Us]
+    nlp = {"x": ca.vertcat(ca.vec(Xs), Us), "f": cost, "g": ca.vertcat(*g)}
     solver = ca.nlpsol("shooting", "ipopt", nlp, {**options.ipopt(), "ipopt.hessian_approximation": "limited-memory"})
     lb = np.full((n + 2, N + 1), -np.inf)
     ub = np.full((n + 2, N + 1), np.inf)
@@ -100,12 +112,16 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
         lb[i, -1] = ub[i, -1] = end[i]
     X0 = np.vstack([warm.x, warm.u, np.gradient(warm.u, warm.t)]) / scale[:, None]
     X0[n + 1, -1] = 0.0
+    n_gap = (n + 2) * N
+    b = problem.torque_bound / Tn
+    lbg = np.r_[np.zeros(n_gap), np.full(4 * N if math.isfinite(b) else 0, -b)]
+    ubg = np.r_[np.zeros(n_gap), np.full(4 * N if math.isfinite(b) else 0, b)]
     t_build = time.perf_counter() - t0
     t1 = time.perf_counter()
     z0 = np.r_[np.clip(X0, lb, ub).ravel(order="F"), np.zeros(N)]
     try:
         sol = solver(x0=z0, lbx=np.r_[lb.ravel(order="F"), np.full(N, -np.inf)],
-                     ubx=np.r_[ub.ravel(order="F"), np.full(N, np.inf)], lbg=0.0, ubg=0.0)
+                     ubx=np.r_[ub.ravel(order="F"), np.full(N, np.inf)], lbg=lbg, ubg=ubg)
         ret = solver.stats().get("return_status", "")
     except RuntimeError as err:      # e.g. the integrator failing at a wild iterate: report, keep the guess
         sol = {"x": z0, "f": np.nan}

@@ -2,15 +2,32 @@
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
+import functools
 from typing import Any
 
 from .. import _validate
+from ..errors import InvalidArgument
 
 __all__ = ["SolverOptions", "LINEAR_SOLVERS"]
 
 #: linear solvers of IPOPT that CasADi's bundled build has
 LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma86", "ma97")
+#: the shared libraries IPOPT loads the HSL solvers (ma27 ... ma97) from
+HSL_LIBRARIES = ("libhsl.so", "libcoinhsl.so")
+
+
+@functools.cache
+def _hsl_available() -> bool:
+    """Whether the dynamic loader finds one of :data:`HSL_LIBRARIES` (as IPOPT will look for it)."""
+    for name in HSL_LIBRARIES:
+        try:
+            ctypes.CDLL(name)
+            return True
+        except OSError:
+            continue
+    return False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,6 +47,11 @@ class SolverOptions:
     verbose : bool
         Print IPOPT's iteration log live.
 
+    Raises
+    ------
+    InvalidArgument
+        A value outside what is allowed, or an HSL solver without the HSL library on this machine.
+
     Examples
     --------
     >>> SolverOptions(max_time=30.0).max_iter
@@ -47,6 +69,10 @@ class SolverOptions:
         object.__setattr__(self, "max_iter", _validate.integer("max_iter", self.max_iter, low=1))
         object.__setattr__(self, "max_time", _validate.positive("max_time", self.max_time, unit="s"))
         _validate.choice("linear_solver", self.linear_solver, LINEAR_SOLVERS)
+        if self.linear_solver != "mumps" and not _hsl_available():
+            raise InvalidArgument(f"linear_solver={self.linear_solver!r} needs the HSL library ({', '.join(HSL_LIBRARIES)}), "
+                                  "which this machine's loader does not find; allowed here: 'mumps' (or install HSL "
+                                  "and put it on LD_LIBRARY_PATH)")
         _validate.flag("verbose", self.verbose)
 
     def ipopt(self) -> dict[str, Any]:

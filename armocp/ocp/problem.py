@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from typing import Literal
+
+import numpy as np
 
 from .. import _validate
 from ..errors import InvalidArgument, InvalidType
@@ -72,39 +75,56 @@ class RestToRest:
     def __post_init__(self) -> None:
         if not isinstance(self.model, ArmModel):
             raise InvalidType(f"model must be an ArmModel, got {type(self.model).__name__}")
+        for name in ("angle", "duration", "torque_bound", "rate_bound", "robust_weight"):
+            v = getattr(self, name)                    # numpy numbers too, held as floats
+            if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
+                object.__setattr__(self, name, float(v))
         for name in ("angle", "duration"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not isinstance(v, float) or not math.isfinite(v):
                 raise InvalidArgument(f"{name}={v!r} must be a finite number")
+        for name in ("zero_end_torque", "free_time"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise InvalidArgument(f"{name}={getattr(self, name)!r} must be True or False")
+            object.__setattr__(self, name, bool(getattr(self, name)))
         if self.duration <= 0:
             raise InvalidArgument(f"duration={self.duration!r} must be > 0 [s]")
         if self.angle == 0:
             raise InvalidArgument("angle=0 is not a manoeuvre: give a nonzero rotation [rad]")
         for name in ("torque_bound", "rate_bound"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
+            if not isinstance(v, float) or math.isnan(v) or v <= 0:
                 raise InvalidArgument(f"{name}={v!r} must be > 0 (math.inf for no bound)")
         if not isinstance(self.objective, dict):
             raise InvalidType(f"objective must be a dict of weights, got {type(self.objective).__name__}")
         if "time" in self.objective and not self.free_time:
             raise InvalidArgument("objective 'time' needs free_time=True")
+        if self.free_time and not self.objective.get("time", 0):
+            raise InvalidArgument(f"free_time=True with objective={self.objective!r}: a free final time needs a 'time' "
+                                  "weight > 0 (without it the other weights fall as the time grows, and t_f would run "
+                                  "to the solver's bracket)")
         if self.free_time and "time" in self.objective and math.isinf(self.torque_bound):
             raise InvalidArgument("a minimum-time problem needs a finite torque_bound (the time can shrink without limit)")
         if not self.objective or any(k not in OBJECTIVES for k in self.objective):
             raise InvalidArgument(f"objective={self.objective!r}: give weights for {', '.join(OBJECTIVES)}")
-        if any(not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0) for w in self.objective.values()) \
+        if any(not (isinstance(w, numbers.Real) and not isinstance(w, (bool, np.bool_)) and math.isfinite(w) and w >= 0)
+               for w in self.objective.values()) \
                 or not any(w > 0 for w in self.objective.values()):
             raise InvalidArgument(f"objective={self.objective!r}: weights must be finite, >= 0, not all zero")
         if isinstance(self.robust_models, ArmModel):
             raise InvalidType("robust_models must be a sequence of ArmModel (wrap a single model in a tuple)")
-        object.__setattr__(self, "robust_models", tuple(self.robust_models))
+        try:
+            object.__setattr__(self, "robust_models", tuple(self.robust_models))
+        except TypeError:
+            raise InvalidType(f"robust_models must be a sequence of ArmModel, got {type(self.robust_models).__name__}"
+                              ) from None
         for k, m in enumerate(self.robust_models):
             if not isinstance(m, ArmModel):
                 raise InvalidType(f"robust_models[{k}] must be an ArmModel, got {type(m).__name__}")
         if self.robust_measure not in ("worst", "sum"):
             raise InvalidArgument(f"robust_measure={self.robust_measure!r}: allowed 'worst', 'sum'")
         w = self.robust_weight
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w > 0):
+        if not isinstance(w, float) or not (math.isfinite(w) and w > 0):
             raise InvalidArgument(f"robust_weight={w!r} must be a finite number > 0")
 
     @property
@@ -137,6 +157,10 @@ class Collocation:
     scheme: Literal["radau", "legendre"] = "radau"
 
     def __post_init__(self) -> None:
+        for name in ("intervals", "degree"):           # numpy integers too, held as ints
+            v = getattr(self, name)
+            if isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_)):
+                object.__setattr__(self, name, int(v))
         if isinstance(self.intervals, bool) or not isinstance(self.intervals, int) or self.intervals < 2:
             raise InvalidArgument(f"intervals={self.intervals!r} must be an integer >= 2")
         if isinstance(self.degree, bool) or not isinstance(self.degree, int) or not 1 <= self.degree <= 7:
@@ -196,11 +220,18 @@ def cycloid_duration(model: ArmModel, angle: float, torque_bound: float) -> floa
     angle : float
         Rotation [rad].
     torque_bound : float
-        Peak torque [N m].
+        Peak torque [N m], > 0.
 
     Returns
     -------
     float
         Duration [s].
+
+    Raises
+    ------
+    InvalidArgument
+        An angle that is not finite or a torque bound that is not > 0.
     """
+    angle = _validate.real("angle", angle, unit="rad")
+    torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m")
     return math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound)

@@ -52,6 +52,8 @@ def status_from_ipopt(return_status: str) -> Status:
 STATS_KEYS: Mapping[str, str] = {
     "method": "the method that solved it, e.g. 'collocation (Radau-5, 40 intervals)' or 'multiple shooting (CVODES)'",
     "ipopt_status": "IPOPT's return_status, or 'evaluation error: ...'",
+    "local_infeasibility": "True when IPOPT (or single shooting's first QP) found the problem infeasible but the "
+                           "linearised arm has a torque within the bounds that ends at rest (status not_converged)",
     "iterations": "IPOPT iterations",
     "construction_time": "wall time before IPOPT starts: NLP (if not cached), warm-start simulation, scaling [s]",
     "solve_time": "wall time inside IPOPT [s]",

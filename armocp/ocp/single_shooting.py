@@ -40,6 +40,7 @@ simulation of the full model per model (nominal and robust).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -176,13 +177,17 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     InvalidType
         ``problem`` is not a RestToRest.
     InvalidArgument
-        A free-time problem, or a robust design by the worst case (use Collocation).
+        A free-time problem, a robust design by the worst case, or ``zero_end_torque=False`` (use
+        Collocation).
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
     if problem.free_time:
         raise InvalidArgument("free_time=True: single shooting solves fixed-time problems; use "
                                         "minimum_time(...) or Collocation()")
+    if not problem.zero_end_torque:
+        raise InvalidArgument("zero_end_torque=False: single shooting's torque is zero with zero rate at both ends; "
+                              "use Collocation() for a torque free at the ends")
     if problem.robust_models and problem.robust_measure == "worst":
         raise InvalidArgument("robust_measure='worst': single shooting minimises the summed residuals of the robust "
                               "models; use robust_measure='sum' or Collocation()")
@@ -251,8 +256,17 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     if tf < bang_bang:           # even the rigid arm's bang-bang torque is too slow
         return _unsolved(problem, knots, Status.INFEASIBLE, f"{infeasible}: the rigid arm needs at least {bang_bang:.4g} s "
                          "(bang-bang); raise the bounds or the duration", time.perf_counter() - t_start)
+    robust_free = bool(problem.robust_models)
     d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
     if qp_error:
+        if not robust_free and linear_feasible(problem, method):
+            # the stacked QP (with the extra modes' rows) failed where the design model's own has a solution: not
+            # a proof that the manoeuvre is impossible
+            res = _unsolved(problem, knots, Status.NOT_CONVERGED, f"the first step's QP failed ({qp_error}), but the "
+                            f"linearised arm has a torque of {P} pieces within |T| <= {problem.torque_bound:g} N m, "
+                            f"|T'| <= {problem.rate_bound:g} N m/s that ends at rest: not shown impossible; try "
+                            "Collocation() or another number of torque pieces", time.perf_counter() - t_start)
+            return dataclasses.replace(res, stats={**res.stats, "local_infeasibility": True})
         return _unsolved(problem, knots, Status.INFEASIBLE, f"{infeasible} with a torque of {P} pieces (the linearised "
                          f"model's problem has no solution: {qp_error}); raise the bounds, the duration or the torque "
                          "pieces", time.perf_counter() - t_start)

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from .. import _validate
-from ..errors import InvalidType
+from ..errors import IntegrationError, InvalidType
 from ..inputs import PiecewiseQuadraticTorque, TorqueInput
 from ..model import ArmModel
 from ..simulate import simulate
@@ -18,7 +18,7 @@ from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_m
 from .options import SolverOptions
 from .problem import Collocation, RestToRest, SingleShooting, _torque_scale
 from .result import OcpResult, Status, status_from_ipopt
-from .single_shooting import solve_single_shooting
+from .single_shooting import _unsolved, default_intervals, linear_feasible, solve_single_shooting, torque_knots
 from .verification import verify
 from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
 
@@ -29,7 +29,7 @@ def default_method(problem: RestToRest) -> Collocation | SingleShooting:
     Single shooting, whose cost does not follow the highest mode (a collocation mesh must resolve
     it) and whose residual reaches the verification's own floor (~1 nm) for 1 to 8 modes; direct
     collocation (40 x Radau-5) for what single shooting does not solve: free final time, a robust
-    design by the worst case, the printed equations.
+    design by the worst case, a torque free at the ends (``zero_end_torque=False``), the printed equations.
 
     Parameters
     ----------
@@ -40,11 +40,12 @@ def default_method(problem: RestToRest) -> Collocation | SingleShooting:
     Collocation or SingleShooting
     """
     worst = bool(problem.robust_models) and problem.robust_measure == "worst"
-    return default_method_for(problem.model, free_time=problem.free_time, robust_worst=worst)
+    return default_method_for(problem.model, free_time=problem.free_time, robust_worst=worst,
+                              zero_end_torque=problem.zero_end_torque)
 
 
-def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst: bool = False
-                       ) -> Collocation | SingleShooting:
+def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst: bool = False,
+                       zero_end_torque: bool = True) -> Collocation | SingleShooting:
     """:func:`default_method` from what it depends on (for callers that have no RestToRest yet, e.g. problem files).
 
     Parameters
@@ -55,12 +56,14 @@ def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst
         A free final time (minimum time).
     robust_worst : bool
         Robust models, with the worst case as the measure.
+    zero_end_torque : bool
+        T = T' = 0 at both ends (single shooting's torque always is; False needs collocation).
 
     Returns
     -------
     Collocation or SingleShooting
     """
-    if free_time or robust_worst or model.formulation != "derived":
+    if free_time or robust_worst or not zero_end_torque or model.formulation != "derived":
         return Collocation(40, 5)
     return SingleShooting()
 
@@ -120,20 +123,64 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     Raises
     ------
     InvalidType
-        ``problem`` or ``method`` of the wrong type.
+        ``problem``, ``method``, ``options`` or ``initial_guess`` of the wrong type.
+    InvalidArgument
+        A ``base`` other than "auto", "flexible", "rigid", a bad ``richer_modes``, and what the method refuses.
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
     method = method if method is not None else default_method(problem)
     richer_modes = _validate.integer("richer_modes", richer_modes, low=0, high=20)
+    # checked here for every method (single shooting reads neither base nor a warm start)
+    if options is not None:
+        _validate.instance("options", options, SolverOptions)
+    _validate.choice("base", base, BASES)
+    if initial_guess is not None and not isinstance(initial_guess, (OcpResult, TorqueInput)):
+        raise InvalidType(f"initial_guess must be an OcpResult or a TorqueInput, got {type(initial_guess).__name__}")
     if isinstance(method, SingleShooting):
-        res = solve_single_shooting(problem, method, options=options, coast=coast, verify_result=verify_result)
+        try:
+            res = solve_single_shooting(problem, method, options=options, coast=coast, verify_result=verify_result)
+        except IntegrationError as err:         # an iterate the integrator cannot follow: a status, not a raise
+            knots = torque_knots(problem.duration, method.intervals or default_intervals(problem.model))
+            res = _unsolved(problem, knots, Status.FAILED, f"single shooting stopped: the simulation of an iterate "
+                            f"failed at t = {err.t_reached:.6g} s of {problem.duration:g} s ({err.cause}); for a "
+                            "manoeuvre this short or this violent try a longer duration or Collocation()", 0.0)
     elif isinstance(method, Collocation):
         res = _solve_collocation(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
+                                 verify_result=verify_result)
+        res = _free_time_bracket(problem, method, res, options=options, coast=coast, base=base,
                                  verify_result=verify_result)
     else:
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
     return verify_richer(problem, res, richer_modes if verify_result else 0, coast=coast)
+
+
+#: the collocation NLP's bracket on a free final time, as factors of the problem's duration (its guess)
+TF_BRACKET = (0.05, 10.0)
+
+
+def _free_time_bracket(problem: RestToRest, method: Collocation, res: OcpResult, *, options: SolverOptions | None,
+                       coast: float, base: str, verify_result: bool, tries: int = 3) -> OcpResult:
+    """A free-time result whose final time ended on its bracket (``TF_BRACKET`` x the guessed duration) solved
+    again around that time, warm-started, up to ``tries`` times; if it still ends there, status
+    ``not_converged`` with a message that says so (the bracket, not the problem, set the time)."""
+    lo, hi = TF_BRACKET
+
+    def on_bracket(pr: RestToRest, r: OcpResult) -> bool:
+        return (pr.free_time and r.status == Status.SOLVED and (r.final_time <= lo * pr.duration * (1 + 1e-6)
+                                                              or r.final_time >= hi * pr.duration * (1 - 1e-6)))
+    first = problem.duration
+    for _ in range(tries):
+        if not on_bracket(problem, res):
+            return res
+        problem = dataclasses.replace(problem, duration=res.final_time)
+        res = _solve_collocation(problem, method, options=options, coast=coast, initial_guess=res, base=base,
+                                 verify_result=verify_result)
+    if not on_bracket(problem, res):
+        return res
+    return dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
+        f"the final time {res.final_time:.6g} s stayed on its bracket ([{lo:g}, {hi:g}] x the guessed duration) after "
+        f"{tries} re-solves from a guess of {first:.6g} s: the bracket, not the problem, sets it"))
 
 
 def verify_richer(problem: RestToRest, res: OcpResult, richer_modes: int, *, coast: float = 5.0) -> OcpResult:
@@ -257,6 +304,13 @@ def _solve_collocation(problem: RestToRest, method: Collocation | None = None, *
              "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
              "final_time": tf, "angle": problem.angle,
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
+    if status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and linear_feasible(problem):
+        # IPOPT's infeasibility is local: where the linearised arm has a torque of single shooting's pieces within
+        # the bounds that ends at rest, the problem is not shown to be impossible (a finer mesh often solves it)
+        status, stats["local_infeasibility"] = Status.NOT_CONVERGED, True
+        message = (f"IPOPT: {ret} on this mesh ({N} intervals), a local infeasibility: the linearised arm has a torque "
+                   f"within |T| <= {problem.torque_bound:g} N m, |T'| <= {problem.rate_bound:g} N m/s that ends at rest, "
+                   "so the problem is not shown impossible; refine the mesh (solve_refined) or use SingleShooting()")
     w_arm = _highest_arm_frequency(problem.model)
     stats["arm_omega_h"] = w_arm * tf / N
     if status != Status.SOLVED and w_arm * tf / N > UNRESOLVED_OMEGA_H:
