@@ -256,10 +256,10 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     if tf < bang_bang:           # even the rigid arm's bang-bang torque is too slow
         return _unsolved(problem, knots, Status.INFEASIBLE, f"{infeasible}: the rigid arm needs at least {bang_bang:.4g} s "
                          "(bang-bang); raise the bounds or the duration", time.perf_counter() - t_start)
-    robust_free = bool(problem.robust_models)
+    robust_design = bool(problem.robust_models)
     d, qp_error = _step(Hr, v, S, r, Qr, n_exact_rows, L, lim, 1.0)
     if qp_error:
-        if not robust_free and linear_feasible(problem, method):
+        if not robust_design and linear_feasible(problem, method):
             # the stacked QP (with the extra modes' rows) failed where the design model's own has a solution: not
             # a proof that the manoeuvre is impossible
             res = _unsolved(problem, knots, Status.NOT_CONVERGED, f"the first step's QP failed ({qp_error}), but the "

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from .. import _validate
-from ..errors import IntegrationError, InvalidType
+from ..errors import ArmocpError, IntegrationError, InvalidType
 from ..inputs import PiecewiseQuadraticTorque, TorqueInput
 from ..model import ArmModel
 from ..simulate import simulate
@@ -153,6 +153,14 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     else:
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
     return verify_richer(problem, res, richer_modes if verify_result else 0, coast=coast)
+
+
+def _linear_feasible(problem: RestToRest) -> bool:
+    """:func:`linear_feasible`, False where the linearised arm cannot be formed (a second opinion, never an error)."""
+    try:
+        return linear_feasible(problem)
+    except (ArmocpError, ValueError, np.linalg.LinAlgError):
+        return False
 
 
 #: the collocation NLP's bracket on a free final time, as factors of the problem's duration (its guess)
@@ -304,7 +312,7 @@ def _solve_collocation(problem: RestToRest, method: Collocation | None = None, *
              "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
              "final_time": tf, "angle": problem.angle,
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
-    if status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and linear_feasible(problem):
+    if status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and _linear_feasible(problem):
         # IPOPT's infeasibility is local: where the linearised arm has a torque of single shooting's pieces within
         # the bounds that ends at rest, the problem is not shown to be impossible (a finer mesh often solves it)
         status, stats["local_infeasibility"] = Status.NOT_CONVERGED, True
