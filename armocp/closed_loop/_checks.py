@@ -1,5 +1,5 @@
 """The design's checks: observability of the measurement set, a Riccati equation without a solution, the
-user's weight matrices."""
+user's weight matrices; and the loop's: a time on the sample grid."""
 
 from __future__ import annotations
 
@@ -71,3 +71,10 @@ def _check_observable(A: NDArray, Ts: float, C: NDArray, state_names: tuple[str,
     raise InvalidArgument(f"sensors={sensors!r}: the observability matrix has rank {rank} of {n}; unobservable "
                           f"mode(s): {'; '.join(sorted(set(blind)))}; allowed: a measurement set "
                           "that observes every mode, e.g. ('hub_angle',) or ('hub_angle', 'root_moment')")
+
+
+def _on_sample_grid(name: str, value: float, sample_time: float, whose: str = "") -> None:
+    """``value`` [s] must be a multiple of ``sample_time`` (to 1e-6 of a sample), else InvalidArgument naming it."""
+    if abs(value / sample_time - round(value / sample_time)) > 1e-6:
+        raise InvalidArgument(f"{name}={value!r} s is not a sample time{whose}; allowed: a multiple of "
+                              f"sample_time={sample_time!r} s")

@@ -27,6 +27,7 @@ from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TabulatedTorque
 from ..model import ArmModel
+from ._checks import _on_sample_grid
 from .design import TrackingController, design_tracking_controller
 from .identify import Identification, _model_like, identify_arm
 from .loop import ClosedLoopRun, simulate_closed_loop
@@ -180,9 +181,7 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     _check_second_options(second_options)
     Ts = controller.sample_time
     for name, value in (("t_end", t_end), ("t_final", t_final)):
-        if abs(value / Ts - round(value / Ts)) > 1e-6:
-            raise InvalidArgument(f"{name}={value!r} s is not a sample time of the controller; allowed: a multiple "
-                                  f"of its sample_time={Ts!r} s")
+        _on_sample_grid(name, value, Ts, " of the controller")
     if round(replan_at / Ts) < 19:
         raise InvalidArgument(f"replan_at={replan_at!r} s leaves {round(replan_at / Ts) + 1} samples for the fit; "
                               f"allowed: at least 20 (replan_at >= {19 * Ts:g} s)")

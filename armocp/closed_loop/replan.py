@@ -13,6 +13,7 @@ from .. import _validate
 from ..errors import InvalidArgument
 from ..inputs import TabulatedTorque, TorqueInput, as_torque
 from ..model import ArmModel
+from ._checks import _on_sample_grid
 from .design import design_linear_model
 from .loop import ClosedLoopRun, simulate_closed_loop
 
@@ -130,8 +131,7 @@ def replan_feedforward(model: ArmModel, x_start: ArrayLike, t_start: float, feed
     tol = _validate.positive("tol", tol)
     max_iterations = _validate.integer("max_iterations", max_iterations, low=1)
     for name, value in (("t_start", t_start), ("t_end", t_end), ("t_final", t_final)):
-        if abs(value / Ts - round(value / Ts)) > 1e-6:
-            raise InvalidArgument(f"{name}={value!r} s is not a sample time; allowed: a multiple of sample_time={Ts!r} s")
+        _on_sample_grid(name, value, Ts)
     x_start = np.asarray(x_start, dtype=float).ravel()
     if x_start.shape != (model.n_states,) or not np.all(np.isfinite(x_start)):
         raise InvalidArgument(f"x_start must be finite with shape ({model.n_states},) ordered as {model.state_names}")
