@@ -135,6 +135,19 @@ SWEEP_OUTPUTS = {
     "closed_loop": ("ocp.status", "closed_loop.status", "closed_loop.residual_tip_m.feedforward",
                     "closed_loop.residual_tip_m.lqg", "closed_loop.improvement", "closed_loop.peak_torque_Nm.lqg"),
 }
+#: the top-level keys of each task's summary.json (a sweep's outputs must start with one of them)
+_HEADER = ("problem", "description", "source", "task", "modes", "formulation", "basis", "parameters",
+           "parameter_units", "linear_clamped_frequencies_rad_s")
+SUMMARY_SECTIONS = {
+    "simulate": frozenset((*_HEADER, "torque", "manoeuvre", "residual_definition", "simulation")),
+    "rest_to_rest": frozenset((*_HEADER, "ocp", "robust", "residual_definition", "comparison")),
+    "minimum_time": frozenset((*_HEADER, "ocp", "residual_definition", "comparison")),
+    "campbell": frozenset((*_HEADER, "campbell")),
+    "floquet": frozenset((*_HEADER, "floquet")),
+    "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
+    "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
+                        "cases_run", "wall_time_s", "rows", "residual_definition")),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -466,6 +479,12 @@ def _parse_sweep(data: dict[str, Any], source: str, check: _Checker, models: dic
     if not outputs or not all(isinstance(o, str) and re.fullmatch(r"[A-Za-z_][\w]*(\.[\w]+)*", o) for o in outputs):
         raise check.fail("sweep.outputs", f"{outputs!r} must be a non-empty list of dotted summary.json keys, "
                                           f"e.g. {list(SWEEP_OUTPUTS[base_task])}")
+    for path in outputs:
+        section = path.split(".")[0]
+        if section not in SUMMARY_SECTIONS[base_task]:
+            raise check.fail("sweep.outputs", f"{path!r}: a {base_task} case's summary.json has no {section!r}"
+                                              f"{_suggest(section, sorted(SUMMARY_SECTIONS[base_task]))}; its keys: "
+                                              f"{', '.join(sorted(SUMMARY_SECTIONS[base_task]))}")
     executor = check(_validate.choice, "sweep.executor", sw.get("executor", "process"), ("process", "serial"))
     cases = []
     for i, value in enumerate(values):
@@ -474,7 +493,10 @@ def _parse_sweep(data: dict[str, Any], source: str, check: _Checker, models: dic
         doc.setdefault(parts[0], {})[parts[1]] = value
         cases.append(_parse(doc, f"{source} (sweep case {i}: {parameter} = {value!r})", models))
     # what identifies the sweep's cases (a resumed sweep must be the same sweep)
-    ident = json.dumps({t: v for t, v in data.items() if t not in ("problem", "output")}, sort_keys=True, default=repr)
+    # (not the outputs: they only pick what the table shows from the cases' summaries, so a corrected
+    # outputs list resumes the same sweep and runs no case again)
+    ident = json.dumps({t: ({k: x for k, x in v.items() if k != "outputs"} if t == "sweep" else v)
+                        for t, v in data.items() if t not in ("problem", "output")}, sort_keys=True, default=repr)
     first = cases[0]
     name = data.get("problem", {}).get("name", Path(source).stem)
     return dataclasses.replace(first, name=name, description=data.get("problem", {}).get("description", ""),

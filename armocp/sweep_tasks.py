@@ -179,10 +179,12 @@ def _sweep_row(i: int, o: dict[str, Any], case_dir: Path, error: str) -> dict[st
         try:
             value = _dig(summary, path)
         except (KeyError, IndexError, TypeError, ValueError):
-            return {**row, "error": f"KeyError: {path!r} is not in the summary of a {o['base_task']} case"}
+            return {**row, "error": f"KeyError: {path!r} is not in the summary of a {o['base_task']} case "
+                                    "(correct sweep.outputs and run again with --resume: the cases are kept)"}
         if isinstance(value, (list, dict)):
             return {**row, "error": f"TypeError: {path!r} is a {type(value).__name__} in the summary of a "
-                                    f"{o['base_task']} case; name one element, e.g. '{path}.0'"}
+                                    f"{o['base_task']} case; name one element, e.g. '{path}.0' (and run again "
+                                    "with --resume: the cases are kept)"}
         picked[path] = math.nan if value is None else value          # JSON null: a non-finite number
     return {**row, **picked}
 

@@ -12,7 +12,7 @@ import armocp.report
 from armocp import ArmModel, ArmParameters, Trajectory, cycloidal_torque, simulate
 from armocp.analysis import RESIDUAL_DEFINITION
 from armocp.errors import InvalidArgument, ProblemError
-from armocp.problems import load_problem, parse_problem
+from armocp.problems import SUMMARY_SECTIONS, SWEEP_OUTPUTS, load_problem, parse_problem
 from armocp.report import manoeuvre_summary
 from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
@@ -39,6 +39,7 @@ def test_run_every_bundled_problem(path, tmp_path):
     for f in OUTPUTS[problem.task]:
         assert (out / f).is_file(), f
     assert summary["problem"] == problem.name and summary["task"] == problem.task == returned["task"]
+    assert set(summary) <= SUMMARY_SECTIONS[problem.task], set(summary) - SUMMARY_SECTIONS[problem.task]
     if problem.task == "floquet":      # docs/linear.md: stable at 5, 10, 20 rad/s, unstable at 7.5 (6.7 /s)
         f = summary["floquet"]
         assert f["unstable_speeds_rad_s"] == [7.5] and f["largest_growth_rate_1_s"] == pytest.approx(6.70, abs=0.05)
@@ -323,3 +324,31 @@ def test_a_constant_torque_has_no_after_the_manoeuvre_unless_it_is_zero(tmp_path
     assert problem.manoeuvre_end == (0.0 if has_manoeuvre else math.inf)
     s = run(problem, tmp_path / "o")
     assert ("manoeuvre" in s) == has_manoeuvre and ("residual_definition" in s) == has_manoeuvre
+
+
+def test_every_default_sweep_output_starts_with_a_section_of_its_tasks_summary():
+    for task, outputs in SWEEP_OUTPUTS.items():
+        assert {p.split(".")[0] for p in outputs} <= SUMMARY_SECTIONS[task], task
+
+
+def test_a_corrected_output_list_resumes_the_same_sweep_without_running_a_case(tmp_path, monkeypatch):
+    f = tmp_path / "sw.toml"
+    body = ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0]\n"
+            "executor = \"serial\"\noutputs = [{}]\n[simulate]\nt_final = 6.0\n")
+    f.write_text(body.format('"manoeuvre.residual_tip_amplitud_m"'))
+    out = tmp_path / "o"
+    first = run_problem(f, out)
+    assert "run again with --resume" in first["rows"][0]["error"]
+    f.write_text(body.format('"manoeuvre.residual_tip_amplitude_m"'))
+    monkeypatch.setitem(TASKS, "simulate", lambda *a, **k: pytest.fail("a finished case ran again"))
+    again = run_problem(f, out, resume=True)
+    assert again["cases_run"] == 0 and again["n_failed"] == 0
+    assert again["rows"][0]["manoeuvre.residual_tip_amplitude_m"] > 0
+
+
+def test_an_output_outside_the_tasks_summary_is_refused_before_anything_runs(tmp_path):
+    f = tmp_path / "sw.toml"
+    f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\nvalues = [0.0]\n"
+                 "outputs = [\"manouevre.residual_tip_amplitude_m\"]\n[simulate]\nt_final = 6.0\n")
+    with pytest.raises(ProblemError, match=r"sweep\.outputs.*'manouevre\.residual_tip_amplitude_m'.*did you mean 'manoeuvre'"):
+        load_problem(f)
