@@ -363,7 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     _common(cam, "campbell")
     cam.add_argument("--speed-max", type=float, default=30.0, help="largest hub speed [rad/s]")
     cam.add_argument("--n-speeds", type=int, default=121)
-    cam.add_argument("--hub", choices=["prescribed", "free"], default="free")
+    cam.add_argument("--hub", choices=["prescribed", "free"], default="prescribed",
+                     help="prescribed (ideal drive; the default, as in campbell() and [campbell]) or free (torque-driven)")
     cam.set_defaults(func=_cmd_campbell)
     return parser
 

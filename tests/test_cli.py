@@ -1,6 +1,7 @@
 """The armocp command: exit codes from the error hierarchy, printed tables, bundled problems by name, early checks,
 interrupting and resuming a sweep. What the tasks compute is tested in tests/test_tasks.py."""
 
+import inspect
 import json
 import math
 import os
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+import armocp
 from armocp.analysis import RESIDUAL_DEFINITION
 from armocp.cli import main, run_problem
 from armocp.tasks import STATUS_FILE, TASKS
@@ -197,7 +199,11 @@ def test_campbell_shortcut(tmp_path):
     out = tmp_path / "c"
     assert main(["campbell", "--modes", "1", "2", "--speed-max", "10", "--n-speeds", "11", "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert s["campbell"]["hub"] == "free" and len(s["campbell"]["frequencies_at_rest_rad_s"]) == 4
+    assert s["campbell"]["hub"] == "prescribed" and len(s["campbell"]["frequencies_at_rest_rad_s"]) == 4
+    # the default hub is the API's and the problem file's
+    from armocp.problems import parse_problem
+    assert parse_problem({"problem": {"task": "campbell"}, "campbell": {"speed_max": 10.0}}).options["hub"] == "prescribed"
+    assert inspect.signature(armocp.campbell).parameters["hub"].default == "prescribed"
 
 
 # --------------------------------------------------------------------------- interrupting a sweep
