@@ -3,7 +3,9 @@
 Each reader takes its table and the problem's checker (``check(validator, key, value, ...)`` raising a
 ProblemError that names the file and the key; ``check.fail(key, message)``; ``check.build(make, keys, default)``)
 and returns the validated options; :mod:`armocp.problems` calls them. The objects the options become
-(RestToRest, Collocation, SolverOptions, the torques) state their own rules.
+(RestToRest, Collocation, SolverOptions, the torques) state their own rules. Here too: what a ``[sweep]``
+records of each task by default (``SWEEP_OUTPUTS``) and the top-level keys of each task's summary.json, which a
+sweep's outputs must start with (``SUMMARY_SECTIONS``).
 """
 
 from __future__ import annotations
@@ -22,12 +24,38 @@ from .ocp import BASES, OBJECTIVES, Collocation, RestToRest, SingleShooting, Sol
 from .parameters import ArmParameters
 from .simulate import METHODS
 
-__all__ = ["OCP_METHODS", "COMPARE", "HUBS", "FILE_OBJECTIVES"]
+__all__ = ["OCP_METHODS", "COMPARE", "HUBS", "FILE_OBJECTIVES", "SWEEP_OUTPUTS", "SUMMARY_SECTIONS"]
 
 #: [ocp] method: "auto" (the library's default), "collocation", "shooting" (single shooting)
 OCP_METHODS = ("auto", "collocation", "shooting")
 COMPARE = ("paper", "zv", "zvd", "ei")
 HUBS: tuple[str, ...] = typing.get_args(Hub)
+#: what a sweep records per case by default (dotted paths into each case's summary.json)
+SWEEP_OUTPUTS = {
+    "simulate": ("manoeuvre.residual_tip_amplitude_m", "manoeuvre.residual_tip_frequency_rad_s",
+                 "manoeuvre.peak_tip_deflection_m", "manoeuvre.peak_torque_Nm"),
+    "rest_to_rest": ("ocp.status", "ocp.verification.residual_tip_amplitude_m", "ocp.verification.final_angle_error_rad",
+                     "ocp.stats.peak_torque", "ocp.stats.iterations"),
+    "minimum_time": ("ocp.status", "ocp.stats.final_time", "ocp.verification.residual_tip_amplitude_m",
+                     "ocp.stats.peak_torque"),
+    "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
+    "floquet": ("floquet.largest_growth_rate_1_s",),
+    "closed_loop": ("ocp.status", "closed_loop.status", "closed_loop.residual_tip_m.feedforward",
+                    "closed_loop.residual_tip_m.lqg", "closed_loop.improvement", "closed_loop.peak_torque_Nm.lqg"),
+}
+#: the top-level keys of each task's summary.json (a sweep's outputs must start with one of them)
+_HEADER = ("problem", "description", "source", "task", "modes", "formulation", "basis", "parameters",
+           "parameter_units", "linear_clamped_frequencies_rad_s")
+SUMMARY_SECTIONS = {
+    "simulate": frozenset((*_HEADER, "torque", "manoeuvre", "residual_definition", "simulation")),
+    "rest_to_rest": frozenset((*_HEADER, "ocp", "robust", "residual_definition", "comparison")),
+    "minimum_time": frozenset((*_HEADER, "ocp", "residual_definition", "comparison")),
+    "campbell": frozenset((*_HEADER, "campbell")),
+    "floquet": frozenset((*_HEADER, "floquet")),
+    "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
+    "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
+                        "cases_run", "wall_time_s", "rows", "residual_definition")),
+}
 #: the weights a problem file may give in [ocp] objective ("time" is minimum_time's own)
 FILE_OBJECTIVES = tuple(k for k in OBJECTIVES if k != "time")
 

@@ -86,6 +86,8 @@ from .problem_tables import COMPARE as COMPARE
 from .problem_tables import FILE_OBJECTIVES as FILE_OBJECTIVES
 from .problem_tables import HUBS as HUBS
 from .problem_tables import OCP_METHODS as OCP_METHODS
+from .problem_tables import SUMMARY_SECTIONS as SUMMARY_SECTIONS
+from .problem_tables import SWEEP_OUTPUTS as SWEEP_OUTPUTS
 from .problem_tables import _campbell, _floquet, _ocp, _simulate, _suggest, _torque
 
 __all__ = ["Problem", "ProblemError", "bundled_problems_dir", "find_problem", "load_problem", "parse_problem"]
@@ -122,32 +124,6 @@ TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "clo
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
                "campbell": ("campbell",), "floquet": ("floquet",), "closed_loop": ("ocp", "closed_loop"),
                "sweep": ("sweep",)}
-#: what a sweep records per case by default (dotted paths into each case's summary.json)
-SWEEP_OUTPUTS = {
-    "simulate": ("manoeuvre.residual_tip_amplitude_m", "manoeuvre.residual_tip_frequency_rad_s",
-                 "manoeuvre.peak_tip_deflection_m", "manoeuvre.peak_torque_Nm"),
-    "rest_to_rest": ("ocp.status", "ocp.verification.residual_tip_amplitude_m", "ocp.verification.final_angle_error_rad",
-                     "ocp.stats.peak_torque", "ocp.stats.iterations"),
-    "minimum_time": ("ocp.status", "ocp.stats.final_time", "ocp.verification.residual_tip_amplitude_m",
-                     "ocp.stats.peak_torque"),
-    "campbell": ("campbell.frequencies_at_rest_rad_s.0", "campbell.frequencies_at_speed_max_rad_s.0"),
-    "floquet": ("floquet.largest_growth_rate_1_s",),
-    "closed_loop": ("ocp.status", "closed_loop.status", "closed_loop.residual_tip_m.feedforward",
-                    "closed_loop.residual_tip_m.lqg", "closed_loop.improvement", "closed_loop.peak_torque_Nm.lqg"),
-}
-#: the top-level keys of each task's summary.json (a sweep's outputs must start with one of them)
-_HEADER = ("problem", "description", "source", "task", "modes", "formulation", "basis", "parameters",
-           "parameter_units", "linear_clamped_frequencies_rad_s")
-SUMMARY_SECTIONS = {
-    "simulate": frozenset((*_HEADER, "torque", "manoeuvre", "residual_definition", "simulation")),
-    "rest_to_rest": frozenset((*_HEADER, "ocp", "robust", "residual_definition", "comparison")),
-    "minimum_time": frozenset((*_HEADER, "ocp", "residual_definition", "comparison")),
-    "campbell": frozenset((*_HEADER, "campbell")),
-    "floquet": frozenset((*_HEADER, "floquet")),
-    "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
-    "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
-                        "cases_run", "wall_time_s", "rows", "residual_definition")),
-}
 
 
 @dataclasses.dataclass(frozen=True)
