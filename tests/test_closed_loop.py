@@ -238,6 +238,38 @@ def test_an_unstable_design_is_reported_not_raised(model1, ctrl1, kwargs):
     assert "UNSTABLE" in ctrl.message and ctrl.analysis.largest_pole_magnitude >= 1
 
 
+@pytest.mark.parametrize("sample_time, rolloff", [(0.001, 160.0), (0.002, 160.0), (0.005, None)],
+                         ids=["1ms", "2ms", "5ms-no-rolloff"])
+def test_spillover_into_the_undamped_compliant_base_is_reported_with_the_mode_it_grows(model1, sample_time, rolloff):
+    """The design model residualises the compliant base, whose tangential mode (734.7 rad/s on one mode) nothing
+    damps: at 1 and 2 ms, or at 5 ms without the roll-off filter, the loop makes it grow very slowly. The design
+    says so, naming the plant's open-loop mode at its own frequency (at 5 ms the pole's alias is 518 rad/s) and
+    that the design model lacks it; on a rigid base the same design is stable."""
+    ctrl = design_tracking_controller(model1, sample_time=sample_time, rolloff=rolloff)
+    an = ctrl.analysis
+    assert ctrl.status == "unstable" and 1.0 < an.largest_pole_magnitude < 1.0 + 1e-3
+    open_loop = np.abs(np.linalg.eigvals(np.asarray(armocp.linearize(model1, 0.0, hub="free").A)))
+    design = np.abs(np.linalg.eigvals(np.asarray(design_linear_model(model1).A)))
+    assert np.min(np.abs(open_loop - an.largest_pole_open_loop_frequency)) < 1e-9 * an.largest_pole_open_loop_frequency
+    assert an.largest_pole_open_loop_frequency > 10 * design.max()          # not an arm mode: the base's
+    assert not an.largest_pole_in_design_model
+    assert f"open-loop mode at {an.largest_pole_open_loop_frequency:.4g} rad/s" in ctrl.message
+    assert "compliant base" in ctrl.message and "sample time" in ctrl.message
+    rigid = armocp.ArmModel(model1.params.replace(S1=math.inf, S2=math.inf), model1.modes)
+    assert design_tracking_controller(rigid, sample_time=sample_time, rolloff=rolloff).stable
+
+
+def test_at_the_default_sample_time_the_base_mode_is_the_slowest_pole_and_decays(model1, ctrl1):
+    """At 5 ms the same undamped base mode is the loop's slowest pole, barely damped (zeta ~ 2e-5) but decaying,
+    and the design does not warn; on a rigid base the slowest pole is one the design model has."""
+    an = ctrl1.analysis
+    assert ctrl1.stable and not an.largest_pole_in_design_model and an.largest_pole_open_loop_frequency > 700.0
+    assert 0.0 < an.damping_ratios[np.argmax(np.abs(an.poles))] < 1e-3
+    assert "compliant base" not in ctrl1.message
+    rigid = design_tracking_controller(armocp.ArmModel(model1.params.replace(S1=math.inf, S2=math.inf), model1.modes))
+    assert rigid.stable and rigid.analysis.largest_pole_in_design_model
+
+
 def test_pd_is_tuned_on_the_rigid_hub_below_the_first_flexible_frequency(model1):
     pd = pd_hub_controller(model1)
     J = model1.params.rigid_inertia

@@ -17,7 +17,7 @@ from ..model import ArmModel
 if TYPE_CHECKING:  # pragma: no cover
     from .design import TrackingController
 
-__all__ = ["LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY"]
+__all__ = ["LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY", "SAME_MODE_TOLERANCE"]
 
 #: A closed-loop pole is stable when |z| < 1 - STABILITY_TOLERANCE.
 STABILITY_TOLERANCE = 1e-9
@@ -27,6 +27,10 @@ STABILITY_TOLERANCE = 1e-9
 #: |L| >> 1). ``control.stability_margins`` of the state-space loop itself goes through a transfer function,
 #: whose polynomial coefficients at order ~20 put spurious crossings everywhere.
 MARGIN_LOWEST_FREQUENCY = 0.1
+
+#: An open-loop mode of the plant counts as one the design model has when the design model has a mode within
+#: this relative distance of its frequency.
+SAME_MODE_TOLERANCE = 0.05
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +49,13 @@ class LoopAnalysis:
         Their continuous equivalents' damping ratios -Re(ln z) / |ln z| [-] (1 for a pole at z = 0).
     largest_pole_magnitude : float
         max |z| [-].
+    largest_pole_open_loop_frequency : float
+        Frequency [rad/s] of the plant's open-loop mode nearest to that pole (nearest in z, so a mode above
+        the Nyquist frequency is named at its own frequency, not at its alias): which mode the loop moved there.
+    largest_pole_in_design_model : bool
+        Whether the design model has that mode (one within :data:`SAME_MODE_TOLERANCE` of its frequency); False:
+        spillover into a mode the design leaves out (a higher arm mode, or a compliant base's, which the design
+        model residualises).
     stable : bool
         Every pole has |z| < 1 - :data:`STABILITY_TOLERANCE`.
     gain_margin_db : float
@@ -73,6 +84,8 @@ class LoopAnalysis:
     frequencies: NDArray[np.float64]
     damping_ratios: NDArray[np.float64]
     largest_pole_magnitude: float
+    largest_pole_open_loop_frequency: float
+    largest_pole_in_design_model: bool
     stable: bool
     gain_margin_db: float
     phase_margin_deg: float
@@ -99,7 +112,8 @@ class LoopAnalysis:
         return "\n".join(lines)
 
 
-def _plant_system(model: ArmModel, sensors: tuple[str, ...], Ts: float) -> tuple[control.StateSpace, tuple[str, ...]]:
+def _plant_system(model: ArmModel, sensors: tuple[str, ...],
+                  Ts: float) -> tuple[control.StateSpace, tuple[str, ...], NDArray]:
     from ..linear import linearize
     from .design import _decoupled_states
 
@@ -111,7 +125,17 @@ def _plant_system(model: ArmModel, sensors: tuple[str, ...], Ts: float) -> tuple
     keep = ~out
     names = tuple(np.asarray(sys.state_labels)[out])
     plant = control.ss(A[np.ix_(keep, keep)], B[keep], C[:, keep], np.zeros((len(sensors), 1)))
-    return control.c2d(plant, Ts, "zoh"), names
+    return control.c2d(plant, Ts, "zoh"), names, np.linalg.eigvals(A[np.ix_(keep, keep)])
+
+
+def _nearest_open_loop_mode(pole: complex, open_loop: NDArray, Ts: float, design_model: ArmModel) -> tuple[float, bool]:
+    """(frequency [rad/s] of the plant's open-loop mode whose exp(lambda T_s) is nearest to ``pole``, whether the
+    design model has a mode within SAME_MODE_TOLERANCE of it)."""
+    from .design import design_linear_model
+
+    w_open = float(np.abs(open_loop[int(np.argmin(np.abs(np.exp(open_loop * Ts) - pole)))]))
+    w_design = np.abs(np.linalg.eigvals(np.asarray(design_linear_model(design_model).A)))
+    return w_open, bool(np.any(np.abs(w_design - w_open) <= SAME_MODE_TOLERANCE * max(w_open, 1e-9)))
 
 
 def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalysis:
@@ -138,7 +162,7 @@ def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalys
     """
     plant = _validate.instance("plant", plant, ArmModel)
     Ts = controller.sample_time
-    Pd, decoupled = _plant_system(plant, controller.sensors, Ts)
+    Pd, decoupled, open_loop = _plant_system(plant, controller.sensors, Ts)
     Cs = controller.controller_system()
     Cneg = control.ss(Cs.A, Cs.B, -Cs.C, -Cs.D, Ts)          # y -> -dT: the negative-feedback convention
     Pd = control.ss(Pd.A, Pd.B, Pd.C, Pd.D, Ts)
@@ -162,11 +186,16 @@ def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalys
     wpc = float(wpc) if wpc is not None and np.isfinite(wpc) else math.nan
     wgc = float(wgc) if wgc is not None and np.isfinite(wgc) else math.nan
     worst = int(np.argmax(np.abs(z)))
+    w_open, in_design = _nearest_open_loop_mode(complex(z[worst]), open_loop, Ts, controller.model)
     verdict = ("stable" if stable else
-               f"UNSTABLE: a pole at |z| = {abs(z[worst]):.6f} ({w[worst]:.4g} rad/s, damping {zeta[worst]:.3g})")
+               f"UNSTABLE: a pole at |z| = {abs(z[worst]):.6f} ({w[worst]:.4g} rad/s, damping {zeta[worst]:.3g}; "
+               f"the plant's open-loop mode at {w_open:.4g} rad/s"
+               f"{'' if in_design else ', which the design model does not have'})")
     message = (f"{verdict}; max |z| = {rho:.6f}; gain margin {gm_db:.3g} dB at {wpc:.4g} rad/s, phase margin "
                f"{pm:.3g} deg at {wgc:.4g} rad/s (loop broken at the torque input)")
     return LoopAnalysis(plant_modes=plant.modes, poles=z, frequencies=w, damping_ratios=zeta,
-                        largest_pole_magnitude=rho, stable=bool(stable), gain_margin_db=gm_db, phase_margin_deg=pm,
+                        largest_pole_magnitude=rho, largest_pole_open_loop_frequency=w_open,
+                        largest_pole_in_design_model=in_design, stable=bool(stable),
+                        gain_margin_db=gm_db, phase_margin_deg=pm,
                         phase_crossover=wpc, gain_crossover=wgc, decoupled_states=decoupled, sample_time=Ts,
                         loop=loop, closed_loop=closed, message=message)

@@ -305,7 +305,11 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     model : ArmModel
         The design model (the estimator lives in its coordinates, base residualised).
     sample_time : float
-        Sample time [s], > 0.
+        Sample time [s], > 0. On a compliant base the design model residualises the base, whose modes are
+        undamped in the model, so nothing damps the loop's spillover into them: with the default weights on
+        the paper's base the loop on modes 1-3 is stable at 3 ms and longer, and at 2 ms and 1 ms its
+        tangential base mode (735-739 rad/s) grows at 0.002-0.011 /s, which ``status`` and ``message`` report
+        (docs/ocp.md, "The sample time and the compliant base").
     sensors : sequence of str
         Measured outputs, from :data:`SENSORS`: ``"hub_angle"`` (encoder) and/or ``"root_moment"``
         (root strain gauge). The arm modes and the rigid-body angle must be observable from them.
@@ -461,4 +465,9 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     analysis = loop_analysis(draft, model)
     status = "stable" if analysis.stable else "unstable"
     message = (f"closed loop on the design model ({len(model.modes)} modes): {analysis.message}")
+    if not analysis.stable and not analysis.largest_pole_in_design_model:
+        # on its own design model, the only modes the design lacks are the compliant base's (residualised)
+        message += (f"; that is a mode of the compliant base, which the design model residualises and the model does "
+                    f"not damp, so nothing damps the loop's spillover into it at sample_time={Ts:g} s: a longer "
+                    f"sample time or a rigid base (docs/ocp.md, 'The sample time and the compliant base')")
     return dataclasses.replace(draft, analysis=analysis, status=status, message=message)
