@@ -76,7 +76,8 @@ class ArmModel:
         "payload", the exact modes of the clamped arm carrying its own tip payload
         (:func:`armocp.payload_modes.payload_mode_shape`; the same as "clamped_free" without a payload).
         A tip payload, its rotary inertia above all, makes the cantilever's modes converge slowly
-        (docs/model.md, "A payload at the tip"); "auto" takes "payload" when there is one.
+        (docs/model.md, "A payload at the tip"); "auto" takes "payload" when there is one. The
+        attribute ``basis`` is the one taken, ``requested_basis`` the one asked for.
     equations : {"auto", "euler_lagrange", "projection"}
         How the derived formulation turns the energies into M and f. "euler_lagrange": automatic
         differentiation of the Lagrangian (M its Hessian in g', f its gradient in g minus the
@@ -179,6 +180,7 @@ class ArmModel:
             "tip_deflection", "hub_angle", "hub_speed", "base_X", "base_Y", "root_moment")
         if basis not in ("auto", "clamped_free", "payload"):
             raise InvalidArgument(f"basis={basis!r}: allowed 'auto', 'clamped_free' or 'payload'")
+        self.requested_basis: Basis = basis             # "auto" is resolved by the payload: copies at other ones keep it
         if basis == "auto":
             basis = "payload" if params.has_payload else "clamped_free"
         if basis == "payload" and formulation == "paper":

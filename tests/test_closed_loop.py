@@ -66,6 +66,9 @@ def cycloid(model1):
     (dict(R=[[-1.0]]), r"R is not symmetric positive semi-definite"),
     (dict(gain=[1.0, 2.0]), r"gain of shape \(2,\)"),
     (dict(torque_noise=0.0, state_noise=0.0), r"torque_noise=0 and state_noise=0"),
+    (dict(tip_error=1e-300), r"tip_error=1e-300 m: its Bryson weight 1/tip_error\^2 is not a finite positive number"),
+    (dict(torque_weight=1e200), r"torque_weight=1e\+200 N m: its Bryson weight"),
+    (dict(torque_weight=1e-200), r"torque_weight=1e-200 N m: its Bryson weight"),
 ])
 def test_design_refuses_bad_input_naming_it(model1, kwargs, match):
     with pytest.raises(InvalidArgument, match=match):
@@ -99,6 +102,38 @@ def test_a_sample_time_that_aliases_a_mode_onto_itself_is_refused(model1):
 def test_design_refuses_a_model_that_is_not_one():
     with pytest.raises(InvalidType, match="model must be ArmModel"):
         design_tracking_controller("arm")
+
+
+def test_a_riccati_equation_that_scipy_cannot_reorder_is_an_analysis_error(model1):
+    """A prescribed degree of stability of 1e4 /s: scipy's Schur reordering fails (a ValueError inside
+    control.dlqr); the design says which equation and which options."""
+    from armocp.errors import AnalysisError
+
+    with pytest.raises(AnalysisError, match=r"the LQR gain's Riccati equation has no finite solution .* decay_rate=10000"):
+        design_tracking_controller(model1, decay_rate=1e4)
+
+
+def test_the_analysis_and_metrics_refuse_arguments_of_the_wrong_type(model1, ctrl1, cycloid):
+    pd = pd_hub_controller(model1)
+    with pytest.raises(InvalidType, match="controller must be TrackingController"):
+        loop_analysis(pd, model1)
+    with pytest.raises(InvalidType, match="controller must be TrackingController"):
+        compare_closed_loop(pd, model1, cycloid, DURATION, ANGLE)
+    with pytest.raises(InvalidType, match="plant must be ArmModel"):
+        compare_closed_loop(ctrl1, "arm", cycloid, DURATION, ANGLE)
+    with pytest.raises(InvalidType, match="run must be ClosedLoopRun"):
+        closed_loop_metrics(None, 1.0, 0.1)
+    with pytest.raises(InvalidType, match="reference must be ClosedLoopRun"):
+        simulate_closed_loop(model1, cycloid, 0.1, controller=ctrl1, reference="x")
+
+
+def test_a_comparison_whose_window_ends_between_samples_runs_to_the_next_sample(model1, cycloid):
+    """t_end + delay + window = 0.404 s is 67.3 samples of 6 ms: the runs go on to the 68th, 0.408 s (they stopped
+    at the nearest, 0.402 s, before the window's end, and the metrics refused them)."""
+    ctrl = design_tracking_controller(model1, sample_time=0.006)
+    cmp = compare_closed_loop(ctrl, model1, cycloid, 0.3, 0.0, delay=0.0, window=0.104)
+    assert all(r.t[-1] == pytest.approx(0.408) for r in cmp.runs)
+    assert all(np.isfinite(row.residual_tip) for row in cmp.rows)
 
 
 @pytest.mark.parametrize("kwargs, match", [

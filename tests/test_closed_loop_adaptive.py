@@ -115,6 +115,70 @@ def test_the_fit_refuses_what_it_cannot_use(payload_design):
         identify_arm(late, ctrl)
 
 
+def test_the_fit_finds_a_payload_on_a_design_that_has_none():
+    """A design without a payload (Table 1 as it is), the true arm with 0.3 kg at the tip and EI x 0.8: the fit
+    starts at m_t = 0, on its bound, and must still move off it (scipy's relative finite-difference step once
+    shrank to nothing there, and the fit said the window did not determine the mass)."""
+    p = armocp.ArmParameters.paper()
+    design = armocp.ArmModel(p, (1,))
+    true = armocp.ArmModel(p.with_rigidity_error(0.8).replace(tip_mass=0.3), (1,))
+    ctrl = design_tracking_controller(design)
+    run = simulate_closed_loop(true, armocp.cycloidal_torque(design, ANGLE, 3.0), 1.0, controller=ctrl, seed=0)
+    ident = identify_arm(run, ctrl)
+    print(ident.message)
+    assert ident.success
+    assert ident.tip_mass == pytest.approx(0.3, rel=1e-2)
+    assert ident.rigidity_factor == pytest.approx(0.8, rel=1e-2)
+
+
+def test_the_fit_refuses_a_run_that_does_not_start_from_rest(payload_design, heavier):
+    design, torque, ctrl = payload_design
+    x0 = np.zeros(heavier.n_states)
+    x0[heavier.state_names.index("q1")] = 1e-3
+    moving = simulate_closed_loop(heavier, torque, 0.5, sample_time=TS, x0=x0)
+    with pytest.raises(InvalidArgument, match=r"does not start from rest \(q1 nonzero at t = 0\)"):
+        identify_arm(moving, ctrl)
+
+
+def test_the_models_the_loop_rebuilds_keep_the_design_models_basis():
+    """The fit's models, the redesign's and the damped copy of design_linear_model are the design model at other
+    parameters: with basis="clamped_free" and a payload they stay clamped-free (auto would pick the payload basis,
+    whose first frequency differs by 2 %)."""
+    from armocp.closed_loop import design_linear_model
+    from armocp.closed_loop.design import _model_like
+
+    p = armocp.ArmParameters.paper().replace(tip_mass=1.0)
+    design = armocp.ArmModel(p, (1,), basis="clamped_free")
+    assert _model_like(design, p.with_rigidity_error(0.9)).basis == "clamped_free"
+    undamped = np.sort(np.abs(np.linalg.eigvals(np.asarray(design_linear_model(design).A))))
+    damped = np.sort(np.abs(np.linalg.eigvals(np.asarray(design_linear_model(design, damping_ratio=0.01).A))))
+    np.testing.assert_allclose(damped, undamped, rtol=1e-9, atol=1e-9)     # light modal damping keeps |lambda| = omega
+    auto = np.sort(np.abs(np.linalg.eigvals(np.asarray(design_linear_model(armocp.ArmModel(p, (1,))).A))))
+    assert abs(auto[-1] / undamped[-1] - 1) > 1e-2
+
+
+def test_without_the_roll_off_the_feedback_torque_is_handed_over_at_the_replan():
+    """The feedback torque the first phase holds at replan_at goes into the new feedforward, so the motor torque
+    stays continuous there (without the roll-off filter it was taken from the filter's state, always zero, and the
+    torque stepped by the whole feedback, 1.26 N m here)."""
+    p = armocp.ArmParameters.paper().replace(S1=math.inf, S2=math.inf)
+    design = armocp.ArmModel(p, (1,))
+    true = armocp.ArmModel(p.with_rigidity_error(0.8).replace(tip_mass=0.3), (1,))
+    torque = armocp.cycloidal_torque(design, ANGLE, 3.0)
+    steps = {}
+    for rolloff in (None, 160.0):
+        ctrl = design_tracking_controller(design, rolloff=rolloff)
+        a = simulate_adaptive_loop(true, torque, 3.0, ANGLE, 3.5, controller=ctrl, replan_at=1.0, noise=False)
+        assert a.replan is not None and a.replan.success, a.message
+        k = int(round(1.0 / TS))
+        jumps = np.abs(np.diff(a.run.torque[k - 5:k + 5]))
+        steps[rolloff] = (jumps.max(), abs(a.run.torque[k - 2] - torque(a.run.t[k - 2])))
+    for rolloff, (jump, feedback) in steps.items():
+        print(f"rolloff {rolloff}: largest torque step around the re-plan {jump:.3g} N m (feedback there {feedback:.3g})")
+        assert feedback > 0.5                   # the feedback torque being handed over is large
+        assert jump < 0.1 * feedback            # and the torque does not step by it
+
+
 # --------------------------------------------------------------------------- re-planning
 @pytest.mark.parametrize("stiffness, bound", [(math.inf, 1e-10), (1e6, 2e-7)])
 def test_a_replanned_torque_brings_the_arm_to_rest_at_the_angle_and_it_stays_there(stiffness, bound):
@@ -254,6 +318,8 @@ def test_the_adaptive_loop_refuses_bad_input(payload_design, heavier):
                                    second_options=options)
     with pytest.raises(InvalidType, match="second_options must be a mapping"):
         simulate_adaptive_loop(heavier, torque, DURATION, ANGLE, DURATION + 1.0, controller=ctrl, second_options=[1])
+    with pytest.raises(InvalidArgument, match=r"replan_at=4.998 s is on or after the last sample before t_end=5.0 s"):
+        simulate_adaptive_loop(heavier, torque, DURATION, ANGLE, DURATION + 1.0, controller=ctrl, replan_at=4.998)
     for t_end, t_final, name in ((5.0023, 6.0, "t_end"), (5.0, 6.0023, "t_final")):
         with pytest.raises(InvalidArgument, match=rf"{name}={t_final if name == 't_final' else t_end!r} s is not a "
                                                   "sample time of the controller"):
@@ -261,14 +327,23 @@ def test_the_adaptive_loop_refuses_bad_input(payload_design, heavier):
 
 
 def test_a_fit_that_does_not_determine_the_payload_is_not_used_for_a_replan():
-    """A design without a payload, a plant with a 1 kg one, a 1 s manoeuvre, re-planned at 0.5 s: the fit ends at the
-    tip-mass bound with a singular normal matrix (residual rms ~1e4 noise std). The run says the fit did not determine
-    the parameters and does not re-plan on them."""
+    """A design without a payload, a plant with a 1 kg one, re-planned at 0.5 s. With the manoeuvre under way the fit
+    finds the mass (this case once ended at the tip-mass bound, "not identifiable": the fit's finite-difference step
+    had shrunk to nothing at m_t = 0). With the torque still zero at 0.5 s the window holds nothing but noise: the
+    run says the fit did not determine the parameters and does not re-plan on them."""
     p = armocp.ArmParameters.paper()
     design, plant = armocp.ArmModel(p, (1,)), armocp.ArmModel(p.replace(tip_mass=1.0), (1,))
     ctrl = design_tracking_controller(design)
-    adaptive = simulate_adaptive_loop(plant, armocp.cycloidal_torque(design, 0.3, 1.0), 1.0, 0.3, 1.5, controller=ctrl,
-                                      replan_at=0.5)
+    cycloid = armocp.cycloidal_torque(design, 0.3, 1.0)
+    moving = simulate_adaptive_loop(plant, cycloid, 1.0, 0.3, 1.5, controller=ctrl, replan_at=0.5)
+    assert moving.identification.success
+    assert moving.identification.tip_mass == pytest.approx(1.0, rel=0.05)  # a 1-mode linear fit of a 0.3 rad/s turn
+
+    def late(t):
+        t = np.asarray(t, dtype=float)
+        return np.where(t >= 0.6, cycloid(t - 0.6), 0.0)
+
+    adaptive = simulate_adaptive_loop(plant, late, 1.6, 0.3, 2.0, controller=ctrl, replan_at=0.5)
     ident = adaptive.identification
     assert ident.status == "not_identifiable" and not ident.success
     assert not (ident.std[0] <= 0.1 * p.arm_mass and ident.std[1] <= 1.0)

@@ -7,6 +7,7 @@ import contextlib
 from collections.abc import Iterator, Mapping
 from typing import Any
 
+import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -18,10 +19,13 @@ __all__: list[str] = []
 @contextlib.contextmanager
 def _riccati(what: str, options: Mapping[str, Any]) -> Iterator[None]:
     """A Riccati equation without a finite solution (weights or noise levels many decades apart) as an
-    :class:`~armocp.errors.AnalysisError` that names the options, not as numpy's LinAlgError."""
+    :class:`~armocp.errors.AnalysisError` that names the options, not as numpy's, scipy's or python-control's
+    own exception."""
     try:
         yield
-    except np.linalg.LinAlgError as exc:
+    except (np.linalg.LinAlgError, ValueError, OverflowError, control.ControlArgument) as exc:
+        # ValueError: scipy's Schur reordering failed; OverflowError, ControlArgument: weights so extreme that the
+        # matrices overflow or lose their symmetry
         chosen = ", ".join(f"{k}={options[k]!r}" for k in ("tip_error", "angle_error", "tip_rate_error",
                                                                "torque_weight", "torque_noise", "state_noise",
                                                                "decay_rate", "sample_time") if k in options)

@@ -25,11 +25,11 @@ from numpy.typing import NDArray
 
 from .. import _validate
 from ..errors import InvalidArgument, InvalidType
-from ..inputs import TabulatedTorque
+from ..inputs import TabulatedTorque, as_torque
 from ..model import ArmModel
 from ._checks import _on_sample_grid
-from .design import TrackingController, design_tracking_controller
-from .identify import Identification, _model_like, identify_arm
+from .design import TrackingController, _model_like, design_tracking_controller
+from .identify import Identification, identify_arm
 from .loop import ClosedLoopRun, simulate_closed_loop
 from .replan import Replan, replan_feedforward
 
@@ -185,6 +185,9 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     if round(replan_at / Ts) < 19:
         raise InvalidArgument(f"replan_at={replan_at!r} s leaves {round(replan_at / Ts) + 1} samples for the fit; "
                               f"allowed: at least 20 (replan_at >= {19 * Ts:g} s)")
+    if round(replan_at / Ts) >= round(t_end / Ts):
+        raise InvalidArgument(f"replan_at={replan_at!r} s is on or after the last sample before t_end={t_end!r} s "
+                              f"(sample time {Ts:g} s); allowed: replan_at <= {t_end - Ts:g} s")
     replan_at = round(replan_at / Ts) * Ts
     start = time.perf_counter()
     common: dict[str, Any] = dict(torque_bound=torque_bound, disturbance=disturbance, noise=noise)
@@ -201,10 +204,16 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     # the identified model's state at replan_at: its run from rest under the torque the loop applied
     applied = TabulatedTorque(np.r_[first.t, first.t[-1] + Ts], np.r_[first.torque, first.torque[-1]])
     own = simulate_closed_loop(identified, applied, replan_at, sample_time=Ts, noise=False)
+    if not own.success:
+        return AdaptiveRun(run=first, identification=ident, replan=None, controller=controller, replan_time=replan_at,
+                           status="integrator_failure", message=f"identified at t = {replan_at:g} s: {ident.message}; "
+                           f"the identified model's run to there stopped: {own.message}")
     x_start = own.x[:, -1]
-    _, f = first.controller_state
+    # the feedback torque the first phase's loop holds from replan_at (its last command, saturated, less the
+    # feedforward there): with the roll-off filter that is the filter's torque, without it -K x_hat
+    handover = float(first.torque[-1] - np.asarray(as_torque(feedforward)(np.array([replan_at])), dtype=float).ravel()[0])
     plan = replan_feedforward(identified, x_start, replan_at, feedforward, t_end, angle, sample_time=Ts,
-                              t_final=t_final, handover=f)
+                              t_final=t_final, handover=handover)
     if plan.status == "integrator_failure":
         return AdaptiveRun(run=first, identification=ident, replan=plan, controller=controller, replan_time=replan_at,
                            status="integrator_failure", message=f"identified at t = {replan_at:g} s: {ident.message}. "

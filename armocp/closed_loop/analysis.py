@@ -158,8 +158,12 @@ def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalys
     Raises
     ------
     InvalidType
-        ``plant`` is not an ArmModel.
+        ``controller`` is not a TrackingController (a PD controller has no estimator to analyse) or
+        ``plant`` not an ArmModel.
     """
+    from .design import TrackingController
+
+    controller = _validate.instance("controller", controller, TrackingController)
     plant = _validate.instance("plant", plant, ArmModel)
     Ts = controller.sample_time
     Pd, decoupled, open_loop = _plant_system(plant, controller.sensors, Ts)

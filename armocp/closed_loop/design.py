@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..model import ArmModel
+from ..parameters import ArmParameters
 from ._checks import _check_observable, _matrix, _riccati
 
 __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model"]
@@ -98,6 +99,13 @@ def _decoupled_states(A: NDArray, B: NDArray, C: NDArray) -> NDArray[np.bool_]:
     return ~seen
 
 
+def _model_like(design: ArmModel, params: ArmParameters) -> ArmModel:
+    """The design model at other parameters: its modes, formulation, nodes, span integrals, equations and the basis
+    it asked for (``"auto"`` stays auto: the payload basis once the parameters have a payload)."""
+    return ArmModel(params, design.modes, design.formulation, nodes=design.nodes, span_integrals=design.span_integrals,
+                    paper_fixes=design.paper_fixes, basis=design.requested_basis, equations=design.equations)
+
+
 def design_linear_model(model: ArmModel, damping_ratio: float | None = None) -> control.StateSpace:
     """The linear model the tracking controller is designed on: the free-hub linearisation at rest, base residualised.
 
@@ -131,8 +139,8 @@ def design_linear_model(model: ArmModel, damping_ratio: float | None = None) -> 
     if damping_ratio is not None:
         zeta = _validate.real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
         if zeta != model.params.damping_ratio:
-            source = model.cached(f"closed_loop.damped_copy.{zeta!r}", lambda: ArmModel(
-                model.params.replace(damping_ratio=zeta), model.modes, model.formulation, nodes=model.nodes))
+            source = model.cached(f"closed_loop.damped_copy.{zeta!r}",
+                                  lambda: _model_like(model, model.params.replace(damping_ratio=zeta)))
     sys = source.cached("closed_loop.design_linear_model", lambda: linearize(source, 0.0, hub="free"))
     names = list(sys.state_labels)
     outputs = ["tip_deflection", "hub_angle", "root_moment"]
@@ -184,7 +192,8 @@ class TrackingController:
     estimator_gain : ndarray, shape (n, n_sensors)
         Kalman update gain M (current estimator).
     predictor_gain : ndarray, shape (n, n_sensors)
-        ``control.dlqe``'s gain L = A_d M (predictor form).
+        L = A_d M, the predictor form's gain: ``control.dlqe``'s at ``decay_rate=0`` (with a prescribed
+        degree of stability the filter is designed on A_d / rho, and ``dlqe`` returns L / rho).
     rolloff : float or None
         Corner frequency of the roll-off filter [rad/s]; None: none.
     Q, R : ndarray
@@ -358,7 +367,8 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     Raises
     ------
     InvalidArgument
-        A sample time, noise standard deviation, Bryson value or roll-off frequency that is not > 0; no
+        A sample time, noise standard deviation, Bryson value or roll-off frequency that is not > 0 (a Bryson
+        value also outside 1e-150 to 1e150, where its weight 1/value^2 is 0 or inf in floating point); no
         sensor, an unknown or repeated one; a measurement set from which a mode is unobservable (the
         message names the modes); a sample time that puts two modes on one discrete pole; ``Q``, ``R`` or
         ``gain`` of the wrong shape or not PSD; an unknown ``method``.
@@ -409,6 +419,11 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     _check_observable(np.asarray(sys.A), Ts, C, state_names, sensors)
 
     n_gain = n + (0 if rolloff is None else 1)
+    for name, value, unit in (("tip_error", tip_error, "m"), ("angle_error", angle_error, "rad"),
+                              ("tip_rate_error", tip_rate_error, "m/s"), ("torque_weight", torque_weight, "N m")):
+        if value is not None and not 1e-150 <= value <= 1e150:     # 1 / value^2 would be 0 or inf
+            raise InvalidArgument(f"{name}={value!r} {unit}: its Bryson weight 1/{name}^2 is not a finite positive "
+                                  f"number; allowed: 1e-150 to 1e150 {unit}")
     if Q is None:
         Qm, Rd = _lqr_weights(sys, n_gain, tip_error, angle_error, tip_rate_error, torque_weight)
     else:

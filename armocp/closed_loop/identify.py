@@ -14,7 +14,7 @@ from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
 from ..parameters import ArmParameters
-from .design import TrackingController, design_linear_model
+from .design import TrackingController, _model_like, design_linear_model
 from .loop import ClosedLoopRun
 
 __all__ = ["Identification", "identify_arm"]
@@ -26,10 +26,6 @@ def _payload(design: ArmParameters, tip_mass: float, rigidity: float) -> ArmPara
     m0 = design.tip_mass
     inertia = design.tip_inertia * (tip_mass / m0) if m0 > 0 else design.tip_inertia
     return design.replace(tip_mass=tip_mass, tip_inertia=inertia).with_rigidity_error(rigidity)
-
-
-def _model_like(design: ArmModel, params: ArmParameters) -> ArmModel:
-    return ArmModel(params, design.modes, design.formulation, nodes=design.nodes)
 
 
 def _linear_response(model: ArmModel, Ts: float, torque: NDArray, outputs: tuple[str, ...]) -> NDArray:
@@ -130,6 +126,10 @@ def identify_arm(run: ClosedLoopRun, controller: TrackingController, *, t_last: 
     controller = _validate.instance("controller", controller, TrackingController)
     if abs(run.t[0]) > 1e-12:
         raise InvalidArgument(f"run starts at t = {run.t[0]:g} s; allowed: a run from rest at t = 0")
+    if np.any(run.x[:, 0] != 0.0):
+        moving = [name for name, v in zip(run.state_names, run.x[:, 0]) if v != 0.0]
+        raise InvalidArgument(f"run does not start from rest ({', '.join(moving)} nonzero at t = 0); allowed: a run "
+                              f"from rest, which the fit assumes")
     if not math.isclose(run.sample_time, controller.sample_time, rel_tol=1e-12):
         raise InvalidArgument(f"run has sample time {run.sample_time!r} s, the controller {controller.sample_time!r} s;"
                               " allowed: the same")
@@ -151,15 +151,21 @@ def identify_arm(run: ClosedLoopRun, controller: TrackingController, *, t_last: 
         model = _model_like(design, _payload(params, z[0] * m_scale, z[1]))
         return ((y - _linear_response(model, run.sample_time, u, sensors)) / sigma).ravel(order="F")
 
-    start = np.array([params.tip_mass / m_scale, 1.0])
-    fit = scipy.optimize.least_squares(residual, start, bounds=([0.0, 0.2], [np.inf, 5.0]), diff_step=1e-5,
+    # the unknowns: 1 + m_t / m_scale and the EI factor. scipy's finite-difference step is relative (diff_step |x|),
+    # so the mass enters shifted by one: at m_t = 0 (a design without payload, or the bound) the step stays
+    # 1e-5 m_scale, where on m_t / m_scale itself it shrank to nothing and the mass could not leave zero
+    def residual_shifted(w: NDArray) -> NDArray:
+        return residual(np.array([w[0] - 1.0, w[1]]))
+
+    start = np.array([1.0 + params.tip_mass / m_scale, 1.0])
+    fit = scipy.optimize.least_squares(residual_shifted, start, bounds=([1.0, 0.2], [np.inf, 5.0]), diff_step=1e-5,
                                        x_scale=[1.0, 1.0])
     J = fit.jac
     try:
         std = np.sqrt(np.diag(np.linalg.inv(J.T @ J))) * np.array([m_scale, 1.0])
     except np.linalg.LinAlgError:
         std = np.array([math.inf, math.inf])
-    tip_mass, factor = float(fit.x[0] * m_scale), float(fit.x[1])
+    tip_mass, factor = float((fit.x[0] - 1.0) * m_scale), float(fit.x[1])
     rms = float(np.sqrt(np.mean(fit.fun ** 2)))
     # the data determine neither parameter to within its own scale (a singular or nearly singular normal matrix:
     # too short or too quiet a window, or sensors that do not see the payload)

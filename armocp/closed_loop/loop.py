@@ -43,7 +43,9 @@ class ClosedLoopRun:
     x : ndarray, shape (n_states, n)
         The plant's state at t_k (``state_names``).
     torque : ndarray, shape (n,)
-        Motor torque held over [t_k, t_k+1) [N m], after saturation (the last entry repeats the one before).
+        Motor torque held over [t_k, t_k+1) [N m], after saturation. The last entry is the command at the
+        last sample, which the run does not integrate past (a run continued from there applies it); it
+        counts in ``saturated_samples`` and in the metrics' peak torque.
     disturbance : ndarray, shape (n,)
         External disturbance torque held over [t_k, t_k+1) [N m].
     tip_deflection, hub_angle : ndarray, shape (n,)
@@ -218,7 +220,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         and no reference; ``t_final`` less than half a sample time after t0; a feedforward or disturbance
         that is not finite at a sample time.
     InvalidType
-        ``plant`` not an ArmModel, a controller of another type, an unusable feedforward or disturbance.
+        ``plant`` not an ArmModel, a controller of another type, an unusable feedforward or disturbance, a
+        ``reference`` that is not a ClosedLoopRun.
     """
     plant = _validate.instance("plant", plant, ArmModel)
     t0 = _validate.real("t0", t0, unit="s")
@@ -249,6 +252,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     start_state = np.zeros(plant.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
     if start_state.shape != (plant.n_states,) or not np.all(np.isfinite(start_state)):
         raise InvalidArgument(f"x0 must be finite with shape ({plant.n_states},) ordered as {plant.state_names}")
+    if reference is not None:
+        reference = _validate.instance("reference", reference, ClosedLoopRun)
     if controller is not None and reference is None and x0 is not None:
         raise InvalidArgument("x0 is given with a controller but no reference; allowed: the reference run from the "
                               "same state (the design model's, without feedback)")

@@ -92,10 +92,13 @@ def closed_loop_metrics(run: ClosedLoopRun, t_end: float, target_angle: float, *
 
     Raises
     ------
+    InvalidType
+        ``run`` is not a :class:`~armocp.closed_loop.ClosedLoopRun`.
     InvalidArgument
         A bad ``t_end``, ``delay``, ``window`` or ``band``, a run that stops before the window ends, or a
         window that holds none of the run's sample times.
     """
+    run = _validate.instance("run", run, ClosedLoopRun)
     t_end = _validate.positive("t_end", t_end, unit="s")
     target_angle = _validate.real("target_angle", target_angle, unit="rad")
     delay = _validate.real("delay", delay, low=0.0, unit="s")
@@ -186,9 +189,9 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
     """Run feedforward alone, PD alone and feedforward + LQR/Kalman on the same plant and measure each.
 
     The three runs share the plant, the seed (the same encoder noise), the disturbance and the torque
-    bound; they last ``t_end + delay + window``. The reference (the design model's nominal run under
-    the feedforward) is computed once: it gives the Kalman filter its y_ref and the PD loop its
-    theta_ref.
+    bound; they run to the first sample at or after ``t_end + delay + window``. The reference (the design
+    model's nominal run under the feedforward) is computed once: it gives the Kalman filter its y_ref and
+    the PD loop its theta_ref.
 
     Parameters
     ----------
@@ -222,14 +225,20 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
 
     Raises
     ------
+    InvalidType
+        ``controller`` is not a :class:`~armocp.closed_loop.TrackingController` or ``plant`` not an
+        :class:`~armocp.model.ArmModel`.
     InvalidArgument
         Bad times, bound or seed (as :func:`simulate_closed_loop`, :func:`closed_loop_metrics`).
     """
+    controller = _validate.instance("controller", controller, TrackingController)
+    plant = _validate.instance("plant", plant, ArmModel)
     t_end = _validate.positive("t_end", t_end, unit="s")
     delay = _validate.real("delay", delay, low=0.0, unit="s")
     window = _validate.positive("window", window, unit="s")
-    t_final = t_end + delay + window
     Ts = controller.sample_time
+    # the runs end on the first sample at or after the window's end (a loop has samples only at k T_s)
+    t_final = Ts * math.ceil((t_end + delay + window) / Ts - 1e-9)
     if pd is None:
         encoder = dict(zip(controller.sensors, controller.noise_std)).get("hub_angle", SENSORS["hub_angle"][1])
         pd = pd_hub_controller(controller.model, sample_time=Ts, noise_std=encoder)
