@@ -4,7 +4,8 @@ CasADi's solvers write their warnings and error traces through Python's ``sys.st
 own messages) and the process's file descriptor 2 (SUNDIALS, C libraries), e.g. an integrator
 failure is printed twice before the exception reaches Python. :func:`captured_stderr` swaps
 ``sys.stderr`` for a buffer and points descriptor 2 at a temporary file for the duration of a
-call, so armocp can put the cause into the exception it raises and show nothing else.
+call, so armocp can put the cause into the exception it raises and show nothing else. It also keeps
+a Ctrl-C that CasADi swallowed inside the call a KeyboardInterrupt.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import contextlib
 import ctypes
 import io
 import os
+import signal
 import sys
 import tempfile
 import threading
@@ -48,6 +50,42 @@ class Captured:
 
 
 @contextlib.contextmanager
+def _interrupts_kept() -> Iterator[None]:
+    """Raise KeyboardInterrupt at the end of the block if Ctrl-C (SIGINT) came during it.
+
+    CasADi checks for signals inside its C++ loops (a SUNDIALS right-hand side, an NLP solver's
+    callback), takes the KeyboardInterrupt that Python's handler raises there as an evaluation failure
+    and clears it: an interrupted integration came back as ``CV_RHSFUNC_FAIL``, an integrator failure
+    (and a sweep went on to its next case). The handler installed here notes the signal before passing
+    it on. Only in the main thread, where Python runs signal handlers.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    seen = []
+
+    def note(signum: int, frame: object) -> None:
+        seen.append(signum)
+        if callable(previous):
+            previous(signum, frame)
+        elif previous != signal.SIG_IGN:
+            raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGINT, note)
+    except (ValueError, OSError):                  # pragma: no cover - no signal handling here
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if seen:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
 def captured_stderr() -> Iterator[Captured]:
     """Redirect file descriptor 2 to a temporary file inside the block; the text is in the yielded object.
 
@@ -73,7 +111,8 @@ def captured_stderr() -> Iterator[Captured]:
             os.dup2(tmp.fileno(), 2)
             sys.stderr = buffer
             try:
-                yield out
+                with _interrupts_kept():
+                    yield out
             finally:
                 sys.stderr = python_stderr
                 _flush_c_streams()

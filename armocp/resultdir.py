@@ -23,6 +23,25 @@ __all__ = ["check_output", "write_json", "write_result_dir"]
 T = TypeVar("T")
 
 
+#: what marks a directory as an armocp result that ``--force`` may replace: a result's, a sweep's
+RESULT_MARKERS = ("summary.json", "sweep_status.json")
+
+
+def _check_replaceable(out: Path) -> None:
+    """Refuse to let ``--force`` delete what is not an armocp result: a symbolic link, the working directory or
+    one of its ancestors, a directory that holds files but neither of :data:`RESULT_MARKERS`."""
+    if out.is_symlink():
+        raise InvalidArgument(f"{out} is a symbolic link; --force replaces only a result directory itself: give "
+                              f"the directory it points to ({out.resolve()}) or another --out")
+    here, target = Path.cwd().resolve(), out.resolve()
+    if target == here or target in here.parents:
+        raise InvalidArgument(f"--out {out} is the working directory or one of its parents; --force would delete it: "
+                              f"give a directory of its own, e.g. --out results/run1")
+    if any(target.iterdir()) and not any((target / m).is_file() for m in RESULT_MARKERS):
+        raise InvalidArgument(f"{out} holds files but no {' or '.join(RESULT_MARKERS)}: it is not an armocp result, "
+                              f"and --force replaces only those; remove it yourself or give another --out")
+
+
 def check_output(out: str | os.PathLike[str], *, force: bool = False, resume: bool = False) -> Path:
     """Check that ``out`` may be written, before any work starts.
 
@@ -44,7 +63,9 @@ def check_output(out: str | os.PathLike[str], *, force: bool = False, resume: bo
     ------
     InvalidArgument
         ``out`` is empty, exists and is not a directory, exists and neither ``force`` nor ``resume`` is
-        given, or cannot be created (its nearest existing ancestor is a file or not writable).
+        given, or cannot be created (its nearest existing ancestor is a file or not writable); with
+        ``force``, an ``out`` that is a symbolic link, the working directory or one of its parents, or a
+        directory with files but no ``summary.json`` or ``sweep_status.json`` (not a result).
     """
     if not str(out).strip():
         raise InvalidArgument("the output directory is empty (''); give a path, e.g. --out results/run1")
@@ -55,6 +76,8 @@ def check_output(out: str | os.PathLike[str], *, force: bool = False, resume: bo
         raise InvalidArgument(f"{out} exists and is not a directory; give another output directory")
     if out.exists() and not (force or resume):
         raise InvalidArgument(f"{out} exists; use --force to overwrite it (or another --out)")
+    if force and (out.exists() or out.is_symlink()):
+        _check_replaceable(out)
     ancestor = out.absolute().parent
     while not ancestor.exists():                    # the nearest existing ancestor is where it will be created
         ancestor = ancestor.parent

@@ -90,6 +90,10 @@ def run(problem: Problem, out: str | os.PathLike[str], *, force: bool = False, r
         raise InvalidArgument(f"problem must be a validated Problem (armocp.problems.load_problem), got "
                               f"{type(problem).__name__}")
     out = check_output(out, force=force, resume=resume)
+    source = Path(problem.source)
+    if force and out.exists() and source.is_file() and out.resolve() in source.resolve().parents:
+        raise InvalidArgument(f"{problem.source} is inside --out {out}, which --force would delete; move the problem "
+                              f"file or give another --out")
     if verbose and problem.task in OCP_TASKS:
         o = problem.options
         problem = dataclasses.replace(problem, options={**o, "solver": dataclasses.replace(o["solver"], verbose=True)})

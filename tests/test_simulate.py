@@ -1,4 +1,8 @@
 import math
+import os
+import signal
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -233,3 +237,33 @@ def test_the_newton_jacobian_changes_the_cost_not_the_answer():
     same = simulate(one, cycloidal_torque(one, math.radians(22.5), 5.0), 7.0, jacobian="exact")
     assert forced.stats["jacobian"] == "rest"
     assert np.abs(forced.tip_deflection - same.tip_deflection).max() < 1e-5 * np.abs(same.tip_deflection).max()
+
+
+def test_ctrl_c_during_an_integration_is_a_keyboard_interrupt_not_an_integrator_failure():
+    """CasADi takes the KeyboardInterrupt raised in its right-hand side for an evaluation failure and clears it
+    (CV_RHSFUNC_FAIL): the interrupted simulation then came back as an IntegrationError after re-integrating the
+    whole run to find the failure. It is a KeyboardInterrupt, at once."""
+    model = ArmModel(ArmParameters.paper(), (1,))
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            simulate(model, cycloidal_torque(model, 0.4, 5.0), 600.0, rtol=1e-10)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - start < 5.0
+
+
+def test_a_swallowed_interrupt_inside_captured_stderr_is_raised_at_its_end():
+    from armocp._quiet import captured_stderr
+
+    previous = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        with captured_stderr():
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)                     # the handler runs here and raises
+            except KeyboardInterrupt:
+                pass                                # what CasADi does with it
+    assert signal.getsignal(signal.SIGINT) is previous

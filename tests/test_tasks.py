@@ -185,6 +185,38 @@ def test_an_existing_output_is_refused_before_anything_runs(tmp_path, monkeypatc
         run_problem(ROOT / "problems" / "paper_case.toml", tmp_path / "p", resume=True)
 
 
+def test_force_replaces_only_a_result_directory(tmp_path, monkeypatch):
+    """--force deletes the output directory: never the working directory or a parent of it, a symbolic link,
+    a directory that is not an armocp result, or the one that holds the problem file (a sweep's --out . --force
+    emptied the working directory, problem file included)."""
+    monkeypatch.setitem(TASKS, "simulate", lambda *a, **k: pytest.fail("the task ran"))
+    monkeypatch.setitem(TASKS, "sweep", lambda *a, **k: pytest.fail("the task ran"))
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "precious.txt").write_text("keep me")
+    sweep = _sweep_file(work, values=(0.0, 15.0))
+    monkeypatch.chdir(work)
+    for out in (".", "..", str(work)):
+        with pytest.raises(InvalidArgument, match="the working directory or one of its parents"):
+            run_problem(sweep, out, force=True)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    with pytest.raises(InvalidArgument, match="holds files but no summary.json or sweep_status.json"):
+        run_problem(ROOT / "problems" / "paper_case.toml", mine, force=True)
+    (tmp_path / "link").symlink_to(mine, target_is_directory=True)
+    with pytest.raises(InvalidArgument, match="is a symbolic link"):
+        run_problem(ROOT / "problems" / "paper_case.toml", tmp_path / "link", force=True)
+    result = tmp_path / "result"
+    result.mkdir()
+    (result / "summary.json").write_text("{}")
+    inside = _sweep_file(result, values=(0.0, 15.0))
+    with pytest.raises(InvalidArgument, match="is inside --out .* which --force would delete"):
+        run_problem(inside, result, force=True)
+    assert (work / "precious.txt").read_text() == "keep me" and sweep.exists() and (mine / "notes.txt").exists()
+    assert inside.exists()
+
+
 def test_a_request_the_solver_refuses_names_the_file(tmp_path):
     f = tmp_path / "long.toml"
     f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 900.0\nmethod = \"collocation\"\n")
