@@ -428,8 +428,7 @@ def main(argv: list[str] | None = None) -> int:
     # the exit code tells scripts
     if isinstance(result, dict):
         unsolved = result.get("ocp", {}).get("status", "solved") != "solved"
-        failed_cases = result.get("n_failed", 0) > 0 or any(
-            r.get("ocp.status", "solved") != "solved" for r in result.get("rows", []))
+        failed_cases = result.get("n_failed", 0) > 0 or result.get("n_unsolved", 0) > 0
         if unsolved or failed_cases:
             return EXIT_NOT_SOLVED
     return 0

@@ -63,7 +63,8 @@ class ArmModel:
     paper_fixes : collection of str
         With ``formulation="paper"``: repair some of the errors of :data:`PAPER_FIXES` too.
     nodes : int, optional
-        Quadrature nodes along the span (derived formulation); the default resolves the highest mode.
+        Quadrature nodes along the span (derived formulation), 8 to 5000; the default resolves the highest
+        mode.
     span_integrals : {"auto", "monomial", "nodes"}
         How the span integrals enter the expressions. "monomial": precomputed over a monomial basis of
         the axial shortening, as scalar (SX) expressions (compact for one or two modes; the basis grows
@@ -142,7 +143,7 @@ class ArmModel:
         self.paper_fixes = fixes
         if nodes is None:
             nodes = default_nodes(self.modes)
-        self.nodes = _validate.integer("nodes", nodes, low=8)
+        self.nodes = _validate.integer("nodes", nodes, low=8, high=5000)     # 5000: ~0.2 GiB of span matrices
         if self.nodes < default_nodes(self.modes):
             warnings.warn(f"nodes={self.nodes} is fewer than the {default_nodes(self.modes)} that resolve mode "
                           f"{max(self.modes)} to machine precision: the span integrals of the highest modes (their "

@@ -54,7 +54,7 @@ SUMMARY_SECTIONS = {
     "floquet": frozenset((*_HEADER, "floquet")),
     "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
     "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
-                        "cases_run", "wall_time_s", "rows", "residual_definition")),
+                        "n_unsolved", "cases_run", "wall_time_s", "rows", "residual_definition")),
 }
 #: the weights a problem file may give in [ocp] objective ("time" is minimum_time's own)
 FILE_OBJECTIVES = tuple(k for k in OBJECTIVES if k != "time")
@@ -224,7 +224,8 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                                                objective={"time": 1.0, "jerk": w}),
                         keys | {"objective": "ocp.smoothing"}, "ocp.torque_bound")
         return opts
-    opts["duration"] = o.get("duration", 5.0)
+    opts["duration"] = check(_validate.real, "ocp.duration", o.get("duration", 5.0), low=0.0, low_open=True, high=1e4,
+                             unit="s")                # the file's limit, as simulate.t_final's
     r = data.get("robust")
     if r is not None:
         factors = r.get("rigidity_factors")

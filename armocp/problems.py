@@ -431,6 +431,15 @@ def _model(m: dict[str, Any], params: ArmParameters, check: _Checker, models: di
     return models[key]
 
 
+def _floats(value: Any) -> Any:
+    """``value`` with every int (not bool) inside it as a float: the sweep's fingerprint does not tell 5 from 5.0."""
+    if isinstance(value, dict):
+        return {k: _floats(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_floats(v) for v in value]
+    return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
 def _parse_sweep(data: dict[str, Any], source: str, check: _Checker, models: dict[tuple, ArmModel]) -> Problem:
     """A sweep: one base problem (the other tables) and a parameter that takes each of ``values``.
 
@@ -463,18 +472,20 @@ def _parse_sweep(data: dict[str, Any], source: str, check: _Checker, models: dic
                                               f"{', '.join(sorted(SUMMARY_SECTIONS[base_task]))}")
     executor = check(_validate.choice, "sweep.executor", sw.get("executor", "process"), ("process", "serial"))
     cases = []
+    name = data.get("problem", {}).get("name", Path(source).stem)
     for i, value in enumerate(values):
         doc = {t: dict(v) for t, v in data.items() if t != "sweep"}
         doc.setdefault("problem", {})["task"] = base_task
+        doc["problem"]["name"] = f"{name} case {i}"
         doc.setdefault(parts[0], {})[parts[1]] = value
         cases.append(_parse(doc, f"{source} (sweep case {i}: {parameter} = {value!r})", models))
-    # what identifies the sweep's cases (a resumed sweep must be the same sweep)
-    # (not the outputs: they only pick what the table shows from the cases' summaries, so a corrected
-    # outputs list resumes the same sweep and runs no case again)
-    ident = json.dumps({t: ({k: x for k, x in v.items() if k != "outputs"} if t == "sweep" else v)
-                        for t, v in data.items() if t not in ("problem", "output")}, sort_keys=True, default=repr)
+    # what identifies the sweep's cases (a resumed sweep must be the same sweep): not the outputs (they only
+    # pick what the table shows from the cases' summaries, so a corrected list resumes the same sweep and runs
+    # no case again), not the executor (it runs the same cases), and a number as a float (5 and 5.0 are one)
+    ident = json.dumps({t: ({k: x for k, x in v.items() if k not in ("outputs", "executor")} if t == "sweep" else v)
+                        for t, v in _floats(data).items() if t not in ("problem", "output")}, sort_keys=True,
+                       default=repr)
     first = cases[0]
-    name = data.get("problem", {}).get("name", Path(source).stem)
     return dataclasses.replace(first, name=name, description=data.get("problem", {}).get("description", ""),
                                task="sweep", source=source, options=dict(
                                    base_task=base_task, parameter=parameter, values=list(values), outputs=tuple(outputs),

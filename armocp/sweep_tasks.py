@@ -54,8 +54,10 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     Returns
     -------
     dict
-        The summary: one row per case (the parameter, the error, the outputs), the number of
-        failed cases and of cases run now.
+        The summary: one row per case (the parameter, the error, the outputs: an output the case did not
+        produce is nan, and the error says why), the number of failed cases (``n_failed``), of cases whose
+        optimal control did not solve (``n_unsolved``, read from each case's ``ocp.status``) and of cases run
+        now.
 
     Raises
     ------
@@ -91,13 +93,15 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     elapsed = time.perf_counter() - t0
 
     rows = [_sweep_row(i, o, case_dirs[i], failures.get(i, "")) for i in range(n)]
+    unsolved = sum(1 for i in range(n) if _finished(case_dirs[i]) and _unsolved(
+        json.loads((case_dirs[i] / "summary.json").read_text(encoding="utf-8"))))
     table = SweepResult(parameters=("case", o["parameter"]), outputs=o["outputs"],
                         rows=tuple(tuple(_cell(r[k]) for k in ("case", o["parameter"], "error", *o["outputs"]))
                                    for r in rows), n_failed=sum(r["error"] != "" for r in rows))
     summary: dict[str, Any] = {
         "problem": problem.name, "description": problem.description, "source": problem.source, "task": "sweep",
         "base_task": o["base_task"], "parameter": o["parameter"], "n_cases": n, "n_failed": table.n_failed,
-        "cases_run": len(todo), "wall_time_s": elapsed, "rows": rows}
+        "n_unsolved": unsolved, "cases_run": len(todo), "wall_time_s": elapsed, "rows": rows}
     if o["base_task"] == "closed_loop" and any(path.startswith("closed_loop.") and "residual" in path
                                                 for path in o["outputs"]):
         from .closed_loop.metrics import RESIDUAL_AFTER_DEFINITION
@@ -174,19 +178,41 @@ def _sweep_row(i: int, o: dict[str, Any], case_dir: Path, error: str) -> dict[st
     if error:
         return row
     summary = json.loads((case_dir / "summary.json").read_text(encoding="utf-8"))
-    picked = {}
+    picked, problems = {}, []
     for path in o["outputs"]:
         try:
             value = _dig(summary, path)
         except (KeyError, IndexError, TypeError, ValueError):
-            return {**row, "error": f"KeyError: {path!r} is not in the summary of a {o['base_task']} case "
-                                    "(correct sweep.outputs and run again with --resume: the cases are kept)"}
+            problems.append(_missing(summary, path, o["base_task"]))
+            continue
         if isinstance(value, (list, dict)):
-            return {**row, "error": f"TypeError: {path!r} is a {type(value).__name__} in the summary of a "
-                                    f"{o['base_task']} case; name one element, e.g. '{path}.0' (and run again "
-                                    "with --resume: the cases are kept)"}
+            problems.append(f"TypeError: {path!r} is a {type(value).__name__} in the summary of a {o['base_task']} "
+                            f"case; name one element, e.g. '{path}.0' (and run again with --resume: the cases are kept)")
+            continue
         picked[path] = math.nan if value is None else value          # JSON null: a non-finite number
-    return {**row, **picked}
+    return {**row, **picked, "error": "; ".join(dict.fromkeys(problems))}
+
+
+def _unsolved(summary: dict[str, Any]) -> str:
+    """Why a case's optimal control did not solve ("" when it did, or when the case has none)."""
+    ocp = summary.get("ocp")
+    if not isinstance(ocp, dict) or ocp.get("status", "solved") == "solved":
+        return ""
+    return f"the OCP ended {ocp.get('status')!r}: {ocp.get('message', '')}".rstrip(": ")
+
+
+def _missing(summary: dict[str, Any], path: str, task: str) -> str:
+    """A row's error for an output the case's summary.json does not have: the case's own reason when it has one
+    (an unsolved OCP has no verification; a simulation that ends before the manoeuvre has no manoeuvre section),
+    else a path to correct."""
+    why = _unsolved(summary)
+    if why:
+        return f"{path!r} is missing: {why}"
+    if path.split(".")[0] == "manoeuvre" and "manoeuvre" not in summary:
+        return (f"{path!r} is missing: the run ends before the manoeuvre does (simulate.t_final is not after the "
+                f"torque's end), so there is no manoeuvre section")
+    return (f"KeyError: {path!r} is not in the summary of a {task} case (correct sweep.outputs and run again with "
+            f"--resume: the cases are kept)")
 
 
 def _cell(value: Any) -> float | int | str | bool:

@@ -24,6 +24,9 @@ PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
 
 # (document, the key the message must name, a piece of what it must say)
 BAD = [
+    ("[model]\nnodes = 200000\n[simulate]\nt_final = 1.0\n", "model.nodes", "nodes=200000 is out of range; allowed: an "
+     "integer in [8, 5000]"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 1e6\n", "ocp.duration", "allowed: (0, 10000] s"),
     ("[parameters]\nlenght = 3.0\n[simulate]\nt_final = 1.0\n", "parameters.lenght", "did you mean 'length'"),
     ("[paramters]\n", "paramters", "did you mean 'parameters'"),
     ("[parameters]\nlength = -1.0\n[simulate]\nt_final = 1.0\n", "parameters.length", "length=-1.0 is out of range; "
@@ -65,7 +68,7 @@ BAD = [
     ("[simulate]\nt_final = 2e4\n", "simulate.t_final=20000.0", "allowed: (0, 10000] s"),
     ("[problem]\ntask = \"rest_to_rest\"\n[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
     ("[problem]\ntask = \"rest2rest\"\n", "problem.task", "did you mean 'rest_to_rest'"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = -1.0\n", "ocp.duration", "duration=-1.0 must be > 0"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = -1.0\n", "ocp.duration", "duration=-1.0 is out of range; allowed: (0, 10000] s"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nangle_deg = 0.0\n", "ocp.angle_deg", "not a manoeuvre"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerk = 0.0}\n", "ocp.objective", "not all zero"),

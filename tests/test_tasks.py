@@ -234,6 +234,42 @@ def _sweep_file(tmp_path, values=(0.0, 15.0, 30.0, 45.0, 60.0), executor="serial
     return f
 
 
+def test_a_sweep_row_says_why_a_case_lacks_an_output_and_unsolved_cases_set_the_exit_code(tmp_path):
+    """An infeasible OCP case has no verification: its row keeps the outputs it has, says the OCP's status for the one
+    it lacks (not "correct sweep.outputs"), and the sweep counts it unsolved, so the command exits 1 even when
+    ocp.status is not one of the outputs. A simulation that ends before the manoeuvre has no manoeuvre section:
+    the row says so."""
+    from armocp.cli import main
+
+    f = tmp_path / "uns.toml"
+    f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"rest_to_rest\"\nparameter = \"ocp.duration\"\n"
+                 "values = [0.5]\noutputs = [\"ocp.stats.iterations\", \"ocp.verification.residual_tip_amplitude_m\"]\n"
+                 "executor = \"serial\"\n[ocp]\nangle_deg = 90.0\ntorque_bound = 0.01\nricher_modes = 0\ncompare = []\n")
+    s = run_problem(f, tmp_path / "a")
+    row = s["rows"][0]
+    assert s["n_unsolved"] == 1 and s["n_failed"] == 1
+    assert row["ocp.stats.iterations"] == 0 and math.isnan(row["ocp.verification.residual_tip_amplitude_m"])
+    assert "is missing: the OCP ended 'infeasible'" in row["error"] and "sweep.outputs" not in row["error"]
+    assert main(["run", str(f), "--out", str(tmp_path / "b")]) == 1
+    short = run_problem(_sweep_file(tmp_path, values=(0.0,), t_final=4.0), tmp_path / "c")
+    assert "the run ends before the manoeuvre does" in short["rows"][0]["error"] and short["n_unsolved"] == 0
+
+
+def test_a_sweep_resumes_with_another_executor_and_its_numbers_written_as_integers(tmp_path):
+    """The executor runs the same cases, and 5 is 5.0: neither makes it another sweep. Each case is named after the
+    sweep (the case's name was the stem of "sw.toml (sweep case 0: campbell.speed_max = 5.0)", cut at its dot)."""
+    f = tmp_path / "cs.toml"
+    text = ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"campbell\"\nparameter = \"campbell.speed_max\"\n"
+            "values = [5.0, 6.0]\nexecutor = \"serial\"\n[campbell]\nspeed_max = 5.0\nn_speeds = 5\n")
+    f.write_text(text)
+    out = tmp_path / "o"
+    run_problem(f, out)
+    assert json.loads((out / "cases" / "000" / "summary.json").read_text())["problem"] == "cs case 0"
+    f.write_text(text.replace("[5.0, 6.0]", "[5, 6]").replace("\"serial\"", "\"process\""))
+    again = run_problem(f, out, resume=True)
+    assert again["cases_run"] == 0 and again["n_failed"] == 0
+
+
 def test_sweep_rows_match_single_runs(tmp_path):
     out = tmp_path / "sw"
     s = run_problem(_sweep_file(tmp_path, values=(0.0, 45.0), t_final=7.0), out)
