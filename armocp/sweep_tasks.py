@@ -6,12 +6,13 @@ as the case runner (a module-level function, so that a process pool can pickle i
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from .errors import InvalidArgument
 from .problems import Problem
 from .resultdir import write_json
 
-__all__ = ["STATUS_FILE", "run_sweep", "read_sweep_status"]
+__all__ = ["STATUS_FILE", "run_sweep", "read_sweep_status", "sweep_lock"]
 
 #: a sweep's record of which cases are done and which are missing (see :func:`run_sweep`)
 STATUS_FILE = "sweep_status.json"
@@ -116,6 +117,46 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
         plot_sweep(o["values"], {p: [r[p] for r in rows] for p in numeric}, out / "sweep.png", parameter=o["parameter"],
                    title=problem.name)
     return summary
+
+
+@contextlib.contextmanager
+def sweep_lock(out: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the sweep in ``out`` for the block (a ``.<name>.lock`` file beside it, which
+    ``--force`` does not delete): a second run on the same directory is refused at once instead of deleting the
+    first one's case in progress. Where the system has no ``fcntl`` locks, no lock is taken.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep's output directory.
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    InvalidArgument
+        Another process holds the lock.
+    """
+    try:
+        import fcntl
+    except ImportError:                             # pragma: no cover - not a POSIX system
+        yield
+        return
+    out.absolute().parent.mkdir(parents=True, exist_ok=True)
+    path = out.absolute().parent / f".{out.absolute().name}.lock"
+    with open(path, "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InvalidArgument(f"another armocp run is writing the sweep in {out} (it holds {path}); wait for it "
+                                  f"to end, or give another --out") from None
+        try:
+            yield
+        finally:
+            path.unlink(missing_ok=True)
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def read_sweep_status(out: str | os.PathLike[str]) -> dict[str, Any] | None:

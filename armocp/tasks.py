@@ -34,7 +34,7 @@ from .ocp_tasks import best_torque as best_torque
 from .ocp_tasks import run_minimum_time, run_rest_to_rest
 from .problems import Problem, load_problem
 from .resultdir import check_output, write_json, write_result_dir
-from .sweep_tasks import STATUS_FILE, read_sweep_status
+from .sweep_tasks import STATUS_FILE, read_sweep_status, sweep_lock
 
 __all__ = ["TASKS", "STATUS_FILE", "run", "run_problem", "read_sweep_status", "run_simulate", "run_rest_to_rest",
            "run_minimum_time", "run_campbell", "run_floquet", "run_closed_loop", "run_sweep", "sweep_case", "best_torque"]
@@ -102,10 +102,11 @@ def run(problem: Problem, out: str | os.PathLike[str], *, force: bool = False, r
             raise InvalidArgument(f"resume=True (--resume) continues a sweep; {problem.source} is a {problem.task!r} "
                                   "problem (use --force to replace its result)")
         return _run_single(problem, out, force=force, progress=progress)
-    if force and out.exists():
-        shutil.rmtree(out)
-    summary = run_sweep(problem, out, progress=progress, resume=resume)
-    write_json(out / "summary.json", summary)
+    with sweep_lock(out):
+        if force and out.exists():
+            shutil.rmtree(out)
+        summary = run_sweep(problem, out, progress=progress, resume=resume)
+        write_json(out / "summary.json", summary)
     return summary
 
 

@@ -270,6 +270,19 @@ def test_a_sweep_resumes_with_another_executor_and_its_numbers_written_as_intege
     assert again["cases_run"] == 0 and again["n_failed"] == 0
 
 
+def test_a_second_run_on_a_sweep_in_progress_is_refused(tmp_path, monkeypatch):
+    """Two runs on one sweep directory corrupted each other (the second deleted the first's case in progress): the
+    sweep holds a lock beside its directory while it runs, and a second run is refused before it touches it."""
+    from armocp.sweep_tasks import sweep_lock
+
+    monkeypatch.setitem(TASKS, "simulate", lambda *a, **k: pytest.fail("the task ran"))
+    out = tmp_path / "sw"
+    with sweep_lock(out):
+        with pytest.raises(InvalidArgument, match=r"another armocp run is writing the sweep in .*sw"):
+            run_problem(_sweep_file(tmp_path, values=(0.0,)), out)
+    assert not out.exists() and not (tmp_path / ".sw.lock").exists()
+
+
 def test_sweep_rows_match_single_runs(tmp_path):
     out = tmp_path / "sw"
     s = run_problem(_sweep_file(tmp_path, values=(0.0, 45.0), t_final=7.0), out)
