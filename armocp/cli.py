@@ -326,7 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--force", action="store_true", help="overwrite an existing output directory")
     what.add_argument("--resume", action="store_true",
                       help="sweeps: continue the sweep in --out, running only the cases it does not have yet")
-    run.add_argument("--verbose", action="store_true", help="show IPOPT's iteration log live (OCP tasks)")
+    run.add_argument("--verbose", action="store_true", help="show the solver's iteration log live (OCP tasks: IPOPT's "
+                     "for collocation, the Newton iterations for single shooting)")
     run.set_defaults(func=_cmd_run)
 
     ls = sub.add_parser("list", help="list the bundled problem files")
@@ -356,7 +357,8 @@ def build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m]")
     sol.add_argument("--base", choices=["auto", "flexible", "rigid"],
                      help="collocation: the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
-    sol.add_argument("--verbose", action="store_true", help="show IPOPT's iteration log live")
+    sol.add_argument("--verbose", action="store_true", help="show the solver's iteration log live (IPOPT's for "
+                     "collocation, the Newton iterations for single shooting)")
     sol.set_defaults(func=_cmd_solve)
 
     cam = sub.add_parser("campbell", help="Campbell diagram (frequencies against hub speed)")

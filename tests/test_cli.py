@@ -285,3 +285,10 @@ def test_a_closed_pipe_is_not_a_bug(monkeypatch, capsys):
         monkeypatch.undo()
     err = capsys.readouterr().err
     assert "Traceback" not in err and "bug" not in err
+
+
+def test_verbose_shows_the_newton_iterations_of_single_shooting(tmp_path, capsys):
+    """--verbose printed nothing with the default method (single shooting): IPOPT's log is collocation's only."""
+    assert main(["solve", "--modes", "1", "--richer-modes", "0", "--verbose", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert "single shooting, iteration 0: predicted residual tip" in err and "single shooting, iteration 1" in err

@@ -45,7 +45,8 @@ class SolverOptions:
     linear_solver : {"mumps", "ma27", "ma57", "ma86", "ma97"}
         IPOPT's linear solver (the HSL ones need the HSL library).
     verbose : bool
-        Print IPOPT's iteration log live.
+        Print the iteration log live: IPOPT's (collocation, multiple shooting), one line per Newton iteration
+        on stderr (single shooting).
 
     Raises
     ------

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 
 import numpy as np
@@ -290,6 +291,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         r_new = stacked(rs, v)[0]
         amp, angle_error = amplitude(rs), abs(float(rs[0][lin0.i_phi]))
         history.append((amp * 1e-6, angle_error))
+        if options.verbose:                      # the live log of --verbose: shooting's own, as IPOPT's is collocation's
+            print(f"single shooting, iteration {it}: predicted residual tip {amp * 1e-6:.4g} m, hub angle error "
+                  f"{angle_error:.3g} rad", file=sys.stderr, flush=True)
         if robust:
             # the summed residuals cannot all vanish: the merit is the objective the steps minimise
             objectives.append(_objective_value(Hr, v, Qr, r_new))
