@@ -79,6 +79,9 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     for stale in (out / "cases").glob(".*"):      # the temporary directory of a case whose worker was killed
         shutil.rmtree(stale, ignore_errors=True)
     todo = [i for i in range(n) if not _finished(case_dirs[i])]
+    for i in todo:                                # a case directory without its summary.json is no result: run it again
+        if case_dirs[i].exists():
+            shutil.rmtree(case_dirs[i])
     _write_status(problem, status_path, case_dirs, {}, "running", "")
     failures: dict[int, str] = {}
     t0 = time.perf_counter()

@@ -268,6 +268,10 @@ def test_a_sweep_resumes_with_another_executor_and_its_numbers_written_as_intege
     f.write_text(text.replace("[5.0, 6.0]", "[5, 6]").replace("\"serial\"", "\"process\""))
     again = run_problem(f, out, resume=True)
     assert again["cases_run"] == 0 and again["n_failed"] == 0
+    # a case directory without its summary.json (a case cut off while it was moved into place) is run again
+    (out / "cases" / "001" / "summary.json").unlink()
+    third = run_problem(f, out, resume=True)
+    assert third["cases_run"] == 1 and third["n_failed"] == 0 and (out / "cases" / "001" / "summary.json").is_file()
 
 
 def test_a_second_run_on_a_sweep_in_progress_is_refused(tmp_path, monkeypatch):
