@@ -243,13 +243,15 @@ def _cmd_list(args: argparse.Namespace) -> None:
     from .errors import InvalidArgument
     from .problems import bundled_problems_dir
     folder = Path(args.dir) if args.dir else bundled_problems_dir()
-    files = sorted(folder.glob("*.toml"))
+    if not folder.is_dir():
+        raise InvalidArgument(f"--dir {folder}: {'not a directory' if folder.exists() else 'no such directory'}")
+    files = sorted(f for f in folder.glob("*.toml") if f.is_file())
     if not files:
         raise InvalidArgument(f"--dir {folder}: no problem files (*.toml) there")
     for f in files:
         try:
             desc = tomllib.loads(f.read_text(encoding="utf-8")).get("problem", {}).get("description", "")
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
             desc = "(not valid TOML)"
         print(f"{f.name:32s} {desc}")
     print(f"({folder}; run one with: armocp run NAME, e.g. armocp run {files[0].stem})")

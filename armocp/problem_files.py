@@ -92,8 +92,16 @@ def find_problem(name: str | os.PathLike[str]) -> Path:
                 return found
             names = sorted(f.stem for f in folder.glob("*.toml"))
             raise ProblemError(f"{path}: no such problem file, nor a bundled problem of that name"
-                               f"{_suggest(path.stem, names)}; bundled: {', '.join(names)}")
-    raise ProblemError(f"{path}: no such problem file")
+                               f"{_suggest(path.stem, names)}; bundled: {', '.join(names)}{_unused_env()}")
+    raise ProblemError(f"{path}: no such problem file{_unused_env()}")
+
+
+def _unused_env() -> str:
+    """A note for a failed look-up when ARMOCP_PROBLEMS names a folder that is not used (the look-up falls back)."""
+    env = os.environ.get("ARMOCP_PROBLEMS")
+    if not env or (Path(env) / _MARKER).is_file():
+        return ""
+    return f" (ARMOCP_PROBLEMS={env} is not used: {'no ' + _MARKER + ' there' if Path(env).is_dir() else 'no such folder'})"
 
 
 def _bundled_or_none() -> Path | None:

@@ -163,6 +163,22 @@ def test_a_bundled_problem_runs_by_name_from_any_directory(tmp_path, monkeypatch
     assert json.loads((tmp_path / "results" / "paper_case" / "summary.json").read_text())["problem"] == "paper_case"
 
 
+def test_list_and_a_bundled_name_say_what_is_wrong_with_the_folder(tmp_path, monkeypatch, capsys):
+    """A directory named like a problem file is not listed (it was an IsADirectoryError), a missing --dir is
+    named as missing, and a failed look-up names an ARMOCP_PROBLEMS folder that it skipped (silently, before)."""
+    (tmp_path / "d" / "bad.toml").mkdir(parents=True)
+    assert main(["list", "--dir", str(tmp_path / "d")]) == 2
+    assert "no problem files (*.toml) there" in capsys.readouterr().err
+    assert main(["list", "--dir", str(tmp_path / "none")]) == 2
+    assert "no such directory" in capsys.readouterr().err
+    monkeypatch.setenv("ARMOCP_PROBLEMS", str(tmp_path / "none"))     # the look-up falls back, and says so
+    assert main(["run", "no_such_case", "--out", str(tmp_path / "o")]) == 2
+    assert f"(ARMOCP_PROBLEMS={tmp_path / 'none'} is not used: no such folder)" in capsys.readouterr().err
+    monkeypatch.setenv("ARMOCP_PROBLEMS", str(tmp_path / "d"))
+    assert main(["run", "no_such_case", "--out", str(tmp_path / "o")]) == 2
+    assert "is not used: no paper_case.toml there" in capsys.readouterr().err
+
+
 def test_a_directory_as_the_problem_file_says_it_is_a_directory(tmp_path, capsys):
     assert main(["run", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert f"{tmp_path}: is a directory, not a problem file" in capsys.readouterr().err
