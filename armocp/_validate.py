@@ -161,9 +161,12 @@ def integer(name: str, value: Any, *, low: int | None = None, high: int | None =
     """
     lo = "-inf" if low is None else str(low)
     hi = "inf" if high is None else str(high)
-    allowed = f"an integer in [{lo}, {hi}]"
+    # without bounds (a file's type check, the range coming later from the rule that reads it): no range to show
+    allowed = f"an integer in [{lo}, {hi}]" if low is not None or high is not None else "an integer"
     if not isinstance(value, numbers.Integral) or isinstance(value, bool):
-        raise InvalidArgument(f"{name}={value!r} is not an integer; allowed: {allowed}")
+        whole = isinstance(value, float) and value.is_integer() and abs(value) < 2**53
+        raise InvalidArgument(f"{name}={value!r} is not an integer; allowed: {allowed}"
+                              + (f" (write {int(value)}, not {value!r})" if whole else ""))
     v = int(value)
     if (low is not None and v < low) or (high is not None and v > high):
         raise InvalidArgument(f"{name}={value!r} is out of range; allowed: {allowed}")

@@ -24,6 +24,8 @@ PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
 
 # (document, the key the message must name, a piece of what it must say)
 BAD = [
+    ("[model]\nnodes = 30.0\n[simulate]\nt_final = 1.0\n", "model.nodes", "nodes=30.0 is not an integer; allowed: an "
+     "integer (write 30, not 30.0)"),
     ("[model]\nnodes = 200000\n[simulate]\nt_final = 1.0\n", "model.nodes", "nodes=200000 is out of range; allowed: an "
      "integer in [8, 5000]"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nduration = 1e6\n", "ocp.duration", "allowed: (0, 10000] s"),
