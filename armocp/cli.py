@@ -298,8 +298,9 @@ def _cmd_campbell(args: argparse.Namespace) -> dict[str, Any]:
 def _common(p: argparse.ArgumentParser, name: str) -> None:
     p.add_argument("--modes", type=int, nargs="+", default=[1], help="assumed mode numbers (default 1)")
     p.add_argument("--setting-angle-deg", type=float, default=0.0, help="setting angle Psi [deg] (default 0)")
-    p.add_argument("--S1", type=float, default=1e6, help="dimensionless base stiffness (default 1e6; inf: rigid)")
-    p.add_argument("--S2", type=float, default=1e6)
+    p.add_argument("--S1", type=float, default=1e6, help="dimensionless base stiffness in X (default 1e6; a rigid "
+                   "base: --S1 inf --S2 inf, both)")
+    p.add_argument("--S2", type=float, default=1e6, help="dimensionless base stiffness in Y (default 1e6)")
     p.add_argument("--tip-mass", type=float, default=0.0, help="payload mass at the tip [kg] (default 0)")
     p.add_argument("--tip-inertia", type=float, default=0.0,
                    help="payload moment of inertia about its centre [kg m^2] (default 0)")
