@@ -63,6 +63,9 @@ def _interrupts_kept() -> Iterator[None]:
         yield
         return
     previous = signal.getsignal(signal.SIGINT)
+    if previous is None:                            # a handler not installed from Python: leave it alone
+        yield
+        return
     seen = []
 
     def note(signum: int, frame: object) -> None:
