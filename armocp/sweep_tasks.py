@@ -96,9 +96,10 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     _write_status(problem, status_path, case_dirs, failures, "complete", "")
     elapsed = time.perf_counter() - t0
 
-    rows = [_sweep_row(i, o, case_dirs[i], failures.get(i, "")) for i in range(n)]
-    unsolved = sum(1 for i in range(n) if _finished(case_dirs[i]) and _unsolved(
-        json.loads((case_dirs[i] / "summary.json").read_text(encoding="utf-8"))))
+    summaries = {i: json.loads((d / "summary.json").read_text(encoding="utf-8"))
+                 for i, d in enumerate(case_dirs) if _finished(d)}
+    rows = [_sweep_row(i, o, summaries.get(i), failures.get(i, "")) for i in range(n)]
+    unsolved = sum(1 for summary in summaries.values() if _unsolved(summary))
     table = SweepResult(parameters=("case", o["parameter"]), outputs=o["outputs"],
                         rows=tuple(tuple(_cell(r[k]) for k in ("case", o["parameter"], "error", *o["outputs"]))
                                    for r in rows), n_failed=sum(r["error"] != "" for r in rows))
@@ -215,13 +216,13 @@ def _dig(summary: Any, path: str) -> Any:
     return value
 
 
-def _sweep_row(i: int, o: dict[str, Any], case_dir: Path, error: str) -> dict[str, Any]:
-    """Case i's row: its parameter value, error and outputs (read from its summary.json; nan where missing)."""
+def _sweep_row(i: int, o: dict[str, Any], summary: dict[str, Any] | None, error: str) -> dict[str, Any]:
+    """Case i's row: its parameter value, error and outputs (from its summary.json, None when it has none; nan
+    where missing)."""
     row: dict[str, Any] = {"case": i, o["parameter"]: o["values"][i], "error": error,
                            **dict.fromkeys(o["outputs"], math.nan)}
-    if error:
-        return row
-    summary = json.loads((case_dir / "summary.json").read_text(encoding="utf-8"))
+    if error or summary is None:
+        return row if error else {**row, "error": "the case left no summary.json"}
     picked, problems = {}, []
     for path in o["outputs"]:
         try:
