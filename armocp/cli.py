@@ -128,9 +128,19 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
         print("  " + f"{label:30s}" + "".join(f"{fmt(comp[n][key]):>15s}" for n in names))
     if "best" in o:
         print(f"  {o['best']['verdict']}")
-    for r in summary.get("robust", []):
-        print(f"  robust model EI x {r['rigidity_factor']:<6g}   residual tip {_length(r['residual_tip_amplitude_m'])}")
+    labels = [_robust_label(r) for r in summary.get("robust", [])]
+    for label, r in zip(labels, summary.get("robust", [])):
+        print(f"  robust model {label:<{max(map(len, labels))}s}   residual tip {_length(r['residual_tip_amplitude_m'])}")
     print(f"  written to               {out}/")
+
+
+def _robust_label(entry: dict[str, Any]) -> str:
+    """What a robust model of a summary changes: "EI x 0.9", "K x 2", "m_t 1.2 kg"."""
+    if "rigidity_factor" in entry:
+        return f"EI x {entry['rigidity_factor']:g}"
+    if "base_stiffness_factor" in entry:
+        return f"K x {entry['base_stiffness_factor']:g}"
+    return f"m_t {entry['tip_mass_kg']:g} kg"
 
 
 def _print_campbell(summary: dict[str, Any], out: Path) -> None:

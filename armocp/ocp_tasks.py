@@ -52,8 +52,9 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
     o = problem.options
     model = problem.model()
     robust = o.get("robust", {})
-    robust_models = tuple(ArmModel(problem.params.with_rigidity_error(f), problem.modes, problem.formulation,
-                                   nodes=problem.nodes, basis=problem.basis) for f in robust.get("rigidity_factors", ()))
+    variants = robust.get("variants", ())
+    robust_models = tuple(ArmModel(params, problem.modes, problem.formulation, nodes=problem.nodes, basis=problem.basis)
+                          for _, _, params in variants)
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
                     robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))
@@ -67,8 +68,8 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
                             richer_modes=o["richer_modes"])
     summary = _ocp_summary(problem, model, res, o["duration"], out)
     if robust_models:
-        summary["robust"] = [{"rigidity_factor": f, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
-                             for f, rv in zip(robust["rigidity_factors"], res.robust)]
+        summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
+                             for (key, value, _), rv in zip(variants, res.robust)]
     return summary
 
 

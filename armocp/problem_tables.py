@@ -21,7 +21,7 @@ from .inputs import ConstantTorque, TabulatedTorque, TorqueInput, cycloidal_torq
 from .linear.frame import Hub
 from .model import ArmModel
 from .ocp import BASES, OBJECTIVES, Collocation, RestToRest, SingleShooting, SolverOptions, default_method_for
-from .parameters import ArmParameters
+from .parameters import LIMITS, ArmParameters
 from .simulate import METHODS
 
 __all__ = ["OCP_METHODS", "COMPARE", "HUBS", "FILE_OBJECTIVES", "SWEEP_OUTPUTS", "SUMMARY_SECTIONS"]
@@ -228,21 +228,54 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                              unit="s")                # the file's limit, as simulate.t_final's
     r = data.get("robust")
     if r is not None:
-        factors = r.get("rigidity_factors")
-        if not factors:
-            raise check.fail("robust.rigidity_factors", f"{factors!r} must be a non-empty list of EI factors "
-                                                        "(e.g. [0.9, 1.1])")
-        factors = tuple(check(_validate.real, f"robust.rigidity_factors[{i}]", f, high=10.0)
-                        for i, f in enumerate(factors))
-        for i, f in enumerate(factors):
-            check.build(lambda f=f: model.params.with_rigidity_error(f), {}, f"robust.rigidity_factors[{i}]")
-        opts["robust"] = dict(rigidity_factors=factors, measure=r.get("measure", "worst"), weight=r.get("weight", 1.0))
+        opts["robust"] = dict(variants=_robust_variants(r, model.params, check), measure=r.get("measure", "worst"),
+                              weight=r.get("weight", 1.0))
     rb = opts.get("robust", {})
     check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
                                    rate_bound=opts["rate_bound"], zero_end_torque=opts["zero_end_torque"],
                                    objective=opts["objective"], robust_measure=rb.get("measure", "worst"),
                                    robust_weight=rb.get("weight", 1.0)), keys, "ocp")
     return opts
+
+
+#: the [robust] lists: key -> (what one value changes, the summary's key for it)
+ROBUST_VARIATIONS = {"rigidity_factors": "rigidity_factor", "base_stiffness_factors": "base_stiffness_factor",
+                     "tip_masses": "tip_mass_kg"}
+
+
+def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any) -> tuple[tuple[str, float, ArmParameters], ...]:
+    """[robust]: one extra model per listed value, each changing one thing of the nominal parameters.
+
+    ``rigidity_factors``: EI x f at the same physical base stiffness; ``base_stiffness_factors``: the base's
+    K_X and K_Y x f; ``tip_masses`` [kg]: the payload's mass (its rotary inertia kept). Returns
+    (summary key, value, parameters) per extra model, in that order.
+    """
+    given = [k for k in ROBUST_VARIATIONS if k in r]
+    if not given:
+        raise check.fail("robust", f"needs at least one of {', '.join(ROBUST_VARIATIONS)} (lists of the extra models' "
+                                   "EI factors, base stiffness factors or tip masses [kg])")
+    variants = []
+    for key in given:
+        values = r[key]
+        if not values:
+            raise check.fail(f"robust.{key}", f"{values!r} must be a non-empty list (e.g. "
+                                              f"{'[0.5, 2.0]' if key == 'tip_masses' else '[0.9, 1.1]'})")
+        for i, v in enumerate(values):
+            name = f"robust.{key}[{i}]"
+            if key == "rigidity_factors":
+                f = check(_validate.real, name, v, high=10.0)
+                variant = check.build(lambda f=f: params.with_rigidity_error(f), {}, name)
+            elif key == "base_stiffness_factors":
+                f = check(_validate.real, name, v, low=0.0, low_open=True, high=1e6)
+                if params.rigid_base:
+                    raise check.fail(name, f"{f!r} has nothing to scale: the base is rigid (S1 = S2 = inf); give a "
+                                           "compliant base in [parameters]")
+                variant = check.build(lambda f=f: params.replace(S1=params.S1 * f, S2=params.S2 * f), {}, name)
+            else:
+                f = check(_validate.real, name, v, **LIMITS["tip_mass"], unit="kg")
+                variant = check.build(lambda f=f: params.replace(tip_mass=f), {}, name)
+            variants.append((ROBUST_VARIATIONS[key], f, variant))
+    return tuple(variants)
 
 
 def _campbell(c: dict[str, Any], check: Any) -> dict[str, Any]:

@@ -29,8 +29,10 @@ A problem file has these tables (every key optional unless marked):
                  ``max_time`` [s] (wall-clock limit per NLP), ``smoothing`` (minimum_time: list of jerk
                  weights tried in turn), ``compare`` (list of "paper", "zv", "zvd", "ei": baselines
                  simulated beside the optimal torque; default ["paper"])
-``[robust]``     (rest_to_rest) ``rigidity_factors`` (list of EI factors for the extra models, the base
-                 stiffness kept), ``measure`` ("worst" | "sum"), ``weight``
+``[robust]``     (rest_to_rest) the extra models, one per value, each changing one thing of the nominal
+                 arm: ``rigidity_factors`` (EI factors, the base stiffness kept), ``base_stiffness_factors``
+                 (K_X and K_Y factors), ``tip_masses`` [kg] (the payload's mass, its inertia kept); at least
+                 one of the three; ``measure`` ("worst" | "sum"), ``weight``
 ``[campbell]``   ``speed_max`` [rad/s] (required), ``n_speeds`` (default 101), ``hub``
                  ("prescribed" | "free")
 ``[floquet]``    ``speeds`` (list of hub speeds [rad/s], required), ``hub`` ("prescribed" | "free"):
@@ -110,7 +112,8 @@ SCHEMA: dict[str, dict[str, type]] = {
             "zero_end_torque": bool, "objective": dict, "intervals": int, "degree": int, "scheme": str,
             "residual_tol": float, "max_intervals": int, "coast": float, "max_time": float, "smoothing": list,
             "compare": list, "base": str, "method": str, "richer_modes": int, "converged": bool, "max_modes": int},
-    "robust": {"rigidity_factors": list, "measure": str, "weight": float},
+    "robust": {"rigidity_factors": list, "base_stiffness_factors": list, "tip_masses": list, "measure": str,
+               "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "floquet": {"speeds": list, "hub": str},
     "closed_loop": CLOSED_LOOP_KEYS,
@@ -379,8 +382,8 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
     else:
         options = _ocp(data, task, model, check)
     problem = Problem(name=get("name", Path(source).stem), description=get("description", ""), task=task, params=params,
-                      modes=model.modes, formulation=model.formulation, nodes=nodes, basis=model.basis, torque=torque,
-                      manoeuvre_end=manoeuvre_end,
+                      modes=model.modes, formulation=model.formulation, nodes=nodes, basis=model.requested_basis,
+                      torque=torque, manoeuvre_end=manoeuvre_end,
                       outputs={k: data.get("output", {}).get(k, True) for k in ("plots", "csv", "npz")},
                       source=source, options=options, **sim)
     problem._built["model"] = model

@@ -95,6 +95,16 @@ BAD = [
      "factor=0.0 is out of range"),
     ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = [0.9]\nmeasure = \"mean\"\n", "robust.measure",
      "allowed 'worst', 'sum'"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nmeasure = \"sum\"\n", "robust",
+     "needs at least one of rigidity_factors, base_stiffness_factors, tip_masses"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\ntip_masses = []\n", "robust.tip_masses", "non-empty list (e.g. [0.5, 2.0])"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\ntip_masses = [-0.5]\n", "robust.tip_masses[0]",
+     "tip_masses[0]=-0.5 is out of range; allowed: [0, inf) kg"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\ntip_masses = [\"heavy\"]\n", "robust.tip_masses[0]", "is not a real number"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nbase_stiffness_factors = [0.0]\n", "robust.base_stiffness_factors[0]",
+     "out of range"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[parameters]\nS1 = inf\nS2 = inf\n[robust]\nbase_stiffness_factors = [2.0]\n",
+     "robust.base_stiffness_factors[0]", "nothing to scale: the base is rigid"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "needs a finite torque_bound"),
@@ -243,3 +253,20 @@ def test_the_ocp_options_are_the_solvers_own_objects():
     assert p.options["method"] == SingleShooting()              # method = "auto" on five modes
     assert load_problem(ROOT / "problems" / "robust_rest_to_rest.toml").options["method"] == Collocation(40, 5, "radau")
     assert p.options["solver"] == SolverOptions(max_time=120.0)
+
+
+def test_the_key_table_of_docs_problems_md_names_every_key_a_problem_file_accepts():
+    """docs/problems.md's table lists each table with every key the loader takes (and the closed-loop sub-tables')."""
+    from armocp.closed_loop.task import _DISTURBANCE_KEYS, _PLANT_KEYS
+    from armocp.problems import SCHEMA
+    text = (ROOT / "docs" / "problems.md").read_text(encoding="utf-8")
+    rows = {line.split("|")[1].strip(): line for line in text.splitlines() if line.startswith("| `[")}
+    expected = {table: set(keys) for table, keys in SCHEMA.items()}
+    expected["closed_loop"] |= set(_PLANT_KEYS) | set(_DISTURBANCE_KEYS)
+    missing = {}
+    for table, keys in expected.items():
+        row = rows.get(f"`[{table}]`", "")
+        absent = sorted(k for k in keys if f"`{k}`" not in row and f"`[{table}.{k}]`" not in row)
+        if absent or not row:
+            missing[table] = absent or ["the whole table"]
+    assert not missing, f"docs/problems.md's key table does not name: {missing}"

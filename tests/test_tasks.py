@@ -18,7 +18,8 @@ from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
-SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "closed_loop"}   # > 10 s each on 2 cores
+#: the bundled problems that take over ~10 s each on 2 cores
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "closed_loop", "payload_robust"}
 
 OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
            "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
@@ -437,3 +438,47 @@ def test_an_output_outside_the_tasks_summary_is_refused_before_anything_runs(tmp
                  "outputs = [\"manouevre.residual_tip_amplitude_m\"]\n[simulate]\nt_final = 6.0\n")
     with pytest.raises(ProblemError, match=r"sweep\.outputs.*'manouevre\.residual_tip_amplitude_m'.*did you mean 'manoeuvre'"):
         load_problem(f)
+
+
+ROBUST_FILE = """[problem]
+task = "rest_to_rest"
+[model]
+modes = [1]
+[ocp]
+compare = []
+richer_modes = 0
+[robust]
+tip_masses = [0.6]
+base_stiffness_factors = [0.5]
+rigidity_factors = [0.9]
+measure = "sum"
+"""
+
+
+def test_robust_models_over_ei_base_stiffness_and_payload_are_the_arms_the_file_names(tmp_path, monkeypatch):
+    """Each value of [robust] is one extra model changing one thing; the summary reports each under its key."""
+    import armocp.ocp
+    solves = []
+    real_solve = armocp.ocp.solve_refined
+
+    def spy(problem, *args, **kw):
+        solves.append((problem, real_solve(problem, *args, **kw)))
+        return solves[-1][1]
+
+    monkeypatch.setattr(armocp.ocp, "solve_refined", spy)
+    f = tmp_path / "robust.toml"
+    f.write_text(ROBUST_FILE)
+    summary = run_problem(f, tmp_path / "out")
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["robust"] == summary["robust"]
+    assert [{k: v for k, v in r.items() if k != "residual_tip_amplitude_m"} for r in s["robust"]] == \
+        [{"rigidity_factor": 0.9}, {"base_stiffness_factor": 0.5}, {"tip_mass_kg": 0.6}]
+    p = ArmParameters.paper()
+    (problem, result), = solves
+    assert [m.params for m in problem.robust_models] == [p.with_rigidity_error(0.9), p.replace(S1=0.5 * p.S1, S2=0.5 * p.S2),
+                                                         p.replace(tip_mass=0.6)]
+    assert [m.basis for m in problem.robust_models] == ["clamped_free", "clamped_free", "payload"]
+    assert problem.robust_measure == "sum" and problem.model.params == p
+    assert result.status == s["ocp"]["status"] == "solved"
+    for entry, verified in zip(s["robust"], result.robust, strict=True):
+        assert entry["residual_tip_amplitude_m"] == verified.residual_tip_amplitude < 1e-6
