@@ -7,6 +7,7 @@ Each check returns the value in its canonical type or raises :class:`~armocp.err
 
 from __future__ import annotations
 
+import difflib
 import math
 import numbers
 from collections.abc import Iterable
@@ -14,7 +15,7 @@ from typing import Any
 
 from .errors import InvalidArgument, InvalidType
 
-__all__ = ["number", "real", "positive", "integer", "choice", "flag", "instance", "interval_text"]
+__all__ = ["number", "real", "positive", "integer", "choice", "flag", "instance", "interval_text", "suggestion"]
 
 
 def _is_real(value: Any) -> bool:
@@ -45,7 +46,7 @@ def interval_text(low: float, high: float, *, low_open: bool = False, high_open:
         right = "inf]" if allow_inf else "inf)"
     else:
         right = f"{high:.10g}" + (")" if high_open else "]")
-    lo = "-inf" if math.isinf(low) else f"{low:g}"
+    lo = "-inf" if math.isinf(low) else f"{low:.10g}"          # as the high bound: [-1000000, 1000000]
     return f"{left}{lo}, {right}" + (f" {unit}" if unit else "")
 
 
@@ -250,3 +251,21 @@ def instance(name: str, value: Any, cls: type | tuple[type, ...]) -> Any:
         names = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
         raise InvalidType(f"{name} must be {names}, got {type(value).__name__}")
     return value
+
+
+def suggestion(key: str, allowed: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the allowed name closest to ``key``, or "" when none is close.
+
+    Parameters
+    ----------
+    key : str
+        The unknown name.
+    allowed : iterable of str
+        The names that are allowed.
+
+    Returns
+    -------
+    str
+    """
+    close = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -32,6 +32,7 @@ EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141          # what a shell reports for a command killed by SIGPIPE (128 + 13)
 
 
+
 def run_problem(path: str | os.PathLike[str], out: str | os.PathLike[str], *, force: bool = False, resume: bool = False,
                 progress: bool = False, verbose: bool = False) -> dict[str, Any]:
     """:func:`armocp.tasks.run_problem` (kept here for scripts that import it from the command line's module).
@@ -69,6 +70,10 @@ def _length(x: float) -> str:
     return f"{x:.4g} m"  # pragma: no cover
 
 
+def _modes(n: int) -> str:
+    return f"{n} mode{'' if n == 1 else 's'}"                 # "1 mode", "5 modes"
+
+
 def _print_summary(summary: dict[str, Any], out: Path) -> None:
     print(f"{summary['problem']}: modes {summary['modes']}, {summary['formulation']} model, {summary['torque']}")
     m = summary.get("manoeuvre")
@@ -83,6 +88,8 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
             print(f"  residual frequency       {f:.4f} rad/s")
         print(f"  peak torque              {m['peak_torque_Nm']:.4f} N m")
     s = summary["simulation"]
+    if not m and s.get("no_manoeuvre_section"):
+        print(f"  no manoeuvre figures     {s['no_manoeuvre_section']}")
     print(f"  simulation               {s['method']}, rtol {s['rtol']:g}, {s['nsteps']} steps, {s['wall_time']:.3f} s")
     print(f"  written to               {out}/")
 
@@ -90,10 +97,13 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
 def _print_ocp(summary: dict[str, Any], out: Path) -> None:
     o = summary["ocp"]
     st = o["stats"]
-    print(f"{summary['problem']}: {summary['task']}, modes {summary['modes']}, {summary['description']}")
+    print(f"{summary['problem']}: {summary['task']}, modes {summary['modes']}"
+          + (f", {summary['description']}" if summary["description"] else ""))
     print(f"  status                   {o['status']}: {o['message']}")
     mesh = st.get("refinement")
-    print(f"  method                   {st.get('method', '')}, {st['iterations']} iterations, "
+    method = st.get("method", "")
+    iterations = "" if "iteration" in method else f"{st['iterations']} iterations, "     # shooting's names them
+    print(f"  method                   {method}, {iterations}"
           f"construction {st['construction_time']:.3f} s, solve {st['solve_time']:.3f} s"
           + (f"; meshes {[n for n, _ in mesh]}" if mesh else ""))
     for modes, d, rmodes, r in st.get("mode_ladder", []):
@@ -110,17 +120,20 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
           f"angle error {ver['final_angle_error_rad']:.2e} rad, base {_length(ver['residual_base_amplitude_m'])}")
     if rich:
         verdict = "converged in modes" if rich["mode_converged"] else "not converged in modes"
-        if not rich["mode_converged"] and rich["residual_tip_amplitude_m"] <= o.get("residual_tol_m", 0.0):
-            verdict += f", below the bar of {_length(o['residual_tol_m'])}"
+        bar, r = o.get("residual_tol_m"), rich["residual_tip_amplitude_m"]
+        if bar is not None and r <= bar and not rich["mode_converged"]:
+            verdict += f", below the bar of {_length(bar)}"
+        elif bar is not None and r > bar:
+            verdict += f", {r / bar:.3g} times the bar of {_length(bar)}"
         print(f"  verified on richer model modes {rich['modes']}: residual tip {_length(rich['residual_tip_amplitude_m'])} "
               f"({verdict})")
     comp = summary["comparison"]
     names = list(comp)
     print("  " + f"{'(residual: max |tip|, coast)':30s}" + "".join(f"{n:>15s}" for n in names))
     rows = [("manoeuvre_end_s", "duration [s]", lambda x: f"{x:.4f}"),
-            ("residual_tip_amplitude_m", f"residual tip, {len(design)} modes", _length)]
+            ("residual_tip_amplitude_m", f"residual tip, {_modes(len(design))}", _length)]
     if rich:
-        rows.append(("richer_residual_tip_amplitude_m", f"residual tip, {len(rich['modes'])} modes", _length))
+        rows.append(("richer_residual_tip_amplitude_m", f"residual tip, {_modes(len(rich['modes']))}", _length))
     rows += [("peak_tip_deflection_m", "peak tip deflection", _length),
              ("peak_torque_Nm", "peak torque [N m]", lambda x: f"{x:.4f}"),
              ("torque_energy_N2m2s", "int T^2 dt [N^2 m^2 s]", lambda x: f"{x:.4f}")]
@@ -189,10 +202,12 @@ def _print_sweep(summary: dict[str, Any], out: Path) -> None:
     run_now = "" if summary["cases_run"] == summary["n_cases"] else f" ({summary['cases_run']} run now, the others resumed)"
     print(f"{summary['problem']}: sweep of {summary['base_task']} over {summary['parameter']}, {summary['n_cases']} cases"
           f"{run_now}, {summary['n_failed']} failed, {summary['wall_time_s']:.1f} s")
-    print("  " + "".join(f"{c[:22]:>24s}" for c in _column_names(cols)))
-    for r in rows:
-        cells = [f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols]
-        print("  " + "".join(f"{c:>24s}" for c in cells) + (f"   error: {r['error']}" if r["error"] else ""))
+    names = _column_names(cols)
+    table = [[f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols] for r in rows]
+    widths = [max(14, len(name), *(len(row[k]) for row in table)) + 2 for k, name in enumerate(names)]   # names whole
+    print("  " + "".join(f"{name:>{w}s}" for name, w in zip(names, widths)))
+    for r, cells in zip(rows, table):
+        print("  " + "".join(f"{c:>{w}s}" for c, w in zip(cells, widths)) + (f"   error: {r['error']}" if r["error"] else ""))
     if "residual_definition" in summary:
         print(f"  residual: {summary['residual_definition']}")
     print(f"  written to               {out}/ (sweep.csv, one result directory per case in cases/)")
@@ -219,7 +234,12 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
         settle = "never" if r["settling_time"] is None or r["settling_time"] == float("inf") else f"{r['settling_time']:.3f}"
         print(f"  {r['configuration']:22s}{_length(r['residual_tip']):>14s}{settle:>14s}{r['peak_torque']:13.4f}"
               f"{r['final_angle_error']:17.3e}")
-    print(f"  feedforward + feedback leaves {c['improvement']:.3g} times less tip vibration than the feedforward alone")
+    ratio = c["improvement"]
+    if ratio >= 1.0:
+        print(f"  feedforward + feedback leaves {ratio:.3g} times less tip vibration than the feedforward alone")
+    else:
+        print(f"  feedforward + feedback leaves {1.0 / ratio:.3g} times MORE tip vibration than the feedforward alone"
+              f"{' (the loop is unstable on the true plant)' if not c['loop']['stable'] else ''}")
     if "adaptive" in c:
         print(f"  adaptive loop            {c['adaptive']['status']}: {c['adaptive']['message']}")
     print(f"  written to               {out}/")
@@ -275,10 +295,32 @@ def _shortcut(args: argparse.Namespace, name: str, task_tables: dict[str, Any]) 
            "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2,
                           "tip_mass": args.tip_mass, "tip_inertia": args.tip_inertia},
            "model": {"modes": args.modes, "formulation": getattr(args, "formulation", "derived")}, **task_tables}
-    from .problems import parse_problem
+    from .problems import ProblemError, parse_problem
     from .tasks import run
-    problem = parse_problem(doc, source="command line")   # validates and reports like a file would
+    try:
+        problem = parse_problem(doc, source="command line")   # validates and reports like a file would
+    except ProblemError as err:                                # ... naming the options, not the file's keys
+        raise ProblemError(_option_names(str(err))) from None
     return _report(run(problem, out, force=args.force, progress=True, verbose=getattr(args, "verbose", False)), out)
+
+
+#: the problem-file keys the command line's options fill in, and the options
+_OPTIONS = {"parameters.setting_angle_deg": "--setting-angle-deg", "parameters.S1": "--S1", "parameters.S2": "--S2",
+            "parameters.tip_mass": "--tip-mass", "parameters.tip_inertia": "--tip-inertia", "model.modes": "--modes",
+            "model.formulation": "--formulation", "torque.angle_deg": "--angle-deg", "torque.duration": "--duration",
+            "simulate.t_final": "--t-final", "simulate.rtol": "--rtol", "ocp.angle_deg": "--angle-deg",
+            "ocp.duration": "--duration", "ocp.method": "--method", "ocp.residual_tol": "--residual-tol",
+            "ocp.richer_modes": "--richer-modes", "ocp.intervals": "--intervals", "ocp.degree": "--degree",
+            "ocp.base": "--base", "ocp.torque_bound": "--torque-bound", "campbell.speed_max": "--speed-max",
+            "campbell.n_speeds": "--n-speeds", "campbell.hub": "--hub"}
+
+
+def _option_names(message: str) -> str:
+    """A problem's error message with the keys of the options' problem document as the options' names."""
+    for key in sorted(_OPTIONS, key=len, reverse=True):
+        message = message.replace(key, _OPTIONS[key])
+    return message.replace("set method = 'collocation' to use it", "give --method collocation to use it") \
+        .replace("(math.inf for no bound)", "(leave the option out for no bound)")
 
 
 def _cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
@@ -331,8 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a problem file", description="Run a problem file (TOML) and write "
                          "summary.json, time series (CSV, NPZ) and plots to the output directory. Exit codes: 0 "
-                         "done, 1 an OCP that did not solve or a sweep with failed cases (outputs written, the status "
-                         "says why) or a bug (traceback), 2 bad input (one line), 130 interrupted.")
+                         "done, 1 an OCP that did not solve, an unstable closed loop or a sweep with failed cases "
+                         "(outputs written, the status says why) or a bug (traceback), 2 bad input (one line), 130 "
+                         "interrupted.")
     run.add_argument("file", help="problem file (.toml), or the name of a bundled problem (see armocp list)")
     run.add_argument("--out", help="output directory (default results/<file stem>)")
     what = run.add_mutually_exclusive_group()
@@ -349,17 +392,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="simulate the paper's cycloidal manoeuvre with overrides")
     _common(sim, "simulate")
-    sim.add_argument("--formulation", choices=["derived", "paper"], default="derived")
-    sim.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg]")
-    sim.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s]")
-    sim.add_argument("--t-final", type=float, default=10.0, help="end of simulation [s]")
-    sim.add_argument("--rtol", type=float, default=1e-10)
+    sim.add_argument("--formulation", choices=["derived", "paper"], default="derived",
+                     help="derived (default: from the energies) or paper (the printed equations, one mode)")
+    sim.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg] (default 22.5)")
+    sim.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s] (default 5)")
+    sim.add_argument("--t-final", type=float, default=10.0, help="end of simulation [s] (default 10; after --duration for "
+                     "the residual over the coast)")
+    sim.add_argument("--rtol", type=float, default=1e-10, help="integrator's relative tolerance (default 1e-10)")
     sim.set_defaults(func=_cmd_simulate)
 
     sol = sub.add_parser("solve", help="optimal rest-to-rest torque (verified) with overrides")
     _common(sol, "solve")
-    sol.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg]")
-    sol.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s]")
+    sol.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg] (default 22.5)")
+    sol.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s] (default 5)")
     sol.add_argument("--torque-bound", type=float, help="|T| bound [N m] (default none)")
     sol.add_argument("--method", choices=["auto", "collocation", "shooting"], default="auto",
                      help="auto (default: single shooting, or collocation when --degree/--base are given), collocation, "
@@ -367,7 +412,7 @@ def build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--intervals", type=int, help="collocation intervals of the first mesh, or shooting's torque pieces")
     sol.add_argument("--degree", type=int, help="Radau collocation degree 1..7 (collocation)")
     sol.add_argument("--richer-modes", type=int, default=2, help="modes added for the richer verification (default 2)")
-    sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m]")
+    sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m] (default 1e-6)")
     sol.add_argument("--base", choices=["auto", "flexible", "rigid"],
                      help="collocation: the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
     sol.add_argument("--verbose", action="store_true", help="show the solver's iteration log live (IPOPT's for "
@@ -376,8 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     cam = sub.add_parser("campbell", help="Campbell diagram (frequencies against hub speed)")
     _common(cam, "campbell")
-    cam.add_argument("--speed-max", type=float, default=30.0, help="largest hub speed [rad/s]")
-    cam.add_argument("--n-speeds", type=int, default=121)
+    cam.add_argument("--speed-max", type=float, default=30.0, help="largest hub speed [rad/s] (default 30)")
+    cam.add_argument("--n-speeds", type=int, default=121, help="number of hub speeds from 0 to --speed-max (default 121)")
     cam.add_argument("--hub", choices=["prescribed", "free"], default="prescribed",
                      help="prescribed (ideal drive; the default, as in campbell() and [campbell]) or free (torque-driven)")
     cam.set_defaults(func=_cmd_campbell)
@@ -438,11 +483,12 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         _sweep_hint(args)
         return EXIT_BUG
-    # an OCP that ran but did not reach its goal (infeasible, iteration limit, residual above the
-    # tolerance), or a sweep with failed or unsolved cases, has written its outputs and says why;
-    # the exit code tells scripts
+    # an OCP that did not reach its goal, an unstable closed loop, a sweep with failed or unsolved cases:
+    # the outputs are written and say why; the exit code tells scripts
     if isinstance(result, dict):
-        unsolved = result.get("ocp", {}).get("status", "solved") != "solved"
+        loop = result.get("closed_loop", {})
+        unsolved = result.get("ocp", {}).get("status", "solved") != "solved" or \
+            loop.get("controller_status") == "unstable" or loop.get("loop", {}).get("stable") is False
         failed_cases = result.get("n_failed", 0) > 0 or result.get("n_unsolved", 0) > 0
         if unsolved or failed_cases:
             return EXIT_NOT_SOLVED

@@ -3,7 +3,7 @@
 The textbook form ``cosh(p x) - cos(p x) - gamma (sinh(p x) - sin(p x))`` loses every digit
 for large p: ``cosh`` and ``gamma sinh`` are both of size e^p / 2 and cancel. Here the growing
 exponential is written as ``(1 - gamma) e^(p x)``, with ``1 - gamma`` and ``e^(p(x - 1))``
-computed in closed form, so every term is O(1) and the modes stay accurate for any n.
+computed in closed form, so every term is O(1) and the modes stay accurate for every n a model takes (up to MAX_MODE = 100).
 """
 
 from __future__ import annotations
@@ -25,6 +25,10 @@ __all__ = ["cantilever_root", "cantilever_gamma", "ModeShape", "ModalIntegrals",
            "validate_modes"]
 
 
+#: the highest mode number a model takes
+MAX_MODE = 100
+
+
 def validate_modes(modes: object) -> tuple[int, ...]:
     """Return ``modes`` as a tuple of positive unique ints, or raise a ValueError that says why.
 
@@ -40,7 +44,8 @@ def validate_modes(modes: object) -> tuple[int, ...]:
     Raises
     ------
     InvalidArgument
-        Empty, not a tuple or list, a number that is not a positive integer, or repeated numbers.
+        Empty, not a tuple or list, a number that is not a positive integer or above :data:`MAX_MODE`, or
+        repeated numbers.
     """
     if isinstance(modes, (int, np.integer)) and not isinstance(modes, bool):
         modes = (int(modes),)
@@ -53,6 +58,11 @@ def validate_modes(modes: object) -> tuple[int, ...]:
         out.append(int(m))
     if len(set(out)) != len(out):
         raise InvalidArgument(f"modes={tuple(modes)!r}: mode numbers must be unique")
+    if max(out) > MAX_MODE:
+        ratio = ((MAX_MODE - 0.5) * math.pi / 1.8751) ** 2           # beta p_n^2 over beta p_1^2
+        raise InvalidArgument(f"modes={tuple(modes)!r}: mode number {max(out)} is above {MAX_MODE}; allowed: 1 to "
+                              f"{MAX_MODE} (a slender Euler-Bernoulli arm's modes that high are outside the theory, and "
+                              f"their frequencies, beta p_n^2, up to {ratio:.0e} times the first: too stiff to integrate)")
     return tuple(out)
 
 
@@ -80,7 +90,7 @@ def cantilever_root(n: int) -> float:
     """
     n = validate_modes((n,))[0]
     centre = (n - 0.5) * math.pi
-    f = lambda p: math.cos(p) + 1.0 / math.cosh(p)  # noqa: E731
+    f = lambda p: math.cos(p) + 2.0 * math.exp(-p) / (1.0 + math.exp(-2.0 * p))  # 1/cosh p, no overflow  # noqa: E731
     return brentq(f, centre - 0.35 if n > 1 else 1.2, centre + 0.35 if n > 1 else 2.2,
                   xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
 

@@ -56,8 +56,9 @@ def bundled_problems_dir() -> Path:
 def find_problem(name: str | os.PathLike[str]) -> Path:
     """The problem file that ``name`` means: a path to a file, or the name of a bundled problem.
 
-    A path that exists wins. Otherwise a bare name without a folder (``rest_to_rest`` or
-    ``rest_to_rest.toml``) is looked up in :func:`bundled_problems_dir`.
+    A file that exists wins. Otherwise a bare name without a folder (``rest_to_rest`` or
+    ``rest_to_rest.toml``) is looked up in :func:`bundled_problems_dir`, also when a directory of that
+    name is in the way (an earlier run's output, say).
 
     Parameters
     ----------
@@ -71,19 +72,18 @@ def find_problem(name: str | os.PathLike[str]) -> Path:
     Raises
     ------
     ProblemError
-        ``name`` is a directory, or neither a file nor a bundled problem (the bundled names are listed).
+        ``name`` is a directory that is not also a bundled problem's bare name, or neither a file nor a
+        bundled problem (the bundled names are listed).
     """
     path = Path(name)
     bare = len(path.parts) == 1 and path.suffix in ("", ".toml")
-    if path.is_dir():
-        hint = ""
-        if bare:
-            folder = _bundled_or_none()
-            if folder is not None and (folder / f"{path.stem}.toml").is_file():
-                hint = f" (the bundled problem {path.stem!r} is {folder / f'{path.stem}.toml'})"
-        raise ProblemError(f"{path}: is a directory, not a problem file; give a .toml file{hint}")
     if path.is_file():
         return path
+    if path.is_dir():                  # a directory is never a problem file: a bare name is still a bundled one
+        folder = _bundled_or_none() if bare else None
+        if folder is not None and (folder / f"{path.stem}.toml").is_file():
+            return folder / f"{path.stem}.toml"
+        raise ProblemError(f"{path}: is a directory, not a problem file; give a .toml file")
     if bare:
         folder = _bundled_or_none()
         if folder is not None:

@@ -10,7 +10,6 @@ sweep's outputs must start with (``SUMMARY_SECTIONS``).
 
 from __future__ import annotations
 
-import difflib
 import math
 import typing
 from typing import Any
@@ -60,14 +59,8 @@ SUMMARY_SECTIONS = {
 FILE_OBJECTIVES = tuple(k for k in OBJECTIVES if k != "time")
 
 
-def _suggest(key: str, allowed: list[str]) -> str:
-    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+_suggest = _validate.suggestion
 
-
-
-def _numbers(key: str, values: list[Any], check: Any) -> list[float]:
-    return [check(_validate.number, f"{key}[{i}]", v) for i, v in enumerate(values)]
 
 
 def _angle(table: dict[str, Any], name: str, check: Any) -> tuple[float, str]:
@@ -99,8 +92,11 @@ def _torque(tq: dict[str, Any], params: ArmParameters, check: Any) -> tuple[Torq
     if kind == "tabulated":
         if "t" not in tq or "torque" not in tq:
             raise check.fail("torque", "kind 'tabulated' needs both t [s] and torque [N m] lists")
-        t, y = _numbers("torque.t", tq["t"], check), _numbers("torque.torque", tq["torque"], check)
-        torque = check.build(lambda: TabulatedTorque(t, y, kind=tq.get("interpolation", "linear")),
+        t = [check(_validate.real, f"torque.t[{i}]", v, unit="s") for i, v in enumerate(tq["t"])]
+        y = [check(_validate.real, f"torque.torque[{i}]", v, unit="N m") for i, v in enumerate(tq["torque"])]
+        interpolation = check(_validate.choice, "torque.interpolation", tq.get("interpolation", "linear"),
+                              ("linear", "cubic"))
+        torque = check.build(lambda: TabulatedTorque(t, y, kind=interpolation),
                              {"kind": "torque.interpolation", "t": "torque.t"}, "torque")
         return torque, float(t[-1])
     if "value" not in tq:

@@ -9,8 +9,10 @@ kept until the new one is complete. This module imports nothing heavy: the comma
 
 from __future__ import annotations
 
+import glob
 import os
 import shutil
+import socket
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -114,12 +116,17 @@ def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, 
     Notes
     -----
     If ``fill`` raises (anything, ``KeyboardInterrupt`` included) the temporary directory is removed
-    and ``out`` is as it was. The directory gets the permissions of an ordinary one (the umask's).
+    and ``out`` is as it was. A run killed outright (SIGTERM, SIGKILL) cannot remove it: the temporary
+    is named after the host and process (``.<name>.<host>-<pid>.*``), and the next write of ``out``
+    removes those of this host whose process is gone. The directory gets the permissions of an ordinary
+    one (the umask's).
     """
     out = check_output(out, force=force)
+    tag = f"{socket.gethostname()}-{os.getpid()}"   # whose temporary it is: a killed run's is removed next time
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+        _remove_stale_temporaries(out)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.{tag}.", dir=out.parent))
     except OSError as err:                          # e.g. a directory of /proc: the system says no
         raise InvalidArgument(f"cannot create {out}: {err.strerror or err}; give another output directory") from None
     umask = os.umask(0)
@@ -129,7 +136,7 @@ def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, 
         value = fill(tmp)
         old = None
         if out.exists():                           # keep the old result until the new one is in place
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.{tag}.old.", dir=out.parent))
             os.replace(out, old / "result")
         os.replace(tmp, out)
         if old is not None:
@@ -138,6 +145,24 @@ def write_result_dir(out: str | os.PathLike[str], fill: Callable[[Path], T], *, 
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return value
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    """Remove the temporary siblings of ``out`` that runs on this host left when they were killed (POSIX only:
+    whether a process is alive is asked with signal 0, which elsewhere would not be a question)."""
+    if os.name != "posix":                          # pragma: no cover
+        return
+    start = f".{out.name}.{socket.gethostname()}-"
+    for path in out.parent.glob(glob.escape(start) + "*"):
+        pid = path.name[len(start):].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:                  # the run that made it is gone
+            shutil.rmtree(path, ignore_errors=True)
+        except OSError:                             # alive (another user's), or not ours to ask about
+            pass
 
 
 def write_json(path: Path, obj: Any) -> None:

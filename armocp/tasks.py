@@ -15,6 +15,7 @@ in :mod:`armocp.closed_loop.task`; all are run from here.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import shutil
 from collections.abc import Mapping
@@ -187,6 +188,13 @@ def run_simulate(problem: Problem, out: Path, *, progress: bool = False) -> dict
         summary["residual_definition"] = RESIDUAL_DEFINITION
     summary["simulation"] = {k: traj.stats[k] for k in ("method", "jacobian", "rtol", "atol", "nsteps", "nfevals",
                                                          "wall_time", "restarts_at") if k in traj.stats}
+    end = problem.manoeuvre_end
+    summary["simulation"].update(t_final_s=problem.t_final, manoeuvre_end_s=end if math.isfinite(end) else None)
+    if "manoeuvre" not in summary:
+        summary["simulation"]["no_manoeuvre_section"] = (
+            "the torque never ends (no coast after it to measure a residual on)" if not math.isfinite(end) else
+            f"the run ends at t_final = {problem.t_final:g} s, not after the torque's end at {end:g} s: no coast to "
+            "measure a residual on (give a longer t_final)")
     _save_trajectory(problem, traj, out, problem.name)
     return summary
 

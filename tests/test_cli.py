@@ -207,8 +207,21 @@ def test_simulate_shortcut(tmp_path):
 def test_a_setting_angle_in_degrees_is_reported_in_degrees(value, tmp_path, capsys):
     assert main(["simulate", "--setting-angle-deg", value, "--out", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("armocp: error: command line: parameters.setting_angle_deg=")
+    assert err.startswith("armocp: error: command line: --setting-angle-deg=")
     assert err.endswith("allowed: [0, 90] deg") and "1.57" not in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["campbell", "--n-speeds", "1"], "command line: --n-speeds=1 is out of range; allowed: an integer in [2, 10000]"),
+    (["solve", "--method", "shooting", "--degree", "3"],
+     "command line: --degree: is a collocation setting; method is 'shooting' (give --method collocation to use it)"),
+    (["solve", "--torque-bound", "-1"], "(leave the option out for no bound)"),
+    (["simulate", "--modes", "1", "300"], "command line: --modes: modes=(1, 300): mode number 300 is above 100"),
+])
+def test_a_bad_option_is_named_as_the_option(argv, message, tmp_path, capsys):
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and not (tmp_path / "o").exists()
 
 
 def test_campbell_shortcut(tmp_path):
@@ -308,3 +321,4 @@ def test_verbose_shows_the_newton_iterations_of_single_shooting(tmp_path, capsys
     assert main(["solve", "--modes", "1", "--richer-modes", "0", "--verbose", "--out", str(tmp_path / "o")]) == 0
     err = capsys.readouterr().err
     assert "single shooting, iteration 0: predicted residual tip" in err and "single shooting, iteration 1" in err
+

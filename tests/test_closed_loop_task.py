@@ -135,3 +135,27 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
     assert "lqg_replan_tip_m" in header
     written = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert written["closed_loop"]["adaptive"]["identification_status"] == "success"
+
+
+@pytest.mark.slow
+def test_a_loop_unstable_on_the_true_plant_says_feedback_made_it_worse_and_exits_1(tmp_path, capsys):
+    """One design mode, the default plant of three: the second mode, which the design lacks, goes unstable."""
+    from armocp import cli
+    f = tmp_path / "unstable.toml"
+    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[closed_loop]\nseed = 1\n[output]\nplots = false\n')
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "out")]) == cli.EXIT_NOT_SOLVED
+    printed = capsys.readouterr().out
+    c = json.loads((tmp_path / "out" / "summary.json").read_text())["closed_loop"]
+    assert c["loop"]["stable"] is False and c["improvement"] < 1e-3
+    assert "UNSTABLE" in printed and "times MORE tip vibration than the feedforward alone (the loop is unstable on the " \
+        "true plant)" in printed and "times less" not in printed
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"plant": {"rigidity_factr": 0.8}}, "closed_loop.plant.rigidity_factr: unknown key (did you mean 'rigidity_factor'?)"),
+    ({"disturbance": {"amplitud": 1.0, "start": 1.0, "duration": 0.1}}, "unknown amplitud (did you mean 'amplitude'?)"),
+])
+def test_a_misspelt_key_of_a_closed_loop_sub_table_gets_the_closest_key(table, message):
+    with pytest.raises(ProblemError) as info:
+        parse_problem(doc(**table), source="cl.toml")
+    assert message in str(info.value)

@@ -88,3 +88,15 @@ def test_cumulative_matrix_is_exact_for_polynomials():
 def test_bad_modes(bad):
     with pytest.raises(ValueError, match="modes="):
         validate_modes(bad)
+
+
+def test_the_highest_mode_number_is_bounded_and_the_root_does_not_overflow_below_it():
+    """cosh p overflows from p ~ 710 (n ~ 227): the root is found without it, and mode numbers stop at MAX_MODE."""
+    from armocp.errors import InvalidArgument
+    from armocp.modes import MAX_MODE, validate_modes
+    p = cantilever_root(MAX_MODE)
+    assert abs(np.cos(p) + 1.0 / np.cosh(p)) < 1e-12 and abs(p - (MAX_MODE - 0.5) * np.pi) < 1e-6
+    with pytest.raises(InvalidArgument, match=f"mode number 300 is above {MAX_MODE}; allowed: 1 to {MAX_MODE}"):
+        validate_modes((1, 300))
+    with pytest.raises(InvalidArgument, match="above"):
+        cantilever_root(227)

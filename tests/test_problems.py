@@ -58,7 +58,11 @@ BAD = [
     ("[torque]\nkind = \"tabulated\"\nt = [1.0, 0.0]\ntorque = [0.0, 1.0]\n[simulate]\nt_final = 2.0\n", "torque",
      "strictly increasing"),
     ("[torque]\nkind = \"tabulated\"\nt = [0.0, 1.0]\ntorque = [0.0, 1.0]\ninterpolation = \"spline\"\n"
-     "[simulate]\nt_final = 2.0\n", "torque.interpolation", "kind='spline'"),
+     "[simulate]\nt_final = 2.0\n", "torque.interpolation='spline'", "is not a choice; allowed: 'linear', 'cubic'"),
+    ("[torque]\nkind = \"tabulated\"\nt = [0.0, 1.0]\ntorque = [0.0, nan]\n[simulate]\nt_final = 2.0\n",
+     "torque.torque[1]=nan", "is not finite"),
+    ("[torque]\nkind = \"tabulated\"\nt = [0.0, inf]\ntorque = [0.0, 1.0]\n[simulate]\nt_final = 2.0\n",
+     "torque.t[1]=inf", "is not finite"),
     ("[torque]\nkind = \"constant\"\nvalue = nan\n[simulate]\nt_final = 1.0\n", "torque.value", "must be finite"),
     ("[simulate]\nrtol = 1e-8\n", "simulate.t_final", "required"),
     ("[simulate]\nt_final = 1.0\nmethod = \"rk4\"\n", "simulate.method='rk4'", "'cvodes'"),
@@ -207,13 +211,15 @@ def test_unknown_name_lists_the_bundled_problems(tmp_path, monkeypatch):
         find_problem("sub/x.toml")
 
 
-def test_a_directory_is_not_a_problem_file(tmp_path, monkeypatch):
+def test_a_directory_is_not_a_problem_file_but_does_not_hide_a_bundled_name(tmp_path, monkeypatch):
     with pytest.raises(ProblemError, match=r"is a directory, not a problem file; give a .toml file$"):
         load_problem(tmp_path)
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "rest_to_rest").mkdir()
-    with pytest.raises(ProblemError, match=r"rest_to_rest: is a directory.*the bundled problem 'rest_to_rest' is "):
-        load_problem("rest_to_rest")
+    (tmp_path / "rest_to_rest").mkdir()          # an earlier run's output, say: the bare name is still the bundled problem
+    assert find_problem("rest_to_rest") == bundled_problems_dir() / "rest_to_rest.toml"
+    (tmp_path / "sub" / "rest_to_rest").mkdir(parents=True)
+    with pytest.raises(ProblemError, match=r"^sub/rest_to_rest: is a directory, not a problem file; give a .toml file$"):
+        find_problem("sub/rest_to_rest")
 
 
 def test_bundled_problems_dir_follows_the_environment(tmp_path, monkeypatch):

@@ -410,6 +410,18 @@ def test_a_constant_torque_has_no_after_the_manoeuvre_unless_it_is_zero(tmp_path
     assert problem.manoeuvre_end == (0.0 if has_manoeuvre else math.inf)
     s = run(problem, tmp_path / "o")
     assert ("manoeuvre" in s) == has_manoeuvre and ("residual_definition" in s) == has_manoeuvre
+    assert s["simulation"]["t_final_s"] == 0.5 and s["simulation"]["manoeuvre_end_s"] == (0.0 if has_manoeuvre else None)
+    assert ("no_manoeuvre_section" in s["simulation"]) != has_manoeuvre
+
+
+def test_a_run_that_ends_before_the_torque_does_says_why_it_has_no_manoeuvre_figures(tmp_path, capsys):
+    from armocp import cli
+    args = ["simulate", "--modes", "1", "--duration", "5", "--t-final", "3", "--out", str(tmp_path / "o")]
+    assert cli.main(args) == 0
+    printed = capsys.readouterr().out
+    assert "no manoeuvre figures     the run ends at t_final = 3 s, not after the torque's end at 5 s" in printed
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert "manoeuvre" not in s and s["simulation"]["t_final_s"] == 3.0 and s["simulation"]["manoeuvre_end_s"] == 5.0
 
 
 def test_every_default_sweep_output_starts_with_a_section_of_its_tasks_summary():
@@ -482,3 +494,23 @@ def test_robust_models_over_ei_base_stiffness_and_payload_are_the_arms_the_file_
     assert result.status == s["ocp"]["status"] == "solved"
     for entry, verified in zip(s["robust"], result.robust, strict=True):
         assert entry["residual_tip_amplitude_m"] == verified.residual_tip_amplitude < 1e-6
+
+
+def test_a_killed_runs_temporary_directory_is_removed_by_the_next_write(tmp_path):
+    """SIGKILL or SIGTERM leaves the temporary sibling behind; the next write of the same result removes it
+    when its process is gone, and leaves one whose process is alive."""
+    import socket
+    import subprocess
+    import sys
+
+    from armocp.resultdir import write_result_dir
+    host = socket.gethostname()
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
+                          check=True)
+    dead = tmp_path / f".res.{host}-{int(gone.stdout)}.x1y2"
+    alive = tmp_path / f".res.{host}-1.a3b4"                 # process 1 is always alive
+    other = tmp_path / ".res.otherhost-123.c5d6"              # another host's run: not ours to judge
+    for d in (dead, alive, other):
+        (d / "partial").mkdir(parents=True)
+    assert write_result_dir(tmp_path / "res", lambda d: (d / "summary.json").write_text("{}")) > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["res", alive.name, other.name])

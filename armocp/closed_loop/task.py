@@ -105,7 +105,8 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     plant = c.get("plant", {})
     for k in plant:
         if k not in _PLANT_KEYS:
-            raise fail(f"closed_loop.plant.{k}", f"unknown key; allowed: {', '.join(_PLANT_KEYS)}")
+            raise fail(f"closed_loop.plant.{k}", f"unknown key{_validate.suggestion(k, _PLANT_KEYS)}; allowed: "
+                                                 f"{', '.join(_PLANT_KEYS)}")
     from ..modes import validate_modes
     default_modes = tuple(range(1, max(model.modes) + 3))
     modes = plant.get("modes", list(default_modes))
@@ -136,7 +137,8 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
         if missing or unknown:
             raise fail("closed_loop.disturbance", f"a torque pulse needs exactly {', '.join(_DISTURBANCE_KEYS)}"
                        + (f"; missing {', '.join(missing)}" if missing else "")
-                       + (f"; unknown {', '.join(unknown)}" if unknown else ""))
+                       + (f"; unknown {', '.join(unknown)}{_validate.suggestion(unknown[0], _DISTURBANCE_KEYS)}"
+                          if unknown else ""))
         d = {"amplitude": check(_validate.real, "closed_loop.disturbance.amplitude", d["amplitude"], low=-1e6, high=1e6,
                                 unit="N m"),
              "start": check(_validate.real, "closed_loop.disturbance.start", d["start"], low=0.0, high=1e4, unit="s"),

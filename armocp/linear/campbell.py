@@ -42,6 +42,9 @@ class CampbellResult:
     def plot(self, path=None, *, ax=None, speed_line: bool = True, title: str = ""):
         """The Campbell diagram: each tracked mode's frequency against hub speed, with a legend.
 
+        The legend names each line as a branch (the k-th lowest frequency at the first speed, the
+        compliant base's modes among them) with that frequency, not by the model's mode numbers.
+
         Parameters
         ----------
         path : path, optional
@@ -65,7 +68,9 @@ class CampbellResult:
         if own:
             fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
         for k in range(self.frequencies.shape[1]):
-            ax.plot(self.hub_speeds, self.frequencies[:, k], lw=1.2, label=f"mode {k + 1}")
+            # a branch is the k-th lowest frequency at the first speed (arm and base modes alike), not mode number k
+            ax.plot(self.hub_speeds, self.frequencies[:, k], lw=1.2,
+                    label=f"branch {k + 1}: {self.frequencies[0, k]:.4g} rad/s at Ω = {self.hub_speeds[0]:g}")
         if speed_line:
             for n, style, label in ((1, "k:", "ω = Ω (once per revolution)"), (2, "k-.", "ω = 2Ω (twice per revolution)")):
                 ax.plot(self.hub_speeds, n * self.hub_speeds, style, lw=0.8, label=label)
