@@ -25,7 +25,7 @@ def test_campbell_plot_has_a_legend_for_the_speed_lines():
     ax = campbell(m, np.linspace(0, 5, 6)).plot()
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels[-2:] == ["ω = Ω (once per revolution)", "ω = 2Ω (twice per revolution)"]
-    assert labels[0] == "mode 1"
+    assert labels[0] == "branch 1: 5.362 rad/s at Ω = 0"        # the clamped arm's beta p_1^2, not "mode 1" of the model
     assert ax.get_lines()[-2].get_linestyle() != ax.get_lines()[-1].get_linestyle()   # told apart by style too
 
 
