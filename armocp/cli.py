@@ -235,7 +235,9 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
         print(f"  {r['configuration']:22s}{_length(r['residual_tip']):>14s}{settle:>14s}{r['peak_torque']:13.4f}"
               f"{r['final_angle_error']:17.3e}")
     ratio = c["improvement"]
-    if ratio >= 1.0:
+    if ratio is None or not 0.0 < ratio < math.inf:            # nan, zero, infinite: no ratio to state
+        print(f"  feedforward + feedback against the feedforward alone: no ratio ({ratio})")
+    elif ratio >= 1.0:
         print(f"  feedforward + feedback leaves {ratio:.3g} times less tip vibration than the feedforward alone")
     else:
         print(f"  feedforward + feedback leaves {1.0 / ratio:.3g} times MORE tip vibration than the feedforward alone"
@@ -483,8 +485,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         _sweep_hint(args)
         return EXIT_BUG
-    # an OCP that did not reach its goal, an unstable closed loop, a sweep with failed or unsolved cases:
-    # the outputs are written and say why; the exit code tells scripts
+    # did not reach its goal (OCP, closed loop unstable, sweep cases): outputs written, exit code for scripts
     if isinstance(result, dict):
         loop = result.get("closed_loop", {})
         unsolved = result.get("ocp", {}).get("status", "solved") != "solved" or \
