@@ -161,8 +161,8 @@ def _print_campbell(summary: dict[str, Any], out: Path) -> None:
     print(f"{summary['problem']}: Campbell diagram, modes {summary['modes']}, {c['hub']} hub, "
           f"0 ... {c['speed_max_rad_s']:g} rad/s")
     print("  at rest                  " + ", ".join(f"{w:.4f}" for w in c["frequencies_at_rest_rad_s"]) + " rad/s")
-    print(f"  at {c['speed_max_rad_s']:<8g} rad/s        " + ", ".join(f"{w:.4f}" for w in c["frequencies_at_speed_max_rad_s"])
-          + " rad/s")
+    at = f"at {c['speed_max_rad_s']:g} rad/s"
+    print(f"  {at:<25s}" + ", ".join(f"{w:.4f}" for w in c["frequencies_at_speed_max_rad_s"]) + " rad/s")
     runs = c.get("unstable_ranges_rad_s", [c["unstable_speeds_rad_s"]] if c["unstable_speeds_rad_s"] else [])
     print("  unstable speeds          " + (", ".join(f"{a:g} ... {b:g}" if b > a else f"{a:g}" for a, b in runs)
                                            + " rad/s (grid speeds)" if runs else "none on the grid"))
@@ -219,13 +219,17 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
           f"({_length(o['residual_tip_amplitude_m']) if o['residual_tip_amplitude_m'] is not None else 'no torque'} "
           "on the design model)")
     if c["status"] != "done":
-        print(f"  {c['message']}")
-        print(f"  written to               {out}/")
+        print(f"  {c['message']}\n  written to               {out}/")
         return
     p = c["plant"]
-    print(f"  true plant               modes {p['modes']}, EI x {p['rigidity_factor']:g}, base K x "
-          f"{p['base_stiffness_factor']:g}, payload {p['tip_mass_kg']:g} kg, {p['tip_inertia_kg_m2']:g} kg m^2")
+    print(f"  true plant               modes {p['modes']}, EI x {p['rigidity_factor']:g}, base K x {p['base_stiffness_factor']:g}"
+          f", payload {p['tip_mass_kg']:g} kg, {p['tip_inertia_kg_m2']:g} kg m^2, damping {p.get('damping_ratio', 0.0):g}")
     print(f"  loop                     {c['loop']['message']}")
+    sp = c.get("loop_spillover_plant", {"modes": p["modes"], "stable": True})
+    if sp["modes"] != p["modes"]:
+        print(f"  {'on modes 1-' + str(sp['modes'][-1]):<25s}" + ("stable" if sp["stable"] else
+              f"UNSTABLE: the mode at {sp['largest_pole_open_loop_frequency_rad_s']:.4g} rad/s grows at "
+              f"{sp['growth_rate_per_s']:.3g} /s (spillover)"))
     r0 = c["rows"][0]
     print(f"  (residual: largest |tip| over [t_end + {r0['delay']:g} s, t_end + {r0['delay'] + r0['window']:g} s]; "
           "settling: after t_end, last time above 1 % of the peak)")
@@ -235,21 +239,20 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
         print(f"  {r['configuration']:22s}{_length(r['residual_tip']):>14s}{settle:>14s}{r['peak_torque']:13.4f}"
               f"{r['final_angle_error']:17.3e}")
     ratio = c["improvement"]
+    why = (" (the loop is unstable on the true plant)" if not c["loop"]["stable"] else "" if sp["stable"] else
+           f" on modes {p['modes']}; on modes 1-{sp['modes'][-1]} the loop is unstable")
     if ratio is None or not 0.0 < ratio < math.inf:            # nan, zero, infinite: no ratio to state
         print(f"  feedforward + feedback against the feedforward alone: no ratio ({ratio})")
-    elif ratio >= 1.0:
-        print(f"  feedforward + feedback leaves {ratio:.3g} times less tip vibration than the feedforward alone")
     else:
-        print(f"  feedforward + feedback leaves {1.0 / ratio:.3g} times MORE tip vibration than the feedforward alone"
-              f"{' (the loop is unstable on the true plant)' if not c['loop']['stable'] else ''}")
+        print(f"  feedforward + feedback leaves {max(ratio, 1 / ratio):.3g} times {'less' if ratio >= 1.0 else 'MORE'} "
+              f"tip vibration than the feedforward alone{why}")
     if "adaptive" in c:
         print(f"  adaptive loop            {c['adaptive']['status']}: {c['adaptive']['message']}")
     print(f"  written to               {out}/")
 
 
-_PRINTERS = {"simulate": _print_summary, "rest_to_rest": _print_ocp, "minimum_time": _print_ocp,
-             "campbell": _print_campbell, "floquet": _print_floquet, "closed_loop": _print_closed_loop,
-             "sweep": _print_sweep}
+_PRINTERS = {"simulate": _print_summary, "rest_to_rest": _print_ocp, "minimum_time": _print_ocp, "campbell": _print_campbell,
+             "floquet": _print_floquet, "closed_loop": _print_closed_loop, "sweep": _print_sweep}
 
 
 def _report(summary: dict[str, Any], out: Path) -> dict[str, Any]:
@@ -257,12 +260,8 @@ def _report(summary: dict[str, Any], out: Path) -> dict[str, Any]:
     return summary
 
 
-def _default_out(name: str) -> Path:
-    return Path("results") / name
-
-
 def _cmd_run(args: argparse.Namespace) -> dict[str, Any]:
-    out = check_output(args.out if args.out is not None else _default_out(Path(args.file).stem), force=args.force,
+    out = check_output(args.out if args.out is not None else Path("results") / Path(args.file).stem, force=args.force,
                        resume=args.resume)                          # before the heavy imports
     args.out_dir = out
     from .tasks import run_problem as run
@@ -291,7 +290,7 @@ def _cmd_list(args: argparse.Namespace) -> None:
 
 def _shortcut(args: argparse.Namespace, name: str, task_tables: dict[str, Any]) -> dict[str, Any]:
     """Build a problem from command-line options, validate it like a file, run it."""
-    out = check_output(args.out if args.out is not None else _default_out(name), force=args.force)   # before the
+    out = check_output(args.out if args.out is not None else Path("results") / name, force=args.force)   # before the
     args.out_dir = out                                                                                 # heavy imports
     doc = {"problem": {"name": name, "description": f"armocp {name}", "task": task_tables.pop("task")},
            "parameters": {"setting_angle_deg": args.setting_angle_deg, "S1": args.S1, "S2": args.S2,
@@ -489,7 +488,8 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(result, dict):
         loop = result.get("closed_loop", {})
         unsolved = result.get("ocp", {}).get("status", "solved") != "solved" or \
-            loop.get("controller_status") == "unstable" or loop.get("loop", {}).get("stable") is False
+            loop.get("controller_status") == "unstable" or loop.get("loop", {}).get("stable") is False or \
+            loop.get("loop_spillover_plant", {}).get("stable") is False
         failed_cases = result.get("n_failed", 0) > 0 or result.get("n_unsolved", 0) > 0
         if unsolved or failed_cases:
             return EXIT_NOT_SOLVED

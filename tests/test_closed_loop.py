@@ -19,6 +19,7 @@ from armocp.closed_loop import (
     loop_analysis,
     pd_hub_controller,
     simulate_closed_loop,
+    spillover_plant,
     torque_pulse,
 )
 from armocp.errors import InvalidArgument, InvalidType
@@ -294,6 +295,43 @@ def test_spillover_into_the_undamped_compliant_base_is_reported_with_the_mode_it
     assert design_tracking_controller(rigid, sample_time=sample_time, rolloff=rolloff).stable
 
 
+@pytest.mark.parametrize("sample_time, top", [(0.005, 10), (0.002, 15), (0.001, 21), (0.05, 5)])
+def test_the_spillover_plant_has_every_arm_mode_up_to_twice_the_nyquist_frequency(sample_time, top):
+    """Modes 1 ... n, n the first clamped-free mode with beta p_n^2 > 2 pi / T_s, at least the plant's top + 2."""
+    from armocp.modes import cantilever_root
+    p = armocp.ArmParameters.paper()
+    rich = spillover_plant(armocp.ArmModel(p, (1, 2, 3)), sample_time)
+    assert rich.modes == tuple(range(1, top + 1)) and rich.params == p
+    nyquist = math.pi / sample_time
+    assert p.beta * cantilever_root(top) ** 2 > 2 * nyquist or top == 3 + 2
+    assert p.beta * cantilever_root(top - 1) ** 2 <= 2 * nyquist or top == 3 + 2
+    assert spillover_plant(armocp.ArmModel(p, tuple(range(1, 13))), 0.05).modes == tuple(range(1, 15))
+    assert len(spillover_plant(armocp.ArmModel(p, (1,)), 1e-5).modes) == armocp.closed_loop.analysis.SPILLOVER_MAX_MODE
+    with pytest.raises(InvalidArgument, match="sample_time"):
+        spillover_plant(rich, 0.0)
+
+
+def test_a_loop_stable_on_a_five_mode_plant_grows_in_mode_seven_and_a_little_damping_removes_it():
+    """The default design on modes 1-3 of the payload arm (m_t = 0.1 m_b), 5 ms: stable on the undamped 5-mode
+    plant, but on the undamped plant with every mode up to twice the Nyquist frequency (1-10) the seventh arm mode
+    (603 rad/s, below the 628 rad/s Nyquist frequency) grows at |z| = 1.0032 (0.64 /s: it doubles in about a second).
+    The 5-mode plant hides it. With 0.2 % modal damping in the plant, which a real arm has and more, it decays."""
+    p = armocp.ArmParameters.paper()
+    payload = p.replace(tip_mass=0.1 * p.arm_mass)
+    ctrl = design_tracking_controller(armocp.ArmModel(payload, (1, 2, 3)))
+    assert ctrl.stable and loop_analysis(ctrl, armocp.ArmModel(payload, (1, 2, 3, 4, 5))).stable
+    rich = spillover_plant(armocp.ArmModel(payload, (1, 2, 3, 4, 5)), ctrl.sample_time)
+    assert rich.modes == tuple(range(1, 11))
+    an = loop_analysis(ctrl, rich)
+    assert not an.stable and not an.largest_pole_in_design_model
+    assert 1.002 < an.largest_pole_magnitude < 1.005
+    seventh = np.sort(np.abs(np.linalg.eigvals(np.asarray(armocp.linearize(rich, 0.0, hub="free").A))))
+    assert abs(an.largest_pole_open_loop_frequency - 603.0) < 5.0 and an.largest_pole_open_loop_frequency < math.pi / 0.005
+    assert np.min(np.abs(seventh - an.largest_pole_open_loop_frequency)) < 1e-6 * an.largest_pole_open_loop_frequency
+    damped = armocp.ArmModel(payload.replace(damping_ratio=0.002), rich.modes)
+    assert loop_analysis(ctrl, damped).stable
+
+
 def test_at_the_default_sample_time_the_base_mode_is_the_slowest_pole_and_decays(model1, ctrl1):
     """At 5 ms the same undamped base mode is the loop's slowest pole, barely damped (zeta ~ 2e-5) but decaying,
     and the design does not warn; on a rigid base the slowest pole is one the design model has."""
@@ -520,6 +558,37 @@ def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_
     assert loop_analysis(adaptive.controller, h["true"]).stable
     assert m.peak_torque <= 10.0
     assert abs(m.final_angle_error) < 1e-4
+    assert ff.residual_tip / m.residual_tip >= 100.0
+
+
+@pytest.mark.slow
+def test_on_the_converged_damped_plant_the_adaptive_loop_still_leaves_100x_less_vibration():
+    """The acceptance case on the plant with every mode a 5 ms loop can move (modes 1-11: on the undamped arm the
+    loop grows in the seventh, docs/ocp.md "Spillover on the converged plant"), with 0.5 % modal damping that the
+    design model has too: payload + 50 %, EI -20 %, |T| <= 10 N m, precision sensors, noise on. The loop is stable
+    on that plant before and after the re-plan, and one second after the end it leaves at least 100x less than
+    the optimal torque alone (docs/closed_loop_spillover.py: 129-149x over seeds 0-4 on modes 1-10)."""
+    from armocp.closed_loop import simulate_adaptive_loop
+    from armocp.ocp import RestToRest, solve_rest_to_rest
+
+    p = armocp.ArmParameters.paper().replace(damping_ratio=0.005)
+    payload = p.replace(tip_mass=0.1 * p.arm_mass)
+    design = armocp.ArmModel(payload, (1, 2, 3))
+    heavy = armocp.ArmModel(payload.replace(tip_mass=1.5 * payload.tip_mass).with_rigidity_error(0.8), (1, 2, 3))
+    ctrl = design_tracking_controller(design, noise_std=PRECISION_SENSORS)
+    truth = spillover_plant(heavy, ctrl.sample_time)
+    assert truth.modes == tuple(range(1, 12))                # EI x 0.8 lowers the frequencies: one more than at EI
+    assert loop_analysis(ctrl, truth).stable
+    torque = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
+    ff = closed_loop_metrics(simulate_closed_loop(truth, torque, DURATION + 3.0, sample_time=ctrl.sample_time, noise=False),
+                             DURATION, ANGLE)
+    adaptive = simulate_adaptive_loop(truth, torque, DURATION, ANGLE, DURATION + 3.0, controller=ctrl, replan_at=1.5,
+                                      torque_bound=10.0, seed=0)
+    m = closed_loop_metrics(adaptive.run, DURATION, ANGLE)
+    print(f"\nconverged damped plant, precision sensors, adaptive: residual {m.residual_tip:.3e} m; FF alone "
+          f"{ff.residual_tip:.3e} m: ratio {ff.residual_tip / m.residual_tip:.1f}")
+    assert adaptive.success and loop_analysis(adaptive.controller, truth).stable
+    assert m.peak_torque <= 10.0 and abs(m.final_angle_error) < 1e-4
     assert ff.residual_tip / m.residual_tip >= 100.0
 
 

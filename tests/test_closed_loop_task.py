@@ -99,6 +99,9 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
     s = run(problem, tmp_path / "o")
     c = s["closed_loop"]
     assert c["status"] == "done" and c["controller_status"] == "stable" and c["loop"]["stable"]
+    # the plant's 0.2 % damping keeps the loop stable on every mode it can move (undamped, modes 6-7 grow)
+    assert c["plant"]["damping_ratio"] == 0.002 and c["loop_spillover_plant"]["modes"] == list(range(1, 12))
+    assert c["loop_spillover_plant"]["stable"] and c["loop_spillover_plant"]["growth_rate_per_s"] < 0
     rows = {r["configuration"]: r for r in c["rows"]}
     assert set(rows) == {"feedforward", "pd", "lqg"}
     assert rows["lqg"]["peak_torque"] <= 10.0 + 1e-9
@@ -149,6 +152,33 @@ def test_a_loop_unstable_on_the_true_plant_says_feedback_made_it_worse_and_exits
     assert c["loop"]["stable"] is False and c["improvement"] < 1e-3
     assert "UNSTABLE" in printed and "times MORE tip vibration than the feedforward alone (the loop is unstable on the " \
         "true plant)" in printed and "times less" not in printed
+
+
+@pytest.mark.parametrize("zeta", [-0.01, 1.0, "0.1", math.nan])
+def test_the_plants_damping_ratio_is_checked_and_defaults_to_the_designs(zeta):
+    with pytest.raises(ProblemError, match="closed_loop.plant.damping_ratio"):
+        parse_problem(doc(plant={"damping_ratio": zeta}), source="cl.toml")
+    assert parse_problem(doc(plant={"damping_ratio": 0.01}), source="cl.toml").options["closed_loop"]["plant"][
+        "params"].damping_ratio == 0.01
+    damped = {**doc(), "parameters": {"preset": "paper", "damping_ratio": 0.003}}
+    assert parse_problem(damped, source="cl.toml").options["closed_loop"]["plant"]["params"].damping_ratio == 0.003
+
+
+def test_a_loop_that_grows_only_in_modes_the_plant_leaves_out_is_reported_and_exits_1(tmp_path, capsys):
+    """One design mode, a one-mode plant: the loop is stable on it, but on modes 1-10 (every mode the 5 ms loop
+    can move) the third arm mode (192 rad/s) grows; the summary, the printed table and the exit code say so."""
+    from armocp import cli
+    f = tmp_path / "spill.toml"
+    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 22.5\nduration = 5.0\n'
+                 '[closed_loop]\ndelay = 0.1\nwindow = 0.2\n[closed_loop.plant]\nmodes = [1]\n[output]\nplots = false\n')
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "out")]) == cli.EXIT_NOT_SOLVED
+    printed = capsys.readouterr().out
+    c = json.loads((tmp_path / "out" / "summary.json").read_text())["closed_loop"]
+    sp = c["loop_spillover_plant"]
+    assert c["loop"]["stable"] and not sp["stable"] and sp["modes"] == list(range(1, 11))
+    assert abs(sp["largest_pole_open_loop_frequency_rad_s"] - 192.4) < 1.0 and sp["growth_rate_per_s"] > 1.0
+    assert "on modes 1-10" in printed and "UNSTABLE: the mode at 192.4 rad/s grows" in printed
+    assert "on modes 1-10 the loop is unstable" in printed
 
 
 @pytest.mark.parametrize("table, message", [

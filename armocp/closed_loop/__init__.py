@@ -14,6 +14,7 @@ from .adaptive import simulate_adaptive_loop as simulate_adaptive_loop
 from .analysis import STABILITY_TOLERANCE as STABILITY_TOLERANCE
 from .analysis import LoopAnalysis as LoopAnalysis
 from .analysis import loop_analysis as loop_analysis
+from .analysis import spillover_plant as spillover_plant
 from .design import DAMPING_FIRST as DAMPING_FIRST
 from .design import SENSORS as SENSORS
 from .design import TrackingController as TrackingController
@@ -37,7 +38,7 @@ from .replan import Replan as Replan
 from .replan import replan_feedforward as replan_feedforward
 
 __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model", "PDController",
-           "pd_hub_controller", "LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "ClosedLoopRun",
+           "pd_hub_controller", "LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "ClosedLoopRun",
            "simulate_closed_loop", "torque_pulse", "NOISE_ORDER", "ClosedLoopMetrics", "closed_loop_metrics",
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
            "AdaptiveRun", "Identification", "Replan", "identify_arm", "replan_feedforward", "simulate_adaptive_loop"]

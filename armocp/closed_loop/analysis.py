@@ -17,7 +17,8 @@ from ..model import ArmModel
 if TYPE_CHECKING:  # pragma: no cover
     from .design import TrackingController
 
-__all__ = ["LoopAnalysis", "loop_analysis", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY", "SAME_MODE_TOLERANCE"]
+__all__ = ["LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY",
+           "SAME_MODE_TOLERANCE", "SPILLOVER_NYQUIST_MULTIPLE", "SPILLOVER_MAX_MODE"]
 
 #: A closed-loop pole is stable when |z| < 1 - STABILITY_TOLERANCE.
 STABILITY_TOLERANCE = 1e-9
@@ -31,6 +32,12 @@ MARGIN_LOWEST_FREQUENCY = 0.1
 #: An open-loop mode of the plant counts as one the design model has when the design model has a mode within
 #: this relative distance of its frequency.
 SAME_MODE_TOLERANCE = 0.05
+
+#: :func:`spillover_plant` keeps the arm modes up to the first whose clamped-free frequency beta p_n^2 is above this
+#: multiple of the loop's Nyquist frequency pi / T_s (a payload only lowers them) ...
+SPILLOVER_NYQUIST_MULTIPLE = 2.0
+#: ... and at most this many.
+SPILLOVER_MAX_MODE = 30
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +117,48 @@ class LoopAnalysis:
                 continue
             lines.append(f"  {abs(z):8.6f}   {w:12.4f}   {zeta:11.5f}")
         return "\n".join(lines)
+
+
+def spillover_plant(plant: ArmModel, sample_time: float) -> ArmModel:
+    """The plant with every arm mode a loop sampled at ``sample_time`` can still move: the check that a loop
+    designed and simulated on a truncated plant does not only work because the truncation hides a mode.
+
+    The modes below the Nyquist frequency are moved by the held torque, those above it through their aliases,
+    and the model gives none of them damping unless ``damping_ratio`` is set: a loop that is stable on the
+    plant's modes can grow in the next ones (docs/ocp.md, "Spillover on the converged plant"). The plant's
+    parameters, with modes 1 ... n: n the first mode whose clamped-free frequency beta p_n^2 exceeds
+    :data:`SPILLOVER_NYQUIST_MULTIPLE` pi / T_s, at least two more than the plant's highest, at most
+    :data:`SPILLOVER_MAX_MODE` (or the plant's highest, if that is higher); the plant's basis.
+
+    Parameters
+    ----------
+    plant : ArmModel
+        The true plant.
+    sample_time : float
+        The loop's sample time T_s [s], > 0.
+
+    Returns
+    -------
+    ArmModel
+        Cached on ``plant``.
+
+    Raises
+    ------
+    InvalidType, InvalidArgument
+        ``plant`` is not an ArmModel; ``sample_time`` is not a positive finite number.
+    """
+    from ..modes import cantilever_root
+
+    plant = _validate.instance("plant", plant, ArmModel)
+    Ts = _validate.positive("sample_time", sample_time, unit="s")
+    top = max(plant.modes)
+    n = top + 2
+    bound = SPILLOVER_NYQUIST_MULTIPLE * math.pi / Ts
+    while n < SPILLOVER_MAX_MODE and plant.params.beta * cantilever_root(n) ** 2 <= bound:
+        n += 1
+    n = max(n if n <= SPILLOVER_MAX_MODE else SPILLOVER_MAX_MODE, top)
+    return plant.cached(f"closed_loop.spillover_plant.{n}", lambda: ArmModel(plant.params, tuple(range(1, n + 1)),
+                                                                            basis=plant.requested_basis))
 
 
 def _plant_system(model: ArmModel, sensors: tuple[str, ...],

@@ -10,7 +10,8 @@ sensor's unit), ``weights`` ("default" | "damping_first"), ``torque_bound`` [N m
 (:data:`~armocp.closed_loop.RESIDUAL_AFTER_DEFINITION`, defaults 1 and 2);
 ``[closed_loop.plant]``: the true arm, ``modes`` (default the design modes plus two),
 ``rigidity_factor`` (EI x factor at the same base stiffness K, default 1), ``base_stiffness_factor``
-(K x factor, default 1), ``tip_mass`` [kg] and ``tip_inertia`` [kg m^2] (default the design's);
+(K x factor, default 1), ``tip_mass`` [kg], ``tip_inertia`` [kg m^2] and ``damping_ratio`` (the true arm's
+modal damping, every mode; default the design's);
 ``[closed_loop.disturbance]``: a torque pulse ``amplitude`` [N m], ``start`` [s], ``duration`` [s];
 ``replan_at`` [s] (optional): also run the adaptive loop (:func:`~armocp.closed_loop.simulate_adaptive_loop`),
 which identifies the tip mass and EI at that time and re-plans the feedforward, as a fourth row (none
@@ -44,7 +45,7 @@ __all__ = ["CLOSED_LOOP_KEYS", "parse_closed_loop", "run_closed_loop"]
 CLOSED_LOOP_KEYS: dict[str, type] = {"sample_time": float, "sensors": list, "noise_std": dict, "weights": str,
                                      "torque_bound": float, "noise": bool, "seed": int, "delay": float,
                                      "window": float, "plant": dict, "disturbance": dict, "replan_at": float}
-_PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia")
+_PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia", "damping_ratio")
 _DISTURBANCE_KEYS = ("amplitude", "start", "duration")
 WEIGHTS = ("default", "damping_first")
 
@@ -122,7 +123,9 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     tip_mass = check(_validate.real, "closed_loop.plant.tip_mass", plant.get("tip_mass", p.tip_mass), low=0.0, unit="kg")
     tip_inertia = check(_validate.real, "closed_loop.plant.tip_inertia", plant.get("tip_inertia", p.tip_inertia),
                         low=0.0, unit="kg m^2")
-    true = p.with_rigidity_error(factor)
+    zeta = check(_validate.real, "closed_loop.plant.damping_ratio", plant.get("damping_ratio", p.damping_ratio), low=0.0,
+                 high=1.0, high_open=True)
+    true = p.with_rigidity_error(factor).replace(damping_ratio=zeta)
     if k_factor != 1.0 and true.rigid_base:
         raise fail("closed_loop.plant.base_stiffness_factor", f"{k_factor!r} has nothing to scale: the base is rigid "
                    "(S1 = S2 = inf); allowed: 1, or a compliant base in [parameters]")
@@ -174,13 +177,15 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     -------
     dict
         The summary: the OCP's status and residuals, the controller's and the loop's status, margins
-        and poles, the plant, the three rows of :class:`~armocp.closed_loop.ClosedLoopComparison` and
-        the improvement of feedforward + feedback over feedforward alone, and each row's residual and peak
-        torque by configuration (``residual_tip_m``, ``peak_torque_Nm``).
+        and poles, the same loop's stability on :func:`~armocp.closed_loop.spillover_plant` (the plant with
+        every mode the sampled loop can move: ``loop_spillover_plant``), the plant, the three rows of
+        :class:`~armocp.closed_loop.ClosedLoopComparison` and the improvement of feedforward + feedback over
+        feedforward alone, and each row's residual and peak torque by configuration (``residual_tip_m``,
+        ``peak_torque_Nm``).
     """
     from ..ocp import RestToRest, solve_rest_to_rest
     from .adaptive import simulate_adaptive_loop
-    from .analysis import loop_analysis
+    from .analysis import loop_analysis, spillover_plant
     from .design import design_tracking_controller
     from .loop import torque_pulse
     from .metrics import RESIDUAL_AFTER_DEFINITION, SETTLING_DEFINITION, closed_loop_metrics, compare_closed_loop
@@ -204,6 +209,9 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         return summary
     plant = ArmModel(c["plant"]["params"], c["plant"]["modes"])
     analysis = loop_analysis(ctrl, plant)
+    # the same loop on the plant with every mode it can move: a truncated plant can hide a growing one
+    richer = spillover_plant(plant, c["sample_time"])
+    spill = analysis if richer.modes == plant.modes else loop_analysis(ctrl, richer)
     d = c["disturbance"]
     dist = torque_pulse(d["amplitude"], d["start"], d["duration"]) if d else None
     # the PD row: the design model's PD loop at the controller's sample time and encoder noise
@@ -219,11 +227,15 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         "disturbance": d,
         "plant": {"modes": list(plant.modes), "rigidity_factor": c["plant"]["rigidity_factor"],
                   "base_stiffness_factor": c["plant"]["base_stiffness_factor"], "tip_mass_kg": pp.tip_mass,
-                  "tip_inertia_kg_m2": pp.tip_inertia, "S1": pp.S1, "S2": pp.S2},
+                  "tip_inertia_kg_m2": pp.tip_inertia, "S1": pp.S1, "S2": pp.S2, "damping_ratio": pp.damping_ratio},
         "loop": {"stable": analysis.stable, "message": analysis.message,
                  "largest_pole_magnitude": analysis.largest_pole_magnitude,
                  "gain_margin_dB": analysis.gain_margin_db, "phase_margin_deg": analysis.phase_margin_deg,
                  "gain_crossover_rad_s": analysis.gain_crossover, "phase_crossover_rad_s": analysis.phase_crossover},
+        "loop_spillover_plant": {"modes": list(richer.modes), "stable": spill.stable, "message": spill.message,
+                                 "largest_pole_magnitude": spill.largest_pole_magnitude,
+                                 "largest_pole_open_loop_frequency_rad_s": spill.largest_pole_open_loop_frequency,
+                                 "growth_rate_per_s": math.log(spill.largest_pole_magnitude) / c["sample_time"]},
         "residual_definition": RESIDUAL_AFTER_DEFINITION, "settling_definition": SETTLING_DEFINITION,
         "units": {"residual_tip": "m", "settling_time": "s after t_end", "settling_band": "m", "peak_torque": "N m",
                   "final_angle_error": "rad", "peak_tip": "m", "t_end": "s", "delay": "s", "window": "s"},
