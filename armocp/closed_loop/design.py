@@ -362,7 +362,10 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     -------
     TrackingController
         With ``status`` ``"stable"`` or ``"unstable"`` (closed-loop poles on the design model's own
-        linearisation, base included); an unstable design is reported, not raised.
+        linearisation, base included); an unstable design is reported, not raised. Stable on the design model
+        is not stable on the arm: on the undamped model the default designs on 1-3 modes grow in the first arm
+        modes they leave out (spillover); check ``loop_analysis(ctrl, spillover_plant(plant, sample_time))``
+        (docs/ocp.md, "Spillover on the converged plant").
 
     Raises
     ------

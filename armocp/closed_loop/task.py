@@ -235,7 +235,7 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         "loop_spillover_plant": {"modes": list(richer.modes), "stable": spill.stable, "message": spill.message,
                                  "largest_pole_magnitude": spill.largest_pole_magnitude,
                                  "largest_pole_open_loop_frequency_rad_s": spill.largest_pole_open_loop_frequency,
-                                 "growth_rate_per_s": math.log(spill.largest_pole_magnitude) / c["sample_time"]},
+                                 "growth_rate_per_s": math.log(max(spill.largest_pole_magnitude, 1e-300)) / c["sample_time"]},
         "residual_definition": RESIDUAL_AFTER_DEFINITION, "settling_definition": SETTLING_DEFINITION,
         "units": {"residual_tip": "m", "settling_time": "s after t_end", "settling_band": "m", "peak_torque": "N m",
                   "final_angle_error": "rad", "peak_tip": "m", "t_end": "s", "delay": "s", "window": "s"},
