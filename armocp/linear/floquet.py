@@ -84,7 +84,12 @@ class FloquetResult:
 
     @property
     def stable(self) -> bool:
-        """Whether no multiplier lies outside the unit circle, up to round-off: max |mu| <= 1 + 1e-7."""
+        """Whether no multiplier lies outside the unit circle, up to round-off: max |mu| <= 1 + 1e-7.
+
+        On a transition curve (a multiplier pair at +1) |mu| - 1 is of the size of the square root of the
+        integration error, 1e-9 to 2e-6 at rtol 1e-10 to 1e-12: such a marginal speed can read unstable here
+        and stable in :func:`floquet_sweep` (growth above ``tol`` = 1e-5 /s). docs/linear.md, 8 rad/s.
+        """
         return self.max_multiplier <= 1.0 + 1e-7
 
 
