@@ -156,7 +156,7 @@ def spillover_plant(plant: ArmModel, sample_time: float) -> ArmModel:
     bound = SPILLOVER_NYQUIST_MULTIPLE * math.pi / Ts
     while n < SPILLOVER_MAX_MODE and plant.params.beta * cantilever_root(n) ** 2 <= bound:
         n += 1
-    n = max(n if n <= SPILLOVER_MAX_MODE else SPILLOVER_MAX_MODE, top)
+    n = max(min(n, SPILLOVER_MAX_MODE), top)
     return plant.cached(f"closed_loop.spillover_plant.{n}", lambda: ArmModel(plant.params, tuple(range(1, n + 1)),
                                                                             basis=plant.requested_basis))
 
