@@ -1,13 +1,12 @@
 """The ``armocp`` command line: run problem files, list the bundled ones, quick studies.
 
-This module parses arguments, calls :mod:`armocp.tasks` and prints the summaries; nothing else.
-Exit codes: 0 done; 1 an OCP that ran but did not solve, or a sweep with failed cases (outputs
-written, the summary says why), or a bug (the traceback is printed); 2 an error in what was asked
-(any :class:`~armocp.errors.ArmocpError`: one line on stderr); 130 interrupted (Ctrl-C); 141 the
-reader of the output went away (``armocp list | head``).
+This module parses arguments, calls :mod:`armocp.tasks` and prints the summaries; nothing else. Exit codes: 0 done; 1 a
+summary that missed its goal (:func:`armocp.outcome.goal_missed`: an OCP that did not solve, an unstable closed loop),
+a sweep with failed or unsolved cases (outputs written), or a bug (with its traceback); 2 an error in what was asked
+(any :class:`~armocp.errors.ArmocpError`: one line on stderr); 130 Ctrl-C; 141 the reader went away (``| head``).
 
-The output directory is checked before the numerical modules (CasADi, SciPy, python-control) are
-imported, so a refused ``--out`` is reported at once.
+The output directory is checked before the numerical modules (CasADi, SciPy, python-control) are imported, so a refused
+``--out`` is reported at once.
 """
 
 from __future__ import annotations
@@ -247,7 +246,12 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
         print(f"  feedforward + feedback leaves {max(ratio, 1 / ratio):.3g} times {'less' if ratio >= 1.0 else 'MORE'} "
               f"tip vibration than the feedforward alone{why}")
     if "adaptive" in c:
-        print(f"  adaptive loop            {c['adaptive']['status']}: {c['adaptive']['message']}")
+        a, ra, sp2 = c["adaptive"], c["adaptive"].get("improvement"), c["adaptive"].get("second_loop_spillover_plant", {})
+        print(f"  adaptive loop            {a['status']}: {a['message']}" + ("" if not sp2 else " On modes 1-"
+              f"{sp2['modes'][-1]} the second phase is {'stable' if sp2['stable'] else 'UNSTABLE'}."))
+        if ra is not None and 0.0 < ra < math.inf:
+            print(f"  identify + re-plan leaves {max(ra, 1 / ra):.3g} times {'less' if ra >= 1.0 else 'MORE'} tip vibration "
+                  "than the feedforward alone")
     print(f"  written to               {out}/")
 
 
@@ -486,12 +490,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BUG
     # did not reach its goal (OCP, closed loop unstable, sweep cases): outputs written, exit code for scripts
     if isinstance(result, dict):
-        loop = result.get("closed_loop", {})
-        unsolved = result.get("ocp", {}).get("status", "solved") != "solved" or \
-            loop.get("controller_status") == "unstable" or loop.get("loop", {}).get("stable") is False or \
-            loop.get("loop_spillover_plant", {}).get("stable") is False
-        failed_cases = result.get("n_failed", 0) > 0 or result.get("n_unsolved", 0) > 0
-        if unsolved or failed_cases:
+        from .outcome import goal_missed
+        if goal_missed(result) or result.get("n_failed", 0) > 0 or result.get("n_unsolved", 0) > 0:
             return EXIT_NOT_SOLVED
     return 0
 

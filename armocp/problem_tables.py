@@ -53,7 +53,7 @@ SUMMARY_SECTIONS = {
     "floquet": frozenset((*_HEADER, "floquet")),
     "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
     "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
-                        "n_unsolved", "cases_run", "wall_time_s", "rows", "residual_definition")),
+                        "n_unsolved", "unsolved_cases", "cases_run", "wall_time_s", "rows", "residual_definition")),
 }
 #: the weights a problem file may give in [ocp] objective ("time" is minimum_time's own)
 FILE_OBJECTIVES = tuple(k for k in OBJECTIVES if k != "time")

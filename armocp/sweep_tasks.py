@@ -18,6 +18,7 @@ from typing import Any
 
 from .analysis import RESIDUAL_DEFINITION
 from .errors import InvalidArgument
+from .outcome import goal_missed
 from .problems import Problem
 from .resultdir import write_json
 
@@ -57,8 +58,9 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     dict
         The summary: one row per case (the parameter, the error, the outputs: an output the case did not
         produce is nan, and the error says why), the number of failed cases (``n_failed``), of cases whose
-        optimal control did not solve (``n_unsolved``, read from each case's ``ocp.status``) and of cases run
-        now.
+        goal was missed (``n_unsolved``: an optimal control that did not solve, read from each case's
+        ``ocp.status``, or a closed loop that is unstable; :func:`armocp.outcome.goal_missed`; why, by case
+        number, in ``unsolved_cases``) and of cases run now.
 
     Raises
     ------
@@ -99,14 +101,15 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     summaries = {i: json.loads((d / "summary.json").read_text(encoding="utf-8"))
                  for i, d in enumerate(case_dirs) if _finished(d)}
     rows = [_sweep_row(i, o, summaries.get(i), failures.get(i, "")) for i in range(n)]
-    unsolved = sum(1 for summary in summaries.values() if _unsolved(summary))
+    unsolved = {i: why for i, summary in sorted(summaries.items()) if (why := goal_missed(summary))}
     table = SweepResult(parameters=("case", o["parameter"]), outputs=o["outputs"],
                         rows=tuple(tuple(_cell(r[k]) for k in ("case", o["parameter"], "error", *o["outputs"]))
                                    for r in rows), n_failed=sum(r["error"] != "" for r in rows))
     summary: dict[str, Any] = {
         "problem": problem.name, "description": problem.description, "source": problem.source, "task": "sweep",
         "base_task": o["base_task"], "parameter": o["parameter"], "n_cases": n, "n_failed": table.n_failed,
-        "n_unsolved": unsolved, "cases_run": len(todo), "wall_time_s": elapsed, "rows": rows}
+        "n_unsolved": len(unsolved), "unsolved_cases": {str(i): why for i, why in unsolved.items()},
+        "cases_run": len(todo), "wall_time_s": elapsed, "rows": rows}
     if o["base_task"] == "closed_loop" and any(path.startswith("closed_loop.") and "residual" in path
                                                 for path in o["outputs"]):
         from .closed_loop.metrics import RESIDUAL_AFTER_DEFINITION
@@ -238,19 +241,11 @@ def _sweep_row(i: int, o: dict[str, Any], summary: dict[str, Any] | None, error:
     return {**row, **picked, "error": "; ".join(dict.fromkeys(problems))}
 
 
-def _unsolved(summary: dict[str, Any]) -> str:
-    """Why a case's optimal control did not solve ("" when it did, or when the case has none)."""
-    ocp = summary.get("ocp")
-    if not isinstance(ocp, dict) or ocp.get("status", "solved") == "solved":
-        return ""
-    return f"the OCP ended {ocp.get('status')!r}: {ocp.get('message', '')}".rstrip(": ")
-
-
 def _missing(summary: dict[str, Any], path: str, task: str) -> str:
     """A row's error for an output the case's summary.json does not have: the case's own reason when it has one
     (an unsolved OCP has no verification; a simulation that ends before the manoeuvre has no manoeuvre section),
     else a path to correct."""
-    why = _unsolved(summary)
+    why = goal_missed(summary)
     if why:
         return f"{path!r} is missing: {why}"
     if path.split(".")[0] == "manoeuvre" and "manoeuvre" not in summary:

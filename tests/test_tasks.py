@@ -249,6 +249,7 @@ def test_a_sweep_row_says_why_a_case_lacks_an_output_and_unsolved_cases_set_the_
     s = run_problem(f, tmp_path / "a")
     row = s["rows"][0]
     assert s["n_unsolved"] == 1 and s["n_failed"] == 1
+    assert list(s["unsolved_cases"]) == ["0"] and s["unsolved_cases"]["0"].startswith("the OCP ended 'infeasible'")
     assert row["ocp.stats.iterations"] == 0 and math.isnan(row["ocp.verification.residual_tip_amplitude_m"])
     assert "is missing: the OCP ended 'infeasible'" in row["error"] and "sweep.outputs" not in row["error"]
     assert main(["run", str(f), "--out", str(tmp_path / "b")]) == 1
