@@ -131,6 +131,32 @@ def test_the_fit_finds_a_payload_on_a_design_that_has_none():
     assert ident.rigidity_factor == pytest.approx(0.8, rel=1e-2)
 
 
+def test_the_fit_finds_the_damping_the_design_model_lacks(payload_design, heavier):
+    """The true arm of the fit's family with 1 % modal damping, the design undamped: with ``fit_damping`` the fit
+    finds the damping ratio with the tip mass and EI; without it the damping stays the design's (0) and the others
+    absorb it; a damped design is fitted from its own damping (the start is not the bound)."""
+    design, torque, ctrl = payload_design
+    damped = armocp.ArmModel(heavier.params.replace(damping_ratio=0.01), (1,))
+    run = simulate_closed_loop(damped, torque, 1.5, controller=ctrl, seed=0)
+    ident = identify_arm(run, ctrl, fit_damping=True)
+    print(ident.message)
+    assert ident.success and "damping ratio" in ident.message
+    assert ident.damping_ratio == pytest.approx(0.01, rel=2e-3)
+    assert ident.parameters.damping_ratio == ident.damping_ratio
+    assert 0.0 < ident.damping_ratio_std < 1e-3
+    assert ident.tip_mass == pytest.approx(heavier.params.tip_mass, rel=2e-3)
+    assert ident.rigidity_factor == pytest.approx(0.9, rel=2e-3)
+    plain = identify_arm(run, ctrl)
+    assert plain.damping_ratio == 0.0 and plain.damping_ratio_std is None and "damping" not in plain.message
+    assert plain.rms > 2.0 * ident.rms               # the undamped model explains the damped arm worse
+    damped_ctrl = design_tracking_controller(armocp.ArmModel(design.params.replace(damping_ratio=0.02), (1,)))
+    again = identify_arm(simulate_closed_loop(damped, torque, 1.5, controller=damped_ctrl, seed=0), damped_ctrl,
+                         fit_damping=True)
+    assert again.success and again.damping_ratio == pytest.approx(0.01, rel=2e-3)
+    with pytest.raises(InvalidArgument, match="fit_damping='yes' is not a bool"):
+        identify_arm(run, ctrl, fit_damping="yes")
+
+
 def test_the_fit_refuses_a_run_that_does_not_start_from_rest(payload_design, heavier):
     design, torque, ctrl = payload_design
     x0 = np.zeros(heavier.n_states)

@@ -31,6 +31,10 @@ def doc(**closed_loop):
     ({"window": 0.0}, "closed_loop.window"),
     ({"replan_at": 5.0}, "closed_loop.replan_at"),
     ({"replan_at": 0.05}, "closed_loop.replan_at"),
+    ({"fit_damping": True}, "closed_loop.fit_damping"),                # without replan_at: nothing would fit it
+    ({"fit_damping": 1, "replan_at": 1.5}, "closed_loop.fit_damping"),
+    ({"second_weights": "light"}, "closed_loop.second_weights"),            # without replan_at
+    ({"second_weights": "quiet", "replan_at": 1.5}, "closed_loop.second_weights"),
     ({"window": 0.001}, "closed_loop.window"),                          # shorter than the 5 ms sample time
     ({"sample_time": 0.6}, "closed_loop.sample_time"),                  # fewer than 10 samples of the 5 s manoeuvre
     ({"sensors": ["hub_angle", "hub_angle"]}, "closed_loop.sensors"),
@@ -78,6 +82,34 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
     assert case["seed"] == 3 and case["pd"]["encoder_noise_std_rad"] == 1e-6
 
 
+def test_a_sweep_counts_a_case_whose_loop_is_unstable_and_says_why(tmp_path):
+    """A one-mode design over the damping (design and plant): undamped, the loop grows in the third arm mode of the plant with
+    every mode a 5 ms loop can move (modes 1-10, |z| = 1.024); at 5 % it is stable. The unstable case is counted in
+    n_unsolved with its reason (as the CLI's exit code 1 for one run: armocp.outcome.goal_missed), the other not."""
+    from armocp import cli
+    from armocp.outcome import goal_missed
+    from armocp.tasks import run
+    doc = {"problem": {"task": "sweep"}, "model": {"modes": [1]},
+           "sweep": {"task": "closed_loop", "parameter": "parameters.damping_ratio", "values": [0.0, 0.05],
+                     "executor": "serial"},
+           "ocp": {"angle_deg": 10.0, "duration": 1.0},
+           "closed_loop": {"delay": 0.1, "window": 0.2, "plant": {"modes": [1]}}, "output": {"plots": False}}
+    s = run(parse_problem(doc, source="sw.toml"), tmp_path / "o")
+    assert s["n_failed"] == 0 and s["n_unsolved"] == 1 and list(s["unsolved_cases"]) == ["0"]
+    assert s["unsolved_cases"]["0"].startswith("the closed loop is unstable on the plant with every mode it can move "
+                                               "(modes 1-10): ")
+    cases = sorted((tmp_path / "o" / "cases").glob("*/summary.json"))
+    verdicts = [goal_missed(json.loads(c.read_text())) for c in cases]
+    assert verdicts[0] == s["unsolved_cases"]["0"] and verdicts[1] == ""
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["unsolved_cases"] == s["unsolved_cases"]
+    f = tmp_path / "sw.toml"
+    f.write_text('[problem]\ntask = "sweep"\n[model]\nmodes = [1]\n[sweep]\ntask = "closed_loop"\n'
+                 'parameter = "parameters.damping_ratio"\nvalues = [0.05]\nexecutor = "serial"\n'
+                 '[ocp]\nangle_deg = 10.0\nduration = 1.0\n[closed_loop]\ndelay = 0.1\nwindow = 0.2\n'
+                 '[closed_loop.plant]\nmodes = [1]\n[output]\nplots = false\n')
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "stable")]) == 0     # every case stable: exit 0
+
+
 def test_the_closed_loop_table_is_only_for_its_task():
     with pytest.raises(ProblemError, match=r"table \[closed_loop\] is not used by task 'rest_to_rest'"):
         parse_problem({**doc(), "problem": {"task": "rest_to_rest"}}, source="t.toml")
@@ -117,13 +149,46 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
 
 
 @pytest.mark.slow
-def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(tmp_path):
-    """One design mode, a 1-mode plant with a 1 kg payload the design does not have and EI x 0.9: the fourth row is
-    the adaptive loop, the summary says what it identified (to 1 %), and the files hold its run."""
+def test_the_bundled_adaptive_problem_meets_the_100x_bar_with_the_default_sensors(tmp_path, capsys):
+    """The acceptance case with the default sensors: problems/closed_loop_adaptive.toml through the command line
+    (about 70 s): five design modes, the plant with eleven, payload + 50 %, EI - 20 %, 0.5 % damping the design lacks
+    (fit_damping), a light second phase (SECOND_PHASE_LIGHT), default sensors, noise on, |T| <= 10 N m. The adaptive
+    row leaves at least 100x less than the torque alone (docs/ocp.md: 195x; 109.6-198.4x over seeds 0-4 on ten
+    modes), both phases' loops stable on every mode they can move, the fitted damping near the plant's, exit 0."""
+    from armocp import cli
+    assert cli.main(["run", "closed_loop_adaptive", "--out", str(tmp_path / "o")]) == 0
+    printed = capsys.readouterr().out
+    c = json.loads((tmp_path / "o" / "summary.json").read_text())["closed_loop"]
+    a = c["adaptive"]
+    assert c["plant"]["modes"] == list(range(1, 12)) and c["plant"]["damping_ratio"] == 0.005
+    assert c["noise_std"] == {"hub_angle": 1e-6, "root_moment": 1e-3} and c["noise"] is True
+    assert a["status"] == "success" and a["fit_damping"] is True and a["second_weights"] == "light"
+    assert 0.004 < a["identified_damping_ratio"] < 0.006
+    # both phases' loops stable on every mode they can move (the second redesigned on the identified model)
+    assert c["loop_spillover_plant"]["stable"] and a["second_controller_status"] == "stable"
+    second = a["second_loop_spillover_plant"]
+    assert second["stable"] and second["modes"] == c["loop_spillover_plant"]["modes"] == list(range(1, 14))
+    assert second["largest_pole_magnitude"] != c["loop_spillover_plant"]["largest_pole_magnitude"]  # its own analysis
+    rows = {r["configuration"]: r for r in c["rows"]}
+    assert rows["lqg_replan"]["peak_torque"] <= 10.0 and abs(rows["lqg_replan"]["final_angle_error"]) < 1e-4
+    assert a["improvement"] >= 100.0
+    assert f"identify + re-plan leaves {a['improvement']:.3g} times less tip vibration" in printed
+    assert "On modes 1-13 the second phase is stable." in printed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("zeta,fit_damping,second", [(0.0, False, "same"), (0.01, True, "light")])
+def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(tmp_path, capsys, zeta, fit_damping,
+                                                                               second):
+    """One design mode, a 1-mode plant with a 1 kg payload the design does not have and EI x 0.9 (and, with
+    fit_damping, 1 % damping the design lacks, the second phase light): the fourth row is the adaptive loop, the
+    summary says what it identified (to 1 %), and the files hold its run."""
     from armocp.tasks import run
-    problem = parse_problem(doc(plant={"modes": [1], "tip_mass": 1.0, "rigidity_factor": 0.9}, replan_at=1.5,
-                                torque_bound=10.0), source="t.toml")
+    problem = parse_problem(doc(plant={"modes": [1], "tip_mass": 1.0, "rigidity_factor": 0.9, "damping_ratio": zeta},
+                                replan_at=1.5, torque_bound=10.0, fit_damping=fit_damping, second_weights=second),
+                            source="t.toml")
     assert problem.options["closed_loop"]["replan_at"] == 1.5
+    assert problem.options["closed_loop"]["fit_damping"] is fit_damping
     s = run(problem, tmp_path / "o")
     c = s["closed_loop"]
     rows = {r["configuration"]: r for r in c["rows"]}
@@ -131,6 +196,12 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
     a = c["adaptive"]
     assert a["identified_tip_mass_kg"] == pytest.approx(1.0, rel=1e-2)
     assert a["identified_rigidity_factor"] == pytest.approx(0.9, rel=1e-2)
+    assert a["fit_damping"] is fit_damping and a["second_weights"] == second
+    if fit_damping:
+        assert a["identified_damping_ratio"] == pytest.approx(zeta, rel=1e-2)
+        assert 0.0 < a["identification_std"]["damping_ratio"] < 1e-3
+    else:
+        assert a["identified_damping_ratio"] == 0.0 and a["identification_std"]["damping_ratio"] is None
     assert a["replan_status"] == "success" and a["replan_at_s"] == pytest.approx(1.5)
     assert a["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["lqg_replan"]["residual_tip"])
     assert rows["lqg_replan"]["peak_torque"] <= 10.0
@@ -138,6 +209,11 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
     assert "lqg_replan_tip_m" in header
     written = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert written["closed_loop"]["adaptive"]["identification_status"] == "success"
+    from armocp.cli import _PRINTERS
+    _PRINTERS["closed_loop"](s, tmp_path / "o")
+    ratio = a["improvement"]
+    assert f"identify + re-plan leaves {max(ratio, 1 / ratio):.3g} times {'less' if ratio >= 1 else 'MORE'} tip " \
+        "vibration than the feedforward alone" in capsys.readouterr().out
 
 
 @pytest.mark.slow

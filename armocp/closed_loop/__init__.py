@@ -9,6 +9,7 @@ three configurations (feedforward alone, PD alone, feedforward + LQR/Kalman) on 
 manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 """
 
+from .adaptive import SECOND_PHASE_LIGHT as SECOND_PHASE_LIGHT
 from .adaptive import AdaptiveRun as AdaptiveRun
 from .adaptive import simulate_adaptive_loop as simulate_adaptive_loop
 from .analysis import STABILITY_TOLERANCE as STABILITY_TOLERANCE
@@ -41,4 +42,5 @@ __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_co
            "pd_hub_controller", "LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "ClosedLoopRun",
            "simulate_closed_loop", "torque_pulse", "NOISE_ORDER", "ClosedLoopMetrics", "closed_loop_metrics",
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
-           "AdaptiveRun", "Identification", "Replan", "identify_arm", "replan_feedforward", "simulate_adaptive_loop"]
+           "AdaptiveRun", "SECOND_PHASE_LIGHT", "Identification", "Replan", "identify_arm", "replan_feedforward",
+           "simulate_adaptive_loop"]

@@ -18,6 +18,7 @@ import inspect
 import math
 import time
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,7 @@ from .identify import Identification, identify_arm
 from .loop import ClosedLoopRun, simulate_closed_loop
 from .replan import Replan, replan_feedforward
 
-__all__ = ["AdaptiveRun", "simulate_adaptive_loop"]
+__all__ = ["AdaptiveRun", "SECOND_PHASE_LIGHT", "simulate_adaptive_loop"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,6 +80,14 @@ class AdaptiveRun:
         return self.status == "success"
 
 
+#: ``second_options`` for a design model that has converged (five modes of Table 1), after a fit that explains the
+#: measurements to a few noise standard deviations: the re-planned feedforward is then nearly right, and the first
+#: phase's tip weights and decay bound mostly pass the sensors' noise to the tip. A light tip weight, no prescribed
+#: decay and a heavier torque weight (what they buy with the default sensors: docs/ocp.md, "Spillover on the
+#: converged plant"). Not for a three-mode design, whose model misses what modes 4-5 do.
+SECOND_PHASE_LIGHT: Mapping[str, Any] = MappingProxyType(dict(tip_error=3e-3, tip_rate_error=0.1, torque_weight=0.5,
+                                                                decay_rate=0.0))
+
 #: what ``second_options`` may set: the second phase keeps the first one's sample time and sensors (the loop's
 #: samples and measurements go on), and designs on the identified model
 _SECOND_OPTIONS = tuple(k for k in inspect.signature(design_tracking_controller).parameters
@@ -103,10 +112,10 @@ def _check_second_options(second_options: Mapping[str, Any] | None) -> None:
 
 def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, angle: float, t_final: float, *,
                            controller: TrackingController, replan_at: float = 1.5, redesign: bool = True,
-                           second_options: Mapping[str, Any] | None = None,
+                           second_options: Mapping[str, Any] | None = None, fit_damping: bool = False,
                            torque_bound: float = math.inf, disturbance: object | None = None, noise: bool = True,
                            seed: int = 0) -> AdaptiveRun:
-    """The LQR/Kalman loop that identifies the tip mass and EI at ``replan_at`` and re-plans the feedforward.
+    """The LQR/Kalman loop that identifies the tip mass and EI (optionally the damping) at ``replan_at`` and re-plans.
 
     Up to ``replan_at`` it is :func:`~armocp.closed_loop.simulate_closed_loop` with ``controller`` and
     ``feedforward``. There :func:`identify_arm` fits the tip mass and EI of the controller's design model to
@@ -140,6 +149,10 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
         samples in. Later gives the fit more data and the plan less time.
     redesign : bool
         Design the controller of the second phase on the identified model.
+    fit_damping : bool
+        Fit the modal damping ratio too (``identify_arm(..., fit_damping=True)``): for an arm whose damping the
+        design model lacks or has wrong, the re-plan and the redesign then use the fitted one (docs/ocp.md,
+        "Spillover on the converged plant").
     second_options : mapping, optional
         Keyword arguments of :func:`~armocp.closed_loop.design_tracking_controller` that replace the
         controller's own in the second phase's design (other weights once the model fits; docs/ocp.md,
@@ -175,6 +188,7 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     t_final = _validate.real("t_final", t_final, low=t_end, unit="s")
     replan_at = _validate.real("replan_at", replan_at, low=0.0, high=t_end, low_open=True, high_open=True, unit="s")
     redesign = _validate.flag("redesign", redesign)
+    fit_damping = _validate.flag("fit_damping", fit_damping)
     seed = _validate.integer("seed", seed, low=0)
     if second_options is not None and not redesign:
         raise InvalidArgument("second_options without redesign; allowed: second_options with redesign=True")
@@ -195,11 +209,12 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
     if not first.success:
         return AdaptiveRun(run=first, identification=None, replan=None, controller=controller, replan_time=replan_at,
                            status="integrator_failure", message=f"the loop stopped before the re-plan: {first.message}")
-    ident = identify_arm(first, controller)
+    ident = identify_arm(first, controller, fit_damping=fit_damping)
     if not ident.success:
+        extra = " (or the damping)" if fit_damping and ident.status == "not_identifiable" else ""
         return AdaptiveRun(run=first, identification=ident, replan=None, controller=controller, replan_time=replan_at,
                            status="identification_failed", message=f"not re-planned at t = {replan_at:g} s: the fit "
-                           f"{_FIT_FAILURES.get(ident.status, ident.status)} ({ident.message})")
+                           f"{_FIT_FAILURES.get(ident.status, ident.status)}{extra} ({ident.message})")
     identified = _model_like(controller.model, ident.parameters)
     # the identified model's state at replan_at: its run from rest under the torque the loop applied
     applied = TabulatedTorque(np.r_[first.t, first.t[-1] + Ts], np.r_[first.torque, first.torque[-1]])

@@ -97,10 +97,11 @@ def replan_feedforward(model: ArmModel, x_start: ArrayLike, t_start: float, feed
         faded out in the new feedforward as ``handover (1 + cos(pi s)) / 2``, s = (t - t_start) /
         (t_end - t_start): the torque stays continuous and the plan accounts for it.
     n_basis : int, optional
-        Number of sines, at least 2 (1 + N) for N modes (the conditions); default: the sines up to four
-        times the model's first flexible frequency at rest, at least 3 (1 + N). Fewer sines need larger
-        coefficients to set the flexible modes' end state (a few sines for 2 modes: corrections of
-        100 N m, which the nonlinear model no longer follows).
+        Number of sines, at least 2 (1 + N) for N modes (the conditions); default: the sines up to the
+        model's highest flexible frequency at rest and at least up to four times its first, at least
+        3 (1 + N). Fewer sines need larger coefficients to set the flexible modes' end state (a few sines
+        for 2 modes: corrections of 100 N m, which the nonlinear model no longer follows; sines only up to
+        four times the first frequency on five modes: Newton stalled, docs/ocp.md).
     tol : float
         Bound on every entry of the terminal error (rad, -, rad/s, 1/s), > 0.
     max_iterations : int
@@ -138,10 +139,10 @@ def replan_feedforward(model: ArmModel, x_start: ArrayLike, t_start: float, feed
     N = len(model.modes)
     n_conditions = 2 * (1 + N)
     linear = design_linear_model(model)
-    if n_basis is None:        # sines up to 4 x the first flexible frequency at rest
+    if n_basis is None:        # sines up to the highest mode, and to 4 x the first flexible frequency at rest
         rates = np.abs(np.linalg.eigvals(np.asarray(linear.A)))
-        first = float(np.min(rates[rates > 1e-6 * max(1.0, rates.max())]))
-        n_basis = max(3 * (1 + N), math.ceil(4.0 * first * (t_end - t_start) / math.pi))
+        first, highest = float(np.min(rates[rates > 1e-6 * max(1.0, rates.max())])), float(rates.max())
+        n_basis = max(3 * (1 + N), math.ceil(max(4.0 * first, highest) * (t_end - t_start) / math.pi))
     else:
         n_basis = _validate.integer("n_basis", n_basis, low=n_conditions)
     ff = as_torque(feedforward)

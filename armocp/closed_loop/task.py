@@ -15,7 +15,10 @@ modal damping, every mode; default the design's);
 ``[closed_loop.disturbance]``: a torque pulse ``amplitude`` [N m], ``start`` [s], ``duration`` [s];
 ``replan_at`` [s] (optional): also run the adaptive loop (:func:`~armocp.closed_loop.simulate_adaptive_loop`),
 which identifies the tip mass and EI at that time and re-plans the feedforward, as a fourth row (none
-when the loop stops at the fit: the summary's ``adaptive.status`` and message say why).
+when the loop stops at the fit: the summary's ``adaptive.status`` and message say why); ``fit_damping``
+(bool, default false; only with ``replan_at``): the fit identifies the modal damping ratio too;
+``second_weights`` (``"same"``, the first phase's, default; ``"light"``:
+:data:`~armocp.closed_loop.SECOND_PHASE_LIGHT`, for a converged design model; only with ``replan_at``).
 The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model, one solve on its
 mesh, verified (``ocp.base`` is read; the refinement, mode-ladder and baseline keys of task rest_to_rest
 are refused). Also refused: a ``sample_time`` over a tenth of ``ocp.duration`` (the feedforward is sampled
@@ -44,10 +47,13 @@ __all__ = ["CLOSED_LOOP_KEYS", "parse_closed_loop", "run_closed_loop"]
 #: the keys of ``[closed_loop]`` and their types (the nested tables ``plant`` and ``disturbance`` are checked here)
 CLOSED_LOOP_KEYS: dict[str, type] = {"sample_time": float, "sensors": list, "noise_std": dict, "weights": str,
                                      "torque_bound": float, "noise": bool, "seed": int, "delay": float,
-                                     "window": float, "plant": dict, "disturbance": dict, "replan_at": float}
+                                     "window": float, "plant": dict, "disturbance": dict, "replan_at": float,
+                                     "fit_damping": bool, "second_weights": str}
 _PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia", "damping_ratio")
 _DISTURBANCE_KEYS = ("amplitude", "start", "duration")
 WEIGHTS = ("default", "damping_first")
+#: the values of ``second_weights``: the first phase's, or SECOND_PHASE_LIGHT
+SECOND_WEIGHTS = ("same", "light")
 
 
 def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: Callable[[str, str], Exception],
@@ -155,6 +161,13 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
         if abs(duration / Ts - round(duration / Ts)) > 1e-6:
             raise fail("closed_loop.replan_at", f"re-plans to the end of the manoeuvre, which must be a sample time: "
                        f"ocp.duration = {duration:g} s is not a multiple of closed_loop.sample_time = {Ts:g} s")
+    o["fit_damping"] = c.get("fit_damping", False)
+    o["second_weights"] = check(_validate.choice, "closed_loop.second_weights", c.get("second_weights", "same"),
+                                SECOND_WEIGHTS)
+    for key, unused in (("fit_damping", o["fit_damping"]), ("second_weights", o["second_weights"] != "same")):
+        if unused and o["replan_at"] is None:
+            raise fail(f"closed_loop.{key}", f"belongs to the adaptive loop, which closed_loop.replan_at turns on; "
+                       f"allowed: {key} with replan_at")
     return o
 
 
@@ -184,7 +197,7 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
         ``peak_torque_Nm``).
     """
     from ..ocp import RestToRest, solve_rest_to_rest
-    from .adaptive import simulate_adaptive_loop
+    from .adaptive import SECOND_PHASE_LIGHT, simulate_adaptive_loop
     from .analysis import loop_analysis, spillover_plant
     from .design import design_tracking_controller
     from .loop import torque_pulse
@@ -251,16 +264,26 @@ def run_closed_loop(problem: Any, out: Path, header: dict[str, Any]) -> dict[str
     if c["replan_at"] is not None:
         adaptive = simulate_adaptive_loop(plant, res.torque, o["duration"], o["angle"], cmp.runs[0].t[-1],
                                           controller=ctrl, replan_at=c["replan_at"], torque_bound=c["torque_bound"],
-                                          disturbance=dist, noise=c["noise"], seed=c["seed"])
+                                          disturbance=dist, noise=c["noise"], seed=c["seed"],
+                                          fit_damping=c["fit_damping"],
+                                          second_options=SECOND_PHASE_LIGHT if c["second_weights"] == "light" else None)
         ident, plan = adaptive.identification, adaptive.replan
+        # the second phase's controller (redesigned on the identified model) closed on every mode it can move too
+        second = spill if adaptive.controller is ctrl else loop_analysis(adaptive.controller, richer)
         summary["closed_loop"]["adaptive"] = {
             "status": adaptive.status, "replan_at_s": adaptive.replan_time, "message": adaptive.message,
             "identified_tip_mass_kg": ident.tip_mass if ident else None,
             "identified_rigidity_factor": ident.rigidity_factor if ident else None,
+            "fit_damping": c["fit_damping"], "second_weights": c["second_weights"],
+            "identified_damping_ratio": ident.damping_ratio if ident else None,
             "identification_std": {"tip_mass_kg": ident.std[0] if ident else None,
-                                   "rigidity_factor": ident.std[1] if ident else None},
+                                   "rigidity_factor": ident.std[1] if ident else None,
+                                   "damping_ratio": ident.damping_ratio_std if ident else None},
             "identification_status": ident.status if ident else None, "replan_status": plan.status if plan else None,
-            "second_controller_status": adaptive.controller.status, "improvement": None}
+            "second_controller_status": adaptive.controller.status, "improvement": None,
+            "second_loop_spillover_plant": {"modes": list(richer.modes), "stable": second.stable,
+                                            "message": second.message,
+                                            "largest_pole_magnitude": second.largest_pole_magnitude}}
         # a loop that stopped at the fit, or whose integrator failed, has no row: its run ends before the window
         if adaptive.run.t[-1] >= o["duration"] + c["delay"] + c["window"] - 1e-9:
             row = closed_loop_metrics(adaptive.run, o["duration"], o["angle"], delay=c["delay"], window=c["window"])
