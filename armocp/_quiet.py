@@ -56,24 +56,26 @@ def _interrupts_kept() -> Iterator[None]:
     CasADi checks for signals inside its C++ loops (a SUNDIALS right-hand side, an NLP solver's
     callback), takes the KeyboardInterrupt that Python's handler raises there as an evaluation failure
     and clears it: an interrupted integration came back as ``CV_RHSFUNC_FAIL``, an integrator failure
-    (and a sweep went on to its next case). The handler installed here notes the signal before passing
-    it on. Only in the main thread, where Python runs signal handlers.
+    (and a sweep went on to its next case). The handler installed here passes the signal on and notes
+    a KeyboardInterrupt that the previous handler raised. Only in the main thread, where Python runs
+    signal handlers, and only over a Python handler: where SIGINT is ignored (a command started in the
+    background by a non-interactive shell) a Ctrl-C stays ignored.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = signal.getsignal(signal.SIGINT)
-    if previous is None:                            # a handler not installed from Python: leave it alone
-        yield
-        return
+    if not callable(previous):      # SIG_IGN (a job started in the background by a shell), SIG_DFL, or a
+        yield                       # handler not installed from Python: no Python handler for CasADi to
+        return                      # swallow, and an ignored Ctrl-C stays ignored
     seen = []
 
     def note(signum: int, frame: object) -> None:
-        seen.append(signum)
-        if callable(previous):
+        try:
             previous(signum, frame)
-        elif previous != signal.SIG_IGN:
-            raise KeyboardInterrupt
+        except KeyboardInterrupt:                   # what CasADi would swallow
+            seen.append(signum)
+            raise
 
     try:
         signal.signal(signal.SIGINT, note)

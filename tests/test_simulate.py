@@ -239,7 +239,17 @@ def test_the_newton_jacobian_changes_the_cost_not_the_answer():
     assert np.abs(forced.tip_deflection - same.tip_deflection).max() < 1e-5 * np.abs(same.tip_deflection).max()
 
 
-def test_ctrl_c_during_an_integration_is_a_keyboard_interrupt_not_an_integrator_failure():
+@pytest.fixture
+def sigint_as_from_a_terminal():
+    """Python's KeyboardInterrupt handler on SIGINT, as a Python started from a terminal has it. A command started
+    in the background by a non-interactive shell (`cmd &`, as CI may start the suite) ignores SIGINT, and Python
+    then installs no handler."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_during_an_integration_is_a_keyboard_interrupt_not_an_integrator_failure(sigint_as_from_a_terminal):
     """CasADi takes the KeyboardInterrupt raised in its right-hand side for an evaluation failure and clears it
     (CV_RHSFUNC_FAIL): the interrupted simulation then came back as an IntegrationError after re-integrating the
     whole run to find the failure. It is a KeyboardInterrupt, at once."""
@@ -255,7 +265,21 @@ def test_ctrl_c_during_an_integration_is_a_keyboard_interrupt_not_an_integrator_
     assert time.perf_counter() - start < 5.0
 
 
-def test_a_swallowed_interrupt_inside_captured_stderr_is_raised_at_its_end():
+def test_an_ignored_sigint_stays_ignored_during_an_integration():
+    """A process that ignores SIGINT (started in the background) is not interrupted: the simulation runs to its end."""
+    model = ArmModel(ArmParameters.paper(), (1,))
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        traj = simulate(model, cycloidal_torque(model, 0.4, 5.0), 60.0, rtol=1e-10)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    assert not timer.is_alive() and traj.status == "success" and traj.t[-1] == 60.0
+
+
+def test_a_swallowed_interrupt_inside_captured_stderr_is_raised_at_its_end(sigint_as_from_a_terminal):
     from armocp._quiet import captured_stderr
 
     previous = signal.getsignal(signal.SIGINT)
