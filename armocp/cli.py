@@ -172,14 +172,13 @@ def _print_floquet(summary: dict[str, Any], out: Path) -> None:
     f = summary["floquet"]
     print(f"{summary['problem']}: Floquet stability, modes {summary['modes']}, {f['hub']} hub, S1 = "
           f"{summary['parameters']['S1']:g}, S2 = {summary['parameters']['S2']:g}")
-    for w, m, g in zip(f["speeds_rad_s"], f["max_multiplier"], f["growth_rate_1_s"]):
+    for w, m, g, tip, how in zip(f["speeds_rad_s"], f["max_multiplier"], f["growth_rate_1_s"],
+                                 f["tip_deflection_over_length"], f["found_by"]):
         if m is None or not math.isfinite(m):
-            state = "no periodic orbit found"
-        else:
-            state = "unstable" if g > f["unstable_threshold_1_s"] else "stable"
-        mm = m if m is not None else float("nan")
-        gg = g if g is not None else float("nan")
-        print(f"  {w:8.4g} rad/s   max |mu| {mm:.10f}   growth {gg:+.3e} 1/s   {state}")
+            print(f"  {w:8.4g} rad/s   no periodic orbit found")
+            continue
+        state = "unstable" if g > f["unstable_threshold_1_s"] else "stable"
+        print(f"  {w:8.4g} rad/s   max |mu| {m:.10f}   growth {g:+.3e} 1/s   {state:8s}   tip/l {tip:+.1e} ({how})")
     print(f"  written to               {out}/")
 
 

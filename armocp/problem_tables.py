@@ -289,4 +289,5 @@ def _floquet(f: dict[str, Any], check: Any) -> dict[str, Any]:
         raise check.fail("floquet.speeds", f"{speeds!r:.60} must be a list of 1 to 1000 hub speeds > 0 [rad/s] (required)")
     speeds = [check(_validate.real, f"floquet.speeds[{i}]", v, low=0.0, low_open=True, high=1e4, unit="rad/s")
               for i, v in enumerate(speeds)]
-    return dict(speeds=speeds, hub=check(_validate.choice, "floquet.hub", f.get("hub", "prescribed"), HUBS))
+    return dict(speeds=speeds, hub=check(_validate.choice, "floquet.hub", f.get("hub", "prescribed"), HUBS),
+                continuation=check(_validate.flag, "floquet.continuation", f.get("continuation", True)))

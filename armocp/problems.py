@@ -35,7 +35,8 @@ A problem file has these tables (every key optional unless marked):
                  one of the three; ``measure`` ("worst" | "sum"), ``weight``
 ``[campbell]``   ``speed_max`` [rad/s] (required), ``n_speeds`` (default 101), ``hub``
                  ("prescribed" | "free")
-``[floquet]``    ``speeds`` (list of hub speeds [rad/s], required), ``hub`` ("prescribed" | "free"):
+``[floquet]``    ``speeds`` (list of hub speeds [rad/s], required), ``hub`` ("prescribed" | "free"),
+                 ``continuation`` (default true: each orbit followed from the previous speed's):
                  Floquet stability of steady rotation (any base, anisotropic included)
 ``[closed_loop]`` (task closed_loop, with ``[ocp]`` for the feedforward) the loop, the true plant
                  (``[closed_loop.plant]``) and a disturbance pulse: see :mod:`armocp.closed_loop.task`
@@ -115,7 +116,7 @@ SCHEMA: dict[str, dict[str, type]] = {
     "robust": {"rigidity_factors": list, "base_stiffness_factors": list, "tip_masses": list, "measure": str,
                "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
-    "floquet": {"speeds": list, "hub": str},
+    "floquet": {"speeds": list, "hub": str, "continuation": bool},
     "closed_loop": CLOSED_LOOP_KEYS,
     "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},

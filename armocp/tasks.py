@@ -278,26 +278,26 @@ def run_floquet(problem: Problem, out: Path, *, progress: bool = False) -> dict[
     -------
     dict
         The summary: the largest multiplier and growth rate [1/s] per speed (null where no periodic
-        orbit was found), the unstable speeds and those without an orbit.
+        orbit was found), the unstable speeds and those without an orbit, how each orbit was found ("rest",
+        "previous", "next": :class:`armocp.linear.FloquetSweep`) and its tip deflection over the arm's length
+        at t = 0 (which orbit it is).
     """
-    from tqdm.std import tqdm
-
     from .linear import floquet_sweep
 
     o = problem.options
     model = problem.model()
     speeds = np.asarray(o["speeds"], dtype=float)
-    mult, growth = np.full(speeds.size, np.nan), np.full(speeds.size, np.nan)
-    for i, w in enumerate(tqdm(speeds, desc="floquet", unit="speed", disable=not progress, leave=False)):
-        fs = floquet_sweep(model, [float(w)], hub=o["hub"])      # nan where no periodic orbit is found
-        mult[i], growth[i] = fs.max_multiplier[0], fs.growth[0]
+    fs = floquet_sweep(model, speeds, hub=o["hub"], continuation=o["continuation"], progress=progress)
+    mult, growth = fs.max_multiplier, fs.growth           # nan where no periodic orbit is found
     summary = _header(problem, model)
     summary["floquet"] = {"hub": o["hub"], "speeds_rad_s": speeds.tolist(), "max_multiplier": mult.tolist(),
                           "growth_rate_1_s": growth.tolist(),
                           "largest_growth_rate_1_s": float(np.nanmax(growth)) if np.isfinite(growth).any() else None,
                           "unstable_threshold_1_s": FLOQUET_UNSTABLE,
                           "unstable_speeds_rad_s": speeds[growth > FLOQUET_UNSTABLE].tolist(),
-                          "no_orbit_speeds_rad_s": speeds[np.isnan(mult)].tolist()}
+                          "no_orbit_speeds_rad_s": speeds[np.isnan(mult)].tolist(),
+                          "continuation": o["continuation"], "found_by": fs.found_by.tolist(),
+                          "tip_deflection_over_length": [None if np.isnan(v) else float(v) for v in fs.tip_deflection]}
     if problem.outputs["csv"]:
         np.savetxt(out / "floquet.csv", np.column_stack([speeds, mult, growth]), delimiter=",",
                    header="hub_speed [rad/s],max |multiplier| [-],growth rate [1/s]", comments="")

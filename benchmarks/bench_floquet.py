@@ -10,7 +10,12 @@ variational equations integrated together by CVODES BDF for every Newton shot, o
 per call; kept below as ``old_floquet``) once per speed and prints the ratio and the difference of
 the largest multipliers. Prints a table; asserts nothing.
 
-    python benchmarks/bench_floquet.py [--reps 5] [--old] [--speeds 0.1 0.16 ...]
+``--modes N`` runs the model on modes 1..N, and ``--continue`` times each speed after the first
+followed from the previous speed's orbit (``floquet(..., start=previous)``: natural continuation in the
+hub speed, what ``floquet_sweep`` also does; on three modes shooting from rest finds no orbit at 7.5,
+10 and 20 rad/s; docs/linear.md).
+
+    python benchmarks/bench_floquet.py [--reps 5] [--old] [--speeds 0.1 0.16 ...] [--modes 3 --continue]
 """
 
 from __future__ import annotations
@@ -79,16 +84,21 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5, help="repeated calls per speed (median)")
     ap.add_argument("--old", action="store_true", help="also time the replaced route (slow: up to a minute a speed)")
     ap.add_argument("--speeds", type=float, nargs="+", help="hub speeds [rad/s] (default: the problem file's)")
+    ap.add_argument("--modes", type=int, help="modes 1..N (default: the problem file's)")
+    ap.add_argument("--continue", dest="follow", action="store_true",
+                    help="each speed after the first followed from the previous speed's orbit")
     args = ap.parse_args()
     problem = load_problem(find_problem(PROBLEM))
     speeds = args.speeds or problem.options["speeds"]
     hub = problem.options["hub"]
+    modes = tuple(range(1, args.modes + 1)) if args.modes else problem.modes
 
     def fresh() -> armocp.ArmModel:
-        return armocp.ArmModel(problem.params, problem.modes)
+        return armocp.ArmModel(problem.params, modes)
 
-    print(f"{PROBLEM}: S1 = {problem.params.S1:g}, S2 = {problem.params.S2:g}, modes {problem.modes}, {hub} hub, "
-          f"rtol 1e-10, atol 1e-12, median of {args.reps}")
+    print(f"{PROBLEM}: S1 = {problem.params.S1:g}, S2 = {problem.params.S2:g}, modes {modes}, {hub} hub, "
+          f"rtol 1e-10, atol 1e-12, median of {args.reps}" + ("; each speed followed from the previous one's orbit"
+                                                              if args.follow else ""))
     head = f"{'Omega':>7} | {'first call':>10} | {'median':>8} | {'newton':>6} | {'max |mu|':>14} | {'growth':>10}"
     if args.old:
         head += f" | {'old route':>9} | {'ratio':>6} | {'|d max mu|':>10}"
@@ -96,17 +106,19 @@ def main() -> None:
     t0 = time.perf_counter()
     model = fresh()
     build = time.perf_counter() - t0
-    medians = []
+    medians, previous = [], None
     for i, Om in enumerate(speeds):
         first_model = model if i == 0 else fresh()
+        start = previous if args.follow else None
         times, res = [], None
         for k in range(args.reps + 1):
             t0 = time.perf_counter()
             try:
-                res = floquet(first_model if k == 0 else model, Om, hub)
+                res = floquet(first_model if k == 0 else model, Om, hub, start=start)
             except AnalysisError:
                 res = None
             times.append(time.perf_counter() - t0)
+        previous = res if res is not None else previous
         med = statistics.median(times[1:])
         medians.append(med)
         mu = res.max_multiplier if res is not None else math.nan

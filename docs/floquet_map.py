@@ -1,14 +1,18 @@
 """Floquet stability over hub speed for Table 1 with S1 = 100, S2 = 1e6 (the paper's Figs. 18-21 base).
 
-    python docs/floquet_map.py [--hub prescribed] [--out docs/floquet_map.csv]
+    python docs/floquet_map.py [--hub prescribed] [--out docs/floquet_map_steady.csv] [--modes 1] [--from-rest]
 
-Prints, for each steady hub speed, the largest Floquet multiplier modulus over the period pi/Omega
-and the growth rate log|mu|/T [1/s] (mode 1), the unstable ranges, and writes a CSV.
+Prints, for each steady hub speed, the largest Floquet multiplier modulus over the period pi/Omega,
+the growth rate log|mu|/T [1/s], how the orbit was found (from rest, or followed from the previous or
+the next speed: floquet_sweep's continuation) and the arm's tip deflection on it over its length (the
+steady rotation has the arm straight), the unstable ranges and the time, and writes a CSV.
+``--from-rest``: every speed found from rest alone (continuation=False, the route before 22 December 2026).
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 
 import numpy as np
 
@@ -20,17 +24,24 @@ SPEEDS = [0.1, 0.16, 0.3, 0.6, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 6.5, 7.0, 7.5, 8.0,
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--out", default="docs/floquet_map.csv")
+    ap.add_argument("--out", default="docs/floquet_map_steady.csv")
     ap.add_argument("--hub", default="prescribed", choices=["prescribed", "free"])
+    ap.add_argument("--modes", type=int, default=1, help="the model's modes 1..N (default 1)")
+    ap.add_argument("--from-rest", action="store_true", help="each speed from rest alone (no continuation)")
+    ap.add_argument("--speeds", type=float, nargs="+", default=SPEEDS)
     args = ap.parse_args()
-    model = armocp.ArmModel(armocp.ArmParameters.paper(S1=100.0, S2=1e6), (1,))
-    res = floquet_sweep(model, SPEEDS, args.hub, rtol=1e-9, atol=1e-11)
-    for s, mu, g in zip(res.hub_speeds, res.max_multiplier, res.growth):
-        print(f"Omega {s:7.3f} rad/s  max |mu| {mu:.9f}  growth {g:+.3e} 1/s")
-    print("unstable ranges (grid speeds):", res.unstable_ranges, "; no periodic orbit at:", list(res.no_orbit))
-    np.savetxt(args.out, np.c_[res.hub_speeds, res.max_multiplier, res.growth], delimiter=",", fmt="%.10g",
-               header="hub_speed_rad_s,max_multiplier,growth_1_s",
-               comments=f"# docs/floquet_map.py: Table 1, S1 = 100, S2 = 1e6, mode 1, {args.hub} hub, period pi/Omega\n")
+    model = armocp.ArmModel(armocp.ArmParameters.paper(S1=100.0, S2=1e6), tuple(range(1, args.modes + 1)))
+    t0 = time.perf_counter()
+    res = floquet_sweep(model, args.speeds, args.hub, rtol=1e-9, atol=1e-11, continuation=not args.from_rest)
+    elapsed = time.perf_counter() - t0
+    for s, mu, g, how, tip in zip(res.hub_speeds, res.max_multiplier, res.growth, res.found_by, res.tip_deflection):
+        print(f"Omega {s:7.3f} rad/s  max |mu| {mu:.9f}  growth {g:+.3e} 1/s  found by {how or '-':8s}  tip/l {tip:+.2e}")
+    print("unstable ranges (grid speeds):", res.unstable_ranges, "; no periodic orbit at:",
+          [float(s) for s in res.no_orbit], f"; {elapsed:.0f} s")
+    np.savetxt(args.out, np.c_[res.hub_speeds, res.max_multiplier, res.growth, res.tip_deflection], delimiter=",",
+               fmt="%.10g", header="hub_speed_rad_s,max_multiplier,growth_1_s,tip_deflection_over_length",
+               comments=f"# docs/floquet_map.py: Table 1, S1 = 100, S2 = 1e6, modes 1-{args.modes}, {args.hub} hub, "
+                        f"period pi/Omega, {'from rest' if args.from_rest else 'continuation'}\n")
 
 
 if __name__ == "__main__":

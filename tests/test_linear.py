@@ -265,7 +265,8 @@ def paper_base():
 def test_floquet_unstable_speed_of_the_paper_base_as_the_replaced_route_found(paper_base):
     """7.5 rad/s: docs/floquet_map.csv holds 16.51989356 from armocp 0.1.0's route (state and variational
     equations by CVODES BDF in every Newton shot, rtol 1e-9); the route of Adams state shots, Broyden
-    updates and one monodromy integration finds the same orbit and multiplier."""
+    updates and one monodromy integration finds the same orbit and multiplier from rest. That orbit has the
+    arm bent by 1.25 times its length: it is not the steady rotation, which is stable there (the next tests)."""
     r = floquet(paper_base, 7.5)
     assert r.max_multiplier == pytest.approx(16.51989356, rel=1e-8)
     assert np.log(r.max_multiplier) / r.period == pytest.approx(6.695406521, rel=1e-8)
@@ -279,12 +280,10 @@ def test_floquet_adams_and_bdf_agree(paper_base):
     np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), rtol=0, atol=1e-7)
 
 
-def test_floquet_orbit_and_monodromy_match_an_explicit_runge_kutta(paper_base):
-    """At 20 rad/s the returned orbit closes and the monodromy matrix is reproduced by scipy's DOP853
-    (explicit Runge-Kutta of order 8, an independent integrator) on the exact rotating-frame ODE."""
-    Om = 20.0
-    r = floquet(paper_base, Om)
-    fr = RotatingFrame(paper_base, "prescribed")
+def dop853_period(model, Om, orbit, period):
+    """z(T) and the monodromy matrix from scipy's DOP853 (explicit Runge-Kutta of order 8, an integrator
+    independent of CVODES) on the exact rotating-frame ODE and its variational equations, from z(0) = orbit."""
+    fr = RotatingFrame(model, "prescribed")
     n2 = 2 * fr.n
     z, t = ca.SX.sym("z", n2), ca.SX.sym("t")
     zd = fr.ode(z, 0.0, Om, t)
@@ -294,13 +293,86 @@ def test_floquet_orbit_and_monodromy_match_an_explicit_runge_kutta(paper_base):
         dz, A = f(y[:n2], time)
         return np.r_[np.array(dz).ravel(), (np.array(A) @ y[n2:].reshape(n2, n2, order="F")).ravel(order="F")]
 
-    sol = solve_ivp(rhs, (0.0, r.period), np.r_[r.orbit, np.eye(n2).ravel(order="F")], method="DOP853",
+    sol = solve_ivp(rhs, (0.0, period), np.r_[orbit, np.eye(n2).ravel(order="F")], method="DOP853",
                     rtol=1e-12, atol=1e-14)
     end = sol.y[:, -1]
-    assert np.abs(end[:n2] - r.orbit).max() < 1e-9 * np.abs(r.orbit).max()
-    M = end[n2:].reshape(n2, n2, order="F")
+    return end[:n2], end[n2:].reshape(n2, n2, order="F")
+
+
+def test_floquet_orbit_and_monodromy_match_an_explicit_runge_kutta(paper_base):
+    """At 20 rad/s the returned orbit closes and the monodromy matrix is reproduced by scipy's DOP853
+    (explicit Runge-Kutta of order 8, an independent integrator) on the exact rotating-frame ODE."""
+    Om = 20.0
+    r = floquet(paper_base, Om)
+    end, M = dop853_period(paper_base, Om, r.orbit, r.period)
+    assert np.abs(end - r.orbit).max() < 1e-9 * np.abs(r.orbit).max()
     np.testing.assert_allclose(r.monodromy, M, rtol=0, atol=1e-7 * np.abs(M).max())
     np.testing.assert_allclose(np.sort(np.abs(r.multipliers)), np.sort(np.abs(np.linalg.eigvals(M))), rtol=0, atol=1e-7)
+
+
+def test_continued_from_another_speed_floquet_finds_the_orbit_it_finds_from_rest(paper_base):
+    """Where the start from rest finds the steady rotation (10 rad/s), continuation from 20 rad/s finds the
+    same orbit and multipliers; the result carries its speed, hub and coordinates."""
+    direct = floquet(paper_base, 10.0)
+    followed = floquet(paper_base, 10.0, start=floquet(paper_base, 20.0))
+    np.testing.assert_allclose(followed.orbit, direct.orbit, rtol=0, atol=1e-9 * np.abs(direct.orbit).max())
+    np.testing.assert_allclose(np.sort_complex(followed.multipliers), np.sort_complex(direct.multipliers), rtol=0, atol=1e-7)
+    assert (followed.hub_speed, followed.hub, followed.coordinate_names) == (10.0, "prescribed", ("r", "s", "phi", "q1"))
+    assert abs(followed.tip_deflection) < 1e-9
+
+
+def test_at_7_5_rad_s_the_branch_from_10_rad_s_is_the_steady_rotation_and_it_is_stable(paper_base):
+    """Two periodic orbits at 7.5 rad/s: the start from rest finds one with the arm bent by 1.25 times its
+    length (q1 = -1.25, unstable: 16.52), the branch of steady rotation followed from 10 rad/s the arm
+    straight and the base displaced against the arm (r = -0.575 l, the supercritical side of the soft
+    direction's 6.72 rad/s critical speed), stable. DOP853 closes that orbit and gives its multipliers."""
+    rest = floquet(paper_base, 7.5)
+    assert rest.tip_deflection == pytest.approx(-1.251, abs=1e-3) and rest.max_multiplier > 16
+    r = floquet(paper_base, 7.5, start=floquet(paper_base, 10.0))
+    assert abs(r.tip_deflection) < 1e-9 and r.orbit[0] == pytest.approx(-0.5752, abs=1e-4)
+    assert r.stable and abs(r.max_multiplier - 1.0) < 1e-7
+    end, M = dop853_period(paper_base, 7.5, r.orbit, r.period)
+    assert np.abs(end - r.orbit).max() < 1e-9 * np.abs(r.orbit).max()
+    assert np.abs(np.abs(np.linalg.eigvals(M)) - 1.0).max() < 1e-6
+
+
+@pytest.mark.slow
+def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails():
+    """Three modes, 20 rad/s (the start from rest ends with its residual stuck at 4e-5: docs/linear.md):
+    followed from 18 rad/s, the orbit is the one-mode model's steady rotation to 2e-4 of its base offset,
+    with the arm straight; the monodromy matrix of the undamped arm has determinant 1 (Liouville: the flow
+    preserves volume) and its multipliers lie on the unit circle."""
+    m3 = ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2, 3))
+    r = floquet(m3, 20.0, start=floquet(m3, 18.0))
+    one = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1,)), 20.0)
+    assert r.orbit[0] == pytest.approx(one.orbit[0], rel=2e-4) and abs(r.tip_deflection) < 1e-9
+    assert abs(np.linalg.det(r.monodromy) - 1.0) < 1e-6
+    assert np.abs(np.abs(r.multipliers) - 1.0).max() < 1e-6
+
+
+@pytest.mark.parametrize("speeds", [[10.0, 7.5], [7.5, 10.0]])
+def test_a_sweep_keeps_the_steady_rotation_where_several_orbits_exist(paper_base, speeds):
+    """At 7.5 rad/s the start from rest finds the bent orbit; the sweep also follows the branch from the
+    neighbouring speed (before it or after it) and keeps the orbit with the arm straight: stable. Without
+    continuation each speed is found from rest, as before (7.5 rad/s: 16.52)."""
+    from armocp.linear import floquet_sweep
+    swept = floquet_sweep(paper_base, speeds)
+    at = speeds.index(7.5)
+    assert swept.found_by[at] == ("previous" if at == 1 else "next") and swept.found_by[1 - at] == "rest"
+    assert swept.unstable_ranges == [] and np.abs(swept.tip_deflection).max() < 1e-9 and swept.orbits.shape == (2, 8)
+    alone = floquet_sweep(paper_base, speeds, continuation=False)
+    assert alone.found_by.tolist() == ["rest", "rest"] and alone.max_multiplier[at] == pytest.approx(16.51989356, rel=1e-8)
+
+
+def test_floquet_start_must_be_a_result_on_the_same_model_and_hub(paper_base):
+    with pytest.raises(ValueError, match="start=ndarray: expected a FloquetResult"):
+        floquet(paper_base, 5.0, start=np.zeros(8))
+    two = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2)), 20.0)
+    with pytest.raises(ValueError, match="same model and hub"):
+        floquet(paper_base, 5.0, start=two)
+    from armocp.linear import floquet_sweep
+    with pytest.raises(ValueError, match="continuation='yes' is not a bool"):
+        floquet_sweep(paper_base, [5.0], continuation="yes")
 
 
 def test_floquet_prescribed_hub_keeps_the_exact_double_multiplier_one(paper_base):

@@ -41,9 +41,10 @@ def test_run_every_bundled_problem(path, tmp_path):
         assert (out / f).is_file(), f
     assert summary["problem"] == problem.name and summary["task"] == problem.task == returned["task"]
     assert set(summary) <= SUMMARY_SECTIONS[problem.task], set(summary) - SUMMARY_SECTIONS[problem.task]
-    if problem.task == "floquet":      # docs/linear.md: stable at 5, 10, 20 rad/s, unstable at 7.5 (6.7 /s)
-        f = summary["floquet"]
-        assert f["unstable_speeds_rad_s"] == [7.5] and f["largest_growth_rate_1_s"] == pytest.approx(6.70, abs=0.05)
+    if problem.task == "floquet":      # docs/linear.md: the steady rotation is stable at 5, 7.5, 10 and 20 rad/s
+        f = summary["floquet"]         # (7.5 rad/s: the branch followed from 5 rad/s; from rest, a bent orbit, 6.7 /s)
+        assert f["unstable_speeds_rad_s"] == [] and f["largest_growth_rate_1_s"] < 1e-6
+        assert f["found_by"][1] != "rest" and max(abs(v) for v in f["tip_deflection_over_length"]) < 1e-9
     if problem.task in ("rest_to_rest", "minimum_time"):
         assert summary["ocp"]["status"] == "solved"
         assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Literal
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
-from .._compiled import compiled
 from .._quiet import captured_stderr
 from ..errors import AnalysisError, InvalidArgument
 from ..model import ArmModel
-from .frame import Hub, RotatingFrame, _check_hub, _check_speed, _frame, _solve_equilibrium
+from .frame import Hub, RotatingFrame, _check_hub, _check_speed, _frame
+from .shooting import _ORBIT_SCALE, Method, _frozen_equilibrium, _periodic_orbit, _quasi_static_start, _shooting, _ShotFailed
+
+__all__ = ["monodromy", "FloquetResult", "floquet", "FloquetSweep", "floquet_sweep"]
 
 
 def monodromy(rhs: ca.Function, n: int, period: float, *, rtol: float = 1e-12, atol: float = 1e-14) -> NDArray:
@@ -63,7 +64,13 @@ class FloquetResult:
     orbit : ndarray, shape (2n,), or None
         z(0) = (h, h') on the periodic orbit (set by :func:`floquet`; None otherwise).
     newton_iterations : int
-        Shooting steps (Newton and Broyden) that found the orbit.
+        Shooting steps (Newton and Broyden) that found the orbit (every step of a continuation).
+    hub_speed : float or None
+        Omega [rad/s] of the steady rotation (set by :func:`floquet`).
+    hub : str or None
+        ``"prescribed"`` or ``"free"`` (set by :func:`floquet`).
+    coordinate_names : tuple of str
+        Names of the coordinates h in ``orbit`` = (h, h'), e.g. ("r", "s", "phi", "q1") (set by :func:`floquet`).
     """
 
     period: float                          # [s]
@@ -71,6 +78,24 @@ class FloquetResult:
     multipliers: NDArray[np.complex128]    # (2n,)
     orbit: NDArray[np.float64] | None = None   # z(0) = (h, h') on the periodic orbit, (2n,) (floquet only)
     newton_iterations: int = 0             # shooting steps (Newton and Broyden) that found the orbit
+    hub_speed: float | None = None         # [rad/s] (floquet only)
+    hub: str | None = None                 # "prescribed" | "free" (floquet only)
+    coordinate_names: tuple[str, ...] = ()  # of h in orbit = (h, h') (floquet only)
+
+    @property
+    def tip_deflection(self) -> float:
+        """The arm's tip deflection on the orbit at t = 0, over the arm's length: the sum of the modal
+        coordinates q_i (each the tip deflection of mode i over l) [-]; nan without an orbit.
+
+        Where several periodic orbits exist at one speed, this tells the steady rotation (the arm nearly
+        straight: a deflection of the order of the centrifugal one, 1e-13 on the paper's arm at Psi = 0)
+        from orbits the model is not made for (the arm bent by its own length, as shooting from rest finds
+        at 7.5 rad/s on the paper's anisotropic base: -1.25; docs/linear.md).
+        """
+        names = self.coordinate_names
+        if self.orbit is None or not names:
+            return math.nan
+        return float(sum(self.orbit[i] for i, name in enumerate(names) if name.startswith("q")))
 
     @property
     def exponents(self) -> NDArray[np.complex128]:
@@ -93,225 +118,53 @@ class FloquetResult:
         return self.max_multiplier <= 1.0 + 1e-7
 
 
-def _frozen_equilibrium(fr: RotatingFrame, Om: float) -> NDArray:
-    """Equilibrium of the rotating-frame equations frozen at t = 0 (a starting guess for shooting)."""
-    try:
-        return _solve_equilibrium(fr, Om, np.zeros(fr.n))
-    except AnalysisError:
-        return np.zeros(fr.n)
+#: continuation in hub speed: the Jacobians allowed per step, and the smallest step (a fraction of the whole change)
+_CONTINUATION_NEWTON, _CONTINUATION_MIN_STEP = 6, 1.0 / 16
 
 
-#: the quasi-static start is used when the base forcing 2 Omega is this many times slower than the frozen system
-_QUASI_STATIC_SEPARATION = 3.0
+def _start_of(start: object, fr: RotatingFrame) -> tuple[float, NDArray]:
+    """(speed, orbit) of a ``start`` for :func:`floquet`, checked against the frame it is used in."""
+    if not isinstance(start, FloquetResult) or start.orbit is None or start.hub_speed is None:
+        raise InvalidArgument(f"start={type(start).__name__}: expected a FloquetResult returned by floquet "
+                              "(its orbit and hub_speed)")
+    if start.hub != fr.hub or start.orbit.shape != (2 * fr.n,):
+        raise InvalidArgument(f"start: an orbit of {start.orbit.size} states on a {start.hub!r} hub, where this model "
+                              f"and hub={fr.hub!r} have {2 * fr.n}: pass a result of floquet on the same model and hub")
+    return float(start.hub_speed), np.asarray(start.orbit, dtype=float)
 
 
-def _quasi_static_start(fr: RotatingFrame, Om: float, h0: NDArray) -> NDArray | None:
-    """z(0) = (h, h') of the quasi-static motion, or None where the forcing is not slow.
+def _continued(shots, Om0: float, x0: NDArray, Om: float, free: list[int], max_newton: int) -> tuple[NDArray, int]:
+    """The orbit at Om followed from the orbit x0 at Om0 by natural continuation in the hub speed.
 
-    At a low speed the base, forced at 2 Omega, follows the equilibrium of the equations frozen at
-    each instant (the springs turned to that instant's angle): h(t) ~ h_eq(t). When 2 Omega is
-    below a third of every frequency of the frozen linearisation at t = 0 (all of them oscillatory),
-    this returns h_eq(0) and its rate (a central difference over +-1e-3 / Omega): a start on the
-    periodic orbit up to O((2 Omega / omega)^2), where the frozen equilibrium at rest (h' = 0) is a
-    start that sets the base ringing at every shot. None otherwise (near and above the base's
-    frequencies the motion is not quasi-static).
+    The first step tries the whole change; a step whose shooting fails is halved (down to 1/16 of the
+    whole change), one that succeeds is doubled for the next, and from the second step on the start
+    is extrapolated through the last two orbits (a secant predictor). Each step allows
+    min(max_newton, 6) Jacobians. Returns (orbit, shooting steps in all); AnalysisError where the
+    branch cannot be followed to Om.
     """
-    n = fr.n
-    keep = [i for i in range(n) if i != fr.i_phi]
-
-    def build() -> ca.Function:
-        h, z, Om_s, t = ca.SX.sym("h", n), ca.SX.sym("z", 2 * n), ca.SX.sym("Omega"), ca.SX.sym("t")
-        zd = fr.ode(z, 0.0, Om_s, t)
-        A = ca.Function("A", [z, Om_s, t], [ca.jacobian(zd, z)])(ca.vertcat(h, ca.SX.zeros(n)), Om_s, t)
-        acc = fr.ode(ca.vertcat(h, ca.SX.zeros(n)), 0.0, Om_s, t)[n:][keep]
-        return ca.Function("floquet_frozen", [h, Om_s, t], [acc, ca.jacobian(acc, h)[:, keep], A])
-
-    f = fr.model.cached(f"linear.floquet_frozen.{fr.hub}", build)
-
-    def equilibrium(t: float) -> NDArray | None:
-        h = h0.copy()
-        for _ in range(30):
-            r, J, _A = (np.array(v) for v in f(h, Om, t))
-            try:
-                step = np.linalg.solve(J, r.ravel())
-            except np.linalg.LinAlgError:
-                return None
-            h[keep] -= step
-            if np.abs(step).max() <= 1e-14 * max(_ORBIT_SCALE, float(np.abs(h).max())):
-                return h
-        return None
-
-    A = np.array(f(h0, Om, 0.0)[2])
-    lam = np.linalg.eigvals(A)
-    lam = lam[np.abs(lam) > 1e-9 * max(1.0, float(np.abs(lam).max()))]      # phi's double zero aside
-    if lam.size == 0 or np.any(np.abs(lam.real) > 1e-6 * np.abs(lam)) or 2 * Om * _QUASI_STATIC_SEPARATION > np.abs(lam).min():
-        return None
-    d = 1e-3 / Om
-    h, hp, hm = equilibrium(0.0), equilibrium(d), equilibrium(-d)
-    if h is None or hp is None or hm is None:
-        return None
-    return np.r_[h, (hp - hm) / (2 * d)]
-
-
-Method = Literal["adams", "bdf"]
-
-#: tolerances (relative, absolute) of the state shots whose residuals Newton drives to zero
-_STATE_TOL = (1e-13, 1e-15)
-#: tolerances of the Newton Jacobians (a step's direction, not the answer): far from the orbit, near it
-_JACOBIAN_TOL = ((1e-4, 1e-6), (1e-6, 1e-8))
-#: a periodic orbit: max |z(T) - z(0)| <= _ORBIT_TOL * max(_ORBIT_SCALE, max |z(0)|)
-_ORBIT_TOL, _ORBIT_SCALE = 1e-10, 1e-3
-
-
-#: how much tighter functional iteration's tolerances are than the Newton route's (measured: its monodromy is more accurate)
-_FUNCTIONAL_TIGHTER = 100.0
-
-
-def _compiled_dae(name: str, dae: dict) -> tuple[dict, bool]:
-    """The DAE with its right-hand side compiled (an MX call of the compiled function), if a compiler works."""
-    f, ok = compiled(f"{name}_rhs", [dae["t"], dae["x"], dae["p"]], [dae["ode"]])
-    if not ok:
-        return dae, False
-    t, x, p = (ca.MX.sym(k, dae[k].sparsity()) for k in ("t", "x", "p"))
-    return {"x": x, "p": p, "t": t, "ode": f(t, x, p)}, True
-
-
-class _ShotFailed(Exception):
-    """A shooting integration stopped (CVODES failure): the trial point is rejected."""
-
-
-class _Shooting:
-    """The integrators of Newton shooting over one period, for every hub speed of one rotating frame.
-
-    Time is scaled by the period, tau = t / T with T = pi / Omega, and the state by a length c,
-    z = c y (the size of the orbit, so that the tolerances are relative to it: at low speed the orbit
-    is small, r ~ Omega^2); Omega and c are the integrators' parameters, so one set serves all speeds
-    (built once per model, hub, method and tolerances):
-
-    * ``state``: the state alone, z(0) -> z(T), at rtol 1e-13 (cheap: the orbit is smooth), for the
-      shooting residuals;
-    * ``jacobians``: the state and the variational equations Z' = A(t) Z, Z(0) = I at rtol 1e-4 far
-      from the orbit and 1e-6 near it, for the directions of Newton steps;
-    * ``monodromy``: the same at the requested tolerance, once, on the converged orbit.
-    """
-
-    def __init__(self, fr: RotatingFrame, method: Method, rtol: float, atol: float) -> None:
-        n2 = 2 * fr.n
-        y, tau, Om, c = ca.SX.sym("y", n2), ca.SX.sym("tau"), ca.SX.sym("Omega"), ca.SX.sym("c")
-        T = ca.pi / Om
-        z = ca.SX.sym("z", n2)
-        zd = fr.ode(z, 0.0, Om, T * tau)
-        f = ca.Function("floquet_rhs", [z, Om, tau], [zd, ca.jacobian(zd, z)])
-        zd_y, A_y = f(c * y, Om, tau)
-        Z = ca.SX.sym("Z", n2, n2)
-        p = ca.vertcat(Om, c)
-        yd = T * zd_y / c
-        variational = {"x": ca.vertcat(y, ca.vec(Z)), "p": p, "t": tau, "ode": ca.vertcat(yd, ca.vec(T * ca.mtimes(A_y, Z)))}
-        self.n = n2
-        self.method = method
-        self.compiled = False
-        if method == "adams":
-            variational, self.compiled = _compiled_dae("floquet_variational", variational)
-        # the state shots stay interpreted, with Newton iterations: compiled they took as long (measured)
-        self.state = self._integrator("floquet_state", {"x": y, "p": p, "t": tau, "ode": yd}, *_STATE_TOL, 10**6, False)
-        # compiled, the variational equations are solved by functional iteration, which needs no
-        # Jacobian (CasADi's of a compiled function is interpreted), at 100 times tighter tolerances:
-        # a monodromy matrix more accurate than Newton's at rtol (docs/linear.md, Speed: Floquet analysis)
-        tighten = _FUNCTIONAL_TIGHTER if self.compiled else 1.0
-        self.jacobians = tuple(self._integrator(f"floquet_jacobian_{k}", variational, max(rtol, tol[0]) / tighten,
-                                                max(atol, tol[1]) / tighten, 10**7, self.compiled)
-                               for k, tol in enumerate(_JACOBIAN_TOL))
-        self.monodromy = self._integrator("floquet_monodromy", variational, rtol / tighten, atol / tighten, 10**7,
-                                          self.compiled)
-
-    def _integrator(self, name: str, dae: dict, rtol: float, atol: float, max_steps: int, functional: bool) -> ca.Function:
-        options = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps, "linear_multistep_method": self.method}
-        if functional:
-            options["nonlinear_solver_iteration"] = "functional"
-        return ca.integrator(name, "cvodes", dae, 0.0, 1.0, options)
-
-    def _call(self, F: ca.Function, y0: NDArray, Om: float, c: float) -> NDArray:
+    done, x, previous = Om0, x0, None
+    step, steps, budget = Om - Om0, 0, min(max_newton, _CONTINUATION_NEWTON)
+    while True:
+        target = Om if abs(Om - done) <= abs(step) else done + step
+        guess = x if previous is None else x + (x - previous[1]) * (target - done) / (done - previous[0])
         try:
-            return np.array(F(x0=y0, p=[Om, c])["xf"]).ravel()
-        except RuntimeError as e:                 # CVODES stopped (too much work, step size underflow)
-            raise _ShotFailed(str(e).strip().splitlines()[-1]) from None
-
-    def residual(self, x: NDArray, Om: float, c: float) -> NDArray:
-        """z(T) - z(0) from the state shot, z(0) = x, state scale c."""
-        return c * self._call(self.state, x / c, Om, c) - x
-
-    def fundamental(self, F: ca.Function, x: NDArray, Om: float, c: float) -> tuple[NDArray, NDArray]:
-        """(z(T) - z(0), Z(T)) from the variational integrator F."""
-        out = self._call(F, np.r_[x / c, np.eye(self.n).ravel(order="F")], Om, c)
-        return c * out[:self.n] - x, out[self.n:].reshape((self.n, self.n), order="F")
-
-
-def _shooting(fr: RotatingFrame, method: Method, rtol: float, atol: float) -> _Shooting:
-    return fr.model.cached(f"linear.floquet_shooting.{fr.hub}.{method}.{rtol!r}.{atol!r}",
-                           lambda: _Shooting(fr, method, rtol, atol))
-
-
-def _periodic_orbit(shots: _Shooting, Om: float, x: NDArray, free: list[int], max_newton: int) -> tuple[NDArray, int]:
-    """Newton shooting for z(0) of the periodic orbit from the guess x; (z(0), steps taken).
-
-    A Newton step (its Jacobian integrated from the variational equations) is halved, up to 20
-    times, until the largest residual decreases. While full steps divide the residual by ten or more
-    (Newton's local convergence), the Jacobian is updated by rank one (Broyden) from the step and the
-    change of the residual instead of being integrated again; a Broyden step must at least halve the
-    residual, or the Jacobian is integrated again for it. (Broyden steps used farther from the orbit
-    led to no orbit with three modes, where Newton finds one.) ``max_newton`` bounds the Jacobians
-    integrated.
-    """
-    n2 = x.size
-    c = max(_ORBIT_SCALE, float(np.abs(x).max()))       # the state scale of the integrations
-    r = shots.residual(x, Om, c)
-    G = None                         # d residual / d z(0)[free], (n2, n_free)
-    jacobians = steps = 0
-    while np.abs(r).max() > _ORBIT_TOL * max(_ORBIT_SCALE, np.abs(x).max()):
-        size = np.abs(r).max()
-        step = np.zeros(n2)
-        if G is not None:                        # a quasi-Newton step: full, and it must halve the residual
-            step[free] = np.linalg.lstsq(G, -r, rcond=None)[0]
-            try:
-                r_new = shots.residual(x + step, Om, c)
-            except _ShotFailed:
-                r_new = np.full(n2, np.inf)
-            if not np.abs(r_new).max() <= 0.5 * size:
-                G = None
-                continue
-            full = True
-        else:
-            if jacobians == max_newton:
-                raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (shooting did not "
-                                    f"converge; residual {size:.2e})")
-            near = size <= 1e-2 * max(_ORBIT_SCALE, np.abs(x).max())
-            G = (shots.fundamental(shots.jacobians[1 if near else 0], x, Om, c)[1] - np.eye(n2))[:, free]
-            jacobians += 1
-            step[free] = np.linalg.lstsq(G, -r, rcond=None)[0]
-            full = True
-            for _ in range(20):
-                try:
-                    r_new = shots.residual(x + step, Om, c)
-                except _ShotFailed:
-                    r_new = np.full(n2, np.inf)
-                if np.abs(r_new).max() < size:
-                    break
-                step *= 0.5
-                full = False
-            if not np.all(np.isfinite(r_new)):
-                raise _ShotFailed("every trial step of a Newton iteration failed to integrate")
-        if full and np.abs(r_new).max() <= 0.1 * size:      # converging fast: update the Jacobian by rank one
-            s = step[free]
-            G = G + np.outer(r_new - r - G @ s, s) / (s @ s)
-        else:
-            G = None
-        x, r = x + step, r_new
-        steps += 1
-    return x, steps
+            y, k = _periodic_orbit(shots, target, guess, free, budget)
+        except (AnalysisError, _ShotFailed):
+            step *= 0.5
+            if abs(step) < _CONTINUATION_MIN_STEP * abs(Om - Om0):
+                raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s by continuation from "
+                                    f"{Om0:g} rad/s: the branch was followed to {done:g} rad/s, and shooting failed "
+                                    f"at every step beyond it down to {abs(2 * step):.3g} rad/s") from None
+            continue
+        previous, done, x, steps = (done, x), target, y, steps + k
+        if target == Om:
+            return x, steps
+        step *= 2.0
 
 
 def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol: float = 1e-10,
-            atol: float = 1e-12, max_newton: int = 20, method: Method = "adams") -> FloquetResult:
+            atol: float = 1e-12, max_newton: int = 20, method: Method = "adams",
+            start: FloquetResult | None = None) -> FloquetResult:
     """Floquet analysis of steady rotation on an anisotropic base (S1 != S2).
 
     In the rotating frame the base springs vary with 2 theta, so the equations are periodic with
@@ -324,19 +177,25 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     matrix (it is block-triangular; the eigenvalues of the whole would split the Jordan block of 1 by
     the square root of the round-off, |mu| - 1 ~ 1e-8 to 2e-7).
 
-    Newton starts from the frozen-time (t = 0) equilibrium (at low speed, where the base follows
-    it quasi-statically, with its rate of change) and halves a step until the largest residual
-    decreases; the orbit is accepted when the residual max |z(T) - z(0)| is below 1e-10
-    max(1e-3, max |z(0)|), as before. What changed is what each step costs: the residuals come
-    from integrating the state alone (rtol 1e-13 relative to the orbit's size), the Jacobians from
-    the variational equations at rtol 1e-4 far from the orbit and 1e-6 near it (a step's direction
+    Several periodic orbits can exist at one speed, and which one shooting finds depends on its start.
+    Without ``start``, Newton starts from the frozen-time (t = 0) equilibrium (at low speed, where the base follows
+    it quasi-statically, with its rate of change); with ``start`` (the result of this function at another speed,
+    on the same model and hub) the orbit is followed from that speed to this one by natural continuation in the
+    hub speed (steps halved where shooting fails, secant predictor), which keeps to one branch of steady
+    rotation and finds orbits that the start from rest misses (three modes: 10 and 20 rad/s on the paper's
+    anisotropic base; docs/linear.md). :func:`floquet_sweep` continues from speed to speed.
+
+    Newton halves a step until the largest residual decreases; the orbit is accepted when the residual max
+    |z(T) - z(0)| is below 1e-10 max(1e-3, max |z(0)|), as before. What changed is what each step costs: the
+    residuals come from integrating the state alone (rtol 1e-13 relative to the orbit's size), the Jacobians
+    from the variational equations at rtol 1e-4 far from the orbit and 1e-6 near it (a step's direction
     needs no more), with Broyden updates between them while full steps halve the residual, and the
-    variational equations are integrated at ``rtol`` once, on the converged orbit, for the monodromy
-    matrix. The integrators (time scaled by the period; the speed and the orbit's size parameters)
-    are built on the first call and kept with the model for every speed. Where a C compiler works
-    and the system is small (one mode), the variational equations are compiled and integrated with
-    functional iteration at rtol / 100 (more accurate than the interpreted route at rtol, and about
-    four times faster; ``ARMOCP_JIT=0`` turns it off; docs/linear.md, "Speed: Floquet analysis").
+    variational equations are integrated at ``rtol`` once, on the converged orbit, for the monodromy matrix.
+    The integrators (time scaled by the period; the speed and the orbit's size parameters) are built on the
+    first call and kept with the model for every speed. Where a C compiler works and the system is small
+    (one mode), the variational equations are compiled and integrated with functional iteration at rtol /
+    100 (more accurate than the interpreted route at rtol, and about four times faster; ``ARMOCP_JIT=0``
+    turns it off; docs/linear.md, "Speed: Floquet analysis").
 
     Parameters
     ----------
@@ -355,6 +214,8 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
         oscillatory, not stiff (the base's 670-735 rad/s modes are undamped and must be resolved
         either way), and Adams (orders up to 12) takes 3-4x fewer steps than BDF (up to 5) for a
         monodromy matrix about ten times more accurate at the same rtol (docs/linear.md).
+    start : FloquetResult, optional
+        An orbit at another speed to continue from (a result of this function on the same model and hub).
 
     Returns
     -------
@@ -366,10 +227,11 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     ------
     InvalidArgument
         ``hub_speed`` is not a finite number > 0, ``hub`` is neither "prescribed" nor "free",
-        ``method`` is neither "adams" nor "bdf", ``max_newton`` is not an integer >= 0, or ``rtol`` or
-        ``atol`` is not > 0.
+        ``method`` is neither "adams" nor "bdf", ``max_newton`` is not an integer >= 0, ``rtol`` or
+        ``atol`` is not > 0, or ``start`` is not a result of this function on a model and hub of the same size.
     AnalysisError
-        No periodic steady rotation found (shooting did not converge, or an integration failed).
+        No periodic steady rotation found (shooting did not converge, the branch could not be followed
+        from ``start``, or an integration failed).
     """
     Om = _check_speed(hub_speed)
     if Om <= 0:
@@ -379,6 +241,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     max_newton = _validate.integer("max_newton", max_newton, low=0)
     rtol, atol = _validate.positive("rtol", rtol), _validate.positive("atol", atol)
     fr = _frame(model, _check_hub(hub))
+    origin = None if start is None else _start_of(start, fr)
     shots = _shooting(fr, method, rtol, atol)
     n = fr.n
     # phi(0) = 0 (phi is cyclic); a prescribed hub also has phi' = 0; on a free hub phi(T) = 0 asks
@@ -387,15 +250,12 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     x[:n] = _frozen_equilibrium(fr, Om)
     fixed = {fr.i_phi} | ({n + fr.i_phi} if fr.hub == "prescribed" else set())
     free = [i for i in range(2 * n) if i not in fixed]
-    start = _quasi_static_start(fr, Om, x[:n])
     with captured_stderr():                       # CVODES's warnings about failing trial steps
         try:
-            try:
-                x, iterations = _periodic_orbit(shots, Om, x if start is None else start, free, max_newton)
-            except (AnalysisError, _ShotFailed):
-                if start is None:
-                    raise
-                x, iterations = _periodic_orbit(shots, Om, x, free, max_newton)    # the frozen start after all
+            if origin is not None:
+                x, iterations = _continued(shots, origin[0], origin[1], Om, free, max_newton)
+            else:
+                x, iterations = _from_rest(shots, fr, Om, x, free, max_newton)
             Mo = shots.fundamental(shots.monodromy, x, Om, max(_ORBIT_SCALE, float(np.abs(x).max())))[1]
         except _ShotFailed as e:
             raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (an integration over one "
@@ -409,7 +269,18 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     else:
         multipliers = np.linalg.eigvals(Mo)
     return FloquetResult(period=math.pi / Om, monodromy=Mo, multipliers=multipliers, orbit=x,
-                         newton_iterations=iterations)
+                         newton_iterations=iterations, hub_speed=Om, hub=fr.hub, coordinate_names=fr.coordinate_names)
+
+
+def _from_rest(shots, fr: RotatingFrame, Om: float, x: NDArray, free: list[int], max_newton: int) -> tuple[NDArray, int]:
+    """Shooting from the quasi-static start where there is one, else (or if it fails) from the frozen equilibrium x."""
+    start = _quasi_static_start(fr, Om, x[:fr.n])
+    try:
+        return _periodic_orbit(shots, Om, x if start is None else start, free, max_newton)
+    except (AnalysisError, _ShotFailed):
+        if start is None:
+            raise
+        return _periodic_orbit(shots, Om, x, free, max_newton)    # the frozen start after all
 
 
 @dataclasses.dataclass(frozen=True)
@@ -428,6 +299,13 @@ class FloquetSweep:
         (first, last) grid speeds [rad/s] of each run of speeds whose growth exceeds the sweep's ``tol``.
     hub : str
         ``"prescribed"`` or ``"free"``, as passed to :func:`floquet_sweep`.
+    orbits : ndarray, shape (n_speeds, 2n), or None
+        z(0) = (h, h') of the orbit at each speed (:attr:`FloquetResult.orbit`); nan rows where none was found.
+    found_by : ndarray of str, shape (n_speeds,), or None
+        How each speed's orbit was found: ``"rest"`` (shooting from rest), ``"previous"`` (followed from the
+        previous speed's orbit), ``"next"`` (followed back from the next speed's), ``""`` where none was.
+    tip_deflection : ndarray, shape (n_speeds,), or None
+        :attr:`FloquetResult.tip_deflection` of each orbit [-] (tip deflection at t = 0 over the arm's length).
     """
 
     hub_speeds: NDArray[np.float64]
@@ -435,6 +313,9 @@ class FloquetSweep:
     growth: NDArray[np.float64]            # log(max |mu|) / period [1/s]
     unstable_ranges: list[tuple[float, float]]
     hub: str
+    orbits: NDArray[np.float64] | None = None          # (n_speeds, 2n)
+    found_by: NDArray[np.str_] | None = None           # (n_speeds,) "rest" | "previous" | "next" | ""
+    tip_deflection: NDArray[np.float64] | None = None  # (n_speeds,) [-]
 
     @property
     def no_orbit(self) -> NDArray[np.float64]:
@@ -443,12 +324,22 @@ class FloquetSweep:
 
 
 def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed", *, tol: float = 1e-5,
-                  rtol: float = 1e-10, atol: float = 1e-12) -> FloquetSweep:
+                  rtol: float = 1e-10, atol: float = 1e-12, continuation: bool = True,
+                  progress: bool = False) -> FloquetSweep:
     """:func:`floquet` at each speed; speeds whose growth rate exceeds ``tol`` [1/s] are unstable.
 
+    Several periodic orbits can exist at one speed: on the paper's anisotropic base at 7.5 rad/s (one mode)
+    shooting from rest finds one with the arm bent by 1.25 times its length (unstable, 16.5), where the
+    steady rotation, followed from 10 rad/s, has the arm straight and is stable (docs/linear.md). With
+    ``continuation`` (the default) the sweep takes the speeds in the order given and follows each speed's
+    orbit from the previous speed's (``floquet(..., start=previous)``) and finds it from rest (with 6
+    Newton Jacobians where the branch was followed, 20 where not), then goes back over the speeds
+    following each from the next speed's, and keeps at each speed the orbit with the least arm motion
+    (max |q_i| + max |q_i'| / Omega at t = 0; of one orbit found twice, the first): the steady rotation.
+    Up to three shootings per speed; ``found_by`` says which one each orbit came from,
+    ``tip_deflection`` what it is. Without continuation each speed is found from rest alone.
     ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable speeds. Where no
-    periodic steady rotation exists (shooting fails near a resonance of the 2 Omega base forcing)
-    the multiplier is nan; ``no_orbit`` lists those speeds.
+    periodic orbit is found the multiplier is nan; ``no_orbit`` lists those speeds.
 
     Parameters
     ----------
@@ -462,34 +353,81 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
         Growth rate [1/s] above which a speed counts as unstable.
     rtol, atol : float
         CVODES tolerances of each monodromy integration.
+    continuation : bool
+        Also follow the orbits from speed to speed, both ways, and keep the steady rotation (True), or find
+        each speed's orbit from rest alone (False: as before 22 December 2026).
+    progress : bool
+        A progress bar over the speeds on stderr.
 
     Returns
     -------
     FloquetSweep
-        max |mu| and the growth rate at each speed, and the unstable speed ranges.
+        max |mu| and the growth rate at each speed, the unstable speed ranges, and the orbits.
 
     Raises
     ------
     InvalidArgument
-        ``hub_speeds`` is empty, not finite or not all > 0, or ``hub`` is neither "prescribed" nor "free".
+        ``hub_speeds`` is empty, not finite or not all > 0, ``hub`` is neither "prescribed" nor "free", or
+        ``continuation`` is not a bool.
     """
+    from tqdm.std import tqdm
+
     speeds = np.asarray(hub_speeds, dtype=float).ravel()
     if speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
         raise InvalidArgument("hub_speeds must be finite and > 0 [rad/s]")
-    mu = np.full(speeds.size, np.nan)
-    for i, s in enumerate(speeds):
+    hub, continuation = _check_hub(hub), _validate.flag("continuation", continuation)
+    kept: list[FloquetResult | None] = [None] * speeds.size
+    found_by = np.full(speeds.size, "", dtype="<U8")
+
+    def keep(i: int, start: FloquetResult | None, how: str, max_newton: int = 20) -> None:
         try:
-            mu[i] = floquet(model, float(s), hub, rtol=rtol, atol=atol).max_multiplier
+            r = floquet(model, float(speeds[i]), hub, rtol=rtol, atol=atol, start=start, max_newton=max_newton)
         except AnalysisError:
-            pass                     # no periodic steady state (a forced resonance): reported as nan
+            return                   # no orbit this way (a forced resonance, a lost branch)
+        old = kept[i]
+        if old is None or (not _same_orbit(r, old) and _arm_motion(r) < _arm_motion(old)):
+            kept[i], found_by[i] = r, how
+
+    bar = tqdm(total=speeds.size * (3 if continuation else 1) - (2 if continuation else 0), desc="floquet",
+               unit="shot", disable=not progress, leave=False)
+    for i in range(speeds.size):
+        if continuation and i > 0 and kept[i - 1] is not None:
+            keep(i, kept[i - 1], "previous")
+        # from rest too, where several orbits may exist; briefly where the branch was followed here
+        keep(i, None, "rest", 20 if kept[i] is None else _CONTINUATION_NEWTON)
+        bar.update(2 if continuation and i > 0 else 1)
+    for i in range(speeds.size - 2, -1, -1) if continuation else ():
+        if kept[i + 1] is not None:
+            keep(i, kept[i + 1], "next")
+        bar.update(1)
+    bar.close()
+    mu = np.array([np.nan if r is None else r.max_multiplier for r in kept])
+    tip = np.array([np.nan if r is None else r.tip_deflection for r in kept])
+    orbits = np.full((speeds.size, 2 * _frame(model, hub).n), np.nan)
+    for i, r in enumerate(kept):
+        if r is not None:
+            orbits[i] = r.orbit
     growth = np.log(mu) * speeds / math.pi
     bad = growth > tol
-    ranges, start = [], None
+    ranges, first = [], None
     for i, b in enumerate(bad):
-        if b and start is None:
-            start = i
-        if start is not None and (not b or i == bad.size - 1):
+        if b and first is None:
+            first = i
+        if first is not None and (not b or i == bad.size - 1):
             end = i if b else i - 1
-            ranges.append((float(speeds[start]), float(speeds[end])))
-            start = None
-    return FloquetSweep(hub_speeds=speeds, max_multiplier=mu, growth=growth, unstable_ranges=ranges, hub=hub)
+            ranges.append((float(speeds[first]), float(speeds[end])))
+            first = None
+    return FloquetSweep(hub_speeds=speeds, max_multiplier=mu, growth=growth, unstable_ranges=ranges, hub=hub,
+                        orbits=orbits, found_by=found_by, tip_deflection=tip)
+
+
+def _same_orbit(a: FloquetResult, b: FloquetResult) -> bool:
+    """Whether two results are one orbit: z(0) within 1e-6 of its size (shooting closes it to 1e-10)."""
+    return bool(np.abs(a.orbit - b.orbit).max() <= 1e-6 * max(_ORBIT_SCALE, float(np.abs(b.orbit).max())))
+
+
+def _arm_motion(r: FloquetResult) -> float:
+    """How much the arm moves on the orbit at t = 0: max |q_i| + max |q_i'| / Omega [-] (0 for the straight arm)."""
+    n = len(r.coordinate_names)
+    q = [i for i, name in enumerate(r.coordinate_names) if name.startswith("q")]
+    return float(np.abs(r.orbit[q]).max() + np.abs(r.orbit[[n + i for i in q]]).max() / r.hub_speed) if q else 0.0
