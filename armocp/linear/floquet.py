@@ -118,8 +118,9 @@ class FloquetResult:
         return self.max_multiplier <= 1.0 + 1e-7
 
 
-#: continuation in hub speed: the Jacobians allowed per step, and the smallest step (a fraction of the whole change)
-_CONTINUATION_NEWTON, _CONTINUATION_MIN_STEP = 6, 1.0 / 16
+#: continuation in hub speed: the Jacobians allowed per step, the halvings of a Newton step within one, and the
+#: smallest step (a fraction of the whole change)
+_CONTINUATION_NEWTON, _CONTINUATION_HALVINGS, _CONTINUATION_MIN_STEP = 6, 4, 1.0 / 16
 
 
 def _start_of(start: object, fr: RotatingFrame) -> tuple[float, NDArray]:
@@ -137,10 +138,11 @@ def _continued(shots, Om0: float, x0: NDArray, Om: float, free: list[int], max_n
     """The orbit at Om followed from the orbit x0 at Om0 by natural continuation in the hub speed.
 
     The first step tries the whole change; a step whose shooting fails is halved (down to 1/16 of the
-    whole change), one that succeeds is doubled for the next, and from the second step on the start
-    is extrapolated through the last two orbits (a secant predictor). Each step allows
-    min(max_newton, 6) Jacobians. Returns (orbit, shooting steps in all); AnalysisError where the
-    branch cannot be followed to Om.
+    whole change), one that succeeds is doubled for the next, and from the second step on the start is
+    extrapolated through the last two orbits (a secant predictor). Each step allows min(max_newton, 6)
+    Jacobians, and fails where a Newton step does not decrease the residual within 4 halvings (a start
+    too far from the orbit: the speed step is halved instead). Returns (orbit, shooting steps in all);
+    AnalysisError where the branch cannot be followed to Om.
     """
     done, x, previous = Om0, x0, None
     step, steps, budget = Om - Om0, 0, min(max_newton, _CONTINUATION_NEWTON)
@@ -148,7 +150,7 @@ def _continued(shots, Om0: float, x0: NDArray, Om: float, free: list[int], max_n
         target = Om if abs(Om - done) <= abs(step) else done + step
         guess = x if previous is None else x + (x - previous[1]) * (target - done) / (done - previous[0])
         try:
-            y, k = _periodic_orbit(shots, target, guess, free, budget)
+            y, k = _periodic_orbit(shots, target, guess, free, budget, _CONTINUATION_HALVINGS)
         except (AnalysisError, _ShotFailed):
             step *= 0.5
             if abs(step) < _CONTINUATION_MIN_STEP * abs(Om - Om0):
@@ -332,14 +334,14 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
     shooting from rest finds one with the arm bent by 1.25 times its length (unstable, 16.5), where the
     steady rotation, followed from 10 rad/s, has the arm straight and is stable (docs/linear.md). With
     ``continuation`` (the default) the sweep takes the speeds in the order given and follows each speed's
-    orbit from the previous speed's (``floquet(..., start=previous)``) and finds it from rest (with 6
-    Newton Jacobians where the branch was followed, 20 where not), then goes back over the speeds
-    following each from the next speed's, and keeps at each speed the orbit with the least arm motion
-    (max |q_i| + max |q_i'| / Omega at t = 0; of one orbit found twice, the first): the steady rotation.
-    Up to three shootings per speed; ``found_by`` says which one each orbit came from,
-    ``tip_deflection`` what it is. Without continuation each speed is found from rest alone.
-    ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable speeds. Where no
-    periodic orbit is found the multiplier is nan; ``no_orbit`` lists those speeds.
+    orbit from the previous speed's (``floquet(..., start=previous)``), shooting from rest at the first
+    speed, at the last and wherever that fails; then it goes back over the speeds following each from the
+    next speed's, and keeps at each speed the orbit with the least arm motion (max |q_i| + max |q_i'| /
+    Omega at t = 0; of one orbit found twice, the first): the steady rotation, which a branch found from
+    rest on the wrong orbit loses on the way back. About two shootings per speed; ``found_by`` says
+    which one each orbit came from, ``tip_deflection`` what it is. Without continuation each speed is
+    found from rest alone. ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable
+    speeds. Where no periodic orbit is found the multiplier is nan; ``no_orbit`` lists those speeds.
 
     Parameters
     ----------
@@ -388,14 +390,14 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
         if old is None or (not _same_orbit(r, old) and _arm_motion(r) < _arm_motion(old)):
             kept[i], found_by[i] = r, how
 
-    bar = tqdm(total=speeds.size * (3 if continuation else 1) - (2 if continuation else 0), desc="floquet",
-               unit="shot", disable=not progress, leave=False)
+    bar = tqdm(total=speeds.size * (2 if continuation else 1) - (1 if continuation else 0), desc="floquet",
+               unit="speed", disable=not progress, leave=False)
     for i in range(speeds.size):
         if continuation and i > 0 and kept[i - 1] is not None:
             keep(i, kept[i - 1], "previous")
-        # from rest too, where several orbits may exist; briefly where the branch was followed here
-        keep(i, None, "rest", 20 if kept[i] is None else _CONTINUATION_NEWTON)
-        bar.update(2 if continuation and i > 0 else 1)
+        if kept[i] is None or i == speeds.size - 1:          # the last speed anchors the way back
+            keep(i, None, "rest")
+        bar.update(1)
     for i in range(speeds.size - 2, -1, -1) if continuation else ():
         if kept[i + 1] is not None:
             keep(i, kept[i + 1], "next")

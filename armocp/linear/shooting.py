@@ -172,16 +172,18 @@ def _shooting(fr: RotatingFrame, method: Method, rtol: float, atol: float) -> _S
                            lambda: _Shooting(fr, method, rtol, atol))
 
 
-def _periodic_orbit(shots: _Shooting, Om: float, x: NDArray, free: list[int], max_newton: int) -> tuple[NDArray, int]:
+def _periodic_orbit(shots: _Shooting, Om: float, x: NDArray, free: list[int], max_newton: int,
+                    halvings: int | None = None) -> tuple[NDArray, int]:
     """Newton shooting for z(0) of the periodic orbit from the guess x; (z(0), steps taken).
 
-    A Newton step (its Jacobian integrated from the variational equations) is halved, up to 20
-    times, until the largest residual decreases. While full steps divide the residual by ten or more
-    (Newton's local convergence), the Jacobian is updated by rank one (Broyden) from the step and the
-    change of the residual instead of being integrated again; a Broyden step must at least halve the
-    residual, or the Jacobian is integrated again for it. (Broyden steps used farther from the orbit
-    led to no orbit with three modes, where Newton finds one.) ``max_newton`` bounds the Jacobians
-    integrated.
+    A Newton step (its Jacobian integrated from the variational equations) is halved, up to 20 times,
+    until the largest residual decreases (with ``halvings``, up to that many times, and AnalysisError if
+    the residual has not decreased then: a continuation step's start too far off). While full steps
+    divide the residual by ten or more (Newton's local convergence), the Jacobian is updated by rank one
+    (Broyden) from the step and the change of the residual instead of being integrated again; a Broyden
+    step must at least halve the residual, or the Jacobian is integrated again for it. (Broyden steps
+    used farther from the orbit led to no orbit with three modes, where Newton finds one.)
+    ``max_newton`` bounds the Jacobians integrated.
     """
     n2 = x.size
     c = max(_ORBIT_SCALE, float(np.abs(x).max()))       # the state scale of the integrations
@@ -210,7 +212,7 @@ def _periodic_orbit(shots: _Shooting, Om: float, x: NDArray, free: list[int], ma
             jacobians += 1
             step[free] = np.linalg.lstsq(G, -r, rcond=None)[0]
             full = True
-            for _ in range(20):
+            for _ in range(20 if halvings is None else halvings + 1):
                 try:
                     r_new = shots.residual(x + step, Om, c)
                 except _ShotFailed:
@@ -219,6 +221,10 @@ def _periodic_orbit(shots: _Shooting, Om: float, x: NDArray, free: list[int], ma
                     break
                 step *= 0.5
                 full = False
+            else:
+                if halvings is not None:
+                    raise AnalysisError(f"no decrease of the shooting residual at hub_speed={Om:g} rad/s within "
+                                        f"{halvings} halvings of a Newton step (residual {size:.2e})")
             if not np.all(np.isfinite(r_new)):
                 raise _ShotFailed("every trial step of a Newton iteration failed to integrate")
         if full and np.abs(r_new).max() <= 0.1 * size:      # converging fast: update the Jacobian by rank one
