@@ -88,9 +88,9 @@ class FloquetResult:
         coordinates q_i (each the tip deflection of mode i over l) [-]; nan without an orbit.
 
         Where several periodic orbits exist at one speed, this tells the steady rotation (the arm nearly
-        straight: a deflection of the order of the centrifugal one, 1e-13 on the paper's arm at Psi = 0)
-        from orbits the model is not made for (the arm bent by its own length, as shooting from rest finds
-        at 7.5 rad/s on the paper's anisotropic base: -1.25; docs/linear.md).
+        straight: 2e-11 or less on the paper's arm at Psi = 0 on its anisotropic base, 5e-5 at 3 rad/s, where
+        the 2 Omega forcing meets a base-arm mode) from orbits the model is not made for (the arm bent by its
+        own length, as shooting from rest finds at 7.5 rad/s there: -1.25; docs/linear.md).
         """
         names = self.coordinate_names
         if self.orbit is None or not names:
@@ -381,9 +381,9 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
     kept: list[FloquetResult | None] = [None] * speeds.size
     found_by = np.full(speeds.size, "", dtype="<U8")
 
-    def keep(i: int, start: FloquetResult | None, how: str, max_newton: int = 20) -> None:
+    def keep(i: int, start: FloquetResult | None, how: str) -> None:
         try:
-            r = floquet(model, float(speeds[i]), hub, rtol=rtol, atol=atol, start=start, max_newton=max_newton)
+            r = floquet(model, float(speeds[i]), hub, rtol=rtol, atol=atol, start=start)
         except AnalysisError:
             return                   # no orbit this way (a forced resonance, a lost branch)
         old = kept[i]
