@@ -201,7 +201,7 @@ def choice(name: str, value: Any, allowed: Iterable[str]) -> str:
     return value
 
 
-def flag(name: str, value: Any) -> bool:
+def flag(name: str, value: Any, *, spelling: str = "True, False") -> bool:
     """``value`` if it is a bool.
 
     Parameters
@@ -210,6 +210,9 @@ def flag(name: str, value: Any) -> bool:
         The argument's name.
     value : object
         What was given.
+    spelling : str
+        How the message writes the two allowed values: Python's by default, ``"true, false"`` for a
+        problem file (TOML).
 
     Returns
     -------
@@ -221,7 +224,7 @@ def flag(name: str, value: Any) -> bool:
         ``value`` is not a bool.
     """
     if not isinstance(value, bool):
-        raise InvalidArgument(f"{name}={value!r} is not a bool; allowed: True, False")
+        raise InvalidArgument(f"{name}={value!r} is not a bool; allowed: {spelling}")
     return value
 
 

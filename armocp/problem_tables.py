@@ -290,4 +290,4 @@ def _floquet(f: dict[str, Any], check: Any) -> dict[str, Any]:
     speeds = [check(_validate.real, f"floquet.speeds[{i}]", v, low=0.0, low_open=True, high=1e4, unit="rad/s")
               for i, v in enumerate(speeds)]
     return dict(speeds=speeds, hub=check(_validate.choice, "floquet.hub", f.get("hub", "prescribed"), HUBS),
-                continuation=check(_validate.flag, "floquet.continuation", f.get("continuation", True)))
+                continuation=check(_validate.flag, "floquet.continuation", f.get("continuation", True), spelling="true, false"))

@@ -269,7 +269,7 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
 _TYPE_CHECKS: dict[type, Callable[[str, Any], Any]] = {
     float: _validate.number,
     int: _validate.integer,
-    bool: _validate.flag,
+    bool: lambda name, v: _validate.flag(name, v, spelling="true, false"),          # TOML's spelling
     str: lambda name, v: _validate.instance(f"{name}={v!r}", v, str),
     list: lambda name, v: _validate.instance(f"{name}={v!r:.60}", v, list),
     dict: lambda name, v: _validate.instance(f"{name}={v!r:.60}", v, dict),

@@ -123,7 +123,8 @@ BAD = [
     ("[problem]\ntask = \"floquet\"\n[floquet]\nspeeds = [0.0]\n", "floquet.speeds[0]=0.0", "allowed: (0, 10000] rad/s"),
     ("[problem]\ntask = \"floquet\"\n[floquet]\nhub = \"free\"\n", "floquet.speeds", "required"),
     ("[problem]\ntask = \"floquet\"\n[floquet]\nspeeds = [5.0]\ncontinuation = \"yes\"\n", "floquet.continuation",
-     "bool"),
+     "is not a bool; allowed: true, false"),                              # TOML's spelling, not Python's
+    ("[output]\nplots = 1\n[simulate]\nt_final = 1.0\n", "output.plots=1", "is not a bool; allowed: true, false"),
     ("[simulate]\nt_final = 1e4\nsamples_per_second = 1e5\n", "simulate.samples_per_second", "2e6"),
     ("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angel_deg\"\nvalues = [1.0]\n"
      "[simulate]\nt_final = 1.0\n", "sweep.parameter", "did you mean 'parameters.setting_angle_deg'"),
