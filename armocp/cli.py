@@ -59,13 +59,13 @@ def run_problem(path: str | os.PathLike[str], out: str | os.PathLike[str], *, fo
     return run(path, out, force=force, resume=resume, progress=progress, verbose=verbose)
 
 
-def _length(x: float) -> str:
-    """A length [m] in the unit that shows it (m, mm, um, nm)."""
+def _length(x: float, *, trim: bool = False) -> str:
+    """A length [m] in the unit that shows it (m, mm, um, nm), to four digits ("6.000 um"; ``trim``: "1 um")."""
     if not math.isfinite(x):
         return f"{x}"
     for unit, f in (("m", 1.0), ("mm", 1e3), ("um", 1e6), ("nm", 1e9)):
         if abs(x) * f >= 1.0 or unit == "nm":
-            return f"{x * f:.4g} {unit}"
+            return f"{x * f:{'' if trim else '#'}.4g} {unit}"
     return f"{x:.4g} m"  # pragma: no cover
 
 
@@ -121,9 +121,9 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
         verdict = "converged in modes" if rich["mode_converged"] else "not converged in modes"
         bar, r = o.get("residual_tol_m"), rich["residual_tip_amplitude_m"]
         if bar is not None and r <= bar and not rich["mode_converged"]:
-            verdict += f", below the bar of {_length(bar)}"
+            verdict += f", below the bar of {_length(bar, trim=True)}"
         elif bar is not None and r > bar:
-            verdict += f", {r / bar:.3g} times the bar of {_length(bar)}"
+            verdict += f", {r / bar:.3g} times the bar of {_length(bar, trim=True)}"
         print(f"  verified on richer model modes {rich['modes']}: residual tip {_length(rich['residual_tip_amplitude_m'])} "
               f"({verdict})")
     comp = summary["comparison"]

@@ -322,3 +322,11 @@ def test_verbose_shows_the_newton_iterations_of_single_shooting(tmp_path, capsys
     err = capsys.readouterr().err
     assert "single shooting, iteration 0: predicted residual tip" in err and "single shooting, iteration 1" in err
 
+
+
+def test_lengths_are_printed_to_four_digits_and_bars_as_given():
+    from armocp.cli import _length
+    # a measured 5.99999 um is 6.000 um: the digits it has, not a round "6 um" beside "8.298 um"
+    assert [_length(v) for v in (5.99999e-6, 5.75e-6, 1.35e-2, 4.348e-10, 1.0)] == \
+        ["6.000 um", "5.750 um", "13.50 mm", "0.4348 nm", "1.000 m"]
+    assert _length(1e-6, trim=True) == "1 um" and _length(math.inf) == "inf"
