@@ -173,12 +173,12 @@ def _print_floquet(summary: dict[str, Any], out: Path) -> None:
     print(f"{summary['problem']}: Floquet stability, modes {summary['modes']}, {f['hub']} hub, S1 = "
           f"{summary['parameters']['S1']:g}, S2 = {summary['parameters']['S2']:g}")
     for w, m, g, tip, how in zip(f["speeds_rad_s"], f["max_multiplier"], f["growth_rate_1_s"],
-                                 f["tip_deflection_over_length"], f["found_by"]):
+                                 f["tip_amplitude_over_length"], f["found_by"]):
         if m is None or not math.isfinite(m):
             print(f"  {w:8.4g} rad/s   no periodic orbit found")
             continue
         state = "unstable" if g > f["unstable_threshold_1_s"] else "stable"
-        print(f"  {w:8.4g} rad/s   max |mu| {m:.10f}   growth {g:+.3e} 1/s   {state:8s}   tip/l {tip:+.1e} ({how})")
+        print(f"  {w:8.4g} rad/s   max |mu| {m:.10f}   growth {g:+.3e} 1/s   {state:8s}   max |tip|/l {tip:.3g} ({how})")
     print(f"  written to               {out}/")
 
 

@@ -297,7 +297,7 @@ def run_floquet(problem: Problem, out: Path, *, progress: bool = False) -> dict[
                           "unstable_speeds_rad_s": speeds[growth > FLOQUET_UNSTABLE].tolist(),
                           "no_orbit_speeds_rad_s": speeds[np.isnan(mult)].tolist(),
                           "continuation": o["continuation"], "found_by": fs.found_by.tolist(),
-                          "tip_deflection_over_length": [None if np.isnan(v) else float(v) for v in fs.tip_deflection]}
+                          "tip_amplitude_over_length": [None if np.isnan(v) else float(v) for v in fs.tip_amplitude]}
     if problem.outputs["csv"]:
         np.savetxt(out / "floquet.csv", np.column_stack([speeds, mult, growth]), delimiter=",",
                    header="hub_speed [rad/s],max |multiplier| [-],growth rate [1/s]", comments="")

@@ -4,8 +4,8 @@
 
 Prints, for each steady hub speed, the largest Floquet multiplier modulus over the period pi/Omega,
 the growth rate log|mu|/T [1/s], how the orbit was found (from rest, or followed from the previous or
-the next speed: floquet_sweep's continuation) and the arm's tip deflection on it over its length (the
-steady rotation has the arm straight), the unstable ranges and the time, and writes a CSV.
+the next speed: floquet_sweep's continuation) and how far the arm bends on it (the largest |tip deflection|
+over the period, over the arm's length), the unstable ranges and the time, and writes a CSV.
 ``--from-rest``: every speed found from rest alone (continuation=False, the route before 22 December 2026).
 """
 
@@ -34,12 +34,13 @@ def main() -> None:
     t0 = time.perf_counter()
     res = floquet_sweep(model, args.speeds, args.hub, rtol=1e-9, atol=1e-11, continuation=not args.from_rest)
     elapsed = time.perf_counter() - t0
-    for s, mu, g, how, tip in zip(res.hub_speeds, res.max_multiplier, res.growth, res.found_by, res.tip_deflection):
-        print(f"Omega {s:7.3f} rad/s  max |mu| {mu:.9f}  growth {g:+.3e} 1/s  found by {how or '-':8s}  tip/l {tip:+.2e}")
+    for s, mu, g, how, tip in zip(res.hub_speeds, res.max_multiplier, res.growth, res.found_by, res.tip_amplitude):
+        print(f"Omega {s:7.3f} rad/s  max |mu| {mu:.9f}  growth {g:+.3e} 1/s  found by {how or '-':8s}  "
+              f"max |tip|/l {tip:.4f}")
     print("unstable ranges (grid speeds):", res.unstable_ranges, "; no periodic orbit at:",
           [float(s) for s in res.no_orbit], f"; {elapsed:.0f} s")
-    np.savetxt(args.out, np.c_[res.hub_speeds, res.max_multiplier, res.growth, res.tip_deflection], delimiter=",",
-               fmt="%.10g", header="hub_speed_rad_s,max_multiplier,growth_1_s,tip_deflection_over_length",
+    np.savetxt(args.out, np.c_[res.hub_speeds, res.max_multiplier, res.growth, res.tip_amplitude], delimiter=",",
+               fmt="%.10g", header="hub_speed_rad_s,max_multiplier,growth_1_s,tip_amplitude_over_length",
                comments=f"# docs/floquet_map.py: Table 1, S1 = 100, S2 = 1e6, modes 1-{args.modes}, {args.hub} hub, "
                         f"period pi/Omega, {'from rest' if args.from_rest else 'continuation'}\n")
 

@@ -294,9 +294,20 @@ def dop853_period(model, Om, orbit, period):
         return np.r_[np.array(dz).ravel(), (np.array(A) @ y[n2:].reshape(n2, n2, order="F")).ravel(order="F")]
 
     sol = solve_ivp(rhs, (0.0, period), np.r_[orbit, np.eye(n2).ravel(order="F")], method="DOP853",
-                    rtol=1e-12, atol=1e-14)
+                    rtol=1e-12, atol=1e-14, dense_output=True)
     end = sol.y[:, -1]
     return end[:n2], end[n2:].reshape(n2, n2, order="F")
+
+
+def dop853_tip_amplitude(model, Om, orbit, period):
+    """max |sum of q_i| over the period from DOP853's dense output at 4097 times (not the 256 samples floquet takes)."""
+    fr = RotatingFrame(model, "prescribed")
+    z, t = ca.SX.sym("z", 2 * fr.n), ca.SX.sym("t")
+    f = ca.Function("f", [z, t], [fr.ode(z, 0.0, Om, t)])
+    sol = solve_ivp(lambda time, y: np.array(f(y, time)).ravel(), (0.0, period), orbit, method="DOP853",
+                    rtol=1e-12, atol=1e-14, dense_output=True)
+    q = [i for i, name in enumerate(fr.coordinate_names) if name.startswith("q")]
+    return float(np.abs(sol.sol(np.linspace(0.0, period, 4097))[q].sum(axis=0)).max())
 
 
 def test_floquet_orbit_and_monodromy_match_an_explicit_runge_kutta(paper_base):
@@ -318,34 +329,46 @@ def test_continued_from_another_speed_floquet_finds_the_orbit_it_finds_from_rest
     np.testing.assert_allclose(followed.orbit, direct.orbit, rtol=0, atol=1e-9 * np.abs(direct.orbit).max())
     np.testing.assert_allclose(np.sort_complex(followed.multipliers), np.sort_complex(direct.multipliers), rtol=0, atol=1e-7)
     assert (followed.hub_speed, followed.hub, followed.coordinate_names) == (10.0, "prescribed", ("r", "s", "phi", "q1"))
-    assert abs(followed.tip_deflection) < 1e-9
+    assert followed.tip_amplitude == pytest.approx(direct.tip_amplitude, rel=1e-6)
+    np.testing.assert_allclose(followed.modal_amplitudes, direct.modal_amplitudes, rtol=1e-6)
 
 
 def test_at_7_5_rad_s_the_branch_from_10_rad_s_is_the_steady_rotation_and_it_is_stable(paper_base):
     """Two periodic orbits at 7.5 rad/s: the start from rest finds one with the arm bent by 1.25 times its
-    length (q1 = -1.25, unstable: 16.52), the branch of steady rotation followed from 10 rad/s the arm
-    straight and the base displaced against the arm (r = -0.575 l, the supercritical side of the soft
-    direction's 6.72 rad/s critical speed), stable. DOP853 closes that orbit and gives its multipliers."""
+    length at t = 0 (q1 = -1.25; 1.29 over the period; unstable: 16.52), the branch of steady rotation
+    followed from 10 rad/s crosses t = 0 with the arm undeflected and the base displaced against it
+    (r = -0.575 l, the supercritical side of the soft direction's 6.72 rad/s critical speed), and the
+    base's 2 Omega motion bends the arm by 0.134 l over the period; stable. DOP853 closes that orbit and
+    gives its multipliers and the amplitude (from its dense output, not floquet's 256 samples)."""
     rest = floquet(paper_base, 7.5)
     assert rest.tip_deflection == pytest.approx(-1.251, abs=1e-3) and rest.max_multiplier > 16
+    assert rest.tip_amplitude == pytest.approx(1.290, abs=1e-3)
     r = floquet(paper_base, 7.5, start=floquet(paper_base, 10.0))
     assert abs(r.tip_deflection) < 1e-9 and r.orbit[0] == pytest.approx(-0.5752, abs=1e-4)
     assert r.stable and abs(r.max_multiplier - 1.0) < 1e-7
     end, M = dop853_period(paper_base, 7.5, r.orbit, r.period)
     assert np.abs(end - r.orbit).max() < 1e-9 * np.abs(r.orbit).max()
     assert np.abs(np.abs(np.linalg.eigvals(M)) - 1.0).max() < 1e-6
+    exact = dop853_tip_amplitude(paper_base, 7.5, r.orbit, r.period)
+    assert exact == pytest.approx(0.1336, abs=1e-4) and exact * (1 - 1e-4) <= r.tip_amplitude <= exact * (1 + 1e-9)
+    assert r.modal_amplitudes.tolist() == [pytest.approx(r.tip_amplitude, rel=1e-12)]           # one mode
 
 
 @pytest.mark.slow
 def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails():
     """Three modes, 20 rad/s (the start from rest ends with its residual stuck at 4e-5: docs/linear.md):
     followed from 18 rad/s, the orbit is the one-mode model's steady rotation to 2e-4 of its base offset,
-    with the arm straight; the monodromy matrix of the undamped arm has determinant 1 (Liouville: the flow
-    preserves volume) and its multipliers lie on the unit circle."""
+    crossing t = 0 with the arm undeflected; the monodromy matrix of the undamped arm has determinant 1 (Liouville: the flow
+    preserves volume) and its multipliers lie on the unit circle. Over the period the arm bends by 0.038 l,
+    the two-mode model's to 1 % (the third mode adds 0.0003 l), where one mode gives 0.028 l: the second
+    mode carries a quarter of the motion."""
     m3 = ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2, 3))
     r = floquet(m3, 20.0, start=floquet(m3, 18.0))
     one = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1,)), 20.0)
     assert r.orbit[0] == pytest.approx(one.orbit[0], rel=2e-4) and abs(r.tip_deflection) < 1e-9
+    two = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2)), 20.0)
+    assert r.tip_amplitude == pytest.approx(two.tip_amplitude, rel=1e-2) and r.modal_amplitudes[2] < 0.01 * r.tip_amplitude
+    assert r.tip_amplitude > 1.3 * one.tip_amplitude
     assert abs(np.linalg.det(r.monodromy) - 1.0) < 1e-6
     assert np.abs(np.abs(r.multipliers) - 1.0).max() < 1e-6
 
@@ -353,15 +376,34 @@ def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails()
 @pytest.mark.parametrize("speeds", [[10.0, 7.5], [7.5, 10.0]])
 def test_a_sweep_keeps_the_steady_rotation_where_several_orbits_exist(paper_base, speeds):
     """At 7.5 rad/s the start from rest finds the bent orbit; the sweep also follows the branch from the
-    neighbouring speed (before it or after it) and keeps the orbit with the arm straight: stable. Without
+    neighbouring speed (before it or after it) and keeps the orbit on which the arm bends least (0.134 l over
+    the period, against 1.29): stable. Without
     continuation each speed is found from rest, as before (7.5 rad/s: 16.52)."""
     from armocp.linear import floquet_sweep
     swept = floquet_sweep(paper_base, speeds)
     at = speeds.index(7.5)
     assert swept.found_by[at] == ("previous" if at == 1 else "next") and swept.found_by[1 - at] == "rest"
-    assert swept.unstable_ranges == [] and np.abs(swept.tip_deflection).max() < 1e-9 and swept.orbits.shape == (2, 8)
+    assert swept.unstable_ranges == [] and swept.orbits.shape == (2, 8)
+    assert swept.tip_amplitude[at] == pytest.approx(0.1336, abs=1e-4) and swept.tip_amplitude[1 - at] < 0.05
     alone = floquet_sweep(paper_base, speeds, continuation=False)
     assert alone.found_by.tolist() == ["rest", "rest"] and alone.max_multiplier[at] == pytest.approx(16.51989356, rel=1e-8)
+
+
+def test_a_sweep_follows_back_only_an_orbit_that_did_not_come_from_the_speed_before(paper_base, monkeypatch):
+    """20 then 10 rad/s: 20 from rest, 10 followed from it and shot from rest as the last speed (the same
+    orbit: the first is kept). No way back: 10 rad/s's orbit came from 20's, and following it back would
+    find 20's again. Three shootings, where the way back made four; the orbits those of each speed from rest."""
+    import importlib
+    module = importlib.import_module("armocp.linear.floquet")
+    calls = []
+    real = module.floquet
+    monkeypatch.setattr(module, "floquet", lambda *a, **k: calls.append(k.get("start")) or real(*a, **k))
+    swept = module.floquet_sweep(paper_base, [20.0, 10.0])
+    assert swept.found_by.tolist() == ["rest", "previous"] and len(calls) == 3
+    assert calls[0] is None and calls[1] is not None and calls[2] is None
+    direct = real(paper_base, 10.0)
+    np.testing.assert_allclose(swept.orbits[1], direct.orbit, rtol=0, atol=1e-9 * np.abs(direct.orbit).max())
+    assert swept.unstable_ranges == [] and swept.tip_amplitude[1] == pytest.approx(direct.tip_amplitude, rel=1e-6)
 
 
 def test_floquet_start_must_be_a_result_on_the_same_model_and_hub(paper_base):

@@ -44,7 +44,8 @@ def test_run_every_bundled_problem(path, tmp_path):
     if problem.task == "floquet":      # docs/linear.md: the steady rotation is stable at 5, 7.5, 10 and 20 rad/s
         f = summary["floquet"]         # (7.5 rad/s: the branch followed from 5 rad/s; from rest, a bent orbit, 6.7 /s)
         assert f["unstable_speeds_rad_s"] == [] and f["largest_growth_rate_1_s"] < 1e-6
-        assert f["found_by"][1] != "rest" and max(abs(v) for v in f["tip_deflection_over_length"]) < 1e-9
+        # the arm bends by at most 0.134 l over the period on the steady rotation (7.5 rad/s), by 1.29 l on the bent orbit
+        assert f["found_by"][1] != "rest" and max(f["tip_amplitude_over_length"]) < 0.2
     if problem.task in ("rest_to_rest", "minimum_time"):
         assert summary["ocp"]["status"] == "solved"
         assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]

@@ -71,6 +71,13 @@ class FloquetResult:
         ``"prescribed"`` or ``"free"`` (set by :func:`floquet`).
     coordinate_names : tuple of str
         Names of the coordinates h in ``orbit`` = (h, h'), e.g. ("r", "s", "phi", "q1") (set by :func:`floquet`).
+    tip_amplitude : float
+        Largest |tip deflection| / l over the period on the orbit, sampled at 256 times (set by :func:`floquet`;
+        nan otherwise) [-]: how far the arm bends in steady rotation on an anisotropic base, where the base's
+        2 Omega motion shakes it (0.028 at 20 rad/s and 0.134 at 7.5 rad/s on the paper's arm with S1 = 100,
+        S2 = 1e6, one mode; docs/linear.md).
+    modal_amplitudes : ndarray, shape (n_modes,), or None
+        Largest |q_i| over the period for each mode (each q_i the tip deflection of mode i over l) [-].
     """
 
     period: float                          # [s]
@@ -81,16 +88,18 @@ class FloquetResult:
     hub_speed: float | None = None         # [rad/s] (floquet only)
     hub: str | None = None                 # "prescribed" | "free" (floquet only)
     coordinate_names: tuple[str, ...] = ()  # of h in orbit = (h, h') (floquet only)
+    tip_amplitude: float = math.nan         # max |tip| / l over the period (floquet only)
+    modal_amplitudes: NDArray[np.float64] | None = None   # max |q_i| over the period, (n_modes,) (floquet only)
 
     @property
     def tip_deflection(self) -> float:
-        """The arm's tip deflection on the orbit at t = 0, over the arm's length: the sum of the modal
+        """The arm's tip deflection on the orbit at t = 0 only, over the arm's length: the sum of the modal
         coordinates q_i (each the tip deflection of mode i over l) [-]; nan without an orbit.
 
-        Where several periodic orbits exist at one speed, this tells the steady rotation (the arm nearly
-        straight: 2e-11 or less on the paper's arm at Psi = 0 on its anisotropic base, 5e-5 at 3 rad/s, where
-        the 2 Omega forcing meets a base-arm mode) from orbits the model is not made for (the arm bent by its
-        own length, as shooting from rest finds at 7.5 rad/s there: -1.25; docs/linear.md).
+        Not a measure of how the arm moves: the steady rotation crosses t = 0 with the arm undeflected (its
+        orbit is symmetric there; 1e-12 on the paper's anisotropic base) and bends over the period
+        (:attr:`tip_amplitude`). An orbit bent at t = 0 by the arm's own length (-1.25 at 7.5 rad/s from rest
+        there; docs/linear.md) is one the model is not made for.
         """
         names = self.coordinate_names
         if self.orbit is None or not names:
@@ -258,7 +267,9 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
                 x, iterations = _continued(shots, origin[0], origin[1], Om, free, max_newton)
             else:
                 x, iterations = _from_rest(shots, fr, Om, x, free, max_newton)
-            Mo = shots.fundamental(shots.monodromy, x, Om, max(_ORBIT_SCALE, float(np.abs(x).max())))[1]
+            scale = max(_ORBIT_SCALE, float(np.abs(x).max()))
+            Mo = shots.fundamental(shots.monodromy, x, Om, scale)[1]
+            path = shots.path(x, Om, scale)
         except _ShotFailed as e:
             raise AnalysisError(f"no periodic steady rotation found at hub_speed={Om:g} rad/s (an integration over one "
                                 f"period failed: {e})") from None
@@ -270,8 +281,12 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
         multipliers = np.r_[np.linalg.eigvals(Mo[np.ix_(k, k)]), 1.0, 1.0].astype(complex)
     else:
         multipliers = np.linalg.eigvals(Mo)
+    q = [i for i, name in enumerate(fr.coordinate_names) if name.startswith("q")]
+    amplitudes = np.abs(path[q]).max(axis=1)
     return FloquetResult(period=math.pi / Om, monodromy=Mo, multipliers=multipliers, orbit=x,
-                         newton_iterations=iterations, hub_speed=Om, hub=fr.hub, coordinate_names=fr.coordinate_names)
+                         newton_iterations=iterations, hub_speed=Om, hub=fr.hub, coordinate_names=fr.coordinate_names,
+                         tip_amplitude=float(np.abs(path[q].sum(axis=0)).max()) if q else 0.0,
+                         modal_amplitudes=amplitudes)
 
 
 def _from_rest(shots, fr: RotatingFrame, Om: float, x: NDArray, free: list[int], max_newton: int) -> tuple[NDArray, int]:
@@ -307,7 +322,9 @@ class FloquetSweep:
         How each speed's orbit was found: ``"rest"`` (shooting from rest), ``"previous"`` (followed from the
         previous speed's orbit), ``"next"`` (followed back from the next speed's), ``""`` where none was.
     tip_deflection : ndarray, shape (n_speeds,), or None
-        :attr:`FloquetResult.tip_deflection` of each orbit [-] (tip deflection at t = 0 over the arm's length).
+        :attr:`FloquetResult.tip_deflection` of each orbit [-] (tip deflection at t = 0 only, over the arm's length).
+    tip_amplitude : ndarray, shape (n_speeds,), or None
+        :attr:`FloquetResult.tip_amplitude` of each orbit [-] (largest |tip deflection| / l over the period).
     """
 
     hub_speeds: NDArray[np.float64]
@@ -318,6 +335,7 @@ class FloquetSweep:
     orbits: NDArray[np.float64] | None = None          # (n_speeds, 2n)
     found_by: NDArray[np.str_] | None = None           # (n_speeds,) "rest" | "previous" | "next" | ""
     tip_deflection: NDArray[np.float64] | None = None  # (n_speeds,) [-]
+    tip_amplitude: NDArray[np.float64] | None = None   # (n_speeds,) [-]
 
     @property
     def no_orbit(self) -> NDArray[np.float64]:
@@ -332,16 +350,18 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
 
     Several periodic orbits can exist at one speed: on the paper's anisotropic base at 7.5 rad/s (one mode)
     shooting from rest finds one with the arm bent by 1.25 times its length (unstable, 16.5), where the
-    steady rotation, followed from 10 rad/s, has the arm straight and is stable (docs/linear.md). With
-    ``continuation`` (the default) the sweep takes the speeds in the order given and follows each speed's
-    orbit from the previous speed's (``floquet(..., start=previous)``), shooting from rest at the first
-    speed, at the last and wherever that fails; then it goes back over the speeds following each from the
-    next speed's, and keeps at each speed the orbit with the least arm motion (max |q_i| + max |q_i'| /
-    Omega at t = 0; of one orbit found twice, the first): the steady rotation, which a branch found from
-    rest on the wrong orbit loses on the way back. About two shootings per speed; ``found_by`` says
-    which one each orbit came from, ``tip_deflection`` what it is. Without continuation each speed is
-    found from rest alone. ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable
-    speeds. Where no periodic orbit is found the multiplier is nan; ``no_orbit`` lists those speeds.
+    steady rotation, followed from 10 rad/s, bends the arm by 0.134 of its length over the period and is
+    stable (docs/linear.md). With ``continuation`` (the default) the sweep takes the speeds in the order
+    given and follows each speed's orbit from the previous speed's (``floquet(..., start=previous)``),
+    shooting from rest at the first speed, at the last and wherever that fails; then it goes back over the
+    speeds following each from the next speed's where that orbit did not come from this speed's (it was
+    found from rest, or replaced on the way back: one followed from this speed's own leads back to it), and
+    keeps at each speed the orbit with the least arm motion (the largest |q_i| over the period; of one orbit
+    found twice, the first): the steady rotation, which a branch found from rest on the wrong orbit loses on
+    the way back. One to two shootings per speed; ``found_by`` says which one each orbit came from,
+    ``tip_amplitude`` how far the arm bends on it. Without continuation each speed is found from rest alone.
+    ``unstable_ranges`` lists (first, last) grid speeds of each run of unstable speeds. Where no periodic
+    orbit is found the multiplier is nan; ``no_orbit`` lists those speeds.
 
     Parameters
     ----------
@@ -392,19 +412,22 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
 
     bar = tqdm(total=speeds.size * (2 if continuation else 1) - (1 if continuation else 0), desc="floquet",
                unit="speed", disable=not progress, leave=False)
+    last = speeds.size - 1
     for i in range(speeds.size):
         if continuation and i > 0 and kept[i - 1] is not None:
             keep(i, kept[i - 1], "previous")
-        if kept[i] is None or i == speeds.size - 1:          # the last speed anchors the way back
+        if kept[i] is None or i == last:                     # the last speed anchors the way back
             keep(i, None, "rest")
         bar.update(1)
     for i in range(speeds.size - 2, -1, -1) if continuation else ():
-        if kept[i + 1] is not None:
+        # an orbit followed from this speed's own leads back to it: follow only one found otherwise
+        if kept[i + 1] is not None and found_by[i + 1] != "previous":
             keep(i, kept[i + 1], "next")
         bar.update(1)
     bar.close()
     mu = np.array([np.nan if r is None else r.max_multiplier for r in kept])
     tip = np.array([np.nan if r is None else r.tip_deflection for r in kept])
+    amplitude = np.array([np.nan if r is None else r.tip_amplitude for r in kept])
     orbits = np.full((speeds.size, 2 * _frame(model, hub).n), np.nan)
     for i, r in enumerate(kept):
         if r is not None:
@@ -420,7 +443,7 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
             ranges.append((float(speeds[first]), float(speeds[end])))
             first = None
     return FloquetSweep(hub_speeds=speeds, max_multiplier=mu, growth=growth, unstable_ranges=ranges, hub=hub,
-                        orbits=orbits, found_by=found_by, tip_deflection=tip)
+                        orbits=orbits, found_by=found_by, tip_deflection=tip, tip_amplitude=amplitude)
 
 
 def _same_orbit(a: FloquetResult, b: FloquetResult) -> bool:
@@ -429,7 +452,5 @@ def _same_orbit(a: FloquetResult, b: FloquetResult) -> bool:
 
 
 def _arm_motion(r: FloquetResult) -> float:
-    """How much the arm moves on the orbit at t = 0: max |q_i| + max |q_i'| / Omega [-] (0 for the straight arm)."""
-    n = len(r.coordinate_names)
-    q = [i for i, name in enumerate(r.coordinate_names) if name.startswith("q")]
-    return float(np.abs(r.orbit[q]).max() + np.abs(r.orbit[[n + i for i in q]]).max() / r.hub_speed) if q else 0.0
+    """How much the arm moves on the orbit: the largest |q_i| over the period and the modes [-]."""
+    return float(r.modal_amplitudes.max()) if r.modal_amplitudes is not None and r.modal_amplitudes.size else 0.0

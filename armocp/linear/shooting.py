@@ -76,6 +76,8 @@ def _quasi_static_start(fr: RotatingFrame, Om: float, h0: NDArray) -> NDArray | 
 
 Method = Literal["adams", "bdf"]
 
+#: samples per period of an orbit's path (its amplitudes: :attr:`armocp.linear.FloquetResult.tip_amplitude`)
+PATH_SAMPLES = 256
 #: tolerances (relative, absolute) of the state shots whose residuals Newton drives to zero
 _STATE_TOL = (1e-13, 1e-15)
 #: tolerances of the Newton Jacobians (a step's direction, not the answer): far from the orbit, near it
@@ -134,7 +136,9 @@ class _Shooting:
         if method == "adams":
             variational, self.compiled = _compiled_dae("floquet_variational", variational)
         # the state shots stay interpreted, with Newton iterations: compiled they took as long (measured)
-        self.state = self._integrator("floquet_state", {"x": y, "p": p, "t": tau, "ode": yd}, *_STATE_TOL, 10**6, False)
+        self._state_dae = {"x": y, "p": p, "t": tau, "ode": yd}
+        self._path: ca.Function | None = None
+        self.state = self._integrator("floquet_state", self._state_dae, *_STATE_TOL, 10**6, False)
         # compiled, the variational equations are solved by functional iteration, which needs no
         # Jacobian (CasADi's of a compiled function is interpreted), at 100 times tighter tolerances:
         # a monodromy matrix more accurate than Newton's at rtol (docs/linear.md, Speed: Floquet analysis)
@@ -156,6 +160,20 @@ class _Shooting:
             return np.array(F(x0=y0, p=[Om, c])["xf"]).ravel()
         except RuntimeError as e:                 # CVODES stopped (too much work, step size underflow)
             raise _ShotFailed(str(e).strip().splitlines()[-1]) from None
+
+    def path(self, x: NDArray, Om: float, c: float) -> NDArray:
+        """z at :data:`PATH_SAMPLES` + 1 equally spaced times over one period from z(0) = x, shape (2n, samples + 1)
+        (the state shot's tolerances; its integrator built on first use)."""
+        if self._path is None:
+            grid = [k / PATH_SAMPLES for k in range(1, PATH_SAMPLES + 1)]
+            self._path = ca.integrator("floquet_path", "cvodes", self._state_dae, 0.0, grid,
+                                       {"reltol": _STATE_TOL[0], "abstol": _STATE_TOL[1], "max_num_steps": 10**6,
+                                        "linear_multistep_method": self.method})
+        try:
+            out = np.array(self._path(x0=x / c, p=[Om, c])["xf"])
+        except RuntimeError as e:
+            raise _ShotFailed(str(e).strip().splitlines()[-1]) from None
+        return np.hstack([x[:, None], c * out])
 
     def residual(self, x: NDArray, Om: float, c: float) -> NDArray:
         """z(T) - z(0) from the state shot, z(0) = x, state scale c."""
