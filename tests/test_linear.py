@@ -355,6 +355,39 @@ def test_at_7_5_rad_s_the_branch_from_10_rad_s_is_the_steady_rotation_and_it_is_
 
 
 @pytest.mark.slow
+def test_the_steady_rotation_is_the_symmetric_orbit_from_the_rigid_arms_jeffcott_response(paper_base):
+    """An independent route to the orbit at 10 and 7.5 rad/s: the rotating-frame equations are reversible
+    under (t, r, s, phi, q) -> (-t, r, -s, -phi, -q), so an orbit with s = q = r' = 0 at t = 0 and at half the
+    period closes after one period. Shooting for those three conditions (scipy DOP853, finite-difference
+    Newton) from the rigid arm's Jeffcott response on the anisotropic springs, nothing of floquet's start or
+    continuation, finds the orbit floquet_sweep keeps there (the one followed from 10 rad/s at 7.5)."""
+    fr = RotatingFrame(paper_base, "prescribed")
+    z, t, Om = ca.SX.sym("z", 8), ca.SX.sym("t"), ca.SX.sym("Om")
+    f = ca.Function("f", [t, z, Om], [fr.ode(z, 0.0, Om, t)])
+    p = paper_base.params
+    e, M = (p.hub_radius + p.length / 2) / p.length, p.arm_mass + p.hub_mass
+
+    def half(u, w):                               # (s, q, r') at T / 2 from z(0) = (r, 0, 0, 0, 0, s', 0, q')
+        z0 = np.array([u[0], 0, 0, 0, 0, u[1], 0, u[2]])
+        sol = solve_ivp(lambda tt, y: np.array(f(tt, y, w)).ravel(), (0, math.pi / w / 2), z0, method="DOP853",
+                        rtol=1e-11, atol=1e-13)
+        return sol.y[[1, 3, 4], -1], z0
+
+    ten = floquet(paper_base, 10.0)
+    for w, orbit in ((10.0, ten), (7.5, floquet(paper_base, 7.5, start=ten))):
+        A, B = (p.arm_mass * e * w**2 / (K - M * w**2) for K in (p.K_X, p.K_Y))
+        u = np.array([A, w * (B - A), 0.0])                  # X = A l cos(2 w t)..., the arm rigid
+        for _ in range(12):
+            F, z0 = half(u, w)
+            if np.abs(F).max() < 1e-10:
+                break
+            J = np.column_stack([(half(u + h, w)[0] - F) / 1e-6 for h in 1e-6 * np.eye(3)])
+            u = u - np.linalg.solve(J, F)
+        assert np.abs(F).max() < 1e-10
+        np.testing.assert_allclose(z0, orbit.orbit, rtol=0, atol=1e-7 * np.abs(orbit.orbit).max())
+
+
+@pytest.mark.slow
 def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails():
     """Three modes, 20 rad/s (the start from rest ends with its residual stuck at 4e-5: docs/linear.md):
     followed from 18 rad/s, the orbit is the one-mode model's steady rotation to 2e-4 of its base offset,
