@@ -149,11 +149,12 @@ class _Shooting:
         self.monodromy = self._integrator("floquet_monodromy", variational, rtol / tighten, atol / tighten, 10**7,
                                           self.compiled)
 
-    def _integrator(self, name: str, dae: dict, rtol: float, atol: float, max_steps: int, functional: bool) -> ca.Function:
+    def _integrator(self, name: str, dae: dict, rtol: float, atol: float, max_steps: int, functional: bool,
+                    grid: float | list[float] = 1.0) -> ca.Function:
         options = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps, "linear_multistep_method": self.method}
         if functional:
             options["nonlinear_solver_iteration"] = "functional"
-        return ca.integrator(name, "cvodes", dae, 0.0, 1.0, options)
+        return ca.integrator(name, "cvodes", dae, 0.0, grid, options)
 
     def _call(self, F: ca.Function, y0: NDArray, Om: float, c: float) -> NDArray:
         try:
@@ -165,15 +166,9 @@ class _Shooting:
         """z at :data:`PATH_SAMPLES` + 1 equally spaced times over one period from z(0) = x, shape (2n, samples + 1)
         (the state shot's tolerances; its integrator built on first use)."""
         if self._path is None:
-            grid = [k / PATH_SAMPLES for k in range(1, PATH_SAMPLES + 1)]
-            self._path = ca.integrator("floquet_path", "cvodes", self._state_dae, 0.0, grid,
-                                       {"reltol": _STATE_TOL[0], "abstol": _STATE_TOL[1], "max_num_steps": 10**6,
-                                        "linear_multistep_method": self.method})
-        try:
-            out = np.array(self._path(x0=x / c, p=[Om, c])["xf"])
-        except RuntimeError as e:
-            raise _ShotFailed(str(e).strip().splitlines()[-1]) from None
-        return np.hstack([x[:, None], c * out])
+            self._path = self._integrator("floquet_path", self._state_dae, *_STATE_TOL, 10**6, False,
+                                          [k / PATH_SAMPLES for k in range(1, PATH_SAMPLES + 1)])
+        return np.hstack([x[:, None], c * self._call(self._path, x / c, Om, c).reshape(self.n, PATH_SAMPLES)])
 
     def residual(self, x: NDArray, Om: float, c: float) -> NDArray:
         """z(T) - z(0) from the state shot, z(0) = x, state scale c."""
