@@ -2,7 +2,7 @@
 
 The case of the bundled problem ``floquet_anisotropic_base`` (Table 1 with S1 = 100, S2 = 1e6,
 mode 1, prescribed hub, its four speeds; ``--speeds`` takes others, e.g. the 18 of
-docs/floquet_map.py), at ``floquet``'s default tolerances (rtol 1e-10, atol 1e-12: what the task
+benchmarks/floquet_map.py), at ``floquet``'s default tolerances (rtol 1e-10, atol 1e-12: what the task
 runs). For each speed: the first call on a fresh model (the rotating-frame ODE and the shooting
 integrators are built then, once per model), the median of repeated calls, the Newton iterations
 and the largest multiplier. ``--old`` also runs the route this replaced (the state and its n x n

@@ -18,7 +18,7 @@ lie below it too, and the model gives them no damping. Three tables:
    Residual: ``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``; "FF alone": the design's optimal torque on
    the same plant, no feedback.
 
-Run: ``python docs/closed_loop_spillover.py`` (about 25 min on a 2-core machine; ``--quick``: tables 1 and 2;
+Run: ``python benchmarks/closed_loop_spillover.py`` (about 25 min on a 2-core machine; ``--quick``: tables 1 and 2;
 ``--acceptance``: table 3 only; ``--second-phase``: table 4 only, 6 min).
 """
 

@@ -21,7 +21,7 @@ from the best of the one before, seeds 5-12, a few hundred candidates each; the 
 tip 2 mm, hub 1 mrad, 10 N m, which is not robustly stable and scores 0), ``DAMPING_FIRST`` from runs with
 ``--no-decay-bound``; a single run from ``START`` need not reach them.
 
-Run: ``python docs/closed_loop_tuning.py [iterations] [seed] [--no-decay-bound]`` (about 0.5 s per candidate).
+Run: ``python benchmarks/closed_loop_tuning.py [iterations] [seed] [--no-decay-bound]`` (about 0.5 s per candidate).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Robustness to a stiffness error: residual vibration against EI error for five torques.
 
-    python docs/robust_table.py [out.png]
+    python benchmarks/robust_table.py [out.png]
 
 The paper's cycloidal torque, ZV and ZVD shapers and the nominal optimal torque are designed on
 the nominal model; the robust optimal torque on EI x (0.80, 0.85, ..., 1.20) (nine models, the
@@ -37,7 +37,7 @@ def torques(nominal: armocp.ArmModel, robust_factors=DESIGN) -> tuple[dict, dict
              "optimal": (nom.torque, 5.0), "robust optimal": (rob.torque, 5.0)}, {"optimal": nom, "robust": rob})
 
 
-def main(out: str | None = "docs/robust_ei.png") -> list[dict]:
+def main(out: str | None = "benchmarks/robust_ei.png") -> list[dict]:
     t0 = time.perf_counter()
     nominal = armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
     tq, results = torques(nominal)
@@ -76,4 +76,4 @@ def main(out: str | None = "docs/robust_ei.png") -> list[dict]:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "docs/robust_ei.png")
+    main(sys.argv[1] if len(sys.argv) > 1 else "benchmarks/robust_ei.png")

@@ -1,6 +1,6 @@
 """What limits the adaptive loop with the default sensors: the noise the hub loop lets through, not the fit.
 
-The acceptance case of docs/closed_loop_adaptive_table.py (design on modes 1-3 of Table 1 with m_t = 0.1 m_b,
+The acceptance case of benchmarks/closed_loop_adaptive_table.py (design on modes 1-3 of Table 1 with m_t = 0.1 m_b,
 its optimal torque and the default controller; true plant modes 1-5, payload 1.5 m_t, EI x 0.8; |T| <= 10 N m;
 re-plan at 1.5 s; the default sensors: 1e-6 rad encoder, 1e-3 N m strain gauge). It prints
 
@@ -20,8 +20,8 @@ torque designed on the true arm plus three times the tip's noise RMS, kept only 
 gain x 0.7, 1 and 1.4. It holds the hub loosely (decay_rate 0): with the search's bound "every pole below
 40 rad/s decays at 1/s or faster" added (``--search 240 2 1.0``) the noise RMS stays at 1.3-1.5 um.
 
-Run: ``python docs/closed_loop_second_phase.py`` (about 3 min on a 2-core machine);
-``python docs/closed_loop_second_phase.py --search [iterations] [seed] [decay bound, 1/s]``.
+Run: ``python benchmarks/closed_loop_second_phase.py`` (about 3 min on a 2-core machine);
+``python benchmarks/closed_loop_second_phase.py --search [iterations] [seed] [decay bound, 1/s]``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 import scipy.linalg
-from closed_loop_tuning import Scorer, discrete_plant  # docs/closed_loop_tuning.py: the same ZOH plants, T_s = 5 ms
+from closed_loop_tuning import Scorer, discrete_plant  # benchmarks/closed_loop_tuning.py: the same ZOH plants, T_s = 5 ms
 
 import armocp
 from armocp.closed_loop import closed_loop_metrics, design_tracking_controller, simulate_adaptive_loop, simulate_closed_loop

@@ -7,7 +7,7 @@ an external function, integrated by CVODES (BDF and Adams); beside it the same D
 Prints the compile time and, per method, the integrator's build and run times (medians of 3), steps
 and the hub angle at 10 s of both (they agree to the last digit: the same arithmetic).
 
-    python docs/compiled_one_mode.py
+    python benchmarks/compiled_one_mode.py
 """
 
 from __future__ import annotations

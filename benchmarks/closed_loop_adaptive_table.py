@@ -1,6 +1,6 @@
 """Identify and re-plan: the heavier, softer arm of the acceptance case with the adaptive loop.
 
-Design (as docs/closed_loop_table.py's payload case): Table 1 with a tip payload m_t = 0.1 m_b, modes 1-3, its
+Design (as benchmarks/closed_loop_table.py's payload case): Table 1 with a tip payload m_t = 0.1 m_b, modes 1-3, its
 optimal torque (22.5 deg in 5 s) and the default LQR/Kalman controller. True plant: modes 1-5, payload 1.5 m_t,
 EI x 0.8. |T| <= 10 N m, sensor noise on, seed 0. Rows: the optimal torque alone; the loop of
 ``simulate_closed_loop`` (default weights); ``simulate_adaptive_loop`` identifying at 1.0, 1.5 and 2.5 s; and, as the
@@ -8,7 +8,7 @@ ceiling, the loop around a torque and controller designed on the true payload an
 identification at t = 0 would give), each with the default sensors and with the precision sensors of the tests
 (2e-7 rad encoder, 2e-4 N m strain gauge). Residual: ``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``.
 
-Run: ``python docs/closed_loop_adaptive_table.py`` (about 35 s per adaptive row on a 2-core machine).
+Run: ``python benchmarks/closed_loop_adaptive_table.py`` (about 35 s per adaptive row on a 2-core machine).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ between): the residual (largest |tip deflection| over the 5 s coast after the to
 the hub angle at the end (a heavier arm turns less under the same torque: what only feedback
 corrects).
 
-    python docs/payload_robust_table.py [--figure docs/payload_robust.png]    (about 25 min on 2 cores)
+    python benchmarks/payload_robust_table.py [--figure benchmarks/payload_robust.png]    (about 25 min on 2 cores)
 """
 
 from __future__ import annotations

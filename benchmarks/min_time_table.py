@@ -1,6 +1,6 @@
 """Minimum time for 22.5 deg against the torque bound, at the 1 um verified-residual bar.
 
-    python docs/min_time_table.py
+    python benchmarks/min_time_table.py
 
 Mode 1, the paper's base, 80 x Radau-5. For each bound: the rigid-body bang-bang time
 2 sqrt(angle I / T_max) (a lower bound), the cycloid whose peak equals the bound, and

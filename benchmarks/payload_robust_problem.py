@@ -4,7 +4,7 @@ Designs the torque as ``armocp run payload_robust`` does (the same problem file,
 re-simulates it (``armocp.report.replay``, rtol 1e-10) on seven modes at payloads between and just
 beyond the design points and prints the residual (largest |tip deflection| over the 5 s coast).
 
-    python docs/payload_robust_problem.py       (about 1 min on 2 cores)
+    python benchmarks/payload_robust_problem.py       (about 1 min on 2 cores)
 """
 
 from __future__ import annotations

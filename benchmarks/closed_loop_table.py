@@ -8,7 +8,7 @@ modes 1-5 with the model errors below. Same noise seed, |T| <= 10 N m, sensor no
 The payload case has its own design: Table 1 with a tip payload m_t = 0.1 m_b (1.204 kg, J_t = 0) for the
 optimal torque and the controller, and a true plant (modes 1-5) carrying 1.5 m_t, alone and with EI -20 %.
 
-Run: ``python docs/closed_loop_table.py`` (prints the tables; about 40 s per case on a 2-core machine).
+Run: ``python benchmarks/closed_loop_table.py`` (prints the tables; about 40 s per case on a 2-core machine).
 ``--precision`` uses the acceptance test's sensors (2e-7 rad encoder, 2e-4 N m strain gauge).
 """
 

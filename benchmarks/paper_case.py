@@ -1,6 +1,6 @@
 """Print the tables of docs/model.md: the paper's case, its variants and the printed-equation ladder.
 
-    python docs/paper_case.py > /tmp/tables.md
+    python benchmarks/paper_case.py > /tmp/tables.md
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ It prints
   acceleration and their ratio at t_end + 0.5 s and t_end + 1 s, and the slowest closed-loop poles;
 * the hub acceleration the 100x bar allows one second after the end.
 
-Run: ``python docs/closed_loop_payload_limits.py`` (about 20 s).
+Run: ``python benchmarks/closed_loop_payload_limits.py`` (about 20 s).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ automatic Euler-Lagrange step on the same energies), each timed as ``Function.ma
 states (Jacobian: 300) so that Python's call overhead is not counted; best of 3. Prints, asserts
 nothing (docs/model.md, "What a simulation costs").
 
-    python docs/projection_speed.py
+    python benchmarks/projection_speed.py
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Print the tables of docs/ocp.md: the paper's torque, input shapers and the optimal torque.
 
-    python docs/ocp_tables.py
+    python benchmarks/ocp_tables.py
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ over 200 random states), both forms, and their largest relative difference; then
 difference against the deflection amplitude (it falls like the fourth power: the truncation, not a
 slip).
 
-    python docs/quartic_span_integrals.py
+    python benchmarks/quartic_span_integrals.py
 """
 
 from __future__ import annotations

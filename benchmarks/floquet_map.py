@@ -1,6 +1,6 @@
 """Floquet stability over hub speed for Table 1 with S1 = 100, S2 = 1e6 (the paper's Figs. 18-21 base).
 
-    python docs/floquet_map.py [--hub prescribed] [--out docs/floquet_map_steady.csv] [--modes 1] [--from-rest]
+    python benchmarks/floquet_map.py [--hub prescribed] [--out benchmarks/floquet_map_steady.csv] [--modes 1] [--from-rest]
 
 Prints, for each steady hub speed, the largest Floquet multiplier modulus over the period pi/Omega,
 the growth rate log|mu|/T [1/s], how the orbit was found (from rest, or followed from the previous or
@@ -24,7 +24,7 @@ SPEEDS = [0.1, 0.16, 0.3, 0.6, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 6.5, 7.0, 7.5, 8.0,
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--out", default="docs/floquet_map_steady.csv")
+    ap.add_argument("--out", default="benchmarks/floquet_map_steady.csv")
     ap.add_argument("--hub", default="prescribed", choices=["prescribed", "free"])
     ap.add_argument("--modes", type=int, default=1, help="the model's modes 1..N (default 1)")
     ap.add_argument("--from-rest", action="store_true", help="each speed from rest alone (no continuation)")
@@ -41,7 +41,7 @@ def main() -> None:
           [float(s) for s in res.no_orbit], f"; {elapsed:.0f} s")
     np.savetxt(args.out, np.c_[res.hub_speeds, res.max_multiplier, res.growth, res.tip_amplitude], delimiter=",",
                fmt="%.10g", header="hub_speed_rad_s,max_multiplier,growth_1_s,tip_amplitude_over_length",
-               comments=f"# docs/floquet_map.py: Table 1, S1 = 100, S2 = 1e6, modes 1-{args.modes}, {args.hub} hub, "
+               comments=f"# benchmarks/floquet_map.py: Table 1, S1 = 100, S2 = 1e6, modes 1-{args.modes}, {args.hub} hub, "
                         f"period pi/Omega, {'from rest' if args.from_rest else 'continuation'}\n")
 
 

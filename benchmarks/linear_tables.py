@@ -1,6 +1,6 @@
 """Print the tables of docs/linear.md.
 
-    python docs/linear_tables.py [--plots DIR]
+    python benchmarks/linear_tables.py [--plots DIR]
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Robust designs on one and on five modes, checked on richer models over the whole error range.
 
-    python docs/robust_modes_table.py [--runs 5]
+    python benchmarks/robust_modes_table.py [--runs 5]
 
 For each design (1 or 5 modes; uncertain EI x 0.80 ... 1.20, or uncertain base stiffness
 S x 0.5 ... 2 at the paper's S = 1e6): one torque for the nominal model and the others
