@@ -10,13 +10,11 @@ type checkers and editors.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import TYPE_CHECKING, Any
 
+from ._version import __version__ as __version__
+
 if TYPE_CHECKING:  # pragma: no cover
-    from .analysis import oscillation_frequency as oscillation_frequency
-    from .analysis import residual_amplitude as residual_amplitude
     from .closed_loop import ClosedLoopComparison as ClosedLoopComparison
     from .closed_loop import ClosedLoopMetrics as ClosedLoopMetrics
     from .closed_loop import ClosedLoopRun as ClosedLoopRun
@@ -50,8 +48,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from .modes import paper_betas as paper_betas
     from .parameters import ArmParameters as ArmParameters
     from .report import manoeuvre_summary as manoeuvre_summary
-    from .simulate import IntegrationError as IntegrationError
-    from .simulate import simulate as simulate
+    from .signals import oscillation_frequency as oscillation_frequency
+    from .signals import residual_amplitude as residual_amplitude
+    from .simulation import IntegrationError as IntegrationError
+    from .simulation import simulate as simulate
     from .sweep import SweepResult as SweepResult
     from .sweep import sweep as sweep
     from .terms import compare_formulations as compare_formulations
@@ -59,8 +59,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: public name -> the submodule that defines it
 _EXPORTS: dict[str, str] = {
-    "oscillation_frequency": "analysis",
-    "residual_amplitude": "analysis",
     "ClosedLoopComparison": "closed_loop",
     "ClosedLoopMetrics": "closed_loop",
     "ClosedLoopRun": "closed_loop",
@@ -94,22 +92,24 @@ _EXPORTS: dict[str, str] = {
     "paper_betas": "modes",
     "ArmParameters": "parameters",
     "manoeuvre_summary": "report",
-    "IntegrationError": "simulate",
+    "RESIDUAL_DEFINITION": "signals",
+    "oscillation_frequency": "signals",
+    "residual_amplitude": "signals",
+    "IntegrationError": "simulation",
     "Trajectory": "trajectory",
-    "simulate": "simulate",
-    "SweepResult": "sweep",
-    "sweep": "sweep",
+    "simulate": "simulation",
+    "SweepResult": "sweeps",
+    "sweep": "sweeps",
     "compare_formulations": "terms",
 }
 
 #: the subpackages and modules reachable as attributes (``armocp.ocp`` after ``import armocp``)
-_SUBMODULES = frozenset({"analysis", "cli", "closed_loop", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
-                         "parameters", "plotting", "problems", "report", "resultdir", "shaping", "simulate", "sweep",
+_SUBMODULES = frozenset({"cli", "closed_loop", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
+                         "parameters", "plotting", "problems", "report", "shaping", "signals", "simulation", "sweeps",
                          "tasks", "terms", "trajectory"})
 
 __all__ = [*_EXPORTS, "__version__"]
 
-__version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> Any:
@@ -125,19 +125,3 @@ def __getattr__(name: str) -> Any:
 def __dir__() -> list[str]:
     return sorted({*globals(), *_EXPORTS, *_SUBMODULES})
 
-
-class _Package(types.ModuleType):
-    """armocp itself: ``armocp.simulate`` and ``armocp.sweep`` stay the functions when their modules load.
-
-    Loading a submodule sets it as an attribute of its package; for the two public functions named like the
-    module that defines them that would hide the function, so those assignments are dropped (the modules
-    stay in ``sys.modules``, where ``from armocp.simulate import Trajectory`` finds them).
-    """
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in _EXPORTS and isinstance(value, types.ModuleType):
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

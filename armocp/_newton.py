@@ -45,7 +45,7 @@ def checked(name: str, jacobian: object, method: str) -> str:
     jacobian : object
         What was given.
     method : str
-        The integrator (:data:`armocp.simulate.METHODS`).
+        The integrator (:data:`armocp.simulation.METHODS`).
 
     Returns
     -------

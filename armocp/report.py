@@ -11,11 +11,11 @@ from numpy.typing import ArrayLike
 from scipy.integrate import trapezoid
 
 from . import _validate
-from .analysis import oscillation_frequency, residual_amplitude
 from .errors import InvalidArgument, InvalidType
 from .inputs import TorqueInput
 from .model import ArmModel
-from .simulate import Trajectory, simulate
+from .signals import oscillation_frequency, residual_amplitude
+from .simulation import Trajectory, simulate
 
 __all__ = ["manoeuvre_summary", "replay", "residual_table", "REPLAY_RTOL", "REPLAY_ATOL"]
 

@@ -40,7 +40,7 @@ def median_time(fn, reps):
 
 def stages(model, speeds, reps):
     """Median time of each stage of a sweep on a model that has its rotating frame [s]."""
-    from armocp.linear.campbell import _reduced
+    from armocp.linear.campbell_diagram import _reduced
     from armocp.linear.frame import _frame, _solve_equilibria
 
     fr = _frame(model, "prescribed")

@@ -35,7 +35,7 @@ import scipy.linalg
 
 import armocp
 from armocp.closed_loop import design_tracking_controller
-from armocp.closed_loop.design import _decoupled_states
+from armocp.closed_loop.controller import _decoupled_states
 from armocp.linear import linearize
 from armocp.ocp import RestToRest, solve_rest_to_rest
 

@@ -24,10 +24,10 @@ import time
 import numpy as np
 
 import armocp
-from armocp.analysis import RESIDUAL_DEFINITION
 from armocp.ocp import RestToRest, SingleShooting, SolverOptions, solve_rest_to_rest
 from armocp.report import replay
 from armocp.shaping import shaped_torque
+from armocp.signals import RESIDUAL_DEFINITION
 
 P0 = armocp.ArmParameters.paper()
 MB = P0.arm_mass

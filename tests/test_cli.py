@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 import armocp
-from armocp.analysis import RESIDUAL_DEFINITION
-from armocp.cli import main, run_problem
-from armocp.tasks import STATUS_FILE, TASKS
+from armocp.cli import main
+from armocp.signals import RESIDUAL_DEFINITION
+from armocp.tasks import STATUS_FILE, TASKS, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_CASE = ROOT / "problems" / "paper_case.toml"
@@ -57,7 +57,7 @@ def test_a_baseline_better_than_the_optimal_torque_is_named(tmp_path):
     assert best_torque(only_design)["optimal_is_best"]
 
 
-def test_run_problem_is_the_tasks_run_problem(tmp_path):
+def test_run_problem_runs_a_file_into_its_directory(tmp_path):
     s = run_problem(PAPER_CASE, tmp_path / "o")
     assert s["task"] == "simulate" and json.loads((tmp_path / "o" / "summary.json").read_text())["problem"] == "paper_case"
 
@@ -325,7 +325,7 @@ def test_verbose_shows_the_newton_iterations_of_single_shooting(tmp_path, capsys
 
 
 def test_lengths_are_printed_to_four_digits_and_bars_as_given():
-    from armocp.cli import _length
+    from armocp.cli.printing import _length
     # a measured 5.99999 um is 6.000 um: the digits it has, not a round "6 um" beside "8.298 um"
     assert [_length(v) for v in (5.99999e-6, 5.75e-6, 1.35e-2, 4.348e-10, 1.0)] == \
         ["6.000 um", "5.750 um", "13.50 mm", "0.4348 nm", "1.000 m"]

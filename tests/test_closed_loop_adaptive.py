@@ -171,7 +171,7 @@ def test_the_models_the_loop_rebuilds_keep_the_design_models_basis():
     parameters: with basis="clamped_free" and a payload they stay clamped-free (auto would pick the payload basis,
     whose first frequency differs by 2 %)."""
     from armocp.closed_loop import design_linear_model
-    from armocp.closed_loop.design import _model_like
+    from armocp.closed_loop.controller import _model_like
 
     p = armocp.ArmParameters.paper().replace(tip_mass=1.0)
     design = armocp.ArmModel(p, (1,), basis="clamped_free")

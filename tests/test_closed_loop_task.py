@@ -85,10 +85,10 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
 def test_a_sweep_counts_a_case_whose_loop_is_unstable_and_says_why(tmp_path):
     """A one-mode design over the damping (design and plant): undamped, the loop grows in the third arm mode of the plant with
     every mode a 5 ms loop can move (modes 1-10, |z| = 1.024); at 5 % it is stable. The unstable case is counted in
-    n_unsolved with its reason (as the CLI's exit code 1 for one run: armocp.outcome.goal_missed), the other not."""
+    n_unsolved with its reason (as the CLI's exit code 1 for one run: armocp.tasks.outcome.goal_missed), the other not."""
     from armocp import cli
-    from armocp.outcome import goal_missed
     from armocp.tasks import run
+    from armocp.tasks.outcome import goal_missed
     doc = {"problem": {"task": "sweep"}, "model": {"modes": [1]},
            "sweep": {"task": "closed_loop", "parameter": "parameters.damping_ratio", "values": [0.0, 0.05],
                      "executor": "serial"},
@@ -209,7 +209,7 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
     assert "lqg_replan_tip_m" in header
     written = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert written["closed_loop"]["adaptive"]["identification_status"] == "success"
-    from armocp.cli import _PRINTERS
+    from armocp.cli.printing import PRINTERS as _PRINTERS
     _PRINTERS["closed_loop"](s, tmp_path / "o")
     ratio = a["improvement"]
     assert f"identify + re-plan leaves {max(ratio, 1 / ratio):.3g} times {'less' if ratio >= 1 else 'MORE'} tip " \

@@ -1,4 +1,4 @@
-"""Meta-tests of the public surface (STYLE items 5, 6, 13), in the spirit of python-control's
+"""Meta-tests of the public surface (numpydoc docstrings, explicit signatures), in the spirit of python-control's
 tests/docstrings_test.py and tests/kwargs_test.py.
 
 The surface is every name in the ``__all__`` of armocp and of each of its modules and subpackages
@@ -17,7 +17,8 @@ one test case checks its numpydoc docstring:
   subclass of :class:`armocp.errors.ArmocpError` in its own source; for a class, in ``__init__`` and
   ``__post_init__``); a documented base class covers its subclasses.
 
-A second test checks that no public callable accepts ``**kwargs`` (STYLE item 5), except the few
+A second test checks that no public callable accepts ``**kwargs`` (main arguments positional, options
+keyword-only, nothing passed on unseen), except the few
 that take field names as keywords and refuse every other name (:data:`KWARGS_NAMING_FIELDS`).
 """
 
@@ -234,9 +235,9 @@ def test_public_callable_has_a_numpydoc_docstring(qualname):
 
 def test_the_surface_is_walked():
     """The walk finds the functions, classes, methods and properties of every package, ocp and linear too."""
-    assert {"armocp.simulate.simulate", "armocp.model.ArmModel", "armocp.model.ArmModel.linear_matrices",
+    assert {"armocp.simulation.simulate", "armocp.model.ArmModel", "armocp.model.ArmModel.linear_matrices",
             "armocp.parameters.ArmParameters.paper", "armocp.parameters.ArmParameters.beta",
-            "armocp.inputs.base.TorqueInput.__call__", "armocp.tasks.run_problem"} <= set(SURFACE)
+            "armocp.inputs.base.TorqueInput.__call__", "armocp.tasks.runner.run_problem"} <= set(SURFACE)
     assert any(q.startswith("armocp.ocp.") for q in SURFACE) and any(q.startswith("armocp.linear.") for q in SURFACE)
 
 
@@ -290,7 +291,7 @@ def test_the_checker_fails_for_the_right_reasons(monkeypatch):
 # --------------------------------------------------------------------------- no **kwargs
 # Public callables whose ``**`` parameter is not a catch-all: its keywords are the names of the
 # object's own fields (ArmParameters fields, state names), each checked against that fixed set, and
-# nothing is passed on. Every other public callable has an explicit signature (STYLE item 5).
+# nothing is passed on. Every other public callable has an explicit signature.
 KWARGS_NAMING_FIELDS: dict[str, str] = {
     "armocp.parameters.ArmParameters.paper": "ArmParameters fields",
     "armocp.parameters.ArmParameters.replace": "ArmParameters fields",
@@ -310,7 +311,7 @@ def test_no_public_callable_takes_kwargs(qualname):
     if qualname in KWARGS_NAMING_FIELDS:
         assert _accepts_var_keyword(qualname), f"{qualname} no longer takes **: drop it from KWARGS_NAMING_FIELDS"
         return
-    assert not _accepts_var_keyword(qualname), f"{qualname} accepts **kwargs (STYLE item 5: explicit signatures)"
+    assert not _accepts_var_keyword(qualname), f"{qualname} accepts **kwargs (a public callable has an explicit signature)"
 
 
 def test_field_keywords_refuse_other_names():

@@ -22,7 +22,7 @@ from armocp.linear import (
     southwell,
     stability_map,
 )
-from armocp.linear.floquet import _frozen_equilibrium, _quasi_static_start, _shooting
+from armocp.linear.floquet_analysis import _frozen_equilibrium, _quasi_static_start, _shooting
 
 RIGID = dict(S1=math.inf, S2=math.inf)
 WRIGHT = [{k: (float(v) if v else None) for k, v in r.items()} for r in read_table("rotating_cantilever_flapwise_wright1982.csv")]
@@ -427,7 +427,7 @@ def test_a_sweep_follows_back_only_an_orbit_that_did_not_come_from_the_speed_bef
     orbit: the first is kept). No way back: 10 rad/s's orbit came from 20's, and following it back would
     find 20's again. Three shootings, where the way back made four; the orbits those of each speed from rest."""
     import importlib
-    module = importlib.import_module("armocp.linear.floquet")
+    module = importlib.import_module("armocp.linear.floquet_analysis")
     calls = []
     real = module.floquet
     monkeypatch.setattr(module, "floquet", lambda *a, **k: calls.append(k.get("start")) or real(*a, **k))

@@ -1,8 +1,8 @@
-"""armocp.outcome.goal_missed: the one rule behind the CLI's exit code 1 and a sweep's n_unsolved."""
+"""armocp.tasks.outcome.goal_missed: the one rule behind the CLI's exit code 1 and a sweep's n_unsolved."""
 
 import pytest
 
-from armocp.outcome import goal_missed
+from armocp.tasks.outcome import goal_missed
 
 STABLE = {"stable": True, "message": "stable", "modes": [1, 2, 3]}
 

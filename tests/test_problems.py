@@ -46,7 +46,7 @@ BAD = [
     ("[model]\nmodes = [1, 1]\n[simulate]\nt_final = 1.0\n", "model.modes", "unique"),
     ("[model]\nmodes = \"1\"\n[simulate]\nt_final = 1.0\n", "model.modes='1'", "must be list"),
     ("[model]\nformulation = \"paper\"\nmodes = [1, 2]\n[simulate]\nt_final = 1.0\n", "model.formulation", "one mode"),
-    ("[model]\nformulation = \"printed\"\n[simulate]\nt_final = 1.0\n", "model.formulation", "allowed 'derived' or 'paper'"),
+    ("[model]\nformulation = \"printed\"\n[simulate]\nt_final = 1.0\n", "model.formulation", "allowed: 'derived', 'paper'"),
     ("[model]\nnodes = 3\n[simulate]\nt_final = 1.0\n", "model.nodes", "nodes=3 is out of range"),
     ("[torque]\nkind = \"step\"\n[simulate]\nt_final = 1.0\n", "torque.kind='step'", "allowed: 'cycloidal'"),
     ("[torque]\nkind = \"cycloidal\"\nvalue = 2.0\n[simulate]\nt_final = 1.0\n", "torque.value", "not used"),
@@ -79,9 +79,10 @@ BAD = [
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nangle_deg = 0.0\n", "ocp.angle_deg", "not a manoeuvre"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerks = 1.0}\n", "ocp.objective.jerks", "did you mean"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nobjective = {jerk = 0.0}\n", "ocp.objective", "not all zero"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree", "degree=9 must be an integer in 1..7"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 9\n", "ocp.degree",
+     "degree=9 is out of range; allowed: an integer in [1, 7]"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nintervals = 1\nmethod = \"collocation\"\n", "ocp.intervals",
-     "intervals=1 must be an integer >= 2"),
+     "intervals=1 is out of range; allowed: an integer in [2, inf]"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nintervals = 1\nmethod = \"shooting\"\n", "ocp.intervals",
      "allowed: an integer in [4, 5000]"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ndegree = 5\nmethod = \"shooting\"\n", "ocp.degree",
@@ -89,8 +90,9 @@ BAD = [
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nmethod = \"newton\"\n", "ocp.method", "'auto', 'collocation', 'shooting'"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nconverged = true\n", "ocp.converged",
      "'rest_to_rest' only"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nscheme = \"gauss\"\n", "ocp.scheme", "allowed 'radau', 'legendre'"),
-    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nrate_bound = 0.0\n", "ocp.rate_bound", "must be > 0"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nscheme = \"gauss\"\n", "ocp.scheme", "allowed: 'radau', 'legendre'"),
+    ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nrate_bound = 0.0\n", "ocp.rate_bound",
+     "rate_bound=0.0 is out of range; allowed: (0, inf] N m/s"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nmax_time = -1.0\n", "ocp.max_time", "max_time=-1.0 is out of range"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ncompare = [\"zz\"]\n", "ocp.compare[0]='zz'", "allowed"),
     ("[problem]\ntask = \"rest_to_rest\"\n[ocp]\nbase = \"soft\"\n", "ocp.base='soft'", "allowed: 'auto'"),
@@ -98,7 +100,7 @@ BAD = [
     ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = [0.0]\n", "robust.rigidity_factors[0]",
      "factor=0.0 is out of range"),
     ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nrigidity_factors = [0.9]\nmeasure = \"mean\"\n", "robust.measure",
-     "allowed 'worst', 'sum'"),
+     "allowed: 'worst', 'sum'"),
     ("[problem]\ntask = \"rest_to_rest\"\n[robust]\nmeasure = \"sum\"\n", "robust",
      "needs at least one of rigidity_factors, base_stiffness_factors, tip_masses"),
     ("[problem]\ntask = \"rest_to_rest\"\n[robust]\ntip_masses = []\n", "robust.tip_masses", "non-empty list (e.g. [0.5, 2.0])"),
@@ -112,7 +114,8 @@ BAD = [
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "needs a finite torque_bound"),
-    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = -2.0\n", "ocp.torque_bound", "torque_bound=-2.0 must be > 0"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = -2.0\n", "ocp.torque_bound",
+     "torque_bound=-2.0 is out of range; allowed: (0, inf] N m"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nsmoothing = [0.0]\n", "ocp.smoothing[0]=0.0",
      "allowed: (0, inf)"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nmax_intervals = 100\n", "ocp.max_intervals",
@@ -265,10 +268,10 @@ def test_the_ocp_options_are_the_solvers_own_objects():
 
 
 def test_the_key_table_of_docs_problems_md_names_every_key_a_problem_file_accepts():
-    """docs/problems.md's table lists each table with every key the loader takes (and the closed-loop sub-tables')."""
-    from armocp.closed_loop.task import _DISTURBANCE_KEYS, _PLANT_KEYS
+    """docs/guide/problems.md's table lists each table with every key the loader takes (and the closed-loop sub-tables')."""
     from armocp.problems import SCHEMA
-    text = (ROOT / "docs" / "problems.md").read_text(encoding="utf-8")
+    from armocp.problems.closed_loop import _DISTURBANCE_KEYS, _PLANT_KEYS
+    text = (ROOT / "docs" / "guide" / "problems.md").read_text(encoding="utf-8")
     rows = {line.split("|")[1].strip(): line for line in text.splitlines() if line.startswith("| `[")}
     expected = {table: set(keys) for table, keys in SCHEMA.items()}
     expected["closed_loop"] |= set(_PLANT_KEYS) | set(_DISTURBANCE_KEYS)
@@ -278,4 +281,4 @@ def test_the_key_table_of_docs_problems_md_names_every_key_a_problem_file_accept
         absent = sorted(k for k in keys if f"`{k}`" not in row and f"`[{table}.{k}]`" not in row)
         if absent or not row:
             missing[table] = absent or ["the whole table"]
-    assert not missing, f"docs/problems.md's key table does not name: {missing}"
+    assert not missing, f"docs/guide/problems.md's key table does not name: {missing}"

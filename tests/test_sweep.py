@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from armocp import ArmModel, ArmParameters, campbell, cantilever_root
-from armocp.sweep import SweepResult, sweep
+from armocp.sweeps import SweepResult, sweep
 
 # 50 cases: setting angle Psi [rad] x hub speed [rad/s]
 PHYSICS_GRID = {"psi": list(np.linspace(0.0, math.pi / 2, 10)), "hub_speed": [0.0, 2.5, 5.0, 10.0, 15.0]}

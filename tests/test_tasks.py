@@ -10,10 +10,10 @@ import pytest
 
 import armocp.report
 from armocp import ArmModel, ArmParameters, Trajectory, cycloidal_torque, simulate
-from armocp.analysis import RESIDUAL_DEFINITION
 from armocp.errors import InvalidArgument, ProblemError
 from armocp.problems import SUMMARY_SECTIONS, SWEEP_OUTPUTS, load_problem, parse_problem
 from armocp.report import manoeuvre_summary
+from armocp.signals import RESIDUAL_DEFINITION
 from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -281,7 +281,7 @@ def test_a_sweep_resumes_with_another_executor_and_its_numbers_written_as_intege
 def test_a_second_run_on_a_sweep_in_progress_is_refused(tmp_path, monkeypatch):
     """Two runs on one sweep directory corrupted each other (the second deleted the first's case in progress): the
     sweep holds a lock beside its directory while it runs, and a second run is refused before it touches it."""
-    from armocp.sweep_tasks import sweep_lock
+    from armocp.tasks.sweep import sweep_lock
 
     monkeypatch.setitem(TASKS, "simulate", lambda *a, **k: pytest.fail("the task ran"))
     out = tmp_path / "sw"
@@ -311,11 +311,13 @@ def test_sweep_rows_match_single_runs(tmp_path):
 def test_a_sweep_case_runs_its_validated_problem_without_parsing_again(tmp_path, monkeypatch):
     problem = load_problem(_sweep_file(tmp_path, values=(0.0, 30.0)))
     import armocp.problems
+    import armocp.problems.parse
 
     def no_parsing(*args, **kwargs):
         raise AssertionError("a sweep case was parsed again")
 
-    monkeypatch.setattr(armocp.problems, "_parse", no_parsing)
+    monkeypatch.setattr(armocp.problems.parse, "_parse", no_parsing)
+    monkeypatch.setattr(armocp.problems.parse, "parse_problem", no_parsing)
     monkeypatch.setattr(armocp.problems, "parse_problem", no_parsing)
     s = run(problem, tmp_path / "o")
     assert s["n_failed"] == 0 and len(s["rows"]) == 2
@@ -372,7 +374,7 @@ def test_an_interrupted_sweep_keeps_its_cases_and_resumes_to_the_uninterrupted_t
 def test_a_lost_worker_keeps_the_finished_cases(tmp_path, monkeypatch):
     """The executor failing part-way (a killed worker, a lost Dask worker) leaves what finished, and a status."""
     from concurrent.futures.process import BrokenProcessPool
-    sweep_module = importlib.import_module("armocp.sweep")   # armocp.sweep is the function
+    sweep_module = importlib.import_module("armocp.sweeps")
     real = sweep_module.sweep
 
     def dies_after_two(function, grid, **kw):
@@ -506,7 +508,7 @@ def test_a_killed_runs_temporary_directory_is_removed_by_the_next_write(tmp_path
     import subprocess
     import sys
 
-    from armocp.resultdir import write_result_dir
+    from armocp.tasks.resultdir import write_result_dir
     host = socket.gethostname()
     gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
                           check=True)

@@ -1,10 +1,11 @@
 """Feedback around the optimal trajectory: design, closed-loop simulation, metrics and comparison.
 
-The package keeps the jobs apart: :mod:`.design` designs the LQR + Kalman filter on the tracking error,
-on armocp's linearisation; :mod:`.pd` the PD hub loop it is compared with; :mod:`.analysis`
-closes a controller's loop on a plant's linearisation (poles, margins), :mod:`.loop` runs the
-sample-and-hold loop on the nonlinear CasADi model, :mod:`.metrics` measures a run and compares the
-three configurations (feedforward alone, PD alone, feedforward + LQR/Kalman) on one plant;
+The package keeps the jobs apart: :mod:`.controller` holds the controller's type and the linear model it is
+designed on; :mod:`.design` designs the LQR + Kalman filter on the tracking error, on armocp's linearisation;
+:mod:`.pd` the PD hub loop it is compared with; :mod:`.margins` closes a controller's loop on a plant's
+linearisation (poles, margins), :mod:`.loop` runs the sample-and-hold loop on the nonlinear CasADi model,
+:mod:`.metrics` measures a run and compares the three configurations (feedforward alone, PD alone,
+feedforward + LQR/Kalman) on one plant;
 :mod:`.identify` fits the payload and EI to a run's measurements, :mod:`.replan` re-plans the rest of a
 manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 """
@@ -12,14 +13,10 @@ manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 from .adaptive import SECOND_PHASE_LIGHT as SECOND_PHASE_LIGHT
 from .adaptive import AdaptiveRun as AdaptiveRun
 from .adaptive import simulate_adaptive_loop as simulate_adaptive_loop
-from .analysis import STABILITY_TOLERANCE as STABILITY_TOLERANCE
-from .analysis import LoopAnalysis as LoopAnalysis
-from .analysis import loop_analysis as loop_analysis
-from .analysis import spillover_plant as spillover_plant
+from .controller import SENSORS as SENSORS
+from .controller import TrackingController as TrackingController
+from .controller import design_linear_model as design_linear_model
 from .design import DAMPING_FIRST as DAMPING_FIRST
-from .design import SENSORS as SENSORS
-from .design import TrackingController as TrackingController
-from .design import design_linear_model as design_linear_model
 from .design import design_tracking_controller as design_tracking_controller
 from .identify import Identification as Identification
 from .identify import identify_arm as identify_arm
@@ -27,6 +24,10 @@ from .loop import NOISE_ORDER as NOISE_ORDER
 from .loop import ClosedLoopRun as ClosedLoopRun
 from .loop import simulate_closed_loop as simulate_closed_loop
 from .loop import torque_pulse as torque_pulse
+from .margins import STABILITY_TOLERANCE as STABILITY_TOLERANCE
+from .margins import LoopAnalysis as LoopAnalysis
+from .margins import loop_analysis as loop_analysis
+from .margins import spillover_plant as spillover_plant
 from .metrics import RESIDUAL_AFTER_DEFINITION as RESIDUAL_AFTER_DEFINITION
 from .metrics import SETTLING_DEFINITION as SETTLING_DEFINITION
 from .metrics import ClosedLoopComparison as ClosedLoopComparison

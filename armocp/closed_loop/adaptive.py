@@ -28,10 +28,10 @@ from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TabulatedTorque, as_torque
 from ..model import ArmModel
-from ._checks import _on_sample_grid
-from .design import TrackingController, _model_like, design_tracking_controller
+from .controller import TrackingController, _model_like
+from .design import design_tracking_controller
 from .identify import Identification, identify_arm
-from .loop import ClosedLoopRun, simulate_closed_loop
+from .loop import ClosedLoopRun, _on_sample_grid, simulate_closed_loop
 from .replan import Replan, replan_feedforward
 
 __all__ = ["AdaptiveRun", "SECOND_PHASE_LIGHT", "simulate_adaptive_loop"]

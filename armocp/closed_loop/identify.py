@@ -15,7 +15,7 @@ from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
 from ..parameters import ArmParameters
-from .design import TrackingController, _model_like, design_linear_model
+from .controller import TrackingController, _model_like, design_linear_model
 from .loop import ClosedLoopRun
 
 __all__ = ["Identification", "identify_arm"]

@@ -17,7 +17,7 @@ from .._quiet import captured_stderr
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput, as_torque
 from ..model import ArmModel
-from .design import SENSORS, TrackingController
+from .controller import SENSORS, TrackingController
 from .pd import PDController
 
 __all__ = ["ClosedLoopRun", "simulate_closed_loop", "torque_pulse", "NOISE_ORDER"]
@@ -371,3 +371,10 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
                          state_names=plant.state_names, sample_time=Ts, torque_bound=torque_bound, stats=stats,
                          controller_state=memory if isinstance(controller, TrackingController) else (),
                          status=status, message=message)
+
+
+def _on_sample_grid(name: str, value: float, sample_time: float, whose: str = "") -> None:
+    """``value`` [s] must be a multiple of ``sample_time`` (to 1e-6 of a sample), else InvalidArgument naming it."""
+    if abs(value / sample_time - round(value / sample_time)) > 1e-6:
+        raise InvalidArgument(f"{name}={value!r} s is not a sample time{whose}; allowed: a multiple of "
+                              f"sample_time={sample_time!r} s")

@@ -11,7 +11,7 @@ import numpy as np
 from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
-from .design import SENSORS, TrackingController
+from .controller import SENSORS, TrackingController
 from .loop import ClosedLoopRun, simulate_closed_loop
 from .pd import PDController, pd_hub_controller
 

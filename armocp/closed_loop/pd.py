@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import _validate
 from ..model import ArmModel
-from .design import SENSORS, _check_model, design_linear_model
+from .controller import SENSORS, _check_model, design_linear_model
 
 __all__ = ["PDController", "pd_hub_controller"]
 

@@ -13,9 +13,8 @@ from .. import _validate
 from ..errors import InvalidArgument
 from ..inputs import TabulatedTorque, TorqueInput, as_torque
 from ..model import ArmModel
-from ._checks import _on_sample_grid
-from .design import design_linear_model
-from .loop import ClosedLoopRun, simulate_closed_loop
+from .controller import design_linear_model
+from .loop import ClosedLoopRun, _on_sample_grid, simulate_closed_loop
 
 __all__ = ["Replan", "replan_feedforward"]
 

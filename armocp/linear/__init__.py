@@ -19,14 +19,14 @@ acceleration phi'' [rad/s^2] (zero in steady rotation), and phi is not a state.
 ``hub="free"``: the hub spins without torque at Omega; phi, phi' are states, the input is T [N m].
 """
 
-from .campbell import CampbellResult as CampbellResult
-from .campbell import campbell as campbell
-from .campbell import southwell as southwell
-from .floquet import FloquetResult as FloquetResult
-from .floquet import FloquetSweep as FloquetSweep
-from .floquet import floquet as floquet
-from .floquet import floquet_sweep as floquet_sweep
-from .floquet import monodromy as monodromy
+from .campbell_diagram import CampbellResult as CampbellResult
+from .campbell_diagram import campbell as campbell
+from .campbell_diagram import southwell as southwell
+from .floquet_analysis import FloquetResult as FloquetResult
+from .floquet_analysis import FloquetSweep as FloquetSweep
+from .floquet_analysis import floquet as floquet
+from .floquet_analysis import floquet_sweep as floquet_sweep
+from .floquet_analysis import monodromy as monodromy
 from .frame import RotatingFrame as RotatingFrame
 from .frame import equilibrium as equilibrium
 from .lti import linearize as linearize

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .campbell import campbell
+from .campbell_diagram import campbell
 from .frame import Hub
 
 

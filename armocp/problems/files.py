@@ -3,8 +3,7 @@
 A problem is given as a path to a TOML file or as the name of a bundled problem (``rest_to_rest``);
 :func:`find_problem` says which file that is, :func:`bundled_problems_dir` where the bundled ones
 are (a checkout's ``problems/``, the copy installed as ``armocp.bundled_problems``, or
-``$ARMOCP_PROBLEMS``). Reading and validating the file is :mod:`armocp.problems`' job, which
-re-exports both functions.
+``$ARMOCP_PROBLEMS``). Reading and validating the file is :mod:`armocp.problems.parse`'s job.
 """
 
 from __future__ import annotations
@@ -12,8 +11,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .errors import ProblemError
-from .problem_tables import _suggest
+from .._validate import suggestion as _suggest
+from ..errors import ProblemError
 
 __all__ = ["bundled_problems_dir", "find_problem"]
 
@@ -43,7 +42,7 @@ def bundled_problems_dir() -> Path:
     candidates = [Path(env)] if env else []
     here = Path.cwd().resolve()
     candidates += [d / "problems" for d in (here, *list(here.parents)[:2])]
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parent.parent       # armocp/
     candidates += [package / "bundled_problems", package.parent / "problems"]
     for c in candidates:
         tried.append(str(c))

@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from .model import ArmModel
-from .parameters import UNITS as PARAMETER_UNITS
-from .problems import PARAMETER_FIELDS, Problem
-from .trajectory import Trajectory
+from ..model import ArmModel
+from ..parameters import UNITS as PARAMETER_UNITS
+from ..problems import PARAMETER_FIELDS, Problem
+from ..trajectory import Trajectory
 
 __all__: list[str] = []
 
@@ -30,5 +30,5 @@ def save_trajectory(problem: Problem, traj: Trajectory, out: Path, title: str) -
     if problem.outputs["npz"]:
         traj.save(out / "trajectory.npz")
     if problem.outputs["plots"]:
-        from .plotting import plot_trajectory
+        from ..plotting import plot_trajectory
         plot_trajectory(traj, out / "trajectory.png", title=title)

@@ -1,7 +1,7 @@
-"""Sweeps of a problem file: every case into its own directory, kept as it finishes, resumable.
+"""Task ``sweep``: every case into its own directory, kept as it finishes, resumable.
 
-:func:`armocp.tasks.run` runs a sweep through :func:`run_sweep` with :func:`armocp.tasks.sweep_case`
-as the case runner (a module-level function, so that a process pool can pickle it).
+Each case runs through :func:`armocp.tasks.single.sweep_case` (a module-level function, so that a process pool
+can pickle it) on :func:`armocp.sweep`'s executor.
 """
 
 from __future__ import annotations
@@ -12,15 +12,16 @@ import math
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .analysis import RESIDUAL_DEFINITION
-from .errors import InvalidArgument
+from ..errors import InvalidArgument
+from ..problems import Problem
+from ..signals import RESIDUAL_DEFINITION
 from .outcome import goal_missed
-from .problems import Problem
 from .resultdir import write_json
+from .single import sweep_case
 
 __all__ = ["STATUS_FILE", "run_sweep", "read_sweep_status", "sweep_lock"]
 
@@ -28,8 +29,7 @@ __all__ = ["STATUS_FILE", "run_sweep", "read_sweep_status", "sweep_lock"]
 STATUS_FILE = "sweep_status.json"
 
 
-def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[str, Any]], *, progress: bool = False,
-              resume: bool = False) -> dict[str, Any]:
+def run_sweep(problem: Problem, out: Path, *, progress: bool = False, resume: bool = False) -> dict[str, Any]:
     """Task ``sweep``: run every case into ``out/cases/NNN/``, keeping each case as it finishes.
 
     Each case is written atomically when it finishes, so a sweep that stops early (Ctrl-C, a
@@ -46,8 +46,6 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
         A validated sweep problem.
     out : Path
         The sweep's directory: created if missing; with ``resume``, the one to continue.
-    case : callable
-        ``case(problem, out)`` runs one case into ``out`` (:func:`armocp.tasks.sweep_case`).
     progress : bool
         A progress bar over the cases on stderr.
     resume : bool
@@ -59,7 +57,7 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
         The summary: one row per case (the parameter, the error, the outputs: an output the case did not
         produce is nan, and the error says why), the number of failed cases (``n_failed``), of cases whose
         goal was missed (``n_unsolved``: an optimal control that did not solve, read from each case's
-        ``ocp.status``, or a closed loop that is unstable; :func:`armocp.outcome.goal_missed`; why, by case
+        ``ocp.status``, or a closed loop that is unstable; :func:`armocp.tasks.outcome.goal_missed`; why, by case
         number, in ``unsolved_cases``) and of cases run now.
 
     Raises
@@ -67,7 +65,7 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     InvalidArgument
         ``out`` holds something other than this sweep.
     """
-    from .sweep import SweepResult, sweep
+    from ..sweeps import SweepResult, sweep
 
     o = problem.options
     cases = o["cases"]
@@ -89,7 +87,7 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
     t0 = time.perf_counter()
     try:
         if todo:
-            res = sweep(case, [{"problem": cases[i], "out": str(case_dirs[i])} for i in todo],
+            res = sweep(sweep_case, [{"problem": cases[i], "out": str(case_dirs[i])} for i in todo],
                         executor="serial" if o["executor"] == "serial" else None, progress=progress)
             failures = {i: e for i, e in zip(todo, res.column("error").tolist()) if e}
     except BaseException as err:
@@ -112,7 +110,7 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
         "cases_run": len(todo), "wall_time_s": elapsed, "rows": rows}
     if o["base_task"] == "closed_loop" and any(path.startswith("closed_loop.") and "residual" in path
                                                 for path in o["outputs"]):
-        from .closed_loop.metrics import RESIDUAL_AFTER_DEFINITION
+        from ..closed_loop import RESIDUAL_AFTER_DEFINITION
         summary["residual_definition"] = RESIDUAL_AFTER_DEFINITION
     elif any("residual" in path for path in o["outputs"]):
         summary["residual_definition"] = RESIDUAL_DEFINITION
@@ -120,7 +118,7 @@ def run_sweep(problem: Problem, out: Path, case: Callable[[Problem, str], dict[s
         table.to_csv(out / "sweep.csv")
     numeric = [p for p in o["outputs"] if all(isinstance(r[p], (int, float)) and not isinstance(r[p], bool) for r in rows)]
     if problem.outputs["plots"] and numeric and all(isinstance(v, (int, float)) for v in o["values"]):
-        from .plotting import plot_sweep
+        from ..plotting import plot_sweep
         plot_sweep(o["values"], {p: [r[p] for r in rows] for p in numeric}, out / "sweep.png", parameter=o["parameter"],
                    title=problem.name)
     return summary

@@ -16,7 +16,7 @@ from ._quiet import captured_stderr
 from .errors import IntegrationError, InvalidArgument, InvalidType
 from .inputs import CallableTorque, TorqueInput, as_torque
 from .model import ArmModel
-from .trajectory import Trajectory, jsonable  # noqa: F401  (jsonable: armocp.simulate.jsonable, as before)
+from .trajectory import Trajectory
 
 __all__ = ["simulate", "Trajectory", "IntegrationError", "METHODS", "JACOBIANS"]
 

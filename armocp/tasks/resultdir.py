@@ -18,7 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from .errors import InvalidArgument
+from ..errors import InvalidArgument
 
 __all__ = ["check_output", "write_json", "write_result_dir"]
 
@@ -177,7 +177,7 @@ def write_json(path: Path, obj: Any) -> None:
     """
     import json
 
-    from .trajectory import jsonable  # here, not above: this module must import nothing heavy
+    from ..trajectory import jsonable  # here, not above: this module must import nothing heavy
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:

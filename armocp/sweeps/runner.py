@@ -43,9 +43,9 @@ from typing import TYPE_CHECKING, Any, Literal, TypeAlias
 import numpy as np
 from tqdm.std import tqdm
 
-from .errors import InvalidArgument, InvalidType
-from .sweep_result import ERROR, Scalar
-from .sweep_result import SweepResult as SweepResult
+from ..errors import InvalidArgument, InvalidType
+from .result import ERROR, Scalar
+from .result import SweepResult as SweepResult
 
 if TYPE_CHECKING:
     from distributed import Client

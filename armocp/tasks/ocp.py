@@ -1,7 +1,4 @@
-"""The OCP tasks of a problem file: ``rest_to_rest`` and ``minimum_time``, beside the baselines.
-
-Re-exported by :mod:`armocp.tasks`, whose :func:`~armocp.tasks.run` runs them.
-"""
+"""Tasks ``rest_to_rest`` and ``minimum_time``: the optimal torque, verified, beside the baselines."""
 
 from __future__ import annotations
 
@@ -10,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from ._task_common import header as _header
-from ._task_common import save_trajectory as _save_trajectory
-from .analysis import RESIDUAL_DEFINITION
-from .model import ArmModel
-from .problems import Problem
+from ..model import ArmModel
+from ..problems import Problem
+from ..signals import RESIDUAL_DEFINITION
+from .common import header as _header
+from .common import save_trajectory as _save_trajectory
 
 __all__ = ["COST_UNIT", "STATE_MISMATCH_UNIT", "run_rest_to_rest", "run_minimum_time", "best_torque"]
 
@@ -47,7 +44,7 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         The summary: the OCP's status, statistics and verification, the robust models' residuals
         and the comparison with the baselines (see :func:`_ocp_summary`).
     """
-    from .ocp import RestToRest, solve_converged, solve_refined
+    from ..ocp import RestToRest, solve_converged, solve_refined
 
     o = problem.options
     model = problem.model()
@@ -93,7 +90,7 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
     dict
         The summary (as :func:`run_rest_to_rest`'s, without robust models).
     """
-    from .ocp import cycloid_duration, minimum_time
+    from ..ocp import cycloid_duration, minimum_time
 
     o = problem.options
     model = problem.model()
@@ -105,9 +102,9 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
 
 def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: float, out: Path) -> dict[str, Any]:
     """The summary and files of an OCP task; the baselines are replayed as the verification replays the optimum."""
-    from .inputs import cycloidal_torque
-    from .report import manoeuvre_summary, replay
-    from .shaping import shaped_torque
+    from ..inputs import cycloidal_torque
+    from ..report import manoeuvre_summary, replay
+    from ..shaping import shaped_torque
 
     o = problem.options
     v = res.verification
@@ -146,7 +143,7 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: fl
     runs = {"optimal": (res.torque, res.final_time, v.trajectory, rich.trajectory if rich else None)}
     richer_model = None
     if rich is not None:
-        from .ocp import richer_model as _richer
+        from ..ocp import richer_model as _richer
         richer_model = _richer(model, len(res.richer_modes) - model.n_modes)
     for name in o["compare"]:
         T = paper if name == "paper" else shaped_torque(model, paper, name)
@@ -170,7 +167,7 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: fl
         np.savetxt(out / "torque.csv", np.column_stack([t] + [runs[n][0](t) for n in names]), delimiter=",",
                    header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
     if problem.outputs["plots"]:
-        from .plotting import plot_trajectory
+        from ..plotting import plot_trajectory
         plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
                         title=f"{problem.name}: optimal and baseline torques", labels=names)
     return summary

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from typing import TYPE_CHECKING
 
 import control
 import numpy as np
@@ -13,9 +12,7 @@ from numpy.typing import NDArray
 
 from .. import _validate
 from ..model import ArmModel
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .design import TrackingController
+from .controller import TrackingController, _decoupled_states, design_linear_model
 
 __all__ = ["LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY",
            "SAME_MODE_TOLERANCE", "SPILLOVER_NYQUIST_MULTIPLE", "SPILLOVER_MAX_MODE"]
@@ -164,7 +161,6 @@ def spillover_plant(plant: ArmModel, sample_time: float) -> ArmModel:
 def _plant_system(model: ArmModel, sensors: tuple[str, ...],
                   Ts: float) -> tuple[control.StateSpace, tuple[str, ...], NDArray]:
     from ..linear import linearize
-    from .design import _decoupled_states
 
     sys = model.cached("closed_loop.plant_linearisation", lambda: linearize(model, 0.0, hub="free"))
     labels = list(sys.output_labels)
@@ -180,7 +176,6 @@ def _plant_system(model: ArmModel, sensors: tuple[str, ...],
 def _nearest_open_loop_mode(pole: complex, open_loop: NDArray, Ts: float, design_model: ArmModel) -> tuple[float, bool]:
     """(frequency [rad/s] of the plant's open-loop mode whose exp(lambda T_s) is nearest to ``pole``, whether the
     design model has a mode within SAME_MODE_TOLERANCE of it)."""
-    from .design import design_linear_model
 
     w_open = float(np.abs(open_loop[int(np.argmin(np.abs(np.exp(open_loop * Ts) - pole)))]))
     w_design = np.abs(np.linalg.eigvals(np.asarray(design_linear_model(design_model).A)))
@@ -210,7 +205,6 @@ def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalys
         ``controller`` is not a TrackingController (a PD controller has no estimator to analyse) or
         ``plant`` not an ArmModel.
     """
-    from .design import TrackingController
 
     controller = _validate.instance("controller", controller, TrackingController)
     plant = _validate.instance("plant", plant, ArmModel)
