@@ -306,7 +306,7 @@ def test_the_spillover_plant_has_every_arm_mode_up_to_twice_the_nyquist_frequenc
     assert p.beta * cantilever_root(top) ** 2 > 2 * nyquist or top == 3 + 2
     assert p.beta * cantilever_root(top - 1) ** 2 <= 2 * nyquist or top == 3 + 2
     assert spillover_plant(armocp.ArmModel(p, tuple(range(1, 13))), 0.05).modes == tuple(range(1, 15))
-    assert len(spillover_plant(armocp.ArmModel(p, (1,)), 1e-5).modes) == armocp.closed_loop.analysis.SPILLOVER_MAX_MODE
+    assert len(spillover_plant(armocp.ArmModel(p, (1,)), 1e-5).modes) == armocp.closed_loop.margins.SPILLOVER_MAX_MODE
     with pytest.raises(InvalidArgument, match="sample_time"):
         spillover_plant(rich, 0.0)
 

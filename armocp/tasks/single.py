@@ -29,7 +29,23 @@ class Task(Protocol):
     are quick show none.
     """
 
-    def __call__(self, problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]: ...
+    def __call__(self, problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
+        """Run ``problem`` into ``out``.
+
+        Parameters
+        ----------
+        problem : Problem
+            A validated problem of this task.
+        out : Path
+            The (empty) directory to write into.
+        progress : bool
+            A progress bar on stderr for long work.
+
+        Returns
+        -------
+        dict
+            The summary (JSON-ready).
+        """
 
 
 #: the tasks that write one result (what a sweep case runs), by name
