@@ -1,8 +1,8 @@
 """Every notebook in notebooks/ runs top to bottom, headless, in under three minutes, and is committed clean.
 
 Each notebook is executed with nbclient on the "python3" kernel in a temporary working directory
-(nothing is written into the repository) with MPLBACKEND=Agg and without ARMOCP_GALLERY (so no
-gallery figures are written; ``docs/gallery/make_gallery.py`` does that).
+(nothing is written into the repository) with MPLBACKEND=Agg. The docs build (docs/conf.py, myst-nb)
+executes them again and renders them with their outputs.
 """
 
 from __future__ import annotations
@@ -47,7 +47,6 @@ def test_notebook_is_committed_without_outputs(path):
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.delenv("ARMOCP_GALLERY", raising=False)
     # the kernel runs in a temporary directory, and a non-editable install has no problems/ beside
     # the package: point notebooks that read problem files at this checkout's
     monkeypatch.setenv("ARMOCP_PROBLEMS", str(ROOT / "problems"))

@@ -195,7 +195,7 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
         The LQR state weight instead of Bryson's rule, shape (n_gain, n_gain), symmetric PSD: the
         estimator's states (``state_names``), then the roll-off filter's torque when ``rolloff`` is set.
     R : array, optional
-        The LQR torque weight instead of 1 / ``torque_weight``^2, shape (1, 1) [1/(N m)^2], > 0.
+        The LQR torque weight instead of ``1 / torque_weight**2``, shape (1, 1) [1/(N m)^2], > 0.
     rolloff : float or None
         Corner frequency [rad/s] of the first-order roll-off filter on the feedback torque (part of the
         LQR design); None: no filter.
