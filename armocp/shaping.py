@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _validate
 from .errors import InvalidArgument
 from .inputs import TorqueInput
 from .model import ArmModel
@@ -44,10 +45,8 @@ def first_mode(model: ArmModel) -> tuple[float, float]:
 
 
 def _damped(omega: float, zeta: float) -> tuple[float, float]:
-    if not (math.isfinite(omega) and omega > 0):
-        raise InvalidArgument(f"omega={omega!r} must be > 0 [rad/s]")
-    if not (math.isfinite(zeta) and 0 <= zeta < 1):
-        raise InvalidArgument(f"zeta={zeta!r} must be in [0, 1)")
+    omega = _validate.positive("omega", omega, unit="rad/s")
+    zeta = _validate.real("zeta", zeta, low=0.0, high=1.0, high_open=True)
     wd = omega * math.sqrt(1 - zeta**2)
     return math.pi / wd, math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
 
@@ -130,8 +129,7 @@ def ei(omega: float, zeta: float = 0.0, V: float = 0.05) -> tuple[NDArray, NDArr
     InvalidArgument
         ``omega`` not finite and > 0, or ``zeta`` not in [0, 1), or ``V`` not in (0, 1).
     """
-    if not 0 < V < 1:
-        raise InvalidArgument(f"V={V!r} must be in (0, 1)")
+    V = _validate.real("V", V, low=0.0, high=1.0, low_open=True, high_open=True)
     half, _ = _damped(omega, zeta)
     A = np.array([(1 + V) / 4, (1 - V) / 2, (1 + V) / 4])
     return A, np.array([0.0, half, 2 * half])
@@ -217,8 +215,7 @@ def shaped_torque(model: ArmModel, torque: TorqueInput, kind: str = "zv") -> Sha
         An unknown ``kind``.
     """
     shapers = {"zv": zv, "zvd": zvd, "ei": ei}
-    if kind not in shapers:
-        raise InvalidArgument(f"kind={kind!r}: allowed {', '.join(shapers)}")
+    kind = _validate.choice("kind", kind, shapers)
     w, z = first_mode(model)
     A, t = shapers[kind](w, z)
     return ShapedTorque(torque, A, t)

@@ -8,7 +8,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidArgument, InvalidType
+from .. import _validate
+from ..errors import InvalidType
 from .base import TorqueInput
 
 __all__ = ["SinusoidalTorque", "cycloidal_torque", "ConstantTorque"]
@@ -31,12 +32,8 @@ class SinusoidalTorque(TorqueInput):
     """
 
     def __init__(self, amplitude: float, duration: float) -> None:
-        if not (math.isfinite(amplitude)):
-            raise InvalidArgument(f"amplitude={amplitude!r} must be finite")
-        if not (math.isfinite(duration) and duration > 0):
-            raise InvalidArgument(f"duration={duration!r} must be finite and > 0 [s]")
-        self.amplitude = float(amplitude)
-        self.duration = float(duration)
+        self.amplitude = _validate.real("amplitude", amplitude, unit="N m")
+        self.duration = _validate.positive("duration", duration, unit="s")
         self.breakpoints = np.array([0.0, self.duration])
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -92,10 +89,8 @@ def cycloidal_torque(model: object, angle: float, duration: float) -> Sinusoidal
     inertia = getattr(params, "rigid_inertia", None)
     if inertia is None:
         raise InvalidType(f"model must be an ArmModel or ArmParameters, got {type(model).__name__}")
-    if not math.isfinite(angle):
-        raise InvalidArgument(f"angle={angle!r} must be finite [rad]")
-    if not (math.isfinite(duration) and duration > 0):
-        raise InvalidArgument(f"duration={duration!r} must be finite and > 0 [s]")
+    angle = _validate.real("angle", angle, unit="rad")
+    duration = _validate.positive("duration", duration, unit="s")
     return SinusoidalTorque(inertia * angle * 2.0 * math.pi / duration**2, duration)
 
 
@@ -114,9 +109,7 @@ class ConstantTorque(TorqueInput):
     """
 
     def __init__(self, value: float) -> None:
-        if not math.isfinite(value):
-            raise InvalidArgument(f"value={value!r} must be finite")
-        self.value = float(value)
+        self.value = _validate.real("value", value, unit="N m")
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.full(t.shape, self.value)

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline, PPoly
 
+from .. import _validate
 from ..errors import InvalidArgument
 from .base import TorqueInput
 
@@ -178,20 +179,19 @@ class TabulatedTorque(PiecewisePolynomialTorque):
         t = np.asarray(t, dtype=float)
         y = np.asarray(torque, dtype=float)
         if t.ndim != 1 or t.shape != y.shape or t.size < 2:
-            raise InvalidArgument(f"t and torque must be 1-D of equal length >= 2; got shapes {t.shape}, {y.shape}")
+            raise InvalidArgument(f"t and torque of shapes {t.shape}, {y.shape}; allowed: 1-D of equal length >= 2")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
-            raise InvalidArgument("t and torque must be finite")
+            raise InvalidArgument("t and torque are not all finite; allowed: finite times [s] and torques [N m]")
         if np.any(np.diff(t) <= 0):
-            raise InvalidArgument("t must be strictly increasing")
+            raise InvalidArgument("t is not strictly increasing; allowed: strictly increasing times [s]")
+        kind = _validate.choice("kind", kind, ("linear", "cubic"))
         if kind == "linear":
             pp = PPoly(np.vstack([np.diff(y) / np.diff(t), y[:-1]]), t)
         elif kind == "cubic":
             if t.size < 4:
-                raise InvalidArgument("kind='cubic' needs at least 4 points")
+                raise InvalidArgument(f"kind='cubic' with {t.size} points; allowed: at least 4 points (or kind='linear')")
             spline = CubicSpline(t, y)
             pp = PPoly(spline.c, spline.x)
-        else:
-            raise InvalidArgument(f"kind={kind!r}: allowed 'linear' or 'cubic'")
         # the linear interpolant has a slope jump at every knot; the cubic spline is C2 inside
         super().__init__(pp, fill=fill, breakpoints=t if kind == "linear" else t[[0, -1]])
         self.kind = kind
