@@ -1,4 +1,4 @@
-"""A fast subset of the problem matrix of docs/ocp_matrix.py (the whole matrix: python docs/ocp_matrix.py)."""
+"""A fast subset of the problem matrix of benchmarks/ocp_matrix.py (the whole matrix: python benchmarks/ocp_matrix.py)."""
 
 import importlib.util
 import math
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-_spec = importlib.util.spec_from_file_location("ocp_matrix", Path(__file__).parents[1] / "docs" / "ocp_matrix.py")
+_spec = importlib.util.spec_from_file_location("ocp_matrix", Path(__file__).parents[1] / "benchmarks" / "ocp_matrix.py")
 matrix = importlib.util.module_from_spec(_spec)
 sys.modules["ocp_matrix"] = matrix              # dataclasses look the module up while the class is made
 _spec.loader.exec_module(matrix)
