@@ -6,7 +6,7 @@ shortening; :func:`node_energies`: quadrature sums over the span's nodes), the k
 tip payload (:func:`tip_kinetic`), and the modal damping force that the equations subtract
 (:func:`damping_force`). Each function takes the :class:`~armocp.model.ArmModel` first, for its
 parameters, assumed modes, quadrature nodes and coordinate layout; the model calls them while it is
-built (docs/model.md derives the energies).
+built (docs/guide/model.md derives the energies).
 
 The model keeps ``_energies`` and ``_shortening_basis`` as methods that a subclass may override
 (notebooks/04_model_fidelity.ipynb does, to carry the slope expansion further): :func:`energies`

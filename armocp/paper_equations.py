@@ -2,7 +2,7 @@
 
 Their typos (:data:`PAPER_CORRECTIONS`) are corrected, each from the paper itself; the errors beyond
 typos (:data:`PAPER_FIXES`) are kept unless the model asks for some of them to be repaired
-(docs/model.md, section 2).
+(docs/guide/model.md, section 2).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from .modes import paper_betas
 __all__ = ["PAPER_CORRECTIONS", "PAPER_FIXES", "paper_equations"]
 
 #: Errors in the printed equations beyond typos, which ``paper_fixes`` can repair one by one to
-#: measure what each costs (docs/model.md). With all four the printed equations agree with the
+#: measure what each costs (docs/guide/model.md). With all four the printed equations agree with the
 #: derivation up to the quartic Lagrangian terms that eq. (25) drops.
 PAPER_FIXES: dict[str, str] = {
     "eq31_theta_ddot": ("(31) has no theta'' term; restore cos(Psi) (beta7 - C beta3 + beta5 q^2/2) theta'', "

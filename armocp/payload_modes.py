@@ -2,7 +2,7 @@
 
 The exact eigenfunctions of the arm at rest with the payload, used as assumed modes when the model's
 ``basis`` is ``"payload"`` (or ``"auto"`` with a payload): they satisfy the tip's moment and shear
-conditions that the cantilever's modes cannot (docs/model.md, "A payload at the tip").
+conditions that the cantilever's modes cannot (docs/guide/model.md, "A payload at the tip").
 """
 
 from __future__ import annotations
@@ -109,7 +109,7 @@ def payload_mode_shape(n: int, mass_ratio: float, inertia_ratio: float) -> ModeS
     The exact eigenfunction of the clamped arm at rest carrying a tip mass mu m_b and a rotary
     inertia j m_b l^2: Phi''(1) = j p^4 Phi'(1) and Phi'''(1) = -mu p^4 Phi(1). As assumed modes they
     satisfy the tip conditions that the cantilever's modes (zero moment and shear at the tip)
-    cannot, which a rotary inertia makes slow to converge (docs/model.md, "A payload at the tip").
+    cannot, which a rotary inertia makes slow to converge (docs/guide/model.md, "A payload at the tip").
     1 - gamma is written so that no two terms of size e^p cancel, as for the cantilever.
 
     The cantilever's modes have Phi(1) = 1 and then int Phi^2 = 1/4; these keep int Phi^2 = 1/4

@@ -13,7 +13,7 @@ the largest multipliers. Prints a table; asserts nothing.
 ``--modes N`` runs the model on modes 1..N, and ``--continue`` times each speed after the first
 followed from the previous speed's orbit (``floquet(..., start=previous)``: natural continuation in the
 hub speed, what ``floquet_sweep`` also does; on three modes shooting from rest finds no orbit at 7.5,
-10 and 20 rad/s; docs/linear.md).
+10 and 20 rad/s; docs/guide/linear.md).
 
     python benchmarks/bench_floquet.py [--reps 5] [--old] [--speeds 0.1 0.16 ...] [--modes 3 --continue]
 """

@@ -4,7 +4,7 @@ Design: Table 1 with a tip payload m_t = 0.1 m_b (1.204 kg), modes 1-3, its opti
 and the tracking controllers (default weights and ``DAMPING_FIRST``, the precise sensors of the acceptance
 test: 2e-7 rad encoder, 2e-4 N m strain gauge). True plant: modes 1-5, payload 1.5 m_t, EI x 0.8. Everything
 here is on the zero-order-hold linearisations (free hub, at rest), which agree with the nonlinear loop to
-4.5e-9 m on the tip (docs/ocp.md); no noise in the runs.
+4.5e-9 m on the tip (docs/guide/closed_loop.md); no noise in the runs.
 
 It prints
 

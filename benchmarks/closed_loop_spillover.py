@@ -1,4 +1,4 @@
-"""Spillover on the converged plant: the LQR/Kalman loops of docs/ocp.md on plants with every mode they can move.
+"""Spillover on the converged plant: the LQR/Kalman loops of docs/guide/closed_loop.md on plants with every mode they can move.
 
 The loops of the closed-loop tables were designed on modes 1-3 and run on 5-mode plants, whose highest arm mode
 (256-290 rad/s) lies well below the 5 ms loop's Nyquist frequency (628 rad/s). The next arm modes (383-603 rad/s)

@@ -12,7 +12,7 @@ over the three plants with model error, of
     due to sensor noise, from the discrete Lyapunov equation)
 
 simulated on the linear plants (the loop implementation agrees with this linear loop to 4.5e-9 m on the tip;
-the nonlinear figures are in docs/ocp.md). The search perturbs the best set so far (log-normal steps,
+the nonlinear figures are in docs/guide/closed_loop.md). The search perturbs the best set so far (log-normal steps,
 ``numpy.random.default_rng(seed)``). The acceptance case's plant is one of the four, so these weights are
 tuned for this family of model errors, not for any other.
 

@@ -1,4 +1,4 @@
-"""Print the tables of docs/linear.md.
+"""Print the tables of docs/guide/linear.md.
 
     python benchmarks/linear_tables.py [--plots DIR]
 """

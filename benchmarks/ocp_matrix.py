@@ -10,7 +10,7 @@ richer model, or when it returns an honest status (infeasible, not converged, ..
 names the cause (an infeasible case must say infeasible); its wall time is reported against its
 max_time (each NLP's iterations stop at max_time; the verifications run after).
 
-    python benchmarks/ocp_matrix.py [--quick]          (prints the table that docs/ocp.md keeps)
+    python benchmarks/ocp_matrix.py [--quick]          (prints the table that docs/guide/ocp.md keeps)
 
 ``CASES`` is imported by tests/test_ocp_matrix.py, which runs a fast subset.
 """

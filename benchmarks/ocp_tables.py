@@ -1,4 +1,4 @@
-"""Print the tables of docs/ocp.md: the paper's torque, input shapers and the optimal torque.
+"""Print the tables of docs/guide/ocp.md: the paper's torque, input shapers and the optimal torque.
 
     python benchmarks/ocp_tables.py
 """

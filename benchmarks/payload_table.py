@@ -7,7 +7,7 @@ linearisation (:meth:`ArmModel.linear_matrices`, the hub row and column removed)
 modes of either basis. With the hub free (its inertia m_H R_H^2 / 2 + the arm's), the exact
 frequencies are not in closed form here: the two bases at 14 modes are the reference.
 
-    python benchmarks/payload_table.py            (prints the tables that docs/model.md keeps)
+    python benchmarks/payload_table.py            (prints the tables that docs/guide/model.md keeps)
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ at the points of the range (EI: 33, every 0.0125; S: 17), half of them between t
 beside the nominal design and the ZVD shaper. Prints markdown tables; asserts nothing.
 
 Eight EI points (every 0.05) left 1.1-5.6 um between them on 5 modes: the torque zeroed each design
-point and rang in between; sixteen hold the whole range (docs/ocp.md).
+point and rang in between; sixteen hold the whole range (docs/guide/ocp.md).
 """
 
 from __future__ import annotations

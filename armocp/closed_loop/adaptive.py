@@ -2,7 +2,7 @@
 
 A feedback loop around a torque designed for the wrong arm is still correcting after the manoeuvre:
 with a heavier payload the hub falls behind while it accelerates and runs past while it brakes, and
-moving it back after the end deflects the tip quasi-statically (docs/ocp.md, "Why 100x is out of reach
+moving it back after the end deflects the tip quasi-statically (docs/guide/closed_loop.md, "Why 100x is out of reach
 of this loop"). The loop's own measurements tell what the arm is: in the first second or two of the
 manoeuvre the encoder and the strain gauge fix the tip mass and EI to a fraction of a percent.
 :func:`simulate_adaptive_loop` runs the loop to ``replan_at``, fits the two by least squares
@@ -83,7 +83,7 @@ class AdaptiveRun:
 #: ``second_options`` for a design model that has converged (five modes of Table 1), after a fit that explains the
 #: measurements to a few noise standard deviations: the re-planned feedforward is then nearly right, and the first
 #: phase's tip weights and decay bound mostly pass the sensors' noise to the tip. A light tip weight, no prescribed
-#: decay and a heavier torque weight (what they buy with the default sensors: docs/ocp.md, "Spillover on the
+#: decay and a heavier torque weight (what they buy with the default sensors: docs/guide/closed_loop.md, "Spillover on the
 #: converged plant"). Not for a three-mode design, whose model misses what modes 4-5 do.
 SECOND_PHASE_LIGHT: Mapping[str, Any] = MappingProxyType(dict(tip_error=3e-3, tip_rate_error=0.1, torque_weight=0.5,
                                                                 decay_rate=0.0))
@@ -151,11 +151,11 @@ def simulate_adaptive_loop(plant: ArmModel, feedforward: object, t_end: float, a
         Design the controller of the second phase on the identified model.
     fit_damping : bool
         Fit the modal damping ratio too (``identify_arm(..., fit_damping=True)``): for an arm whose damping the
-        design model lacks or has wrong, the re-plan and the redesign then use the fitted one (docs/ocp.md,
+        design model lacks or has wrong, the re-plan and the redesign then use the fitted one (docs/guide/closed_loop.md,
         "Spillover on the converged plant").
     second_options : mapping, optional
         Keyword arguments of :func:`~armocp.closed_loop.design_tracking_controller` that replace the
-        controller's own in the second phase's design (other weights once the model fits; docs/ocp.md,
+        controller's own in the second phase's design (other weights once the model fits; docs/guide/closed_loop.md,
         "Identify and re-plan", measures what lighter ones change); only with ``redesign``.
     torque_bound : float
         Saturation of the motor torque [N m] (inf: none).

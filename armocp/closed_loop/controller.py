@@ -28,7 +28,7 @@ __all__ = ["SENSORS", "TrackingController", "design_linear_model"]
 #: hub_angle: the hub encoder, 1e-6 rad (a 2^21-count-per-revolution encoder: quantum 3.0e-6 rad,
 #: standard deviation quantum / sqrt(12) = 8.7e-7 rad); root_moment: a strain-gauge bridge at the
 #: clamped root read as the bending moment EI/l sum q_i Phi_i''(0) [N m], 1e-3 N m (0.01 % of a
-#: 10 N m range). Tip noise they leave in the loop: docs/ocp.md, "Feedback around the optimal torque".
+#: 10 N m range). Tip noise they leave in the loop: docs/guide/closed_loop.md, "Feedback around the optimal torque".
 SENSORS: Mapping[str, tuple[str, float]] = {"hub_angle": ("rad", 1e-6), "root_moment": ("N m", 1e-3)}
 
 Method = Literal["discrete", "continuous"]

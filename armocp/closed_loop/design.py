@@ -85,7 +85,7 @@ def _riccati(what: str, options: Mapping[str, Any]) -> Iterator[None]:
                                                                "decay_rate", "sample_time") if k in options)
         raise AnalysisError(f"no controller: {what}'s Riccati equation has no finite solution ({exc}) with "
                             f"{chosen}; allowed: weights and noise levels closer to the defaults "
-                            f"(docs/ocp.md, 'Feedback around the optimal torque')") from exc
+                            f"(docs/guide/closed_loop.md, 'Feedback around the optimal torque')") from exc
 
 
 def _matrix(name: str, value: ArrayLike, shape: tuple[int, int], unit: str) -> NDArray[np.float64]:
@@ -159,7 +159,7 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
     """Design the LQR + Kalman tracking controller on the design model's linearisation.
 
     The default weights are Bryson's rule with the values a random search on the linear loop chose
-    (docs/closed_loop_tuning.py): the largest worst-case ratio of residual vibration without and with feedback
+    (benchmarks/closed_loop_tuning.py): the largest worst-case ratio of residual vibration without and with feedback
     over true plants with EI x 0.8, EI x 1.2 and (EI x 0.8, base K x 0.5), 5 modes, for the design on modes 1-3
     of Table 1, with the loop stable on those plants and the nominal one at 0.7 and 1.4 times the gain, and every
     closed-loop pole below 40 rad/s decaying at 1/s or faster. They damp the arm hard (0.1 mm of tip error or
@@ -176,7 +176,7 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
         undamped in the model, so nothing damps the loop's spillover into them: with the default weights on
         the paper's base the loop on modes 1-3 is stable at 3 ms and longer, and at 2 ms and 1 ms its
         tangential base mode (735-739 rad/s) grows at 0.002-0.011 /s, which ``status`` and ``message`` report
-        (docs/ocp.md, "The sample time and the compliant base").
+        (docs/guide/closed_loop.md, "The sample time and the compliant base").
     sensors : sequence of str
         Measured outputs, from :data:`SENSORS`: ``"hub_angle"`` (encoder) and/or ``"root_moment"``
         (root strain gauge). The arm modes and the rigid-body angle must be observable from them.
@@ -223,7 +223,7 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
         linearisation, base included); an unstable design is reported, not raised. Stable on the design model
         is not stable on the arm: on the undamped model the default designs on 1-3 modes grow in the first arm
         modes they leave out (spillover); check ``loop_analysis(ctrl, spillover_plant(plant, sample_time))``
-        (docs/ocp.md, "Spillover on the converged plant").
+        (docs/guide/closed_loop.md, "Spillover on the converged plant").
 
     Raises
     ------
@@ -344,5 +344,5 @@ def design_tracking_controller(model: ArmModel, *, sample_time: float = 0.005,
         # on its own design model, the only modes the design lacks are the compliant base's (residualised)
         message += (f"; that is a mode of the compliant base, which the design model residualises and the model does "
                     f"not damp, so nothing damps the loop's spillover into it at sample_time={Ts:g} s: a longer "
-                    f"sample time or a rigid base (docs/ocp.md, 'The sample time and the compliant base')")
+                    f"sample time or a rigid base (docs/guide/closed_loop.md, 'The sample time and the compliant base')")
     return dataclasses.replace(draft, analysis=analysis, status=status, message=message)

@@ -122,7 +122,7 @@ def spillover_plant(plant: ArmModel, sample_time: float) -> ArmModel:
 
     The modes below the Nyquist frequency are moved by the held torque, those above it through their aliases,
     and the model gives none of them damping unless ``damping_ratio`` is set: a loop that is stable on the
-    plant's modes can grow in the next ones (docs/ocp.md, "Spillover on the converged plant"). The plant's
+    plant's modes can grow in the next ones (docs/guide/closed_loop.md, "Spillover on the converged plant"). The plant's
     parameters, with modes 1 ... n: n the first mode whose clamped-free frequency beta p_n^2 exceeds
     :data:`SPILLOVER_NYQUIST_MULTIPLE` pi / T_s, at least two more than the plant's highest, at most
     :data:`SPILLOVER_MAX_MODE` (or the plant's highest, if that is higher); the plant's basis.

@@ -100,7 +100,7 @@ def replan_feedforward(model: ArmModel, x_start: ArrayLike, t_start: float, feed
         model's highest flexible frequency at rest and at least up to four times its first, at least
         3 (1 + N). Fewer sines need larger coefficients to set the flexible modes' end state (a few sines
         for 2 modes: corrections of 100 N m, which the nonlinear model no longer follows; sines only up to
-        four times the first frequency on five modes: Newton stalled, docs/ocp.md).
+        four times the first frequency on five modes: Newton stalled, docs/guide/closed_loop.md).
     tol : float
         Bound on every entry of the terminal error (rad, -, rad/s, 1/s), > 0.
     max_iterations : int

@@ -75,7 +75,7 @@ class FloquetResult:
         Largest |tip deflection| / l over the period on the orbit, sampled at 256 times (set by :func:`floquet`;
         nan otherwise) [-]: how far the arm bends in steady rotation on an anisotropic base, where the base's
         2 Omega motion shakes it (0.028 at 20 rad/s and 0.134 at 7.5 rad/s on the paper's arm with S1 = 100,
-        S2 = 1e6, one mode; docs/linear.md).
+        S2 = 1e6, one mode; docs/guide/linear.md).
     modal_amplitudes : ndarray, shape (n_modes,), or None
         Largest |q_i| over the period for each mode (each q_i the tip deflection of mode i over l) [-].
     """
@@ -99,7 +99,7 @@ class FloquetResult:
         Not a measure of how the arm moves: the steady rotation crosses t = 0 with the arm undeflected (its
         orbit is symmetric there; 1e-12 on the paper's anisotropic base) and bends over the period
         (:attr:`tip_amplitude`). An orbit bent at t = 0 by the arm's own length (-1.25 at 7.5 rad/s from rest
-        there; docs/linear.md) is one the model is not made for.
+        there; docs/guide/linear.md) is one the model is not made for.
         """
         names = self.coordinate_names
         if self.orbit is None or not names:
@@ -122,7 +122,7 @@ class FloquetResult:
 
         On a transition curve (a multiplier pair at +1) |mu| - 1 is of the size of the square root of the
         integration error, 1e-9 to 2e-6 at rtol 1e-10 to 1e-12: such a marginal speed can read unstable here
-        and stable in :func:`floquet_sweep` (growth above ``tol`` = 1e-5 /s). docs/linear.md, 8 rad/s.
+        and stable in :func:`floquet_sweep` (growth above ``tol`` = 1e-5 /s). docs/guide/linear.md, 8 rad/s.
         """
         return self.max_multiplier <= 1.0 + 1e-7
 
@@ -194,7 +194,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     on the same model and hub) the orbit is followed from that speed to this one by natural continuation in the
     hub speed (steps halved where shooting fails, secant predictor), which keeps to one branch of steady
     rotation and finds orbits that the start from rest misses (three modes: 10 and 20 rad/s on the paper's
-    anisotropic base; docs/linear.md). :func:`floquet_sweep` continues from speed to speed.
+    anisotropic base; docs/guide/linear.md). :func:`floquet_sweep` continues from speed to speed.
 
     Newton halves a step until the largest residual decreases; the orbit is accepted when the residual max
     |z(T) - z(0)| is below 1e-10 max(1e-3, max |z(0)|), as before. What changed is what each step costs: the
@@ -206,7 +206,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     first call and kept with the model for every speed. Where a C compiler works and the system is small
     (one mode), the variational equations are compiled and integrated with functional iteration at rtol /
     100 (more accurate than the interpreted route at rtol, and about four times faster; ``ARMOCP_JIT=0``
-    turns it off; docs/linear.md, "Speed: Floquet analysis").
+    turns it off; docs/guide/linear.md, "Speed: Floquet analysis").
 
     Parameters
     ----------
@@ -224,7 +224,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
         CVODES's linear multistep method. Over one period the rotating-frame equations are
         oscillatory, not stiff (the base's 670-735 rad/s modes are undamped and must be resolved
         either way), and Adams (orders up to 12) takes 3-4x fewer steps than BDF (up to 5) for a
-        monodromy matrix about ten times more accurate at the same rtol (docs/linear.md).
+        monodromy matrix about ten times more accurate at the same rtol (docs/guide/linear.md).
     start : FloquetResult, optional
         An orbit at another speed to continue from (a result of this function on the same model and hub).
 
@@ -351,7 +351,7 @@ def floquet_sweep(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed
     Several periodic orbits can exist at one speed: on the paper's anisotropic base at 7.5 rad/s (one mode)
     shooting from rest finds one with the arm bent by 1.25 times its length (unstable, 16.5), where the
     steady rotation, followed from 10 rad/s, bends the arm by 0.134 of its length over the period and is
-    stable (docs/linear.md). With ``continuation`` (the default) the sweep takes the speeds in the order
+    stable (docs/guide/linear.md). With ``continuation`` (the default) the sweep takes the speeds in the order
     given and follows each speed's orbit from the previous speed's (``floquet(..., start=previous)``),
     shooting from rest at the first speed, at the last and wherever that fails; then it goes back over the
     speeds following each from the next speed's where that orbit did not come from this speed's (it was

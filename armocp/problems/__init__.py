@@ -20,7 +20,7 @@ A problem file has these tables (every key optional unless marked):
                  ``duration`` [s] (rest_to_rest; default 5), ``torque_bound`` [N m] (required by
                  minimum_time), ``rate_bound`` [N m/s], ``zero_end_torque`` (bool), ``objective``
                  (table of weights: effort, rate, jerk), ``method`` ("auto" | "collocation" |
-                 "shooting"; auto: the library's default, see docs/ocp.md), ``intervals`` (collocation
+                 "shooting"; auto: the library's default, see docs/guide/ocp.md), ``intervals`` (collocation
                  mesh or shooting torque pieces), ``degree`` (1..7), ``scheme`` ("radau" | "legendre"),
                  ``residual_tol`` [m] (default 1e-6: collocation's mesh is refined until the verified
                  residual is below it), ``max_intervals``, ``coast`` [s] (>= 5), ``richer_modes``

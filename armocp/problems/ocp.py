@@ -54,7 +54,7 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     collocation_keys = [k for k in ("degree", "scheme", "max_intervals", "base", "smoothing") if k in o]
     if kind == "auto" and collocation_keys:             # the file speaks of a collocation mesh
         kind = "collocation"
-    elif kind == "auto" and task == "minimum_time":     # the library's defaults (docs/ocp.md)
+    elif kind == "auto" and task == "minimum_time":     # the library's defaults (docs/guide/ocp.md)
         kind = "shooting" if model.formulation == "derived" else "collocation"
     elif kind == "auto":
         worst = "robust" in data and data["robust"].get("measure", "worst") == "worst"

@@ -11,7 +11,7 @@ Where the cases run (``executor=``):
   started with the ``"spawn"`` method and shut down at the end. Spawn, not fork: the parent may
   hold threads (CasADi, BLAS, a progress bar, a Dask client) and forking a threaded process is
   unsafe (Python 3.12+ warns about it, 3.14 no longer forks by default); spawn behaves the same
-  on Linux, macOS and Windows. Each worker imports armocp afresh (what that costs: docs/problems.md),
+  on Linux, macOS and Windows. Each worker imports armocp afresh (what that costs: docs/guide/problems.md),
   so the function must be importable: defined at module level in a module, not a lambda, a local
   function or a function typed into an interactive session. To reuse workers over several
   sweeps, or to choose another start method, pass your own pool.
