@@ -132,7 +132,7 @@ def test_a_torque_free_at_the_ends_is_solved_by_collocation_and_refused_by_singl
 def test_a_free_final_time_is_not_set_by_the_solvers_bracket(paper):
     """The NLP keeps t_f in [0.05, 10] x the guessed duration; a guess of 60 s for a manoeuvre whose minimum time
     is 1.27 s puts the optimum outside it, and the solve is repeated around the bracket's end until it is not."""
-    from armocp.ocp.solve import TF_BRACKET
+    from armocp.ocp.collocation.method import TF_BRACKET
     times = []
     for guess in (2.0, 60.0):
         r = solve_rest_to_rest(RestToRest(paper, 0.4, guess, objective={"time": 1.0}, free_time=True, torque_bound=50.0),
@@ -383,7 +383,8 @@ def test_structured_derivatives_equal_casadis(variant):
                                            torque_bound=5.0), Collocation(4, 3, "legendre")),
     }[variant]
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
-    mine, ref = (_build_nlp(problem, problem.models, method, opts, derivatives=kind) for kind in ("structured", "casadi"))
+    mine, ref = (_build_nlp(problem, problem.models, method=method, opts=opts, derivatives=kind)
+                 for kind in ("structured", "casadi"))
     rng = np.random.default_rng(1)
     x = rng.uniform(0.5, 1.5, mine.n_variables)
     p = rng.uniform(0.5, 1.5, mine.solver.size1_in("p"))

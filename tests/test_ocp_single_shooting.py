@@ -1,4 +1,4 @@
-"""armocp.ocp.single_shooting: the method, against collocation and the physics, and its failure modes."""
+"""armocp.ocp.shooting.single: the method, against collocation and the physics, and its failure modes."""
 
 import math
 
@@ -17,7 +17,7 @@ from armocp.ocp import (
     solve_converged,
     solve_rest_to_rest,
 )
-from armocp.ocp.single_shooting import linear_feasible, torque_knots
+from armocp.ocp.shooting import linear_feasible, torque_knots
 
 ANGLE = math.radians(22.5)
 
@@ -168,24 +168,24 @@ def test_the_sensitivities_along_a_trajectory_predict_the_nonlinear_change_of_th
     is the linearisation at rest itself; along a 1.5 rad turn on an anisotropic base the trajectory's
     agrees to 0.3-1.1 % (A frozen over each interval), the linearisation at rest to 7 %."""
     from armocp import simulate
-    from armocp.ocp.shooting_step import _linear, _sensitivity, _trajectory_sensitivity
-    from armocp.ocp.single_shooting import _terminal, _torque
+    from armocp.ocp.shooting.linear_step import _linear, _sensitivity, _terminal, _trajectory_sensitivity
+    from armocp.ocp.shooting.single import _torque
 
     model = ArmModel(ArmParameters.paper(S1=100.0, S2=1e6), (1, 2))
     knots = torque_knots(5.0, 40)
     h = np.diff(knots)
-    at_rest = _trajectory_sensitivity(model, np.zeros((model.n_states, h.size)), np.zeros(h.size),
-                                      np.zeros(model.n_states), h)
+    at_rest = _trajectory_sensitivity(model, h, x_mid=np.zeros((model.n_states, h.size)), T_mid=np.zeros(h.size),
+                                      x_end=np.zeros(model.n_states))
     np.testing.assert_allclose(at_rest, _sensitivity(_linear(model), h), rtol=0, atol=1e-12 * np.abs(at_rest).max())
 
     u_n = 1.0
     mid = 0.5 * (knots[1:] + knots[:-1])
     A = 6.0 * model.params.rigid_inertia / 5.0**2                    # T ~ A (1 - cos 2 pi t / 5) / 2: ~1.5 rad
     v = -0.5 * A * (2 * math.pi / 5.0) ** 3 * np.sin(2 * math.pi * mid / 5.0)
-    torque = _torque(v, knots, u_n)
+    torque = _torque(v, knots, u_n=u_n)
     tr = simulate(model, torque, 5.0, t_eval=np.r_[0.0, mid, 5.0], rtol=1e-11, atol=1e-14)
     assert abs(tr.hub_angle[-1]) > 1.0                                 # the hub turns by more than 57 deg
-    S = _trajectory_sensitivity(model, tr.x[:, 1:-1], np.asarray(torque(mid)), tr.x[:, -1], h)
+    S = _trajectory_sensitivity(model, h, x_mid=tr.x[:, 1:-1], T_mid=np.asarray(torque(mid)), x_end=tr.x[:, -1])
     S_rest = _sensitivity(_linear(model), h)
     rows = slice(0, model.n_states)
     for k in (3, 17, 33):
@@ -194,7 +194,7 @@ def test_the_sensitivities_along_a_trajectory_predict_the_nonlinear_change_of_th
         for sign in (1.0, -1.0):
             w = v.copy()
             w[k] += sign * eps
-            x = simulate(model, _torque(w, knots, u_n), 5.0, t_eval=[0.0, 5.0], rtol=1e-11, atol=1e-14).x[:, -1]
+            x = simulate(model, _torque(w, knots, u_n=u_n), 5.0, t_eval=[0.0, 5.0], rtol=1e-11, atol=1e-14).x[:, -1]
             ends.append(_terminal(model, x))
         fd = (ends[0] - ends[1]) / (2 * eps)
         err = np.linalg.norm(S[rows, k] - fd) / np.linalg.norm(fd)

@@ -4,11 +4,12 @@
     result = solve_rest_to_rest(problem, Collocation(intervals=60, degree=5, scheme="radau"))
     result.torque(t); result.verification
 
-The package keeps the jobs apart: :mod:`.problem` declares (``RestToRest``, ``Collocation``),
-:mod:`.collocation` and :mod:`.derivatives` transcribe, :mod:`.warmstart` scales and starts,
-:mod:`.nlp_model` decides which model the NLP carries, :mod:`.solve` solves, :mod:`.verification`
-re-simulates, :mod:`.result` holds the answer, :mod:`.drivers` builds mesh refinement and minimum
-time on top, and :mod:`.shooting` is the second method (multiple shooting with CVODES).
+The package keeps the jobs apart: :mod:`.problem` declares (``RestToRest``, and the methods ``Collocation``
+and ``SingleShooting``), :mod:`.options` holds the solver's settings, :mod:`.solve` is the front door that
+checks and dispatches, each method owns its solve (:mod:`.collocation`: the transcription, its derivatives,
+the warm start, which model the NLP carries; :mod:`.shooting`: single shooting, its linear step, and
+multiple shooting, the cross-check), :mod:`.verification` re-simulates, :mod:`.result` holds the answer, and
+:mod:`.drivers` builds mesh refinement, the mode ladder and minimum time on top of the front door.
 
 The torque is a state: T and T' are states and the jerk T'' is piecewise constant on the mesh, so
 T is a C1 piecewise quadratic that :class:`~armocp.inputs.PiecewiseQuadraticTorque` replays
@@ -20,15 +21,14 @@ verified by re-simulating the replayed torque with CVODES at rtol 1e-10 over the
 """
 
 from ..inputs import PiecewiseQuadraticTorque as PiecewiseQuadraticTorque
-from .collocation import _build_nlp as _build_nlp
-from .derivatives import _structured_derivatives as _structured_derivatives
+from .collocation import BASES as BASES
+from .collocation import UNRESOLVED_OMEGA_H as UNRESOLVED_OMEGA_H
+from .collocation import resolving_intervals as resolving_intervals
+from .collocation.derivatives import _structured_derivatives as _structured_derivatives
+from .collocation.transcription import _build_nlp as _build_nlp
 from .drivers import minimum_time as minimum_time
 from .drivers import solve_converged as solve_converged
 from .drivers import solve_refined as solve_refined
-from .multiple_shooting import solve_multiple_shooting as solve_multiple_shooting
-from .nlp_model import BASES as BASES
-from .nlp_model import UNRESOLVED_OMEGA_H as UNRESOLVED_OMEGA_H
-from .nlp_model import resolving_intervals as resolving_intervals
 from .options import SolverOptions as SolverOptions
 from .problem import OBJECTIVES as OBJECTIVES
 from .problem import Collocation as Collocation
@@ -39,10 +39,11 @@ from .result import STATS_KEYS as STATS_KEYS
 from .result import OcpResult as OcpResult
 from .result import Status as Status
 from .result import Verification as Verification
+from .shooting import solve_multiple_shooting as solve_multiple_shooting
 from .solve import default_method as default_method
 from .solve import default_method_for as default_method_for
-from .solve import richer_model as richer_model
 from .solve import solve_rest_to_rest as solve_rest_to_rest
+from .verification import richer_model as richer_model
 from .verification import verify as verify
 
 __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQuadraticTorque", "minimum_time",

@@ -10,12 +10,13 @@ from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput
 from ..model import ArmModel
-from .nlp_model import resolving_intervals
+from .collocation import resolving_intervals
 from .options import SolverOptions
 from .problem import Collocation, RestToRest, SingleShooting, cycloid_duration
 from .result import OcpResult, Status, residual_converged
-from .single_shooting import linear_feasible
-from .solve import default_method, solve_rest_to_rest, verify_richer
+from .shooting import linear_feasible
+from .solve import default_method, solve_rest_to_rest
+from .verification import verify_richer
 
 
 def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | None = None, *,
@@ -86,7 +87,7 @@ def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | No
     method = method if method is not None else default_method(problem)
     if isinstance(method, SingleShooting):       # no mesh to refine: its residual is at the integrator's floor
         res = solve_rest_to_rest(problem, method, options=options, coast=coast, richer_modes=richer_modes)
-        return _against_tolerance(res, residual_tol, "single shooting")
+        return _against_tolerance(res, residual_tol, what="single shooting")
     start = resolving_intervals(problem)
     if start > max_intervals:
         raise InvalidArgument(f"resolving the arm's highest mode over {problem.duration:g} s needs at least {start} intervals, "
@@ -132,10 +133,10 @@ def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | No
         message = (f"verified residual {resid:.3g} m is above residual_tol = {residual_tol:g} m at the largest mesh "
                    f"({method.intervals} intervals); raise max_intervals or the degree")
     res = dataclasses.replace(res, status=status, message=message, stats=stats)
-    return verify_richer(problem, res, richer_modes, coast=coast)
+    return verify_richer(problem, res, richer_modes=richer_modes, coast=coast)
 
 
-def _against_tolerance(res: OcpResult, residual_tol: float, what: str) -> OcpResult:
+def _against_tolerance(res: OcpResult, residual_tol: float, *, what: str) -> OcpResult:
     """``res`` with status NOT_CONVERGED when its verified residual is above ``residual_tol``."""
     resid = res.verification.residual_tip_amplitude if res.verification else math.inf
     if res.success and resid > residual_tol:
@@ -305,8 +306,9 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
     if method is None:
         method = SingleShooting() if model.formulation == "derived" else Collocation(80, 5)
     if isinstance(method, SingleShooting):
-        return _minimum_time_shooting(model, angle, torque_bound, rate_bound, residual_tol, method, options, coast,
-                                      richer_modes)
+        return _minimum_time_shooting(model, angle, torque_bound=torque_bound, rate_bound=rate_bound,
+                                      residual_tol=residual_tol, method=method, options=options, coast=coast,
+                                      richer_modes=richer_modes)
     guess = cycloid_duration(model, angle, torque_bound) * 1.05
     history, res = [], None
     for w in sorted(smoothing):
@@ -324,11 +326,11 @@ def minimum_time(model: ArmModel, angle: float, torque_bound: float, *, rate_bou
         message = (f"no smoothing weight in {tuple(smoothing)} met residual_tol = {residual_tol:g} m "
                    f"(last: {history[-1][2]:.3g} m, {history[-1][3]}); raise the weights or the mesh")
     res = dataclasses.replace(res, status=status, message=message, stats=stats)
-    return verify_richer(RestToRest(model, angle, res.final_time), res, richer_modes, coast=coast)
+    return verify_richer(RestToRest(model, angle, res.final_time), res, richer_modes=richer_modes, coast=coast)
 
 
-def _minimum_time_shooting(model: ArmModel, angle: float, torque_bound: float, rate_bound: float, residual_tol: float,
-                           method: SingleShooting, options: SolverOptions | None, coast: float,
+def _minimum_time_shooting(model: ArmModel, angle: float, *, torque_bound: float, rate_bound: float,
+                           residual_tol: float, method: SingleShooting, options: SolverOptions | None, coast: float,
                            richer_modes: int) -> OcpResult:
     """minimum_time by bisection on the linearised problem, then single shooting on the full model."""
     def problem(tf: float) -> RestToRest:
@@ -353,14 +355,14 @@ def _minimum_time_shooting(model: ArmModel, angle: float, torque_bound: float, r
             tries.append((tf, math.nan, str(res.status)))
             tf *= 1.005
             continue
-        res = verify_richer(problem(tf), res, richer_modes, coast=coast)
+        res = verify_richer(problem(tf), res, richer_modes=richer_modes, coast=coast)
         rich = res.richer.residual_tip_amplitude if res.richer else 0.0
         tries.append((tf, rich, str(res.status)))
         # the bar holds on the richer model too: a faster, harder torque rings the modes the design does not have
         if not res.success or rich <= residual_tol:
             break
         tf *= 1.02
-    res = _against_tolerance(res, residual_tol, "minimum time by single shooting")
+    res = _against_tolerance(res, residual_tol, what="minimum time by single shooting")
     if res.success and res.richer is not None and res.richer.residual_tip_amplitude > residual_tol:
         res = dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
             f"the residual on the richer model (modes {res.richer_modes}) stayed above residual_tol = {residual_tol:g} m "

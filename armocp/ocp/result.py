@@ -115,7 +115,7 @@ class Verification:
     ----------
     residual_tip_amplitude : float
         Largest |tip deflection| over the coast [m] (the one residual of armocp,
-        :data:`armocp.analysis.RESIDUAL_DEFINITION`, as in :func:`armocp.manoeuvre_summary`).
+        :data:`armocp.signals.RESIDUAL_DEFINITION`, as in :func:`armocp.manoeuvre_summary`).
     residual_base_amplitude : float
         The same for the base displacement [m].
     final_angle_error : float

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..model import ArmModel
+from ...model import ArmModel
 
 
 def _motion_rows(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function]:
@@ -27,7 +27,8 @@ def _motion_rows(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function
     return model.cached("ocp.motion_rows", build)
 
 
-def _structured_derivatives(sx: dict, mx: dict, N: int, ny: int, na: int, d: int, bounded: bool) -> dict[str, ca.Function]:
+def _structured_derivatives(sx: dict, mx: dict, *, N: int, ny: int, na: int, d: int, bounded: bool
+                            ) -> dict[str, ca.Function]:
     """IPOPT's derivative functions assembled from one interval's SX derivatives.
 
     Per interval k the decision variables are v_k = (Y_k, vec Yc_k, vec Ac_k, U_k) and, for a free

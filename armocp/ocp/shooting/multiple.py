@@ -8,14 +8,14 @@ import time
 import casadi as ca
 import numpy as np
 
-from .. import _validate
-from ..errors import InvalidArgument, InvalidType
-from ..inputs import PiecewiseQuadraticTorque, cycloidal_torque
-from ..simulate import simulate
-from .options import SolverOptions
-from .problem import RestToRest, _torque_scale
-from .result import OcpResult, Status, status_from_ipopt
-from .verification import verify
+from ... import _validate
+from ...errors import InvalidArgument, InvalidType
+from ...inputs import PiecewiseQuadraticTorque, cycloidal_torque
+from ...simulation import simulate
+from ..options import SolverOptions
+from ..problem import RestToRest, _torque_scale
+from ..result import OcpResult, Status, status_from_ipopt
+from ..verification import verify
 
 #: IPOPT settings of the shooting NLP unless given: a tighter tolerance and fewer iterations than collocation's
 SHOOTING_OPTIONS = SolverOptions(tol=1e-10, max_iter=200)
@@ -136,6 +136,6 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     torque = PiecewiseQuadraticTorque(tm, X[n, 0], X[n + 1, 0], jerk)
     stats = {"ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
              "solve_time": t_solve, "intervals": N, "method": "multiple shooting (CVODES)"}
-    ver = verify(problem, torque, X[:n], tm, coast=coast) if verify_result else None
+    ver = verify(problem, torque, x_mesh=X[:n], t_mesh=tm, coast=coast) if verify_result else None
     return OcpResult(status=status, message="optimal solution found" if status == Status.SOLVED else f"IPOPT: {ret}",
                      cost=float(sol["f"]), torque=torque, t=tm, x=X[:n], stats=stats, verification=ver)

@@ -12,10 +12,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidArgument
-from ..model import ArmModel
+from ...errors import InvalidArgument
+from ...model import ArmModel
+from ..problem import Collocation, RestToRest
 from .derivatives import _motion_rows, _structured_derivatives
-from .problem import Collocation, RestToRest
 
 
 @functools.cache
@@ -56,7 +56,7 @@ def _structure(problem: RestToRest, method: Collocation) -> tuple:
             problem.robust_measure if problem.robust_models else None)
 
 
-def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict,
+def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Collocation, opts: dict,
                derivatives: str = "structured") -> _Nlp:
     """Transcribe: the per-interval constraints as one SX function, mapped over the mesh.
 
@@ -158,7 +158,7 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
                   h_per_tfs=duration / N if free else None, pars=[ysP, anP, usP, rsP, wP],
                   rest=g[n_interval_rows:], cost_rest=cost_rest,
                   n_interval_rows=n_interval_rows, n_eq=int(ceq.shape[0]))
-        opts = {**opts, **_structured_derivatives(sx, mx, N, ny, na, d, bounded), "calc_lam_p": False}
+        opts = {**opts, **_structured_derivatives(sx, mx, N=N, ny=ny, na=na, d=d, bounded=bounded), "calc_lam_p": False}
     solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
     sizes = dict(Ys=(ny, N + 1), Ycs=(ny, N * d), Acs=(na, N * d), Us=(1, N), tf=(1, int(free)),
                  s=(1, int(measure == "worst")))
@@ -168,20 +168,21 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], method: Colloc
                 n_variables=int(z.shape[0]), n_constraints=int(g.shape[0]))
 
 
-def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], method: Collocation, opts: dict) -> tuple[_Nlp, bool]:
+def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Collocation, opts: dict
+             ) -> tuple[_Nlp, bool]:
     """The cached NLP for this structure (built on the first request); True if it was cached."""
     cache = problem.model.cached("ocp.nlp_cache", list)
     key = (_structure(problem, method), tuple(sorted(opts.items())))
     for entry_models, entry_key, nlp in cache:
         if entry_key == key and len(entry_models) == len(models) and all(a is b for a, b in zip(entry_models, models)):
             return nlp, True
-    nlp = _build_nlp(problem, models, method, opts)
+    nlp = _build_nlp(problem, models, method=method, opts=opts)
     cache.append((models, key, nlp))
     del cache[:-8]                                   # keep the last few meshes
     return nlp, False
 
 
-def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray, free_base_end: bool = False
+def _bounds(problem: RestToRest, nlp: _Nlp, *, scale_y: NDArray, free_base_end: bool = False
             ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Variable and constraint bounds (scaled); ``free_base_end``: no end condition on the base (see _nlp_model)."""
     sizes, lay = nlp.sizes, nlp.layout
@@ -202,7 +203,7 @@ def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray, free_base_end: boo
     if problem.zero_end_torque:
         for i in (iT, idT):
             lo["Ys"][i, [0, -1]] = hi["Ys"][i, [0, -1]] = 0.0
-    lo["tf"][:], hi["tf"][:] = 0.05, 10.0          # t_f in [0.05, 10] x the guessed duration (solve.TF_BRACKET)
+    lo["tf"][:], hi["tf"][:] = 0.05, 10.0          # t_f in [0.05, 10] x the guessed duration (method.TF_BRACKET)
     lo["s"][:] = 0.0
     order = ("Ys", "Ycs", "Acs", "Us", "tf", "s")
     lbz = np.concatenate([lo[k].ravel(order="F") for k in order])
@@ -221,7 +222,8 @@ def _bounds(problem: RestToRest, nlp: _Nlp, scale_y: NDArray, free_base_end: boo
     return lbz, ubz, np.concatenate(lbg), np.concatenate(ubg)
 
 
-def _message(status: str, ret: str, gval: NDArray, nlp: _Nlp, problem: RestToRest, h: float) -> str:
+def _message(problem: RestToRest, nlp: _Nlp, *, status: str, ret: str, gval: NDArray, h: float) -> str:
+    """The result's message: IPOPT's return status, what is infeasible, and where the largest violation is."""
     if status == "solved":  # a Status (a str)
         return "optimal solution found"
     lay = nlp.layout

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from ..model import ArmModel
-from .problem import RestToRest
+from ...model import ArmModel
+from ..problem import RestToRest
 
 
 def _rigid_twin(model: ArmModel) -> ArmModel:
@@ -26,7 +26,7 @@ BASES = ("auto", "flexible", "rigid")
 UNRESOLVED_OMEGA_H = 10.0
 
 
-def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "auto") -> tuple[ArmModel, str, bool]:
+def _nlp_model(model: ArmModel, duration: float, *, intervals: int, base: str = "auto") -> tuple[ArmModel, str, bool]:
     """The model the NLP is built on, a note on how the base is treated, and whether the base's end state is free.
 
     Base modes far above what the mesh resolves (omega h > 10; with S = 1e6 they sit near
@@ -60,7 +60,7 @@ def _nlp_model(model: ArmModel, duration: float, intervals: int, base: str = "au
 
 def _highest_arm_frequency(model: ArmModel) -> float:
     """Largest free-hub arm frequency at rest, rigid base [rad/s] (what the mesh must resolve)."""
-    from ..linear import campbell
+    from ...linear import campbell
 
     return model.cached("ocp.highest_arm_frequency",
                         lambda: float(np.nanmax(campbell(_rigid_twin(model), [0.0], hub="free").frequencies)))

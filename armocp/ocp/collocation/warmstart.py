@@ -9,13 +9,13 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidType
-from ..inputs import PiecewiseQuadraticTorque, TorqueInput, cycloidal_torque
-from ..model import ArmModel
-from ..trajectory import Trajectory
-from .collocation import _Nlp
-from .problem import RestToRest
-from .result import OcpResult
+from ...errors import InvalidType
+from ...inputs import PiecewiseQuadraticTorque, TorqueInput, cycloidal_torque
+from ...model import ArmModel
+from ...trajectory import Trajectory
+from ..problem import RestToRest
+from ..result import OcpResult
+from .transcription import _Nlp
 
 
 def _guess_torque(problem: RestToRest, initial_guess: Any) -> tuple[TorqueInput, float]:
@@ -38,7 +38,7 @@ def _guess_torque(problem: RestToRest, initial_guess: Any) -> tuple[TorqueInput,
     raise InvalidType(f"initial_guess must be None, an OcpResult or a TorqueInput, got {type(initial_guess).__name__}")
 
 
-def _torque_rate(torque: TorqueInput, t: NDArray, tf: float) -> NDArray:
+def _torque_rate(torque: TorqueInput, t: NDArray, *, tf: float) -> NDArray:
     if isinstance(torque, PiecewiseQuadraticTorque):
         return torque.rate(t)
     dt = 1e-6
@@ -54,7 +54,7 @@ def _torque_jerk(torque: TorqueInput, tm: NDArray) -> NDArray:
     return 0.5 * (d2[1:] + d2[:-1])                   # at the interval midpoints
 
 
-def _scales(problem: RestToRest, models: tuple[ArmModel, ...], warms: list[Trajectory], torque_scale: float,
+def _scales(problem: RestToRest, models: tuple[ArmModel, ...], *, warms: list[Trajectory], torque_scale: float,
             tf: float) -> tuple[NDArray, NDArray, float, NDArray]:
     """Variable scales (state, acceleration, jerk) and equation-of-motion row scales from the warm start."""
     ys, an, rs = [], [], []
@@ -65,7 +65,7 @@ def _scales(problem: RestToRest, models: tuple[ArmModel, ...], warms: list[Traje
         acc = xdot[m.n_dof:]
         nom_acc = np.maximum(np.abs(acc).max(axis=1), 1e-12)
         # equation-of-motion rows scaled by the largest of their inertia, force and torque terms
-        Ma = _inertia_force(m, warm.x[:m.n_dof], acc)
+        Ma = _inertia_force(m, warm.x[:m.n_dof], A=acc)
         fr = np.array(m.forces.map(warm.t.size)(warm.x[:m.n_dof], warm.x[m.n_dof:]))
         row = np.maximum(np.maximum(np.abs(Ma).max(axis=1), np.abs(fr).max(axis=1)),
                          np.abs(np.outer(m.input_matrix, warm.u)).max(axis=1))
@@ -77,7 +77,7 @@ def _scales(problem: RestToRest, models: tuple[ArmModel, ...], warms: list[Traje
     return np.concatenate(ys + [[torque_scale, dT]]), np.concatenate(an), us, np.concatenate(rs)
 
 
-def _inertia_force(model: ArmModel, G: NDArray, A: NDArray) -> NDArray:
+def _inertia_force(model: ArmModel, G: NDArray, *, A: NDArray) -> NDArray:
     """M(g) a for every column of G, A."""
     def build() -> ca.Function:
         g, a = ca.SX.sym("g", model.n_dof), ca.SX.sym("a", model.n_dof)
@@ -86,8 +86,9 @@ def _inertia_force(model: ArmModel, G: NDArray, A: NDArray) -> NDArray:
     return np.array(model.cached("ocp.inertia_force", build).map(G.shape[1])(G, A))
 
 
-def _initial_point(nlp: _Nlp, warms: list[Trajectory], torque: TorqueInput, tf: float, ys: NDArray, an: NDArray,
+def _initial_point(nlp: _Nlp, warms: list[Trajectory], *, torque: TorqueInput, tf: float, ys: NDArray, an: NDArray,
                    us: float, models: tuple[ArmModel, ...]) -> NDArray:
+    """The NLP's initial point (scaled) from the warm starts' simulations and the guess torque."""
     sizes, lay = nlp.sizes, nlp.layout
     N = sizes["Us"][1]
     h = tf / N
@@ -105,7 +106,7 @@ def _initial_point(nlp: _Nlp, warms: list[Trajectory], torque: TorqueInput, tf: 
             x[:nb] = 0.0
             x[m.n_dof:m.n_dof + nb] = 0.0
             rows.append(x)
-        return np.vstack(rows + [torque(t), _torque_rate(torque, t, tf)])
+        return np.vstack(rows + [torque(t), _torque_rate(torque, t, tf=tf)])
 
     Y = states(tm) / ys[:, None]
     Yc = states(tc) / ys[:, None]

@@ -1,0 +1,224 @@
+"""The collocation method's solve: transcribe (:mod:`.transcription`), warm-start and scale (:mod:`.warmstart`),
+solve with IPOPT, verify; a free final time that ends on its bracket solved again around it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ... import _validate
+from ...errors import ArmocpError, InvalidType
+from ...inputs import PiecewiseQuadraticTorque, TorqueInput
+from ...simulation import simulate
+from ..options import SolverOptions
+from ..problem import Collocation, RestToRest, _torque_scale
+from ..result import OcpResult, Status, status_from_ipopt
+from ..shooting.linear_step import linear_feasible
+from ..verification import verify
+from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
+from .transcription import _bounds, _message, _nlp_for
+from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
+
+__all__ = ["solve_collocation"]
+
+
+def solve_collocation(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
+                      coast: float = 5.0, initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
+                      verify_result: bool = True) -> OcpResult:
+    """Solve a rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
+
+    One NLP solve (:func:`_solve_once`); for a free final time that ended on its bracket
+    (:data:`TF_BRACKET` x the guessed duration), solved again around that time (:func:`_free_time_bracket`).
+
+    Parameters
+    ----------
+    problem : RestToRest
+        What to solve.
+    method : Collocation, optional
+        The mesh and the scheme (default ``Collocation()``).
+    options : SolverOptions, optional
+        IPOPT's tolerance, limits, linear solver and verbosity.
+    coast : float
+        Coast simulated after the manoeuvre by the verification [s].
+    initial_guess : OcpResult or TorqueInput, optional
+        Warm start: None (the cycloidal torque), a previous result (any mesh; its final time too for a
+        free-time problem) or any torque; the warm start is its forward simulation.
+    base : {"auto", "flexible", "rigid"}
+        How a compliant base enters the NLP (see :func:`_solve_once`).
+    verify_result : bool
+        Re-simulate the torque (on the design model and the robust models).
+
+    Returns
+    -------
+    OcpResult
+        Never raises for solver failures: the status says what happened and the last iterate is returned.
+
+    Raises
+    ------
+    InvalidType
+        ``problem``, ``method`` or ``options`` of the wrong type.
+    InvalidArgument
+        A bad ``base`` or ``coast``.
+    """
+    res = _solve_once(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
+                      verify_result=verify_result)
+    return _free_time_bracket(problem, method, res=res, options=options, coast=coast, base=base,
+                              verify_result=verify_result)
+
+
+#: the collocation NLP's bracket on a free final time, as factors of the problem's duration (its guess)
+TF_BRACKET = (0.05, 10.0)
+
+
+def _free_time_bracket(problem: RestToRest, method: Collocation | None, *, res: OcpResult, options: SolverOptions | None,
+                       coast: float, base: str, verify_result: bool, tries: int = 3) -> OcpResult:
+    """A free-time result whose final time ended on its bracket (``TF_BRACKET`` x the guessed duration) solved
+    again around that time, warm-started, up to ``tries`` times; if it still ends there, status
+    ``not_converged`` with a message that says so (the bracket, not the problem, set the time)."""
+    lo, hi = TF_BRACKET
+
+    def on_bracket(pr: RestToRest, r: OcpResult) -> bool:
+        return (pr.free_time and r.status == Status.SOLVED and (r.final_time <= lo * pr.duration * (1 + 1e-6)
+                                                              or r.final_time >= hi * pr.duration * (1 - 1e-6)))
+    first = problem.duration
+    for _ in range(tries):
+        if not on_bracket(problem, res):
+            return res
+        problem = dataclasses.replace(problem, duration=res.final_time)
+        res = _solve_once(problem, method, options=options, coast=coast, initial_guess=res, base=base,
+                          verify_result=verify_result)
+    if not on_bracket(problem, res):
+        return res
+    return dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
+        f"the final time {res.final_time:.6g} s stayed on its bracket ([{lo:g}, {hi:g}] x the guessed duration) after "
+        f"{tries} re-solves from a guess of {first:.6g} s: the bracket, not the problem, sets it"))
+
+
+def _solve_once(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
+                coast: float = 5.0, initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
+                verify_result: bool = True) -> OcpResult:
+    """One NLP solve of the rest-to-rest problem by direct collocation with IPOPT, then verify by re-simulation.
+
+    ``initial_guess``: None (the cycloidal torque), a previous :class:`OcpResult` (any mesh; its
+    final time too for a free-time problem) or any TorqueInput; the warm start is its forward
+    simulation. ``options`` (:class:`SolverOptions`) sets IPOPT's tolerance, limits, linear solver
+    and verbosity.
+
+    The torque bound holds on the whole manoeuvre: besides |T| <= bound at every mesh and
+    collocation point, |T_k| + |T''| h^2 / 8 <= bound at both ends of every interval, a sufficient
+    condition for the quadratic piece (conservative by at most |T''| h^2 / 8, which vanishes as h^2).
+
+    The NLP is built once per model set, mesh and option set, and cached on the model: later
+    problems with the same structure (other angles, durations, bounds, weights) reuse it
+    (``stats["nlp_cached"]``, ``stats["nlp_build_time"]``).
+
+    ``base``: how a compliant base enters the NLP (the verification always simulates the full
+    model): "auto" takes a base the mesh does not resolve (omega h > 10) as rigid, "flexible"
+    keeps it (an unresolved base's end state is then free: see :func:`_nlp_model`), "rigid"
+    always takes it as rigid.
+
+    Never raises for solver failures: the status says what happened and the last iterate is returned.
+    """
+    if not isinstance(problem, RestToRest):
+        raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
+    method = method or Collocation()
+    if not isinstance(method, Collocation):
+        raise InvalidType(f"method must be a Collocation, got {type(method).__name__}")
+    options = _validate.instance("options", options if options is not None else SolverOptions(), SolverOptions)
+    _validate.choice("base", base, BASES)
+    coast = _validate.positive("coast", coast, unit="s")
+    t0 = time.perf_counter()
+    guess, tf0 = _guess_torque(problem, initial_guess)
+    pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base) for m in problem.models]
+    models = tuple(m for m, _, _ in pairs)
+    warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
+             for m in models]
+    Tn = _torque_scale(problem.model, problem.angle, tf0)
+    ys, an, us, rs = _scales(problem, models, warms=warms, torque_scale=Tn, tf=tf0)
+    nlp, cached = _nlp_for(problem, models, method=method, opts=options.ipopt())
+    w = problem.objective
+    e_ref = [_energy_1um(m) for m in problem.robust_models]
+    # the objective is normalised by the problem's own magnitudes (not the warm start's), so it is
+    # the same function whatever the guess: (T / T_n)^2, (T' / T'_n)^2, (T'' / T''_n)^2, t_f / duration
+    T_n = _torque_scale(problem.model, problem.angle, problem.duration)
+    dT_n = T_n / problem.duration * 2 * math.pi
+    u_n = dT_n / problem.duration * 2 * math.pi
+    iT = nlp.layout["iT"]
+    weights = [w.get("effort", 0.0) * (ys[iT] / T_n) ** 2, w.get("rate", 0.0) * (ys[iT + 1] / dT_n) ** 2,
+               w.get("jerk", 0.0) * (us / u_n) ** 2, w.get("time", 0.0) * tf0 / problem.duration, problem.robust_weight]
+    P = np.concatenate([[tf0], ys, an, [us], rs, weights, e_ref])
+    lbz, ubz, lbg, ubg = _bounds(problem, nlp, scale_y=ys, free_base_end=pairs[0][2])
+    z0 = _initial_point(nlp, warms, torque=guess, tf=tf0, ys=ys, an=an, us=us, models=models)
+    if nlp.sizes["s"][1]:           # the epigraph variable starts feasible: the warm start's worst E_j / E_1um
+        ny_, n1_ = nlp.sizes["Ys"]
+        y_end = z0[: ny_ * n1_].reshape((ny_, n1_), order="F")[:, -1] * ys
+        xo_ = nlp.layout["xo"]
+        z0[-1] = max(float(m.energy(y_end[xo_[k + 1]:xo_[k + 2]])) / e for k, (m, e) in enumerate(zip(models[1:], e_ref)))
+    t_build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    try:
+        sol = nlp.solver(x0=np.clip(z0, lbz, ubz), p=P, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+    except RuntimeError as err:      # an evaluation error IPOPT could not recover from: report, keep the guess
+        sol = {"x": np.clip(z0, lbz, ubz), "f": np.nan, "g": np.full(nlp.n_constraints, np.nan)}
+        solver_error = str(err).strip().splitlines()[-1]
+    else:
+        solver_error = ""
+    t_solve = time.perf_counter() - t1
+    st = nlp.solver.stats()
+    ret = st.get("return_status", "") if not solver_error else f"evaluation error: {solver_error}"
+    status = status_from_ipopt(ret)
+    zs = np.array(sol["x"]).ravel()
+    sizes, lay = nlp.sizes, nlp.layout
+    ny, N1 = sizes["Ys"]
+    N = N1 - 1
+    Y = zs[: ny * N1].reshape((ny, N1), order="F") * ys[:, None]
+    off = ny * N1 + ny * N * method.degree + lay["na"] * N * method.degree
+    jerk = zs[off: off + N] * us
+    tf = zs[off + N] * tf0 if problem.free_time else tf0
+    tm = np.linspace(0.0, tf, N1)
+    torque = PiecewiseQuadraticTorque(tm, Y[lay["iT"], 0], Y[lay["idT"], 0], jerk)
+    message = _message(problem, nlp, status=status, ret=ret, gval=np.array(sol["g"]).ravel(), h=tf / N)
+    stats = {"method": f"collocation ({method.scheme.capitalize()}-{method.degree}, {N} intervals)",
+             "ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
+             "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
+             "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
+             "intervals": N, "degree": method.degree, "scheme": method.scheme,
+             "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
+             "final_time": tf, "angle": problem.angle,
+             "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
+    if status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and _linear_feasible(problem):
+        # IPOPT's infeasibility is local: where the linearised arm has a torque of single shooting's pieces within
+        # the bounds that ends at rest, the problem is not shown to be impossible (a finer mesh often solves it)
+        status, stats["local_infeasibility"] = Status.NOT_CONVERGED, True
+        message = (f"IPOPT: {ret} on this mesh ({N} intervals), a local infeasibility: the linearised arm has a torque "
+                   f"within |T| <= {problem.torque_bound:g} N m, |T'| <= {problem.rate_bound:g} N m/s that ends at rest, "
+                   "so the problem is not shown impossible; refine the mesh (solve_refined) or use SingleShooting()")
+    w_arm = _highest_arm_frequency(problem.model)
+    stats["arm_omega_h"] = w_arm * tf / N
+    if status != Status.SOLVED and w_arm * tf / N > UNRESOLVED_OMEGA_H:
+        message += (f"; the arm's highest mode ({w_arm:.4g} rad/s) is not resolved by the mesh (omega h = "
+                    f"{w_arm * tf / N:.3g}): use at least {resolving_intervals(problem):d} intervals")
+    full_tf = dataclasses.replace(problem, duration=tf) if tf != problem.duration else problem
+    ver, robust = None, ()
+    t2 = time.perf_counter()
+    if verify_result:
+        xo = lay["xo"]
+        ver = verify(full_tf, torque, x_mesh=Y[: xo[1]], t_mesh=tm, coast=coast, state_names=models[0].state_names)
+        robust = tuple(verify(dataclasses.replace(full_tf, model=m, robust_models=()), torque,
+                              x_mesh=Y[xo[k + 1]: xo[k + 2]], t_mesh=tm, coast=coast,
+                              state_names=models[k + 1].state_names)
+                       for k, m in enumerate(problem.robust_models))
+    stats["verification_time"] = time.perf_counter() - t2
+    return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
+                     x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)
+
+
+def _linear_feasible(problem: RestToRest) -> bool:
+    """:func:`linear_feasible`, False where the linearised arm cannot be formed (a second opinion, never an error)."""
+    try:
+        return linear_feasible(problem)
+    except (ArmocpError, ValueError, np.linalg.LinAlgError):
+        return False
