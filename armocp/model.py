@@ -15,7 +15,7 @@ number of nodes resolves the highest mode to machine precision. The energies are
 :mod:`armocp.energies`; this module turns them into the equations of motion and their functions.
 
 ``formulation="paper"`` encodes the printed eqs. (29)-(32) for one mode, with the unambiguous
-typos corrected (see :data:`PAPER_CORRECTIONS` and docs/model.md).
+typos corrected (see :data:`PAPER_CORRECTIONS` and docs/guide/model.md).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
 from .energies import damping_force, energies, mode_tables, shortening_basis, split
-from .errors import InvalidArgument, InvalidType
+from .errors import InvalidArgument
 from .modes import ModeShape, default_nodes, gauss_legendre, mode_shape, validate_modes
 from .paper_equations import PAPER_CORRECTIONS as PAPER_CORRECTIONS
 from .paper_equations import PAPER_FIXES as PAPER_FIXES
@@ -77,7 +77,7 @@ class ArmModel:
         "payload", the exact modes of the clamped arm carrying its own tip payload
         (:func:`armocp.payload_modes.payload_mode_shape`; the same as "clamped_free" without a payload).
         A tip payload, its rotary inertia above all, makes the cantilever's modes converge slowly
-        (docs/model.md, "A payload at the tip"); "auto" takes "payload" when there is one. The
+        (docs/guide/model.md, "A payload at the tip"); "auto" takes "payload" when there is one. The
         attribute ``basis`` is the one taken, ``requested_basis`` the one asked for.
     equations : {"auto", "euler_lagrange", "projection"}
         How the derived formulation turns the energies into M and f. "euler_lagrange": automatic
@@ -122,24 +122,25 @@ class ArmModel:
                  span_integrals: Literal["auto", "monomial", "nodes"] = "auto",
                  paper_fixes: Collection[str] = (), basis: Basis = "auto",
                  equations: Equations = "auto") -> None:
-        if not isinstance(params, ArmParameters):
-            raise InvalidType(f"params must be ArmParameters, got {type(params).__name__}")
-        self.params = params
+        self.params = _validate.instance("params", params, ArmParameters)
         self.modes = validate_modes(modes)
-        if formulation not in ("derived", "paper"):
-            raise InvalidArgument(f"formulation={formulation!r}: allowed 'derived' or 'paper'")
+        _validate.choice("formulation", formulation, ("derived", "paper"))
         if formulation == "paper" and len(self.modes) != 1:
-            raise InvalidArgument(f"formulation='paper' has one mode (eqs. 29-32); modes={self.modes!r}: use one mode")
+            raise InvalidArgument(f"formulation='paper' with modes={self.modes!r} has more than one mode; allowed: one "
+                                  "mode (eqs. 29-32), or formulation='derived'")
         if formulation == "paper" and params.has_payload:
-            raise InvalidArgument(f"formulation='paper' has no payload (eqs. 29-32); tip_mass={params.tip_mass!r}, "
-                                  f"tip_inertia={params.tip_inertia!r}: use formulation='derived'")
+            raise InvalidArgument(f"formulation='paper' with tip_mass={params.tip_mass!r}, tip_inertia="
+                                  f"{params.tip_inertia!r} has a payload, which eqs. 29-32 do not; allowed: "
+                                  "formulation='derived'")
         self.formulation: Formulation = formulation
         fixes = frozenset(paper_fixes)
         unknown = sorted(fixes - set(PAPER_FIXES))
         if unknown:
-            raise InvalidArgument(f"paper_fixes={sorted(fixes)!r}: unknown {unknown}; allowed: {', '.join(PAPER_FIXES)}")
+            raise InvalidArgument(f"paper_fixes={sorted(fixes)!r} has unknown fixes {unknown}; allowed: "
+                                  f"{', '.join(PAPER_FIXES)}")
         if fixes and formulation != "paper":
-            raise InvalidArgument("paper_fixes apply to formulation='paper' only")
+            raise InvalidArgument(f"paper_fixes={sorted(fixes)!r} with formulation={formulation!r} is not used; allowed: "
+                                  "paper_fixes with formulation='paper' only")
         self.paper_fixes = fixes
         if nodes is None:
             nodes = default_nodes(self.modes)
@@ -149,18 +150,16 @@ class ArmModel:
                           f"{max(self.modes)} to machine precision: the span integrals of the highest modes (their "
                           "frequencies, to 1 % or more) are then the quadrature's, not the arm's", RuntimeWarning,
                           stacklevel=2)
-        if span_integrals not in ("auto", "monomial", "nodes"):
-            raise InvalidArgument(f"span_integrals={span_integrals!r}: allowed 'auto', 'monomial', 'nodes'")
+        _validate.choice("span_integrals", span_integrals, ("auto", "monomial", "nodes"))
         if span_integrals == "auto":
             span_integrals = "monomial" if len(self.modes) == 1 else "nodes"     # measured crossover
         self.span_integrals = span_integrals
-        if equations not in ("auto", "euler_lagrange", "projection"):
-            raise InvalidArgument(f"equations={equations!r}: allowed 'auto', 'euler_lagrange' or 'projection'")
+        _validate.choice("equations", equations, ("auto", "euler_lagrange", "projection"))
         node_form = span_integrals == "nodes" and formulation == "derived"
         if equations == "projection" and not node_form:
-            raise InvalidArgument(f"equations='projection' needs the node form (formulation='derived', "
-                                  f"span_integrals='nodes'); got formulation={formulation!r}, "
-                                  f"span_integrals={span_integrals!r}")
+            raise InvalidArgument(f"equations='projection' with formulation={formulation!r}, span_integrals="
+                                  f"{span_integrals!r} needs the node form; allowed: formulation='derived' with "
+                                  "span_integrals='nodes'")
         if equations == "auto":
             equations = "projection" if node_form else "euler_lagrange"
         #: how M and f were obtained from the energies: "euler_lagrange" or "projection"
@@ -179,13 +178,13 @@ class ArmModel:
         self.i_base = slice(0, 0 if self.rigid_base else 2)
         self.output_names: tuple[str, ...] = (
             "tip_deflection", "hub_angle", "hub_speed", "base_X", "base_Y", "root_moment")
-        if basis not in ("auto", "clamped_free", "payload"):
-            raise InvalidArgument(f"basis={basis!r}: allowed 'auto', 'clamped_free' or 'payload'")
+        _validate.choice("basis", basis, ("auto", "clamped_free", "payload"))
         self.requested_basis: Basis = basis             # "auto" is resolved by the payload: copies at other ones keep it
         if basis == "auto":
             basis = "payload" if params.has_payload else "clamped_free"
         if basis == "payload" and formulation == "paper":
-            raise InvalidArgument("basis='payload' needs formulation='derived' (eqs. 29-32 use the cantilever's mode)")
+            raise InvalidArgument("basis='payload' needs formulation='derived' (eqs. 29-32 use the cantilever's mode); "
+                                  "allowed with formulation='paper': basis='auto', 'clamped_free'")
         self.basis: Basis = basis
         mu, j = params.tip_mass / params.arm_mass, params.tip_inertia / (params.arm_mass * params.length**2)
         #: the assumed modes Phi_n(xi), normalised to Phi_n(1) = 1 (see ``basis``)

@@ -99,9 +99,9 @@ def test_bad_problem(paper, kw, match):
 
 
 @pytest.mark.parametrize("kw,match", [
-    (dict(free_time="no", objective={"time": 1.0}, torque_bound=5.0), "free_time='no' must be True or False"),
-    (dict(zero_end_torque="no"), "zero_end_torque='no' must be True or False"),
-    (dict(objective={"jerk": True}), "weights must be finite"),
+    (dict(free_time="no", objective={"time": 1.0}, torque_bound=5.0), "free_time='no' is not a bool; allowed: True, False"),
+    (dict(zero_end_torque="no"), "zero_end_torque='no' is not a bool; allowed: True, False"),
+    (dict(objective={"jerk": True}), r"objective\['jerk'\]=True is not a real number; allowed: \[0, inf\)"),
     (dict(free_time=True, torque_bound=5.0, objective={"jerk": 1.0}), "a free final time needs a 'time' weight"),
 ])
 def test_flags_and_weights_are_what_they_claim(paper, kw, match):

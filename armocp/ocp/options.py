@@ -72,8 +72,8 @@ class SolverOptions:
         _validate.choice("linear_solver", self.linear_solver, LINEAR_SOLVERS)
         if self.linear_solver != "mumps" and not _hsl_available():
             raise InvalidArgument(f"linear_solver={self.linear_solver!r} needs the HSL library ({', '.join(HSL_LIBRARIES)}), "
-                                  "which this machine's loader does not find; allowed here: 'mumps' (or install HSL "
-                                  "and put it on LD_LIBRARY_PATH)")
+                                  "which this machine's loader does not find; allowed: 'mumps' on this machine (or install "
+                                  "HSL and put it on LD_LIBRARY_PATH)")
         _validate.flag("verbose", self.verbose)
 
     def ipopt(self) -> dict[str, Any]:

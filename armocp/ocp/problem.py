@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-import numbers
 from typing import Literal
 
 import numpy as np
@@ -73,59 +73,54 @@ class RestToRest:
     robust_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.model, ArmModel):
-            raise InvalidType(f"model must be an ArmModel, got {type(self.model).__name__}")
-        for name in ("angle", "duration", "torque_bound", "rate_bound", "robust_weight"):
-            v = getattr(self, name)                    # numpy numbers too, held as floats
-            if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
-                object.__setattr__(self, name, float(v))
-        for name in ("angle", "duration"):
-            v = getattr(self, name)
-            if not isinstance(v, float) or not math.isfinite(v):
-                raise InvalidArgument(f"{name}={v!r} must be a finite number")
+        set_ = functools.partial(object.__setattr__, self)
+        _validate.instance("model", self.model, ArmModel)
+        # numbers (numpy's too) held as floats, flags (numpy's too) as bools
+        set_("angle", _validate.real("angle", self.angle, unit="rad"))
+        set_("duration", _validate.real("duration", self.duration, unit="s"))
         for name in ("zero_end_torque", "free_time"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise InvalidArgument(f"{name}={getattr(self, name)!r} must be True or False")
-            object.__setattr__(self, name, bool(getattr(self, name)))
-        if self.duration <= 0:
-            raise InvalidArgument(f"duration={self.duration!r} must be > 0 [s]")
-        if self.angle == 0:
-            raise InvalidArgument("angle=0 is not a manoeuvre: give a nonzero rotation [rad]")
-        for name in ("torque_bound", "rate_bound"):
             v = getattr(self, name)
-            if not isinstance(v, float) or math.isnan(v) or v <= 0:
-                raise InvalidArgument(f"{name}={v!r} must be > 0 (math.inf for no bound)")
-        if not isinstance(self.objective, dict):
-            raise InvalidType(f"objective must be a dict of weights, got {type(self.objective).__name__}")
-        if "time" in self.objective and not self.free_time:
-            raise InvalidArgument("objective 'time' needs free_time=True")
-        if self.free_time and not self.objective.get("time", 0):
-            raise InvalidArgument(f"free_time=True with objective={self.objective!r}: a free final time needs a 'time' "
-                                  "weight > 0 (without it the other weights fall as the time grows, and t_f would run "
-                                  "to the solver's bracket)")
-        if self.free_time and "time" in self.objective and math.isinf(self.torque_bound):
-            raise InvalidArgument("a minimum-time problem needs a finite torque_bound (the time can shrink without limit)")
-        if not self.objective or any(k not in OBJECTIVES for k in self.objective):
-            raise InvalidArgument(f"objective={self.objective!r}: give weights for {', '.join(OBJECTIVES)}")
-        if any(not (isinstance(w, numbers.Real) and not isinstance(w, (bool, np.bool_)) and math.isfinite(w) and w >= 0)
-               for w in self.objective.values()) \
-                or not any(w > 0 for w in self.objective.values()):
-            raise InvalidArgument(f"objective={self.objective!r}: weights must be finite, >= 0, not all zero")
+            set_(name, _validate.flag(name, bool(v) if isinstance(v, np.bool_) else v))
+        set_("duration", _validate.positive("duration", self.duration, unit="s"))
+        if self.angle == 0:
+            raise InvalidArgument(f"angle={self.angle!r} is not a manoeuvre; allowed: a nonzero rotation [rad]")
+        set_("torque_bound", _validate.positive("torque_bound", self.torque_bound, unit="N m (inf: no bound)",
+                                                allow_inf=True))
+        set_("rate_bound", _validate.positive("rate_bound", self.rate_bound, unit="N m/s (inf: no bound)",
+                                              allow_inf=True))
+        w = _validate.instance("objective", self.objective, dict)
+        if "time" in w and not self.free_time:
+            raise InvalidArgument(f"objective={w!r} weighs 'time' with free_time=False; allowed: a 'time' weight with "
+                                  "free_time=True only")
+        if self.free_time and not w.get("time", 0):
+            raise InvalidArgument(f"free_time=True with objective={w!r}: a free final time needs a 'time' weight > 0 "
+                                  "(without it the other weights fall as the time grows, and t_f would run to the "
+                                  "solver's bracket); allowed: free_time=True with a 'time' weight > 0")
+        if self.free_time and "time" in w and math.isinf(self.torque_bound):
+            raise InvalidArgument("torque_bound=inf: a minimum-time problem needs a finite torque_bound (the time can "
+                                  "shrink without limit); allowed: (0, inf) N m with free_time=True")
+        names = ", ".join(map(repr, OBJECTIVES))
+        if not w:
+            raise InvalidArgument(f"objective={w!r} has no weight; allowed: weights for {names}")
+        for k in w:
+            if k not in OBJECTIVES:
+                raise InvalidArgument(f"objective={w!r} has an unknown weight {k!r}{_validate.suggestion(str(k), OBJECTIVES)}"
+                                      f"; allowed: weights for {names}")
+        for k, v in w.items():
+            _validate.real(f"objective[{k!r}]", v, low=0.0)
+        if not any(v > 0 for v in w.values()):
+            raise InvalidArgument(f"objective={w!r} has no weight > 0; allowed: weights >= 0, not all zero")
         if isinstance(self.robust_models, ArmModel):
             raise InvalidType("robust_models must be a sequence of ArmModel (wrap a single model in a tuple)")
         try:
-            object.__setattr__(self, "robust_models", tuple(self.robust_models))
+            set_("robust_models", tuple(self.robust_models))
         except TypeError:
             raise InvalidType(f"robust_models must be a sequence of ArmModel, got {type(self.robust_models).__name__}"
                               ) from None
         for k, m in enumerate(self.robust_models):
-            if not isinstance(m, ArmModel):
-                raise InvalidType(f"robust_models[{k}] must be an ArmModel, got {type(m).__name__}")
-        if self.robust_measure not in ("worst", "sum"):
-            raise InvalidArgument(f"robust_measure={self.robust_measure!r}: allowed 'worst', 'sum'")
-        w = self.robust_weight
-        if not isinstance(w, float) or not (math.isfinite(w) and w > 0):
-            raise InvalidArgument(f"robust_weight={w!r} must be a finite number > 0")
+            _validate.instance(f"robust_models[{k}]", m, ArmModel)
+        _validate.choice("robust_measure", self.robust_measure, ("worst", "sum"))
+        set_("robust_weight", _validate.positive("robust_weight", self.robust_weight))
 
     @property
     def models(self) -> tuple[ArmModel, ...]:
@@ -157,16 +152,10 @@ class Collocation:
     scheme: Literal["radau", "legendre"] = "radau"
 
     def __post_init__(self) -> None:
-        for name in ("intervals", "degree"):           # numpy integers too, held as ints
-            v = getattr(self, name)
-            if isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_)):
-                object.__setattr__(self, name, int(v))
-        if isinstance(self.intervals, bool) or not isinstance(self.intervals, int) or self.intervals < 2:
-            raise InvalidArgument(f"intervals={self.intervals!r} must be an integer >= 2")
-        if isinstance(self.degree, bool) or not isinstance(self.degree, int) or not 1 <= self.degree <= 7:
-            raise InvalidArgument(f"degree={self.degree!r} must be an integer in 1..7")
-        if self.scheme not in ("radau", "legendre"):
-            raise InvalidArgument(f"scheme={self.scheme!r}: allowed 'radau', 'legendre'")
+        # numpy integers too, held as ints
+        object.__setattr__(self, "intervals", _validate.integer("intervals", self.intervals, low=2))
+        object.__setattr__(self, "degree", _validate.integer("degree", self.degree, low=1, high=7))
+        _validate.choice("scheme", self.scheme, ("radau", "legendre"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,7 +165,7 @@ class SingleShooting:
     The integrator resolves every mode (and the stiff base), so the cost does not follow the highest
     mode; the terminal state is driven to rest by Newton iterations whose Jacobian is the
     linearised model's (updated by Broyden's rule), each iteration one simulation per model. See
-    :func:`armocp.ocp.single_shooting.solve_single_shooting`.
+    :func:`armocp.ocp.shooting.solve_single_shooting`.
 
     Parameters
     ----------
@@ -198,11 +187,12 @@ class SingleShooting:
     linear_modes: int = 2
 
     def __post_init__(self) -> None:
+        set_ = functools.partial(object.__setattr__, self)
         if self.intervals is not None:
-            _validate.integer("intervals", self.intervals, low=4, high=5000)
-        _validate.integer("max_iter", self.max_iter, low=1, high=1000)
-        _validate.real("rtol", self.rtol, low=1e-14, high=1e-4)
-        _validate.integer("linear_modes", self.linear_modes, low=0, high=20)
+            set_("intervals", _validate.integer("intervals", self.intervals, low=4, high=5000))
+        set_("max_iter", _validate.integer("max_iter", self.max_iter, low=1, high=1000))
+        set_("rtol", _validate.real("rtol", self.rtol, low=1e-14, high=1e-4))
+        set_("linear_modes", _validate.integer("linear_modes", self.linear_modes, low=0, high=20))
 
 
 def _torque_scale(model: ArmModel, angle: float, duration: float) -> float:
