@@ -7,7 +7,7 @@ differentiation costs as much as fifteen right-hand sides and takes about half o
 time. The Jacobian of the arm linearised at rest, turned to the current hub angle, costs nothing and
 holds what the iterations need: the stiff terms of the base springs, the bending stiffness of the
 high modes and the mass matrix that couples them (measured in benchmarks/bench_simulate.py and
-docs/guide/model.md, "Where the time goes").
+docs/guide/simulation.md, "The Newton Jacobian").
 
 Only for integrators without sensitivities: the derivative of :func:`rest_jacobian_ode` is not the
 derivative of the equations.

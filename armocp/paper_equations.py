@@ -2,7 +2,7 @@
 
 Their typos (:data:`PAPER_CORRECTIONS`) are corrected, each from the paper itself; the errors beyond
 typos (:data:`PAPER_FIXES`) are kept unless the model asks for some of them to be repaired
-(docs/guide/model.md, section 2).
+(docs/guide/model.md, "The printed equations (29)-(32), term by term").
 """
 
 from __future__ import annotations

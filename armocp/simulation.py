@@ -22,9 +22,9 @@ __all__ = ["simulate", "Trajectory", "IntegrationError", "METHODS", "JACOBIANS"]
 
 Method = Literal["cvodes", "cvodes_adams", "idas", "idas_implicit"]
 #: integrator choices: CVODES BDF ("cvodes"), CVODES Adams-Moulton ("cvodes_adams", the default: on this
-#: undamped, oscillatory arm it takes fewer steps than BDF and does not dissipate energy; docs/guide/model.md
-#: measures both), IDAS on the ODE, IDAS on the implicit form M(g) a = f + B T with the accelerations
-#: as algebraic states.
+#: undamped, oscillatory arm it takes fewer steps than BDF and does not dissipate energy;
+#: docs/guide/simulation.md, "Integrators" measures both), IDAS on the ODE, IDAS on the implicit form
+#: M(g) a = f + B T with the accelerations as algebraic states.
 METHODS: tuple[str, ...] = ("cvodes", "cvodes_adams", "idas", "idas_implicit")
 
 

@@ -1,4 +1,5 @@
-"""Print the tables of docs/guide/model.md: the paper's case, its variants and the printed-equation ladder.
+"""Print the tables of docs/guide/paper.md and docs/guide/model.md: the paper's case, its variants and the
+printed-equation ladder.
 
     python benchmarks/paper_case.py > /tmp/tables.md
 """

@@ -5,7 +5,7 @@ and the Jacobian d x'/d x (what CVODES's Newton iterations evaluate) of ``ArmMod
 equations="projection")`` (the default of the node form) and ``equations="euler_lagrange"`` (the
 automatic Euler-Lagrange step on the same energies), each timed as ``Function.map`` over 2000
 states (Jacobian: 300) so that Python's call overhead is not counted; best of 3. Prints, asserts
-nothing (docs/guide/model.md, "What a simulation costs").
+nothing (docs/guide/model.md, "Projection form").
 
     python benchmarks/projection_speed.py
 """

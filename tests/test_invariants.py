@@ -16,7 +16,7 @@ def test_energy_constant_without_torque(case, method, rtol, atol):
     """20 s of free vibration from a 3 cm tip deflection: relative energy drift < 1e-8.
 
     BDF (method='cvodes') is dissipative on this undamped oscillator: its drift grows linearly
-    (1.3e-8 at rtol 1e-10, atol 1e-14: docs/model.md, the integrator note); Adams, the default, meets
+    (1.3e-8 at rtol 1e-10, atol 1e-14: docs/guide/simulation.md, "Integrators"); Adams, the default, meets
     the bar (flexible base at rtol 1e-10, rigid base at rtol 1e-12).
     """
     kw = {} if case == "paper" else dict(S1=math.inf, S2=math.inf)

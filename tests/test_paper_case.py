@@ -1,4 +1,4 @@
-"""The paper's case: physical claims the simulation must satisfy (docs/model.md, section 3)."""
+"""The paper's case: physical claims the simulation must satisfy (docs/guide/paper.md)."""
 
 import math
 
