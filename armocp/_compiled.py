@@ -19,7 +19,9 @@ right-hand side and its Jacobian, tens of thousands of calls per run): compiled 
 from its third use in a process, for this machine's processor where the compiler can (:data:`NATIVE`),
 and kept in a cache directory (``ARMOCP_CACHE_DIR``, default ``~/.cache/armocp``) under a name made
 from the function itself and the processor, so every later process that builds the same function
-loads it at once. Same switches (``ARMOCP_JIT``, ``CC``); same values.
+loads it at once. A kept library that does not load (damaged, truncated) is removed and compiled
+again in the background, and a RuntimeWarning says so once. Same switches (``ARMOCP_JIT``, ``CC``);
+same values.
 """
 
 from __future__ import annotations
@@ -183,6 +185,7 @@ _uses: dict[str, int] = {}
 _pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure marker, pid of the process that started it)
 _failed: set[str] = set()
 _loaded: dict[str, ca.Function] = {}            # library path -> its function, loaded once per process
+_rebuilt: set[str] = set()                     # keys whose damaged library was removed and compiled again here
 
 
 @functools.cache
@@ -238,9 +241,11 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
     no other compile of this process is running, starts compiling in the background (``nice``; the C
     source of ``f`` and, with ``jacobian``, of ``f.jacobian()``, so that CasADi finds the Jacobian in
     the same library); a later use returns the library's function once it is there. A
-    library another process made is used at once. None, always, for a scalar (SX) function of more
-    than :data:`MAX_INSTRUCTIONS` instructions, without a working compiler (see :func:`compiler`) or
-    a shell, and after compiling failed (with one RuntimeWarning).
+    library another process made is used at once; one that does not load is removed and compiled
+    again from this use (one RuntimeWarning says so; None until it is there). None, always, for a
+    scalar (SX) function of more than :data:`MAX_INSTRUCTIONS` instructions, without a working
+    compiler (see :func:`compiler`) or a shell, and after compiling failed or the library compiled
+    again did not load either (with one RuntimeWarning).
 
     Parameters
     ----------
@@ -268,7 +273,10 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
         return None
     if path.exists():
         _pending.pop(key, None)
-        return _load(name, path, key)
+        loaded = _load(name, path, key)
+        if loaded is not None or key in _failed:
+            return loaded
+        _uses[key] = REUSE - 1            # a damaged library, removed: compiled again from this use on
     pending = _pending.get(key)
     if pending is not None:
         _, marker, owner = pending
@@ -341,6 +349,13 @@ def _prune(directory: Path) -> None:
 
 
 def _load(name: str, path: Path, key: str) -> ca.Function | None:
+    """The kept library's function, or None if the file does not load (then it is removed, with one warning).
+
+    A library that does not load (damaged, truncated, written by another compiler) is removed and
+    compiled again (:func:`library` starts it at once); one RuntimeWarning says so. If the library
+    compiled again in this process does not load either, the function stays interpreted for the rest
+    of the process (:func:`_fail`, one more warning) instead of being compiled over and over.
+    """
     if str(path) in _loaded:
         return _loaded[str(path)]
     try:
@@ -351,10 +366,27 @@ def _load(name: str, path: Path, key: str) -> ca.Function | None:
         with captured_stderr():
             _loaded[str(path)] = f = ca.external(name, str(path))
         return f
-    except RuntimeError as e:                       # not a library CasADi can load: remove it, do not retry
-        path.unlink(missing_ok=True)
-        _fail(key, str(e).splitlines()[-1] if str(e) else "could not load")
+    except RuntimeError as e:
+        reason = _load_error(path, str(e))
+    path.unlink(missing_ok=True)
+    if key in _rebuilt:
+        _fail(key, f"the library compiled again, {path}, does not load either: {reason}")
         return None
+    _rebuilt.add(key)
+    warnings.warn(f"the kept library {path} does not load ({reason}): removed and compiled again in the "
+                  "background; until it is there armocp uses CasADi's virtual machine for it (slower, same results)",
+                  RuntimeWarning, stacklevel=3)
+    return None
+
+
+def _load_error(path: Path, message: str) -> str:
+    """What the dynamic loader said about ``path`` in CasADi's message (it lists every directory it tried)."""
+    for line in message.splitlines():
+        head, _, said = line.strip().partition(f"Error code: {path}: ")
+        if not head and said:
+            return said.strip()
+    lines = [line.strip() for line in message.splitlines() if line.strip()]
+    return lines[-1][:200] if lines else "not a library CasADi can load"
 
 
 def _fail(key: str, detail: str) -> None:

@@ -115,6 +115,7 @@ def fresh_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(_compiled, "_pending", {})
     monkeypatch.setattr(_compiled, "_failed", set())
     monkeypatch.setattr(_compiled, "_loaded", {})
+    monkeypatch.setattr(_compiled, "_rebuilt", set())
     return tmp_path / "cache"
 
 
@@ -183,17 +184,61 @@ def test_a_failing_compiler_leaves_the_simulation_interpreted_with_one_warning(f
     assert not fresh_cache.exists() or not any(fresh_cache.iterdir())
 
 
+_NEXT_RUN = ("import armocp, json; m = armocp.ArmModel(armocp.ArmParameters.paper(), (1,)); "
+             "print(json.dumps(armocp.simulate(m, armocp.cycloidal_torque(m, 0.3, 1.0), 1.5, rtol=1e-8).stats['compiled']))")
+
+
 @pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
-def test_a_damaged_library_is_removed_and_the_simulation_stays_right(fresh_cache, monkeypatch):
+def test_a_damaged_library_is_removed_rebuilt_and_reported_once(fresh_cache):
     reference = [_one_mode_run() for _ in range(_compiled.REUSE)][0]
     assert _compiled.wait(120)
     (library,) = fresh_cache.iterdir()
-    library.write_bytes(b"not a shared library")
-    monkeypatch.setattr(_compiled, "_failed", set())
-    with pytest.warns(RuntimeWarning, match="compiling a simulation's right-hand side failed"):
+    library.write_bytes(b"not a shared library")                 # overwritten with garbage
+    with pytest.warns(RuntimeWarning, match=r"the kept library .*armocp_rhs_.*\.so does not load \(.*\): removed "
+                      "and compiled again in the background") as said:
         run = _one_mode_run()
-    assert run.stats["compiled"] is False and not library.exists()
+    assert len([w for w in said if "does not load" in str(w.message)]) == 1
+    assert run.stats["compiled"] is False                         # this run interpreted, and right
     np.testing.assert_array_equal(run.x, reference.x)
+    assert _compiled.wait(120)                                    # the rebuild, started by that run
+    assert library.exists() and library.read_bytes()[:4] == b"\x7fELF"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                            # said once: not again in this process
+        fast = _one_mode_run()
+    assert fast.stats["compiled"] is True
+    np.testing.assert_allclose(fast.x, reference.x, rtol=1e-12, atol=1e-16)
+    assert _compiled.wait(120)
+    # nor in the next run: a new process loads the rebuilt library, and says nothing
+    out = subprocess.run([sys.executable, "-W", "error", "-c", _NEXT_RUN], capture_output=True, text=True, check=True,
+                         env=dict(os.environ))
+    assert out.stdout.strip() == "true" and out.stderr == ""
+
+
+def test_a_library_that_does_not_load_after_its_rebuild_stays_interpreted_with_one_more_warning(
+        fresh_cache, tmp_path, monkeypatch):
+    """A compiler whose output never loads: one rebuild, then the interpreter for the rest of the process."""
+    junk = tmp_path / "junk-cc"                                   # "compiles" by writing garbage to its -o
+    junk.write_text('#!/bin/sh\nout=\nwhile [ $# -gt 0 ]; do [ "$1" = -o ] && out=$2; shift; done\n'
+                    '[ -n "$out" ] || exit 1\nprintf garbage > "$out"\n')
+    junk.chmod(0o755)
+    monkeypatch.setattr(_compiled, "_broken", set())
+    monkeypatch.setenv("CC", str(junk))
+    if compiler() is None or not _compiled.shutil.which("sh"):
+        pytest.skip("no shell on this machine")
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("armocp_test_junk", [x], [ca.sin(x) * x[0]])
+    assert [_compiled.library(f) for _ in range(_compiled.REUSE)] == [None] * _compiled.REUSE
+    assert _compiled.wait(60)
+    (library,) = fresh_cache.glob("armocp_test_junk_*.so")
+    with pytest.warns(RuntimeWarning, match="does not load .*compiled again in the background"):
+        assert _compiled.library(f) is None
+    assert _compiled.wait(60) and library.exists()                # compiled again, into garbage again
+    with pytest.warns(RuntimeWarning, match="compiled again, .* does not load either: .*virtual machine"):
+        assert _compiled.library(f) is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                            # and no more compiling, nor warnings
+        assert _compiled.library(f) is None
+    assert _compiled._pending == {} and not list(fresh_cache.glob("armocp_test_junk_*"))
 
 
 def test_a_cache_directory_that_cannot_be_made_gives_one_warning_for_every_model(fresh_cache, monkeypatch):
