@@ -17,3 +17,27 @@ def read_table(name):
     """Rows of a CSV in tests/data as dicts of strings; lines starting with '#' are comments."""
     with open(os.path.join(DATA, name)) as fh:
         return list(csv.DictReader(line for line in fh if not line.startswith("#")))
+
+
+def check_bundled_run(path, out):
+    """What every run of a bundled problem file ``path`` into the directory ``out`` leaves: the task's files, and a
+    summary that names the problem and its task and has only the task's sections. Returns (summary, problem)."""
+    import json
+
+    from armocp.problems import SUMMARY_SECTIONS, load_problem
+    from armocp.tasks import STATUS_FILE
+
+    outputs = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
+               "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
+               "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
+               "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
+               "floquet": ("floquet.csv", "floquet.png"),
+               "closed_loop": ("closed_loop.csv", "closed_loop.npz", "closed_loop.png"),
+               "sweep": ("sweep.csv", "sweep.png", STATUS_FILE)}
+    summary = json.loads((out / "summary.json").read_text())
+    problem = load_problem(path)
+    for f in outputs[problem.task]:
+        assert (out / f).is_file(), f
+    assert summary["problem"] == problem.name and summary["task"] == problem.task
+    assert set(summary) <= SUMMARY_SECTIONS[problem.task], set(summary) - SUMMARY_SECTIONS[problem.task]
+    return summary, problem

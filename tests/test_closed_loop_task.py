@@ -4,6 +4,7 @@ import json
 import math
 
 import pytest
+from conftest import check_bundled_run
 
 from armocp.problems import ProblemError, find_problem, load_problem, parse_problem
 
@@ -129,6 +130,7 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
     from armocp.tasks import run
     problem = load_problem(find_problem("closed_loop"))
     s = run(problem, tmp_path / "o")
+    check_bundled_run(find_problem("closed_loop"), tmp_path / "o")      # the checks of every bundled problem's run
     c = s["closed_loop"]
     assert c["status"] == "done" and c["controller_status"] == "stable" and c["loop"]["stable"]
     # the plant's 0.2 % damping keeps the loop stable on every mode it can move (undamped, modes 6-7 grow)
@@ -153,11 +155,12 @@ def test_the_bundled_adaptive_problem_meets_the_100x_bar_with_the_default_sensor
     """The acceptance case with the default sensors: problems/closed_loop_adaptive.toml through the command line
     (about 70 s): five design modes, the plant with eleven, payload + 50 %, EI - 20 %, 0.5 % damping the design lacks
     (fit_damping), a light second phase (SECOND_PHASE_LIGHT), default sensors, noise on, |T| <= 10 N m. The adaptive
-    row leaves at least 100x less than the torque alone (docs/ocp.md: 195x; 109.6-198.4x over seeds 0-4 on ten
+    row leaves at least 100x less than the torque alone (docs/guide/closed_loop.md: 195x; 109.6-198.4x over seeds 0-4 on ten
     modes), both phases' loops stable on every mode they can move, the fitted damping near the plant's, exit 0."""
     from armocp import cli
     assert cli.main(["run", "closed_loop_adaptive", "--out", str(tmp_path / "o")]) == 0
     printed = capsys.readouterr().out
+    check_bundled_run(find_problem("closed_loop_adaptive"), tmp_path / "o")   # those of every bundled problem's run
     c = json.loads((tmp_path / "o" / "summary.json").read_text())["closed_loop"]
     a = c["adaptive"]
     assert c["plant"]["modes"] == list(range(1, 12)) and c["plant"]["damping_ratio"] == 0.005

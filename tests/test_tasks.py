@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import check_bundled_run
 
 import armocp.report
 from armocp import ArmModel, ArmParameters, Trajectory, cycloidal_torque, simulate
@@ -17,17 +18,23 @@ from armocp.signals import RESIDUAL_DEFINITION
 from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+#: bundled problems run once each, by the test of their task that also checks their figures (with the same
+#: check_bundled_run as here): a second run of the same file would check nothing more
+RUN_ELSEWHERE = {"closed_loop": "test_closed_loop_task.py::test_the_bundled_closed_loop_problem_runs_and_feedback_helps",
+                 "closed_loop_adaptive": "test_closed_loop_task.py::"
+                                         "test_the_bundled_adaptive_problem_meets_the_100x_bar_with_the_default_sensors"}
+PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
 #: the bundled problems that take over ~10 s each on 2 cores
-SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "closed_loop", "payload_robust"}
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust"}
 
-OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
-           "rest_to_rest": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
-           "minimum_time": ("trajectory.csv", "trajectory.npz", "trajectory.png", "torque.csv", "comparison.png"),
-           "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
-           "floquet": ("floquet.csv", "floquet.png"),
-           "closed_loop": ("closed_loop.csv", "closed_loop.npz", "closed_loop.png"),
-           "sweep": ("sweep.csv", "sweep.png", STATUS_FILE)}
+
+def test_every_bundled_problem_is_run_by_a_test():
+    """Here, or (RUN_ELSEWHERE) by the test that names it; a bundled file renamed or removed shows here too."""
+    bundled = {p.stem for p in (ROOT / "problems").glob("*.toml")}
+    assert set(RUN_ELSEWHERE) <= bundled and {p.stem for p in PROBLEMS} | set(RUN_ELSEWHERE) == bundled
+    for stem, test in RUN_ELSEWHERE.items():
+        module, name = test.split("::")
+        assert f"def {name}(" in (ROOT / "tests" / module).read_text(), test
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in PROBLEMS],
@@ -35,13 +42,9 @@ OUTPUTS = {"simulate": ("trajectory.csv", "trajectory.npz", "trajectory.png"),
 def test_run_every_bundled_problem(path, tmp_path):
     out = tmp_path / "out"
     returned = run_problem(path, out)
-    summary = json.loads((out / "summary.json").read_text())
-    problem = load_problem(path)
-    for f in OUTPUTS[problem.task]:
-        assert (out / f).is_file(), f
-    assert summary["problem"] == problem.name and summary["task"] == problem.task == returned["task"]
-    assert set(summary) <= SUMMARY_SECTIONS[problem.task], set(summary) - SUMMARY_SECTIONS[problem.task]
-    if problem.task == "floquet":      # docs/linear.md: the steady rotation is stable at 5, 7.5, 10 and 20 rad/s
+    summary, problem = check_bundled_run(path, out)
+    assert summary["task"] == returned["task"]
+    if problem.task == "floquet":      # docs/guide/linear.md: the steady rotation is stable at 5, 7.5, 10 and 20 rad/s
         f = summary["floquet"]         # (7.5 rad/s: the branch followed from 5 rad/s; from rest, a bent orbit, 6.7 /s)
         assert f["unstable_speeds_rad_s"] == [] and f["largest_growth_rate_1_s"] < 1e-6
         # the arm bends by at most 0.134 l over the period on the steady rotation (7.5 rad/s), by 1.29 l on the bent orbit
