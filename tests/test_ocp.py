@@ -150,15 +150,17 @@ def test_a_local_infeasibility_is_not_called_impossible(paper):
     assert "not shown impossible" in r.message
 
 
-@pytest.mark.slow
 def test_refinement_goes_on_past_a_mesh_that_ipopt_finds_locally_infeasible(paper):
     """0.4 rad in 2 s under |T| <= 20 N m: IPOPT declares 40 x Radau-5 infeasible, the linearised arm can do it, and
-    the refinement goes on to 80 intervals instead of stopping (about 25-45 s). What the 80-interval NLP then does
-    varies between runs (solved to 1.3e-8 m in one, IPOPT's iteration limit in another: docs/ocp.md); whatever it
-    ends in is not "infeasible", and a success holds the bound and the tolerance."""
+    the refinement goes on to 80 intervals instead of stopping. The base stays rigid in the NLP and 80 intervals are
+    the largest mesh: the test is about the step past the infeasible mesh, not the base switch or the meshes after
+    (on the default base="auto" the 80-interval NLP then varies between runs: solved in one, IPOPT's iteration
+    limit in another, docs/guide/ocp.md). Whatever it ends in is not "infeasible", and a success holds the bound and the
+    tolerance."""
     first = solve_rest_to_rest(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0)
     assert first.status == "not_converged" and first.stats["local_infeasibility"]
-    r = solve_refined(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0)
+    r = solve_refined(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0,
+                      base="rigid", max_intervals=80)
     assert r.status != "infeasible"
     assert r.stats["refinement"][0][0] == 40 and r.stats["refinement"][-1][0] > 40
     if r.success:
@@ -224,44 +226,53 @@ def test_soft_anisotropic_base_solved_on_the_flexible_model():
         solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), Collocation(40, 5), base="soft")
 
 
-def test_collocation_and_multiple_shooting_agree_on_the_cost():
-    """Two routes to the same optimum (same torque parametrisation): the cost difference shrinks as the
-    collocation degree rises and is < 1e-5 relative at degree 5 on 40 intervals."""
+@pytest.fixture(scope="module")
+def bounded_multiple_shooting():
+    """0.4 rad in 1.5 s under |T| <= 50 N m on a rigid base, one mode: multiple shooting on 20 intervals."""
     from armocp.ocp import solve_multiple_shooting
     m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
-    pr = RestToRest(m, ANGLE, 5.0)
-    ms = solve_multiple_shooting(pr, 40)
+    pr = RestToRest(m, 0.4, 1.5, torque_bound=50.0)
+    return pr, solve_multiple_shooting(pr, 20)
+
+
+@pytest.mark.xdist_group("bounded_multiple_shooting")
+def test_collocation_and_multiple_shooting_agree_on_the_cost(bounded_multiple_shooting):
+    """Two routes to the same optimum (same torque parametrisation, the same torque bound): the cost difference
+    shrinks as the collocation degree rises and is < 1e-5 relative at degree 5 on the same 20 intervals."""
+    pr, ms = bounded_multiple_shooting
     assert ms.success and ms.verification.residual_tip_amplitude < 1e-8
-    diff = [abs(solve_rest_to_rest(pr, Collocation(40, d), verify_result=False).cost - ms.cost) / ms.cost for d in (3, 5, 7)]
+    diff = [abs(solve_rest_to_rest(pr, Collocation(20, d), verify_result=False).cost - ms.cost) / ms.cost
+            for d in (3, 5, 7)]
     assert diff[0] > diff[1] > diff[2] and diff[1] < 1e-5
 
 
 @pytest.mark.slow
-def test_multiple_shooting_holds_the_torque_bound_between_its_knots_and_refuses_what_it_does_not_solve():
-    """0.4 rad in 1.5 s under |T| <= 50 N m on a rigid base (about 20 s): the torque, quadratic on each interval,
-    stays within the bound everywhere (|T_k| + |T''| h^2 / 8 at both ends, as in the collocation); a free-time or a
-    robust problem is refused rather than solved as a fixed-time nominal one."""
+@pytest.mark.xdist_group("bounded_multiple_shooting")
+def test_multiple_shooting_holds_the_torque_bound_between_its_knots_and_refuses_what_it_does_not_solve(
+        bounded_multiple_shooting):
+    """0.4 rad in 1.5 s under |T| <= 50 N m on a rigid base: the torque, quadratic on each interval, stays within
+    the bound everywhere (|T_k| + |T''| h^2 / 8 at both ends, as in the collocation); a free-time or a robust
+    problem is refused rather than solved as a fixed-time nominal one."""
     from armocp.ocp import solve_multiple_shooting
-    p = ArmParameters.paper(S1=math.inf, S2=math.inf)
-    m = ArmModel(p, (1,))
-    r = solve_multiple_shooting(RestToRest(m, 0.4, 1.5, torque_bound=50.0), 20)
+    pr, r = bounded_multiple_shooting
+    m = pr.model
     assert r.success and r.verification.residual_tip_amplitude < 1e-8
     assert np.abs(r.torque(np.linspace(0.0, 1.5, 30001))).max() <= 50.0 + 1e-9
     for kw in (dict(free_time=True, objective={"time": 1.0, "jerk": 1e-3}),
-               dict(robust_models=(ArmModel(p.with_rigidity_error(1.2), (1,)),))):
+               dict(robust_models=(ArmModel(m.params.with_rigidity_error(1.2), (1,)),))):
         with pytest.raises(ValueError, match="multiple shooting solves fixed-time problems on the nominal model"):
             solve_multiple_shooting(RestToRest(m, 0.4, 1.5, torque_bound=50.0, **kw), 20)
 
 
-@pytest.mark.slow
 def test_multiple_shooting_builds_on_the_node_form():
     """The node form's ODE is MX with a numerical solve (no SX evaluation): multiple shooting builds its
-    integrator in the model's own symbols and iterates (here three IPOPT iterations, then the limit)."""
+    integrator in the model's own symbols and iterates (here two IPOPT iterations, then the limit; a 1 s manoeuvre
+    on three intervals, as the integrator's build, not the manoeuvre, is what is tested)."""
     from armocp.ocp import solve_multiple_shooting
     m = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1, 2))
     assert m.symbolic is ca.MX
-    res = solve_multiple_shooting(RestToRest(m, ANGLE, 5.0), 6, options=SolverOptions(max_iter=3))
-    assert res.status == "iteration_limit" and res.stats["iterations"] == 3, res.message
+    res = solve_multiple_shooting(RestToRest(m, ANGLE, 1.0), 3, options=SolverOptions(max_iter=2))
+    assert res.status == "iteration_limit" and res.stats["iterations"] == 2, res.message
 
 
 def test_minimum_time_under_a_torque_bound(paper):
