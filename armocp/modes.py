@@ -50,14 +50,16 @@ def validate_modes(modes: object) -> tuple[int, ...]:
     if isinstance(modes, (int, np.integer)) and not isinstance(modes, bool):
         modes = (int(modes),)
     if not isinstance(modes, (tuple, list)) or len(modes) == 0:
-        raise InvalidArgument(f"modes={modes!r}: give a non-empty tuple of positive mode numbers, e.g. (1,) or (1, 2, 3)")
+        raise InvalidArgument(f"modes={modes!r} is not a non-empty tuple of mode numbers; allowed: positive integers, "
+                              "e.g. (1,) or (1, 2, 3)")
     out = []
     for m in modes:
         if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m < 1:
-            raise InvalidArgument(f"modes={tuple(modes)!r}: mode number {m!r} is not a positive integer")
+            raise InvalidArgument(f"modes={tuple(modes)!r}: mode number {m!r} is not a positive integer; allowed: 1 to "
+                                  f"{MAX_MODE}")
         out.append(int(m))
     if len(set(out)) != len(out):
-        raise InvalidArgument(f"modes={tuple(modes)!r}: mode numbers must be unique")
+        raise InvalidArgument(f"modes={tuple(modes)!r} names a mode twice; allowed: each mode number once")
     if max(out) > MAX_MODE:
         ratio = ((MAX_MODE - 0.5) * math.pi / 1.8751) ** 2           # beta p_n^2 over beta p_1^2
         raise InvalidArgument(f"modes={tuple(modes)!r}: mode number {max(out)} is above {MAX_MODE}; allowed: 1 to "

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import functools
 import math
-import numbers
 
 import numpy as np
 from scipy.optimize import brentq
 
+from . import _validate
 from .errors import InvalidArgument
 from .modes import ModeShape, cantilever_root, default_nodes, gauss_legendre, mode_shape, validate_modes
 
@@ -21,9 +21,7 @@ __all__ = ["payload_frequency_determinant", "payload_root", "payload_mode_shape"
 
 
 def _check_ratio(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (0.0 <= float(value) < math.inf):
-        raise InvalidArgument(f"{name}={value!r}: must be a finite number >= 0")
-    return float(value)
+    return _validate.real(name, value, low=0.0)
 
 
 def payload_frequency_determinant(p: float, mass_ratio: float, inertia_ratio: float) -> float:

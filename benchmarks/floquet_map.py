@@ -6,7 +6,7 @@ Prints, for each steady hub speed, the largest Floquet multiplier modulus over t
 the growth rate log|mu|/T [1/s], how the orbit was found (from rest, or followed from the previous or
 the next speed: floquet_sweep's continuation) and how far the arm bends on it (the largest |tip deflection|
 over the period, over the arm's length), the unstable ranges and the time, and writes a CSV.
-``--from-rest``: every speed found from rest alone (continuation=False, the route before 22 December 2026).
+``--from-rest``: every speed found from rest alone (continuation=False).
 """
 
 from __future__ import annotations

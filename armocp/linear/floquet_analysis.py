@@ -206,7 +206,7 @@ def floquet(model: ArmModel, hub_speed: float, hub: Hub = "prescribed", *, rtol:
     first call and kept with the model for every speed. Where a C compiler works and the system is small
     (one mode), the variational equations are compiled and integrated with functional iteration at rtol /
     100 (more accurate than the interpreted route at rtol, and about four times faster; ``ARMOCP_JIT=0``
-    turns it off; docs/guide/linear.md, "Speed: Floquet analysis").
+    turns it off; docs/guide/linear.md, "How `floquet` computes").
 
     Parameters
     ----------

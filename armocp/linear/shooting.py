@@ -141,7 +141,7 @@ class _Shooting:
         self.state = self._integrator("floquet_state", self._state_dae, *_STATE_TOL, 10**6, False)
         # compiled, the variational equations are solved by functional iteration, which needs no
         # Jacobian (CasADi's of a compiled function is interpreted), at 100 times tighter tolerances:
-        # a monodromy matrix more accurate than Newton's at rtol (docs/guide/linear.md, Speed: Floquet analysis)
+        # a monodromy matrix more accurate than Newton's at rtol (docs/guide/linear.md, "How `floquet` computes")
         tighten = _FUNCTIONAL_TIGHTER if self.compiled else 1.0
         self.jacobians = tuple(self._integrator(f"floquet_jacobian_{k}", variational, max(rtol, tol[0]) / tighten,
                                                 max(atol, tol[1]) / tighten, 10**7, self.compiled)
