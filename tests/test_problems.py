@@ -43,7 +43,7 @@ BAD = [
     ("[parameters]\nK_X = -5.0\n[simulate]\nt_final = 1.0\n", "parameters.K_X=-5.0", "allowed: (0, inf] N/m"),
     ("[parameters]\nK_X = inf\n[simulate]\nt_final = 1.0\n", "parameters.K_X", "rigid base needs both"),
     ("[parameters]\npreset = \"none\"\nlength = 3.0\n[simulate]\nt_final = 1.0\n", "parameters", "needs flexural_rigidity"),
-    ("[model]\nmodes = [1, 1]\n[simulate]\nt_final = 1.0\n", "model.modes", "unique"),
+    ("[model]\nmodes = [1, 1]\n[simulate]\nt_final = 1.0\n", "model.modes", "names a mode twice; allowed: each mode number once"),
     ("[model]\nmodes = \"1\"\n[simulate]\nt_final = 1.0\n", "model.modes='1'", "must be list"),
     ("[model]\nformulation = \"paper\"\nmodes = [1, 2]\n[simulate]\nt_final = 1.0\n", "model.formulation", "one mode"),
     ("[model]\nformulation = \"printed\"\n[simulate]\nt_final = 1.0\n", "model.formulation", "allowed: 'derived', 'paper'"),
