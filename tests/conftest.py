@@ -5,10 +5,16 @@ import shutil
 import tempfile
 
 os.environ.setdefault("MPLBACKEND", "Agg")
-# compiled libraries (armocp._compiled.library) of this test run: not the user's cache, removed at the end
-_CACHE = tempfile.mkdtemp(prefix="armocp_test_cache_")
+# compiled libraries (armocp._compiled.library) of this test run: not the user's cache, removed at the end. One
+# directory for the run: pytest-xdist's workers (started by the process that loaded this file first) inherit it and
+# find what another worker compiled, as a process pool's workers do; the process that made it removes it.
+_SHARED = "ARMOCP_TEST_RUN_CACHE_DIR"
+if os.path.isdir(os.environ.get(_SHARED, "")):
+    _CACHE = os.environ[_SHARED]
+else:
+    _CACHE = os.environ[_SHARED] = tempfile.mkdtemp(prefix="armocp_test_cache_")
+    atexit.register(shutil.rmtree, _CACHE, True)
 os.environ["ARMOCP_CACHE_DIR"] = _CACHE
-atexit.register(shutil.rmtree, _CACHE, True)
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 
