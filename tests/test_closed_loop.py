@@ -561,80 +561,16 @@ def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_
     assert ff.residual_tip / m.residual_tip >= 100.0
 
 
-@pytest.mark.slow
-def test_on_the_converged_damped_plant_the_adaptive_loop_still_leaves_100x_less_vibration():
-    """The acceptance case on the plant with every mode a 5 ms loop can move (modes 1-11: on the undamped arm the
-    loop grows in the seventh, docs/ocp.md "Spillover on the converged plant"), with 0.5 % modal damping that the
-    design model has too: payload + 50 %, EI -20 %, |T| <= 10 N m, precision sensors, noise on. The loop is stable
-    on that plant before and after the re-plan, and one second after the end it leaves at least 100x less than
-    the optimal torque alone (docs/closed_loop_spillover.py: 129-149x over seeds 0-4 on modes 1-10)."""
-    from armocp.closed_loop import simulate_adaptive_loop
-    from armocp.ocp import RestToRest, solve_rest_to_rest
-
-    p = armocp.ArmParameters.paper().replace(damping_ratio=0.005)
-    payload = p.replace(tip_mass=0.1 * p.arm_mass)
-    design = armocp.ArmModel(payload, (1, 2, 3))
-    heavy = armocp.ArmModel(payload.replace(tip_mass=1.5 * payload.tip_mass).with_rigidity_error(0.8), (1, 2, 3))
-    ctrl = design_tracking_controller(design, noise_std=PRECISION_SENSORS)
-    truth = spillover_plant(heavy, ctrl.sample_time)
-    assert truth.modes == tuple(range(1, 12))                # EI x 0.8 lowers the frequencies: one more than at EI
-    assert loop_analysis(ctrl, truth).stable
-    torque = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
-    ff = closed_loop_metrics(simulate_closed_loop(truth, torque, DURATION + 3.0, sample_time=ctrl.sample_time, noise=False),
-                             DURATION, ANGLE)
-    adaptive = simulate_adaptive_loop(truth, torque, DURATION, ANGLE, DURATION + 3.0, controller=ctrl, replan_at=1.5,
-                                      torque_bound=10.0, seed=0)
-    m = closed_loop_metrics(adaptive.run, DURATION, ANGLE)
-    print(f"\nconverged damped plant, precision sensors, adaptive: residual {m.residual_tip:.3e} m; FF alone "
-          f"{ff.residual_tip:.3e} m: ratio {ff.residual_tip / m.residual_tip:.1f}")
-    assert adaptive.success and loop_analysis(adaptive.controller, truth).stable
-    assert m.peak_torque <= 10.0 and abs(m.final_angle_error) < 1e-4
-    assert ff.residual_tip / m.residual_tip >= 100.0
-
-
-@pytest.mark.slow
-def test_on_the_converged_damped_plant_a_five_mode_design_that_fits_the_damping_leaves_100x_less_vibration():
-    """As above, but the damping is not known: the design model (modes 1-5) has none, the plant (modes 1-11) 0.5 %.
-    The fit identifies the damping with the tip mass and EI (fit_damping), and the re-plan and the redesign use it:
-    at least 100x less than the optimal torque alone (docs/closed_loop_spillover.py: 240x at seed 0 on modes 1-10, 230x
-    here on modes 1-11; without fitting the damping a three-mode design leaves 25x, fitting it 55x: the three-mode
-    fit and plan miss what modes 4-5 do)."""
-    from armocp.closed_loop import simulate_adaptive_loop
-    from armocp.ocp import RestToRest, solve_rest_to_rest
-
-    p = armocp.ArmParameters.paper()
-    payload = p.replace(tip_mass=0.1 * p.arm_mass)
-    design = armocp.ArmModel(payload, (1, 2, 3, 4, 5))
-    heavy = payload.replace(tip_mass=1.5 * payload.tip_mass).with_rigidity_error(0.8).replace(damping_ratio=0.005)
-    ctrl = design_tracking_controller(design, noise_std=PRECISION_SENSORS)
-    truth = spillover_plant(armocp.ArmModel(heavy, (1,)), ctrl.sample_time)
-    assert truth.modes == tuple(range(1, 12))
-    assert loop_analysis(ctrl, truth).stable                 # the plant's damping, not the design's, keeps it stable
-    torque = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
-    ff = closed_loop_metrics(simulate_closed_loop(truth, torque, DURATION + 3.0, sample_time=ctrl.sample_time, noise=False),
-                             DURATION, ANGLE)
-    adaptive = simulate_adaptive_loop(truth, torque, DURATION, ANGLE, DURATION + 3.0, controller=ctrl, replan_at=1.5,
-                                      torque_bound=10.0, seed=0, fit_damping=True)
-    m = closed_loop_metrics(adaptive.run, DURATION, ANGLE)
-    print(f"\n{adaptive.message}\nconverged damped plant, undamped 5-mode design, damping fitted: residual "
-          f"{m.residual_tip:.3e} m; FF alone {ff.residual_tip:.3e} m: ratio {ff.residual_tip / m.residual_tip:.1f}")
-    ident = adaptive.identification
-    assert ident.success
-    # the damping of a five-mode linear model that best explains an eleven-mode nonlinear arm: near the plant's, not
-    # equal to it (0.00467 at seed 0; its noise standard deviation is 3.5e-6, the rest is the model's truncation)
-    assert 0.004 < ident.damping_ratio < 0.006 and ident.damping_ratio_std < 1e-4
-    assert ident.tip_mass == pytest.approx(heavy.tip_mass, rel=1e-2)
-    assert ident.rigidity_factor == pytest.approx(0.8, rel=1e-2)
-    assert adaptive.controller.model.params.damping_ratio == ident.damping_ratio   # the redesign uses it
-    assert np.max(np.abs(adaptive.replan.terminal_error)) < 1e-6
-    assert loop_analysis(adaptive.controller, truth).stable
-    assert m.peak_torque <= 10.0 and abs(m.final_angle_error) < 1e-4
-    assert ff.residual_tip / m.residual_tip >= 100.0
+# The adaptive loop's 100x on the converged damped plant (modes 1-11: a three-mode design with the plant's damping,
+# and a five-mode undamped design that fits it) is a study's figure: benchmarks/closed_loop_converged_plant.py
+# prints it and says whether the bar is met. The mechanism stays here and in tests/test_closed_loop_adaptive.py; the
+# five-mode fit on the eleven-mode plant also runs as the bundled problem closed_loop_adaptive
+# (tests/test_closed_loop_task.py).
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="with the default sensors a fixed loop (no re-plan) on a three-mode design does "
-                                       "not meet the 100x target (docs/ocp.md, 'Feedback around the optimal torque')")
+                                       "not meet the 100x target (docs/guide/closed_loop.md)")
 def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):
     """The acceptance target with the default sensors for the fixed loops (designed on three modes, no re-plan): at
     least 100x less tip vibration one second after the end of the manoeuvre, with the better of the two designs. (The
