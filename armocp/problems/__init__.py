@@ -44,6 +44,7 @@ A problem file has these tables (every key optional unless marked):
                  (a dotted key of the other tables, e.g. "parameters.setting_angle_deg"), ``values``
                  (list), ``outputs`` (dotted summary.json keys recorded per case), ``executor``
                  ("process" | "serial"); the other tables are the base problem
+
 ``[output]``     ``plots``, ``csv``, ``npz`` (bool)
 
 Tables that the task does not use are errors (``[ocp]`` in a simulate problem, ...).
