@@ -68,6 +68,9 @@ def _directive(obj: object) -> str:
     return "autodata"
 
 
+_PY_DIRECTIVE = {"autoclass": "class", "autoexception": "exception", "autofunction": "function", "autodata": "data"}
+
+
 def namespace_rst(ns: str, *, heading: str | None = None) -> list[str]:
     """reStructuredText for one namespace: docstring, summary table, each object homed here, links to the rest."""
     module = importlib.import_module(ns)
@@ -80,17 +83,14 @@ def namespace_rst(ns: str, *, heading: str | None = None) -> list[str]:
         if home is None or home == ns:
             here.append((name, obj))
         else:
-            elsewhere.append((name, home))
+            elsewhere.append((name, obj, home))
     lines: list[str] = []
     if heading:
         lines += [heading, "-" * len(heading), ""]
     lines += [f".. automodule:: {ns}", "   :no-members:", ""]
-    if here:
-        lines += [".. autosummary::", "   :nosignatures:", ""]
-        lines += [f"   {name}" for name, _ in here] + [""]
-    if elsewhere:
-        refs = ", ".join(f":py:obj:`{name} <{home}.{name}>`" for name, home in elsewhere)
-        lines += [f"Also exported here, documented with their own namespace: {refs}.", ""]
+    names = [name for name, _ in here] + [name for name, _, _ in elsewhere]
+    if names:
+        lines += [".. autosummary::", "   :nosignatures:", ""] + [f"   {name}" for name in names] + [""]
     for name, obj in here:
         lines += [f".. {_directive(obj)}:: {ns}.{name}"]
         if inspect.isclass(obj):
@@ -98,6 +98,12 @@ def namespace_rst(ns: str, *, heading: str | None = None) -> list[str]:
         elif _directive(obj) == "autodata" and len(repr(obj)) > 100:
             lines += ["   :no-value:"]                # a long table: its doc comment says what it holds
         lines += [""]
+    if elsewhere:
+        lines += [".. rubric:: Documented with their own namespace", ""]
+    for name, obj, home in elsewhere:
+        # a target for ns.name (so that a reference to it resolves) that sends the reader on
+        lines += [f".. py:{_PY_DIRECTIVE[_directive(obj)]}:: {ns}.{name}", "",
+                  f"   The same object as :py:obj:`{home}.{name}`.", ""]
     return lines
 
 
