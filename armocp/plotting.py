@@ -63,7 +63,10 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
     panels = [("hub_angle", "hub angle θ [deg]", 180 / math.pi), ("hub_speed", "hub speed θ' [rad/s]", 1.0),
               ("base_X", "base X [µm]", 1e6), ("base_Y", "base Y [µm]", 1e6),
               ("tip_deflection", "tip deflection [mm]", 1e3), ("torque", "hub torque T [N m]", 1.0)]
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True, constrained_layout=True)
+    # fixed margins, not a layout engine: constrained layout measures every label in an extra draw and
+    # doubled the cost of the figure (the main job draws two)
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.93 if title else 0.975, wspace=0.2, hspace=0.08)
     for ax, (key, label, scale) in zip(axes.ravel(), panels):
         for tr, lab in zip(trajs, labels):
             y = tr.u if key == "torque" else tr.outputs[key]
