@@ -61,7 +61,7 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
         pytest.fail(f"{path.name}: a cell ran longer than {BUDGET_S:.0f} s (the budget for the whole notebook)")
     elapsed = time.perf_counter() - start
     assert elapsed < BUDGET_S, (f"{path.name} took {elapsed:.0f} s to run top to bottom; notebooks must finish in "
-                                f"< {BUDGET_S:.0f} s (make the computation smaller, or move it to a script under docs/)")
+                                f"< {BUDGET_S:.0f} s (make the computation smaller, or move it to a script under benchmarks/)")
     printed = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream").strip()
     assert Path(printed) == Path(sys.prefix), (f"{path.name} ran on the kernel of {printed!r}, not on this test's "
                                                f"Python ({sys.prefix!r}); install ipykernel in this environment")
