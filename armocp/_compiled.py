@@ -16,7 +16,8 @@ functions when a caller asks): a derivative of a large function compiles for ten
 
 :func:`library` is the other way, for a function used again and again (a simulation's
 right-hand side and its Jacobian, tens of thousands of calls per run): compiled in the background
-from its third use in a process, for this machine's processor where the compiler can (:data:`NATIVE`),
+from its third use in a process, or when a process exits that used it once after an earlier process
+did (a torque replayed once per run), for this machine's processor where the compiler can (:data:`NATIVE`),
 and kept in a cache directory (``ARMOCP_CACHE_DIR``, default ``~/.cache/armocp``) under a name made
 from the function itself and the processor, so every later process that builds the same function
 loads it at once. A kept library that does not load (damaged, truncated) is removed and compiled
@@ -145,7 +146,8 @@ def compiled(name: str, inputs: list, outputs: list, input_names: list[str] | No
 # under a name made from the function itself, so any later process that builds the same function finds
 # it. Compiling runs in the background, one function at a time and at a lower priority, and starts
 # only on a function's third use in a process (REUSE), so a sweep over many different models never
-# waits for a compiler, and lends it at most one core.
+# waits for a compiler, and lends it at most one core; a function used once in each of two processes
+# (the main job's baselines, replayed once per run) is compiled when the second exits.
 
 #: the environment variable naming the cache directory (default: $XDG_CACHE_HOME/armocp or ~/.cache/armocp)
 CACHE_ENV = "ARMOCP_CACHE_DIR"
@@ -186,6 +188,7 @@ _pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure mar
 _failed: set[str] = set()
 _loaded: dict[str, ca.Function] = {}            # library path -> its function, loaded once per process
 _rebuilt: set[str] = set()                     # keys whose damaged library was removed and compiled again here
+_queue: dict[str, tuple] = {}                   # key -> what _start needs: compiled when the process exits
 
 
 @functools.cache
@@ -240,7 +243,9 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
     The first uses in a process only count; the :data:`REUSE`-th, or the first one after it at which
     no other compile of this process is running, starts compiling in the background (``nice``; the C
     source of ``f`` and, with ``jacobian``, of ``f.jacobian()``, so that CasADi finds the Jacobian in
-    the same library); a later use returns the library's function once it is there. A
+    the same library); a later use returns the library's function once it is there. A function that
+    an earlier process used too (its marker ``<name>.used`` in the cache directory) is compiled when
+    this process exits, after this process's other compiles, one at a time. A
     library another process made is used at once; one that does not load is removed and compiled
     again from this use (one RuntimeWarning says so; None until it is there). None, always, for a
     scalar (SX) function of more than :data:`MAX_INSTRUCTIONS` instructions, without a working
@@ -286,10 +291,32 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
             del _pending[key]
             _fail(key, detail[-1] if detail else f"{cc} failed")
         return None                                               # failed, or still compiling (here or in a parent)
+    if key not in _uses and _used_before(path):     # used by an earlier process too: compiled when this one exits
+        _queue.setdefault(key, (f, name, path, cc, jacobian))
     _uses[key] = _uses.get(key, 0) + 1
     if _uses[key] >= REUSE and not _compiling():     # one compile at a time, so at most one core is lent
+        _queue.pop(key, None)
         _start(f, name, path, cc, key, jacobian)
     return None
+
+
+def _used_before(path: Path) -> bool:
+    """Whether an earlier process used the function of ``path`` (its marker ``.used``); marks it used if not.
+
+    False, too, if compiling it when a process exited failed (its marker ``.failed``): such a function is
+    compiled only from its :data:`REUSE`-th use in a process, where a failure is reported.
+    """
+    used, failed = path.with_suffix(".used"), path.with_suffix(".failed")
+    try:
+        if used.exists():
+            return not failed.exists()
+        if any(path.parent.glob(f"{path.stem}_*.c")):         # being compiled (by another process)
+            return False
+        path.parent.mkdir(parents=True, exist_ok=True)
+        used.touch()
+    except OSError:                                   # no cache directory: compiling will say so
+        pass
+    return False
 
 
 def _compiling() -> bool:
@@ -300,14 +327,29 @@ def _compiling() -> bool:
 
 def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: bool) -> None:
     """Write the C source of f (renamed ``name``) and its Jacobian, and compile it in the background."""
+    stem = _source(f, name, path, key, jacobian)
+    if stem is None:
+        return
+    marker = Path(str(stem) + ".failed")
+    try:
+        _launch(cc, [(stem, path, marker)])
+    except (OSError, subprocess.SubprocessError) as e:
+        _fail(key, str(e))
+        return
+    _pending[key] = (path, marker, os.getpid())
+
+
+def _source(f: ca.Function, name: str, path: Path, key: str, jacobian: bool) -> Path | None:
+    """Write the C source of f (renamed ``name``) and, with ``jacobian``, its Jacobian; the stem of its files."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:                              # no cache here: not tried again for any function
         _fail(str(path.parent), f"cannot use the cache directory {str(path.parent)!r}: {e.strerror or e}")
-        return
+        return None
     _prune(path.parent)
+    path.with_suffix(".used").unlink(missing_ok=True)   # the library (or its failure) takes over
     try:
-        stem = path.parent / f"{name}_{os.getpid()}"
+        stem = path.parent / f"{path.stem}_{os.getpid()}"
         ins = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
         g = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out())
         gen = ca.CodeGenerator(f"{stem.name}.c", {"with_header": False})
@@ -318,32 +360,72 @@ def _start(f: ca.Function, name: str, path: Path, cc: str, key: str, jacobian: b
         Path(str(stem) + ".c").write_text(source)
     except (OSError, RuntimeError) as e:
         _fail(key, str(e).splitlines()[-1] if str(e) else type(e).__name__)
-        return
-    # a detached job (the shell returns at once; nothing of it is left for this process to reap): the
+        return None
+    return stem
+
+
+def _launch(cc: str, jobs: list[tuple[Path, Path, Path]], after: list[tuple[Path, Path]] = ()) -> None:
+    """Compile each (stem, library, failure marker) of ``jobs`` in turn, in one detached background job.
+
+    The job first waits (up to ten minutes) until each (library, failure marker) of ``after`` exists:
+    the compiles this process started before, so that one compile runs at a time.
+    """
+    # a detached job (the shell returns at once; nothing of it is left for this process to reap): a
     # library appears under its final name only when complete (mv is atomic in one directory), or the
-    # compiler's messages under the failure marker
-    # (the rest is removed first: when either appears, nothing else of this compile is left)
-    script = ('out=$1 src=$2 dst=$3 bad=$4; shift 4; '
-              '( if "$@" -o "$out" "$src" 2>"$bad.log"; then rm -f "$src" "$bad.log"; mv -f "$out" "$dst"; '
-              'else rm -f "$out" "$src"; mv -f "$bad.log" "$bad"; fi ) </dev/null >/dev/null 2>&1 &')
-    marker = Path(str(stem) + ".failed")
+    # compiler's messages under the failure marker (the rest is removed first: when either appears,
+    # nothing else of that compile is left)
+    q = shlex.quote
     nice = ["nice", "-n", "10"] if shutil.which("nice") else []          # behind the computation that asked
-    args = [str(stem) + ".tmp", str(stem) + ".c", str(path), str(marker), *nice, *shlex.split(cc), *_flags(cc)]
-    try:
-        subprocess.run(["sh", "-c", script, "sh", *args], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL, check=True, timeout=30)
-    except (OSError, subprocess.SubprocessError) as e:
-        _fail(key, str(e))
+    command = " ".join(q(a) for a in (*nice, *shlex.split(cc), *_flags(cc)))
+    lines = [f"n=0; while [ ! -e {q(str(dst))} ] && [ ! -e {q(str(bad))} ] && [ $n -lt 600 ]; do sleep 1; "
+             "n=$((n+1)); done" for dst, bad in after]
+    for stem, dst, bad in jobs:                     # (a cache directory removed meanwhile: nothing left to do)
+        out, src, log = q(str(stem) + ".tmp"), q(str(stem) + ".c"), q(str(bad) + ".log")
+        lines.append(f"[ -e {src} ] && if {command} -o {out} {src} 2>{log}; then rm -f {src} {log}; "
+                     f"mv -f {out} {q(str(dst))}; else rm -f {out} {src}; mv -f {log} {q(str(bad))}; fi")
+    script = "( " + "\n".join(lines) + " ) </dev/null >/dev/null 2>&1 &"
+    subprocess.run(["sh", "-c", script], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, check=True, timeout=30)
+
+
+def _compile_queued(owner: int) -> None:
+    """At exit: compile the functions used here that an earlier process used too, one after another.
+
+    In the background, after the compiles this process started; the failure of one leaves the marker
+    ``.failed`` beside where its library would be, so that no later exit tries it again.
+    """
+    if os.getpid() != owner or not _queue:
         return
-    _pending[key] = (path, marker, os.getpid())
+    cc = compiler()
+    jobs = []
+    for key, (f, name, path, _, jacobian) in list(_queue.items()):
+        if path.exists() or key in _failed or key in _pending:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")               # nobody is left to read a warning
+            stem = _source(f, name, path, key, jacobian)
+        if stem is not None:
+            jobs.append((stem, path, path.with_suffix(".failed")))
+    _queue.clear()
+    if cc is None or not jobs:
+        return
+    after = [(dst, bad) for dst, bad, pid in _pending.values() if pid == owner]
+    try:
+        _launch(cc, jobs, after)
+    except (OSError, subprocess.SubprocessError):
+        pass
+
+
+atexit.register(_compile_queued, os.getpid())
 
 
 def _prune(directory: Path) -> None:
-    """Remove the least recently used libraries beyond :data:`MAX_LIBRARIES` - 1 (room for one more)."""
+    """Remove the least recently used libraries beyond :data:`MAX_LIBRARIES` - 1 (room for one more), and markers."""
     try:
-        kept = sorted(directory.glob("*.so"), key=lambda p: p.stat().st_mtime)
-        for old in kept[:max(0, len(kept) - MAX_LIBRARIES + 1)]:
-            old.unlink(missing_ok=True)
+        for pattern in ("*.so", "*.used", "*.failed"):
+            kept = sorted(directory.glob(pattern), key=lambda p: p.stat().st_mtime)
+            for old in kept[:max(0, len(kept) - MAX_LIBRARIES + 1)]:
+                old.unlink(missing_ok=True)
     except OSError:                                   # another process pruning too: its business
         pass
 
@@ -365,6 +447,7 @@ def _load(name: str, path: Path, key: str) -> ca.Function | None:
     try:
         with captured_stderr():
             _loaded[str(path)] = f = ca.external(name, str(path))
+        path.with_suffix(".used").unlink(missing_ok=True)      # a marker left by a process that raced its compile
         return f
     except RuntimeError as e:
         reason = _load_error(path, str(e))

@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 import warnings
 
 import casadi as ca
@@ -107,6 +108,11 @@ def _one_mode_run():
     return armocp.simulate(model, armocp.cycloidal_torque(model, 0.3, 1.0), 1.5, rtol=1e-8)
 
 
+def _kept(cache):
+    """The files in the cache directory but the markers of functions used without a library yet (``.used``)."""
+    return [p for p in cache.iterdir() if p.suffix != ".used"]
+
+
 @pytest.fixture
 def fresh_cache(tmp_path, monkeypatch):
     """An empty cache directory and no library uses, pending compiles or failures yet in this process."""
@@ -116,6 +122,7 @@ def fresh_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(_compiled, "_failed", set())
     monkeypatch.setattr(_compiled, "_loaded", {})
     monkeypatch.setattr(_compiled, "_rebuilt", set())
+    monkeypatch.setattr(_compiled, "_queue", {})
     return tmp_path / "cache"
 
 
@@ -127,7 +134,7 @@ def test_a_simulation_runs_on_a_kept_library_from_its_third_use_and_another_proc
     fast = _one_mode_run()
     assert fast.stats["compiled"] is True
     assert _compiled.wait(120)                      # the energy's library, started by this fourth run
-    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}           # no C source or partial file left
+    assert {p.suffix for p in _kept(fresh_cache)} == {".so"}           # no C source or partial file left
     # the same trajectory (here to the last bit: no fused multiply-adds, the same libm)
     np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
     np.testing.assert_allclose(fast.work, runs[0].work, rtol=1e-12, atol=1e-16)
@@ -181,7 +188,7 @@ def test_a_failing_compiler_leaves_the_simulation_interpreted_with_one_warning(f
     with warnings.catch_warnings():
         warnings.simplefilter("error")                    # not tried again in this process
         assert _one_mode_run().stats["compiled"] is False
-    assert not fresh_cache.exists() or not any(fresh_cache.iterdir())
+    assert not fresh_cache.exists() or not _kept(fresh_cache)
 
 
 _NEXT_RUN = ("import armocp, json; m = armocp.ArmModel(armocp.ArmParameters.paper(), (1,)); "
@@ -192,7 +199,7 @@ _NEXT_RUN = ("import armocp, json; m = armocp.ArmModel(armocp.ArmParameters.pape
 def test_a_damaged_library_is_removed_rebuilt_and_reported_once(fresh_cache):
     reference = [_one_mode_run() for _ in range(_compiled.REUSE)][0]
     assert _compiled.wait(120)
-    (library,) = fresh_cache.iterdir()
+    (library,) = _kept(fresh_cache)
     library.write_bytes(b"not a shared library")                 # overwritten with garbage
     with pytest.warns(RuntimeWarning, match=r"the kept library .*armocp_rhs_.*\.so does not load \(.*\): removed "
                       "and compiled again in the background") as said:
@@ -241,6 +248,48 @@ def test_a_library_that_does_not_load_after_its_rebuild_stays_interpreted_with_o
     assert _compiled._pending == {} and not list(fresh_cache.glob("armocp_test_junk_*"))
 
 
+def _wait_for(path, timeout=120.0):
+    deadline = time.monotonic() + timeout
+    while not path.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return path.exists()
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_a_function_used_once_in_each_of_two_processes_is_compiled_when_the_second_exits(fresh_cache, monkeypatch):
+    """A baseline replayed once per run gets its library from the third run on, compiled after the second."""
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("armocp_test_twice", [x], [ca.sin(x) * x[0]])
+    assert _compiled.library(f) is None                          # the first process: marked as used
+    (used,) = fresh_cache.glob("armocp_test_twice_*.used")
+    monkeypatch.setattr(_compiled, "_uses", {})                  # the second process
+    assert _compiled.library(f) is None and len(_compiled._queue) == 1
+    assert not list(fresh_cache.glob("*.c"))                     # nothing compiled while it runs
+    _compiled._compile_queued(os.getpid())                       # at its exit
+    assert _compiled._queue == {} and not used.exists()
+    library = used.with_suffix(".so")
+    assert _wait_for(library)
+    monkeypatch.setattr(_compiled, "_uses", {})                  # the third process
+    g = _compiled.library(f)
+    assert g is not None
+    np.testing.assert_allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
+    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
+
+
+@pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
+def test_the_queued_compile_starts_when_the_process_exits(fresh_cache):
+    code = ("import casadi as ca; from armocp import _compiled; x = ca.SX.sym('x'); "
+            "print(_compiled.library(ca.Function('armocp_test_exit', [x], [ca.cos(x) * x])) is None)")
+    env = dict(os.environ, ARMOCP_CACHE_DIR=str(fresh_cache))
+    for _ in range(2):                                           # two processes use it once each
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+        assert out.stdout.strip() == "True"
+    deadline = time.monotonic() + 120
+    while not list(fresh_cache.glob("armocp_test_exit_*.so")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(list(fresh_cache.glob("armocp_test_exit_*.so"))) == 1
+
+
 def test_a_cache_directory_that_cannot_be_made_gives_one_warning_for_every_model(fresh_cache, monkeypatch):
     import armocp
     blocker = fresh_cache.parent / "a_file"
@@ -276,8 +325,8 @@ def test_the_node_form_value_under_the_rest_jacobian_runs_on_a_kept_library_with
     np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
     assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
     assert _compiled.wait(120)                      # the energy's library, started by the fourth run
-    assert sorted(p.name.split("_")[0] for p in fresh_cache.iterdir()) == ["armocp", "energy"]
-    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
+    assert sorted(p.name.split("_")[0] for p in _kept(fresh_cache)) == ["armocp", "energy"]
+    assert {p.suffix for p in _kept(fresh_cache)} == {".so"}
     exact = armocp.simulate(model, torque, 1.5, rtol=1e-8, jacobian="exact")      # not this path: interpreted
     assert exact.stats["compiled"] is False
 
@@ -298,7 +347,7 @@ def test_under_a_python_torque_the_node_form_runs_on_a_kept_library_of_the_model
     np.testing.assert_allclose(fast.x, runs[0].x, rtol=1e-12, atol=1e-16)
     assert fast.stats["nsteps"] == runs[0].stats["nsteps"]
     assert _compiled.wait(120)
-    assert sorted(p.name.split("_")[0] for p in fresh_cache.iterdir()) == ["energy", "ode"]
+    assert sorted(p.name.split("_")[0] for p in _kept(fresh_cache)) == ["energy", "ode"]
     # the model's library serves any other torque from its first use, until that torque has its own
     cycloid = armocp.cycloidal_torque(model, 0.3, 1.0)
     first = armocp.simulate(model, cycloid, 1.5, rtol=1e-8)
@@ -331,7 +380,7 @@ def test_one_compile_runs_at_a_time_and_the_next_starts_at_a_later_use(fresh_cac
     assert _compiled.wait(120)
     assert all(armocp.simulate(m, 1.0, 0.2).stats["compiled"] for m in models)
     assert _compiled.wait(120)                            # and the energies' libraries after them
-    assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
+    assert {p.suffix for p in _kept(fresh_cache)} == {".so"}
     assert len(list(fresh_cache.glob("armocp_rhs_*.so"))) == 2
 
 
@@ -368,5 +417,5 @@ def test_the_cache_keeps_the_most_recently_used_libraries(fresh_cache, monkeypat
     assert _compiled.wait(120)
     assert _one_mode_run().stats["compiled"] and runs
     assert _compiled.wait(120)                            # the energy's library, started by that run
-    names = sorted(p.name for p in fresh_cache.iterdir())
+    names = sorted(p.name for p in _kept(fresh_cache))
     assert len(names) == 3 and "armocp_rhs_old3.so" in names and "armocp_rhs_old0.so" not in names
