@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import check_bundled_run
 
 import armocp
 from armocp.cli import main
@@ -32,9 +33,13 @@ def test_run_prints_the_summary_and_exits_0(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_the_main_job_prints_both_models_and_which_torque_is_best(tmp_path, capsys):
-    """The bundled main job: designed on five modes, every torque replayed on five and on seven modes."""
+    """The bundled main job: designed on five modes, every torque replayed on five and on seven modes. (Its only run
+    in the suite: it also gets the checks of tests/test_tasks.py's test_run_every_bundled_problem.)"""
     assert main(["run", str(ROOT / "problems" / "rest_to_rest.toml"), "--out", str(tmp_path / "r")]) == 0
     printed = capsys.readouterr().out
+    summary, problem = check_bundled_run(ROOT / "problems" / "rest_to_rest.toml", tmp_path / "r")
+    assert summary["ocp"]["status"] == "solved" and summary["residual_definition"] == RESIDUAL_DEFINITION
+    assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
     assert "(residual: max |tip|, coast)" in printed and "max |tip - mean|" not in printed
     assert "residual tip, 5 modes" in printed and "residual tip, 7 modes" in printed
     assert "on the richer model the optimal torque leaves the least residual" in printed
@@ -276,7 +281,7 @@ def _as_from_a_terminal() -> None:
 @pytest.mark.slow
 def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_table(tmp_path):
     """A real Ctrl-C (SIGINT to the process group) during a sweep on worker processes, then --resume."""
-    values = tuple(float(v) for v in range(0, 91, 10))          # 10 cases, ~1 s each on 2 workers
+    values = tuple(float(v) for v in range(0, 91, 18))          # 6 cases, ~1 s each on 2 workers: some are left
     f = _sweep(tmp_path, "process", values, 30.0)
     out = tmp_path / "o"
     env = {**os.environ, "MPLBACKEND": "Agg"}

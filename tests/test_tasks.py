@@ -20,7 +20,8 @@ from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 ROOT = Path(__file__).resolve().parent.parent
 #: bundled problems run once each, by the test of their task that also checks their figures (with the same
 #: check_bundled_run as here): a second run of the same file would check nothing more
-RUN_ELSEWHERE = {"closed_loop": "test_closed_loop_task.py::test_the_bundled_closed_loop_problem_runs_and_feedback_helps",
+RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_models_and_which_torque_is_best",
+                 "closed_loop": "test_closed_loop_task.py::test_the_bundled_closed_loop_problem_runs_and_feedback_helps",
                  "closed_loop_adaptive": "test_closed_loop_task.py::"
                                          "test_the_bundled_adaptive_problem_meets_the_100x_bar_with_the_default_sensors"}
 PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
