@@ -450,8 +450,8 @@ def headline(request):
     make_design, make_true = HEADLINE_CASES[request.param]
     p = armocp.ArmParameters.paper()
     design = armocp.ArmModel(make_design(p), (1, 2, 3))
-    sol = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION))
-    true = armocp.ArmModel(make_true(p), (1, 2, 3, 4, 5))
+    sol = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION), richer_modes=0)   # its torque only: the loop
+    true = armocp.ArmModel(make_true(p), (1, 2, 3, 4, 5))                         # runs it on the true plant
     ctrl = design_tracking_controller(design)
     damping = design_tracking_controller(design, **DAMPING_FIRST)
     cmp = compare_closed_loop(ctrl, true, sol.torque, DURATION, ANGLE, torque_bound=10.0, seed=0)
@@ -467,6 +467,7 @@ def headline(request):
                 torque=sol.torque)
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 def test_feedback_is_stable_on_the_true_plant_and_holds_the_torque_bound(headline):
     h = headline
@@ -476,29 +477,33 @@ def test_feedback_is_stable_on_the_true_plant_and_holds_the_torque_bound(headlin
     assert all(r.success for r in h["cmp"].runs) and h["run"].success
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 @pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
 def test_default_feedback_leaves_at_least_5x_less_vibration_and_the_hub_on_target(headline):
-    """What the default design achieves (docs/ocp.md): one second after the end of the manoeuvre, FF + LQR/Kalman
+    """What the default design achieves (docs/guide/closed_loop.md): one second after the end of the manoeuvre, FF + LQR/Kalman
     leaves more than five times less tip vibration than the optimal torque alone, and the hub within 1e-4 rad."""
     cmp = headline["cmp"]
     assert cmp.improvement >= 5.0
     assert abs(cmp.rows[2].final_angle_error) < 1e-4
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 @pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
 def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
-    """What DAMPING_FIRST achieves (docs/ocp.md): more than fifty times less tip vibration one second after the end."""
+    """What DAMPING_FIRST achieves (docs/guide/closed_loop.md): more than fifty times less tip vibration one second
+    after the end."""
     assert headline["ratio"] >= 50.0
     assert abs(headline["first"].final_angle_error) < 1e-3
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 @pytest.mark.parametrize("headline", ["EI-20%,payload+50%"], indirect=True)
 def test_with_a_heavier_payload_feedback_brings_the_hub_to_its_angle(headline):
     """The optimal torque alone leaves the heavier arm 2 deg short of its angle (and a smaller residual than the loop
-    that brings it there: docs/ocp.md); the default loop ends within 1e-4 rad."""
+    that brings it there: docs/guide/closed_loop.md); the default loop ends within 1e-4 rad."""
     ff, _, fb = headline["cmp"].rows
     assert abs(ff.final_angle_error) > 1e-2
     assert abs(fb.final_angle_error) < 1e-4
@@ -509,6 +514,7 @@ def test_with_a_heavier_payload_feedback_brings_the_hub_to_its_angle(headline):
 PRECISION_SENSORS = {"hub_angle": 2e-7, "root_moment": 2e-4}
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 @pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
 def test_with_precision_sensors_damping_first_feedback_leaves_100x_less_vibration(headline):
@@ -532,6 +538,7 @@ def test_with_precision_sensors_damping_first_feedback_leaves_100x_less_vibratio
     assert ff.residual_tip / m.residual_tip >= 100.0
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 @pytest.mark.parametrize("headline", ["EI-20%,payload+50%"], indirect=True)
 def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_the_heavier_softer_arm(headline):
@@ -568,6 +575,7 @@ def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_
 # (tests/test_closed_loop_task.py).
 
 
+@pytest.mark.xdist_group("headline")
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="with the default sensors a fixed loop (no re-plan) on a three-mode design does "
                                        "not meet the 100x target (docs/guide/closed_loop.md)")
