@@ -388,7 +388,9 @@ class ArmModel:
         if xi is None:
             xi = np.linspace(0.0, 1.0, 201)
         D1 = np.stack([s(xi, 1) for s in self.mode_shapes], axis=1)
-        return np.abs(D1 @ q).max(axis=0)
+        w1 = D1 @ q
+        # max |w'| as max(max w', -min w'): the same value, without the temporary |w'| (ten times slower)
+        return np.maximum(w1.max(axis=0), -w1.min(axis=0)) + 0.0
 
     def lagrangian(self, g: ca.SX, gd: ca.SX, *, quadratic: bool = False) -> ca.SX:
         """The Lagrangian KE - PE [J] as a CasADi expression of (g, g') (derived formulation).
