@@ -112,28 +112,33 @@ def _linear(model: ArmModel) -> _Linear:
 
 def _sensitivity(lin: _Linear, h: NDArray) -> NDArray:
     """S (2 n + 2, P): terminal (z, T, T') per unit jerk on each interval, exact for the linear model."""
-    return _propagate(lambda k: (lin.A, lin.B[:, 0]), h, terminal=np.eye(2 * lin.n + 2))
+    return _propagate(lambda k: (lin.A, lin.B[:, 0]), h, terminal=np.eye(2 * lin.n + 2), constant=True)
 
 
-def _propagate(system: Callable[[int], tuple[NDArray, NDArray]], h: NDArray, *, terminal: NDArray) -> NDArray:
+def _propagate(system: Callable[[int], tuple[NDArray, NDArray]], h: NDArray, *, terminal: NDArray,
+               constant: bool = False) -> NDArray:
     """S (2 n + 2, P): ``terminal`` times the change of (x, T, T') at t_f per unit jerk on each interval.
 
     ``system(k)`` is (A, b) of x' = A x + b T held on interval k; T' = dT/dt and the jerk drives T'.
-    Each interval by exact discretisation (a matrix exponential), from the last one back.
+    Each interval by exact discretisation (a matrix exponential), from the last one back; with
+    ``constant`` (the same system on every interval) an interval as long as the one after it takes
+    that one's exponential (the same matrix: on a uniform grid one exponential in all).
     """
     P = h.size
     nz = terminal.shape[1]
     n2 = nz - 2
     S = np.empty((terminal.shape[0], P))
     prop = terminal                      # the propagation from the end of interval k to t_f
+    E = None
     for k in range(P - 1, -1, -1):
-        A_k, b_k = system(k)
-        A = np.zeros((nz + 1, nz + 1))
-        A[:n2, :n2] = A_k
-        A[:n2, n2] = b_k
-        A[n2, n2 + 1] = 1.0                  # T' = dT/dt
-        A[n2 + 1, nz] = 1.0                  # jerk drives T'
-        E = scipy.linalg.expm(A * h[k])
+        if E is None or not constant or h[k] != h[k + 1]:
+            A_k, b_k = system(k)
+            A = np.zeros((nz + 1, nz + 1))
+            A[:n2, :n2] = A_k
+            A[:n2, n2] = b_k
+            A[n2, n2 + 1] = 1.0                  # T' = dT/dt
+            A[n2 + 1, nz] = 1.0                  # jerk drives T'
+            E = scipy.linalg.expm(A * h[k])
         S[:, k] = prop @ E[:nz, nz]
         prop = prop @ E[:nz, :nz]
     return S
