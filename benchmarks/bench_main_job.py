@@ -1,0 +1,241 @@
+"""The main job, ``armocp run rest_to_rest``, phase by phase, with the compiled libraries kept.
+
+Each run is a fresh process, as the command line's is. First the job is run (untimed) until a run
+starts no background compile, so that every library it uses is kept (armocp._compiled.library);
+then ``--runs`` runs of the job in-process, each timed phase by phase, and as many runs of the
+command itself (``armocp run rest_to_rest --out DIR --force``), timed whole. A phase's time is its
+own: a call inside another phase's (a simulation inside the verification, a model built inside the
+solve) counts for the inner one. Wall and CPU time (this process's, all threads; a compiler started
+in the background is another process) in seconds, medians over the runs. The CPU column is the
+steadier one on a machine shared with other work. Prints; asserts nothing.
+
+    python benchmarks/bench_main_job.py [--runs 3] [--problem rest_to_rest]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+#: the phases, in the order of the table, with what each holds
+PHASES = {
+    "imports": "python start, armocp.cli and armocp.tasks, and the modules the job calls (not matplotlib)",
+    "problem file": "load_problem",
+    "model, design modes": "ArmModel(...) on the problem's modes",
+    "model, richer": "ArmModel(...) on the richer verification's modes",
+    "solve": "solve_rest_to_rest's own time (the shooting and its simulations)",
+    "verification, design model": "verify(): one simulation to manoeuvre + coast",
+    "verification, richer model": "verify_richer(): one simulation on the richer model",
+    "baselines: shaping": "shaped_torque (ZV, ZVD)",
+    "baselines: replays": "replay() of each baseline torque on the design and the richer model",
+    "matplotlib import": "the first plotting._plt() (imports matplotlib and pyplot)",
+    "plots": "plot_trajectory: the figures and savefig",
+    "files": "Trajectory.save (CSV, NPZ) and numpy.savetxt (torque.csv)",
+    "rest": "summaries, the result directory, JSON: the job's time minus the phases above",
+}
+
+
+class _Clock:
+    """Exclusive wall and CPU time per phase: a call inside a phase is charged to the inner phase only."""
+
+    def __init__(self) -> None:
+        self.wall: dict[str, float] = defaultdict(float)
+        self.cpu: dict[str, float] = defaultdict(float)
+        self.stack: list[str] = ["rest"]
+        self._mark = (time.perf_counter(), time.process_time())
+
+    def _charge(self) -> None:
+        now = (time.perf_counter(), time.process_time())
+        self.wall[self.stack[-1]] += now[0] - self._mark[0]
+        self.cpu[self.stack[-1]] += now[1] - self._mark[1]
+        self._mark = now
+
+    def wrap(self, fn: Callable[..., Any], label: str | Callable[..., str]) -> Callable[..., Any]:
+        @functools.wraps(fn)
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            name = label(self.stack, *args, **kwargs) if callable(label) else label
+            self._charge()
+            self.stack.append(name)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self._charge()
+                self.stack.pop()
+        return timed
+
+
+def _find(name: str) -> tuple[Any, Any] | None:
+    """(the function named ``name`` in a loaded armocp module, that module), or None."""
+    for mod_name, mod in sorted(sys.modules.items()):
+        if mod_name.startswith("armocp") and callable(getattr(mod, name, None)):
+            fn = getattr(mod, name)
+            if getattr(fn, "__module__", "") == mod_name:
+                return fn, mod
+    return None
+
+
+def _replace(old: Any, new: Any) -> None:
+    """Point every loaded armocp module's name for ``old`` at ``new``."""
+    for mod_name, mod in list(sys.modules.items()):
+        if mod_name.startswith("armocp"):
+            for key, value in list(vars(mod).items()):
+                if value is old:
+                    setattr(mod, key, new)
+
+
+def _child(problem: str, out: str) -> None:
+    """One timed run of the job in this (fresh) process; prints the phases as JSON."""
+    import armocp.cli  # noqa: F401  (what the command line imports)
+    import armocp.ocp
+    import armocp.plotting
+    import armocp.report
+    import armocp.shaping
+    import armocp.tasks
+    from armocp import _compiled
+    from armocp.model import ArmModel
+    from armocp.trajectory import Trajectory
+
+    run_problem = armocp.tasks.run_problem
+    import numpy as np
+
+    clock = _Clock()
+    clock.wall["imports"] = _since_exec()               # from the interpreter's start
+    clock.cpu["imports"] = time.process_time()          # CPU time since the process started
+    missing = []
+
+    design_modes: list[int] = []
+
+    def model_label(stack: list[str], self: Any, params: Any, modes: Any = (1,), *a: Any, **k: Any) -> str:
+        modes = tuple(k.get("modes", modes))
+        if not design_modes:
+            design_modes.extend(modes)
+        return "model, design modes" if list(modes) == design_modes else "model, richer"
+
+    ArmModel.__init__ = clock.wrap(ArmModel.__init__, model_label)
+    Trajectory.save = clock.wrap(Trajectory.save, "files")
+    np.savetxt = clock.wrap(np.savetxt, "files")
+
+    def replay_label(stack: list[str], *a: Any, **k: Any) -> str:
+        return stack[-1] if stack[-1].startswith("verification") else "baselines: replays"
+
+    def verify_label(stack: list[str], *a: Any, **k: Any) -> str:
+        return "verification, richer model" if stack[-1] == "verification, richer model" else \
+            "verification, design model"
+
+    plt_seen: list[bool] = []
+
+    def plt_label(stack: list[str]) -> str:
+        first = not plt_seen
+        plt_seen.append(True)
+        return "matplotlib import" if first else stack[-1]
+
+    for name, label in (("load_problem", "problem file"), ("solve_rest_to_rest", "solve"),
+                        ("verify_richer", "verification, richer model"), ("verify", verify_label),
+                        ("replay", replay_label), ("shaped_torque", "baselines: shaping"),
+                        ("plot_trajectory", "plots"), ("_plt", plt_label)):
+        found = _find(name)
+        if found is None:
+            missing.append(name)
+            continue
+        _replace(found[0], clock.wrap(found[0], label))
+    t0 = (time.perf_counter(), time.process_time())
+    run_problem(problem, out, force=True)
+    clock._charge()
+    total = (time.perf_counter() - t0[0] + clock.wall["imports"], time.process_time() - t0[1] + clock.cpu["imports"])
+    compiles = bool(_compiled._pending or _compiled._queue)     # started now, or when this process exits
+    _compiled.wait(300)
+    print(json.dumps({"wall": clock.wall, "cpu": clock.cpu, "total": total, "compiles": compiles,
+                      "missing": missing}))
+
+
+def _since_exec() -> float:
+    """Wall time since this process started [s], to the clock's tick (Linux: /proc; elsewhere 0)."""
+    try:
+        with open("/proc/self/stat") as f:
+            start_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def _cache_files() -> set[str]:
+    """The names of the libraries and markers in the cache directory."""
+    from armocp._compiled import cache_directory
+
+    return {p.name for p in cache_directory().glob("*")} if cache_directory().is_dir() else set()
+
+
+def _compiles_done(timeout: float) -> None:
+    """Wait until no compile is left in the cache directory (a C source is there while one runs)."""
+    from armocp._compiled import cache_directory
+
+    deadline = time.monotonic() + timeout
+    while any(cache_directory().glob("*.c")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+
+
+#: what the ``armocp`` console script runs
+_CLI = "import sys; from armocp.cli import main; sys.argv[0] = 'armocp'; sys.exit(main())"
+
+
+def _run(args: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(args, capture_output=True, text=True, env=env, check=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3, help="timed runs of each kind (medians)")
+    parser.add_argument("--problem", default="rest_to_rest", help="the bundled problem (or a path)")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--out", default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        _child(args.problem, args.out)
+        return
+    env = dict(os.environ, MPLBACKEND="Agg")
+    with tempfile.TemporaryDirectory(prefix="armocp_bench_main_") as out:
+        child = [sys.executable, __file__, "--child", "--problem", args.problem, "--out", out]
+        warm = 0
+        while warm < 8:                            # until a run leaves the cache as it found it
+            warm += 1
+            before = _cache_files()
+            compiles = json.loads(_run(child, env).stdout.splitlines()[-1])["compiles"]
+            _compiles_done(600)
+            if not compiles and _cache_files() == before:
+                break
+        runs = [json.loads(_run(child, env).stdout.splitlines()[-1]) for _ in range(args.runs)]
+        cli = []
+        for _ in range(args.runs):
+            t0 = time.perf_counter()
+            _run([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
+            cli.append(time.perf_counter() - t0)
+    print(f"{args.problem}: phases of the job, medians of {args.runs} runs in fresh processes, libraries kept "
+          f"({warm} warm-up run{'s' if warm != 1 else ''} first)")
+    print(f"  {'phase':30s} {'wall [s]':>9s} {'CPU [s]':>9s}  what")
+    for phase, what in PHASES.items():
+        wall = statistics.median(r["wall"].get(phase, 0.0) for r in runs)
+        cpu = statistics.median(r["cpu"].get(phase, 0.0) for r in runs)
+        print(f"  {phase:30s} {wall:9.3f} {cpu:9.3f}  {what}")
+    print(f"  {'job, in-process (total)':30s} {statistics.median(r['total'][0] for r in runs):9.3f} "
+          f"{statistics.median(r['total'][1] for r in runs):9.3f}")
+    print(f"  {'armocp run (the command)':30s} {statistics.median(cli):9.3f} {'':>9s}  wall, whole process "
+          f"(runs: {', '.join(f'{c:.2f}' for c in cli)})")
+    missing = sorted({m for r in runs for m in r["missing"]})
+    if missing:
+        print(f"  not found, so not separated (counted in the phase around them): {', '.join(missing)}")
+
+
+if __name__ == "__main__":
+    main()
