@@ -36,6 +36,7 @@ import shlex
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -188,6 +189,7 @@ _pending: dict[str, tuple[Path, Path, int]] = {}  # key -> (library, failure mar
 _failed: set[str] = set()
 _loaded: dict[str, ca.Function] = {}            # library path -> its function, loaded once per process
 _rebuilt: set[str] = set()                     # keys whose damaged library was removed and compiled again here
+_lock = threading.RLock()
 _queue: dict[str, tuple] = {}                   # key -> what _start needs: compiled when the process exits
 
 
@@ -265,6 +267,11 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
     casadi.Function or None
         The compiled function (same inputs, outputs and values), or None: use ``f``.
     """
+    with _lock:                                       # simulations in threads (report.replay_all) share the bookkeeping
+        return _library(f, jacobian)
+
+
+def _library(f: ca.Function, jacobian: bool) -> ca.Function | None:
     cc = compiler()
     if cc is None or shutil.which("sh") is None:
         return None

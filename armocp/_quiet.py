@@ -19,6 +19,7 @@ import sys
 import tempfile
 import threading
 from collections.abc import Iterator
+from typing import Any
 
 __all__ = ["captured_stderr", "captured_output", "Captured"]
 
@@ -90,13 +91,60 @@ def _interrupts_kept() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
+class _Redirect:
+    """Descriptor 2 and ``sys.stderr`` pointed at one temporary file and buffer while any block needs them."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.saved = -1
+        self.tmp: Any = None
+        self.python_stderr: Any = None
+        self.buffer = io.StringIO()
+
+    def enter(self) -> tuple[int, int] | None:
+        """Start (or join) the redirection; where each stream stands now, or None if it cannot be redirected."""
+        if self.depth == 0:
+            try:
+                sys.stderr.flush()
+                saved = os.dup(2)
+            except (OSError, ValueError, AttributeError):
+                return None
+            self.saved, self.tmp = saved, tempfile.TemporaryFile(mode="w+b")
+            os.dup2(self.tmp.fileno(), 2)
+            self.python_stderr, self.buffer = sys.stderr, io.StringIO()
+            sys.stderr = self.buffer
+        self.depth += 1
+        return os.fstat(self.tmp.fileno()).st_size, len(self.buffer.getvalue())
+
+    def leave(self, start: tuple[int, int]) -> str:
+        """What was written since ``start``; the streams go back when no block needs them any more."""
+        _flush_c_streams()
+        fd = self.tmp.fileno()
+        size = os.fstat(fd).st_size
+        # pread: descriptor 2 shares the file's offset, which another block's writes still use
+        text = self.buffer.getvalue()[start[1]:] + os.pread(fd, size - start[0], start[0]).decode(
+            "utf-8", errors="replace")
+        self.depth -= 1
+        if self.depth == 0:
+            sys.stderr = self.python_stderr
+            os.dup2(self.saved, 2)
+            os.close(self.saved)
+            self.tmp.close()
+            self.tmp = self.python_stderr = None
+        return text
+
+
+_redirect = _Redirect()
+
+
 @contextlib.contextmanager
 def captured_stderr() -> Iterator[Captured]:
     """Redirect file descriptor 2 to a temporary file inside the block; the text is in the yielded object.
 
-    Nested or concurrent uses are serialised by a lock (descriptor 2 belongs to the process). Where
-    descriptor 2 cannot be redirected (no such descriptor, e.g. some embedded interpreters), the
-    block runs unchanged and nothing is captured.
+    Descriptor 2 belongs to the process: blocks that overlap in time (nested, or in other threads,
+    e.g. simulations run side by side) share one redirection, and each gets what was written while
+    it ran (in other threads' overlapping blocks too). Where descriptor 2 cannot be redirected (no
+    such descriptor, e.g. some embedded interpreters), the block runs unchanged and nothing is captured.
 
     Yields
     ------
@@ -105,26 +153,16 @@ def captured_stderr() -> Iterator[Captured]:
     """
     out = Captured()
     with _lock:
-        try:
-            sys.stderr.flush()
-            saved = os.dup(2)
-        except (OSError, ValueError, AttributeError):
+        start = _redirect.enter()
+    if start is None:
+        yield out
+        return
+    try:
+        with _interrupts_kept():
             yield out
-            return
-        python_stderr, buffer = sys.stderr, io.StringIO()
-        with tempfile.TemporaryFile(mode="w+b") as tmp:
-            os.dup2(tmp.fileno(), 2)
-            sys.stderr = buffer
-            try:
-                with _interrupts_kept():
-                    yield out
-            finally:
-                sys.stderr = python_stderr
-                _flush_c_streams()
-                os.dup2(saved, 2)
-                os.close(saved)
-                tmp.seek(0)
-                out.text = buffer.getvalue() + tmp.read().decode("utf-8", errors="replace")
+    finally:
+        with _lock:
+            out.text = _redirect.leave(start)
 
 
 @contextlib.contextmanager

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -17,7 +19,7 @@ from .model import ArmModel
 from .signals import oscillation_frequency, residual_amplitude
 from .simulation import Trajectory, simulate
 
-__all__ = ["manoeuvre_summary", "replay", "residual_table", "REPLAY_RTOL", "REPLAY_ATOL"]
+__all__ = ["manoeuvre_summary", "replay", "replay_all", "residual_table", "REPLAY_RTOL", "REPLAY_ATOL"]
 
 #: Tolerances of every verification run: the re-simulation of a torque that armocp reports on.
 REPLAY_RTOL, REPLAY_ATOL = 1e-10, 1e-13
@@ -63,6 +65,49 @@ def replay(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0,
     grid = np.linspace(0.0, tf, int(samples_per_second * tf) + 1)
     t_eval = np.union1d(grid, np.asarray(extra_times, dtype=float))
     return simulate(model, torque, tf, t_eval=t_eval, rtol=rtol, atol=atol)
+
+
+def replay_all(cases: Sequence[tuple[ArmModel, object, float]], *, coast: float = 5.0,
+               samples_per_second: float = 200.0, rtol: float = REPLAY_RTOL, atol: float = REPLAY_ATOL,
+               workers: int | None = None) -> list[Trajectory]:
+    """:func:`replay` of each (model, torque, t_end) of ``cases``, side by side on the machine's cores.
+
+    The replays run in threads (CasADi lets go of Python's lock while it integrates), each exactly
+    as :func:`replay` runs it alone: the same trajectories, bit for bit, in the order of ``cases``.
+
+    Parameters
+    ----------
+    cases : sequence of (ArmModel, torque, float)
+        The model, the hub torque [N m] (as :func:`replay` takes it) and the manoeuvre's end [s].
+    coast, samples_per_second, rtol, atol
+        As :func:`replay`, for every case.
+    workers : int, optional
+        Replays at a time (default: the number of cores, at most one per case; 1: one after another).
+
+    Returns
+    -------
+    list of Trajectory
+        One per case, in order.
+
+    Raises
+    ------
+    InvalidArgument
+        ``workers`` not an integer >= 1, and what :func:`replay` raises (for the first case, in
+        order, that fails).
+    """
+    cases = list(cases)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    workers = min(_validate.integer("workers", workers, low=1), max(1, len(cases)))
+
+    def run(case: tuple[ArmModel, object, float]) -> Trajectory:
+        model, torque, t_end = case
+        return replay(model, torque, t_end, coast=coast, samples_per_second=samples_per_second, rtol=rtol, atol=atol)
+
+    if workers == 1:
+        return [run(case) for case in cases]
+    with ThreadPoolExecutor(workers, thread_name_prefix="armocp-replay") as pool:
+        return list(pool.map(run, cases))
 
 
 def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
@@ -133,8 +178,8 @@ def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Map
     """Every torque on every model: the residual vibration each leaves (a model-error study).
 
     ``torques`` maps a name to (torque, manoeuvre end [s]); ``models`` maps a label to a model.
-    Each pair is simulated to end + ``coast`` at ``rtol``; one row per pair with the torque's
-    and the model's names and the :func:`manoeuvre_summary` figures.
+    Each pair is simulated to end + ``coast`` at ``rtol`` (side by side: :func:`replay_all`); one row
+    per pair with the torque's and the model's names and the :func:`manoeuvre_summary` figures.
 
     Parameters
     ----------
@@ -164,12 +209,11 @@ def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Map
     """
     if not torques or not models:
         raise InvalidArgument("residual_table needs at least one torque and one model")
-    rows = []
     for label, model in models.items():
         if not isinstance(model, ArmModel):
             raise InvalidType(f"models[{label!r}] must be an ArmModel, got {type(model).__name__}")
-        for name, (torque, t_end) in torques.items():
-            traj = replay(model, torque, t_end, coast=coast, samples_per_second=samples_per_second, rtol=rtol, atol=atol)
-            rows.append({"torque": name, "model": label, "manoeuvre_end_s": float(t_end),
-                         **manoeuvre_summary(traj, t_end)})
-    return rows
+    pairs = [(label, name) for label in models for name in torques]
+    trajs = replay_all([(models[label], *torques[name]) for label, name in pairs], coast=coast,
+                       samples_per_second=samples_per_second, rtol=rtol, atol=atol)
+    return [{"torque": name, "model": label, "manoeuvre_end_s": float(torques[name][1]),
+             **manoeuvre_summary(traj, torques[name][1])} for (label, name), traj in zip(pairs, trajs)]

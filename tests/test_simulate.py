@@ -291,3 +291,62 @@ def test_a_swallowed_interrupt_inside_captured_stderr_is_raised_at_its_end(sigin
             except KeyboardInterrupt:
                 pass                                # what CasADi does with it
     assert signal.getsignal(signal.SIGINT) is previous
+
+
+# --- simulations side by side (armocp.report.replay_all) and the shared capture of descriptor 2 ---------
+
+def test_replays_side_by_side_are_the_replays_one_after_another_bit_for_bit(model):
+    from armocp.report import replay, replay_all
+    from armocp.shaping import shaped_torque
+
+    two = ArmModel(ArmParameters.paper(), (1, 2))
+    paper = cycloidal_torque(model, math.radians(22.5), 2.0)
+    zv = shaped_torque(model, paper, "zv")
+    cases = [(model, paper, 2.0), (two, paper, 2.0), (model, zv, zv.duration), (two, zv, zv.duration)]
+    alone = [replay(m, T, te, coast=1.0) for m, T, te in cases]
+    together = replay_all(cases, coast=1.0, workers=2)
+    assert len(together) == len(cases)
+    for a, b in zip(alone, together):
+        np.testing.assert_array_equal(b.t, a.t)
+        np.testing.assert_array_equal(b.x, a.x)
+        assert b.stats["nsteps"] == a.stats["nsteps"]
+    assert [t.t[-1] for t in replay_all(cases[:2], coast=1.0, workers=1)] == [a.t[-1] for a in alone[:2]]
+
+
+def test_a_failing_replay_side_by_side_raises_its_own_error_with_its_own_cause(model):
+    from armocp.report import replay_all
+
+    def bad(t):
+        return math.nan if t > 0.5 else 1.0
+    good = cycloidal_torque(model, 0.3, 1.0)
+    with pytest.raises(IntegrationError) as info:
+        replay_all([(model, good, 1.0), (model, bad, 1.0), (model, good, 1.0)], coast=0.5, workers=3)
+    assert "the torque function returned nan at t = " in str(info.value)
+    with pytest.raises(InvalidArgument, match="workers"):
+        replay_all([(model, good, 1.0)], workers=0)
+
+
+def test_overlapping_captures_in_threads_share_descriptor_2_and_each_gets_what_was_written_meanwhile(capfd):
+    from armocp._quiet import captured_stderr
+
+    inside, done, texts = threading.Event(), threading.Event(), {}
+
+    def other():
+        inside.wait(10)
+        with captured_stderr() as b:
+            os.write(2, b"from b\n")
+        texts["b"] = b
+        done.set()
+
+    thread = threading.Thread(target=other)
+    thread.start()
+    with captured_stderr() as a:
+        os.write(2, b"from a, first\n")
+        inside.set()
+        assert done.wait(10)
+        os.write(2, b"from a, last\n")
+    thread.join(10)
+    assert texts["b"].text == "from b\n"                     # its own window only
+    assert a.text == "from a, first\nfrom b\nfrom a, last\n"   # its window held the other block's too
+    os.write(2, b"after\n")                                   # and descriptor 2 is back
+    assert capfd.readouterr().err == "after\n"
