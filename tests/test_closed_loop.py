@@ -582,6 +582,6 @@ def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_
 def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):
     """The acceptance target with the default sensors for the fixed loops (designed on three modes, no re-plan): at
     least 100x less tip vibration one second after the end of the manoeuvre, with the better of the two designs. (The
-    adaptive loop on five modes meets it: tests/test_closed_loop_task.py,
-    test_the_bundled_adaptive_problem_meets_the_100x_bar_with_the_default_sensors)"""
+    adaptive loop on five modes meets it: the bundled problem closed_loop_adaptive,
+    benchmarks/closed_loop_adaptive_problem.py)"""
     assert max(headline["cmp"].improvement, headline["ratio"]) >= 100.0

@@ -19,11 +19,11 @@ from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 #: bundled problems run once each, by the test of their task that also checks their figures (with the same
-#: check_bundled_run as here): a second run of the same file would check nothing more
+#: check_bundled_run as here), or by the benchmark that checks a study's figures: a second run of the same file
+#: would check nothing more
 RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_models_and_which_torque_is_best",
                  "closed_loop": "test_closed_loop_task.py::test_the_bundled_closed_loop_problem_runs_and_feedback_helps",
-                 "closed_loop_adaptive": "test_closed_loop_task.py::"
-                                         "test_the_bundled_adaptive_problem_meets_the_100x_bar_with_the_default_sensors"}
+                 "closed_loop_adaptive": "benchmarks/closed_loop_adaptive_problem.py"}
 PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
 #: the bundled problems that take over ~10 s each on 2 cores
 SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust"}
@@ -33,9 +33,12 @@ def test_every_bundled_problem_is_run_by_a_test():
     """Here, or (RUN_ELSEWHERE) by the test that names it; a bundled file renamed or removed shows here too."""
     bundled = {p.stem for p in (ROOT / "problems").glob("*.toml")}
     assert set(RUN_ELSEWHERE) <= bundled and {p.stem for p in PROBLEMS} | set(RUN_ELSEWHERE) == bundled
-    for stem, test in RUN_ELSEWHERE.items():
-        module, name = test.split("::")
-        assert f"def {name}(" in (ROOT / "tests" / module).read_text(), test
+    for stem, where in RUN_ELSEWHERE.items():
+        if where.startswith("benchmarks/"):
+            assert f'"{stem}"' in (ROOT / where).read_text(), where
+        else:
+            module, name = where.split("::")
+            assert f"def {name}(" in (ROOT / "tests" / module).read_text(), where
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in PROBLEMS],
