@@ -241,11 +241,11 @@ def test_campbell_shortcut(tmp_path):
 
 
 # --------------------------------------------------------------------------- interrupting a sweep
-def _sweep(tmp_path, executor, values, t_final):
+def _sweep(tmp_path, executor, values, t_final, *, plots=False):
     f = tmp_path / "sw.toml"
     f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\nparameter = \"parameters.setting_angle_deg\"\n"
                  f"values = [{', '.join(map(repr, values))}]\nexecutor = \"{executor}\"\n"
-                 f"[simulate]\nt_final = {t_final!r}\n")
+                 f"[simulate]\nt_final = {t_final!r}\n[output]\nplots = {str(plots).lower()}\n")
     return f
 
 
@@ -282,7 +282,7 @@ def _as_from_a_terminal() -> None:
 def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_table(tmp_path):
     """A real Ctrl-C (SIGINT to the process group) during a sweep on worker processes, then --resume."""
     values = tuple(float(v) for v in range(0, 91, 18))          # 6 cases, ~1 s each on 2 workers: some are left
-    f = _sweep(tmp_path, "process", values, 30.0)
+    f = _sweep(tmp_path, "process", values, 30.0, plots=True)        # with its plots each case takes ~1 s
     out = tmp_path / "o"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen([sys.executable, "-m", "armocp.cli", "run", str(f), "--out", str(out)], env=env,
@@ -303,7 +303,7 @@ def test_sigint_stops_a_process_pool_sweep_and_resume_gives_the_uninterrupted_ta
     assert done.returncode == 0, done.stderr
     assert f"({len(status['missing'])} run now, the others resumed)" in done.stdout
     (tmp_path / "ref").mkdir()
-    reference = _sweep(tmp_path / "ref", "serial", values, 30.0)
+    reference = _sweep(tmp_path / "ref", "serial", values, 30.0)      # the same sweep (its table), without plots
     assert main(["run", str(reference), "--out", str(tmp_path / "ref" / "o")]) == 0
     assert (out / "sweep.csv").read_text() == (tmp_path / "ref" / "o" / "sweep.csv").read_text()
     assert json.loads((out / "summary.json").read_text())["residual_definition"] == RESIDUAL_DEFINITION

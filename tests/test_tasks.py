@@ -237,10 +237,12 @@ def test_a_request_the_solver_refuses_names_the_file(tmp_path):
 
 # --------------------------------------------------------------------------- sweeps
 def _sweep_file(tmp_path, values=(0.0, 15.0, 30.0, 45.0, 60.0), executor="serial", t_final=6.0):
+    """A sweep of simulations over the setting angle, without plots (the tests read its tables and files; the plots
+    of every task are test_run_every_bundled_problem's)."""
     f = tmp_path / "sw.toml"
     f.write_text("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"simulate\"\nparameter = \"parameters.setting_angle_deg\"\n"
                  f"values = [{', '.join(map(repr, values))}]\nexecutor = \"{executor}\"\n[torque]\nkind = \"cycloidal\"\n"
-                 f"[simulate]\nt_final = {t_final!r}\n")
+                 f"[simulate]\nt_final = {t_final!r}\n[output]\nplots = false\n")
     return f
 
 
