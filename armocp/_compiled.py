@@ -465,7 +465,7 @@ def _load(name: str, path: Path, key: str) -> ca.Function | None:
     _rebuilt.add(key)
     warnings.warn(f"the kept library {path} does not load ({reason}): removed and compiled again in the "
                   "background; until it is there armocp uses CasADi's virtual machine for it (slower, same results)",
-                  RuntimeWarning, stacklevel=3)
+                  RuntimeWarning, stacklevel=4)
     return None
 
 
@@ -483,7 +483,7 @@ def _fail(key: str, detail: str) -> None:
     _failed.add(key)
     warnings.warn(f"compiling a simulation's right-hand side failed ({detail[:200]}); armocp uses CasADi's "
                   f"virtual machine for it instead (slower, same results); set {ENV}=0 to skip compiling",
-                  RuntimeWarning, stacklevel=3)
+                  RuntimeWarning, stacklevel=4)
 
 
 def wait(timeout: float | None = None) -> bool:

@@ -152,7 +152,7 @@ def _child(problem: str, out: str) -> None:
     run_problem(problem, out, force=True)
     clock._charge()
     total = (time.perf_counter() - t0[0] + clock.wall["imports"], time.process_time() - t0[1] + clock.cpu["imports"])
-    compiles = bool(_compiled._pending or _compiled._queue)     # started now, or when this process exits
+    compiles = bool(_compiled._pending or getattr(_compiled, "_queue", None))   # started now, or at this process's exit
     _compiled.wait(300)
     print(json.dumps({"wall": clock.wall, "cpu": clock.cpu, "total": total, "compiles": compiles,
                       "missing": missing}))
@@ -191,7 +191,10 @@ _CLI = "import sys; from armocp.cli import main; sys.argv[0] = 'armocp'; sys.exi
 
 
 def _run(args: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(args, capture_output=True, text=True, env=env, check=True)
+    run = subprocess.run(args, capture_output=True, text=True, env=env)
+    if run.returncode != 0:
+        sys.exit(f"{' '.join(args)} failed ({run.returncode}):\n{run.stderr}")
+    return run
 
 
 def main() -> None:
