@@ -165,9 +165,9 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
     fit_damping, 1 % damping the design lacks, the second phase light): the fourth row is the adaptive loop, the
     summary says what it identified (to 1 %), and the files hold its run."""
     from armocp.tasks import run
-    problem = parse_problem(doc(plant={"modes": [1], "tip_mass": 1.0, "rigidity_factor": 0.9, "damping_ratio": zeta},
-                                replan_at=1.5, torque_bound=10.0, fit_damping=fit_damping, second_weights=second),
-                            source="t.toml")
+    problem = parse_problem({**doc(plant={"modes": [1], "tip_mass": 1.0, "rigidity_factor": 0.9, "damping_ratio": zeta},
+                                   replan_at=1.5, torque_bound=10.0, fit_damping=fit_damping, second_weights=second),
+                             "output": {"plots": False}}, source="t.toml")
     assert problem.options["closed_loop"]["replan_at"] == 1.5
     assert problem.options["closed_loop"]["fit_damping"] is fit_damping
     s = run(problem, tmp_path / "o")

@@ -88,6 +88,9 @@ scheme = "radau"
 base = "flexible"
 residual_tol = 1e-6
 compare = ["paper", "zv", "zvd"]
+
+[output]
+plots = false                # the test reads the summary and torque.csv
 """
 
 
@@ -478,6 +481,8 @@ tip_masses = [0.6]
 base_stiffness_factors = [0.5]
 rigidity_factors = [0.9]
 measure = "sum"
+[output]
+plots = false
 """
 
 
