@@ -7,7 +7,9 @@ command itself (``armocp run rest_to_rest --out DIR --force``), timed whole. A p
 own: a call inside another phase's (a simulation inside the verification, a model built inside the
 solve) counts for the inner one. Wall and CPU time (this process's, all threads; a compiler started
 in the background is another process) in seconds, medians over the runs. The CPU column is the
-steadier one on a machine shared with other work. Prints; asserts nothing.
+steadier one on a machine shared with other work. numpy's BLAS threads (``OPENBLAS_NUM_THREADS``)
+change the figures: on small matrices its threads cost more than they bring, the more so when other
+work holds the other cores; the header says what the environment set. Prints; asserts nothing.
 
     python benchmarks/bench_main_job.py [--runs 3] [--problem rest_to_rest]
 """
@@ -224,8 +226,10 @@ def main() -> None:
             t0 = time.perf_counter()
             _run([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
             cli.append(time.perf_counter() - t0)
+    blas = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in os.environ}
     print(f"{args.problem}: phases of the job, medians of {args.runs} runs in fresh processes, libraries kept "
-          f"({warm} warm-up run{'s' if warm != 1 else ''} first)")
+          f"({warm} warm-up run{'s' if warm != 1 else ''} first); BLAS threads: "
+          f"{', '.join(f'{k}={v}' for k, v in blas.items()) or 'the library default'}")
     print(f"  {'phase':30s} {'wall [s]':>9s} {'CPU [s]':>9s}  what")
     for phase, what in PHASES.items():
         wall = statistics.median(r["wall"].get(phase, 0.0) for r in runs)
