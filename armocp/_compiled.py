@@ -164,6 +164,8 @@ FLAGS = ("-O3", "-ffp-contract=off", "-shared", "-fPIC")
 NATIVE = ("-march=native", "-fno-semantic-interposition")
 #: a function is compiled on this use in a process
 REUSE = 3
+#: functions compiled at most when a process exits (those an earlier process used too: the first ones)
+EXIT_COMPILES = 16
 #: libraries kept at most (~70 kB each); beyond, the least recently used are removed
 MAX_LIBRARIES = 400
 #: CasADi's generated dense product z += x y (non-transposed), and the same sums as column updates
@@ -408,6 +410,8 @@ def _compile_queued(owner: int) -> None:
     for key, (f, name, path, _, jacobian) in list(_queue.items()):
         if path.exists() or key in _failed or key in _pending:
             continue
+        if len(jobs) == EXIT_COMPILES:                 # the exit waits ~30 ms for each source it writes
+            break
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")               # nobody is left to read a warning
             stem = _source(f, name, path, key, jacobian)
