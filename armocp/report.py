@@ -79,7 +79,7 @@ def replay_all(cases: Sequence[tuple[ArmModel, object, float]], *, coast: float 
     ----------
     cases : sequence of (ArmModel, torque, float)
         The model, the hub torque [N m] (as :func:`replay` takes it) and the manoeuvre's end [s].
-    coast, samples_per_second, rtol, atol
+    coast, samples_per_second, rtol, atol : float
         As :func:`replay`, for every case.
     workers : int, optional
         Replays at a time (default: the number of cores, at most one per case; 1: one after another).

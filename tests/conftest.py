@@ -19,6 +19,12 @@ os.environ["ARMOCP_CACHE_DIR"] = _CACHE
 DATA = os.path.join(os.path.dirname(__file__), "data")
 
 
+def pytest_addoption(parser):
+    parser.addoption("--run-notebooks", action="store_true", default=False,
+                     help="also execute the notebooks (tests/test_notebooks.py); the docs build executes them anyway "
+                          "(python -m sphinx -W --keep-going -b html docs docs/_build/html, run by .ci/run)")
+
+
 def read_table(name):
     """Rows of a CSV in tests/data as dicts of strings; lines starting with '#' are comments."""
     with open(os.path.join(DATA, name)) as fh:

@@ -1,8 +1,10 @@
-"""Every notebook in notebooks/ runs top to bottom, headless, in under three minutes, and is committed clean.
+"""Every notebook in notebooks/ is committed clean and runs top to bottom, headless, in under three minutes.
 
-Each notebook is executed with nbclient on the "python3" kernel in a temporary working directory
-(nothing is written into the repository) with MPLBACKEND=Agg. The docs build (docs/conf.py, myst-nb)
-executes them again and renders them with their outputs.
+The docs build (docs/conf.py, myst-nb; ``.ci/run`` runs it after the tests, warnings and cell errors as errors)
+executes every notebook and renders it with its outputs, so the suite does not run them a second time unless
+asked: ``python -m pytest tests/test_notebooks.py --run-notebooks`` executes each with nbclient on the
+"python3" kernel in a temporary working directory (nothing is written into the repository) with
+MPLBACKEND=Agg, and holds it to the three-minute budget.
 """
 
 from __future__ import annotations
@@ -45,7 +47,10 @@ def test_notebook_is_committed_without_outputs(path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path, tmp_path, monkeypatch):
+def test_notebook_runs(path, tmp_path, monkeypatch, request):
+    if not request.config.getoption("--run-notebooks"):
+        pytest.skip("executed by the docs build (python -m sphinx -W --keep-going -b html docs docs/_build/html); "
+                    "--run-notebooks runs it here too")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     # the kernel runs in a temporary directory, and a non-editable install has no problems/ beside
     # the package: point notebooks that read problem files at this checkout's

@@ -1,0 +1,8 @@
+"""``python -m armocp.cli``: the ``armocp`` command."""
+
+import sys
+
+from .app import main
+
+if __name__ == "__main__":
+    sys.exit(main())
