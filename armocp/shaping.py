@@ -36,8 +36,8 @@ def first_mode(model: ArmModel) -> tuple[float, float]:
     zeta : float
         Damping ratio (dimensionless), >= 0.
     """
-    from .linear import linearize
-    lam = np.linalg.eigvals(linearize(model, 0.0, hub="free").A)
+    from .linear import state_matrices
+    lam = np.linalg.eigvals(state_matrices(model, 0.0, hub="free")[0])
     osc = lam[lam.imag > 1e-9 * max(1.0, np.abs(lam).max())]
     k = int(np.argmin(np.abs(osc)))
     wn = float(abs(osc[k]))

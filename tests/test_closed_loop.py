@@ -546,7 +546,7 @@ def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_
     loop identifies the tip mass and EI at 1.5 s, re-plans the feedforward and redesigns the controller on what it
     found (armocp.closed_loop.simulate_adaptive_loop): one second after the end it leaves at least 100x less tip
     vibration than the optimal torque alone, the hub on its angle to 1e-4 rad. (Without re-planning no loop of
-    this package gets past 3x here: the heavier arm's hub is still being corrected after the end, docs/ocp.md.)"""
+    this package gets past 3x here: the heavier arm's hub is still being corrected after the end, docs/guide/closed_loop.md.)"""
     from armocp.closed_loop import simulate_adaptive_loop
 
     h = headline

@@ -263,7 +263,7 @@ def paper_base():
 
 
 def test_floquet_unstable_speed_of_the_paper_base_as_the_replaced_route_found(paper_base):
-    """7.5 rad/s: docs/floquet_map.csv holds 16.51989356 from armocp 0.1.0's route (state and variational
+    """7.5 rad/s: benchmarks/floquet_map.csv holds 16.51989356 from armocp 0.1.0's route (state and variational
     equations by CVODES BDF in every Newton shot, rtol 1e-9); the route of Adams state shots, Broyden
     updates and one monodromy integration finds the same orbit and multiplier from rest. That orbit has the
     arm bent by 1.25 times its length: it is not the steady rotation, which is stable there (the next tests)."""
@@ -389,7 +389,7 @@ def test_the_steady_rotation_is_the_symmetric_orbit_from_the_rigid_arms_jeffcott
 
 @pytest.mark.slow
 def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails():
-    """Three modes, 20 rad/s (the start from rest ends with its residual stuck at 4e-5: docs/linear.md):
+    """Three modes, 20 rad/s (the start from rest ends with its residual stuck at 4e-5: docs/guide/linear.md):
     followed from 18 rad/s, the orbit is the one-mode model's steady rotation to 2e-4 of its base offset,
     crossing t = 0 with the arm undeflected; the monodromy matrix of the undamped arm has determinant 1 (Liouville: the flow
     preserves volume) and its multipliers lie on the unit circle. Over the period the arm bends by 0.038 l,

@@ -8,7 +8,7 @@ from armocp import ArmModel, ArmParameters, paper_betas
 from armocp.terms import compare_formulations, equation_terms
 
 # Terms (up to the paper's cubic order) where the printed equations, after the typo corrections
-# in armocp.model.PAPER_CORRECTIONS, still differ from the derivation. docs/model.md explains each.
+# in armocp.model.PAPER_CORRECTIONS, still differ from the derivation. docs/guide/model.md explains each.
 EXPECTED_DIFFERENCES = {
     "X": set(),
     "Y": set(),

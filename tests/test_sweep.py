@@ -73,7 +73,7 @@ def test_in_process_sweep_is_physical(in_process):
                                   "stable")
     w = in_process.column("omega_arm").reshape(10, 5)   # (psi, hub_speed)
     beta = ArmParameters.paper().beta
-    assert w[0, 0] == pytest.approx(20.6105, abs=1e-4)   # in-plane at rest: the free-hub coupled mode (docs/model.md)
+    assert w[0, 0] == pytest.approx(20.6105, abs=1e-4)   # in-plane at rest: the free-hub coupled mode (docs/guide/model.md)
     assert w[-1, 0] == pytest.approx(beta * cantilever_root(1) ** 2, rel=1e-10)   # flapwise at rest: the clamped arm
     assert np.all(np.diff(w[-1]) > 0)                    # flapwise: centrifugal stiffening
     assert np.all(in_process.column("omega_base_1") > 600)  # base modes near 670-735 rad/s

@@ -44,6 +44,10 @@ def main(argv: list[str] | None = None) -> int:
         (traceback printed); 2 an :class:`~armocp.errors.ArmocpError` (one line on stderr);
         130 interrupted; 141 stdout closed by its reader.
     """
+    # one BLAS thread: armocp's matrices are small (a 19 x 19 exponential is 200 times slower on several threads
+    # here), and a sweep's processes are the parallelism; set the variables to choose otherwise
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

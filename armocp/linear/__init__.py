@@ -31,9 +31,10 @@ from .frame import RotatingFrame as RotatingFrame
 from .frame import equilibrium as equilibrium
 from .lti import linearize as linearize
 from .lti import linearize_trajectory as linearize_trajectory
+from .lti import state_matrices as state_matrices
 from .stability import StabilityMap as StabilityMap
 from .stability import stability_map as stability_map
 
-__all__ = ["RotatingFrame", "equilibrium", "linearize", "linearize_trajectory", "CampbellResult", "campbell",
+__all__ = ["RotatingFrame", "equilibrium", "linearize", "state_matrices", "linearize_trajectory", "CampbellResult", "campbell",
            "southwell", "StabilityMap", "stability_map", "FloquetResult", "FloquetSweep", "floquet",
            "floquet_sweep", "monodromy"]

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidArgument
 from ..model import ArmModel
-from .frame import Hub, _check_hub, _check_isotropic, _check_speed, _frame, _solve_equilibrium
+from .frame import Hub, RotatingFrame, _check_hub, _check_isotropic, _check_speed, _frame, _solve_equilibrium
+
+if TYPE_CHECKING:  # pragma: no cover
+    import control
 
 
 def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", *,
@@ -52,9 +56,53 @@ def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", 
     >>> sys.input_labels, sys.nstates
     (['T'], 8)
     """
+    import control  # here, not above: state_matrices and the rest of armocp.linear do without it
+
+    A, B, fr, Om = _linear_system(model, hub_speed, hub, operating_point, "linearize")
+    D = np.zeros((fr.C.shape[0], 1))
+    return control.ss(A, B, fr.C, D, states=list(fr.state_names), inputs=[fr.input_name],
+                      outputs=list(fr.output_names), name=f"arm_{fr.hub}_{Om:g}")
+
+
+def state_matrices(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed") -> tuple[NDArray, NDArray]:
+    """The matrices (A, B) of :func:`linearize`'s system, as arrays, without building a python-control object.
+
+    For code that needs only the dynamics (eigenvalues, matrix exponentials): the same A and B as
+    ``linearize(model, hub_speed, hub)``, at the relative equilibrium.
+
+    Parameters
+    ----------
+    model : ArmModel
+        A model with a rigid or isotropic base (any base at ``hub_speed=0``).
+    hub_speed : float
+        Steady hub speed Omega [rad/s].
+    hub : {"prescribed", "free"}
+        Ideal drive or free hub, as in :func:`linearize`.
+
+    Returns
+    -------
+    A : ndarray, shape (n_states, n_states)
+        States ordered as :func:`linearize`'s ``state_labels``.
+    B : ndarray, shape (n_states, 1)
+        Per unit input (hub acceleration [rad/s^2] or torque [N m]).
+
+    Raises
+    ------
+    InvalidArgument
+        As :func:`linearize`.
+    AnalysisError
+        As :func:`linearize`.
+    """
+    A, B, _, _ = _linear_system(model, hub_speed, hub, None, "state_matrices")
+    return A, B
+
+
+def _linear_system(model: ArmModel, hub_speed: float, hub: Hub, operating_point: ArrayLike | None,
+                   caller: str) -> tuple[NDArray, NDArray, RotatingFrame, float]:
+    """(A, B, the rotating frame, Omega) about the relative equilibrium or ``operating_point``."""
     Om = _check_speed(hub_speed)
     hub = _check_hub(hub)
-    _check_isotropic(model, "linearize", [Om])
+    _check_isotropic(model, caller, [Om])
     fr = _frame(model, hub)
     if operating_point is None:
         h = _solve_equilibrium(fr, Om, np.zeros(fr.n))
@@ -69,9 +117,7 @@ def linearize(model: ArmModel, hub_speed: float = 0.0, hub: Hub = "prescribed", 
                              f"{np.abs(res).max():.3g}); omit it to use the relative equilibrium, or use "
                              "armocp.linear.linearize_trajectory for a point along a trajectory")
     A, B = fr.state_space(h, Om)
-    D = np.zeros((fr.C.shape[0], 1))
-    return control.ss(A, B, fr.C, D, states=list(fr.state_names), inputs=[fr.input_name],
-                      outputs=list(fr.output_names), name=f"arm_{hub}_{Om:g}")
+    return A, B, fr, Om
 
 
 def linearize_trajectory(model: ArmModel, x: ArrayLike, torque: float = 0.0) -> tuple[NDArray, NDArray]:

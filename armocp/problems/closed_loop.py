@@ -35,7 +35,6 @@ from collections.abc import Callable
 from typing import Any
 
 from .. import _validate
-from ..closed_loop import SENSORS
 from ..model import ArmModel
 from ..modes import validate_modes
 
@@ -77,6 +76,8 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
         ``delay``, ``window``, ``plant`` (modes and parameters), ``disturbance`` (or None), ``replan_at``
         (or None).
     """
+    from ..closed_loop import SENSORS  # here: a problem without [closed_loop] needs no python-control
+
     c = table
     o: dict[str, Any] = {}
     o["sample_time"] = check(_validate.real, "closed_loop.sample_time", c.get("sample_time", 0.005), low=0.0,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -55,15 +56,17 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
                     robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))
-    if o["converged"]:
+    if o["converged"]:        # the design model is the ladder's last: the baselines are replayed after the solve
         res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
         model = ArmModel(problem.params, res.stats["mode_ladder"][-1][0]) if res.stats.get("mode_ladder") else model
+        baselines = _Baselines(problem, model, o["duration"], len(res.richer_modes) - model.n_modes if res.richer else 0)
     else:
+        baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
         res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
                             progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
                             richer_modes=o["richer_modes"])
-    summary = _ocp_summary(problem, model, res, o["duration"], out)
+    summary = _ocp_summary(problem, model, res, baselines, out)
     if robust_models:
         summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
                              for (key, value, _), rv in zip(variants, res.robust)]
@@ -94,17 +97,52 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
 
     o = problem.options
     model = problem.model()
+    baselines = _Baselines(problem, model, cycloid_duration(model, o["angle"], o["torque_bound"]), o["richer_modes"])
     res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"], residual_tol=o["residual_tol"],
                        method=o["method"], smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
                        coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
-    return _ocp_summary(problem, model, res, cycloid_duration(model, o["angle"], o["torque_bound"]), out)
+    return _ocp_summary(problem, model, res, baselines, out)
 
 
-def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: float, out: Path) -> dict[str, Any]:
-    """The summary and files of an OCP task; the baselines are replayed as the verification replays the optimum."""
-    from ..inputs import cycloidal_torque
-    from ..report import manoeuvre_summary, replay
-    from ..shaping import shaped_torque
+class _Baselines:
+    """The baseline torques of an OCP task (``[ocp] compare``: the paper's cycloid, input shapers), replayed as the
+    verification replays the optimum, on the design model and on ``richer`` more modes (0: none).
+
+    The replays start at once, in a background thread (:func:`armocp.report.replay_all`, which runs them side by
+    side; CasADi lets go of Python's lock while it integrates), so that they run beside the solve; the
+    trajectories are the same, bit for bit, as replays one after another.
+    """
+
+    def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
+        from ..inputs import cycloidal_torque
+        from ..ocp import richer_model
+        from ..report import replay_all
+        from ..shaping import shaped_torque
+
+        o = problem.options
+        paper = cycloidal_torque(model, o["angle"], paper_duration)
+        self.torques = {}
+        for name in o["compare"]:
+            T = paper if name == "paper" else shaped_torque(model, paper, name)
+            self.torques[name] = (T, paper_duration if name == "paper" else T.duration)
+        self.richer = richer
+        models = [model] + ([richer_model(model, richer)] if richer else [])
+        cases = [(m, T, te) for m in models for T, te in self.torques.values()]
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="armocp-baselines")
+        self._replays = self._pool.submit(replay_all, cases, coast=o["coast"])
+        self._pool.shutdown(wait=False)
+
+    def runs(self, *, with_richer: bool) -> dict[str, tuple[Any, float, Any, Any]]:
+        """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None)."""
+        trajs = self._replays.result()
+        n = len(self.torques)
+        return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
+                for k, (name, (T, te)) in enumerate(self.torques.items())}
+
+
+def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baselines, out: Path) -> dict[str, Any]:
+    """The summary and files of an OCP task, with the baselines' replays beside the optimum's verification."""
+    from ..report import manoeuvre_summary
 
     o = problem.options
     v = res.verification
@@ -139,17 +177,11 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, paper_duration: fl
         "residual_base_amplitude_m": rich.residual_base_amplitude, "final_angle_error_rad": rich.final_angle_error,
         "mode_converged": res.mode_converged}
     summary["residual_definition"] = RESIDUAL_DEFINITION
-    paper = cycloidal_torque(model, o["angle"], paper_duration)
-    runs = {"optimal": (res.torque, res.final_time, v.trajectory, rich.trajectory if rich else None)}
-    richer_model = None
-    if rich is not None:
-        from ..ocp import richer_model as _richer
-        richer_model = _richer(model, len(res.richer_modes) - model.n_modes)
-    for name in o["compare"]:
-        T = paper if name == "paper" else shaped_torque(model, paper, name)
-        te = paper_duration if name == "paper" else T.duration
-        runs[name] = (T, te, replay(model, T, te, coast=o["coast"]),
-                      replay(richer_model, T, te, coast=o["coast"]) if richer_model is not None else None)
+    if rich is not None and len(res.richer_modes) - model.n_modes != baselines.richer:
+        raise AssertionError(f"the baselines were replayed on {baselines.richer} more modes, the optimum verified on "
+                             f"{len(res.richer_modes) - model.n_modes}")        # a bug, not bad input
+    runs = {"optimal": (res.torque, res.final_time, v.trajectory, rich.trajectory if rich else None),
+            **baselines.runs(with_richer=rich is not None)}
     comparison = {}
     for name in [*o["compare"], "optimal"]:
         _, te, traj, traj_rich = runs[name]

@@ -85,10 +85,9 @@ class _Linear:
     """The linearised free-hub model at rest in the hub-fixed frame (cached on the model)."""
 
     def __init__(self, model: ArmModel) -> None:
-        from ...linear import linearize
+        from ...linear import state_matrices
 
-        sys = linearize(model, 0.0, hub="free")
-        self.A, self.B = np.asarray(sys.A), np.asarray(sys.B)
+        self.A, self.B = state_matrices(model, 0.0, hub="free")
         M, _, K = model.linear_matrices()
         n = model.n_dof
         self.n = n
