@@ -46,6 +46,7 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         and the comparison with the baselines (see :func:`_ocp_summary`).
     """
     from ..ocp import RestToRest, solve_converged, solve_refined
+    from ..ocp.verification import verify_richer
 
     o = problem.options
     model = problem.model()
@@ -61,12 +62,17 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
         model = ArmModel(problem.params, res.stats["mode_ladder"][-1][0]) if res.stats.get("mode_ladder") else model
         baselines = _Baselines(problem, model, o["duration"], len(res.richer_modes) - model.n_modes if res.richer else 0)
+        _write_files(problem, res, baselines, out)
     else:
         baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
         res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
-                            progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
-                            richer_modes=o["richer_modes"])
-    summary = _ocp_summary(problem, model, res, baselines, out)
+                            progress=progress, options=o["solver"], coast=o["coast"], base=o["base"], richer_modes=0)
+        # the verification on the richer model (as solve_refined's own) beside the files of the design model's
+        with ThreadPoolExecutor(1, thread_name_prefix="armocp-richer") as pool:
+            richer = pool.submit(verify_richer, pr, res, richer_modes=o["richer_modes"], coast=o["coast"])
+            _write_files(problem, res, baselines, out)
+            res = richer.result()
+    summary = _ocp_summary(problem, model, res, baselines)
     if robust_models:
         summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
                              for (key, value, _), rv in zip(variants, res.robust)]
@@ -101,7 +107,8 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
     res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"], residual_tol=o["residual_tol"],
                        method=o["method"], smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
                        coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
-    return _ocp_summary(problem, model, res, baselines, out)
+    _write_files(problem, res, baselines, out)
+    return _ocp_summary(problem, model, res, baselines)
 
 
 class _Baselines:
@@ -140,8 +147,27 @@ class _Baselines:
                 for k, (name, (T, te)) in enumerate(self.torques.items())}
 
 
-def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baselines, out: Path) -> dict[str, Any]:
-    """The summary and files of an OCP task, with the baselines' replays beside the optimum's verification."""
+def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path) -> None:
+    """The files of an OCP task (none when no torque came out): the optimum's verified trajectory, ``torque.csv``
+    (every torque on one grid) and ``comparison.png`` (every torque on the design model)."""
+    v = res.verification
+    if v is None:
+        return
+    runs = {**baselines.runs(with_richer=False), "optimal": (res.torque, res.final_time, v.trajectory, None)}
+    _save_trajectory(problem, v.trajectory, out, f"{problem.name}: optimal torque, verified")
+    names = list(runs)
+    if problem.outputs["csv"]:
+        t = v.trajectory.t
+        np.savetxt(out / "torque.csv", np.column_stack([t] + [runs[n][0](t) for n in names]), delimiter=",",
+                   header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
+    if problem.outputs["plots"]:
+        from ..plotting import plot_trajectory
+        plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
+                        title=f"{problem.name}: optimal and baseline torques", labels=names)
+
+
+def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baselines) -> dict[str, Any]:
+    """The summary of an OCP task: the optimum, its verifications, and the baselines beside it."""
     from ..report import manoeuvre_summary
 
     o = problem.options
@@ -192,16 +218,6 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
             comparison[name]["richer_residual_tip_amplitude_m"] = manoeuvre_summary(traj_rich, te)["residual_tip_amplitude_m"]
     summary["comparison"] = comparison
     summary["ocp"]["best"] = best_torque(comparison)
-    _save_trajectory(problem, v.trajectory, out, f"{problem.name}: optimal torque, verified")
-    names = list(comparison)
-    if problem.outputs["csv"]:
-        t = v.trajectory.t
-        np.savetxt(out / "torque.csv", np.column_stack([t] + [runs[n][0](t) for n in names]), delimiter=",",
-                   header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
-    if problem.outputs["plots"]:
-        from ..plotting import plot_trajectory
-        plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
-                        title=f"{problem.name}: optimal and baseline torques", labels=names)
     return summary
 
 
