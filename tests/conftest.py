@@ -5,6 +5,11 @@ import shutil
 import tempfile
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# one BLAS thread per test process, as the armocp command runs (armocp.cli.app): the suite's parallelism is
+# pytest-xdist's workers, one per core, and BLAS threads beside them only contend for the same cores (set before
+# numpy is imported: the workers import this file first)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 # compiled libraries (armocp._compiled.library) of this test run: not the user's cache, removed at the end. One
 # directory for the run: pytest-xdist's workers (started by the process that loaded this file first) inherit it and
 # find what another worker compiled, as a process pool's workers do; the process that made it removes it.

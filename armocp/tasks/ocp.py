@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +45,6 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         and the comparison with the baselines (see :func:`_ocp_summary`).
     """
     from ..ocp import RestToRest, solve_converged, solve_refined
-    from ..ocp.verification import verify_richer
 
     o = problem.options
     model = problem.model()
@@ -64,14 +62,11 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         baselines = _Baselines(problem, model, o["duration"], len(res.richer_modes) - model.n_modes if res.richer else 0)
         _write_files(problem, res, baselines, out)
     else:
-        baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
         res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
-                            progress=progress, options=o["solver"], coast=o["coast"], base=o["base"], richer_modes=0)
-        # the verification on the richer model (as solve_refined's own) beside the files of the design model's
-        with ThreadPoolExecutor(1, thread_name_prefix="armocp-richer") as pool:
-            richer = pool.submit(verify_richer, pr, res, richer_modes=o["richer_modes"], coast=o["coast"])
-            _write_files(problem, res, baselines, out)
-            res = richer.result()
+                            progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
+                            richer_modes=o["richer_modes"])
+        baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
+        _write_files(problem, res, baselines, out)
     summary = _ocp_summary(problem, model, res, baselines)
     if robust_models:
         summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
@@ -103,27 +98,27 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
 
     o = problem.options
     model = problem.model()
-    baselines = _Baselines(problem, model, cycloid_duration(model, o["angle"], o["torque_bound"]), o["richer_modes"])
     res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"], residual_tol=o["residual_tol"],
                        method=o["method"], smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
                        coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
+    baselines = _Baselines(problem, model, cycloid_duration(model, o["angle"], o["torque_bound"]), o["richer_modes"])
     _write_files(problem, res, baselines, out)
     return _ocp_summary(problem, model, res, baselines)
 
 
 class _Baselines:
     """The baseline torques of an OCP task (``[ocp] compare``: the paper's cycloid, input shapers), replayed as the
-    verification replays the optimum, on the design model and on ``richer`` more modes (0: none).
+    verification replays the optimum, on the design model and on ``richer`` more modes (0: none), after the solve.
 
-    The replays start at once, in a background thread (:func:`armocp.report.replay_all`, which runs them side by
-    side; CasADi lets go of Python's lock while it integrates), so that they run beside the solve; the
-    trajectories are the same, bit for bit, as replays one after another.
+    :func:`armocp.report.replay_all` runs the replays side by side on the cores (CasADi lets go of Python's lock
+    while it integrates); the trajectories are the same, bit for bit, as replays one after another. Nothing runs
+    beside the solve: a simulation captures the process's stderr while it runs (CasADi writes there), which would
+    swallow what the solve prints (``--verbose``, a progress bar) and, after a solve that raised, the next task's.
     """
 
     def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
         from ..inputs import cycloidal_torque
         from ..ocp import richer_model
-        from ..report import replay_all
         from ..shaping import shaped_torque
 
         o = problem.options
@@ -134,14 +129,17 @@ class _Baselines:
             self.torques[name] = (T, paper_duration if name == "paper" else T.duration)
         self.richer = richer
         models = [model] + ([richer_model(model, richer)] if richer else [])
-        cases = [(m, T, te) for m in models for T, te in self.torques.values()]
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="armocp-baselines")
-        self._replays = self._pool.submit(replay_all, cases, coast=o["coast"])
-        self._pool.shutdown(wait=False)
+        self._cases = [(m, T, te) for m in models for T, te in self.torques.values()]
+        self._coast = o["coast"]
+        self._trajectories: list[Any] | None = None
 
     def runs(self, *, with_richer: bool) -> dict[str, tuple[Any, float, Any, Any]]:
-        """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None)."""
-        trajs = self._replays.result()
+        """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None);
+        replayed on the first call (a task whose OCP left no torque replays nothing)."""
+        if self._trajectories is None:
+            from ..report import replay_all
+            self._trajectories = replay_all(self._cases, coast=self._coast)
+        trajs = self._trajectories
         n = len(self.torques)
         return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
                 for k, (name, (T, te)) in enumerate(self.torques.items())}
