@@ -117,28 +117,27 @@ class _Baselines:
     """
 
     def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
-        from ..inputs import cycloidal_torque
-        from ..ocp import richer_model
-        from ..shaping import shaped_torque
-
-        o = problem.options
-        paper = cycloidal_torque(model, o["angle"], paper_duration)
-        self.torques = {}
-        for name in o["compare"]:
-            T = paper if name == "paper" else shaped_torque(model, paper, name)
-            self.torques[name] = (T, paper_duration if name == "paper" else T.duration)
-        self.richer = richer
-        models = [model] + ([richer_model(model, richer)] if richer else [])
-        self._cases = [(m, T, te) for m in models for T, te in self.torques.values()]
-        self._coast = o["coast"]
+        self._problem, self._model, self._paper_duration, self.richer = problem, model, paper_duration, richer
+        self.torques: dict[str, tuple[Any, float]] = {}
         self._trajectories: list[Any] | None = None
 
     def runs(self, *, with_richer: bool) -> dict[str, tuple[Any, float, Any, Any]]:
         """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None);
-        replayed on the first call (a task whose OCP left no torque replays nothing)."""
+        shaped and replayed on the first call (a task whose OCP left no torque shapes and replays nothing)."""
         if self._trajectories is None:
+            from ..inputs import cycloidal_torque
+            from ..ocp import richer_model
             from ..report import replay_all
-            self._trajectories = replay_all(self._cases, coast=self._coast)
+            from ..shaping import shaped_torque
+
+            o, model = self._problem.options, self._model
+            paper = cycloidal_torque(model, o["angle"], self._paper_duration)
+            for name in o["compare"]:
+                T = paper if name == "paper" else shaped_torque(model, paper, name)
+                self.torques[name] = (T, self._paper_duration if name == "paper" else T.duration)
+            models = [model] + ([richer_model(model, self.richer)] if self.richer else [])
+            self._trajectories = replay_all([(m, T, te) for m in models for T, te in self.torques.values()],
+                                            coast=o["coast"])
         trajs = self._trajectories
         n = len(self.torques)
         return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
