@@ -26,8 +26,9 @@ REPLAY_RTOL, REPLAY_ATOL = 1e-10, 1e-13
 
 
 def replay(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0, samples_per_second: float = 200.0,
-           extra_times: ArrayLike = (), rtol: float = REPLAY_RTOL, atol: float = REPLAY_ATOL) -> Trajectory:
-    """Re-simulate a manoeuvre that ends at ``t_end`` from rest, through a coast after it.
+           extra_times: ArrayLike = (), rtol: float = REPLAY_RTOL, atol: float = REPLAY_ATOL,
+           x0: ArrayLike | None = None) -> Trajectory:
+    """Re-simulate a manoeuvre that ends at ``t_end`` from rest (or from ``x0``), through a coast after it.
 
     The one verification run of armocp: the OCP's verification, the baselines printed beside an
     optimal torque and :func:`residual_table` all call it, so their residuals are comparable.
@@ -48,6 +49,8 @@ def replay(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0,
         Further output times [s] (e.g. the mesh of an OCP).
     rtol, atol : float
         Integrator tolerances (default: :data:`REPLAY_RTOL`, :data:`REPLAY_ATOL`).
+    x0 : array, shape (n_states,), optional
+        The state at t = 0 (default: at rest, all zero), e.g. one reached mid-manoeuvre.
 
     Returns
     -------
@@ -64,7 +67,7 @@ def replay(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0,
     tf = t_end + coast
     grid = np.linspace(0.0, tf, int(samples_per_second * tf) + 1)
     t_eval = np.union1d(grid, np.asarray(extra_times, dtype=float))
-    return simulate(model, torque, tf, t_eval=t_eval, rtol=rtol, atol=atol)
+    return simulate(model, torque, tf, t_eval=t_eval, rtol=rtol, atol=atol, x0=x0)
 
 
 def replay_all(cases: Sequence[tuple[ArmModel, object, float]], *, coast: float = 5.0,
