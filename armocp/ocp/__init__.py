@@ -26,6 +26,9 @@ from .collocation import UNRESOLVED_OMEGA_H as UNRESOLVED_OMEGA_H
 from .collocation import resolving_intervals as resolving_intervals
 from .collocation.derivatives import _structured_derivatives as _structured_derivatives
 from .collocation.transcription import _build_nlp as _build_nlp
+from .constraints import CONSTRAINT_TOLERANCE as CONSTRAINT_TOLERANCE
+from .constraints import OUTPUTS as OUTPUTS
+from .constraints import PathConstraint as PathConstraint
 from .drivers import minimum_time as minimum_time
 from .drivers import solve_converged as solve_converged
 from .drivers import solve_refined as solve_refined
@@ -36,6 +39,7 @@ from .problem import RestToRest as RestToRest
 from .problem import SingleShooting as SingleShooting
 from .problem import cycloid_duration as cycloid_duration
 from .result import STATS_KEYS as STATS_KEYS
+from .result import ConstraintCheck as ConstraintCheck
 from .result import OcpResult as OcpResult
 from .result import Status as Status
 from .result import Verification as Verification
@@ -50,4 +54,4 @@ __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQ
            "solve_refined", "solve_multiple_shooting", "solve_rest_to_rest", "verify", "resolving_intervals",
            "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS",
            "SingleShooting", "default_method", "richer_model", "solve_converged",
-           "default_method_for"]
+           "default_method_for", "PathConstraint", "ConstraintCheck", "OUTPUTS", "CONSTRAINT_TOLERANCE"]

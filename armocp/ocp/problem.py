@@ -12,19 +12,21 @@ import numpy as np
 from .. import _validate
 from ..errors import InvalidArgument, InvalidType
 from ..model import ArmModel
+from .constraints import PathConstraint, normalise
 
-OBJECTIVES = ("effort", "rate", "jerk", "time")
+OBJECTIVES = ("effort", "rate", "jerk", "time", "vibration", "motor_energy")
 
 
 @dataclasses.dataclass(frozen=True)
 class RestToRest:
-    """Turn the arm from rest at theta = 0 to rest at theta = angle in ``duration`` seconds.
+    """Turn the arm from rest at theta = 0 (or from a given state) to rest at theta = angle (or to a given
+    state) in ``duration`` seconds, within bounds on the torque and on what the arm does on the way.
 
     Parameters
     ----------
     model : ArmModel
     angle : float
-        Rotation [rad].
+        The hub angle at the end [rad]: from rest at theta = 0, the rotation.
     duration : float
         Manoeuvre time [s].
     torque_bound : float
@@ -35,9 +37,12 @@ class RestToRest:
     zero_end_torque : bool
         T = T' = 0 at both ends (default), so the torque is continuous with zero outside.
     objective : dict
-        Weights of "effort" (int T^2 dt), "rate" (int T'^2 dt), "jerk" (int T''^2 dt) and, with
-        ``free_time``, "time" (t_f / duration). The rest conditions (all modal coordinates, base
-        displacements and velocities zero at the end) are constraints.
+        Weights of "effort" (int T^2 dt), "rate" (int T'^2 dt), "jerk" (int T''^2 dt), "vibration"
+        (int tip^2 dt, the tip deflection during the move), "motor_energy" (int max(T theta', 0) dt, the
+        mechanical energy the motor delivers, none recovered; collocation only) and, with ``free_time``,
+        "time" (t_f / duration). Each term is normalised by the manoeuvre's own magnitudes (T_n, its
+        rate and jerk, :attr:`tip_scale`, :attr:`energy_scale`). The end conditions (rest: all modal
+        coordinates, base displacements and velocities zero) are constraints.
     free_time : bool
         The final time is a decision variable (``duration`` is the initial guess); with a "time"
         weight and a torque bound this is the minimum-time problem.
@@ -51,6 +56,20 @@ class RestToRest:
         Minimise the largest (epigraph form) or the summed E_j / E_1um.
     robust_weight : float
         Weight of that term against the other objective terms (each O(1) for a smooth manoeuvre).
+    constraints : dict or sequence of PathConstraint
+        Bounds on outputs over the whole manoeuvre: ``{"tip_deflection": 0.01}`` (|tip| <= 10 mm),
+        ``{"hub_speed": (-0.05, 0.12)}`` (lower, upper), any name of
+        :data:`armocp.ocp.constraints.OUTPUTS`, or :class:`~armocp.ocp.constraints.PathConstraint` objects
+        (also of a CasADi expression of ``model.symbols()``). "torque" and "torque_rate" with symmetric
+        bounds set ``torque_bound`` and ``rate_bound``. Verified on the re-simulation (each constraint's
+        extreme and when, in ``Verification.constraints``).
+    initial_state : array, shape (n_states,), optional
+        The state at t = 0 (default: at rest at theta = 0), e.g. one simulated or measured mid-manoeuvre.
+    initial_torque : (float, float)
+        T(0) [N m] and T'(0) [N m/s]: where the torque starts (a restart mid-manoeuvre). With
+        ``zero_end_torque`` the torque ends at T = T' = 0.
+    final_state : array, shape (n_states,), optional
+        The state to reach at t_f (default: at rest at ``angle``); its theta must be ``angle``.
 
     Raises
     ------
@@ -71,6 +90,10 @@ class RestToRest:
     robust_models: tuple[ArmModel, ...] = ()
     robust_measure: Literal["worst", "sum"] = "worst"
     robust_weight: float = 1.0
+    constraints: tuple[PathConstraint, ...] = ()
+    initial_state: tuple[float, ...] | None = None
+    initial_torque: tuple[float, float] = (0.0, 0.0)
+    final_state: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -82,8 +105,6 @@ class RestToRest:
             v = getattr(self, name)
             set_(name, _validate.flag(name, bool(v) if isinstance(v, np.bool_) else v))
         set_("duration", _validate.positive("duration", self.duration, unit="s"))
-        if self.angle == 0:
-            raise InvalidArgument(f"angle={self.angle!r} is not a manoeuvre; allowed: a nonzero rotation [rad]")
         set_("torque_bound", _validate.positive("torque_bound", self.torque_bound, unit="N m (inf: no bound)",
                                                 allow_inf=True))
         set_("rate_bound", _validate.positive("rate_bound", self.rate_bound, unit="N m/s (inf: no bound)",
@@ -121,6 +142,117 @@ class RestToRest:
             _validate.instance(f"robust_models[{k}]", m, ArmModel)
         _validate.choice("robust_measure", self.robust_measure, ("worst", "sum"))
         set_("robust_weight", _validate.positive("robust_weight", self.robust_weight))
+        self._check_constraints(set_)
+        self._check_ends(set_)
+
+    def _check_constraints(self, set_: functools.partial) -> None:
+        """``constraints`` normalised to PathConstraint objects; the torque's own folded into its bounds."""
+        constraints, torque = normalise(self.constraints)
+        for key, attr in (("torque", "torque_bound"), ("torque_rate", "rate_bound")):
+            if key not in torque:
+                continue
+            lo, hi = torque[key]
+            if lo != -hi or hi <= 0:
+                raise InvalidArgument(f"constraints[{key!r}]=({lo:g}, {hi:g}); allowed: a symmetric bound b > 0 "
+                                      f"(|{key}| <= b, as {attr})")
+            set_(attr, min(getattr(self, attr), hi))
+        bound = []
+        for c in constraints:
+            if not c.named and c.design is None:       # an expression is written in the design model's symbols
+                c = dataclasses.replace(c, design=self.model)
+            for m in self.models:
+                c.check(m)
+            bound.append(c)
+        set_("constraints", tuple(bound))
+
+    def _check_ends(self, set_: functools.partial) -> None:
+        """The start and end states and the start torque: shapes, finite values, theta at the end = angle."""
+        n = self.model.n_states
+        for name in ("initial_state", "final_state"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            try:
+                x = np.asarray(value, dtype=float).ravel()
+            except (TypeError, ValueError):
+                raise InvalidArgument(f"{name}={value!r} is not a state vector; allowed: {n} numbers "
+                                      f"({', '.join(self.model.state_names)})") from None
+            if x.shape != (n,):
+                raise InvalidArgument(f"{name} has {x.size} entries; allowed: {n}, the model's states "
+                                      f"({', '.join(self.model.state_names)})")
+            if not np.all(np.isfinite(x)):
+                raise InvalidArgument(f"{name} has an entry that is not finite ({x.tolist()}); allowed: finite numbers")
+            set_(name, tuple(float(v) for v in x))
+        if self.final_state is not None:
+            th = self.final_state[self.model.i_theta]
+            if abs(th - self.angle) > 1e-12 * max(1.0, abs(self.angle)):
+                raise InvalidArgument(f"final_state has theta={th:.10g} rad, but angle={self.angle:.10g} rad; allowed: "
+                                      "a final state whose theta is angle")
+        if (self.initial_state is not None or self.final_state is not None) and any(
+                m.state_names != self.model.state_names for m in self.robust_models):
+            raise InvalidArgument("initial_state / final_state with robust models of other states; allowed: robust "
+                                  "models with the design model's states (the same modes and base)")
+        try:
+            T0, dT0 = (float(v) for v in self.initial_torque)
+        except (TypeError, ValueError):
+            raise InvalidArgument(f"initial_torque={self.initial_torque!r}; allowed: (T(0) [N m], T'(0) [N m/s])"
+                                  ) from None
+        T0 = _validate.real("initial_torque[0]", T0, unit="N m")
+        dT0 = _validate.real("initial_torque[1]", dT0, unit="N m/s")
+        if not self.zero_end_torque and (T0 or dT0):
+            raise InvalidArgument(f"initial_torque=({T0:g}, {dT0:g}) with zero_end_torque=False (the torque is free "
+                                  "at both ends); allowed: (0, 0) there")
+        if abs(T0) > self.torque_bound or abs(dT0) > self.rate_bound:
+            raise InvalidArgument(f"initial_torque=({T0:g}, {dT0:g}) is outside |T| <= {self.torque_bound:g} N m, "
+                                  f"|T'| <= {self.rate_bound:g} N m/s; allowed: a start within the bounds")
+        set_("initial_torque", (T0, dT0))
+        if np.array_equal(self.x0, self.x_final) and not (T0 or dT0):
+            raise InvalidArgument(f"angle={self.angle!r} from {'rest' if self.initial_state is None else 'initial_state'}"
+                                  " at that angle is not a manoeuvre; allowed: an end other than the start")
+
+    @property
+    def x0(self) -> np.ndarray:
+        """The state at t = 0, shape (n_states,) (all zero: at rest at theta = 0)."""
+        return np.zeros(self.model.n_states) if self.initial_state is None else np.array(self.initial_state)
+
+    @property
+    def x_final(self) -> np.ndarray:
+        """The state at t_f, shape (n_states,) (at rest at ``angle`` unless ``final_state``)."""
+        if self.final_state is not None:
+            return np.array(self.final_state)
+        x = np.zeros(self.model.n_states)
+        x[self.model.i_theta] = self.angle
+        return x
+
+    @property
+    def from_rest(self) -> bool:
+        """Whether the manoeuvre starts at rest at theta = 0 with no torque (the paper's case)."""
+        return not np.any(self.x0) and self.initial_torque == (0.0, 0.0)
+
+    @property
+    def to_rest(self) -> bool:
+        """Whether the manoeuvre ends at rest (all rates, modal coordinates and base displacements zero)."""
+        x = self.x_final.copy()
+        x[self.model.i_theta] = 0.0
+        return not np.any(x)
+
+    @property
+    def rotation(self) -> float:
+        """angle - theta(0) [rad]: the rotation the manoeuvre makes."""
+        return self.angle - float(self.x0[self.model.i_theta])
+
+    @property
+    def tip_scale(self) -> float:
+        """tip_n = T_n l^2 / (3 EI) [m] (at least 1e-6 m): the tip deflection that the "vibration" objective
+        and reports measure in (the static deflection of a cantilever under a tip force T_n / l)."""
+        p = self.model.params
+        return max(1e-6, _torque_scale(self.model, self.rotation, self.duration) * p.length**2
+                   / (3 * p.flexural_rigidity))
+
+    @property
+    def energy_scale(self) -> float:
+        """E_n = 1/2 I (rotation / duration)^2 [J] (at least 1e-9 J): the "motor_energy" objective's unit."""
+        return max(1e-9, 0.5 * self.model.params.rigid_inertia * (self.rotation / self.duration) ** 2)
 
     @property
     def models(self) -> tuple[ArmModel, ...]:

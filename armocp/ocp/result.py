@@ -81,6 +81,8 @@ STATS_KEYS: Mapping[str, str] = {
     "linear_minimum_time": "minimum_time by single shooting: the linearised problem's minimum duration [s]",
     "lengthening": "minimum_time by single shooting: (t_f [s], richer residual [m], status) per full-model try",
     "mode_ladder": "solve_converged: (design modes, residual [m], richer modes, richer residual [m]) per round",
+    "tightened": "solve_rest_to_rest with constraints: (name, lower, upper) of every bound tightened by a verified "
+                 "excess before a re-solve (empty: none was needed)",
     "smoothing": "minimum_time: (jerk weight, final time [s], verified residual [m], status) for every weight tried",
 }
 
@@ -108,6 +110,56 @@ def residual_converged(design: float, richer: float) -> bool:
 
 
 @dataclasses.dataclass(frozen=True)
+class ConstraintCheck:
+    """One path constraint measured on a re-simulation over the manoeuvre [0, t_f].
+
+    Parameters
+    ----------
+    name : str
+        The constraint's name (its output's, or the one given).
+    unit : str
+        Its unit (SI).
+    lower, upper : float
+        Its bounds (-inf / inf: none).
+    largest, t_largest : float
+        Its largest value and when [s].
+    smallest, t_smallest : float
+        Its smallest value and when [s].
+    violation : float
+        How far it went outside its bounds (0: never), in its unit.
+    t_violation : float
+        When that was [s] (nan: never).
+    satisfied : bool
+        ``violation <= CONSTRAINT_TOLERANCE x`` the bounds' magnitude
+        (:data:`armocp.ocp.constraints.CONSTRAINT_TOLERANCE`).
+    """
+
+    name: str
+    unit: str
+    lower: float
+    upper: float
+    largest: float
+    t_largest: float
+    smallest: float
+    t_smallest: float
+    violation: float
+    t_violation: float
+    satisfied: bool
+
+    @property
+    def extreme(self) -> float:
+        """The value nearest its bounds, or farthest past them: the largest or the smallest."""
+        over_hi = self.largest - self.upper
+        over_lo = self.lower - self.smallest
+        return self.largest if over_hi >= over_lo else self.smallest
+
+    @property
+    def t_extreme(self) -> float:
+        """When :attr:`extreme` was [s]."""
+        return self.t_largest if self.extreme == self.largest else self.t_smallest
+
+
+@dataclasses.dataclass(frozen=True)
 class Verification:
     """The optimal torque re-simulated by CVODES (rtol 1e-10) over the manoeuvre and a coast.
 
@@ -127,6 +179,11 @@ class Verification:
         Time simulated after the manoeuvre [s].
     trajectory : Trajectory
         The re-simulation.
+    constraints : tuple of ConstraintCheck
+        Each path constraint of the problem measured on it, in the problem's order.
+    final_state_error : float
+        For a problem with a given final state: the largest |x(t_f) - x_final| over the states, each in its
+        unit (nan otherwise: the residual measures the rest).
     """
 
     residual_tip_amplitude: float
@@ -135,6 +192,13 @@ class Verification:
     state_mismatch: float
     coast: float
     trajectory: Trajectory
+    constraints: tuple[ConstraintCheck, ...] = ()
+    final_state_error: float = float("nan")
+
+    @property
+    def constraints_met(self) -> bool:
+        """Whether every constraint is met (within the tolerance) on this re-simulation."""
+        return all(c.satisfied for c in self.constraints)
 
 
 @dataclasses.dataclass(frozen=True)

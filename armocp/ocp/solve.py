@@ -4,6 +4,9 @@ richer model (:mod:`.verification`)."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 from .. import _validate
 from ..errors import InvalidType
 from ..inputs import TorqueInput
@@ -11,9 +14,13 @@ from ..model import ArmModel
 from .collocation import BASES, solve_collocation
 from .options import SolverOptions
 from .problem import Collocation, RestToRest, SingleShooting
-from .result import OcpResult
+from .result import ConstraintCheck, OcpResult, Status
 from .shooting import solve_single_shooting
-from .verification import verify_richer
+from .verification import check_constraints, verify_richer
+
+#: a solved result whose verified constraints exceed their bounds is solved again with the bounds tightened
+#: by the excess (times TIGHTEN_MARGIN), at most TIGHTENINGS times
+TIGHTENINGS, TIGHTEN_MARGIN = 3, 1.5
 
 __all__ = ["solve_rest_to_rest", "default_method", "default_method_for"]
 
@@ -36,11 +43,12 @@ def default_method(problem: RestToRest) -> Collocation | SingleShooting:
     """
     worst = bool(problem.robust_models) and problem.robust_measure == "worst"
     return default_method_for(problem.model, free_time=problem.free_time, robust_worst=worst,
-                              zero_end_torque=problem.zero_end_torque)
+                              zero_end_torque=problem.zero_end_torque,
+                              motor_energy=bool(problem.objective.get("motor_energy", 0.0)))
 
 
 def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst: bool = False,
-                       zero_end_torque: bool = True) -> Collocation | SingleShooting:
+                       zero_end_torque: bool = True, motor_energy: bool = False) -> Collocation | SingleShooting:
     """:func:`default_method` from what it depends on (for callers that have no RestToRest yet, e.g. problem files).
 
     Parameters
@@ -53,12 +61,14 @@ def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst
         Robust models, with the worst case as the measure.
     zero_end_torque : bool
         T = T' = 0 at both ends (single shooting's torque always is; False needs collocation).
+    motor_energy : bool
+        A "motor_energy" objective weight (a non-smooth integrand: collocation bounds it by a slack).
 
     Returns
     -------
     Collocation or SingleShooting
     """
-    if free_time or robust_worst or not zero_end_torque or model.formulation != "derived":
+    if free_time or robust_worst or not zero_end_torque or motor_energy or model.formulation != "derived":
         return Collocation(40, 5)
     return SingleShooting()
 
@@ -93,7 +103,12 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     Returns
     -------
     OcpResult
-        ``verification`` on the design model, ``richer`` on the richer model, ``mode_converged``.
+        ``verification`` on the design model, ``richer`` on the richer model, ``mode_converged``; each
+        verification measures every path constraint (``verification.constraints``). A method's solved
+        result whose verified constraints exceed their bounds (by more than
+        :data:`~armocp.ocp.constraints.CONSTRAINT_TOLERANCE` of the bound) is solved again with those bounds
+        tightened by the excess, at most :data:`TIGHTENINGS` times (``stats["tightened"]``); still over,
+        its status is ``not_converged`` and the message names the constraint.
 
     Raises
     ------
@@ -112,11 +127,59 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     _validate.choice("base", base, BASES)
     if initial_guess is not None and not isinstance(initial_guess, (OcpResult, TorqueInput)):
         raise InvalidType(f"initial_guess must be an OcpResult or a TorqueInput, got {type(initial_guess).__name__}")
-    if isinstance(method, SingleShooting):
-        res = solve_single_shooting(problem, method, options=options, coast=coast, verify_result=verify_result)
-    elif isinstance(method, Collocation):
-        res = solve_collocation(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
-                                verify_result=verify_result)
-    else:
+    if not isinstance(method, (SingleShooting, Collocation)):
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
+
+    def solve(pr: RestToRest, guess: OcpResult | TorqueInput | None) -> OcpResult:
+        if isinstance(method, SingleShooting):
+            return solve_single_shooting(pr, method, options=options, coast=coast, verify_result=verify_result)
+        return solve_collocation(pr, method, options=options, coast=coast, initial_guess=guess, base=base,
+                                 verify_result=verify_result)
+
+    res = solve(problem, initial_guess)
+    if problem.constraints and verify_result:
+        res = _tightened(problem, res, solve)
     return verify_richer(problem, res, richer_modes=richer_modes if verify_result else 0, coast=coast)
+
+
+def _tightened(problem: RestToRest, res: OcpResult, solve: object) -> OcpResult:
+    """``res`` solved again with the bounds its verification exceeds tightened by the excess (see
+    :func:`solve_rest_to_rest`); its verification's constraints measured against the problem's own bounds."""
+    tried, current, resolves = [], problem, 0
+    for _ in range(TIGHTENINGS):
+        if res.status != Status.SOLVED or res.verification is None or res.verification.constraints_met:
+            break
+        tighter = []
+        for c, chk in zip(current.constraints, res.verification.constraints):
+            lo, hi = c.lower, c.upper
+            if not chk.satisfied:
+                if math.isfinite(hi) and chk.largest > hi:
+                    hi -= TIGHTEN_MARGIN * (chk.largest - hi)
+                if math.isfinite(lo) and chk.smallest < lo:
+                    lo += TIGHTEN_MARGIN * (lo - chk.smallest)
+                tried.append((c.name, lo, hi))
+            tighter.append(c.tightened(lo, hi) if lo < hi else c)
+        current = dataclasses.replace(current, constraints=tuple(tighter))
+        res = solve(current, res)
+        resolves += 1
+    if res.verification is None:
+        return res
+    traj = res.verification.trajectory
+    checks = check_constraints(problem.constraints, problem.model, traj, res.torque, res.final_time)
+    res = dataclasses.replace(res, verification=dataclasses.replace(res.verification, constraints=checks),
+                              stats={**res.stats, "tightened": tried})
+    over = [chk for chk in checks if not chk.satisfied]
+    if res.status == Status.SOLVED and over:
+        res = dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
+            f"{res.message}; but the verified trajectory exceeds " + "; ".join(_excess_text(c) for c in over)
+            + (f" (after its bounds were tightened by the excess and it was solved again {resolves} time(s))"
+               if resolves else "")))
+    return res
+
+
+def _excess_text(chk: ConstraintCheck) -> str:
+    """``tip_deflection reaches 0.01012 m at t = 3.54 s (bound 0.01 m)``."""
+    unit = f" {chk.unit}" if chk.unit else ""
+    bound = chk.upper if chk.largest - chk.upper >= chk.lower - chk.smallest else chk.lower
+    return (f"{chk.name} reaches {chk.extreme:.6g}{unit} at t = {chk.t_extreme:.4g} s (bound {bound:.6g}{unit}, "
+            f"over by {chk.violation:.3g}{unit})")

@@ -14,21 +14,27 @@ from ..inputs import TorqueInput
 from ..model import ArmModel
 from ..report import replay
 from ..signals import residual_amplitude
+from .constraints import CONSTRAINT_TOLERANCE, PathConstraint, evaluate
 from .problem import RestToRest
-from .result import OcpResult, Verification
+from .result import ConstraintCheck, OcpResult, Verification
 
-__all__ = ["verify", "richer_model", "verify_richer"]
+__all__ = ["verify", "richer_model", "verify_richer", "check_constraints"]
+
+#: samples per second over the manoeuvre at which a verification measures the path constraints (a peak of
+#: the first mode, ~15 rad/s on the paper's arm, between two samples is missed by (omega dt)^2 / 8 ~ 3e-5 of itself)
+CONSTRAINT_SAMPLES_PER_SECOND = 1000.0
 
 
 def verify(problem: RestToRest, torque: TorqueInput, *, x_mesh: NDArray | None = None,
            t_mesh: NDArray | None = None, coast: float = 5.0,
            state_names: tuple[str, ...] | None = None) -> Verification:
-    """Re-simulate ``torque`` at rtol 1e-10 to t = duration + coast and measure what it leaves.
+    """Re-simulate ``torque`` at rtol 1e-10 from the problem's start to t = duration + coast and measure what
+    it leaves, and every path constraint over the manoeuvre.
 
     Parameters
     ----------
     problem : RestToRest
-        The model, angle and duration to verify against.
+        The model, start, end and duration to verify against, and the constraints to measure.
     torque : TorqueInput
         The torque [N m].
     x_mesh : ndarray, shape (n_states, n_mesh), optional
@@ -46,10 +52,16 @@ def verify(problem: RestToRest, torque: TorqueInput, *, x_mesh: NDArray | None =
     """
     model = problem.model
     tf = problem.duration
-    traj = replay(model, torque, tf, coast=coast, extra_times=t_mesh if t_mesh is not None else ())
+    extra = [] if t_mesh is None else [np.asarray(t_mesh, dtype=float)]
+    if problem.constraints:
+        extra.append(np.linspace(0.0, tf, int(CONSTRAINT_SAMPLES_PER_SECOND * tf) + 1))
+    x0 = None if problem.initial_state is None else problem.x0
+    traj = replay(model, torque, tf, coast=coast, extra_times=np.concatenate(extra) if extra else (), x0=x0)
     base = np.hypot(traj.outputs["base_X"], traj.outputs["base_Y"])
     i_end = int(np.argmin(np.abs(traj.t - tf)))
     angle_error = abs(float(traj.hub_angle[i_end]) - problem.angle)
+    final_error = (float(np.abs(traj.x[:, i_end] - problem.x_final).max()) if problem.final_state is not None
+                   else float("nan"))
     mismatch = float("nan")
     if x_mesh is not None and t_mesh is not None:
         names = state_names or model.state_names
@@ -58,7 +70,50 @@ def verify(problem: RestToRest, torque: TorqueInput, *, x_mesh: NDArray | None =
         mismatch = float(np.abs((x_mesh - sim) / scale).max())
     return Verification(residual_tip_amplitude=residual_amplitude(traj.t, traj.tip_deflection, tf),
                         residual_base_amplitude=residual_amplitude(traj.t, base, tf),
-                        final_angle_error=angle_error, state_mismatch=mismatch, coast=coast, trajectory=traj)
+                        final_angle_error=angle_error, state_mismatch=mismatch, coast=coast, trajectory=traj,
+                        constraints=check_constraints(problem.constraints, model, traj, torque, tf),
+                        final_state_error=final_error)
+
+
+def check_constraints(constraints: tuple[PathConstraint, ...], model: ArmModel, traj: object, torque: TorqueInput,
+                      t_end: float) -> tuple[ConstraintCheck, ...]:
+    """Each constraint measured on a trajectory over [0, t_end]: its extremes, when, and its violation.
+
+    Parameters
+    ----------
+    constraints : tuple of PathConstraint
+    model : ArmModel
+        The model the trajectory is of.
+    traj : Trajectory
+        A simulation from t = 0 (its samples in [0, t_end] are measured).
+    torque : TorqueInput
+        The torque it was driven by (its rate too, where it has one).
+    t_end : float
+        End of the manoeuvre [s].
+
+    Returns
+    -------
+    tuple of ConstraintCheck
+    """
+    if not constraints:
+        return ()
+    inside = traj.t <= t_end * (1 + 1e-12)
+    t, x = traj.t[inside], traj.x[:, inside]
+    T = np.asarray(traj.u, dtype=float)[inside]
+    rate = getattr(torque, "rate", None)
+    dT = np.asarray(rate(t), dtype=float) if callable(rate) else np.gradient(T, t)
+    values = evaluate(constraints, model, x, T, dT)
+    out = []
+    for c, v in zip(constraints, values):
+        i_hi, i_lo = int(np.argmax(v)), int(np.argmin(v))
+        excess = np.maximum(v - c.upper, c.lower - v)
+        i_ex = int(np.argmax(excess))
+        violation = max(0.0, float(excess[i_ex]))
+        out.append(ConstraintCheck(name=c.name, unit=c.unit, lower=c.lower, upper=c.upper, largest=float(v[i_hi]),
+                                   t_largest=float(t[i_hi]), smallest=float(v[i_lo]), t_smallest=float(t[i_lo]),
+                                   violation=violation, t_violation=float(t[i_ex]) if violation > 0 else float("nan"),
+                                   satisfied=violation <= CONSTRAINT_TOLERANCE * c.scale))
+    return tuple(out)
 
 
 def richer_model(model: ArmModel, extra: int = 2) -> ArmModel:
@@ -105,7 +160,17 @@ def verify_richer(problem: RestToRest, res: OcpResult, *, richer_modes: int, coa
     t0 = time.perf_counter()
     rich = richer_model(problem.model, richer_modes)
     full = dataclasses.replace(problem, model=rich, robust_models=(), duration=res.final_time,
-                               free_time=False, objective={"jerk": 1.0})
+                               free_time=False, objective={"jerk": 1.0}, initial_state=_by_name(problem, rich, "x0"),
+                               final_state=_by_name(problem, rich, "x_final") if problem.final_state else None)
     ver = verify(full, res.torque, coast=coast)
     stats = {**res.stats, "richer_verification_time": time.perf_counter() - t0}
     return dataclasses.replace(res, richer=ver, richer_modes=rich.modes, stats=stats)
+
+
+def _by_name(problem: RestToRest, model: ArmModel, which: str) -> tuple[float, ...] | None:
+    """The problem's start (``x0``) or end (``x_final``) as a state of ``model``, matched by state name (a state
+    the design model lacks, a richer model's extra mode, is zero); None for a start at rest."""
+    if which == "x0" and problem.initial_state is None:
+        return None
+    x, names = getattr(problem, which), problem.model.state_names
+    return tuple(float(x[names.index(nm)]) if nm in names else 0.0 for nm in model.state_names)
