@@ -8,7 +8,7 @@ import pytest
 
 from armocp import ArmModel, ArmParameters, cycloidal_torque
 from armocp.errors import InvalidArgument, InvalidType
-from armocp.ocp import (CONSTRAINT_TOLERANCE, OUTPUTS, PathConstraint, RestToRest, richer_model, verify)
+from armocp.ocp import CONSTRAINT_TOLERANCE, OUTPUTS, PathConstraint, RestToRest, richer_model, verify
 from armocp.ocp.verification import verify_richer
 
 ANGLE, DURATION = math.radians(22.5), 5.0

@@ -215,7 +215,7 @@ def solve_converged(problem: RestToRest, method: Collocation | SingleShooting | 
                 f"max_time = {options.max_time:g} s would be passed by a design on modes {res.richer_modes} after "
                 f"{elapsed:.0f} s on {len(ladder)} mode set(s): the residual on modes {res.richer_modes} is {r:.3g} m, "
                 f"above residual_tol = {residual_tol:g} m"))
-        current = dataclasses.replace(current, model=ArmModel(current.model.params, res.richer_modes))
+        current = current.on_model(ArmModel(current.model.params, res.richer_modes))
     stats = {**res.stats, "mode_ladder": ladder}
     if res.success and not done:
         return dataclasses.replace(res, stats=stats, status=Status.NOT_CONVERGED, message=(

@@ -207,8 +207,32 @@ class RestToRest:
                                   f"|T'| <= {self.rate_bound:g} N m/s; allowed: a start within the bounds")
         set_("initial_torque", (T0, dT0))
         if np.array_equal(self.x0, self.x_final) and not (T0 or dT0):
-            raise InvalidArgument(f"angle={self.angle!r} from {'rest' if self.initial_state is None else 'initial_state'}"
-                                  " at that angle is not a manoeuvre; allowed: an end other than the start")
+            raise InvalidArgument(f"angle={self.angle!r} is not a manoeuvre from "
+                                  f"{'rest at theta = 0' if self.initial_state is None else 'initial_state'}; "
+                                  "allowed: a nonzero rotation [rad], or an end other than the start")
+
+    def on_model(self, model: ArmModel, **changes: object) -> RestToRest:
+        """The same problem on another model (more modes, the richer model): the start and the end read by state
+        name (a state this problem's model lacks, an added mode, is zero); ``changes`` as dataclasses.replace.
+
+        Parameters
+        ----------
+        model : ArmModel
+            The other model.
+        **changes
+            Further fields to replace.
+
+        Returns
+        -------
+        RestToRest
+        """
+        names = self.model.state_names
+
+        def by_name(x: tuple[float, ...] | None) -> tuple[float, ...] | None:
+            return None if x is None else tuple(float(x[names.index(nm)]) if nm in names else 0.0
+                                                for nm in model.state_names)
+        fields = {"initial_state": by_name(self.initial_state), "final_state": by_name(self.final_state), **changes}
+        return dataclasses.replace(self, model=model, **fields)
 
     @property
     def x0(self) -> np.ndarray:

@@ -159,18 +159,8 @@ def verify_richer(problem: RestToRest, res: OcpResult, *, richer_modes: int, coa
         return res
     t0 = time.perf_counter()
     rich = richer_model(problem.model, richer_modes)
-    full = dataclasses.replace(problem, model=rich, robust_models=(), duration=res.final_time,
-                               free_time=False, objective={"jerk": 1.0}, initial_state=_by_name(problem, rich, "x0"),
-                               final_state=_by_name(problem, rich, "x_final") if problem.final_state else None)
+    full = problem.on_model(rich, robust_models=(), duration=res.final_time, free_time=False, objective={"jerk": 1.0})
     ver = verify(full, res.torque, coast=coast)
     stats = {**res.stats, "richer_verification_time": time.perf_counter() - t0}
     return dataclasses.replace(res, richer=ver, richer_modes=rich.modes, stats=stats)
 
-
-def _by_name(problem: RestToRest, model: ArmModel, which: str) -> tuple[float, ...] | None:
-    """The problem's start (``x0``) or end (``x_final``) as a state of ``model``, matched by state name (a state
-    the design model lacks, a richer model's extra mode, is zero); None for a start at rest."""
-    if which == "x0" and problem.initial_state is None:
-        return None
-    x, names = getattr(problem, which), problem.model.state_names
-    return tuple(float(x[names.index(nm)]) if nm in names else 0.0 for nm in model.state_names)
