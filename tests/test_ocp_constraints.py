@@ -172,3 +172,59 @@ def test_a_start_mid_manoeuvre_is_where_the_verification_starts(model):
     np.testing.assert_allclose(ver.trajectory.x[:, 0], x0)
     # coasting at 0.1 rad/s for 2 s from 0.2 rad: the angle error is what is left of the rotation
     assert ver.final_angle_error == pytest.approx(abs(0.2 + 0.1 * 2.0 - ANGLE), abs=2e-3)
+
+
+def test_on_another_model_the_start_is_read_by_state_name(model):
+    x0 = model.state(theta=0.2, q2=1e-4, q1_dot=0.01)
+    p = RestToRest(model, ANGLE, 2.0, initial_state=x0, constraints={"tip_deflection": 0.01})
+    rich = richer_model(model, 2)
+    q = p.on_model(rich, duration=3.0)
+    assert q.duration == 3.0 and q.model is rich and q.constraints == p.constraints
+    for name in rich.state_names:
+        want = x0[model.state_names.index(name)] if name in model.state_names else 0.0
+        assert q.x0[rich.state_names.index(name)] == want
+
+
+class _Overshooting:
+    """A stand-in method whose torque overshoots the current hub-speed bound by ``over`` of it (``fixed``: of the
+    first bound, whatever the bound)."""
+
+    def __init__(self, model, over, fixed=False):
+        self.model, self.over, self.fixed, self.calls, self.first = model, over, fixed, [], None
+        unit = RestToRest(model, ANGLE, DURATION)
+        self.peak_per_rad = max(verify(unit, cycloidal_torque(model, ANGLE, DURATION), coast=0.5).trajectory.hub_speed
+                                ) / ANGLE
+
+    def __call__(self, pr, guess):
+        from armocp.ocp import OcpResult, Status
+        bound = pr.constraints[0].upper
+        self.first = self.first or bound
+        self.calls.append(bound)
+        target = (1 + self.over) * (self.first if self.fixed else bound)
+        torque = cycloidal_torque(self.model, target / self.peak_per_rad, DURATION)
+        ver = verify(pr, torque, coast=0.5)
+        return OcpResult(status=Status.SOLVED, message="optimal solution found", cost=0.0, torque=torque,
+                         t=np.array([0.0, DURATION]), x=np.zeros((self.model.n_states, 2)), stats={}, verification=ver)
+
+
+def test_a_verified_excess_is_solved_again_with_the_bound_tightened(model):
+    from armocp.ocp.solve import _tightened
+    p = RestToRest(model, ANGLE, DURATION, constraints={"hub_speed": 0.12})
+    method = _Overshooting(model, over=4e-3)
+    first = method(p, None)
+    assert not first.verification.constraints_met
+    res = _tightened(p, first, method)
+    chk = res.verification.constraints[0]
+    assert res.status == "solved" and chk.satisfied and chk.upper == 0.12      # measured against the user's bound
+    assert len(method.calls) == 2 and method.calls[1] < 0.12
+    excess = first.verification.constraints[0].largest - 0.12
+    assert res.stats["tightened"] == [("hub_speed", -0.12, pytest.approx(0.12 - 1.5 * excess, rel=1e-12))]
+
+
+def test_an_excess_that_stays_is_not_called_solved(model):
+    from armocp.ocp.solve import TIGHTENINGS, _tightened
+    p = RestToRest(model, ANGLE, DURATION, constraints={"hub_speed": 0.12})
+    method = _Overshooting(model, over=1e-2, fixed=True)
+    res = _tightened(p, method(p, None), method)
+    assert res.status == "not_converged" and len(method.calls) == 1 + TIGHTENINGS
+    assert "hub_speed reaches 0.121" in res.message and "bound 0.12 rad/s" in res.message

@@ -146,13 +146,18 @@ def _tightened(problem: RestToRest, res: OcpResult, solve: object) -> OcpResult:
     """``res`` solved again with the bounds its verification exceeds tightened by the excess (see
     :func:`solve_rest_to_rest`); its verification's constraints measured against the problem's own bounds."""
     tried, current, resolves = [], problem, 0
+
+    def met(r: OcpResult) -> bool:        # against the problem's own bounds, not the tightened ones
+        return r.verification is None or all(c.satisfied for c in check_constraints(
+            problem.constraints, problem.model, r.verification.trajectory, r.torque, r.final_time))
+
     for _ in range(TIGHTENINGS):
-        if res.status != Status.SOLVED or res.verification is None or res.verification.constraints_met:
+        if res.status != Status.SOLVED or met(res):
             break
         tighter = []
         for c, chk in zip(current.constraints, res.verification.constraints):
             lo, hi = c.lower, c.upper
-            if not chk.satisfied:
+            if chk.violation > 0:              # over the bound it was solved with: tightened by the excess
                 if math.isfinite(hi) and chk.largest > hi:
                     hi -= TIGHTEN_MARGIN * (chk.largest - hi)
                 if math.isfinite(lo) and chk.smallest < lo:
