@@ -128,7 +128,7 @@ def compiled(name: str, inputs: list, outputs: list, input_names: list[str] | No
                                "cleanup": False},
                "der_options": {"jit": False}}
     try:
-        with captured_stderr() as err:
+        with captured_stderr(descriptor=True) as err:       # CasADi runs the compiler, which writes to descriptor 2
             f = ca.Function(name, inputs, outputs, *names, options)
     except RuntimeError as e:
         _broken.add(cc)

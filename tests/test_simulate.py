@@ -333,14 +333,14 @@ def test_overlapping_captures_in_threads_share_descriptor_2_and_each_gets_what_w
 
     def other():
         inside.wait(10)
-        with captured_stderr() as b:
+        with captured_stderr(descriptor=True) as b:
             os.write(2, b"from b\n")
         texts["b"] = b
         done.set()
 
     thread = threading.Thread(target=other)
     thread.start()
-    with captured_stderr() as a:
+    with captured_stderr(descriptor=True) as a:
         os.write(2, b"from a, first\n")
         inside.set()
         assert done.wait(10)
