@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import trapezoid
 
 from . import _validate
 from .errors import InvalidArgument, InvalidType
@@ -158,7 +157,7 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
         "residual_tip_amplitude_m": residual_amplitude(t, tip, t_end),
         "residual_hub_speed_amplitude_rad_s": residual_amplitude(t, traj.hub_speed, t_end),
         "peak_torque_Nm": float(np.abs(traj.u).max()),
-        "torque_energy_N2m2s": float(trapezoid(traj.u**2, t)),
+        "torque_energy_N2m2s": _trapezoid(traj.u**2, t),
         "work_J": float(traj.work[-1]),
         "max_slope": float(traj.max_slope),
         "coast_s": float(t[-1] - t_end),
@@ -173,6 +172,12 @@ def manoeuvre_summary(traj: Trajectory, t_end: float) -> dict[str, Any]:
         freq = oscillation_frequency(t, tip, t_end)
     out["residual_tip_frequency_rad_s"] = freq
     return out
+
+
+def _trapezoid(y: np.ndarray, x: np.ndarray) -> float:
+    """The trapezoidal rule on samples y(x), as scipy.integrate.trapezoid computes it for 1-D arrays (the same value,
+    bit for bit), without importing scipy.integrate (and scipy.optimize with it) for one sum."""
+    return float(np.sum((x[1:] - x[:-1]) * (y[1:] + y[:-1]) / 2.0))
 
 
 def residual_table(torques: Mapping[str, tuple[TorqueInput, float]], models: Mapping[str, ArmModel], *,

@@ -84,3 +84,43 @@ def test_bad_tabulated():
         TabulatedTorque([0, 1], [0, 1], kind="spline")
     with pytest.raises(TypeError, match="torque must be"):
         simulate(ArmModel(ArmParameters.paper(), (1,)), "fast", 1.0)
+
+
+def test_piecewise_torques_evaluate_as_scipys_ppoly_bit_for_bit():
+    """The pieces are evaluated without scipy.interpolate: the same values as PPoly's, and its derivative's, on
+    random polynomials of degree 0-5 at random times, at every knot and outside."""
+    from scipy.interpolate import PPoly
+
+    from armocp.inputs import PiecewisePolynomialTorque, PiecewiseQuadraticTorque
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        n, k = int(rng.integers(1, 40)), int(rng.integers(1, 7))
+        x = np.sort(rng.uniform(-2.0, 6.0, n + 1))
+        c = rng.normal(size=(k, n)) * 10.0 ** rng.integers(-3, 3)
+        t = np.r_[rng.uniform(x[0] - 1.0, x[-1] + 1.0, 300), x]
+        inside = (t >= x[0]) & (t < x[-1])
+        at = np.where(inside, t, x[0])
+        pp = PPoly(c, x, extrapolate=False)
+        np.testing.assert_array_equal(PiecewisePolynomialTorque(pp, fill=0.5)(t), np.where(inside, pp(at), 0.5))
+        q = PiecewiseQuadraticTorque(x, rng.normal(), rng.normal(), rng.normal(size=n))
+        qq = PPoly(q._c, x, extrapolate=False)
+        np.testing.assert_array_equal(q(t), np.where(inside, qq(at), 0.0))
+        np.testing.assert_array_equal(q.rate(t), np.where(inside, qq.derivative()(at), 0.0))
+    assert isinstance(q(x[1]), float) and q.rate(np.array(x[1])).shape == ()
+
+
+def test_a_piecewise_torque_refuses_pieces_that_are_not_one_polynomial_each():
+    from armocp.errors import InvalidArgument
+    from armocp.inputs import PiecewisePolynomialTorque
+
+    class Pieces:
+        def __init__(self, c, x):
+            self.c, self.x = np.asarray(c, dtype=float), np.asarray(x, dtype=float)
+
+    with pytest.raises(InvalidArgument, match=r"ppoly.c of shape \(2, 3\); allowed: \(k, 2\)"):
+        PiecewisePolynomialTorque(Pieces(np.ones((2, 3)), [0.0, 1.0, 2.0]))
+    with pytest.raises(InvalidArgument, match="ppoly.x is not increasing"):
+        PiecewisePolynomialTorque(Pieces(np.ones((2, 2)), [0.0, 2.0, 1.0]))
+    with pytest.raises(InvalidArgument, match=r"ppoly.x of shape \(1,\)"):
+        PiecewisePolynomialTorque(Pieces(np.ones((2, 0)), [0.0]))

@@ -350,3 +350,16 @@ def test_overlapping_captures_in_threads_share_descriptor_2_and_each_gets_what_w
     assert a.text == "from a, first\nfrom b\nfrom a, last\n"   # its window held the other block's too
     os.write(2, b"after\n")                                   # and descriptor 2 is back
     assert capfd.readouterr().err == "after\n"
+
+
+def test_the_torque_energy_of_a_summary_is_scipys_trapezoidal_rule_bit_for_bit(model):
+    from scipy.integrate import trapezoid
+
+    from armocp.report import _trapezoid, manoeuvre_summary, replay
+
+    rng = np.random.default_rng(3)
+    for n in (2, 3, 17, 2001):
+        x, y = np.sort(rng.uniform(0.0, 10.0, n)), rng.normal(size=n) ** 2
+        assert _trapezoid(y, x) == float(trapezoid(y, x))
+    tr = replay(model, cycloidal_torque(model, 0.3, 1.0), 1.0, coast=0.5)
+    assert manoeuvre_summary(tr, 1.0)["torque_energy_N2m2s"] == float(trapezoid(tr.u ** 2, tr.t))

@@ -1,19 +1,56 @@
-"""Piecewise-polynomial torques: any scipy PPoly, the OCP's C1 quadratic, a table interpolated."""
+"""Piecewise-polynomial torques: any scipy PPoly, the OCP's C1 quadratic, a table interpolated.
+
+The pieces are evaluated here, in numpy, with the arithmetic of scipy's ``PPoly`` (the same values, bit
+for bit: tests/test_inputs.py), so that a job that only replays an optimal torque does not import
+``scipy.interpolate`` (and ``scipy.optimize`` with it); a cubic table's spline is still scipy's.
+"""
 
 from __future__ import annotations
 
-from typing import Literal
+import functools
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline, PPoly
 
 from .. import _validate
 from ..errors import InvalidArgument
 from .base import TorqueInput
 
 __all__ = ["PiecewisePolynomialTorque", "PiecewiseQuadraticTorque", "TabulatedTorque"]
+
+
+class _Pieces:
+    """Coefficients ``c`` (shape (k, m), highest power first) on the knots ``x`` (shape (m + 1,)), as a PPoly holds them."""
+
+    def __init__(self, c: NDArray[np.float64], x: NDArray[np.float64]) -> None:
+        self.c, self.x = c, x
+
+
+def _ppoly_values(c: NDArray[np.float64], x: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The piecewise polynomial at times t in [x_0, x_m], as scipy's ``PPoly.__call__`` computes it.
+
+    The piece k with x_k <= t < x_(k+1) (the last one at t = x_m), then sum_j c[k-1-j] s^j with s = t - x_k,
+    the powers built by repeated products, added from the lowest: scipy's ``evaluate_poly1``, operation for operation.
+    """
+    k = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
+    s = t - x[k]
+    out = np.zeros(t.shape)
+    z = np.ones(t.shape)
+    order = c.shape[0]
+    for j in range(order):
+        out = out + c[order - 1 - j, k] * z
+        if j < order - 1:
+            z = z * s
+    return out
+
+
+def _derivative(c: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The coefficients of the derivative, as scipy's ``PPoly.derivative`` computes them."""
+    if c.shape[0] == 1:
+        return np.zeros((1, c.shape[1]))
+    return c[:-1] * np.arange(c.shape[0] - 1, 0, -1, dtype=float)[:, None]
 
 
 class PiecewisePolynomialTorque(TorqueInput):
@@ -24,31 +61,54 @@ class PiecewisePolynomialTorque(TorqueInput):
     Parameters
     ----------
     ppoly : scipy.interpolate.PPoly
-        The torque [N m] as a piecewise polynomial of time [s] (its knots ``x``, coefficients ``c``).
+        The torque [N m] as a piecewise polynomial of time [s] (its knots ``x``, increasing, and
+        coefficients ``c``, shape (k, m), highest power first).
     fill : float
         Torque [N m] outside [x_0, x_n).
     breakpoints : array, optional
         Times [s] where the torque or its slope jumps (default: every knot).
+
+    Raises
+    ------
+    InvalidArgument
+        Knots not increasing or coefficients of another shape (a torque is one polynomial per piece).
     """
 
-    def __init__(self, ppoly: PPoly, *, fill: float = 0.0, breakpoints: ArrayLike | None = None) -> None:
-        self._pp = PPoly(ppoly.c, ppoly.x, extrapolate=False)
+    def __init__(self, ppoly: Any, *, fill: float = 0.0, breakpoints: ArrayLike | None = None) -> None:
+        c, x = np.array(ppoly.c, dtype=float), np.array(ppoly.x, dtype=float)
+        if x.ndim != 1 or x.size < 2:
+            raise InvalidArgument(f"ppoly.x of shape {x.shape}; allowed: at least 2 knots [s] in one dimension")
+        if np.any(np.diff(x) < 0) or not np.all(np.isfinite(x)):
+            raise InvalidArgument("ppoly.x is not increasing; allowed: finite knots [s] in increasing order")
+        if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] != x.size - 1:
+            raise InvalidArgument(f"ppoly.c of shape {c.shape}; allowed: (k, {x.size - 1}), one polynomial per piece")
+        self._x, self._c = x, c
         self.fill = float(fill)
-        self.breakpoints = np.asarray(ppoly.x if breakpoints is None else breakpoints, dtype=float).copy()
+        self.breakpoints = np.asarray(x if breakpoints is None else breakpoints, dtype=float).copy()
+
+    @functools.cached_property
+    def _pp(self) -> Any:
+        """The pieces as a scipy ``PPoly`` (``extrapolate=False``), for scipy's operations on them (a derivative)."""
+        from scipy.interpolate import PPoly
+
+        return PPoly(self._c, self._x, extrapolate=False)
+
+    def _values(self, c: NDArray[np.float64], t: NDArray[np.float64], fill: float) -> NDArray[np.float64]:
+        x = self._x
+        inside = (t >= x[0]) & (t < x[-1])          # [x_0, x_n): the torque ends at x_n
+        return np.where(inside, _ppoly_values(c, x, np.where(inside, t, x[0])), fill)
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        x = self._pp.x
-        inside = (t >= x[0]) & (t < x[-1])          # [x_0, x_n): the torque ends at x_n
-        return np.where(inside, self._pp(np.where(inside, t, x[0])), self.fill)
+        return self._values(self._c, t, self.fill)
 
     @property
     def piece_times(self) -> NDArray[np.float64]:
         """Every knot of the table (the parameters change at each; ``breakpoints`` may list fewer)."""
-        return np.union1d(self._pp.x, self.breakpoints)
+        return np.union1d(self._x, self.breakpoints)
 
     @property
     def n_piece_parameters(self) -> int:   # type: ignore[override]
-        return 1 + self._pp.c.shape[0]     # the piece's start, then its coefficients (highest power first)
+        return 1 + self._c.shape[0]        # the piece's start, then its coefficients (highest power first)
 
     def piece_expression(self, t: ca.SX | ca.MX, c: ca.SX | ca.MX) -> ca.SX | ca.MX:
         """Horner form of the piece that starts at c[0] with coefficients c[1:] (highest power first).
@@ -72,7 +132,7 @@ class PiecewisePolynomialTorque(TorqueInput):
         return piece
 
     def piece_parameters(self, t0: float, t1: float) -> NDArray[np.float64]:
-        x, c = self._pp.x, self._pp.c
+        x, c = self._x, self._c
         mid = 0.5 * (t0 + t1)
         out = np.zeros(self.n_piece_parameters)
         if not x[0] <= mid < x[-1]:                       # outside the table: the fill value
@@ -83,7 +143,7 @@ class PiecewisePolynomialTorque(TorqueInput):
         return out
 
     def expression(self, t: ca.SX | ca.MX) -> ca.SX | ca.MX:
-        x, c = self._pp.x, self._pp.c
+        x, c = self._x, self._c
         out = self.fill
         for k in range(c.shape[1] - 1, -1, -1):         # nested if_else, last piece innermost
             s = t - x[k]
@@ -128,7 +188,7 @@ class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
         for k in range(jerk.size):
             c[:, k] = (0.5 * jerk[k], dT, T)
             T, dT = T + dT * h[k] + 0.5 * jerk[k] * h[k] ** 2, dT + jerk[k] * h[k]
-        super().__init__(PPoly(c, knots))
+        super().__init__(_Pieces(c, knots))
         self.knots, self.jerk = knots, jerk
         self.end_torque, self.end_rate = T, dT
 
@@ -145,9 +205,7 @@ class PiecewiseQuadraticTorque(PiecewisePolynomialTorque):
         ndarray
             Torque rate [N m/s], of t's shape; 0 outside the knots.
         """
-        t = np.asarray(t, dtype=float)
-        inside = (t >= self.knots[0]) & (t < self.knots[-1])
-        return np.where(inside, self._pp.derivative()(np.where(inside, t, self.knots[0])), 0.0)
+        return self._values(_derivative(self._c), np.asarray(t, dtype=float), 0.0)
 
     def __repr__(self) -> str:
         return f"PiecewiseQuadraticTorque({self.jerk.size} pieces on [{self.knots[0]:g}, {self.knots[-1]:g}] s)"
@@ -186,12 +244,13 @@ class TabulatedTorque(PiecewisePolynomialTorque):
             raise InvalidArgument("t is not strictly increasing; allowed: strictly increasing times [s]")
         kind = _validate.choice("kind", kind, ("linear", "cubic"))
         if kind == "linear":
-            pp = PPoly(np.vstack([np.diff(y) / np.diff(t), y[:-1]]), t)
+            pp = _Pieces(np.vstack([np.diff(y) / np.diff(t), y[:-1]]), t)
         elif kind == "cubic":
             if t.size < 4:
                 raise InvalidArgument(f"kind='cubic' with {t.size} points; allowed: at least 4 points (or kind='linear')")
-            spline = CubicSpline(t, y)
-            pp = PPoly(spline.c, spline.x)
+            from scipy.interpolate import CubicSpline
+
+            pp = CubicSpline(t, y)
         # the linear interpolant has a slope jump at every knot; the cubic spline is C2 inside
         super().__init__(pp, fill=fill, breakpoints=t if kind == "linear" else t[[0, -1]])
         self.kind = kind
