@@ -335,3 +335,31 @@ def test_lengths_are_printed_to_four_digits_and_bars_as_given():
     assert [_length(v) for v in (5.99999e-6, 5.75e-6, 1.35e-2, 4.348e-10, 1.0)] == \
         ["6.000 um", "5.750 um", "13.50 mm", "0.4348 nm", "1.000 m"]
     assert _length(1e-6, trim=True) == "1 um" and _length(math.inf) == "inf"
+
+
+# --------------------------------------------------------------------------- path constraints and the design modes
+def test_solve_designs_on_the_main_jobs_modes_without_modes():
+    """armocp solve without --modes designs on the modes of the main job (problems/rest_to_rest.toml), not on one."""
+    import tomllib
+
+    from armocp.cli.parser import SOLVE_MODES, build_parser
+    main_job = tomllib.loads((ROOT / "problems" / "rest_to_rest.toml").read_text())["model"]["modes"]
+    assert list(SOLVE_MODES) == main_job
+    parser = build_parser()
+    assert parser.parse_args(["solve"]).modes == main_job
+    assert parser.parse_args(["simulate"]).modes == [1] and parser.parse_args(["campbell"]).modes == [1]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--max-tip", "-0.01"], "command line: --max-tip=-0.01 is out of range; allowed: (0, inf) m"),
+    (["--max-tip", "nan"], "command line: --max-tip=nan is not finite; allowed: (0, inf) m"),
+    (["--max-hub-speed", "0"], "command line: --max-hub-speed=0.0 is out of range; allowed: (0, inf) rad/s"),
+    (["--max-base", "0.001", "--S1", "inf", "--S2", "inf"], "command line: --max-base: bounds the base, but the base is "
+                                                            "rigid (--S1 inf --S2 inf)"),
+])
+def test_a_bad_bound_exits_2_naming_the_option_and_writes_nothing(argv, message, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["solve", "--modes", "1", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("armocp: error: ") and message in err, err
+    assert not out.exists() and not list(tmp_path.glob(".o.*"))

@@ -22,6 +22,7 @@ from armocp.problems import (
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
 
+R2R = "[problem]\ntask = \"rest_to_rest\"\n"
 # (document, the key the message must name, a piece of what it must say)
 BAD = [
     ("[model]\nnodes = 30.0\n[simulate]\nt_final = 1.0\n", "model.nodes", "nodes=30.0 is not an integer; allowed: an "
@@ -139,6 +140,56 @@ BAD = [
      "[simulate]\nt_final = 1.0\n", "simulate", "not used by task"),
     ("[problem]\ntask = \"sweep\"\n[sweep]\ntask = \"sweep\"\nparameter = \"model.modes\"\nvalues = [[1]]\n",
      "sweep.task='sweep'", "allowed: 'simulate'"),
+    # [constraints]: a bound of the wrong sign, nan, an output the model lacks, an unknown output
+    (R2R + "[constraints]\ntip_deflection = -0.01\n", "constraints.tip_deflection=-0.01",
+     "is out of range; allowed: (0, inf) m"),
+    (R2R + "[constraints]\nroot_moment = nan\n", "constraints.root_moment=nan", "is not finite; allowed: (0, inf) N m"),
+    (R2R + "[constraints]\nhub_speed = [nan, 0.1]\n", "constraints.hub_speed", "[0]=nan is not a number; allowed: a "
+     "bound b > 0 (|y| <= b) [rad/s], or a pair [lower, upper]"),
+    (R2R + "[constraints]\nhub_speed = [0.2, 0.1]\n", "constraints.hub_speed", "lower=0.2 > upper=0.1"),
+    (R2R + "[constraints]\nhub_speed = [0.1]\n", "constraints.hub_speed", "has 1 entries"),
+    (R2R + "[constraints]\nhub_speed = \"fast\"\n", "constraints.hub_speed='fast'", "is not a real number"),
+    (R2R + "[constraints]\ntip_deflexion = 0.01\n", "constraints.tip_deflexion", "unknown key (did you mean "
+     "'tip_deflection'?); allowed: tip_deflection, hub_speed, hub_acceleration, root_moment, base_X, base_Y, "
+     "base_displacement, torque, torque_rate"),
+    (R2R + "[parameters]\nS1 = inf\nS2 = inf\n[constraints]\nbase_X = 0.001\n", "constraints.base_X",
+     "bounds the base, but the base is rigid (S1 = S2 = inf in [parameters]); allowed on a rigid base: tip_deflection"),
+    (R2R + "[constraints]\nbase_displacement = [-1.0, 1.0]\n", "constraints.base_displacement", "an upper bound > 0 only"),
+    (R2R + "[ocp]\ntorque_bound = 5.0\n[constraints]\ntorque = 4.0\n", "constraints.torque",
+     "give ocp.torque_bound or constraints.torque, not both"),
+    (R2R + "[constraints]\ntorque_rate = [-1.0, 2.0]\n", "constraints.torque_rate", "allowed: a symmetric bound b > 0"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\n[constraints]\ntip_deflection = 0.01\n",
+     "constraints", "not used by task 'minimum_time'"),
+    # boundary states: the wrong length, an unknown name, a start given twice, tasks that start at rest
+    (R2R + "[ocp]\ninitial_state = [0.0, 0.1]\n", "ocp.initial_state", "has 2 entries; allowed: 8, one per state of "
+     "the model (X, Y, theta, q1, X_dot, Y_dot, theta_dot, q1_dot)"),
+    (R2R + "[ocp]\ninitial_state = {tehta = 0.1}\n", "ocp.initial_state.tehta", "unknown state (did you mean "
+     "'theta'?)"),
+    (R2R + "[parameters]\nS1 = inf\nS2 = inf\n[ocp]\ninitial_state = {X = 0.1}\n", "ocp.initial_state.X",
+     "(the base is rigid: no X, Y)"),
+    (R2R + "[ocp]\ninitial_state = 0.1\n", "ocp.initial_state=0.1", "must be a table of state name -> value"),
+    (R2R + "[ocp]\ninitial_state = {q1 = inf}\n", "ocp.initial_state.q1=inf", "is not finite"),
+    (R2R + "[ocp]\ninitial_torque = [1.0]\n", "ocp.initial_torque", "allowed: [T(0) [N m], T'(0) [N m/s]]"),
+    (R2R + "[ocp]\ntorque_bound = 1.0\ninitial_torque = [2.0, 0.0]\n", "ocp.initial_torque", "outside |T| <= 1"),
+    (R2R + "[ocp]\nfinal_state = {theta = 0.1}\n", "ocp.final_state.theta", "leave theta out of final_state"),
+    (R2R + "[ocp]\ninitial_state = {theta = 0.1}\n[ocp.start]\ntime = 1.0\n", "ocp.initial_state",
+     "give ocp.start (a state a torque reaches) or ocp.initial_state / initial_torque, not both"),
+    (R2R + "[ocp.start]\ntme = 1.0\n", "ocp.start.tme", "did you mean 'time'"),
+    (R2R + "[ocp.start]\ntorque = \"paper\"\n", "ocp.start.time", "required"),
+    (R2R + "[ocp.start]\ntime = 1.0\ntorque = \"zz\"\n", "ocp.start.torque='zz'", "allowed: 'paper', 'zv'"),
+    (R2R + "[ocp.start]\ntime = 1.0\n[ocp.start.torque]\nkind = \"cycloidal\"\nduration = -1.0\n",
+     "ocp.start.torque.duration", "out of range"),
+    (R2R + "[ocp.start]\ntime = 1.0\n[ocp.start.torque]\nkind = \"tabulated\"\nt = 1.0\n", "ocp.start.torque.t=1.0",
+     "must be list"),
+    (R2R + "[ocp]\ninitial_state = {theta = 0.1}\ncompare = [\"paper\"]\n", "ocp.compare",
+     "the baselines turn the arm from rest to rest"),
+    (R2R + "[ocp]\ninitial_state = {theta = 0.1}\nconverged = true\n", "ocp.converged", "changes the model's states"),
+    ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\ninitial_torque = [1.0, 0.0]\n",
+     "ocp.initial_torque", "not used by task 'minimum_time'"),
+    ("[problem]\ntask = \"closed_loop\"\n[ocp]\nfinal_state = {q1 = 0.0}\n", "ocp.final_state",
+     "not used by task 'closed_loop'"),
+    (R2R + "[ocp]\nmethod = \"shooting\"\nobjective = {motor_energy = 1.0}\n", "ocp.objective.motor_energy",
+     "needs method 'collocation'"),
 ]
 
 
@@ -284,3 +335,64 @@ def test_the_key_table_of_docs_problems_md_names_every_key_a_problem_file_accept
         if absent or not row:
             missing[table] = absent or ["the whole table"]
     assert not missing, f"docs/guide/problems.md's key table does not name: {missing}"
+
+
+# --------------------------------------------------------------------------- constraints and boundary states
+def test_the_constraint_keys_are_the_librarys_outputs():
+    from armocp.ocp.constraints import OUTPUTS, TORQUE_OUTPUTS
+    from armocp.problems import SCHEMA
+    from armocp.problems.schema import CONSTRAINT_KEYS
+    assert CONSTRAINT_KEYS == (*OUTPUTS, *TORQUE_OUTPUTS) and tuple(SCHEMA["constraints"]) == CONSTRAINT_KEYS
+
+
+def test_a_constraints_table_is_the_problems_constraints_and_torque_bounds():
+    from armocp.ocp import RestToRest
+    p = parse_problem({"problem": {"task": "rest_to_rest"}, "constraints": {
+        "tip_deflection": 0.01, "hub_speed": [-0.05, 0.12], "base_displacement": 1e-4, "torque": 6.0,
+        "torque_rate": [-20.0, 20.0]}})
+    o = p.options
+    assert o["constraints"] == {"tip_deflection": (-0.01, 0.01), "hub_speed": (-0.05, 0.12),
+                                "base_displacement": (-math.inf, 1e-4)}
+    assert (o["torque_bound"], o["rate_bound"]) == (6.0, 20.0)
+    pr = RestToRest(p.model(), o["angle"], o["duration"], constraints=o["constraints"])
+    assert [(c.name, c.lower, c.upper) for c in pr.constraints] == [(k, *b) for k, b in o["constraints"].items()]
+    sw = parse_problem({"problem": {"task": "sweep"}, "sweep": {"task": "rest_to_rest", "parameter":
+                        "constraints.tip_deflection", "values": [0.01, 0.02]}})
+    assert [c.options["constraints"]["tip_deflection"] for c in sw.options["cases"]] == [(-0.01, 0.01), (-0.02, 0.02)]
+
+
+def test_states_by_name_are_the_models_states_the_rest_zero():
+    p = parse_problem({"problem": {"task": "rest_to_rest"}, "model": {"modes": [1, 2]}, "ocp": {
+        "initial_state": {"theta": 0.1, "q1": 0.001, "theta_dot": 0.05}, "initial_torque": [1.5, 0.2],
+        "final_state": {"q2_dot": 1e-4}, "angle": 0.5}})
+    names = p.model().state_names
+    b = p.options["boundary"]
+    x0, xf = dict(zip(names, b["initial_state"])), dict(zip(names, b["final_state"]))
+    assert {k: v for k, v in x0.items() if v} == {"theta": 0.1, "q1": 0.001, "theta_dot": 0.05}
+    assert {k: v for k, v in xf.items() if v} == {"theta": 0.5, "q2_dot": 1e-4}        # theta: the angle
+    assert b["initial_torque"] == (1.5, 0.2) and p.options["compare"] == ()            # no baselines from elsewhere
+    full = parse_problem({"problem": {"task": "rest_to_rest"}, "model": {"modes": [1, 2]},
+                          "ocp": {"initial_state": list(b["initial_state"]), "angle": 0.5}})
+    assert full.options["boundary"]["initial_state"] == b["initial_state"]
+
+
+def test_a_simulated_start_is_where_the_torque_brings_the_arm():
+    """[ocp.start]: the paper's torque (named, or as a [torque]-style table) simulated to the start time on the
+    design model; the torque's value and rate there. Against armocp.simulate on its own grid and a finite difference."""
+    from armocp import cycloidal_torque, simulate
+    base = {"problem": {"task": "rest_to_rest"}, "model": {"modes": [1, 2]}}
+    named = parse_problem({**base, "ocp": {"duration": 2.0, "start": {"torque": "paper", "time": 3.0}}})
+    table = parse_problem({**base, "ocp": {"duration": 2.0, "start": {"time": 3.0, "torque": {
+        "kind": "cycloidal", "angle_deg": 22.5, "duration": 5.0}}}})
+    b = named.options["boundary"]
+    assert b == table.options["boundary"] and named.options["start"] == {"torque": "paper", "time_s": 3.0}
+    model = named.model()
+    torque = cycloidal_torque(model, math.radians(22.5), 5.0)
+    traj = simulate(model, torque, 3.0, rtol=1e-10, atol=1e-13)
+    x_ref = traj.x[:, -1]
+    for name, x, ref in zip(model.state_names, b["initial_state"], x_ref):
+        assert abs(x - ref) <= 1e-7 * max(1e-3, abs(x_ref).max()), name
+    h = 1e-5
+    T0, dT0 = b["initial_torque"]
+    assert T0 == pytest.approx(float(torque(3.0)), abs=1e-12)
+    assert dT0 == pytest.approx((float(torque(3.0 + h)) - float(torque(3.0 - h))) / (2 * h), rel=1e-6)

@@ -26,7 +26,8 @@ RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_mod
                  "closed_loop_adaptive": "benchmarks/closed_loop_adaptive_problem.py"}
 PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
 #: the bundled problems that take over ~10 s each on 2 cores
-SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust"}
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust",
+        "rest_to_rest_constrained", "rest_to_rest_restart"}
 
 
 def test_every_bundled_problem_is_run_by_a_test():
@@ -56,6 +57,11 @@ def test_run_every_bundled_problem(path, tmp_path):
     if problem.task in ("rest_to_rest", "minimum_time"):
         assert summary["ocp"]["status"] == "solved"
         assert summary["ocp"]["verification"]["residual_tip_amplitude_m"] < problem.options["residual_tol"]
+        bounds = problem.options.get("constraints", {})           # rest_to_rest_constrained: met on the design model
+        assert [c["name"] for c in summary["ocp"]["constraints"]] == list(bounds)
+        assert all(c["design"]["satisfied"] and c["richer"] is not None for c in summary["ocp"]["constraints"])
+        start = summary["ocp"].get("start")                      # rest_to_rest_restart: where the paper's torque is
+        assert (start and start["simulated"]) == problem.options.get("start")
     if problem.task in ("simulate", "rest_to_rest", "minimum_time"):
         assert summary["residual_definition"] == RESIDUAL_DEFINITION
     if problem.task == "simulate":                 # "auto" resolved: exact on one mode's SX form, rest from two
@@ -533,3 +539,36 @@ def test_a_killed_runs_temporary_directory_is_removed_by_the_next_write(tmp_path
         (d / "partial").mkdir(parents=True)
     assert write_result_dir(tmp_path / "res", lambda d: (d / "summary.json").write_text("{}")) > 0
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["res", alive.name, other.name])
+
+
+def test_a_constrained_rest_to_rest_reports_each_bound_verified_on_both_models(tmp_path, capsys):
+    """[constraints] loose enough for the unconstrained optimum (one mode): summary.json and the printed table give each
+    bound, its verified extreme on the design and the richer model and when; the extreme is the trajectory's
+    (trajectory.csv, the verification's own run at 200 samples/s, read back)."""
+    from armocp.cli.printing import report
+    doc = {"problem": {"task": "rest_to_rest", "name": "c"}, "model": {"modes": [1]},
+           "ocp": {"richer_modes": 1, "compare": []}, "constraints": {"tip_deflection": 0.05, "hub_speed": [-0.1, 0.5]},
+           "output": {"plots": False, "npz": False}}
+    out = tmp_path / "c"
+    report(run(parse_problem(doc), out), out)
+    printed = capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    rows = {r["name"]: r for r in s["ocp"]["constraints"]}
+    assert list(rows) == ["tip_deflection", "hub_speed"] and s["ocp"]["status"] == "solved"
+    assert [(r["lower"], r["upper"], r["unit"]) for r in rows.values()] == [(-0.05, 0.05, "m"), (-0.1, 0.5, "rad/s")]
+    traj = Trajectory.load(out / "trajectory.csv")
+    inside = traj.t <= 5.0
+    for name, series in (("tip_deflection", traj.tip_deflection), ("hub_speed", traj.outputs["hub_speed"])):
+        d = rows[name]["design"]
+        assert d["satisfied"] and d["violation"] == 0.0 and rows[name]["richer"]["satisfied"]
+        y = series[inside]
+        # the constraints are measured at 1000 samples/s, the file holds 200/s: the extremes agree to a sample's bend
+        assert abs(d["largest"] - y.max()) <= 1e-3 * abs(y).max() and abs(d["smallest"] - y.min()) <= 1e-3 * abs(y).max()
+    tip, speed = rows["tip_deflection"]["design"], rows["hub_speed"]["design"]
+    assert abs(tip["extreme"]) == max(abs(tip["largest"]), abs(tip["smallest"]))     # symmetric: the larger |y|
+    # the hub speed from rest peaks near 0.17 rad/s: the lower bound (-0.1, 0.1 from its smallest) is the nearer one
+    assert speed["extreme"] == speed["smallest"] and speed["largest"] < 0.5 - (speed["smallest"] + 0.1)
+    assert abs(traj.t[inside][np.argmax(np.abs(traj.tip_deflection[inside]))] - tip["t_extreme_s"]) <= 0.01
+    assert "path constraint" in printed and "verified, 1 mode" in printed and "verified, 2 modes" in printed
+    assert "|y| <= 50.00 mm" in printed and "-0.1000 ... 0.5000 rad/s" in printed
+    assert f"{tip['extreme'] * 1e3:#.4g} mm at {tip['t_extreme_s']:.3f} s" in printed

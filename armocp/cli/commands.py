@@ -71,6 +71,8 @@ _OPTIONS = {"parameters.setting_angle_deg": "--setting-angle-deg", "parameters.S
             "ocp.duration": "--duration", "ocp.method": "--method", "ocp.residual_tol": "--residual-tol",
             "ocp.richer_modes": "--richer-modes", "ocp.intervals": "--intervals", "ocp.degree": "--degree",
             "ocp.base": "--base", "ocp.torque_bound": "--torque-bound", "campbell.speed_max": "--speed-max",
+            "constraints.tip_deflection": "--max-tip", "constraints.hub_speed": "--max-hub-speed",
+            "constraints.root_moment": "--max-root-moment", "constraints.base_displacement": "--max-base",
             "campbell.n_speeds": "--n-speeds", "campbell.hub": "--hub"}
 
 
@@ -79,7 +81,8 @@ def _option_names(message: str) -> str:
     for key in sorted(_OPTIONS, key=len, reverse=True):
         message = message.replace(key, _OPTIONS[key])
     return message.replace("set method = 'collocation' to use it", "give --method collocation to use it") \
-        .replace("(inf: no bound)", "(leave the option out for no bound)")
+        .replace("(inf: no bound)", "(leave the option out for no bound)") \
+        .replace("(S1 = S2 = inf in [parameters])", "(--S1 inf --S2 inf)")
 
 
 def _cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
@@ -97,7 +100,15 @@ def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
     for key in ("intervals", "degree", "base", "torque_bound"):
         if getattr(args, key) is not None:
             ocp[key] = getattr(args, key)
-    return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp})
+    constraints = {key: getattr(args, option) for option, key in _CONSTRAINT_OPTIONS.items()
+                   if getattr(args, option) is not None}
+    return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp, **({"constraints": constraints} if constraints
+                                                                           else {})})
+
+
+#: the options of ``armocp solve`` that bound an output (args attribute -> [constraints] key)
+_CONSTRAINT_OPTIONS = {"max_tip": "tip_deflection", "max_hub_speed": "hub_speed", "max_root_moment": "root_moment",
+                       "max_base": "base_displacement"}
 
 
 def _cmd_campbell(args: argparse.Namespace) -> dict[str, Any]:

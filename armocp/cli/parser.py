@@ -9,8 +9,15 @@ from .commands import _cmd_campbell, _cmd_list, _cmd_run, _cmd_simulate, _cmd_so
 __all__ = ["build_parser"]
 
 
-def _common(p: argparse.ArgumentParser, name: str) -> None:
-    p.add_argument("--modes", type=int, nargs="+", default=[1], help="assumed mode numbers (default 1)")
+#: the modes ``armocp solve`` designs on without --modes: the main job's (problems/rest_to_rest.toml), on which the
+#: residual has converged in modes (docs/guide/model.md; tests/test_cli.py checks that they are the file's)
+SOLVE_MODES = (1, 2, 3, 4, 5)
+
+
+def _common(p: argparse.ArgumentParser, name: str, modes: tuple[int, ...] = (1,)) -> None:
+    p.add_argument("--modes", type=int, nargs="+", default=list(modes),
+                   help=f"assumed mode numbers (default {' '.join(map(str, modes))}"
+                        + (": the main job's, converged in modes)" if len(modes) > 1 else ")"))
     p.add_argument("--setting-angle-deg", type=float, default=0.0, help="setting angle Psi [deg] (default 0)")
     p.add_argument("--S1", type=float, default=1e6, help="dimensionless base stiffness in X (default 1e6; a rigid "
                    "base: --S1 inf --S2 inf, both)")
@@ -64,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_cmd_simulate)
 
     sol = sub.add_parser("solve", help="optimal rest-to-rest torque (verified) with overrides")
-    _common(sol, "solve")
+    _common(sol, "solve", SOLVE_MODES)
     sol.add_argument("--angle-deg", type=float, default=22.5, help="rotation [deg] (default 22.5)")
     sol.add_argument("--duration", type=float, default=5.0, help="manoeuvre time [s] (default 5)")
     sol.add_argument("--torque-bound", type=float, help="|T| bound [N m] (default none)")
@@ -77,6 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m] (default 1e-6)")
     sol.add_argument("--base", choices=["auto", "flexible", "rigid"],
                      help="collocation: the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
+    sol.add_argument("--max-tip", type=float, metavar="M", help="|tip deflection| <= M [m] throughout the manoeuvre "
+                     "(default none)")
+    sol.add_argument("--max-hub-speed", type=float, metavar="W", help="|hub speed| <= W [rad/s] (default none)")
+    sol.add_argument("--max-root-moment", type=float, metavar="M", help="|root bending moment| <= M [N m] (default none)")
+    sol.add_argument("--max-base", type=float, metavar="D", help="base displacement <= D [m] (a compliant base; "
+                     "default none)")
     sol.add_argument("--verbose", action="store_true", help="show the solver's iteration log live (IPOPT's for "
                      "collocation, the Newton iterations for single shooting)")
     sol.set_defaults(func=_cmd_solve)

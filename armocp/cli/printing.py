@@ -55,6 +55,14 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
     print(f"  method                   {method}, {iterations}"
           f"construction {st['construction_time']:.3f} s, solve {st['solve_time']:.3f} s"
           + (f"; meshes {[n for n, _ in mesh]}" if mesh else ""))
+    start = o.get("start")
+    if start:
+        sim = start.get("simulated")
+        x = start.get("state") or {}
+        print("  start                    " + (f"where the {sim['torque']} torque brings the arm at t = {sim['time_s']:g} s: "
+                                                if sim else "")
+              + f"theta {math.degrees(x.get('theta', 0.0)):.4f} deg, theta' {x.get('theta_dot', 0.0):.4g} rad/s, "
+              f"T {start['torque_Nm']:.4g} N m, T' {start['torque_rate_Nm_s']:.4g} N m/s")
     for modes, d, rmodes, r in st.get("mode_ladder", []):
         print(f"  converged design         modes {list(modes)}: {_length(d)}; on modes {list(rmodes)}: {_length(r)}")
     if "smoothing" in st:
@@ -76,6 +84,7 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
             verdict += f", {r / bar:.3g} times the bar of {_length(bar, trim=True)}"
         print(f"  verified on richer model modes {rich['modes']}: residual tip {_length(rich['residual_tip_amplitude_m'])} "
               f"({verdict})")
+    _print_constraints(o, len(design), len(rich["modes"]) if rich else 0)
     comp = summary["comparison"]
     names = list(comp)
     print("  " + f"{'(residual: max |tip|, coast)':30s}" + "".join(f"{n:>15s}" for n in names))
@@ -94,6 +103,49 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
     for label, r in zip(labels, summary.get("robust", [])):
         print(f"  robust model {label:<{max(map(len, labels))}s}   residual tip {_length(r['residual_tip_amplitude_m'])}")
     print(f"  written to               {out}/")
+
+
+def _value(x: float | None, unit: str) -> str:
+    """A constraint's value in its unit: lengths as :func:`_length`, the others to four digits."""
+    if x is None or not math.isfinite(x):
+        return f"{x}"
+    return _length(x) if unit == "m" else f"{x:#.4g} {unit}"
+
+
+def _bound(lower: float | None, upper: float | None, unit: str) -> str:
+    """``|y| <= 10.00 mm``, ``y <= 0.1200 rad/s``, ``y >= -0.05000 rad/s``, ``-0.05000 ... 0.1200 rad/s``."""
+    lo = -math.inf if lower is None else lower              # summary.json writes a missing bound as null
+    hi = math.inf if upper is None else upper
+    if math.isfinite(hi) and lo == -hi:
+        return f"|y| <= {_value(hi, unit)}"
+    if not math.isfinite(lo):
+        return f"y <= {_value(hi, unit)}"
+    if not math.isfinite(hi):
+        return f"y >= {_value(lo, unit)}"
+    return f"{_value(lo, unit).split()[0]} ... {_value(hi, unit)}"
+
+
+def _print_constraints(o: dict[str, Any], n_design: int, n_richer: int) -> None:
+    """Each path constraint: its bound, and where the verified trajectory comes nearest it (or goes farthest past
+    it) on the design and on the richer model, and when."""
+    rows = o.get("constraints") or []
+    if not rows:
+        return
+
+    def cell(c: dict[str, Any] | None, unit: str) -> str:
+        if c is None:
+            return "-"
+        text = f"{_value(c['extreme'], unit)} at {c['t_extreme_s']:.3f} s"
+        return text if c["satisfied"] else f"{text} OVER by {_value(c['violation'], unit)}"
+
+    widths = (20, 24, 36)
+    head = ["path constraint", "bound", f"verified, {_modes(n_design)}"] + ([f"verified, {_modes(n_richer)}"]
+                                                                             if n_richer else [])
+    print("  " + "".join(f"{h:<{w}s}" for h, w in zip(head, widths)) + (head[3] if n_richer else ""))
+    for r in rows:
+        cells = [r["name"], _bound(r["lower"], r["upper"], r["unit"]), cell(r["design"], r["unit"])]
+        line = "".join(f"{c:<{w}s}" for c, w in zip(cells, widths))
+        print(("  " + line + (cell(r["richer"], r["unit"]) if n_richer else "")).rstrip())
 
 
 def _robust_label(entry: dict[str, Any]) -> str:

@@ -16,10 +16,10 @@ A problem file has these tables (every key optional unless marked):
 ``[simulate]``   ``t_final`` [s] (required), ``rtol``, ``atol``, ``method``, ``jacobian`` (the Newton
                  Jacobian: "auto" | "exact" | "rest"), ``samples_per_second``,
                  ``initial`` (table of state name -> value, e.g. {q1 = 0.01})
-``[ocp]``        (tasks rest_to_rest, minimum_time) ``angle_deg`` or ``angle`` [rad] (default 22.5 deg),
-                 ``duration`` [s] (rest_to_rest; default 5), ``torque_bound`` [N m] (required by
-                 minimum_time), ``rate_bound`` [N m/s], ``zero_end_torque`` (bool), ``objective``
-                 (table of weights: effort, rate, jerk), ``method`` ("auto" | "collocation" |
+``[ocp]``        (tasks rest_to_rest, minimum_time) ``angle_deg`` or ``angle`` [rad] (default 22.5 deg; the
+                 hub angle at the end), ``duration`` [s] (rest_to_rest; default 5), ``torque_bound`` [N m]
+                 (required by minimum_time), ``rate_bound`` [N m/s], ``zero_end_torque`` (bool), ``objective``
+                 (table of weights: effort, rate, jerk, vibration, motor_energy), ``method`` ("auto" | "collocation" |
                  "shooting"; auto: the library's default, see docs/guide/ocp.md), ``intervals`` (collocation
                  mesh or shooting torque pieces), ``degree`` (1..7), ``scheme`` ("radau" | "legendre"),
                  ``residual_tol`` [m] (default 1e-6: collocation's mesh is refined until the verified
@@ -28,7 +28,15 @@ A problem file has these tables (every key optional unless marked):
                  (bool: add modes until the richer model's residual settles), ``max_modes`` (default 8),
                  ``max_time`` [s] (wall-clock limit per NLP), ``smoothing`` (minimum_time: list of jerk
                  weights tried in turn), ``compare`` (list of "paper", "zv", "zvd", "ei": baselines
-                 simulated beside the optimal torque; default ["paper"])
+                 simulated beside the optimal torque; default ["paper"]); rest_to_rest only:
+                 ``initial_state``, ``final_state`` (a table of state name -> value, the others zero, or a
+                 list of every state), ``initial_torque`` ([T(0) N m, T'(0) N m/s]) or ``[ocp.start]``
+                 (``torque``: "paper", "zv", "zvd", "ei" or a table like [torque]; ``time`` [s]: start where
+                 that torque has brought the arm): see :mod:`armocp.problems.boundary`
+``[constraints]`` (rest_to_rest) bounds on outputs along the manoeuvre, SI: ``tip_deflection`` [m],
+                 ``hub_speed`` [rad/s], ``hub_acceleration`` [rad/s^2], ``root_moment`` [N m], ``base_X``,
+                 ``base_Y``, ``base_displacement`` [m], ``torque`` [N m], ``torque_rate`` [N m/s]; a bound
+                 b > 0 (|y| <= b) or a pair [lower, upper]: see :mod:`armocp.problems.constraints`
 ``[robust]``     (rest_to_rest) the extra models, one per value, each changing one thing of the nominal
                  arm: ``rigidity_factors`` (EI factors, the base stiffness kept), ``base_stiffness_factors``
                  (K_X and K_Y factors), ``tip_masses`` [kg] (the payload's mass, its inertia kept); at least
@@ -58,7 +66,8 @@ misspelt one. A key ending in ``_deg`` is checked and reported in degrees.
 
 The package keeps one concept per module: :mod:`.schema` (the tables, their keys and types, the tasks),
 :mod:`.parse` (reading a file: ``[problem]``, ``[parameters]``, ``[model]``, ``[output]``), one module per
-task's tables (:mod:`.simulate`, :mod:`.ocp`, :mod:`.linear`, :mod:`.closed_loop`, :mod:`.sweep`),
+task's tables (:mod:`.simulate`, :mod:`.ocp` with :mod:`.boundary` and :mod:`.constraints`, :mod:`.linear`,
+:mod:`.closed_loop`, :mod:`.sweep`),
 :mod:`.problem` (the validated :class:`Problem`), :mod:`.check` (how a value is checked and reported) and
 :mod:`.files` (which file a name means: a path, or a bundled problem's name). The tasks that run a problem
 are :mod:`armocp.tasks`.

@@ -17,6 +17,27 @@ T = TypeVar("T")
 
 _suggest = _validate.suggestion
 
+class Bound:
+    """The schema's type of a ``[constraints]`` value: a number, or a list [lower, upper] (the table's reader
+    checks the rest)."""
+
+
+class State:
+    """The schema's type of a state in ``[ocp]`` (``initial_state``, ``final_state``): a table of state name ->
+    value, or a list of every state's value (the table's reader checks the rest)."""
+
+
+def _bound_type(name: str, v: Any) -> Any:
+    return v if isinstance(v, list) else _validate.number(name, v)
+
+
+def _state_type(name: str, v: Any) -> Any:
+    if not isinstance(v, (dict, list)):
+        raise InvalidType(f"{name}={v!r:.60} must be a table of state name -> value (e.g. {{theta = 0.1, q1 = 0.001}}) "
+                          "or a list of every state's value")
+    return v
+
+
 _TYPE_CHECKS: dict[type, Callable[[str, Any], Any]] = {
     float: _validate.number,
     int: _validate.integer,
@@ -24,6 +45,8 @@ _TYPE_CHECKS: dict[type, Callable[[str, Any], Any]] = {
     str: lambda name, v: _validate.instance(f"{name}={v!r}", v, str),
     list: lambda name, v: _validate.instance(f"{name}={v!r:.60}", v, list),
     dict: lambda name, v: _validate.instance(f"{name}={v!r:.60}", v, dict),
+    Bound: _bound_type,
+    State: _state_type,
 }
 
 

@@ -6,11 +6,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from .. import _validate
 from ..model import ArmModel
 from ..ocp import BASES, OBJECTIVES, Collocation, RestToRest, SingleShooting, SolverOptions, default_method_for
 from ..parameters import LIMITS, ArmParameters
+from .boundary import _boundary
 from .check import _angle, _suggest
+from .constraints import _constraints
+from .schema import BOUNDARY_OCP_KEYS
 
 __all__ = ["OCP_METHODS", "COMPARE", "FILE_OBJECTIVES", "ROBUST_VARIATIONS"]
 
@@ -38,10 +43,17 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
         for key in ("objective", "zero_end_torque", "max_intervals"):
             if key in o:
                 raise check.fail(f"ocp.{key}", "not used by task 'minimum_time' (objective: time + smoothing, one mesh)")
+        for key in BOUNDARY_OCP_KEYS:
+            if key in o:
+                raise check.fail(f"ocp.{key}", "not used by task 'minimum_time' (from rest to rest); a start or end "
+                                               "state is task 'rest_to_rest''s")
     elif "smoothing" in o:
         raise check.fail("ocp.smoothing", "used by task 'minimum_time' only")
-    opts["torque_bound"] = o.get("torque_bound", math.inf)
-    opts["rate_bound"] = o.get("rate_bound", math.inf)
+    # [constraints] (task rest_to_rest): the outputs' bounds; torque and torque_rate are torque_bound, rate_bound
+    bounds, torque_bounds = _constraints(data.get("constraints", {}), o, model, check)
+    opts["constraints"] = bounds
+    opts["torque_bound"] = torque_bounds.get("torque_bound", o.get("torque_bound", math.inf))
+    opts["rate_bound"] = torque_bounds.get("rate_bound", o.get("rate_bound", math.inf))
     opts["zero_end_torque"] = o.get("zero_end_torque", True)
     objective = o.get("objective", {"jerk": 1.0})
     for k, v in objective.items():
@@ -50,6 +62,7 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                                                    f"allowed: {', '.join(FILE_OBJECTIVES)}")
         check(_validate.number, f"ocp.objective.{k}", v)
     opts["objective"] = {k: float(v) for k, v in objective.items()}
+    motor_energy = bool(opts["objective"].get("motor_energy", 0.0))
     kind = check(_validate.choice, "ocp.method", o.get("method", "auto"), OCP_METHODS)
     collocation_keys = [k for k in ("degree", "scheme", "max_intervals", "base", "smoothing") if k in o]
     if kind == "auto" and collocation_keys:             # the file speaks of a collocation mesh
@@ -59,7 +72,8 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     elif kind == "auto":
         worst = "robust" in data and data["robust"].get("measure", "worst") == "worst"
         kind = "collocation" if isinstance(default_method_for(model, robust_worst=worst,
-                                                              zero_end_torque=o.get("zero_end_torque", True)),
+                                                              zero_end_torque=o.get("zero_end_torque", True),
+                                                              motor_energy=motor_energy),
                                            Collocation) else "shooting"
     if kind == "shooting":
         if o.get("zero_end_torque", True) is False:
@@ -68,6 +82,9 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
         if "robust" in data and data["robust"].get("measure", "worst") == "worst":
             raise check.fail("robust.measure", "'worst' needs method 'collocation': single shooting minimises the "
                                                "summed residuals (measure = 'sum')")
+        if motor_energy:
+            raise check.fail("ocp.objective.motor_energy", "needs method 'collocation' (a non-smooth integrand, bounded "
+                                                           "by a slack); single shooting cannot weigh it")
         if collocation_keys:
             raise check.fail(f"ocp.{collocation_keys[0]}", "is a collocation setting; method is 'shooting' (set method = "
                                                           "'collocation' to use it)")
@@ -92,13 +109,27 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     opts["coast"] = check(_validate.real, "ocp.coast", o.get("coast", 5.0), low=5.0, high=1e3, unit="s")
     opts["solver"] = check.build(lambda: SolverOptions(max_time=o.get("max_time", 120.0)), {"max_time": "ocp.max_time"},
                                  "ocp.max_time")
-    compare = o.get("compare", ["paper"])
+    # a start or an end other than rest (task rest_to_rest): the baselines start and end at rest, so none by default
+    boundary = _boundary(o, model, model.params, opts["angle"], check) if task == "rest_to_rest" else {}
+    opts["start"] = boundary.pop("start", None)
+    opts["boundary"] = boundary
+    at_rest = not boundary or (not np.any(boundary.get("initial_state", 0.0))
+                               and not np.any(boundary.get("initial_torque", 0.0)) and "final_state" not in boundary)
+    if not at_rest and o.get("compare"):
+        raise check.fail("ocp.compare", f"{o['compare']!r}: the baselines turn the arm from rest to rest, this manoeuvre "
+                                        "starts or ends elsewhere; allowed: [] (the default here)")
+    if not at_rest and opts["converged"]:
+        raise check.fail("ocp.converged", "true with a start or end state: the mode ladder changes the model's states; "
+                                          "allowed: false (give the modes in [model])")
+    compare = o.get("compare", ["paper"] if at_rest else [])
     for i, c in enumerate(compare):
         check(_validate.choice, f"ocp.compare[{i}]", c, COMPARE)
     opts["compare"] = tuple(dict.fromkeys(compare))
     keys = {"angle": angle_key, "duration": "ocp.duration", "torque_bound": "ocp.torque_bound",
             "rate_bound": "ocp.rate_bound", "objective": "ocp.objective", "robust_measure": "robust.measure",
-            "robust_weight": "robust.weight"}
+            "robust_weight": "robust.weight", "constraints": "constraints",
+            "initial_state": "ocp.start" if opts["start"] else "ocp.initial_state",
+            "initial_torque": "ocp.start" if opts["start"] else "ocp.initial_torque", "final_state": "ocp.final_state"}
     if task == "minimum_time":
         sm = o.get("smoothing", [1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
         if not sm:
@@ -121,7 +152,7 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
                                    rate_bound=opts["rate_bound"], zero_end_torque=opts["zero_end_torque"],
                                    objective=opts["objective"], robust_measure=rb.get("measure", "worst"),
-                                   robust_weight=rb.get("weight", 1.0)), keys, "ocp")
+                                   robust_weight=rb.get("weight", 1.0), constraints=bounds, **boundary), keys, "ocp")
     return opts
 
 

@@ -21,7 +21,7 @@ from .files import find_problem
 from .linear import _campbell, _floquet
 from .ocp import _ocp
 from .problem import Problem
-from .schema import CLOSED_LOOP_UNUSED_OCP_KEYS, PARAMETER_FIELDS, SCHEMA, TASK_TABLES, TASKS
+from .schema import BOUNDARY_OCP_KEYS, CLOSED_LOOP_UNUSED_OCP_KEYS, PARAMETER_FIELDS, SCHEMA, TASK_TABLES, TASKS
 from .simulate import _simulate, _torque
 from .sweep import _parse_sweep
 
@@ -104,7 +104,8 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         check(_validate.choice, "sweep.task", base, [t for t in TASKS if t != "sweep"])
         allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
-        if table in ("torque", "simulate", "ocp", "robust", "campbell", "floquet", "closed_loop", "sweep") and \
+        if table in ("torque", "simulate", "ocp", "robust", "constraints", "campbell", "floquet", "closed_loop",
+                     "sweep") and \
                 table not in allowed_tables:
             raise check.fail(table, f"table [{table}] is not used by task {task!r} (it reads "
                                     f"{', '.join(f'[{t}]' for t in allowed_tables)})")
@@ -130,6 +131,10 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
                 raise check.fail(f"ocp.{key}", "not used by task 'closed_loop': its feedforward is one solve on the "
                                                "[ocp] mesh, verified (refinement, the mode ladder and the baselines are "
                                                "task 'rest_to_rest''s)")
+        for key in BOUNDARY_OCP_KEYS:
+            if key in data.get("ocp", {}):
+                raise check.fail(f"ocp.{key}", "not used by task 'closed_loop': its manoeuvre starts and ends at rest "
+                                               "(a start or end state is task 'rest_to_rest''s)")
         options = _ocp(data, "rest_to_rest", model, check)
         options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail,
                                                    duration=options["duration"])

@@ -9,12 +9,18 @@ rules on the values are the table readers' (:mod:`.simulate`, :mod:`.ocp`, :mod:
 
 from __future__ import annotations
 
+from .check import Bound, State
 from .closed_loop import CLOSED_LOOP_KEYS
 
-__all__ = ["PARAMETER_FIELDS", "SCHEMA", "TASKS", "TASK_TABLES", "SUMMARY_SECTIONS", "SWEEP_OUTPUTS"]
+__all__ = ["PARAMETER_FIELDS", "CONSTRAINT_KEYS", "SCHEMA", "TASKS", "TASK_TABLES", "SUMMARY_SECTIONS", "SWEEP_OUTPUTS"]
 
 PARAMETER_FIELDS = ("length", "flexural_rigidity", "mass_per_length", "hub_radius", "hub_mass", "setting_angle",
                     "S1", "S2", "damping_ratio", "tip_mass", "tip_inertia")
+
+#: the keys of [constraints]: armocp.ocp.constraints.OUTPUTS, then its TORQUE_OUTPUTS (tests/test_problems.py checks
+#: that they are the library's; written here so that the schema imports nothing heavy)
+CONSTRAINT_KEYS = ("tip_deflection", "hub_speed", "hub_acceleration", "root_moment", "base_X", "base_Y",
+                   "base_displacement", "torque", "torque_rate")
 
 SCHEMA: dict[str, dict[str, type]] = {
     "problem": {"name": str, "description": str, "task": str},
@@ -28,7 +34,9 @@ SCHEMA: dict[str, dict[str, type]] = {
     "ocp": {"angle": float, "angle_deg": float, "duration": float, "torque_bound": float, "rate_bound": float,
             "zero_end_torque": bool, "objective": dict, "intervals": int, "degree": int, "scheme": str,
             "residual_tol": float, "max_intervals": int, "coast": float, "max_time": float, "smoothing": list,
-            "compare": list, "base": str, "method": str, "richer_modes": int, "converged": bool, "max_modes": int},
+            "compare": list, "base": str, "method": str, "richer_modes": int, "converged": bool, "max_modes": int,
+            "initial_state": State, "initial_torque": list, "final_state": State, "start": dict},
+    "constraints": {k: Bound for k in CONSTRAINT_KEYS},
     "robust": {"rigidity_factors": list, "base_stiffness_factors": list, "tip_masses": list, "measure": str,
                "weight": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
@@ -39,9 +47,11 @@ SCHEMA: dict[str, dict[str, type]] = {
 }
 #: [ocp] keys of task rest_to_rest that task closed_loop does not read
 CLOSED_LOOP_UNUSED_OCP_KEYS = ("residual_tol", "max_intervals", "converged", "max_modes", "compare")
+#: [ocp] keys of a start or an end other than rest (task rest_to_rest only)
+BOUNDARY_OCP_KEYS = ("initial_state", "initial_torque", "start", "final_state")
 TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
-TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust"), "minimum_time": ("ocp",),
+TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust", "constraints"), "minimum_time": ("ocp",),
                "campbell": ("campbell",), "floquet": ("floquet",), "closed_loop": ("ocp", "closed_loop"),
                "sweep": ("sweep",)}
 

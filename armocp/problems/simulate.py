@@ -16,35 +16,36 @@ from .check import _angle, _suggest
 __all__: list[str] = []
 
 
-def _torque(tq: dict[str, Any], params: ArmParameters, check: Any) -> tuple[TorqueInput, float]:
-    """[torque] of a simulate task: the torque and the end of the manoeuvre [s]; the torque classes state the rules."""
+def _torque(tq: dict[str, Any], params: ArmParameters, check: Any, table: str = "torque") -> tuple[TorqueInput, float]:
+    """[torque] of a simulate task (or a table like it, e.g. ocp.start.torque: ``table`` names it in the messages): the
+    torque and the end of the manoeuvre [s]; the torque classes state the rules."""
     allowed_by_kind = {"cycloidal": {"kind", "angle", "angle_deg", "duration"},
                        "tabulated": {"kind", "t", "torque", "interpolation"},
                        "constant": {"kind", "value"}}
-    kind = check(_validate.choice, "torque.kind", tq.get("kind", "cycloidal"), allowed_by_kind)
+    kind = check(_validate.choice, f"{table}.kind", tq.get("kind", "cycloidal"), allowed_by_kind)
     extra = set(tq) - allowed_by_kind[kind]
     if extra:
-        raise check.fail(f"torque.{sorted(extra)[0]}", f"not used by torque kind {kind!r}; "
+        raise check.fail(f"{table}.{sorted(extra)[0]}", f"not used by torque kind {kind!r}; "
                                                       f"allowed: {', '.join(sorted(allowed_by_kind[kind]))}")
     if kind == "cycloidal":
-        angle, angle_key = _angle(tq, "torque", check)
+        angle, angle_key = _angle(tq, table, check)
         duration = tq.get("duration", 5.0)
         torque = check.build(lambda: cycloidal_torque(params, angle, duration),
-                             {"angle": angle_key, "duration": "torque.duration"}, "torque")
+                             {"angle": angle_key, "duration": f"{table}.duration"}, table)
         return torque, float(duration)
     if kind == "tabulated":
         if "t" not in tq or "torque" not in tq:
-            raise check.fail("torque", "kind 'tabulated' needs both t [s] and torque [N m] lists")
-        t = [check(_validate.real, f"torque.t[{i}]", v, unit="s") for i, v in enumerate(tq["t"])]
-        y = [check(_validate.real, f"torque.torque[{i}]", v, unit="N m") for i, v in enumerate(tq["torque"])]
-        interpolation = check(_validate.choice, "torque.interpolation", tq.get("interpolation", "linear"),
+            raise check.fail(table, "kind 'tabulated' needs both t [s] and torque [N m] lists")
+        t = [check(_validate.real, f"{table}.t[{i}]", v, unit="s") for i, v in enumerate(tq["t"])]
+        y = [check(_validate.real, f"{table}.torque[{i}]", v, unit="N m") for i, v in enumerate(tq["torque"])]
+        interpolation = check(_validate.choice, f"{table}.interpolation", tq.get("interpolation", "linear"),
                               ("linear", "cubic"))
         torque = check.build(lambda: TabulatedTorque(t, y, kind=interpolation),
-                             {"kind": "torque.interpolation", "t": "torque.t"}, "torque")
+                             {"kind": f"{table}.interpolation", "t": f"{table}.t"}, table)
         return torque, float(t[-1])
     if "value" not in tq:
-        raise check.fail("torque.value", "kind 'constant' needs value [N m]")
-    torque = check.build(lambda: ConstantTorque(tq["value"]), {"value": "torque.value"}, "torque.value")
+        raise check.fail(f"{table}.value", "kind 'constant' needs value [N m]")
+    torque = check.build(lambda: ConstantTorque(tq["value"]), {"value": f"{table}.value"}, f"{table}.value")
     # a torque that never stops has no "after the manoeuvre" (zero: the free response from the initial state)
     return torque, 0.0 if float(tq["value"]) == 0.0 else math.inf
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -54,20 +58,24 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
                           for _, _, params in variants)
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
-                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))
+                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0),
+                    constraints=o.get("constraints", {}), **o.get("boundary", {}))
     if o["converged"]:        # the design model is the ladder's last: the baselines are replayed after the solve
         res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
         model = ArmModel(problem.params, res.stats["mode_ladder"][-1][0]) if res.stats.get("mode_ladder") else model
         baselines = _Baselines(problem, model, o["duration"], len(res.richer_modes) - model.n_modes if res.richer else 0)
-        _write_files(problem, res, baselines, out)
+        with baselines.replaying():
+            _write_files(problem, res, baselines, out)
+            summary = _ocp_summary(problem, model, res, baselines)
     else:
-        res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
-                            progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
-                            richer_modes=o["richer_modes"])
         baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
-        _write_files(problem, res, baselines, out)
-    summary = _ocp_summary(problem, model, res, baselines)
+        with baselines.replaying():       # beside the solve
+            res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
+                                progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
+                                richer_modes=o["richer_modes"])
+            _write_files(problem, res, baselines, out)
+            summary = _ocp_summary(problem, model, res, baselines)
     if robust_models:
         summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
                              for (key, value, _), rv in zip(variants, res.robust)]
@@ -98,67 +106,103 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
 
     o = problem.options
     model = problem.model()
-    res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"], residual_tol=o["residual_tol"],
-                       method=o["method"], smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
-                       coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
     baselines = _Baselines(problem, model, cycloid_duration(model, o["angle"], o["torque_bound"]), o["richer_modes"])
-    _write_files(problem, res, baselines, out)
-    return _ocp_summary(problem, model, res, baselines)
+    with baselines.replaying():       # beside the solve
+        res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"],
+                           residual_tol=o["residual_tol"], method=o["method"],
+                           smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
+                           coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
+        _write_files(problem, res, baselines, out)
+        return _ocp_summary(problem, model, res, baselines)
 
 
 class _Baselines:
     """The baseline torques of an OCP task (``[ocp] compare``: the paper's cycloid, input shapers), replayed as the
-    verification replays the optimum, on the design model and on ``richer`` more modes (0: none), after the solve.
+    verification replays the optimum (:func:`armocp.report.replay`), on the design model and on ``richer`` more
+    modes (0: none).
 
-    :func:`armocp.report.replay_all` runs the replays side by side on the cores (CasADi lets go of Python's lock
-    while it integrates); the trajectories are the same, bit for bit, as replays one after another. Nothing runs
-    beside the solve: a simulation captures the process's stderr while it runs (CasADi writes there), which would
-    swallow what the solve prints (``--verbose``, a progress bar) and, after a solve that raised, the next task's.
+    Inside :meth:`replaying` the replays run in threads, side by side on the cores (CasADi lets go of Python's lock
+    while it integrates), beside whatever the task does meanwhile (the solve): the same trajectories, bit for bit, as
+    replays one after another, the design model's first. A simulation captures only its own thread's stderr, so what
+    the solve prints meanwhile (``--verbose``, a progress bar) stays on the terminal. A task whose OCP left no torque
+    uses none of them: the replays not started are cancelled and a shaping error is not raised.
     """
 
     def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
         self._problem, self._model, self._paper_duration, self.richer = problem, model, paper_duration, richer
-        self.torques: dict[str, tuple[Any, float]] = {}
-        self._trajectories: list[Any] | None = None
+        self._torques: dict[str, tuple[Any, float]] = {}
+        self._replays: list[Future[Any]] = []
+        self._error: Exception | None = None
+        self._pool: ThreadPoolExecutor | None = None
 
-    def runs(self, *, with_richer: bool) -> dict[str, tuple[Any, float, Any, Any]]:
-        """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None);
-        shaped and replayed on the first call (a task whose OCP left no torque shapes and replays nothing)."""
-        if self._trajectories is None:
-            from ..inputs import cycloidal_torque
-            from ..ocp import richer_model
-            from ..report import replay_all
-            from ..shaping import shaped_torque
+    @contextlib.contextmanager
+    def replaying(self) -> Iterator[None]:
+        """Shape the baselines and replay them in threads while the block runs; at its end, the replays not started
+        are cancelled and the running ones waited for (nothing of the task runs on after it)."""
+        try:
+            self._start()
+            yield
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
 
-            o, model = self._problem.options, self._model
+    def _start(self) -> None:
+        from ..inputs import cycloidal_torque
+        from ..ocp import richer_model
+        from ..report import replay
+        from ..shaping import shaped_torque
+
+        o, model = self._problem.options, self._model
+        try:
             paper = cycloidal_torque(model, o["angle"], self._paper_duration)
             for name in o["compare"]:
                 T = paper if name == "paper" else shaped_torque(model, paper, name)
-                self.torques[name] = (T, self._paper_duration if name == "paper" else T.duration)
+                self._torques[name] = (T, self._paper_duration if name == "paper" else T.duration)
             models = [model] + ([richer_model(model, self.richer)] if self.richer else [])
-            self._trajectories = replay_all([(m, T, te) for m in models for T, te in self.torques.values()],
-                                            coast=o["coast"])
-        trajs = self._trajectories
-        n = len(self.torques)
+        except Exception as err:          # raised where a baseline is asked for (not if the OCP left no torque)
+            self._error = err
+            return
+        cases = [(m, T, te) for m in models for T, te in self._torques.values()]
+        if not cases:
+            return
+        self._pool = ThreadPoolExecutor(min(os.cpu_count() or 1, len(cases)), thread_name_prefix="armocp-baselines")
+        self._replays = [self._pool.submit(replay, m, T, te, coast=o["coast"]) for m, T, te in cases]
+
+    @property
+    def torques(self) -> dict[str, tuple[Any, float]]:
+        """name -> (torque, end of the manoeuvre [s]), in the order of ``[ocp] compare``."""
+        if self._error is not None:
+            raise self._error
+        return self._torques
+
+    def runs(self, *, with_richer: bool) -> dict[str, tuple[Any, float, Any, Any]]:
+        """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None);
+        waits for the replays it returns (a failed one raises its error, the first in order)."""
+        torques = self.torques
+        n = len(torques)
+        trajs = [f.result() for f in self._replays[:2 * n if with_richer and self.richer else n]]
         return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
-                for k, (name, (T, te)) in enumerate(self.torques.items())}
+                for k, (name, (T, te)) in enumerate(torques.items())}
 
 
 def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path) -> None:
     """The files of an OCP task (none when no torque came out): the optimum's verified trajectory, ``torque.csv``
-    (every torque on one grid) and ``comparison.png`` (every torque on the design model)."""
+    (every torque on one grid) and ``comparison.png`` (every torque on the design model), in that order: the
+    baselines' replays are waited for only by the last."""
     v = res.verification
     if v is None:
         return
-    runs = {**baselines.runs(with_richer=False), "optimal": (res.torque, res.final_time, v.trajectory, None)}
     _save_trajectory(problem, v.trajectory, out, f"{problem.name}: optimal torque, verified")
-    names = list(runs)
+    torques = {**baselines.torques, "optimal": (res.torque, res.final_time)}
+    names = list(torques)
     if problem.outputs["csv"]:
         t = v.trajectory.t
-        np.savetxt(out / "torque.csv", np.column_stack([t] + [runs[n][0](t) for n in names]), delimiter=",",
+        np.savetxt(out / "torque.csv", np.column_stack([t] + [torques[n][0](t) for n in names]), delimiter=",",
                    header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
     if problem.outputs["plots"]:
         from ..plotting import plot_trajectory
+        runs = {**baselines.runs(with_richer=False), "optimal": (res.torque, res.final_time, v.trajectory, None)}
         plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
                         title=f"{problem.name}: optimal and baseline torques", labels=names)
 
@@ -174,13 +218,14 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
                                        "verification_time", "richer_verification_time", "nlp_cached",
                                        "n_variables", "n_constraints", "intervals", "degree", "scheme",
                                        "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
-                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder")
+                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder", "tightened")
              if k in res.stats}
     if v is None:            # no torque came out (e.g. bounds found infeasible before any simulation)
         summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost,
                           "cost_unit": COST_UNIT[problem.task], "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"],
                           "rate_bound_Nm_s": o["rate_bound"], "stats": stats, "verification": None, "richer": None,
                           "design_modes": list(model.modes), "residual_tol_m": o["residual_tol"]}
+        summary["ocp"].update(_constraints_and_ends(problem, model, res))
         summary["residual_definition"] = RESIDUAL_DEFINITION
         summary["comparison"] = {}
         return summary
@@ -195,6 +240,7 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
     rich = res.richer
     summary["ocp"]["design_modes"] = list(model.modes)
     summary["ocp"]["residual_tol_m"] = o["residual_tol"]
+    summary["ocp"].update(_constraints_and_ends(problem, model, res))
     summary["ocp"]["richer"] = None if rich is None else {
         "modes": list(res.richer_modes), "residual_tip_amplitude_m": rich.residual_tip_amplitude,
         "residual_base_amplitude_m": rich.residual_base_amplitude, "final_angle_error_rad": rich.final_angle_error,
@@ -256,3 +302,36 @@ def best_torque(comparison: dict[str, dict[str, Any]]) -> dict[str, Any]:
                    f"optimal one ({opt:.3g} m): the optimal torque is not the best here (designed on fewer modes than "
                    "the arm needs, or its residual is at the verification's floor)")
     return {"design": design, "richer": richer, "optimal_is_best": judged == "optimal", "verdict": verdict}
+
+
+def _constraints_and_ends(problem: Problem, model: ArmModel, res: Any) -> dict[str, Any]:
+    """The summary's ``constraints`` (each path constraint's bounds [its unit] and its verified extremes on the design
+    and the richer model, from ``Verification.constraints``) and, for a manoeuvre that does not go from rest to
+    rest, ``start`` and ``end`` (the states by name, the torque's start)."""
+    o = problem.options
+    v, rich = res.verification, res.richer
+
+    def checked(c: Any) -> dict[str, Any]:
+        return {"largest": c.largest, "t_largest_s": c.t_largest, "smallest": c.smallest, "t_smallest_s": c.t_smallest,
+                "extreme": c.extreme, "t_extreme_s": c.t_extreme, "violation": c.violation,
+                "t_violation_s": c.t_violation, "satisfied": c.satisfied}
+
+    from ..ocp.constraints import OUTPUTS
+    rows = []
+    for k, (name, (lo, hi)) in enumerate(o.get("constraints", {}).items()):
+        design = v.constraints[k] if v is not None and k < len(v.constraints) else None
+        richer = rich.constraints[k] if rich is not None and k < len(rich.constraints) else None
+        rows.append({"name": name, "unit": OUTPUTS[name], "lower": lo, "upper": hi,
+                     "design": None if design is None else checked(design),
+                     "richer": None if richer is None else checked(richer)})
+    out: dict[str, Any] = {"constraints": rows}
+    b = o.get("boundary", {})
+    if b:
+        names = model.state_names
+        x0 = b.get("initial_state")
+        T0, dT0 = b.get("initial_torque", (0.0, 0.0))
+        out["start"] = {"state": None if x0 is None else dict(zip(names, x0)), "torque_Nm": T0, "torque_rate_Nm_s": dT0,
+                        "simulated": o.get("start")}
+        xf = b.get("final_state")
+        out["end"] = {"state": None if xf is None else dict(zip(names, xf))}
+    return out
