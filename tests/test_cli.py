@@ -363,3 +363,33 @@ def test_a_bad_bound_exits_2_naming_the_option_and_writes_nothing(argv, message,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("armocp: error: ") and message in err, err
     assert not out.exists() and not list(tmp_path.glob(".o.*"))
+
+
+def test_a_bound_exceeded_is_printed_with_its_excess_and_one_sided_bounds_as_given(capsys):
+    from armocp.cli.printing import _print_constraints
+
+    def check(extreme, t, violation):
+        return {"extreme": extreme, "t_extreme_s": t, "violation": violation, "satisfied": violation == 0.0}
+    o = {"constraints": [
+        {"name": "tip_deflection", "unit": "m", "lower": -0.01, "upper": 0.01, "design": check(0.0100036, 3.5, 3.6e-6),
+         "richer": check(0.0101, 3.51, 1e-4)},
+        {"name": "hub_speed", "unit": "rad/s", "lower": None, "upper": 0.12, "design": check(0.11, 2.5, 0.0),
+         "richer": None},
+        {"name": "root_moment", "unit": "N m", "lower": -50.0, "upper": None, "design": None, "richer": None}]}
+    _print_constraints(o, 5, 7)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["path", "constraint", "bound", "verified,", "5", "modes", "verified,", "7", "modes"]
+    assert lines[1].split() == ["tip_deflection", "|y|", "<=", "10.00", "mm", "10.00", "mm", "at", "3.500", "s", "OVER",
+                                "by", "3.600", "um", "10.10", "mm", "at", "3.510", "s", "OVER", "by", "100.0", "um"]
+    assert lines[2].split() == ["hub_speed", "y", "<=", "0.1200", "rad/s", "0.1100", "rad/s", "at", "2.500", "s", "-"]
+    assert lines[3].split() == ["root_moment", "y", ">=", "-50.00", "N", "m", "-", "-"]
+
+
+def test_a_bad_start_in_a_file_exits_2_and_writes_nothing(tmp_path, capsys):
+    f = tmp_path / "start.toml"
+    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[ocp]\ninitial_state = [0.0, 0.1, 0.2]\n")
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"armocp: error: {f}: ocp.initial_state: has 3 entries; allowed: 8") and len(err.splitlines()) == 1
+    assert not out.exists() and not list(tmp_path.glob(".out.*"))

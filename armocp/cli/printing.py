@@ -138,14 +138,14 @@ def _print_constraints(o: dict[str, Any], n_design: int, n_richer: int) -> None:
         text = f"{_value(c['extreme'], unit)} at {c['t_extreme_s']:.3f} s"
         return text if c["satisfied"] else f"{text} OVER by {_value(c['violation'], unit)}"
 
-    widths = (20, 24, 36)
     head = ["path constraint", "bound", f"verified, {_modes(n_design)}"] + ([f"verified, {_modes(n_richer)}"]
                                                                              if n_richer else [])
-    print("  " + "".join(f"{h:<{w}s}" for h, w in zip(head, widths)) + (head[3] if n_richer else ""))
-    for r in rows:
-        cells = [r["name"], _bound(r["lower"], r["upper"], r["unit"]), cell(r["design"], r["unit"])]
-        line = "".join(f"{c:<{w}s}" for c, w in zip(cells, widths))
-        print(("  " + line + (cell(r["richer"], r["unit"]) if n_richer else "")).rstrip())
+    table = [[r["name"], _bound(r["lower"], r["upper"], r["unit"]), cell(r["design"], r["unit"])]
+             + ([cell(r["richer"], r["unit"])] if n_richer else []) for r in rows]
+    # each column as wide as its widest cell (an excess widens one), the last one unpadded
+    widths = [max(w, *(len(row[k]) + 2 for row in table)) for k, w in enumerate((20, 24, 36))][:len(head) - 1]
+    for cells in [head, *table]:
+        print(("  " + "".join(f"{c:<{w}s}" for c, w in zip(cells, widths)) + cells[-1]).rstrip())
 
 
 def _robust_label(entry: dict[str, Any]) -> str:
