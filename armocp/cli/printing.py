@@ -62,7 +62,7 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
         print("  start                    " + (f"where the {sim['torque']} torque brings the arm at t = {sim['time_s']:g} s: "
                                                 if sim else "")
               + f"theta {math.degrees(x.get('theta', 0.0)):.4f} deg, theta' {x.get('theta_dot', 0.0):.4g} rad/s, "
-              f"T {start['torque_Nm']:.4g} N m, T' {start['torque_rate_Nm_s']:.4g} N m/s")
+              f"T {start['torque_Nm']:.4f} N m, T' {start['torque_rate_Nm_s']:.4f} N m/s")
     for modes, d, rmodes, r in st.get("mode_ladder", []):
         print(f"  converged design         modes {list(modes)}: {_length(d)}; on modes {list(rmodes)}: {_length(r)}")
     if "smoothing" in st:
