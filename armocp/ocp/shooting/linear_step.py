@@ -21,7 +21,7 @@ from ..._quiet import captured_output
 from ...model import ArmModel
 from ..problem import RestToRest, SingleShooting, _torque_scale
 
-__all__ = ["default_intervals", "torque_knots", "linear_feasible"]
+__all__ = ["default_intervals", "torque_knots", "linear_feasible", "jerk_unit"]
 
 #: weight of the squared residual tip amplitude (per um^2) against the O(1) manoeuvre objective
 VIBRATION_WEIGHT = 1e10
@@ -125,22 +125,95 @@ def _propagate(system: Callable[[int], tuple[NDArray, NDArray]], h: NDArray, *, 
     """
     P = h.size
     nz = terminal.shape[1]
-    n2 = nz - 2
     S = np.empty((terminal.shape[0], P))
     prop = terminal                      # the propagation from the end of interval k to t_f
     E = None
     for k in range(P - 1, -1, -1):
         if E is None or not constant or h[k] != h[k + 1]:
-            A_k, b_k = system(k)
-            A = np.zeros((nz + 1, nz + 1))
-            A[:n2, :n2] = A_k
-            A[:n2, n2] = b_k
-            A[n2, n2 + 1] = 1.0                  # T' = dT/dt
-            A[n2 + 1, nz] = 1.0                  # jerk drives T'
-            E = scipy.linalg.expm(A * h[k])
+            E = scipy.linalg.expm(_augmented(*system(k)) * h[k])
         S[:, k] = prop @ E[:nz, nz]
         prop = prop @ E[:nz, :nz]
     return S
+
+
+def _augmented(A_k: NDArray, b_k: NDArray) -> NDArray:
+    """The generator of (x, T, T', jerk) with x' = A x + b T, T' = dT/dt, the jerk driving T' (and constant)."""
+    n2 = A_k.shape[0]
+    nz = n2 + 2
+    A = np.zeros((nz + 1, nz + 1))
+    A[:n2, :n2] = A_k
+    A[:n2, n2] = b_k
+    A[n2, n2 + 1] = 1.0                  # T' = dT/dt
+    A[n2 + 1, nz] = 1.0                  # jerk drives T'
+    return A
+
+
+def _free_response(lin: _Linear, a0: NDArray, duration: float) -> NDArray:
+    """The linear model's (z, T, T') at t = duration from a0 = (z(0), T(0), T'(0)) with no jerk."""
+    return scipy.linalg.expm(_augmented(lin.A, lin.B[:, 0]) * duration)[:-1, :-1] @ a0
+
+
+class _SampleSensitivity:
+    """(x, T, T') at the points of a uniform time grid as affine maps of the jerks, exact for a linear system.
+
+    ``system(k)`` is (A, b) held on torque piece k (as in :func:`_propagate`); the state at t = 0 is ``a0``.
+    :meth:`at` gives, for grid points i, the matrix [a_free(t_i) | d a(t_i) / d u_k] (column 0 the response to
+    a0 and no jerk, then one column per unit jerk on each piece). Exact discretisation: the state at each knot by
+    a forward pass (one exponential per piece), a grid point by the exponential of its offset in its piece
+    (the first grid point of each piece by its own exponential, the next ones by powers of the grid step's:
+    with a constant system, two exponentials per piece and one for the step).
+    """
+
+    def __init__(self, system: Callable[[int], tuple[NDArray, NDArray]], knots: NDArray, grid: NDArray, a0: NDArray,
+                 *, constant: bool = False) -> None:
+        self.system, self.knots, self.grid, self.constant = system, knots, grid, constant
+        h = np.diff(knots)
+        P = h.size
+        na = a0.size
+        self.na, self.P = na, P
+        self.dt = float(grid[1] - grid[0])
+        self.K = np.zeros((P + 1, na, P + 1))               # [free | per unit jerk] at each knot
+        self.K[0, :, 0] = a0
+        self._gen: dict[int, NDArray] = {}
+        for k in range(P):
+            E = scipy.linalg.expm(self._generator(k) * h[k])
+            self.K[k + 1] = E[:na, :na] @ self.K[k]
+            self.K[k + 1, :, 1 + k] += E[:na, na]
+        self.piece = np.clip(np.searchsorted(knots, grid, side="right") - 1, 0, P - 1)
+        self.first = np.searchsorted(grid, knots[:-1] - 1e-12 * self.dt, side="left")   # first grid point of each piece
+        self._start: dict[int, NDArray] = {}
+        self._powers: dict[int, list[NDArray]] = {}
+
+    def _generator(self, k: int) -> NDArray:
+        key = 0 if self.constant else k
+        if key not in self._gen:
+            self._gen[key] = _augmented(*self.system(k))
+        return self._gen[key]
+
+    def _offset(self, k: int, j: int) -> NDArray:
+        """exp(generator_k (t_(first_k + j) - t_k))."""
+        if k not in self._start:
+            tau0 = max(0.0, float(self.grid[self.first[k]] - self.knots[k]))
+            self._start[k] = scipy.linalg.expm(self._generator(k) * tau0)
+        key = 0 if self.constant else k
+        powers = self._powers.setdefault(key, [np.eye(self.na + 1)])
+        while len(powers) <= j:
+            if len(powers) == 1:
+                powers.append(scipy.linalg.expm(self._generator(k) * self.dt))
+            else:
+                powers.append(powers[-1] @ powers[1])
+        return powers[j] @ self._start[k]
+
+    def at(self, indices: NDArray) -> NDArray:
+        """shape (n, n_a, P + 1): [free | per unit jerk] at the grid points ``indices``."""
+        out = np.empty((len(indices), self.na, self.P + 1))
+        na = self.na
+        for row, i in enumerate(indices):
+            k = int(self.piece[i])
+            E = self._offset(k, int(i - self.first[k]))
+            out[row] = E[:na, :na] @ self.K[k]
+            out[row, :, 1 + k] += E[:na, na]
+        return out
 
 
 def _torque_maps(h: NDArray) -> tuple[NDArray, NDArray]:
@@ -155,49 +228,70 @@ def _torque_maps(h: NDArray) -> tuple[NDArray, NDArray]:
     return Lt, Ld
 
 
-def _objective(problem: RestToRest, h: NDArray, *, Lt: NDArray, Ld: NDArray, u_n: float) -> NDArray:
-    """H (P, P) with J = 1/2 v^T H v, v = u / u_n: the collocation method's normalised objective."""
+def _objective(problem: RestToRest, h: NDArray, *, Lt: NDArray, Ld: NDArray, u_n: float) -> tuple[NDArray, NDArray]:
+    """Rows R (n_rows, P) and offsets c with J = 1/2 |R v + c|^2, v = u / u_n: the collocation method's normalised
+    objective (effort and rate by 3-point Gauss quadrature on each piece, exact; the torque starting at
+    ``problem.initial_torque``, whence c)."""
     w = problem.objective
-    T_n = _torque_scale(problem.model, problem.angle, problem.duration)
+    T_n = _torque_scale(problem.model, problem.rotation, problem.duration)
     dT_n = T_n / problem.duration * 2 * math.pi
+    T0, dT0 = problem.initial_torque
     P = h.size
-    H = np.zeros((P, P))
+    t0 = np.r_[0.0, np.cumsum(h)][:-1]
+    rows, offsets = [], []
     if w.get("jerk", 0.0):
-        H += 2 * w["jerk"] * np.diag(h)
+        rows.append(np.diag(np.sqrt(2 * w["jerk"] * h)))
+        offsets.append(np.zeros(P))
     xg, wg = np.polynomial.legendre.leggauss(3)
-    for k in range(P):
-        jk = np.zeros(P)
-        jk[k] = 1.0
-        for sq, wq in zip(0.5 * (xg + 1.0) * h[k], 0.5 * h[k] * wg):
-            if w.get("effort", 0.0):
-                row = (Lt[k] + Ld[k] * sq + 0.5 * jk * sq * sq) * u_n / T_n
-                H += 2 * w["effort"] * wq * np.outer(row, row)
-            if w.get("rate", 0.0):
-                row = (Ld[k] + jk * sq) * u_n / dT_n
-                H += 2 * w["rate"] * wq * np.outer(row, row)
-    return H
+    for name, scale in (("effort", T_n), ("rate", dT_n)):
+        if not w.get(name, 0.0):
+            continue
+        R, c = np.zeros((3 * P, P)), np.zeros(3 * P)
+        for k in range(P):
+            for q, (sq, wq) in enumerate(zip(0.5 * (xg + 1.0) * h[k], 0.5 * h[k] * wg)):
+                f = math.sqrt(2 * w[name] * wq) / scale
+                if name == "effort":
+                    R[3 * k + q] = f * (Lt[k] + Ld[k] * sq) * u_n
+                    R[3 * k + q, k] += f * 0.5 * sq * sq * u_n
+                    c[3 * k + q] = f * (T0 + dT0 * (t0[k] + sq))
+                else:
+                    R[3 * k + q] = f * Ld[k] * u_n
+                    R[3 * k + q, k] += f * sq * u_n
+                    c[3 * k + q] = f * dT0
+        rows.append(R)
+        offsets.append(c)
+    if not rows:
+        return np.zeros((0, P)), np.zeros(0)
+    return np.vstack(rows), np.concatenate(offsets)
 
 
-def _bound_rows(problem: RestToRest, h: NDArray, *, Lt: NDArray, Ld: NDArray, u_n: float) -> tuple[NDArray, NDArray]:
-    """Rows L and limits l (|L v| <= l) of the torque and rate bounds, whole intervals included."""
+def _bound_rows(problem: RestToRest, h: NDArray, *, Lt: NDArray, Ld: NDArray, u_n: float
+                ) -> tuple[NDArray, NDArray, NDArray]:
+    """Rows L and limits (lower <= L v <= upper) of the torque and rate bounds, whole intervals included (the
+    torque starting at ``problem.initial_torque``)."""
     P = Lt.shape[1]
-    rows, lim = [], []
+    T0, dT0 = problem.initial_torque
+    t = np.r_[0.0, np.cumsum(h)]
+    rows, off, lim = [], [], []
     if math.isfinite(problem.torque_bound):
         # T is quadratic on each interval: |T| <= max(|T_k|, |T_k+1|) + |u| h^2 / 8 (as in collocation)
         for k in range(P):
             dev = np.zeros(P)
             dev[k] = h[k] ** 2 / 8
-            for end in (Lt[k], Lt[k + 1]):
+            for j, end in ((k, Lt[k]), (k + 1, Lt[k + 1])):
                 for sgn in (1.0, -1.0):
                     rows.append((end + sgn * dev) * u_n)
+                    off.append(T0 + dT0 * t[j])
                     lim.append(problem.torque_bound)
     if math.isfinite(problem.rate_bound):
         for k in range(1, P):
             rows.append(Ld[k] * u_n)
+            off.append(dT0)
             lim.append(problem.rate_bound)
     if not rows:
-        return np.zeros((0, P)), np.zeros(0)
-    return np.array(rows), np.array(lim)
+        return np.zeros((0, P)), np.zeros(0), np.zeros(0)
+    off_, lim_ = np.array(off), np.array(lim)
+    return np.array(rows), -lim_ - off_, lim_ - off_
 
 
 def _psd_sqrt(A: NDArray) -> NDArray:
@@ -206,75 +300,99 @@ def _psd_sqrt(A: NDArray) -> NDArray:
     return (V * np.sqrt(np.clip(lam, 0.0, None))).T
 
 
+#: a bound in the QP that is not there (qpOASES's infinity)
+_NO_BOUND = 1e20
+
+
 @dataclasses.dataclass(frozen=True)
 class _Step:
     """The quadratic programme of one step d from the jerks v (per unit u_n) with the terminal residual r:
 
-        min 1/2 |Hr (v + d)|^2 + weight/2 |Qr (r + S d)|^2  s.t.  the ``exact`` rows of r + S d = 0,
-                                                                  |L (v + d)| <= lim,
+        min 1/2 |Hr (v + d) + c|^2 + weight/2 |Qr (r + S d)|^2 + 1/2 |r_ls + G_ls d|^2
+        s.t.  the ``exact`` rows of r + S d = 0,  lower <= L (v + d) <= upper,  lo <= G d <= hi,
 
-    with Hr' Hr = H (the manoeuvre's objective) and Qr' Qr = Q (the weighted residual tip amplitudes). The
-    sensitivities S change from step to step (Broyden, relinearisation), so they are an argument of
-    :meth:`solve`; the rest is fixed for a solve.
+    with 1/2 |Hr v + c|^2 the manoeuvre's objective and Qr' Qr = Q (the weighted residual tip amplitudes). The
+    sensitivities S change from step to step (Broyden, relinearisation), and so do the rows of what is
+    sampled along the trajectory (path constraints G, Gauss-Newton rows of the vibration G_ls): they are
+    arguments of :meth:`solve`; the rest is fixed for a solve.
 
     Attributes
     ----------
-    Hr : ndarray, shape (P, P)
-        Square root of the objective's Hessian.
+    Hr : ndarray, shape (n_obj, P)
+        Rows of the objective.
+    c : ndarray, shape (n_obj,)
+        Their offsets (the torque's start).
     Qr : ndarray, shape (n_q, n_z)
         Weighted rows of the residual tip amplitudes [um] over the first n_z rows of r.
     exact : ndarray of int
         Rows of r + S d that must vanish (the rigid-body conditions, T and T' at the end).
     L : ndarray, shape (n_bounds, P)
-        Bound rows, |L (v + d)| <= lim (none: shape (0, P)).
-    lim : ndarray, shape (n_bounds,)
+        Bound rows (none: shape (0, P)).
+    lower, upper : ndarray, shape (n_bounds,)
         Their limits.
     weight : float
         Weight of the residual term.
     """
 
     Hr: NDArray
+    c: NDArray
     Qr: NDArray
     exact: NDArray
     L: NDArray
-    lim: NDArray
+    lower: NDArray
+    upper: NDArray
     weight: float = 1.0
 
-    def solve(self, v: NDArray, r: NDArray, *, S: NDArray) -> tuple[NDArray, str]:
+    def solve(self, v: NDArray, r: NDArray, *, S: NDArray, rows: tuple[NDArray, NDArray, NDArray] | None = None,
+              ls: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, str]:
         """The step d and "" (or the QP's failure), solved as a least-squares problem (QR), whose conditioning
-        is that of the square root of the normal equations'."""
-        Hr, Qr, L, lim = self.Hr, self.Qr, self.L, self.lim
+        is that of the square root of the normal equations'.
+
+        ``rows`` = (G, lo, hi): further rows lo <= G d <= hi (+-inf: none); ``ls`` = (G_ls, r_ls): further
+        least-squares rows."""
+        Hr, Qr, L = self.Hr, self.Qr, self.L
         nz = Qr.shape[1]
         Ae, be = S[self.exact], -r[self.exact]
         d_p = np.linalg.lstsq(Ae, be, rcond=None)[0]
         Z = scipy.linalg.null_space(Ae)
         sw = math.sqrt(self.weight)
-        A = np.vstack([Hr @ Z, sw * Qr @ S[:nz] @ Z])
-        b = np.r_[-Hr @ (v + d_p), -sw * Qr @ (r[:nz] + S[:nz] @ d_p)]
+        blocks = [Hr @ Z, sw * Qr @ S[:nz] @ Z]
+        rhs = [-(Hr @ (v + d_p) + self.c), -sw * Qr @ (r[:nz] + S[:nz] @ d_p)]
+        if ls is not None:
+            blocks.append(ls[0] @ Z)
+            rhs.append(-(ls[1] + ls[0] @ d_p))
+        A, b = np.vstack(blocks), np.concatenate(rhs)
         y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
-        if L.shape[0] == 0:
+        Lv = L @ v
+        G, lb, ub = L, self.lower - Lv, self.upper - Lv
+        if rows is not None and rows[0].shape[0]:
+            G, lb, ub = np.vstack([G, rows[0]]), np.r_[lb, rows[1]], np.r_[ub, rows[2]]
+        if G.shape[0] == 0:
             return d_p + Z @ y, ""
-        base = L @ (v + d_p)
-        if np.all(np.abs(base + L @ (Z @ y)) <= lim * (1 + 1e-9)):
+        base = G @ d_p
+        step = base + G @ (Z @ y)
+        if np.all((step >= lb - 1e-9 * np.maximum(1.0, np.abs(lb))) & (step <= ub + 1e-9 * np.maximum(1.0, np.abs(ub)))):
             return d_p + Z @ y, ""            # the bounds are not active
         # with bounds: the QP in whitened coordinates w = Sigma V' y, whose Hessian is the identity (A = U Sigma V'):
         # the conditioning moves into the bound rows, which an active-set method takes well
         U, sig, Vt = np.linalg.svd(A, full_matrices=False)
         keep = sig > 1e-12 * sig[0]
         U, sig, Vt = U[:, keep], sig[keep], Vt[keep]
-        M = (L @ Z) @ (Vt.T / sig)
+        M = (G @ Z) @ (Vt.T / sig)
         qp = {"h": ca.Sparsity.dense(sig.size, sig.size), "a": ca.Sparsity.dense(*M.shape)}
         with captured_output():              # qpOASES prints its banner to stdout
             solver = ca.conic("shooting_qp", "qpoases", qp, {"printLevel": "none", "error_on_fail": False,
                                                              "nWSR": 20000})
-            sol = solver(h=np.eye(sig.size), g=-(U.T @ b), a=M, lba=-lim - base, uba=lim - base)
+            sol = solver(h=np.eye(sig.size), g=-(U.T @ b), a=M, lba=np.clip(lb - base, -_NO_BOUND, _NO_BOUND),
+                         uba=np.clip(ub - base, -_NO_BOUND, _NO_BOUND))
         ok = solver.stats().get("success", False)
         w = np.array(sol["x"]).ravel()
         return d_p + Z @ (Vt.T @ (w / sig)), "" if ok else str(solver.stats().get("return_status", "QP failed"))
 
     def objective(self, v: NDArray, r: NDArray) -> float:
-        """1/2 |Hr v|^2 + 1/2 |Qr r|^2 over the weighted rows of r: what :meth:`solve` minimises, at v itself."""
-        return 0.5 * float(np.sum((self.Hr @ v) ** 2)) + 0.5 * float(np.sum((self.Qr @ r[:self.Qr.shape[1]]) ** 2))
+        """1/2 |Hr v + c|^2 + 1/2 |Qr r|^2 over the weighted rows of r: what :meth:`solve` minimises, at v itself."""
+        return (0.5 * float(np.sum((self.Hr @ v + self.c) ** 2))
+                + 0.5 * float(np.sum((self.Qr @ r[:self.Qr.shape[1]]) ** 2)))
 
 
 def _trajectory_sensitivity(model: ArmModel, h: NDArray, *, x_mid: NDArray, T_mid: NDArray, x_end: NDArray
@@ -304,19 +422,24 @@ def _trajectory_sensitivity(model: ArmModel, h: NDArray, *, x_mid: NDArray, T_mi
     -------
     ndarray, shape (2 n + 2, P)
     """
+    system = _trajectory_system(model, x_mid=x_mid, T_mid=T_mid)
+    steps = 1e-7 * np.maximum(1.0, np.abs(x_end))
+    Jz = np.column_stack([(_terminal(model, x_end + e) - _terminal(model, x_end - e)) / (2 * e[i])
+                          for i, e in enumerate(np.diag(steps))])
+    return _propagate(system, h, terminal=scipy.linalg.block_diag(Jz, np.eye(2)))
+
+
+def _trajectory_system(model: ArmModel, *, x_mid: NDArray, T_mid: NDArray) -> Callable[[int], tuple[NDArray, NDArray]]:
+    """(A_k, b_k) of piece k: the model's exact Jacobian at the state and torque in the middle of the piece."""
     def build() -> ca.Function:
         x, T = ca.MX.sym("x", model.n_states), ca.MX.sym("T")
         ode = model.ode(x, T)
         return ca.Function("ode_jacobian", [x, T], [ca.jacobian(ode, x), ca.jacobian(ode, T)])
     jac = model.cached("ocp.single_shooting.ode_jacobian", build)
-    P = h.size
+    P = x_mid.shape[1]
     A_all, b_all = (np.array(v) for v in jac.map(P)(x_mid, T_mid[None, :]))
     n2 = model.n_states
-    steps = 1e-7 * np.maximum(1.0, np.abs(x_end))
-    Jz = np.column_stack([(_terminal(model, x_end + e) - _terminal(model, x_end - e)) / (2 * e[i])
-                          for i, e in enumerate(np.diag(steps))])
-    return _propagate(lambda k: (A_all[:, k * n2:(k + 1) * n2], b_all[:, k]), h,
-                      terminal=scipy.linalg.block_diag(Jz, np.eye(2)))
+    return lambda k: (A_all[:, k * n2:(k + 1) * n2], b_all[:, k])
 
 
 def linear_feasible(problem: RestToRest, method: SingleShooting | None = None, *, amplitude: float = 1e-9) -> bool:
@@ -343,18 +466,37 @@ def linear_feasible(problem: RestToRest, method: SingleShooting | None = None, *
     P = method.intervals or default_intervals(model)
     knots = torque_knots(tf, P)
     h = np.diff(knots)
-    T_n = _torque_scale(model, problem.angle, tf)
-    u_n = T_n / tf**2 * (2 * math.pi) ** 2
+    u_n = jerk_unit(problem)
     Lt, Ld = _torque_maps(h)
-    L, lim = _bound_rows(problem, h, Lt=Lt, Ld=Ld, u_n=u_n)
+    L, lower, upper = _bound_rows(problem, h, Lt=Lt, Ld=Ld, u_n=u_n)
     lin = _linear(model)
     S = _sensitivity(lin, h) * u_n
     nz = 2 * model.n_dof
-    r = np.zeros(nz + 2)
-    r[model.i_theta] = -problem.angle
+    r = _free_response(lin, _start(problem), tf) - np.r_[_terminal(model, problem.x_final), 0.0, 0.0]
     exact = np.array([lin.i_phi, lin.n + lin.i_phi, nz, nz + 1])
-    step = _Step(Hr=_psd_sqrt(_objective(problem, h, Lt=Lt, Ld=Ld, u_n=u_n)), Qr=math.sqrt(VIBRATION_WEIGHT) * lin.Qr,
-                 exact=exact, L=L, lim=lim)
+    Hr, c = _objective(problem, h, Lt=Lt, Ld=Ld, u_n=u_n)
+    step = _Step(Hr=Hr, c=c, Qr=math.sqrt(VIBRATION_WEIGHT) * lin.Qr, exact=exact, L=L, lower=lower, upper=upper)
     d, error = step.solve(np.zeros(P), r, S=S)
     left = r + S @ d
     return not error and float(np.linalg.norm(lin.Qr @ left[:nz])) * 1e-6 <= amplitude
+
+
+def jerk_unit(problem: RestToRest) -> float:
+    """u_n = T_n (2 pi / duration)^2 [N m/s^2]: the jerk per unit of the step's variables."""
+    return _torque_scale(problem.model, problem.rotation, problem.duration) / problem.duration**2 * (2 * math.pi) ** 2
+
+
+def _start(problem: RestToRest, model: ArmModel | None = None) -> NDArray:
+    """a0 = (z(0), T(0), T'(0)): the problem's start in the hub-fixed frame of ``model`` (default: the design
+    model; another model's states matched by name, those the design model lacks at zero)."""
+    model = model or problem.model
+    x0 = _by_name(problem.x0, problem.model, model)
+    return np.r_[_terminal(model, x0), problem.initial_torque]
+
+
+def _by_name(x: NDArray, source: ArmModel, model: ArmModel) -> NDArray:
+    """A state of ``source`` as one of ``model``: matched by state name (what ``source`` lacks is zero)."""
+    if source is model or source.state_names == model.state_names:
+        return np.asarray(x, dtype=float)
+    names = source.state_names
+    return np.array([x[names.index(nm)] if nm in names else 0.0 for nm in model.state_names])

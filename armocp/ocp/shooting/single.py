@@ -52,28 +52,35 @@ from numpy.typing import NDArray
 from ... import _validate
 from ...errors import IntegrationError, InvalidArgument, InvalidType
 from ...inputs import PiecewiseQuadraticTorque
-from ...model import ArmModel
 from ...simulation import simulate
+from ..constraints import CONSTRAINT_TOLERANCE
 from ..options import SolverOptions
-from ..problem import RestToRest, SingleShooting, _torque_scale
+from ..problem import RestToRest, SingleShooting
 from ..result import OcpResult, Status
 from ..verification import richer_model, verify
 from .linear_step import (
     VIBRATION_WEIGHT,
     _bound_rows,
+    _by_name,
+    _free_response,
     _Linear,
     _linear,
     _objective,
     _psd_sqrt,
+    _SampleSensitivity,
     _sensitivity,
+    _start,
     _Step,
     _terminal,
     _torque_maps,
     _trajectory_sensitivity,
+    _trajectory_system,
     default_intervals,
+    jerk_unit,
     linear_feasible,
     torque_knots,
 )
+from .path import SETTLED_VIOLATION, _Sampled, tightest
 
 __all__ = ["solve_single_shooting"]
 
@@ -90,6 +97,8 @@ RELINEARISATIONS, RELINEARISE_AMPLITUDE = 3, 1e-8
 #: robust designs: the iterations stop when the objective (torque effort + weighted residuals of every model)
 #: changes by less than this fraction of itself in one iteration, with the hub angle within ROBUST_ANGLE [rad]
 ROBUST_SETTLED, ROBUST_ANGLE = 1e-3, 1e-8
+#: with a "vibration" weight the iterations also wait for its value to change by less than this fraction of itself
+VIBRATION_SETTLED = 1e-3
 
 
 def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = None, *,
@@ -140,6 +149,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     if problem.robust_models and problem.robust_measure == "worst":
         raise InvalidArgument("robust_measure='worst': single shooting minimises the summed residuals of the robust "
                               "models; use robust_measure='sum' or Collocation()")
+    if problem.objective.get("motor_energy", 0.0):
+        raise InvalidArgument(f"objective['motor_energy']={problem.objective['motor_energy']!r}: single shooting cannot "
+                              "weigh the motor's energy (int max(T theta', 0) dt is not smooth); use Collocation()")
     method = method or SingleShooting()
     options = options or SolverOptions()
     coast = _validate.positive("coast", coast, unit="s")
@@ -174,24 +186,26 @@ class _SingleShooting:
         self.P = method.intervals or default_intervals(model)
         self.knots = torque_knots(tf, self.P)
         self.h = np.diff(self.knots)
-        T_n = _torque_scale(model, problem.angle, tf)
-        self.u_n = T_n / tf**2 * (2 * math.pi) ** 2
+        self.u_n = jerk_unit(problem)
+        self.T0, self.dT0 = problem.initial_torque
         self.Lt, self.Ld = _torque_maps(self.h)
-        self.H = _objective(problem, self.h, Lt=self.Lt, Ld=self.Ld, u_n=self.u_n)
-        L, lim = _bound_rows(problem, self.h, Lt=self.Lt, Ld=self.Ld, u_n=self.u_n)
-        # the linear models: each model's sensitivities (per unit v) and target, the extra modes' prediction
+        Hr, c = _objective(problem, self.h, Lt=self.Lt, Ld=self.Ld, u_n=self.u_n)
+        if not np.any(c):       # no offset (a start without torque): the square root of the Hessian, P rows
+            Hr, c = _psd_sqrt(Hr.T @ Hr), np.zeros(self.P)
+        L, lower, upper = _bound_rows(problem, self.h, Lt=self.Lt, Ld=self.Ld, u_n=self.u_n)
+        # the linear models: each model's sensitivities (per unit v), free response from the start and target
+        # (hub-fixed frame), the extra modes' prediction
         self.models = problem.models
         self.robust = len(self.models) > 1
         self.lins = [_linear(m) for m in self.models]
         self.Ss = [_sensitivity(lin, self.h) * self.u_n for lin in self.lins]
-        self.targets = []
-        for m in self.models:
-            zt = np.zeros(2 * m.n_dof + 2)
-            zt[m.i_theta] = problem.angle
-            self.targets.append(zt)
+        x_final = problem.x_final
+        self.targets = [np.r_[_terminal(m, _by_name(x_final, model, m)), 0.0, 0.0] for m in self.models]
+        self.free = [_free_response(lin, _start(problem, m), tf) for lin, m in zip(self.lins, self.models)]
+        self.x0s = [_by_name(problem.x0, model, m) for m in self.models]
         self.lin0 = lin0 = self.lins[0]
-        self.S_ext, Qr_ext, self.target_ext = _extra_modes(model, self.h, extra=method.linear_modes, u_n=self.u_n,
-                                                           angle=problem.angle, lin0=lin0)
+        self.S_ext, Qr_ext, self.target_ext = _extra_modes(problem, self.h, extra=method.linear_modes, u_n=self.u_n,
+                                                           lin0=lin0)
         # the stacked system's step: the robust models' residuals join the nominal one's, weighted; the rigid-body
         # conditions and T, T' at the end exact
         weights = ([math.sqrt(VIBRATION_WEIGHT)]
@@ -199,10 +213,31 @@ class _SingleShooting:
         exact = np.array([lin0.i_phi, lin0.n + lin0.i_phi, 2 * lin0.n, 2 * lin0.n + 1])
         exact[2:] = sum(2 * m.n_dof for m in self.models) + self.S_ext.shape[0] + np.array([0, 1])
         Qr = scipy.linalg.block_diag(*[w * lin.Qr for w, lin in zip(weights, self.lins)], weights[0] * Qr_ext)
-        self.step = _Step(Hr=_psd_sqrt(self.H), Qr=Qr, exact=exact, L=L, lim=lim)
+        # a torque shaped by path constraints excites the design modes harder, and a start mid-manoeuvre is a state
+        # of the design model's modes: a richer model's modes differ from them (truncation), so its shared modes are
+        # brought to rest as well, predicted as the design model's measured residual plus the difference of the two
+        # linear models. These rows couple the residual to the richer model's near-cancelling linear prediction,
+        # and Broyden's updates of S (learnt from steps along the valleys that coupling leaves) then did more harm
+        # than good (measured: from the paper's state at 2.5 s, 4e-9 m then 6e-7 m with them, 1.4e-9 m then 3e-10 m
+        # without); S stays the linear model's, relinearised along the trajectory if the iterations stall
+        self.broyden = True
+        if (problem.constraints or not problem.from_rest) and self.S_ext.shape[0] and not self.robust:
+            Qr = self._shared_mode_rows(Qr, weights[0])
+            self.broyden = False
+        exact[2:] = sum(2 * m.n_dof for m in self.models) + self.S_ext.shape[0] + np.array([0, 1])
+        self.step = _Step(Hr=Hr, c=c, Qr=Qr, exact=exact, L=L, lower=lower, upper=upper)
+        # what is sampled along the trajectory (path constraints, the vibration objective), and the sensitivities
+        # of the design model's state on its grid (the model at rest, hub-fixed frame; along a trajectory after a
+        # relinearisation)
+        self.path = _Sampled(problem, self.knots, u_n=self.u_n)
+        self.sens: _SampleSensitivity | None = None
+        self.frame = "hub"
+        if self.path.active:
+            self.sens = _SampleSensitivity(lambda k: (lin0.A, lin0.B[:, 0]), self.knots, self.path.grid,
+                                           _start(problem), constant=True)
         self.t_build = time.perf_counter() - self.t_start
         # the iterations: the current iterate v, its stacked residual r, the sensitivities S, the last step d; the
-        # best iterate so far; the history
+        # best iterate so far; the history; the iterate's simulation on the grid (x, T, T') when sampled
         self.v = np.zeros(self.P)
         self.r = self.S = self.d = self.best_v = self.best_r = np.zeros(0)
         self.qp_error, self.stepped = "", False
@@ -210,7 +245,45 @@ class _SingleShooting:
         self.history: list[tuple[float, float]] = []
         self.objectives: list[float] = []
         self.relinearised: list[int] = []
+        self.violations: list[float] = []
+        self.vibration_costs: list[float] = []
+        self.sampled: tuple[NDArray, NDArray, NDArray] | None = None
+        self.best_sampled: tuple[NDArray, NDArray, NDArray] | None = None
+        self.infeasible = ""
         self.t_solve0 = self.t_start
+
+    def _shared_mode_rows(self, Qr: NDArray, weight: float) -> NDArray:
+        """``Qr`` with rows for the modes the richer model shares with the design model (see :meth:`__init__`);
+        the extra block grows by the design model's linear prediction (rows of the richer one, then its own)."""
+        problem, model, lin0 = self.problem, self.problem.model, self.lin0
+        rich = richer_model(model, self.method.linear_modes)
+        lin_r = _linear(rich)
+        n2d, n2r = 2 * model.n_dof, 2 * rich.n_dof
+        S_d = _sensitivity(lin0, self.h)[:-2] * self.u_n
+        free_d = _free_response(lin0, _start(problem), problem.duration)[:-2]
+        target_d = _terminal(model, problem.x_final) - free_d
+        self.S_ext = np.vstack([self.S_ext, S_d])
+        self.target_ext = np.r_[self.target_ext, target_d]
+        # columns: the design block, then the extra block (richer, then the design's linear prediction)
+        i_ext = Qr.shape[1] - n2r
+        cols = np.array([rich.state_names.index(nm) for nm in model.state_names])
+        cols = np.r_[cols, rich.n_dof + cols][:n2d]
+        n_r, n_d = lin_r.frequencies.size, lin0.frequencies.size
+        rows = []
+        for m, w in enumerate(lin_r.frequencies):
+            k = int(np.argmin(np.abs(lin0.frequencies - w))) if n_d else -1
+            if k < 0 or abs(lin0.frequencies[k] - w) > 0.1 * w:
+                continue
+            for part in (0, 1):                            # the modal position and rate rows
+                qr, qd = lin_r.Qr[part * n_r + m], lin0.Qr[part * n_d + k]
+                sign = 1.0 if float(qr[cols] @ qd) >= 0 else -1.0
+                row = np.zeros(Qr.shape[1] + n2d)
+                row[:n2d] = sign * qd                      # the design model's measured residual
+                row[i_ext:i_ext + n2r] = qr                # the richer model's linear prediction
+                row[i_ext + n2r:] = -sign * qd             # less the design model's
+                rows.append(weight * row)
+        Qr = np.hstack([Qr, np.zeros((Qr.shape[0], n2d))])
+        return np.vstack([Qr] + rows) if rows else Qr
 
     def run(self, *, coast: float, verify_result: bool) -> OcpResult:
         """The solve: the first step, the iterations, the verified result."""
@@ -222,15 +295,28 @@ class _SingleShooting:
         return self._result(status, message, coast=coast, verify_result=verify_result)
 
     # the stacked system
+    def _torque(self, v: NDArray) -> PiecewiseQuadraticTorque:
+        return PiecewiseQuadraticTorque(self.knots, self.T0, self.dT0, v * self.u_n)
+
+    def _end_torque(self, v: NDArray) -> NDArray:
+        """T and T' at t_f under the jerks v."""
+        tf = self.problem.duration
+        return np.array([self.T0 + self.dT0 * tf + self.Lt[-1] @ v * self.u_n, self.dT0 + self.Ld[-1] @ v * self.u_n])
+
     def _residuals(self, v: NDArray) -> list[NDArray]:
-        """Each model's terminal residual (hub-fixed frame; then T, T' at the end) under the torque v, simulated."""
-        torque = _torque(v, self.knots, u_n=self.u_n)
+        """Each model's terminal residual (hub-fixed frame; then T, T' at the end) under the torque v, simulated
+        (the design model's on the grid of what is sampled, kept in ``sampled``)."""
+        torque = self._torque(v)
         tf, rtol = self.problem.duration, self.method.rtol
         out = []
-        for m, zt in zip(self.models, self.targets):
-            tr = simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=rtol, atol=rtol * 1e-3)
+        for j, (m, zt, x0) in enumerate(zip(self.models, self.targets, self.x0s)):
+            grid = self.path.grid if j == 0 and self.path.active else np.array([0.0, tf])
+            tr = simulate(m, torque, tf, t_eval=grid, x0=x0, rtol=rtol, atol=rtol * 1e-3)
+            if j == 0 and self.path.active:
+                t = tr.t
+                self.sampled = (tr.x, np.asarray(torque(t), dtype=float), np.asarray(torque.rate(t), dtype=float))
             z = _terminal(m, tr.x[:, -1])
-            out.append(np.r_[z - zt[:-2], self.Lt[-1] @ v * self.u_n, self.Ld[-1] @ v * self.u_n])
+            out.append(np.r_[z - zt[:-2], self._end_torque(v)])
         return out
 
     def _stacked(self, rs: list[NDArray], v: NDArray) -> NDArray:
@@ -248,15 +334,18 @@ class _SingleShooting:
 
     # the steps
     def _first_step(self) -> OcpResult | None:
-        """The linear model's optimum from rest; a result (infeasible, or not shown feasible) if there is none."""
+        """The linear model's optimum from the start (its free response, then the jerks); with constraints or a
+        vibration objective, a second step from there on the linear model's prediction along the manoeuvre; a
+        result (infeasible, or not shown feasible) if there is none."""
         problem, tf, P = self.problem, self.problem.duration, self.P
-        rs0 = [np.r_[-zt[:-2], 0.0, 0.0] for zt in self.targets]        # the linear model from rest: z = S v
+        rs0 = [np.r_[f[:-2] - zt[:-2], f[-2:]] for f, zt in zip(self.free, self.targets)]   # z = free + S v
         self.r = self._stacked(rs0, self.v)
         self.S = self._stacked_sensitivities()
-        bang_bang = 2 * math.sqrt(abs(problem.angle) * problem.model.params.rigid_inertia / problem.torque_bound)
-        infeasible = (f"turning {math.degrees(problem.angle):.4g} deg in {tf:g} s at rest at both ends is not possible "
+        rotation = problem.rotation
+        bang_bang = 2 * math.sqrt(abs(rotation) * problem.model.params.rigid_inertia / problem.torque_bound)
+        infeasible = (f"turning {math.degrees(rotation):.4g} deg in {tf:g} s at rest at both ends is not possible "
                       f"within |T| <= {problem.torque_bound:g} N m, |T'| <= {problem.rate_bound:g} N m/s")
-        if tf < bang_bang:           # even the rigid arm's bang-bang torque is too slow
+        if problem.from_rest and problem.to_rest and tf < bang_bang:   # even the rigid arm's bang-bang is too slow
             return _unsolved(problem, self.knots, status=Status.INFEASIBLE, elapsed=time.perf_counter() - self.t_start,
                              message=f"{infeasible}: the rigid arm needs at least {bang_bang:.4g} s (bang-bang); raise "
                                      "the bounds or the duration")
@@ -275,10 +364,62 @@ class _SingleShooting:
             return _unsolved(problem, self.knots, status=Status.INFEASIBLE, elapsed=time.perf_counter() - self.t_start,
                              message=f"{infeasible} with a torque of {P} pieces (the linearised model's problem has no "
                                      f"solution: {qp_error}); raise the bounds, the duration or the torque pieces")
+        if self.path.active:
+            # the linear model's prediction along the manoeuvre at the linear optimum, its rows at every coarse point
+            r1 = self.r + self.S @ d
+            v1 = self.v + d
+            rows, ls, values = self.path.rows(self.sens, v=v1)
+            message = self._infeasibility(v1, r1, rows, values)
+            if message:
+                return _unsolved(problem, self.knots, status=Status.INFEASIBLE,
+                                 elapsed=time.perf_counter() - self.t_start, message=message)
+            d2, qp_error = self.step.solve(v1, r1, S=self.S, rows=rows, ls=ls)
+            if not qp_error:
+                d = d + d2
         self.v = self.v + d
         self.d, self.stepped = d, False
         self.best, self.best_v, self.best_r, self.worse = math.inf, self.v, self.r, 0
         return None
+
+    def _infeasibility(self, v: NDArray, r: NDArray, rows: tuple[NDArray, NDArray, NDArray], values: list[NDArray]
+                       ) -> str:
+        """"" if the linearised problem (the step's rows at v, r) can meet the constraints (within the
+        verification's tolerance), else a message naming the constraints and the tightest bound each could meet."""
+        if not self.path.constraints:
+            return ""
+        nz = self.lin0.Qr.shape[1]
+        Q = self.lin0.Qr
+        step_rows = {"Ae": self.S[self.step.exact], "be": -r[self.step.exact], "Qr": Q @ self.S[:nz], "qr": Q @ r[:nz],
+                     "L": self.step.L, "lb": self.step.lower - self.step.L @ v, "ub": self.step.upper - self.step.L @ v}
+        delta = tightest(step_rows, rows, values, self.path)
+        if delta <= CONSTRAINT_TOLERANCE:
+            return ""
+        problem = self.problem
+        parts = []
+        for j, c in enumerate(self.path.constraints):
+            dj = tightest(step_rows, rows, values, self.path, relax=j)
+            if dj <= CONSTRAINT_TOLERANCE:
+                continue
+            if math.isinf(dj):
+                parts.append(f"{c.bounds_text} (with the others as they are, no bound on it would do)")
+                continue
+            lo, hi, scale = self.path.bounds[j]
+            if c.output == "base_displacement":
+                tight = c.tightened(c.lower, math.sqrt(hi + dj * scale))
+            else:
+                tight = c.tightened(lo - dj * scale if math.isfinite(lo) else lo,
+                                    hi + dj * scale if math.isfinite(hi) else hi)
+            parts.append(f"{c.bounds_text} (the tightest it could meet: {tight.bounds_text})")
+        names = "; ".join(parts) if parts else ("the constraints together: " + ", ".join(
+            c.bounds_text for c in self.path.constraints) + f" (each relaxed by {delta:.3g} of its bound they could)")
+        torque = ""
+        if math.isfinite(problem.torque_bound) or math.isfinite(problem.rate_bound):
+            torque = f" within |T| <= {problem.torque_bound:g} N m, |T'| <= {problem.rate_bound:g} N m/s"
+        end = "rest" if problem.to_rest else "the final state"
+        return (f"turning {math.degrees(problem.rotation):.4g} deg in {problem.duration:g} s to {end} is not possible "
+                f"within {names}, for the linearised arm with a torque of {self.P} pieces{torque} (sampled every "
+                f"{self.path.grid[self.path.coarse[1]] - self.path.grid[self.path.coarse[0]]:.3g} s); relax the "
+                "constraint, lengthen the manoeuvre or give more torque pieces")
 
     def _iterate(self) -> tuple[Status, str]:
         """Newton iterations until the residual settles, stalls or a limit is reached: the status and message."""
@@ -304,20 +445,31 @@ class _SingleShooting:
         r_new = self._stacked(rs, self.v)
         amp, angle_error = self._amplitude(rs), abs(float(rs[0][self.lin0.i_phi]))
         self.history.append((amp * 1e-6, angle_error))
+        violation, worst = 0.0, ""
+        if self.sampled is not None:
+            self.path.measure(*self.sampled, frame=self.frame)
+            violation, worst = self.path.violation()
+            if self.path.vibration.size:
+                self.vibration_costs.append(self.path.vibration_cost())
+        self.violations.append(violation)
         if self.options.verbose:                 # the live log of --verbose: shooting's own, as IPOPT's is collocation's
+            extra = f", constraint excess {violation:.3g} of its bound ({worst})" if violation > 0 else ""
             print(f"single shooting, iteration {self.iterations}: predicted residual tip {amp * 1e-6:.4g} m, hub angle "
-                  f"error {angle_error:.3g} rad", file=sys.stderr, flush=True)
+                  f"error {angle_error:.3g} rad{extra}", file=sys.stderr, flush=True)
         if self.robust:
             # the summed residuals cannot all vanish: the merit is the objective the steps minimise
             self.objectives.append(self.step.objective(self.v, r_new))
             merit = self.objectives[-1] * (1.0 + (angle_error > ROBUST_ANGLE))
         else:
             merit = amp * 1e-6 + angle_error * self.problem.model.params.length
+        if violation > SETTLED_VIOLATION:       # an excess of the verification's tolerance counts as 1 um of residual
+            merit += 1e-6 * violation / CONSTRAINT_TOLERANCE
         if merit < self.best:
             self.best, self.best_v, self.best_r, self.worse = merit, self.v, r_new, 0
+            self.best_sampled = self.sampled
         else:
             self.worse += 1
-        if self.stepped:
+        if self.stepped and self.broyden:
             self.S = self.S + np.outer(r_new - self.r - self.S @ self.d, self.d) / float(self.d @ self.d)
         self.stepped = False
         self.r = r_new
@@ -325,13 +477,20 @@ class _SingleShooting:
         return amp, angle_error
 
     def _settled(self, amp: float, angle_error: float) -> tuple[Status, str] | None:
-        """Done: the last step's QP failed, the residual is at the verification's floor, or the robust objective settled."""
+        """Done: the last step's QP failed, the residual is at the verification's floor with the constraints met
+        (and the vibration objective settled), or the robust objective settled."""
         it, obj = self.iterations, self.objectives
+        if self.infeasible:
+            return Status.INFEASIBLE, self.infeasible
         if self.qp_error:
             return Status.FAILED, f"the QP of iteration {it} failed: {self.qp_error}"
-        if amp < SETTLED_AMPLITUDE and angle_error < SETTLED_ANGLE:
-            return Status.SOLVED, f"terminal residual settled after {it} iterations"
-        if (self.robust and len(obj) > 1 and angle_error < ROBUST_ANGLE
+        met = self.violations[-1] <= SETTLED_VIOLATION
+        vib = self.vibration_costs
+        vib_settled = not vib or (len(vib) > 1 and abs(vib[-1] - vib[-2]) <= VIBRATION_SETTLED * max(vib[-1], 1e-300))
+        if amp < SETTLED_AMPLITUDE and angle_error < SETTLED_ANGLE and met and vib_settled:
+            what = " with the path constraints met" if self.path.constraints else ""
+            return Status.SOLVED, f"terminal residual settled after {it} iterations{what}"
+        if (self.robust and len(obj) > 1 and angle_error < ROBUST_ANGLE and met
                 and abs(obj[-2] - obj[-1]) <= ROBUST_SETTLED * obj[-1]):
             return Status.SOLVED, (f"the robust objective settled after {it} iterations (changed by "
                                    f"{abs(obj[-2] - obj[-1]) / obj[-1]:.1e} of itself in the last one)")
@@ -350,12 +509,18 @@ class _SingleShooting:
         self.relinearised.append(self.iterations)
         self.v, self.r, self.worse = self.best_v, self.best_r, 0
         model, tf, rtol = self.problem.model, self.problem.duration, self.method.rtol
-        torque = _torque(self.v, self.knots, u_n=self.u_n)
+        torque = self._torque(self.v)
         mid = 0.5 * (self.knots[1:] + self.knots[:-1])
-        tr = simulate(model, torque, tf, t_eval=np.r_[0.0, mid, tf], rtol=rtol, atol=rtol * 1e-3)
-        self.Ss[0] = _trajectory_sensitivity(model, self.h, x_mid=tr.x[:, 1:-1], x_end=tr.x[:, -1],
-                                             T_mid=np.asarray(torque(mid), dtype=float)) * self.u_n
+        tr = simulate(model, torque, tf, t_eval=np.r_[0.0, mid, tf], x0=self.x0s[0], rtol=rtol, atol=rtol * 1e-3)
+        x_mid, T_mid = tr.x[:, 1:-1], np.asarray(torque(mid), dtype=float)
+        self.Ss[0] = _trajectory_sensitivity(model, self.h, x_mid=x_mid, x_end=tr.x[:, -1], T_mid=T_mid) * self.u_n
         self.S = self._stacked_sensitivities()
+        if self.sens is not None:
+            self.sens = _SampleSensitivity(_trajectory_system(model, x_mid=x_mid, T_mid=T_mid), self.knots,
+                                           self.path.grid, np.r_[self.x0s[0], self.T0, self.dT0])
+            self.frame = "inertial"
+            self.sampled = self.best_sampled
+            self.path.measure(*self.sampled, frame=self.frame)
         self._newton_step()
         self.stepped = False
 
@@ -389,8 +554,15 @@ class _SingleShooting:
         return None
 
     def _newton_step(self) -> None:
-        """The step of the stacked system's quadratic programme from the iterate."""
-        self.d, self.qp_error = self.step.solve(self.v, self.r, S=self.S)
+        """The step of the stacked system's quadratic programme from the iterate (with the rows of what is sampled
+        along its trajectory); a QP that fails with path constraints is asked whether they can be met."""
+        rows = ls = None
+        if self.path.active:
+            rows, ls, values = self.path.rows(self.sens)
+        self.d, self.qp_error = self.step.solve(self.v, self.r, S=self.S, rows=rows, ls=ls)
+        if self.qp_error and self.path.constraints:
+            rows, _, values = self.path.rows(self.sens, select=False)
+            self.infeasible = self._infeasibility(self.v, self.r, rows, values)
         self.v = self.v + self.d
 
     def _result(self, status: Status, message: str, *, coast: float, verify_result: bool) -> OcpResult:
@@ -399,15 +571,22 @@ class _SingleShooting:
         if self.relinearised:
             message += (f" (the linearisation at rest stalled; sensitivities linearised along the best iterate's "
                         f"trajectory after iteration {', '.join(map(str, self.relinearised))})")
+        if status == Status.INFEASIBLE:
+            return _unsolved(problem, self.knots, status=status, message=message,
+                             elapsed=time.perf_counter() - self.t_start)
         v = self.best_v
         t_solve = time.perf_counter() - self.t_solve0
-        torque = _torque(v, self.knots, u_n=self.u_n)
-        cost = 0.5 * float(v @ self.H @ v)
+        torque = self._torque(v)
+        cost = 0.5 * float(np.sum((self.step.Hr @ v + self.step.c) ** 2))
+        if self.path.vibration.size and self.best_sampled is not None:
+            self.path.measure(*self.best_sampled, frame=self.frame)
+            cost += self.path.vibration_cost()
         ver, robust = None, ()
         t2 = time.perf_counter()
         if verify_result:
             ver = verify(problem, torque, coast=coast)
-            robust = tuple(verify(RestToRest(m, problem.angle, tf), torque, coast=coast) for m in problem.robust_models)
+            robust = tuple(verify(dataclasses.replace(problem, model=m, robust_models=()), torque, coast=coast)
+                           for m in problem.robust_models)
         it = self.iterations
         stats = {"method": f"single shooting ({P} torque pieces, {it} Newton iterations)", "iterations": it,
                  "construction_time": self.t_build, "solve_time": t_solve, "verification_time": time.perf_counter() - t2,
@@ -415,6 +594,8 @@ class _SingleShooting:
                  "base_in_nlp": "flexible" if not model.rigid_base else "rigid",
                  "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * P + 1))).max()),
                  "shooting": self.history, "relinearised": self.relinearised}
+        if self.path.constraints:
+            stats["shooting_constraint_excess"] = self.violations
         knots = self.knots
         x_knots = (np.array([np.interp(knots, ver.trajectory.t, row) for row in ver.trajectory.x]) if ver is not None
                    else np.full((model.n_states, knots.size), np.nan))
@@ -422,17 +603,19 @@ class _SingleShooting:
                          verification=ver, robust=robust)
 
 
-def _extra_modes(model: ArmModel, h: NDArray, *, extra: int, u_n: float, angle: float, lin0: _Linear
+def _extra_modes(problem: RestToRest, h: NDArray, *, extra: int, u_n: float, lin0: _Linear
                  ) -> tuple[NDArray, NDArray, NDArray]:
     """The linear prediction of the terminal state of the modes a richer model (``extra`` more) adds.
 
     Returns S (2 n_rich, P) per unit v, Qr rows of the flexible modes it adds (no design-model mode
-    within 10 % of their frequency; the tip amplitude [um] of each), and the target; empty arrays
-    for ``extra = 0``.
+    within 10 % of their frequency; the tip amplitude [um] of each), and the target less the free
+    response from the start (the richer model's states matched by name, its extra modes at rest), so
+    that the prediction's residual is S v - target; empty arrays for ``extra = 0``.
     """
     P = h.size
     if not extra:
         return np.zeros((0, P)), np.zeros((0, 0)), np.zeros(0)
+    model = problem.model
     rich = richer_model(model, extra)
     lin = _linear(rich)
     S = _sensitivity(lin, h)[:-2] * u_n
@@ -441,15 +624,15 @@ def _extra_modes(model: ArmModel, h: NDArray, *, extra: int, u_n: float, angle: 
     f0 = lin0.frequencies
     new = np.array([j for j, w in enumerate(lin.frequencies) if f0.size == 0 or np.min(np.abs(f0 - w)) > 0.1 * w], int)
     Qr = lin.Qr[np.r_[new, n_m + new]]
-    target = np.zeros(2 * rich.n_dof)
-    target[rich.i_theta] = angle
-    return S, Qr, target
+    target = _terminal(rich, _by_name(problem.x_final, model, rich))
+    free = _free_response(lin, _start(problem, rich), problem.duration)[:-2]
+    return S, Qr, target - free
 
 
 def _unsolved(problem: RestToRest, knots: NDArray, *, status: Status, message: str, elapsed: float) -> OcpResult:
-    """A result without a torque worth verifying (zero torque), with its status and message."""
+    """A result without a torque worth verifying (zero jerk from the start's torque), with its status and message."""
     model = problem.model
-    torque = _torque(np.zeros(knots.size - 1), knots, u_n=1.0)
+    torque = PiecewiseQuadraticTorque(knots, *problem.initial_torque, np.zeros(knots.size - 1))
     stats = {"method": f"single shooting ({knots.size - 1} torque pieces)", "iterations": 0, "construction_time": elapsed,
              "solve_time": 0.0, "intervals": knots.size - 1, "final_time": problem.duration, "angle": problem.angle,
              "peak_torque": 0.0, "shooting": [], "relinearised": []}
