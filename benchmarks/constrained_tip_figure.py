@@ -51,11 +51,11 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.6), sharex=True, constrained_layout=True)
-    for (label, r), style in zip(runs.items(), ("-", "-")):      # the design model's verification
+    for label, r in runs.items():                       # the design model's verification
         traj = r.verification.trajectory
         keep = traj.t <= DURATION + 1.0
-        axes[0].plot(traj.t[keep], 1e3 * traj.tip_deflection[keep], style, lw=1.2, label=label)
-        axes[1].plot(traj.t[keep], traj.hub_speed[keep], style, lw=1.2, label=label)
+        axes[0].plot(traj.t[keep], 1e3 * traj.tip_deflection[keep], lw=1.2, label=label.replace("<=", "≤"))
+        axes[1].plot(traj.t[keep], traj.hub_speed[keep], lw=1.2, label=label)
     for sign in (1, -1):
         axes[0].axhline(sign * 1e3 * BOUND, color="k", ls="--", lw=0.8)
     axes[0].set(ylabel="tip deflection [mm]",
