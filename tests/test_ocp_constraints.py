@@ -178,8 +178,8 @@ def test_on_another_model_the_start_is_read_by_state_name(model):
     x0 = model.state(theta=0.2, q2=1e-4, q1_dot=0.01)
     p = RestToRest(model, ANGLE, 2.0, initial_state=x0, constraints={"tip_deflection": 0.01})
     rich = richer_model(model, 2)
-    q = p.on_model(rich, duration=3.0)
-    assert q.duration == 3.0 and q.model is rich and q.constraints == p.constraints
+    q = p.on_model(rich)
+    assert q.duration == 2.0 and q.model is rich and q.constraints == p.constraints
     for name in rich.state_names:
         want = x0[model.state_names.index(name)] if name in model.state_names else 0.0
         assert q.x0[rich.state_names.index(name)] == want
@@ -228,3 +228,24 @@ def test_an_excess_that_stays_is_not_called_solved(model):
     res = _tightened(p, method(p, None), method)
     assert res.status == "not_converged" and len(method.calls) == 1 + TIGHTENINGS
     assert "hub_speed reaches 0.121" in res.message and "bound 0.12 rad/s" in res.message
+
+
+def test_a_start_by_a_torque_is_simulated_on_each_model(model):
+    """RestToRest(start=(torque, t_s)): the state that torque reaches at t_s, on the design model and, through
+    on_model, on the richer one (its extra modes where the torque left them, not at rest)."""
+    from armocp import simulate
+    from armocp.ocp import start_state
+    torque = cycloidal_torque(model, ANGLE, 5.0)
+    p = RestToRest(model, ANGLE, 2.5, start=(torque, 2.5))
+    ref = simulate(model, torque, 2.5, rtol=1e-10, atol=1e-13).x[:, -1]
+    np.testing.assert_allclose(p.x0, ref, rtol=1e-6, atol=2e-9)       # two integrations at rtol 1e-10
+    assert p.initial_torque[0] == pytest.approx(float(torque(2.5)), abs=1e-12)
+    h = 1e-5
+    assert p.initial_torque[1] == pytest.approx(float(torque(2.5 + h) - torque(2.5 - h)) / (2 * h), rel=1e-6)
+    rich = richer_model(model, 2)
+    q = p.on_model(rich)
+    x_rich, _, _ = start_state(rich, torque, 2.5)
+    np.testing.assert_array_equal(q.x0, x_rich)
+    assert abs(q.x0[rich.state_names.index("q3")]) > 0       # the added mode moves: not read as zero by name
+    with pytest.raises(InvalidArgument, match=r"start=\(1.0,\); allowed: \(a TorqueInput"):
+        RestToRest(model, ANGLE, 2.5, start=(1.0,))

@@ -385,7 +385,10 @@ def test_a_simulated_start_is_where_the_torque_brings_the_arm():
     table = parse_problem({**base, "ocp": {"duration": 2.0, "start": {"time": 3.0, "torque": {
         "kind": "cycloidal", "angle_deg": 22.5, "duration": 5.0}}}})
     b = named.options["boundary"]
-    assert b == table.options["boundary"] and named.options["start"] == {"torque": "paper", "time_s": 3.0}
+    other = table.options["boundary"]
+    assert {k: v for k, v in b.items() if k != "start"} == {k: v for k, v in other.items() if k != "start"}
+    assert named.options["start"] == {"torque": "paper", "time_s": 3.0}
+    assert b["start"][1] == other["start"][1] == 3.0 and b["start"][0].duration == other["start"][0].duration == 5.0
     model = named.model()
     torque = cycloidal_torque(model, math.radians(22.5), 5.0)
     traj = simulate(model, torque, 3.0, rtol=1e-10, atol=1e-13)

@@ -38,6 +38,7 @@ from .problem import Collocation as Collocation
 from .problem import RestToRest as RestToRest
 from .problem import SingleShooting as SingleShooting
 from .problem import cycloid_duration as cycloid_duration
+from .problem import start_state as start_state
 from .result import STATS_KEYS as STATS_KEYS
 from .result import ConstraintCheck as ConstraintCheck
 from .result import OcpResult as OcpResult
@@ -54,4 +55,5 @@ __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQ
            "solve_refined", "solve_multiple_shooting", "solve_rest_to_rest", "verify", "resolving_intervals",
            "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS",
            "SingleShooting", "default_method", "richer_model", "solve_converged",
-           "default_method_for", "PathConstraint", "ConstraintCheck", "OUTPUTS", "CONSTRAINT_TOLERANCE"]
+           "default_method_for", "PathConstraint", "ConstraintCheck", "OUTPUTS", "CONSTRAINT_TOLERANCE",
+           "start_state"]

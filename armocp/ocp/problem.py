@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -70,6 +70,12 @@ class RestToRest:
         ``zero_end_torque`` the torque ends at T = T' = 0.
     final_state : array, shape (n_states,), optional
         The state to reach at t_f (default: at rest at ``angle``); its theta must be ``angle``.
+    start : (TorqueInput, float), optional
+        A torque and a time t_s > 0: the manoeuvre starts where that torque, from rest at theta = 0, has
+        brought the arm at t_s (``initial_state`` and ``initial_torque`` are then that state and the
+        torque's value and rate, computed by :func:`start_state` when not given). On another model
+        (:meth:`on_model`: the richer model of the verification) the start is simulated on that model, so
+        its extra modes start where that torque left them, not at rest.
 
     Raises
     ------
@@ -94,6 +100,7 @@ class RestToRest:
     initial_state: tuple[float, ...] | None = None
     initial_torque: tuple[float, float] = (0.0, 0.0)
     final_state: tuple[float, ...] | None = None
+    start: tuple[Any, float] | None = None
 
     def __post_init__(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -167,6 +174,19 @@ class RestToRest:
 
     def _check_ends(self, set_: functools.partial) -> None:
         """The start and end states and the start torque: shapes, finite values, theta at the end = angle."""
+        if self.start is not None:
+            from ..inputs import TorqueInput
+            try:
+                torque, t_s = self.start
+            except (TypeError, ValueError):
+                raise InvalidArgument(f"start={self.start!r}; allowed: (a TorqueInput, a time > 0 [s])") from None
+            _validate.instance("start[0]", torque, TorqueInput)
+            t_s = _validate.positive("start[1]", t_s, unit="s")
+            set_("start", (torque, t_s))
+            if self.initial_state is None:
+                x0, T0, dT0 = start_state(self.model, torque, t_s)
+                set_("initial_state", x0)
+                set_("initial_torque", (T0, dT0))
         n = self.model.n_states
         for name in ("initial_state", "final_state"):
             value = getattr(self, name)
@@ -211,16 +231,15 @@ class RestToRest:
                                   f"{'rest at theta = 0' if self.initial_state is None else 'initial_state'}; "
                                   "allowed: a nonzero rotation [rad], or an end other than the start")
 
-    def on_model(self, model: ArmModel, **changes: object) -> RestToRest:
+    def on_model(self, model: ArmModel) -> RestToRest:
         """The same problem on another model (more modes, the richer model): the start and the end read by state
-        name (a state this problem's model lacks, an added mode, is zero); ``changes`` as dataclasses.replace.
+        name (a state this problem's model lacks, an added mode, is zero; a ``start`` by a torque is simulated
+        on that model).
 
         Parameters
         ----------
         model : ArmModel
             The other model.
-        **changes
-            Further fields to replace.
 
         Returns
         -------
@@ -231,7 +250,9 @@ class RestToRest:
         def by_name(x: tuple[float, ...] | None) -> tuple[float, ...] | None:
             return None if x is None else tuple(float(x[names.index(nm)]) if nm in names else 0.0
                                                 for nm in model.state_names)
-        fields = {"initial_state": by_name(self.initial_state), "final_state": by_name(self.final_state), **changes}
+        start = {"initial_state": None, "initial_torque": (0.0, 0.0)} if self.start is not None else {
+            "initial_state": by_name(self.initial_state)}             # a simulated start: simulated on that model
+        fields = {**start, "final_state": by_name(self.final_state)}
         return dataclasses.replace(self, model=model, **fields)
 
     @property
@@ -381,3 +402,33 @@ def cycloid_duration(model: ArmModel, angle: float, torque_bound: float) -> floa
     angle = _validate.real("angle", angle, unit="rad")
     torque_bound = _validate.positive("torque_bound", torque_bound, unit="N m")
     return math.sqrt(2 * math.pi * model.params.rigid_inertia * abs(angle) / torque_bound)
+
+
+def start_state(model: ArmModel, torque: Any, time: float) -> tuple[tuple[float, ...], float, float]:
+    """The state ``torque`` drives the arm to from rest at ``time`` (CVODES, rtol 1e-10, as the verification), and
+    the torque's value and rate there.
+
+    Parameters
+    ----------
+    model : ArmModel
+    torque : TorqueInput
+        The torque [N m].
+    time : float
+        When [s], > 0.
+
+    Returns
+    -------
+    x : tuple of float
+        The state, of ``model.state_names``.
+    T, dT : float
+        ``torque(time)`` [N m] and its rate [N m/s] (from its CasADi expression).
+    """
+    import casadi as ca
+
+    from ..report import REPLAY_ATOL, REPLAY_RTOL
+    from ..simulation import simulate
+
+    traj = simulate(model, torque, time, t_eval=np.array([0.0, time]), rtol=REPLAY_RTOL, atol=REPLAY_ATOL)
+    s = ca.MX.sym("t")
+    rate = ca.Function("rate", [s], [ca.jacobian(torque.expression(s), s)])
+    return tuple(float(v) for v in traj.x[:, -1]), float(torque(time)), float(rate(time))

@@ -159,7 +159,8 @@ def verify_richer(problem: RestToRest, res: OcpResult, *, richer_modes: int, coa
         return res
     t0 = time.perf_counter()
     rich = richer_model(problem.model, richer_modes)
-    full = problem.on_model(rich, robust_models=(), duration=res.final_time, free_time=False, objective={"jerk": 1.0})
+    full = dataclasses.replace(problem.on_model(rich), robust_models=(), duration=res.final_time, free_time=False,
+                               objective={"jerk": 1.0})
     ver = verify(full, res.torque, coast=coast)
     stats = {**res.stats, "richer_verification_time": time.perf_counter() - t0}
     return dataclasses.replace(res, richer=ver, richer_modes=rich.modes, stats=stats)

@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import _validate
 from ..model import ArmModel
+from ..ocp import start_state
 from ..parameters import ArmParameters
 from .check import _TYPE_CHECKS, _suggest
 from .schema import SCHEMA
@@ -124,35 +125,5 @@ def _simulated_start(s: dict[str, Any], model: ArmModel, params: ArmParameters, 
     if not (np.all(np.isfinite(x0)) and math.isfinite(T0) and math.isfinite(dT0)):
         raise check.fail("ocp.start", f"the state at t = {t:g} s is not finite; allowed: a torque and time the arm "
                                       "can be simulated to")
-    return {"initial_state": x0, "initial_torque": (T0, dT0), "start": {"torque": label, "time_s": t}}
-
-
-def start_state(model: ArmModel, torque: Any, time: float) -> tuple[tuple[float, ...], float, float]:
-    """The state ``torque`` drives the arm to from rest at ``time`` (CVODES, rtol 1e-10, as the verification), and
-    the torque's value and rate there.
-
-    Parameters
-    ----------
-    model : ArmModel
-    torque : TorqueInput
-        The torque [N m].
-    time : float
-        When [s], > 0.
-
-    Returns
-    -------
-    x : tuple of float
-        The state, of ``model.state_names``.
-    T, dT : float
-        ``torque(time)`` [N m] and its rate [N m/s] (from its CasADi expression).
-    """
-    import casadi as ca
-
-    from ..report import REPLAY_ATOL, REPLAY_RTOL
-    from ..simulation import simulate
-
-    traj = simulate(model, torque, time, t_eval=np.array([0.0, time]), rtol=REPLAY_RTOL, atol=REPLAY_ATOL)
-    s = ca.MX.sym("t")
-    e = torque.expression(s)
-    rate = ca.Function("rate", [s], [ca.jacobian(e, s)])
-    return tuple(float(v) for v in traj.x[:, -1]), float(torque(time)), float(rate(time))
+    return {"initial_state": x0, "initial_torque": (T0, dT0), "start": (torque, t),
+            "start_summary": {"torque": label, "time_s": t}}

@@ -111,7 +111,7 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                                  "ocp.max_time")
     # a start or an end other than rest (task rest_to_rest): the baselines start and end at rest, so none by default
     boundary = _boundary(o, model, model.params, opts["angle"], check) if task == "rest_to_rest" else {}
-    opts["start"] = boundary.pop("start", None)
+    opts["start"] = boundary.pop("start_summary", None)
     opts["boundary"] = boundary
     at_rest = not boundary or (not np.any(boundary.get("initial_state", 0.0))
                                and not np.any(boundary.get("initial_torque", 0.0)) and "final_state" not in boundary)
