@@ -28,11 +28,23 @@ def _plt():
     return plt
 
 
+def _figure(path: str | Path | None, **kwargs):
+    """A new figure: with a canvas of its own (Agg, outside pyplot: any thread may draw it, and pyplot is not
+    imported) when it is only written to ``path``; pyplot's when it is to be shown (a notebook, a window)."""
+    if path is None:
+        return _plt().figure(**kwargs)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def _finish(fig, path: str | Path | None):
-    """Write the figure as a PNG and close it when ``path`` is given; return it."""
+    """Write the figure as a PNG when ``path`` is given; return it."""
     if path is not None:
         fig.savefig(path, dpi=120, pil_kwargs={"compress_level": 1})    # a fifth faster than the default 6, 17 % larger
-        _plt().close(fig)
     return fig
 
 
@@ -57,7 +69,6 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
     trajs = [traj] if isinstance(traj, Trajectory) else list(traj)
     labels = list(labels) or [None] * len(trajs)
     panels = [("hub_angle", "hub angle θ [deg]", 180 / math.pi), ("hub_speed", "hub speed θ' [rad/s]", 1.0),
@@ -65,7 +76,8 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
               ("tip_deflection", "tip deflection [mm]", 1e3), ("torque", "hub torque T [N m]", 1.0)]
     # fixed margins, not a layout engine: constrained layout measures every label in an extra draw and
     # doubled the cost of the figure (the main job draws two)
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    fig = _figure(path, figsize=(11, 8))
+    axes = fig.subplots(3, 2, sharex=True)
     fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.93 if title else 0.975, wspace=0.2, hspace=0.08)
     for ax, (key, label, scale) in zip(axes.ravel(), panels):
         for tr, lab in zip(trajs, labels):
@@ -100,8 +112,8 @@ def plot_tip(trajs: Sequence[Trajectory], labels: Sequence[str], path: str | Pat
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    fig = _figure(path, figsize=(8, 4), layout="constrained")
+    ax = fig.subplots()
     for tr, lab in zip(trajs, labels):
         ax.plot(tr.t, 1e3 * tr.tip_deflection, lw=1.0, label=lab)
     ax.set_xlabel("time t [s]")
@@ -132,9 +144,9 @@ def plot_growth_rates(hub_speeds: ArrayLike, growth: ArrayLike, path: str | Path
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
     speeds, growth = np.asarray(hub_speeds, dtype=float), np.asarray(growth, dtype=float)
-    fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+    fig = _figure(path, figsize=(7, 3.5), layout="constrained")
+    ax = fig.subplots()
     ax.plot(speeds, growth, "o-", label="growth rate")
     ax.axhline(0.0, color="0.5", lw=0.8)
     no_orbit = speeds[np.isnan(growth)]
@@ -175,11 +187,10 @@ def plot_sweep(values: Sequence[float], columns: Mapping[str, Sequence[float]], 
     InvalidArgument
         ``columns`` is empty.
     """
-    plt = _plt()
     if not columns:
         raise InvalidArgument("plot_sweep needs at least one column of results")
-    fig, axes = plt.subplots(len(columns), 1, figsize=(7, 2.4 * len(columns)), sharex=True, squeeze=False,
-                             constrained_layout=True)
+    fig = _figure(path, figsize=(7, 2.4 * len(columns)), layout="constrained")
+    axes = fig.subplots(len(columns), 1, sharex=True, squeeze=False)
     for ax, (name, ys) in zip(axes[:, 0], columns.items()):
         ax.plot(values, ys, "o-")
         ax.set_ylabel(name.split(".")[-1], fontsize=8)

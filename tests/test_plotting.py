@@ -42,3 +42,17 @@ def test_growth_rate_and_sweep_plots(tmp_path):
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError, match="at least one column"):
         plot_sweep([1.0], {})
+
+
+def test_a_figure_written_to_a_file_is_drawn_outside_pyplot(tmp_path):
+    """A written figure has a canvas of its own (a thread may draw it, nothing is left open in pyplot); one without
+    a path is pyplot's, to be shown."""
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    before = plt.get_fignums()
+    fig = plot_growth_rates([5.0, 7.5], [1.0, 2.0], tmp_path / "g.png")
+    assert isinstance(fig.canvas, FigureCanvasAgg) and plt.get_fignums() == before
+    shown = plot_growth_rates([5.0, 7.5], [1.0, 2.0])
+    assert shown.number in plt.get_fignums()
+    plt.close(shown)

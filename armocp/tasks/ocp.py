@@ -14,6 +14,8 @@ import numpy as np
 from ..model import ArmModel
 from ..problems import Problem
 from ..signals import RESIDUAL_DEFINITION
+from .common import Drawing
+from .common import drawing as _drawing
 from .common import header as _header
 from .common import save_trajectory as _save_trajectory
 
@@ -58,23 +60,22 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
                           for _, _, params in variants)
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
-                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0),
-                    constraints=o.get("constraints", {}), **o.get("boundary", {}))
+                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))
     if o["converged"]:        # the design model is the ladder's last: the baselines are replayed after the solve
         res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
         model = ArmModel(problem.params, res.stats["mode_ladder"][-1][0]) if res.stats.get("mode_ladder") else model
         baselines = _Baselines(problem, model, o["duration"], len(res.richer_modes) - model.n_modes if res.richer else 0)
-        with baselines.replaying():
-            _write_files(problem, res, baselines, out)
+        with baselines.replaying(), _drawing(problem.outputs["plots"]) as draw:
+            _write_files(problem, res, baselines, out, draw)
             summary = _ocp_summary(problem, model, res, baselines)
     else:
         baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
-        with baselines.replaying():       # beside the solve
+        with baselines.replaying(), _drawing(problem.outputs["plots"]) as draw:       # beside the solve
             res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
                                 progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
                                 richer_modes=o["richer_modes"])
-            _write_files(problem, res, baselines, out)
+            _write_files(problem, res, baselines, out, draw)
             summary = _ocp_summary(problem, model, res, baselines)
     if robust_models:
         summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
@@ -107,12 +108,12 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
     o = problem.options
     model = problem.model()
     baselines = _Baselines(problem, model, cycloid_duration(model, o["angle"], o["torque_bound"]), o["richer_modes"])
-    with baselines.replaying():       # beside the solve
+    with baselines.replaying(), _drawing(problem.outputs["plots"]) as draw:       # beside the solve
         res = minimum_time(model, o["angle"], o["torque_bound"], rate_bound=o["rate_bound"],
                            residual_tol=o["residual_tol"], method=o["method"],
                            smoothing=o.get("smoothing", (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)), options=o["solver"],
                            coast=o["coast"], base=o.get("base", "auto"), richer_modes=o["richer_modes"])
-        _write_files(problem, res, baselines, out)
+        _write_files(problem, res, baselines, out, draw)
         return _ocp_summary(problem, model, res, baselines)
 
 
@@ -186,14 +187,14 @@ class _Baselines:
                 for k, (name, (T, te)) in enumerate(torques.items())}
 
 
-def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path) -> None:
+def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path, draw: Drawing | None) -> None:
     """The files of an OCP task (none when no torque came out): the optimum's verified trajectory, ``torque.csv``
-    (every torque on one grid) and ``comparison.png`` (every torque on the design model), in that order: the
-    baselines' replays are waited for only by the last."""
+    (every torque on one grid) and ``comparison.png`` (every torque on the design model); the plots by ``draw``
+    (beside what the task does next; ``comparison.png`` once the baselines' replays on the design model are done)."""
     v = res.verification
     if v is None:
         return
-    _save_trajectory(problem, v.trajectory, out, f"{problem.name}: optimal torque, verified")
+    _save_trajectory(problem, v.trajectory, out, f"{problem.name}: optimal torque, verified", draw=draw)
     torques = {**baselines.torques, "optimal": (res.torque, res.final_time)}
     names = list(torques)
     if problem.outputs["csv"]:
@@ -201,10 +202,16 @@ def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path) -
         np.savetxt(out / "torque.csv", np.column_stack([t] + [torques[n][0](t) for n in names]), delimiter=",",
                    header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
     if problem.outputs["plots"]:
-        from ..plotting import plot_trajectory
-        runs = {**baselines.runs(with_richer=False), "optimal": (res.torque, res.final_time, v.trajectory, None)}
-        plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
-                        title=f"{problem.name}: optimal and baseline torques", labels=names)
+        def comparison() -> None:
+            from ..plotting import plot_trajectory
+
+            runs = {**baselines.runs(with_richer=False), "optimal": (res.torque, res.final_time, v.trajectory, None)}
+            plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
+                            title=f"{problem.name}: optimal and baseline torques", labels=names)
+        if draw is not None:
+            draw.submit(comparison)
+        else:
+            comparison()
 
 
 def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baselines) -> dict[str, Any]:
@@ -218,14 +225,13 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
                                        "verification_time", "richer_verification_time", "nlp_cached",
                                        "n_variables", "n_constraints", "intervals", "degree", "scheme",
                                        "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
-                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder", "tightened")
+                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder")
              if k in res.stats}
     if v is None:            # no torque came out (e.g. bounds found infeasible before any simulation)
         summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost,
                           "cost_unit": COST_UNIT[problem.task], "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"],
                           "rate_bound_Nm_s": o["rate_bound"], "stats": stats, "verification": None, "richer": None,
                           "design_modes": list(model.modes), "residual_tol_m": o["residual_tol"]}
-        summary["ocp"].update(_constraints_and_ends(problem, model, res))
         summary["residual_definition"] = RESIDUAL_DEFINITION
         summary["comparison"] = {}
         return summary
@@ -240,7 +246,6 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
     rich = res.richer
     summary["ocp"]["design_modes"] = list(model.modes)
     summary["ocp"]["residual_tol_m"] = o["residual_tol"]
-    summary["ocp"].update(_constraints_and_ends(problem, model, res))
     summary["ocp"]["richer"] = None if rich is None else {
         "modes": list(res.richer_modes), "residual_tip_amplitude_m": rich.residual_tip_amplitude,
         "residual_base_amplitude_m": rich.residual_base_amplitude, "final_angle_error_rad": rich.final_angle_error,
@@ -302,36 +307,3 @@ def best_torque(comparison: dict[str, dict[str, Any]]) -> dict[str, Any]:
                    f"optimal one ({opt:.3g} m): the optimal torque is not the best here (designed on fewer modes than "
                    "the arm needs, or its residual is at the verification's floor)")
     return {"design": design, "richer": richer, "optimal_is_best": judged == "optimal", "verdict": verdict}
-
-
-def _constraints_and_ends(problem: Problem, model: ArmModel, res: Any) -> dict[str, Any]:
-    """The summary's ``constraints`` (each path constraint's bounds [its unit] and its verified extremes on the design
-    and the richer model, from ``Verification.constraints``) and, for a manoeuvre that does not go from rest to
-    rest, ``start`` and ``end`` (the states by name, the torque's start)."""
-    o = problem.options
-    v, rich = res.verification, res.richer
-
-    def checked(c: Any) -> dict[str, Any]:
-        return {"largest": c.largest, "t_largest_s": c.t_largest, "smallest": c.smallest, "t_smallest_s": c.t_smallest,
-                "extreme": c.extreme, "t_extreme_s": c.t_extreme, "violation": c.violation,
-                "t_violation_s": c.t_violation, "satisfied": c.satisfied}
-
-    from ..ocp.constraints import OUTPUTS
-    rows = []
-    for k, (name, (lo, hi)) in enumerate(o.get("constraints", {}).items()):
-        design = v.constraints[k] if v is not None and k < len(v.constraints) else None
-        richer = rich.constraints[k] if rich is not None and k < len(rich.constraints) else None
-        rows.append({"name": name, "unit": OUTPUTS[name], "lower": lo, "upper": hi,
-                     "design": None if design is None else checked(design),
-                     "richer": None if richer is None else checked(richer)})
-    out: dict[str, Any] = {"constraints": rows}
-    b = o.get("boundary", {})
-    if b:
-        names = model.state_names
-        x0 = b.get("initial_state")
-        T0, dT0 = b.get("initial_torque", (0.0, 0.0))
-        out["start"] = {"state": None if x0 is None else dict(zip(names, x0)), "torque_Nm": T0, "torque_rate_Nm_s": dT0,
-                        "simulated": o.get("start")}
-        xf = b.get("final_state")
-        out["end"] = {"state": None if xf is None else dict(zip(names, xf))}
-    return out
