@@ -443,7 +443,8 @@ def _trajectory_system(model: ArmModel, *, x_mid: NDArray, T_mid: NDArray) -> Ca
 
 
 def linear_feasible(problem: RestToRest, method: SingleShooting | None = None, *, amplitude: float = 1e-9) -> bool:
-    """Whether the linearised model has a torque of the method's pieces within the bounds that ends at rest.
+    """Whether the linearised model has a torque of the method's pieces within the torque bounds that ends at rest
+    (or at ``problem.x_final``) from ``problem.x0`` and its start torque (path constraints are not asked).
 
     The question :func:`armocp.ocp.minimum_time` bisects on: it costs matrix exponentials and one
     QP, no simulation.

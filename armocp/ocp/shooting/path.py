@@ -6,17 +6,19 @@ so what the iterations bound is what the verification measures on the design mod
 
     lo <= c_sim(t_i) + G_i d <= hi,    G_i = dc/d(x, T, T') at the iterate x (t_i)  times  d(x, T, T')(t_i) / d jerk,
 
-the output's exact Jacobian at the simulated state times the linear model's sensitivity of the state at t_i
-to each jerk (:class:`~.linear_step._SampleSensitivity`: the model at rest in the hub-fixed frame, or,
-after a relinearisation, the model linearised along the best iterate, in the inertial frame). The value is
-measured, the sensitivity approximate: a fixed point of the iterations satisfies the constraints of the
-simulated model exactly, and the approximation only slows the convergence (the arm is nearly linear).
+the output's exact Jacobian at the simulated state times the sensitivity of the state at t_i to each jerk
+(:class:`~.linear_step._SampleSensitivity`) of the model linearised along the iterate itself in the
+hub-fixed frame (:func:`hub_system`: its exact Jacobian held over each torque piece), which also gives the
+step's terminal sensitivities. The model at rest would do for the deflection and the hub speed, not for the
+base, whose displacement is driven by the centrifugal load of the hub speed (quadratic in it: nothing at
+rest). The value is measured, the sensitivity approximate: a fixed point of the iterations satisfies the
+constraints of the simulated model exactly, and the approximation only slows the convergence.
 
 Which grid points enter (only those near a bound, :data:`NEAR_ACTIVE`): every local extreme of the
 iterate's own c on the 1 ms grid (so a peak between torque knots is bounded where it is, not where a
 coarse grid happens to sample it), and the points of a coarse grid (:data:`SAMPLES_PER_PIECE` per torque
-piece), which hold a boundary arc. The first step has no simulation: it bounds the linear model's
-prediction at every coarse point. The first mode of the paper's arm (~15 rad/s) peaks between two coarse
+piece), which hold a boundary arc. The first step has no simulation: it bounds the prediction of the linear
+model at rest at every coarse point (and says nothing about feasibility: that waits for the first iterate). The first mode of the paper's arm (~15 rad/s) peaks between two coarse
 points (~20 ms apart) at most (omega dt)^2 / 8 ~ 1 % above them; the iterations then bound the peaks themselves.
 
 The "vibration" objective, w int (tip / tip_n)^2 dt, enters as Gauss-Newton rows (trapezoidal rule on
@@ -235,6 +237,36 @@ def _inertial(model: ArmModel, z: ca.MX) -> ca.MX:
     rows = [c * r - s * q, s * r + c * q] + [z[i] for i in range(2, n)]
     rows += [c * rd - s * qd, s * rd + c * qd] + [z[i] for i in range(n + 2, 2 * n)]
     return ca.vertcat(*rows)
+
+
+def _hub_symbolic(model: ArmModel, x: ca.MX) -> ca.MX:
+    """:func:`_hub_frame` of a symbolic state (the map of :func:`~.linear_step._terminal`)."""
+    if model.rigid_base:
+        return x
+    n = model.n_dof
+    th, thd = x[model.i_theta], x[n + model.i_theta]
+    c, s = ca.cos(th), ca.sin(th)
+    r, q = c * x[0] + s * x[1], -s * x[0] + c * x[1]
+    rd, qd = c * x[n] + s * x[n + 1], -s * x[n] + c * x[n + 1]
+    return ca.vertcat(r, q, x[2:n], rd + thd * q, qd - thd * r, x[n + 2:])
+
+
+def hub_system(model: ArmModel, *, z_mid: NDArray, T_mid: NDArray):
+    """(A_k, b_k) of piece k: the model's exact Jacobian in the hub-fixed frame (z' = A z + b T) at the state
+    z_mid[:, k] and torque T_mid[k] in the middle of the piece (the frame in which the equations depend on
+    the rotation only through the hub speed, so a Jacobian held over a piece stays close)."""
+    def build() -> ca.Function:
+        z, T = ca.MX.sym("z", model.n_states), ca.MX.sym("T")
+        xs = ca.MX.sym("xs", model.n_states)
+        J = ca.Function("hub_map_jacobian", [xs], [ca.jacobian(_hub_symbolic(model, xs), xs)])
+        x = _inertial(model, z)
+        zdot = ca.mtimes(J(x), model.ode(x, T))
+        return ca.Function("hub_ode_jacobian", [z, T], [ca.jacobian(zdot, z), ca.jacobian(zdot, T)])
+    jac = model.cached("ocp.single_shooting.hub_ode_jacobian", build)
+    P = z_mid.shape[1]
+    A_all, b_all = (np.array(v) for v in jac.map(P)(z_mid, T_mid[None, :]))
+    n2 = model.n_states
+    return lambda k: (A_all[:, k * n2:(k + 1) * n2], b_all[:, k])
 
 
 def _hub_frame(model: ArmModel, x: NDArray) -> NDArray:

@@ -9,12 +9,13 @@ the linearised free-hub model at rest, which costs a matrix exponential to evalu
 The method:
 
 * the torque is the C1 piecewise quadratic of the collocation method (jerk u_k constant on each of
-  P equal intervals, T(0) = T'(0) = 0), replayed exactly by :func:`armocp.simulate`;
+  P intervals, T(0), T'(0) = ``problem.initial_torque``), replayed exactly by :func:`armocp.simulate`
+  from ``problem.x0``;
 * the terminal state z(t_f) in the hub-fixed frame (base displacement r, s, hub angle phi, modal
-  coordinates q, their rates, and T, T') is predicted by the linearised model, z = S u (S by the
-  exact discretisation of the linear model with the jerk as input);
+  coordinates q, their rates, and T, T') is predicted by the linearised model, z = F + S u (F the free
+  response from the start, S by the exact discretisation of the linear model with the jerk as input);
 * each Newton iteration simulates the full model (every mode, the stiff base) with the current
-  torque, measures the terminal residual r and solves the quadratic programme
+  torque, measures the terminal residual r (against ``problem.x_final``) and solves the quadratic programme
 
       min  J(u + d) + w_v E(r + S d) / E_1um   s.t.  (phi, phi', T, T') of r + S d = 0,  bounds,
 
@@ -23,10 +24,17 @@ The method:
   in units of the strain energy of a 1 um tip deflection). The rigid-body conditions are exact;
   the vibration energy is a stiff penalty (w_v = 1e10), so modes the coarse torque can hardly
   reach (the base at ~700 rad/s) cost no wild torque. S is refined by Broyden's rank-one update
-  from each step's observed change of the residual.
+  from each step's observed change of the residual (for a problem from rest without path constraints;
+  see :class:`_SingleShooting`).
+* path constraints and the "vibration" objective are sampled along each iterate's simulation on the
+  verification's 1 ms grid and enter the programme as linearised rows (:mod:`.path`): bounds on the
+  grid points near a bound, Gauss-Newton rows of the tip deflection. A programme that cannot meet the
+  constraints is answered by a linear programme on the same rows: status ``infeasible``, naming each
+  constraint and the tightest bound the linearised arm could meet. "motor_energy" is refused.
 
 The iterations stop when the nominal model's predicted residual tip amplitude and hub-angle error are
-at the verification's floor (1 nm, 1e-9 rad), or stop improving. A robust design's summed residuals
+at the verification's floor (1 nm, 1e-9 rad) with every path constraint met on the grid (within
+:data:`~.path.SETTLED_VIOLATION` of its bound), or stop improving. A robust design's summed residuals
 cannot all vanish: there the iterations stop when the objective itself (effort plus the weighted
 residuals of every model, what each step minimises) changes by less than ``ROBUST_SETTLED`` (1e-3) of
 itself with the hub angle within ``ROBUST_ANGLE``, and the torque returned is the iterate with the
@@ -74,13 +82,12 @@ from .linear_step import (
     _terminal,
     _torque_maps,
     _trajectory_sensitivity,
-    _trajectory_system,
     default_intervals,
     jerk_unit,
     linear_feasible,
     torque_knots,
 )
-from .path import SETTLED_VIOLATION, _Sampled, tightest
+from .path import SETTLED_VIOLATION, _hub_frame, _Sampled, hub_system, tightest
 
 __all__ = ["solve_single_shooting"]
 
@@ -110,7 +117,8 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     ----------
     problem : RestToRest
         A fixed-time problem (``free_time=False``), nominal model and optional robust models (their
-        terminal vibration energies enter the objective, summed, with ``robust_weight``).
+        terminal vibration energies enter the objective, summed, with ``robust_weight``); its path
+        constraints (on the nominal model), start and end states, start torque and the "vibration" weight.
     method : SingleShooting, optional
         Torque grid, iteration limit and integrator tolerance.
     options : SolverOptions, optional
@@ -127,16 +135,19 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     OcpResult
         ``stats["shooting"]`` lists, per iteration, (predicted residual tip amplitude [m], angle error [rad]);
         ``stats["relinearised"]`` the iterations after which the sensitivities were linearised along the
-        best iterate's trajectory. An iterate the integrator cannot follow ends the solve with status
-        ``failed`` and a message that says where (not an exception).
+        best iterate's trajectory; with path constraints ``stats["shooting_constraint_excess"]`` the largest
+        excess over a bound per iteration (relative to the bound, on the 1 ms grid). An iterate the integrator
+        cannot follow ends the solve with status ``failed`` and a message that says where (not an exception);
+        constraints the linearised arm cannot meet end it ``infeasible``, the message naming each and the
+        tightest bound it could meet.
 
     Raises
     ------
     InvalidType
         ``problem`` is not a RestToRest.
     InvalidArgument
-        A free-time problem, a robust design by the worst case, or ``zero_end_torque=False`` (use
-        Collocation).
+        A free-time problem, a robust design by the worst case, ``zero_end_torque=False`` or a
+        "motor_energy" weight (use Collocation).
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
@@ -175,7 +186,11 @@ class _SingleShooting:
     :meth:`_limit`, :meth:`_newton_step`) and the verified result (:meth:`_result`).
 
     The stacked system: the residuals of every model (nominal first, then the robust ones), then the
-    extra modes' linear prediction, then T and T' at the end; its sensitivities S follow the same rows.
+    extra modes' linear prediction (with path constraints or a start that is not rest, then the design
+    model's linear prediction too: :meth:`_shared_mode_rows`), then T and T' at the end; its sensitivities S
+    follow the same rows. What is sampled along the trajectory (path constraints, the vibration objective) is
+    :attr:`path` (:class:`~.path._Sampled`), its sensitivities :attr:`sens` (the design model's state on the
+    1 ms grid per unit jerk).
     """
 
     def __init__(self, problem: RestToRest, method: SingleShooting, *, options: SolverOptions) -> None:
@@ -369,13 +384,13 @@ class _SingleShooting:
             r1 = self.r + self.S @ d
             v1 = self.v + d
             rows, ls, values = self.path.rows(self.sens, v=v1)
-            message = self._infeasibility(v1, r1, rows, values)
-            if message:
-                return _unsolved(problem, self.knots, status=Status.INFEASIBLE,
-                                 elapsed=time.perf_counter() - self.t_start, message=message)
-            d2, qp_error = self.step.solve(v1, r1, S=self.S, rows=rows, ls=ls)
-            if not qp_error:
-                d = d + d2
+            # the linear model at rest predicts the arm's deflection and speed, not what the hub speed does to the
+            # base (a centrifugal load, quadratic in it): a verdict of infeasibility waits for the first iterate's
+            # own rows (:meth:`_newton_step`)
+            if not self._infeasibility(v1, r1, rows, values):
+                d2, qp_error = self.step.solve(v1, r1, S=self.S, rows=rows, ls=ls)
+                if not qp_error:
+                    d = d + d2
         self.v = self.v + d
         self.d, self.stepped = d, False
         self.best, self.best_v, self.best_r, self.worse = math.inf, self.v, self.r, 0
@@ -436,6 +451,8 @@ class _SingleShooting:
             if done is not None:
                 return done
             self._newton_step()
+            if self.infeasible:
+                return Status.INFEASIBLE, self.infeasible
             self.stepped = True
 
     def _measure(self) -> tuple[float, float]:
@@ -515,10 +532,7 @@ class _SingleShooting:
         x_mid, T_mid = tr.x[:, 1:-1], np.asarray(torque(mid), dtype=float)
         self.Ss[0] = _trajectory_sensitivity(model, self.h, x_mid=x_mid, x_end=tr.x[:, -1], T_mid=T_mid) * self.u_n
         self.S = self._stacked_sensitivities()
-        if self.sens is not None:
-            self.sens = _SampleSensitivity(_trajectory_system(model, x_mid=x_mid, T_mid=T_mid), self.knots,
-                                           self.path.grid, np.r_[self.x0s[0], self.T0, self.dT0])
-            self.frame = "inertial"
+        if self.path.active:          # the rows from the best iterate (the path's sensitivities follow it already)
             self.sampled = self.best_sampled
             self.path.measure(*self.sampled, frame=self.frame)
         self._newton_step()
@@ -557,6 +571,22 @@ class _SingleShooting:
         """The step of the stacked system's quadratic programme from the iterate (with the rows of what is sampled
         along its trajectory); a QP that fails with path constraints is asked whether they can be met."""
         rows = ls = None
+        if self.path.constraints:
+            # the rows' sensitivities linearised along the iterate itself, in the hub-fixed frame
+            x, T, _ = self.sampled
+            grid = self.path.grid
+            mid = np.clip(np.searchsorted(grid, 0.5 * (self.knots[1:] + self.knots[:-1])), 0, grid.size - 1)
+            system = hub_system(self.problem.model, z_mid=_hub_frame(self.problem.model, x[:, mid]), T_mid=T[mid])
+            self.sens = _SampleSensitivity(system, self.knots, grid, _start(self.problem))
+            # and the terminal state's (the same linearisation at t_f): a Newton step along the iterate
+            self.Ss[0] = self.sens.K[-1][:, 1:] * self.u_n
+            self.S = self._stacked_sensitivities()
+            if self.iterations == 1:         # the first iterate's rows: can the linearised arm meet the bounds?
+                rows, _, values = self.path.rows(self.sens, select=False)
+                self.infeasible = self._infeasibility(self.v, self.r, rows, values)
+                if self.infeasible:
+                    self.d, self.qp_error = np.zeros(self.P), ""
+                    return
         if self.path.active:
             rows, ls, values = self.path.rows(self.sens)
         self.d, self.qp_error = self.step.solve(self.v, self.r, S=self.S, rows=rows, ls=ls)
