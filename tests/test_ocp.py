@@ -372,7 +372,7 @@ def test_minimum_time_needs_a_bound(paper):
 
 
 @pytest.mark.parametrize("variant", ["rigid_bounded", "flexible_free_time", "rigid_minimum_time", "robust_worst",
-                                     "robust_sum_legendre"])
+                                     "robust_sum_legendre", "constrained_energy", "robust_constrained"])
 def test_structured_derivatives_equal_casadis(variant):
     """The assembled Jacobian, gradient and Lagrangian Hessian equal what nlpsol derives from the mapped graph."""
     import casadi as ca
@@ -392,6 +392,14 @@ def test_structured_derivatives_equal_casadis(variant):
         "robust_worst": (RestToRest(rigid, 0.4, 5.0, robust_models=others), Collocation(4, 2)),
         "robust_sum_legendre": (RestToRest(rigid, 0.4, 5.0, robust_models=others, robust_measure="sum",
                                            torque_bound=5.0), Collocation(4, 3, "legendre")),
+        # path constraints (a linear output, one through the equations of motion, one bounded squared) at the
+        # mesh and collocation points, the motor-energy slack and the vibration term
+        "constrained_energy": (RestToRest(soft, 0.4, 5.0, constraints={"tip_deflection": 0.01, "hub_acceleration": 0.2,
+                                                                       "base_displacement": 1e-4},
+                                          objective={"jerk": 1.0, "motor_energy": 1.0, "vibration": 0.5}),
+                               Collocation(4, 3)),
+        "robust_constrained": (RestToRest(rigid, 0.4, 5.0, robust_models=others, constraints={"root_moment": 50.0},
+                                          objective={"jerk": 1.0, "motor_energy": 0.5}), Collocation(3, 2)),
     }[variant]
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
     mine, ref = (_build_nlp(problem, problem.models, method=method, opts=opts, derivatives=kind)

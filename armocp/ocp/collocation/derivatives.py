@@ -1,126 +1,188 @@
-"""IPOPT's derivatives assembled from one collocation point's and one interval's SX derivatives."""
+"""IPOPT's derivatives assembled from one interval's and one point's derivatives.
+
+The NLP's rows come in two kinds. The interval rows (collocation of the states' derivatives,
+continuity, the torque bound between knots, the motor-energy slack) are small SX expressions of one
+interval's variables, differentiated once and mapped over the mesh. The point rows (each model's
+equations of motion at every collocation point, each path constraint at every mesh and collocation
+point) are one function of one point's variables, kept as a function (never inlined into the
+interval's expression: the node form's equations expand to tens of thousands of scalar
+instructions), with its Jacobian and Lagrangian Hessian, mapped over the points. Their blocks are
+placed in the NLP's matrices by constant sparse selections.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from ...model import ArmModel
 
 
+@dataclasses.dataclass
+class PointRows:
+    """Rows r(v_p, q_p) of one point, evaluated at ``cols.shape[0]`` points.
+
+    ``cols[p]``: the indices in z of point p's variables v_p; ``pars``: MX, shape (n_pars, n_points)
+    or (n_pars, 1) (the same for every point); ``row0``: the first row in g; the rows of point p are
+    ``row0 + p * n_rows + i``. ``functions``: (value, Jacobian by v, Hessian of lambda . rows by v).
+    """
+
+    name: str
+    functions: tuple[ca.Function, ca.Function, ca.Function]
+    cols: NDArray[np.int64]
+    pars: Any
+    row0: int = 0
+
+    @property
+    def n_points(self) -> int:
+        return int(self.cols.shape[0])
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.functions[0].size1_out(0))
+
+    def variables(self, z: Any) -> Any:
+        nv = self.cols.shape[1]
+        return ca.reshape(z[self.cols.ravel().tolist()], nv, self.n_points)
+
+    def _pars(self) -> Any:
+        return self.pars if self.pars.shape[1] == self.n_points else ca.repmat(self.pars, 1, self.n_points)
+
+    def value(self, z: Any) -> Any:
+        """The rows at every point, point after point (MX column)."""
+        return ca.vec(self.functions[0].map(self.n_points)(self.variables(z), self._pars()))
+
+    def selection(self, nz: int) -> ca.DM:
+        """S: the points' variables in z (row p * n_v + j is variable j of point p)."""
+        nv, n = self.cols.shape[1], self.n_points
+        return ca.DM(ca.Sparsity.triplet(n * nv, nz, list(range(n * nv)), self.cols.ravel().tolist()), 1.0)
+
+    def placement(self, ng: int) -> ca.DM:
+        """R: the points' rows in g."""
+        n, nr = self.n_points, self.n_rows
+        return ca.DM(ca.Sparsity.triplet(ng, n * nr, list(range(self.row0, self.row0 + n * nr)), list(range(n * nr))),
+                     1.0)
+
+    def jacobian(self, z: Any, nz: int, ng: int) -> Any:
+        n = self.n_points
+        J = self.functions[1].map(n)(self.variables(z), self._pars())
+        sp = ca.diagcat(*[ca.DM(self.functions[1].sparsity_out(0), 1.0)] * n).sparsity()
+        return ca.mtimes(self.placement(ng), ca.mtimes(ca.sparsity_cast(J, sp), self.selection(nz)))
+
+    def hessian(self, z: Any, lam_g: Any, nz: int) -> Any:
+        n, nr = self.n_points, self.n_rows
+        lam = ca.reshape(lam_g[self.row0:self.row0 + n * nr], nr, n)
+        Hb = self.functions[2].map(n)(self.variables(z), self._pars(), lam)
+        sp = ca.diagcat(*[ca.DM(self.functions[2].sparsity_out(0), 1.0)] * n).sparsity()
+        S = self.selection(nz)
+        return ca.mtimes(S.T, ca.mtimes(ca.sparsity_cast(Hb, sp), S))
+
+
+def _point_functions(name: str, v: Any, q: Any, rows: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """(value, Jacobian, Hessian of lambda . rows) of ``rows`` by ``v``, as functions of (v, q[, lambda])."""
+    lam = type(v).sym("lam", rows.shape[0])
+    return (ca.Function(name, [v, q], [rows]),
+            ca.Function(f"{name}_jac", [v, q], [ca.jacobian(rows, v)]),
+            ca.Function(f"{name}_hess", [v, q, lam], [ca.hessian(ca.dot(lam, rows), v)[0]]))
+
+
 def _motion_rows(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function]:
-    """One collocation point's equations of motion (M(g) a - f(g, g') - B T) / rs in scaled variables
-    (x / ys, a / an, T / yT), with their Jacobian and the Hessian of lambda . rows (cached on the model)."""
+    """One collocation point's equations of motion (M(g) a - f(g, g') - B T) / rs in scaled variables,
+    v = (x / ys, a / an, T / yT), q = (ys, an, yT, rs), with their Jacobian and the Hessian of lambda . rows
+    (cached on the model). In the model's own symbols: SX for the scalar forms, MX (dense products over
+    the span's nodes) for the node form, whose scalar expansion is an order of magnitude larger and slower."""
     def build() -> tuple[ca.Function, ca.Function, ca.Function]:
+        sym = model.symbolic
         n, nd = model.n_states, model.n_dof
-        X, A, Tq = ca.SX.sym("X", n), ca.SX.sym("A", nd), ca.SX.sym("T")
-        ys, an, yT, rs = ca.SX.sym("ys", n), ca.SX.sym("an", nd), ca.SX.sym("yT"), ca.SX.sym("rs", nd)
+        v, q = sym.sym("v", n + nd + 1), sym.sym("q", n + 2 * nd + 1)
+        X, A, Tq = v[:n], v[n:n + nd], v[n + nd]
+        ys, an, yT, rs = q[:n], q[n:n + nd], q[n + nd], q[n + nd + 1:]
         x, a = X * ys, A * an
         g, gd = x[:nd], x[nd:]
         res = (ca.mtimes(model.mass_matrix(g), a) - model.forces(g, gd) - model.input_matrix * (Tq * yT)) / rs
-        wrt, lam = ca.vertcat(X, A, Tq), ca.SX.sym("lam", nd)
-        pars = [X, A, Tq, ys, an, yT, rs]
-        return (ca.Function("motion", pars, [res]),
-                ca.Function("motion_jac", pars, [ca.jacobian(res, wrt)]),
-                ca.Function("motion_hess", pars + [lam], [ca.hessian(ca.dot(lam, res), wrt)[0]]))
+        return _point_functions("motion", v, q, res)
 
-    return model.cached("ocp.motion_rows", build)
+    return model.cached("ocp.motion_point_rows", build)
 
 
-def _structured_derivatives(sx: dict, mx: dict, *, N: int, ny: int, na: int, d: int, bounded: bool
-                            ) -> dict[str, ca.Function]:
-    """IPOPT's derivative functions assembled from one interval's SX derivatives.
+def _constraint_rows(model: ArmModel, f: ca.Function) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """One point's value of a path constraint f(x, T, T') / scale in scaled variables v = (x / ys, T / yT,
+    T' / ydT), q = (ys, yT, ydT, scale) (cached on the model, per constraint function)."""
+    key = f"ocp.constraint_point_rows.{id(f)}"
 
-    Per interval k the decision variables are v_k = (Y_k, vec Yc_k, vec Ac_k, U_k) and, for a free
-    final time, t_f (through h = t_f / N); the rows are c_k = (collocation and motion equations,
-    y_end / ys, torque-bound rows) and the quadrature of the objective. One SX Jacobian of c_k, one
-    gradient of the quadrature and one Hessian of sigma quad_k + lambda_k . c_k are built for a
-    single interval and mapped over the mesh; their blocks are placed in the NLP's matrices by
-    constant sparse selections (rows R, variables S): J = R blkdiag(J_k) S + the continuity -I,
-    H = S^T blkdiag(H_k) S. What couples the intervals otherwise (the robust epigraph rows, the
-    time weight) is differentiated by CasADi on its small MX expression. This is what nlpsol
-    would compute from the mapped graph, but its forward derivatives of the whole interval
-    function in dozens of directions are large SX functions, slow to generate and to evaluate.
+    def build() -> tuple[tuple[ca.Function, ...], ca.Function]:
+        n = model.n_states
+        v, q = ca.MX.sym("v", n + 2), ca.MX.sym("q", n + 3)
+        value = f(v[:n] * q[:n], v[n] * q[n], v[n + 1] * q[n + 1]) / q[n + 2]
+        return _point_functions("path", v, q, value), f        # f kept: its id stays this one's
+
+    functions, _ = model.cached(key, build)
+    return functions
+
+
+def _structured_derivatives(sx: dict, mx: dict, *, N: int, nz: int, interval_cols: NDArray, interval_rows: NDArray,
+                            points: list[PointRows], free: bool) -> dict[str, ca.Function]:
+    """IPOPT's derivative functions (jac_g, grad_f, hess_lag).
+
+    Per interval k the variables are v_k (``interval_cols[k]``: their indices in z) and, for a free
+    final time, t_f (through h = t_f / N); the interval's rows c_k (``interval_rows[i]``: where row i
+    of every interval goes, as ``base + k * stride``) and the quadrature of the objective. One SX
+    Jacobian of c_k, one gradient of the quadrature and one Hessian of sigma quad_k + lambda_k . c_k
+    are built for a single interval and mapped over the mesh: J = R blkdiag(J_k) S + the continuity
+    -I, H = S^T blkdiag(H_k) S; the point rows add theirs (:class:`PointRows`). What couples the
+    intervals otherwise (the robust epigraph rows, the time weight) is differentiated by CasADi on its
+    small MX expression.
     """
-    free = mx["h_per_tfs"] is not None
-    v = ca.vertcat(sx["Y0"], ca.vec(sx["Yc"]), ca.vec(sx["Ac"]), sx["U"])
+    v, rows, quad = sx["v"], sx["rows"], sx["quad"]
     nv = int(v.shape[0])
     wrt = ca.vertcat(v, sx["h"]) if free else v
-    nvh = nv + int(free)
     dh = ca.SX.sym("dh")                             # dh / dtfs (free time), 1 otherwise
     scale = ca.vertcat(ca.DM.ones(nv), dh) if free else ca.DM.ones(nv)
-    quad = sx["quad"]
-    # the rows block by block: linear ones (collocation, end value, bounds) differentiated here, the
-    # equations of motion through each model's one-point derivatives, placed at their columns
-    blocks, lams, lin_lag = [], [], 0
-    hess_motion = ca.SX(nvh, nvh)
-    for piece in sx["pieces"]:
-        if piece[0] == "linear":
-            rows_ = piece[1]
-            lam_ = ca.SX.sym("lam", rows_.shape[0])
-            blocks.append(ca.jacobian(rows_, wrt))
-            lin_lag = lin_lag + ca.dot(lam_, rows_)
-        else:
-            _, (_, jac_k, hess_k), args, cols = piece
-            lam_ = ca.SX.sym("lam", jac_k.size1_out(0))
-            J_ = ca.SX(jac_k.size1_out(0), nvh)
-            J_[:, cols.tolist()] = jac_k(*args)
-            blocks.append(J_)
-            hess_motion[cols.tolist(), cols.tolist()] += hess_k(*args, lam_)
-        lams.append(lam_)
-    lam, sigma = ca.vertcat(*lams), ca.SX.sym("sigma")
-    nc = int(lam.shape[0])
-    ins = [sx["Y0"], sx["Yc"], sx["Ac"], sx["U"], sx["h"], *sx["pars"], dh]
-    jac = ca.vertcat(*blocks) * ca.repmat(scale.T, nc, 1)
+    lam, sigma = ca.SX.sym("lam", rows.shape[0]), ca.SX.sym("sigma")
+    nc = int(rows.shape[0])
+    ins = [*sx["ins"], dh]
+    jac = ca.jacobian(rows, wrt) * ca.repmat(scale.T, nc, 1)
     gq = ca.gradient(quad, wrt) * scale
-    hess = (ca.hessian(sigma * quad + lin_lag, wrt)[0] + hess_motion) * ca.mtimes(scale, scale.T)
+    hess = ca.hessian(sigma * quad + ca.dot(lam, rows), wrt)[0] * ca.mtimes(scale, scale.T)
     f_jac = ca.Function("interval_jac", ins, [jac])
     f_grad = ca.Function("interval_grad", ins, [gq])
     f_hess = ca.Function("interval_hess", ins + [lam, sigma], [hess])
 
-    # selection of each interval's variables in z (rows k * nvh + j) and of its rows in g
-    n_eq = mx["n_eq"]
-    nb = 4 if bounded else 0
-    oYc = ny * (N + 1)
-    oAc = oYc + ny * N * d
-    oU = oAc + na * N * d
-    otf = oU + N
-    nz = int(mx["z"].shape[0])
-    local = np.r_[np.arange(ny), oYc + np.arange(ny * d), oAc + np.arange(na * d), oU]
-    step = np.r_[np.full(ny, ny), np.full(ny * d, ny * d), np.full(na * d, na * d), 1]
-    cols = (local[None, :] + np.arange(N)[:, None] * step[None, :])
+    z, g = mx["z"], mx["g"]
+    ng = int(g.shape[0])
+    cols = interval_cols
     if free:
-        cols = np.hstack([cols, np.full((N, 1), otf)])
+        cols = np.hstack([cols, np.full((N, 1), mx["otf"])])
+    nvh = cols.shape[1]
     S = ca.DM(ca.Sparsity.triplet(N * nvh, nz, list(range(N * nvh)), cols.ravel().tolist()), 1.0)
-    k, i = np.divmod(np.arange(N * nc), nc)
-    grow = np.where(i < n_eq, k * n_eq + i,
-                    np.where(i < n_eq + ny, n_eq * N + k * ny + (i - n_eq), (n_eq + ny) * N + k * nb + (i - n_eq - ny)))
-    n_rows = mx["n_interval_rows"]
-    R = ca.DM(ca.Sparsity.triplet(n_rows, N * nc, grow.tolist(), list(range(N * nc))), 1.0)
-    kk, ii = np.divmod(np.arange(N * ny), ny)        # continuity: - Y_{k+1}
-    cont = ca.DM(ca.Sparsity.triplet(n_rows, nz, (n_eq * N + kk * ny + ii).tolist(), ((kk + 1) * ny + ii).tolist()), -1.0)
+    base, stride = interval_rows
+    grow = (base[None, :] + np.arange(N)[:, None] * stride[None, :]).ravel()
+    R = ca.DM(ca.Sparsity.triplet(ng, N * nc, grow.tolist(), list(range(N * nc))), 1.0)
     blk = lambda f: ca.diagcat(*[ca.DM(f.sparsity_out(0), 1.0)] * N).sparsity()  # noqa: E731
-    sp_jac, sp_hess = blk(f_jac), blk(f_hess)
-
-    z, P, g = mx["z"], mx["P"], mx["g"]
     rep = lambda x: ca.repmat(x, 1, N)  # noqa: E731
-    args = [mx["Ys"][:, :N], mx["Ycs"], mx["Acs"], mx["Us"], rep(mx["tf_over_N"]), *[rep(p) for p in mx["pars"]],
-            rep(mx["h_per_tfs"] if free else ca.MX(1))]
+    args = [*mx["interval_args"], rep(mx["h_per_tfs"] if free else ca.MX(1))]
     rest, cost_rest = mx["rest"], mx["cost_rest"]
 
-    J = ca.mtimes(R, ca.mtimes(ca.sparsity_cast(f_jac.map(N)(*args), sp_jac), S)) + cont
+    J = ca.mtimes(R, ca.mtimes(ca.sparsity_cast(f_jac.map(N)(*args), blk(f_jac)), S)) + mx["cont"]
+    for pt in points:
+        J = J + pt.jacobian(z, nz, ng)
     if rest.shape[0]:
-        J = ca.vertcat(J, ca.jacobian(rest, z))
+        J = J + ca.mtimes(ca.DM(ca.Sparsity.triplet(ng, rest.shape[0], list(range(mx["rest_row0"], ng)),
+                                                    list(range(rest.shape[0]))), 1.0), ca.jacobian(rest, z))
     grad = ca.mtimes(S.T, ca.vec(f_grad.map(N)(*args))) + ca.gradient(cost_rest, z)
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
-    parts = [ca.reshape(lam_g[:n_eq * N], n_eq, N), ca.reshape(lam_g[n_eq * N:(n_eq + ny) * N], ny, N)]
-    if bounded:
-        parts.append(ca.reshape(lam_g[(n_eq + ny) * N:n_rows], nb, N))
-    Hb = ca.sparsity_cast(f_hess.map(N)(*args, ca.vertcat(*parts), rep(lam_f)), sp_hess)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    lam_int = ca.reshape(lam_g[grow.tolist()], nc, N)
+    Hb = ca.sparsity_cast(f_hess.map(N)(*args, lam_int, rep(lam_f)), blk(f_hess))
     H = ca.mtimes(S.T, ca.mtimes(Hb, S))
-    lag_rest = lam_f * cost_rest + (ca.dot(lam_g[n_rows:], rest) if rest.shape[0] else 0)
+    for pt in points:
+        H = H + pt.hessian(z, lam_g, nz)
+    lag_rest = lam_f * cost_rest + (ca.dot(lam_g[mx["rest_row0"]:], rest) if rest.shape[0] else 0)
     H = H + ca.hessian(lag_rest, z)[0]
-    return {"jac_g": ca.Function("nlp_jac_g", [z, P], [g, J], ["x", "p"], ["g", "jac_g_x"]),
-            "grad_f": ca.Function("nlp_grad_f", [z, P], [mx["cost"], grad], ["x", "p"], ["f", "grad_f_x"]),
-            "hess_lag": ca.Function("nlp_hess_l", [z, P, lam_f, lam_g], [ca.triu(H)],
+    return {"jac_g": ca.Function("nlp_jac_g", [z, mx["P"]], [g, J], ["x", "p"], ["g", "jac_g_x"]),
+            "grad_f": ca.Function("nlp_grad_f", [z, mx["P"]], [mx["cost"], grad], ["x", "p"], ["f", "grad_f_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [z, mx["P"], lam_f, lam_g], [ca.triu(H)],
                                     ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}

@@ -19,7 +19,8 @@ from ..result import OcpResult, Status, status_from_ipopt
 from ..shooting.linear_step import linear_feasible
 from ..verification import verify
 from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
-from .transcription import _bounds, _message, _nlp_for
+from ..constraints import BASE_OUTPUTS
+from .transcription import _bounds, _message, _nlp_for, _on_model, _path_scale
 from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
 
 __all__ = ["solve_collocation"]
@@ -68,6 +69,11 @@ def solve_collocation(problem: RestToRest, method: Collocation | None = None, *,
     return _free_time_bracket(problem, method, res=res, options=options, coast=coast, base=base,
                               verify_result=verify_result)
 
+
+#: IPOPT's options for the collocation NLP beyond :meth:`SolverOptions.ipopt`: MUMPS without its own scaling and
+#: permutation (MC64) of the KKT matrix, which the scaled NLP does not need and which made the solves of the
+#: paper's case on five modes inaccurate enough to take 33 iterations instead of 4 (benchmarks/bench_collocation.py)
+IPOPT_OPTIONS = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 
 #: the collocation NLP's bracket on a free final time, as factors of the problem's duration (its guess)
 TF_BRACKET = (0.05, 10.0)
@@ -132,31 +138,48 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     coast = _validate.positive("coast", coast, unit="s")
     t0 = time.perf_counter()
     guess, tf0 = _guess_torque(problem, initial_guess)
+    if base == "auto" and any(c.output in BASE_OUTPUTS for c in problem.constraints):
+        base = "flexible"                            # a bound on the base needs the base in the NLP
     pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base) for m in problem.models]
     models = tuple(m for m, _, _ in pairs)
-    warms = [simulate(m, guess, tf0, t_eval=np.linspace(0, tf0, 20 * method.intervals + 1), rtol=1e-8, atol=1e-11)
-             for m in models]
-    Tn = _torque_scale(problem.model, problem.angle, tf0)
+    names = problem.model.state_names
+    t_warm = np.linspace(0, tf0, 20 * method.intervals + 1)
+    warms = [simulate(m, guess, tf0, t_eval=t_warm, rtol=1e-8, atol=1e-11,
+                      x0=None if problem.from_rest else _on_model(m, names, problem.x0)) for m in models]
+    Tn = _torque_scale(problem.model, problem.rotation, tf0)
     ys, an, us, rs = _scales(problem, models, warms=warms, torque_scale=Tn, tf=tf0)
-    nlp, cached = _nlp_for(problem, models, method=method, opts=options.ipopt())
+    nlp, cached = _nlp_for(problem, models, method=method, opts={**options.ipopt(), **IPOPT_OPTIONS})
+    lay = nlp.layout
     w = problem.objective
     e_ref = [_energy_1um(m) for m in problem.robust_models]
     # the objective is normalised by the problem's own magnitudes (not the warm start's), so it is
-    # the same function whatever the guess: (T / T_n)^2, (T' / T'_n)^2, (T'' / T''_n)^2, t_f / duration
-    T_n = _torque_scale(problem.model, problem.angle, problem.duration)
+    # the same function whatever the guess: (T / T_n)^2, (T' / T'_n)^2, (T'' / T''_n)^2, t_f / duration,
+    # (tip / tip_n)^2, max(T theta', 0) / E_n
+    T_n = _torque_scale(problem.model, problem.rotation, problem.duration)
     dT_n = T_n / problem.duration * 2 * math.pi
     u_n = dT_n / problem.duration * 2 * math.pi
-    iT = nlp.layout["iT"]
-    weights = [w.get("effort", 0.0) * (ys[iT] / T_n) ** 2, w.get("rate", 0.0) * (ys[iT + 1] / dT_n) ** 2,
-               w.get("jerk", 0.0) * (us / u_n) ** 2, w.get("time", 0.0) * tf0 / problem.duration, problem.robust_weight]
-    P = np.concatenate([[tf0], ys, an, [us], rs, weights, e_ref])
+    iT = lay["iT"]
+    pn = ys[iT] * ys[lay["ith_dot"]]
+    x_final = np.concatenate([_on_model(m, names, problem.x_final) for m in models])
+    for k, m in enumerate(models):
+        x_final[lay["xo"][k] + m.i_theta] = 0.0      # the robust models' energy at the end, about the end state
+    values = {"duration": [tf0], "ys": ys, "an": an, "us": [us], "rs": rs,
+              "w": [w.get("effort", 0.0) * (ys[iT] / T_n) ** 2, w.get("rate", 0.0) * (ys[iT + 1] / dT_n) ** 2,
+                    w.get("jerk", 0.0) * (us / u_n) ** 2],
+              "w_time": [w.get("time", 0.0) * tf0 / problem.duration], "w_robust": [problem.robust_weight],
+              "e_ref": e_ref, "w_vibration": [w.get("vibration", 0.0) / problem.tip_scale**2],
+              "w_energy": [w.get("motor_energy", 0.0) / problem.energy_scale], "pn": [pn], "x_final": x_final,
+              "path_scales": [_path_scale(problem.constraints[i]) for _, i, _ in lay["paths"]]}
+    P = np.concatenate([np.asarray(values[k], dtype=float).ravel() for k in lay["parameters"]])
     lbz, ubz, lbg, ubg = _bounds(problem, nlp, scale_y=ys, free_base_end=pairs[0][2])
-    z0 = _initial_point(nlp, warms, torque=guess, tf=tf0, ys=ys, an=an, us=us, models=models)
+    z0 = _initial_point(nlp, warms, torque=guess, tf=tf0, ys=ys, an=an, us=us, models=models, pn=pn)
     if nlp.sizes["s"][1]:           # the epigraph variable starts feasible: the warm start's worst E_j / E_1um
         ny_, n1_ = nlp.sizes["Ys"]
         y_end = z0[: ny_ * n1_].reshape((ny_, n1_), order="F")[:, -1] * ys
-        xo_ = nlp.layout["xo"]
-        z0[-1] = max(float(m.energy(y_end[xo_[k + 1]:xo_[k + 2]])) / e for k, (m, e) in enumerate(zip(models[1:], e_ref)))
+        xo_ = lay["xo"]
+        xf_ = x_final
+        z0[lay["offsets"]["s"]] = max(float(m.energy(y_end[xo_[k + 1]:xo_[k + 2]] - xf_[xo_[k + 1]:xo_[k + 2]])) / e
+                                      for k, (m, e) in enumerate(zip(models[1:], e_ref)))
     t_build = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
@@ -171,13 +194,12 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     ret = st.get("return_status", "") if not solver_error else f"evaluation error: {solver_error}"
     status = status_from_ipopt(ret)
     zs = np.array(sol["x"]).ravel()
-    sizes, lay = nlp.sizes, nlp.layout
+    sizes, offs = nlp.sizes, lay["offsets"]
     ny, N1 = sizes["Ys"]
     N = N1 - 1
     Y = zs[: ny * N1].reshape((ny, N1), order="F") * ys[:, None]
-    off = ny * N1 + ny * N * method.degree + lay["na"] * N * method.degree
-    jerk = zs[off: off + N] * us
-    tf = zs[off + N] * tf0 if problem.free_time else tf0
+    jerk = zs[offs["Us"]: offs["Us"] + N] * us
+    tf = zs[offs["tf"]] * tf0 if problem.free_time else tf0
     tm = np.linspace(0.0, tf, N1)
     torque = PiecewiseQuadraticTorque(tm, Y[lay["iT"], 0], Y[lay["idT"], 0], jerk)
     message = _message(problem, nlp, status=status, ret=ret, gval=np.array(sol["g"]).ravel(), h=tf / N)
@@ -187,9 +209,10 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
              "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
              "intervals": N, "degree": method.degree, "scheme": method.scheme,
              "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
-             "final_time": tf, "angle": problem.angle,
+             "final_time": tf, "angle": problem.angle, "rotation": problem.rotation,
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
-    if status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and _linear_feasible(problem):
+    if (status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and not problem.constraints
+            and problem.from_rest and problem.to_rest and _linear_feasible(problem)):
         # IPOPT's infeasibility is local: where the linearised arm has a torque of single shooting's pieces within
         # the bounds that ends at rest, the problem is not shown to be impossible (a finer mesh often solves it)
         status, stats["local_infeasibility"] = Status.NOT_CONVERGED, True

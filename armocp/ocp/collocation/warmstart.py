@@ -21,14 +21,14 @@ from .transcription import _Nlp
 def _guess_torque(problem: RestToRest, initial_guess: Any) -> tuple[TorqueInput, float]:
     """The warm-start torque and its duration."""
     if initial_guess is None:
-        return cycloidal_torque(problem.model, problem.angle, problem.duration), problem.duration
+        return cycloidal_torque(problem.model, problem.rotation, problem.duration), problem.duration
     if isinstance(initial_guess, OcpResult):
         T = initial_guess.torque
         tf = initial_guess.final_time
         # the previous torque scaled in amplitude to this angle and stretched to this duration:
         # T_new(t) = k T(t / s) turns k s^2 times the previous angle (for the rigid arm)
         s = 1.0 if problem.free_time else problem.duration / tf
-        k = problem.angle / initial_guess.stats.get("angle", problem.angle) / s**2
+        k = problem.rotation / initial_guess.stats.get("rotation", initial_guess.stats.get("angle", problem.rotation)) / s**2
         if s == 1.0 and k == 1.0:
             return T, tf
         return PiecewiseQuadraticTorque(T.knots * s, k * T(T.knots[0]), k * T.rate(T.knots[:1])[0] / s,
@@ -87,7 +87,7 @@ def _inertia_force(model: ArmModel, G: NDArray, *, A: NDArray) -> NDArray:
 
 
 def _initial_point(nlp: _Nlp, warms: list[Trajectory], *, torque: TorqueInput, tf: float, ys: NDArray, an: NDArray,
-                   us: float, models: tuple[ArmModel, ...]) -> NDArray:
+                   us: float, models: tuple[ArmModel, ...], pn: float = 1.0) -> NDArray:
     """The NLP's initial point (scaled) from the warm starts' simulations and the guess torque."""
     sizes, lay = nlp.sizes, nlp.layout
     N = sizes["Us"][1]
@@ -117,7 +117,12 @@ def _initial_point(nlp: _Nlp, warms: list[Trajectory], *, torque: TorqueInput, t
         acc.append(a)
     Ac = np.vstack(acc) / an[:, None]
     jerk = _torque_jerk(torque, tm) / us
-    parts = [Y, Yc, Ac, jerk, np.ones(sizes["tf"][1]), np.zeros(sizes["s"][1])]
+    p = np.zeros(sizes["p"][1])
+    if p.size:                                       # the motor-energy slack: max(T theta', 0) of the warm start
+        m0 = models[0]
+        thd = np.interp(tc, warms[0].t, warms[0].x[m0.n_dof + m0.i_theta])
+        p = np.maximum(torque(tc) * thd, 0.0) / pn
+    parts = [Y, Yc, Ac, jerk, np.ones(sizes["tf"][1]), np.zeros(sizes["s"][1]), p]
     return np.concatenate([np.ravel(p, order="F") for p in parts])
 
 
