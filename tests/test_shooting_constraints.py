@@ -54,7 +54,7 @@ def test_a_start_mid_manoeuvre_reaches_rest_with_the_torque_continuous(rigid2):
 
 
 def test_a_tip_bound_too_tight_is_infeasible_naming_it_and_the_tightest_bound_is_met(rigid2):
-    """|tip| <= 1 mm for 22.5 deg in 5 s: infeasible, before any simulation, with the tightest bound the
+    """|tip| <= 1 mm for 22.5 deg in 5 s: infeasible (after one simulation), with the tightest bound the
     linearised problem could meet. Two routes to that bound: 2 % above it the iterations solve the problem
     (and touch the bound), 2 % below it is infeasible again."""
     r = _solve(rigid2, {"tip_deflection": 0.001})

@@ -18,7 +18,8 @@ Which grid points enter (only those near a bound, :data:`NEAR_ACTIVE`): every lo
 iterate's own c on the 1 ms grid (so a peak between torque knots is bounded where it is, not where a
 coarse grid happens to sample it), and the points of a coarse grid (:data:`SAMPLES_PER_PIECE` per torque
 piece), which hold a boundary arc. The first step has no simulation: it bounds the prediction of the linear
-model at rest at every coarse point (and says nothing about feasibility: that waits for the first iterate). The first mode of the paper's arm (~15 rad/s) peaks between two coarse
+model at rest at every coarse point (and says nothing about feasibility: that waits for the first iterate).
+The first mode of the paper's arm (~15 rad/s) peaks between two coarse
 points (~20 ms apart) at most (omega dt)^2 / 8 ~ 1 % above them; the iterations then bound the peaks themselves.
 
 The "vibration" objective, w int (tip / tip_n)^2 dt, enters as Gauss-Newton rows (trapezoidal rule on
@@ -307,8 +308,10 @@ def tightest(step_rows: dict, path_rows: tuple[NDArray, NDArray, NDArray], value
     def add(rows: NDArray, rhs: NDArray, delta: NDArray) -> None:
         ok = np.isfinite(rhs)
         if np.any(ok):
-            A_ub.append(np.hstack([rows[ok], -delta[ok, None]]))
-            b_ub.append(rhs[ok])
+            A = np.hstack([rows[ok], -delta[ok, None]])
+            n = np.maximum(np.abs(A).max(axis=1), 1e-300)         # each row scaled to a largest entry of 1
+            A_ub.append(A / n[:, None])
+            b_ub.append(rhs[ok] / n)
 
     Gs = G / scale[:, None] if G.size else G
     add(Gs, hi / scale, coef)
@@ -321,9 +324,11 @@ def tightest(step_rows: dict, path_rows: tuple[NDArray, NDArray, NDArray], value
     Q, q = step_rows["Qr"], step_rows["qr"]
     add(Q, LP_REST - q, np.zeros(Q.shape[0]))
     add(-Q, LP_REST + q, np.zeros(Q.shape[0]))
-    A_eq = np.hstack([step_rows["Ae"], np.zeros((step_rows["Ae"].shape[0], 1))])
+    ne = np.maximum(np.abs(step_rows["Ae"]).max(axis=1), 1e-300)
+    A_eq = np.hstack([step_rows["Ae"] / ne[:, None], np.zeros((step_rows["Ae"].shape[0], 1))])
     cost = np.zeros(P + 1)
     cost[-1] = 1.0
     res = scipy.optimize.linprog(cost, A_ub=np.vstack(A_ub), b_ub=np.concatenate(b_ub), A_eq=A_eq,
-                                 b_eq=step_rows["be"], bounds=[(None, None)] * P + [(0.0, None)], method="highs")
+                                 b_eq=step_rows["be"] / ne, bounds=[(None, None)] * P + [(0.0, None)],
+                                 method="highs-ds")
     return float(res.x[-1]) if res.status == 0 else math.inf

@@ -387,7 +387,7 @@ class _SingleShooting:
             # the linear model at rest predicts the arm's deflection and speed, not what the hub speed does to the
             # base (a centrifugal load, quadratic in it): a verdict of infeasibility waits for the first iterate's
             # own rows (:meth:`_newton_step`)
-            if not self._infeasibility(v1, r1, rows, values):
+            if not self._infeasibility(v1, r1, rows, values, verdict_only=True):
                 d2, qp_error = self.step.solve(v1, r1, S=self.S, rows=rows, ls=ls)
                 if not qp_error:
                     d = d + d2
@@ -396,8 +396,8 @@ class _SingleShooting:
         self.best, self.best_v, self.best_r, self.worse = math.inf, self.v, self.r, 0
         return None
 
-    def _infeasibility(self, v: NDArray, r: NDArray, rows: tuple[NDArray, NDArray, NDArray], values: list[NDArray]
-                       ) -> str:
+    def _infeasibility(self, v: NDArray, r: NDArray, rows: tuple[NDArray, NDArray, NDArray], values: list[NDArray],
+                       *, verdict_only: bool = False) -> str:
         """"" if the linearised problem (the step's rows at v, r) can meet the constraints (within the
         verification's tolerance), else a message naming the constraints and the tightest bound each could meet."""
         if not self.path.constraints:
@@ -409,6 +409,8 @@ class _SingleShooting:
         delta = tightest(step_rows, rows, values, self.path)
         if delta <= CONSTRAINT_TOLERANCE:
             return ""
+        if verdict_only:
+            return "infeasible"
         problem = self.problem
         parts = []
         for j, c in enumerate(self.path.constraints):
@@ -432,9 +434,8 @@ class _SingleShooting:
             torque = f" within |T| <= {problem.torque_bound:g} N m, |T'| <= {problem.rate_bound:g} N m/s"
         end = "rest" if problem.to_rest else "the final state"
         return (f"turning {math.degrees(problem.rotation):.4g} deg in {problem.duration:g} s to {end} is not possible "
-                f"within {names}, for the linearised arm with a torque of {self.P} pieces{torque} (sampled every "
-                f"{self.path.grid[self.path.coarse[1]] - self.path.grid[self.path.coarse[0]]:.3g} s); relax the "
-                "constraint, lengthen the manoeuvre or give more torque pieces")
+                f"within {names}, for the arm linearised along the first iterate with a torque of {self.P} "
+                f"pieces{torque}; relax the constraint, lengthen the manoeuvre or give more torque pieces")
 
     def _iterate(self) -> tuple[Status, str]:
         """Newton iterations until the residual settles, stalls or a limit is reached: the status and message."""
@@ -581,17 +582,15 @@ class _SingleShooting:
             # and the terminal state's (the same linearisation at t_f): a Newton step along the iterate
             self.Ss[0] = self.sens.K[-1][:, 1:] * self.u_n
             self.S = self._stacked_sensitivities()
-            if self.iterations == 1:         # the first iterate's rows: can the linearised arm meet the bounds?
-                rows, _, values = self.path.rows(self.sens, select=False)
-                self.infeasible = self._infeasibility(self.v, self.r, rows, values)
-                if self.infeasible:
-                    self.d, self.qp_error = np.zeros(self.P), ""
-                    return
         if self.path.active:
             rows, ls, values = self.path.rows(self.sens)
+        if self.path.constraints and self.iterations == 1:   # the first iterate's rows: can the arm meet the bounds?
+            self.infeasible = self._infeasibility(self.v, self.r, rows, values)
+            if self.infeasible:
+                self.d, self.qp_error = np.zeros(self.P), ""
+                return
         self.d, self.qp_error = self.step.solve(self.v, self.r, S=self.S, rows=rows, ls=ls)
         if self.qp_error and self.path.constraints:
-            rows, _, values = self.path.rows(self.sens, select=False)
             self.infeasible = self._infeasibility(self.v, self.r, rows, values)
         self.v = self.v + self.d
 
