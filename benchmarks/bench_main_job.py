@@ -5,11 +5,14 @@ starts no background compile, so that every library it uses is kept (armocp._com
 then ``--runs`` runs of the job in-process, each timed phase by phase, and as many runs of the
 command itself (``armocp run rest_to_rest --out DIR --force``), timed whole. A phase's time is its
 own: a call inside another phase's (a simulation inside the verification, a model built inside the
-solve) counts for the inner one. Wall and CPU time (this process's, all threads; a compiler started
-in the background is another process) in seconds, medians over the runs. The CPU column is the
-steadier one on a machine shared with other work. numpy's BLAS threads (``OPENBLAS_NUM_THREADS``)
-change the figures: on small matrices its threads cost more than they bring, the more so when other
-work holds the other cores; the header says what the environment set. Prints; asserts nothing.
+solve) counts for the inner one. The job runs phases in several threads at once (the baselines'
+replays and the plots beside the solve): each thread's phases are timed in that thread, so the wall
+column adds up to more than the job's wall time, and "in threads" says how much of a phase ran outside
+the main thread. Wall and CPU time (the thread's; a compiler started in the background is another
+process) in seconds, medians over the runs; the job's total CPU is the process's, all threads. The
+CPU column is the steadier one on a machine shared with other work. The children run numpy's BLAS
+on one thread unless the environment says otherwise, as the ``armocp`` command does (on small
+matrices its threads cost more than they bring); the header says what was set. Prints; asserts nothing.
 
     python benchmarks/bench_main_job.py [--runs 3] [--problem rest_to_rest]
 """
@@ -24,6 +27,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -40,39 +44,62 @@ PHASES = {
     "verification, richer model": "verify_richer(): one simulation on the richer model",
     "baselines: shaping": "shaped_torque (ZV, ZVD)",
     "baselines: replays": "replay() of each baseline torque on the design and the richer model",
-    "matplotlib import": "the first plotting._plt() (imports matplotlib and pyplot)",
+    "matplotlib import": "matplotlib's figure and Agg canvas (tasks.common's drawing thread; else the first _plt())",
     "plots": "plot_trajectory: the figures and savefig",
     "files": "Trajectory.save (CSV, NPZ) and numpy.savetxt (torque.csv)",
-    "rest": "summaries, the result directory, JSON: the job's time minus the phases above",
+    "rest": "the main thread outside the phases above: summaries, result directory, JSON, waiting for the threads",
 }
 
 
 class _Clock:
-    """Exclusive wall and CPU time per phase: a call inside a phase is charged to the inner phase only."""
+    """Exclusive wall and CPU time per phase and thread: a call inside a phase is charged to the inner phase only.
+
+    The main thread's time outside every phase is "rest"; another thread's counts only inside a phase.
+    """
 
     def __init__(self) -> None:
         self.wall: dict[str, float] = defaultdict(float)
         self.cpu: dict[str, float] = defaultdict(float)
-        self.stack: list[str] = ["rest"]
-        self._mark = (time.perf_counter(), time.process_time())
+        self.wall_threads: dict[str, float] = defaultdict(float)      # the part outside the main thread
+        self._lock = threading.Lock()
+        self._local = threading.local()
+        self._state()
+
+    def _state(self) -> threading.local:
+        local = self._local
+        if not hasattr(local, "stack"):
+            local.stack = ["rest"] if threading.current_thread() is threading.main_thread() else [None]
+            local.mark = (time.perf_counter(), time.thread_time())
+        return local
+
+    @property
+    def stack(self) -> list[str]:
+        return self._state().stack
 
     def _charge(self) -> None:
-        now = (time.perf_counter(), time.process_time())
-        self.wall[self.stack[-1]] += now[0] - self._mark[0]
-        self.cpu[self.stack[-1]] += now[1] - self._mark[1]
-        self._mark = now
+        local = self._state()
+        now = (time.perf_counter(), time.thread_time())
+        phase = local.stack[-1]
+        if phase is not None:
+            with self._lock:
+                self.wall[phase] += now[0] - local.mark[0]
+                self.cpu[phase] += now[1] - local.mark[1]
+                if threading.current_thread() is not threading.main_thread():
+                    self.wall_threads[phase] += now[0] - local.mark[0]
+        local.mark = now
 
     def wrap(self, fn: Callable[..., Any], label: str | Callable[..., str]) -> Callable[..., Any]:
         @functools.wraps(fn)
         def timed(*args: Any, **kwargs: Any) -> Any:
-            name = label(self.stack, *args, **kwargs) if callable(label) else label
+            stack = self.stack
+            name = label(stack, *args, **kwargs) if callable(label) else label
             self._charge()
-            self.stack.append(name)
+            stack.append(name)
             try:
                 return fn(*args, **kwargs)
             finally:
                 self._charge()
-                self.stack.pop()
+                stack.pop()
         return timed
 
 
@@ -128,7 +155,7 @@ def _child(problem: str, out: str) -> None:
     np.savetxt = clock.wrap(np.savetxt, "files")
 
     def replay_label(stack: list[str], *a: Any, **k: Any) -> str:
-        return stack[-1] if stack[-1].startswith("verification") else "baselines: replays"
+        return stack[-1] if (stack[-1] or "").startswith("verification") else "baselines: replays"
 
     def verify_label(stack: list[str], *a: Any, **k: Any) -> str:
         return "verification, richer model" if stack[-1] == "verification, richer model" else \
@@ -144,7 +171,8 @@ def _child(problem: str, out: str) -> None:
     for name, label in (("load_problem", "problem file"), ("solve_rest_to_rest", "solve"),
                         ("verify_richer", "verification, richer model"), ("verify", verify_label),
                         ("replay", replay_label), ("shaped_torque", "baselines: shaping"),
-                        ("plot_trajectory", "plots"), ("_plt", plt_label)):
+                        ("plot_trajectory", "plots"), ("_import_matplotlib", "matplotlib import"),
+                        ("_plt", plt_label)):
         found = _find(name)
         if found is None:
             missing.append(name)
@@ -156,8 +184,8 @@ def _child(problem: str, out: str) -> None:
     total = (time.perf_counter() - t0[0] + clock.wall["imports"], time.process_time() - t0[1] + clock.cpu["imports"])
     compiles = bool(_compiled._pending or getattr(_compiled, "_queue", None))   # started now, or at this process's exit
     _compiled.wait(300)
-    print(json.dumps({"wall": clock.wall, "cpu": clock.cpu, "total": total, "compiles": compiles,
-                      "missing": missing}))
+    print(json.dumps({"wall": clock.wall, "cpu": clock.cpu, "threads": clock.wall_threads, "total": total,
+                      "compiles": compiles, "missing": missing}))
 
 
 def _since_exec() -> float:
@@ -210,6 +238,8 @@ def main() -> None:
         _child(args.problem, args.out)
         return
     env = dict(os.environ, MPLBACKEND="Agg")
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):      # as the armocp command sets them
+        env.setdefault(var, "1")
     with tempfile.TemporaryDirectory(prefix="armocp_bench_main_") as out:
         child = [sys.executable, __file__, "--child", "--problem", args.problem, "--out", out]
         warm = 0
@@ -226,15 +256,16 @@ def main() -> None:
             t0 = time.perf_counter()
             _run([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
             cli.append(time.perf_counter() - t0)
-    blas = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in os.environ}
+    blas = {k: env[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in env}
     print(f"{args.problem}: phases of the job, medians of {args.runs} runs in fresh processes, libraries kept "
           f"({warm} warm-up run{'s' if warm != 1 else ''} first); BLAS threads: "
           f"{', '.join(f'{k}={v}' for k, v in blas.items()) or 'the library default'}")
-    print(f"  {'phase':30s} {'wall [s]':>9s} {'CPU [s]':>9s}  what")
+    print(f"  {'phase':30s} {'wall [s]':>9s} {'CPU [s]':>9s} {'in threads':>10s}  what")
     for phase, what in PHASES.items():
         wall = statistics.median(r["wall"].get(phase, 0.0) for r in runs)
         cpu = statistics.median(r["cpu"].get(phase, 0.0) for r in runs)
-        print(f"  {phase:30s} {wall:9.3f} {cpu:9.3f}  {what}")
+        beside = statistics.median(r.get("threads", {}).get(phase, 0.0) for r in runs)
+        print(f"  {phase:30s} {wall:9.3f} {cpu:9.3f} {beside:10.3f}  {what}")
     print(f"  {'job, in-process (total)':30s} {statistics.median(r['total'][0] for r in runs):9.3f} "
           f"{statistics.median(r['total'][1] for r in runs):9.3f}")
     print(f"  {'armocp run (the command)':30s} {statistics.median(cli):9.3f} {'':>9s}  wall, whole process "
