@@ -86,3 +86,20 @@ def test_the_motor_energy_objective_is_refused_naming_collocation(rigid2):
     pr = RestToRest(rigid2, ANGLE, 5.0, objective={"jerk": 1.0, "motor_energy": 1.0})
     with pytest.raises(ValueError, match=r"motor_energy.*Collocation\(\)"):
         solve_rest_to_rest(pr, SingleShooting())
+
+
+def test_a_bound_on_the_base_is_met_where_the_hub_speed_drives_it():
+    """The base's displacement under the arm is driven by the centrifugal load of the hub speed (quadratic in
+    it), which the model linearised at rest does not see (it predicted 3e-7 m where the arm does 2.9e-5 m, and
+    a bound the unconstrained optimum meets was called infeasible): the rows are linearised along each
+    iterate. |base X| <= 80 % of the unconstrained peak on an anisotropic base is met, and active."""
+    model = ArmModel(ArmParameters.paper(S1=1e3, S2=1e5), (1, 2))
+    free = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), richer_modes=0)
+    tr = free.verification.trajectory
+    bound = 0.8 * np.abs(tr.outputs["base_X"][tr.t <= 5.0]).max()
+    r = _solve(model, {"base_X": bound})
+    assert r.status == Status.SOLVED, r.message
+    (chk,) = r.verification.constraints
+    assert chk.satisfied and max(chk.largest, -chk.smallest) >= bound * (1 - 1e-4)
+    # at rest as well as the unconstrained design on this base (its residual measured 2.6e-8 m, this one 3.9e-8 m)
+    assert r.verification.residual_tip_amplitude < 1e-7
