@@ -269,11 +269,15 @@ def library(f: ca.Function, *, jacobian: bool = True) -> ca.Function | None:
     casadi.Function or None
         The compiled function (same inputs, outputs and values), or None: use ``f``.
     """
-    with _lock:                                       # simulations in threads (report.replay_all) share the bookkeeping
-        return _library(f, jacobian)
+    found = _key(f, jacobian)                         # outside the lock: serialising and hashing take milliseconds
+    if found is None:
+        return None
+    with _lock:                                       # simulations in threads (report.replay) share the bookkeeping
+        return _library(f, jacobian, *found)
 
 
-def _library(f: ca.Function, jacobian: bool) -> ca.Function | None:
+def _key(f: ca.Function, jacobian: bool) -> tuple[str, str] | None:
+    """(the compiler, the library's key), or None where no library is made for ``f``."""
     cc = compiler()
     if cc is None or shutil.which("sh") is None:
         return None
@@ -281,6 +285,10 @@ def _library(f: ca.Function, jacobian: bool) -> ca.Function | None:
         return None
     key = hashlib.sha256("\0".join((_FORMAT, ca.__version__, cc, *FLAGS, *NATIVE, _target(cc), str(jacobian),
                                     f.serialize())).encode()).hexdigest()[:20]
+    return cc, key
+
+
+def _library(f: ca.Function, jacobian: bool, cc: str, key: str) -> ca.Function | None:
     name = f"{f.name()}_{key}"
     path = cache_directory() / f"{name}.so"
     if key in _failed or str(path.parent) in _failed:
