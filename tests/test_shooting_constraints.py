@@ -103,3 +103,11 @@ def test_a_bound_on_the_base_is_met_where_the_hub_speed_drives_it():
     assert chk.satisfied and max(chk.largest, -chk.smallest) >= bound * (1 - 1e-4)
     # at rest as well as the unconstrained design on this base (its residual measured 2.6e-8 m, this one 3.9e-8 m)
     assert r.verification.residual_tip_amplitude < 1e-7
+
+
+@pytest.mark.parametrize("kw", [dict(constraints={"tip_deflection": 0.01}), dict(objective={"vibration": 1.0}),
+                                dict(initial_torque=(0.5, 0.0))], ids=["constraints", "vibration", "start"])
+def test_multiple_shooting_refuses_what_it_does_not_solve(rigid2, kw):
+    from armocp.ocp import solve_multiple_shooting
+    with pytest.raises(ValueError, match=r"multiple shooting .* use SingleShooting\(\) or Collocation\(\)"):
+        solve_multiple_shooting(RestToRest(rigid2, ANGLE, 5.0, **kw), 10)

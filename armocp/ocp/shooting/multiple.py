@@ -56,13 +56,23 @@ def solve_multiple_shooting(problem: RestToRest, intervals: int = 40, *, rtol: f
     InvalidType
         ``problem`` is not a RestToRest.
     InvalidArgument
-        A free-time or robust problem (use Collocation), or a bad ``intervals``.
+        A free-time or robust problem (use Collocation), path constraints, a start or an end other than rest, a
+        "vibration" or "motor_energy" weight (use SingleShooting or Collocation), or a bad ``intervals``.
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
     if problem.free_time or problem.robust_models:
         raise InvalidArgument(("free_time=True" if problem.free_time else "robust_models") + ": multiple shooting "
                               "solves fixed-time problems on the nominal model; use Collocation()")
+    taken = [what for what, there in (
+        ("path constraints", bool(problem.constraints)), ("a start other than rest", not problem.from_rest),
+        ("an end other than rest", not problem.to_rest),
+        ("a 'vibration' or 'motor_energy' weight", any(problem.objective.get(k, 0.0) for k in ("vibration",
+                                                                                                "motor_energy"))))
+        if there]
+    if taken:
+        raise InvalidArgument(f"{', '.join(taken)}: multiple shooting (the cross-check) solves from rest to rest on "
+                              "the torque's objectives only; use SingleShooting() or Collocation()")
     intervals = _validate.integer("intervals", intervals, low=2)
     options = _validate.instance("options", options if options is not None else SHOOTING_OPTIONS, SolverOptions)
     model = problem.model
