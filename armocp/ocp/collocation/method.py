@@ -12,14 +12,15 @@ import numpy as np
 from ... import _validate
 from ...errors import ArmocpError, InvalidType
 from ...inputs import PiecewiseQuadraticTorque, TorqueInput
+from ...model import ArmModel
 from ...simulation import simulate
+from ..constraints import BASE_OUTPUTS
 from ..options import SolverOptions
 from ..problem import Collocation, RestToRest, _torque_scale
 from ..result import OcpResult, Status, status_from_ipopt
 from ..shooting.linear_step import linear_feasible
 from ..verification import verify
 from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
-from ..constraints import BASE_OUTPUTS
 from .transcription import _bounds, _message, _nlp_for, _on_model, _path_scale
 from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
 
@@ -143,9 +144,10 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base) for m in problem.models]
     models = tuple(m for m, _, _ in pairs)
     names = problem.model.state_names
+    starts = _starts(problem, models)
     t_warm = np.linspace(0, tf0, 20 * method.intervals + 1)
-    warms = [simulate(m, guess, tf0, t_eval=t_warm, rtol=1e-8, atol=1e-11,
-                      x0=None if problem.from_rest else _on_model(m, names, problem.x0)) for m in models]
+    warms = [simulate(m, guess, tf0, t_eval=t_warm, rtol=1e-8, atol=1e-11, x0=None if problem.from_rest else x0)
+             for m, x0 in zip(models, starts)]
     Tn = _torque_scale(problem.model, problem.rotation, tf0)
     ys, an, us, rs = _scales(problem, models, warms=warms, torque_scale=Tn, tf=tf0)
     nlp, cached = _nlp_for(problem, models, method=method, opts={**options.ipopt(), **IPOPT_OPTIONS})
@@ -171,7 +173,7 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
               "w_energy": [w.get("motor_energy", 0.0) / problem.energy_scale], "pn": [pn], "x_final": x_final,
               "path_scales": [_path_scale(problem.constraints[i]) for _, i, _ in lay["paths"]]}
     P = np.concatenate([np.asarray(values[k], dtype=float).ravel() for k in lay["parameters"]])
-    lbz, ubz, lbg, ubg = _bounds(problem, nlp, scale_y=ys, free_base_end=pairs[0][2])
+    lbz, ubz, lbg, ubg = _bounds(problem, nlp, scale_y=ys, free_base_end=pairs[0][2], starts=starts)
     z0 = _initial_point(nlp, warms, torque=guess, tf=tf0, ys=ys, an=an, us=us, models=models, pn=pn)
     if nlp.sizes["s"][1]:           # the epigraph variable starts feasible: the warm start's worst E_j / E_1um
         ny_, n1_ = nlp.sizes["Ys"]
@@ -230,13 +232,24 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     if verify_result:
         xo = lay["xo"]
         ver = verify(full_tf, torque, x_mesh=Y[: xo[1]], t_mesh=tm, coast=coast, state_names=models[0].state_names)
-        robust = tuple(verify(dataclasses.replace(full_tf, model=m, robust_models=()), torque,
+        robust = tuple(verify(dataclasses.replace(full_tf.on_model(m), robust_models=()), torque,
                               x_mesh=Y[xo[k + 1]: xo[k + 2]], t_mesh=tm, coast=coast,
                               state_names=models[k + 1].state_names)
                        for k, m in enumerate(problem.robust_models))
     stats["verification_time"] = time.perf_counter() - t2
     return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
                      x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)
+
+
+def _starts(problem: RestToRest, models: tuple[ArmModel, ...]) -> list[np.ndarray]:
+    """Each NLP model's state at t = 0: the problem's start read by state name; a robust model's start by a
+    torque (``problem.start``) simulated on that model (:meth:`RestToRest.on_model`)."""
+    names = problem.model.state_names
+    out = [_on_model(models[0], names, problem.x0)]
+    for m in models[1:]:
+        x0 = problem.on_model(m).x0 if problem.start is not None else problem.x0
+        out.append(_on_model(m, m.state_names if problem.start is not None else names, x0))
+    return out
 
 
 def _linear_feasible(problem: RestToRest) -> bool:

@@ -293,9 +293,10 @@ def _on_model(model: ArmModel, names: tuple[str, ...], x: NDArray) -> NDArray:
     return np.array([x[names.index(nm)] if nm in names else 0.0 for nm in model.state_names])
 
 
-def _bounds(problem: RestToRest, nlp: _Nlp, *, scale_y: NDArray, free_base_end: bool = False
-            ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Variable and constraint bounds (scaled); ``free_base_end``: no end condition on the base (see _nlp_model)."""
+def _bounds(problem: RestToRest, nlp: _Nlp, *, scale_y: NDArray, free_base_end: bool = False,
+            starts: list[NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Variable and constraint bounds (scaled); ``free_base_end``: no end condition on the base (see _nlp_model);
+    ``starts``: each NLP model's state at t = 0 (default: the problem's start read by state name)."""
     sizes, lay = nlp.sizes, nlp.layout
     iT, idT, xo = lay["iT"], lay["idT"], lay["xo"]
     lo = {k: np.full(v, -np.inf) for k, v in sizes.items()}
@@ -304,9 +305,10 @@ def _bounds(problem: RestToRest, nlp: _Nlp, *, scale_y: NDArray, free_base_end: 
         lo[key][iT], hi[key][iT] = -problem.torque_bound / scale_y[iT], problem.torque_bound / scale_y[iT]
         lo[key][idT], hi[key][idT] = -problem.rate_bound / scale_y[idT], problem.rate_bound / scale_y[idT]
     names = problem.model.state_names
-    for k, m in enumerate(nlp.models):               # every model starts at the problem's start
-        lo["Ys"][xo[k]:xo[k + 1], 0] = hi["Ys"][xo[k]:xo[k + 1], 0] = \
-            _on_model(m, names, problem.x0) / scale_y[xo[k]:xo[k + 1]]
+    if starts is None:
+        starts = [_on_model(m, names, problem.x0) for m in nlp.models]
+    for k, x0 in enumerate(starts):                  # every model starts at the problem's start
+        lo["Ys"][xo[k]:xo[k + 1], 0] = hi["Ys"][xo[k]:xo[k + 1], 0] = x0 / scale_y[xo[k]:xo[k + 1]]
     nominal = nlp.models[0]                                      # the model the NLP carries
     end = _on_model(nominal, names, problem.x_final) / scale_y[: xo[1]]
     lo["Ys"][: xo[1], -1] = hi["Ys"][: xo[1], -1] = end          # the nominal model ends at the problem's end
@@ -365,7 +367,6 @@ def _violated_paths(problem: RestToRest, nlp: _Nlp, gval: NDArray, h: float) -> 
     if not (np.all(np.isfinite(gval)) and gval.size):
         return out
     N = nlp.sizes["Us"][1]
-    d = nlp.sizes["Ycs"][1] // N
     tau = nlp.layout["tau"]
     times = np.r_[np.arange(N + 1) * h, (np.arange(N)[:, None] * h + tau[None, 1:] * h).ravel()]
     for j, (k, i, _) in enumerate(nlp.layout["paths"]):
