@@ -89,6 +89,9 @@ class _Sampled:
             self.bounds.append((lo, hi, scale))
             self.functions.append(_jacobians(self.model, f))
         self._maps: dict[tuple[int, int], ca.Function] = {}
+        #: the bounds the rows hold, relaxed by this fraction of each bound's magnitude: set when the linearised
+        #: arm can meet the bounds only within the verification's tolerance (:func:`tightest`)
+        self.relax = 0.0
         self.values: list[NDArray] = []
         self.gradients: list[NDArray] = []
         w = float(problem.objective.get("vibration", 0.0))
@@ -166,8 +169,8 @@ class _Sampled:
                                                                                       self.values[j][self.coarse])
                 G = self._rows(self.gradients[j], sens, idx)
             Gs.append(G)
-            los.append(lo - val)
-            his.append(hi - val)
+            los.append(lo - self.relax * scale - val)
+            his.append(hi + self.relax * scale - val)
             values.append(val)
         rows = (np.vstack(Gs), np.concatenate(los), np.concatenate(his))
         ls = None

@@ -408,6 +408,10 @@ class _SingleShooting:
                      "L": self.step.L, "lb": self.step.lower - self.step.L @ v, "ub": self.step.upper - self.step.L @ v}
         delta = tightest(step_rows, rows, values, self.path)
         if delta <= CONSTRAINT_TOLERANCE:
+            if delta > 0.1 * SETTLED_VIOLATION:
+                # the linearised arm meets the bounds within the verification's tolerance, not exactly: the rows hold
+                # them so relaxed (else the step keeps the bounds and leaves the arm vibrating)
+                self.path.relax = min(CONSTRAINT_TOLERANCE - SETTLED_VIOLATION, 1.2 * delta)
             return ""
         if verdict_only:
             return "infeasible"
@@ -480,7 +484,7 @@ class _SingleShooting:
             merit = self.objectives[-1] * (1.0 + (angle_error > ROBUST_ANGLE))
         else:
             merit = amp * 1e-6 + angle_error * self.problem.model.params.length
-        if violation > SETTLED_VIOLATION:       # an excess of the verification's tolerance counts as 1 um of residual
+        if violation > SETTLED_VIOLATION + self.path.relax:    # an excess of the tolerance counts as 1 um of residual
             merit += 1e-6 * violation / CONSTRAINT_TOLERANCE
         if merit < self.best:
             self.best, self.best_v, self.best_r, self.worse = merit, self.v, r_new, 0
@@ -502,11 +506,14 @@ class _SingleShooting:
             return Status.INFEASIBLE, self.infeasible
         if self.qp_error:
             return Status.FAILED, f"the QP of iteration {it} failed: {self.qp_error}"
-        met = self.violations[-1] <= SETTLED_VIOLATION
+        met = self.violations[-1] <= SETTLED_VIOLATION + self.path.relax
         vib = self.vibration_costs
         vib_settled = not vib or (len(vib) > 1 and abs(vib[-1] - vib[-2]) <= VIBRATION_SETTLED * max(vib[-1], 1e-300))
         if amp < SETTLED_AMPLITUDE and angle_error < SETTLED_ANGLE and met and vib_settled:
             what = " with the path constraints met" if self.path.constraints else ""
+            if self.path.relax:
+                what += (f" (within {self.path.relax:.2g} of their bounds: the linearised arm cannot meet them exactly, "
+                         f"the verification allows {CONSTRAINT_TOLERANCE:g})")
             return Status.SOLVED, f"terminal residual settled after {it} iterations{what}"
         if (self.robust and len(obj) > 1 and angle_error < ROBUST_ANGLE and met
                 and abs(obj[-2] - obj[-1]) <= ROBUST_SETTLED * obj[-1]):
@@ -515,9 +522,10 @@ class _SingleShooting:
         return None
 
     def _slow(self, best_amp: float) -> bool:
-        """Whether to relinearise: stalled or slow with the residual above the floor, a relinearisation and time left."""
+        """Whether to relinearise: stalled or slow with the residual above the floor, a relinearisation and time left
+        (not with path constraints: their steps are linearised along each iterate already)."""
         slow = self.worse >= 2 or (self.iterations >= 4 and self.history[-1][0] > 0.5 * self.history[-2][0])
-        return (slow and best_amp > RELINEARISE_AMPLITUDE and not self.robust
+        return (slow and best_amp > RELINEARISE_AMPLITUDE and not self.robust and not self.path.constraints
                 and len(self.relinearised) < RELINEARISATIONS
                 and time.perf_counter() - self.t_start < self.options.max_time)
 
@@ -548,6 +556,13 @@ class _SingleShooting:
             return Status.SOLVED, (f"the robust objective stopped decreasing after {it} iterations, the nominal model's "
                                    "terminal residual at its floor (the integrator's accuracy)" if self.robust else
                                    f"terminal residual at its floor after {it} iterations (the integrator's accuracy)")
+        active = self._active_constraints()
+        if active:
+            return Status.NOT_CONVERGED, (
+                f"the terminal residual stopped at {best_amp:.3g} m after {it} iterations with {', '.join(active)} at "
+                f"its bound: either no torque of {self.P} pieces meets the path constraints and brings the arm to rest "
+                f"in {problem.duration:g} s, or the linearised steps cannot find it; relax them, lengthen the manoeuvre, "
+                "give more torque pieces or try Collocation()")
         if self.step.L.shape[0]:
             # not a proof of infeasibility: 90 deg in 2 s under |T| <= 100 N m stalls here at 2.7e-7 m,
             # and the collocation NLP solves it (docs/guide/ocp.md, the matrix)
@@ -559,6 +574,19 @@ class _SingleShooting:
         return Status.NOT_CONVERGED, (f"the terminal residual stopped at {best_amp:.3g} m after {it} iterations: the "
                                       "linearised model does not predict this manoeuvre well enough (too large a "
                                       "rotation or deflection for its time); try Collocation()")
+
+    def _active_constraints(self) -> list[str]:
+        """The path constraints (their bounds as text) within 1 % of a bound on the best iterate's grid."""
+        if not self.path.constraints or self.best_sampled is None:
+            return []
+        self.path.measure(*self.best_sampled, frame=self.frame)
+        out = []
+        for c, v in zip(self.path.constraints, self.path.values):
+            if c.output == "base_displacement":
+                v = np.sqrt(np.maximum(v, 0.0))
+            if float(np.max(np.maximum(v - c.upper, c.lower - v))) >= -0.01 * c.scale:
+                out.append(c.bounds_text)
+        return out
 
     def _limit(self) -> tuple[Status, str] | None:
         """Done: the iteration limit or max_time reached."""
