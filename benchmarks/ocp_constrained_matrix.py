@@ -100,13 +100,11 @@ class Case:
         cons = self.constraints
         if callable(cons):
             cons = cons(model, functools.partial(peaks, self)) if _arity(cons) == 2 else cons(model)
-        kw: dict[str, object] = {}
-        if self.restart:
-            x0, T0, dT0 = restart_state(model)
-            kw = {"initial_state": x0, "initial_torque": (T0, dT0)}
+        # a restart: where the paper's torque has brought the arm at RESTART (simulated on each model it is carried to)
+        start = (armocp.cycloidal_torque(model, ANGLE, DURATION), RESTART) if self.restart else None
         duration = self.duration - RESTART if self.restart else self.duration
         return RestToRest(model, math.radians(self.angle_deg), duration, constraints=cons,
-                          objective=dict(self.objective), **kw)
+                          objective=dict(self.objective), start=start)
 
 
 @functools.cache
@@ -116,18 +114,6 @@ def _model(params: armocp.ArmParameters, modes: tuple[int, ...]) -> armocp.ArmMo
 
 def _arity(f: Callable) -> int:
     return f.__code__.co_argcount
-
-
-@functools.cache
-def restart_state(model: armocp.ArmModel) -> tuple[tuple[float, ...], float, float]:
-    """The state the paper's cycloidal torque (22.5 deg in 5 s) reaches at t = RESTART on ``model``, and the
-    torque's value [N m] and rate [N m/s] there."""
-    paper = armocp.cycloidal_torque(model, ANGLE, DURATION)
-    traj = armocp.simulate(model, paper, RESTART, t_eval=np.linspace(0.0, RESTART, 251), rtol=1e-10, atol=1e-13)
-    w = 2 * math.pi / DURATION
-    T0 = paper.amplitude * math.sin(w * RESTART)
-    dT0 = paper.amplitude * w * math.cos(w * RESTART)
-    return tuple(float(v) for v in traj.x[:, -1]), T0, dT0
 
 
 @functools.cache
@@ -179,7 +165,7 @@ THREE = (1, 2, 3)
 CASES: tuple[Case, ...] = (
     # the tip deflection: the unconstrained optimum peaks at about 15.5 mm on five modes
     Case("|tip| <= 10 mm", {"tip_deflection": 0.010}),
-    Case("|tip| <= 10 mm, collocation", {"tip_deflection": 0.010}, method="collocation", intervals=120),
+    Case("|tip| <= 10 mm, collocation", {"tip_deflection": 0.010}, method="collocation", intervals=60),
     Case("|tip| <= 10 mm, 1 mode", {"tip_deflection": 0.010}, modes=(1,)),
     Case("|tip| <= 10 mm, 1 mode, collocation", {"tip_deflection": 0.010}, modes=(1,), method="collocation"),
     Case("|tip| <= 10 mm, 8 modes", {"tip_deflection": 0.010}, modes=tuple(range(1, 9)), max_time=120.0),
@@ -229,8 +215,10 @@ CASES: tuple[Case, ...] = (
          lambda m, pk: {"tip_deflection": 0.010, "hub_speed": 0.12, "root_moment": 0.8 * pk("root_moment")}),
     # a start mid-manoeuvre: from the paper's torque's state at 2.5 s, to rest at 22.5 deg at 5 s
     Case("from the paper's state at 2.5 s: |tip| <= 10 mm", {"tip_deflection": 0.010}, restart=True),
-    Case("from the paper's state at 2.5 s: |hub speed| <= 0.15, 3 modes, collocation", {"hub_speed": 0.15},
+    Case("from the paper's state at 2.5 s: |hub speed| <= 0.17 rad/s, 3 modes, collocation", {"hub_speed": 0.17},
          modes=THREE, restart=True, method="collocation", intervals=60),
+    Case("infeasible: from the paper's state at 2.5 s (0.157 rad/s): |hub speed| <= 0.15 rad/s", {"hub_speed": 0.15},
+         restart=True, expect="infeasible"),
     # output objectives with a bound
     Case("vibration objective, |hub speed| <= 0.12 rad/s", {"hub_speed": 0.12},
          objective=(("jerk", 1.0), ("vibration", 1.0))),
@@ -272,8 +260,12 @@ def constraint_cells(problem: RestToRest, res: object) -> list[str]:
         for label, checks in (("design", des), ("richer", ric)):
             if k < len(checks):
                 chk = checks[k]
-                parts.append(f"{label} {fmt(chk.extreme, c.unit)} at {chk.t_extreme:.3g} s"
-                             + ("" if chk.satisfied else " OVER"))
+                if math.isfinite(c.lower) and math.isfinite(c.upper) and c.lower != -c.upper:   # both ends
+                    value = (f"{fmt(chk.smallest, c.unit)} at {chk.t_smallest:.3g} s ... "
+                             f"{fmt(chk.largest, c.unit)} at {chk.t_largest:.3g} s")
+                else:
+                    value = f"{fmt(chk.extreme, c.unit)} at {chk.t_extreme:.3g} s"
+                parts.append(f"{label} {value}" + ("" if chk.satisfied else " OVER"))
             else:
                 parts.append(f"{label} -")
         cells.append(f"{bound_text(c)}: " + ", ".join(parts))
