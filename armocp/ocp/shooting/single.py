@@ -418,7 +418,8 @@ class _SingleShooting:
         problem = self.problem
         parts = []
         for j, c in enumerate(self.path.constraints):
-            dj = tightest(step_rows, rows, values, self.path, relax=j)
+            single = len(self.path.constraints) == 1       # relaxed alone is relaxed all
+            dj = delta if single else tightest(step_rows, rows, values, self.path, relax=j)
             if dj <= CONSTRAINT_TOLERANCE:
                 continue
             if math.isinf(dj):
