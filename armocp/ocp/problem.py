@@ -341,7 +341,9 @@ class SingleShooting:
 
     The integrator resolves every mode (and the stiff base), so the cost does not follow the highest
     mode; the terminal state is driven to rest by Newton iterations whose Jacobian is the
-    linearised model's (updated by Broyden's rule), each iteration one simulation per model. See
+    linearised model's (updated by Broyden's rule), each iteration one simulation per model. With path
+    constraints, a start or an end other than rest, the steps are linearised along each iterate's own
+    trajectory instead (the constraint rows at the points near a bound), without Broyden's update. See
     :func:`armocp.ocp.shooting.solve_single_shooting`.
 
     Parameters

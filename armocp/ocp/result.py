@@ -81,6 +81,8 @@ STATS_KEYS: Mapping[str, str] = {
     "linear_minimum_time": "minimum_time by single shooting: the linearised problem's minimum duration [s]",
     "lengthening": "minimum_time by single shooting: (t_f [s], richer residual [m], status) per full-model try",
     "mode_ladder": "solve_converged: (design modes, residual [m], richer modes, richer residual [m]) per round",
+    "shooting_constraint_excess": "single shooting with path constraints: the largest excess over a bound per "
+                                  "iteration, as a fraction of the bound",
     "tightened": "solve_rest_to_rest with constraints: (name, lower, upper) of every bound tightened by a verified "
                  "excess before a re-solve (empty: none was needed)",
     "smoothing": "minimum_time: (jerk weight, final time [s], verified residual [m], status) for every weight tried",
