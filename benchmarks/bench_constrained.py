@@ -5,8 +5,11 @@ verification on the design model and on seven modes):
 
 * |tip| <= 10 mm;  |theta'| <= 0.12 rad/s;  |root moment| <= 80 % of the unconstrained optimum's verified peak;
   all three at once;
-* from the state the paper's cycloidal torque reaches at t = 2.5 s (five modes; its torque and rate there as the
-  start torque) to rest at 22.5 deg at t = 5 s (a 2.5 s problem).
+* from the state the paper's cycloidal torque reaches at t = 2.5 s (its torque and rate there as the start torque)
+  to rest at 22.5 deg at t = 5 s (a 2.5 s problem): by ``start=(torque, 2.5)``, so that the seven-mode
+  verification starts from the state the torque brings the seven-mode arm to (the physical check), and by the
+  five-mode state as ``initial_state`` (what a design model's observer would know), where the seven-mode
+  verification reads modes 6 and 7 as at rest.
 
 Printed per case: the wall time (median of ``--repeat`` runs), the status, each constrained output's verified
 extreme on five and on seven modes with when, and the residual tip amplitude on both. The bars: solved; on seven
@@ -61,8 +64,9 @@ def cases(model: ArmModel) -> list[tuple[str, RestToRest]]:
         ("|root moment| <= 80 %", RestToRest(model, ANGLE, DURATION, constraints={"root_moment": moment})),
         ("all three", RestToRest(model, ANGLE, DURATION, constraints={"tip_deflection": 0.01, "hub_speed": 0.12,
                                                                        "root_moment": moment})),
-        ("from the paper's state at 2.5 s", RestToRest(model, ANGLE, half, initial_state=x0,
-                                                       initial_torque=(T0, dT0))),
+        ("from the paper's state at 2.5 s (its own on 7 modes)", RestToRest(model, ANGLE, half, start=(paper, half))),
+        ("from the 5-mode state at 2.5 s (7 modes: 6, 7 at rest)", RestToRest(model, ANGLE, half, initial_state=x0,
+                                                                         initial_torque=(T0, dT0))),
     ]
 
 

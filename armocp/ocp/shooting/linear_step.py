@@ -483,15 +483,30 @@ def linear_feasible(problem: RestToRest, method: SingleShooting | None = None, *
 
 
 def jerk_unit(problem: RestToRest) -> float:
-    """u_n = T_n (2 pi / duration)^2 [N m/s^2]: the jerk per unit of the step's variables."""
+    """u_n = T_n (2 pi / duration)^2 [N m/s^2]: the jerk per unit of the step's variables.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        Its design model, rotation and duration set T_n (:func:`armocp.ocp.problem._torque_scale`).
+
+    Returns
+    -------
+    float
+    """
     return _torque_scale(problem.model, problem.rotation, problem.duration) / problem.duration**2 * (2 * math.pi) ** 2
 
 
 def _start(problem: RestToRest, model: ArmModel | None = None) -> NDArray:
     """a0 = (z(0), T(0), T'(0)): the problem's start in the hub-fixed frame of ``model`` (default: the design
-    model; another model's states matched by name, those the design model lacks at zero)."""
+    model; another model's states matched by name, those the design model lacks at zero, or, for a start by a
+    torque, simulated on that model)."""
     model = model or problem.model
-    x0 = _by_name(problem.x0, problem.model, model)
+    if problem.start is not None and model is not problem.model:
+        # a start by a torque: where that torque brings this model (its extra modes too), as the verification has it
+        x0 = problem.on_model(model).x0
+    else:
+        x0 = _by_name(problem.x0, problem.model, model)
     return np.r_[_terminal(model, x0), problem.initial_torque]
 
 

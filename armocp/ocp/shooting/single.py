@@ -217,7 +217,8 @@ class _SingleShooting:
         x_final = problem.x_final
         self.targets = [np.r_[_terminal(m, _by_name(x_final, model, m)), 0.0, 0.0] for m in self.models]
         self.free = [_free_response(lin, _start(problem, m), tf) for lin, m in zip(self.lins, self.models)]
-        self.x0s = [_by_name(problem.x0, model, m) for m in self.models]
+        self.x0s = [problem.on_model(m).x0 if problem.start is not None and m is not model else
+                    _by_name(problem.x0, model, m) for m in self.models]      # a start by a torque: each model's own
         self.lin0 = lin0 = self.lins[0]
         self.S_ext, Qr_ext, self.target_ext = _extra_modes(problem, self.h, extra=method.linear_modes, u_n=self.u_n,
                                                            lin0=lin0)
