@@ -213,7 +213,7 @@ def test_a_verified_excess_is_solved_again_with_the_bound_tightened(model):
     method = _Overshooting(model, over=4e-3)
     first = method(p, None)
     assert not first.verification.constraints_met
-    res = _tightened(p, first, method)
+    res = _tightened(p, first, method, lambda r: r, time_left=lambda: 1e9)
     chk = res.verification.constraints[0]
     assert res.status == "solved" and chk.satisfied and chk.upper == 0.12      # measured against the user's bound
     assert len(method.calls) == 2 and method.calls[1] < 0.12
@@ -225,7 +225,7 @@ def test_an_excess_that_stays_is_not_called_solved(model):
     from armocp.ocp.solve import TIGHTENINGS, _tightened
     p = RestToRest(model, ANGLE, DURATION, constraints={"hub_speed": 0.12})
     method = _Overshooting(model, over=1e-2, fixed=True)
-    res = _tightened(p, method(p, None), method)
+    res = _tightened(p, method(p, None), method, lambda r: r, time_left=lambda: 1e9)
     assert res.status == "not_converged" and len(method.calls) == 1 + TIGHTENINGS
     assert "hub_speed reaches 0.121" in res.message and "bound 0.12 rad/s" in res.message
 

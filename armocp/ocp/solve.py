@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
+from collections.abc import Callable
 
 from .. import _validate
 from ..errors import InvalidType
@@ -16,7 +18,7 @@ from .options import SolverOptions
 from .problem import Collocation, RestToRest, SingleShooting
 from .result import ConstraintCheck, OcpResult, Status
 from .shooting import solve_single_shooting
-from .verification import check_constraints, verify_richer
+from .verification import check_constraints, richer_model, verify_richer
 
 #: a solved result whose verified constraints exceed their bounds is solved again with the bounds tightened
 #: by the excess (times TIGHTEN_MARGIN), at most TIGHTENINGS times
@@ -108,7 +110,10 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
         result whose verified constraints exceed their bounds (by more than
         :data:`~armocp.ocp.constraints.CONSTRAINT_TOLERANCE` of the bound) is solved again with those bounds
         tightened by the excess, at most :data:`TIGHTENINGS` times (``stats["tightened"]``); still over,
-        its status is ``not_converged`` and the message names the constraint.
+        its status is ``not_converged`` and the message names the constraint. The same for an excess on the
+        richer model (the bounds are to hold on the arm, not only on its design model): tightened and solved
+        again, and, if it stays, ``not_converged`` with a message that says the bounds hold on the design
+        model only. The whole call, re-solves included, shares ``options.max_time``.
 
     Raises
     ------
@@ -130,56 +135,95 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     if not isinstance(method, (SingleShooting, Collocation)):
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
 
+    options = options if options is not None else SolverOptions()
+    t_start = time.perf_counter()
+
     def solve(pr: RestToRest, guess: OcpResult | TorqueInput | None) -> OcpResult:
+        # the call shares max_time: a re-solve gets what the solves before it left
+        left = dataclasses.replace(options, max_time=max(options.max_time - (time.perf_counter() - t_start), 1.0))
         if isinstance(method, SingleShooting):
-            return solve_single_shooting(pr, method, options=options, coast=coast, verify_result=verify_result)
-        return solve_collocation(pr, method, options=options, coast=coast, initial_guess=guess, base=base,
+            return solve_single_shooting(pr, method, options=left, coast=coast, verify_result=verify_result)
+        return solve_collocation(pr, method, options=left, coast=coast, initial_guess=guess, base=base,
                                  verify_result=verify_result)
 
-    res = solve(problem, initial_guess)
+    def richer(res: OcpResult) -> OcpResult:
+        return verify_richer(problem, res, richer_modes=richer_modes if verify_result else 0, coast=coast)
+
+    res = richer(solve(problem, initial_guess))
     if problem.constraints and verify_result:
-        res = _tightened(problem, res, solve)
-    return verify_richer(problem, res, richer_modes=richer_modes if verify_result else 0, coast=coast)
+        res = _tightened(problem, res, solve, richer, time_left=lambda: options.max_time - (time.perf_counter()
+                                                                                            - t_start))
+    return res
 
 
-def _tightened(problem: RestToRest, res: OcpResult, solve: object) -> OcpResult:
-    """``res`` solved again with the bounds its verification exceeds tightened by the excess (see
-    :func:`solve_rest_to_rest`); its verification's constraints measured against the problem's own bounds."""
+def _tightened(problem: RestToRest, res: OcpResult, solve: Callable[[RestToRest, OcpResult], OcpResult],
+               richer: Callable[[OcpResult], OcpResult], *, time_left: Callable[[], float]) -> OcpResult:
+    """``res`` solved again with the bounds its verifications (on the design model and on the richer one) exceed
+    tightened by the largest excess (see :func:`solve_rest_to_rest`); both verifications' constraints measured
+    against the problem's own bounds, and the status not ``solved`` if either is over."""
     tried, current, resolves = [], problem, 0
 
-    def met(r: OcpResult) -> bool:        # against the problem's own bounds, not the tightened ones
-        return r.verification is None or all(c.satisfied for c in check_constraints(
-            problem.constraints, problem.model, r.verification.trajectory, r.torque, r.final_time))
+    def checks(r: OcpResult, constraints: tuple) -> list[tuple]:
+        """The checks of ``constraints`` on each verification of r (the design model's, the richer model's)."""
+        out = []
+        for ver, model in ((r.verification, problem.model), (r.richer, _richer_of(problem, r))):
+            if ver is not None and model is not None:
+                out.append(check_constraints(constraints, model, ver.trajectory, r.torque, r.final_time))
+        return out
 
-    for _ in range(TIGHTENINGS):
-        if res.status != Status.SOLVED or met(res):
+    while res.status == Status.SOLVED and res.verification is not None and resolves < TIGHTENINGS:
+        if all(c.satisfied for per in checks(res, problem.constraints) for c in per):
+            break
+        if time_left() <= 0:
             break
         tighter = []
-        for c, chk in zip(current.constraints, res.verification.constraints):
+        per_model = checks(res, current.constraints)     # against the bounds this solve was given
+        for k, c in enumerate(current.constraints):
             lo, hi = c.lower, c.upper
-            if chk.violation > 0:              # over the bound it was solved with: tightened by the excess
-                if math.isfinite(hi) and chk.largest > hi:
-                    hi -= TIGHTEN_MARGIN * (chk.largest - hi)
-                if math.isfinite(lo) and chk.smallest < lo:
-                    lo += TIGHTEN_MARGIN * (lo - chk.smallest)
+            over_hi = max(chk[k].largest - hi for chk in per_model)
+            over_lo = max(lo - chk[k].smallest for chk in per_model)
+            if math.isfinite(hi) and over_hi > 0:
+                hi -= TIGHTEN_MARGIN * over_hi
+            if math.isfinite(lo) and over_lo > 0:
+                lo += TIGHTEN_MARGIN * over_lo
+            if (lo, hi) != (c.lower, c.upper):
                 tried.append((c.name, lo, hi))
             tighter.append(c.tightened(lo, hi) if lo < hi else c)
         current = dataclasses.replace(current, constraints=tuple(tighter))
-        res = solve(current, res)
+        again = richer(solve(current, res))
         resolves += 1
+        if again.status != Status.SOLVED:       # the tighter problem did not solve: the last solved one stands
+            failed = f"; solved again with the bounds tightened by the excess, it ended {again.status}: {again.message}"
+            res = dataclasses.replace(res, message=res.message + failed)
+            break
+        res = again
     if res.verification is None:
         return res
-    traj = res.verification.trajectory
-    checks = check_constraints(problem.constraints, problem.model, traj, res.torque, res.final_time)
-    res = dataclasses.replace(res, verification=dataclasses.replace(res.verification, constraints=checks),
+    design, *rich = checks(res, problem.constraints)
+    res = dataclasses.replace(res, verification=dataclasses.replace(res.verification, constraints=tuple(design)),
                               stats={**res.stats, "tightened": tried})
-    over = [chk for chk in checks if not chk.satisfied]
+    if rich and res.richer is not None:
+        res = dataclasses.replace(res, richer=dataclasses.replace(res.richer, constraints=tuple(rich[0])))
+    over = [chk for chk in design if not chk.satisfied]
+    over_rich = [chk for chk in (rich[0] if rich else ()) if not chk.satisfied]
+    again = (f" (after its bounds were tightened by the excess and it was solved again {resolves} time(s))"
+             if resolves else "")
     if res.status == Status.SOLVED and over:
         res = dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
-            f"{res.message}; but the verified trajectory exceeds " + "; ".join(_excess_text(c) for c in over)
-            + (f" (after its bounds were tightened by the excess and it was solved again {resolves} time(s))"
-               if resolves else "")))
+            f"{res.message}; but the verified trajectory exceeds " + "; ".join(_excess_text(c) for c in over) + again))
+    elif res.status == Status.SOLVED and over_rich:
+        res = dataclasses.replace(res, status=Status.NOT_CONVERGED, message=(
+            f"{res.message}; the bounds hold on the design model, but on the richer model (modes "
+            f"{', '.join(map(str, res.richer_modes))}) " + "; ".join(_excess_text(c) for c in over_rich) + again
+            + ": design on more modes"))
     return res
+
+
+def _richer_of(problem: RestToRest, res: OcpResult) -> ArmModel | None:
+    """The richer model a result was verified on (None without one)."""
+    if res.richer is None or not res.richer_modes:
+        return None
+    return richer_model(problem.model, len(res.richer_modes) - len(problem.model.modes))
 
 
 def _excess_text(chk: ConstraintCheck) -> str:
