@@ -113,7 +113,8 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
         its status is ``not_converged`` and the message names the constraint. The same for an excess on the
         richer model (the bounds are to hold on the arm, not only on its design model): tightened and solved
         again, and, if it stays, ``not_converged`` with a message that says the bounds hold on the design
-        model only. The whole call, re-solves included, shares ``options.max_time``.
+        model only. The whole call, re-solves included, shares ``options.max_time`` (a re-solve starts only
+        when the time left is more than the last solve took).
 
     Raises
     ------
@@ -139,11 +140,14 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     t_start = time.perf_counter()
 
     def solve(pr: RestToRest, guess: OcpResult | TorqueInput | None) -> OcpResult:
-        # the call shares max_time: a re-solve gets what the solves before it left
-        left = dataclasses.replace(options, max_time=max(options.max_time - (time.perf_counter() - t_start), 1.0))
         if isinstance(method, SingleShooting):
+            # the call shares max_time: a re-solve gets what the solves before it left
+            left = options if guess is initial_guess else dataclasses.replace(
+                options, max_time=max(options.max_time - (time.perf_counter() - t_start), 1.0))
             return solve_single_shooting(pr, method, options=left, coast=coast, verify_result=verify_result)
-        return solve_collocation(pr, method, options=left, coast=coast, initial_guess=guess, base=base,
+        # collocation's NLP is cached by its IPOPT options' values: a re-solve keeps them, and starts only when
+        # the time left is more than the last solve took (see _tightened)
+        return solve_collocation(pr, method, options=options, coast=coast, initial_guess=guess, base=base,
                                  verify_result=verify_result)
 
     def richer(res: OcpResult) -> OcpResult:
@@ -162,6 +166,7 @@ def _tightened(problem: RestToRest, res: OcpResult, solve: Callable[[RestToRest,
     tightened by the largest excess (see :func:`solve_rest_to_rest`); both verifications' constraints measured
     against the problem's own bounds, and the status not ``solved`` if either is over."""
     tried, current, resolves = [], problem, 0
+    last = float(res.stats.get("construction_time", 0.0)) + float(res.stats.get("solve_time", 0.0))
 
     def checks(r: OcpResult, constraints: tuple) -> list[tuple]:
         """The checks of ``constraints`` on each verification of r (the design model's, the richer model's)."""
@@ -174,7 +179,7 @@ def _tightened(problem: RestToRest, res: OcpResult, solve: Callable[[RestToRest,
     while res.status == Status.SOLVED and res.verification is not None and resolves < TIGHTENINGS:
         if all(c.satisfied for per in checks(res, problem.constraints) for c in per):
             break
-        if time_left() <= 0:
+        if time_left() <= last:                 # no time for another solve like the last one
             break
         tighter = []
         per_model = checks(res, current.constraints)     # against the bounds this solve was given
@@ -190,7 +195,9 @@ def _tightened(problem: RestToRest, res: OcpResult, solve: Callable[[RestToRest,
                 tried.append((c.name, lo, hi))
             tighter.append(c.tightened(lo, hi) if lo < hi else c)
         current = dataclasses.replace(current, constraints=tuple(tighter))
+        t0 = time.perf_counter()
         again = richer(solve(current, res))
+        last = time.perf_counter() - t0
         resolves += 1
         if again.status != Status.SOLVED:       # the tighter problem did not solve: the last solved one stands
             failed = f"; solved again with the bounds tightened by the excess, it ended {again.status}: {again.message}"
