@@ -1,0 +1,203 @@
+"""Direct collocation against single shooting and rockit-meco on the paper's case, N = 1, 3, 5, 8 modes.
+
+The paper's case (22.5 deg in 5 s, Table 1, S1 = S2 = 1e6, min int T''^2 dt), designed on N modes,
+unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
+
+- collocation on the issue's mesh, ``Collocation(60, 5)`` (base "auto": rigid in the NLP where the mesh
+  does not resolve it);
+- collocation on a mesh that resolves the design modes, ``Collocation(max(60, resolving_intervals(problem)), 5)``
+  (omega h <= 8 for the arm's highest free-hub mode) with the compliant base in the NLP (N <= 5; with
+  ``--all`` also N = 8);
+- single shooting, the default method;
+- rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
+  jerk scaled by the same magnitudes armocp's NLP uses (the warm start's peaks, T_n), the same objective,
+  end conditions and IPOPT tolerance, IPOPT's defaults otherwise, the rigid-base twin as the NLP model
+  (as armocp's base="auto" does), started from the cycloid's rigid-body motion (one run each, N <= 5;
+  skipped when rockit is not installed).
+
+Each armocp row is the whole call ``solve_rest_to_rest(problem, method)`` on a fresh model (build,
+solve, verification on the design model and on the richer model, N + 2 modes), median of ``--runs``;
+the residuals are re-simulated (armocp.ocp.verify) for every method alike. Columns: wall time [s],
+IPOPT (or Newton) iterations, status, residual tip amplitude on the design model and on N + 2 modes
+[m], the largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]. Prints, asserts
+nothing; the timings move with the machine's load.
+
+    python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--all] [--no-rockit]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+import armocp
+from armocp.ocp import Collocation, RestToRest, SingleShooting, resolving_intervals, solve_rest_to_rest, verify
+
+ANGLE, DURATION, TIP = math.radians(22.5), 5.0, 0.01
+
+
+def _problem(model, constrained):
+    return RestToRest(model, ANGLE, DURATION, constraints={"tip_deflection": TIP} if constrained else {})
+
+
+def _peak_tip(ver):
+    checks = [c for c in ver.constraints if c.name == "tip_deflection"]
+    if checks:
+        return 1e3 * max(checks[0].largest, -checks[0].smallest)
+    tr = ver.trajectory
+    return 1e3 * float(np.abs(tr.tip_deflection[tr.t <= DURATION]).max())
+
+
+def _armocp(n, constrained, method, runs, base="auto"):
+    p = armocp.ArmParameters.paper()
+    out = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        model = armocp.ArmModel(p, tuple(range(1, n + 1)))
+        pr = _problem(model, constrained)
+        m = method(pr)
+        kw = {"base": base} if isinstance(m, Collocation) else {}
+        r = solve_rest_to_rest(pr, m, **kw)
+        out.append((time.perf_counter() - t0, r, m))
+    t = statistics.median(x[0] for x in out)
+    _, r, m = out[-1]
+    return t, r, m
+
+
+def _row(label, n, t, it, status, own, richer, wh, tip):
+    wh_txt = f"{wh:7.3g}" if wh is not None else f"{'-':>7s}"
+    print(f"{n:2d} {label:34s} {t:8.2f} {it:>5} {status[:22]:22s} {own:11.3e} {richer:11.3e} {wh_txt} {tip:8.3f}",
+          flush=True)
+
+
+def _arm_omega_h(model, intervals):
+    from armocp.ocp.collocation.nlp_model import _highest_arm_frequency
+
+    return _highest_arm_frequency(model) * DURATION / intervals
+
+
+def _rockit(n, constrained, intervals=60, degree=5, max_time=300.0):
+    """rockit-meco's DirectCollocation on the same problem; (time, iterations, status, torque) or an error text."""
+    import casadi as ca
+    import rockit
+
+    from armocp import cycloidal_torque, simulate
+    from armocp.inputs import PiecewiseQuadraticTorque
+    from armocp.ocp.collocation.nlp_model import _rigid_twin
+    from armocp.ocp.problem import _torque_scale
+
+    p = armocp.ArmParameters.paper()
+    t0 = time.perf_counter()
+    design = armocp.ArmModel(p, tuple(range(1, n + 1)))
+    model = _rigid_twin(design)                       # the NLP's model, as armocp's base="auto"
+    guess = cycloidal_torque(model, ANGLE, DURATION)
+    grid = np.linspace(0.0, DURATION, intervals + 1)
+    warm = simulate(model, guess, DURATION, t_eval=np.linspace(0.0, DURATION, 20 * intervals + 1), rtol=1e-8,
+                    atol=1e-11)
+    xs = np.maximum(np.abs(warm.x).max(axis=1), 1e-12)
+    xs[model.i_theta] = max(xs[model.i_theta], ANGLE)
+    Tn = _torque_scale(model, ANGLE, DURATION)
+    dTn = Tn / DURATION * 2 * math.pi
+    un = dTn / DURATION * 2 * math.pi
+    ocp = rockit.Ocp(T=DURATION)
+    # scaled by hand (x = ys xs, T = T_n Ts, ...): rockit's own scale= on a vector state fails in 0.6.7
+    states = [ocp.state() for _ in range(model.n_states)]
+    xsc, Ts, dTs, us = ca.vertcat(*states), ocp.state(), ocp.state(), ocp.control()
+    x, T, dT, u = xsc * ca.DM(xs), Ts * Tn, dTs * dTn, us * un
+    rates = model.ode(x, T) / ca.DM(xs)
+    for k, v in enumerate(states):
+        ocp.set_der(v, rates[k])
+    ocp.set_der(Ts, dT / Tn)
+    ocp.set_der(dTs, u / dTn)
+    end = np.zeros(model.n_states)
+    end[model.i_theta] = ANGLE / xs[model.i_theta]
+    ocp.subject_to(ocp.at_t0(xsc) == 0)
+    ocp.subject_to(ocp.at_tf(xsc) == end)
+    for v in (Ts, dTs):
+        ocp.subject_to(ocp.at_t0(v) == 0)
+        ocp.subject_to(ocp.at_tf(v) == 0)
+    if constrained:
+        tip = p.length * ca.dot(ca.DM(model.tip_values), x[model.i_q]) / TIP
+        ocp.subject_to(-1 <= (tip <= 1))
+    ocp.add_objective(ocp.integral(us**2))
+    # the cycloid's rigid-body motion as the guess (rockit 0.6.7's set_initial fails on a sampled array for
+    # DirectCollocation: an expression of time instead)
+    s_ = 2 * math.pi * ocp.t / DURATION
+    ocp.set_initial(states[model.i_theta], ANGLE * (ocp.t / DURATION - ca.sin(s_) / (2 * math.pi)) / xs[model.i_theta])
+    ocp.set_initial(states[model.n_dof + model.i_theta], ANGLE / DURATION * (1 - ca.cos(s_)) / xs[model.n_dof + model.i_theta])
+    ocp.set_initial(Ts, guess.amplitude * ca.sin(s_) / Tn)
+    ocp.method(rockit.DirectCollocation(degree=degree, scheme="radau", N=intervals))
+    ocp.solver("ipopt", {"ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
+                         "ipopt.max_wall_time": max_time, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+    try:
+        sol = ocp.solve()
+        stats = sol.stats
+    except RuntimeError:
+        sol = ocp.non_converged_solution
+        stats = sol.stats
+    _, Tv = sol.sample(T, grid="control")
+    _, dTv = sol.sample(dT, grid="control")
+    _, uv = sol.sample(u, grid="control")
+    Tv, dTv, uv = (np.asarray(v, dtype=float).ravel() for v in (Tv, dTv, uv))
+    torque = PiecewiseQuadraticTorque(grid, float(Tv[0]), float(dTv[0]), uv[:intervals])
+    return time.perf_counter() - t0, int(stats.get("iter_count", -1)), str(stats.get("return_status", "?")), torque
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=3, help="runs per armocp row (the median is printed)")
+    ap.add_argument("--modes", default="1,3,5,8")
+    ap.add_argument("--all", action="store_true", help="also the resolving mesh on 8 modes")
+    ap.add_argument("--no-rockit", action="store_true")
+    args = ap.parse_args()
+    modes = [int(v) for v in args.modes.split(",")]
+    try:
+        import rockit  # noqa: F401
+        have_rockit = not args.no_rockit
+    except ImportError:
+        have_rockit = False
+    p = armocp.ArmParameters.paper()
+    import os
+
+    blas = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS") if k in os.environ}
+    print(f"paper's case, 22.5 deg in 5 s, designed on N modes, verified on N and N + 2 modes; armocp rows: the whole "
+          f"call, median of {args.runs} (fresh model each run); rockit: one run; BLAS threads: {blas or 'as set by default'}")
+    for constrained in (False, True):
+        print(f"\n{'|tip| <= 10 mm over the manoeuvre' if constrained else 'unconstrained'}")
+        print(f"{'N':>2s} {'method':34s} {'time [s]':>8s} {'iter':>5s} {'status':22s} {'own [m]':>11s} "
+              f"{'N+2 [m]':>11s} {'max wh':>7s} {'tip [mm]':>8s}")
+        for n in modes:
+            t, r, m = _armocp(n, constrained, lambda pr: Collocation(60, 5), args.runs)
+            _row("collocation 60 x Radau-5", n, t, r.stats["iterations"], str(r.status),
+                 r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
+                 _peak_tip(r.verification))
+            if n <= 5 or args.all:
+                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
+                                  args.runs, base="flexible")
+                _row(f"collocation {m.intervals} x Radau-5, flexible", n, t, r.stats["iterations"], str(r.status),
+                     r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
+                     _peak_tip(r.verification))
+            t, r, m = _armocp(n, constrained, lambda pr: SingleShooting(), args.runs)
+            _row("single shooting (default)", n, t, r.stats.get("iterations", -1), str(r.status),
+                 r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, None,
+                 _peak_tip(r.verification))
+            if have_rockit and n <= 5:
+                try:
+                    t, it, status, torque = _rockit(n, constrained)
+                except Exception as e:  # noqa: BLE001 - a peer's failure is a row, not the end of the table
+                    print(f"{n:2d} {'rockit DirectCollocation 60 x 5':34s} failed: {type(e).__name__}: {e}"[:200])
+                    continue
+                model = armocp.ArmModel(p, tuple(range(1, n + 1)))
+                pr = _problem(model, constrained)
+                own = verify(pr, torque)
+                richer = verify(_problem(armocp.ArmModel(p, tuple(range(1, n + 3))), constrained), torque)
+                _row("rockit DirectCollocation 60 x 5", n, t, it, status, own.residual_tip_amplitude,
+                     richer.residual_tip_amplitude, _arm_omega_h(model, 60), _peak_tip(own))
+
+
+if __name__ == "__main__":
+    main()
