@@ -60,7 +60,8 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
                           for _, _, params in variants)
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
-                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0))
+                    robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0),
+                    constraints=o.get("constraints", {}), **o.get("boundary", {}))
     if o["converged"]:        # the design model is the ladder's last: the baselines are replayed after the solve
         res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
@@ -225,13 +226,14 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
                                        "verification_time", "richer_verification_time", "nlp_cached",
                                        "n_variables", "n_constraints", "intervals", "degree", "scheme",
                                        "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
-                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder")
+                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder", "tightened")
              if k in res.stats}
     if v is None:            # no torque came out (e.g. bounds found infeasible before any simulation)
         summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost,
                           "cost_unit": COST_UNIT[problem.task], "angle_rad": o["angle"], "torque_bound_Nm": o["torque_bound"],
                           "rate_bound_Nm_s": o["rate_bound"], "stats": stats, "verification": None, "richer": None,
                           "design_modes": list(model.modes), "residual_tol_m": o["residual_tol"]}
+        summary["ocp"].update(_constraints_and_ends(problem, model, res))
         summary["residual_definition"] = RESIDUAL_DEFINITION
         summary["comparison"] = {}
         return summary
@@ -246,6 +248,7 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
     rich = res.richer
     summary["ocp"]["design_modes"] = list(model.modes)
     summary["ocp"]["residual_tol_m"] = o["residual_tol"]
+    summary["ocp"].update(_constraints_and_ends(problem, model, res))
     summary["ocp"]["richer"] = None if rich is None else {
         "modes": list(res.richer_modes), "residual_tip_amplitude_m": rich.residual_tip_amplitude,
         "residual_base_amplitude_m": rich.residual_base_amplitude, "final_angle_error_rad": rich.final_angle_error,
@@ -307,3 +310,36 @@ def best_torque(comparison: dict[str, dict[str, Any]]) -> dict[str, Any]:
                    f"optimal one ({opt:.3g} m): the optimal torque is not the best here (designed on fewer modes than "
                    "the arm needs, or its residual is at the verification's floor)")
     return {"design": design, "richer": richer, "optimal_is_best": judged == "optimal", "verdict": verdict}
+
+
+def _constraints_and_ends(problem: Problem, model: ArmModel, res: Any) -> dict[str, Any]:
+    """The summary's ``constraints`` (each path constraint's bounds [its unit] and its verified extremes on the design
+    and the richer model, from ``Verification.constraints``) and, for a manoeuvre that does not go from rest to
+    rest, ``start`` and ``end`` (the states by name, the torque's start)."""
+    o = problem.options
+    v, rich = res.verification, res.richer
+
+    def checked(c: Any) -> dict[str, Any]:
+        return {"largest": c.largest, "t_largest_s": c.t_largest, "smallest": c.smallest, "t_smallest_s": c.t_smallest,
+                "extreme": c.extreme, "t_extreme_s": c.t_extreme, "violation": c.violation,
+                "t_violation_s": c.t_violation, "satisfied": c.satisfied}
+
+    from ..ocp.constraints import OUTPUTS
+    rows = []
+    for k, (name, (lo, hi)) in enumerate(o.get("constraints", {}).items()):
+        design = v.constraints[k] if v is not None and k < len(v.constraints) else None
+        richer = rich.constraints[k] if rich is not None and k < len(rich.constraints) else None
+        rows.append({"name": name, "unit": OUTPUTS[name], "lower": lo, "upper": hi,
+                     "design": None if design is None else checked(design),
+                     "richer": None if richer is None else checked(richer)})
+    out: dict[str, Any] = {"constraints": rows}
+    b = o.get("boundary", {})
+    if b:
+        names = model.state_names
+        x0 = b.get("initial_state")
+        T0, dT0 = b.get("initial_torque", (0.0, 0.0))
+        out["start"] = {"state": None if x0 is None else dict(zip(names, x0)), "torque_Nm": T0, "torque_rate_Nm_s": dT0,
+                        "simulated": o.get("start")}
+        xf = b.get("final_state")
+        out["end"] = {"state": None if xf is None else dict(zip(names, xf))}
+    return out
