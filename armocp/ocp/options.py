@@ -30,6 +30,11 @@ def _hsl_available() -> bool:
     return False
 
 
+#: the share of ``SolverOptions.max_time`` that IPOPT's own wall-time limit gets (the transcription and the
+#: verifications of a time-limited solve took 5 % of it on five modes: benchmarks/ocp_constrained_matrix.py)
+IPOPT_TIME_SHARE = 0.85
+
+
 @dataclasses.dataclass(frozen=True)
 class SolverOptions:
     """IPOPT's settings for one NLP solve.
@@ -41,7 +46,9 @@ class SolverOptions:
     max_iter : int
         Iteration limit; reaching it gives ``Status.ITERATION_LIMIT``.
     max_time : float
-        Wall-clock limit of each NLP solve [s]; reaching it gives ``Status.TIME_LIMIT``.
+        Wall-clock limit of a solve [s]; reaching it gives ``Status.TIME_LIMIT``. IPOPT gets
+        :data:`IPOPT_TIME_SHARE` of it, the rest being for the transcription and the verification, so that a
+        call through :func:`armocp.ocp.solve_rest_to_rest` ends within it.
     linear_solver : {"mumps", "ma27", "ma57", "ma86", "ma97"}
         IPOPT's linear solver (the HSL ones need the HSL library).
     verbose : bool
@@ -84,6 +91,6 @@ class SolverOptions:
         dict
         """
         return {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.constr_viol_tol": self.tol,
-                "ipopt.mu_strategy": "adaptive", "ipopt.max_wall_time": self.max_time,
+                "ipopt.mu_strategy": "adaptive", "ipopt.max_wall_time": IPOPT_TIME_SHARE * self.max_time,
                 "ipopt.max_cpu_time": 1e6, "ipopt.print_level": 5 if self.verbose else 0, "ipopt.sb": "yes",
                 "print_time": False, "ipopt.linear_solver": self.linear_solver, "ipopt.hessian_approximation": "exact"}
