@@ -19,6 +19,34 @@ from .solve import default_method, solve_rest_to_rest
 from .verification import verify_richer
 
 
+def first_mesh(problem: RestToRest, max_intervals: int) -> int:
+    """The intervals of :func:`solve_refined`'s first collocation mesh: the fewest that resolve the arm's modes.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem to solve.
+    max_intervals : int
+        The refinement's limit.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InvalidArgument
+        More than ``max_intervals`` are needed (checked before anything is solved or simulated, so a task asks
+        first).
+    """
+    start = resolving_intervals(problem)
+    if start > max_intervals:
+        raise InvalidArgument(f"resolving the arm's highest mode over {problem.duration:g} s needs at least {start} "
+                              f"intervals, more than max_intervals={max_intervals}: shorten the manoeuvre, use fewer "
+                              "modes or raise max_intervals")
+    return start
+
+
 def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | None = None, *,
                   residual_tol: float = 1e-6, max_intervals: int = 640, progress: bool = False,
                   options: SolverOptions | None = None, coast: float = 5.0, base: str = "auto",
@@ -88,11 +116,7 @@ def solve_refined(problem: RestToRest, method: Collocation | SingleShooting | No
     if isinstance(method, SingleShooting):       # no mesh to refine: its residual is at the integrator's floor
         res = solve_rest_to_rest(problem, method, options=options, coast=coast, richer_modes=richer_modes)
         return _against_tolerance(res, residual_tol, what="single shooting")
-    start = resolving_intervals(problem)
-    if start > max_intervals:
-        raise InvalidArgument(f"resolving the arm's highest mode over {problem.duration:g} s needs at least {start} intervals, "
-                         f"more than max_intervals={max_intervals}: shorten the manoeuvre, use fewer modes or raise "
-                         "max_intervals")
+    start = first_mesh(problem, max_intervals)
     if method.intervals < start:            # never start on a mesh that cannot carry the arm's modes
         method = dataclasses.replace(method, intervals=start)
     residual_tol = _validate.positive("residual_tol", residual_tol, unit="m")

@@ -50,7 +50,8 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         The summary: the OCP's status, statistics and verification, the robust models' residuals
         and the comparison with the baselines (see :func:`_ocp_summary`).
     """
-    from ..ocp import RestToRest, solve_converged, solve_refined
+    from ..ocp import Collocation, RestToRest, solve_converged, solve_refined
+    from ..ocp.drivers import first_mesh
 
     o = problem.options
     model = problem.model()
@@ -71,6 +72,8 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
             _write_files(problem, res, baselines, out, draw)
             summary = _ocp_summary(problem, model, res, baselines)
     else:
+        if isinstance(o["method"], Collocation):     # a mesh it refuses is refused before the baselines start
+            first_mesh(pr, o["max_intervals"])
         baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
         with baselines.replaying(), _drawing(problem.outputs["plots"]) as draw:       # beside the solve
             res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
