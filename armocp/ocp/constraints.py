@@ -246,7 +246,9 @@ class PathConstraint:
                 value = f(x_own, T)
             return ca.Function(f"constraint_{self.name}", [x, T, dT], [value], ["x", "T", "dT"], ["c"])
 
-        return model.cached(key, build)
+        # the entry keeps the expression and its design model alive with it, so their ids in the key cannot be
+        # reused by other objects while it is cached
+        return model.cached(key, lambda: (self.output, design, build()))[2]
 
 
 def normalise(constraints: object) -> tuple[tuple[PathConstraint, ...], dict[str, tuple[float, float]]]:
