@@ -34,6 +34,7 @@ from .drivers import solve_converged as solve_converged
 from .drivers import solve_refined as solve_refined
 from .options import SolverOptions as SolverOptions
 from .problem import OBJECTIVES as OBJECTIVES
+from .problem import RANGE_KEYS as RANGE_KEYS
 from .problem import Collocation as Collocation
 from .problem import RestToRest as RestToRest
 from .problem import SingleShooting as SingleShooting
@@ -42,6 +43,7 @@ from .problem import start_state as start_state
 from .result import STATS_KEYS as STATS_KEYS
 from .result import ConstraintCheck as ConstraintCheck
 from .result import OcpResult as OcpResult
+from .result import RangeCheck as RangeCheck
 from .result import Status as Status
 from .result import Verification as Verification
 from .shooting import solve_multiple_shooting as solve_multiple_shooting
@@ -56,4 +58,4 @@ __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQ
            "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS",
            "SingleShooting", "default_method", "richer_model", "solve_converged",
            "default_method_for", "PathConstraint", "ConstraintCheck", "OUTPUTS", "CONSTRAINT_TOLERANCE",
-           "start_state"]
+           "start_state", "RangeCheck", "RANGE_KEYS"]

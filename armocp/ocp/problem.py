@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
+from collections.abc import Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -15,6 +17,21 @@ from ..model import ArmModel
 from .constraints import PathConstraint, normalise
 
 OBJECTIVES = ("effort", "rate", "jerk", "time", "vibration", "motor_energy")
+
+#: The uncertain parameters a robust design can hold over a range (:attr:`RestToRest.robust_ranges`), each with
+#: what it changes and its allowed values: "rigidity" the EI factor (:meth:`ArmParameters.with_rigidity_error`,
+#: the physical base stiffness kept), "tip_mass" the payload mass [kg] (its rotary inertia kept),
+#: "base_stiffness" a factor on S1 and S2 (a compliant base only), "setting_angle" Psi [rad], "damping" the modal
+#: damping ratio.
+RANGE_KEYS: Mapping[str, str] = {
+    "rigidity": "EI factor, > 0",
+    "tip_mass": "payload mass [kg], >= 0",
+    "base_stiffness": "factor on S1, S2, > 0 (a compliant base)",
+    "setting_angle": "Psi [rad], in [0, pi/2]",
+    "damping": "modal damping ratio, in [0, 1)",
+}
+#: the grid a range design is verified on by default: points per axis for 1, 2, 3+ parameters
+RANGE_GRID_POINTS = (41, 11, 5)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,6 +93,15 @@ class RestToRest:
         torque's value and rate, computed by :func:`start_state` when not given). On another model
         (:meth:`on_model`: the richer model of the verification) the start is simulated on that model, so
         its extra modes start where that torque left them, not at rest.
+    robust_ranges : dict of str to (float, float)
+        Uncertain parameters held over a range, not at listed points: e.g. ``{"rigidity": (0.8, 1.2)}``
+        (EI within +- 20 %), ``{"tip_mass": (0.0, 24.08)}`` [kg], several at once for a box; the keys and
+        their values in :data:`RANGE_KEYS`, each range holding the design model's value (1 for the factors).
+        :func:`~armocp.ocp.solve_rest_to_rest` then designs a torque whose residual stays within
+        ``range_tolerance`` over the whole range (:mod:`armocp.ocp.ranges`) and verifies it on a grid of it
+        (``OcpResult.range_check``). ``robust_models`` are kept beside the range as further points.
+    range_tolerance : float
+        The bar of a range design [m]: the largest residual tip amplitude over the range (default 1 um).
 
     Raises
     ------
@@ -101,6 +127,8 @@ class RestToRest:
     initial_torque: tuple[float, float] = (0.0, 0.0)
     final_state: tuple[float, ...] | None = None
     start: tuple[Any, float] | None = None
+    robust_ranges: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+    range_tolerance: float = 1e-6
 
     def __post_init__(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -149,8 +177,46 @@ class RestToRest:
             _validate.instance(f"robust_models[{k}]", m, ArmModel)
         _validate.choice("robust_measure", self.robust_measure, ("worst", "sum"))
         set_("robust_weight", _validate.positive("robust_weight", self.robust_weight))
+        self._check_ranges(set_)
         self._check_constraints(set_)
         self._check_ends(set_)
+
+    def _check_ranges(self, set_: functools.partial) -> None:
+        """``robust_ranges`` normalised to a dict of (lo, hi) floats, each inside the model's limits and holding
+        the nominal model's value; ``range_tolerance`` > 0."""
+        set_("range_tolerance", _validate.positive("range_tolerance", self.range_tolerance, unit="m"))
+        ranges = self.robust_ranges
+        if not isinstance(ranges, Mapping):
+            raise InvalidType(f"robust_ranges must be a mapping of parameter name to (lo, hi), got "
+                              f"{type(ranges).__name__}")
+        keys = ", ".join(map(repr, RANGE_KEYS))
+        out: dict[str, tuple[float, float]] = {}
+        for key, value in ranges.items():
+            if key not in RANGE_KEYS:
+                raise InvalidArgument(f"robust_ranges has an unknown parameter {key!r}"
+                                      f"{_validate.suggestion(str(key), tuple(RANGE_KEYS))}; allowed: {keys}")
+            name = f"robust_ranges[{key!r}]"
+            try:
+                lo, hi = value
+            except (TypeError, ValueError):
+                raise InvalidArgument(f"{name}={value!r} is not a range; allowed: (lo, hi), two numbers with "
+                                      f"lo <= hi ({RANGE_KEYS[key]})") from None
+            limits = _RANGE_LIMITS[key]
+            lo = _validate.real(f"{name}[0]", lo, **limits)
+            hi = _validate.real(f"{name}[1]", hi, **limits)
+            if lo > hi:
+                raise InvalidArgument(f"{name}=({lo:g}, {hi:g}) is reversed; allowed: (lo, hi) with lo <= hi")
+            if key == "base_stiffness" and self.model.params.rigid_base:
+                raise InvalidArgument(f"{name}=({lo:g}, {hi:g}) on a model with a rigid base (S1 = S2 = inf); "
+                                      "allowed: a base_stiffness range on a compliant base only")
+            nominal = self.range_nominal(key)
+            if not lo - 1e-12 * max(1.0, abs(nominal)) <= nominal <= hi + 1e-12 * max(1.0, abs(nominal)):
+                raise InvalidArgument(f"{name}=({lo:g}, {hi:g}) does not hold the design model's value "
+                                      f"{nominal:g}; allowed: a range that holds it ({RANGE_KEYS[key]})")
+            out[key] = (lo, hi)
+        set_("robust_ranges", out)
+        if out and self.free_time:
+            raise InvalidArgument("robust_ranges with free_time=True; allowed: a range design of a fixed duration")
 
     def _check_constraints(self, set_: functools.partial) -> None:
         """``constraints`` normalised to PathConstraint objects; the torque's own folded into its bounds."""
@@ -230,6 +296,92 @@ class RestToRest:
             raise InvalidArgument(f"angle={self.angle!r} is not a manoeuvre from "
                                   f"{'rest at theta = 0' if self.initial_state is None else 'initial_state'}; "
                                   "allowed: a nonzero rotation [rad], or an end other than the start")
+
+    def range_nominal(self, key: str) -> float:
+        """The design model's value of a range parameter (:data:`RANGE_KEYS`): 1 for the factors.
+
+        Parameters
+        ----------
+        key : str
+            A key of :data:`RANGE_KEYS`.
+
+        Returns
+        -------
+        float
+        """
+        p = self.model.params
+        return {"rigidity": 1.0, "base_stiffness": 1.0, "tip_mass": p.tip_mass, "setting_angle": p.setting_angle,
+                "damping": p.damping_ratio}[key]
+
+    def range_model(self, point: Mapping[str, float]) -> ArmModel:
+        """The design model at a point of the range: its modes, formulation and nodes, the parameters changed.
+
+        Parameters
+        ----------
+        point : mapping of str to float
+            A value for some keys of :attr:`robust_ranges` (the others keep the design model's value), e.g.
+            ``{"rigidity": 0.9}``; each inside its range.
+
+        Returns
+        -------
+        ArmModel
+            Cached on the design model (the same point gives the same object).
+
+        Raises
+        ------
+        InvalidArgument
+            A key that is not a range of this problem, or a value outside its range.
+        InvalidType
+            ``point`` is not a mapping.
+        """
+        if not isinstance(point, Mapping):
+            raise InvalidType(f"point must be a mapping of parameter name to value, got {type(point).__name__}")
+        values: dict[str, float] = {}
+        for key, v in point.items():
+            if key not in self.robust_ranges:
+                raise InvalidArgument(f"point has {key!r}, not a range of this problem; allowed: "
+                                      f"{', '.join(map(repr, self.robust_ranges)) or 'none (no robust_ranges)'}")
+            lo, hi = self.robust_ranges[key]
+            slack = 1e-9 * max(1.0, abs(lo), abs(hi))
+            values[key] = _validate.real(f"point[{key!r}]", v, low=lo - slack, high=hi + slack)
+        p = self.model.params
+        if "rigidity" in values:
+            p = p.with_rigidity_error(values["rigidity"])
+        if "base_stiffness" in values:
+            p = p.replace(S1=p.S1 * values["base_stiffness"], S2=p.S2 * values["base_stiffness"])
+        if "tip_mass" in values:
+            p = p.replace(tip_mass=max(0.0, values["tip_mass"]))
+        if "setting_angle" in values:
+            p = p.replace(setting_angle=min(max(values["setting_angle"], 0.0), math.pi / 2))
+        if "damping" in values:
+            p = p.replace(damping_ratio=max(0.0, values["damping"]))
+        if p == self.model.params:
+            return self.model
+        m = self.model
+        key = "ocp.range_model." + repr(sorted(dataclasses.asdict(p).items()))
+        return m.cached(key, lambda: ArmModel(p, m.modes, m.formulation, nodes=m.nodes))
+
+    def range_grid(self, points_per_axis: int | None = None) -> list[dict[str, float]]:
+        """The points of a grid over :attr:`robust_ranges`: ``points_per_axis`` equally spaced values of each
+        range (one for a range of zero width), every combination, the first key varying slowest.
+
+        Parameters
+        ----------
+        points_per_axis : int, optional
+            Default :data:`RANGE_GRID_POINTS`: 41 for one parameter, 11 for two, 5 for more.
+
+        Returns
+        -------
+        list of dict
+            Each a point (key: value), for :meth:`range_model`; empty without ranges.
+        """
+        if not self.robust_ranges:
+            return []
+        if points_per_axis is None:
+            points_per_axis = RANGE_GRID_POINTS[min(len(self.robust_ranges), len(RANGE_GRID_POINTS)) - 1]
+        n = _validate.integer("points_per_axis", points_per_axis, low=2, high=10000)
+        axes = [np.linspace(lo, hi, n) if hi > lo else np.array([lo]) for lo, hi in self.robust_ranges.values()]
+        return [dict(zip(self.robust_ranges, map(float, values))) for values in itertools.product(*axes)]
 
     def on_model(self, model: ArmModel) -> RestToRest:
         """The same problem on another model (more modes, the richer model): the start and the end read by state
@@ -372,6 +524,16 @@ class SingleShooting:
         set_("max_iter", _validate.integer("max_iter", self.max_iter, low=1, high=1000))
         set_("rtol", _validate.real("rtol", self.rtol, low=1e-14, high=1e-4))
         set_("linear_modes", _validate.integer("linear_modes", self.linear_modes, low=0, high=20))
+
+
+#: the allowed values of each range's ends (keywords of :func:`armocp._validate.real`)
+_RANGE_LIMITS: Mapping[str, Mapping[str, Any]] = {
+    "rigidity": dict(low=0.0, low_open=True),
+    "tip_mass": dict(low=0.0, unit="kg"),
+    "base_stiffness": dict(low=0.0, low_open=True),
+    "setting_angle": dict(low=0.0, high=math.pi / 2, unit="rad"),
+    "damping": dict(low=0.0, high=0.999999),
+}
 
 
 def _torque_scale(model: ArmModel, angle: float, duration: float) -> float:

@@ -86,6 +86,9 @@ STATS_KEYS: Mapping[str, str] = {
     "tightened": "solve_rest_to_rest with constraints: (name, lower, upper) of every bound tightened by a verified "
                  "excess before a re-solve (empty: none was needed)",
     "smoothing": "minimum_time: (jerk weight, final time [s], verified residual [m], status) for every weight tried",
+    "range_rounds": "a range design (robust_ranges): (points used, predicted worst [m], verified worst [m]) per round "
+                    "of the exchange loop",
+    "range_time": "a range design: wall time of the whole range design and its grid check [s]",
 }
 
 
@@ -204,6 +207,89 @@ class Verification:
 
 
 @dataclasses.dataclass(frozen=True)
+class RangeCheck:
+    """A range design's torque re-simulated at every point of a grid over its ranges (``robust_ranges``).
+
+    Parameters
+    ----------
+    parameters : tuple of str
+        The range keys, in order (the columns of ``points``).
+    points : ndarray, shape (n_points, n_parameters)
+        The grid checked, in the parameters' units.
+    residual : ndarray, shape (n_points,)
+        Verified residual tip amplitude on the design modes at each point [m].
+    residual_richer : ndarray, shape (n_points,)
+        The same on the richer model (nan where not checked) [m].
+    tolerance : float
+        The bar [m] (``RestToRest.range_tolerance``).
+    design_points : ndarray, shape (k, n_parameters)
+        The points the final design was solved on.
+    worst : float
+        The largest of ``residual`` and ``residual_richer`` [m].
+    worst_point : dict of str to float
+        Where it is.
+    met : bool
+        ``worst <= tolerance``.
+    """
+
+    parameters: tuple[str, ...]
+    points: NDArray[np.float64]
+    residual: NDArray[np.float64]
+    residual_richer: NDArray[np.float64]
+    tolerance: float
+    design_points: NDArray[np.float64]
+    worst: float
+    worst_point: dict[str, float]
+    met: bool
+
+    @property
+    def worst_design(self) -> float:
+        """The largest residual on the design modes [m]."""
+        return float(np.max(self.residual))
+
+    @property
+    def worst_richer(self) -> float:
+        """The largest residual on the richer model [m] (nan if none was checked)."""
+        r = self.residual_richer[np.isfinite(self.residual_richer)]
+        return float(np.max(r)) if r.size else float("nan")
+
+    @property
+    def met_design(self) -> bool:
+        """Whether the design modes' residual is within the tolerance at every point."""
+        return self.worst_design <= self.tolerance
+
+    @classmethod
+    def from_residuals(cls, parameters: tuple[str, ...], points: NDArray, residual: NDArray,
+                       residual_richer: NDArray, tolerance: float, design_points: NDArray) -> RangeCheck:
+        """The check from its residuals: the worst, where, and whether it meets the tolerance.
+
+        Parameters
+        ----------
+        parameters : tuple of str
+        points : ndarray, shape (n_points, n_parameters)
+        residual, residual_richer : ndarray, shape (n_points,)
+            [m]; nan in ``residual_richer`` where not checked.
+        tolerance : float
+            [m]
+        design_points : ndarray, shape (k, n_parameters)
+
+        Returns
+        -------
+        RangeCheck
+        """
+        points = np.asarray(points, dtype=float).reshape(len(residual), len(parameters))
+        residual = np.asarray(residual, dtype=float)
+        residual_richer = np.asarray(residual_richer, dtype=float)
+        both = np.fmax(residual, residual_richer)
+        i = int(np.argmax(both))
+        worst = float(both[i])
+        return cls(parameters=tuple(parameters), points=points, residual=residual, residual_richer=residual_richer,
+                   tolerance=float(tolerance),
+                   design_points=np.asarray(design_points, dtype=float).reshape(-1, len(parameters)), worst=worst,
+                   worst_point=dict(zip(parameters, map(float, points[i]))), met=bool(worst <= tolerance))
+
+
+@dataclasses.dataclass(frozen=True)
 class OcpResult:
     """Result of :func:`solve_rest_to_rest`: status, cost, statistics, the torque and its verification.
 
@@ -244,6 +330,8 @@ class OcpResult:
         The same on the richer model.
     richer_modes : tuple of int
         The richer model's modes.
+    range_check : RangeCheck or None
+        A range design's residual over a grid of its ranges (None without ``robust_ranges``).
     """
 
     status: Status
@@ -257,6 +345,7 @@ class OcpResult:
     robust: tuple[Verification, ...] = ()
     richer: Verification | None = None
     richer_modes: tuple[int, ...] = ()
+    range_check: RangeCheck | None = None
 
     @property
     def success(self) -> bool:
