@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 from .errors import InvalidArgument
 from .trajectory import Trajectory
 
-__all__ = ["plot_trajectory", "plot_tip", "plot_growth_rates", "plot_sweep"]
+__all__ = ["plot_trajectory", "plot_tip", "plot_growth_rates", "plot_sweep", "plot_range_check"]
 
 
 def _plt():
@@ -198,4 +198,116 @@ def plot_sweep(values: Sequence[float], columns: Mapping[str, Sequence[float]], 
     axes[-1, 0].set_xlabel(parameter)
     if title:
         fig.suptitle(title)
+    return _finish(fig, path)
+
+
+#: the axis label of each range parameter (:data:`armocp.ocp.RANGE_KEYS`), in its unit
+_RANGE_LABELS = {"rigidity": "EI factor", "tip_mass": "tip mass [kg]", "base_stiffness": "base stiffness factor",
+                "setting_angle": "setting angle Ψ [rad]", "damping": "damping ratio ζ"}
+
+
+def plot_range_check(check, path: str | Path | None = None, *, title: str = ""):
+    """The residual of a range design over its range: against the parameter, or a heat map for two.
+
+    One parameter: the residual tip amplitude (log scale) on the design model and on the richer
+    model against the parameter, the bar (``check.tolerance``) as a dashed line, the points the
+    design was solved on as markers on it, the worst point ringed. Two: one heat map per model of
+    log10 of the residual over the grid (from three decades below the bar), the bar's contour as a
+    white line, the design points as white crosses.
+    Three or more: per parameter, the worst residual over the others against it.
+
+    Parameters
+    ----------
+    check : RangeCheck
+        ``OcpResult.range_check`` (:class:`armocp.ocp.RangeCheck`): the grid, the residuals [m] on it, the bar [m]
+        and the design points.
+    path : path, optional
+        Write a PNG there (and close the figure).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    InvalidArgument
+        A check without parameters or points.
+    """
+    names = tuple(check.parameters)
+    points = np.asarray(check.points, dtype=float).reshape(-1, len(names)) if names else np.empty((0, 0))
+    if not names or points.shape[0] == 0:
+        raise InvalidArgument(f"plot_range_check needs a RangeCheck with parameters and points, got parameters={names!r}"
+                              f" and {points.shape[0]} points")
+    design = np.asarray(check.residual, dtype=float)
+    richer = np.asarray(check.residual_richer, dtype=float)
+    has_richer = bool(np.isfinite(richer).any())
+    dpoints = np.asarray(check.design_points, dtype=float).reshape(-1, len(names))
+    label = [_RANGE_LABELS.get(n, n) for n in names]
+    if len(names) == 2:
+        return _range_heat_map(check, names, label, points, design, richer if has_richer else None, dpoints, path,
+                               title)
+    fig = _figure(path, figsize=(7, 3.6) if len(names) == 1 else (7, 2.6 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), 1, squeeze=False)[:, 0]
+    floor = 1e-12                       # a residual of zero on a log axis
+    for k, ax in enumerate(axes):
+        x = points[:, k]
+        xs = np.unique(x)
+
+        def worst_at(r: np.ndarray, x: np.ndarray = x, xs: np.ndarray = xs) -> np.ndarray:
+            return np.array([np.nanmax(np.where(x == v, r, np.nan)) for v in xs])       # the worst over the others
+        ax.semilogy(xs, np.maximum(worst_at(design), floor), "o-", ms=3, lw=1.2, label="design model")
+        if has_richer:
+            with np.errstate(invalid="ignore"):
+                rich = worst_at(np.where(np.isfinite(richer), richer, -np.inf))
+            ok = np.isfinite(rich)
+            ax.semilogy(xs[ok], np.maximum(rich[ok], floor), "s--", ms=3, lw=1.0, label="richer model")
+        ax.axhline(check.tolerance, color="k", ls=":", lw=1.0, label=f"bar {check.tolerance:.3g} m")
+        if dpoints.size:
+            ax.plot(dpoints[:, k], np.full(len(dpoints), check.tolerance), "v", color="C3", ms=7, ls="none",
+                    label="design points")
+        ax.plot([check.worst_point[names[k]]], [max(check.worst, floor)], "o", mfc="none", mec="C3", ms=11,
+                label=f"worst {check.worst:.3g} m")
+        ax.set_xlabel(label[k])
+        ax.set_ylabel("residual tip amplitude [m]" if len(names) == 1 else "worst residual [m]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(title or f"{'met' if check.met else 'NOT met'}: worst residual {check.worst:.3g} m, bar "
+                          f"{check.tolerance:.3g} m")
+    return _finish(fig, path)
+
+
+def _range_heat_map(check, names, label, points, design, richer, dpoints, path, title):
+    """plot_range_check of two parameters: log10 residual over the grid, one panel per model."""
+    from matplotlib.colors import Normalize
+
+    xs, ys = np.unique(points[:, 0]), np.unique(points[:, 1])
+    panels = [("design model", design)] + ([("richer model", richer)] if richer is not None else [])
+    grids = []
+    for _, r in panels:
+        z = np.full((len(ys), len(xs)), np.nan)
+        z[np.searchsorted(ys, points[:, 1]), np.searchsorted(xs, points[:, 0])] = r
+        grids.append(np.log10(np.maximum(z, 1e-12)))
+    bar = math.log10(check.tolerance)
+    finite = np.concatenate([g[np.isfinite(g)] for g in grids] + [np.array([bar])])
+    # from three decades below the bar (a residual that vanishes at the nominal point would take the scale)
+    norm = Normalize(vmin=max(float(finite.min()), bar - 3.0), vmax=max(float(finite.max()), bar + 0.5))
+    fig = _figure(path, figsize=(5.2 * len(panels), 4.2), layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, (name, _), z in zip(axes, panels, grids):
+        mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="viridis", norm=norm)
+        if len(xs) > 1 and len(ys) > 1 and np.nanmin(z) < bar < np.nanmax(z):
+            ax.contour(xs, ys, z, levels=[bar], colors="w", linewidths=1.2, linestyles="solid")
+        if dpoints.size:
+            ax.plot(dpoints[:, 0], dpoints[:, 1], "x", color="w", ms=8, mew=2, ls="none", label="design points")
+        ax.plot([check.worst_point[names[0]]], [check.worst_point[names[1]]], "o", mfc="none", mec="r", ms=12, mew=1.5,
+                ls="none", label="worst (either model)")
+        ax.set_xlabel(label[0])
+        ax.set_ylabel(label[1])
+        ax.set_title(name, fontsize=9)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.colorbar(mesh, ax=list(axes), label="log10 residual tip amplitude [m]", extend="min")
+    fig.suptitle(title or f"{'met' if check.met else 'NOT met'}: worst residual {check.worst:.3g} m, bar "
+                          f"{check.tolerance:.3g} m (white line)")
     return _finish(fig, path)

@@ -393,3 +393,56 @@ def test_a_bad_start_in_a_file_exits_2_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"armocp: error: {f}: ocp.initial_state: has 3 entries; allowed: 8") and len(err.splitlines()) == 1
     assert not out.exists() and not list(tmp_path.glob(".out.*"))
+
+
+# --------------------------------------------------------------------------- robust over a range
+@pytest.mark.parametrize("value, message", [
+    ("1.5", "command line: --robust-ei=1.5 is out of range; allowed: (0, 1)"),
+    ("0", "command line: --robust-ei=0.0 is out of range; allowed: (0, 1)"),
+    ("nan", "command line: --robust-ei=nan is not finite; allowed: (0, 1)"),
+])
+def test_a_bad_robust_ei_exits_2_naming_the_option_and_writes_nothing(value, message, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["solve", "--modes", "1", "--robust-ei", value, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("armocp: error: ") and message in err, err
+    assert not out.exists() and not list(tmp_path.glob(".o.*"))
+
+
+@pytest.mark.parametrize("method, measure", [("auto", "worst"), ("shooting", "sum")])
+def test_robust_ei_is_the_files_rigidity_range(method, measure, tmp_path, monkeypatch, capsys):
+    """--robust-ei F asks for EI x (1 - F) ... (1 + F), as [robust] rigidity_range would (single shooting sums)."""
+    import armocp.tasks
+    from armocp.errors import ProblemError
+
+    seen = []
+
+    def run(problem, out, **kwargs):
+        seen.append(problem)
+        raise ProblemError("stopped before the solve")
+    monkeypatch.setattr(armocp.tasks, "run", run)
+    assert main(["solve", "--modes", "1", "--robust-ei", "0.25", "--method", method, "--out", str(tmp_path / "o")]) == 2
+    robust = seen[0].options["robust"]
+    assert robust["ranges"] == {"rigidity": (0.75, 1.25)} and robust["measure"] == measure
+    assert robust["range_tolerance"] == seen[0].options["residual_tol"]
+
+
+def test_the_range_check_is_printed_with_its_worst_where_and_the_bar(capsys):
+    from armocp.cli.printing import _print_range_check
+
+    rc = {"ranges": {"rigidity": [0.8, 1.2], "tip_mass": [0.0, 24.08]}, "tolerance_m": 1e-6, "checked": True,
+          "points": [[0.8, 0.0]] * 121, "design_points": [[1.0, 0.0], [0.8, 24.08]], "worst_m": 2.5e-6,
+          "worst_point": {"rigidity": 0.84, "tip_mass": 24.08}, "worst_design_m": 2e-6, "worst_richer_m": 2.5e-6,
+          "met": False}
+    _print_range_check(rc, 5, 7)
+    _print_range_check({**rc, "worst_m": 8e-7, "worst_richer_m": 8e-7, "worst_design_m": 5e-7, "met": True}, 5, 0)
+    _print_range_check({"ranges": {"damping": [0.0, 0.02]}, "tolerance_m": 1e-6, "checked": False}, 1, 0)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["robust", "over", "the", "range", "EI", "x", "0.8", "...", "1.2,", "m_t", "0", "...",
+                                "24.08", "kg:", "worst", "residual", "tip", "2.500", "um", "at", "EI", "x", "0.84,",
+                                "m_t", "24.08", "kg", "(NOT", "met:", "2.5", "times", "the", "bar", "of", "1", "um;",
+                                "121", "points)"]
+    assert lines[1].split() == ["range", "worst", "by", "model", "5", "modes:", "2.000", "um;", "7", "modes:", "2.500",
+                                "um;", "designed", "on", "2", "points", "of", "the", "range"]
+    assert "(met: within the bar of 1 um; 121 points)" in lines[2] and "7 modes" not in lines[3]
+    assert lines[4] == "  robust over the range    zeta 0 ... 0.02: not checked (no torque came out)"

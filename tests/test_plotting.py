@@ -56,3 +56,53 @@ def test_a_figure_written_to_a_file_is_drawn_outside_pyplot(tmp_path):
     shown = plot_growth_rates([5.0, 7.5], [1.0, 2.0])
     assert shown.number in plt.get_fignums()
     plt.close(shown)
+
+
+def _range_check(points, residual, richer, design_points, parameters):
+    from armocp.ocp import RangeCheck
+    return RangeCheck.from_residuals(parameters, points, residual, richer, 1e-6, design_points)
+
+
+def test_a_range_check_is_drawn_against_its_parameter_with_the_bar_and_the_design_points(tmp_path):
+    from armocp.plotting import plot_range_check
+
+    x = np.linspace(0.8, 1.2, 41)
+    r = 1e-6 * np.abs(np.sin(20 * (x - 1.0))) + 1e-9
+    richer = np.where(x < 0.9, np.nan, 1.3 * r)                     # not checked below 0.9
+    check = _range_check(x[:, None], r, richer, [[0.8], [1.0], [1.2]], ("rigidity",))
+    fig = plot_range_check(check, tmp_path / "r.png")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "EI factor" and ax.get_yscale() == "log"
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    assert np.allclose(lines["design model"].get_ydata(), r)        # every grid point, in order
+    assert np.allclose(lines["richer model"].get_xdata(), x[x >= 0.9])    # the points checked only
+    assert list(lines["design points"].get_xdata()) == [0.8, 1.0, 1.2]
+    assert lines[f"worst {check.worst:.3g} m"].get_xdata()[0] == check.worst_point["rigidity"] == x[np.nanargmax(richer)]
+    assert list(lines["bar 1e-06 m"].get_ydata()) == [1e-6, 1e-6]
+    assert fig.texts[0].get_text().startswith("NOT met")
+    assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_two_ranges_are_a_heat_map_per_model_and_three_the_worst_over_the_others(tmp_path):
+    from armocp.plotting import plot_range_check
+
+    a, b = np.meshgrid(np.linspace(0.8, 1.2, 5), np.linspace(0.0, 24.08, 4), indexing="ij")   # the first slowest
+    pts = np.column_stack([a.ravel(), b.ravel()])
+    r = 1e-6 * (0.1 + np.abs(pts[:, 0] - 1.0) * (1.0 + pts[:, 1]))
+    fig = plot_range_check(_range_check(pts, r, 2 * r, [[1.0, 0.0]], ("rigidity", "tip_mass")), tmp_path / "h.png")
+    maps = [ax for ax in fig.axes if ax.get_title()]
+    assert [ax.get_title() for ax in maps] == ["design model", "richer model"]
+    assert maps[0].get_xlabel() == "EI factor" and maps[0].get_ylabel() == "tip mass [kg]"
+    z = maps[0].collections[0].get_array().reshape(4, 5)             # rows: tip mass, columns: EI factor
+    assert np.allclose(10 ** z, r.reshape(5, 4).T)
+    fig = plot_range_check(_range_check(pts, r, np.full(len(r), np.nan), [[1.0, 0.0]], ("rigidity", "tip_mass")))
+    assert [ax.get_title() for ax in fig.axes if ax.get_title()] == ["design model"]       # no richer model checked
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    p3 = np.array([[x, y, z] for x in (0.8, 1.0, 1.2) for y in (0.0, 1.0) for z in (0.0, 0.01)])
+    r3 = 1e-7 * (1 + np.arange(len(p3)))
+    fig = plot_range_check(_range_check(p3, r3, r3, [[1.0, 0.0, 0.0]], ("rigidity", "tip_mass", "damping")),
+                           tmp_path / "p.png")
+    assert [ax.get_xlabel() for ax in fig.axes] == ["EI factor", "tip mass [kg]", "damping ratio ζ"]
+    worst_over_others = fig.axes[0].get_lines()[0].get_ydata()
+    assert np.allclose(worst_over_others, r3.reshape(3, 4).max(axis=1))

@@ -114,6 +114,38 @@ BAD = [
      "out of range"),
     ("[problem]\ntask = \"rest_to_rest\"\n[parameters]\nS1 = inf\nS2 = inf\n[robust]\nbase_stiffness_factors = [2.0]\n",
      "robust.base_stiffness_factors[0]", "nothing to scale: the base is rigid"),
+    # [robust] ranges: two numbers lo < hi within the parameter's limits, the nominal model's value inside
+    (R2R + "[robust]\nrigidity_range = [0.8]\n", "robust.rigidity_range=[0.8]",
+     "has 1 entry; allowed: two numbers [lo, hi] with lo < hi"),
+    (R2R + "[robust]\nrigidity_range = []\n", "robust.rigidity_range=[]", "has 0 entries"),
+    (R2R + "[robust]\nrigidity_range = [1.2, 0.8]\n", "robust.rigidity_range=[1.2, 0.8]",
+     "is reversed; allowed: [lo, hi] with lo < hi (one value: rigidity_factors = [f])"),
+    (R2R + "[robust]\nrigidity_range = [1.0, 1.0]\n", "robust.rigidity_range=[1.0, 1.0]", "is empty"),
+    (R2R + "[robust]\nrigidity_range = [nan, 1.2]\n", "robust.rigidity_range[0]=nan", "is not finite; allowed: (0, 10]"),
+    (R2R + "[robust]\nrigidity_range = [0.0, 1.2]\n", "robust.rigidity_range[0]=0.0", "is out of range; allowed: (0, 10]"),
+    (R2R + "[robust]\nrigidity_range = [0.8, \"x\"]\n", "robust.rigidity_range[1]='x'", "is not a real number"),
+    (R2R + "[robust]\nrigidity_range = 0.2\n", "robust.rigidity_range", "must be list"),
+    (R2R + "[robust]\nrigidity_range = [1.05, 1.2]\n", "robust.rigidity_range=[1.05, 1.2]",
+     "leaves out the nominal model (EI factor 1); allowed: a range that holds it"),
+    (R2R + "[robust]\ntip_mass_range = [-1.0, 24.08]\n", "robust.tip_mass_range[0]=-1.0",
+     "is out of range; allowed: [0, inf) kg"),
+    (R2R + "[parameters]\ntip_mass = 5.0\n[robust]\ntip_mass_range = [10.0, 24.08]\n",
+     "robust.tip_mass_range=[10.0, 24.08]", "leaves out the nominal model ([parameters] tip_mass = 5 kg)"),
+    (R2R + "[parameters]\nS1 = inf\nS2 = inf\n[robust]\nbase_stiffness_range = [0.5, 2.0]\n",
+     "robust.base_stiffness_range=[0.5, 2.0]", "has nothing to scale: the base is rigid"),
+    (R2R + "[robust]\nbase_stiffness_range = [0.0, 2.0]\n", "robust.base_stiffness_range[0]=0.0", "out of range"),
+    (R2R + "[robust]\nsetting_angle_range = [0.0, 2.0]\n", "robust.setting_angle_range[1]=2.0",
+     "is out of range; allowed: [0, 1.570796327] rad"),
+    (R2R + "[robust]\nsetting_angle_range = [0.1, 0.2]\n", "robust.setting_angle_range=[0.1, 0.2]",
+     "leaves out the nominal model ([parameters] setting_angle = 0 rad)"),
+    (R2R + "[robust]\ndamping_range = [0.0, 1.0]\n", "robust.damping_range[1]=1.0", "is out of range; allowed: [0, "),
+    (R2R + "[robust]\nrange_tolerance = 1e-7\n", "robust.range_tolerance=1e-07",
+     "is given without a range; allowed: beside one of rigidity_range, tip_mass_range"),
+    (R2R + "[robust]\nrigidity_range = [0.8, 1.2]\nrange_tolerance = 0.0\n", "robust.range_tolerance=0.0",
+     "is out of range; allowed: (0, 1] m"),
+    (R2R + "[robust]\nrigidity_ranges = [0.8, 1.2]\n", "robust.rigidity_ranges", "did you mean 'rigidity_range'"),
+    (R2R + "[ocp]\nmethod = \"shooting\"\n[robust]\nrigidity_range = [0.8, 1.2]\n", "robust.measure",
+     "'worst' needs method 'collocation'"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "needs a finite torque_bound"),
@@ -399,3 +431,21 @@ def test_a_simulated_start_is_where_the_torque_brings_the_arm():
     T0, dT0 = b["initial_torque"]
     assert T0 == pytest.approx(float(torque(3.0)), abs=1e-12)
     assert dT0 == pytest.approx((float(torque(3.0 + h)) - float(torque(3.0 - h))) / (2 * h), rel=1e-6)
+
+
+def test_robust_ranges_are_the_librarys_keys_and_the_bar_defaults_to_the_residual_tolerance():
+    from armocp.ocp import RANGE_KEYS, RestToRest
+    from armocp.problems.ocp import ROBUST_RANGES
+
+    assert [name for name, *_ in ROBUST_RANGES.values()] == list(RANGE_KEYS)       # every range the library has
+    p = parse_problem({"problem": {"task": "rest_to_rest"}, "parameters": {"tip_mass": 2.0},
+                       "ocp": {"residual_tol": 3e-6},
+                       "robust": {"tip_mass_range": [0.0, 24.08], "rigidity_range": [0.8, 1.2]}})
+    robust = p.options["robust"]
+    assert robust["ranges"] == {"rigidity": (0.8, 1.2), "tip_mass": (0.0, 24.08)} and robust["variants"] == ()
+    assert robust["range_tolerance"] == 3e-6
+    pr = RestToRest(p.model(), p.options["angle"], p.options["duration"], robust_ranges=robust["ranges"])
+    assert pr.range_model({"tip_mass": 24.08}).params.tip_mass == 24.08
+    given = parse_problem({"problem": {"task": "rest_to_rest"},
+                           "robust": {"rigidity_range": [0.8, 1.2], "range_tolerance": 1e-7, "rigidity_factors": [1.3]}})
+    assert given.options["robust"]["range_tolerance"] == 1e-7 and len(given.options["robust"]["variants"]) == 1

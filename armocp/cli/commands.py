@@ -73,7 +73,7 @@ _OPTIONS = {"parameters.setting_angle_deg": "--setting-angle-deg", "parameters.S
             "ocp.base": "--base", "ocp.torque_bound": "--torque-bound", "campbell.speed_max": "--speed-max",
             "constraints.tip_deflection": "--max-tip", "constraints.hub_speed": "--max-hub-speed",
             "constraints.root_moment": "--max-root-moment", "constraints.base_displacement": "--max-base",
-            "campbell.n_speeds": "--n-speeds", "campbell.hub": "--hub"}
+            "campbell.n_speeds": "--n-speeds", "campbell.hub": "--hub", "robust.rigidity_range": "--robust-ei"}
 
 
 def _option_names(message: str) -> str:
@@ -94,6 +94,14 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
 
 def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
     """The optimal rest-to-rest torque for the paper's arm with a few overrides."""
+    from .. import _validate
+    from ..errors import InvalidArgument, ProblemError
+    if args.robust_ei is not None:        # a fraction; the range it makes is checked as the file's key
+        try:
+            _validate.real("--robust-ei", args.robust_ei, low=0.0, low_open=True, high=1.0, high_open=True,
+                           unit="(a fraction of EI: 0.2 is EI x 0.8 ... 1.2)")
+        except InvalidArgument as err:    # as the other options' errors read
+            raise ProblemError(f"command line: {err}") from None
     ocp = {"angle_deg": args.angle_deg, "duration": args.duration, "method": args.method,
            "residual_tol": args.residual_tol, "compare": ["paper", "zv", "zvd"], "richer_modes": args.richer_modes}
     # the collocation settings only when given (given, they choose collocation under method "auto")
@@ -102,8 +110,13 @@ def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
             ocp[key] = getattr(args, key)
     constraints = {key: getattr(args, option) for option, key in _CONSTRAINT_OPTIONS.items()
                    if getattr(args, option) is not None}
+    robust: dict[str, Any] = {}
+    if args.robust_ei is not None:        # single shooting sums the residuals; collocation takes the worst
+        robust = {"rigidity_range": [1.0 - args.robust_ei, 1.0 + args.robust_ei],
+                  **({"measure": "sum"} if args.method == "shooting" else {})}
     return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp, **({"constraints": constraints} if constraints
-                                                                           else {})})
+                                                                           else {}), **({"robust": robust} if robust
+                                                                                        else {})})
 
 
 #: the options of ``armocp solve`` that bound an output (args attribute -> [constraints] key)

@@ -82,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--degree", type=int, help="Radau collocation degree 1..7 (collocation)")
     sol.add_argument("--richer-modes", type=int, default=2, help="modes added for the richer verification (default 2)")
     sol.add_argument("--residual-tol", type=float, default=1e-6, help="verified residual tip amplitude bar [m] (default 1e-6)")
+    sol.add_argument("--robust-ei", type=float, metavar="F", help="a design that holds for EI anywhere within +- F "
+                     "(a fraction, e.g. 0.2: EI x 0.8 ... 1.2), checked over the range (default none)")
     sol.add_argument("--base", choices=["auto", "flexible", "rigid"],
                      help="collocation: the base in the NLP: auto (rigid when the mesh does not resolve it), flexible, rigid")
     sol.add_argument("--max-tip", type=float, metavar="M", help="|tip deflection| <= M [m] throughout the manoeuvre "

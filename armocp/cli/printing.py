@@ -102,7 +102,37 @@ def _print_ocp(summary: dict[str, Any], out: Path) -> None:
     labels = [_robust_label(r) for r in summary.get("robust", [])]
     for label, r in zip(labels, summary.get("robust", [])):
         print(f"  robust model {label:<{max(map(len, labels))}s}   residual tip {_length(r['residual_tip_amplitude_m'])}")
+    if summary.get("range_check"):
+        _print_range_check(summary["range_check"], len(design), len(rich["modes"]) if rich else 0)
     print(f"  written to               {out}/")
+
+
+#: how a range parameter is printed: (symbol, unit, "x" for a factor)
+_RANGE_SYMBOLS = {"rigidity": ("EI x", ""), "tip_mass": ("m_t", " kg"), "base_stiffness": ("K x", ""),
+                  "setting_angle": ("Psi", " rad"), "damping": ("zeta", "")}
+
+
+def _print_range_check(rc: dict[str, Any], n_design: int, n_richer: int) -> None:
+    """A range design's check: the ranges, the worst residual over the grid and where, on each model, against the
+    bar."""
+    def at(name: str, v: float) -> str:
+        symbol, unit = _RANGE_SYMBOLS.get(name, (name, ""))
+        return f"{symbol} {v:.4g}{unit}"
+
+    ranges = ", ".join(f"{_RANGE_SYMBOLS.get(k, (k, ''))[0]} {lo:g} ... {hi:g}{_RANGE_SYMBOLS.get(k, (k, ''))[1]}"
+                       for k, (lo, hi) in rc["ranges"].items())
+    bar = _length(rc["tolerance_m"], trim=True)
+    if not rc.get("checked"):
+        print(f"  robust over the range    {ranges}: not checked (no torque came out)")
+        return
+    where = ", ".join(at(k, v) for k, v in rc["worst_point"].items())
+    verdict = "met: within" if rc["met"] else f"NOT met: {rc['worst_m'] / rc['tolerance_m']:.3g} times"
+    print(f"  robust over the range    {ranges}: worst residual tip {_length(rc['worst_m'])} at {where} "
+          f"({verdict} the bar of {bar}; {len(rc['points'])} points)")
+    richer = rc.get("worst_richer_m")
+    print(f"  range worst by model     {_modes(n_design)}: {_length(rc['worst_design_m'])}"
+          + (f"; {_modes(n_richer)}: {_length(richer)}" if n_richer and richer is not None else "")
+          + f"; designed on {len(rc['design_points'])} point{'' if len(rc['design_points']) == 1 else 's'} of the range")
 
 
 def _value(x: float | None, unit: str) -> str:

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .. import _validate
+from ..errors import ProblemError
 from ..model import ArmModel
 from ..ocp import BASES, OBJECTIVES, Collocation, RestToRest, SingleShooting, SolverOptions, default_method_for
 from ..parameters import LIMITS, ArmParameters
@@ -17,7 +18,7 @@ from .check import _angle, _suggest
 from .constraints import _constraints
 from .schema import BOUNDARY_OCP_KEYS
 
-__all__ = ["OCP_METHODS", "COMPARE", "FILE_OBJECTIVES", "ROBUST_VARIATIONS"]
+__all__ = ["OCP_METHODS", "COMPARE", "FILE_OBJECTIVES", "ROBUST_VARIATIONS", "ROBUST_RANGES"]
 
 #: [ocp] method: "auto" (the library's default), "collocation", "shooting" (single shooting)
 OCP_METHODS = ("auto", "collocation", "shooting")
@@ -127,7 +128,8 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     opts["compare"] = tuple(dict.fromkeys(compare))
     keys = {"angle": angle_key, "duration": "ocp.duration", "torque_bound": "ocp.torque_bound",
             "rate_bound": "ocp.rate_bound", "objective": "ocp.objective", "robust_measure": "robust.measure",
-            "robust_weight": "robust.weight", "constraints": "constraints",
+            "robust_weight": "robust.weight", "constraints": "constraints", "robust_ranges": "robust",
+            "range_tolerance": "robust.range_tolerance",
             "initial_state": "ocp.start" if opts["start"] else "ocp.initial_state",
             "initial_torque": "ocp.start" if opts["start"] else "ocp.initial_torque", "final_state": "ocp.final_state"}
     if task == "minimum_time":
@@ -146,13 +148,19 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                              unit="s")                # the file's limit, as simulate.t_final's
     r = data.get("robust")
     if r is not None:
-        opts["robust"] = dict(variants=_robust_variants(r, model.params, check), measure=r.get("measure", "worst"),
-                              weight=r.get("weight", 1.0))
+        ranges = _robust_ranges(r, model.params, check)
+        opts["robust"] = dict(variants=_robust_variants(r, model.params, check, ranges=bool(ranges)), ranges=ranges,
+                              range_tolerance=check(_validate.real, "robust.range_tolerance",
+                                                    r.get("range_tolerance", opts["residual_tol"]), low=0.0,
+                                                    low_open=True, high=1.0, unit="m"),
+                              measure=r.get("measure", "worst"), weight=r.get("weight", 1.0))
     rb = opts.get("robust", {})
     check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
                                    rate_bound=opts["rate_bound"], zero_end_torque=opts["zero_end_torque"],
                                    objective=opts["objective"], robust_measure=rb.get("measure", "worst"),
-                                   robust_weight=rb.get("weight", 1.0), constraints=bounds, **boundary), keys, "ocp")
+                                   robust_weight=rb.get("weight", 1.0), constraints=bounds,
+                                   robust_ranges=rb.get("ranges", {}), range_tolerance=rb.get("range_tolerance", 1e-6),
+                                   **boundary), keys, "ocp")
     return opts
 
 
@@ -161,17 +169,19 @@ ROBUST_VARIATIONS = {"rigidity_factors": "rigidity_factor", "base_stiffness_fact
                      "tip_masses": "tip_mass_kg"}
 
 
-def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any) -> tuple[tuple[str, float, ArmParameters], ...]:
+def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any, *,
+                     ranges: bool = False) -> tuple[tuple[str, float, ArmParameters], ...]:
     """[robust]: one extra model per listed value, each changing one thing of the nominal parameters.
 
     ``rigidity_factors``: EI x f at the same physical base stiffness; ``base_stiffness_factors``: the base's
     K_X and K_Y x f; ``tip_masses`` [kg]: the payload's mass (its rotary inertia kept). Returns
-    (summary key, value, parameters) per extra model, in that order.
+    (summary key, value, parameters) per extra model, in that order (none: ``ranges`` says a range was given).
     """
     given = [k for k in ROBUST_VARIATIONS if k in r]
-    if not given:
+    if not given and not ranges:
         raise check.fail("robust", f"needs at least one of {', '.join(ROBUST_VARIATIONS)} (lists of the extra models' "
-                                   "EI factors, base stiffness factors or tip masses [kg])")
+                                   "EI factors, base stiffness factors or tip masses [kg]) or of "
+                                   f"{', '.join(ROBUST_RANGES)} (ranges [lo, hi] the design must hold over)")
     variants = []
     for key in given:
         values = r[key]
@@ -194,3 +204,54 @@ def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any) -> tu
                 variant = check.build(lambda f=f: params.replace(tip_mass=f), {}, name)
             variants.append((ROBUST_VARIATIONS[key], f, variant))
     return tuple(variants)
+
+
+#: the [robust] ranges: key -> (RestToRest.robust_ranges' key, the value's unit, the rule on each end, what the
+#: nominal model has). Each is ``[lo, hi]`` with lo < hi, the nominal inside.
+ROBUST_RANGES = {
+    "rigidity_range": ("rigidity", "", dict(low=0.0, low_open=True, high=10.0), "EI factor 1"),
+    "tip_mass_range": ("tip_mass", "kg", dict(LIMITS["tip_mass"]), "tip_mass"),
+    "base_stiffness_range": ("base_stiffness", "", dict(low=0.0, low_open=True, high=1e6), "base stiffness factor 1"),
+    "setting_angle_range": ("setting_angle", "rad", dict(LIMITS["setting_angle"]), "setting_angle"),
+    "damping_range": ("damping", "", dict(LIMITS["damping_ratio"]), "damping_ratio"),
+}
+
+
+def _robust_ranges(r: dict[str, Any], params: ArmParameters, check: Any) -> dict[str, tuple[float, float]]:
+    """[robust] ``*_range`` keys as RestToRest's ``robust_ranges`` ({parameter: (lo, hi)}, in the order of
+    :data:`ROBUST_RANGES`): each two numbers lo < hi within the parameter's limits, the nominal model's value inside
+    (EI and base stiffness factors: 1), a base stiffness range on a compliant base only."""
+    out: dict[str, tuple[float, float]] = {}
+    for key, (name, unit, rule, nominal) in ROBUST_RANGES.items():
+        if key not in r:
+            continue
+        v, k = r[key], f"robust.{key}"
+
+        def bad(msg: str, k: str = k, v: Any = v) -> ProblemError:
+            return ProblemError(f"{check.source}: {k}={v!r} {msg}")
+        if len(v) != 2:
+            raise bad(f"has {len(v)} entr{'y' if len(v) == 1 else 'ies'}; allowed: two numbers [lo, hi] with lo < hi"
+                      + (f" [{unit}]" if unit else ""))
+        lo, hi = (check(_validate.real, f"{k}[{i}]", x, **rule, unit=unit) for i, x in enumerate(v))
+        if not lo < hi:
+            raise bad(f"is {'empty' if lo == hi else 'reversed'}; allowed: [lo, hi] with lo < hi (one value: "
+                      f"{_ONE_VALUE[name]})")
+        if name == "base_stiffness" and params.rigid_base:
+            raise bad("has nothing to scale: the base is rigid (S1 = S2 = inf); allowed: a compliant base in "
+                      "[parameters]")
+        at = 1.0 if name in ("rigidity", "base_stiffness") else float(getattr(params, nominal))
+        if not lo <= at <= hi:
+            what = nominal if name in ("rigidity", "base_stiffness") else f"[parameters] {nominal} = {at:g}"
+            raise bad(f"leaves out the nominal model ({what}{' ' + unit if unit else ''}); allowed: a range that "
+                      "holds it (the design model is the nominal one)")
+        out[name] = (lo, hi)
+    if "range_tolerance" in r and not out:
+        raise ProblemError(f"{check.source}: robust.range_tolerance={r['range_tolerance']!r} is given without a range; "
+                           f"allowed: beside one of {', '.join(ROBUST_RANGES)}")
+    return out
+
+
+#: what a single value of a range's parameter is, in a problem file
+_ONE_VALUE = {"rigidity": "rigidity_factors = [f]", "tip_mass": "tip_masses = [m]",
+              "base_stiffness": "base_stiffness_factors = [f]", "setting_angle": "[parameters] setting_angle",
+              "damping": "[parameters] damping_ratio"}

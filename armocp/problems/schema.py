@@ -38,7 +38,8 @@ SCHEMA: dict[str, dict[str, type]] = {
             "initial_state": State, "initial_torque": list, "final_state": State, "start": dict},
     "constraints": {k: Bound for k in CONSTRAINT_KEYS},
     "robust": {"rigidity_factors": list, "base_stiffness_factors": list, "tip_masses": list, "measure": str,
-               "weight": float},
+               "weight": float, "rigidity_range": list, "tip_mass_range": list, "base_stiffness_range": list,
+               "setting_angle_range": list, "damping_range": list, "range_tolerance": float},
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "floquet": {"speeds": list, "hub": str, "continuation": bool},
     "closed_loop": CLOSED_LOOP_KEYS,
@@ -73,7 +74,7 @@ _HEADER = ("problem", "description", "source", "task", "modes", "formulation", "
            "parameter_units", "linear_clamped_frequencies_rad_s")
 SUMMARY_SECTIONS = {
     "simulate": frozenset((*_HEADER, "torque", "manoeuvre", "residual_definition", "simulation")),
-    "rest_to_rest": frozenset((*_HEADER, "ocp", "robust", "residual_definition", "comparison")),
+    "rest_to_rest": frozenset((*_HEADER, "ocp", "robust", "range_check", "residual_definition", "comparison")),
     "minimum_time": frozenset((*_HEADER, "ocp", "residual_definition", "comparison")),
     "campbell": frozenset((*_HEADER, "campbell")),
     "floquet": frozenset((*_HEADER, "floquet")),

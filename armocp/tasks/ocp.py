@@ -62,7 +62,8 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
     pr = RestToRest(model, o["angle"], o["duration"], torque_bound=o["torque_bound"], rate_bound=o["rate_bound"],
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
                     robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0),
-                    constraints=o.get("constraints", {}), **o.get("boundary", {}))
+                    constraints=o.get("constraints", {}), robust_ranges=robust.get("ranges", {}),
+                    range_tolerance=robust.get("range_tolerance", 1e-6), **o.get("boundary", {}))
     if o["converged"]:        # the design model is the ladder's last: the baselines are replayed after the solve
         res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
@@ -84,7 +85,41 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
     if robust_models:
         summary["robust"] = [{key: value, "residual_tip_amplitude_m": rv.residual_tip_amplitude}
                              for (key, value, _), rv in zip(variants, res.robust)]
+    if pr.robust_ranges:
+        summary["range_check"] = _range_check_summary(pr, res.range_check)
+        if res.range_check is not None and problem.outputs["plots"]:
+            from ..plotting import plot_range_check
+            plot_range_check(res.range_check, out / "robust_range.png")
     return summary
+
+
+def _range_check_summary(problem: Any, check: Any) -> dict[str, Any]:
+    """summary.json's ``range_check`` of a range design: the ranges, the grid, the residuals on it and the worst.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem, with ``robust_ranges``.
+    check : RangeCheck or None
+        ``OcpResult.range_check`` (None: no torque came out to check).
+
+    Returns
+    -------
+    dict
+        ``ranges`` (parameter -> [lo, hi]), ``tolerance_m`` and, when checked, ``parameters``, ``points``
+        (n_points rows of one value per parameter), ``residual_m`` and ``residual_richer_m`` (per point, on the
+        design and on the richer model; None where not checked), ``design_points``, ``worst_m``, ``worst_point``,
+        ``worst_design_m``, ``worst_richer_m``, ``met`` (worst_m <= tolerance_m) and ``met_design``.
+    """
+    out: dict[str, Any] = {"ranges": {k: list(v) for k, v in problem.robust_ranges.items()},
+                           "tolerance_m": problem.range_tolerance}
+    if check is None:
+        return {**out, "checked": False}
+    return {**out, "checked": True, "parameters": list(check.parameters), "points": check.points,
+            "residual_m": check.residual, "residual_richer_m": check.residual_richer,
+            "design_points": check.design_points, "worst_m": check.worst, "worst_point": check.worst_point,
+            "worst_design_m": check.worst_design, "worst_richer_m": check.worst_richer, "met": check.met,
+            "met_design": check.met_design, "tolerance_m": check.tolerance}
 
 
 def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
