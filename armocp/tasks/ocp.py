@@ -264,7 +264,8 @@ def _ocp_summary(problem: Problem, model: ArmModel, res: Any, baselines: _Baseli
                                        "verification_time", "richer_verification_time", "nlp_cached",
                                        "n_variables", "n_constraints", "intervals", "degree", "scheme",
                                        "transcription_base", "base_in_nlp", "base_switch", "final_time", "peak_torque",
-                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder", "tightened")
+                                       "refinement", "smoothing", "shooting", "bisection", "mode_ladder", "tightened",
+                                       "range_rounds", "range_time")
              if k in res.stats}
     if v is None:            # no torque came out (e.g. bounds found infeasible before any simulation)
         summary["ocp"] = {"status": res.status, "message": res.message, "cost": res.cost,
