@@ -89,9 +89,59 @@ def test_a_robust_design_brings_every_model_to_rest(rigid2):
     r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, robust_models=others, robust_measure="sum"), richer_modes=0)
     assert r.success and len(r.robust) == 2
     assert all(v.residual_tip_amplitude < 1e-7 for v in (r.verification, *r.robust))
-    with pytest.raises(ValueError, match="worst"):
-        solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, robust_models=others), SingleShooting())
     assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0, robust_models=others)), Collocation)
+
+
+def _worst_case(factors, *, weight, method):
+    """One mode on a rigid base, the nominal arm at rest and EI x ``factors`` by the worst case."""
+    p = ArmParameters.paper(S1=math.inf, S2=math.inf)
+    others = tuple(ArmModel(p.with_rigidity_error(f), (1,)) for f in factors)
+    problem = RestToRest(ArmModel(p, (1,)), ANGLE, 5.0, robust_models=others, robust_measure="worst",
+                         robust_weight=weight)
+    return solve_rest_to_rest(problem, method, richer_modes=0)
+
+
+def test_the_worst_case_by_single_shooting_leaves_its_worst_models_at_one_residual():
+    """The minimax property: at the optimum of max_j E_j the models that set it are active, their residuals equal.
+    EI x 0.8 and 1.2 with a weight (1e-3) that leaves the worst well above both the verification's floor and the
+    iterations' settling (measured: 2.6072 um on both). The nominal model stays at rest."""
+    r = _worst_case((0.8, 1.2), weight=1e-3, method=SingleShooting(linear_modes=0))
+    assert r.success, r.message
+    lo, hi = sorted(v.residual_tip_amplitude for v in r.robust)
+    assert lo > 1e-6 and hi - lo <= 1e-3 * hi, (lo, hi)
+    assert r.verification.residual_tip_amplitude < 1e-8
+    assert "robust models 1, 2 at the largest energy" in r.message and f"worst residual is {hi:.3g} m" in r.message
+
+
+@pytest.mark.slow
+def test_the_worst_case_by_single_shooting_agrees_with_collocation():
+    """Two transcriptions of one worst-case problem (the one above) on 120 torque pieces each (the optimum's worst
+    moves with the torque grid: 2.61 um on 60 shooting pieces, 2.29 um on Collocation(80, 5)). Measured: worst
+    2.1075 um (shooting) and 2.0989 um (collocation), costs 8.25942 and 8.25913, torques within 0.01 N m of 5.3."""
+    s = _worst_case((0.8, 1.2), weight=1e-3, method=SingleShooting(intervals=120, linear_modes=0))
+    c = _worst_case((0.8, 1.2), weight=1e-3, method=Collocation(120, 5))
+    assert s.success and c.success, (s.message, c.message)
+    ws, wc = (max(v.residual_tip_amplitude for v in r.robust) for r in (s, c))
+    assert ws == pytest.approx(wc, rel=0.02) and s.cost == pytest.approx(c.cost, rel=1e-3)
+    t = np.linspace(0, 5, 501)
+    assert np.abs(s.torque(t) - c.torque(t)).max() < 0.005 * np.abs(c.torque(t)).max()
+
+
+def test_the_worst_case_takes_the_robust_models_richer_models_too():
+    """With linear_modes (the default) each robust model's richer model enters the worst case (its extra modes
+    predicted by the linearised models): the richer models of the robust ones are then held within the worst
+    residual, where the design over the one-mode models alone leaves them a hundred times above it (it excites their
+    modes 2 and 3). Measured: worst 36.6 um, richer 33.2 and 35.4 um; alone: worst 2.61 um, richer up to 311 um."""
+    from armocp.ocp import verify
+    p = ArmParameters.paper(S1=math.inf, S2=math.inf)
+    richer = [richer_model(ArmModel(p.with_rigidity_error(f), (1,))) for f in (0.8, 1.2)]
+    ratio = {}
+    for modes in (0, 2):
+        r = _worst_case((0.8, 1.2), weight=1e-3, method=SingleShooting(linear_modes=modes))
+        assert r.success, r.message
+        worst = max(v.residual_tip_amplitude for v in r.robust)
+        ratio[modes] = max(verify(RestToRest(m, ANGLE, 5.0), r.torque).residual_tip_amplitude for m in richer) / worst
+    assert ratio[2] <= 1.05 and ratio[0] > 30, ratio
 
 
 @pytest.mark.slow

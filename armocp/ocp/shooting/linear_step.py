@@ -1,5 +1,6 @@
 """Single shooting's linear step: the linearised model's sensitivities, the torque grid and its maps, the
-objective and bound rows, and the least-squares / QP step (:class:`_Step`) that :mod:`.single` iterates.
+objective and bound rows, and the least-squares / QP step (:class:`_Step`) that :mod:`.single` iterates (by
+the worst case over robust models, a minimax of their energies: :func:`_minimax`).
 
 Also the question this step answers on its own, without a simulation: :func:`linear_feasible` (is there a
 torque of the grid's pieces within the bounds that brings the linearised arm to rest?), which the minimum-time
@@ -102,6 +103,9 @@ class _Linear:
         rows = Phi.T @ M
         self.Qr = np.vstack([np.hstack([tip[:, None] * rows, np.zeros_like(rows)]),
                              np.hstack([np.zeros_like(rows), (tip / w)[:, None] * rows])])
+        # the same row pairs with 1/2 |Er z|^2 = the modes' energy, 1/2 (w^2 eta^2 + eta'^2) [J] (eta = Phi' M g)
+        self.Er = np.vstack([np.hstack([w[:, None] * rows, np.zeros_like(rows)]),
+                             np.hstack([np.zeros_like(rows), rows])])
         self.frequencies = w
 
 
@@ -332,6 +336,10 @@ class _Step:
         Their limits.
     weight : float
         Weight of the residual term.
+    worst : tuple of ndarray, each shape (n_e, n_z)
+        A robust design by the worst case: rows W_j over the first n_z rows of r, one matrix per robust model,
+        with 1/2 |W_j r|^2 that model's weighted vibration energy; the step then minimises the largest of them
+        beside the terms above (a convex QCQP, :func:`_minimax`). Empty: none.
     """
 
     Hr: NDArray
@@ -342,6 +350,7 @@ class _Step:
     lower: NDArray
     upper: NDArray
     weight: float = 1.0
+    worst: tuple[NDArray, ...] = ()
 
     def solve(self, v: NDArray, r: NDArray, *, S: NDArray, rows: tuple[NDArray, NDArray, NDArray] | None = None,
               ls: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, str]:
@@ -362,11 +371,18 @@ class _Step:
             blocks.append(ls[0] @ Z)
             rhs.append(-(ls[1] + ls[0] @ d_p))
         A, b = np.vstack(blocks), np.concatenate(rhs)
-        y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
         Lv = L @ v
         G, lb, ub = L, self.lower - Lv, self.upper - Lv
         if rows is not None and rows[0].shape[0]:
             G, lb, ub = np.vstack([G, rows[0]]), np.r_[lb, rows[1]], np.r_[ub, rows[2]]
+        if self.worst:
+            # e_j = 1/2 |C_j y - c_j|^2, the robust models' energies predicted at d = d_p + Z y
+            Cs = [W @ S[:nz] @ Z for W in self.worst]
+            cs = [-(W @ (r[:nz] + S[:nz] @ d_p)) for W in self.worst]
+            base = G @ d_p
+            y, _, error = _minimax(A, b, Cs, cs, G=G @ Z, lower=lb - base, upper=ub - base)
+            return d_p + Z @ y, error
+        y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
         if G.shape[0] == 0:
             return d_p + Z @ y, ""
         base = G @ d_p
@@ -390,9 +406,108 @@ class _Step:
         return d_p + Z @ (Vt.T @ (w / sig)), "" if ok else str(solver.stats().get("return_status", "QP failed"))
 
     def objective(self, v: NDArray, r: NDArray) -> float:
-        """1/2 |Hr v + c|^2 + 1/2 |Qr r|^2 over the weighted rows of r: what :meth:`solve` minimises, at v itself."""
-        return (0.5 * float(np.sum((self.Hr @ v + self.c) ** 2))
-                + 0.5 * float(np.sum((self.Qr @ r[:self.Qr.shape[1]]) ** 2)))
+        """1/2 |Hr v + c|^2 + 1/2 |Qr r|^2 over the weighted rows of r (and the largest robust energy, by the
+        worst case): what :meth:`solve` minimises, at v itself."""
+        nz = self.Qr.shape[1]
+        return (0.5 * float(np.sum((self.Hr @ v + self.c) ** 2)) + 0.5 * float(np.sum((self.Qr @ r[:nz]) ** 2))
+                + max(self.energies(r), default=0.0))
+
+    def energies(self, r: NDArray) -> list[float]:
+        """The robust models' weighted energies 1/2 |W_j r|^2 at the residual r (by the worst case; else none)."""
+        nz = self.Qr.shape[1]
+        return [0.5 * float(np.sum((W @ r[:nz]) ** 2)) for W in self.worst]
+
+
+#: the worst case's step: the dual Newton iterations of :func:`_minimax` stop when the duality gap (the largest
+#: energy less their lambda-weighted mean) is below MINIMAX_GAP of the objective, or after MINIMAX_ITER
+MINIMAX_GAP, MINIMAX_ITER = 1e-10, 100
+
+
+def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G: NDArray, lower: NDArray,
+             upper: NDArray) -> tuple[NDArray, NDArray, str]:
+    """y minimising 1/2 |A y - b|^2 + max_j e_j(y), e_j = 1/2 |C_j y - c_j|^2, subject to lower <= G y <= upper;
+    the weights lambda of the models at the optimum and "" (or what failed).
+
+    A convex problem (a QCQP in epigraph form) solved through its dual: for weights lambda on the simplex,
+    y(lambda) minimises the weighted sum 1/2 |A y - b|^2 + sum_j lambda_j e_j (a least-squares problem, a QP with
+    the bound rows), and phi(lambda), that minimum, is concave with gradient e_j(y(lambda)) and Hessian
+    -Q, Q_ij = grad e_i' H^-1 grad e_j (H the weighted sum's Hessian). Newton's steps on the simplex (a QP in the
+    m weights), with a backtracking line search on phi, to a duality gap max_j e_j - sum_j lambda_j e_j below
+    :data:`MINIMAX_GAP` of the objective: at the optimum the models with lambda_j > 0 (the worst case's active
+    ones) have equal energies, the largest. Everything is in whitened coordinates w = Sigma V' (y - y0)
+    (A = U Sigma V', y0 the least-squares optimum of A y = b), where the first term is 1/2 |w|^2 plus a constant.
+    """
+    U, sig, Vt = np.linalg.svd(A, full_matrices=False)
+    keep = sig > 1e-12 * sig[0]
+    U, sig, Vt = U[:, keep], sig[keep], Vt[keep]
+    T = Vt.T / sig                                       # y = y0 + T w
+    y0 = T @ (U.T @ b)
+    CT = [C @ T for C in Cs]
+    R = [c - C @ y0 for C, c in zip(Cs, cs)]             # e_j = 1/2 |CT_j w - R_j|^2
+    CC = [C.T @ C for C in CT]
+    Cr = [C.T @ r for C, r in zip(CT, R)]
+    GT = G @ T
+    lo, hi = lower - G @ y0, upper - G @ y0
+    m, n = len(CT), T.shape[1]
+
+    def inner(lam: NDArray) -> tuple[NDArray, NDArray, NDArray, float, str]:
+        H = np.eye(n) + sum(li * cc for li, cc in zip(lam, CC))
+        q = sum(li * cr for li, cr in zip(lam, Cr))
+        w = scipy.linalg.solve(H, q, assume_a="pos")
+        error = ""
+        if GT.shape[0]:
+            Gw = GT @ w
+            tol_lo, tol_hi = 1e-9 * np.maximum(1.0, np.abs(lo)), 1e-9 * np.maximum(1.0, np.abs(hi))
+            if not np.all((Gw >= lo - tol_lo) & (Gw <= hi + tol_hi)):
+                w, error = _qp(H, -q, GT, lo, hi)
+        e = np.array([0.5 * float(np.sum((C @ w - r) ** 2)) for C, r in zip(CT, R)])
+        return w, e, H, 0.5 * float(w @ w) + float(lam @ e), error
+
+    lam = np.full(m, 1.0 / m)
+    w, e, H, phi, error = inner(lam)
+    for _ in range(MINIMAX_ITER):
+        if error or e.max() - lam @ e <= MINIMAX_GAP * (0.5 * float(w @ w) + e.max()):
+            break
+        grads = np.column_stack([C.T @ (C @ w - r) for C, r in zip(CT, R)])
+        Q = grads.T @ scipy.linalg.solve(H, grads, assume_a="pos")
+        delta = _simplex_step(e, Q, lam)
+        slope, t = float(e @ delta), 1.0
+        if slope <= 0.0:
+            break
+        while True:
+            trial = inner(np.clip(lam + t * delta, 0.0, None))
+            if trial[3] >= phi + 1e-4 * t * slope or t < 1e-6:
+                break
+            t *= 0.5
+        if trial[3] < phi:                   # no ascent left: at the optimum to round-off
+            break
+        lam = np.clip(lam + t * delta, 0.0, None)
+        w, e, H, phi, error = trial
+    else:
+        error = error or f"the worst case's step: no duality gap below {MINIMAX_GAP:g} in {MINIMAX_ITER} iterations"
+    return y0 + T @ w, lam, error
+
+
+def _simplex_step(g: NDArray, Q: NDArray, lam: NDArray) -> NDArray:
+    """The Newton step d on the simplex: maximise g' d - 1/2 d' Q d subject to sum(d) = 0, lam + d >= 0 (qpOASES;
+    Q regularised by 1e-12 of its trace)."""
+    m = lam.size
+    reg = 1e-12 * max(float(np.trace(Q)), 1e-300)
+    qp = {"h": ca.Sparsity.dense(m, m), "a": ca.Sparsity.dense(1, m)}
+    with captured_output():
+        solver = ca.conic("minimax_weights", "qpoases", qp, {"printLevel": "none", "error_on_fail": False})
+        sol = solver(h=Q + reg * np.eye(m), g=-g, a=np.ones((1, m)), lba=0.0, uba=0.0, lbx=-lam, ubx=_NO_BOUND)
+    return np.array(sol["x"]).ravel()
+
+
+def _qp(H: NDArray, g: NDArray, G: NDArray, lo: NDArray, hi: NDArray) -> tuple[NDArray, str]:
+    """min 1/2 w' H w + g' w subject to lo <= G w <= hi (qpOASES): w and "" (or its failure)."""
+    qp = {"h": ca.Sparsity.dense(*H.shape), "a": ca.Sparsity.dense(*G.shape)}
+    with captured_output():
+        solver = ca.conic("minimax_qp", "qpoases", qp, {"printLevel": "none", "error_on_fail": False, "nWSR": 20000})
+        sol = solver(h=H, g=g, a=G, lba=np.clip(lo, -_NO_BOUND, _NO_BOUND), uba=np.clip(hi, -_NO_BOUND, _NO_BOUND))
+    ok = solver.stats().get("success", False)
+    return np.array(sol["x"]).ravel(), "" if ok else str(solver.stats().get("return_status", "QP failed"))
 
 
 def _trajectory_sensitivity(model: ArmModel, h: NDArray, *, x_mid: NDArray, T_mid: NDArray, x_end: NDArray

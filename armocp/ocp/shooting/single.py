@@ -32,13 +32,27 @@ The method:
   constraints is answered by a linear programme on the same rows: status ``infeasible``, naming each
   constraint and the tightest bound the linearised arm could meet. "motor_energy" is refused.
 
+A robust design by the worst case (``robust_measure="worst"``) keeps the nominal model's stiff penalty and
+rigid-body rows and minimises, beside J, the largest of the robust models' weighted energies,
+``robust_weight`` E_j / E_1um as collocation's epigraph has it (E_j of the linearised model's flexible modes
+at the terminal residual; E_1um the strain energy of a tip deflection of 1e-6 l): the step's programme is a
+convex QCQP in the jerks, solved through its dual (:func:`~.linear_step._minimax`: weights on the models,
+Newton's steps on the simplex, each a least-squares solve of the linear prediction, no simulation) to a
+duality gap of 1e-10, where the active models' energies are equal. With ``linear_modes`` each robust model's
+richer model joins the worst case (its shared modes as the measured residual plus the difference of the two
+linear predictions, its extra modes predicted), so the torque is robust on the arm, not only on the truncated
+models. One simulation of every model per iteration, as for the sum.
+
 The iterations stop when the nominal model's predicted residual tip amplitude and hub-angle error are
 at the verification's floor (1 nm, 1e-9 rad) with every path constraint met on the grid (within
 :data:`~.path.SETTLED_VIOLATION` of its bound), or stop improving. A robust design's summed residuals
 cannot all vanish: there the iterations stop when the objective itself (effort plus the weighted
 residuals of every model, what each step minimises) changes by less than ``ROBUST_SETTLED`` (1e-3) of
 itself with the hub angle within ``ROBUST_ANGLE``, and the torque returned is the iterate with the
-smallest objective (not the one best for the nominal model alone).
+smallest objective (not the one best for the nominal model alone). By the worst case the objective is J plus
+the largest energy (the nominal model's penalty only above the settled residual), and the iterations also
+wait for the worst model's residual to change by less than ``WORST_SETTLED`` (1 %) of itself; the message
+names the active models and the worst residual verified on the robust models.
 
 The residual is measured, never modelled: the last iteration's simulation is the full model's, and
 the result is verified by re-simulation at rtol 1e-10 like every other method's. The NLP is tiny
@@ -60,11 +74,12 @@ from numpy.typing import NDArray
 from ... import _validate
 from ...errors import IntegrationError, InvalidArgument, InvalidType
 from ...inputs import PiecewiseQuadraticTorque
+from ...model import ArmModel
 from ...simulation import simulate
 from ..constraints import CONSTRAINT_TOLERANCE
 from ..options import SolverOptions
 from ..problem import RestToRest, SingleShooting
-from ..result import OcpResult, Status
+from ..result import OcpResult, Status, Verification
 from ..verification import richer_model, verify
 from .linear_step import (
     VIBRATION_WEIGHT,
@@ -104,6 +119,12 @@ RELINEARISATIONS, RELINEARISE_AMPLITUDE = 3, 1e-8
 #: robust designs: the iterations stop when the objective (torque effort + weighted residuals of every model)
 #: changes by less than this fraction of itself in one iteration, with the hub angle within ROBUST_ANGLE [rad]
 ROBUST_SETTLED, ROBUST_ANGLE = 1e-3, 1e-8
+#: by the worst case: the iterations stop when the worst robust model's residual (the amplitude its weighted energy
+#: stands for, [m]) changes by less than this fraction of itself, or by less than WORST_FLOOR [m] (the integrator's
+#: accuracy), with the objective settled as above
+WORST_SETTLED, WORST_FLOOR = 1e-2, 1e-9
+#: the message names the robust models whose energy is within this fraction of the largest (the active ones)
+WORST_ACTIVE = 0.05
 #: with a "vibration" weight the iterations also wait for its value to change by less than this fraction of itself
 VIBRATION_SETTLED = 1e-3
 
@@ -117,8 +138,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     ----------
     problem : RestToRest
         A fixed-time problem (``free_time=False``), nominal model and optional robust models (their
-        terminal vibration energies enter the objective, summed, with ``robust_weight``); its path
-        constraints (on the nominal model), start and end states, start torque and the "vibration" weight.
+        terminal vibration energies enter the objective with ``robust_weight``, summed or by the worst case,
+        ``robust_measure``); its path constraints (on the nominal model), start and end states, start torque
+        and the "vibration" weight.
     method : SingleShooting, optional
         Torque grid, iteration limit and integrator tolerance.
     options : SolverOptions, optional
@@ -146,8 +168,7 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     InvalidType
         ``problem`` is not a RestToRest.
     InvalidArgument
-        A free-time problem, a robust design by the worst case, ``zero_end_torque=False`` or a
-        "motor_energy" weight (use Collocation).
+        A free-time problem, ``zero_end_torque=False`` or a "motor_energy" weight (use Collocation).
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
@@ -157,9 +178,6 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     if not problem.zero_end_torque:
         raise InvalidArgument("zero_end_torque=False: single shooting's torque is zero with zero rate at both ends; "
                               "use Collocation() for a torque free at the ends")
-    if problem.robust_models and problem.robust_measure == "worst":
-        raise InvalidArgument("robust_measure='worst': single shooting minimises the summed residuals of the robust "
-                              "models; use robust_measure='sum' or Collocation()")
     if problem.objective.get("motor_energy", 0.0):
         raise InvalidArgument(f"objective['motor_energy']={problem.objective['motor_energy']!r}: single shooting cannot "
                               "weigh the motor's energy (int max(T theta', 0) dt is not smooth); use Collocation()")
@@ -220,15 +238,40 @@ class _SingleShooting:
         self.x0s = [problem.on_model(m).x0 if problem.start is not None and m is not model else
                     _by_name(problem.x0, model, m) for m in self.models]      # a start by a torque: each model's own
         self.lin0 = lin0 = self.lins[0]
-        self.S_ext, Qr_ext, self.target_ext = _extra_modes(problem, self.h, extra=method.linear_modes, u_n=self.u_n,
-                                                           lin0=lin0)
+        self.S_ext, Qr_ext, _, self.target_ext = _extra_modes(problem, self.h, extra=method.linear_modes,
+                                                              u_n=self.u_n, lin0=lin0)
         # the stacked system's step: the robust models' residuals join the nominal one's, weighted; the rigid-body
         # conditions and T, T' at the end exact
+        # (by the worst case the robust models' rows carry no least-squares weight: their energies enter the step's
+        # minimax, :meth:`_worst_rows`)
+        self.worst = self.robust and problem.robust_measure == "worst"
         weights = ([math.sqrt(VIBRATION_WEIGHT)]
-                   + [math.sqrt(VIBRATION_WEIGHT * problem.robust_weight)] * (len(self.models) - 1))
+                   + [0.0 if self.worst else math.sqrt(VIBRATION_WEIGHT * problem.robust_weight)] * (len(self.models) - 1))
         exact = np.array([lin0.i_phi, lin0.n + lin0.i_phi, 2 * lin0.n, 2 * lin0.n + 1])
         exact[2:] = sum(2 * m.n_dof for m in self.models) + self.S_ext.shape[0] + np.array([0, 1])
         Qr = scipy.linalg.block_diag(*[w * lin.Qr for w, lin in zip(weights, self.lins)], weights[0] * Qr_ext)
+        # by the worst case (with linear_modes), each robust model's energy is its richer model's (:meth:`_worst_rows`):
+        # a torque robust on the design modes alone excites a richer model's modes off its nominal frequencies (designed
+        # on one mode over EI x 0.8 ... 1.2, 0.41 mm at EI x 0.8 on three modes); their linear predictions join the
+        # extra block after the design model's
+        self.worst_ext: list[tuple[_Linear, _Linear, int, NDArray]] = []  # (design, richer linear, ext row, cols)
+        if self.worst and method.linear_modes:
+            n_cols = Qr.shape[1]
+            row = self.S_ext.shape[0]
+            for m, lin in zip(self.models[1:], self.lins[1:]):
+                rich = richer_model(m, method.linear_modes)
+                lin_r = _linear(rich)
+                S_r = _sensitivity(lin_r, self.h)[:-2] * self.u_n
+                S_d = _sensitivity(lin, self.h)[:-2] * self.u_n
+                t_r = (_terminal(rich, _by_name(x_final, model, rich))
+                       - _free_response(lin_r, _start(problem, rich), tf)[:-2])
+                t_d = _terminal(m, _by_name(x_final, model, m)) - _free_response(lin, _start(problem, m), tf)[:-2]
+                self.S_ext = np.vstack([self.S_ext, S_r, S_d])
+                self.target_ext = np.r_[self.target_ext, t_r, t_d]
+                self.worst_ext.append((lin, lin_r, row, _cols_by_name(m, rich)))
+                row += S_r.shape[0] + S_d.shape[0]
+            Qr = np.hstack([Qr, np.zeros((Qr.shape[0], self.S_ext.shape[0] - (n_cols - sum(2 * m.n_dof
+                                                                                            for m in self.models))))])
         # a torque shaped by path constraints excites the design modes harder, and a start mid-manoeuvre is a state
         # of the design model's modes: a richer model's modes differ from them (truncation), so its shared modes are
         # brought to rest as well, predicted as the design model's measured residual plus the difference of the two
@@ -236,12 +279,13 @@ class _SingleShooting:
         # and Broyden's updates of S (learnt from steps along the valleys that coupling leaves) then did more harm
         # than good (measured: from the paper's state at 2.5 s, 4e-9 m then 6e-7 m with them, 1.4e-9 m then 3e-10 m
         # without); S stays the linear model's, relinearised along the trajectory if the iterations stall
-        self.broyden = True
+        self.broyden = not self.worst
         if (problem.constraints or not problem.from_rest) and self.S_ext.shape[0] and not self.robust:
             Qr = self._shared_mode_rows(Qr, weights[0])
             self.broyden = False
         exact[2:] = sum(2 * m.n_dof for m in self.models) + self.S_ext.shape[0] + np.array([0, 1])
-        self.step = _Step(Hr=Hr, c=c, Qr=Qr, exact=exact, L=L, lower=lower, upper=upper)
+        self.step = _Step(Hr=Hr, c=c, Qr=Qr, exact=exact, L=L, lower=lower, upper=upper,
+                          worst=self._worst_rows(Qr.shape[1]) if self.worst else ())
         # what is sampled along the trajectory (path constraints, the vibration objective), and the sensitivities
         # of the design model's state on its grid (the model at rest, hub-fixed frame; along a trajectory after a
         # relinearisation)
@@ -260,6 +304,7 @@ class _SingleShooting:
         self.best, self.worse, self.iterations = math.inf, 0, 0
         self.history: list[tuple[float, float]] = []
         self.objectives: list[float] = []
+        self.worst_residuals: list[float] = []
         self.relinearised: list[int] = []
         self.violations: list[float] = []
         self.vibration_costs: list[float] = []
@@ -267,6 +312,52 @@ class _SingleShooting:
         self.best_sampled: tuple[NDArray, NDArray, NDArray] | None = None
         self.infeasible = ""
         self.t_solve0 = self.t_start
+
+    def _worst_rows(self, n_cols: int) -> tuple[NDArray, ...]:
+        """Per robust model, W_j over the stacked residual's first ``n_cols`` rows with 1/2 |W_j r|^2 =
+        ``robust_weight`` E_j / E_1um,j.
+
+        E_j is the energy of the model's flexible modes at its terminal residual z_j (its linearised model's modes,
+        hub-fixed frame; the rigid body holds none, its angular momentum being the nominal model's, zero). With
+        ``linear_modes`` each robust model has a second matrix after it, its richer model's energy: each mode the
+        robust model shares (the nearest frequency within 10 %) as its measured residual plus the difference of the
+        two linear predictions (the measured nonlinearity kept), the others as predicted; the worst case is then over
+        the robust models and their richer models. E_1um,j is the strain energy of the model's first modal
+        coordinate at a tip deflection of 1e-6 l (the problem's unit, as collocation's).
+        """
+        out, row0 = [], 2 * self.models[0].n_dof
+        n_z = sum(2 * m.n_dof for m in self.models)
+        for j, (m, lin) in enumerate(zip(self.models[1:], self.lins[1:])):
+            x = np.zeros(m.n_states)
+            x[m.i_q.start] = 1e-6 / m.tip_values[0]
+            scale = math.sqrt(self.problem.robust_weight / float(m.energy(x)))
+            block = slice(row0, row0 + 2 * m.n_dof)
+            row0 += 2 * m.n_dof
+            W = np.zeros((lin.Er.shape[0], n_cols))
+            W[:, block] = scale * lin.Er
+            out.append(W)
+            if not self.worst_ext:
+                continue
+            _, lin_r, ext, cols = self.worst_ext[j]
+            n2r, n2d = lin_r.Er.shape[1], lin.Er.shape[1]
+            at_r, at_d = slice(n_z + ext, n_z + ext + n2r), slice(n_z + ext + n2r, n_z + ext + n2r + n2d)
+            n_r, n_d = lin_r.frequencies.size, lin.frequencies.size
+            rows = []
+            for k_r, w in enumerate(lin_r.frequencies):
+                k = int(np.argmin(np.abs(lin.frequencies - w))) if n_d else -1
+                shared = k >= 0 and abs(lin.frequencies[k] - w) <= 0.1 * w
+                for part in (0, 1):                        # the modal position and rate rows
+                    er = lin_r.Er[part * n_r + k_r]
+                    row = np.zeros(n_cols)
+                    row[at_r] = er                         # the richer model's linear prediction
+                    if shared:
+                        ed = lin.Er[part * n_d + k]
+                        sign = 1.0 if float(er[cols] @ ed) >= 0 else -1.0
+                        row[block] = sign * ed             # the design model's measured residual
+                        row[at_d] = -sign * ed             # less its linear prediction
+                    rows.append(scale * row)
+            out.append(np.array(rows))
+        return tuple(out)
 
     def _shared_mode_rows(self, Qr: NDArray, weight: float) -> NDArray:
         """``Qr`` with rows for the modes the richer model shares with the design model (see :meth:`__init__`);
@@ -366,6 +457,9 @@ class _SingleShooting:
                              message=f"{infeasible}: the rigid arm needs at least {bang_bang:.4g} s (bang-bang); raise "
                                      "the bounds or the duration")
         d, qp_error = self.step.solve(self.v, self.r, S=self.S)
+        if qp_error and self.worst and not self.step.L.shape[0]:    # no bounds: a failure of the step, not an answer
+            return _unsolved(problem, self.knots, status=Status.FAILED, elapsed=time.perf_counter() - self.t_start,
+                             message=f"the first step failed: {qp_error}")
         if qp_error:
             if not self.robust and linear_feasible(problem, self.method):
                 # the stacked QP (with the extra modes' rows) failed where the design model's own has a solution:
@@ -480,7 +574,16 @@ class _SingleShooting:
             extra = f", constraint excess {violation:.3g} of its bound ({worst})" if violation > 0 else ""
             print(f"single shooting, iteration {self.iterations}: predicted residual tip {amp * 1e-6:.4g} m, hub angle "
                   f"error {angle_error:.3g} rad{extra}", file=sys.stderr, flush=True)
-        if self.robust:
+        if self.worst:
+            # the manoeuvre's objective and the largest weighted energy, the nominal model's rest a constraint: its
+            # stiff penalty counts above the settled residual only (below, it is the integrator's noise, which would
+            # outweigh the rest)
+            self.worst_residuals.append(self._worst_residual(r_new))
+            excess = max(0.0, amp - SETTLED_AMPLITUDE)
+            self.objectives.append(0.5 * float(np.sum((self.step.Hr @ self.v + self.step.c) ** 2))
+                                   + max(self.step.energies(r_new)) + 0.5 * VIBRATION_WEIGHT * excess**2)
+            merit = self.objectives[-1] * (1.0 + (angle_error > ROBUST_ANGLE))
+        elif self.robust:
             # the summed residuals cannot all vanish: the merit is the objective the steps minimise
             self.objectives.append(self.step.objective(self.v, r_new))
             merit = self.objectives[-1] * (1.0 + (angle_error > ROBUST_ANGLE))
@@ -511,6 +614,14 @@ class _SingleShooting:
         met = self.violations[-1] <= SETTLED_VIOLATION + self.path.relax
         vib = self.vibration_costs
         vib_settled = not vib or (len(vib) > 1 and abs(vib[-1] - vib[-2]) <= VIBRATION_SETTLED * max(vib[-1], 1e-300))
+        if self.worst:
+            wr = self.worst_residuals
+            if (len(obj) > 1 and angle_error < ROBUST_ANGLE and met and abs(obj[-2] - obj[-1]) <= ROBUST_SETTLED * obj[-1]
+                    and abs(wr[-1] - wr[-2]) <= max(WORST_SETTLED * wr[-1], WORST_FLOOR)):
+                return Status.SOLVED, (f"the worst case settled after {it} iterations (the worst robust model's "
+                                       f"residual changed by {abs(wr[-1] - wr[-2]):.2g} m of {wr[-1]:.3g} m in the "
+                                       "last one)")
+            return None
         if amp < SETTLED_AMPLITUDE and angle_error < SETTLED_ANGLE and met and vib_settled:
             what = " with the path constraints met" if self.path.constraints else ""
             if self.path.relax:
@@ -522,6 +633,30 @@ class _SingleShooting:
             return Status.SOLVED, (f"the robust objective settled after {it} iterations (changed by "
                                    f"{abs(obj[-2] - obj[-1]) / obj[-1]:.1e} of itself in the last one)")
         return None
+
+    def _worst_text(self, robust: tuple[Verification, ...]) -> str:
+        """What the message says of the worst case: the robust models at the largest energy (with their richer
+        models, each model's larger one), the verified worst."""
+        e = np.array(self.step.energies(self.best_r))
+        per_model = e.reshape(-1, 2).max(axis=1) if self.worst_ext else e
+        active = [j + 1 for j, ej in enumerate(per_model) if ej >= (1 - WORST_ACTIVE) * e.max()]
+        text = f"; the worst case over the {per_model.size} robust models"
+        if self.worst_ext:
+            text += (f" and their richer models (their extra modes predicted by the linearised models, "
+                     f"linear_modes={self.method.linear_modes})")
+        text += (f": robust model{'s' if len(active) > 1 else ''} {', '.join(map(str, active))} at the largest energy "
+                 f"(within {WORST_ACTIVE:.0%})")
+        if robust:
+            res = [v.residual_tip_amplitude for v in robust]
+            k = int(np.argmax(res))
+            text += f"; verified on the robust models, the worst residual is {res[k]:.3g} m (robust model {k + 1})"
+        return text
+
+    def _worst_residual(self, r: NDArray) -> float:
+        """The largest robust energy at the stacked residual r as the tip amplitude it stands for [m]: e =
+        ``robust_weight`` E / E_1um, and E / E_1um = (a / 1e-6 l)^2 for a first mode vibrating at amplitude a."""
+        e = max(self.step.energies(r))
+        return 1e-6 * self.problem.model.params.length * math.sqrt(max(e, 0.0) / self.problem.robust_weight)
 
     def _slow(self, best_amp: float) -> bool:
         """Whether to relinearise: stalled or slow with the residual above the floor, a relinearisation and time left
@@ -555,7 +690,8 @@ class _SingleShooting:
             return None
         problem, it = self.problem, self.iterations
         if best_amp <= STALL_AMPLITUDE:
-            return Status.SOLVED, (f"the robust objective stopped decreasing after {it} iterations, the nominal model's "
+            what = "the worst case" if self.worst else "the robust objective"
+            return Status.SOLVED, (f"{what} stopped decreasing after {it} iterations, the nominal model's "
                                    "terminal residual at its floor (the integrator's accuracy)" if self.robust else
                                    f"terminal residual at its floor after {it} iterations (the integrator's accuracy)")
         active = self._active_constraints()
@@ -646,6 +782,8 @@ class _SingleShooting:
             ver = verify(problem, torque, coast=coast)
             robust = tuple(verify(dataclasses.replace(problem, model=m, robust_models=()), torque, coast=coast)
                            for m in problem.robust_models)
+        if self.worst:
+            message += self._worst_text(robust)
         it = self.iterations
         stats = {"method": f"single shooting ({P} torque pieces, {it} Newton iterations)", "iterations": it,
                  "construction_time": self.t_build, "solve_time": t_solve, "verification_time": time.perf_counter() - t2,
@@ -662,19 +800,21 @@ class _SingleShooting:
                          verification=ver, robust=robust)
 
 
-def _extra_modes(problem: RestToRest, h: NDArray, *, extra: int, u_n: float, lin0: _Linear
-                 ) -> tuple[NDArray, NDArray, NDArray]:
+def _extra_modes(problem: RestToRest, h: NDArray, *, extra: int, u_n: float, lin0: _Linear,
+                 model: ArmModel | None = None) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """The linear prediction of the terminal state of the modes a richer model (``extra`` more) adds.
 
-    Returns S (2 n_rich, P) per unit v, Qr rows of the flexible modes it adds (no design-model mode
-    within 10 % of their frequency; the tip amplitude [um] of each), and the target less the free
-    response from the start (the richer model's states matched by name, its extra modes at rest), so
-    that the prediction's residual is S v - target; empty arrays for ``extra = 0``.
+    Returns S (2 n_rich, P) per unit v, Qr rows of the flexible modes it adds (no mode of ``model``, default the
+    design model, whose linear model is ``lin0``, within 10 % of their frequency; the tip amplitude [um] of
+    each), the same modes' energy rows (``_Linear.Er``), and the target less the free response from the start
+    (the richer model's states matched by name, its extra modes at rest), so that the prediction's residual is
+    S v - target; empty arrays for ``extra = 0``.
     """
     P = h.size
     if not extra:
-        return np.zeros((0, P)), np.zeros((0, 0)), np.zeros(0)
-    model = problem.model
+        return np.zeros((0, P)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0)
+    design = problem.model
+    model = model or design
     rich = richer_model(model, extra)
     lin = _linear(rich)
     S = _sensitivity(lin, h)[:-2] * u_n
@@ -682,10 +822,16 @@ def _extra_modes(problem: RestToRest, h: NDArray, *, extra: int, u_n: float, lin
     # the richer model's modes that the design model does not have: no design frequency within 10 %
     f0 = lin0.frequencies
     new = np.array([j for j, w in enumerate(lin.frequencies) if f0.size == 0 or np.min(np.abs(f0 - w)) > 0.1 * w], int)
-    Qr = lin.Qr[np.r_[new, n_m + new]]
-    target = _terminal(rich, _by_name(problem.x_final, model, rich))
+    Qr, Er = lin.Qr[np.r_[new, n_m + new]], lin.Er[np.r_[new, n_m + new]]
+    target = _terminal(rich, _by_name(problem.x_final, design, rich))
     free = _free_response(lin, _start(problem, rich), problem.duration)[:-2]
-    return S, Qr, target - free
+    return S, Qr, Er, target - free
+
+
+def _cols_by_name(model: ArmModel, rich: ArmModel) -> NDArray:
+    """The richer model's state indices of ``model``'s states, (g, g') by name."""
+    cols = np.array([rich.state_names.index(nm) for nm in model.state_names[:model.n_dof]])
+    return np.r_[cols, rich.n_dof + cols]
 
 
 def _unsolved(problem: RestToRest, knots: NDArray, *, status: Status, message: str, elapsed: float) -> OcpResult:
