@@ -12,11 +12,10 @@ import dataclasses
 import functools
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from .errors import InvalidArgument
 
@@ -93,8 +92,54 @@ def cantilever_root(n: int) -> float:
     n = validate_modes((n,))[0]
     centre = (n - 0.5) * math.pi
     f = lambda p: math.cos(p) + 2.0 * math.exp(-p) / (1.0 + math.exp(-2.0 * p))  # 1/cosh p, no overflow  # noqa: E731
-    return brentq(f, centre - 0.35 if n > 1 else 1.2, centre + 0.35 if n > 1 else 2.2,
-                  xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    return _brentq(f, centre - 0.35 if n > 1 else 1.2, centre + 0.35 if n > 1 else 2.2,
+                   1e-15, 4 * np.finfo(float).eps, 200)
+
+
+def _brentq(f: Callable[[float], float], xa: float, xb: float, xtol: float, rtol: float, maxiter: int) -> float:
+    """A root of f in [xa, xb] by Brent's method, as scipy.optimize.brentq finds it (its C code, operation for
+    operation: the same root, bit for bit; tests/test_modes.py), without importing scipy.optimize for it (about
+    0.3 s of every process that builds a model)."""
+    xpre, xcur = xa, xb
+    xblk = fblk = spre = scur = 0.0
+    fpre, fcur = f(xpre), f(xcur)
+    if fpre == 0:
+        return xpre
+    if fcur == 0:
+        return xcur
+    if math.copysign(1.0, fpre) == math.copysign(1.0, fcur):
+        raise ArithmeticError(f"no sign change of the function on [{xa!r}, {xb!r}]")     # a bug: the brackets are known
+    for _ in range(maxiter):
+        if fpre != 0 and fcur != 0 and math.copysign(1.0, fpre) != math.copysign(1.0, fcur):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):
+                spre, scur = scur, stry
+            else:
+                spre = scur = sbis
+        else:
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0 else -delta
+        fcur = f(xcur)
+    raise ArithmeticError(f"no root found in [{xa!r}, {xb!r}] in {maxiter} iterations")       # a bug, as above
 
 
 def _exp_terms(p: float) -> tuple[float, float]:

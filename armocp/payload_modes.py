@@ -11,7 +11,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import _validate
 from .errors import InvalidArgument
@@ -96,6 +95,8 @@ def payload_root(n: int, mass_ratio: float, inertia_ratio: float) -> float:
         raise InvalidArgument(f"no root {n} of the payload frequency equation below p = {grid[-1]:.3f} "
                               f"(mass_ratio={mu!r}, inertia_ratio={j!r})")
     k = crossings[n - 1]
+    from scipy.optimize import brentq
+
     return brentq(payload_frequency_determinant, grid[k], grid[k + 1], args=(mu, j),
                   xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
 

@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 from conftest import read_table
@@ -100,3 +102,30 @@ def test_the_highest_mode_number_is_bounded_and_the_root_does_not_overflow_below
         validate_modes((1, 300))
     with pytest.raises(InvalidArgument, match="above"):
         cantilever_root(227)
+
+
+def test_cantilever_roots_are_scipys_brentq_roots_bit_for_bit():
+    """modes._brentq is scipy.optimize.brentq operation for operation (so that a model does not import
+    scipy.optimize): the same roots for every mode a model takes, and for random cubics at random tolerances."""
+    from scipy.optimize import brentq
+
+    from armocp.modes import MAX_MODE, _brentq
+
+    def f(p):
+        return math.cos(p) + 2.0 * math.exp(-p) / (1.0 + math.exp(-2.0 * p))
+
+    for n in range(1, MAX_MODE + 1):
+        c = (n - 0.5) * math.pi
+        a, b = (c - 0.35, c + 0.35) if n > 1 else (1.2, 2.2)
+        assert cantilever_root(n) == brentq(f, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        k = rng.normal(size=4)
+
+        def g(x, k=k):
+            return ((k[0] * x + k[1]) * x + k[2]) * x + k[3]
+        if np.sign(g(-3.0)) == np.sign(g(3.0)):
+            continue
+        xtol = 10.0 ** rng.uniform(-15, -3)
+        assert _brentq(g, -3.0, 3.0, xtol, 4 * np.finfo(float).eps, 200) == \
+            brentq(g, -3.0, 3.0, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=200)

@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linear_sum_assignment
 
 from .. import _validate
 from ..errors import InvalidArgument
@@ -168,6 +167,8 @@ def campbell(model: ArmModel, hub_speeds: ArrayLike, hub: Hub = "prescribed") ->
             cols = np.arange(order.size)
         else:
             mac = np.abs(prev.conj().T @ vec) ** 2
+            from scipy.optimize import linear_sum_assignment
+
             cols, order = linear_sum_assignment(-mac)
         freqs[i, cols] = w[order]
         growth[i, cols] = sig[order]
