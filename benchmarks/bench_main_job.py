@@ -1,18 +1,21 @@
 """The main job, ``armocp run rest_to_rest``, phase by phase, with the compiled libraries kept.
 
-Each run is a fresh process, as the command line's is. First the job is run (untimed) until a run
-starts no background compile, so that every library it uses is kept (armocp._compiled.library);
-then ``--runs`` runs of the job in-process, each timed phase by phase, and as many runs of the
-command itself (``armocp run rest_to_rest --out DIR --force``), timed whole. A phase's time is its
-own: a call inside another phase's (a simulation inside the verification, a model built inside the
-solve) counts for the inner one. The job runs phases in several threads at once (the baselines'
-replays and the plots beside the solve): each thread's phases are timed in that thread, so the wall
-column adds up to more than the job's wall time, and "in threads" says how much of a phase ran outside
-the main thread. Wall and CPU time (the thread's; a compiler started in the background is another
-process) in seconds, medians over the runs; the job's total CPU is the process's, all threads. The
-CPU column is the steadier one on a machine shared with other work. The children run numpy's BLAS
-on one thread unless the environment says otherwise, as the ``armocp`` command does (on small
-matrices its threads cost more than they bring); the header says what was set. Prints; asserts nothing.
+Each run is a fresh process, as the command line's is. First the job is run (untimed) until a run starts no
+background compile, so that every library it uses is kept (armocp._compiled.library), and with Python's
+bytecode cache written (as an installed package has it: pip compiles it; the warm-up runs ignore
+PYTHONDONTWRITEBYTECODE, so that a stale cache does not count as import time); then ``--runs`` runs of the job
+in-process, each timed phase by phase, and as many runs of the command itself (``armocp run rest_to_rest --out
+DIR --force``), timed whole. A phase's time is its own: a call inside another phase's (a simulation inside the
+verification, a model built inside the solve) counts for the inner one. The job runs phases in several threads
+at once (the baselines' replays and the plots beside the solve): each thread's phases are timed in that
+thread, so the wall column adds up to more than the job's wall time, and "in threads" says how much of a phase
+ran outside the main thread. Wall and CPU time (the thread's; a compiler started in the background is another
+process) in seconds, medians over the runs; the job's total CPU is the process's, all threads. The CPU column
+is the steadier one on a machine shared with other work; the command's line gives its CPU (the process's and
+its children's) and what the rest of the machine used meanwhile ("others": busy cores from /proc/stat less the
+command's own CPU, averaged over its run; Linux only). The children run numpy's BLAS on one thread unless the
+environment says otherwise, as the ``armocp`` command does (on small matrices its threads cost more than they
+bring); the header says what was set. Prints; asserts nothing.
 
     python benchmarks/bench_main_job.py [--runs 3] [--problem rest_to_rest]
 """
@@ -23,6 +26,7 @@ import argparse
 import functools
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -220,6 +224,26 @@ def _compiles_done(timeout: float) -> None:
 _CLI = "import sys; from armocp.cli import main; sys.argv[0] = 'armocp'; sys.exit(main())"
 
 
+def _busy() -> float:
+    """CPU seconds every core of the machine has been busy since boot (Linux /proc/stat; nan elsewhere)."""
+    try:
+        with open("/proc/stat") as f:
+            ticks = [int(v) for v in f.readline().split()[1:]]
+        return (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")      # less idle and iowait
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
+def _timed(args: list[str], env: dict[str, str]) -> tuple[float, float, float]:
+    """(wall [s], CPU of the process and its children [s], others' load [cores]) of one run of ``args``."""
+    r0, b0, t0 = resource.getrusage(resource.RUSAGE_CHILDREN), _busy(), time.perf_counter()
+    _run(args, env)
+    wall = time.perf_counter() - t0
+    b1, r1 = _busy(), resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
+    return wall, cpu, (b1 - b0 - cpu) / wall
+
+
 def _run(args: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
     run = subprocess.run(args, capture_output=True, text=True, env=env)
     if run.returncode != 0:
@@ -243,19 +267,18 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="armocp_bench_main_") as out:
         child = [sys.executable, __file__, "--child", "--problem", args.problem, "--out", out]
         warm = 0
+        warm_env = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}      # the bytecode cache written
         while warm < 8:                            # until a run leaves the cache as it found it
             warm += 1
             before = _cache_files()
-            compiles = json.loads(_run(child, env).stdout.splitlines()[-1])["compiles"]
+            compiles = json.loads(_run(child, warm_env).stdout.splitlines()[-1])["compiles"]
             _compiles_done(600)
             if not compiles and _cache_files() == before:
                 break
         runs = [json.loads(_run(child, env).stdout.splitlines()[-1]) for _ in range(args.runs)]
-        cli = []
-        for _ in range(args.runs):
-            t0 = time.perf_counter()
-            _run([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
-            cli.append(time.perf_counter() - t0)
+        load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+        cli = [_timed([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
+               for _ in range(args.runs)]
     blas = {k: env[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in env}
     print(f"{args.problem}: phases of the job, medians of {args.runs} runs in fresh processes, libraries kept "
           f"({warm} warm-up run{'s' if warm != 1 else ''} first); BLAS threads: "
@@ -268,8 +291,11 @@ def main() -> None:
         print(f"  {phase:30s} {wall:9.3f} {cpu:9.3f} {beside:10.3f}  {what}")
     print(f"  {'job, in-process (total)':30s} {statistics.median(r['total'][0] for r in runs):9.3f} "
           f"{statistics.median(r['total'][1] for r in runs):9.3f}")
-    print(f"  {'armocp run (the command)':30s} {statistics.median(cli):9.3f} {'':>9s}  wall, whole process "
-          f"(runs: {', '.join(f'{c:.2f}' for c in cli)})")
+    print(f"  {'armocp run (the command)':30s} {statistics.median(c[0] for c in cli):9.3f} "
+          f"{statistics.median(c[1] for c in cli):9.3f} {'':>10s}  whole process (wall runs: "
+          f"{', '.join(f'{c[0]:.2f}' for c in cli)}); others used {statistics.median(c[2] for c in cli):.2f} "
+          f"cores meanwhile (median; runs {', '.join(f'{c[2]:.2f}' for c in cli)}); load average before the "
+          f"commands {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}")
     missing = sorted({m for r in runs for m in r["missing"]})
     if missing:
         print(f"  not found, so not separated (counted in the phase around them): {', '.join(missing)}")
