@@ -373,11 +373,16 @@ def test_minimum_time_needs_a_bound(paper):
 
 @pytest.mark.parametrize("variant", ["rigid_bounded", "flexible_free_time", "rigid_minimum_time", "robust_worst",
                                      "robust_sum_legendre", "constrained_energy", "robust_constrained"])
-def test_structured_derivatives_equal_casadis(variant):
-    """The assembled Jacobian, gradient and Lagrangian Hessian equal what nlpsol derives from the mapped graph."""
+def test_structured_derivatives_equal_casadis(variant, monkeypatch):
+    """The assembled Jacobian, gradient and Lagrangian Hessian equal what nlpsol derives from the mapped graph
+    (the motion rows' derivatives on the model's own span nodes: the assembly is what is tested here, at random
+    points far from any manoeuvre; the fewer nodes of the default are tested in tests/test_collocation_speed.py)."""
     import casadi as ca
 
     from armocp.ocp import _build_nlp
+    from armocp.ocp.collocation import derivatives
+
+    monkeypatch.setattr(derivatives, "DERIVATIVE_NODES", "model")
 
     soft = ArmModel(ArmParameters.paper(S1=100.0, S2=100.0), (1, 2))
     rigid = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))

@@ -7,12 +7,16 @@ equations of motion at every collocation point, each path constraint at every me
 point) are one function of one point's variables, kept as a function (never inlined into the
 interval's expression: the node form's equations expand to tens of thousands of scalar
 instructions), with its Jacobian and Lagrangian Hessian, mapped over the points. Their blocks are
-placed in the NLP's matrices by constant sparse selections.
+placed in the NLP's matrices by constant sparse selections. The equations of motion are valued on the
+model's span nodes and differentiated on fewer (:func:`derivative_nodes`): the same derivatives to
+rounding, at half the cost of the point functions that dominate IPOPT's evaluations.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import warnings
 from typing import Any
 
 import casadi as ca
@@ -20,6 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...model import ArmModel
+from ...modes import cantilever_root
+
+#: the span nodes of the motion rows' Jacobian and Hessian: "coarse" (:func:`derivative_nodes`) or "model" (the
+#: model's own, as the rows' values)
+DERIVATIVE_NODES = "coarse"
 
 
 @dataclasses.dataclass
@@ -90,7 +99,39 @@ def _point_functions(name: str, v: Any, q: Any, rows: Any) -> tuple[ca.Function,
             ca.Function(f"{name}_hess", [v, q, lam], [ca.hessian(ca.dot(lam, rows), v)[0]]))
 
 
-def _motion_rows(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function]:
+def derivative_nodes(model: ArmModel) -> int:
+    """Span nodes of the motion rows' Jacobian and Hessian: 10 + ceil(p_max) (p_max the highest mode's
+    cantilever root), at most the model's own (12 + 2 p_max, :func:`armocp.modes.default_nodes`).
+
+    The model's nodes resolve the span integrals of the highest mode to rounding, and the rows' values
+    (the constraints IPOPT makes zero) stay on them. Their derivatives are only IPOPT's step and its
+    convergence test, and on these nodes they are the model's to rounding in the scaled variables along
+    the cycloidal manoeuvre (measured on 3, 5 and 8 modes: the Jacobian within 1e-10 of each row's largest
+    entry, the level at which the five-mode model's own Jacobian changes between 40 and 41 nodes; the Hessian
+    within 1e-9 of each entry), at about half the cost of a point's Jacobian and Hessian. The Jacobian and the
+    Hessian come from the same nodes: a Hessian on fewer nodes than its Jacobian changed IPOPT's inertia
+    corrections and took 6 to 12 iterations where the consistent pair took 4 (the paper's case on five modes).
+    """
+    return min(model.nodes, 10 + math.ceil(max(cantilever_root(n) for n in model.modes)))
+
+
+def _derivative_twin(model: ArmModel) -> ArmModel:
+    """The same arm on :func:`derivative_nodes` span nodes (cached on the model); the model itself where that is
+    not fewer nodes or where its span integrals are not sums over the nodes (the scalar forms)."""
+    nodes = derivative_nodes(model)
+    if model.symbolic is not ca.MX or nodes >= model.nodes:
+        return model
+
+    def build() -> ArmModel:
+        with warnings.catch_warnings():          # fewer nodes than the model's on purpose (see derivative_nodes)
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return ArmModel(model.params, model.modes, model.formulation, nodes=nodes, basis=model.requested_basis,
+                            span_integrals=model.span_integrals, equations=model.equations)
+
+    return model.cached("ocp.derivative_twin", build)
+
+
+def _motion_functions(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function]:
     """One collocation point's equations of motion (M(g) a - f(g, g') - B T) / rs in scaled variables,
     v = (x / ys, a / an, T / yT), q = (ys, an, yT, rs), with their Jacobian and the Hessian of lambda . rows
     (cached on the model). In the model's own symbols: SX for the scalar forms, MX (dense products over
@@ -107,6 +148,16 @@ def _motion_rows(model: ArmModel) -> tuple[ca.Function, ca.Function, ca.Function
         return _point_functions("motion", v, q, res)
 
     return model.cached("ocp.motion_point_rows", build)
+
+
+def _motion_rows(model: ArmModel, nodes: str = "coarse") -> tuple[ca.Function, ca.Function, ca.Function]:
+    """The motion rows of one point (:func:`_motion_functions`): their value on the model, their Jacobian and
+    Hessian on the model's twin on fewer span nodes (:func:`derivative_nodes`) for ``nodes="coarse"``, on the
+    model itself for ``"model"``."""
+    value, jac, hess = _motion_functions(model)
+    if nodes == "coarse":
+        _, jac, hess = _motion_functions(_derivative_twin(model))
+    return value, jac, hess
 
 
 def _constraint_rows(model: ArmModel, f: ca.Function) -> tuple[ca.Function, ca.Function, ca.Function]:

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from ...errors import InvalidArgument
 from ...model import ArmModel
 from ..problem import Collocation, RestToRest
+from . import derivatives as _deriv
 from .derivatives import PointRows, _constraint_rows, _motion_rows, _structured_derivatives
 
 
@@ -95,7 +96,7 @@ def _path_functions(problem: RestToRest, models: tuple[ArmModel, ...]) -> list[t
 def _structure(problem: RestToRest, method: Collocation, models: tuple[ArmModel, ...] = ()) -> tuple:
     return (method.intervals, method.degree, method.scheme, problem.free_time, math.isfinite(problem.torque_bound),
             problem.robust_measure if problem.robust_models else None, problem.objective.get("motor_energy", 0) > 0,
-            tuple((k, id(f)) for k, _, f in _path_functions(problem, models)))
+            tuple((k, id(f)) for k, _, f in _path_functions(problem, models)), _deriv.DERIVATIVE_NODES)
 
 
 def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Collocation, opts: dict,
@@ -225,7 +226,7 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Col
                           offs["Ycs"] + pc[:, None] * ny + iT]).astype(np.int64)
         parv = ca.vertcat(par["ys"][xo[k]:xo[k + 1]], par["an"][ao[k]:ao[k + 1]], par["ys"][iT],
                           par["rs"][ao[k]:ao[k + 1]])
-        pt = PointRows(f"motion_{k}", _motion_rows(m), cols, parv, row0)
+        pt = PointRows(f"motion_{k}", _motion_rows(m, _deriv.DERIVATIVE_NODES), cols, parv, row0)
         points.append(pt)
         groups.append((f"motion:{k}", pt.n_points * pt.n_rows))
         row0 += pt.n_points * pt.n_rows

@@ -79,8 +79,8 @@ def _scales(problem: RestToRest, models: tuple[ArmModel, ...], *, warms: list[Tr
 
 def _inertia_force(model: ArmModel, G: NDArray, *, A: NDArray) -> NDArray:
     """M(g) a for every column of G, A."""
-    def build() -> ca.Function:
-        g, a = ca.SX.sym("g", model.n_dof), ca.SX.sym("a", model.n_dof)
+    def build() -> ca.Function:       # in the model's symbols (an SX expansion of the node form is slow to build)
+        g, a = model.symbolic.sym("g", model.n_dof), model.symbolic.sym("a", model.n_dof)
         return ca.Function("Ma", [g, a], [ca.mtimes(model.mass_matrix(g), a)])
 
     return np.array(model.cached("ocp.inertia_force", build).map(G.shape[1])(G, A))
