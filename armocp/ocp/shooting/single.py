@@ -258,11 +258,11 @@ class _SingleShooting:
         if self.worst and method.linear_modes:
             n_cols = Qr.shape[1]
             row = self.S_ext.shape[0]
-            for m, lin in zip(self.models[1:], self.lins[1:]):
+            for m, lin, S_j in zip(self.models[1:], self.lins[1:], self.Ss[1:]):
                 rich = richer_model(m, method.linear_modes)
                 lin_r = _linear(rich)
                 S_r = _sensitivity(lin_r, self.h)[:-2] * self.u_n
-                S_d = _sensitivity(lin, self.h)[:-2] * self.u_n
+                S_d = S_j[:-2].copy()                      # the robust model's own linear prediction
                 t_r = (_terminal(rich, _by_name(x_final, model, rich))
                        - _free_response(lin_r, _start(problem, rich), tf)[:-2])
                 t_d = _terminal(m, _by_name(x_final, model, m)) - _free_response(lin, _start(problem, m), tf)[:-2]
