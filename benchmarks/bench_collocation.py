@@ -18,11 +18,12 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
 Each armocp row is the whole call ``solve_rest_to_rest(problem, method)`` on a fresh model (build,
 solve, verification on the design model and on the richer model, N + 2 modes), median of ``--runs``;
 the residuals are re-simulated (armocp.ocp.verify) for every method alike. Columns: wall time [s],
-IPOPT (or Newton) iterations, status, residual tip amplitude on the design model and on N + 2 modes
-[m], the largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]. Prints, asserts
-nothing; the timings move with the machine's load.
+the process's CPU time [s] (the wall time moves with the machine's load, the CPU time less), IPOPT (or
+Newton) iterations, status, residual tip amplitude on the design model and on N + 2 modes [m], the
+largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]. Prints, asserts nothing.
 
-    python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--all] [--no-rockit]
+    python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--cases unconstrained,tip] [--all]
+                                           [--no-rockit]
 """
 
 from __future__ import annotations
@@ -56,22 +57,23 @@ def _armocp(n, constrained, method, runs, base="auto"):
     p = armocp.ArmParameters.paper()
     out = []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model = armocp.ArmModel(p, tuple(range(1, n + 1)))
         pr = _problem(model, constrained)
         m = method(pr)
         kw = {"base": base} if isinstance(m, Collocation) else {}
         r = solve_rest_to_rest(pr, m, **kw)
-        out.append((time.perf_counter() - t0, r, m))
-    t = statistics.median(x[0] for x in out)
-    _, r, m = out[-1]
-    return t, r, m
+        out.append((time.perf_counter() - t0, time.process_time() - c0, r, m))
+    t, c = statistics.median(x[0] for x in out), statistics.median(x[1] for x in out)
+    _, _, r, m = out[-1]
+    return (t, c), r, m
 
 
 def _row(label, n, t, it, status, own, richer, wh, tip):
     wh_txt = f"{wh:7.3g}" if wh is not None else f"{'-':>7s}"
-    print(f"{n:2d} {label:34s} {t:8.2f} {it:>5} {status[:22]:22s} {own:11.3e} {richer:11.3e} {wh_txt} {tip:8.3f}",
-          flush=True)
+    wall, cpu = t
+    print(f"{n:2d} {label:34s} {wall:8.2f} {cpu:8.2f} {it:>5} {status[:22]:22s} {own:11.3e} {richer:11.3e} {wh_txt} "
+          f"{tip:8.3f}", flush=True)
 
 
 def _arm_omega_h(model, intervals):
@@ -91,7 +93,7 @@ def _rockit(n, constrained, intervals=60, degree=5, max_time=300.0):
     from armocp.ocp.problem import _torque_scale
 
     p = armocp.ArmParameters.paper()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     design = armocp.ArmModel(p, tuple(range(1, n + 1)))
     model = _rigid_twin(design)                       # the NLP's model, as armocp's base="auto"
     guess = cycloidal_torque(model, ANGLE, DURATION)
@@ -144,7 +146,8 @@ def _rockit(n, constrained, intervals=60, degree=5, max_time=300.0):
     _, uv = sol.sample(u, grid="control")
     Tv, dTv, uv = (np.asarray(v, dtype=float).ravel() for v in (Tv, dTv, uv))
     torque = PiecewiseQuadraticTorque(grid, float(Tv[0]), float(dTv[0]), uv[:intervals])
-    return time.perf_counter() - t0, int(stats.get("iter_count", -1)), str(stats.get("return_status", "?")), torque
+    return ((time.perf_counter() - t0, time.process_time() - c0), int(stats.get("iter_count", -1)),
+            str(stats.get("return_status", "?")), torque)
 
 
 def main() -> None:
@@ -153,7 +156,11 @@ def main() -> None:
     ap.add_argument("--modes", default="1,3,5,8")
     ap.add_argument("--all", action="store_true", help="also the resolving mesh on 8 modes")
     ap.add_argument("--no-rockit", action="store_true")
+    ap.add_argument("--cases", default="unconstrained,tip", help="unconstrained, tip (|tip| <= 10 mm) or both")
     args = ap.parse_args()
+    cases = [c.strip() for c in args.cases.split(",")]
+    if not cases or set(cases) - {"unconstrained", "tip"}:
+        ap.error(f"--cases={args.cases!r}; allowed: unconstrained, tip or both, comma-separated")
     modes = [int(v) for v in args.modes.split(",")]
     try:
         import rockit  # noqa: F401
@@ -166,9 +173,9 @@ def main() -> None:
     blas = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS") if k in os.environ}
     print(f"paper's case, 22.5 deg in 5 s, designed on N modes, verified on N and N + 2 modes; armocp rows: the whole "
           f"call, median of {args.runs} (fresh model each run); rockit: one run; BLAS threads: {blas or 'as set by default'}")
-    for constrained in (False, True):
+    for constrained in [c == "tip" for c in ("unconstrained", "tip") if c in cases]:
         print(f"\n{'|tip| <= 10 mm over the manoeuvre' if constrained else 'unconstrained'}")
-        print(f"{'N':>2s} {'method':34s} {'time [s]':>8s} {'iter':>5s} {'status':22s} {'own [m]':>11s} "
+        print(f"{'N':>2s} {'method':34s} {'time [s]':>8s} {'cpu [s]':>8s} {'iter':>5s} {'status':22s} {'own [m]':>11s} "
               f"{'N+2 [m]':>11s} {'max wh':>7s} {'tip [mm]':>8s}")
         for n in modes:
             t, r, m = _armocp(n, constrained, lambda pr: Collocation(60, 5), args.runs)
