@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
-from collections.abc import Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
+import threading
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
 
@@ -161,31 +163,31 @@ class _Baselines:
     verification replays the optimum (:func:`armocp.report.replay`), on the design model and on ``richer`` more
     modes (0: none).
 
-    Inside :meth:`replaying` the replays run in threads, side by side on the cores (CasADi lets go of Python's lock
-    while it integrates), beside whatever the task does meanwhile (the solve): the same trajectories, bit for bit, as
-    replays one after another, the design model's first. A simulation captures only its own thread's stderr, so what
-    the solve prints meanwhile (``--verbose``, a progress bar) stays on the terminal. A task whose OCP left no torque
-    uses none of them: the replays not started are cancelled and a shaping error is not raised.
+    Inside :meth:`replaying` the replays run in the background, beside whatever the task does meanwhile (the solve):
+    :func:`_workers` threads (CasADi lets go of Python's lock while it integrates), and a thread that waits for a
+    replay (:meth:`runs`) runs the next one not started itself instead of waiting idle; one core is left to the
+    task's own computation, the critical path. The same trajectories, bit for bit, as replays one after another,
+    the design model's first. A simulation captures only its own thread's stderr, so what the solve prints meanwhile
+    (``--verbose``, a progress bar) stays on the terminal. A task whose OCP left no torque uses none of them: the
+    replays not started are dropped and a shaping error is not raised.
     """
 
     def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
         self._problem, self._model, self._paper_duration, self.richer = problem, model, paper_duration, richer
         self._torques: dict[str, tuple[Any, float]] = {}
-        self._replays: list[Future[Any]] = []
+        self._replays: _Replays | None = None
         self._error: Exception | None = None
-        self._pool: ThreadPoolExecutor | None = None
 
     @contextlib.contextmanager
     def replaying(self) -> Iterator[None]:
-        """Shape the baselines and replay them in threads while the block runs; at its end, the replays not started
-        are cancelled and the running ones waited for (nothing of the task runs on after it)."""
+        """Shape the baselines and replay them in the background while the block runs; at its end, the replays not
+        started are dropped and the running ones waited for (nothing of the task runs on after it)."""
         try:
             self._start()
             yield
         finally:
-            if self._pool is not None:
-                self._pool.shutdown(wait=True, cancel_futures=True)
-                self._pool = None
+            if self._replays is not None:
+                self._replays.close()
 
     def _start(self) -> None:
         from ..inputs import cycloidal_torque
@@ -204,10 +206,9 @@ class _Baselines:
             self._error = err
             return
         cases = [(m, T, te) for m in models for T, te in self._torques.values()]
-        if not cases:
-            return
-        self._pool = ThreadPoolExecutor(min(os.cpu_count() or 1, len(cases)), thread_name_prefix="armocp-baselines")
-        self._replays = [self._pool.submit(replay, m, T, te, coast=o["coast"]) for m, T, te in cases]
+        if cases:
+            self._replays = _Replays([functools.partial(replay, m, T, te, coast=o["coast"]) for m, T, te in cases],
+                                     _workers(len(cases)))
 
     @property
     def torques(self) -> dict[str, tuple[Any, float]]:
@@ -218,12 +219,73 @@ class _Baselines:
 
     def runs(self, *, with_richer: bool) -> dict[str, tuple[Any, float, Any, Any]]:
         """name -> (torque, end of the manoeuvre [s], trajectory on the design model, on the richer model or None);
-        waits for the replays it returns (a failed one raises its error, the first in order)."""
+        waits for the replays it returns, running those not started itself (a failed one raises its error, the
+        first in order)."""
         torques = self.torques
         n = len(torques)
-        trajs = [f.result() for f in self._replays[:2 * n if with_richer and self.richer else n]]
+        wanted = 2 * n if with_richer and self.richer else n
+        trajs = [self._replays.result(k) for k in range(wanted)] if self._replays is not None else []
         return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
                 for k, (name, (T, te)) in enumerate(torques.items())}
+
+
+def _workers(cases: int) -> int:
+    """Background threads for ``cases`` replays: one core left to the task's own computation (at least one thread)."""
+    return max(1, min((os.cpu_count() or 1) - 1, cases))
+
+
+class _Replays:
+    """Calls run in order, in ``workers`` background threads and in the threads that wait for one (:meth:`result`).
+
+    Each call is claimed once, in the order given, by whichever thread is free first: a background thread, or one
+    that asks for a result not yet there and runs the next call not started (up to the one it waits for) instead
+    of waiting idle.
+    """
+
+    def __init__(self, calls: list[Callable[[], Any]], workers: int) -> None:
+        self._calls = calls
+        self._futures: list[Future[Any]] = [Future() for _ in calls]
+        self._next = 0
+        self._lock = threading.Lock()
+        self._threads = [threading.Thread(target=self._work, name=f"armocp-baselines_{k}")
+                         for k in range(workers)]
+        for thread in self._threads:
+            thread.start()
+
+    def _claim(self, last: int) -> int | None:
+        """The next call not started, if it is at most ``last``; claimed by the caller."""
+        with self._lock:
+            if self._next > last:
+                return None
+            self._next += 1
+            return self._next - 1
+
+    def _run(self, k: int) -> None:
+        future = self._futures[k]
+        future.set_running_or_notify_cancel()
+        try:
+            future.set_result(self._calls[k]())
+        except BaseException as err:          # the caller of result(k) raises it
+            future.set_exception(err)
+
+    def _work(self) -> None:
+        while (k := self._claim(len(self._calls) - 1)) is not None:
+            self._run(k)
+
+    def result(self, k: int) -> Any:
+        """The k-th call's return value (or its error, raised): runs the calls not started up to it meanwhile."""
+        while not self._futures[k].done() and (j := self._claim(k)) is not None:
+            self._run(j)
+        return self._futures[k].result()
+
+    def close(self) -> None:
+        """Drop the calls not started; wait for the running ones."""
+        with self._lock:
+            dropped, self._next = range(self._next, len(self._calls)), len(self._calls)
+        for k in dropped:
+            self._futures[k].cancel()
+        for thread in self._threads:
+            thread.join()
 
 
 def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path, draw: Drawing | None) -> None:
