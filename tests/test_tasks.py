@@ -575,9 +575,10 @@ def test_a_constrained_rest_to_rest_reports_each_bound_verified_on_both_models(t
 
 
 def test_baseline_replays_are_run_once_each_in_order_and_by_a_thread_that_waits():
-    """The OCP task's background replays (tasks.ocp._Replays): a thread that waits for a result runs the calls not
-    started, up to the one it waits for, itself (the one worker is held on the first); each call runs once; an
-    error is raised where its result is asked for; close drops the calls not started and waits for the running."""
+    """The OCP task's background replays (tasks.ocp._Replays): a thread that waits for results runs the calls among
+    them not started itself (here the one worker is held on the first call until the waiting thread has run the
+    second and the third); each call runs once; the first failed call raises its error; close drops the calls not
+    started and waits for the running."""
     import threading
     from concurrent.futures import CancelledError
 
@@ -589,31 +590,31 @@ def test_baseline_replays_are_run_once_each_in_order_and_by_a_thread_that_waits(
         def run():
             if k == 0:
                 started.set()
-                assert gate.wait(30)
+                assert gate.wait(60)
             ran.append((k, threading.current_thread() is threading.main_thread()))
+            if k == 2:
+                gate.set()
             if k == 3:
                 raise ValueError("call 3 failed")
             return k * k
         return run
 
     replays = _Replays([call(k) for k in range(5)], workers=1)
-    assert started.wait(30)
-    assert replays.result(2) == 4 and ran == [(1, True), (2, True)]         # not call 3: only up to the one awaited
-    gate.set()
-    assert replays.result(0) == 0
+    assert started.wait(60)
+    assert replays.results(3) == [0, 1, 4]
+    assert ran[:2] == [(1, True), (2, True)] and (0, False) in ran
     with pytest.raises(ValueError, match="call 3 failed"):
-        replays.result(3)
-    assert replays.result(4) == 16
+        replays.results(5)
     replays.close()
-    assert sorted(k for k, _ in ran) == [0, 1, 2, 3, 4] and (0, False) in ran
+    assert sorted(k for k, _ in ran) == [0, 1, 2, 3, 4]
 
     started.clear()
     gate.clear()
     ran.clear()
     held = _Replays([call(k) for k in range(3)], workers=1)
-    assert started.wait(30)
+    assert started.wait(60)
     threading.Timer(0.2, gate.set).start()
     held.close()                                       # call 0 finishes; 1 and 2 never start
     assert ran == [(0, False)]
     with pytest.raises(CancelledError):
-        held.result(1)
+        held.results(2)

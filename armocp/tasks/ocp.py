@@ -164,9 +164,9 @@ class _Baselines:
     modes (0: none).
 
     Inside :meth:`replaying` the replays run in the background, beside whatever the task does meanwhile (the solve):
-    :func:`_workers` threads (CasADi lets go of Python's lock while it integrates), and a thread that waits for a
-    replay (:meth:`runs`) runs the next one not started itself instead of waiting idle; one core is left to the
-    task's own computation, the critical path. The same trajectories, bit for bit, as replays one after another,
+    :func:`_workers` threads (CasADi lets go of Python's lock while it integrates), and a thread that waits for
+    replays (:meth:`runs`) runs those not started itself instead of waiting idle; one core is left to the task's
+    own computation, the critical path. The same trajectories, bit for bit, as replays one after another,
     the design model's first. A simulation captures only its own thread's stderr, so what the solve prints meanwhile
     (``--verbose``, a progress bar) stays on the terminal. A task whose OCP left no torque uses none of them: the
     replays not started are dropped and a shaping error is not raised.
@@ -223,8 +223,7 @@ class _Baselines:
         first in order)."""
         torques = self.torques
         n = len(torques)
-        wanted = 2 * n if with_richer and self.richer else n
-        trajs = [self._replays.result(k) for k in range(wanted)] if self._replays is not None else []
+        trajs = self._replays.results(2 * n if with_richer and self.richer else n) if self._replays is not None else []
         return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
                 for k, (name, (T, te)) in enumerate(torques.items())}
 
@@ -235,11 +234,10 @@ def _workers(cases: int) -> int:
 
 
 class _Replays:
-    """Calls run in order, in ``workers`` background threads and in the threads that wait for one (:meth:`result`).
+    """Calls run in order, in ``workers`` background threads and in the threads that wait for them (:meth:`results`).
 
     Each call is claimed once, in the order given, by whichever thread is free first: a background thread, or one
-    that asks for a result not yet there and runs the next call not started (up to the one it waits for) instead
-    of waiting idle.
+    that asks for results not yet there and runs the calls among them not started instead of waiting idle.
     """
 
     def __init__(self, calls: list[Callable[[], Any]], workers: int) -> None:
@@ -265,18 +263,19 @@ class _Replays:
         future.set_running_or_notify_cancel()
         try:
             future.set_result(self._calls[k]())
-        except BaseException as err:          # the caller of result(k) raises it
+        except BaseException as err:          # raised by results() in the thread that asks for it
             future.set_exception(err)
 
     def _work(self) -> None:
         while (k := self._claim(len(self._calls) - 1)) is not None:
             self._run(k)
 
-    def result(self, k: int) -> Any:
-        """The k-th call's return value (or its error, raised): runs the calls not started up to it meanwhile."""
-        while not self._futures[k].done() and (j := self._claim(k)) is not None:
-            self._run(j)
-        return self._futures[k].result()
+    def results(self, n: int) -> list[Any]:
+        """The first ``n`` calls' return values; runs those not started meanwhile, one at a time, as the background
+        threads do (the first failed call, in order, raises its error)."""
+        while (k := self._claim(n - 1)) is not None:
+            self._run(k)
+        return [future.result() for future in self._futures[:n]]
 
     def close(self) -> None:
         """Drop the calls not started; wait for the running ones."""
