@@ -9,7 +9,9 @@ import pytest
 
 import armocp
 from armocp.errors import InvalidArgument, InvalidType
-from armocp.ocp import RangeCheck, RestToRest
+from armocp.ocp import Collocation, RangeCheck, RestToRest, SingleShooting, solve_rest_to_rest
+from armocp.report import replay
+from armocp.signals import residual_amplitude
 
 ANGLE, DURATION = math.radians(22.5), 5.0
 
@@ -79,3 +81,62 @@ def test_range_check_reports_the_max_of_its_grid():
                                     np.array([1e-7, 2e-7, 1e-9, 9e-7, np.nan]), 1e-6, pts[[0, -1]])
     assert chk.worst == 9e-7 and chk.worst_point == {"rigidity": pytest.approx(1.1)} and chk.met
     assert chk.worst_design == 3e-7 and chk.worst_richer == 9e-7
+
+
+@pytest.fixture(scope="module")
+def ei_design(model):
+    """One mode, EI within +- 20 %, checked on five points (the design's own grid aside)."""
+    pr = RestToRest(model, ANGLE, DURATION, robust_ranges={"rigidity": (0.8, 1.2)})
+    return pr, solve_rest_to_rest(pr, range_points=5, richer_modes=0)
+
+
+def test_a_range_design_holds_its_bar_on_its_grid(ei_design):
+    pr, res = ei_design
+    chk = res.range_check
+    assert res.status == "solved" and chk.met
+    assert chk.points[:, 0] == pytest.approx(np.linspace(0.8, 1.2, 5))
+    assert chk.worst == np.max(chk.residual) <= pr.range_tolerance
+    assert chk.worst_point == {"rigidity": float(chk.points[np.argmax(chk.residual), 0])}
+    assert res.stats["range_rounds"] and res.stats["range_rounds"][-1][1] <= pr.range_tolerance
+
+
+def test_the_grid_check_agrees_with_an_independent_replay(ei_design):
+    """Each grid point's residual (the manoeuvre simulated, the coast by the linearised arm) against a replay of
+    the whole coast by armocp.report.replay at the same point."""
+    pr, res = ei_design
+    chk = res.range_check
+    i = 1                                              # EI x 0.9, not a point the design was solved on
+    m = pr.range_model({"rigidity": float(chk.points[i, 0])})
+    traj = replay(m, res.torque, DURATION, coast=5.0)
+    direct = residual_amplitude(traj.t, traj.tip_deflection, DURATION)
+    assert chk.residual[i] == pytest.approx(direct, rel=1e-3, abs=1e-10)
+    # and at the design model's value, the result's own verification
+    j = int(np.argmin(np.abs(chk.points[:, 0] - 1.0)))
+    assert chk.residual[j] == pytest.approx(res.verification.residual_tip_amplitude, rel=1e-3, abs=1e-10)
+
+
+def test_a_range_of_zero_width_is_the_nominal_design(model):
+    """A range that is one point: the design model alone, as single shooting solves it."""
+    pr = RestToRest(model, ANGLE, DURATION, robust_ranges={"rigidity": (1.0, 1.0)})
+    res = solve_rest_to_rest(pr, richer_modes=0)
+    nominal = solve_rest_to_rest(RestToRest(model, ANGLE, DURATION), SingleShooting(linear_modes=0), richer_modes=0)
+    assert res.status == "solved" and res.range_check.points.shape == (1, 1)
+    assert res.range_check.residual[0] < 1e-7 and nominal.verification.residual_tip_amplitude < 1e-7
+    # the same torque but for the weight of the residual (1e8 per um^2 here, single shooting's 1e10): within 1 %
+    t = np.linspace(0.0, DURATION, 201)
+    peak = np.abs(nominal.torque(t)).max()
+    assert np.abs(res.torque(t) - nominal.torque(t)).max() <= 1e-2 * peak
+    assert res.cost == pytest.approx(nominal.cost, rel=1e-2)
+
+
+def test_a_range_design_refuses_collocation(model):
+    pr = RestToRest(model, ANGLE, DURATION, robust_ranges={"rigidity": (0.9, 1.1)})
+    with pytest.raises(InvalidArgument, match="robust_ranges"):
+        solve_rest_to_rest(pr, Collocation(20, 3))
+
+
+@pytest.mark.parametrize("extra", [{"constraints": {"tip_deflection": 0.01}}, {"objective": {"vibration": 1.0}},
+                                   {"zero_end_torque": False}])
+def test_a_range_design_refuses_what_it_does_not_take(model, extra):
+    with pytest.raises(InvalidArgument, match="robust_ranges"):
+        RestToRest(model, ANGLE, DURATION, robust_ranges={"rigidity": (0.9, 1.1)}, **extra)

@@ -215,8 +215,20 @@ class RestToRest:
                                       f"{nominal:g}; allowed: a range that holds it ({RANGE_KEYS[key]})")
             out[key] = (lo, hi)
         set_("robust_ranges", out)
-        if out and self.free_time:
-            raise InvalidArgument("robust_ranges with free_time=True; allowed: a range design of a fixed duration")
+        if not out:
+            return
+        what = [name for name, bad in (
+            ("free_time=True", self.free_time), ("path constraints", bool(self.constraints)),
+            ("a start or an end other than rest", self.initial_state is not None or self.final_state is not None
+             or self.start is not None or tuple(self.initial_torque) != (0.0, 0.0)),
+            ("zero_end_torque=False", not self.zero_end_torque),
+            ("a 'vibration' or 'motor_energy' weight", any(self.objective.get(k, 0.0) for k in ("vibration",
+                                                                                                 "motor_energy"))),
+            ("the printed equations (formulation='paper')", self.model.formulation != "derived")) if bad]
+        if what:
+            raise InvalidArgument(f"robust_ranges={out!r} with {', '.join(what)}: a range design takes a fixed-time "
+                                  "manoeuvre from rest to rest with torque and rate bounds and the effort, rate and jerk "
+                                  "weights; allowed: robust_ranges without those")
 
     def _check_constraints(self, set_: functools.partial) -> None:
         """``constraints`` normalised to PathConstraint objects; the torque's own folded into its bounds."""

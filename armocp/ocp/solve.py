@@ -10,12 +10,13 @@ import time
 from collections.abc import Callable
 
 from .. import _validate
-from ..errors import InvalidType
+from ..errors import InvalidArgument, InvalidType
 from ..inputs import TorqueInput
 from ..model import ArmModel
 from .collocation import BASES, solve_collocation
 from .options import SolverOptions
 from .problem import Collocation, RestToRest, SingleShooting
+from .ranges import solve_range
 from .result import ConstraintCheck, OcpResult, Status
 from .shooting import solve_single_shooting
 from .verification import check_constraints, richer_model, verify_richer
@@ -78,7 +79,8 @@ def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst
 def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting | None = None, *,
                        options: SolverOptions | None = None, coast: float = 5.0,
                        initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
-                       verify_result: bool = True, richer_modes: int = 2) -> OcpResult:
+                       verify_result: bool = True, richer_modes: int = 2,
+                       range_points: int | None = None) -> OcpResult:
     """Solve a rest-to-rest problem and verify the torque by re-simulation, on the design model and on a richer one.
 
     Parameters
@@ -101,6 +103,9 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
         Re-simulate the torque (on the design model, the robust models and the richer model).
     richer_modes : int
         Modes the richer model adds to the design model's (0: no richer verification).
+    range_points : int, optional
+        A range design (``problem.robust_ranges``): points per axis of the grid it is verified on (default
+        :meth:`RestToRest.range_grid`'s: 41 for one parameter, 11 for two).
 
     Returns
     -------
@@ -125,7 +130,7 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
     """
     if not isinstance(problem, RestToRest):
         raise InvalidType(f"problem must be a RestToRest, got {type(problem).__name__}")
-    method = method if method is not None else default_method(problem)
+    method = method if method is not None else (SingleShooting() if problem.robust_ranges else default_method(problem))
     richer_modes = _validate.integer("richer_modes", richer_modes, low=0, high=20)
     # checked here for every method (single shooting reads neither base nor a warm start)
     if options is not None:
@@ -137,6 +142,12 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
 
     options = options if options is not None else SolverOptions()
+    if problem.robust_ranges:
+        if not isinstance(method, SingleShooting):
+            raise InvalidArgument(f"method={method!r} with robust_ranges: a range design takes single shooting's torque "
+                                  "grid and step; allowed: method=None or SingleShooting(...)")
+        return solve_range(problem, options=options, coast=coast, richer_modes=richer_modes,
+                           verify_result=verify_result, check_points=range_points, intervals=method.intervals)
     t_start = time.perf_counter()
 
     def solve(pr: RestToRest, guess: OcpResult | TorqueInput | None) -> OcpResult:

@@ -1,0 +1,615 @@
+"""Robust designs over a range of an uncertain parameter (``RestToRest.robust_ranges``), verified over it.
+
+A torque that brings the arm to rest for listed models notches those models; between them the residual rises.
+A range design answers for the range: an exchange (semi-infinite) loop
+
+1. solves the robust design on a few points of the range (its ends or corners and the design model's value):
+   the terminal state of the design model at each point, z_j(v) = F_j + S_j v + delta_j, with S_j the linearised
+   free-hub arm's sensitivity to the torque's jerks v (single shooting's torque grid and step,
+   :mod:`.shooting.linear_step`) and delta_j the nonlinear remainder, measured by simulating the full model at
+   the points simulated so far ("anchors") and interpolated between them; the residuals of every point are
+   summed (the stiff vibration weight of single shooting), the design model's rigid-body end conditions exact;
+   the richer model's extra modes (``richer_modes``) at each point enter by their linear prediction;
+2. predicts the residual at every point of a fine grid of the range from the same linear models (a matrix
+   exponential per point, no simulation), the worst point confirmed by a simulation (it becomes an anchor);
+3. adds the worst point and solves again from the last torque, until the predicted and the simulated worst are
+   below the bar (``range_tolerance``), or the rounds or ``max_time`` run out;
+
+and the torque is then verified by re-simulation (:func:`~.verification.verify`, CVODES at rtol 1e-10 through the
+coast) at every point of the check grid (:meth:`RestToRest.range_grid`), on the design modes and on the richer
+model: :class:`~.result.RangeCheck`.
+
+The linear models over a box of "rigidity", "tip_mass", "base_stiffness" (and "damping" alone) are interpolated
+from the exact linearisations at the box's corners, exact for matrices M, D, K affine in each parameter (the
+stiffness is linear in EI and in the base's springs, the mass in the payload); the interpolation is checked
+against the design model's own linearisation, and where it does not hold (a setting angle, damping beside
+another parameter) each point's model is built and linearised.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from ..errors import IntegrationError, InvalidArgument
+from ..inputs import PiecewiseQuadraticTorque
+from ..model import ArmModel
+from ..simulation import simulate
+from .options import SolverOptions
+from .problem import RestToRest
+from .result import OcpResult, RangeCheck, Status
+from .shooting.linear_step import (
+    _bound_rows,
+    _objective,
+    _psd_sqrt,
+    _sensitivity,
+    _Step,
+    _terminal,
+    _torque_maps,
+    default_intervals,
+    jerk_unit,
+    torque_knots,
+)
+from .verification import richer_model, verify
+
+__all__ = ["solve_range", "SEARCH_POINTS", "RANGE_ROUNDS", "RANGE_MARGIN"]
+
+#: points per axis of the grid the loop searches for the worst point (1, 2, 3+ parameters)
+SEARCH_POINTS = (81, 11, 5)
+#: rounds of the exchange loop at most
+RANGE_ROUNDS = 25
+#: the loop stops when the predicted worst (root-sum over the modes' amplitudes, an upper bound of the largest
+#: tip deflection over the coast) and the simulated worst are below RANGE_MARGIN x the tolerance
+RANGE_MARGIN = 0.7
+#: the least-squares weight of a design point's modal amplitudes, per um^2 against the O(1) objective: a residual
+#: of 1e-4 um costs as much as the smooth manoeuvre's jerk (measured: single shooting's 1e10 makes sub-nm gains at
+#: neighbouring points worth a torque ten times larger, and the remainders measured at other torques then part;
+#: 1e6 and 1e8 both hold EI +- 20 % on one and on five modes, 1e8 in fewer rounds)
+RANGE_WEIGHT = 1e8
+#: the degree of the polynomial fit of the nonlinear remainder over one parameter at most
+DELTA_DEGREE = 3
+#: points added per round at most (the worst predicted, and others above the bar apart from it), and how far apart
+RANGE_ADD, RANGE_SEPARATION = 1, 0.1
+#: the integrator's tolerances of every simulation of a range design (the verification's, armocp.report.replay)
+CHECK_RTOL, CHECK_ATOL = 1e-10, 1e-13
+#: relative agreement of the interpolated linear matrices with the design model's own that lets them stand in
+#: for each point's linearisation
+AFFINE_TOLERANCE = 1e-9
+
+
+# ----------------------------------------------------------------------------- linear models over the range
+@dataclasses.dataclass
+class _Lin:
+    """The linearised free-hub arm at rest (hub-fixed frame): single shooting's ``_Linear`` from M, D, K."""
+
+    A: NDArray
+    B: NDArray
+    n: int
+    i_phi: int
+    Qr: NDArray
+    frequencies: NDArray
+
+
+def _lin_from(model: ArmModel, M: NDArray, D: NDArray, K: NDArray) -> _Lin:
+    n = model.n_dof
+    bq = np.asarray(model.input_matrix, dtype=float).ravel()
+    Minv_K, Minv_D, Minv_b = np.split(np.linalg.solve(M, np.column_stack([K, D, bq])), [n, 2 * n], axis=1)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv_K, -Minv_D]])
+    B = np.r_[np.zeros(n), Minv_b.ravel()][:, None]
+    lam, Phi = scipy.linalg.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+    flexible = lam > 1e-9 * lam.max()
+    w = np.sqrt(lam[flexible])
+    Phi = Phi[:, flexible]
+    tip = model.params.length * (model.tip_values @ Phi[model.i_q]) / 1e-6      # um per unit modal coordinate
+    rows = Phi.T @ M
+    Qr = np.vstack([np.hstack([tip[:, None] * rows, np.zeros_like(rows)]),
+                    np.hstack([np.zeros_like(rows), (tip / w)[:, None] * rows])])
+    return _Lin(A=A, B=B, n=n, i_phi=model.i_theta, Qr=Qr, frequencies=w)
+
+
+class _Family:
+    """The linear models of one model (the design model, or the richer one) at the points of the range."""
+
+    def __init__(self, problem: RestToRest, extra: int) -> None:
+        self.problem, self.extra = problem, extra
+        self.keys = tuple(problem.robust_ranges)
+        nominal = self._model({})
+        self.meta = nominal
+        axes = [sorted({lo, hi}) for lo, hi in problem.robust_ranges.values()]
+        self.axes = axes
+        self.corners = {c: self._model(dict(zip(self.keys, c))).linear_matrices() for c in itertools.product(*axes)}
+        exact = nominal.linear_matrices()
+        guess = self._interpolated(tuple(problem.range_nominal(k) for k in self.keys))
+        scale = [max(np.abs(m).max(), 1e-300) for m in exact]
+        self.affine = all(np.abs(g - e).max() <= AFFINE_TOLERANCE * s for g, e, s in zip(guess, exact, scale))
+
+    def _model(self, point: Mapping[str, float]) -> ArmModel:
+        m = self.problem.range_model(point)
+        return richer_model(m, self.extra) if self.extra else m
+
+    def _interpolated(self, values: tuple[float, ...]) -> tuple[NDArray, ...]:
+        weights: list[list[tuple[float, float]]] = []
+        for ax, v in zip(self.axes, values):
+            if len(ax) == 1:
+                weights.append([(ax[0], 1.0)])
+            else:
+                s = (v - ax[0]) / (ax[1] - ax[0])
+                weights.append([(ax[0], 1.0 - s), (ax[1], s)])
+        out = None
+        for combo in itertools.product(*weights):
+            c = tuple(x for x, _ in combo)
+            w = math.prod(wt for _, wt in combo)
+            mats = self.corners[c]
+            out = [w * m for m in mats] if out is None else [o + w * m for o, m in zip(out, mats)]
+        return tuple(out)
+
+    def lin(self, values: tuple[float, ...]) -> _Lin:
+        """The linear model at a point (values in the keys' order)."""
+        if self.affine:
+            return _lin_from(self.meta, *self._interpolated(values))
+        m = self._model(dict(zip(self.keys, values)))
+        return m.cached("ocp.ranges.linear", lambda: _lin_from(m, *m.linear_matrices()))
+
+
+@dataclasses.dataclass
+class _Point:
+    """One point of the range: the design model's linear terminal map, and the richer model's extra modes'."""
+
+    values: tuple[float, ...]
+    S: NDArray            # (2 n + 2, P) terminal (z, T, T') per unit jerk v
+    target: NDArray       # (2 n,) the terminal state to reach (hub-fixed frame)
+    Qr: NDArray           # (2 m, 2 n) modal tip amplitudes [um]
+    S_ext: NDArray        # (2 n_r, P) the richer model's terminal state per unit v
+    target_ext: NDArray   # (2 n_r,)
+    Qr_ext: NDArray       # (2 m_e, 2 n_r) the extra modes' tip amplitudes [um]
+
+    def residual(self, v: NDArray, delta: NDArray) -> NDArray:
+        """The design model's terminal residual (2 n,) under v, the nonlinear remainder ``delta`` added."""
+        return self.S[:-2] @ v + delta - self.target
+
+    def amplitudes(self, v: NDArray, delta: NDArray) -> tuple[float, float]:
+        """Predicted residual tip amplitude [m] of the design modes, and of the richer model's extra modes: each
+        the sum over its modes' amplitudes (an upper bound of the largest tip deflection over the coast)."""
+        return (_modal_sum(self.Qr @ self.residual(v, delta)),
+                _modal_sum(self.Qr_ext @ (self.S_ext @ v - self.target_ext)) if self.Qr_ext.size else 0.0)
+
+
+def _modal_sum(a: NDArray) -> float:
+    """Sum of the modes' amplitudes [m] from rows (positions, then rates) in um."""
+    m = a.size // 2
+    return float(np.sum(np.hypot(a[:m], a[m:]))) * 1e-6
+
+
+# ----------------------------------------------------------------------------- the loop
+class _RangeDesign:
+    """One range design: the torque grid, the linear models over the search grid, the exchange loop."""
+
+    def __init__(self, problem: RestToRest, *, options: SolverOptions, coast: float, richer_modes: int,
+                 search_points: int | None, intervals: int | None = None) -> None:
+        self.t0 = time.perf_counter()
+        self.problem, self.options, self.coast, self.richer_modes = problem, options, coast, richer_modes
+        model, tf = problem.model, problem.duration
+        self.keys = tuple(problem.robust_ranges)
+        self.P = intervals or default_intervals(model)
+        self.knots = torque_knots(tf, self.P)
+        self.h = np.diff(self.knots)
+        self.u_n = jerk_unit(problem)
+        Lt, Ld = _torque_maps(self.h)
+        Hr, c = _objective(problem, self.h, Lt=Lt, Ld=Ld, u_n=self.u_n)
+        if not np.any(c):
+            Hr, c = _psd_sqrt(Hr.T @ Hr), np.zeros(self.P)
+        self.Hr, self.c = Hr, c
+        self.L, self.lower, self.upper = _bound_rows(problem, self.h, Lt=Lt, Ld=Ld, u_n=self.u_n)
+        self.design = _Family(problem, 0)
+        self.rich = _Family(problem, richer_modes) if richer_modes else None
+        n = max(1, len(self.keys))
+        count = search_points or SEARCH_POINTS[min(n, len(SEARCH_POINTS)) - 1]
+        self.search = [tuple(p.values()) for p in problem.range_grid(count)]
+        nominal = tuple(problem.range_nominal(k) for k in self.keys)
+        if nominal not in self.search:
+            self.search.append(nominal)
+        self.nominal = nominal
+        self.points: dict[tuple[float, ...], _Point] = {}
+        for v in self.search:
+            self.points[v] = self._point(v)
+        lo = np.array([r[0] for r in problem.robust_ranges.values()])
+        hi = np.array([r[1] for r in problem.robust_ranges.values()])
+        self.lo, self.span = lo, np.where(hi > lo, hi - lo, 1.0)
+        self.anchors: dict[tuple[float, ...], NDArray] = {}     # point -> measured nonlinear remainder
+        self._fit: tuple | None = None                          # the remainders' fit over the anchors
+        self.ends: dict[tuple[float, ...], tuple[NDArray, NDArray]] = {}  # point -> (jerks, simulated end state)
+        self.t_build = time.perf_counter() - self.t0
+
+    def _point(self, values: tuple[float, ...]) -> _Point:
+        problem, model = self.problem, self.problem.model
+        lin = self.design.lin(values)
+        S = _sensitivity(lin, self.h) * self.u_n
+        target = _terminal(model, problem.x_final)
+        if self.rich is not None:
+            rich = self.rich.meta
+            lr = self.rich.lin(values)
+            S_ext = _sensitivity(lr, self.h)[:-2] * self.u_n
+            x_final = np.zeros(rich.n_states)
+            x_final[rich.i_theta] = problem.angle
+            target_ext = _terminal(rich, x_final)
+            f0 = lin.frequencies
+            new = np.array([j for j, w in enumerate(lr.frequencies) if f0.size == 0 or np.min(np.abs(f0 - w)) > 0.1 * w],
+                           int)
+            m = lr.frequencies.size
+            Qr_ext = lr.Qr[np.r_[new, m + new]]
+        else:
+            S_ext, target_ext, Qr_ext = np.zeros((0, self.P)), np.zeros(0), np.zeros((0, 0))
+        return _Point(values=values, S=S, target=target, Qr=lin.Qr, S_ext=S_ext, target_ext=target_ext, Qr_ext=Qr_ext)
+
+    # the nonlinear remainder
+    def _torque(self, v: NDArray) -> PiecewiseQuadraticTorque:
+        return PiecewiseQuadraticTorque(self.knots, 0.0, 0.0, v * self.u_n)
+
+    def _simulate(self, values: tuple[float, ...], v: NDArray) -> NDArray:
+        """The full design model at the point under v: its measured terminal state less the linear prediction
+        (the state kept in ``ends`` for the check, with the torque it is of)."""
+        model = self.problem.range_model(dict(zip(self.keys, values)))
+        tf = self.problem.duration
+        tr = simulate(model, self._torque(v), tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL)
+        self.ends[values] = (v.copy(), tr.x[:, -1])
+        z = _terminal(model, tr.x[:, -1])
+        return z - self.points[values].S[:-2] @ v
+
+    def _measure(self, values: Sequence[tuple[float, ...]], v: NDArray) -> None:
+        values = list(values)
+        t_sim = time.perf_counter()
+        if len(values) > 1:
+            with ThreadPoolExecutor(2, thread_name_prefix="armocp-range") as pool:
+                deltas = list(pool.map(lambda p: self._simulate(p, v), values))
+        else:
+            deltas = [self._simulate(p, v) for p in values]
+        if self.options.verbose:             # the live log of --verbose, as single shooting's
+            print(f"range design: simulated {len(values)} point(s) in {time.perf_counter() - t_sim:.2f} s",
+                  file=sys.stderr, flush=True)
+        self.anchors.update(zip(values, deltas))
+        self._fit = None
+
+    def _delta(self, values: tuple[float, ...]) -> NDArray:
+        """The nonlinear remainder at a point, from the smooth fit over the anchors (:meth:`_deltas`)."""
+        return self._deltas([values])[0]
+
+    def _deltas(self, values: Sequence[tuple[float, ...]]) -> NDArray:
+        """The nonlinear remainder at points, fitted over the anchors by a polynomial of the parameters (scaled to
+        a unit box) by least squares: degree up to :data:`DELTA_DEGREE` (1 parameter) or 2 (several), at most the
+        anchors less one. A smooth fit, not an interpolation: remainders measured at the torques of earlier rounds
+        differ a little from today's, and two neighbouring points given inconsistent remainders would ask the
+        least squares for a torque large enough to part them by the small difference of their sensitivities."""
+        keys = list(self.anchors)
+        if self._fit is None or self._fit[0] != keys:
+            D = np.array([self.anchors[k] for k in keys])
+            X = (np.array(keys) - self.lo) / self.span
+            degree = min(len(keys) - 1, DELTA_DEGREE if len(self.keys) == 1 else 2)
+            powers = [c for d in range(degree + 1) for c in itertools.combinations_with_replacement(
+                range(len(self.keys)), d)]
+            F = np.column_stack([np.prod(X[:, list(c)], axis=1) for c in powers])
+            coef = np.linalg.lstsq(F, D, rcond=None)[0]
+            self._fit = (keys, powers, coef)
+        _, powers, coef = self._fit
+        Y = (np.array(values, dtype=float).reshape(len(values), -1) - self.lo) / self.span
+        F = np.column_stack([np.prod(Y[:, list(c)], axis=1) for c in powers])
+        return F @ coef
+
+    # the design on the current points
+    def _solve(self, design: list[tuple[float, ...]], v: NDArray) -> tuple[NDArray, str]:
+        """The jerks of least objective plus the summed squared modal amplitudes of the design points (weight
+        :data:`RANGE_WEIGHT`; the richer model's extra modes at each point too), the design model's rigid-body
+        end conditions and T, T' at the end exact, the remainders fixed: single shooting's least-squares step
+        (:class:`~.shooting.linear_step._Step`) from v."""
+        pts = [self.points[p] for p in design]
+        nominal = self.points[self.nominal]
+        n = nominal.target.size // 2
+        i_phi = self.problem.model.i_theta
+        r = np.concatenate([nominal.residual(v, self._delta(self.nominal))]
+                           + [pt.residual(v, self._delta(p)) for p, pt in zip(design, pts)]
+                           + [pt.S_ext @ v - pt.target_ext for pt in pts] + [nominal.S[-2:] @ v])
+        S = np.vstack([nominal.S[:-2]] + [pt.S[:-2] for pt in pts] + [pt.S_ext for pt in pts] + [nominal.S[-2:]])
+        exact = np.array([i_phi, n + i_phi, S.shape[0] - 2, S.shape[0] - 1])
+        w = math.sqrt(RANGE_WEIGHT)
+        Qr = scipy.linalg.block_diag(np.zeros((0, 2 * n)), *[w * pt.Qr for pt in pts],
+                                     *[w * pt.Qr_ext if pt.Qr_ext.size else np.zeros((0, pt.S_ext.shape[0]))
+                                       for pt in pts])
+        step = _Step(Hr=self.Hr, c=self.c, Qr=Qr, exact=exact, L=self.L, lower=self.lower, upper=self.upper)
+        d, error = step.solve(v, r, S=S)
+        return v + d, error
+
+    def _predict(self, v: NDArray) -> tuple[NDArray, NDArray]:
+        """Predicted residual [m] on the design modes and on the richer model (the extra modes added) at every
+        search point."""
+        deltas = self._deltas(self.search)
+        out_d, out_r = np.empty(len(self.search)), np.empty(len(self.search))
+        for i, p in enumerate(self.search):
+            a_d, a_e = self.points[p].amplitudes(v, deltas[i])
+            out_d[i], out_r[i] = a_d, a_d + a_e
+        return out_d, out_r
+
+    def _initial(self) -> list[tuple[float, ...]]:
+        corners = [tuple(c) for c in itertools.product(*[sorted({lo, hi}) for lo, hi in
+                                                         self.problem.robust_ranges.values()])]
+        out = [self.nominal] + [c for c in corners if c != self.nominal]
+        return list(dict.fromkeys(out))
+
+    def run(self) -> tuple[NDArray, list[tuple[int, float, float]], list[tuple[float, ...]], Status, str]:
+        """The exchange loop: (the jerks, the rounds, the design points, status, message)."""
+        problem, tol = self.problem, self.problem.range_tolerance
+        bar = RANGE_MARGIN * tol
+        design = self._initial()
+        v = np.zeros(self.P)
+        self.anchors = {p: np.zeros(2 * problem.model.n_dof) for p in design}     # the linear design first
+        self._fit = None
+        v, error = self._solve(design, v)
+        if error:
+            return v, [], design, Status.FAILED, f"the first step's QP failed: {error}"
+        self.anchors, self._fit = {}, None
+        self._measure(design, v)
+        rounds: list[tuple[int, float, float]] = []
+        best = (math.inf, v, list(design))
+        status, message, repeats = Status.NOT_CONVERGED, f"{RANGE_ROUNDS} rounds without the worst reaching the bar", 0
+        for k in range(RANGE_ROUNDS):
+            v, error = self._solve(design, v)
+            if error:
+                status, message = Status.FAILED, f"the QP of round {k + 1} failed: {error}"
+                break
+            worst = self._pick(self._worst(v), design, bar)
+            self._measure(worst, v)                     # the worst points simulated at this torque
+            fresh = set(worst)
+            pred = self._worst(v)
+            w_pred = float(np.max(pred))
+            w_meas = max(self.points[p].amplitudes(v, self.anchors[p])[0] for p in worst)
+            if w_pred <= bar and w_meas <= bar:
+                # every anchor again at this torque: the remainders the prediction interpolates, all current
+                self._measure([a for a in self.anchors if a not in fresh], v)
+                fresh = set(self.anchors)
+                pred = self._worst(v)
+                w_pred = float(np.max(pred))
+            rounds.append((len(design), w_pred, w_meas))
+            if self.options.verbose:
+                print(f"range design, round {k + 1}: {len(design)} points, predicted worst {w_pred:.3g} m, simulated "
+                      f"worst {w_meas:.3g} m", file=sys.stderr, flush=True)
+            if max(w_pred, w_meas) < best[0] and fresh == set(self.anchors):
+                best = (max(w_pred, w_meas), v, list(design))
+            if w_pred <= bar and w_meas <= bar:
+                status, message = Status.SOLVED, (f"the range design settled after {k + 1} rounds on {len(design)} "
+                                                  f"points (predicted worst {w_pred:.3g} m)")
+                best = (w_pred, v, list(design))
+                break
+            if time.perf_counter() - self.t0 > self.options.max_time:
+                status, message = Status.TIME_LIMIT, (f"max_time = {self.options.max_time:g} s reached after {k + 1} "
+                                                      "rounds")
+                break
+            new = [p for p in self._pick(pred, design, bar) if p not in design]
+            if not new:
+                repeats += 1
+                if repeats >= 3:
+                    status, message = Status.NOT_CONVERGED, (
+                        f"the worst points are design points already after {k + 1} rounds: no torque of {self.P} "
+                        f"pieces found that brings the range lower in {problem.duration:g} s")
+                    break
+                self._measure([a for a in design if a not in fresh], v)     # a re-solve with current remainders
+                continue
+            design += new
+        if not math.isfinite(best[0]):          # no round measured every anchor at its torque: the last stands
+            best = (math.inf, v, list(design))
+        _, v, design = best
+        if not np.array_equal(v, self.ends.get(self.nominal, (None,))[0]):
+            self._measure(list(self.anchors), v)     # the check reuses the design model's end states at this torque
+        return v, rounds, design, status, message
+
+    def _pick(self, pred: NDArray, design: list[tuple[float, ...]], bar: float) -> list[tuple[float, ...]]:
+        """The search points of the largest predicted residual: the worst, and up to RANGE_ADD - 1 more above
+        the bar, each at least RANGE_SEPARATION (in the range scaled to a unit box) from those picked before."""
+        order = np.argsort(pred)[::-1]
+        picked: list[tuple[float, ...]] = []
+        for i in order:
+            if len(picked) >= RANGE_ADD or (picked and pred[i] <= bar):
+                break
+            p = self.search[int(i)]
+            x = (np.array(p) - self.lo) / self.span
+            if all(np.max(np.abs(x - (np.array(q) - self.lo) / self.span)) >= RANGE_SEPARATION for q in picked):
+                picked.append(p)
+        return picked
+
+    def _worst(self, v: NDArray) -> NDArray:
+        """The predicted residual [m] on the design modes at every search point."""
+        return self._predict(v)[0]
+
+    def _where(self, values: tuple[float, ...]) -> str:
+        return ", ".join(f"{k} = {x:.4g}" for k, x in zip(self.keys, values))
+
+
+def solve_range(problem: RestToRest, *, options: SolverOptions | None = None, coast: float = 5.0,
+                richer_modes: int = 2, verify_result: bool = True, check_points: int | None = None,
+                search_points: int | None = None, intervals: int | None = None) -> OcpResult:
+    """A torque that holds ``problem.range_tolerance`` over ``problem.robust_ranges``, verified on a grid of them.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        With ``robust_ranges``; from rest to rest, without path constraints.
+    options : SolverOptions, optional
+        ``max_time`` bounds the exchange loop.
+    coast : float
+        Coast of the verification [s].
+    richer_modes : int
+        Modes the richer model adds (its extra modes enter the design by their linear prediction).
+    verify_result : bool
+        Re-simulate the torque on the check grid.
+    check_points : int, optional
+        Points per axis of the check grid (default :meth:`RestToRest.range_grid`'s).
+    search_points : int, optional
+        Points per axis of the grid searched for the worst point (default :data:`SEARCH_POINTS`).
+    intervals : int, optional
+        Torque pieces (default single shooting's, :func:`~.shooting.linear_step.default_intervals`).
+
+    Returns
+    -------
+    OcpResult
+        ``range_check`` the grid's verified residuals; ``verification`` and ``richer`` the design model's and the
+        richer model's at the design model's value; ``stats["range_rounds"]`` per round (design points, predicted
+        worst [m], simulated worst [m]); status ``solved`` only when the check meets the bar on the design modes.
+
+    Raises
+    ------
+    InvalidArgument
+        A problem without ranges, or with what a range design does not take.
+    """
+    if not problem.robust_ranges:
+        raise InvalidArgument("robust_ranges={}: a range design needs a range; allowed: e.g. {'rigidity': (0.8, 1.2)}")
+    _refuse(problem)
+    options = options or SolverOptions()
+    t0 = time.perf_counter()
+    loop = _RangeDesign(problem, options=options, coast=coast, richer_modes=richer_modes, search_points=search_points,
+                        intervals=intervals)
+    try:
+        v, rounds, design, status, message = loop.run()
+    except IntegrationError as err:
+        v, rounds, design = np.zeros(loop.P), [], loop._initial()
+        status, message = Status.FAILED, f"a simulation of the range design failed: {err}"
+    torque = loop._torque(v)
+    tf = problem.duration
+    t_solve = time.perf_counter() - t0
+    stats = {"method": f"range design (exchange loop, single shooting's {loop.P} torque pieces)",
+             "iterations": len(rounds), "construction_time": loop.t_build, "solve_time": t_solve - loop.t_build,
+             "intervals": loop.P, "final_time": tf, "angle": problem.angle,
+             "base_in_nlp": "flexible" if not problem.model.rigid_base else "rigid",
+             "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * loop.P + 1))).max()),
+             "range_rounds": rounds}
+    ver = rich_ver = None
+    check = None
+    rich_modes: tuple[int, ...] = ()
+    if verify_result:
+        t2 = time.perf_counter()
+        check, ver, rich_ver, rich_modes = _check(loop, torque, v, design, coast=coast, points=check_points)
+        stats["verification_time"] = time.perf_counter() - t2
+        if status == Status.SOLVED and not check.met_design:
+            status = Status.NOT_CONVERGED
+        verdict = _verdict(check, status, problem, rich_modes)
+        message = f"{message}; {verdict}" if message else verdict
+    stats["range_time"] = time.perf_counter() - t0
+    knots = loop.knots
+    x = (np.array([np.interp(knots, ver.trajectory.t, row) for row in ver.trajectory.x]) if ver is not None
+         else np.full((problem.model.n_states, knots.size), np.nan))
+    robust = tuple(verify(dataclasses.replace(problem, model=m, robust_models=(), robust_ranges={}), torque, coast=coast)
+                   for m in problem.robust_models) if verify_result else ()
+    cost = 0.5 * float(np.sum((loop.Hr @ v + loop.c) ** 2))
+    return OcpResult(status=status, message=message, cost=cost, torque=torque, t=knots, x=x, stats=stats,
+                     verification=ver, robust=robust, richer=rich_ver, richer_modes=rich_modes, range_check=check)
+
+
+def _where(check: RangeCheck, residual: NDArray) -> str:
+    i = int(np.nanargmax(residual))
+    return ", ".join(f"{k} = {x:.4g}" for k, x in zip(check.parameters, check.points[i]))
+
+
+def _verdict(check: RangeCheck, status: Status, problem: RestToRest, rich_modes: tuple[int, ...]) -> str:
+    """What the check found, in words: the worst residual and where, on the design modes and the richer model."""
+    tol, tf = check.tolerance, problem.duration
+    n = check.points.shape[0]
+    design = f"{check.worst_design:.3g} m at {_where(check, check.residual)}"
+    if status != Status.SOLVED:
+        return (f"no torque found that holds the bar {tol:.3g} m over the range in {tf:g} s: the best worst-case "
+                f"residual, verified at {n} points of the range, {check.worst:.3g} m at "
+                + ", ".join(f"{k} = {x:.4g}" for k, x in check.worst_point.items())
+                + f" (design modes {check.worst_design:.3g} m"
+                + (f", richer model {check.worst_richer:.3g} m)" if rich_modes else ")"))
+    text = f"verified at {n} points of the range: worst residual on the design modes {design}, within {tol:.3g} m"
+    if rich_modes:
+        modes = ", ".join(map(str, rich_modes))
+        rich = f"{check.worst_richer:.3g} m at {_where(check, check.residual_richer)}"
+        text += (f"; on the richer model (modes {modes}) {rich}" + ("" if check.met else
+                 ", above the bar: the design modes do not hold it on the arm, design on more modes"))
+    return text
+
+
+def _refuse(problem: RestToRest) -> None:
+    what = []
+    if problem.constraints:
+        what.append("path constraints")
+    if not problem.from_rest or not problem.to_rest:
+        what.append("a start or an end other than rest")
+    if not problem.zero_end_torque:
+        what.append("zero_end_torque=False")
+    for k in ("vibration", "motor_energy", "time"):
+        if problem.objective.get(k, 0.0):
+            what.append(f"a {k!r} weight")
+    if problem.model.formulation != "derived":
+        what.append("the printed equations")
+    if what:
+        raise InvalidArgument(f"robust_ranges={problem.robust_ranges!r} with {', '.join(what)}: a range design takes a "
+                              "fixed-time manoeuvre from rest to rest with torque and rate bounds and the effort, rate "
+                              "and jerk weights; allowed: robust_ranges without those")
+
+
+def _coast_residual(model: ArmModel, lin: _Lin, x_end: NDArray, *, coast: float, rate: float = 200.0) -> float:
+    """The largest |tip deflection| [m] over the coast from the state ``x_end`` at the end of the manoeuvre, by
+    the linearised free-hub arm (exact for the free vibration that an amplitude of um leaves: its geometric
+    nonlinearity is of the order of the amplitude over the arm's length), sampled as :func:`armocp.report.replay`
+    samples it (``rate`` per second, the end of the manoeuvre included)."""
+    z = _terminal(model, x_end)
+    steps = int(rate * coast)
+    E = scipy.linalg.expm(lin.A * (1.0 / rate))
+    c = np.zeros(z.size)
+    c[model.i_q] = model.params.length * model.tip_values
+    # the tip row propagated backwards: tip(t_k) = c' E^k z, k = 0 .. steps
+    Z = np.empty((z.size, steps + 1))
+    Z[:, 0] = z
+    for k in range(steps):
+        Z[:, k + 1] = E @ Z[:, k]
+    return float(np.max(np.abs(c @ Z)))
+
+
+def _check(loop: _RangeDesign, torque: PiecewiseQuadraticTorque, v: NDArray, design: list[tuple[float, ...]], *,
+           coast: float, points: int | None) -> tuple[RangeCheck, object, object, tuple[int, ...]]:
+    """The torque checked at every point of the check grid, on the design modes and on the richer model: each
+    point's full model simulated over the manoeuvre (CVODES, rtol 1e-10 as the verification), the coast from its
+    end by the linearised arm (:func:`_coast_residual`); at the design model's value the full verification
+    (:func:`~.verification.verify`, the coast simulated too) besides."""
+    problem, richer_modes = loop.problem, loop.richer_modes
+    tf = problem.duration
+    grid = problem.range_grid(points)
+    keys = tuple(problem.robust_ranges)
+
+    def run(case: tuple[dict[str, float], bool]) -> float:
+        point, rich = case
+        values = tuple(point[k] for k in keys)
+        family = loop.rich if rich else loop.design
+        m = problem.range_model(point)
+        if rich:
+            m = richer_model(m, richer_modes)
+        end = loop.ends.get(values)
+        if not rich and end is not None and np.array_equal(end[0], v):
+            x_end = end[1]                       # simulated by the loop with this very torque
+        else:
+            x_end = simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL).x[:, -1]
+        return _coast_residual(m, family.lin(values), x_end, coast=coast)
+
+    cases = [(p, False) for p in grid] + ([(p, True) for p in grid] if loop.rich is not None else [])
+    plain = dataclasses.replace(problem, robust_models=(), robust_ranges={})
+    with ThreadPoolExecutor(2, thread_name_prefix="armocp-range-check") as pool:
+        nominal = [pool.submit(verify, plain, torque, coast=coast)]
+        if loop.rich is not None:
+            nominal.append(pool.submit(verify, plain.on_model(loop.rich.meta), torque, coast=coast))
+        res_all = list(pool.map(run, cases))
+        vers = [f.result() for f in nominal]
+    n = len(grid)
+    res = np.array(res_all[:n])
+    res_r = np.array(res_all[n:]) if loop.rich is not None else np.full(n, np.nan)
+    ver = vers[0]
+    rich_ver = vers[1] if loop.rich is not None else None
+    rich_modes = loop.rich.meta.modes if loop.rich is not None else ()
+    pts = np.array([[p[k] for k in keys] for p in grid])
+    check = RangeCheck.from_residuals(keys, pts, res, res_r, problem.range_tolerance, np.array(design))
+    return check, ver, rich_ver, rich_modes
