@@ -1,4 +1,4 @@
-"""Input shapers (ZV, ZVD, extra-insensitive) designed on the model's first flexible mode.
+"""Input shapers (ZV, ZVD, ZVDD, extra-insensitive) designed on the model's first flexible mode.
 
 A shaper is a train of impulses (amplitudes A_i summing to 1 at times t_i); the shaped torque is
 sum A_i T(t - t_i). Designed on the linearised free-hub first mode at rest (frequency omega,
@@ -18,7 +18,7 @@ from .errors import InvalidArgument
 from .inputs import TorqueInput
 from .model import ArmModel
 
-__all__ = ["first_mode", "zv", "zvd", "ei", "ShapedTorque", "shaped_torque"]
+__all__ = ["first_mode", "zv", "zvd", "zvdd", "ei", "ShapedTorque", "shaped_torque"]
 
 
 def first_mode(model: ArmModel) -> tuple[float, float]:
@@ -103,6 +103,36 @@ def zvd(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
     half, K = _damped(omega, zeta)
     A = np.array([1.0, 2 * K, K**2]) / (1.0 + K) ** 2
     return A, np.array([0.0, half, 2 * half])
+
+
+def zvdd(omega: float, zeta: float = 0.0) -> tuple[NDArray, NDArray]:
+    """Zero-vibration-derivative-derivative shaper: (1, 3K, 3K^2, K^3)/(1 + K)^3 at 0, 1, 2, 3 half damped periods.
+
+    The residual and its first two derivatives with respect to the frequency vanish at ``omega``: flatter
+    (more insensitive to the frequency) than ZVD, one half period longer.
+
+    Parameters
+    ----------
+    omega : float
+        Natural frequency of the mode to cancel [rad/s], > 0.
+    zeta : float
+        Its damping ratio, in [0, 1).
+
+    Returns
+    -------
+    amplitudes : ndarray, shape (4,)
+        Impulse amplitudes (dimensionless), summing to 1.
+    times : ndarray, shape (4,)
+        Impulse times [s], the first at 0.
+
+    Raises
+    ------
+    InvalidArgument
+        ``omega`` not finite and > 0, or ``zeta`` not in [0, 1).
+    """
+    half, K = _damped(omega, zeta)
+    A = np.array([1.0, 3 * K, 3 * K**2, K**3]) / (1.0 + K) ** 3
+    return A, half * np.arange(4.0)
 
 
 def ei(omega: float, zeta: float = 0.0, V: float = 0.05) -> tuple[NDArray, NDArray]:
@@ -201,20 +231,20 @@ def shaped_torque(model: ArmModel, torque: TorqueInput, kind: str = "zv") -> Sha
         The shaper is designed on its first flexible mode (:func:`first_mode`).
     torque : TorqueInput
         The torque to shape [N m].
-    kind : {"zv", "zvd", "ei"}
-        The shaper (:func:`zv`, :func:`zvd`, :func:`ei` with its default V).
+    kind : {"zv", "zvd", "zvdd", "ei"}
+        The shaper (:func:`zv`, :func:`zvd`, :func:`zvdd`, :func:`ei` with its default V).
 
     Returns
     -------
     ShapedTorque
-        Longer than ``torque`` by one (ZV) or two (ZVD, EI) half damped periods.
+        Longer than ``torque`` by one (ZV), two (ZVD, EI) or three (ZVDD) half damped periods.
 
     Raises
     ------
     InvalidArgument
         An unknown ``kind``.
     """
-    shapers = {"zv": zv, "zvd": zvd, "ei": ei}
+    shapers = {"zv": zv, "zvd": zvd, "zvdd": zvdd, "ei": ei}
     kind = _validate.choice("kind", kind, shapers)
     w, z = first_mode(model)
     A, t = shapers[kind](w, z)

@@ -140,3 +140,20 @@ def test_a_range_design_refuses_collocation(model):
 def test_a_range_design_refuses_what_it_does_not_take(model, extra):
     with pytest.raises(InvalidArgument, match="robust_ranges"):
         RestToRest(model, ANGLE, DURATION, robust_ranges={"rigidity": (0.9, 1.1)}, **extra)
+
+
+def test_zvdd_cancels_its_frequency_to_third_order():
+    """The undamped residual |sum A_i exp(i w t_i)| of ZVDD vanishes at its frequency with two derivatives: it
+    grows as the cube of the frequency error (ZVD's as the square)."""
+    from armocp.shaping import zvd, zvdd
+
+    w = 20.0
+
+    def residual(shaper, ratio: float) -> float:
+        A, t = shaper(w)
+        return abs(np.sum(A * np.exp(1j * ratio * w * t)))
+
+    A, t = zvdd(w)
+    assert A.sum() == pytest.approx(1.0) and t[0] == 0.0 and residual(zvdd, 1.0) < 1e-12
+    assert residual(zvdd, 1.02) / residual(zvdd, 1.01) == pytest.approx(8.0, rel=0.05)
+    assert residual(zvd, 1.02) / residual(zvd, 1.01) == pytest.approx(4.0, rel=0.05)

@@ -40,6 +40,7 @@ from .problem import RestToRest as RestToRest
 from .problem import SingleShooting as SingleShooting
 from .problem import cycloid_duration as cycloid_duration
 from .problem import start_state as start_state
+from .ranges import check_range as check_range
 from .result import STATS_KEYS as STATS_KEYS
 from .result import ConstraintCheck as ConstraintCheck
 from .result import OcpResult as OcpResult
@@ -58,4 +59,4 @@ __all__ = ["RestToRest", "Collocation", "OcpResult", "Verification", "PiecewiseQ
            "cycloid_duration", "OBJECTIVES", "UNRESOLVED_OMEGA_H", "BASES", "SolverOptions", "Status", "STATS_KEYS",
            "SingleShooting", "default_method", "richer_model", "solve_converged",
            "default_method_for", "PathConstraint", "ConstraintCheck", "OUTPUTS", "CONSTRAINT_TOLERANCE",
-           "start_state", "RangeCheck", "RANGE_KEYS"]
+           "start_state", "RangeCheck", "RANGE_KEYS", "check_range"]

@@ -33,7 +33,7 @@ import itertools
 import math
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -41,7 +41,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from ..errors import IntegrationError, InvalidArgument
-from ..inputs import PiecewiseQuadraticTorque
+from ..inputs import PiecewiseQuadraticTorque, TorqueInput
 from ..model import ArmModel
 from ..simulation import simulate
 from .options import SolverOptions
@@ -61,7 +61,7 @@ from .shooting.linear_step import (
 )
 from .verification import richer_model, verify
 
-__all__ = ["solve_range", "SEARCH_POINTS", "RANGE_ROUNDS", "RANGE_MARGIN"]
+__all__ = ["solve_range", "check_range", "SEARCH_POINTS", "RANGE_ROUNDS", "RANGE_MARGIN"]
 
 #: points per axis of the grid the loop searches for the worst point (1, 2, 3+ parameters)
 SEARCH_POINTS = (81, 11, 5)
@@ -571,42 +571,99 @@ def _coast_residual(model: ArmModel, lin: _Lin, x_end: NDArray, *, coast: float,
     return float(np.max(np.abs(c @ Z)))
 
 
-def _check(loop: _RangeDesign, torque: PiecewiseQuadraticTorque, v: NDArray, design: list[tuple[float, ...]], *,
-           coast: float, points: int | None) -> tuple[RangeCheck, object, object, tuple[int, ...]]:
-    """The torque checked at every point of the check grid, on the design modes and on the richer model: each
-    point's full model simulated over the manoeuvre (CVODES, rtol 1e-10 as the verification), the coast from its
-    end by the linearised arm (:func:`_coast_residual`); at the design model's value the full verification
-    (:func:`~.verification.verify`, the coast simulated too) besides."""
-    problem, richer_modes = loop.problem, loop.richer_modes
+def check_range(problem: RestToRest, torque: TorqueInput, *, points: int | None = None, richer_modes: int = 2,
+                coast: float = 5.0) -> RangeCheck:
+    """Any torque's residual over the ranges of a problem: what :func:`~armocp.ocp.solve_rest_to_rest` reports as
+    ``range_check`` for its own, for another torque (a shaped one, a design on listed models).
+
+    At each point of :meth:`RestToRest.range_grid`, the full model (the design modes; the richer model,
+    :func:`~armocp.ocp.richer_model`) is simulated over the manoeuvre (CVODES, rtol 1e-10, as the verification) and
+    the largest |tip deflection| over the coast is taken from its end state by the linearised arm at that point
+    (the free vibration of a residual of um is linear to the order of the amplitude over the arm's length), on the
+    200 per second grid of :func:`armocp.report.replay` from the end of ``problem.duration``.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        With ``robust_ranges``; its ``duration`` is where the coast starts.
+    torque : TorqueInput
+        The torque [N m], zero after ``problem.duration``.
+    points : int, optional
+        Points per axis (default :meth:`RestToRest.range_grid`'s).
+    richer_modes : int
+        Modes the richer model adds (0: the design modes only; ``residual_richer`` is then nan).
+    coast : float
+        Coast [s].
+
+    Returns
+    -------
+    RangeCheck
+        ``design_points`` empty.
+
+    Raises
+    ------
+    InvalidArgument
+        A problem without ``robust_ranges``.
+    """
+    if not problem.robust_ranges:
+        raise InvalidArgument("robust_ranges={}: a range check needs a range; allowed: e.g. {'rigidity': (0.8, 1.2)}")
+    design = _Family(problem, 0)
+    rich = _Family(problem, richer_modes) if richer_modes else None
+    res, res_r, grid = _grid_residuals(problem, torque, design, rich, points=points, coast=coast)
+    keys = tuple(problem.robust_ranges)
+    pts = np.array([[p[k] for k in keys] for p in grid])
+    return RangeCheck.from_residuals(keys, pts, res, res_r, problem.range_tolerance, np.zeros((0, len(keys))))
+
+
+def _grid_residuals(problem: RestToRest, torque: TorqueInput, design: _Family, rich: _Family | None, *,
+                    points: int | None, coast: float,
+                    ends: Callable[[tuple[float, ...]], NDArray | None] = lambda values: None
+                    ) -> tuple[NDArray, NDArray, list[dict[str, float]]]:
+    """The residuals [m] at every point of the check grid on the design modes and on the richer model (nan
+    without one), and the grid; ``ends(values)`` a design model's end state already simulated with this torque."""
     tf = problem.duration
     grid = problem.range_grid(points)
     keys = tuple(problem.robust_ranges)
 
     def run(case: tuple[dict[str, float], bool]) -> float:
-        point, rich = case
+        point, is_rich = case
         values = tuple(point[k] for k in keys)
-        family = loop.rich if rich else loop.design
-        m = problem.range_model(point)
-        if rich:
-            m = richer_model(m, richer_modes)
-        end = loop.ends.get(values)
-        if not rich and end is not None and np.array_equal(end[0], v):
-            x_end = end[1]                       # simulated by the loop with this very torque
-        else:
+        family = rich if is_rich else design
+        m = family._model(point)
+        x_end = None if is_rich else ends(values)
+        if x_end is None:
             x_end = simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL).x[:, -1]
         return _coast_residual(m, family.lin(values), x_end, coast=coast)
 
-    cases = [(p, False) for p in grid] + ([(p, True) for p in grid] if loop.rich is not None else [])
-    plain = dataclasses.replace(problem, robust_models=(), robust_ranges={})
+    cases = [(p, False) for p in grid] + ([(p, True) for p in grid] if rich is not None else [])
     with ThreadPoolExecutor(2, thread_name_prefix="armocp-range-check") as pool:
+        out = list(pool.map(run, cases))
+    n = len(grid)
+    res = np.array(out[:n])
+    res_r = np.array(out[n:]) if rich is not None else np.full(n, np.nan)
+    return res, res_r, grid
+
+
+def _check(loop: _RangeDesign, torque: PiecewiseQuadraticTorque, v: NDArray, design: list[tuple[float, ...]], *,
+           coast: float, points: int | None) -> tuple[RangeCheck, object, object, tuple[int, ...]]:
+    """The loop's torque checked over the range (:func:`_grid_residuals`, reusing the end states the loop simulated
+    with it), and the full verification (:func:`~.verification.verify`, the coast simulated too) at the design
+    model's value, on the design model and on the richer one."""
+    problem = loop.problem
+    keys = tuple(problem.robust_ranges)
+
+    def ends(values: tuple[float, ...]) -> NDArray | None:
+        end = loop.ends.get(values)
+        return end[1] if end is not None and np.array_equal(end[0], v) else None
+
+    plain = dataclasses.replace(problem, robust_models=(), robust_ranges={})
+    with ThreadPoolExecutor(2, thread_name_prefix="armocp-range-verify") as pool:
         nominal = [pool.submit(verify, plain, torque, coast=coast)]
         if loop.rich is not None:
             nominal.append(pool.submit(verify, plain.on_model(loop.rich.meta), torque, coast=coast))
-        res_all = list(pool.map(run, cases))
+        res, res_r, grid = _grid_residuals(problem, torque, loop.design, loop.rich, points=points, coast=coast,
+                                           ends=ends)
         vers = [f.result() for f in nominal]
-    n = len(grid)
-    res = np.array(res_all[:n])
-    res_r = np.array(res_all[n:]) if loop.rich is not None else np.full(n, np.nan)
     ver = vers[0]
     rich_ver = vers[1] if loop.rich is not None else None
     rich_modes = loop.rich.meta.modes if loop.rich is not None else ()
