@@ -326,7 +326,9 @@ class RestToRest:
                 "damping": p.damping_ratio}[key]
 
     def range_model(self, point: Mapping[str, float]) -> ArmModel:
-        """The design model at a point of the range: its modes, formulation and nodes, the parameters changed.
+        """The design model at a point of the range: its modes, formulation, nodes and assumed modes (its
+        ``basis``, so that the points differ by their parameters only: a payload on a range of tip masses does not
+        change the mode shapes), the parameters changed.
 
         Parameters
         ----------
@@ -371,7 +373,7 @@ class RestToRest:
             return self.model
         m = self.model
         key = "ocp.range_model." + repr(sorted(dataclasses.asdict(p).items()))
-        return m.cached(key, lambda: ArmModel(p, m.modes, m.formulation, nodes=m.nodes))
+        return m.cached(key, lambda: ArmModel(p, m.modes, m.formulation, nodes=m.nodes, basis=m.basis))
 
     def range_grid(self, points_per_axis: int | None = None) -> list[dict[str, float]]:
         """The points of a grid over :attr:`robust_ranges`: ``points_per_axis`` equally spaced values of each

@@ -81,9 +81,10 @@ DELTA_DEGREE = 3
 RANGE_ADD, RANGE_SEPARATION = 1, 0.1
 #: the integrator's tolerances of every simulation of a range design (the verification's, armocp.report.replay)
 CHECK_RTOL, CHECK_ATOL = 1e-10, 1e-13
-#: relative agreement of the interpolated linear matrices with the design model's own that lets them stand in
-#: for each point's linearisation
-AFFINE_TOLERANCE = 1e-9
+#: the linear matrices over the range: interpolated from nodes (2 per axis, the corners; else this many Chebyshev
+#: points per axis for 1, 2, 3+ parameters) where they agree with exact linearisations off the nodes to this
+#: fraction of their largest entry
+INTERPOLATION_NODES, INTERPOLATION_TOLERANCE = (7, 5, 3), 1e-8
 
 
 # ----------------------------------------------------------------------------- linear models over the range
@@ -117,44 +118,78 @@ def _lin_from(model: ArmModel, M: NDArray, D: NDArray, K: NDArray) -> _Lin:
 
 
 class _Family:
-    """The linear models of one model (the design model, or the richer one) at the points of the range."""
+    """The linear models of one model (the design model, or the richer one) at the points of the range.
 
-    def __init__(self, problem: RestToRest, extra: int) -> None:
-        self.problem, self.extra = problem, extra
+    The matrices M, D, K at a point are interpolated from exact linearisations at nodes of the box: its corners
+    (exact where the matrices are affine in each parameter: EI, the base's springs, the damping ratio), else
+    :data:`INTERPOLATION_NODES` Chebyshev points per axis (the payload changes the mode shapes themselves, and the
+    matrices with them, smoothly); each interpolation is checked against exact linearisations off its nodes (the
+    design model's value, the box's centre, a point between nodes) to :data:`INTERPOLATION_TOLERANCE` of the
+    matrices' largest entry, and where none holds every point's model is built and linearised."""
+
+    def __init__(self, problem: RestToRest, extra: int, *, same_basis: bool = False) -> None:
+        self.problem, self.extra, self.same_basis = problem, extra, same_basis
         self.keys = tuple(problem.robust_ranges)
-        nominal = self._model({})
-        self.meta = nominal
-        axes = [sorted({lo, hi}) for lo, hi in problem.robust_ranges.values()]
-        self.axes = axes
-        self.corners = {c: self._model(dict(zip(self.keys, c))).linear_matrices() for c in itertools.product(*axes)}
-        exact = nominal.linear_matrices()
-        guess = self._interpolated(tuple(problem.range_nominal(k) for k in self.keys))
-        scale = [max(np.abs(m).max(), 1e-300) for m in exact]
-        self.affine = all(np.abs(g - e).max() <= AFFINE_TOLERANCE * s for g, e, s in zip(guess, exact, scale))
+        self.meta = self._model({})
+        ranges = list(problem.robust_ranges.values())
+        nominal = tuple(problem.range_nominal(k) for k in self.keys)
+        centre = tuple(0.5 * (lo + hi) for lo, hi in ranges)
+        probe = tuple(lo + 0.37 * (hi - lo) for lo, hi in ranges)
+        self.axes: list[NDArray] = []
+        self.nodes: dict[tuple[float, ...], tuple[NDArray, ...]] = {}
+        self.interpolated = False
+        if extra and not same_basis and not _same(problem, extra):
+            return                          # the payload's mode shapes change with the point: each its own model
+        exact = {p: self._model(dict(zip(self.keys, p))).linear_matrices() for p in dict.fromkeys((nominal, centre,
+                                                                                                  probe))}
+        for n in (2, INTERPOLATION_NODES[min(len(ranges), len(INTERPOLATION_NODES)) - 1]):
+            self.axes = [np.array([lo]) if hi == lo else
+                         0.5 * (lo + hi) - 0.5 * (hi - lo) * np.cos(np.pi * np.arange(n) / (n - 1)) for lo, hi in ranges]
+            self.nodes = {c: self._model(dict(zip(self.keys, map(float, c)))).linear_matrices()
+                          for c in itertools.product(*[tuple(a) for a in self.axes])}
+            if all(self._agrees(self._interpolated(p), e) for p, e in exact.items()):
+                self.interpolated = True
+                break
+
+    @staticmethod
+    def _agrees(guess: tuple[NDArray, ...], exact: tuple[NDArray, ...]) -> bool:
+        return all(np.abs(g - e).max() <= INTERPOLATION_TOLERANCE * max(np.abs(e).max(), 1e-300)
+                   for g, e in zip(guess, exact))
 
     def _model(self, point: Mapping[str, float]) -> ArmModel:
+        """The design model at the point (:meth:`RestToRest.range_model`), or the richer one: by
+        :func:`~.verification.richer_model` (its basis chosen by the point's payload, as every verification's), or
+        with ``same_basis`` in the design model's basis (the loop's prediction of the extra modes)."""
         m = self.problem.range_model(point)
-        return richer_model(m, self.extra) if self.extra else m
+        if not self.extra:
+            return m
+        if not self.same_basis or m.basis == ("payload" if m.params.has_payload else "clamped_free"):
+            return richer_model(m, self.extra)
+        top = max(m.modes)
+        modes = tuple(sorted(set(m.modes) | set(range(top + 1, top + 1 + self.extra))))
+        return m.cached(f"ocp.ranges.richer.{self.extra}", lambda: ArmModel(m.params, modes, basis=m.basis))
 
     def _interpolated(self, values: tuple[float, ...]) -> tuple[NDArray, ...]:
-        weights: list[list[tuple[float, float]]] = []
+        """Tensor-product Lagrange interpolation of (M, D, K) over the nodes."""
+        weights = []
         for ax, v in zip(self.axes, values):
-            if len(ax) == 1:
-                weights.append([(ax[0], 1.0)])
-            else:
-                s = (v - ax[0]) / (ax[1] - ax[0])
-                weights.append([(ax[0], 1.0 - s), (ax[1], s)])
+            w = np.ones(ax.size)
+            for i in range(ax.size):
+                for j in range(ax.size):
+                    if i != j:
+                        w[i] *= (v - ax[j]) / (ax[i] - ax[j])
+            weights.append(list(zip(ax, w)))
         out = None
         for combo in itertools.product(*weights):
             c = tuple(x for x, _ in combo)
             w = math.prod(wt for _, wt in combo)
-            mats = self.corners[c]
+            mats = self.nodes[c]
             out = [w * m for m in mats] if out is None else [o + w * m for o, m in zip(out, mats)]
         return tuple(out)
 
     def lin(self, values: tuple[float, ...]) -> _Lin:
         """The linear model at a point (values in the keys' order)."""
-        if self.affine:
+        if self.interpolated:
             return _lin_from(self.meta, *self._interpolated(values))
         m = self._model(dict(zip(self.keys, values)))
         return m.cached("ocp.ranges.linear", lambda: _lin_from(m, *m.linear_matrices()))
@@ -181,6 +216,12 @@ class _Point:
         the sum over its modes' amplitudes (an upper bound of the largest tip deflection over the coast)."""
         return (_modal_sum(self.Qr @ self.residual(v, delta)),
                 _modal_sum(self.Qr_ext @ (self.S_ext @ v - self.target_ext)) if self.Qr_ext.size else 0.0)
+
+
+def _same(problem: RestToRest, extra: int) -> bool:
+    """Whether the richer model in the design model's basis is the verification's at every point (no payload)."""
+    return problem.model.basis == "clamped_free" and "tip_mass" not in problem.robust_ranges and (
+        not problem.model.params.has_payload)
 
 
 def _modal_sum(a: NDArray) -> float:
@@ -210,7 +251,11 @@ class _RangeDesign:
         self.Hr, self.c = Hr, c
         self.L, self.lower, self.upper = _bound_rows(problem, self.h, Lt=Lt, Ld=Ld, u_n=self.u_n)
         self.design = _Family(problem, 0)
-        self.rich = _Family(problem, richer_modes) if richer_modes else None
+        # the extra modes' prediction in the design model's basis (interpolated over the range); the check's richer
+        # model is the verification's (its basis by each point's payload)
+        self.rich = _Family(problem, richer_modes, same_basis=True) if richer_modes else None
+        self.check_rich = (None if not richer_modes else self.rich if _same(problem, richer_modes)
+                           else _Family(problem, richer_modes))
         n = max(1, len(self.keys))
         count = search_points or SEARCH_POINTS[min(n, len(SEARCH_POINTS)) - 1]
         self.search = [tuple(p.values()) for p in problem.range_grid(count)]
@@ -659,14 +704,14 @@ def _check(loop: _RangeDesign, torque: PiecewiseQuadraticTorque, v: NDArray, des
     plain = dataclasses.replace(problem, robust_models=(), robust_ranges={})
     with ThreadPoolExecutor(2, thread_name_prefix="armocp-range-verify") as pool:
         nominal = [pool.submit(verify, plain, torque, coast=coast)]
-        if loop.rich is not None:
-            nominal.append(pool.submit(verify, plain.on_model(loop.rich.meta), torque, coast=coast))
-        res, res_r, grid = _grid_residuals(problem, torque, loop.design, loop.rich, points=points, coast=coast,
+        if loop.check_rich is not None:
+            nominal.append(pool.submit(verify, plain.on_model(loop.check_rich.meta), torque, coast=coast))
+        res, res_r, grid = _grid_residuals(problem, torque, loop.design, loop.check_rich, points=points, coast=coast,
                                            ends=ends)
         vers = [f.result() for f in nominal]
     ver = vers[0]
-    rich_ver = vers[1] if loop.rich is not None else None
-    rich_modes = loop.rich.meta.modes if loop.rich is not None else ()
+    rich_ver = vers[1] if loop.check_rich is not None else None
+    rich_modes = loop.check_rich.meta.modes if loop.check_rich is not None else ()
     pts = np.array([[p[k] for k in keys] for p in grid])
     check = RangeCheck.from_residuals(keys, pts, res, res_r, problem.range_tolerance, np.array(design))
     return check, ver, rich_ver, rich_modes
