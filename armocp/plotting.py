@@ -206,7 +206,8 @@ _RANGE_LABELS = {"rigidity": "EI factor", "tip_mass": "tip mass [kg]", "base_sti
                 "setting_angle": "setting angle Ψ [rad]", "damping": "damping ratio ζ"}
 
 
-def plot_range_check(check, path: str | Path | None = None, *, title: str = ""):
+def plot_range_check(check, path: str | Path | None = None, *, title: str = "",
+                     labels: Sequence[str] = ("design model", "richer model")):
     """The residual of a range design over its range: against the parameter, or a heat map for two.
 
     One parameter: the residual tip amplitude (log scale) on the design model and on the richer
@@ -224,7 +225,9 @@ def plot_range_check(check, path: str | Path | None = None, *, title: str = ""):
     path : path, optional
         Write a PNG there (and close the figure).
     title : str
-        Figure title.
+        Figure title (default: whether the bar is met, the worst residual and the bar).
+    labels : (str, str)
+        The names of the design model and of the richer model (e.g. with their modes).
 
     Returns
     -------
@@ -247,7 +250,7 @@ def plot_range_check(check, path: str | Path | None = None, *, title: str = ""):
     label = [_RANGE_LABELS.get(n, n) for n in names]
     if len(names) == 2:
         return _range_heat_map(check, names, label, points, design, richer if has_richer else None, dpoints, path,
-                               title)
+                               title, tuple(labels))
     fig = _figure(path, figsize=(7, 3.6) if len(names) == 1 else (7, 2.6 * len(names)), layout="constrained")
     axes = fig.subplots(len(names), 1, squeeze=False)[:, 0]
     floor = 1e-12                       # a residual of zero on a log axis
@@ -257,12 +260,12 @@ def plot_range_check(check, path: str | Path | None = None, *, title: str = ""):
 
         def worst_at(r: np.ndarray, x: np.ndarray = x, xs: np.ndarray = xs) -> np.ndarray:
             return np.array([np.nanmax(np.where(x == v, r, np.nan)) for v in xs])       # the worst over the others
-        ax.semilogy(xs, np.maximum(worst_at(design), floor), "o-", ms=3, lw=1.2, label="design model")
+        ax.semilogy(xs, np.maximum(worst_at(design), floor), "o-", ms=3, lw=1.2, label=labels[0])
         if has_richer:
             with np.errstate(invalid="ignore"):
                 rich = worst_at(np.where(np.isfinite(richer), richer, -np.inf))
             ok = np.isfinite(rich)
-            ax.semilogy(xs[ok], np.maximum(rich[ok], floor), "s--", ms=3, lw=1.0, label="richer model")
+            ax.semilogy(xs[ok], np.maximum(rich[ok], floor), "s--", ms=3, lw=1.0, label=labels[1])
         ax.axhline(check.tolerance, color="k", ls=":", lw=1.0, label=f"bar {check.tolerance:.3g} m")
         if dpoints.size:
             ax.plot(dpoints[:, k], np.full(len(dpoints), check.tolerance), "v", color="C3", ms=7, ls="none",
@@ -278,12 +281,12 @@ def plot_range_check(check, path: str | Path | None = None, *, title: str = ""):
     return _finish(fig, path)
 
 
-def _range_heat_map(check, names, label, points, design, richer, dpoints, path, title):
+def _range_heat_map(check, names, label, points, design, richer, dpoints, path, title, labels):
     """plot_range_check of two parameters: log10 residual over the grid, one panel per model."""
     from matplotlib.colors import Normalize
 
     xs, ys = np.unique(points[:, 0]), np.unique(points[:, 1])
-    panels = [("design model", design)] + ([("richer model", richer)] if richer is not None else [])
+    panels = [(labels[0], design)] + ([(labels[1], richer)] if richer is not None else [])
     grids = []
     for _, r in panels:
         z = np.full((len(ys), len(xs)), np.nan)

@@ -400,20 +400,27 @@ def test_a_bad_start_in_a_file_exits_2_and_writes_nothing(tmp_path, capsys):
     ("1.5", "command line: --robust-ei=1.5 is out of range; allowed: (0, 1)"),
     ("0", "command line: --robust-ei=0.0 is out of range; allowed: (0, 1)"),
     ("nan", "command line: --robust-ei=nan is not finite; allowed: (0, 1)"),
+    ("0.2 --method collocation", "command line: --method: 'collocation' beside --robust-ei: a range design takes "
+                                 "single shooting's torque grid and step; allowed: 'auto', 'shooting'"),
+    ("0.2 --degree 3", "command line: --degree: is a collocation setting; a range design (--robust-ei) takes single "
+                       "shooting"),
+    ("0.2 --max-tip 0.01", "command line: --robust-ei: robust_ranges={'rigidity': (0.8, 1.2)} with path constraints: a "
+                           "range design takes a fixed-time manoeuvre"),
 ])
 def test_a_bad_robust_ei_exits_2_naming_the_option_and_writes_nothing(value, message, tmp_path, capsys):
     out = tmp_path / "o"
-    assert main(["solve", "--modes", "1", "--robust-ei", value, "--out", str(out)]) == 2
+    assert main(["solve", "--modes", "1", "--robust-ei", *value.split(), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("armocp: error: ") and message in err, err
     assert not out.exists() and not list(tmp_path.glob(".o.*"))
 
 
-@pytest.mark.parametrize("method, measure", [("auto", "worst"), ("shooting", "sum")])
-def test_robust_ei_is_the_files_rigidity_range(method, measure, tmp_path, monkeypatch, capsys):
-    """--robust-ei F asks for EI x (1 - F) ... (1 + F), as [robust] rigidity_range would (single shooting sums)."""
+@pytest.mark.parametrize("method", ["auto", "shooting"])
+def test_robust_ei_is_the_files_rigidity_range(method, tmp_path, monkeypatch, capsys):
+    """--robust-ei F asks for EI x (1 - F) ... (1 + F), as [robust] rigidity_range would, by single shooting."""
     import armocp.tasks
     from armocp.errors import ProblemError
+    from armocp.ocp import SingleShooting
 
     seen = []
 
@@ -423,7 +430,7 @@ def test_robust_ei_is_the_files_rigidity_range(method, measure, tmp_path, monkey
     monkeypatch.setattr(armocp.tasks, "run", run)
     assert main(["solve", "--modes", "1", "--robust-ei", "0.25", "--method", method, "--out", str(tmp_path / "o")]) == 2
     robust = seen[0].options["robust"]
-    assert robust["ranges"] == {"rigidity": (0.75, 1.25)} and robust["measure"] == measure
+    assert robust["ranges"] == {"rigidity": (0.75, 1.25)} and seen[0].options["method"] == SingleShooting()
     assert robust["range_tolerance"] == seen[0].options["residual_tol"]
 
 

@@ -144,8 +144,25 @@ BAD = [
     (R2R + "[robust]\nrigidity_range = [0.8, 1.2]\nrange_tolerance = 0.0\n", "robust.range_tolerance=0.0",
      "is out of range; allowed: (0, 1] m"),
     (R2R + "[robust]\nrigidity_ranges = [0.8, 1.2]\n", "robust.rigidity_ranges", "did you mean 'rigidity_range'"),
-    (R2R + "[ocp]\nmethod = \"shooting\"\n[robust]\nrigidity_range = [0.8, 1.2]\n", "robust.measure",
-     "'worst' needs method 'collocation'"),
+    (R2R + "[robust]\nrigidity_range = [0.8, 1.2]\nrange_points = 1\n", "robust.range_points=1",
+     "allowed: an integer in [2, 1001]"),
+    (R2R + "[robust]\nrange_points = 11\n", "robust.range_points=11", "is given without a range"),
+    # what a range design does not take: said when the file is read
+    (R2R + "[ocp]\nmethod = \"collocation\"\n[robust]\nrigidity_range = [0.8, 1.2]\n", "ocp.method",
+     "'collocation' beside robust.rigidity_range: a range design takes single shooting's torque grid and step; "
+     "allowed: 'auto', 'shooting'"),
+    (R2R + "[ocp]\ndegree = 3\n[robust]\ntip_mass_range = [0.0, 5.0]\n", "ocp.degree",
+     "is a collocation setting; a range design (robust.tip_mass_range) takes single shooting"),
+    (R2R + "[robust]\nrigidity_range = [0.8, 1.2]\nmeasure = \"worst\"\n", "robust.measure",
+     "not used by a range design (robust.rigidity_range)"),
+    (R2R + "[ocp]\nconverged = true\n[robust]\nrigidity_range = [0.8, 1.2]\n", "ocp.converged",
+     "true beside robust.rigidity_range"),
+    (R2R + "[ocp]\nzero_end_torque = false\n[robust]\nrigidity_range = [0.8, 1.2]\n", "ocp.zero_end_torque",
+     "false beside robust.rigidity_range: a range design's torque is zero with zero rate at both ends"),
+    (R2R + "[constraints]\ntip_deflection = 0.01\n[robust]\nrigidity_range = [0.8, 1.2]\n", "robust.rigidity_range",
+     "with path constraints: a range design takes a fixed-time manoeuvre from rest to rest"),
+    (R2R + "[ocp]\nfinal_state = {q1 = 0.001}\n[robust]\nrigidity_range = [0.8, 1.2]\n", "robust.rigidity_range",
+     "with a start or an end other than rest"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\nangle_deg = 10.0\n", "ocp.torque_bound", "required"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = 5.0\nduration = 3.0\n", "ocp.duration", "finds"),
     ("[problem]\ntask = \"minimum_time\"\n[ocp]\ntorque_bound = inf\n", "ocp.torque_bound", "needs a finite torque_bound"),
@@ -434,7 +451,7 @@ def test_a_simulated_start_is_where_the_torque_brings_the_arm():
 
 
 def test_robust_ranges_are_the_librarys_keys_and_the_bar_defaults_to_the_residual_tolerance():
-    from armocp.ocp import RANGE_KEYS, RestToRest
+    from armocp.ocp import RANGE_KEYS, RestToRest, SingleShooting
     from armocp.problems.ocp import ROBUST_RANGES
 
     assert [name for name, *_ in ROBUST_RANGES.values()] == list(RANGE_KEYS)       # every range the library has
@@ -446,6 +463,8 @@ def test_robust_ranges_are_the_librarys_keys_and_the_bar_defaults_to_the_residua
     assert robust["range_tolerance"] == 3e-6
     pr = RestToRest(p.model(), p.options["angle"], p.options["duration"], robust_ranges=robust["ranges"])
     assert pr.range_model({"tip_mass": 24.08}).params.tip_mass == 24.08
-    given = parse_problem({"problem": {"task": "rest_to_rest"},
+    given = parse_problem({"problem": {"task": "rest_to_rest"}, "model": {"modes": [1, 2]},
                            "robust": {"rigidity_range": [0.8, 1.2], "range_tolerance": 1e-7, "rigidity_factors": [1.3]}})
     assert given.options["robust"]["range_tolerance"] == 1e-7 and len(given.options["robust"]["variants"]) == 1
+    # single shooting, the method a range design takes, whatever "auto" would choose for the listed models
+    assert given.options["method"] == SingleShooting() and p.options["method"] == SingleShooting()

@@ -27,7 +27,7 @@ RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_mod
 PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
 #: the bundled problems that take over ~10 s each on 2 cores
 SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust",
-        "rest_to_rest_constrained", "rest_to_rest_restart"}
+        "rest_to_rest_constrained", "rest_to_rest_restart", "robust_range"}
 
 
 def test_every_bundled_problem_is_run_by_a_test():
@@ -62,6 +62,11 @@ def test_run_every_bundled_problem(path, tmp_path):
         assert all(c["design"]["satisfied"] and c["richer"] is not None for c in summary["ocp"]["constraints"])
         start = summary["ocp"].get("start")                      # rest_to_rest_restart: where the paper's torque is
         assert (start and start["simulated"]) == problem.options.get("start")
+        rc = summary.get("range_check")                           # robust_range: EI x 0.8 ... 1.2 on five modes
+        assert (rc is not None) == bool(problem.options.get("robust", {}).get("ranges"))
+        if rc is not None:              # the bar holds over 41 points on the design modes and on seven
+            assert rc["met"] and rc["worst_m"] <= rc["tolerance_m"] and len(rc["points"]) == 41
+            assert (out / "robust_range.png").is_file()
     if problem.task in ("simulate", "rest_to_rest", "minimum_time"):
         assert summary["residual_definition"] == RESIDUAL_DEFINITION
     if problem.task == "simulate":                 # "auto" resolved: exact on one mode's SX form, rest from two
@@ -618,3 +623,24 @@ def test_baseline_replays_are_run_once_each_in_order_and_by_a_thread_that_waits(
     assert ran == [(0, False)]
     with pytest.raises(CancelledError):
         held.results(2)
+
+
+def test_a_range_design_reports_its_check_over_the_range(tmp_path):
+    """[robust] rigidity_range: summary.json's range_check is the grid the torque was verified on, its worst is the
+    largest residual on either model and where, met against the bar, and the status says what the design modes did."""
+    f = tmp_path / "range.toml"
+    f.write_text("[problem]\ntask = \"rest_to_rest\"\n[model]\nmodes = [1]\n[ocp]\ncompare = []\nricher_modes = 1\n"
+                 "[robust]\nrigidity_range = [0.95, 1.05]\nrange_points = 5\n")
+    summary = run_problem(f, tmp_path / "out")
+    rc = summary["range_check"]
+    assert rc["checked"] and rc["ranges"] == {"rigidity": [0.95, 1.05]} and rc["parameters"] == ["rigidity"]
+    assert np.allclose(np.ravel(rc["points"]), np.linspace(0.95, 1.05, 5))
+    design, richer = np.array(rc["residual_m"]), np.array(rc["residual_richer_m"], dtype=float)
+    assert rc["worst_design_m"] == design.max() and rc["worst_richer_m"] == richer.max()
+    worst = max(design.max(), richer.max())
+    k = int(np.argmax(np.maximum(design, richer)))
+    assert rc["worst_m"] == worst and rc["worst_point"] == {"rigidity": rc["points"][k][0]}
+    assert rc["tolerance_m"] == 1e-6 and rc["met"] == (worst <= 1e-6) and rc["met_design"] == (design.max() <= 1e-6)
+    assert (summary["ocp"]["status"] == "solved") == rc["met_design"]
+    assert len(summary["ocp"]["stats"]["range_rounds"]) >= 1 and len(rc["design_points"]) >= 2
+    assert (tmp_path / "out" / "robust_range.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

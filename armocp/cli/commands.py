@@ -111,9 +111,8 @@ def _cmd_solve(args: argparse.Namespace) -> dict[str, Any]:
     constraints = {key: getattr(args, option) for option, key in _CONSTRAINT_OPTIONS.items()
                    if getattr(args, option) is not None}
     robust: dict[str, Any] = {}
-    if args.robust_ei is not None:        # single shooting sums the residuals; collocation takes the worst
-        robust = {"rigidity_range": [1.0 - args.robust_ei, 1.0 + args.robust_ei],
-                  **({"measure": "sum"} if args.method == "shooting" else {})}
+    if args.robust_ei is not None:
+        robust = {"rigidity_range": [1.0 - args.robust_ei, 1.0 + args.robust_ei]}
     return _shortcut(args, "solve", {"task": "rest_to_rest", "ocp": ocp, **({"constraints": constraints} if constraints
                                                                            else {}), **({"robust": robust} if robust
                                                                                         else {})})

@@ -76,11 +76,14 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                                                               zero_end_torque=o.get("zero_end_torque", True),
                                                               motor_energy=motor_energy),
                                            Collocation) else "shooting"
+    ranged = [k for k in ROBUST_RANGES if k in data.get("robust", {})]
+    if ranged:                      # a range design: single shooting's torque grid and step, nothing to refine
+        kind = _range_method(data, o, kind, collocation_keys, motor_energy, f"robust.{ranged[0]}", check)
     if kind == "shooting":
         if o.get("zero_end_torque", True) is False:
             raise check.fail("ocp.zero_end_torque", "false needs method 'collocation': single shooting's torque is zero "
                                                     "with zero rate at both ends")
-        if "robust" in data and data["robust"].get("measure", "worst") == "worst":
+        if "robust" in data and data["robust"].get("measure", "worst") == "worst" and not ranged:
             raise check.fail("robust.measure", "'worst' needs method 'collocation': single shooting minimises the "
                                                "summed residuals (measure = 'sum')")
         if motor_energy:
@@ -128,8 +131,8 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     opts["compare"] = tuple(dict.fromkeys(compare))
     keys = {"angle": angle_key, "duration": "ocp.duration", "torque_bound": "ocp.torque_bound",
             "rate_bound": "ocp.rate_bound", "objective": "ocp.objective", "robust_measure": "robust.measure",
-            "robust_weight": "robust.weight", "constraints": "constraints", "robust_ranges": "robust",
-            "range_tolerance": "robust.range_tolerance",
+            "robust_weight": "robust.weight", "constraints": "constraints",
+            "robust_ranges": f"robust.{ranged[0]}" if ranged else "robust", "range_tolerance": "robust.range_tolerance",
             "initial_state": "ocp.start" if opts["start"] else "ocp.initial_state",
             "initial_torque": "ocp.start" if opts["start"] else "ocp.initial_torque", "final_state": "ocp.final_state"}
     if task == "minimum_time":
@@ -153,6 +156,9 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                               range_tolerance=check(_validate.real, "robust.range_tolerance",
                                                     r.get("range_tolerance", opts["residual_tol"]), low=0.0,
                                                     low_open=True, high=1.0, unit="m"),
+                              range_points=(None if "range_points" not in r else
+                                            check(_validate.integer, "robust.range_points", r["range_points"], low=2,
+                                                  high=1001)),
                               measure=r.get("measure", "worst"), weight=r.get("weight", 1.0))
     rb = opts.get("robust", {})
     check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
@@ -217,6 +223,33 @@ ROBUST_RANGES = {
 }
 
 
+def _range_method(data: dict[str, Any], o: dict[str, Any], kind: str, collocation_keys: list[str], motor_energy: bool,
+                  key: str, check: Any) -> str:
+    """The method of a range design ("shooting": armocp.ocp.solve_rest_to_rest takes single shooting only, and
+    designs on the range's points together), or the error of a key that does not go with it (the problem's own
+    rules, e.g. constraints or a start, are RestToRest's)."""
+    if o.get("method") == "collocation":
+        raise check.fail("ocp.method", f"'collocation' beside {key}: a range design takes single shooting's torque grid "
+                                       "and step; allowed: 'auto', 'shooting'")
+    if collocation_keys:
+        raise check.fail(f"ocp.{collocation_keys[0]}", f"is a collocation setting; a range design ({key}) takes single "
+                                                      "shooting: leave it out")
+    for k in ("measure", "weight"):
+        if k in data["robust"]:
+            raise check.fail(f"robust.{k}", f"not used by a range design ({key}): it designs on the range's points "
+                                            "together, and verifies the listed models beside it; leave it out")
+    if o.get("converged"):
+        raise check.fail("ocp.converged", f"true beside {key}: a range design is solved on the modes of [model]; "
+                                          "allowed: false")
+    if o.get("zero_end_torque", True) is False:
+        raise check.fail("ocp.zero_end_torque", f"false beside {key}: a range design's torque is zero with zero rate at "
+                                                "both ends; allowed: true")
+    if motor_energy:
+        raise check.fail("ocp.objective.motor_energy", f"is not taken by a range design ({key}); allowed: effort, "
+                                                       "rate, jerk")
+    return "shooting"
+
+
 def _robust_ranges(r: dict[str, Any], params: ArmParameters, check: Any) -> dict[str, tuple[float, float]]:
     """[robust] ``*_range`` keys as RestToRest's ``robust_ranges`` ({parameter: (lo, hi)}, in the order of
     :data:`ROBUST_RANGES`): each two numbers lo < hi within the parameter's limits, the nominal model's value inside
@@ -245,9 +278,10 @@ def _robust_ranges(r: dict[str, Any], params: ArmParameters, check: Any) -> dict
             raise bad(f"leaves out the nominal model ({what}{' ' + unit if unit else ''}); allowed: a range that "
                       "holds it (the design model is the nominal one)")
         out[name] = (lo, hi)
-    if "range_tolerance" in r and not out:
-        raise ProblemError(f"{check.source}: robust.range_tolerance={r['range_tolerance']!r} is given without a range; "
-                           f"allowed: beside one of {', '.join(ROBUST_RANGES)}")
+    for key in ("range_tolerance", "range_points"):
+        if key in r and not out:
+            raise ProblemError(f"{check.source}: robust.{key}={r[key]!r} is given without a range; allowed: beside one "
+                               f"of {', '.join(ROBUST_RANGES)}")
     return out
 
 

@@ -52,7 +52,7 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         The summary: the OCP's status, statistics and verification, the robust models' residuals
         and the comparison with the baselines (see :func:`_ocp_summary`).
     """
-    from ..ocp import Collocation, RestToRest, solve_converged, solve_refined
+    from ..ocp import Collocation, RestToRest, solve_converged, solve_refined, solve_rest_to_rest
     from ..ocp.drivers import first_mesh
 
     o = problem.options
@@ -79,9 +79,13 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
             first_mesh(pr, o["max_intervals"])
         baselines = _Baselines(problem, model, o["duration"], o["richer_modes"])
         with baselines.replaying(), _drawing(problem.outputs["plots"]) as draw:       # beside the solve
-            res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
-                                progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
-                                richer_modes=o["richer_modes"])
+            if pr.robust_ranges:            # a range design: its exchange loop, then checked over the range
+                res = solve_rest_to_rest(pr, o["method"], options=o["solver"], coast=o["coast"],
+                                         richer_modes=o["richer_modes"], range_points=robust.get("range_points"))
+            else:
+                res = solve_refined(pr, o["method"], residual_tol=o["residual_tol"], max_intervals=o["max_intervals"],
+                                    progress=progress, options=o["solver"], coast=o["coast"], base=o["base"],
+                                    richer_modes=o["richer_modes"])
             _write_files(problem, res, baselines, out, draw)
             summary = _ocp_summary(problem, model, res, baselines)
     if robust_models:
@@ -91,7 +95,9 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
         summary["range_check"] = _range_check_summary(pr, res.range_check)
         if res.range_check is not None and problem.outputs["plots"]:
             from ..plotting import plot_range_check
-            plot_range_check(res.range_check, out / "robust_range.png")
+            design = f"design model, modes {list(model.modes)}"
+            plot_range_check(res.range_check, out / "robust_range.png",
+                             labels=(design, f"richer model, modes {list(res.richer_modes)}"))
     return summary
 
 
