@@ -129,3 +129,16 @@ def test_cantilever_roots_are_scipys_brentq_roots_bit_for_bit():
         xtol = 10.0 ** rng.uniform(-15, -3)
         assert _brentq(g, -3.0, 3.0, xtol, 4 * np.finfo(float).eps, 200) == \
             brentq(g, -3.0, 3.0, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=200)
+
+
+def test_a_model_is_built_without_importing_scipy_optimize():
+    """modes._brentq is there so that a model does not import scipy.optimize (and scipy.fft, scipy.special and
+    scipy.sparse with it) in every process that builds one."""
+    import subprocess
+    import sys
+
+    code = ("import sys, armocp; armocp.ArmModel(armocp.ArmParameters.paper(), (1, 2, 3)); "
+            "print('scipy.optimize' in sys.modules)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["False"]
