@@ -61,7 +61,7 @@ from .shooting.linear_step import (
 )
 from .verification import richer_model, verify
 
-__all__ = ["solve_range", "check_range", "SEARCH_POINTS", "RANGE_ROUNDS", "RANGE_MARGIN"]
+__all__ = ["solve_range", "check_range", "range_intervals", "SEARCH_POINTS", "RANGE_ROUNDS", "RANGE_MARGIN"]
 
 #: points per axis of the grid the loop searches for the worst point (1, 2, 3+ parameters)
 SEARCH_POINTS = (81, 11, 5)
@@ -75,6 +75,8 @@ RANGE_MARGIN = 0.7
 #: neighbouring points worth a torque ten times larger, and the remainders measured at other torques then part;
 #: 1e6 and 1e8 both hold EI +- 20 % on one and on five modes, 1e8 in fewer rounds)
 RANGE_WEIGHT = 1e8
+#: a round whose worst is this many times the best round's ends the loop (the least squares diverging)
+RANGE_DIVERGED = 100.0
 #: the degree of the polynomial fit of the nonlinear remainder over one parameter at most
 DELTA_DEGREE = 3
 #: points added per round at most (the worst predicted, and others above the bar apart from it), and how far apart
@@ -218,6 +220,27 @@ class _Point:
                 _modal_sum(self.Qr_ext @ (self.S_ext @ v - self.target_ext)) if self.Qr_ext.size else 0.0)
 
 
+def range_intervals(model: ArmModel) -> int:
+    """Torque pieces of a range design by default: single shooting's (:func:`~.shooting.linear_step.default_intervals`)
+    on one or two modes, twice that on three or more.
+
+    Measured (benchmarks/bench_robust_range.py): five modes, tip mass 0 ... 2 arm masses, 60 pieces stall at 1.1 um
+    over the range and 120 hold 0.64 um on 11 points; one mode, EI +- 20 %, 60 pieces hold it on 5 points and 120
+    let the least squares chase sub-nm gains with a torque that diverges.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+
+    Returns
+    -------
+    int
+    """
+    base = default_intervals(model)
+    return 2 * base if len(model.modes) >= 3 else base
+
+
 def _same(problem: RestToRest, extra: int) -> bool:
     """Whether the richer model in the design model's basis is the verification's at every point (no payload)."""
     return problem.model.basis == "clamped_free" and "tip_mass" not in problem.robust_ranges and (
@@ -240,7 +263,7 @@ class _RangeDesign:
         self.problem, self.options, self.coast, self.richer_modes = problem, options, coast, richer_modes
         model, tf = problem.model, problem.duration
         self.keys = tuple(problem.robust_ranges)
-        self.P = intervals or default_intervals(model)
+        self.P = intervals or range_intervals(model)
         self.knots = torque_knots(tf, self.P)
         self.h = np.diff(self.knots)
         self.u_n = jerk_unit(problem)
@@ -424,7 +447,13 @@ class _RangeDesign:
             if self.options.verbose:
                 print(f"range design, round {k + 1}: {len(design)} points, predicted worst {w_pred:.3g} m, simulated "
                       f"worst {w_meas:.3g} m", file=sys.stderr, flush=True)
-            if max(w_pred, w_meas) < best[0] and fresh == set(self.anchors):
+            if math.isfinite(best[0]) and min(w_pred, w_meas) > RANGE_DIVERGED * best[0]:
+                status, message = Status.NOT_CONVERGED, (
+                    f"the exchange loop diverged after {k + 1} rounds (predicted worst {w_pred:.3g} m, the best round's "
+                    f"{best[0]:.3g} m): no torque of {self.P} pieces found that holds the range in "
+                    f"{problem.duration:g} s; the best round's torque stands")
+                break
+            if max(w_pred, w_meas) < best[0]:
                 best = (max(w_pred, w_meas), v, list(design))
             if w_pred <= bar and w_meas <= bar:
                 status, message = Status.SOLVED, (f"the range design settled after {k + 1} rounds on {len(design)} "
@@ -497,7 +526,7 @@ def solve_range(problem: RestToRest, *, options: SolverOptions | None = None, co
     search_points : int, optional
         Points per axis of the grid searched for the worst point (default :data:`SEARCH_POINTS`).
     intervals : int, optional
-        Torque pieces (default single shooting's, :func:`~.shooting.linear_step.default_intervals`).
+        Torque pieces (default :func:`range_intervals`).
 
     Returns
     -------
