@@ -214,7 +214,7 @@ def plot_range_check(check, path: str | Path | None = None, *, title: str = "",
     model against the parameter, the bar (``check.tolerance``) as a dashed line, the points the
     design was solved on as markers on it, the worst point ringed. Two: one heat map per model of
     log10 of the residual over the grid (from three decades below the bar), the bar's contour as a
-    white line, the design points as white crosses.
+    white line, the design points as white crosses (their legend below the maps).
     Three or more: per parameter, the worst residual over the others against it.
 
     Parameters
@@ -303,13 +303,13 @@ def _range_heat_map(check, names, label, points, design, richer, dpoints, path, 
         if len(xs) > 1 and len(ys) > 1 and np.nanmin(z) < bar < np.nanmax(z):
             ax.contour(xs, ys, z, levels=[bar], colors="w", linewidths=1.2, linestyles="solid")
         if dpoints.size:
-            ax.plot(dpoints[:, 0], dpoints[:, 1], "x", color="w", ms=8, mew=2, ls="none", label="design points")
+            ax.plot(dpoints[:, 0], dpoints[:, 1], "X", mfc="w", mec="k", ms=9, mew=0.8, ls="none", label="design points")
         ax.plot([check.worst_point[names[0]]], [check.worst_point[names[1]]], "o", mfc="none", mec="r", ms=12, mew=1.5,
                 ls="none", label="worst (either model)")
         ax.set_xlabel(label[0])
         ax.set_ylabel(label[1])
         ax.set_title(name, fontsize=9)
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)   # below: off the map
     fig.colorbar(mesh, ax=list(axes), label="log10 residual tip amplitude [m]", extend="min")
     fig.suptitle(title or f"{'met' if check.met else 'NOT met'}: worst residual {check.worst:.3g} m, bar "
                           f"{check.tolerance:.3g} m (white line)")
