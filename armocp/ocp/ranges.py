@@ -4,27 +4,31 @@ A torque that brings the arm to rest for listed models notches those models; bet
 A range design answers for the range: an exchange (semi-infinite) loop
 
 1. solves the robust design on a few points of the range (its ends or corners and the design model's value):
-   the terminal state of the design model at each point, z_j(v) = F_j + S_j v + delta_j, with S_j the linearised
-   free-hub arm's sensitivity to the torque's jerks v (single shooting's torque grid and step,
+   the terminal state of the design model at each point, z_j(v) = S_j v + delta_j, with S_j the linearised
+   free-hub arm's sensitivity to the torque's jerks v (single shooting's torque grid and least-squares step,
    :mod:`.shooting.linear_step`) and delta_j the nonlinear remainder, measured by simulating the full model at
-   the points simulated so far ("anchors") and interpolated between them; the residuals of every point are
-   summed (the stiff vibration weight of single shooting), the design model's rigid-body end conditions exact;
-   the richer model's extra modes (``richer_modes``) at each point enter by their linear prediction;
-2. predicts the residual at every point of a fine grid of the range from the same linear models (a matrix
-   exponential per point, no simulation), the worst point confirmed by a simulation (it becomes an anchor);
-3. adds the worst point and solves again from the last torque, until the predicted and the simulated worst are
-   below the bar (``range_tolerance``), or the rounds or ``max_time`` run out;
+   the points simulated so far ("anchors") and fitted smoothly over the range (a low-degree polynomial); the
+   squared modal amplitudes of every point are summed (weight :data:`RANGE_WEIGHT`), the design model's
+   rigid-body end conditions exact; the richer model's extra modes (``richer_modes``) at each point enter by their
+   linear prediction;
+2. predicts the residual (the sum of the modes' amplitudes) at every point of a search grid of the range
+   (:data:`SEARCH_POINTS`) from the same linear models, no simulation, and simulates the worst point (it becomes
+   an anchor and a design point);
+3. solves again from the last torque, until the predicted and the simulated worst are below
+   :data:`RANGE_MARGIN` x the bar (``range_tolerance``), every anchor simulated again at that torque; or the
+   rounds, ``max_time`` run out, or the loop stalls or diverges (the best round's torque then stands);
 
-and the torque is then verified by re-simulation (:func:`~.verification.verify`, CVODES at rtol 1e-10 through the
-coast) at every point of the check grid (:meth:`RestToRest.range_grid`), on the design modes and on the richer
-model: :class:`~.result.RangeCheck`.
+and the torque is then checked at every point of the check grid (:meth:`RestToRest.range_grid`), on the design
+modes and on the richer model (:func:`check_range`: each point's manoeuvre simulated at the verification's
+tolerance, the coast from its end by the linearised arm), and fully verified at the design model's value:
+:class:`~.result.RangeCheck`.
 
-The linear models over a box of "rigidity", "tip_mass", "base_stiffness" (and "damping" alone) are interpolated
-from the exact linearisations at the box's corners, exact for matrices M, D, K affine in each parameter (the
-stiffness is linear in EI and in the base's springs, the mass in the payload); the interpolation is checked
-against the design model's own linearisation, and where it does not hold (a setting angle, damping beside
-another parameter) each point's model is built and linearised.
+The linear models over the range are interpolated from exact linearisations at the box's corners (exact for
+matrices M, D, K affine in each parameter: the stiffness in EI and in the base's springs, the mass in the payload
+at fixed mode shapes, the damping in its ratio), else at Chebyshev nodes; each interpolation is checked against
+exact linearisations off its nodes, and where none holds each point's model is built and linearised.
 """
+
 
 from __future__ import annotations
 
