@@ -231,20 +231,21 @@ def shaped_torque(model: ArmModel, torque: TorqueInput, kind: str = "zv") -> Sha
         The shaper is designed on its first flexible mode (:func:`first_mode`).
     torque : TorqueInput
         The torque to shape [N m].
-    kind : {"zv", "zvd", "zvdd", "ei"}
-        The shaper (:func:`zv`, :func:`zvd`, :func:`zvdd`, :func:`ei` with its default V).
+    kind : {"zv", "zvd", "ei"}
+        The shaper (:func:`zv`, :func:`zvd`, :func:`ei` with its default V; :func:`zvdd` by
+        :class:`ShapedTorque` directly).
 
     Returns
     -------
     ShapedTorque
-        Longer than ``torque`` by one (ZV), two (ZVD, EI) or three (ZVDD) half damped periods.
+        Longer than ``torque`` by one (ZV) or two (ZVD, EI) half damped periods.
 
     Raises
     ------
     InvalidArgument
         An unknown ``kind``.
     """
-    shapers = {"zv": zv, "zvd": zvd, "zvdd": zvdd, "ei": ei}
+    shapers = {"zv": zv, "zvd": zvd, "ei": ei}
     kind = _validate.choice("kind", kind, shapers)
     w, z = first_mode(model)
     A, t = shapers[kind](w, z)
