@@ -356,15 +356,16 @@ class _RangeDesign:
 
     def _deltas(self, values: Sequence[tuple[float, ...]]) -> NDArray:
         """The nonlinear remainder at points, fitted over the anchors by a polynomial of the parameters (scaled to
-        a unit box) by least squares: degree up to :data:`DELTA_DEGREE` (1 parameter) or 2 (several), at most the
-        anchors less one. A smooth fit, not an interpolation: remainders measured at the torques of earlier rounds
+        a unit box) by least squares: degree up to :data:`DELTA_DEGREE` (1 parameter) or 1 (several: measured on the
+        box EI x tip mass, a quadratic fit let the loop diverge past 16 points, the affine one settles on 26), at
+        most the anchors less one. A smooth fit, not an interpolation: remainders measured at the torques of earlier rounds
         differ a little from today's, and two neighbouring points given inconsistent remainders would ask the
         least squares for a torque large enough to part them by the small difference of their sensitivities."""
         keys = list(self.anchors)
         if self._fit is None or self._fit[0] != keys:
             D = np.array([self.anchors[k] for k in keys])
             X = (np.array(keys) - self.lo) / self.span
-            degree = min(len(keys) - 1, DELTA_DEGREE if len(self.keys) == 1 else 2)
+            degree = min(len(keys) - 1, DELTA_DEGREE if len(self.keys) == 1 else 1)
             powers = [c for d in range(degree + 1) for c in itertools.combinations_with_replacement(
                 range(len(self.keys)), d)]
             F = np.column_stack([np.prod(X[:, list(c)], axis=1) for c in powers])
