@@ -170,12 +170,12 @@ class _Baselines:
     modes (0: none).
 
     Inside :meth:`replaying` the replays run in the background, beside whatever the task does meanwhile (the solve):
-    :func:`_workers` threads (CasADi lets go of Python's lock while it integrates), and a thread that waits for
-    replays (:meth:`runs`) runs those not started itself instead of waiting idle; one core is left to the task's
-    own computation, the critical path. The same trajectories, bit for bit, as replays one after another,
-    the design model's first. A simulation captures only its own thread's stderr, so what the solve prints meanwhile
-    (``--verbose``, a progress bar) stays on the terminal. A task whose OCP left no torque uses none of them: the
-    replays not started are dropped and a shaping error is not raised.
+    a thread per core (at most one per replay; CasADi lets go of Python's lock while it integrates), and a thread
+    that waits for replays (:meth:`runs`) runs those not started itself instead of waiting idle. The same
+    trajectories, bit for bit, as replays one after another, the design model's first. A simulation captures only
+    its own thread's stderr, so what the solve prints meanwhile (``--verbose``, a progress bar) stays on the
+    terminal. A task whose OCP left no torque uses none of them: the replays not started are dropped and a shaping
+    error is not raised.
     """
 
     def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
@@ -235,8 +235,13 @@ class _Baselines:
 
 
 def _workers(cases: int) -> int:
-    """Background threads for ``cases`` replays: one core left to the task's own computation (at least one thread)."""
-    return max(1, min((os.cpu_count() or 1) - 1, cases))
+    """Background threads for ``cases`` replays: one per core, at most one per replay.
+
+    Not one core fewer for the solve: on a machine that other work loads too, the process's share of the cores
+    goes with its threads, and the main job took as long either way (measured on 2 cores with one of them busy
+    elsewhere).
+    """
+    return max(1, min(os.cpu_count() or 1, cases))
 
 
 class _Replays:
