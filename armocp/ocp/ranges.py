@@ -70,7 +70,7 @@ __all__ = ["solve_range", "check_range", "range_intervals", "SEARCH_POINTS", "RA
 #: points per axis of the grid the loop searches for the worst point (1, 2, 3+ parameters)
 SEARCH_POINTS = (81, 11, 5)
 #: rounds of the exchange loop at most
-RANGE_ROUNDS = 25
+RANGE_ROUNDS = 40
 #: the loop stops when the predicted worst (root-sum over the modes' amplitudes, an upper bound of the largest
 #: tip deflection over the coast) and the simulated worst are below RANGE_MARGIN x the tolerance
 RANGE_MARGIN = 0.7
@@ -538,7 +538,9 @@ def solve_range(problem: RestToRest, *, options: SolverOptions | None = None, co
     OcpResult
         ``range_check`` the grid's verified residuals; ``verification`` and ``richer`` the design model's and the
         richer model's at the design model's value; ``stats["range_rounds"]`` per round (design points, predicted
-        worst [m], simulated worst [m]); status ``solved`` only when the check meets the bar on the design modes.
+        worst [m], simulated worst [m]); status ``solved`` when the check meets the bar on the design modes
+        (whether or not the loop reached its own target, :data:`RANGE_MARGIN` x the bar), else ``not_converged``
+        (``failed`` for a QP or simulation that failed) with the best worst case found and where.
 
     Raises
     ------
@@ -573,7 +575,10 @@ def solve_range(problem: RestToRest, *, options: SolverOptions | None = None, co
         t2 = time.perf_counter()
         check, ver, rich_ver, rich_modes = _check(loop, torque, v, design, coast=coast, points=check_points)
         stats["verification_time"] = time.perf_counter() - t2
-        if status == Status.SOLVED and not check.met_design:
+        # the verified grid decides: the loop's own stop (RANGE_MARGIN x the bar, predicted) is only its target
+        if check.met_design and status in (Status.SOLVED, Status.NOT_CONVERGED, Status.TIME_LIMIT):
+            status = Status.SOLVED
+        elif status == Status.SOLVED:
             status = Status.NOT_CONVERGED
         verdict = _verdict(check, status, problem, rich_modes)
         message = f"{message}; {verdict}" if message else verdict
