@@ -89,7 +89,7 @@ def test_a_robust_design_brings_every_model_to_rest(rigid2):
     r = solve_rest_to_rest(RestToRest(rigid2, ANGLE, 5.0, robust_models=others, robust_measure="sum"), richer_modes=0)
     assert r.success and len(r.robust) == 2
     assert all(v.residual_tip_amplitude < 1e-7 for v in (r.verification, *r.robust))
-    assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0, robust_models=others)), Collocation)
+    assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0, robust_models=others)), SingleShooting)
 
 
 def _worst_case(factors, *, weight, method):

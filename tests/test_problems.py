@@ -365,7 +365,7 @@ def test_the_ocp_options_are_the_solvers_own_objects():
     from armocp.ocp import Collocation, SingleShooting, SolverOptions
     p = load_problem(ROOT / "problems" / "rest_to_rest.toml")
     assert p.options["method"] == SingleShooting()              # method = "auto" on five modes
-    assert load_problem(ROOT / "problems" / "robust_rest_to_rest.toml").options["method"] == Collocation(40, 5, "radau")
+    assert load_problem(ROOT / "problems" / "robust_rest_to_rest.toml").options["method"] == SingleShooting(40)
     assert p.options["solver"] == SolverOptions(max_time=120.0)
 
 

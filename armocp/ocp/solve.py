@@ -33,8 +33,8 @@ def default_method(problem: RestToRest) -> Collocation | SingleShooting:
 
     Single shooting, whose cost does not follow the highest mode (a collocation mesh must resolve
     it) and whose residual reaches the verification's own floor (~1 nm) for 1 to 8 modes; direct
-    collocation (40 x Radau-5) for what single shooting does not solve: free final time, a robust
-    design by the worst case, a torque free at the ends (``zero_end_torque=False``), the printed equations.
+    collocation (40 x Radau-5) for what single shooting does not solve: free final time, a torque free at
+    the ends (``zero_end_torque=False``), a "motor_energy" weight, the printed equations.
 
     Parameters
     ----------
@@ -61,7 +61,8 @@ def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst
     free_time : bool
         A free final time (minimum time).
     robust_worst : bool
-        Robust models, with the worst case as the measure.
+        Robust models, with the worst case as the measure (single shooting takes it, as it takes the sum: the
+        choice does not depend on it; kept for callers that pass it).
     zero_end_torque : bool
         T = T' = 0 at both ends (single shooting's torque always is; False needs collocation).
     motor_energy : bool
@@ -71,7 +72,8 @@ def default_method_for(model: ArmModel, *, free_time: bool = False, robust_worst
     -------
     Collocation or SingleShooting
     """
-    if free_time or robust_worst or not zero_end_torque or motor_energy or model.formulation != "derived":
+    del robust_worst                # single shooting takes the worst case too (faster, and on the richer models)
+    if free_time or not zero_end_torque or motor_energy or model.formulation != "derived":
         return Collocation(40, 5)
     return SingleShooting()
 
@@ -89,8 +91,8 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
         What to solve.
     method : Collocation or SingleShooting, optional
         How; default :func:`default_method`: single shooting for a fixed-time problem on the derived
-        formulation (any number of modes), direct collocation (40 x Radau-5) for a free final time, a robust
-        design by the worst case, a torque free at the ends or the printed equations.
+        formulation (any number of modes), direct collocation (40 x Radau-5) for a free final time, a torque
+        free at the ends, a "motor_energy" weight or the printed equations.
     options : SolverOptions, optional
         IPOPT's settings (collocation); ``max_time`` also bounds single shooting's iterations.
     coast : float

@@ -83,9 +83,6 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
         if o.get("zero_end_torque", True) is False:
             raise check.fail("ocp.zero_end_torque", "false needs method 'collocation': single shooting's torque is zero "
                                                     "with zero rate at both ends")
-        if "robust" in data and data["robust"].get("measure", "worst") == "worst" and not ranged:
-            raise check.fail("robust.measure", "'worst' needs method 'collocation': single shooting minimises the "
-                                               "summed residuals (measure = 'sum')")
         if motor_energy:
             raise check.fail("ocp.objective.motor_energy", "needs method 'collocation' (a non-smooth integrand, bounded "
                                                            "by a slack); single shooting cannot weigh it")
