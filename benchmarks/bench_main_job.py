@@ -234,14 +234,14 @@ def _busy() -> float:
         return float("nan")
 
 
-def _timed(args: list[str], env: dict[str, str]) -> tuple[float, float, float]:
-    """(wall [s], CPU of the process and its children [s], others' load [cores]) of one run of ``args``."""
+def _timed(args: list[str], env: dict[str, str]) -> tuple[float, float, float, str]:
+    """(wall [s], CPU of the process and its children [s], others' load [cores], stdout) of one run of ``args``."""
     r0, b0, t0 = resource.getrusage(resource.RUSAGE_CHILDREN), _busy(), time.perf_counter()
-    _run(args, env)
+    out = _run(args, env).stdout
     wall = time.perf_counter() - t0
     b1, r1 = _busy(), resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
-    return wall, cpu, (b1 - b0 - cpu) / wall
+    return wall, cpu, (b1 - b0 - cpu) / wall, out
 
 
 def _run(args: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
@@ -275,7 +275,8 @@ def main() -> None:
             _compiles_done(600)
             if not compiles and _cache_files() == before:
                 break
-        runs = [json.loads(_run(child, env).stdout.splitlines()[-1]) for _ in range(args.runs)]
+        timed = [_timed(child, env) for _ in range(args.runs)]
+        runs = [json.loads(t[3].splitlines()[-1]) for t in timed]
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         cli = [_timed([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
                for _ in range(args.runs)]
@@ -290,7 +291,9 @@ def main() -> None:
         beside = statistics.median(r.get("threads", {}).get(phase, 0.0) for r in runs)
         print(f"  {phase:30s} {wall:9.3f} {cpu:9.3f} {beside:10.3f}  {what}")
     print(f"  {'job, in-process (total)':30s} {statistics.median(r['total'][0] for r in runs):9.3f} "
-          f"{statistics.median(r['total'][1] for r in runs):9.3f}")
+          f"{statistics.median(r['total'][1] for r in runs):9.3f} {'':>10s}  others used "
+          f"{statistics.median(t[2] for t in timed):.2f} cores meanwhile (median; runs "
+          f"{', '.join(f'{t[2]:.2f}' for t in timed)})")
     print(f"  {'armocp run (the command)':30s} {statistics.median(c[0] for c in cli):9.3f} "
           f"{statistics.median(c[1] for c in cli):9.3f} {'':>10s}  whole process (wall runs: "
           f"{', '.join(f'{c[0]:.2f}' for c in cli)}); others used {statistics.median(c[2] for c in cli):.2f} "
