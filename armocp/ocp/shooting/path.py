@@ -35,7 +35,6 @@ import math
 
 import casadi as ca
 import numpy as np
-import scipy.optimize
 from numpy.typing import NDArray
 
 from ...model import ArmModel
@@ -331,6 +330,8 @@ def tightest(step_rows: dict, path_rows: tuple[NDArray, NDArray, NDArray], value
     A_eq = np.hstack([step_rows["Ae"] / ne[:, None], np.zeros((step_rows["Ae"].shape[0], 1))])
     cost = np.zeros(P + 1)
     cost[-1] = 1.0
+    import scipy.optimize
+
     res = scipy.optimize.linprog(cost, A_ub=np.vstack(A_ub), b_ub=np.concatenate(b_ub), A_eq=A_eq,
                                  b_eq=step_rows["be"] / ne, bounds=[(None, None)] * P + [(0.0, None)],
                                  method="highs-ds")
