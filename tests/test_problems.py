@@ -362,7 +362,7 @@ def test_a_problem_travels_to_a_worker_without_its_model():
 
 
 def test_the_ocp_options_are_the_solvers_own_objects():
-    from armocp.ocp import Collocation, SingleShooting, SolverOptions
+    from armocp.ocp import SingleShooting, SolverOptions
     p = load_problem(ROOT / "problems" / "rest_to_rest.toml")
     assert p.options["method"] == SingleShooting()              # method = "auto" on five modes
     assert load_problem(ROOT / "problems" / "robust_rest_to_rest.toml").options["method"] == SingleShooting(40)
