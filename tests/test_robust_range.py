@@ -135,6 +135,11 @@ def test_a_range_design_refuses_collocation(model):
         solve_rest_to_rest(pr, Collocation(20, 3))
 
 
+def test_range_points_without_a_range_is_refused_not_ignored(model):
+    with pytest.raises(InvalidArgument, match=r"range_points=5 is given without a range"):
+        solve_rest_to_rest(RestToRest(model, 0.4, 5.0), range_points=5)
+
+
 @pytest.mark.parametrize("extra", [{"constraints": {"tip_deflection": 0.01}}, {"objective": {"vibration": 1.0}},
                                    {"zero_end_torque": False}])
 def test_a_range_design_refuses_what_it_does_not_take(model, extra):

@@ -144,6 +144,9 @@ def solve_rest_to_rest(problem: RestToRest, method: Collocation | SingleShooting
         raise InvalidType(f"method must be a Collocation or a SingleShooting, got {type(method).__name__}")
 
     options = options if options is not None else SolverOptions()
+    if range_points is not None and not problem.robust_ranges:
+        raise InvalidArgument(f"range_points={range_points!r} is given without a range; allowed: beside "
+                              "RestToRest(robust_ranges=...)")
     if problem.robust_ranges:
         if not isinstance(method, SingleShooting):
             raise InvalidArgument(f"method={method!r} with robust_ranges: a range design takes single shooting's torque "
