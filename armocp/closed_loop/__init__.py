@@ -6,6 +6,7 @@ designed on; :mod:`.design` designs the LQR + Kalman filter on the tracking erro
 linearisation (poles, margins), :mod:`.loop` runs the sample-and-hold loop on the nonlinear CasADi model,
 :mod:`.metrics` measures a run and compares the three configurations (feedforward alone, PD alone,
 feedforward + LQR/Kalman) on one plant;
+:mod:`.sampled` is the interface any other discrete controller implements for the loop to run it;
 :mod:`.identify` fits the payload and EI to a run's measurements, :mod:`.replan` re-plans the rest of a
 manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 """
@@ -38,10 +39,11 @@ from .pd import PDController as PDController
 from .pd import pd_hub_controller as pd_hub_controller
 from .replan import Replan as Replan
 from .replan import replan_feedforward as replan_feedforward
+from .sampled import SampledController as SampledController
 
 __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_controller", "design_linear_model", "PDController",
            "pd_hub_controller", "LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "ClosedLoopRun",
            "simulate_closed_loop", "torque_pulse", "NOISE_ORDER", "ClosedLoopMetrics", "closed_loop_metrics",
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
            "AdaptiveRun", "SECOND_PHASE_LIGHT", "Identification", "Replan", "identify_arm", "replan_feedforward",
-           "simulate_adaptive_loop"]
+           "simulate_adaptive_loop", "SampledController"]

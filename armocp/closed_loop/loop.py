@@ -19,6 +19,7 @@ from ..inputs import TorqueInput, as_torque
 from ..model import ArmModel
 from .controller import SENSORS, TrackingController
 from .pd import PDController
+from .sampled import SampledController
 
 __all__ = ["ClosedLoopRun", "simulate_closed_loop", "torque_pulse", "NOISE_ORDER"]
 
@@ -37,7 +38,8 @@ class ClosedLoopRun:
     ----------
     configuration : str
         ``"feedforward"`` (no feedback), ``"pd"`` (PD hub loop alone), ``"lqg"`` (feedforward + LQR/Kalman)
-        or ``"lqg_only"`` (LQR/Kalman around a zero feedforward, tracking the reference).
+        or ``"lqg_only"`` (LQR/Kalman around a zero feedforward, tracking the reference), or a
+        :class:`~armocp.closed_loop.SampledController`'s own ``configuration`` (e.g. ``"mpc"``).
     t : ndarray, shape (n,)
         Sample times t_k = k T_s [s].
     x : ndarray, shape (n_states, n)
@@ -53,8 +55,8 @@ class ClosedLoopRun:
     measurements : dict of str to ndarray, shape (n,)
         What the sensors read (with noise) at t_k, in their units.
     estimate : ndarray, shape (n_est, n)
-        The Kalman estimate x_hat of the tracking error (the controller's ``state_names``); empty (0, n)
-        without an estimator.
+        The Kalman estimate x_hat of the tracking error (the controller's ``state_names``; a
+        SampledController's ``estimate()``, rows ``estimate_names``); empty (0, n) without an estimator.
     reference_hub_angle : ndarray, shape (n,)
         The reference hub angle [rad] at t_k (nan without a reference).
     saturated_samples : int
@@ -68,14 +70,16 @@ class ClosedLoopRun:
     torque_bound : float
         [N m] (inf: none).
     stats : dict
-        ``wall_time`` [s], ``integrator_calls``, ``rtol``, ``atol``, ``seed``, ``noise``.
+        ``wall_time`` [s], ``integrator_calls``, ``rtol``, ``atol``, ``seed``, ``noise``; ``controller``: a
+        SampledController's ``stats()``.
     controller_state : tuple
         The LQR/Kalman controller's memory as it was at the last sample, before that sample's
         measurement: ``(x_bar, filter torque [N m])``. Passed as ``controller_state`` to a run with
         ``t0`` at that sample and ``x0`` the plant's state there, it continues the loop as if it had not
         stopped (with other noise draws); () for other configurations.
     status : str
-        ``"success"`` or ``"integrator_failure"`` (the arrays then stop at the last sample reached).
+        ``"success"``, ``"integrator_failure"`` or ``"controller_failure"`` (a SampledController's command not
+        finite; the arrays then stop at the last sample reached, where the torque reads 0).
     message : str
         Why it stopped ("" on success).
     """
@@ -154,7 +158,7 @@ def _integrator(plant: ArmModel, Ts: float, rtol: float, atol: float) -> ca.Func
 
 
 def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: float, *,
-                         controller: TrackingController | PDController | None = None,
+                         controller: TrackingController | PDController | SampledController | None = None,
                          reference: ClosedLoopRun | None = None, sample_time: float | None = None,
                          torque_bound: float = math.inf, disturbance: object | None = None, noise: bool = True,
                          seed: int = 0, rtol: float = 1e-8, atol: float = 1e-10, t0: float = 0.0,
@@ -164,7 +168,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
 
     At each sample t_k: the sensors read the plant (plus Gaussian noise, ``noise=True``); the controller
     computes the motor torque T_k = T_ff(t_k) - K (x_hat_k - x_ref(t_k)) (LQR/Kalman), or
-    K_p (theta_ref(t_k) - theta_k) - K_d theta_dot_k (PD), or T_ff(t_k) (none); T_k is saturated at
+    K_p (theta_ref(t_k) - theta_k) - K_d theta_dot_k (PD), or what a :class:`SampledController`'s ``command``
+    returns, or T_ff(t_k) (none); T_k is saturated at
     +-``torque_bound`` and held, with the disturbance torque d(t_k) added as an external hub torque,
     over [t_k, t_k+1) while one CVODES integrator (built once, the torque a parameter) carries the
     plant's state on.
@@ -177,15 +182,16 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         T_ff [N m], sampled at t_k and held; None: zero.
     t_final : float
         End of the run [s], > t0; the run has round((t_final - t0) / T_s) >= 1 samples after t0.
-    controller : TrackingController, PDController or None
-        The feedback; None: feedforward alone.
+    controller : TrackingController, PDController, SampledController or None
+        The feedback; None: feedforward alone. A SampledController adds the feedforward itself if it wants it
+        (its ``reset`` receives it).
     reference : ClosedLoopRun, optional
         The design model's nominal run under the same feedforward, without feedback (what
         ``simulate_closed_loop(controller.model, feedforward, t_final, sample_time=..., noise=False)``
         returns); computed here when a controller needs it and none is given (on the controller's design
         model; on ``plant`` for a PD loop, which has no model of its own), unless the run starts from
         ``x0``, where it must be given. It gives y_ref(t_k) for the Kalman filter and theta_ref(t_k) for
-        the PD loop; its samples start at t0.
+        the PD loop (and is passed to a SampledController's ``reset``); its samples start at t0.
     sample_time : float, optional
         [s], > 0; default the controller's (required without one).
     torque_bound : float
@@ -204,12 +210,13 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         The plant's state at t0 (``plant.state_names``); default at rest.
     controller_state : (array, float), optional
         The LQR/Kalman controller's memory at t0, ``(x_bar, filter torque)``, e.g. a previous run's
-        ``controller_state``; default zero.
+        ``controller_state``; default zero. Not with another controller.
 
     Returns
     -------
     ClosedLoopRun
-        ``status="integrator_failure"`` (arrays up to the last sample reached) if CVODES stops.
+        ``status="integrator_failure"`` (arrays up to the last sample reached) if CVODES stops,
+        ``"controller_failure"`` if a SampledController's command is not finite.
 
     Raises
     ------
@@ -231,9 +238,13 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     atol = _validate.positive("atol", atol)
     seed = _validate.integer("seed", seed, low=0)
     noise = _validate.flag("noise", noise)
-    if controller is not None and not isinstance(controller, (TrackingController, PDController)):
-        raise InvalidType(f"controller must be TrackingController, PDController or None, got "
+    if controller is not None and not isinstance(controller, (TrackingController, PDController, SampledController)):
+        raise InvalidType(f"controller must be TrackingController, PDController, SampledController or None, got "
                           f"{type(controller).__name__}")
+    sampled = controller if isinstance(controller, SampledController) else None
+    if sampled is not None and controller_state is not None:
+        raise InvalidArgument("controller_state is given with a SampledController, which keeps its own memory; "
+                              "allowed: controller_state only with a TrackingController")
     if sample_time is None:
         if controller is None:
             raise InvalidArgument("sample_time=None without a controller; allowed: a sample time > 0 [s]")
@@ -254,12 +265,15 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         raise InvalidArgument(f"x0 must be finite with shape ({plant.n_states},) ordered as {plant.state_names}")
     if reference is not None:
         reference = _validate.instance("reference", reference, ClosedLoopRun)
-    if controller is not None and reference is None and x0 is not None:
+    wants_reference = controller is not None and (sampled is None or sampled.needs_reference)
+    if wants_reference and reference is None and x0 is not None:
         raise InvalidArgument("x0 is given with a controller but no reference; allowed: the reference run from the "
                               "same state (the design model's, without feedback)")
 
-    if controller is not None and reference is None:
+    if wants_reference and reference is None:
         design = controller.model if isinstance(controller, TrackingController) else plant
+        if sampled is not None and sampled.model is not None:
+            design = _validate.instance("controller.model", sampled.model, ArmModel)
         reference = simulate_closed_loop(design, ff, t_final, sample_time=Ts, noise=False, rtol=rtol, atol=atol,
                                          t0=t0)
     if reference is not None:
@@ -282,6 +296,13 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
         sigma = dict(zip(sensors, controller.noise_std))
     elif isinstance(controller, PDController):
         configuration, sensors, sigma = "pd", ("hub_angle",), {"hub_angle": controller.noise_std}
+    elif sampled is not None:
+        configuration, sensors = str(sampled.configuration), tuple(sampled.sensors)
+        unknown = [s for s in sensors if s not in SENSORS]
+        if unknown or len(sampled.noise_std) != len(sensors):
+            raise InvalidArgument(f"the controller's sensors={sensors!r} with noise_std={tuple(sampled.noise_std)!r}: "
+                                  f"allowed: names from {', '.join(SENSORS)} and one noise level each")
+        sigma = dict(zip(sensors, (float(v) for v in sampled.noise_std)))
     else:
         configuration, sensors, sigma = "feedforward", ("hub_angle", "root_moment"), {}
     if not noise:
@@ -297,7 +318,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     T = np.zeros(n + 1)
     Y = {s: np.zeros(n + 1) for s in SENSORS}
     tip, hub = np.zeros(n + 1), np.zeros(n + 1)
-    n_est = len(controller.state_names) if isinstance(controller, TrackingController) else 0
+    n_est = len(controller.state_names) if isinstance(controller, TrackingController) else \
+        len(sampled.estimate_names) if sampled is not None else 0
     est = np.zeros((n_est, n + 1))
     x = start_state
     # controller memory
@@ -318,6 +340,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     saturated = 0
     status, message, last = "success", "", n
     start = time.perf_counter()
+    if sampled is not None:
+        sampled.reset(t, u_ff, reference, torque_bound)
     memory = (xbar.copy(), f)
     for k in range(n + 1):
         memory = (xbar.copy(), f)
@@ -345,13 +369,23 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
             rate = 0.0 if k == 0 else (theta - theta_prev) / Ts
             theta_prev = theta
             command = controller.kp * (ref_y["hub_angle"][k] - theta) - controller.kd * rate
+        elif sampled is not None:
+            command = float(sampled.command(k, {s: float(Y[s][k]) for s in sensors}))
+            if n_est:
+                est[:, k] = sampled.estimate()
         else:
             command = u_ff[k]
+        if not math.isfinite(command):
+            status, message, last = "controller_failure", f"the controller's command at t = {t[k]:.6g} s is {command!r}", k
+            T[k] = 0.0
+            break
         applied = min(max(command, -torque_bound), torque_bound)
         saturated += applied != command
         T[k] = applied
         if isinstance(controller, TrackingController):
             xbar = controller.A_d @ xhat + controller.B_d[:, 0] * (applied - u_ff[k])
+        elif sampled is not None:
+            sampled.applied(k, applied)
         if k == n:
             break
         try:
@@ -364,6 +398,8 @@ def simulate_closed_loop(plant: ArmModel, feedforward: object | None, t_final: f
     ref_theta = reference.hub_angle[: n + 1][keep] if reference is not None else np.full(last + 1, np.nan)
     stats = {"wall_time": time.perf_counter() - start, "integrator_calls": last, "rtol": rtol, "atol": atol,
              "seed": seed, "noise": noise}
+    if sampled is not None:
+        stats["controller"] = sampled.stats()
     return ClosedLoopRun(configuration=configuration, t=t[keep], x=X[:, keep], torque=T[keep], disturbance=d[keep],
                          tip_deflection=tip[keep], hub_angle=hub[keep],
                          measurements={s: Y[s][keep] for s in SENSORS}, estimate=est[:, keep],
