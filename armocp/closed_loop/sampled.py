@@ -55,26 +55,66 @@ class SampledController(abc.ABC):
     @abc.abstractmethod
     def reset(self, t: NDArray[np.float64], feedforward: NDArray[np.float64], reference: Any,
               torque_bound: float) -> None:
-        """Start a run: its sample times t_k [s], the feedforward T_ff(t_k) [N m], the reference run
-        (a :class:`~armocp.closed_loop.ClosedLoopRun` from t_0, or None when ``needs_reference`` is False) and the
-        saturation [N m] (inf: none). Called once before the first sample; a controller keeps no memory from an
-        earlier run."""
+        """Start a run; called once before the first sample (a controller keeps no memory from an earlier run).
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            The run's sample times t_k [s].
+        feedforward : ndarray, shape (n,)
+            The feedforward T_ff(t_k) [N m] (zeros without one).
+        reference : ClosedLoopRun or None
+            The design model's nominal run under the feedforward from t_0, without feedback; None when
+            ``needs_reference`` is False.
+        torque_bound : float
+            The saturation [N m] (inf: none).
+        """
 
     @abc.abstractmethod
     def command(self, k: int, measured: Mapping[str, float]) -> float:
-        """The torque command [N m] at sample k (before saturation) from what the sensors read there
-        (``measured[s]`` for each of :attr:`sensors`, noise included)."""
+        """The torque command at sample k, before saturation.
+
+        Parameters
+        ----------
+        k : int
+            The sample's index (t_k = t[k] of :meth:`reset`).
+        measured : mapping of str to float
+            What each of :attr:`sensors` reads at t_k, noise included, in its unit.
+
+        Returns
+        -------
+        float
+            The command [N m]; a value that is not finite stops the run (status ``"controller_failure"``).
+        """
 
     def applied(self, k: int, torque: float) -> None:
-        """The torque [N m] held from sample k on, after saturation (an observer updates with it). Default:
-        nothing."""
+        """Take note of the torque held from sample k on, after saturation (an observer updates with it).
+
+        Parameters
+        ----------
+        k : int
+            The sample's index.
+        torque : float
+            The applied torque [N m]. The default does nothing.
+        """
         return None
 
     def estimate(self) -> NDArray[np.float64]:
-        """The state estimate after the last :meth:`command`, shape (len(estimate_names),). Default: empty."""
+        """The state estimate after the last :meth:`command`.
+
+        Returns
+        -------
+        ndarray, shape (len(estimate_names),)
+            Default: empty.
+        """
         return np.zeros(len(self.estimate_names))
 
     def stats(self) -> dict[str, Any]:
-        """Figures of the run for ``ClosedLoopRun.stats["controller"]`` (e.g. each step's solve time). Default:
-        none."""
+        """Figures of the run, stored as ``ClosedLoopRun.stats["controller"]``.
+
+        Returns
+        -------
+        dict
+            E.g. each step's solve time; default empty.
+        """
         return {}
