@@ -1,0 +1,497 @@
+"""A model of the arm whose physical parameters are inputs of its functions: one function for every value.
+
+:class:`ParametricArm` takes an :class:`~armocp.model.ArmModel` and names some of its parameters
+(:data:`PARAMETRIC_NAMES`); its functions ``ode(x, T, p)``, ``outputs(x, p)``, ``energy(x, p)`` and ``linear(p)``
+take their values as the input ``p``, so that one CasADi function (compiled once, :mod:`armocp._compiled`) and one
+integrator (:meth:`ParametricArm.simulate`) serve every value: a range's grid, an identification's iterations,
+where a new :class:`ArmModel` per value would build and interpret new expressions each time.
+
+The assumed modes (the model's ``basis``) are kept fixed. At fixed mode shapes the Lagrangian is affine in the
+arm's mass per length, the payload's mass and inertia, the flexural rigidity and the base's springs, and so are the
+equations of motion M(g) g'' = f(g, g') + B T: the arm's inertia is the node form's projection equations
+(:func:`armocp.projection.projection_equations`) scaled by the mass factor, the hub's is constant, the payload's is
+the Euler-Lagrange step of :func:`armocp.energies.tip_kinetic` with its mass and inertia symbolic, and the potential
+of :func:`armocp.energies.node_energies` is differentiated with EI and the springs symbolic. The modal damping
+c_i = 2 zeta omega_i m_i (:attr:`ArmModel.damping_coefficients`) is not affine: it is built exactly, omega_i =
+beta p_n^2 with beta = sqrt(EI / (m_b l^3)) symbolic in EI and the mass per length and m_i affine in the masses;
+the clamped frequencies' roots p_n of the payload's frequency equation
+(:func:`armocp.payload_modes.payload_frequency_determinant`) are the model's own, so a damped model does not take
+the payload's mass or inertia (or, with a payload, the mass per length) as a parameter: with a rotary inertia
+the high roots move by nearly pi over ratios of 1e-4, which no fixed number of Newton or continuation steps
+inside an expression follows.
+
+The setting angle is not one of the parameters: it enters through cos and sin of Psi in every term and is kept as
+the model's.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _validate
+from ._compiled import library
+from ._quiet import captured_stderr
+from .energies import mode_tables, node_energies, tip_kinetic
+from .errors import IntegrationError, InvalidArgument
+from .inputs import CallableTorque, as_torque
+from .model import ArmModel
+from .modes import gauss_legendre
+from .projection import projection_equations
+
+__all__ = ["ParametricArm", "PARAMETRIC_NAMES"]
+
+#: The parameters a :class:`ParametricArm` can take as inputs, with their units and allowed values: "rigidity" a
+#: factor on EI at the same physical base stiffness (:meth:`ArmParameters.with_rigidity_error`),
+#: "mass_per_length" a factor on the arm's mass per length, "tip_mass" [kg], "tip_inertia" [kg m^2],
+#: "damping_ratio" the modal damping ratio of every mode, "base_stiffness" a factor on S1 and S2 (K_X, K_Y),
+#: "base_stiffness_x", "base_stiffness_y" K_X, K_Y [N/m] (a compliant base only, for the last three).
+PARAMETRIC_NAMES: Mapping[str, str] = types.MappingProxyType({
+    "rigidity": "EI factor, > 0",
+    "mass_per_length": "factor on the mass per length, > 0",
+    "tip_mass": "payload mass [kg], >= 0",
+    "tip_inertia": "payload inertia [kg m^2], >= 0",
+    "damping_ratio": "modal damping ratio, in [0, 1)",
+    "base_stiffness": "factor on S1, S2, > 0 (a compliant base)",
+    "base_stiffness_x": "K_X [N/m], > 0 (a compliant base)",
+    "base_stiffness_y": "K_Y [N/m], > 0 (a compliant base)",
+})
+_UNITS = {"rigidity": "-", "mass_per_length": "-", "tip_mass": "kg", "tip_inertia": "kg m^2", "damping_ratio": "-",
+          "base_stiffness": "-", "base_stiffness_x": "N/m", "base_stiffness_y": "N/m"}
+_LIMITS: Mapping[str, Mapping[str, Any]] = {
+    "rigidity": dict(low=0.0, low_open=True), "mass_per_length": dict(low=0.0, low_open=True),
+    "tip_mass": dict(low=0.0, unit="kg"), "tip_inertia": dict(low=0.0, unit="kg m^2"),
+    "damping_ratio": dict(low=0.0, high=0.999999), "base_stiffness": dict(low=0.0, low_open=True),
+    "base_stiffness_x": dict(low=0.0, low_open=True, unit="N/m"),
+    "base_stiffness_y": dict(low=0.0, low_open=True, unit="N/m"),
+}
+#: the integrator of :meth:`ParametricArm.simulate` (:func:`armocp.simulate`'s)
+METHODS = ("cvodes_adams", "cvodes")
+
+
+class ParametricArm:
+    """The equations of an :class:`~armocp.model.ArmModel` with some of its parameters as inputs.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The model (``formulation="derived"``): its modes, nodes, basis (kept fixed for every value), setting
+        angle and the parameters not named.
+    names : sequence of str
+        The parameters taken as inputs, in the order of ``p``: keys of :data:`PARAMETRIC_NAMES`, each once;
+        "base_stiffness" not with "base_stiffness_x" or "base_stiffness_y".
+
+    Attributes
+    ----------
+    names : tuple of str
+        As given.
+    units : tuple of str
+        Their units ("-" for the factors and the damping ratio).
+    nominal : ndarray, shape (n_p,)
+        The model's own values (1 for the factors).
+    ode : casadi.Function
+        ``ode(x, T, p) -> x_dot``: x shape (n_states,), T [N m], p shape (n_p,).
+    outputs : casadi.Function
+        ``outputs(x, p) -> y``, y as :attr:`output_names` (tip deflection [m], hub angle [rad], hub speed
+        [rad/s], base X, Y [m], root moment [N m]).
+    energy : casadi.Function
+        ``energy(x, p) -> E``: the total mechanical energy [J].
+    linear : casadi.Function
+        ``linear(p) -> (M, D, K)``: the mass, damping and stiffness matrices of the linearisation at rest
+        (:meth:`ArmModel.linear_matrices`), each (n_dof, n_dof).
+    n_states, n_dof, state_names, output_names
+        As the model's.
+
+    Raises
+    ------
+    InvalidType
+        ``model`` is not an ArmModel.
+    InvalidArgument
+        The printed equations, an unknown or repeated name, no names, a base stiffness on a rigid base.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from armocp import ArmModel, ArmParameters
+    >>> model = ArmModel(ArmParameters.paper(), modes=(1, 2))
+    >>> fam = ParametricArm(model, ("rigidity", "tip_mass"))
+    >>> x = model.state(q1=1e-3)
+    >>> a = np.array(fam.ode(x, 0.0, [1.1, 2.0])).ravel()
+    >>> b = np.array(fam.model_at([1.1, 2.0]).ode(x, 0.0)).ravel()
+    >>> bool(np.allclose(a, b, rtol=1e-12, atol=0.0))
+    True
+    """
+
+    def __init__(self, model: ArmModel, names: Sequence[str]) -> None:
+        self.model = model = _validate.instance("model", model, ArmModel)
+        if model.formulation != "derived":
+            raise InvalidArgument(f"model.formulation={model.formulation!r}: a parametric model needs the derived "
+                                  "equations; allowed: an ArmModel with formulation='derived'")
+        if isinstance(names, str) or not isinstance(names, Sequence):
+            raise InvalidArgument(f"names={names!r} is not a sequence of parameter names; allowed: a tuple of "
+                                  f"{', '.join(PARAMETRIC_NAMES)}")
+        names = tuple(names)
+        if not names:
+            raise InvalidArgument("names=() names no parameter; allowed: one or more of "
+                                  f"{', '.join(PARAMETRIC_NAMES)}")
+        for n in names:
+            if n not in PARAMETRIC_NAMES:
+                raise InvalidArgument(f"names has {n!r}, not a parameter of a parametric model; allowed: "
+                                      f"{', '.join(PARAMETRIC_NAMES)}")
+        if len(set(names)) != len(names):
+            raise InvalidArgument(f"names={names!r} repeats a parameter; allowed: each once")
+        base = {"base_stiffness", "base_stiffness_x", "base_stiffness_y"} & set(names)
+        if base and model.rigid_base:
+            raise InvalidArgument(f"names has {sorted(base)[0]!r} but the model's base is rigid (S1 = S2 = inf); "
+                                  "allowed: a base stiffness on a compliant base only")
+        if "base_stiffness" in base and len(base) > 1:
+            raise InvalidArgument(f"names={names!r} has 'base_stiffness' with {sorted(base - {'base_stiffness'})}; "
+                                  "allowed: the factor or K_X, K_Y, not both")
+        varies = {"tip_mass", "tip_inertia"} & set(names) or ("mass_per_length" in names and model.params.has_payload)
+        if varies and ("damping_ratio" in names or model.params.damping_ratio > 0.0):
+            raise InvalidArgument(
+                f"names={names!r} on a model with damping_ratio={model.params.damping_ratio!r}: the modal damping "
+                "2 zeta omega_i m_i needs the clamped frequencies omega_i of the payload, roots of a transcendental "
+                "equation in the payload's ratios, which a parametric model does not follow; allowed: the payload's "
+                "mass, inertia (or the mass per length with a payload) on an undamped model without 'damping_ratio', "
+                "or the damping with a fixed payload")
+        self.names: tuple[str, ...] = names
+        self.units: tuple[str, ...] = tuple(_UNITS[n] for n in names)
+        p0 = model.params
+        own = {"rigidity": 1.0, "mass_per_length": 1.0, "tip_mass": p0.tip_mass, "tip_inertia": p0.tip_inertia,
+               "damping_ratio": p0.damping_ratio, "base_stiffness": 1.0,
+               "base_stiffness_x": p0.K_X, "base_stiffness_y": p0.K_Y}
+        self.nominal: NDArray[np.float64] = np.array([own[n] for n in names])
+        self.n_p = len(names)
+        self.n_dof, self.n_states = model.n_dof, model.n_states
+        self.state_names, self.output_names = model.state_names, model.output_names
+        self.coordinate_names = model.coordinate_names
+        self._build(own)
+
+    # ------------------------------------------------------------------ the expressions
+    def _build(self, own: dict[str, float]) -> None:
+        model, p0 = self.model, self.model.params
+        n, l = model.n_dof, p0.length
+        g, gd = ca.MX.sym("g", n), ca.MX.sym("g_dot", n)
+        T, p = ca.MX.sym("T"), ca.MX.sym("p", self.n_p)
+
+        def get(name: str) -> Any:
+            return p[self.names.index(name)] if name in self.names else own[name]
+
+        r, s_m, m_t, J_t, zeta = (get(k) for k in ("rigidity", "mass_per_length", "tip_mass", "tip_inertia",
+                                                   "damping_ratio"))
+        if "base_stiffness" in self.names:
+            K_X, K_Y = p0.K_X * get("base_stiffness"), p0.K_Y * get("base_stiffness")
+        else:
+            K_X, K_Y = get("base_stiffness_x"), get("base_stiffness_y")
+        payload = p0.has_payload or "tip_mass" in self.names or "tip_inertia" in self.names
+        mb0 = p0.arm_mass
+
+        def shell(**params: Any) -> types.SimpleNamespace:
+            """The model's layout and basis with other parameter values (numbers or symbols)."""
+            fields = dict(length=l, C=p0.C, setting_angle=p0.setting_angle, hub_radius=p0.hub_radius,
+                          arm_mass=mb0, hub_mass=p0.hub_mass, tip_mass=0.0, tip_inertia=0.0, has_payload=False,
+                          flexural_rigidity=p0.flexural_rigidity, K_X=0.0, K_Y=0.0)
+            fields.update(params)
+            return types.SimpleNamespace(params=types.SimpleNamespace(**fields), n_dof=n, n_modes=model.n_modes,
+                                         i_theta=model.i_theta, i_q=model.i_q, nodes=model.nodes,
+                                         mode_shapes=model.mode_shapes, rigid_base=model.rigid_base,
+                                         _tip_values=model._tip_values)
+
+        # the arm's inertia: the projection equations without hub and payload, linear in the arm's mass
+        M_arm, f_arm = projection_equations(shell(hub_mass=0.0), g, gd, 0 * g[0])
+        M_hub = np.zeros((n, n))
+        if not model.rigid_base:
+            M_hub[0, 0] = M_hub[1, 1] = p0.hub_mass * l**2
+        M_hub[model.i_theta, model.i_theta] = 0.5 * p0.hub_mass * p0.hub_radius**2
+        M = s_m * M_arm + ca.DM(M_hub)
+        f = s_m * f_arm
+        full = shell(arm_mass=s_m * mb0, tip_mass=m_t, tip_inertia=J_t, has_payload=payload,
+                     flexural_rigidity=r * p0.flexural_rigidity, K_X=K_X, K_Y=K_Y)
+        kinetic, potential = node_energies(full, g, gd)
+        if payload:       # the payload's inertia: the Euler-Lagrange step of its kinetic energy (one point)
+            xi, wq = gauss_legendre(model.nodes)
+            D1 = ca.DM(mode_tables(model, xi)[1])
+            W = ca.DM(wq)
+            q, qd = g[model.i_q], gd[model.i_q]
+            w1, w1d = ca.mtimes(D1, q), ca.mtimes(D1, qd)
+            th, thd = g[model.i_theta], gd[model.i_theta]
+            Xd, Yd = (gd[0], gd[1]) if not model.rigid_base else (0, 0)
+            Vr, Vt = Xd * ca.cos(th) + Yd * ca.sin(th), Yd * ca.cos(th) - Xd * ca.sin(th)
+            u_tip = ca.dot(W, 0.5 * w1**2 + 0.125 * w1**4)
+            ud_tip = ca.dot(W, (w1 + 0.5 * w1**3) * w1d)
+            ke_tip = tip_kinetic(full, Vr, Vt, thd, q, qd, u_tip, ud_tip, False)
+            M = M + ca.hessian(ke_tip, gd)[0]
+            f = f + ca.gradient(ke_tip, g) - ca.jtimes(ca.gradient(ke_tip, gd), g, gd)
+        f = f - ca.gradient(potential, g)
+        damping = self._damping(r, s_m, m_t, J_t, zeta)
+        if damping is not None:
+            c = ca.vertcat(ca.DM.zeros(model.i_theta + 1, 1), damping)
+            f = f - c * gd
+        B = ca.DM(model.input_matrix)
+        gdd = ca.solve(M, f + B * T, "qr")
+        x = ca.vertcat(g, gd)
+        xdot = ca.vertcat(gd, gdd)
+        self._x, self._T, self._p, self._xdot = x, T, p, xdot
+        self.ode = ca.Function("parametric_ode", [x, T, p], [xdot], ["x", "T", "p"], ["x_dot"])
+        # outputs: as ArmModel._output_expr, the root moment with the rigidity
+        q = g[model.i_q]
+        X, Y = (g[0], g[1]) if not model.rigid_base else (0, 0)
+        d2_root = np.array([s(0.0, 2) for s in model.mode_shapes])
+        y = ca.vertcat(l * ca.dot(ca.DM(model.tip_values), q), g[model.i_theta], gd[model.i_theta], l * X, l * Y,
+                       r * p0.flexural_rigidity / l * ca.dot(ca.DM(d2_root), q))
+        self.outputs = ca.Function("parametric_outputs", [x, p], [y], ["x", "p"], ["y"])
+        self.energy = ca.Function("parametric_energy", [x, p], [kinetic + potential], ["x", "p"], ["E"])
+        # the linearisation at rest: M(0), D = -df/dg', K = -df/dg at rest (ArmModel.linear_matrices)
+        rest = {g: ca.DM.zeros(n), gd: ca.DM.zeros(n)}
+        jac = [ca.substitute(e, ca.vertcat(*rest), ca.DM.zeros(2 * n)) for e in
+               (M, -ca.jacobian(f, gd), -ca.jacobian(f, g))]
+        self.linear = ca.Function("parametric_linear", [p], jac, ["p"], ["M", "D", "K"])
+
+    def _damping(self, r: Any, s_m: Any, m_t: Any, J_t: Any, zeta: Any) -> Any:
+        """c_i = 2 zeta omega_i m_i [kg m^2/s] as an expression of the parameters (None: no damping)."""
+        model, p0 = self.model, self.model.params
+        if "damping_ratio" not in self.names and p0.damping_ratio == 0.0:
+            return None
+        l, mb0 = p0.length, p0.arm_mass
+        xi, wq = gauss_legendre(model.nodes)
+        P = mode_tables(model, xi)[0]
+        tip, slope = model._tip_values
+        modal_mass = s_m * mb0 * l**2 * ca.DM(wq @ P**2) + m_t * l**2 * ca.DM(tip**2) + J_t * ca.DM(slope**2)
+        # omega_i = beta p_n^2: the model's own p_n^2 (its payload ratios), beta with the rigidity and mass factors
+        return 2.0 * zeta * ca.sqrt(r / s_m) * ca.DM(model.natural_frequencies) * modal_mass
+
+    # ------------------------------------------------------------------ values and models
+    def values(self, values: ArrayLike | Mapping[str, float]) -> NDArray[np.float64]:
+        """The parameter vector ``p`` of ``values``, checked.
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            In the order of :attr:`names`, or by name (the names not given keep :attr:`nominal`).
+
+        Returns
+        -------
+        ndarray, shape (n_p,)
+
+        Raises
+        ------
+        InvalidArgument
+            A wrong length, an unknown name, or a value outside what the parameter allows
+            (:data:`PARAMETRIC_NAMES`).
+        """
+        if isinstance(values, Mapping):
+            out = self.nominal.copy()
+            for k, v in values.items():
+                if k not in self.names:
+                    raise InvalidArgument(f"values has {k!r}, not a parameter of this model; allowed: "
+                                          f"{', '.join(self.names)}")
+                out[self.names.index(k)] = _validate.real(f"values[{k!r}]", v, **_LIMITS[k])
+            return out
+        try:
+            arr = np.asarray(values, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise InvalidArgument(f"values={values!r} is not an array of numbers; allowed: {self.n_p} numbers "
+                                  f"for {', '.join(self.names)}") from None
+        if arr.shape != (self.n_p,):
+            raise InvalidArgument(f"values={values!r} has {arr.size} entries; allowed: {self.n_p}, for "
+                                  f"{', '.join(self.names)}")
+        return np.array([_validate.real(f"values[{k!r}]", v, **_LIMITS[k]) for k, v in zip(self.names, arr)])
+
+    def params_at(self, values: ArrayLike | Mapping[str, float]) -> Any:
+        """The :class:`~armocp.parameters.ArmParameters` of the arm at ``values``.
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            See :meth:`values`.
+
+        Returns
+        -------
+        ArmParameters
+            The model's, with EI x rigidity (the physical base stiffness kept), the mass per length x its factor,
+            S1, S2 x the base stiffness factor (or K_X, K_Y as given), the payload and the damping ratio as given.
+
+        Raises
+        ------
+        InvalidArgument
+            Bad values (:meth:`values`).
+        """
+        v = dict(zip(self.names, self.values(values)))
+        p = self.model.params
+        if "rigidity" in v:
+            p = p.with_rigidity_error(v["rigidity"])
+        if "mass_per_length" in v:
+            p = p.replace(mass_per_length=p.mass_per_length * v["mass_per_length"])
+        if "base_stiffness" in v:
+            p = p.replace(S1=p.S1 * v["base_stiffness"], S2=p.S2 * v["base_stiffness"])
+        if "base_stiffness_x" in v:
+            p = p.replace(S1=v["base_stiffness_x"] * p.length**3 / p.flexural_rigidity)
+        if "base_stiffness_y" in v:
+            p = p.replace(S2=v["base_stiffness_y"] * p.length**3 / p.flexural_rigidity)
+        for k in ("tip_mass", "tip_inertia", "damping_ratio"):
+            if k in v:
+                p = p.replace(**{k: v[k]})
+        return p
+
+    def model_at(self, values: ArrayLike | Mapping[str, float]) -> ArmModel:
+        """An :class:`ArmModel` at ``values`` in the same assumed modes (for checks), cached on the model.
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            See :meth:`values`.
+
+        Returns
+        -------
+        ArmModel
+            The model's modes, nodes, span integrals, equations and basis, the parameters at ``values``.
+
+        Raises
+        ------
+        InvalidArgument
+            Bad values, or a payload basis whose payload ratios differ from the model's (no ArmModel has the
+            family's mode shapes there).
+        """
+        m = self.model
+        p = self.params_at(values)
+        if m.basis == "payload" and (p.tip_mass / p.arm_mass != m.params.tip_mass / m.params.arm_mass
+                                     or p.tip_inertia / p.arm_mass != m.params.tip_inertia / m.params.arm_mass):
+            raise InvalidArgument(f"values={values!r} change the payload of a model in its payload's own modes "
+                                  "(basis='payload'): no ArmModel has these mode shapes there; allowed: the "
+                                  "model's payload ratios, or a model with basis='clamped_free'")
+        if p == m.params:
+            return m
+        key = "parametric.model_at." + repr(sorted(vars(p).items()))
+        return m.cached(key, lambda: ArmModel(p, m.modes, m.formulation, nodes=m.nodes,
+                                              span_integrals=m.span_integrals, basis=m.basis, equations=m.equations))
+
+    # ------------------------------------------------------------------ simulation
+    def _rest(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(M0^-1, K0, D0) at rest, flattened: the Newton Jacobian of :func:`armocp._newton.rest_jacobian_ode`."""
+        M0, D0, K0 = (np.array(a) for a in self.linear(p))
+        return np.concatenate([np.linalg.inv(M0).ravel(order="F"), K0.ravel(order="F"), D0.ravel(order="F")])
+
+    def _rhs(self, torque: Any) -> tuple[Any, bool]:
+        """The integrator's right-hand side x'(t, x, u, p, rest) under ``torque``'s pieces, and whether compiled."""
+        n, nd = self.n_states, self.n_dof
+        callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
+        t, x, u = ca.MX.sym("t"), ca.MX.sym("x", n), ca.MX.sym("u", 1 + torque.n_piece_parameters)
+        pp = ca.MX.sym("pp", self.n_p + 3 * nd * nd)
+        T = torque.piece_expression(t, u[1:]) + 0 * t
+        p = pp[:self.n_p]
+        Minv, K0, D0 = (ca.reshape(pp[self.n_p + k * nd * nd: self.n_p + (k + 1) * nd * nd], nd, nd) for k in range(3))
+        zero = x - ca.no_grad(x)                          # value 0, derivative the identity (rest_jacobian_ode)
+        load = -(ca.mtimes(K0, zero[:nd]) + ca.mtimes(D0, zero[nd:]))
+        if self.model.rigid_base:
+            acc = ca.mtimes(Minv, load)
+        else:
+            th = ca.no_grad(x[self.model.i_theta])
+            c, s = ca.cos(th), ca.sin(th)
+            body = ca.vertcat(c * load[0] + s * load[1], -s * load[0] + c * load[1], load[2:])
+            a = ca.mtimes(Minv, body)
+            acc = ca.vertcat(c * a[0] - s * a[1], s * a[0] + c * a[1], a[2:])
+        ode = ca.vertcat(x[nd:], ca.no_grad(self.ode(x, T, p)[nd:]) + acc)
+        rhs = ca.Function("armocp_parametric_rhs", [t, x, u, pp], [ode], ["t", "x", "u", "p"], ["ode"])
+        if callback:
+            return rhs, False
+        compiled = library(rhs)
+        return (rhs, False) if compiled is None else (compiled, True)
+
+    def simulate(self, values: ArrayLike | Mapping[str, float], torque: object, t_final: float, *,
+                 t_eval: ArrayLike | None = None, x0: ArrayLike | None = None, rtol: float = 1e-8,
+                 atol: float = 1e-10, method: str = "cvodes_adams", max_steps: int = 200_000) -> NDArray[np.float64]:
+        """The states at ``t_eval`` of the arm at ``values`` under ``torque``, from t = 0.
+
+        As :func:`armocp.simulate` integrates it (one CVODES integrator over the torque's pieces, restarted where
+        the torque jumps, the Newton Jacobian of the arm at rest turned to the hub angle), with one right-hand
+        side for every value (compiled once it is kept, :func:`armocp._compiled.library`).
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            See :meth:`values`.
+        torque : TorqueInput, callable T(t) [N m], or a number
+        t_final : float
+            End time [s], > 0.
+        t_eval : array, optional
+            Output times [s] in [0, t_final] (default: 0 and ``t_final``).
+        x0 : array, shape (n_states,), optional
+            Initial state (default: at rest).
+        rtol, atol : float
+            Integrator tolerances.
+        method : {"cvodes_adams", "cvodes"}
+            Adams-Moulton or BDF.
+        max_steps : int
+            Integrator step limit per output interval.
+
+        Returns
+        -------
+        ndarray, shape (n_states, n_times)
+
+        Raises
+        ------
+        InvalidArgument
+            Bad values, times, tolerances or method.
+        IntegrationError
+            The integrator failed.
+        """
+        from .simulation import _jumps
+
+        pv = self.values(values)
+        torque = as_torque(torque)
+        t_final = _validate.real("t_final", t_final, low=0.0, low_open=True, unit="s")
+        rtol, atol = _validate.positive("rtol", rtol), _validate.positive("atol", atol)
+        _validate.choice("method", method, METHODS)
+        max_steps = _validate.integer("max_steps", max_steps, low=1)
+        t_eval = np.array([0.0, t_final]) if t_eval is None else np.asarray(t_eval, dtype=float).ravel()
+        if t_eval.size == 0 or not np.all(np.isfinite(t_eval)) or np.any(np.diff(t_eval) <= 0) or (
+                t_eval[0] < -1e-12 or t_eval[-1] > t_final + 1e-12):
+            raise InvalidArgument(f"t_eval must be a non-empty, finite, strictly increasing array in [0, {t_final:g}]")
+        x0 = np.zeros(self.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
+        if x0.shape != (self.n_states,) or not np.all(np.isfinite(x0)):
+            raise InvalidArgument(f"x0 must be finite with shape ({self.n_states},) ordered as {self.state_names}")
+        times = np.union1d(torque.breakpoints, torque.piece_times)
+        bps = times[(times > 0.0) & (times < t_final)]
+        grid = np.union1d(t_eval, [0.0, t_final])
+        gap = np.min(np.abs(grid[None, :] - bps[:, None]), axis=1) if bps.size else bps
+        grid = np.union1d(grid, bps[gap > 1e-10])
+        pt = torque.piece_times
+        piece_times = pt[(pt > 0.0) & (pt < t_final)]
+        mid = 0.5 * (grid[1:] + grid[:-1])
+        piece = np.searchsorted(piece_times, mid, side="right")
+        U = np.zeros((1 + torque.n_piece_parameters, mid.size))
+        U[0] = piece
+        if torque.n_piece_parameters:
+            edges = np.r_[0.0, piece_times, t_final]
+            for k in np.unique(piece):
+                U[1:, piece == k] = torque.piece_parameters(float(edges[k]), float(edges[k + 1]))[:, None]
+        rhs, _ = self._rhs(torque)
+        t, x = ca.MX.sym("t"), ca.MX.sym("x", self.n_states)
+        u, pp = ca.MX.sym("u", U.shape[0]), ca.MX.sym("pp", self.n_p + 3 * self.n_dof**2)
+        dae = {"x": x, "t": t, "u": u, "p": pp, "ode": rhs(t, x, u, pp)}
+        if _jumps(torque, piece_times).size:
+            dae["zero"] = 1 + 0 * t
+        opts: dict[str, Any] = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps}
+        if method == "cvodes_adams":
+            opts["linear_multistep_method"] = "adams"
+        with captured_stderr() as noise:
+            try:
+                F = ca.integrator("parametric_simulate", "cvodes", dae, 0.0, [float(v) for v in grid[1:]], opts)
+                xf = np.array(F(x0=x0, u=U, p=np.r_[pv, self._rest(pv)])["xf"]).reshape(self.n_states, -1)
+            except RuntimeError as err:
+                lines = [ln for ln in noise.lines() if ln.startswith("At t")]
+                raise IntegrationError(f"{method} integrator failed at values {dict(zip(self.names, pv))}: "
+                                       f"{str(err).strip().splitlines()[-1] if str(err).strip() else 'failure'}"
+                                       + (f" ({lines[-1]})" if lines else ""), math.nan, None) from None
+        xs = np.hstack([x0[:, None], xf])
+        return xs[:, np.isin(grid, t_eval)]
+
+    def __repr__(self) -> str:
+        return f"ParametricArm(names={self.names}, modes={self.model.modes}, basis={self.model.basis!r})"
