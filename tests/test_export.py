@@ -59,17 +59,22 @@ def _load_torque(export):
     return f
 
 
-def _load_step(export):
-    """The compiled ``name_step`` as a Python function of numpy arrays, returning its outputs."""
+def _load_step(export, function=None):
+    """The compiled ``name_step`` (or ``name_step_sample``: ``function``) as a Python function of numpy arrays,
+    returning its outputs."""
     lib = ctypes.CDLL(str(compile_library(export)[0]))
-    f = getattr(lib, export.function)
+    f = getattr(lib, function or export.function)
     arr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
     f.restype = ctypes.c_int
     f.argtypes = [arr if s.shape else ctypes.c_double for s in export.inputs] + [arr for _ in export.outputs]
+    if function is not None:          # k, y, torque_bound, memory, then the outputs
+        f.argtypes = [ctypes.c_long, arr, ctypes.c_double, arr] + [arr for _ in export.outputs]
 
     def call(*args):
         outs = [np.zeros(s.shape or (1,)) for s in export.outputs]
-        assert f(*[np.ascontiguousarray(a, dtype=float) if np.ndim(a) else float(a) for a in args], *outs) == 0
+        cast = [np.ascontiguousarray(a, dtype=float) if np.ndim(a) else a if isinstance(a, int) else float(a)
+                for a in args]
+        assert f(*cast, *outs) == 0
         return outs
     return call
 
@@ -192,20 +197,21 @@ def runs(model1):
 @pytest.mark.parametrize("which", ["rolloff", "plain", "pd"])
 def test_exported_step_reproduces_a_closed_loop_run_from_its_measurements(tmp_path, runs, controllers, which):
     """simulate_closed_loop on a stiffer plant than the design (EI x 1.2), with noise and a saturation that clips
-    the command: the C, fed the run's measurements, the reference run's outputs and the feedforward, gives the
-    run's torques, its estimates and its final memory."""
+    the command: the C, fed the run's measurements (and the reference run's outputs and the feedforward, or its
+    own tables of them), gives the run's torques, its estimates and its final memory."""
     ctrl = controllers[which]
     plant, ff, references = runs
     reference = references["plant" if which == "pd" else "design"]
     peak = float(np.abs(ff(reference.t)).max())
     run = simulate_closed_loop(plant, ff, 1.5, controller=ctrl, reference=reference, torque_bound=0.8 * peak, seed=4)
     assert run.success and run.saturated_samples > 0
-    export = export_controller(ctrl, tmp_path / which)
-    c_step = _load_step(export)
+    export = export_controller(ctrl, tmp_path / which, reference=reference, feedforward=None if which == "pd" else ff)
+    c_step, c_sample = _load_step(export), _load_step(export, "armocp_controller_step_sample")
     u_ff = np.asarray(ff(run.t), dtype=float)
     sensors = ctrl.sensors if which != "pd" else ("hub_angle",)
     memory = np.zeros(int(export.constants["ARMOCP_CONTROLLER_N_MEMORY"]))
-    torque, estimate = np.zeros(run.t.size), []
+    memory_tables = memory.copy()
+    torque, torque_tables, estimate = np.zeros(run.t.size), np.zeros(run.t.size), []
     for k in range(run.t.size):
         y = np.array([run.measurements[s][k] for s in sensors])
         y_ref = np.array([reference.measurements[s][k] for s in sensors])
@@ -218,7 +224,10 @@ def test_exported_step_reproduces_a_closed_loop_run_from_its_measurements(tmp_pa
         torque[k], memory = outs[0][0], outs[1]
         if which != "pd":
             estimate.append(outs[2])
+        outs = c_sample(k, y, run.torque_bound, memory_tables)
+        torque_tables[k], memory_tables = outs[0][0], outs[1]
     assert np.abs(torque - run.torque).max() <= RTOL * np.abs(run.torque).max()
+    assert np.array_equal(torque_tables, torque)                  # the tables hold the same doubles
     if which != "pd":
         est = np.array(estimate).T
         assert (np.abs(est - run.estimate).max(axis=1) <= RTOL * np.abs(run.estimate).max(axis=1)).all()
@@ -296,3 +305,17 @@ def test_a_directory_with_files_is_refused_unless_forced(tmp_path, controllers):
     assert (out / "notes.txt").read_text() == "mine" and "cubic interpolation" in first.header.read_text()
     with pytest.raises(InvalidArgument, match=r"exists and is not a directory"):
         export_torque(_torques()["linear"], out / "notes.txt")
+
+
+def test_a_reference_and_feedforward_that_do_not_fit_the_loop_are_refused(tmp_path, controllers, runs):
+    _, ff, references = runs
+    with pytest.raises(InvalidArgument, match=r"feedforward is given without a reference"):
+        export_controller(controllers["rolloff"], tmp_path / "a", feedforward=ff)
+    with pytest.raises(InvalidArgument, match=r"feedforward is given with a PDController"):
+        export_controller(controllers["pd"], tmp_path / "b", reference=references["plant"], feedforward=ff)
+    slow = design_tracking_controller(controllers["rolloff"].model, sample_time=0.01)
+    with pytest.raises(InvalidArgument, match=r"reference has sample time 0.005 s; allowed: the controller's 0.01 s"):
+        export_controller(slow, tmp_path / "c", reference=references["design"], feedforward=ff)
+    with pytest.raises(InvalidType, match=r"reference must be ClosedLoopRun, got dict"):
+        export_controller(controllers["pd"], tmp_path / "d", reference={})
+    assert not any((tmp_path / d).exists() for d in "abcd")

@@ -8,6 +8,7 @@ generation) and adds a header and a ``name_step`` function of plain ``double`` a
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -16,11 +17,13 @@ import casadi as ca
 import numpy as np
 
 from .. import _validate
-from ..closed_loop import SENSORS, PDController, TrackingController
-from ..errors import InvalidType
+from ..closed_loop import SENSORS, ClosedLoopRun, PDController, TrackingController
+from ..errors import InvalidArgument, InvalidType
+from ..inputs import as_torque
 from .record import (
     ExportedC,
     Signal,
+    c_array,
     c_double,
     check_name,
     comment_block,
@@ -163,8 +166,57 @@ def _casadi_source(f: ca.Function, name: str) -> str:
         return Path(path).read_text(encoding="ascii")
 
 
+def _schedule(controller: Controller, reference: object, feedforward: object) -> tuple[float, np.ndarray, np.ndarray]:
+    """The reference run's sample times' start [s], its outputs at the samples (n, n_sensors) and the feedforward
+    there (n,), as simulate_closed_loop samples them."""
+    if reference is None:
+        if feedforward is not None:
+            raise InvalidArgument("feedforward is given without a reference; allowed: both (the reference run under "
+                                  "that feedforward) or neither")
+        return math.nan, np.empty((0, 0)), np.empty(0)
+    reference = _validate.instance("reference", reference, ClosedLoopRun)
+    if not math.isclose(reference.sample_time, controller.sample_time, rel_tol=1e-12):
+        raise InvalidArgument(f"reference has sample time {reference.sample_time!r} s; allowed: the controller's "
+                              f"{controller.sample_time!r} s")
+    tracking = isinstance(controller, TrackingController)
+    sensors = controller.sensors if tracking else ("hub_angle",)
+    y_ref = np.column_stack([np.asarray(reference.measurements[s], dtype=float) for s in sensors])
+    if not tracking and feedforward is not None:
+        raise InvalidArgument("feedforward is given with a PDController, whose loop adds none; allowed: None")
+    t = np.asarray(reference.t, dtype=float)
+    u_ff = np.zeros(t.size) if feedforward is None else np.asarray(as_torque(feedforward)(t), dtype=float).reshape(t.size)
+    if not (np.all(np.isfinite(y_ref)) and np.all(np.isfinite(u_ff))):
+        raise InvalidArgument("the reference's outputs or the feedforward are not finite at every sample; allowed: "
+                              "finite values")
+    return float(t[0]), y_ref, u_ff
+
+
+def _sample_entry(name: str, up: str, tracking: bool, t0: float, y_ref: np.ndarray,
+                  u_ff: np.ndarray) -> tuple[str, str, str]:
+    """The prototype, the header's macros and the C of ``name_step_sample``: the step with the reference and
+    the feedforward looked up by the sample's index in tables."""
+    n, ny = y_ref.shape
+    args = ["long k", f"const double y[{up}_N_SENSORS]", "double torque_bound", f"const double memory[{up}_N_MEMORY]",
+            "double *torque", f"double memory_next[{up}_N_MEMORY]"] + ([f"double x_hat[{up}_N_STATES]"] if tracking else [])
+    prototype = f"int {name}_step_sample(" + ", ".join(args) + ")"
+    macros = (f"/* the tables of {name}_step_sample: samples k = 0 .. {up}_N_SAMPLES - 1 at t_k = {up}_T0 + k "
+              f"{up}_SAMPLE_TIME [s] */\n#define {up}_N_SAMPLES {n}\n#define {up}_T0 {c_double(t0)}\n")
+    rows = ",\n".join("    {" + ", ".join(c_double(v) for v in row) + "}" for row in y_ref)
+    code = (f"\n/* ---- the reference's outputs and the feedforward at the samples (see {name}.h) ---- */\n\n"
+            f"static const double {name}_y_ref[{n}][{ny}] = {{\n{rows}\n}};\n\n"
+            + (f"static const double {name}_u_ff[{n}] = {{\n{c_array(u_ff)}\n}};\n\n" if tracking else "")
+            + f"{prototype}\n{{\n"
+            f"    long j = k < 0 ? 0 : k >= {up}_N_SAMPLES ? {up}_N_SAMPLES - 1 : k;   /* held before and after */\n"
+            + (f"    return {name}_step(y, {name}_y_ref[j], {name}_u_ff[j], torque_bound, memory, torque, memory_next, "
+               "x_hat);\n" if tracking else
+               f"    return {name}_step(y, {name}_y_ref[j], torque_bound, memory, torque, memory_next);\n")
+            + "}\n")
+    return prototype, macros, code
+
+
 def export_controller(controller: TrackingController | PDController, directory: str | os.PathLike[str], *,
-                      name: str = "armocp_controller", force: bool = False) -> ExportedC:
+                      name: str = "armocp_controller", force: bool = False, reference: ClosedLoopRun | None = None,
+                      feedforward: object | None = None) -> ExportedC:
     """Write one sample of a fixed loop as standalone C: ``name.c`` and ``name.h`` in ``directory``.
 
     The step is :func:`step_function`'s (the observer, the gains and the saturation of
@@ -188,13 +240,25 @@ def export_controller(controller: TrackingController | PDController, directory: 
         The files' stem and the prefix of every symbol: a C identifier (see Raises).
     force : bool
         Write into a directory that holds files, replacing ``name.c`` and ``name.h`` (nothing else is touched).
+    reference : ClosedLoopRun, optional
+        The reference run (the design model under the feedforward, without feedback, ``noise=False``; for the
+        PD loop the plant's, as :func:`~armocp.closed_loop.simulate_closed_loop` makes it), at the controller's
+        sample time. Given, the C also holds its outputs at every sample as a table, and
+        ``int name_step_sample(long k, y, torque_bound, memory, torque, memory_next[, x_hat])`` takes the
+        step at sample k (t_k = ``NAME_T0`` + k ``NAME_SAMPLE_TIME``) with the reference and the feedforward
+        from the tables: before the first sample the first's, after the last the last's (run the reference
+        past the manoeuvre, so that the last sample is the arm at rest and the feedforward after it).
+    feedforward : TorqueInput, callable, number or None
+        The feedforward T_ff [N m] the reference ran under, tabulated at the reference's samples (the tracking
+        loop; None: zero). Only with ``reference``; not for the PD loop, which adds none.
 
     Returns
     -------
     ExportedC
         ``kind`` ``"tracking_controller"`` or ``"pd_controller"``, ``function="name_step"``, its inputs and
-        outputs, the macros (``NAME_SAMPLE_TIME`` [s], ``NAME_N_SENSORS``, ``NAME_N_MEMORY``, and
-        ``NAME_N_STATES`` for the tracking loop) and ``casadi_function`` (what :func:`step_function` returns).
+        outputs, ``prototypes`` (every function the header declares), the macros (``NAME_SAMPLE_TIME`` [s],
+        ``NAME_N_SENSORS``, ``NAME_N_MEMORY``, ``NAME_N_STATES`` for the tracking loop, ``NAME_N_SAMPLES`` and
+        ``NAME_T0`` [s] with a reference) and ``casadi_function`` (what :func:`step_function` returns).
 
     Raises
     ------
@@ -202,10 +266,15 @@ def export_controller(controller: TrackingController | PDController, directory: 
         ``controller`` is neither (an MPC or another SampledController is not exported).
     InvalidArgument
         ``name`` is no C identifier, a C keyword, longer than 40 characters or starts with ``__``, ``_`` and
-        a capital or ``casadi_``; ``directory`` exists and is a file, or holds files and ``force`` is False.
+        a capital or ``casadi_``; ``directory`` exists and is a file, or holds files and ``force`` is False;
+        a reference at another sample time, a feedforward without a reference or with a PD loop, a reference or
+        feedforward that is not finite at a sample.
+    InvalidType
+        ``reference`` is not a ClosedLoopRun, ``feedforward`` is no usable torque.
     """
     controller = _check_controller(controller)
     name = check_name(name)
+    t0, y_ref, u_ff = _schedule(controller, reference, feedforward)
     directory = prepare_directory(directory, [f"{name}.c", f"{name}.h"], force=_validate.flag("force", force))
     f = step_function(controller, name=name)
     inputs, outputs = _signals(controller)
@@ -217,6 +286,12 @@ def export_controller(controller: TrackingController | PDController, directory: 
     constants = {f"{up}_SAMPLE_TIME": float(controller.sample_time),
                  f"{up}_N_SENSORS": float(len(controller.sensors) if tracking else 1),
                  f"{up}_N_MEMORY": float(n_memory)}
+    sample_prototype, sample_macros, sample_code = "", "", ""
+    if reference is not None:
+        sample_prototype, sample_macros, sample_code = _sample_entry(name, up, tracking, t0, y_ref, u_ff)
+        constants[f"{up}_N_SAMPLES"], constants[f"{up}_T0"] = float(y_ref.shape[0]), t0
+    prototypes = [signature, f"void {name}_reset(double memory[{up}_N_MEMORY])"] + \
+        ([sample_prototype] if reference is not None else [])
     if tracking:
         constants[f"{up}_N_STATES"] = float(len(controller.state_names))
         filt = ("no roll-off filter" if controller.rolloff is None else
@@ -248,8 +323,14 @@ def export_controller(controller: TrackingController | PDController, directory: 
              *signal_lines(inputs, outputs), "",
              f"Start with the memory zero ({name}_reset); pass memory_next back as memory at the next sample",
              "(memory_next may be the same array). Returns 0 (the generated code cannot fail).",
-             "The reference and the feedforward come from the design (the reference run's outputs and T_ff at t_k);",
-             "this file holds neither.", "",
+             *(["The reference and the feedforward come from the design (the reference run's outputs and T_ff at t_k);",
+                "this file holds neither (export_controller(..., reference=, feedforward=) adds them as tables)."]
+               if reference is None else
+               [f"With the reference{' and the feedforward' if tracking else ''} from this file's tables "
+                f"({y_ref.shape[0]} samples from t = {t0:.10g} s):", f"    {sample_prototype};",
+                f"takes the step at sample k (t_k = {up}_T0 + k {up}_SAMPLE_TIME); before the first sample it uses "
+                "the first's",
+                "values, after the last the last's."]), "",
              "Uses the C standard library only (math.h: fmin, fmax); no allocation, no static state.",
              f"CasADi's own entry point {name}(arg, res, iw, w, mem) is kept: casadi.external loads a shared",
              "library built from this file.", "",
@@ -259,8 +340,12 @@ def export_controller(controller: TrackingController | PDController, directory: 
               f"{c_double(controller.sample_time)}\n"
               f"/* sizes */\n#define {up}_N_SENSORS {int(constants[f'{up}_N_SENSORS'])}\n#define {up}_N_MEMORY {n_memory}\n"
               + (f"#define {up}_N_STATES {len(controller.state_names)}\n" if tracking else "")
+              + sample_macros
               + f"\n/* one sample of the loop (0 on success) */\n{signature};\n\n"
-              f"/* the memory at the start: all zero */\nvoid {name}_reset(double memory[{up}_N_MEMORY]);\n\n"
+              + (f"/* the same with the reference{' and the feedforward' if tracking else ''} of sample k from the "
+                 "tables */\n"
+                 f"{sample_prototype};\n\n" if reference is not None else "")
+              + f"/* the memory at the start: all zero */\nvoid {name}_reset(double memory[{up}_N_MEMORY]);\n\n"
               f"#ifdef __cplusplus\n}}\n#endif\n\n#endif /* {up}_H */\n")
     n_arg, n_res = max(int(f.sz_arg()), 1), max(int(f.sz_res()), 1)
     n_iw, n_w = int(f.sz_iw()) + 1, int(f.sz_w()) + 1
@@ -280,10 +365,10 @@ def export_controller(controller: TrackingController | PDController, directory: 
                f"    for (i = 0; i < {up}_N_MEMORY; ++i)\n        memory[i] = 0.0;\n}}\n")
     source = (comment_block([f"{name}.c: one sample of a fixed feedback loop; see {name}.h.", generated_by(what, casadi=True),
                              "CasADi's generated code, then the plain-array entry point."])
-              + f"#include \"{name}.h\"\n\n" + _casadi_source(f, name) + wrapper)
+              + f"#include \"{name}.h\"\n\n" + _casadi_source(f, name) + wrapper + sample_code)
     header_path, source_path = Path(directory) / f"{name}.h", Path(directory) / f"{name}.c"
     write_text(header_path, header)
     write_text(source_path, source)
     return ExportedC(name=name, kind=kind, directory=Path(directory), header=header_path, source=source_path,
                      function=fname, signature=signature, inputs=inputs, outputs=outputs,
-                     constants=freeze(constants), casadi_function=f)
+                     constants=freeze(constants), casadi_function=f, prototypes=tuple(prototypes))

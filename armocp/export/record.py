@@ -78,6 +78,8 @@ class ExportedC:
     casadi_function : casadi.Function or None
         The CasADi function whose generated code the source holds (a controller's step); None for a torque,
         whose C is written out directly.
+    prototypes : tuple of str
+        Every function the header declares (``signature`` first).
     """
 
     name: str
@@ -91,6 +93,7 @@ class ExportedC:
     outputs: tuple[Signal, ...]
     constants: Mapping[str, float] = dataclasses.field(default_factory=lambda: MappingProxyType({}))
     casadi_function: Any = None
+    prototypes: tuple[str, ...] = ()
 
     @property
     def paths(self) -> tuple[Path, Path]:
@@ -166,7 +169,7 @@ def generated_by(what: str, *, casadi: bool = False) -> str:
 def signal_lines(inputs: Sequence[Signal], outputs: Sequence[Signal]) -> list[str]:
     """The inputs and outputs, one line each, for the header's comment."""
     def shape(s: Signal) -> str:
-        return "scalar" if not s.shape else f"{s.shape[0]} entries"
+        return "scalar" if not s.shape else f"{s.shape[0]} entr{'y' if s.shape[0] == 1 else 'ies'}"
 
     lines = ["Inputs:"]
     lines += [f"  {s.name:<14} {shape(s):<11} [{s.unit}]  {s.description}" for s in inputs]

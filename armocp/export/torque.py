@@ -191,4 +191,5 @@ def export_torque(torque: TorqueInput, directory: str | os.PathLike[str], *, nam
     constants = {f"{up}_T_START": t0, f"{up}_T_END": t1, f"{up}_FILL": fill, f"{up}_N_PIECES": float(n),
                  f"{up}_ORDER": float(k)}
     return ExportedC(name=name, kind="torque", directory=Path(directory), header=header_path, source=source_path,
-                     function=name, signature=signature, inputs=inputs, outputs=outputs, constants=freeze(constants))
+                     function=name, signature=signature, inputs=inputs, outputs=outputs, constants=freeze(constants),
+                     prototypes=(signature,))
