@@ -1,7 +1,8 @@
 """The exported C against Python: largest error over 1,000 random inputs per exported function, and what it costs.
 
 Exports the optimal torque of the rest-to-rest manoeuvre (Table 1, 22.5 deg in 5 s, modes 1-3: a
-PiecewiseQuadraticTorque), a 1,001-point cubic and a linear table of it, the LQR/Kalman loop designed on modes 1-3
+PiecewiseQuadraticTorque), a 1,001-point cubic and a linear table of it, the same torque ZVD-shaped on the first
+mode (a ShapedTorque), the LQR/Kalman loop designed on modes 1-3
 (with its roll-off filter and without) and the PD hub loop, compiles each with the machine's C compiler
 (armocp.export.compile_library) and prints, per function:
 
@@ -34,6 +35,7 @@ from armocp.closed_loop import design_tracking_controller, pd_hub_controller
 from armocp.export import COMPILE_FLAGS, compile_library, export_controller, export_torque
 from armocp.inputs import TabulatedTorque
 from armocp.ocp import RestToRest, solve_rest_to_rest
+from armocp.shaping import shaped_torque
 
 N_RANDOM = 1000
 N_TIMED = 1_000_000
@@ -87,7 +89,7 @@ def torque_errors(export, torque, lib_path):
 
     f = getattr(ctypes.CDLL(str(lib_path)), export.function)
     f.restype, f.argtypes = ctypes.c_double, [ctypes.c_double]
-    t0, t1 = torque.piece_times[0], torque.piece_times[-1]
+    t0, t1 = export.constants["ARMOCP_TORQUE_T_START"], export.constants["ARMOCP_TORQUE_T_END"]
     t = np.random.default_rng(0).uniform(t0 - 0.1 * (t1 - t0), t1 + 0.1 * (t1 - t0), N_RANDOM)
     c, p = np.array([f(float(v)) for v in t]), torque(t)
     err = np.abs(c - p)
@@ -156,7 +158,8 @@ def main() -> None:
     sol = solve_rest_to_rest(RestToRest(model, math.radians(22.5), 5.0))
     grid = np.linspace(0.0, 5.0, 1001)
     torques = {"ocp (3 modes)": sol.torque, "cubic table": TabulatedTorque(grid, sol.torque(grid), kind="cubic"),
-               "linear table": TabulatedTorque(grid, sol.torque(grid))}
+               "linear table": TabulatedTorque(grid, sol.torque(grid)),
+               "ocp, zvd-shaped": shaped_torque(model, sol.torque, "zvd")}
     controllers = {"lqg, roll-off": design_tracking_controller(model),
                    "lqg, no roll-off": design_tracking_controller(model, rolloff=None),
                    "pd": pd_hub_controller(model)}

@@ -25,6 +25,7 @@ from armocp.closed_loop import design_tracking_controller, pd_hub_controller, si
 from armocp.errors import InvalidArgument, InvalidType
 from armocp.export import compile_library, export_controller, export_torque, step_function
 from armocp.inputs import PiecewiseQuadraticTorque, TabulatedTorque
+from armocp.shaping import ShapedTorque, zvd
 
 needs_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler on this machine (CC, cc, gcc, clang)")
 
@@ -49,7 +50,9 @@ def _torques():
     knots = np.cumsum(np.r_[0.0, rng.uniform(0.02, 0.1, 60)])
     return {"quadratic": PiecewiseQuadraticTorque(knots, 0.0, 0.0, rng.normal(0.0, 50.0, 60)),
             "linear": TabulatedTorque(knots, rng.normal(0.0, 3.0, knots.size), fill=0.75),
-            "cubic": TabulatedTorque(knots, rng.normal(0.0, 3.0, knots.size), kind="cubic", fill=-1.5)}
+            "cubic": TabulatedTorque(knots, rng.normal(0.0, 3.0, knots.size), kind="cubic", fill=-1.5),
+            "shaped": ShapedTorque(TabulatedTorque(knots, rng.normal(0.0, 3.0, knots.size), fill=0.25),
+                                   *zvd(20.0, 0.01))}
 
 
 def _load_torque(export):
@@ -133,7 +136,7 @@ def _relative_error(c_out, py_out):
 
 # --------------------------------------------------------------------------- the torque
 @needs_cc
-@pytest.mark.parametrize("kind", ["quadratic", "linear", "cubic"])
+@pytest.mark.parametrize("kind", ["quadratic", "linear", "cubic", "shaped"])
 def test_exported_torque_gives_pythons_values_bit_for_bit(tmp_path, kind):
     torque = _torques()[kind]
     export = export_torque(torque, tmp_path / kind)
@@ -146,7 +149,8 @@ def test_exported_torque_gives_pythons_values_bit_for_bit(tmp_path, kind):
     c = np.array([f(float(ti)) for ti in t])
     p = torque(t)
     assert np.array_equal(c, p), f"{np.count_nonzero(c != p)} of {t.size} differ, largest by {np.abs(c - p).max():.3g} N m"
-    assert np.any(c == torque.fill) and np.any(c != torque.fill)        # both sides of the span were met
+    outside = export.constants["ARMOCP_TORQUE_FILL"]
+    assert np.any(c == outside) and np.any(c != outside)                # both sides of the span were met
 
 
 def test_exported_torque_header_states_span_fill_and_units(tmp_path):
@@ -277,8 +281,11 @@ def test_the_headers_compile_into_a_c_program_that_runs_the_loop(tmp_path, contr
 
 # --------------------------------------------------------------------------- bad input
 def test_a_torque_that_is_not_piecewise_polynomial_is_refused_naming_its_type(tmp_path, model1):
-    with pytest.raises(InvalidType, match=r"torque must be a PiecewisePolynomialTorque .* got SinusoidalTorque"):
-        export_torque(armocp.cycloidal_torque(model1, angle=ANGLE, duration=DURATION), tmp_path / "t")
+    cycloid = armocp.cycloidal_torque(model1, angle=ANGLE, duration=DURATION)
+    with pytest.raises(InvalidType, match=r"torque must be a PiecewisePolynomialTorque .* got SinusoidalTorque;"):
+        export_torque(cycloid, tmp_path / "t")
+    with pytest.raises(InvalidType, match=r"got ShapedTorque shaping a SinusoidalTorque;"):
+        export_torque(ShapedTorque(cycloid, *zvd(20.0, 0.01)), tmp_path / "t")
     assert not (tmp_path / "t").exists()
 
 
