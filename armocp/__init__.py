@@ -29,6 +29,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from .closed_loop import simulate_adaptive_loop as simulate_adaptive_loop
     from .closed_loop import simulate_closed_loop as simulate_closed_loop
     from .closed_loop import torque_pulse as torque_pulse
+    from .identification import IdentificationResult as IdentificationResult
+    from .identification import Recording as Recording
+    from .identification import identify as identify
+    from .identification import read_recording as read_recording
     from .inputs import CallableTorque as CallableTorque
     from .inputs import ConstantTorque as ConstantTorque
     from .inputs import SinusoidalTorque as SinusoidalTorque
@@ -59,6 +63,10 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: public name -> the submodule that defines it
 _EXPORTS: dict[str, str] = {
+    "IdentificationResult": "identification",
+    "Recording": "identification",
+    "identify": "identification",
+    "read_recording": "identification",
     "ClosedLoopComparison": "closed_loop",
     "ClosedLoopMetrics": "closed_loop",
     "ClosedLoopRun": "closed_loop",
@@ -104,9 +112,9 @@ _EXPORTS: dict[str, str] = {
 }
 
 #: the subpackages and modules reachable as attributes (``armocp.ocp`` after ``import armocp``)
-_SUBMODULES = frozenset({"cli", "closed_loop", "errors", "inputs", "linear", "model", "modes", "numpy_rhs", "ocp",
-                         "parameters", "plotting", "problems", "report", "shaping", "signals", "simulation", "sweeps",
-                         "tasks", "terms", "trajectory"})
+_SUBMODULES = frozenset({"cli", "closed_loop", "errors", "identification", "inputs", "linear", "model", "modes",
+                         "numpy_rhs", "ocp", "parameters", "plotting", "problems", "report", "shaping", "signals",
+                         "simulation", "sweeps", "tasks", "terms", "trajectory"})
 
 __all__ = [*_EXPORTS, "__version__"]
 

@@ -26,6 +26,41 @@ def _cmd_run(args: argparse.Namespace) -> dict[str, Any]:
     return report(run(args.file, out, force=args.force, resume=args.resume, progress=True, verbose=args.verbose), out)
 
 
+def _cmd_identify(args: argparse.Namespace) -> dict[str, Any]:
+    """Fit a problem's model to a recording; write the identified problem file and the fit report."""
+    out = check_output(args.out, force=args.force)                 # before the heavy imports
+    args.out_dir = out
+    import tomllib
+
+    from ..errors import InvalidArgument
+    from ..identification import read_recording
+    from ..problems import load_problem
+    from ..tasks.common import header
+    from ..tasks.identify import identify_into
+    from ..tasks.resultdir import write_json, write_result_dir
+
+    problem = load_problem(args.problem)
+    names = tuple(p.strip() for p in args.parameters.split(",") if p.strip())
+    if not names:
+        raise InvalidArgument(f"--parameters {args.parameters!r} names no parameter; allowed: a comma-separated list, "
+                              "e.g. rigidity,tip_mass")
+    read_recording(args.recording)                                  # a bad recording: refused before anything is written
+    ocp: dict[str, Any] = {"angle_deg": 22.5, "duration": 5.0}
+    if problem.task == "identify":
+        ocp = dict(problem.options["ocp"])
+    elif problem.task in ("rest_to_rest", "closed_loop") and Path(problem.source).is_file():
+        ocp = tomllib.loads(Path(problem.source).read_text(encoding="utf-8")).get("ocp", ocp)
+    model = problem.model()
+
+    def fill(tmp: Path) -> dict[str, Any]:
+        report = identify_into(model, args.recording, tmp, parameters=names, ocp=ocp,
+                               name=f"{problem.name}_identified", plots=problem.outputs["plots"])
+        summary = {**header(problem, model), "task": "identify", "identification": report}
+        write_json(tmp / "summary.json", summary)
+        return summary
+    return report(write_result_dir(out, fill, force=args.force), out)
+
+
 def _cmd_list(args: argparse.Namespace) -> None:
     import tomllib
 

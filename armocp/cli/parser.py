@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .commands import _cmd_campbell, _cmd_list, _cmd_run, _cmd_simulate, _cmd_solve
+from .commands import _cmd_campbell, _cmd_identify, _cmd_list, _cmd_run, _cmd_simulate, _cmd_solve
 
 __all__ = ["build_parser"]
 
@@ -54,6 +54,22 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--verbose", action="store_true", help="show the solver's iteration log live (OCP tasks: IPOPT's "
                      "for collocation, the Newton iterations for single shooting)")
     run.set_defaults(func=_cmd_run)
+
+    ide = sub.add_parser("identify", help="fit a problem's arm to a recording (CSV or NPZ)",
+                         description="Fit the physical parameters of a problem's model to a recording (the torque "
+                         "applied and any of the outputs; docs/guide/identification.md) and write identified.toml (a "
+                         "rest_to_rest problem on the identified arm: armocp run it to re-design the torque), "
+                         "fit_report.json, fit_report.txt, fit.png and summary.json. Exit codes: 0 done, 2 bad input "
+                         "(nothing written), 130 interrupted.")
+    ide.add_argument("recording", help="the recording: a CSV (trajectory.csv's columns) or an NPZ")
+    ide.add_argument("--problem", required=True, help="problem file or bundled problem whose [parameters] and [model] "
+                     "are the fit model (and its [ocp] the manoeuvre to re-design)")
+    ide.add_argument("--out", required=True, help="output directory")
+    ide.add_argument("--force", action="store_true", help="overwrite an existing output directory")
+    ide.add_argument("--parameters", default="rigidity,tip_mass", help="comma-separated parameters to fit (default "
+                     "rigidity,tip_mass; also mass_per_length, tip_inertia, damping_ratio, base_stiffness, "
+                     "base_stiffness_x, base_stiffness_y)")
+    ide.set_defaults(func=_cmd_identify)
 
     ls = sub.add_parser("list", help="list the bundled problem files")
     ls.add_argument("--dir", help="folder to list (default: the bundled problems)")

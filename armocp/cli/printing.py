@@ -286,9 +286,23 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
     print(f"  written to               {out}/")
 
 
+def _print_identify(summary: dict[str, Any], out: Path) -> None:
+    r = summary["identification"]
+    print(f"{summary['problem']}: identify, modes {summary['modes']}, {r['samples']} samples of "
+          f"{', '.join(r['noise_std'])} from {r['source']}")
+    print(f"  status                   {r['status']}: {r['message']}")
+    for name, p in r["parameters_fitted"].items():
+        a, b = p["interval_95"]
+        print(f"  {name:24s} {p['value']:.6g} {p['unit']} (95 % {a:.6g} ... {b:.6g})".replace(" - (", " ("))
+    print(f"  fit                      {r['iterations']} iterations, {r['evaluations']} simulations, "
+          f"{r['wall_time_s']:.1f} s")
+    print(f"  written to               {out}/ (re-design: armocp run {out}/identified.toml)")
+
+
 #: the printer of each task's summary
 PRINTERS = {"simulate": _print_summary, "rest_to_rest": _print_ocp, "minimum_time": _print_ocp, "campbell": _print_campbell,
-             "floquet": _print_floquet, "closed_loop": _print_closed_loop, "sweep": _print_sweep}
+             "floquet": _print_floquet, "closed_loop": _print_closed_loop, "identify": _print_identify,
+             "sweep": _print_sweep}
 
 
 def report(summary: dict[str, Any], out: Path) -> dict[str, Any]:

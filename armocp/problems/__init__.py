@@ -3,7 +3,7 @@
 A problem file has these tables (every key optional unless marked):
 
 ``[problem]``    ``name`` (str), ``description`` (str), ``task`` = "simulate" (default) |
-                 "rest_to_rest" | "minimum_time" | "campbell" | "floquet" | "closed_loop" | "sweep"
+                 "rest_to_rest" | "minimum_time" | "campbell" | "floquet" | "closed_loop" | "identify" | "sweep"
 ``[parameters]`` ``preset`` = "paper" (Table 1, Psi = 0, S1 = S2 = 1e6) or "none" (then give
                  all of length, flexural_rigidity, mass_per_length, hub_radius, hub_mass);
                  any ArmParameters field in SI, ``setting_angle_deg`` in degrees, ``K_X``/``K_Y`` [N/m]
@@ -48,6 +48,9 @@ A problem file has these tables (every key optional unless marked):
                  Floquet stability of steady rotation (any base, anisotropic included)
 ``[closed_loop]`` (task closed_loop, with ``[ocp]`` for the feedforward) the loop, the true plant
                  (``[closed_loop.plant]``) and a disturbance pulse: see :mod:`armocp.problems.closed_loop`
+``[identify]``   (task identify) ``recording`` (CSV or NPZ, relative to the file; required), ``parameters``,
+                 ``noise_std``, ``initial``, ``max_time``, ``rtol``; with an optional ``[ocp]`` for the re-design:
+                 see :mod:`armocp.problems.identify`
 ``[sweep]``      (task sweep) ``task`` (the task run per case, default "simulate"), ``parameter``
                  (a dotted key of the other tables, e.g. "parameters.setting_angle_deg"), ``values``
                  (list), ``outputs`` (dotted summary.json keys recorded per case), ``executor``

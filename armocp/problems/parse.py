@@ -18,6 +18,7 @@ from ..parameters import LIMITS, ArmParameters
 from .check import _TYPE_CHECKS, _Checker, _suggest
 from .closed_loop import parse_closed_loop
 from .files import find_problem
+from .identify import parse_identify
 from .linear import _campbell, _floquet
 from .ocp import _ocp
 from .problem import Problem
@@ -105,7 +106,7 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
         if table in ("torque", "simulate", "ocp", "robust", "constraints", "campbell", "floquet", "closed_loop",
-                     "sweep") and \
+                     "identify", "sweep") and \
                 table not in allowed_tables:
             raise check.fail(table, f"table [{table}] is not used by task {task!r} (it reads "
                                     f"{', '.join(f'[{t}]' for t in allowed_tables)})")
@@ -125,6 +126,8 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         options = _campbell(data.get("campbell", {}), check)
     elif task == "floquet":
         options = _floquet(data.get("floquet", {}), check)
+    elif task == "identify":                # the [ocp] table is the identified file's, checked when that is run
+        options = parse_identify(data.get("identify", {}), source, check, data.get("ocp", {}))
     elif task == "closed_loop":             # the feedforward: the [ocp] table's rest-to-rest torque
         for key in CLOSED_LOOP_UNUSED_OCP_KEYS:
             if key in data.get("ocp", {}):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from .check import Bound, State
 from .closed_loop import CLOSED_LOOP_KEYS
+from .identify import IDENTIFY_KEYS
 
 __all__ = ["PARAMETER_FIELDS", "CONSTRAINT_KEYS", "SCHEMA", "TASKS", "TASK_TABLES", "SUMMARY_SECTIONS", "SWEEP_OUTPUTS"]
 
@@ -44,6 +45,7 @@ SCHEMA: dict[str, dict[str, type]] = {
     "campbell": {"speed_max": float, "n_speeds": int, "hub": str},
     "floquet": {"speeds": list, "hub": str, "continuation": bool},
     "closed_loop": CLOSED_LOOP_KEYS,
+    "identify": IDENTIFY_KEYS,
     "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
@@ -51,11 +53,11 @@ SCHEMA: dict[str, dict[str, type]] = {
 CLOSED_LOOP_UNUSED_OCP_KEYS = ("residual_tol", "max_intervals", "converged", "max_modes", "compare")
 #: [ocp] keys of a start or an end other than rest (task rest_to_rest only)
 BOUNDARY_OCP_KEYS = ("initial_state", "initial_torque", "start", "final_state")
-TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "sweep")
+TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "identify", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust", "constraints"), "minimum_time": ("ocp",),
                "campbell": ("campbell",), "floquet": ("floquet",), "closed_loop": ("ocp", "closed_loop"),
-               "sweep": ("sweep",)}
+               "identify": ("identify", "ocp"), "sweep": ("sweep",)}
 
 #: what a sweep records per case by default (dotted paths into each case's summary.json)
 SWEEP_OUTPUTS = {
@@ -69,6 +71,7 @@ SWEEP_OUTPUTS = {
     "floquet": ("floquet.largest_growth_rate_1_s",),
     "closed_loop": ("ocp.status", "closed_loop.status", "closed_loop.residual_tip_m.feedforward",
                     "closed_loop.residual_tip_m.lqg", "closed_loop.improvement", "closed_loop.peak_torque_Nm.lqg"),
+    "identify": ("identification.status", "identification.iterations", "identification.wall_time_s"),
 }
 #: the top-level keys of each task's summary.json (a sweep's outputs must start with one of them)
 _HEADER = ("problem", "description", "source", "task", "modes", "formulation", "basis", "parameters",
@@ -80,6 +83,7 @@ SUMMARY_SECTIONS = {
     "campbell": frozenset((*_HEADER, "campbell")),
     "floquet": frozenset((*_HEADER, "floquet")),
     "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
+    "identify": frozenset((*_HEADER, "identification")),
     "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
                         "n_unsolved", "unsolved_cases", "cases_run", "wall_time_s", "rows", "residual_definition")),
 }

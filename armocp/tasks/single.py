@@ -13,6 +13,7 @@ from typing import Any, Protocol
 from ..errors import InvalidArgument, ProblemError
 from ..problems import Problem
 from .closed_loop import run_closed_loop
+from .identify import run_identify
 from .linear import run_campbell, run_floquet
 from .ocp import run_minimum_time, run_rest_to_rest
 from .resultdir import write_json, write_result_dir
@@ -51,7 +52,7 @@ class Task(Protocol):
 #: the tasks that write one result (what a sweep case runs), by name
 TASKS: Mapping[str, Task] = {"simulate": run_simulate, "rest_to_rest": run_rest_to_rest,
                              "minimum_time": run_minimum_time, "campbell": run_campbell, "floquet": run_floquet,
-                             "closed_loop": run_closed_loop}
+                             "closed_loop": run_closed_loop, "identify": run_identify}
 
 
 def run_single(problem: Problem, out: Path, *, force: bool = False, progress: bool = False) -> dict[str, Any]:

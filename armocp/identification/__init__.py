@@ -1,0 +1,21 @@
+"""Identification from a recording: the arm's physical parameters fitted to a torque and what the sensors read.
+
+:mod:`.recording` holds the recording (:class:`Recording`, :func:`read_recording`: the CSV and NPZ formats and
+what is refused), :mod:`.fit` the fit on the nonlinear model (:func:`identify`, :class:`IdentificationResult`)
+and :mod:`.plot` its report figure (:func:`plot_fit`). The fit of a closed-loop run on the linearisation at rest,
+as the adaptive loop uses it, is :func:`armocp.closed_loop.identify_arm`.
+"""
+
+from .fit import CONFIDENCE_FACTOR as CONFIDENCE_FACTOR
+from .fit import IDENTIFIABLE as IDENTIFIABLE
+from .fit import MIN_SAMPLES_PER_PARAMETER as MIN_SAMPLES_PER_PARAMETER
+from .fit import IdentificationResult as IdentificationResult
+from .fit import identify as identify
+from .plot import plot_fit as plot_fit
+from .recording import OUTPUT_UNITS as OUTPUT_UNITS
+from .recording import TORQUE_HOLD_TOLERANCE as TORQUE_HOLD_TOLERANCE
+from .recording import Recording as Recording
+from .recording import read_recording as read_recording
+
+__all__ = ["Recording", "read_recording", "identify", "IdentificationResult", "plot_fit", "IDENTIFIABLE",
+           "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR", "OUTPUT_UNITS", "TORQUE_HOLD_TOLERANCE"]

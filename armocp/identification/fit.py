@@ -1,0 +1,613 @@
+"""The arm's physical parameters fitted to a recording, on the nonlinear model (weighted nonlinear least squares).
+
+The model of the fit is the nonlinear :class:`~armocp.ArmModel` given (its modes, formulation, basis rule), at
+the parameter values of each iterate: the recorded torque held between its samples (zero-order hold), the state
+from rest (or ``x0``) at the first sample, integrated by :func:`armocp.simulate` (CVODES BDF, the Newton
+Jacobian at rest) to every sample time, and its outputs compared with the recorded ones, each residual divided
+by that output's noise standard deviation. The Jacobian is by forward differences of those simulations (one per
+parameter, on threads); Levenberg-Marquardt steps (clipped to each parameter's range) until no parameter moved by
+more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation.
+A model is built at each iterate rather than one whose parameters are inputs
+(:class:`armocp.parametric.ParametricArm`) because the recordings that need identifying carry both a payload
+and damping, which that model refuses together (the damped modes' frequencies are the payload's transcendental
+roots), and its basis is fixed, where a model at each iterate takes the exact mode shapes of its own payload
+(``basis="auto"``), which converge in far fewer modes (docs/guide/identification.md).
+
+Noise: given, or estimated (``None``) from the residuals, per output, as sqrt(RSS / (n - k / n_outputs)) at
+each iterate (iteratively reweighted), the last at the answer. The covariance is the linearised one,
+(J^T J)^-1 of the weighted residuals' Jacobian at the answer; the 95 % intervals are value +- 1.96 std. Both
+say what the noise alone leaves: the model's own error (too few modes, the wrong basis, a disturbance the
+recording does not hold) is not in them, and where it is larger than the noise the fitted values are biased
+beyond them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .. import _validate
+from ..errors import IntegrationError, InvalidArgument, InvalidType
+from ..inputs import PiecewisePolynomialTorque
+from ..model import ArmModel
+from ..parameters import ArmParameters
+from .recording import OUTPUT_UNITS, Recording
+
+__all__ = ["identify", "IdentificationResult", "IDENTIFIABLE", "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR", "STEP_TOLERANCE"]
+
+#: the parameters :func:`identify` can fit, their units and what they are (the names of
+#: :data:`armocp.parametric.PARAMETRIC_NAMES`, with the same meaning)
+IDENTIFIABLE: Mapping[str, tuple[str, str]] = MappingProxyType({
+    "rigidity": ("-", "factor on EI, the physical base stiffness K_X, K_Y kept"),
+    "mass_per_length": ("-", "factor on the arm's mass per length"),
+    "tip_mass": ("kg", "payload mass (its inertia kept unless fitted)"),
+    "tip_inertia": ("kg m^2", "payload rotary inertia"),
+    "damping_ratio": ("-", "modal damping ratio of every arm mode"),
+    "base_stiffness": ("-", "factor on both base stiffnesses"),
+    "base_stiffness_x": ("N/m", "base stiffness K_X"),
+    "base_stiffness_y": ("N/m", "base stiffness K_Y"),
+})
+#: a recording needs at least this many samples (rows) per parameter fitted (and 20 at least)
+MIN_SAMPLES_PER_PARAMETER = 10
+#: the fit has converged when no parameter moved by more than this many of its standard deviations in the last step
+STEP_TOLERANCE = 0.01
+#: the half width of a 95 % interval in standard deviations (normal)
+CONFIDENCE_FACTOR = 1.959963984540054
+_BASE = ("base_stiffness", "base_stiffness_x", "base_stiffness_y")
+_BOUNDS = {"rigidity": (0.05, 20.0), "mass_per_length": (0.05, 20.0), "tip_mass": (0.0, math.inf),
+           "tip_inertia": (0.0, math.inf), "damping_ratio": (0.0, 0.5), "base_stiffness": (1e-4, 1e4),
+           "base_stiffness_x": (0.0, math.inf), "base_stiffness_y": (0.0, math.inf)}
+
+
+@dataclasses.dataclass(frozen=True)
+class IdentificationResult:
+    """The parameters fitted to a recording, their uncertainty and the fit's residuals.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The parameters fitted (:data:`IDENTIFIABLE`).
+    units : tuple of str
+        Their units.
+    values : ndarray, shape (k,)
+        The fitted values (the last iterate when the fit failed).
+    std : ndarray, shape (k,)
+        One standard deviation of each, from ``covariance`` (inf when the data do not determine it).
+    intervals : ndarray, shape (k, 2)
+        95 % confidence intervals, value -+ 1.96 std.
+    covariance : ndarray, shape (k, k)
+        The linearised covariance (J^T J)^-1 of the weighted residuals at ``values`` (the noise's part only).
+    initial : ndarray, shape (k,)
+        Where the fit started.
+    parameters : ArmParameters
+        The model's parameters with the fitted values.
+    model : ArmModel
+        The model at ``parameters`` (the fit model's modes, formulation and basis rule).
+    noise : dict of str to float
+        Each output's noise standard deviation used in the weights (given, or estimated).
+    noise_estimated : dict of str to bool
+        Whether it was estimated from the residuals.
+    residuals : dict of str to ndarray, shape (n,)
+        Measured minus fitted, per output, in the output's unit.
+    fitted : dict of str to ndarray, shape (n,)
+        The fitted model's outputs at the recording's times.
+    rms : dict of str to float
+        Root mean square of each output's residuals over its noise standard deviation (1: down to the noise).
+    t : ndarray, shape (n,)
+        The recording's times [s].
+    status : str
+        ``"success"``; ``"not_converged"`` (the least squares stopped without converging, e.g. at
+        ``max_evaluations``), ``"not_identifiable"`` (converged, but a standard deviation exceeds the parameter's
+        own scale, or the normal matrix is singular: the recording does not determine it), ``"time_limit"``
+        (``max_time`` reached) or ``"integrator_failure"`` (the model could not be integrated at an iterate).
+    message : str
+        For a person.
+    iterations : int
+        Least-squares iterations (Jacobian evaluations), over every noise round.
+    evaluations : int
+        Simulations of the model (residual and Jacobian columns).
+    wall_time : float
+        Wall-clock time of the whole fit [s].
+    cpu_time : float
+        CPU time of this process over the fit [s].
+    source : str
+        The recording's source.
+    """
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    values: NDArray[np.float64]
+    std: NDArray[np.float64]
+    intervals: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    initial: NDArray[np.float64]
+    parameters: ArmParameters
+    model: ArmModel
+    noise: dict[str, float]
+    noise_estimated: dict[str, bool]
+    residuals: dict[str, NDArray[np.float64]]
+    fitted: dict[str, NDArray[np.float64]]
+    rms: dict[str, float]
+    t: NDArray[np.float64]
+    status: str
+    message: str
+    iterations: int
+    evaluations: int
+    wall_time: float
+    cpu_time: float
+    source: str
+
+    @property
+    def success(self) -> bool:
+        """``status == "success"``."""
+        return self.status == "success"
+
+    def value(self, name: str) -> float:
+        """The fitted value of one parameter.
+
+        Parameters
+        ----------
+        name : str
+            One of :attr:`names`.
+
+        Returns
+        -------
+        float
+        """
+        _validate.choice("name", name, self.names)
+        return float(self.values[self.names.index(name)])
+
+    def summary(self) -> dict[str, Any]:
+        """The fit as a JSON-ready dict (what ``fit_report.json`` holds).
+
+        Returns
+        -------
+        dict
+        """
+        from ..problems import PARAMETER_FIELDS
+
+        return {
+            "status": self.status, "message": self.message, "source": self.source,
+            "parameters_fitted": {n: {"value": float(v), "std": float(s), "interval_95": [float(a), float(b)],
+                                      "initial": float(i), "unit": u}
+                                  for n, u, v, s, (a, b), i in zip(self.names, self.units, self.values, self.std,
+                                                                   self.intervals, self.initial)},
+            "covariance": self.covariance.tolist(),
+            "noise_std": dict(self.noise), "noise_estimated": dict(self.noise_estimated),
+            "residual_rms_over_noise": dict(self.rms),
+            "residual_max": {k: float(np.max(np.abs(v))) for k, v in self.residuals.items()},
+            "output_units": {k: OUTPUT_UNITS[k] for k in self.residuals},
+            "samples": int(self.t.size), "window_s": [float(self.t[0]), float(self.t[-1])],
+            "modes": list(self.model.modes), "basis": self.model.basis,
+            "identified_parameters": {k: getattr(self.parameters, k) for k in PARAMETER_FIELDS},
+            "iterations": self.iterations, "evaluations": self.evaluations,
+            "wall_time_s": self.wall_time, "cpu_time_s": self.cpu_time,
+        }
+
+    def write_problem(self, path: str | os.PathLike[str], *, name: str = "identified",
+                      ocp: Mapping[str, Any] | None = None,
+                      constraints: Mapping[str, Any] | None = None) -> Path:
+        """Write the identified arm as a problem file of task ``rest_to_rest`` (TOML).
+
+        ``[parameters]`` holds every field of the fitted :attr:`parameters` in the schema's own keys
+        (``preset = "none"``), ``[model]`` the fit model's modes, formulation and basis rule; ``armocp run``
+        on the file re-designs the torque on the identified arm.
+
+        Parameters
+        ----------
+        path : path
+            The file to write (replaced if it exists).
+        name : str
+            ``[problem] name``.
+        ocp : mapping, optional
+            The ``[ocp]`` table (keys of task rest_to_rest, e.g. ``{"angle_deg": 22.5, "duration": 5.0}``);
+            default that manoeuvre.
+        constraints : mapping, optional
+            A ``[constraints]`` table to write as well.
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
+        from ..problems import PARAMETER_FIELDS
+
+        fitted = ", ".join(f"{n} {v:.6g} +- {s:.2g}" for n, v, s in zip(self.names, self.values, self.std))
+        tables: dict[str, dict[str, Any]] = {
+            "problem": {"name": name, "task": "rest_to_rest",
+                        "description": f"identified from {self.source} ({self.status}): {fitted}"},
+            "parameters": {"preset": "none", **{k: float(getattr(self.parameters, k)) for k in PARAMETER_FIELDS}},
+            "model": {"modes": list(self.model.modes), "formulation": self.model.formulation,
+                      "basis": self.model.requested_basis},
+            "ocp": dict(ocp) if ocp is not None else {"angle_deg": 22.5, "duration": 5.0},
+        }
+        if constraints:
+            tables["constraints"] = dict(constraints)
+        path = Path(path)
+        path.write_text(_toml(tables), encoding="utf-8")
+        return path
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        return ("inf" if f > 0 else "-inf") if math.isinf(f) else "nan" if math.isnan(f) else repr(f)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, Mapping):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise InvalidType(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml(tables: Mapping[str, Mapping[str, Any]]) -> str:
+    lines = ["# written by armocp (armocp.identification): the identified arm; `armocp run` re-designs from it"]
+    for table, content in tables.items():
+        lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in content.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _parameters_at(p0: ArmParameters, values: Mapping[str, float]) -> ArmParameters:
+    """``p0`` with the fitted values (the rules of :data:`IDENTIFIABLE`)."""
+    p = p0
+    if "rigidity" in values:
+        p = p.with_rigidity_error(values["rigidity"])
+    changes: dict[str, float] = {}
+    if "mass_per_length" in values:
+        changes["mass_per_length"] = p0.mass_per_length * values["mass_per_length"]
+    for k in ("tip_mass", "tip_inertia", "damping_ratio"):
+        if k in values:
+            changes[k] = values[k]
+    if "base_stiffness" in values:
+        changes.update(S1=p.S1 * values["base_stiffness"], S2=p.S2 * values["base_stiffness"])
+    scale = p.length**3 / p.flexural_rigidity
+    if "base_stiffness_x" in values:
+        changes["S1"] = values["base_stiffness_x"] * scale
+    if "base_stiffness_y" in values:
+        changes["S2"] = values["base_stiffness_y"] * scale
+    return p.replace(**changes) if changes else p
+
+
+def _nominal(p0: ArmParameters, name: str) -> float:
+    return {"rigidity": 1.0, "mass_per_length": 1.0, "tip_mass": p0.tip_mass, "tip_inertia": p0.tip_inertia,
+            "damping_ratio": p0.damping_ratio, "base_stiffness": 1.0, "base_stiffness_x": p0.K_X,
+            "base_stiffness_y": p0.K_Y}[name]
+
+
+def _scale(p0: ArmParameters, name: str, value: float) -> float:
+    """The unit of the fit's unknown for ``name``: the unknowns are value / scale (order one)."""
+    if name == "tip_mass":
+        return max(abs(value), 0.1 * p0.arm_mass)
+    if name == "tip_inertia":
+        return max(abs(value), 0.01 * p0.arm_mass * p0.length**2)
+    if name == "damping_ratio":
+        return max(abs(value), 0.005)
+    return max(abs(value), 1e-12)
+
+
+class _Stop(Exception):
+    """Raised inside the least squares to end it (time limit)."""
+
+
+class _Fit:
+    """The residuals of one recording on one model family, with their forward-difference Jacobian."""
+
+    def __init__(self, model: ArmModel, rec: Recording, names: tuple[str, ...], x0: NDArray[np.float64],
+                 rtol: float, atol: float, step: float, deadline: float) -> None:
+        self.model, self.rec, self.names, self.x0 = model, rec, names, x0
+        self.rtol, self.atol, self.step, self.deadline = rtol, atol, step, deadline
+        self.p0 = model.params
+        t = rec.t - rec.t[0]
+        tau = np.clip(rec.torque_t - rec.t[0], 0.0, None)
+        keep = tau < t[-1]
+        knots = np.append(tau[keep], t[-1] + rec.sample_time)
+        if knots[0] > 0.0:
+            knots[0] = 0.0
+        from scipy.interpolate import PPoly
+
+        self.torque = PiecewisePolynomialTorque(PPoly(rec.torque[keep].reshape(1, -1), knots))
+        self.t_all = t
+        self.outputs = rec.names
+        self.Y_all = np.vstack([rec.outputs[k] for k in self.outputs])
+        self.window(t.size)
+        self.evaluations = 0
+        self.sigma = np.ones(len(self.outputs))
+        self._cache: tuple[bytes, NDArray[np.float64]] | None = None
+
+    def window(self, n: int) -> None:
+        """Fit the first ``n`` samples."""
+        self.t, self.Y = self.t_all[:n], self.Y_all[:, :n]
+        self._cache = None
+
+    def params(self, values: NDArray[np.float64]) -> ArmParameters:
+        return _parameters_at(self.p0, dict(zip(self.names, map(float, values))))
+
+    def model_at(self, values: NDArray[np.float64]) -> ArmModel:
+        m = self.model
+        return ArmModel(self.params(values), m.modes, m.formulation, nodes=m.nodes, basis=m.requested_basis)
+
+    def outputs_at(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The model's recorded outputs at ``values``, shape (n_outputs, n)."""
+        from ..simulation import simulate
+
+        if time.perf_counter() > self.deadline:
+            raise _Stop
+        key = np.asarray(values, dtype=float).tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        model = self.model_at(values)
+        traj = simulate(model, self.torque, float(self.t[-1]), t_eval=self.t, x0=self.x0, rtol=self.rtol,
+                        atol=self.atol, method="cvodes")
+        self.evaluations += 1
+        Y = np.vstack([traj.outputs[k] for k in self.outputs])
+        self._cache = (key, Y)
+        return Y
+
+    def sensitivities(self, values: NDArray[np.float64], scale: NDArray[np.float64]) -> NDArray[np.float64]:
+        """d outputs / d (values / scale), shape (n_outputs, n, k): forward differences of step ``step`` in the
+        scaled unknowns (a parameter near its upper bound steps down), the columns on threads."""
+        base = self.outputs_at(values)
+        points = []
+        for i, name in enumerate(self.names):
+            h = self.step * scale[i]
+            if values[i] + h > _BOUNDS[name][1]:
+                h = -h
+            v = values.copy()
+            v[i] += h
+            points.append((v, h))
+        workers = max(1, min(len(points), os.cpu_count() or 1))
+        with ThreadPoolExecutor(workers) as pool:
+            columns = list(pool.map(lambda vh: self._column(vh[0]), points))
+        return np.stack([(Yi - base) / (h / scale[i]) for i, ((_, h), Yi) in enumerate(zip(points, columns))],
+                        axis=-1)
+
+    def _column(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        from ..simulation import simulate
+
+        if time.perf_counter() > self.deadline:
+            raise _Stop
+        traj = simulate(self.model_at(values), self.torque, float(self.t[-1]), t_eval=self.t, x0=self.x0,
+                        rtol=self.rtol, atol=self.atol, method="cvodes")
+        self.evaluations += 1
+        return np.vstack([traj.outputs[k] for k in self.outputs])
+
+
+def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = ("rigidity", "tip_mass"), *,
+             initial: Mapping[str, float] | None = None, x0: ArrayLike | None = None, rtol: float = 1e-8,
+             atol: float = 1e-10, max_iterations: int = 30, max_time: float = math.inf,
+             step: float = 1e-4) -> IdentificationResult:
+    """Fit physical parameters of the nonlinear model to a recording (weighted nonlinear least squares).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The fit model: its modes, formulation and basis rule, and the values of every parameter not fitted (and
+        the starting values of those fitted, unless ``initial``). Formulation ``"derived"``.
+    recording : Recording
+        From :func:`~armocp.identification.read_recording` or :meth:`Recording.from_arrays`. Every output it holds
+        is fitted; base outputs need a compliant base.
+    parameters : sequence of str
+        The parameters to fit, from :data:`IDENTIFIABLE`: ``rigidity`` (EI factor), ``mass_per_length`` (factor),
+        ``tip_mass`` [kg], ``tip_inertia`` [kg m^2], ``damping_ratio``, ``base_stiffness`` (factor),
+        ``base_stiffness_x``, ``base_stiffness_y`` [N/m] (not the factor with these two).
+    initial : mapping of str to float, optional
+        Starting values by name (default the model's own: factor 1, its payload, damping, K_X, K_Y).
+    x0 : array, shape (model.n_states,), optional
+        The state at the first sample (default at rest).
+    rtol, atol : float
+        Tolerances of the simulations (CVODES), > 0.
+    max_iterations : int
+        Levenberg-Marquardt iterations, >= 1.
+    max_time : float
+        Wall-clock limit of the whole fit [s], > 0 (inf: none); reached, the last iterate comes back with
+        ``status="time_limit"``.
+    step : float
+        Forward-difference step in the scaled unknowns (value / its scale), in (0, 0.1].
+
+    Returns
+    -------
+    IdentificationResult
+        A failure (not converged, not identifiable, time limit, integrator failure) comes back with its status,
+        a message and the last iterate, not as an exception.
+
+    Raises
+    ------
+    InvalidArgument
+        An unknown or repeated parameter, base parameters or base outputs on a rigid base, both the base
+        stiffness factor and K_X or K_Y, a starting value outside its range, too few samples
+        (:data:`MIN_SAMPLES_PER_PARAMETER` per parameter, 20 at least), an ``x0`` of the wrong shape, the
+        printed formulation.
+    InvalidType
+        ``model`` not an ArmModel, ``recording`` not a Recording.
+
+    Examples
+    --------
+    >>> rec = read_recording("trajectory.csv")                                   # doctest: +SKIP
+    >>> fit = identify(ArmModel(ArmParameters.paper(), modes=(1, 2, 3)), rec)    # doctest: +SKIP
+    >>> fit.value("rigidity"), fit.intervals                                     # doctest: +SKIP
+    """
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    model = _validate.instance("model", model, ArmModel)
+    recording = _validate.instance("recording", recording, Recording)
+    if model.formulation != "derived":
+        raise InvalidArgument(f"model has formulation={model.formulation!r}; allowed: 'derived' (the fit changes "
+                              "parameters that the printed one-mode equations fix)")
+    if isinstance(parameters, str):
+        parameters = tuple(p.strip() for p in parameters.split(",") if p.strip())
+    names = tuple(parameters)
+    if not names:
+        raise InvalidArgument("parameters=() is empty; allowed: one or more of " + ", ".join(IDENTIFIABLE))
+    for name in names:
+        if name not in IDENTIFIABLE:
+            raise InvalidArgument(f"parameters has {name!r}{_validate.suggestion(name, list(IDENTIFIABLE))}; "
+                                  f"allowed: {', '.join(IDENTIFIABLE)}")
+        if names.count(name) > 1:
+            raise InvalidArgument(f"parameters has {name!r} twice; allowed: each once")
+    p0 = model.params
+    if model.rigid_base:
+        base = [n for n in names if n in _BASE]
+        if base:
+            raise InvalidArgument(f"parameters has {base[0]!r} on a rigid base (S1 = S2 = inf); allowed without a "
+                                  "base: " + ", ".join(n for n in IDENTIFIABLE if n not in _BASE))
+        bad = [k for k in recording.outputs if k in ("base_X", "base_Y")]
+        if bad:
+            raise InvalidArgument(f"{recording.source}: column {bad[0]!r} is no output of a model on a rigid base "
+                                  "(S1 = S2 = inf); allowed: a compliant base, or a recording without base columns")
+    if "base_stiffness" in names and ({"base_stiffness_x", "base_stiffness_y"} & set(names)):
+        raise InvalidArgument("parameters has 'base_stiffness' with 'base_stiffness_x'/'base_stiffness_y'; allowed: "
+                              "the factor on both, or K_X and K_Y themselves, not both kinds")
+    k = len(names)
+    need = max(20, MIN_SAMPLES_PER_PARAMETER * k)
+    if recording.n_samples < need:
+        raise InvalidArgument(f"{recording.source}: {recording.n_samples} samples for {k} parameter(s) "
+                              f"({', '.join(names)}); allowed: at least {need} ({MIN_SAMPLES_PER_PARAMETER} per "
+                              "parameter, 20 at least)")
+    initial = dict(initial or {})
+    for key in initial:
+        if key not in names:
+            raise InvalidArgument(f"initial has {key!r}, which is not fitted; allowed: {', '.join(names)}")
+    start = np.empty(k)
+    for i, name in enumerate(names):
+        lo, hi = _BOUNDS[name]
+        value = initial.get(name, _nominal(p0, name))
+        start[i] = _validate.real(f"initial[{name!r}]", value, low=lo, high=hi, unit=IDENTIFIABLE[name][0])
+    x0v = np.zeros(model.n_states) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    if x0v.shape != (model.n_states,) or not np.all(np.isfinite(x0v)):
+        raise InvalidArgument(f"x0 must be finite with shape ({model.n_states},) ordered as {model.state_names}")
+    rtol, atol = _validate.positive("rtol", rtol), _validate.positive("atol", atol)
+    max_iterations = _validate.integer("max_iterations", max_iterations, low=1)
+    max_time = _validate.positive("max_time", max_time, unit="s", allow_inf=True)
+    step = _validate.real("step", step, low=0.0, low_open=True, high=0.1)
+
+    fit = _Fit(model, recording, names, x0v, rtol, atol, step, wall0 + max_time)
+    scale = np.array([_scale(p0, n, v) for n, v in zip(names, start)])
+    lo = np.array([_BOUNDS[n][0] for n in names]) / scale
+    hi = np.array([_BOUNDS[n][1] for n in names]) / scale
+    given = {k2: recording.noise.get(k2) for k2 in fit.outputs}
+    estimate = np.array([given[k2] is None for k2 in fit.outputs])
+    sigma = np.array([given[k2] if given[k2] is not None else 1.0 for k2 in fit.outputs])   # estimated: below
+    N = recording.n_samples
+    z = start / scale
+    status, message, iterations = "success", "", 0
+    Y = S = None
+    cov_w = np.full((k, k), np.inf)
+    # windows: the first quarter of the recording, then half, then all of it (each fit starting from the last): a
+    # short window keeps the start's phase error small where a wrong frequency would land in a local minimum
+    windows = [n for n in (N // 4, N // 2) if n >= max(need, 40)] + [N]
+    try:
+        for w, n in enumerate(windows):
+            fit.window(n)
+            last = w == len(windows) - 1
+            dof = max(1.0, n - k / len(fit.outputs))
+            Y = fit.outputs_at(z * scale)
+            S = fit.sensitivities(z * scale, scale)
+            lam = 1e-4
+            converged = False
+            limit = iterations + (max_iterations if last else max(3, max_iterations // 4))
+            while not converged:
+                if iterations >= limit:
+                    if last:
+                        status, message = "not_converged", f"max_iterations={max_iterations} reached"
+                    break
+                iterations += 1
+                R = fit.Y - Y
+                if estimate.any():     # the weights from the residuals at the current iterate (iteratively reweighted)
+                    sigma = np.where(estimate, np.sqrt(np.sum(R**2, axis=1) / dof), sigma)
+                    sigma = np.maximum(sigma, 1e-300)
+                r = (R / sigma[:, None]).ravel()
+                J = -(S / sigma[:, None, None]).reshape(-1, k)
+                A, g = J.T @ J, J.T @ r
+                cost = float(r @ r)
+                try:
+                    cov_w = np.linalg.inv(A)
+                except np.linalg.LinAlgError:
+                    cov_w = np.full((k, k), np.inf)
+                while True:
+                    try:
+                        dz = np.linalg.solve(A + lam * np.diag(np.diag(A)), -g)
+                    except np.linalg.LinAlgError:
+                        dz = np.full(k, np.nan)
+                    if not np.all(np.isfinite(dz)):
+                        lam *= 10.0
+                    else:
+                        z_new = np.clip(z + dz, lo, hi)
+                        try:
+                            Y_new = fit.outputs_at(z_new * scale)
+                            cost_new = float(np.sum(((fit.Y - Y_new) / sigma[:, None]) ** 2))
+                        except IntegrationError:
+                            cost_new = math.inf
+                        if cost_new <= cost:
+                            lam = max(lam / 10.0, 1e-9)
+                            break
+                        lam *= 10.0
+                    if lam > 1e10:
+                        if last:
+                            status, message = "not_converged", ("no step lowers the residuals (Levenberg-Marquardt "
+                                                                "damping 1e10)")
+                        break
+                if lam > 1e10:
+                    break
+                step_z = z_new - z
+                z, Y = z_new, Y_new
+                sd = np.sqrt(np.clip(np.diag(cov_w), 0.0, None))
+                tol = STEP_TOLERANCE if last else 10 * STEP_TOLERANCE
+                converged = bool(np.all(np.isfinite(sd)) and np.all(np.abs(step_z) <= tol * sd))
+                if not converged or not last:
+                    S = fit.sensitivities(z * scale, scale)
+        if status == "success" and estimate.any():
+            sigma = np.where(estimate, np.sqrt(np.sum((fit.Y - Y) ** 2, axis=1) / dof), sigma)
+    except _Stop:
+        status, message = "time_limit", f"stopped at max_time={max_time:g} s"
+    except IntegrationError as err:
+        status, message = "integrator_failure", f"the model could not be integrated at an iterate: {err}"
+    values = z * scale
+    if Y is None:
+        Y = np.full_like(fit.Y, np.nan)
+    cov = np.full((k, k), math.inf)
+    std = np.full(k, math.inf)
+    if status == "success" and S is not None:
+        J = -(S / sigma[:, None, None]).reshape(-1, k)
+        try:
+            cov = np.linalg.inv(J.T @ J) * np.outer(scale, scale)
+            std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        except np.linalg.LinAlgError:
+            pass
+        if not np.all(np.isfinite(std)) or np.any(std > scale):
+            status = "not_identifiable"
+            worst = names[int(np.argmax(np.where(np.isfinite(std), std / scale, np.inf)))]
+            message = (f"the recording does not determine {worst!r} (one standard deviation above its scale, or a "
+                       "singular normal matrix): fit fewer parameters, or record more of the motion")
+        else:
+            message = f"converged in {iterations} iterations"
+    Yfit = Y
+    fit.sigma = sigma
+    residuals = {k2: fit.Y[j] - Yfit[j] for j, k2 in enumerate(fit.outputs)}
+    rms = {k2: float(np.sqrt(np.mean((residuals[k2] / fit.sigma[j]) ** 2))) for j, k2 in enumerate(fit.outputs)}
+    fitted_params = fit.params(values)
+    units = tuple(IDENTIFIABLE[n][0] for n in names)
+    intervals = np.column_stack([values - CONFIDENCE_FACTOR * std, values + CONFIDENCE_FACTOR * std])
+    text = ", ".join(f"{n} {v:.6g} +- {s:.2g} {u}".rstrip(" -") for n, v, s, u in zip(names, values, std, units))
+    message = (f"{text} from {recording.n_samples} samples of {', '.join(fit.outputs)} "
+               f"({status}{': ' + message if message else ''})")
+    return IdentificationResult(
+        names=names, units=units, values=values, std=std, intervals=intervals, covariance=cov, initial=start,
+        parameters=fitted_params, model=fit.model_at(values), noise=dict(zip(fit.outputs, map(float, fit.sigma))),
+        noise_estimated={k2: bool(e) for k2, e in zip(fit.outputs, estimate)}, residuals=residuals,
+        fitted={k2: Yfit[j] for j, k2 in enumerate(fit.outputs)}, rms=rms, t=recording.t.copy(), status=status,
+        message=message, iterations=iterations, evaluations=fit.evaluations,
+        wall_time=time.perf_counter() - wall0, cpu_time=time.process_time() - cpu0, source=recording.source)

@@ -1,0 +1,211 @@
+"""Identification from a recording (armocp.identification): the fit recovers a simulated truth within its intervals,
+every bad recording is refused naming what and where, and the command line's round trip recording -> identified
+problem file -> re-design."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import armocp
+from armocp.cli.app import main
+from armocp.closed_loop import simulate_closed_loop
+from armocp.errors import InvalidArgument
+from armocp.identification import Recording, identify, read_recording
+
+#: a rigid base and one mode keep the simulations short; the truth is the fit model's structure at other values
+NOMINAL = armocp.ArmParameters.paper(S1=math.inf, S2=math.inf)
+TRUTH = NOMINAL.with_rigidity_error(0.9).replace(tip_mass=3.0)
+SIGMA = {"hub_angle": 1e-6, "root_moment": 1e-3}
+TS, T_FINAL = 0.01, 3.0
+
+
+@pytest.fixture(scope="module")
+def run():
+    plant = armocp.ArmModel(TRUTH, (1,))
+    torque = armocp.cycloidal_torque(plant, math.radians(22.5), 2.0)
+    return simulate_closed_loop(plant, torque, T_FINAL, sample_time=TS, noise=False)
+
+
+def _noisy(run, seed: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {k: run.measurements[k] + s * rng.standard_normal(run.t.size) for k, s in SIGMA.items()}
+
+
+def _csv(path, columns: dict[str, np.ndarray], units: dict[str, str]) -> None:
+    names = list(columns)
+    rows = np.column_stack([columns[k] for k in names])
+    header = ",".join(f"{k} [{units[k]}]" for k in names)
+    np.savetxt(path, rows, delimiter=",", header=header, comments="", fmt="%.17g")
+
+
+UNITS = {"t": "s", "torque": "N m", "hub_angle": "rad", "root_moment": "N m", "tip_deflection": "m", "base_X": "m",
+         "strain": "-"}
+
+
+def test_fit_recovers_the_truth_within_its_intervals(run):
+    rec = Recording.from_arrays(run.t, run.torque, _noisy(run, 0), noise=SIGMA)
+    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"))
+    assert fit.status == "success", fit.message
+    truth = np.array([0.9, 3.0])
+    # one seed: the truth within 3 standard deviations (a 95 % interval misses one seed in twenty by definition;
+    # benchmarks/bench_identify.py counts the 95 % coverage over twenty seeds)
+    assert np.all(np.abs(fit.values - truth) <= 3.0 * fit.std), (fit.values, fit.std)
+    lo, hi = fit.intervals.T
+    np.testing.assert_allclose(hi - lo, 2 * 1.959963984540054 * fit.std)
+    # the intervals are the noise's: a thousandth of the value here, and the residuals down to the noise
+    assert np.all(fit.std < 1e-3 * truth)
+    assert all(0.8 < r < 1.2 for r in fit.rms.values()), fit.rms
+    assert fit.parameters.tip_mass == pytest.approx(fit.value("tip_mass"))
+    assert fit.parameters.flexural_rigidity == pytest.approx(fit.value("rigidity") * NOMINAL.flexural_rigidity)
+
+
+def test_estimated_noise_is_the_noise(run):
+    rec = Recording.from_arrays(run.t, run.torque, _noisy(run, 1))           # no noise given: estimated
+    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"))
+    assert fit.status == "success", fit.message
+    assert all(fit.noise_estimated.values())
+    n = run.t.size
+    for k, s in SIGMA.items():       # an estimate of a std from n samples is within a few 1/sqrt(2n) of it
+        assert abs(fit.noise[k] / s - 1.0) < 4.0 / math.sqrt(2 * n), (k, fit.noise[k])
+    assert np.all(np.abs(fit.values - [0.9, 3.0]) <= 3.0 * fit.std), (fit.values, fit.std)
+
+
+# ------------------------------------------------------------------ bad recordings
+def _good(n: int = 50) -> dict[str, np.ndarray]:
+    t = np.arange(n) * TS
+    return {"t": t, "torque": np.sin(t), "hub_angle": 0.1 * t**2}
+
+
+@pytest.mark.parametrize("change, match", [
+    (lambda c: c["t"].__setitem__(7, c["t"][5]), r"t is out of order at row 8"),
+    (lambda c: c["t"].__setitem__(7, c["t"][6]), r"t is repeated at row 8"),
+    (lambda c: c["hub_angle"].__setitem__(9, np.nan), r"hub_angle is nan at row 10 \(t = 0.09 s\)"),
+    (lambda c: c["torque"].__setitem__(3, np.inf), r"torque is inf at row 4"),
+])
+def test_bad_values_are_refused(tmp_path, change, match):
+    c = _good()
+    change(c)
+    if "torque" in match:          # an empty torque cell is "not logged"; inf is a bad value
+        with pytest.raises(InvalidArgument, match=match):
+            Recording.from_arrays(c["t"], c["torque"], {"hub_angle": c["hub_angle"]})
+        return
+    path = tmp_path / "rec.csv"
+    _csv(path, c, UNITS)
+    with pytest.raises(InvalidArgument, match=match) as err:
+        read_recording(path)
+    assert str(path) in str(err.value)
+
+
+def test_unknown_column_is_refused(tmp_path):
+    c = {**_good(), "strain": np.zeros(50)}
+    path = tmp_path / "rec.csv"
+    _csv(path, c, UNITS)
+    with pytest.raises(InvalidArgument, match=r"column 'strain' is no output of the model.*allowed: t \[s\], torque"):
+        read_recording(path)
+
+
+def test_base_column_on_a_rigid_base_is_refused(tmp_path):
+    c = {**_good(), "base_X": np.zeros(50)}
+    path = tmp_path / "rec.csv"
+    _csv(path, c, UNITS)
+    rec = read_recording(path)                     # a compliant base could have it
+    with pytest.raises(InvalidArgument, match=r"column 'base_X' is no output of a model on a rigid base"):
+        identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity",))
+
+
+def test_too_few_samples_for_the_parameters_is_refused():
+    c = _good(25)
+    rec = Recording.from_arrays(c["t"], c["torque"], {"hub_angle": c["hub_angle"]})
+    with pytest.raises(InvalidArgument, match=r"25 samples for 3 parameter\(s\).*at least 30"):
+        identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass", "damping_ratio"))
+
+
+def test_torque_sampled_coarser_than_the_outputs_is_refused(tmp_path):
+    c = _good()
+    torque = c["torque"].copy()
+    torque[np.arange(50) % 4 != 0] = np.nan        # logged at every fourth row: held over four samples
+    path = tmp_path / "rec.csv"
+    _csv(path, {**c, "torque": torque}, UNITS)
+    text = path.read_text().replace("nan", "")
+    path.write_text(text)
+    with pytest.raises(InvalidArgument, match=r"sampled more coarsely than the outputs: 0.04 s without a torque sample "
+                                              r"after t = 0 s, the outputs every 0.01 s"):
+        read_recording(path)
+    # on its own grid, as coarse: the same refusal; as fine: accepted, and held between its samples
+    with pytest.raises(InvalidArgument, match="more coarsely"):
+        Recording.from_arrays(c["t"], c["torque"][::4], {"hub_angle": c["hub_angle"]}, torque_t=c["t"][::4])
+    rec = Recording.from_arrays(c["t"], c["torque"][::1], {"hub_angle": c["hub_angle"]}, torque_t=c["t"] - 0.005)
+    assert rec.torque_at(c["t"][3]) == c["torque"][3]
+
+
+def test_missing_torque_is_refused(tmp_path):
+    c = _good()
+    del c["torque"]
+    path = tmp_path / "rec.csv"
+    _csv(path, c, UNITS)
+    with pytest.raises(InvalidArgument, match=r"no column 'torque'"):
+        read_recording(path)
+    np.savez(tmp_path / "rec.npz", t=c["t"], hub_angle=c["hub_angle"])
+    with pytest.raises(InvalidArgument, match=r"no array 'torque'"):
+        read_recording(tmp_path / "rec.npz")
+
+
+def test_npz_reads_noise_and_a_trajectory_csv_reads_as_it_is(tmp_path):
+    model = armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
+    traj = armocp.simulate(model, armocp.cycloidal_torque(model, 0.1, 1.0), 1.0)
+    traj.save(tmp_path / "trajectory.csv")
+    rec = read_recording(tmp_path / "trajectory.csv")
+    assert rec.names == model.output_names[:0] + ("hub_angle", "hub_speed", "tip_deflection", "root_moment",
+                                                   "base_X", "base_Y")
+    assert "q1" in rec.ignored and "energy" in rec.ignored
+    np.testing.assert_array_equal(rec.outputs["root_moment"], traj.outputs["root_moment"])
+    c = _good()
+    np.savez(tmp_path / "rec.npz", **c, noise_hub_angle=2e-6)
+    assert read_recording(tmp_path / "rec.npz").noise == {"hub_angle": 2e-6}
+    assert read_recording(tmp_path / "rec.npz", noise={"hub_angle": 3e-6}).noise == {"hub_angle": 3e-6}
+
+
+# ------------------------------------------------------------------ the command line and the task
+@pytest.mark.slow
+def test_cli_round_trip(run, tmp_path, capsys):
+    """recording -> armocp identify -> identified.toml -> armocp run re-designs on the identified arm; the task
+    ``identify`` of a problem file gives the same fit."""
+    noisy = _noisy(run, 2)
+    _csv(tmp_path / "rec.csv", {"t": run.t, "torque": run.torque, **noisy}, UNITS)
+    (tmp_path / "arm.toml").write_text('[problem]\ntask = "rest_to_rest"\n[parameters]\nS1 = inf\nS2 = inf\n'
+                                       '[model]\nmodes = [1]\n[ocp]\nangle_deg = 22.5\nduration = 2.0\n'
+                                       'richer_modes = 1\n')
+    out = tmp_path / "fit"
+    assert main(["identify", str(tmp_path / "missing.csv"), "--problem", str(tmp_path / "arm.toml"), "--out",
+                 str(out)]) == 2
+    assert not out.exists()                                  # bad input: nothing written
+    assert main(["identify", str(tmp_path / "rec.csv"), "--problem", str(tmp_path / "arm.toml"), "--out",
+                 str(out)]) == 0
+    report = json.loads((out / "fit_report.json").read_text())
+    assert report["status"] == "success"
+    for name, truth in (("rigidity", 0.9), ("tip_mass", 3.0)):
+        p = report["parameters_fitted"][name]
+        assert abs(p["value"] - truth) <= 3.0 * p["std"]
+    assert (out / "fit.png").stat().st_size > 0 and (out / "fit_report.txt").exists()
+    doc = tomllib.loads((out / "identified.toml").read_text())
+    assert doc["problem"]["task"] == "rest_to_rest" and doc["ocp"]["duration"] == 2.0
+    fitted = armocp.problems.load_problem(out / "identified.toml").params
+    assert fitted.tip_mass == pytest.approx(report["parameters_fitted"]["tip_mass"]["value"], rel=1e-15)
+    assert fitted.flexural_rigidity == pytest.approx(
+        report["parameters_fitted"]["rigidity"]["value"] * NOMINAL.flexural_rigidity, rel=1e-15)
+    assert main(["run", str(out / "identified.toml"), "--out", str(tmp_path / "redesign")]) == 0
+    summary = json.loads((tmp_path / "redesign" / "summary.json").read_text())
+    assert summary["parameters"]["tip_mass"] == pytest.approx(fitted.tip_mass)
+    # the same fit as a task of a problem file (the recording relative to the file)
+    (tmp_path / "identify.toml").write_text('[problem]\ntask = "identify"\n[parameters]\nS1 = inf\nS2 = inf\n'
+                                            '[identify]\nrecording = "rec.csv"\n[output]\nplots = false\n')
+    assert main(["run", str(tmp_path / "identify.toml"), "--out", str(tmp_path / "task")]) == 0
+    task = json.loads((tmp_path / "task" / "summary.json").read_text())["identification"]
+    assert task["parameters_fitted"]["rigidity"]["value"] == pytest.approx(
+        report["parameters_fitted"]["rigidity"]["value"], rel=1e-12)
+    capsys.readouterr()
