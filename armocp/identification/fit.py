@@ -6,7 +6,10 @@ from rest (or ``x0``) at the first sample, integrated by :func:`armocp.simulate`
 Jacobian at rest) to every sample time, and its outputs compared with the recorded ones, each residual divided
 by that output's noise standard deviation. The Jacobian is by forward differences of those simulations (one per
 parameter, on threads); Levenberg-Marquardt steps (clipped to each parameter's range) until no parameter moved by
-more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation.
+more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first quarter of the
+recording, then the first half, then all of it, each from the last answer: over a short window a wrong starting
+frequency has not yet become a phase error that would hold the fit in a local minimum (measured: a one-mode fit
+from EI x 1 to a truth at EI x 0.9 over the whole of a 3 s recording converged to EI x 1.6).
 A model is built at each iterate rather than one whose parameters are inputs
 (:class:`armocp.parametric.ParametricArm`) because the recordings that need identifying carry both a payload
 and damping, which that model refuses together (the damped modes' frequencies are the payload's transcendental

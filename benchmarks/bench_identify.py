@@ -1,0 +1,133 @@
+"""Identification from a recording (issue 34's acceptance table): recordings simulated on an eleven-mode plant,
+the fit on a few modes, the torque re-designed from the fit and replayed on the true plant.
+
+The excitation: the optimal rest-to-rest torque of the nominal paper arm (22.5 deg in 5 s, designed on modes 1-3
+by ``solve_rest_to_rest``), sampled every 5 ms and held, then 5 s of coast (zero torque); the true plant
+(modes 1-11, each case's parameters) runs it in the sample-and-hold loop without feedback
+(:func:`armocp.closed_loop.simulate_closed_loop`, CVODES 1e-8), and the recording is its hub angle and root moment
+at the samples plus Gaussian noise of the closed loop's sensors (:data:`armocp.closed_loop.SENSORS`: encoder
+1e-6 rad, strain gauge 1e-3 N m), one noise draw per seed. Each fit starts from the nominal arm (EI x 1, no
+payload, no damping) and fits EI, the tip mass and the damping ratio (the anisotropic base: K_X and K_Y too).
+Per case: the worst error over the seeds of EI (bar 1 %), of the payload (bar 1 % of the payload, or of the arm
+mass where there is none), of the damping ratio (bar 10 %), how many seeds' 95 % intervals hold the truth (bar
+>= 18 of 20, every fitted parameter), each fit's wall and CPU time (bar 30 s), and (seed 0) the residual on the true
+plant of the torque re-designed on the fitted model (``solve_rest_to_rest``, its default method; bar 1 um, the
+largest |tip deflection| over the 5 s after the manoeuvre).
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_identify.py [--cases ei0.8,payload2,...] [--seeds 0-19]
+        [--modes 3] [--noise given|estimated] [--no-redesign]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+
+import armocp
+from armocp.closed_loop import SENSORS, simulate_closed_loop
+from armocp.identification import Recording, identify
+from armocp.ocp import RestToRest, solve_rest_to_rest
+from armocp.signals import residual_amplitude
+
+ANGLE, DURATION, COAST, TS = math.radians(22.5), 5.0, 5.0, 0.005
+NOMINAL = armocp.ArmParameters.paper()
+ARM_MASS = NOMINAL.arm_mass
+PLANT_MODES = tuple(range(1, 12))
+#: case -> (EI factor, tip mass [kg], damping ratio, S2 / S1): the base case is EI x 1, half an arm mass, 0.5 %
+CASES = {
+    "ei0.8": (0.8, 0.5 * ARM_MASS, 0.005, 1.0),
+    "ei1.2": (1.2, 0.5 * ARM_MASS, 0.005, 1.0),
+    "payload0": (1.0, 0.0, 0.005, 1.0),
+    "payload1": (1.0, ARM_MASS, 0.005, 1.0),
+    "payload2": (1.0, 2 * ARM_MASS, 0.005, 1.0),
+    "damping0.1": (1.0, 0.5 * ARM_MASS, 0.001, 1.0),
+    "damping2": (1.0, 0.5 * ARM_MASS, 0.02, 1.0),
+    "aniso": (1.0, 0.5 * ARM_MASS, 0.005, 0.3),
+}
+
+
+def seeds_of(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated, from " + ", ".join(CASES))
+    ap.add_argument("--seeds", default="0-19", help="noise seeds, e.g. 0-19 or 0,3,5")
+    ap.add_argument("--modes", type=int, default=3, help="the fit model's modes 1..N (default 3)")
+    ap.add_argument("--noise", choices=["given", "estimated"], default="given",
+                    help="the fit's noise levels: the sensors' (given) or estimated from the residuals")
+    ap.add_argument("--no-redesign", action="store_true", help="skip the re-design from the fit")
+    args = ap.parse_args()
+    seeds = seeds_of(args.seeds)
+    fit_modes = tuple(range(1, args.modes + 1))
+    print(f"# load {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} on {os.cpu_count()} cores; plant modes 1-11, fit "
+          f"modes 1-{args.modes}, noise {args.noise}, seeds {args.seeds}")
+    design = armocp.ArmModel(NOMINAL, (1, 2, 3))
+    feedforward = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
+    header = (f"{'case':11s} {'EI err':>9s} {'m_t err':>9s} {'zeta err':>9s} {'covered':>8s} {'fit s':>6s} "
+              f"{'cpu s':>6s} {'iters':>5s} {'redesign':>10s}  bars: 1 %, 1 %, 10 %, >= 18/20, 30 s, 1 um")
+    rows = []
+    for case in args.cases.split(","):
+        ei, m_t, zeta, ratio = CASES[case]
+        truth_p = NOMINAL.with_rigidity_error(ei).replace(tip_mass=m_t, damping_ratio=zeta, S2=NOMINAL.S2 * ratio)
+        plant = armocp.ArmModel(truth_p, PLANT_MODES)
+        c0 = time.process_time()
+        run = simulate_closed_loop(plant, feedforward, DURATION + COAST, sample_time=TS, noise=False)
+        sim_cpu = time.process_time() - c0
+        names = ["rigidity", "tip_mass", "damping_ratio"] + (["base_stiffness_x", "base_stiffness_y"]
+                                                             if ratio != 1.0 else [])
+        truth = {"rigidity": ei, "tip_mass": m_t, "damping_ratio": zeta, "base_stiffness_x": truth_p.K_X,
+                 "base_stiffness_y": truth_p.K_Y}
+        fit_model = armocp.ArmModel(NOMINAL, fit_modes)
+        errs = {n: [] for n in names}
+        covered, walls, cpus, iters, first = 0, [], [], [], None
+        for seed in seeds:
+            rng = np.random.default_rng(seed)
+            y = {k: run.measurements[k] + SENSORS[k][1] * rng.standard_normal(run.t.size) for k in SENSORS}
+            noise = {k: SENSORS[k][1] for k in SENSORS} if args.noise == "given" else None
+            rec = Recording.from_arrays(run.t, run.torque, y, noise=noise, source=f"{case} seed {seed}")
+            fit = identify(fit_model, rec, tuple(names))
+            first = first or fit
+            for n in names:
+                ref = truth[n] if n != "tip_mass" or truth[n] > 0 else ARM_MASS
+                errs[n].append(abs(fit.value(n) - truth[n]) / ref)
+            lo, hi = fit.intervals.T
+            t = np.array([truth[n] for n in names])
+            covered += bool(np.all((lo <= t) & (t <= hi)))
+            walls.append(fit.wall_time)
+            cpus.append(fit.cpu_time)
+            iters.append(fit.iterations)
+            print(f"#   {case} seed {seed}: {fit.status}, " + ", ".join(
+                f"{n} {fit.value(n):.6g} (truth {truth[n]:.6g}, +- {1.96 * s:.2g})" for n, s in zip(names, fit.std))
+                + f"; rms/noise {', '.join(f'{v:.2f}' for v in fit.rms.values())}; {fit.wall_time:.1f} s wall, "
+                f"{fit.cpu_time:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
+        redesign = math.nan
+        if not args.no_redesign and first is not None:
+            sol = solve_rest_to_rest(RestToRest(first.model, ANGLE, DURATION))
+            traj = armocp.simulate(plant, sol.torque, DURATION + COAST, rtol=1e-10, atol=1e-12)
+            redesign = residual_amplitude(traj.t, traj.tip_deflection, DURATION)
+        row = (f"{case:11s} {100 * max(errs['rigidity']):8.3f}% {100 * max(errs['tip_mass']):8.3f}% "
+               f"{100 * max(errs['damping_ratio']):8.2f}% {covered:4d}/{len(seeds):<3d} {np.median(walls):6.1f} "
+               f"{np.median(cpus):6.1f} {int(np.median(iters)):5d} {redesign:10.3g}")
+        if ratio != 1.0:
+            row += (f"  K_X err {100 * max(errs['base_stiffness_x']):.2f}%, K_Y err "
+                    f"{100 * max(errs['base_stiffness_y']):.2f}%")
+        rows.append(row)
+        print(f"#   {case}: plant simulated in {sim_cpu:.1f} s cpu; fit times are medians; max fit wall "
+              f"{max(walls):.1f} s", flush=True)
+    print(header)
+    for row in rows:
+        print(row)
+
+
+if __name__ == "__main__":
+    main()
