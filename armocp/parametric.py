@@ -378,16 +378,23 @@ class ParametricArm:
         M0, D0, K0 = (np.array(a) for a in self.linear(p))
         return np.concatenate([np.linalg.inv(M0).ravel(order="F"), K0.ravel(order="F"), D0.ravel(order="F")])
 
-    def _rhs(self, torque: Any) -> tuple[Any, bool]:
-        """The integrator's right-hand side x'(t, x, u, p, rest) under ``torque``'s pieces, and whether compiled."""
+    def _value(self) -> tuple[ca.Function, bool]:
+        """What evaluates :attr:`ode` in the integrator: its compiled library once one is kept (the same values; no
+        derivatives, which the rest Jacobian never asks for), else :attr:`ode`; and whether it is compiled."""
+        compiled = library(self.ode, jacobian=False)
+        return (self.ode, False) if compiled is None else (compiled, True)
+
+    def _rhs(self, torque: Any, ode: ca.Function) -> Any:
+        """The integrator's right-hand side x'(t, x, u, pp) under ``torque``'s pieces: the value of ``ode`` at the
+        parameters p = pp[:n_p], the derivative of the arm at rest (M0^-1, K0, D0 in the rest of pp) turned to the
+        hub angle, as :func:`armocp._newton.rest_jacobian_ode` builds it for a model."""
         n, nd = self.n_states, self.n_dof
-        callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
         t, x, u = ca.MX.sym("t"), ca.MX.sym("x", n), ca.MX.sym("u", 1 + torque.n_piece_parameters)
         pp = ca.MX.sym("pp", self.n_p + 3 * nd * nd)
         T = torque.piece_expression(t, u[1:]) + 0 * t
         p = pp[:self.n_p]
         Minv, K0, D0 = (ca.reshape(pp[self.n_p + k * nd * nd: self.n_p + (k + 1) * nd * nd], nd, nd) for k in range(3))
-        zero = x - ca.no_grad(x)                          # value 0, derivative the identity (rest_jacobian_ode)
+        zero = x - ca.no_grad(x)                          # value 0, derivative the identity
         load = -(ca.mtimes(K0, zero[:nd]) + ca.mtimes(D0, zero[nd:]))
         if self.model.rigid_base:
             acc = ca.mtimes(Minv, load)
@@ -397,12 +404,24 @@ class ParametricArm:
             body = ca.vertcat(c * load[0] + s * load[1], -s * load[0] + c * load[1], load[2:])
             a = ca.mtimes(Minv, body)
             acc = ca.vertcat(c * a[0] - s * a[1], s * a[0] + c * a[1], a[2:])
-        ode = ca.vertcat(x[nd:], ca.no_grad(self.ode(x, T, p)[nd:]) + acc)
-        rhs = ca.Function("armocp_parametric_rhs", [t, x, u, pp], [ode], ["t", "x", "u", "p"], ["ode"])
-        if callback:
-            return rhs, False
-        compiled = library(rhs)
-        return (rhs, False) if compiled is None else (compiled, True)
+        return t, x, u, pp, ca.vertcat(x[nd:], ca.no_grad(ode(x, T, p)[nd:]) + acc)
+
+    def _dae(self, torque: Any) -> dict[str, Any]:
+        """The integrator's DAE under ``torque``: the whole right-hand side from its compiled library (torque and
+        rest Jacobian included, as :func:`armocp.simulate` takes it) once one is kept; until then, and under a
+        Python torque, the expression with :attr:`ode`'s own library (shared by every torque) for its value."""
+        callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
+        t, x, u, pp, rhs = self._rhs(torque, self.ode)
+        whole = None
+        if not callback:
+            whole = library(ca.Function("armocp_parametric_rhs", [t, x, u, pp], [rhs], ["t", "x", "u", "p"],
+                                        ["ode"]))
+        if whole is not None:
+            t, x, u, pp = ca.MX.sym("t"), ca.MX.sym("x", x.shape[0]), ca.MX.sym("u", u.shape[0]), ca.MX.sym(
+                "pp", pp.shape[0])
+            return {"x": x, "t": t, "u": u, "p": pp, "ode": whole(t, x, u, pp)}
+        t, x, u, pp, rhs = self._rhs(torque, self._value()[0])
+        return {"x": x, "t": t, "u": u, "p": pp, "ode": rhs}
 
     def simulate(self, values: ArrayLike | Mapping[str, float], torque: object, t_final: float, *,
                  t_eval: ArrayLike | None = None, x0: ArrayLike | None = None, rtol: float = 1e-8,
@@ -411,7 +430,8 @@ class ParametricArm:
 
         As :func:`armocp.simulate` integrates it (one CVODES integrator over the torque's pieces, restarted where
         the torque jumps, the Newton Jacobian of the arm at rest turned to the hub angle), with one right-hand
-        side for every value (compiled once it is kept, :func:`armocp._compiled.library`).
+        side for every value and every torque (:attr:`ode` compiled once it is kept, :func:`armocp._compiled.library`:
+        interpreted on its first uses in a process and while it compiles in the background, the same values).
 
         Parameters
         ----------
@@ -472,12 +492,9 @@ class ParametricArm:
             edges = np.r_[0.0, piece_times, t_final]
             for k in np.unique(piece):
                 U[1:, piece == k] = torque.piece_parameters(float(edges[k]), float(edges[k + 1]))[:, None]
-        rhs, _ = self._rhs(torque)
-        t, x = ca.MX.sym("t"), ca.MX.sym("x", self.n_states)
-        u, pp = ca.MX.sym("u", U.shape[0]), ca.MX.sym("pp", self.n_p + 3 * self.n_dof**2)
-        dae = {"x": x, "t": t, "u": u, "p": pp, "ode": rhs(t, x, u, pp)}
+        dae = self._dae(torque)
         if _jumps(torque, piece_times).size:
-            dae["zero"] = 1 + 0 * t
+            dae["zero"] = 1 + 0 * dae["t"]
         opts: dict[str, Any] = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps}
         if method == "cvodes_adams":
             opts["linear_multistep_method"] = "adams"

@@ -162,3 +162,26 @@ def test_zvdd_cancels_its_frequency_to_third_order():
     assert A.sum() == pytest.approx(1.0) and t[0] == 0.0 and residual(zvdd, 1.0) < 1e-12
     assert residual(zvdd, 1.02) / residual(zvdd, 1.01) == pytest.approx(8.0, rel=0.05)
     assert residual(zvd, 1.02) / residual(zvd, 1.01) == pytest.approx(4.0, rel=0.05)
+
+
+@pytest.mark.parametrize(("ranges", "points", "extra"), [({"rigidity": (0.85, 1.15)}, 3, 1), ({"tip_mass": (0.0, 12.0)}, 3, 1),
+                                                       ({"rigidity": (0.9, 1.1), "base_stiffness": (0.5, 2.0)}, 2, 0)],
+                         ids=["rigidity", "tip_mass", "box"])
+def test_the_parametric_check_gives_the_per_point_models_residuals(ranges, points, extra):
+    """The check grid by one parametric model (armocp.parametric) against a model built and simulated per point:
+    the same residuals to 1e-6 of each (CVODES at rtol 1e-10 both ways; measured 5e-8). A range of the tip mass
+    keeps per-point richer models (their basis follows each point's payload); its design model is the design
+    model's basis at every point, so parametric."""
+    from armocp.ocp.ranges import _Family, _grid_residuals
+
+    model = armocp.ArmModel(armocp.ArmParameters.paper(), modes=(1, 2))
+    duration = 2.0
+    torque = armocp.cycloidal_torque(model, angle=ANGLE, duration=duration)
+    pr = RestToRest(model, ANGLE, duration, robust_ranges=ranges)
+    design, rich = _Family(pr, 0), _Family(pr, extra) if extra else None
+    assert design.param is not None and (rich is None or (rich.param is None) == ("tip_mass" in ranges))
+    new = _grid_residuals(pr, torque, design, rich, points=points, coast=duration)
+    old = _grid_residuals(pr, torque, _Family(pr, 0, parametric=False),
+                          _Family(pr, extra, parametric=False) if extra else None, points=points, coast=duration)
+    for a, b in zip(new[:2] if extra else new[:1], old[:2] if extra else old[:1]):
+        assert np.all(b > 1e-6) and np.max(np.abs(a - b) / b) <= 1e-6

@@ -23,10 +23,16 @@ modes and on the richer model (:func:`check_range`: each point's manoeuvre simul
 tolerance, the coast from its end by the linearised arm), and fully verified at the design model's value:
 :class:`~.result.RangeCheck`.
 
-The linear models over the range are interpolated from exact linearisations at the box's corners (exact for
-matrices M, D, K affine in each parameter: the stiffness in EI and in the base's springs, the mass in the payload
-at fixed mode shapes, the damping in its ratio), else at Chebyshev nodes; each interpolation is checked against
-exact linearisations off its nodes, and where none holds each point's model is built and linearised.
+Where every point's model is the design model (or the richer one) at other values of its parameters in the same
+mode shapes (ranges of the EI factor, the base stiffness, the damping, and of the tip mass on the design model's
+cantilever modes), one :class:`~armocp.parametric.ParametricArm` with the ranges' parameters as inputs gives every
+point's exact linearisation and its simulation (one right-hand side for every point, compiled once it is kept, at
+the same tolerances :data:`CHECK_RTOL`, :data:`CHECK_ATOL`): no model is built per point. Elsewhere (a range of
+the setting angle; the verification's richer model over a range of the tip mass, whose mode shapes follow each
+point's payload; a damped model over a range of the tip mass) the linear models are interpolated from exact
+linearisations at the box's corners (exact for matrices M, D, K affine in each parameter), else at Chebyshev
+nodes, each interpolation checked against exact linearisations off its nodes, and where none holds each point's
+model is built and linearised; each point's model is simulated.
 """
 
 
@@ -47,6 +53,7 @@ from numpy.typing import NDArray
 from ..errors import IntegrationError, InvalidArgument
 from ..inputs import PiecewiseQuadraticTorque, TorqueInput
 from ..model import ArmModel
+from ..parametric import ParametricArm
 from ..simulation import simulate
 from .options import SolverOptions
 from .problem import RestToRest
@@ -91,6 +98,10 @@ CHECK_RTOL, CHECK_ATOL = 1e-10, 1e-13
 #: points per axis for 1, 2, 3+ parameters) where they agree with exact linearisations off the nodes to this
 #: fraction of their largest entry
 INTERPOLATION_NODES, INTERPOLATION_TOLERANCE = (7, 5, 3), 1e-8
+#: the range keys that a :class:`~armocp.parametric.ParametricArm` takes as inputs (the setting angle is not one:
+#: its points keep their own models)
+PARAMETRIC_KEYS: Mapping[str, str] = {"rigidity": "rigidity", "tip_mass": "tip_mass", "base_stiffness": "base_stiffness",
+                                      "damping": "damping_ratio"}
 
 
 # ----------------------------------------------------------------------------- linear models over the range
@@ -133,7 +144,7 @@ class _Family:
     design model's value, the box's centre, a point between nodes) to :data:`INTERPOLATION_TOLERANCE` of the
     matrices' largest entry, and where none holds every point's model is built and linearised."""
 
-    def __init__(self, problem: RestToRest, extra: int, *, same_basis: bool = False) -> None:
+    def __init__(self, problem: RestToRest, extra: int, *, same_basis: bool = False, parametric: bool = True) -> None:
         self.problem, self.extra, self.same_basis = problem, extra, same_basis
         self.keys = tuple(problem.robust_ranges)
         self.meta = self._model({})
@@ -144,6 +155,11 @@ class _Family:
         self.axes: list[NDArray] = []
         self.nodes: dict[tuple[float, ...], tuple[NDArray, ...]] = {}
         self.interpolated = False
+        #: the model with the ranges' parameters as inputs, where every point's model has the meta model's mode
+        #: shapes (its linearisations and simulations then need no model per point), else None
+        self.param: ParametricArm | None = self._parametric() if parametric else None
+        if self.param is not None:
+            return
         if extra and not same_basis and not _same(problem, extra):
             return                          # the payload's mode shapes change with the point: each its own model
         exact = {p: self._model(dict(zip(self.keys, p))).linear_matrices() for p in dict.fromkeys((nominal, centre,
@@ -156,6 +172,41 @@ class _Family:
             if all(self._agrees(self._interpolated(p), e) for p, e in exact.items()):
                 self.interpolated = True
                 break
+
+    def _parametric(self) -> ParametricArm | None:
+        """The meta model with the ranges' parameters as inputs, if every point's model (:meth:`_model`) is the meta
+        model at other values in the same mode shapes: every key one of :data:`PARAMETRIC_KEYS`, and no range of the
+        tip mass where the points' models take the payload's own modes (a design model in a payload's basis; the
+        verification's richer model, whose basis follows each point's payload); None otherwise (and where a
+        parametric model refuses the parameters: a damped model with a range of the tip mass)."""
+        if not all(k in PARAMETRIC_KEYS for k in self.keys):
+            return None
+        if "tip_mass" in self.keys:
+            fixed = self.meta.basis == "clamped_free" and (not self.extra or self.same_basis)
+            if not fixed:
+                return None
+        names = tuple(PARAMETRIC_KEYS[k] for k in self.keys)
+        try:
+            return self.meta.cached(f"ocp.ranges.parametric.{names}", lambda: ParametricArm(self.meta, names))
+        except InvalidArgument:
+            return None
+
+    def values(self, values: tuple[float, ...]) -> NDArray:
+        """The parametric model's input at a point (values in the keys' order), as :meth:`RestToRest.range_model`
+        takes them (a tip mass or a damping ratio a rounding below zero as zero)."""
+        return np.array([max(0.0, v) if k in ("tip_mass", "damping") else v for k, v in zip(self.keys, values)])
+
+    def end_state(self, values: tuple[float, ...], torque: TorqueInput, tf: float) -> NDArray:
+        """The state at ``tf`` of the point's model under ``torque`` from rest (CVODES at :data:`CHECK_RTOL`,
+        :data:`CHECK_ATOL`): by the parametric model's integrator where there is one, else by the point's model."""
+        if self.param is not None:
+            return self.param.simulate(self.values(values), torque, tf, rtol=CHECK_RTOL, atol=CHECK_ATOL)[:, -1]
+        m = self._model(dict(zip(self.keys, values)))
+        return simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL).x[:, -1]
+
+    def layout(self, values: tuple[float, ...]) -> ArmModel:
+        """A model with the point's coordinates and tip values (the meta model where the mode shapes are fixed)."""
+        return self.meta if self.param is not None else self._model(dict(zip(self.keys, values)))
 
     @staticmethod
     def _agrees(guess: tuple[NDArray, ...], exact: tuple[NDArray, ...]) -> bool:
@@ -195,6 +246,8 @@ class _Family:
 
     def lin(self, values: tuple[float, ...]) -> _Lin:
         """The linear model at a point (values in the keys' order)."""
+        if self.param is not None:
+            return _lin_from(self.meta, *(np.array(a) for a in self.param.linear(self.values(values))))
         if self.interpolated:
             return _lin_from(self.meta, *self._interpolated(values))
         m = self._model(dict(zip(self.keys, values)))
@@ -329,11 +382,9 @@ class _RangeDesign:
     def _simulate(self, values: tuple[float, ...], v: NDArray) -> NDArray:
         """The full design model at the point under v: its measured terminal state less the linear prediction
         (the state kept in ``ends`` for the check, with the torque it is of)."""
-        model = self.problem.range_model(dict(zip(self.keys, values)))
-        tf = self.problem.duration
-        tr = simulate(model, self._torque(v), tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL)
-        self.ends[values] = (v.copy(), tr.x[:, -1])
-        z = _terminal(model, tr.x[:, -1])
+        x_end = self.design.end_state(values, self._torque(v), self.problem.duration)
+        self.ends[values] = (v.copy(), x_end)
+        z = _terminal(self.design.layout(values), x_end)
         return z - self.points[values].S[:-2] @ v
 
     def _measure(self, values: Sequence[tuple[float, ...]], v: NDArray) -> None:
@@ -713,11 +764,10 @@ def _grid_residuals(problem: RestToRest, torque: TorqueInput, design: _Family, r
         point, is_rich = case
         values = tuple(point[k] for k in keys)
         family = rich if is_rich else design
-        m = family._model(point)
         x_end = None if is_rich else ends(values)
         if x_end is None:
-            x_end = simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL).x[:, -1]
-        return _coast_residual(m, family.lin(values), x_end, coast=coast)
+            x_end = family.end_state(values, torque, tf)
+        return _coast_residual(family.layout(values), family.lin(values), x_end, coast=coast)
 
     cases = [(p, False) for p in grid] + ([(p, True) for p in grid] if rich is not None else [])
     with ThreadPoolExecutor(2, thread_name_prefix="armocp-range-check") as pool:
