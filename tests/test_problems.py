@@ -280,7 +280,7 @@ def test_parse_problem_rigid_and_stiffness_keys():
 def test_bundled_problems_cover_the_paper_and_the_tasks():
     problems = [load_problem(p) for p in PROBLEMS]
     assert {p.task for p in problems} == {"simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop",
-                                         "sweep"}
+                                         "mpc", "sweep"}
     sims = [p for p in problems if p.task == "simulate"]
     cases = {(round(math.degrees(p.params.setting_angle)), p.modes, p.params.S1, p.params.S2) for p in sims}
     for psi in (0, 90):

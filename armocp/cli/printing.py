@@ -286,6 +286,28 @@ def _print_closed_loop(summary: dict[str, Any], out: Path) -> None:
     print(f"  written to               {out}/")
 
 
+def _print_mpc(summary: dict[str, Any], out: Path) -> None:
+    o, c = summary["ocp"], summary["mpc"]
+    print(f"{summary['problem']}: model predictive control, design modes {summary['modes']}; feedforward: {o['status']}")
+    if c["status"] == "not_run":
+        print(f"  {c['message']}")
+        return
+    pl, s = c["plant"], c["controller"]
+    print(f"  true plant               modes {pl['modes']}, EI x {pl['rigidity_factor']:g}, payload {pl['tip_mass_kg']:g} kg, "
+          f"damping {pl['damping_ratio']:g}")
+    print(f"  controller               {c['solver']}, horizon {c['horizon_s']:g} s in {len(c['blocks'])} moves; per step "
+          f"median {s['solve_time_median'] * 1e3:.3g} ms, largest {s['solve_time_max'] * 1e3:.3g} ms (sample "
+          f"{c['sample_time_s'] * 1e3:g} ms); {s['failures']} failed QPs")
+    for r in c["rows"]:
+        print(f"  {r['configuration']:24s} residual {r['residual_tip'] * 1e6:.4g} um, peak torque {r['peak_torque']:.4g} N m, "
+              f"final angle err {r['final_angle_error']:.3e} rad")
+    if c.get("improvement"):
+        ratio = c["improvement"]
+        print(f"  feedforward + MPC leaves {max(ratio, 1 / ratio):.3g} times {'less' if ratio >= 1 else 'MORE'} tip "
+              "vibration than the feedforward alone")
+    print(f"  written to               {out}/")
+
+
 def _print_identify(summary: dict[str, Any], out: Path) -> None:
     r = summary["identification"]
     print(f"{summary['problem']}: identify, modes {summary['modes']}, {r['samples']} samples of "
@@ -301,7 +323,7 @@ def _print_identify(summary: dict[str, Any], out: Path) -> None:
 
 #: the printer of each task's summary
 PRINTERS = {"simulate": _print_summary, "rest_to_rest": _print_ocp, "minimum_time": _print_ocp, "campbell": _print_campbell,
-             "floquet": _print_floquet, "closed_loop": _print_closed_loop, "identify": _print_identify,
+             "floquet": _print_floquet, "closed_loop": _print_closed_loop, "mpc": _print_mpc, "identify": _print_identify,
              "sweep": _print_sweep}
 
 

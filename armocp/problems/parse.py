@@ -20,6 +20,7 @@ from .closed_loop import parse_closed_loop
 from .files import find_problem
 from .identify import parse_identify
 from .linear import _campbell, _floquet
+from .mpc import parse_mpc
 from .ocp import _ocp
 from .problem import Problem
 from .schema import BOUNDARY_OCP_KEYS, CLOSED_LOOP_UNUSED_OCP_KEYS, PARAMETER_FIELDS, SCHEMA, TASK_TABLES, TASKS
@@ -106,7 +107,7 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         allowed_tables = ("sweep",) + TASK_TABLES[base]
     for table in data:
         if table in ("torque", "simulate", "ocp", "robust", "constraints", "campbell", "floquet", "closed_loop",
-                     "identify", "sweep") and \
+                     "identify", "mpc", "sweep") and \
                 table not in allowed_tables:
             raise check.fail(table, f"table [{table}] is not used by task {task!r} (it reads "
                                     f"{', '.join(f'[{t}]' for t in allowed_tables)})")
@@ -128,19 +129,22 @@ def _parse(data: Any, source: str, models: dict[tuple, ArmModel]) -> Problem:
         options = _floquet(data.get("floquet", {}), check)
     elif task == "identify":                # the [ocp] table is the identified file's, checked when that is run
         options = parse_identify(data.get("identify", {}), source, check, data.get("ocp", {}))
-    elif task == "closed_loop":             # the feedforward: the [ocp] table's rest-to-rest torque
+    elif task in ("closed_loop", "mpc"):    # the feedforward: the [ocp] table's rest-to-rest torque
         for key in CLOSED_LOOP_UNUSED_OCP_KEYS:
             if key in data.get("ocp", {}):
-                raise check.fail(f"ocp.{key}", "not used by task 'closed_loop': its feedforward is one solve on the "
+                raise check.fail(f"ocp.{key}", f"not used by task {task!r}: its feedforward is one solve on the "
                                                "[ocp] mesh, verified (refinement, the mode ladder and the baselines are "
                                                "task 'rest_to_rest''s)")
         for key in BOUNDARY_OCP_KEYS:
             if key in data.get("ocp", {}):
-                raise check.fail(f"ocp.{key}", "not used by task 'closed_loop': its manoeuvre starts and ends at rest "
+                raise check.fail(f"ocp.{key}", f"not used by task {task!r}: its manoeuvre starts and ends at rest "
                                                "(a start or end state is task 'rest_to_rest''s)")
         options = _ocp(data, "rest_to_rest", model, check)
-        options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail,
-                                                   duration=options["duration"])
+        if task == "mpc":
+            options["mpc"] = parse_mpc(data.get("mpc", {}), model, check, check.fail, duration=options["duration"])
+        else:
+            options["closed_loop"] = parse_closed_loop(data.get("closed_loop", {}), model, check, check.fail,
+                                                       duration=options["duration"])
     else:
         options = _ocp(data, task, model, check)
     problem = Problem(name=get("name", Path(source).stem), description=get("description", ""), task=task, params=params,

@@ -12,6 +12,7 @@ from __future__ import annotations
 from .check import Bound, State
 from .closed_loop import CLOSED_LOOP_KEYS
 from .identify import IDENTIFY_KEYS
+from .mpc import MPC_KEYS
 
 __all__ = ["PARAMETER_FIELDS", "CONSTRAINT_KEYS", "SCHEMA", "TASKS", "TASK_TABLES", "SUMMARY_SECTIONS", "SWEEP_OUTPUTS"]
 
@@ -46,6 +47,7 @@ SCHEMA: dict[str, dict[str, type]] = {
     "floquet": {"speeds": list, "hub": str, "continuation": bool},
     "closed_loop": CLOSED_LOOP_KEYS,
     "identify": IDENTIFY_KEYS,
+    "mpc": MPC_KEYS,
     "sweep": {"task": str, "parameter": str, "values": list, "outputs": list, "executor": str},
     "output": {"plots": bool, "csv": bool, "npz": bool},
 }
@@ -53,11 +55,11 @@ SCHEMA: dict[str, dict[str, type]] = {
 CLOSED_LOOP_UNUSED_OCP_KEYS = ("residual_tol", "max_intervals", "converged", "max_modes", "compare")
 #: [ocp] keys of a start or an end other than rest (task rest_to_rest only)
 BOUNDARY_OCP_KEYS = ("initial_state", "initial_torque", "start", "final_state")
-TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "identify", "sweep")
+TASKS = ("simulate", "rest_to_rest", "minimum_time", "campbell", "floquet", "closed_loop", "identify", "mpc", "sweep")
 #: the tables each task reads besides problem, parameters, model, output
 TASK_TABLES = {"simulate": ("torque", "simulate"), "rest_to_rest": ("ocp", "robust", "constraints"), "minimum_time": ("ocp",),
                "campbell": ("campbell",), "floquet": ("floquet",), "closed_loop": ("ocp", "closed_loop"),
-               "identify": ("identify", "ocp"), "sweep": ("sweep",)}
+               "identify": ("identify", "ocp"), "mpc": ("ocp", "mpc"), "sweep": ("sweep",)}
 
 #: what a sweep records per case by default (dotted paths into each case's summary.json)
 SWEEP_OUTPUTS = {
@@ -72,6 +74,8 @@ SWEEP_OUTPUTS = {
     "closed_loop": ("ocp.status", "closed_loop.status", "closed_loop.residual_tip_m.feedforward",
                     "closed_loop.residual_tip_m.lqg", "closed_loop.improvement", "closed_loop.peak_torque_Nm.lqg"),
     "identify": ("identification.status", "identification.iterations", "identification.wall_time_s"),
+    "mpc": ("ocp.status", "mpc.status", "mpc.residual_tip_m.feedforward", "mpc.residual_tip_m.mpc", "mpc.improvement",
+            "mpc.controller.solve_time_max"),
 }
 #: the top-level keys of each task's summary.json (a sweep's outputs must start with one of them)
 _HEADER = ("problem", "description", "source", "task", "modes", "formulation", "basis", "parameters",
@@ -84,6 +88,7 @@ SUMMARY_SECTIONS = {
     "floquet": frozenset((*_HEADER, "floquet")),
     "closed_loop": frozenset((*_HEADER, "ocp", "closed_loop", "residual_definition")),
     "identify": frozenset((*_HEADER, "identification")),
+    "mpc": frozenset((*_HEADER, "ocp", "mpc", "residual_definition")),
     "sweep": frozenset(("problem", "description", "source", "task", "base_task", "parameter", "n_cases", "n_failed",
                         "n_unsolved", "unsolved_cases", "cases_run", "wall_time_s", "rows", "residual_definition")),
 }

@@ -22,6 +22,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .closed_loop import run_closed_loop as run_closed_loop
     from .linear import run_campbell as run_campbell
     from .linear import run_floquet as run_floquet
+    from .mpc import run_mpc as run_mpc
     from .ocp import COST_UNIT as COST_UNIT
     from .ocp import STATE_MISMATCH_UNIT as STATE_MISMATCH_UNIT
     from .ocp import best_torque as best_torque
@@ -43,7 +44,7 @@ _EXPORTS: dict[str, str] = {
     "run_simulate": "simulate", "run_rest_to_rest": "ocp", "run_minimum_time": "ocp", "best_torque": "ocp",
     "COST_UNIT": "ocp", "STATE_MISMATCH_UNIT": "ocp", "run_campbell": "linear", "run_floquet": "linear",
     "run_closed_loop": "closed_loop", "run_sweep": "sweep", "read_sweep_status": "sweep", "STATUS_FILE": "sweep",
-    "goal_missed": "outcome",
+    "goal_missed": "outcome", "run_mpc": "mpc",
 }
 
 __all__ = list(_EXPORTS)

@@ -15,6 +15,7 @@ from ..problems import Problem
 from .closed_loop import run_closed_loop
 from .identify import run_identify
 from .linear import run_campbell, run_floquet
+from .mpc import run_mpc
 from .ocp import run_minimum_time, run_rest_to_rest
 from .resultdir import write_json, write_result_dir
 from .simulate import run_simulate
@@ -52,7 +53,8 @@ class Task(Protocol):
 #: the tasks that write one result (what a sweep case runs), by name
 TASKS: Mapping[str, Task] = {"simulate": run_simulate, "rest_to_rest": run_rest_to_rest,
                              "minimum_time": run_minimum_time, "campbell": run_campbell, "floquet": run_floquet,
-                             "closed_loop": run_closed_loop, "identify": run_identify}
+                             "closed_loop": run_closed_loop, "identify": run_identify,
+                             "mpc": run_mpc}
 
 
 def run_single(problem: Problem, out: Path, *, force: bool = False, progress: bool = False) -> dict[str, Any]:

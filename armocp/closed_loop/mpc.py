@@ -1,0 +1,547 @@
+"""Model predictive control around the optimal trajectory: a condensed QP re-solved at every sample.
+
+:func:`design_mpc` builds a :class:`PredictiveController`, a :class:`~armocp.closed_loop.SampledController`
+that :func:`~armocp.closed_loop.simulate_closed_loop` runs. It works on the tracking error, as the LQR/Kalman loop
+does: dx = x - x_ref(t), dT = T - T_ff(t), with x_ref the design model's nominal run under the feedforward. The
+error obeys :func:`~armocp.closed_loop.design_linear_model` (the free-hub linearisation at rest, base residualised)
+discretised by zero-order hold at the sample time. At each sample a Kalman filter on that model, augmented with a
+constant input-disturbance torque d (offset-free tracking: whatever the model gets wrong is seen as a torque), gives
+(dx_hat, d_hat); then the QP over the horizon of ``sum(blocks)`` samples
+
+    minimise   sum_k (dx_k' Q_k dx_k + R (dT_k + d)^2 + R_r ((T_k - T_k-1) / T_s)^2) + dx_N' P dx_N
+    subject to dx_k+1 = A dx_k + B (dT_k + d),  |T_ff + dT| <= torque_bound,  |T_k - T_k-1| <= rate T_s,
+               |tip_ref + C_tip dx| <= tip_bound + s,  |speed_ref + C_speed dx| <= hub_speed_bound + s,  s >= 0
+
+is solved with dT held over each block (move blocking) and the state bounds at the ends of the blocks, softened by
+one slack s of large L1 weight so that a noisy estimate never makes the QP infeasible; Q_k is the rest weights'
+after the manoeuvre's end and may differ before it; P solves the discrete Riccati equation of the rest weights
+(unconstrained, after the end, the plan is the LQR's). A root-moment bias state can join the filter
+(``bias_noise``). The QP's matrices do not change from sample to sample: the solver
+(CasADi ``conic``) is built once, and each sample updates only its vectors and starts from the last plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import casadi as ca
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from .. import _validate
+from .._quiet import captured_output
+from ..errors import InvalidArgument
+from ..model import ArmModel
+from .controller import design_linear_model
+from .design import _check_noise, _check_sensors
+from .sampled import SampledController
+
+__all__ = ["QP_SOLVERS", "PredictiveController", "design_mpc"]
+
+#: The QP solvers CasADi ships that the predictive controller can use (``solver=``), with the options it gives them.
+QP_SOLVERS: Mapping[str, Mapping[str, Any]] = {
+    "qpoases": {"printLevel": "none", "sparse": False, "error_on_fail": False},
+    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000, "polish": True},
+             "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False},
+    "daqp": {"error_on_fail": False},
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+}
+
+#: The default move blocking: five single samples, then nine moves of 5 samples and eight of 25 (1.25 s at 5 ms).
+DEFAULT_BLOCKS: tuple[int, ...] = (1,) * 5 + (5,) * 9 + (25,) * 8
+
+_SLACK_WEIGHT = 1e6     # per unit of the normalised slack: the state bounds hold whenever they can
+
+
+class PredictiveController(SampledController):
+    """A receding-horizon controller on the tracking error; made by :func:`design_mpc`.
+
+    Attributes
+    ----------
+    configuration : str
+        ``"mpc"``.
+    model : ArmModel
+        The design model.
+    sample_time : float
+        [s].
+    sensors : tuple of str
+        The measurements (names of :data:`~armocp.closed_loop.SENSORS`).
+    noise_std : tuple of float
+        Each sensor's noise standard deviation (the Kalman design's; the loop's noise).
+    state_names : tuple of str
+        The linear model's states (``phi``, ``q1``.., rates).
+    estimate_names : tuple of str
+        ``state_names`` and ``"disturbance"`` [N m]: the rows of :meth:`estimate`.
+    blocks : tuple of int
+        Samples each move of the plan is held; the horizon is their sum.
+    solver : str
+        The QP solver (a key of :data:`QP_SOLVERS`).
+    bounds : dict
+        ``torque`` [N m] (the tighter of the design's and the loop's saturation), ``torque_rate`` [N m/s],
+        ``tip`` [m], ``hub_speed`` [rad/s]; inf: none.
+    A_d, B_d, C : ndarray
+        The zero-order-hold model, shapes (n, n), (n,), and the sensor rows (n_sensors, n).
+    estimator_gain : ndarray, shape (n + 1, n_sensors)
+        The current-estimator Kalman gain of the disturbance-augmented model.
+    terminal_cost : ndarray, shape (n, n)
+        P, the discrete Riccati solution of the stage weights.
+    """
+
+    configuration = "mpc"
+
+    def __init__(self, model: ArmModel, *, sample_time: float, sensors: tuple[str, ...],
+                 noise_std: tuple[float, ...], blocks: tuple[int, ...], solver: str, bounds: dict[str, float],
+                 Q: NDArray, Q_moving: NDArray, R: float, t_end: float | None, rate_weight: float,
+                 torque_noise: float, state_noise: float,
+                 disturbance_noise: float, bias_noise: float, design_damping: float | None) -> None:
+        self.model, self.sample_time, self.sensors, self.noise_std = model, sample_time, sensors, noise_std
+        self.blocks, self.solver, self.bounds = blocks, solver, dict(bounds)
+        self.t_end = t_end
+        sys = design_linear_model(model, damping_ratio=design_damping)
+        n = sys.nstates
+        self.state_names = tuple(sys.state_labels)
+        self.estimate_names = self.state_names + ("disturbance", "root_moment_bias")
+        dsys = control.c2d(sys, sample_time, "zoh")
+        A, B = np.asarray(dsys.A), np.asarray(dsys.B).ravel()
+        rows = {"hub_angle": 1, "root_moment": 2}
+        C = np.vstack([np.asarray(sys.C)[rows[s]] for s in sensors])
+        self.A_d, self.B_d, self.C = A, B, C
+        c_tip = np.asarray(sys.C)[0]
+        c_speed = np.zeros(n)
+        c_speed[self.state_names.index("phi_dot")] = 1.0
+        self._c_tip, self._c_speed = c_tip, c_speed
+
+        # Kalman filter on z = (dx, d, b): d an input-disturbance torque, b the root moment's bias, random walks
+        # (a state whose noise is 0 stays 0: it is left out of the filter's design)
+        nz = n + 2
+        Aa = np.eye(nz)
+        Aa[:n, :n], Aa[:n, n] = A, B
+        Ca = np.zeros((C.shape[0], nz))
+        Ca[:, :n] = C
+        if "root_moment" in sensors:
+            Ca[sensors.index("root_moment"), n + 1] = 1.0
+        G = np.zeros((nz, n + 3))
+        G[:n, 0], G[:n, 1:n + 1], G[n, n + 1], G[n + 1, n + 2] = B, np.eye(n), 1.0, 1.0
+        W = G @ np.diag([torque_noise**2] + [state_noise**2] * n + [disturbance_noise**2, bias_noise**2]) @ G.T
+        W = 0.5 * (W + W.T)
+        V = np.diag(np.square(noise_std))
+        keep = list(range(n)) + ([n] if disturbance_noise > 0.0 else []) + \
+            ([n + 1] if bias_noise > 0.0 and "root_moment" in sensors else [])
+        Ak, Ck, Wk = Aa[np.ix_(keep, keep)], Ca[:, keep], W[np.ix_(keep, keep)]
+        Pk = scipy.linalg.solve_discrete_are(Ak.T, Ck.T, Wk, V)
+        self.estimator_gain = np.zeros((nz, C.shape[0]))
+        self.estimator_gain[keep] = Pk @ Ck.T @ np.linalg.inv(Ck @ Pk @ Ck.T + V)
+        self._Aa, self._Ca = Aa, Ca
+        self._has_disturbance = disturbance_noise > 0.0
+
+        # the condensed prediction over Np samples: dx_k = A^k dx_0 + sum_i A^(k-1-i) B v_i, v = dT + d
+        Np = int(sum(blocks))
+        nb = len(blocks)
+        self._starts = np.concatenate([[0], np.cumsum(blocks)[:-1]]).astype(int)
+        self._ends = np.cumsum(blocks).astype(int)              # the sample after each block's last move
+        S = np.zeros((Np, nb))                                 # v_i = (S U)_i + d
+        for j, (s0, s1) in enumerate(zip(self._starts, self._ends)):
+            S[s0:s1, j] = 1.0
+        Phi = np.zeros((Np + 1, n, n))
+        Gam = np.zeros((Np + 1, n, Np))
+        Phi[0] = np.eye(n)
+        for k in range(1, Np + 1):
+            Phi[k] = A @ Phi[k - 1]
+            Gam[k] = A @ Gam[k - 1]
+            Gam[k][:, k - 1] = B
+        # the cost: stage weights Q_moving before the manoeuvre's end, Q after it (and P, the Riccati solution of
+        # the rest weights, on the horizon's last state); for each m = samples left to the end, the QP's Hessian
+        # and gradient maps, from prefix sums over the stages
+        Pt = scipy.linalg.solve_discrete_are(A, B[:, None], Q, np.array([[R]]))
+        Pm = scipy.linalg.solve_discrete_are(A, B[:, None], Q_moving, np.array([[R]]))
+        self.terminal_cost = Pt
+        Gu = np.einsum("kij,jb->kib", Gam, S)                  # (Np+1, n, nb): dx_k's map from the moves
+        Gd = Gam.sum(axis=2)                                   # (Np+1, n): dx_k's map from d
+        cum = {}
+        for key, W in (("m", Q_moving), ("r", Q)):
+            h = np.einsum("kib,ij,kjc->kbc", Gu[1:Np], W, Gu[1:Np])
+            fx = np.einsum("kib,ij,kjl->kbl", Gu[1:Np], W, Phi[1:Np])
+            fd = np.einsum("kib,ij,kj->kb", Gu[1:Np], W, Gd[1:Np])
+            z = np.zeros((1,) + h.shape[1:]), np.zeros((1,) + fx.shape[1:]), np.zeros((1,) + fd.shape[1:])
+            cum[key] = (np.concatenate([z[0], np.cumsum(h, 0)]), np.concatenate([z[1], np.cumsum(fx, 0)]),
+                        np.concatenate([z[2], np.cumsum(fd, 0)]))       # index j: stages 1..j
+        D = np.zeros((nb, nb))
+        D[0, 0] = 1.0
+        for j in range(1, nb):
+            D[j, j], D[j, j - 1] = 1.0, -1.0
+        rw = rate_weight / sample_time**2
+        base_h = R * S.T @ S + rw * D.T @ D
+        base_d = R * S.T @ np.ones(Np)
+        H_all, gx_all, gd_all = [], [], []
+        for m in range(Np + 2):                                # m >= Np + 1: the whole horizon before the end
+            a = min(max(m - 1, 0), Np - 1)                     # stages 1..a move, a+1..Np-1 rest
+            hm, fxm, fdm = (c[a] for c in cum["m"])
+            hr, fxr, fdr = (c[Np - 1] - c[a] for c in cum["r"])
+            T = Pt if m <= Np else Pm
+            GN, PN = Gu[Np], Phi[Np]
+            H_all.append(hm + hr + GN.T @ T @ GN + base_h)
+            gx_all.append(fxm + fxr + GN.T @ T @ PN)
+            gd_all.append(fdm + fdr + GN.T @ T @ Gd[Np] + base_d)
+        self._H_all, self._gx_all, self._gd_all = np.array(H_all), np.array(gx_all), np.array(gd_all)
+        self._H_all = 0.5 * (self._H_all + np.transpose(self._H_all, (0, 2, 1)))
+        self._H_u = self._H_all[0]
+        self._g_prev = -rw * D.T[:, 0]
+        self._rate_weight = rw
+        # state rows at the ends of the blocks: tip and hub speed, in U (with d and dx0 as vectors)
+        Ge = np.stack([Gam[e] for e in self._ends])                  # (nb, n, Np)
+        Pe = np.stack([Phi[e] for e in self._ends])                  # (nb, n, n)
+        self._tip_u = np.einsum("i,jik->jk", c_tip, Ge) @ S           # (nb, nb)
+        self._tip_x = np.einsum("i,jik->jk", c_tip, Pe)               # (nb, n)
+        self._tip_d = np.einsum("i,jik->j", c_tip, Ge)
+        self._spd_u = np.einsum("i,jik->jk", c_speed, Ge) @ S
+        self._spd_x = np.einsum("i,jik->jk", c_speed, Pe)
+        self._spd_d = np.einsum("i,jik->j", c_speed, Ge)
+        self._build_qp()
+        self._t: NDArray | None = None
+
+    # -- the QP ---------------------------------------------------------------------------------------------------
+    def _build_qp(self) -> None:
+        nb = len(self.blocks)
+        nv = nb + 1                                            # the moves and one slack
+        rows = [("rate", math.isfinite(self.bounds["torque_rate"])), ("tip", math.isfinite(self.bounds["tip"])),
+                ("hub_speed", math.isfinite(self.bounds["hub_speed"]))]
+        self._rows = tuple(name for name, on in rows if on)
+        H = np.zeros((nv, nv))
+        H[:nb, :nb] = self._H_u
+        H[nb, nb] = 1.0                                       # a small quadratic on the slack keeps H definite
+        blocks = []
+        if "rate" in self._rows:
+            D = np.eye(nb) - np.eye(nb, k=-1)
+            blocks.append(np.hstack([D, np.zeros((nb, 1))]))
+        for name, Mu in (("tip", self._tip_u), ("hub_speed", self._spd_u)):
+            if name in self._rows:
+                scale = 1.0 / self.bounds[name]               # rows normalised by their bound
+                blocks.append(np.hstack([scale * Mu, -np.ones((nb, 1))]))   # upper: x - s <= ub
+                blocks.append(np.hstack([scale * Mu, np.ones((nb, 1))]))    # lower: x + s >= lb
+        Acon = np.vstack(blocks) if blocks else np.zeros((0, nv))
+        self._H, self._A = H, ca.DM(Acon)
+        self._nv, self._nc = nv, Acon.shape[0]
+        opts = dict(QP_SOLVERS[self.solver])
+        with captured_output():        # qpOASES prints its banner to stdout on the first solve: solve once here
+            self._qp = ca.conic("mpc_qp", self.solver, {"h": ca.Sparsity.dense(nv, nv), "a": self._A.sparsity()}, opts)
+            self._qp(h=self._H, g=np.zeros(nv), a=self._A, lbx=np.full(nv, -1.0), ubx=np.ones(nv),
+                     lba=np.full(self._nc, -np.inf), uba=np.full(self._nc, np.inf))
+
+    def reset(self, t: NDArray[np.float64], feedforward: NDArray[np.float64], reference: Any,
+              torque_bound: float) -> None:
+        """Start a run: store the feedforward and the reference over the run (held after its end) and clear the
+        filter and the plan.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            The run's sample times [s].
+        feedforward : ndarray, shape (n,)
+            T_ff(t_k) [N m].
+        reference : ClosedLoopRun
+            The design model's nominal run under the feedforward.
+        torque_bound : float
+            The loop's saturation [N m]; the plan holds the tighter of it and the design's torque bound.
+        """
+        Np = int(sum(self.blocks))
+        n = t.size
+        pad = Np + 2
+        self._t = t
+        self._uff = np.concatenate([feedforward, np.zeros(pad)])      # the feedforward is zero after the run
+        ref = reference
+        speed_row = ref.state_names.index("theta_dot")
+        self._tip_ref = np.concatenate([ref.tip_deflection[:n], np.full(pad, ref.tip_deflection[n - 1])])
+        self._spd_ref = np.concatenate([ref.x[speed_row, :n], np.full(pad, ref.x[speed_row, n - 1])])
+        self._y_ref = {s: np.asarray(ref.measurements[s][:n], dtype=float) for s in self.sensors}
+        self._torque_bound = min(self.bounds["torque"], float(torque_bound))
+        if self.t_end is None:                         # the manoeuvre ends where the feedforward does
+            on = np.flatnonzero(np.asarray(feedforward) != 0.0)
+            self._i_end = int(on[-1]) + 1 if on.size else 0
+        else:
+            self._i_end = int(np.searchsorted(t, self.t_end - 1e-9 * max(1.0, abs(self.t_end))))
+        self._m = -1
+        nz = self._Aa.shape[0]
+        self._zbar = np.zeros(nz)
+        self._zhat = np.zeros(nz)
+        self._plan = np.zeros(len(self.blocks))        # the last plan's moves dT
+        self._x_opt = np.zeros(self._nv)
+        self._lam_x = np.zeros(self._nv)
+        self._lam_a = np.zeros(self._nc)
+        self._du_prev = 0.0
+        self._times: list[float] = []
+        self._cpu: list[float] = []
+        self._iters: list[int] = []
+        self._failures = 0
+        self._failed_at: list[float] = []
+        self._max_slack = 0.0
+
+    def _window_bounds(self, k: int) -> tuple[NDArray, NDArray]:
+        """Bounds on each block's dT from the torque bound: |T_ff(t) + dT| <= bound over the block's samples."""
+        Tb = self._torque_bound
+        lo, hi = np.full(len(self.blocks), -np.inf), np.full(len(self.blocks), np.inf)
+        if math.isfinite(Tb):
+            for j, (s0, s1) in enumerate(zip(self._starts, self._ends)):
+                w = self._uff[k + s0:k + s1]
+                lo[j], hi[j] = -Tb - w.min(), Tb - w.max()
+            bad = lo > hi                                   # a feedforward above the bound: clip to the bound
+            lo[bad] = hi[bad] = 0.5 * (lo[bad] + hi[bad])
+        return lo, hi
+
+    def command(self, k: int, measured: Mapping[str, float]) -> float:
+        """The torque at sample k: the filter's update with the sensors' reading, then the QP's first move.
+
+        Parameters
+        ----------
+        k : int
+            The sample's index.
+        measured : mapping of str to float
+            The sensors' readings.
+
+        Returns
+        -------
+        float
+            T_ff(t_k) + dT_0 [N m]; where the QP fails, T_ff(t_k) plus the previous plan's next move.
+        """
+        if self._t is None:
+            raise InvalidArgument("command() before reset(); allowed: simulate_closed_loop runs the controller")
+        start, cpu = time.perf_counter(), time.process_time()
+        dy = np.array([measured[s] - self._y_ref[s][k] for s in self.sensors])
+        z = self._zbar + self.estimator_gain @ (dy - self._Ca @ self._zbar)
+        self._zhat = z
+        n = self.A_d.shape[0]
+        dx0, d = z[:n], z[n]
+        nb = len(self.blocks)
+        g = np.zeros(self._nv)
+        m = min(max(self._i_end - k, 0), len(self._H_all) - 1)
+        g[:nb] = self._gx_all[m] @ dx0 + self._gd_all[m] * d + self._g_prev * self._du_prev
+        if m != self._m:
+            self._m = m
+            self._H[:nb, :nb] = self._H_all[m]
+        g[nb] = _SLACK_WEIGHT
+        lbx, ubx = np.zeros(self._nv), np.full(self._nv, np.inf)
+        lbx[:nb], ubx[:nb] = self._window_bounds(k)
+        lba, uba = [], []
+        if "rate" in self._rows:
+            r = self.bounds["torque_rate"] * self.sample_time
+            idx = k + self._starts
+            dff = self._uff[idx] - np.concatenate([[self._uff[k - 1] if k > 0 else 0.0], self._uff[idx[1:] - 1]])
+            prev = np.zeros(nb)
+            prev[0] = self._du_prev if k > 0 else 0.0           # at t_0 the motor comes from rest
+            lba.append(-r - dff + prev)
+            uba.append(r - dff + prev)
+        for name, Mx, Md, ref in (("tip", self._tip_x, self._tip_d, self._tip_ref),
+                                  ("hub_speed", self._spd_x, self._spd_d, self._spd_ref)):
+            if name in self._rows:
+                b = self.bounds[name]
+                off = (ref[k + self._ends] + Mx @ dx0 + Md * d) / b
+                lba.append(np.full(nb, -np.inf))
+                uba.append(1.0 - off)
+                lba.append(-1.0 - off)
+                uba.append(np.full(nb, np.inf))
+        lba_v = np.concatenate(lba) if lba else np.zeros(0)
+        uba_v = np.concatenate(uba) if uba else np.zeros(0)
+        x0 = np.concatenate([np.append(self._plan[1:], self._plan[-1]), [0.0]])
+        try:                            # nothing to capture: the solvers are built silent, error_on_fail off
+            if True:
+                sol = self._qp(h=self._H, g=g, a=self._A, lbx=lbx, ubx=ubx, lba=lba_v, uba=uba_v, x0=x0,
+                               lam_x0=self._lam_x, lam_a0=self._lam_a)
+            st = self._qp.stats()
+            ok = bool(st.get("success", False))
+            xo = np.asarray(sol["x"]).ravel()
+            ok = ok and bool(np.all(np.isfinite(xo)))
+        except RuntimeError:
+            ok, st, xo = False, {}, None
+        self._iters.append(int(st.get("iter_count", st.get("n_iter", -1)) or -1))
+        if ok:
+            self._plan = xo[:nb].copy()
+            self._x_opt = xo
+            self._lam_x = np.asarray(sol["lam_x"]).ravel()
+            self._lam_a = np.asarray(sol["lam_a"]).ravel()
+            self._max_slack = max(self._max_slack, float(xo[nb]))
+            du = float(self._plan[0])
+        else:
+            self._failures += 1
+            self._failed_at.append(float(self._t[k]))
+            du = float(self._plan[1]) if nb > 1 and self.blocks[0] == 1 else float(self._plan[0])
+            self._plan = np.append(self._plan[1:], self._plan[-1])
+            Tb = self._torque_bound                        # the fallback holds the torque bound too
+            du = min(max(du, -Tb - float(self._uff[k])), Tb - float(self._uff[k]))
+        self._times.append(time.perf_counter() - start)
+        self._cpu.append(time.process_time() - cpu)
+        return float(self._uff[k]) + du
+
+    def applied(self, k: int, torque: float) -> None:
+        """The filter's prediction with the torque the saturation let through.
+
+        Parameters
+        ----------
+        k : int
+            The sample's index.
+        torque : float
+            The applied torque [N m].
+        """
+        du = float(torque) - float(self._uff[k])
+        self._du_prev = du
+        Ba = np.concatenate([self.B_d, [0.0, 0.0]])
+        self._zbar = self._Aa @ self._zhat + Ba * du
+
+    def estimate(self) -> NDArray[np.float64]:
+        """The filter's estimate after the last command.
+
+        Returns
+        -------
+        ndarray, shape (n + 1,)
+            dx_hat (``state_names``) and the disturbance d_hat [N m].
+        """
+        return self._zhat.copy()
+
+    def stats(self) -> dict[str, Any]:
+        """Each step's solve time, the QP iterations and the failures.
+
+        Returns
+        -------
+        dict
+            ``solver``; ``steps``; ``solve_time_median``, ``solve_time_max`` [s] (wall, the filter and the QP);
+            ``cpu_time_median``, ``cpu_time_max`` [s] (process time); ``iterations_median``, ``iterations_max``;
+            ``failures`` (QPs that failed: the previous plan's next move was applied) and ``failed_at`` [s];
+            ``max_slack`` (the largest violation of a state bound the plan accepted, relative to the bound);
+            ``sample_time`` [s].
+        """
+        times = np.asarray(self._times) if self._t is not None else np.zeros(0)
+        cpu = np.asarray(self._cpu) if self._t is not None else np.zeros(0)
+        its = np.asarray(self._iters) if self._t is not None else np.zeros(0)
+
+        def med(a: NDArray) -> float:
+            return float(np.median(a)) if a.size else math.nan
+
+        def top(a: NDArray) -> float:
+            return float(a.max()) if a.size else math.nan
+
+        return {"solver": self.solver, "steps": int(times.size), "solve_time_median": med(times),
+                "solve_time_max": top(times), "cpu_time_median": med(cpu), "cpu_time_max": top(cpu),
+                "iterations_median": med(its), "iterations_max": top(its),
+                "failures": 0 if self._t is None else self._failures,
+                "failed_at": [] if self._t is None else list(self._failed_at),
+                "max_slack": 0.0 if self._t is None else self._max_slack, "sample_time": self.sample_time}
+
+
+def _bound(name: str, value: float | None, unit: str) -> float:
+    return math.inf if value is None else _validate.positive(name, value, unit=unit, allow_inf=True)
+
+
+def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence[str] = ("hub_angle", "root_moment"),
+               noise_std: Mapping[str, float] | None = None, blocks: Sequence[int] = DEFAULT_BLOCKS,
+               torque_bound: float | None = None, tip_bound: float | None = None,
+               hub_speed_bound: float | None = None, torque_rate_bound: float | None = None,
+               tip_error: float = 2.5e-4, angle_error: float = 0.15, tip_rate_error: float | None = 0.17,
+               torque_weight: float = 0.17, moving_tip_error: float | None = None,
+               moving_angle_error: float | None = None, t_end: float | None = None,
+               torque_rate_weight: float | None = None, torque_noise: float = 0.075,
+               state_noise: float = 1e-2, disturbance_noise: float = 0.0, bias_noise: float = 0.0,
+               design_damping: float | None = None,
+               solver: str = "qpoases") -> PredictiveController:
+    """A predictive controller on the design model's tracking error, for :func:`~armocp.closed_loop.simulate_closed_loop`.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model (its free-hub linearisation at rest, base residualised).
+    sample_time : float
+        [s], > 0.
+    sensors : sequence of str
+        Measurements from :data:`~armocp.closed_loop.SENSORS`.
+    noise_std : mapping of str to float, optional
+        Each sensor's noise standard deviation (rad, N m); default :data:`~armocp.closed_loop.SENSORS`'.
+    blocks : sequence of int
+        How many samples each move of the plan is held (each >= 1); the horizon is ``sum(blocks)`` samples.
+    torque_bound, tip_bound, hub_speed_bound, torque_rate_bound : float or None
+        |T| [N m], |tip deflection| [m], |hub speed| [rad/s], |dT/dt| [N m/s], each > 0; None (or inf): none.
+        The loop's saturation also bounds the plan's torque.
+    tip_error, angle_error, tip_rate_error, torque_weight : float
+        Bryson values of the stage cost: Q = C_tip' C_tip / tip_error^2 + C_phi' C_phi / angle_error^2
+        (+ the tip rate's / tip_rate_error^2; None: no such term), R = 1 / torque_weight^2 [m, rad, m/s, N m];
+        the defaults are :data:`~armocp.closed_loop.DAMPING_FIRST`'s.
+    moving_tip_error, moving_angle_error : float or None
+        Bryson values [m, rad] of the stage cost at the predicted samples before the manoeuvre's end (no tip-rate
+        term there); None: ``tip_error`` / ``angle_error`` (one set of weights throughout).
+    t_end : float or None
+        The manoeuvre's end [s] where the weights change; None: after the last sample with a nonzero feedforward.
+    torque_rate_weight : float or None
+        Bryson value [N m/s] of a penalty on the plan's torque rate; None: none.
+    torque_noise, state_noise : float
+        The Kalman filter's process noise: a torque held over a sample [N m] and every state per sample, >= 0.
+    disturbance_noise : float
+        The random walk of the input-disturbance state per sample [N m], >= 0; 0 leaves the disturbance at 0.
+    bias_noise : float
+        The random walk of a bias state of the root-moment sensor per sample [N m], >= 0; 0: none.
+    design_damping : float or None
+        Modal damping ratio of the linear model, in [0, 1); None: the design model's own.
+    solver : str
+        A key of :data:`QP_SOLVERS`.
+
+    Returns
+    -------
+    PredictiveController
+
+    Raises
+    ------
+    InvalidArgument
+        A value out of its range (named, with what is allowed), an unknown solver or sensor, an empty or
+        non-integer ``blocks``.
+    InvalidType
+        ``model`` is not an ArmModel.
+    """
+    model = _validate.instance("model", model, ArmModel)
+    Ts = _validate.positive("sample_time", sample_time, unit="s")
+    names = _check_sensors(sensors)
+    sigma = _check_noise(noise_std, names)
+    if isinstance(blocks, (str, bytes)) or not isinstance(blocks, Sequence) or len(blocks) == 0:
+        raise InvalidArgument(f"blocks={blocks!r} is not a non-empty sequence of sample counts; allowed: e.g. "
+                              f"{DEFAULT_BLOCKS[:3]} (each an integer >= 1)")
+    blk = tuple(_validate.integer(f"blocks[{i}]", b, low=1) for i, b in enumerate(blocks))
+    if sum(blk) > 2000:
+        raise InvalidArgument(f"blocks sum to {sum(blk)} samples; allowed: a horizon of at most 2000 samples")
+    bounds = {"torque": _bound("torque_bound", torque_bound, "N m"), "tip": _bound("tip_bound", tip_bound, "m"),
+              "hub_speed": _bound("hub_speed_bound", hub_speed_bound, "rad/s"),
+              "torque_rate": _bound("torque_rate_bound", torque_rate_bound, "N m/s")}
+    tip_error = _validate.positive("tip_error", tip_error, unit="m")
+    angle_error = _validate.positive("angle_error", angle_error, unit="rad")
+    if tip_rate_error is not None:
+        tip_rate_error = _validate.positive("tip_rate_error", tip_rate_error, unit="m/s")
+    torque_weight = _validate.positive("torque_weight", torque_weight, unit="N m")
+    if moving_tip_error is not None:
+        moving_tip_error = _validate.positive("moving_tip_error", moving_tip_error, unit="m")
+    if moving_angle_error is not None:
+        moving_angle_error = _validate.positive("moving_angle_error", moving_angle_error, unit="rad")
+    if t_end is not None:
+        t_end = _validate.real("t_end", t_end, low=0.0, unit="s")
+    rate_w = 0.0 if torque_rate_weight is None else \
+        1.0 / _validate.positive("torque_rate_weight", torque_rate_weight, unit="N m/s") ** 2
+    torque_noise = _validate.real("torque_noise", torque_noise, low=0.0, unit="N m")
+    state_noise = _validate.real("state_noise", state_noise, low=0.0)
+    if torque_noise == 0.0 and state_noise == 0.0:
+        raise InvalidArgument("torque_noise=0 and state_noise=0: the Kalman filter would ignore the measurements; "
+                              "allowed: either > 0")
+    disturbance_noise = _validate.real("disturbance_noise", disturbance_noise, low=0.0, unit="N m")
+    bias_noise = _validate.real("bias_noise", bias_noise, low=0.0, unit="N m")
+    if design_damping is not None:
+        design_damping = _validate.real("design_damping", design_damping, low=0.0, high=1.0, high_open=True)
+    solver = _validate.choice("solver", solver, tuple(QP_SOLVERS))
+    sys = design_linear_model(model, damping_ratio=design_damping)
+    C, A = np.asarray(sys.C), np.asarray(sys.A)
+    Q = np.outer(C[0], C[0]) / tip_error**2 + np.outer(C[1], C[1]) / angle_error**2
+    if tip_rate_error is not None:
+        cv = C[0] @ A
+        Q = Q + np.outer(cv, cv) / tip_rate_error**2
+    Q_moving = Q if moving_tip_error is None and moving_angle_error is None else \
+        np.outer(C[0], C[0]) / (tip_error if moving_tip_error is None else moving_tip_error)**2 + \
+        np.outer(C[1], C[1]) / (angle_error if moving_angle_error is None else moving_angle_error)**2
+    return PredictiveController(model, sample_time=Ts, sensors=names, noise_std=sigma, blocks=blk, solver=solver,
+                                bounds=bounds, Q=Q, Q_moving=Q_moving, t_end=t_end, R=1.0 / torque_weight**2, rate_weight=rate_w,
+                                torque_noise=torque_noise, state_noise=state_noise,
+                                disturbance_noise=disturbance_noise, bias_noise=bias_noise, design_damping=design_damping)

@@ -1,0 +1,162 @@
+"""Model predictive control on the converged arm: the acceptance case of issue 34, item 1.
+
+Design: Table 1 with the tip payload 1.204 kg (0.1 m_b), modes 1-5, its optimal torque (22.5 deg in 5 s), no
+damping, no identification. True plant: modes 1-11, payload + 50 % (1.806 kg), EI x 0.8, modal damping 0.5 %
+(problems/closed_loop_adaptive.toml's plant). |T| <= 10 N m, 5 ms sample, the default sensors and noise, seeds
+0-4 (``--seeds``). Rows: the optimal torque alone, PD alone, FF + LQR/Kalman (default weights), the adaptive loop
+(identify and re-plan at 1.5 s, ``fit_damping``, ``SECOND_PHASE_LIGHT``, as the bundled problem runs it), the
+collocated loop if ``armocp.closed_loop`` exports one, and FF + MPC (``design_mpc`` with ``MPC_OPTIONS`` below).
+Residual: ``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``; "FF/this": the feedforward's residual over the row's
+(the bar: >= 100). For the MPC it also prints each bound's largest value on the plant, the per-step solve time
+(wall and CPU) against the sample time, the QP solvers side by side (``--solvers``), and the undamped plant and
+its damping ladder (``--damping``).
+
+Run: ``python benchmarks/closed_loop_mpc.py [--seeds 0,1,2,3,4] [--rows ff,pd,lqg,adaptive,collocated,mpc]
+[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005]`` (each plant run takes 15-40 s on a 2-core
+machine; the wall time of each row is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+
+import armocp
+from armocp import closed_loop as cl
+from armocp.closed_loop.mpc import design_mpc
+from armocp.ocp import RestToRest, solve_rest_to_rest
+
+ANGLE, DURATION, BOUND, TS, T_FINAL = math.radians(22.5), 5.0, 10.0, 0.005, 8.0
+#: the MPC of the table: the bound on |T|, the cost's weights (design_mpc's defaults, DAMPING_FIRST's) and a design
+#: model with 2 % modal damping (the filter's model: the arm's damping is not known to it)
+MPC_OPTIONS = dict(torque_bound=BOUND, design_damping=0.02)
+
+
+def _plants(design_params: armocp.ArmParameters, zeta: float) -> armocp.ArmModel:
+    heavy = design_params.replace(tip_mass=1.5 * design_params.tip_mass, damping_ratio=zeta).with_rigidity_error(0.8)
+    return armocp.ArmModel(heavy, tuple(range(1, 12)))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0,1,2,3,4")
+    ap.add_argument("--rows", default="ff,pd,lqg,adaptive,collocated,mpc")
+    ap.add_argument("--solvers", default="qpoases,osqp,daqp,qrqp")
+    ap.add_argument("--damping", default="0,0.001,0.002,0.005")
+    args = ap.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",") if s]
+    rows = [r for r in args.rows.split(",") if r]
+    solvers = [s for s in args.solvers.split(",") if s]
+    damping = [float(z) for z in args.damping.split(",") if z]
+
+    p = armocp.ArmParameters.paper().replace(tip_mass=1.20375)
+    design = armocp.ArmModel(p, (1, 2, 3, 4, 5))
+    sol = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION))
+    plant = _plants(p, 0.005)
+    reference = cl.simulate_closed_loop(design, sol.torque, T_FINAL, sample_time=TS, noise=False)
+    print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores); residual: {cl.RESIDUAL_AFTER_DEFINITION}")
+    print(f"design modes 1-5, tip mass {p.tip_mass:.5g} kg, no damping; plant modes 1-11, tip mass "
+          f"{plant.params.tip_mass:.5g} kg, EI x 0.8, damping 0.5 %; |T| <= {BOUND:g} N m, sample {TS * 1e3:g} ms")
+    t0 = time.perf_counter()
+    ff_run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, sample_time=TS, noise=False)
+    ff = cl.closed_loop_metrics(ff_run, DURATION, ANGLE)
+    print(f"feedforward alone: residual {ff.residual_tip:.3e} m, final angle error {ff.final_angle_error:.2e} rad "
+          f"({time.perf_counter() - t0:.0f} s)")
+    head = (f"{'configuration':24s} {'seed':>4s} {'residual [m]':>12s} {'FF/this':>8s} {'angle err [rad]':>15s} "
+            f"{'peak T [N m]':>12s} {'sat':>4s} {'wall [s]':>8s}")
+    print(head)
+
+    def row(name: str, seed: int | str, m: cl.ClosedLoopMetrics, wall: float) -> None:
+        print(f"{name:24s} {seed!s:>4s} {m.residual_tip:12.3e} {ff.residual_tip / m.residual_tip:8.1f} "
+              f"{m.final_angle_error:15.2e} {m.peak_torque:12.4f} {m.saturated_samples:4d} {wall:8.1f}", flush=True)
+
+    if "ff" in rows:
+        row("feedforward", "-", ff, 0.0)
+    lqg = cl.design_tracking_controller(design)
+    pd = cl.pd_hub_controller(design)
+    found = [n for n in cl.__all__ if "collocated" in n.lower() and n.startswith("design")]
+    collocated = getattr(cl, found[0]) if found else None
+    if "collocated" in rows and collocated is None:
+        print("(no collocated row: armocp.closed_loop exports no collocated loop)")
+    mpc_stats = []
+    for seed in seeds:
+        if "pd" in rows:
+            t0 = time.perf_counter()
+            run = cl.simulate_closed_loop(plant, None, T_FINAL, controller=pd, torque_bound=BOUND, seed=seed)
+            row("PD alone", seed, cl.closed_loop_metrics(run, DURATION, ANGLE), time.perf_counter() - t0)
+        if "lqg" in rows:
+            t0 = time.perf_counter()
+            run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=lqg, torque_bound=BOUND, seed=seed,
+                                          reference=reference)
+            row("FF + LQR/Kalman", seed, cl.closed_loop_metrics(run, DURATION, ANGLE), time.perf_counter() - t0)
+        if "adaptive" in rows:
+            t0 = time.perf_counter()
+            a = cl.simulate_adaptive_loop(plant, sol.torque, DURATION, ANGLE, T_FINAL, controller=lqg, replan_at=1.5,
+                                          torque_bound=BOUND, seed=seed, fit_damping=True,
+                                          second_options=cl.SECOND_PHASE_LIGHT)
+            row("adaptive (re-plan 1.5 s)", seed, cl.closed_loop_metrics(a.run, DURATION, ANGLE), time.perf_counter() - t0)
+        if "collocated" in rows and collocated is not None:
+            t0 = time.perf_counter()
+            run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=collocated(design), torque_bound=BOUND,
+                                          seed=seed, reference=reference)
+            row("FF + collocated", seed, cl.closed_loop_metrics(run, DURATION, ANGLE), time.perf_counter() - t0)
+        if "mpc" in rows:
+            t0 = time.perf_counter()
+            run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=design_mpc(design, **MPC_OPTIONS),
+                                          torque_bound=BOUND, seed=seed, reference=reference)
+            row("FF + MPC", seed, cl.closed_loop_metrics(run, DURATION, ANGLE), time.perf_counter() - t0)
+            mpc_stats.append((seed, run))
+    if mpc_stats:
+        print("\nMPC on the plant: each bound's largest value, and the per-step time (the filter and the QP) against "
+              f"the {TS * 1e3:g} ms sample")
+        print(f"{'seed':>4s} {'max |T| [N m]':>13s} {'max |dT/dt| [N m/s]':>19s} {'max |tip| [m]':>13s} "
+              f"{'max |hub speed|':>15s} {'median [ms]':>11s} {'max [ms]':>9s} {'CPU med/max [ms]':>17s} "
+              f"{'failures':>8s} {'load':>5s}")
+        speed = plant.state_names.index("theta_dot")
+        for seed, run in mpc_stats:
+            s = run.stats["controller"]
+            print(f"{seed:4d} {np.abs(run.torque).max():13.4f} {np.abs(np.diff(run.torque)).max() / TS:19.2f} "
+                  f"{np.abs(run.tip_deflection).max():13.4e} {np.abs(run.x[speed]).max():15.4f} "
+                  f"{s['solve_time_median'] * 1e3:11.3f} {s['solve_time_max'] * 1e3:9.3f} "
+                  f"{s['cpu_time_median'] * 1e3:8.3f}/{s['cpu_time_max'] * 1e3:<8.3f} {s['failures']:8d} "
+                  f"{os.getloadavg()[0]:5.2f}")
+    if solvers:
+        print(f"\nQP solvers, the MPC on the plant, seed {seeds[0]}: per-step time (filter + QP), iterations "
+              "(-1: the solver does not report them), the largest difference of the torque from the first solver's")
+        print(f"{'solver':8s} {'median [ms]':>11s} {'max [ms]':>9s} {'CPU med [ms]':>12s} {'iters med/max':>13s} "
+              f"{'failures':>8s} {'residual [m]':>12s} {'max |dT| vs first [N m]':>24s} {'load':>5s}")
+        first = None
+        for name in solvers:
+            run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL,
+                                          controller=design_mpc(design, solver=name, **MPC_OPTIONS),
+                                          torque_bound=BOUND, seed=seeds[0], reference=reference)
+            s = run.stats["controller"]
+            m = cl.closed_loop_metrics(run, DURATION, ANGLE)
+            first = run.torque if first is None else first
+            print(f"{name:8s} {s['solve_time_median'] * 1e3:11.3f} {s['solve_time_max'] * 1e3:9.3f} "
+                  f"{s['cpu_time_median'] * 1e3:12.3f} {s['iterations_median']:6.0f}/{s['iterations_max']:<6.0f} "
+                  f"{s['failures']:8d} {m.residual_tip:12.3e} {np.abs(run.torque - first).max():24.3e} "
+                  f"{os.getloadavg()[0]:5.2f}", flush=True)
+    if damping:
+        print(f"\nMPC on the plant with other modal damping (modes 1-11), seed {seeds[0]}: growing or not")
+        print(f"{'damping':>8s} {'residual [m]':>12s} {'FF alone [m]':>12s} {'FF/this':>8s} {'tip over 7-8 s [m]':>18s} "
+              f"{'status':>10s}")
+        for zeta in damping:
+            pz = _plants(p, zeta)
+            ffz = cl.closed_loop_metrics(cl.simulate_closed_loop(pz, sol.torque, T_FINAL, sample_time=TS, noise=False),
+                                         DURATION, ANGLE)
+            run = cl.simulate_closed_loop(pz, sol.torque, T_FINAL, controller=design_mpc(design, **MPC_OPTIONS),
+                                          torque_bound=BOUND, seed=seeds[0], reference=reference)
+            m = cl.closed_loop_metrics(run, DURATION, ANGLE)
+            late = np.abs(run.tip_deflection[run.t >= 7.0]).max()
+            mid = np.abs(run.tip_deflection[(run.t >= 6.0) & (run.t < 7.0)]).max()
+            print(f"{zeta:8.4f} {m.residual_tip:12.3e} {ffz.residual_tip:12.3e} {ffz.residual_tip / m.residual_tip:8.1f} "
+                  f"{late:18.3e} {'growing' if late > 1.5 * mid else 'decaying':>10s}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,158 @@
+"""The predictive controller (armocp.closed_loop.mpc) and task mpc, on one-mode arms (fast)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import armocp
+from armocp.closed_loop import simulate_closed_loop
+from armocp.closed_loop.mpc import QP_SOLVERS, design_mpc
+from armocp.errors import InvalidArgument, ProblemError
+from armocp.problems import load_problem
+
+ANGLE, DURATION = math.radians(22.5), 2.0
+
+
+@pytest.fixture(scope="module")
+def model1():
+    return armocp.ArmModel(armocp.ArmParameters.paper(), (1,))
+
+
+@pytest.fixture(scope="module")
+def soft1():
+    """The arm 20 % softer: a model error the controller does not know."""
+    return armocp.ArmModel(armocp.ArmParameters.paper().with_rigidity_error(0.8), (1,))
+
+
+@pytest.fixture(scope="module")
+def ff(model1):
+    return armocp.cycloidal_torque(model1, angle=ANGLE, duration=DURATION)
+
+
+@pytest.fixture(scope="module")
+def ff_on_soft(soft1, ff):
+    return simulate_closed_loop(soft1, ff, 3.0, sample_time=0.005, noise=False)
+
+
+def test_without_model_error_or_noise_it_reproduces_the_nominal_run(model1, ff):
+    # the tracking error starts at 0 and nothing disturbs it: the QP's answer is dT = 0 at every sample, so the run
+    # is the feedforward's to the QP's accuracy (an independent route: the loop without controller)
+    nominal = simulate_closed_loop(model1, ff, 3.0, sample_time=0.005, noise=False)
+    run = simulate_closed_loop(model1, ff, 3.0, controller=design_mpc(model1, torque_bound=50.0), noise=False)
+    assert run.success and run.configuration == "mpc"
+    assert np.abs(run.torque - nominal.torque).max() <= 1e-8
+    assert np.abs(run.tip_deflection - nominal.tip_deflection).max() <= 1e-9
+    assert np.abs(run.hub_angle - nominal.hub_angle).max() <= 1e-9
+    s = run.stats["controller"]
+    assert s["failures"] == 0 and s["steps"] == run.t.size and s["solve_time_median"] > 0.0
+
+
+@pytest.mark.slow
+def test_it_holds_torque_and_rate_bounds_the_feedforward_violates_on_a_plant_with_error(model1, soft1, ff, ff_on_soft):
+    peak = np.abs(ff_on_soft.torque).max()
+    bound, rate = 0.9 * peak, 150.0                  # the cycloid's own rate peaks near 87 N m/s
+    c = design_mpc(model1, torque_bound=bound, torque_rate_bound=rate)
+    run = simulate_closed_loop(soft1, ff, 3.0, controller=c, seed=1)    # no saturation in the loop: the plan's
+    assert run.success and run.saturated_samples == 0
+    assert np.abs(run.torque).max() <= bound * (1 + 1e-9) < peak
+    assert np.abs(np.diff(run.torque)).max() / 0.005 <= rate * (1 + 1e-9)
+    assert run.stats["controller"]["failures"] == 0
+
+
+@pytest.mark.slow
+def test_it_holds_a_tip_bound_the_feedforward_alone_exceeds(model1):
+    # 22.5 deg in 5 s: a manoeuvre whose tip bound the plan can hold with the torque it has (in 2 s, 0.8 of the
+    # cycloid's peak cannot be held from the start: the QP's slack takes 2.6 % and says so in max_slack)
+    slow = armocp.cycloidal_torque(model1, angle=ANGLE, duration=5.0)
+    alone = simulate_closed_loop(model1, slow, 5.5, sample_time=0.005, noise=False)
+    bound = 0.8 * np.abs(alone.tip_deflection).max()
+    run = simulate_closed_loop(model1, slow, 5.5, controller=design_mpc(model1, tip_bound=bound), seed=2)
+    assert run.success
+    # the bound on the design model, with the sensors' noise: the estimate's error is what is left (< 0.1 %)
+    assert np.abs(run.tip_deflection).max() <= 1.001 * bound
+    assert run.stats["controller"]["failures"] == 0 and run.stats["controller"]["max_slack"] == 0.0
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
+def test_the_qp_solvers_agree(model1, soft1, ff, ff_on_soft, solver):
+    opts = dict(torque_bound=0.9 * np.abs(ff_on_soft.torque).max(), torque_rate_bound=150.0)
+    ref = simulate_closed_loop(soft1, ff, 1.5, controller=design_mpc(model1, solver="qpoases", **opts), seed=1)
+    run = simulate_closed_loop(soft1, ff, 1.5, controller=design_mpc(model1, solver=solver, **opts), seed=1)
+    assert run.stats["controller"]["failures"] == ref.stats["controller"]["failures"] == 0
+    # osqp (ADMM, eps 1e-9 and polished) is the least accurate: 2e-5 N m on a 25 N m torque
+    np.testing.assert_allclose(run.torque, ref.torque, rtol=0, atol=1e-4 if solver == "osqp" else 1e-7)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"solver": "gurobi"}, "solver='gurobi'"),
+    ({"blocks": []}, "blocks=\\[\\]"),
+    ({"blocks": [1, 0]}, "blocks\\[1\\]=0"),
+    ({"tip_bound": -1.0}, "tip_bound=-1.0"),
+    ({"disturbance_noise": -0.1}, "disturbance_noise=-0.1"),
+    ({"design_damping": 1.0}, "design_damping=1.0"),
+    ({"torque_noise": 0.0, "state_noise": 0.0}, "torque_noise=0 and state_noise=0"),
+    ({"sensors": ("tip",)}, "sensors"),
+])
+def test_bad_input_is_refused_naming_the_key(model1, kwargs, match):
+    with pytest.raises(InvalidArgument, match=match):
+        design_mpc(model1, **kwargs)
+
+
+def test_qp_solvers_are_the_ones_casadi_has():
+    import casadi as ca
+    assert all(ca.has_conic(name) for name in QP_SOLVERS)
+
+
+_PROBLEM = """
+[problem]
+name = "mpc_small"
+task = "mpc"
+[parameters]
+preset = "paper"
+[model]
+modes = [1]
+[ocp]
+angle_deg = 22.5
+duration = 2.0
+[mpc]
+torque_bound = 40.0
+delay = 0.5
+window = 0.5
+blocks = [1, 1, 1, 5, 5, 20, 20]
+[mpc.plant]
+modes = [1, 2]
+rigidity_factor = 0.9
+damping_ratio = 0.005
+"""
+
+
+@pytest.mark.slow
+def test_the_task_runs_and_writes_its_files(tmp_path):
+    path = tmp_path / "mpc_small.toml"
+    path.write_text(_PROBLEM)
+    summary = armocp.tasks.run_problem(path, tmp_path / "out")
+    s = summary["mpc"]
+    assert s["status"] == "done" and [r["configuration"] for r in s["rows"]] == ["feedforward", "mpc"]
+    assert s["plant_peaks"]["torque_Nm"] <= 40.0 and s["controller"]["failures"] == 0
+    for name in ("mpc.csv", "mpc.npz", "mpc.png", "summary.json"):
+        assert (tmp_path / "out" / name).is_file()
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["mpc"]["solver"] == "qpoases"
+
+
+@pytest.mark.parametrize(("line", "match"), [
+    ("solver = 'hpipm'", "mpc.solver"),
+    ("blocks = [1, 0]", r"mpc.blocks\[1\]"),
+    ("tip_bound = 0.0", "mpc.tip_bound"),
+    ("sample_time = -1.0", "mpc.sample_time"),
+    ("unknown_key = 1.0", "unknown_key"),
+])
+def test_bad_problem_keys_are_refused_naming_them(tmp_path, line, match):
+    path = tmp_path / "bad.toml"
+    text = _PROBLEM.replace("blocks = [1, 1, 1, 5, 5, 20, 20]\n", "")
+    path.write_text(text.replace("[mpc]\n", f"[mpc]\n{line}\n"))
+    with pytest.raises(ProblemError, match=match):
+        load_problem(path)
