@@ -467,8 +467,8 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         (+ the tip rate's / tip_rate_error^2; None: no such term), R = 1 / torque_weight^2 [m, rad, m/s, N m];
         the defaults are :data:`~armocp.closed_loop.DAMPING_FIRST`'s.
     moving_tip_error, moving_angle_error : float or None
-        Bryson values [m, rad] of the stage cost at the predicted samples before the manoeuvre's end (no tip-rate
-        term there); None: ``tip_error`` / ``angle_error`` (one set of weights throughout).
+        Bryson values [m, rad] of the stage cost at the predicted samples before the manoeuvre's end (the tip rate's
+        term is the same throughout); None: ``tip_error`` / ``angle_error`` (one set of weights throughout).
     t_end : float or None
         The manoeuvre's end [s] where the weights change; None: after the last sample with a nonzero feedforward.
     torque_rate_weight : float or None
@@ -540,7 +540,8 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         Q = Q + np.outer(cv, cv) / tip_rate_error**2
     Q_moving = Q if moving_tip_error is None and moving_angle_error is None else \
         np.outer(C[0], C[0]) / (tip_error if moving_tip_error is None else moving_tip_error)**2 + \
-        np.outer(C[1], C[1]) / (angle_error if moving_angle_error is None else moving_angle_error)**2
+        np.outer(C[1], C[1]) / (angle_error if moving_angle_error is None else moving_angle_error)**2 + (Q - \
+        np.outer(C[0], C[0]) / tip_error**2 - np.outer(C[1], C[1]) / angle_error**2)     # the tip rate's term too
     return PredictiveController(model, sample_time=Ts, sensors=names, noise_std=sigma, blocks=blk, solver=solver,
                                 bounds=bounds, Q=Q, Q_moving=Q_moving, t_end=t_end, R=1.0 / torque_weight**2, rate_weight=rate_w,
                                 torque_noise=torque_noise, state_noise=state_noise,
