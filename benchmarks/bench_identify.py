@@ -11,11 +11,12 @@ payload, no damping) and fits EI, the tip mass and the damping ratio (the anisot
 Per case: the worst error over the seeds of EI (bar 1 %), of the payload (bar 1 % of the payload, or of the arm
 mass where there is none), of the damping ratio (bar 10 %), how many seeds' 95 % intervals hold the truth (bar
 >= 18 of 20, every fitted parameter), each fit's wall and CPU time (bar 30 s), and (seed 0) the residual on the true
-plant of the torque re-designed on the fitted model (``solve_rest_to_rest``, its default method; bar 1 um, the
-largest |tip deflection| over the 5 s after the manoeuvre).
+plant of the torque re-designed on the fitted parameters (``solve_rest_to_rest``, its default method, on modes
+1-5 as the main job designs, ``--design-modes``; bar 1 um, the largest |tip deflection| over the 5 s after the
+manoeuvre).
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_identify.py [--cases ei0.8,payload2,...] [--seeds 0-19]
-        [--modes 3] [--noise given|estimated] [--no-redesign]
+        [--modes 3] [--noise given|estimated] [--no-redesign] [--design-modes 5]
 """
 
 from __future__ import annotations
@@ -66,6 +67,8 @@ def main() -> None:
     ap.add_argument("--noise", choices=["given", "estimated"], default="given",
                     help="the fit's noise levels: the sensors' (given) or estimated from the residuals")
     ap.add_argument("--no-redesign", action="store_true", help="skip the re-design from the fit")
+    ap.add_argument("--design-modes", type=int, default=5, help="the re-design's modes 1..N on the fitted parameters "
+                    "(default 5, the main job's: converged in modes)")
     args = ap.parse_args()
     seeds = seeds_of(args.seeds)
     fit_modes = tuple(range(1, args.modes + 1))
@@ -112,7 +115,8 @@ def main() -> None:
                 f"{fit.cpu_time:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
         redesign = math.nan
         if not args.no_redesign and first is not None:
-            sol = solve_rest_to_rest(RestToRest(first.model, ANGLE, DURATION))
+            redesign_model = armocp.ArmModel(first.parameters, tuple(range(1, args.design_modes + 1)))
+            sol = solve_rest_to_rest(RestToRest(redesign_model, ANGLE, DURATION))
             traj = armocp.simulate(plant, sol.torque, DURATION + COAST, rtol=1e-10, atol=1e-12)
             redesign = residual_amplitude(traj.t, traj.tip_deflection, DURATION)
         row = (f"{case:11s} {100 * max(errs['rigidity']):8.3f}% {100 * max(errs['tip_mass']):8.3f}% "

@@ -60,6 +60,7 @@ def test_fit_recovers_the_truth_within_its_intervals(run):
     # the intervals are the noise's: a thousandth of the value here, and the residuals down to the noise
     assert np.all(fit.std < 1e-3 * truth)
     assert all(0.8 < r < 1.2 for r in fit.rms.values()), fit.rms
+    assert "larger than the noise" not in fit.message
     assert fit.parameters.tip_mass == pytest.approx(fit.value("tip_mass"))
     assert fit.parameters.flexural_rigidity == pytest.approx(fit.value("rigidity") * NOMINAL.flexural_rigidity)
 

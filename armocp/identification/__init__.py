@@ -9,6 +9,8 @@ as the adaptive loop uses it, is :func:`armocp.closed_loop.identify_arm`.
 from .fit import CONFIDENCE_FACTOR as CONFIDENCE_FACTOR
 from .fit import IDENTIFIABLE as IDENTIFIABLE
 from .fit import MIN_SAMPLES_PER_PARAMETER as MIN_SAMPLES_PER_PARAMETER
+from .fit import MISFIT as MISFIT
+from .fit import STEP_TOLERANCE as STEP_TOLERANCE
 from .fit import IdentificationResult as IdentificationResult
 from .fit import identify as identify
 from .plot import plot_fit as plot_fit
@@ -18,4 +20,5 @@ from .recording import Recording as Recording
 from .recording import read_recording as read_recording
 
 __all__ = ["Recording", "read_recording", "identify", "IdentificationResult", "plot_fit", "IDENTIFIABLE",
-           "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR", "OUTPUT_UNITS", "TORQUE_HOLD_TOLERANCE"]
+           "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR", "STEP_TOLERANCE", "MISFIT", "OUTPUT_UNITS",
+           "TORQUE_HOLD_TOLERANCE"]

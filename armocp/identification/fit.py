@@ -46,7 +46,8 @@ from ..model import ArmModel
 from ..parameters import ArmParameters
 from .recording import OUTPUT_UNITS, Recording
 
-__all__ = ["identify", "IdentificationResult", "IDENTIFIABLE", "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR", "STEP_TOLERANCE"]
+__all__ = ["identify", "IdentificationResult", "IDENTIFIABLE", "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR",
+           "STEP_TOLERANCE", "MISFIT"]
 
 #: the parameters :func:`identify` can fit, their units and what they are (the names of
 #: :data:`armocp.parametric.PARAMETRIC_NAMES`, with the same meaning)
@@ -64,6 +65,8 @@ IDENTIFIABLE: Mapping[str, tuple[str, str]] = MappingProxyType({
 MIN_SAMPLES_PER_PARAMETER = 10
 #: the fit has converged when no parameter moved by more than this many of its standard deviations in the last step
 STEP_TOLERANCE = 0.01
+#: a residual rms over the given noise above this is reported in the message (the model's own error shows)
+MISFIT = 1.5
 #: the half width of a 95 % interval in standard deviations (normal)
 CONFIDENCE_FACTOR = 1.959963984540054
 _BASE = ("base_stiffness", "base_stiffness_x", "base_stiffness_y")
@@ -605,6 +608,12 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     units = tuple(IDENTIFIABLE[n][0] for n in names)
     intervals = np.column_stack([values - CONFIDENCE_FACTOR * std, values + CONFIDENCE_FACTOR * std])
     text = ", ".join(f"{n} {v:.6g} +- {s:.2g} {u}".rstrip(" -") for n, v, s, u in zip(names, values, std, units))
+    misfit = [f"{k2} {rms[k2]:.2f}" for j, k2 in enumerate(fit.outputs) if not estimate[j] and rms[k2] > MISFIT]
+    if misfit:
+        message += ("; " if message else "") + (
+            f"the residuals' rms over the given noise is {', '.join(misfit)}: the model's own error (its modes, its "
+            "basis, what the recording holds that it does not) is larger than the noise, and the intervals do not "
+            "hold it")
     message = (f"{text} from {recording.n_samples} samples of {', '.join(fit.outputs)} "
                f"({status}{': ' + message if message else ''})")
     return IdentificationResult(
