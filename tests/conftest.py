@@ -50,6 +50,7 @@ def check_bundled_run(path, out):
                "campbell": ("campbell.csv", "campbell.npz", "campbell.png"),
                "floquet": ("floquet.csv", "floquet.png"),
                "closed_loop": ("closed_loop.csv", "closed_loop.npz", "closed_loop.png"),
+               "mpc": ("mpc.csv", "mpc.npz", "mpc.png"),
                "sweep": ("sweep.csv", "sweep.png", STATUS_FILE)}
     summary = json.loads((out / "summary.json").read_text())
     problem = load_problem(path)

@@ -27,7 +27,7 @@ RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_mod
 PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
 #: the bundled problems that take over ~10 s each on 2 cores
 SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust",
-        "rest_to_rest_constrained", "rest_to_rest_restart", "robust_range"}
+        "rest_to_rest_constrained", "rest_to_rest_restart", "robust_range", "mpc"}
 
 
 def test_every_bundled_problem_is_run_by_a_test():
@@ -69,6 +69,10 @@ def test_run_every_bundled_problem(path, tmp_path):
             assert (out / "robust_range.png").is_file()
     if problem.task in ("simulate", "rest_to_rest", "minimum_time"):
         assert summary["residual_definition"] == RESIDUAL_DEFINITION
+    if problem.task == "mpc":       # docs/guide/closed_loop.md, "Model predictive control": the bound held, no QP failed
+        m = summary["mpc"]
+        assert m["status"] == "done" and m["plant_peaks"]["torque_Nm"] <= 10.0 and m["controller"]["failures"] == 0
+        assert m["improvement"] > 1.0
     if problem.task == "simulate":                 # "auto" resolved: exact on one mode's SX form, rest from two
         assert summary["simulation"]["jacobian"] == ("exact" if len(problem.modes) == 1 else "rest")
 
