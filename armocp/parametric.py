@@ -42,7 +42,7 @@ from .energies import mode_tables, node_energies, tip_kinetic
 from .errors import IntegrationError, InvalidArgument
 from .inputs import CallableTorque, as_torque
 from .model import ArmModel
-from .modes import gauss_legendre
+from .modes import cumulative_matrix, gauss_legendre
 from .projection import projection_equations
 
 __all__ = ["ParametricArm", "PARAMETRIC_NAMES"]
@@ -86,6 +86,12 @@ class ParametricArm:
     names : sequence of str
         The parameters taken as inputs, in the order of ``p``: keys of :data:`PARAMETRIC_NAMES`, each once;
         "base_stiffness" not with "base_stiffness_x" or "base_stiffness_y".
+    basis : {"model", "payload"}
+        "model": the model's assumed modes at every value (the functions take x, T, p). "payload": at each value
+        the payload's own modes, as an ArmModel of basis "auto" takes them (the model must be in its payload's
+        own modes: built with basis "auto"); the mode tables and clamped frequencies are then the input b of
+        every function (:meth:`basis_at`: ``ode(x, T, p, b)``, ``outputs(x, p, b)``, ``energy(x, p, b)``,
+        ``linear(p, b)``), and the damping follows the payload's frequencies exactly.
 
     Attributes
     ----------
@@ -113,7 +119,9 @@ class ParametricArm:
     InvalidType
         ``model`` is not an ArmModel.
     InvalidArgument
-        The printed equations, an unknown or repeated name, no names, a base stiffness on a rigid base.
+        The printed equations, an unknown or repeated name, no names, a base stiffness on a rigid base, an unknown
+        ``basis`` or "payload" on a model not in its payload's own modes, a damped model with "model" and the
+        payload's mass or inertia (or, with a payload, the mass per length) among the names.
 
     Examples
     --------
@@ -128,8 +136,14 @@ class ParametricArm:
     True
     """
 
-    def __init__(self, model: ArmModel, names: Sequence[str]) -> None:
+    def __init__(self, model: ArmModel, names: Sequence[str], *, basis: str = "model") -> None:
         self.model = model = _validate.instance("model", model, ArmModel)
+        #: "model": the model's assumed modes at every value; "payload": the payload's own at each value
+        self.basis = _validate.choice("basis", basis, ("model", "payload"))
+        if basis == "payload" and model.basis != ("payload" if model.params.has_payload else "clamped_free"):
+            raise InvalidArgument(f"basis='payload' on a model with basis={model.basis!r} and tip_mass="
+                                  f"{model.params.tip_mass!r}: the model is not in its payload's own modes; allowed: "
+                                  "basis='payload' on a model built with basis='auto', or basis='model'")
         if model.formulation != "derived":
             raise InvalidArgument(f"model.formulation={model.formulation!r}: a parametric model needs the derived "
                                   "equations; allowed: an ArmModel with formulation='derived'")
@@ -154,7 +168,7 @@ class ParametricArm:
             raise InvalidArgument(f"names={names!r} has 'base_stiffness' with {sorted(base - {'base_stiffness'})}; "
                                   "allowed: the factor or K_X, K_Y, not both")
         varies = {"tip_mass", "tip_inertia"} & set(names) or ("mass_per_length" in names and model.params.has_payload)
-        if varies and ("damping_ratio" in names or model.params.damping_ratio > 0.0):
+        if varies and basis == "model" and ("damping_ratio" in names or model.params.damping_ratio > 0.0):
             raise InvalidArgument(
                 f"names={names!r} on a model with damping_ratio={model.params.damping_ratio!r}: the modal damping "
                 "2 zeta omega_i m_i needs the clamped frequencies omega_i of the payload, roots of a transcendental "
@@ -172,7 +186,14 @@ class ParametricArm:
         self.n_dof, self.n_states = model.n_dof, model.n_states
         self.state_names, self.output_names = model.state_names, model.output_names
         self.coordinate_names = model.coordinate_names
-        self._build(own)
+        self._xi, self._wq = gauss_legendre(model.nodes)
+        K, N = self._xi.size, model.n_modes
+        #: the length of the basis vector b (:meth:`basis_at`; 0 with ``basis="model"``)
+        self.n_b = 0 if basis == "model" else 3 * K * N + 4 * N
+        if basis == "model":
+            self._build(own)
+        else:
+            self._build_payload(own)
 
     # ------------------------------------------------------------------ the expressions
     def _build(self, own: dict[str, float]) -> None:
@@ -240,6 +261,7 @@ class ParametricArm:
         xdot = ca.vertcat(gd, gdd)
         self._x, self._T, self._p, self._xdot = x, T, p, xdot
         self.ode = ca.Function("parametric_ode", [x, T, p], [xdot], ["x", "T", "p"], ["x_dot"])
+        self._ode_pb = self.ode
         # outputs: as ArmModel._output_expr, the root moment with the rigidity
         q = g[model.i_q]
         X, Y = (g[0], g[1]) if not model.rigid_base else (0, 0)
@@ -253,6 +275,167 @@ class ParametricArm:
         jac = [ca.substitute(e, ca.vertcat(*rest), ca.DM.zeros(2 * n)) for e in
                (M, -ca.jacobian(f, gd), -ca.jacobian(f, g))]
         self.linear = ca.Function("parametric_linear", [p], jac, ["p"], ["M", "D", "K"])
+
+    def _build_payload(self, own: dict[str, float]) -> None:
+        """The equations with the mode tables as the input b (:meth:`basis_at`): the node form's projection
+        equations (:func:`armocp.projection.projection_equations`) written for tables that are symbols, the
+        payload's Euler-Lagrange step and the potential as in :meth:`_build`, the damping from the tables' clamped
+        frequencies (exact at every value)."""
+        model, p0 = self.model, self.model.params
+        n, l, N = model.n_dof, p0.length, model.n_modes
+        xi, wq = self._xi, self._wq
+        K = xi.size
+        g, gd = ca.MX.sym("g", n), ca.MX.sym("g_dot", n)
+        T, p, b = ca.MX.sym("T"), ca.MX.sym("p", self.n_p), ca.MX.sym("b", self.n_b)
+
+        def get(name: str) -> Any:
+            return p[self.names.index(name)] if name in self.names else own[name]
+
+        r, s_m, m_t, J_t, zeta = (get(k) for k in ("rigidity", "mass_per_length", "tip_mass", "tip_inertia",
+                                                   "damping_ratio"))
+        if "base_stiffness" in self.names:
+            K_X, K_Y = p0.K_X * get("base_stiffness"), p0.K_Y * get("base_stiffness")
+        else:
+            K_X, K_Y = get("base_stiffness_x"), get("base_stiffness_y")
+        P, D1, D2 = (ca.reshape(b[k * K * N:(k + 1) * K * N], K, N) for k in range(3))
+        tip, slope, d2_root, omega = (b[3 * K * N + k * N: 3 * K * N + (k + 1) * N] for k in range(4))
+        cP, sP, C = math.cos(p0.setting_angle), math.sin(p0.setting_angle), p0.C
+        th, thd = g[model.i_theta], gd[model.i_theta]
+        q, qd = g[model.i_q], gd[model.i_q]
+        ct, st = ca.cos(th), ca.sin(th)
+        Q, W = ca.DM(cumulative_matrix(model.nodes)), ca.DM(wq)
+        mass = ca.DM(p0.arm_mass * l**2 * wq)                    # the nodes' masses times l^2, at the mass factor 1
+        # the arm (projection_equations, the tables symbolic)
+        w1, w1d, w2 = ca.mtimes(D1, q), ca.mtimes(D1, qd), ca.mtimes(D2, q)
+        w1sq = w1 * w1
+        shortening = w1sq * (0.5 + 0.125 * w1sq)
+        slope_factor = w1 * (1.0 + 0.5 * w1sq)
+        curvature = (1.0 + 1.5 * w1sq) * (w1d * w1d)
+        dshort = ca.repmat(slope_factor, 1, N) * D1
+        U = ca.mtimes(Q, dshort)
+        a = ca.DM(C + xi) - ca.mtimes(Q, shortening)
+        bb, bd = cP * ca.mtimes(P, q), cP * ca.mtimes(P, qd)
+        h_r = -ca.mtimes(Q, curvature) - 2.0 * thd * bd - thd**2 * a
+        h_t = -2.0 * thd * ca.mtimes(U, qd) - thd**2 * bb
+        mU, ma, mbb, mh_r, mh_t = ca.repmat(mass, 1, N) * U, mass * a, mass * bb, mass * h_r, mass * h_t
+        M_tq = ca.mtimes(mbb.T, U) + cP * ca.mtimes(ma.T, P)
+        PmP = ca.mtimes(P.T, ca.repmat(mass, 1, N) * P)
+        M_flex = ca.blockcat([[ca.dot(bb, mbb) + ca.dot(a, ma), M_tq], [M_tq.T, ca.mtimes(U.T, mU) + PmP]])
+        f_flex = ca.vertcat(ca.dot(bb, mh_r) - ca.dot(a, mh_t), ca.mtimes(U.T, mh_r) - cP * ca.mtimes(P.T, mh_t))
+        if model.rigid_base:
+            M_arm, f_arm = M_flex, f_flex
+        else:
+            r_r = ca.horzcat(-ca.sum1(mbb), -ca.sum1(mU))
+            r_t = ca.horzcat(ca.sum1(ma), cP * ca.mtimes(mass.T, P))
+            M_base = ca.vertcat(ct * r_r - st * r_t, st * r_r + ct * r_t)
+            total = float(np.sum(p0.arm_mass * l**2 * wq))
+            M_arm = ca.blockcat([[ca.DM.eye(2) * total, M_base], [M_base.T, M_flex]])
+            f_r, f_t = ca.sum1(mh_r), ca.sum1(mh_t)
+            f_arm = ca.vertcat(-(ct * f_r - st * f_t), -(st * f_r + ct * f_t), f_flex)
+        M_hub = np.zeros((n, n))
+        if not model.rigid_base:
+            M_hub[0, 0] = M_hub[1, 1] = p0.hub_mass * l**2
+        M_hub[model.i_theta, model.i_theta] = 0.5 * p0.hub_mass * p0.hub_radius**2
+        M = s_m * M_arm + ca.DM(M_hub)
+        f = s_m * f_arm
+        # the payload (tip_kinetic, the tip's values and slopes symbolic) and the potential (node_energies)
+        Xd, Yd = (gd[0], gd[1]) if not model.rigid_base else (0, 0)
+        Vr, Vt = Xd * ct + Yd * st, Yd * ct - Xd * st
+        u_tip = ca.dot(W, 0.5 * w1**2 + 0.125 * w1**4)
+        ud_tip = ca.dot(W, (w1 + 0.5 * w1**3) * w1d)
+        w, wd, s, sd = ca.dot(tip, q), ca.dot(tip, qd), ca.dot(slope, q), ca.dot(slope, qd)
+        bt, a0 = cP * w, C + 1.0
+        v2 = (Vr - thd * bt - ud_tip) ** 2 + (Vt + thd * (a0 - u_tip) + cP * wd) ** 2 + (sP * wd) ** 2
+        phid = sd * (1 + 0.5 * s**2)
+        ke_tip = 0.5 * m_t * l**2 * v2 + 0.5 * J_t * ((thd + cP * phid) ** 2 + (sP * phid) ** 2)
+        M = M + ca.hessian(ke_tip, gd)[0]
+        f = f + ca.gradient(ke_tip, g) - ca.jtimes(ca.gradient(ke_tip, gd), g, gd)
+        X, Y = (g[0], g[1]) if not model.rigid_base else (0, 0)
+        potential = 0.5 * r * p0.flexural_rigidity / l * ca.dot(W, w2**2 + (w1 * w2) ** 2)
+        if not model.rigid_base:
+            potential = potential + 0.5 * l**2 * (K_X * X**2 + K_Y * Y**2)
+        f = f - ca.gradient(potential, g)
+        if "damping_ratio" in self.names or p0.damping_ratio > 0.0:
+            modal_mass = (s_m * p0.arm_mass * l**2 * ca.mtimes((P * P).T, W) + m_t * l**2 * tip * tip
+                          + J_t * slope * slope)
+            c = 2.0 * zeta * ca.sqrt(r / s_m) * omega * modal_mass
+            f = f - ca.vertcat(ca.DM.zeros(model.i_theta + 1, 1), c) * gd
+        gdd = ca.solve(M, f + ca.DM(model.input_matrix) * T, "qr")
+        x = ca.vertcat(g, gd)
+        xdot = ca.vertcat(gd, gdd)
+        # the kinetic energy (node_energies) for the energy function
+        ud = ca.mtimes(Q, (w1 + 0.5 * w1**3) * w1d)
+        wdn = ca.mtimes(P, qd)
+        v_r = Vr - thd * bb - ud
+        v_t = Vt + thd * a + cP * wdn
+        kinetic = (0.5 * s_m * p0.arm_mass * l**2 * ca.dot(W, v_r**2 + v_t**2 + (sP * wdn) ** 2)
+                   + 0.5 * p0.hub_mass * l**2 * (Xd**2 + Yd**2) + 0.25 * p0.hub_mass * p0.hub_radius**2 * thd**2
+                   + ke_tip)
+        pb = ca.vertcat(p, b)
+        self.ode = ca.Function("parametric_ode", [x, T, p, b], [xdot], ["x", "T", "p", "b"], ["x_dot"])
+        self._ode_pb = ca.Function("parametric_ode_pb", [x, T, pb], [xdot], ["x", "T", "pb"], ["x_dot"])
+        y = ca.vertcat(l * ca.dot(tip, q), th, thd, l * X, l * Y, r * p0.flexural_rigidity / l * ca.dot(d2_root, q))
+        self.outputs = ca.Function("parametric_outputs", [x, p, b], [y], ["x", "p", "b"], ["y"])
+        self.energy = ca.Function("parametric_energy", [x, p, b], [kinetic + potential], ["x", "p", "b"], ["E"])
+        jac = [ca.substitute(e, ca.vertcat(g, gd), ca.DM.zeros(2 * n)) for e in
+               (M, -ca.jacobian(f, gd), -ca.jacobian(f, g))]
+        self.linear = ca.Function("parametric_linear", [p, b], jac, ["p", "b"], ["M", "D", "K"])
+
+    def basis_at(self, values: ArrayLike | Mapping[str, float]) -> NDArray[np.float64]:
+        """The basis vector b at ``values`` (empty with ``basis="model"``): with ``basis="payload"`` the payload's
+        own modes there (:func:`armocp.payload_modes.payload_mode_shape`) at the span's nodes, Phi, Phi', Phi''
+        (column-major, shape (K, N) each), then Phi(1), Phi'(1), Phi''(0) and the clamped frequencies [rad/s].
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            See :meth:`values`.
+
+        Returns
+        -------
+        ndarray, shape (n_b,)
+
+        Raises
+        ------
+        InvalidArgument
+            Bad values (:meth:`values`).
+        """
+        from .payload_modes import payload_mode_shape
+
+        prm = self.params_at(values)
+        if self.basis == "model":
+            return np.zeros(0)
+        mu, j = prm.tip_mass / prm.arm_mass, prm.tip_inertia / (prm.arm_mass * prm.length**2)
+        shapes = [payload_mode_shape(m, mu, j) for m in self.model.modes]
+        tables = [np.stack([sh(self._xi, k) for sh in shapes], axis=1).ravel(order="F") for k in (0, 1, 2)]
+        ends = [np.array([float(sh(1.0, 0)) for sh in shapes]), np.array([float(sh(1.0, 1)) for sh in shapes]),
+                np.array([float(sh(0.0, 2)) for sh in shapes]), np.array([prm.beta * sh.p**2 for sh in shapes])]
+        return np.concatenate(tables + ends)
+
+    def tip_values(self, values: ArrayLike | Mapping[str, float]) -> NDArray[np.float64]:
+        """Phi_i(1) of the assumed modes at ``values``: the tip deflection is l sum_i Phi_i(1) q_i [m].
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            See :meth:`values`.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            The model's :attr:`~armocp.model.ArmModel.tip_values` with ``basis="model"``, the payload's own modes'
+            at ``values`` with ``basis="payload"``.
+
+        Raises
+        ------
+        InvalidArgument
+            Bad values (:meth:`values`).
+        """
+        if self.basis == "model":
+            self.values(values)
+            return self.model.tip_values.copy()
+        K, N = self._xi.size, self.model.n_modes
+        return self.basis_at(values)[3 * K * N: 3 * K * N + N]
 
     def _damping(self, r: Any, s_m: Any, m_t: Any, J_t: Any, zeta: Any) -> Any:
         """c_i = 2 zeta omega_i m_i [kg m^2/s] as an expression of the parameters (None: no damping)."""
@@ -361,6 +544,10 @@ class ParametricArm:
         """
         m = self.model
         p = self.params_at(values)
+        if self.basis == "payload":
+            key = "parametric.model_at.auto." + repr(sorted(vars(p).items()))
+            return m if p == m.params else m.cached(key, lambda: ArmModel(
+                p, m.modes, m.formulation, nodes=m.nodes, span_integrals=m.span_integrals, equations=m.equations))
         if m.basis == "payload" and (p.tip_mass / p.arm_mass != m.params.tip_mass / m.params.arm_mass
                                      or p.tip_inertia / p.arm_mass != m.params.tip_inertia / m.params.arm_mass):
             raise InvalidArgument(f"values={values!r} change the payload of a model in its payload's own modes "
@@ -373,16 +560,41 @@ class ParametricArm:
                                               span_integrals=m.span_integrals, basis=m.basis, equations=m.equations))
 
     # ------------------------------------------------------------------ simulation
-    def _rest(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+    def linear_matrices(self, values: ArrayLike | Mapping[str, float]) -> tuple[NDArray[np.float64], ...]:
+        """Mass, damping and stiffness matrices (M, D, K) of the linearisation at rest at ``values``.
+
+        As :meth:`ArmModel.linear_matrices` of :meth:`model_at` (to rounding), from :attr:`linear`.
+
+        Parameters
+        ----------
+        values : array, shape (n_p,), or mapping of str to float
+            See :meth:`values`.
+
+        Returns
+        -------
+        M, D, K : ndarray, shape (n_dof, n_dof)
+
+        Raises
+        ------
+        InvalidArgument
+            Bad values (:meth:`values`).
+        """
+        p = self.values(values)
+        return self._linear_at(p, self.basis_at(p))
+
+    def _linear_at(self, p: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        return tuple(np.array(a) for a in (self.linear(p) if self.basis == "model" else self.linear(p, b)))
+
+    def _rest(self, p: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
         """(M0^-1, K0, D0) at rest, flattened: the Newton Jacobian of :func:`armocp._newton.rest_jacobian_ode`."""
-        M0, D0, K0 = (np.array(a) for a in self.linear(p))
+        M0, D0, K0 = self._linear_at(p, b)
         return np.concatenate([np.linalg.inv(M0).ravel(order="F"), K0.ravel(order="F"), D0.ravel(order="F")])
 
     def _value(self) -> tuple[ca.Function, bool]:
         """What evaluates :attr:`ode` in the integrator: its compiled library once one is kept (the same values; no
         derivatives, which the rest Jacobian never asks for), else :attr:`ode`; and whether it is compiled."""
-        compiled = library(self.ode, jacobian=False)
-        return (self.ode, False) if compiled is None else (compiled, True)
+        compiled = library(self._ode_pb, jacobian=False)
+        return (self._ode_pb, False) if compiled is None else (compiled, True)
 
     def _rhs(self, torque: Any, ode: ca.Function) -> Any:
         """The integrator's right-hand side x'(t, x, u, pp) under ``torque``'s pieces: the value of ``ode`` at the
@@ -390,10 +602,11 @@ class ParametricArm:
         hub angle, as :func:`armocp._newton.rest_jacobian_ode` builds it for a model."""
         n, nd = self.n_states, self.n_dof
         t, x, u = ca.MX.sym("t"), ca.MX.sym("x", n), ca.MX.sym("u", 1 + torque.n_piece_parameters)
-        pp = ca.MX.sym("pp", self.n_p + 3 * nd * nd)
+        m = self.n_p + self.n_b
+        pp = ca.MX.sym("pp", m + 3 * nd * nd)
         T = torque.piece_expression(t, u[1:]) + 0 * t
-        p = pp[:self.n_p]
-        Minv, K0, D0 = (ca.reshape(pp[self.n_p + k * nd * nd: self.n_p + (k + 1) * nd * nd], nd, nd) for k in range(3))
+        p = pp[:m]
+        Minv, K0, D0 = (ca.reshape(pp[m + k * nd * nd: m + (k + 1) * nd * nd], nd, nd) for k in range(3))
         zero = x - ca.no_grad(x)                          # value 0, derivative the identity
         load = -(ca.mtimes(K0, zero[:nd]) + ca.mtimes(D0, zero[nd:]))
         if self.model.rigid_base:
@@ -407,20 +620,18 @@ class ParametricArm:
         return t, x, u, pp, ca.vertcat(x[nd:], ca.no_grad(ode(x, T, p)[nd:]) + acc)
 
     def _dae(self, torque: Any) -> dict[str, Any]:
-        """The integrator's DAE under ``torque``: the whole right-hand side from its compiled library (torque and
-        rest Jacobian included, as :func:`armocp.simulate` takes it) once one is kept; until then, and under a
-        Python torque, the expression with :attr:`ode`'s own library (shared by every torque) for its value."""
+        """The integrator's DAE under ``torque``: the expression around :attr:`ode`'s compiled library (shared by
+        every torque; compiled first, as the smaller) and, once that is kept, the whole right-hand side from its
+        own library (torque and rest Jacobian included, as :func:`armocp.simulate` takes it; not under a Python
+        torque); interpreted until then."""
         callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
-        t, x, u, pp, rhs = self._rhs(torque, self.ode)
-        whole = None
-        if not callback:
-            whole = library(ca.Function("armocp_parametric_rhs", [t, x, u, pp], [rhs], ["t", "x", "u", "p"],
-                                        ["ode"]))
-        if whole is not None:
-            t, x, u, pp = ca.MX.sym("t"), ca.MX.sym("x", x.shape[0]), ca.MX.sym("u", u.shape[0]), ca.MX.sym(
-                "pp", pp.shape[0])
-            return {"x": x, "t": t, "u": u, "p": pp, "ode": whole(t, x, u, pp)}
-        t, x, u, pp, rhs = self._rhs(torque, self._value()[0])
+        value, compiled = self._value()
+        t, x, u, pp, rhs = self._rhs(torque, value)
+        if compiled and not callback:
+            *inputs, expression = self._rhs(torque, self._ode_pb)
+            whole = library(ca.Function("armocp_parametric_rhs", inputs, [expression], ["t", "x", "u", "p"], ["ode"]))
+            if whole is not None:
+                return {"x": x, "t": t, "u": u, "p": pp, "ode": whole(t, x, u, pp)}
         return {"x": x, "t": t, "u": u, "p": pp, "ode": rhs}
 
     def simulate(self, values: ArrayLike | Mapping[str, float], torque: object, t_final: float, *,
@@ -501,7 +712,8 @@ class ParametricArm:
         with captured_stderr() as noise:
             try:
                 F = ca.integrator("parametric_simulate", "cvodes", dae, 0.0, [float(v) for v in grid[1:]], opts)
-                xf = np.array(F(x0=x0, u=U, p=np.r_[pv, self._rest(pv)])["xf"]).reshape(self.n_states, -1)
+                bv = self.basis_at(pv)
+                xf = np.array(F(x0=x0, u=U, p=np.r_[pv, bv, self._rest(pv, bv)])["xf"]).reshape(self.n_states, -1)
             except RuntimeError as err:
                 lines = [ln for ln in noise.lines() if ln.startswith("At t")]
                 raise IntegrationError(f"{method} integrator failed at values {dict(zip(self.names, pv))}: "

@@ -66,6 +66,30 @@ def test_several_at_once_in_the_payload_basis_and_on_one_mode() -> None:
     assert np.array_equal(one.values({"rigidity": 0.9}), [0.0, 0.9])
 
 
+def test_the_payloads_own_modes_at_each_value() -> None:
+    """basis='payload': at each value the payload's own modes (as ArmModel's basis 'auto' takes them), the mode
+    tables the input b; equal to ArmModel there, damped too, and its integrator equal to armocp.simulate."""
+    p = armocp.ArmParameters.paper(damping_ratio=0.02, tip_mass=2.0, tip_inertia=0.1)
+    fam = ParametricArm(armocp.ArmModel(p, modes=(1, 2, 3)), ("tip_mass", "tip_inertia", "damping_ratio"),
+                        basis="payload")
+    rng = np.random.default_rng(3)
+    for values in ([0.0, 0.0, 0.0], [9.0, 0.3, 0.05]):
+        model, b = fam.model_at(values), fam.basis_at(values)
+        assert model.basis == ("payload" if values[0] else "clamped_free") and b.size == fam.n_b
+        x = 0.01 * rng.normal(size=fam.n_states)
+        for a, ref in [(fam.ode(x, 4.0, values, b), model.ode(x, 4.0)), (fam.outputs(x, values, b), model.outputs(x)),
+                       (fam.energy(x, values, b), model.energy(x))]:
+            a, ref = np.array(a).ravel(), np.array(ref).ravel()
+            assert np.max(np.abs(a - ref)) <= 1e-12 * np.max(np.abs(ref))
+        for a, ref in zip(fam.linear_matrices(values), model.linear_matrices()):
+            assert np.max(np.abs(a - ref)) <= 1e-12 * np.max(np.abs(ref))
+        assert np.array_equal(fam.tip_values(values), model.tip_values)
+    torque = armocp.cycloidal_torque(model, angle=0.3, duration=1.0)
+    end = fam.simulate(values, torque, 1.0, rtol=1e-10, atol=1e-13)[:, -1]
+    ref = armocp.simulate(model, torque, 1.0, t_eval=np.array([0.0, 1.0]), rtol=1e-10, atol=1e-13).x[:, -1]
+    assert np.max(np.abs(end - ref)) <= 1e-7 * np.max(np.abs(ref))
+
+
 def test_energy_is_kept_without_torque_and_damping() -> None:
     """T = 0, no damping: the energy of a free vibration stays constant (at values off the model's), and the
     family's integrator agrees with armocp.simulate on the same model."""
@@ -107,6 +131,14 @@ def test_bad_values(values: object, match: str) -> None:
     fam = ParametricArm(armocp.ArmModel(armocp.ArmParameters.paper(), modes=(1,)), ("rigidity", "tip_mass"))
     with pytest.raises(InvalidArgument, match=match):
         fam.model_at(values)
+
+
+def test_bad_basis() -> None:
+    cantilever = armocp.ArmModel(armocp.ArmParameters.paper(tip_mass=2.0), modes=(1,), basis="clamped_free")
+    with pytest.raises(InvalidArgument, match="basis='payload' on a model with basis='clamped_free'"):
+        ParametricArm(cantilever, ("tip_mass",), basis="payload")
+    with pytest.raises(InvalidArgument, match="basis"):
+        ParametricArm(cantilever, ("tip_mass",), basis="auto")
 
 
 def test_no_model_in_another_payloads_modes() -> None:

@@ -169,9 +169,9 @@ def test_zvdd_cancels_its_frequency_to_third_order():
                          ids=["rigidity", "tip_mass", "box"])
 def test_the_parametric_check_gives_the_per_point_models_residuals(ranges, points, extra):
     """The check grid by one parametric model (armocp.parametric) against a model built and simulated per point:
-    the same residuals to 1e-6 of each (CVODES at rtol 1e-10 both ways; measured 5e-8). A range of the tip mass
-    keeps per-point richer models (their basis follows each point's payload); its design model is the design
-    model's basis at every point, so parametric."""
+    the same residuals to 1e-6 of each (CVODES at rtol 1e-10 both ways; measured 5e-8). Over a range of the tip
+    mass the design model keeps the design model's cantilever modes at every point and the richer model takes each
+    point's payload's own modes (basis='payload' of the parametric model)."""
     from armocp.ocp.ranges import _Family, _grid_residuals
 
     model = armocp.ArmModel(armocp.ArmParameters.paper(), modes=(1, 2))
@@ -179,7 +179,8 @@ def test_the_parametric_check_gives_the_per_point_models_residuals(ranges, point
     torque = armocp.cycloidal_torque(model, angle=ANGLE, duration=duration)
     pr = RestToRest(model, ANGLE, duration, robust_ranges=ranges)
     design, rich = _Family(pr, 0), _Family(pr, extra) if extra else None
-    assert design.param is not None and (rich is None or (rich.param is None) == ("tip_mass" in ranges))
+    assert design.param is not None and design.param.basis == "model"
+    assert rich is None or rich.param.basis == ("payload" if "tip_mass" in ranges else "model")
     new = _grid_residuals(pr, torque, design, rich, points=points, coast=duration)
     old = _grid_residuals(pr, torque, _Family(pr, 0, parametric=False),
                           _Family(pr, extra, parametric=False) if extra else None, points=points, coast=duration)

@@ -43,6 +43,7 @@ import itertools
 import math
 import sys
 import time
+import types
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -181,13 +182,16 @@ class _Family:
         parametric model refuses the parameters: a damped model with a range of the tip mass)."""
         if not all(k in PARAMETRIC_KEYS for k in self.keys):
             return None
+        names = tuple(PARAMETRIC_KEYS[k] for k in self.keys)
+        basis = "model"
         if "tip_mass" in self.keys:
             fixed = self.meta.basis == "clamped_free" and (not self.extra or self.same_basis)
-            if not fixed:
-                return None
-        names = tuple(PARAMETRIC_KEYS[k] for k in self.keys)
+            # else every point's model is in its own payload's modes: the design model in a payload basis (range_model
+            # keeps basis='payload'), the verification's richer model (basis 'auto')
+            basis = "model" if fixed else "payload"
         try:
-            return self.meta.cached(f"ocp.ranges.parametric.{names}", lambda: ParametricArm(self.meta, names))
+            return self.meta.cached(f"ocp.ranges.parametric.{names}.{basis}",
+                                    lambda: ParametricArm(self.meta, names, basis=basis))
         except InvalidArgument:
             return None
 
@@ -205,8 +209,16 @@ class _Family:
         return simulate(m, torque, tf, t_eval=np.array([0.0, tf]), rtol=CHECK_RTOL, atol=CHECK_ATOL).x[:, -1]
 
     def layout(self, values: tuple[float, ...]) -> ArmModel:
-        """A model with the point's coordinates and tip values (the meta model where the mode shapes are fixed)."""
-        return self.meta if self.param is not None else self._model(dict(zip(self.keys, values)))
+        """The point's model, or what of it the linear models and the coast need (its coordinates, input, length and
+        tip values) where the parametric model stands for it."""
+        if self.param is None:
+            return self._model(dict(zip(self.keys, values)))
+        if self.param.basis == "model":
+            return self.meta
+        m = self.meta
+        return types.SimpleNamespace(n_dof=m.n_dof, n_states=m.n_states, i_q=m.i_q, i_theta=m.i_theta,
+                                     rigid_base=m.rigid_base, input_matrix=m.input_matrix, params=m.params,
+                                     tip_values=self.param.tip_values(self.values(values)))
 
     @staticmethod
     def _agrees(guess: tuple[NDArray, ...], exact: tuple[NDArray, ...]) -> bool:
@@ -247,7 +259,7 @@ class _Family:
     def lin(self, values: tuple[float, ...]) -> _Lin:
         """The linear model at a point (values in the keys' order)."""
         if self.param is not None:
-            return _lin_from(self.meta, *(np.array(a) for a in self.param.linear(self.values(values))))
+            return _lin_from(self.layout(values), *self.param.linear_matrices(self.values(values)))
         if self.interpolated:
             return _lin_from(self.meta, *self._interpolated(values))
         m = self._model(dict(zip(self.keys, values)))
