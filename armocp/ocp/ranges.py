@@ -23,13 +23,14 @@ modes and on the richer model (:func:`check_range`: each point's manoeuvre simul
 tolerance, the coast from its end by the linearised arm), and fully verified at the design model's value:
 :class:`~.result.RangeCheck`.
 
-Where every point's model is the design model (or the richer one) at other values of its parameters in the same
-mode shapes (ranges of the EI factor, the base stiffness, the damping, and of the tip mass on the design model's
-cantilever modes), one :class:`~armocp.parametric.ParametricArm` with the ranges' parameters as inputs gives every
-point's exact linearisation and its simulation (one right-hand side for every point, compiled once it is kept, at
-the same tolerances :data:`CHECK_RTOL`, :data:`CHECK_ATOL`): no model is built per point. Elsewhere (a range of
-the setting angle; the verification's richer model over a range of the tip mass, whose mode shapes follow each
-point's payload; a damped model over a range of the tip mass) the linear models are interpolated from exact
+Every point's model is the design model (or the richer one) at other values of its parameters: one
+:class:`~armocp.parametric.ParametricArm` with the ranges' parameters as inputs gives every point's exact
+linearisation and its simulation (one right-hand side for every point, compiled once it is kept, at the same
+tolerances :data:`CHECK_RTOL`, :data:`CHECK_ATOL`), in the mode shapes the point's model has (the design model's
+cantilever modes at every point; the payload's own at each point where the point's model takes them, as the
+verification's richer model over a range of the tip mass does): no model is built per point. Elsewhere (a range
+of the setting angle; a damped model in its cantilever modes over a range of the tip mass) the linear models are
+interpolated from exact
 linearisations at the box's corners (exact for matrices M, D, K affine in each parameter), else at Chebyshev
 nodes, each interpolation checked against exact linearisations off its nodes, and where none holds each point's
 model is built and linearised; each point's model is simulated.
@@ -175,11 +176,12 @@ class _Family:
                 break
 
     def _parametric(self) -> ParametricArm | None:
-        """The meta model with the ranges' parameters as inputs, if every point's model (:meth:`_model`) is the meta
-        model at other values in the same mode shapes: every key one of :data:`PARAMETRIC_KEYS`, and no range of the
-        tip mass where the points' models take the payload's own modes (a design model in a payload's basis; the
-        verification's richer model, whose basis follows each point's payload); None otherwise (and where a
-        parametric model refuses the parameters: a damped model with a range of the tip mass)."""
+        """The meta model with the ranges' parameters as inputs, in the mode shapes of every point's model
+        (:meth:`_model`): the meta model's own (``basis="model"``), or over a range of the tip mass where the points'
+        models take their own payload's modes (a design model in a payload's basis; the verification's richer
+        model, whose basis follows each point's payload) the payload's at each point (``basis="payload"``). None
+        where a key is not one of :data:`PARAMETRIC_KEYS` (the setting angle) or the parametric model refuses the
+        parameters (a damped model in fixed modes over a range of the tip mass)."""
         if not all(k in PARAMETRIC_KEYS for k in self.keys):
             return None
         names = tuple(PARAMETRIC_KEYS[k] for k in self.keys)
