@@ -78,8 +78,7 @@ def main() -> None:
         row("feedforward", "-", ff, 0.0)
     lqg = cl.design_tracking_controller(design)
     pd = cl.pd_hub_controller(design)
-    found = [n for n in cl.__all__ if "collocated" in n.lower() and n.startswith("design")]
-    collocated = getattr(cl, found[0]) if found else None
+    collocated = getattr(cl, "collocated_controller", None)
     if "collocated" in rows and collocated is None:
         print("(no collocated row: armocp.closed_loop exports no collocated loop)")
     mpc_stats = []
@@ -142,9 +141,10 @@ def main() -> None:
                   f"{s['failures']:8d} {m.residual_tip:12.3e} {np.abs(run.torque - first).max():24.3e} "
                   f"{os.getloadavg()[0]:5.2f}", flush=True)
     if damping:
-        print(f"\nMPC on the plant with other modal damping (modes 1-11), seed {seeds[0]}: growing or not")
-        print(f"{'damping':>8s} {'residual [m]':>12s} {'FF alone [m]':>12s} {'FF/this':>8s} {'tip over 7-8 s [m]':>18s} "
-              f"{'status':>10s}")
+        print(f"\nMPC on the plant with other modal damping (modes 1-11), seed {seeds[0]}: the tip over the run's last "
+              "two seconds")
+        print(f"{'damping':>8s} {'residual [m]':>12s} {'FF alone [m]':>12s} {'FF/this':>8s} {'max |tip| 7-8 s':>16s} "
+              f"{'/ 6-7 s':>8s} {'mean tip 7-8 s':>14s}")
         for zeta in damping:
             pz = _plants(p, zeta)
             ffz = cl.closed_loop_metrics(cl.simulate_closed_loop(pz, sol.torque, T_FINAL, sample_time=TS, noise=False),
@@ -154,8 +154,9 @@ def main() -> None:
             m = cl.closed_loop_metrics(run, DURATION, ANGLE)
             late = np.abs(run.tip_deflection[run.t >= 7.0]).max()
             mid = np.abs(run.tip_deflection[(run.t >= 6.0) & (run.t < 7.0)]).max()
+            mean = run.tip_deflection[run.t >= 7.0].mean()        # the quasi-static part: the hub still moving
             print(f"{zeta:8.4f} {m.residual_tip:12.3e} {ffz.residual_tip:12.3e} {ffz.residual_tip / m.residual_tip:8.1f} "
-                  f"{late:18.3e} {'growing' if late > 1.5 * mid else 'decaying':>10s}", flush=True)
+                  f"{late:16.3e} {late / mid:8.2f} {mean:14.3e}", flush=True)
 
 
 if __name__ == "__main__":
