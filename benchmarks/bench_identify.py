@@ -16,7 +16,7 @@ plant of the torque re-designed on the fitted parameters (``solve_rest_to_rest``
 manoeuvre).
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_identify.py [--cases ei0.8,payload2,...] [--seeds 0-19]
-        [--modes 3] [--noise given|estimated] [--no-redesign] [--design-modes 5]
+        [--modes 5] [--noise given|estimated] [--no-redesign] [--design-modes 5]
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default=",".join(CASES), help="comma-separated, from " + ", ".join(CASES))
     ap.add_argument("--seeds", default="0-19", help="noise seeds, e.g. 0-19 or 0,3,5")
-    ap.add_argument("--modes", type=int, default=3, help="the fit model's modes 1..N (default 3)")
+    ap.add_argument("--modes", type=int, default=5, help="the fit model's modes 1..N (default 5)")
     ap.add_argument("--noise", choices=["given", "estimated"], default="given",
                     help="the fit's noise levels: the sensors' (given) or estimated from the residuals")
     ap.add_argument("--no-redesign", action="store_true", help="skip the re-design from the fit")
