@@ -59,7 +59,36 @@ _SLACK_WEIGHT = 1e6     # per unit of the normalised slack: the state bounds hol
 
 
 class PredictiveController(SampledController):
-    """A receding-horizon controller on the tracking error; made by :func:`design_mpc`.
+    """A receding-horizon controller on the tracking error; made by :func:`design_mpc` (which checks the arguments).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model.
+    sample_time : float
+        [s].
+    sensors : tuple of str
+        The measurements.
+    noise_std : tuple of float
+        Each sensor's noise standard deviation.
+    blocks : tuple of int
+        Samples each move is held.
+    solver : str
+        A key of :data:`QP_SOLVERS`.
+    bounds : dict
+        ``torque``, ``torque_rate``, ``tip``, ``hub_speed`` (inf: none).
+    Q, Q_moving : ndarray, shape (n, n)
+        The stage weights after and before the manoeuvre's end.
+    R : float
+        The torque's weight [1/(N m)^2].
+    t_end : float or None
+        The manoeuvre's end [s] (None: where the feedforward ends).
+    rate_weight : float
+        The torque rate's weight [1/(N m/s)^2].
+    torque_noise, state_noise, disturbance_noise, bias_noise : float
+        The filter's process noise.
+    design_damping : float or None
+        The filter's model's modal damping ratio (None: the model's).
 
     Attributes
     ----------
@@ -306,6 +335,11 @@ class PredictiveController(SampledController):
         -------
         float
             T_ff(t_k) + dT_0 [N m]; where the QP fails, T_ff(t_k) plus the previous plan's next move.
+
+        Raises
+        ------
+        InvalidArgument
+            Called before :meth:`reset`.
         """
         if self._t is None:
             raise InvalidArgument("command() before reset(); allowed: simulate_closed_loop runs the controller")
