@@ -6,7 +6,10 @@ take their values as the input ``p``, so that one CasADi function (compiled once
 integrator (:meth:`ParametricArm.simulate`) serve every value: a range's grid, an identification's iterations,
 where a new :class:`ArmModel` per value would build and interpret new expressions each time.
 
-The assumed modes (the model's ``basis``) are kept fixed. At fixed mode shapes the Lagrangian is affine in the
+The assumed modes (the model's ``basis``) are kept fixed (``basis="model"``), or follow the payload at each
+value (``basis="payload"``, as an ArmModel of basis "auto" takes them: the mode tables at the span's nodes, the tip
+values and the clamped frequencies are then one more input b, :meth:`ParametricArm.basis_at`, and the same
+equations are written for tables that are symbols). At fixed mode shapes the Lagrangian is affine in the
 arm's mass per length, the payload's mass and inertia, the flexural rigidity and the base's springs, and so are the
 equations of motion M(g) g'' = f(g, g') + B T: the arm's inertia is the node form's projection equations
 (:func:`armocp.projection.projection_equations`) scaled by the mass factor, the hub's is constant, the payload's is
@@ -15,8 +18,9 @@ of :func:`armocp.energies.node_energies` is differentiated with EI and the sprin
 c_i = 2 zeta omega_i m_i (:attr:`ArmModel.damping_coefficients`) is not affine: it is built exactly, omega_i =
 beta p_n^2 with beta = sqrt(EI / (m_b l^3)) symbolic in EI and the mass per length and m_i affine in the masses;
 the clamped frequencies' roots p_n of the payload's frequency equation
-(:func:`armocp.payload_modes.payload_frequency_determinant`) are the model's own, so a damped model does not take
-the payload's mass or inertia (or, with a payload, the mass per length) as a parameter: with a rotary inertia
+(:func:`armocp.payload_modes.payload_frequency_determinant`) are the model's own with ``basis="model"``, so a damped
+model does not take the payload's mass or inertia (or, with a payload, the mass per length) as a parameter there
+(with ``basis="payload"`` they are in b, exact at every value): with a rotary inertia
 the high roots move by nearly pi over ratios of 1e-4, which no fixed number of Newton or continuation steps
 inside an expression follows.
 
@@ -102,7 +106,8 @@ class ParametricArm:
     nominal : ndarray, shape (n_p,)
         The model's own values (1 for the factors).
     ode : casadi.Function
-        ``ode(x, T, p) -> x_dot``: x shape (n_states,), T [N m], p shape (n_p,).
+        ``ode(x, T, p) -> x_dot``: x shape (n_states,), T [N m], p shape (n_p,) (with ``basis="payload"`` each
+        function takes b, shape (n_b,), after p).
     outputs : casadi.Function
         ``outputs(x, p) -> y``, y as :attr:`output_names` (tip deflection [m], hub angle [rad], hub speed
         [rad/s], base X, Y [m], root moment [N m]).
@@ -113,6 +118,8 @@ class ParametricArm:
         (:meth:`ArmModel.linear_matrices`), each (n_dof, n_dof).
     n_states, n_dof, state_names, output_names
         As the model's.
+    n_b : int
+        The length of b (0 with ``basis="model"``).
 
     Raises
     ------
