@@ -410,13 +410,16 @@ def test_metrics_follow_their_definitions(model1, ctrl1, cycloid):
         closed_loop_metrics(run, 5.0, ANGLE, delay=0.0021, window=0.001)
 
 
-def test_comparison_table_has_the_three_configurations(model1, ctrl1, cycloid):
+def test_comparison_table_has_the_four_configurations(model1, ctrl1, cycloid):
     cmp = compare_closed_loop(ctrl1, model1, cycloid, DURATION, ANGLE, torque_bound=10.0, delay=0.5, window=0.5)
-    assert [r.configuration for r in cmp.rows] == ["feedforward", "pd", "lqg"]
+    assert [r.configuration for r in cmp.rows] == ["feedforward", "pd", "lqg", "collocated"]
     text = cmp.table()
-    assert "FF alone" in text and "PD alone" in text and "FF + LQR/Kalman" in text and "[N m]" in text
+    assert "FF alone" in text and "PD alone" in text and "FF + LQR/Kalman" in text and "FF + collocated" in text
+    assert "[N m]" in text
     assert all(dataclasses.is_dataclass(r) for r in cmp.rows)
     assert cmp.improvement == cmp.rows[0].residual_tip / cmp.rows[2].residual_tip
+    assert cmp.collocated_improvement == cmp.rows[0].residual_tip / cmp.rows[3].residual_tip
+    assert cmp.collocated.noise_std == ctrl1.noise_std          # the same sensors as the LQR/Kalman row
     assert cmp.pd.noise_std == dict(zip(ctrl1.sensors, ctrl1.noise_std))["hub_angle"]   # the same encoder
 
 

@@ -39,6 +39,11 @@ def doc(**closed_loop):
     ({"window": 0.001}, "closed_loop.window"),                          # shorter than the 5 ms sample time
     ({"sample_time": 0.6}, "closed_loop.sample_time"),                  # fewer than 10 samples of the 5 s manoeuvre
     ({"sensors": ["hub_angle", "hub_angle"]}, "closed_loop.sensors"),
+    ({"collocated": {"strain_gain": 1.0}}, "closed_loop.collocated.strain_gain"),      # the inertia shaping's bound
+    ({"collocated": {"rate_delay": 3}}, "closed_loop.collocated.rate_delay"),
+    ({"collocated": {"rate_gain": 0.0}}, "closed_loop.collocated.rate_gain"),
+    ({"collocated": {"strain": 0.5}}, "closed_loop.collocated.strain"),
+    ({"collocated": 0.5}, "closed_loop.collocated"),
 ])
 def test_bad_closed_loop_tables_name_the_key(table, key):
     with pytest.raises(ProblemError, match=f"t.toml: {key.replace('[', '.').replace(']', '.')}"):
@@ -81,6 +86,10 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
     assert row["closed_loop.residual_tip_m.feedforward"] == case["rows"][0]["residual_tip"]
     assert row["closed_loop.improvement"] == pytest.approx(case["improvement"])
     assert case["seed"] == 3 and case["pd"]["encoder_noise_std_rad"] == 1e-6
+    # the collocated row beside it, with its gains and its ratio
+    assert case["residual_tip_m"]["collocated"] == case["rows"][3]["residual_tip"]
+    assert case["collocated"]["improvement"] == pytest.approx(case["rows"][0]["residual_tip"] / case["rows"][3]["residual_tip"])
+    assert case["collocated"]["strain_gain"] == 0.7 and case["collocated"]["rate_delay"] == 1
 
 
 def test_a_sweep_counts_a_case_whose_loop_is_unstable_and_says_why(tmp_path):
@@ -137,8 +146,12 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
     assert c["plant"]["damping_ratio"] == 0.002 and c["loop_spillover_plant"]["modes"] == list(range(1, 12))
     assert c["loop_spillover_plant"]["stable"] and c["loop_spillover_plant"]["growth_rate_per_s"] < 0
     rows = {r["configuration"]: r for r in c["rows"]}
-    assert set(rows) == {"feedforward", "pd", "lqg"}
+    assert set(rows) == {"feedforward", "pd", "lqg", "collocated"}
     assert rows["lqg"]["peak_torque"] <= 10.0 + 1e-9
+    # the collocated loop: stable on every mode the plant's loop can move, its ratio the rows'
+    col = c["collocated"]
+    assert col["loop_spillover_plant"]["stable"] and col["loop_spillover_plant"]["modes"] == list(range(1, 12))
+    assert col["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["collocated"]["residual_tip"])
     assert c["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["lqg"]["residual_tip"])
     assert c["improvement"] > 10.0
     written = json.loads((tmp_path / "o" / "summary.json").read_text())
@@ -173,7 +186,7 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
     s = run(problem, tmp_path / "o")
     c = s["closed_loop"]
     rows = {r["configuration"]: r for r in c["rows"]}
-    assert set(rows) == {"feedforward", "pd", "lqg", "lqg_replan"}
+    assert set(rows) == {"feedforward", "pd", "lqg", "collocated", "lqg_replan"}
     a = c["adaptive"]
     assert a["identified_tip_mass_kg"] == pytest.approx(1.0, rel=1e-2)
     assert a["identified_rigidity_factor"] == pytest.approx(0.9, rel=1e-2)

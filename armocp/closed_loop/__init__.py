@@ -2,10 +2,11 @@
 
 The package keeps the jobs apart: :mod:`.controller` holds the controller's type and the linear model it is
 designed on; :mod:`.design` designs the LQR + Kalman filter on the tracking error, on armocp's linearisation;
-:mod:`.pd` the PD hub loop it is compared with; :mod:`.margins` closes a controller's loop on a plant's
+:mod:`.pd` the PD hub loop it is compared with; :mod:`.collocated` the collocated hub and root-moment loop (passive in
+continuous time whatever the modes); :mod:`.margins` closes a controller's loop on a plant's
 linearisation (poles, margins), :mod:`.loop` runs the sample-and-hold loop on the nonlinear CasADi model,
-:mod:`.metrics` measures a run and compares the three configurations (feedforward alone, PD alone,
-feedforward + LQR/Kalman) on one plant;
+:mod:`.metrics` measures a run and compares the four configurations (feedforward alone, PD alone,
+feedforward + LQR/Kalman, feedforward + collocated) on one plant;
 :mod:`.sampled` is the interface any other discrete controller implements for the loop to run it;
 :mod:`.identify` fits the payload and EI to a run's measurements, :mod:`.replan` re-plans the rest of a
 manoeuvre from a state, and :mod:`.adaptive` does both in flight.
@@ -14,6 +15,9 @@ manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 from .adaptive import SECOND_PHASE_LIGHT as SECOND_PHASE_LIGHT
 from .adaptive import AdaptiveRun as AdaptiveRun
 from .adaptive import simulate_adaptive_loop as simulate_adaptive_loop
+from .collocated import COLLOCATED_DEFAULTS as COLLOCATED_DEFAULTS
+from .collocated import CollocatedController as CollocatedController
+from .collocated import collocated_controller as collocated_controller
 from .controller import SENSORS as SENSORS
 from .controller import TrackingController as TrackingController
 from .controller import design_linear_model as design_linear_model
@@ -46,4 +50,5 @@ __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_co
            "simulate_closed_loop", "torque_pulse", "NOISE_ORDER", "ClosedLoopMetrics", "closed_loop_metrics",
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
            "AdaptiveRun", "SECOND_PHASE_LIGHT", "Identification", "Replan", "identify_arm", "replan_feedforward",
-           "simulate_adaptive_loop", "SampledController"]
+           "simulate_adaptive_loop", "SampledController", "CollocatedController", "collocated_controller",
+           "COLLOCATED_DEFAULTS"]

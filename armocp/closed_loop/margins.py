@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from typing import TYPE_CHECKING
 
 import control
 import numpy as np
@@ -13,6 +14,9 @@ from numpy.typing import NDArray
 from .. import _validate
 from ..model import ArmModel
 from .controller import TrackingController, _decoupled_states, design_linear_model
+
+if TYPE_CHECKING:
+    from .collocated import CollocatedController
 
 __all__ = ["LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY",
            "SAME_MODE_TOLERANCE", "SPILLOVER_NYQUIST_MULTIPLE", "SPILLOVER_MAX_MODE"]
@@ -182,7 +186,7 @@ def _nearest_open_loop_mode(pole: complex, open_loop: NDArray, Ts: float, design
     return w_open, bool(np.any(np.abs(w_design - w_open) <= SAME_MODE_TOLERANCE * max(w_open, 1e-9)))
 
 
-def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalysis:
+def loop_analysis(controller: TrackingController | CollocatedController, plant: ArmModel) -> LoopAnalysis:
     """Close the controller's loop on a plant model's linearisation (free hub, at rest) and analyse it.
 
     The plant may differ from the design model (other modes, EI, base); only the sensors' signals and
@@ -190,8 +194,8 @@ def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalys
 
     Parameters
     ----------
-    controller : TrackingController
-        From :func:`armocp.closed_loop.design_tracking_controller`.
+    controller : TrackingController or CollocatedController
+        From :func:`armocp.closed_loop.design_tracking_controller` or :func:`armocp.closed_loop.collocated_controller`.
     plant : ArmModel
         The plant whose linearisation the loop is closed on.
 
@@ -202,11 +206,12 @@ def loop_analysis(controller: TrackingController, plant: ArmModel) -> LoopAnalys
     Raises
     ------
     InvalidType
-        ``controller`` is not a TrackingController (a PD controller has no estimator to analyse) or
-        ``plant`` not an ArmModel.
+        ``controller`` is not a TrackingController or a CollocatedController (a PD controller has no linear model
+        here) or ``plant`` not an ArmModel.
     """
+    from .collocated import CollocatedController
 
-    controller = _validate.instance("controller", controller, TrackingController)
+    controller = _validate.instance("controller", controller, (TrackingController, CollocatedController))
     plant = _validate.instance("plant", plant, ArmModel)
     Ts = controller.sample_time
     Pd, decoupled, open_loop = _plant_system(plant, controller.sensors, Ts)

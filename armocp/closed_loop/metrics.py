@@ -1,5 +1,5 @@
 """What a closed-loop run leaves: residual vibration one second after the manoeuvre, settling, torque, angle;
-and the comparison of the three configurations on one plant."""
+and the comparison of the four configurations on one plant."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 from .. import _validate
 from ..errors import InvalidArgument
 from ..model import ArmModel
+from .collocated import CollocatedController, collocated_controller
 from .controller import SENSORS, TrackingController
 from .loop import ClosedLoopRun, simulate_closed_loop
 from .pd import PDController, pd_hub_controller
@@ -128,17 +129,18 @@ def closed_loop_metrics(run: ClosedLoopRun, t_end: float, target_angle: float, *
                              saturated_samples=run.saturated_samples, t_end=t_end, delay=delay, window=window)
 
 
-_LABELS = {"feedforward": "FF alone", "pd": "PD alone", "lqg": "FF + LQR/Kalman", "lqg_only": "LQR/Kalman alone"}
+_LABELS = {"feedforward": "FF alone", "pd": "PD alone", "lqg": "FF + LQR/Kalman", "lqg_only": "LQR/Kalman alone",
+           "collocated": "FF + collocated"}
 
 
 @dataclasses.dataclass(frozen=True)
 class ClosedLoopComparison:
-    """The three configurations on one plant, with the same noise seed, disturbance and torque bound.
+    """The four configurations on one plant, with the same noise seed, disturbance and torque bound.
 
     Attributes
     ----------
     rows : tuple of ClosedLoopMetrics
-        Feedforward alone, PD alone, feedforward + LQR/Kalman, in that order.
+        Feedforward alone, PD alone, feedforward + LQR/Kalman, feedforward + the collocated loop, in that order.
     runs : tuple of ClosedLoopRun
         The runs behind the rows.
     plant_modes : tuple of int
@@ -149,6 +151,8 @@ class ClosedLoopComparison:
         The PD design.
     reference : ClosedLoopRun
         The design model's nominal run under the feedforward (y_ref, theta_ref of the loops).
+    collocated : CollocatedController
+        The collocated loop.
     """
 
     rows: tuple[ClosedLoopMetrics, ...]
@@ -157,11 +161,17 @@ class ClosedLoopComparison:
     controller: TrackingController
     pd: PDController
     reference: ClosedLoopRun
+    collocated: CollocatedController
 
     @property
     def improvement(self) -> float:
         """Residual of feedforward alone over that of feedforward + LQR/Kalman [-]."""
         return self.rows[0].residual_tip / self.rows[2].residual_tip
+
+    @property
+    def collocated_improvement(self) -> float:
+        """Residual of feedforward alone over that of feedforward + the collocated loop [-]."""
+        return self.rows[0].residual_tip / self.rows[3].residual_tip
 
     def table(self) -> str:
         """The rows as a printable text table (residual :data:`RESIDUAL_AFTER_DEFINITION`).
@@ -183,12 +193,13 @@ class ClosedLoopComparison:
 
 
 def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedforward: object, t_end: float,
-                        target_angle: float, *, pd: PDController | None = None, torque_bound: float = math.inf,
+                        target_angle: float, *, pd: PDController | None = None,
+                        collocated: CollocatedController | None = None, torque_bound: float = math.inf,
                         disturbance: object | None = None, noise: bool = True, seed: int = 0, delay: float = 1.0,
                         window: float = 2.0) -> ClosedLoopComparison:
-    """Run feedforward alone, PD alone and feedforward + LQR/Kalman on the same plant and measure each.
+    """Run feedforward alone, PD alone, feedforward + LQR/Kalman and feedforward + collocated on one plant.
 
-    The three runs share the plant, the seed (the same encoder noise), the disturbance and the torque
+    The four runs share the plant, the seed (the same encoder noise), the disturbance and the torque
     bound; they run to the first sample at or after ``t_end + delay + window``. The reference (the design
     model's nominal run under the feedforward) is computed once: it gives the Kalman filter its y_ref and
     the PD loop its theta_ref.
@@ -208,6 +219,9 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
     pd : PDController, optional
         Default :func:`~armocp.closed_loop.pd_hub_controller` of the design model at the controller's
         sample time and encoder noise.
+    collocated : CollocatedController, optional
+        Default :func:`~armocp.closed_loop.collocated_controller` of the design model at the controller's sample
+        time and sensor noise.
     torque_bound : float
         Saturation of the motor torque [N m].
     disturbance : TorqueInput, callable, number or None
@@ -226,8 +240,8 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
     Raises
     ------
     InvalidType
-        ``controller`` is not a :class:`~armocp.closed_loop.TrackingController` or ``plant`` not an
-        :class:`~armocp.model.ArmModel`.
+        ``controller`` is not a :class:`~armocp.closed_loop.TrackingController`, ``plant`` not an
+        :class:`~armocp.model.ArmModel` or ``collocated`` not a :class:`~armocp.closed_loop.CollocatedController`.
     InvalidArgument
         Bad times, bound or seed (as :func:`simulate_closed_loop`, :func:`closed_loop_metrics`).
     """
@@ -242,12 +256,22 @@ def compare_closed_loop(controller: TrackingController, plant: ArmModel, feedfor
     if pd is None:
         encoder = dict(zip(controller.sensors, controller.noise_std)).get("hub_angle", SENSORS["hub_angle"][1])
         pd = pd_hub_controller(controller.model, sample_time=Ts, noise_std=encoder)
+    if collocated is None:
+        sigma = dict(zip(controller.sensors, controller.noise_std))
+        collocated = collocated_controller(controller.model, sample_time=Ts,
+                                           noise_std={s: sigma[s] for s in CollocatedController.sensors if s in sigma})
+    collocated = _validate.instance("collocated", collocated, CollocatedController)
+    if not math.isclose(collocated.sample_time, Ts, rel_tol=1e-12):
+        raise InvalidArgument(f"collocated has sample time {collocated.sample_time!r} s; allowed: the controller's, "
+                              f"{Ts!r} s")
     ref = simulate_closed_loop(controller.model, feedforward, t_final, sample_time=Ts, noise=False)
     common = dict(t_final=t_final, reference=ref, torque_bound=torque_bound, disturbance=disturbance, noise=noise,
                   seed=seed)
+    ref_c = dict(common, reference=ref if collocated.model is controller.model else None)
     runs = (simulate_closed_loop(plant, feedforward, sample_time=Ts, **common),
             simulate_closed_loop(plant, None, controller=pd, **common),
-            simulate_closed_loop(plant, feedforward, controller=controller, **common))
+            simulate_closed_loop(plant, feedforward, controller=controller, **common),
+            simulate_closed_loop(plant, feedforward, controller=collocated, **ref_c))
     rows = tuple(closed_loop_metrics(r, t_end, target_angle, delay=delay, window=window) for r in runs)
     return ClosedLoopComparison(rows=rows, runs=runs, plant_modes=plant.modes, controller=controller, pd=pd,
-                                reference=ref)
+                                reference=ref, collocated=collocated)

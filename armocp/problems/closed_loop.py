@@ -18,7 +18,11 @@ which identifies the tip mass and EI at that time and re-plans the feedforward, 
 when the loop stops at the fit: the summary's ``adaptive.status`` and message say why); ``fit_damping``
 (bool, default false; only with ``replan_at``): the fit identifies the modal damping ratio too;
 ``second_weights`` (``"same"``, the first phase's, default; ``"light"``:
-:data:`~armocp.closed_loop.SECOND_PHASE_LIGHT`, for a converged design model; only with ``replan_at``).
+:data:`~armocp.closed_loop.SECOND_PHASE_LIGHT`, for a converged design model; only with ``replan_at``);
+``[closed_loop.collocated]``: the collocated loop's gains (:func:`~armocp.closed_loop.collocated_controller`),
+any of ``hub_gain`` [N m/rad] (>= 0), ``rate_gain`` [N m s/rad] (> 0), ``rate_delay`` (0, 1 or 2 samples),
+``strain_gain`` (in [0, 1)) and ``strain_filter`` (in [0, 1)); default
+:data:`~armocp.closed_loop.COLLOCATED_DEFAULTS`. The collocated row runs beside the LQR/Kalman row.
 The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model, one solve on its
 mesh, verified (``ocp.base`` is read; the refinement, mode-ladder and baseline keys of task rest_to_rest
 are refused). Also refused: a ``sample_time`` over a tenth of ``ocp.duration`` (the feedforward is sampled
@@ -44,9 +48,10 @@ __all__ = ["CLOSED_LOOP_KEYS", "WEIGHTS", "SECOND_WEIGHTS", "parse_closed_loop"]
 CLOSED_LOOP_KEYS: dict[str, type] = {"sample_time": float, "sensors": list, "noise_std": dict, "weights": str,
                                      "torque_bound": float, "noise": bool, "seed": int, "delay": float,
                                      "window": float, "plant": dict, "disturbance": dict, "replan_at": float,
-                                     "fit_damping": bool, "second_weights": str}
+                                     "fit_damping": bool, "second_weights": str, "collocated": dict}
 _PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia", "damping_ratio")
 _DISTURBANCE_KEYS = ("amplitude", "start", "duration")
+_COLLOCATED_KEYS = ("hub_gain", "rate_gain", "rate_delay", "strain_gain", "strain_filter")
 WEIGHTS = ("default", "damping_first")
 #: the values of ``second_weights``: the first phase's, or SECOND_PHASE_LIGHT
 SECOND_WEIGHTS = ("same", "light")
@@ -74,7 +79,7 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     dict
         ``sample_time``, ``sensors``, ``noise_std``, ``weights``, ``torque_bound``, ``noise``, ``seed``,
         ``delay``, ``window``, ``plant`` (modes and parameters), ``disturbance`` (or None), ``replan_at``
-        (or None).
+        (or None), ``collocated`` (the collocated loop's gains given, by keyword).
     """
     from ..closed_loop import SENSORS  # here: a problem without [closed_loop] needs no python-control
 
@@ -161,6 +166,25 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     o["fit_damping"] = c.get("fit_damping", False)
     o["second_weights"] = check(_validate.choice, "closed_loop.second_weights", c.get("second_weights", "same"),
                                 SECOND_WEIGHTS)
+    col = c.get("collocated", {})
+    for k in col:
+        if k not in _COLLOCATED_KEYS:
+            raise fail(f"closed_loop.collocated.{k}", f"unknown key{_validate.suggestion(k, _COLLOCATED_KEYS)}; "
+                       f"allowed: {', '.join(_COLLOCATED_KEYS)}")
+    gains: dict[str, Any] = {}
+    if "hub_gain" in col:
+        gains["hub_gain"] = check(_validate.real, "closed_loop.collocated.hub_gain", col["hub_gain"], low=0.0,
+                                  unit="N m/rad")
+    if "rate_gain" in col:
+        gains["rate_gain"] = check(_validate.positive, "closed_loop.collocated.rate_gain", col["rate_gain"],
+                                   unit="N m s/rad")
+    if "rate_delay" in col:
+        gains["rate_delay"] = check(_validate.integer, "closed_loop.collocated.rate_delay", col["rate_delay"], low=0,
+                                    high=2)
+    for k in ("strain_gain", "strain_filter"):
+        if k in col:
+            gains[k] = check(_validate.real, f"closed_loop.collocated.{k}", col[k], low=0.0, high=1.0, high_open=True)
+    o["collocated"] = gains
     for key, unused in (("fit_damping", o["fit_damping"]), ("second_weights", o["second_weights"] != "same")):
         if unused and o["replan_at"] is None:
             raise fail(f"closed_loop.{key}", f"belongs to the adaptive loop, which closed_loop.replan_at turns on; "

@@ -1,6 +1,6 @@
-"""Task ``closed_loop``: the optimal torque as feedforward, an LQR/Kalman loop around it, run on a true plant
-beside the feedforward alone and a PD hub loop (and, with ``replan_at``, the adaptive loop); the table it reads
-is :mod:`armocp.problems.closed_loop`'s."""
+"""Task ``closed_loop``: the optimal torque as feedforward, an LQR/Kalman loop and the collocated loop around it, run
+on a true plant beside the feedforward alone and a PD hub loop (and, with ``replan_at``, the adaptive loop); the table
+it reads is :mod:`armocp.problems.closed_loop`'s."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ __all__ = ["run_closed_loop"]
 
 
 def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> dict[str, Any]:
-    """Task ``closed_loop``: design the feedforward and the loop, run the three configurations on the plant.
+    """Task ``closed_loop``: design the feedforward and the loops, run the four configurations on the plant.
 
     Writes ``closed_loop.csv`` and ``.npz`` (every configuration's torque, tip deflection and hub angle
     at the sample times) and ``closed_loop.png``.
@@ -38,10 +38,11 @@ def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> d
     dict
         The summary: the OCP's status and residuals, the controller's and the loop's status, margins
         and poles, the same loop's stability on :func:`~armocp.closed_loop.spillover_plant` (the plant with
-        every mode the sampled loop can move: ``loop_spillover_plant``), the plant, the three rows of
-        :class:`~armocp.closed_loop.ClosedLoopComparison` and the improvement of feedforward + feedback over
-        feedforward alone, and each row's residual and peak torque by configuration (``residual_tip_m``,
-        ``peak_torque_Nm``).
+        every mode the sampled loop can move: ``loop_spillover_plant``), the plant, the four rows of
+        :class:`~armocp.closed_loop.ClosedLoopComparison` and the improvement of feedforward + LQR/Kalman over
+        feedforward alone (``improvement``), the collocated loop's gains, its first-mode damping, its stability on the
+        plant and on the spillover plant and its improvement (under ``collocated``), and each row's residual and peak
+        torque by configuration (``residual_tip_m``, ``peak_torque_Nm``).
     """
     from ..closed_loop import (
         DAMPING_FIRST,
@@ -50,6 +51,7 @@ def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> d
         SENSORS,
         SETTLING_DEFINITION,
         closed_loop_metrics,
+        collocated_controller,
         compare_closed_loop,
         design_tracking_controller,
         loop_analysis,
@@ -83,9 +85,15 @@ def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> d
     spill = analysis if richer.modes == plant.modes else loop_analysis(ctrl, richer)
     d = c["disturbance"]
     dist = torque_pulse(d["amplitude"], d["start"], d["duration"]) if d else None
+    # the collocated row: the design model's collocated loop at the controller's sample time and sensor noise
+    sigma = {k: c["noise_std"].get(k, SENSORS[k][1]) for k in ("hub_angle", "root_moment")}
+    col = collocated_controller(model, sample_time=c["sample_time"], noise_std=sigma, **c["collocated"])
+    col_plant = col.analysis(plant)
+    col_spill = col_plant if richer.modes == plant.modes else col.analysis(richer)
     # the PD row: the design model's PD loop at the controller's sample time and encoder noise
     cmp = compare_closed_loop(ctrl, plant, res.torque, o["duration"], o["angle"], torque_bound=c["torque_bound"],
-                              disturbance=dist, noise=c["noise"], seed=c["seed"], delay=c["delay"], window=c["window"])
+                              disturbance=dist, noise=c["noise"], seed=c["seed"], delay=c["delay"], window=c["window"],
+                              collocated=col)
     pp = c["plant"]["params"]
     summary["closed_loop"] = {
         "status": "done", "controller_status": ctrl.status, "controller_message": ctrl.message,
@@ -110,6 +118,16 @@ def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> d
                   "final_angle_error": "rad", "peak_tip": "m", "t_end": "s", "delay": "s", "window": "s"},
         "pd": {"kp_Nm_per_rad": cmp.pd.kp, "kd_Nm_s_per_rad": cmp.pd.kd, "bandwidth_rad_s": cmp.pd.bandwidth,
                "damping_ratio": cmp.pd.damping_ratio, "encoder_noise_std_rad": cmp.pd.noise_std},
+        "collocated": {**col.stats(), "noise_std": dict(zip(col.sensors, col.noise_std)),
+                       "first_mode_damping": col.first_mode_damping,
+                       "loop": {"stable": col_plant.stable, "message": col_plant.message,
+                                "largest_pole_magnitude": col_plant.largest_pole_magnitude},
+                       "loop_spillover_plant": {"modes": list(richer.modes), "stable": col_spill.stable,
+                                                "message": col_spill.message,
+                                                "largest_pole_magnitude": col_spill.largest_pole_magnitude,
+                                                "largest_pole_open_loop_frequency_rad_s":
+                                                    col_spill.largest_pole_open_loop_frequency},
+                       "improvement": cmp.collocated_improvement},
         "rows": [dataclasses.asdict(r) for r in cmp.rows],
         "improvement": cmp.improvement,
         # the rows' headline figures by configuration (what a sweep over this task records)

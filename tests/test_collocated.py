@@ -1,0 +1,132 @@
+"""The collocated loop: passive in continuous time, its sampled law, stability on an undamped many-mode plant."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import armocp
+from armocp.closed_loop import (
+    CollocatedController,
+    collocated_controller,
+    compare_closed_loop,
+    design_tracking_controller,
+    simulate_closed_loop,
+    torque_pulse,
+)
+from armocp.errors import InvalidArgument, InvalidType
+
+P = armocp.ArmParameters.paper()
+
+
+@pytest.fixture(scope="module")
+def design():
+    return armocp.ArmModel(P, (1, 2, 3))
+
+
+def _linear(model):
+    sys = armocp.linearize(model, 0.0, hub="free")
+    labels = list(sys.output_labels)
+    return np.asarray(sys.A), np.asarray(sys.B), {o: np.asarray(sys.C)[labels.index(o)] for o in labels}
+
+
+def test_the_continuous_hub_loop_is_passive_on_an_undamped_many_mode_plant():
+    """T = -k_p theta - k_d theta_dot on the undamped 13-mode plant with a compliant base: dV/dt = -k_d theta_dot^2,
+    so no closed-loop pole has a positive real part, and those the hub moves are damped, at any gains."""
+    plant = armocp.ArmModel(P.with_rigidity_error(0.8).replace(tip_mass=1.8), tuple(range(1, 14)))
+    A, B, C = _linear(plant)
+    for kp, kd in ((1.0, 6.0), (300.0, 0.5), (1e4, 2e3)):
+        hub_speed = C["hub_angle"] @ A                     # theta is a state: theta_dot = C_theta A x
+        s = np.linalg.eigvals(A - B @ (kp * C["hub_angle"] + kd * hub_speed)[None, :])
+        assert s.real.max() <= 1e-9 * np.abs(s).max()
+        # every pole off the imaginary axis but those the loop cannot reach (the radial base mode at rest)
+        assert np.sum(np.abs(s.real) <= 1e-9 * np.abs(s)) <= 2
+
+
+def test_the_sampled_law_and_its_state_space_give_the_same_torque(design):
+    """command() and controller_system() are two routes to one law: the same torque for the same readings."""
+    ctrl = collocated_controller(design, rate_delay=2)
+    rng = np.random.default_rng(4)
+    n = 50
+    theta, moment = rng.normal(0, 1e-3, n), rng.normal(0, 0.1, n)
+    ff = rng.normal(0, 1.0, n)
+
+    class Ref:
+        measurements = {"hub_angle": np.zeros(n), "root_moment": np.zeros(n)}
+
+    ctrl.reset(np.arange(n) * ctrl.sample_time, ff, Ref, math.inf)
+    direct = np.array([ctrl.command(k, {"hub_angle": theta[k], "root_moment": moment[k]}) for k in range(n)]) - ff
+    ss = ctrl.controller_system()
+    x = np.zeros(ss.A.shape[0])
+    via = np.zeros(n)
+    for k in range(n):
+        y = np.array([theta[k], moment[k]])
+        via[k] = float((ss.C @ x + ss.D @ y)[0])
+        x = ss.A @ x + ss.B @ y
+    np.testing.assert_allclose(direct, via, rtol=1e-12, atol=1e-12)
+
+
+def test_the_hold_and_the_difference_take_the_rate_terms_damping_away_above_a_quarter_of_the_sample_rate(design):
+    """The band where the hub term damps: Im(C e^{-j Omega/2}) = (2 k_d / T_s) sin(Omega/2) cos(Omega) for a pure
+    backward difference, which changes sign at pi / (2 T_s); a sample of delay moves it to pi / (4 T_s)."""
+    Ts = 0.005
+    w = np.array([0.9, 1.1]) * math.pi / (2 * Ts)
+    c0 = collocated_controller(design, hub_gain=0.0, rate_gain=5.0, rate_delay=0)
+    band = c0.damping_band(w)
+    assert band[0] > 0 > band[1]
+    np.testing.assert_allclose(band, 2 * 5.0 / Ts * np.sin(w * Ts / 2) * np.cos(w * Ts), rtol=1e-12)
+    c1 = collocated_controller(design, hub_gain=0.0, rate_gain=5.0, rate_delay=1)
+    band = c1.damping_band(np.array([0.9, 1.1]) * math.pi / (4 * Ts))
+    assert band[0] > 0 > band[1]
+
+
+def test_the_default_loop_is_stable_on_the_undamped_softer_arm_with_thirteen_modes_where_lqg_is_not(design):
+    plant = armocp.ArmModel(P.with_rigidity_error(0.8), tuple(range(1, 14)))
+    a = collocated_controller(design).analysis(plant)
+    assert a.stable and a.largest_pole_magnitude < 1.0 - 1e-5
+    assert not armocp.closed_loop.loop_analysis(design_tracking_controller(design), plant).stable
+
+
+def test_the_loop_damps_a_disturbed_two_mode_arm():
+    """A torque pulse on the undamped two-mode arm, no feedforward: from two seconds after the pulse on, the loop leaves
+    at least 10 x less tip deflection than the open loop (whose tip keeps oscillating) and the hub within 0.02 rad."""
+    model = armocp.ArmModel(P, (1, 2))
+    ctrl = collocated_controller(model)
+    pulse = torque_pulse(2.0, 0.1, 0.1)
+    common = dict(sample_time=ctrl.sample_time, disturbance=pulse, noise=False)
+    free = simulate_closed_loop(model, None, 4.2, **common)
+    loop = simulate_closed_loop(model, None, 4.2, controller=ctrl, **common)
+    assert loop.configuration == "collocated" and loop.success
+    window = loop.t >= 2.2
+    assert np.abs(loop.tip_deflection[window]).max() * 10 <= np.abs(free.tip_deflection[window]).max()
+    assert np.abs(loop.hub_angle).max() < 0.02
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"strain_gain": 1.0}, r"strain_gain=1\.0"),
+    ({"strain_gain": -0.1}, "strain_gain"),
+    ({"rate_gain": 0.0}, "rate_gain"),
+    ({"hub_gain": -1.0}, "hub_gain"),
+    ({"rate_delay": 3}, "rate_delay"),
+    ({"strain_filter": 1.0}, "strain_filter"),
+    ({"sample_time": 0.0}, "sample_time"),
+    ({"noise_std": {"tip": 1e-6}}, "'tip'"),
+    ({"noise_std": {"hub_angle": -1e-6}}, "noise_std"),
+])
+def test_bad_gains_are_refused_naming_them(design, kwargs, match):
+    with pytest.raises(InvalidArgument, match=match):
+        collocated_controller(design, **kwargs)
+
+
+def test_bad_arguments_are_refused(design):
+    with pytest.raises(InvalidType, match="model must be ArmModel"):
+        collocated_controller("arm")
+    ctrl = design_tracking_controller(design)
+    other = collocated_controller(design, sample_time=0.01)
+    assert isinstance(other, CollocatedController)
+    with pytest.raises(InvalidArgument, match="collocated has sample time 0.01"):
+        compare_closed_loop(ctrl, design, 0.0, 0.1, 0.0, collocated=other, delay=0.0, window=0.05)
+    with pytest.raises(InvalidType, match="collocated must be CollocatedController"):
+        compare_closed_loop(ctrl, design, 0.0, 0.1, 0.0, collocated=ctrl, delay=0.0, window=0.05)
