@@ -8,6 +8,7 @@ linearisation (poles, margins), :mod:`.loop` runs the sample-and-hold loop on th
 :mod:`.metrics` measures a run and compares the four configurations (feedforward alone, PD alone,
 feedforward + LQR/Kalman, feedforward + collocated) on one plant;
 :mod:`.sampled` is the interface any other discrete controller implements for the loop to run it;
+:mod:`.mpc` the predictive controller, which re-solves a QP over a receding horizon each sample;
 :mod:`.identify` fits the payload and EI to a run's measurements, :mod:`.replan` re-plans the rest of a
 manoeuvre from a state, and :mod:`.adaptive` does both in flight.
 """
@@ -39,6 +40,9 @@ from .metrics import ClosedLoopComparison as ClosedLoopComparison
 from .metrics import ClosedLoopMetrics as ClosedLoopMetrics
 from .metrics import closed_loop_metrics as closed_loop_metrics
 from .metrics import compare_closed_loop as compare_closed_loop
+from .mpc import QP_SOLVERS as QP_SOLVERS
+from .mpc import PredictiveController as PredictiveController
+from .mpc import design_mpc as design_mpc
 from .pd import PDController as PDController
 from .pd import pd_hub_controller as pd_hub_controller
 from .replan import Replan as Replan
@@ -51,4 +55,4 @@ __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_co
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
            "AdaptiveRun", "SECOND_PHASE_LIGHT", "Identification", "Replan", "identify_arm", "replan_feedforward",
            "simulate_adaptive_loop", "SampledController", "CollocatedController", "collocated_controller",
-           "COLLOCATED_DEFAULTS"]
+           "COLLOCATED_DEFAULTS", "PredictiveController", "design_mpc", "QP_SOLVERS"]
