@@ -87,7 +87,8 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
     assert row["closed_loop.improvement"] == pytest.approx(case["improvement"])
     assert case["seed"] == 3 and case["pd"]["encoder_noise_std_rad"] == 1e-6
     # the collocated row beside it, with its gains and its ratio
-    assert case["residual_tip_m"]["collocated"] == case["rows"][3]["residual_tip"]
+    assert row["closed_loop.residual_tip_m.collocated"] == case["rows"][3]["residual_tip"]
+    assert row["closed_loop.collocated.improvement"] == pytest.approx(case["collocated"]["improvement"])
     assert case["collocated"]["improvement"] == pytest.approx(case["rows"][0]["residual_tip"] / case["rows"][3]["residual_tip"])
     assert case["collocated"]["strain_gain"] == 0.7 and case["collocated"]["rate_delay"] == 1
 
