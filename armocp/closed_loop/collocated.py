@@ -56,9 +56,11 @@ from .sampled import SampledController
 
 __all__ = ["CollocatedController", "collocated_controller", "COLLOCATED_DEFAULTS"]
 
-#: The default gains of :func:`collocated_controller`: tuned on the undamped Table 1 arm (nominal, EI x 0.8, a tip
-#: payload of 0.1 m_b and 1.5 x that with EI x 0.8, modes 1-13) at 5 ms, for the largest first-mode damping with the
-#: loop's largest |z| nearest 1 (``python benchmarks/closed_loop_collocated.py``).
+#: The default gains of :func:`collocated_controller`, at 5 ms on Table 1: picked from a grid over k_p, k_d and k_s
+#: (d = 1, b = 0.75) by the largest closed-loop |z| on the undamped arm with modes 1-13 (nominal, EI x 0.8, a tip
+#: payload of 0.1 m_b, and 1.5 x that with EI x 0.8) and the residual on problems/closed_loop.toml's plant; a larger
+#: k_s damps the first mode more but leaves a slow mode in which the arm stays bent (docs/guide/closed_loop.md,
+#: "Collocated feedback"; ``python benchmarks/closed_loop_collocated.py`` prints both figures for these gains).
 COLLOCATED_DEFAULTS: Mapping[str, float] = {"hub_gain": 3.0, "rate_gain": 6.0, "rate_delay": 1, "strain_gain": 0.7,
                                             "strain_filter": 0.75}
 
