@@ -141,6 +141,22 @@ def main() -> None:
                   f"{s['failures']:8d} {m.residual_tip:12.3e} {np.abs(run.torque - first).max():24.3e} "
                   f"{os.getloadavg()[0]:5.2f}", flush=True)
     if damping:
+        import control
+
+        K = design_mpc(design, **MPC_OPTIONS).controller_system(0)
+        print("\nThe MPC's loop after the manoeuvre's end with no bound active (controller_system), closed on the "
+              "linearisation of the plant with modes 1-13 (base residualised): largest |z| and where it is")
+        print(f"{'damping':>8s} {'max |z|':>10s} {'at [rad/s]':>10s} {'growth [1/s]':>12s}")
+        for zeta in sorted({*damping, 1e-5}):
+            pz = armocp.ArmModel(_plants(p, zeta).params, tuple(range(1, 14)))
+            d = control.c2d(cl.design_linear_model(pz), TS, "zoh")
+            rows = [("tip_deflection", "hub_angle", "root_moment").index(s) for s in K.input_labels]
+            Ap, Bp, Cp = np.asarray(d.A), np.asarray(d.B), np.asarray(d.C)[rows]
+            Acl = np.block([[Ap + Bp @ K.D @ Cp, Bp @ K.C], [K.B @ Cp, K.A]])
+            ev = np.linalg.eigvals(Acl)
+            i = int(np.argmax(np.abs(ev)))
+            print(f"{zeta:8.5f} {abs(ev[i]):10.7f} {abs(np.log(ev[i])) / TS:10.2f} {math.log(abs(ev[i])) / TS:12.2e}",
+                  flush=True)
         print(f"\nMPC on the plant with other modal damping (modes 1-11), seed {seeds[0]}: the tip over the run's last "
               "two seconds")
         print(f"{'damping':>8s} {'residual [m]':>12s} {'FF alone [m]':>12s} {'FF/this':>8s} {'max |tip| 7-8 s':>16s} "

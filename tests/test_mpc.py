@@ -87,6 +87,26 @@ def test_the_qp_solvers_agree(model1, soft1, ff, ff_on_soft, solver):
     np.testing.assert_allclose(run.torque, ref.torque, rtol=0, atol=1e-4 if solver == "osqp" else 1e-7)
 
 
+def test_the_unconstrained_controller_system_is_what_command_does(model1):
+    # two routes: the QP solved at each sample (no bound, so none active) and the linear system controller_system
+    # derives from the QP's matrices, on the same measurements after the manoeuvre's end
+    c = design_mpc(model1, disturbance_noise=0.01, bias_noise=1e-4)
+    n = 200
+    ref = simulate_closed_loop(model1, None, (n - 1) * 0.005, sample_time=0.005, noise=False)
+    c.reset(ref.t, np.zeros(n), ref, math.inf)
+    y = np.random.default_rng(0).standard_normal((n, 2)) * [1e-3, 0.1]
+    torques = []
+    for k in range(n):
+        torques.append(c.command(k, {"hub_angle": y[k, 0], "root_moment": y[k, 1]}))
+        c.applied(k, torques[-1])
+    K = c.controller_system(0)
+    xc, linear = np.zeros(K.nstates), []
+    for k in range(n):
+        linear.append(float((K.C @ xc + K.D @ y[k])[0]))
+        xc = K.A @ xc + K.B @ y[k]
+    np.testing.assert_allclose(linear, torques, rtol=0, atol=1e-9 * np.abs(torques).max())
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"solver": "gurobi"}, "solver='gurobi'"),
     ({"blocks": []}, "blocks=\\[\\]"),

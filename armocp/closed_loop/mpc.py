@@ -166,6 +166,7 @@ class PredictiveController(SampledController):
         self.estimator_gain = np.zeros((nz, C.shape[0]))
         self.estimator_gain[keep] = Pk @ Ck.T @ np.linalg.inv(Ck @ Pk @ Ck.T + V)
         self._Aa, self._Ca = Aa, Ca
+        self._keep = keep                               # the filter's states (a state without noise stays 0)
         self._has_disturbance = disturbance_noise > 0.0
 
         # the condensed prediction over Np samples: dx_k = A^k dx_0 + sum_i A^(k-1-i) B v_i, v = dT + d
@@ -423,6 +424,48 @@ class PredictiveController(SampledController):
         self._du_prev = du
         Ba = np.concatenate([self.B_d, [0.0, 0.0]])
         self._zbar = self._Aa @ self._zhat + Ba * du
+
+    def controller_system(self, samples_to_end: int = 0) -> control.StateSpace:
+        """The controller while no bound is active, as a discrete linear system from the measured error to dT.
+
+        With no bound active the QP's answer is linear in the estimate: this is the filter and the first move of
+        the plan, closed on itself, with ``samples_to_end`` samples left to the manoeuvre's end (0: after it, where
+        the plan is the rest weights' LQR). Closed on a plant's linearisation it gives the loop's poles.
+
+        Parameters
+        ----------
+        samples_to_end : int
+            Samples left to the end of the manoeuvre, >= 0 (more than the horizon: all of it before the end).
+
+        Returns
+        -------
+        control.StateSpace
+            Discrete (dt = ``sample_time``); inputs the sensors' errors (their units), output dT [N m]; states the
+            filter's prediction (those of ``estimate_names`` it has) and the last move [N m].
+
+        Raises
+        ------
+        InvalidArgument
+            ``samples_to_end`` not an integer >= 0.
+        """
+        m = min(_validate.integer("samples_to_end", samples_to_end, low=0), len(self._H_all) - 1)
+        n = self.A_d.shape[0]
+        Hinv = np.linalg.inv(self._H_all[m])
+        Fz = np.zeros(n + 2)
+        Fz[:n], Fz[n] = (Hinv @ self._gx_all[m])[0], (Hinv @ self._gd_all[m])[0]
+        Fp = float((Hinv @ self._g_prev)[0])
+        keep = self._keep                               # the states the filter has (the others stay 0)
+        M, Aa, Ca = self.estimator_gain[keep], self._Aa[np.ix_(keep, keep)], self._Ca[:, keep]
+        Ba, Fz = np.concatenate([self.B_d, [0.0, 0.0]])[keep], Fz[keep]
+        nk = len(keep)
+        E = np.eye(nk) - M @ Ca
+        Cc = np.concatenate([-Fz @ E, [-Fp]])[None, :]
+        Dc = (-Fz @ M)[None, :]
+        Ac = np.block([[Aa @ E + np.outer(Ba, Cc[0, :nk]), -Fp * Ba[:, None]], [Cc]])
+        Bc = np.vstack([Aa @ M + np.outer(Ba, Dc[0]), Dc])
+        names = [f"{self.estimate_names[i]}_bar" for i in keep] + ["dT_prev"]
+        return control.ss(Ac, Bc, Cc, Dc, self.sample_time, inputs=list(self.sensors), outputs=["dT"], states=names,
+                          name="mpc_unconstrained")
 
     def estimate(self) -> NDArray[np.float64]:
         """The filter's estimate after the last command.
