@@ -122,6 +122,13 @@ def test_bad_input_is_refused_naming_the_key(model1, kwargs, match):
         design_mpc(model1, **kwargs)
 
 
+def test_weights_without_a_finite_riccati_solution_are_an_analysis_error(model1):
+    from armocp.errors import AnalysisError
+    with pytest.raises(AnalysisError, match="Riccati equation has no finite solution"):
+        design_mpc(armocp.ArmModel(armocp.ArmParameters.paper().replace(tip_mass=1.20375), (1, 2, 3, 4, 5)),
+                   tip_error=1e-4, angle_error=0.003, torque_weight=0.05, design_damping=0.02)
+
+
 def test_qp_solvers_are_the_ones_casadi_has():
     import casadi as ca
     assert all(ca.has_conic(name) for name in QP_SOLVERS)

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from .. import _validate
 from .._quiet import captured_output
-from ..errors import InvalidArgument
+from ..errors import AnalysisError, InvalidArgument
 from ..model import ArmModel
 from .controller import design_linear_model
 from .design import _check_noise, _check_sensors
@@ -162,7 +162,7 @@ class PredictiveController(SampledController):
         keep = list(range(n)) + ([n] if disturbance_noise > 0.0 else []) + \
             ([n + 1] if bias_noise > 0.0 and "root_moment" in sensors else [])
         Ak, Ck, Wk = Aa[np.ix_(keep, keep)], Ca[:, keep], W[np.ix_(keep, keep)]
-        Pk = scipy.linalg.solve_discrete_are(Ak.T, Ck.T, Wk, V)
+        Pk = _dare("the Kalman filter", Ak.T, Ck.T, Wk, V)
         self.estimator_gain = np.zeros((nz, C.shape[0]))
         self.estimator_gain[keep] = Pk @ Ck.T @ np.linalg.inv(Ck @ Pk @ Ck.T + V)
         self._Aa, self._Ca = Aa, Ca
@@ -187,8 +187,8 @@ class PredictiveController(SampledController):
         # the cost: stage weights Q_moving before the manoeuvre's end, Q after it (and P, the Riccati solution of
         # the rest weights, on the horizon's last state); for each m = samples left to the end, the QP's Hessian
         # and gradient maps, from prefix sums over the stages
-        Pt = scipy.linalg.solve_discrete_are(A, B[:, None], Q, np.array([[R]]))
-        Pm = scipy.linalg.solve_discrete_are(A, B[:, None], Q_moving, np.array([[R]]))
+        Pt = _dare("the terminal cost", A, B[:, None], Q, np.array([[R]]))
+        Pm = _dare("the moving phase's terminal cost", A, B[:, None], Q_moving, np.array([[R]]))
         self.terminal_cost = Pt
         Gu = np.einsum("kij,jb->kib", Gam, S)                  # (Np+1, n, nb): dx_k's map from the moves
         Gd = Gam.sum(axis=2)                                   # (Np+1, n): dx_k's map from d
@@ -507,6 +507,15 @@ class PredictiveController(SampledController):
                 "max_slack": 0.0 if self._t is None else self._max_slack, "sample_time": self.sample_time}
 
 
+def _dare(what: str, A: NDArray, B: NDArray, Q: NDArray, R: NDArray) -> NDArray:
+    """scipy's discrete Riccati solution, or an AnalysisError naming what it was for."""
+    try:
+        return scipy.linalg.solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError, OverflowError) as exc:
+        raise AnalysisError(f"no predictive controller: {what}'s Riccati equation has no finite solution ({exc}); "
+                            "allowed: weights and noise levels closer to design_mpc's defaults") from exc
+
+
 def _bound(name: str, value: float | None, unit: str) -> float:
     return math.inf if value is None else _validate.positive(name, value, unit=unit, allow_inf=True)
 
@@ -572,6 +581,9 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         non-integer ``blocks``.
     InvalidType
         ``model`` is not an ArmModel.
+    AnalysisError
+        The filter's or the cost's Riccati equation has no finite solution (weights or noise levels many decades
+        apart).
     """
     model = _validate.instance("model", model, ArmModel)
     Ts = _validate.positive("sample_time", sample_time, unit="s")
