@@ -44,7 +44,7 @@ from ._compiled import library
 from ._quiet import captured_stderr
 from .energies import mode_tables, node_energies, tip_kinetic
 from .errors import IntegrationError, InvalidArgument
-from .inputs import CallableTorque, as_torque
+from .inputs import CallableTorque, PiecewisePolynomialTorque, as_torque
 from .model import ArmModel
 from .modes import cumulative_matrix, gauss_legendre
 from .projection import projection_equations
@@ -600,8 +600,12 @@ class ParametricArm:
     def _value(self) -> tuple[ca.Function, bool]:
         """What evaluates :attr:`ode` in the integrator: its compiled library once one is kept (the same values; no
         derivatives, which the rest Jacobian never asks for), else :attr:`ode`; and whether it is compiled."""
-        compiled = library(self._ode_pb, jacobian=False)
-        return (self._ode_pb, False) if compiled is None else (compiled, True)
+        found = self.__dict__.get("_compiled_ode")
+        if found is None:
+            found = library(self._ode_pb, jacobian=False)
+            if found is not None:
+                self._compiled_ode = found               # kept: its key costs a serialisation of the function
+        return (self._ode_pb, False) if found is None else (found, True)
 
     def _rhs(self, torque: Any, ode: ca.Function) -> Any:
         """The integrator's right-hand side x'(t, x, u, pp) under ``torque``'s pieces: the value of ``ode`` at the
@@ -631,6 +635,13 @@ class ParametricArm:
         every torque; compiled first, as the smaller) and, once that is kept, the whole right-hand side from its
         own library (torque and rest Jacobian included, as :func:`armocp.simulate` takes it; not under a Python
         torque); interpreted until then."""
+        # a piecewise polynomial's pieces are expressions of their parameters alone: one DAE for every such torque
+        key = (type(torque), torque.n_piece_parameters) if (
+            isinstance(torque, PiecewisePolynomialTorque)
+            and type(torque).piece_expression is PiecewisePolynomialTorque.piece_expression) else None
+        cache = self.__dict__.setdefault("_dae_cache", {})
+        if key is not None and key in cache:
+            return cache[key]
         callback = isinstance(torque, CallableTorque) or isinstance(getattr(torque, "base", None), CallableTorque)
         value, compiled = self._value()
         t, x, u, pp, rhs = self._rhs(torque, value)
@@ -638,7 +649,10 @@ class ParametricArm:
             *inputs, expression = self._rhs(torque, self._ode_pb)
             whole = library(ca.Function("armocp_parametric_rhs", inputs, [expression], ["t", "x", "u", "p"], ["ode"]))
             if whole is not None:
-                return {"x": x, "t": t, "u": u, "p": pp, "ode": whole(t, x, u, pp)}
+                dae = {"x": x, "t": t, "u": u, "p": pp, "ode": whole(t, x, u, pp)}
+                if key is not None:
+                    cache[key] = dae
+                return dae
         return {"x": x, "t": t, "u": u, "p": pp, "ode": rhs}
 
     def simulate(self, values: ArrayLike | Mapping[str, float], torque: object, t_final: float, *,
@@ -710,7 +724,7 @@ class ParametricArm:
             edges = np.r_[0.0, piece_times, t_final]
             for k in np.unique(piece):
                 U[1:, piece == k] = torque.piece_parameters(float(edges[k]), float(edges[k + 1]))[:, None]
-        dae = self._dae(torque)
+        dae = dict(self._dae(torque))              # a copy: the zero-crossing entry is this run's
         if _jumps(torque, piece_times).size:
             dae["zero"] = 1 + 0 * dae["t"]
         opts: dict[str, Any] = {"reltol": rtol, "abstol": atol, "max_num_steps": max_steps}
