@@ -11,7 +11,7 @@ import pytest
 import armocp
 from armocp.closed_loop import simulate_closed_loop
 from armocp.closed_loop.mpc import QP_SOLVERS, design_mpc
-from armocp.errors import InvalidArgument, ProblemError
+from armocp.errors import InvalidArgument, InvalidType, ProblemError
 from armocp.problems import load_problem
 
 ANGLE, DURATION = math.radians(22.5), 2.0
@@ -183,3 +183,25 @@ def test_bad_problem_keys_are_refused_naming_them(tmp_path, line, match):
     path.write_text(text.replace("[mpc]\n", f"[mpc]\n{line}\n"))
     with pytest.raises(ProblemError, match=match):
         load_problem(path)
+
+
+def test_loop_analysis_closes_the_unconstrained_mpc_and_refuses_a_controller_without_a_linear_model(model1):
+    from armocp.closed_loop import SampledController, loop_analysis
+
+    c = design_mpc(model1)
+    a = loop_analysis(c, model1)
+    # the loop holds the controller's own states beside the plant's (the hub, the arm mode, the base)
+    assert a.poles.size > c.controller_system().nstates and np.all(np.isfinite(a.poles))
+    assert np.isclose(a.largest_pole_magnitude, np.abs(a.poles).max()) and "max |z|" in a.message
+
+    class NoModel(SampledController):
+        sample_time, sensors, noise_std = 0.005, ("hub_angle",), (1e-6,)
+
+        def reset(self, t, feedforward, reference, torque_bound):
+            pass
+
+        def command(self, k, measured):
+            return 0.0
+
+    with pytest.raises(InvalidType, match="SampledController with controller_system"):
+        loop_analysis(NoModel(), model1)

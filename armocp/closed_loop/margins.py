@@ -5,18 +5,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from typing import TYPE_CHECKING
 
 import control
 import numpy as np
 from numpy.typing import NDArray
 
 from .. import _validate
+from ..errors import InvalidType
 from ..model import ArmModel
 from .controller import TrackingController, _decoupled_states, design_linear_model
-
-if TYPE_CHECKING:
-    from .collocated import CollocatedController
+from .sampled import SampledController
 
 __all__ = ["LoopAnalysis", "loop_analysis", "spillover_plant", "STABILITY_TOLERANCE", "MARGIN_LOWEST_FREQUENCY",
            "SAME_MODE_TOLERANCE", "SPILLOVER_NYQUIST_MULTIPLE", "SPILLOVER_MAX_MODE"]
@@ -186,7 +184,7 @@ def _nearest_open_loop_mode(pole: complex, open_loop: NDArray, Ts: float, design
     return w_open, bool(np.any(np.abs(w_design - w_open) <= SAME_MODE_TOLERANCE * max(w_open, 1e-9)))
 
 
-def loop_analysis(controller: TrackingController | CollocatedController, plant: ArmModel) -> LoopAnalysis:
+def loop_analysis(controller: TrackingController | SampledController, plant: ArmModel) -> LoopAnalysis:
     """Close the controller's loop on a plant model's linearisation (free hub, at rest) and analyse it.
 
     The plant may differ from the design model (other modes, EI, base); only the sensors' signals and
@@ -194,8 +192,11 @@ def loop_analysis(controller: TrackingController | CollocatedController, plant: 
 
     Parameters
     ----------
-    controller : TrackingController or CollocatedController
-        From :func:`armocp.closed_loop.design_tracking_controller` or :func:`armocp.closed_loop.collocated_controller`.
+    controller : TrackingController or SampledController
+        From :func:`armocp.closed_loop.design_tracking_controller`, or a SampledController with a linear model of
+        its own, ``controller_system()`` (y -> dT, discrete at its sample time) and a design ``model``: the
+        collocated loop (:func:`armocp.closed_loop.collocated_controller`) and the predictive controller
+        (:func:`armocp.closed_loop.design_mpc`, its unconstrained law).
     plant : ArmModel
         The plant whose linearisation the loop is closed on.
 
@@ -206,12 +207,14 @@ def loop_analysis(controller: TrackingController | CollocatedController, plant: 
     Raises
     ------
     InvalidType
-        ``controller`` is not a TrackingController or a CollocatedController (a PD controller has no linear model
-        here) or ``plant`` not an ArmModel.
+        ``controller`` is not a TrackingController or a SampledController with ``controller_system()`` (a PD
+        controller has no linear model here) or ``plant`` not an ArmModel.
     """
-    from .collocated import CollocatedController
-
-    controller = _validate.instance("controller", controller, (TrackingController, CollocatedController))
+    linear = isinstance(controller, SampledController) and callable(getattr(controller, "controller_system", None)) \
+        and isinstance(getattr(controller, "model", None), ArmModel)
+    if not linear and not isinstance(controller, TrackingController):
+        raise InvalidType(f"controller must be a TrackingController or a SampledController with controller_system() "
+                          f"and a design model, got {type(controller).__name__}")
     plant = _validate.instance("plant", plant, ArmModel)
     Ts = controller.sample_time
     Pd, decoupled, open_loop = _plant_system(plant, controller.sensors, Ts)
