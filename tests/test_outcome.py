@@ -14,6 +14,7 @@ def loop(**parts):
 @pytest.mark.parametrize("summary", [
     {}, {"ocp": {"status": "solved"}}, loop(), {**loop(), "ocp": {"status": "solved"}}, None, [1, 2],
     loop(adaptive={"status": "success", "second_loop_spillover_plant": STABLE}), loop(adaptive=None),
+    {"identification": {"status": "success"}}, {"ocp": {"status": "solved"}, "mpc": {"status": "done"}},
 ])
 def test_a_summary_that_reached_its_goal_has_no_reason(summary):
     assert goal_missed(summary) == ""
@@ -29,6 +30,10 @@ def test_a_summary_that_reached_its_goal_has_no_reason(summary):
      "the closed loop is unstable on the plant with every mode it can move (modes 1-11): m7"),
     (loop(adaptive={"second_loop_spillover_plant": {"stable": False, "message": "m6", "modes": [1, 2, 3, 4]}}),
      "the adaptive loop's second phase is unstable on the plant with every mode it can move (modes 1-4): m6"),
+    ({"identification": {"status": "not_identifiable", "message": "EI and the payload together"}},
+     "the identification ended 'not_identifiable': EI and the payload together"),
+    ({"ocp": {"status": "solved"}, "mpc": {"status": "integrator_failure", "message": "CVODES"}},
+     "the predictive loop ended 'integrator_failure': CVODES"),
     # the first reason wins: an unsolved OCP before an unstable loop
     ({**loop(loop={"stable": False, "message": "x"}), "ocp": {"status": "failed", "message": "y"}},
      "the OCP ended 'failed': y"),

@@ -4,7 +4,7 @@ A task takes the problem and the (empty) directory to write into, writes its fil
 tables, plots) and returns its summary, a JSON-ready dict. :func:`run` is the front door: it checks the
 output directory, runs the task and writes ``summary.json``. One module per task (:mod:`.simulate`,
 :mod:`.ocp` for ``rest_to_rest`` and ``minimum_time``, :mod:`.linear` for ``campbell`` and ``floquet``,
-:mod:`.closed_loop`, :mod:`.sweep`) and what they share: :mod:`.common` (the summary's header, the
+:mod:`.closed_loop`, :mod:`.mpc`, :mod:`.identify`, :mod:`.sweep`) and what they share: :mod:`.common` (the summary's header, the
 trajectory files), :mod:`.resultdir` (result directories written atomically), :mod:`.outcome` (whether a
 summary reached its goal), :mod:`.single` (the registry; one task into one directory) and :mod:`.runner`
 (the front door). Nothing here prints; :mod:`armocp.cli` prints the summaries.
@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
     from .closed_loop import run_closed_loop as run_closed_loop
+    from .identify import run_identify as run_identify
     from .linear import run_campbell as run_campbell
     from .linear import run_floquet as run_floquet
     from .mpc import run_mpc as run_mpc
@@ -44,7 +45,7 @@ _EXPORTS: dict[str, str] = {
     "run_simulate": "simulate", "run_rest_to_rest": "ocp", "run_minimum_time": "ocp", "best_torque": "ocp",
     "COST_UNIT": "ocp", "STATE_MISMATCH_UNIT": "ocp", "run_campbell": "linear", "run_floquet": "linear",
     "run_closed_loop": "closed_loop", "run_sweep": "sweep", "read_sweep_status": "sweep", "STATUS_FILE": "sweep",
-    "goal_missed": "outcome", "run_mpc": "mpc",
+    "goal_missed": "outcome", "run_mpc": "mpc", "run_identify": "identify",
 }
 
 __all__ = list(_EXPORTS)

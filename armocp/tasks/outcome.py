@@ -29,13 +29,20 @@ def goal_missed(summary: Any) -> str:
         (``closed_loop.loop.stable``) and on the plant with every mode the loop can move
         (``closed_loop.loop_spillover_plant.stable``), and so is its adaptive loop's second phase on that plant
         (``closed_loop.adaptive.second_loop_spillover_plant.stable``); else the first of these that failed, with its
-        message.
+        message. An identification (``identification.status``) must end ``"success"`` and a predictive loop
+        (``mpc.status``) ``"done"``.
     """
     if not isinstance(summary, dict):
         return ""
     ocp = summary.get("ocp")
     if isinstance(ocp, dict) and ocp.get("status", "solved") != "solved":
         return f"the OCP ended {ocp.get('status')!r}: {ocp.get('message', '')}".rstrip(": ")
+    fit = summary.get("identification")
+    if isinstance(fit, dict) and fit.get("status", "success") != "success":
+        return f"the identification ended {fit.get('status')!r}: {fit.get('message', '')}".rstrip(": ")
+    mpc = summary.get("mpc")
+    if isinstance(mpc, dict) and mpc.get("status", "done") != "done":
+        return f"the predictive loop ended {mpc.get('status')!r}: {mpc.get('message', '')}".rstrip(": ")
     loop = summary.get("closed_loop")
     if not isinstance(loop, dict):
         return ""

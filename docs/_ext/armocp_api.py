@@ -29,7 +29,8 @@ from sphinx.pycode import ModuleAnalyzer
 from sphinx.util.docutils import SphinxDirective
 
 #: where an object exported by several namespaces is documented: the first that exports it
-HOMES = ("armocp.ocp", "armocp.linear", "armocp.closed_loop", "armocp.problems", "armocp.tasks", "armocp.cli", "armocp")
+HOMES = ("armocp.ocp", "armocp.linear", "armocp.closed_loop", "armocp.identification", "armocp.export",
+         "armocp.problems", "armocp.tasks", "armocp.cli", "armocp")
 
 
 def public_names(module: ModuleType) -> list[str]:
