@@ -116,7 +116,7 @@ def test_a_riccati_equation_that_scipy_cannot_reorder_is_an_analysis_error(model
 
 def test_the_analysis_and_metrics_refuse_arguments_of_the_wrong_type(model1, ctrl1, cycloid):
     pd = pd_hub_controller(model1)
-    with pytest.raises(InvalidType, match="controller must be TrackingController"):
+    with pytest.raises(InvalidType, match="controller must be a TrackingController or a SampledController"):
         loop_analysis(pd, model1)
     with pytest.raises(InvalidType, match="controller must be TrackingController"):
         compare_closed_loop(pd, model1, cycloid, DURATION, ANGLE)
@@ -507,7 +507,7 @@ def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
 def test_with_a_heavier_payload_feedback_brings_the_hub_to_its_angle(headline):
     """The optimal torque alone leaves the heavier arm 2 deg short of its angle (and a smaller residual than the loop
     that brings it there: docs/guide/closed_loop.md); the default loop ends within 1e-4 rad."""
-    ff, _, fb = headline["cmp"].rows
+    ff, _, fb = headline["cmp"].rows[:3]          # feedforward, PD, LQR/Kalman (the collocated loop is the 4th)
     assert abs(ff.final_angle_error) > 1e-2
     assert abs(fb.final_angle_error) < 1e-4
 
