@@ -167,12 +167,28 @@ def run_closed_loop(problem: Problem, out: Path, *, progress: bool = False) -> d
             summary["closed_loop"]["adaptive"]["improvement"] = (cmp.rows[0].residual_tip / row.residual_tip
                                                                  if row.residual_tip > 0 else math.inf)
             runs.append(adaptive.run)
-    _save_runs(problem, runs, out)
+    save_runs(problem, runs, out)
     return summary
 
 
-def _save_runs(problem: Problem, runs: list[Any], out: Path) -> None:
-    """closed_loop.csv / .npz (one time grid: the sample times) and closed_loop.png."""
+def save_runs(problem: Problem, runs: list[Any], out: Path, *, stem: str = "closed_loop",
+              title: str = "closed loop on the true plant") -> None:
+    """Write the runs as the problem's outputs ask; the tasks ``closed_loop`` and ``mpc`` write theirs with it.
+
+    Parameters
+    ----------
+    problem : Problem
+        The task's problem (its ``outputs``: csv, npz, plots; its name titles the figure).
+    runs : list of ClosedLoopRun
+        The runs, on one time grid (the sample times; cut to the shortest).
+    out : Path
+        The directory to write ``STEM.csv`` / ``STEM.npz`` (each run's torque, tip deflection and hub angle) and
+        ``STEM.png`` (|tip| and the torque of each run) into.
+    stem : str
+        The files' name.
+    title : str
+        The figure's title after the problem's name.
+    """
     n = min(r.t.size for r in runs)
     cols = {"t_s": runs[0].t[:n]}
     for r in runs:
@@ -181,9 +197,9 @@ def _save_runs(problem: Problem, runs: list[Any], out: Path) -> None:
         cols[f"{r.configuration}_hub_angle_rad"] = r.hub_angle[:n]
     if problem.outputs["csv"]:
         data = np.column_stack(list(cols.values()))
-        np.savetxt(out / "closed_loop.csv", data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+        np.savetxt(out / f"{stem}.csv", data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
     if problem.outputs["npz"]:
-        np.savez(out / "closed_loop.npz", **cols)
+        np.savez(out / f"{stem}.npz", **cols)
     if problem.outputs["plots"]:
         import matplotlib
         matplotlib.use("Agg")
@@ -192,10 +208,10 @@ def _save_runs(problem: Problem, runs: list[Any], out: Path) -> None:
         for r in runs:
             axes[0].semilogy(r.t[:n], np.maximum(np.abs(r.tip_deflection[:n]), 1e-12), lw=0.8, label=r.configuration)
             axes[1].plot(r.t[:n], r.torque[:n], lw=0.8, label=r.configuration)
-        axes[0].set(ylabel="|tip deflection| [m]", title=f"{problem.name}: closed loop on the true plant")
+        axes[0].set(ylabel="|tip deflection| [m]", title=f"{problem.name}: {title}")
         axes[1].set(xlabel="time t [s]", ylabel="motor torque [N m]")
         for ax in axes:
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=8)
-        fig.savefig(out / "closed_loop.png", dpi=110)
+        fig.savefig(out / f"{stem}.png", dpi=110)
         plt.close(fig)

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..model import ArmModel
 from ..problems import Problem
+from .closed_loop import save_runs
 from .common import header as _header
 
 __all__ = ["run_mpc"]
@@ -87,35 +88,5 @@ def run_mpc(problem: Problem, out: Path, *, progress: bool = False) -> dict[str,
                         "hub_speed_rad_s": float(np.abs(run.x[speed]).max())},
         "controller": stats,
     }
-    _save(problem, [ff_run, run], out)
+    save_runs(problem, [ff_run, run], out, stem="mpc", title="model predictive control on the true plant")
     return summary
-
-
-def _save(problem: Problem, runs: list[Any], out: Path) -> None:
-    """mpc.csv / .npz (one time grid: the sample times) and mpc.png."""
-    n = min(r.t.size for r in runs)
-    cols = {"t_s": runs[0].t[:n]}
-    for r in runs:
-        cols[f"{r.configuration}_torque_Nm"] = r.torque[:n]
-        cols[f"{r.configuration}_tip_m"] = r.tip_deflection[:n]
-        cols[f"{r.configuration}_hub_angle_rad"] = r.hub_angle[:n]
-    if problem.outputs["csv"]:
-        np.savetxt(out / "mpc.csv", np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.10g")
-    if problem.outputs["npz"]:
-        np.savez(out / "mpc.npz", **cols)
-    if problem.outputs["plots"]:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, axes = plt.subplots(2, 1, figsize=(8.5, 6.0), sharex=True, constrained_layout=True)
-        for r in runs:
-            axes[0].semilogy(r.t[:n], np.maximum(np.abs(r.tip_deflection[:n]), 1e-12), lw=0.8, label=r.configuration)
-            axes[1].plot(r.t[:n], r.torque[:n], lw=0.8, label=r.configuration)
-        axes[0].set(ylabel="|tip deflection| [m]", title=f"{problem.name}: model predictive control on the true plant")
-        axes[1].set(xlabel="time t [s]", ylabel="motor torque [N m]")
-        for ax in axes:
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=8)
-        fig.savefig(out / "mpc.png", dpi=110)
-        plt.close(fig)
