@@ -8,6 +8,8 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
 - collocation on a mesh that resolves the design modes, ``Collocation(max(60, resolving_intervals(problem)), 5)``
   (omega h <= 8 for the arm's highest free-hub mode) with the compliant base in the NLP (N <= 5; with
   ``--all`` also N = 8);
+- with ``--fatrop``, the same resolving mesh solved by fatrop instead of IPOPT (``SolverOptions(solver="fatrop")``,
+  the NLP stage by stage, armocp.ocp.collocation.fatrop), N <= 5;
 - single shooting, the default method;
 - rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
   jerk scaled by the same magnitudes armocp's NLP uses (the warm start's peaks, T_n), the same objective,
@@ -23,7 +25,7 @@ Newton) iterations, status, residual tip amplitude on the design model and on N 
 largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]. Prints, asserts nothing.
 
     python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--cases unconstrained,tip] [--all]
-                                           [--no-rockit]
+                                           [--no-rockit] [--fatrop]
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ import time
 import numpy as np
 
 import armocp
-from armocp.ocp import Collocation, RestToRest, SingleShooting, resolving_intervals, solve_rest_to_rest, verify
+from armocp.ocp import Collocation, RestToRest, SingleShooting, SolverOptions, resolving_intervals, solve_rest_to_rest, verify
 
 ANGLE, DURATION, TIP = math.radians(22.5), 5.0, 0.01
 
@@ -53,7 +55,7 @@ def _peak_tip(ver):
     return 1e3 * float(np.abs(tr.tip_deflection[tr.t <= DURATION]).max())
 
 
-def _armocp(n, constrained, method, runs, base="auto"):
+def _armocp(n, constrained, method, runs, base="auto", solver="ipopt"):
     p = armocp.ArmParameters.paper()
     out = []
     for _ in range(runs):
@@ -61,7 +63,7 @@ def _armocp(n, constrained, method, runs, base="auto"):
         model = armocp.ArmModel(p, tuple(range(1, n + 1)))
         pr = _problem(model, constrained)
         m = method(pr)
-        kw = {"base": base} if isinstance(m, Collocation) else {}
+        kw = {"base": base, "options": SolverOptions(solver=solver)} if isinstance(m, Collocation) else {}
         r = solve_rest_to_rest(pr, m, **kw)
         out.append((time.perf_counter() - t0, time.process_time() - c0, r, m))
     t, c = statistics.median(x[0] for x in out), statistics.median(x[1] for x in out)
@@ -156,6 +158,7 @@ def main() -> None:
     ap.add_argument("--modes", default="1,3,5,8")
     ap.add_argument("--all", action="store_true", help="also the resolving mesh on 8 modes")
     ap.add_argument("--no-rockit", action="store_true")
+    ap.add_argument("--fatrop", action="store_true", help="also the resolving mesh solved by fatrop (N <= 5)")
     ap.add_argument("--cases", default="unconstrained,tip", help="unconstrained, tip (|tip| <= 10 mm) or both")
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(",")]
@@ -186,6 +189,12 @@ def main() -> None:
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
                                   args.runs, base="flexible")
                 _row(f"collocation {m.intervals} x Radau-5, flexible", n, t, r.stats["iterations"], str(r.status),
+                     r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
+                     _peak_tip(r.verification))
+            if args.fatrop and n <= 5:
+                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
+                                  args.runs, base="flexible", solver="fatrop")
+                _row(f"collocation {m.intervals} x Radau-5, fatrop", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                      _peak_tip(r.verification))
             t, r, m = _armocp(n, constrained, lambda pr: SingleShooting(), args.runs)

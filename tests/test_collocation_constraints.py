@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
-from armocp.ocp import Collocation, RestToRest, SingleShooting, Status, solve_rest_to_rest
+from armocp.errors import InvalidArgument
+from armocp.ocp import Collocation, RestToRest, SingleShooting, SolverOptions, Status, solve_rest_to_rest
 
 ANGLE = math.radians(22.5)
 
@@ -102,3 +103,30 @@ def test_the_motor_energy_objective_lowers_the_energy_delivered(rigid1):
     assert e_min < 0.99 * e_jerk
     assert e_min >= held * (1 - 1e-3)
     assert energy.verification.residual_tip_amplitude < 1e-7
+
+
+def test_fatrop_and_ipopt_reach_the_same_optimum_with_an_active_tip_bound(rigid1):
+    """The same NLP handed to fatrop (stage by stage: armocp.ocp.collocation.fatrop) and to IPOPT, |tip| <= 10 mm
+    active: two interior-point solvers, one optimum (the torques within 1e-6 of the peak, the costs within 1e-6,
+    both measured at the solvers' tolerance 1e-9), and both verified within the bound."""
+    pr = RestToRest(rigid1, ANGLE, 5.0, constraints={"tip_deflection": 0.01})
+    ip = solve_rest_to_rest(pr, Collocation(60, 5), richer_modes=0)
+    fa = solve_rest_to_rest(pr, Collocation(60, 5), richer_modes=0, options=SolverOptions(solver="fatrop"))
+    assert ip.status == Status.SOLVED and fa.status == Status.SOLVED, (ip.message, fa.message)
+    t = np.linspace(0.0, 5.0, 2001)
+    peak = np.abs(ip.torque(t)).max()
+    assert np.abs(fa.torque(t) - ip.torque(t)).max() <= 1e-6 * peak
+    assert fa.cost == pytest.approx(ip.cost, rel=1e-6)          # measured 1.0e-7 (an active bound, tol 1e-9)
+    (chk,) = fa.verification.constraints
+    assert chk.satisfied and _peak(chk) >= 0.01 * (1 - 1e-4)
+
+
+def test_fatrop_refuses_a_free_final_time_and_an_unknown_solver_is_refused(rigid1):
+    """fatrop takes stage-wise variables only (a free t_f couples every interval): an error naming the option and
+    what is allowed, before anything is built; a solver name outside NLP_SOLVERS likewise."""
+    with pytest.raises(InvalidArgument, match="solver='fatrop'.*allowed: solver='ipopt'"):
+        solve_rest_to_rest(RestToRest(rigid1, ANGLE, 5.0, free_time=True, torque_bound=5.0,
+                                      objective={"effort": 1.0, "time": 1.0}), Collocation(20, 3),
+                           richer_modes=0, options=SolverOptions(solver="fatrop"))
+    with pytest.raises(InvalidArgument, match="solver='knitro'.*allowed"):
+        SolverOptions(solver="knitro")

@@ -10,10 +10,12 @@ from typing import Any
 from .. import _validate
 from ..errors import InvalidArgument
 
-__all__ = ["SolverOptions", "LINEAR_SOLVERS"]
+__all__ = ["SolverOptions", "LINEAR_SOLVERS", "NLP_SOLVERS"]
 
 #: linear solvers of IPOPT that CasADi's bundled build has
 LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma86", "ma97")
+#: the NLP solvers direct collocation can hand its NLP to (single shooting has its own Newton iterations)
+NLP_SOLVERS = ("ipopt", "fatrop")
 #: the shared libraries IPOPT loads the HSL solvers (ma27 ... ma97) from
 HSL_LIBRARIES = ("libhsl.so", "libcoinhsl.so")
 
@@ -54,6 +56,11 @@ class SolverOptions:
     verbose : bool
         Print the iteration log live: IPOPT's (collocation, multiple shooting), one line per Newton iteration
         on stderr (single shooting).
+    solver : {"ipopt", "fatrop"}
+        Direct collocation's NLP solver: IPOPT (sparse LDL^T of the whole KKT matrix, by ``linear_solver``) or
+        fatrop (CasADi's bundled structure-exploiting interior point: a Riccati recursion over the mesh
+        intervals; a fixed final time only, and no wall-time limit of its own, so ``max_time`` does not bound
+        it). Single shooting ignores it.
 
     Raises
     ------
@@ -71,6 +78,7 @@ class SolverOptions:
     max_time: float = 120.0
     linear_solver: str = "mumps"
     verbose: bool = False
+    solver: str = "ipopt"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tol", _validate.positive("tol", self.tol))
@@ -82,6 +90,7 @@ class SolverOptions:
                                   "which this machine's loader does not find; allowed: 'mumps' on this machine (or install "
                                   "HSL and put it on LD_LIBRARY_PATH)")
         _validate.flag("verbose", self.verbose)
+        _validate.choice("solver", self.solver, NLP_SOLVERS)
 
     def ipopt(self) -> dict[str, Any]:
         """The options dict for ``casadi.nlpsol(..., "ipopt", ...)``.
@@ -94,3 +103,13 @@ class SolverOptions:
                 "ipopt.mu_strategy": "adaptive", "ipopt.max_wall_time": IPOPT_TIME_SHARE * self.max_time,
                 "ipopt.max_cpu_time": 1e6, "ipopt.print_level": 5 if self.verbose else 0, "ipopt.sb": "yes",
                 "print_time": False, "ipopt.linear_solver": self.linear_solver, "ipopt.hessian_approximation": "exact"}
+
+    def fatrop(self) -> dict[str, Any]:
+        """The options dict for ``casadi.nlpsol(..., "fatrop", ...)`` (tolerance, iteration limit, verbosity).
+
+        Returns
+        -------
+        dict
+        """
+        return {"fatrop": {"tol": self.tol, "constr_viol_tol": self.tol, "max_iter": self.max_iter,
+                           "print_level": 5 if self.verbose else 0}, "print_time": False}

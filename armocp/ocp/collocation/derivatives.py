@@ -177,7 +177,8 @@ def _constraint_rows(model: ArmModel, f: ca.Function) -> tuple[ca.Function, ca.F
 
 def _structured_derivatives(sx: dict, mx: dict, *, N: int, nz: int, interval_cols: NDArray, interval_rows: NDArray,
                             points: list[PointRows], free: bool) -> dict[str, ca.Function]:
-    """IPOPT's derivative functions (jac_g, grad_f, hess_lag).
+    """IPOPT's derivative functions (jac_g, grad_f, hess_lag: its upper triangle) and hess_full (the whole
+    symmetric Hessian, for fatrop: :mod:`.fatrop`).
 
     Per interval k the variables are v_k (``interval_cols[k]``: their indices in z) and, for a free
     final time, t_f (through h = t_f / N); the interval's rows c_k (``interval_rows[i]``: where row i
@@ -236,4 +237,5 @@ def _structured_derivatives(sx: dict, mx: dict, *, N: int, nz: int, interval_col
     return {"jac_g": ca.Function("nlp_jac_g", [z, mx["P"]], [g, J], ["x", "p"], ["g", "jac_g_x"]),
             "grad_f": ca.Function("nlp_grad_f", [z, mx["P"]], [mx["cost"], grad], ["x", "p"], ["f", "grad_f_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [z, mx["P"], lam_f, lam_g], [ca.triu(H)],
-                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
+                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"]),
+            "hess_full": ca.Function("nlp_hess_full", [z, mx["P"], lam_f, lam_g], [H])}

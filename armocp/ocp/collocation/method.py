@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from ... import _validate
-from ...errors import ArmocpError, InvalidType
+from ...errors import ArmocpError, InvalidArgument, InvalidType
 from ...inputs import PiecewiseQuadraticTorque, TorqueInput
 from ...model import ArmModel
 from ...simulation import simulate
@@ -150,7 +150,11 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
              for m, x0 in zip(models, starts)]
     Tn = _torque_scale(problem.model, problem.rotation, tf0)
     ys, an, us, rs = _scales(problem, models, warms=warms, torque_scale=Tn, tf=tf0)
-    nlp, cached = _nlp_for(problem, models, method=method, opts={**options.ipopt(), **IPOPT_OPTIONS})
+    if options.solver == "fatrop" and problem.free_time:
+        raise InvalidArgument("options.solver='fatrop' with a free final time: fatrop takes a fixed final time; "
+                              "allowed: solver='ipopt'")
+    solver_opts = options.fatrop() if options.solver == "fatrop" else {**options.ipopt(), **IPOPT_OPTIONS}
+    nlp, cached = _nlp_for(problem, models, method=method, opts=solver_opts, solver_name=options.solver)
     lay = nlp.layout
     w = problem.objective
     e_ref = [_energy_1um(m) for m in problem.robust_models]

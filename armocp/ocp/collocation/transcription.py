@@ -17,6 +17,7 @@ from ...model import ArmModel
 from ..problem import Collocation, RestToRest
 from . import derivatives as _deriv
 from .derivatives import PointRows, _constraint_rows, _motion_rows, _structured_derivatives
+from .fatrop import stage_orders, stagewise_solver
 
 
 @functools.cache
@@ -100,7 +101,7 @@ def _structure(problem: RestToRest, method: Collocation, models: tuple[ArmModel,
 
 
 def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Collocation, opts: dict,
-               derivatives: str = "structured") -> _Nlp:
+               derivatives: str = "structured", solver_name: str = "ipopt") -> _Nlp:
     """Transcribe: the interval rows as one SX function mapped over the mesh, the point rows (equations of
     motion at the collocation points, path constraints at the mesh and collocation points) as one function
     of a point mapped over the points (:mod:`.derivatives`).
@@ -113,6 +114,9 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Col
     point's derivatives, mapped (see :func:`_structured_derivatives`); ``"casadi"`` lets nlpsol derive
     them from the mapped graph (the same numbers, slower to build and to evaluate; kept for the
     cross-check in the tests).
+
+    ``solver_name``: "ipopt" (``opts`` are nlpsol's options for IPOPT) or "fatrop" (the same NLP and derivatives
+    ordered stage by stage, :mod:`.fatrop`; ``opts`` are nlpsol's options for fatrop; a fixed final time only).
     """
     if derivatives not in ("structured", "casadi"):
         raise InvalidArgument(f"derivatives={derivatives!r}: allowed 'structured', 'casadi'")
@@ -264,25 +268,37 @@ def _build_nlp(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Col
         sx = dict(v=v, h=h, rows=ca.vertcat(*rows), quad=quad, ins=[v, h, *pars_int])
         mx = dict(z=z, P=P, g=g, cost=cost, interval_args=int_args, h_per_tfs=duration / N if free else None,
                   otf=int(offs["tf"]), rest=rest, rest_row0=rest_row0, cost_rest=cost_rest, cont=cont)
-        opts = {**opts, **_structured_derivatives(sx, mx, N=N, nz=nz, interval_cols=ic,
-                                                  interval_rows=(base_rows, stride_rows), points=points, free=free),
-                "calc_lam_p": False}
-    solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
+        derivs = _structured_derivatives(sx, mx, N=N, nz=nz, interval_cols=ic, interval_rows=(base_rows, stride_rows),
+                                         points=points, free=free)
+        hess_full = derivs.pop("hess_full")
+    if solver_name == "fatrop":                      # the same functions, stage by stage (see .fatrop)
+        if free or derivatives != "structured":
+            raise InvalidArgument("solver='fatrop' takes a fixed final time and the structured derivatives; "
+                                  "allowed for a free final time: solver='ipopt'")
+        orders = stage_orders(nz=nz, N=N, ny=ny, ys_offset=int(offs["Ys"]), interval_cols=ic,
+                              tail=list(range(int(offs["s"]), int(offs["s"]) + sizes["s"][1])),
+                              jac_sparsity=derivs["jac_g"].sparsity_out(1), gap_rows=cont_rows)
+        solver = stagewise_solver("rest_to_rest", nlp, {**derivs, "hess_full": hess_full}, nz=nz, orders=orders,
+                                  gap_rows=cont_rows, options=opts)
+    else:
+        if derivatives == "structured":
+            opts = {**opts, **derivs, "calc_lam_p": False}
+        solver = ca.nlpsol("rest_to_rest", "ipopt", nlp, opts)
     layout = dict(tau=tau, xo=xo, ao=ao, iT=iT, idT=idT, ny=ny, na=na, groups=groups, offsets=offs, order=order,
                   parameters=poff, paths=paths, ith_dot=ith_dot)
     return _Nlp(solver=solver, models=models, sizes=sizes, layout=layout, build_time=time.perf_counter() - t0,
                 n_variables=nz, n_constraints=int(g.shape[0]))
 
 
-def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Collocation, opts: dict
-             ) -> tuple[_Nlp, bool]:
-    """The cached NLP for this structure (built on the first request); True if it was cached."""
+def _nlp_for(problem: RestToRest, models: tuple[ArmModel, ...], *, method: Collocation, opts: dict,
+             solver_name: str = "ipopt") -> tuple[_Nlp, bool]:
+    """The cached NLP for this structure and solver (built on the first request); True if it was cached."""
     cache = problem.model.cached("ocp.nlp_cache", list)
-    key = (_structure(problem, method, models), tuple(sorted(opts.items())))
+    key = (_structure(problem, method, models), solver_name, repr(sorted(opts.items())))
     for entry_models, entry_key, nlp in cache:
         if entry_key == key and len(entry_models) == len(models) and all(a is b for a, b in zip(entry_models, models)):
             return nlp, True
-    nlp = _build_nlp(problem, models, method=method, opts=opts)
+    nlp = _build_nlp(problem, models, method=method, opts=opts, solver_name=solver_name)
     cache.append((models, key, nlp))             # the NLP holds the constraint functions: their ids stay theirs
     del cache[:-8]                                   # keep the last few meshes
     return nlp, False
