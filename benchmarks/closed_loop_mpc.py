@@ -12,8 +12,10 @@ Residual: ``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``; "FF/this": the feedf
 its damping ladder (``--damping``).
 
 Run: ``python benchmarks/closed_loop_mpc.py [--seeds 0,1,2,3,4] [--rows ff,pd,lqg,adaptive,collocated,mpc]
-[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005]`` (each plant run takes 15-40 s on a 2-core
-machine; the wall time of each row is printed).
+[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005] [--ideas all|none|NAME,...]`` (each plant run
+takes 15-40 s on a 2-core machine; the wall time of each row is printed). ``--ideas`` prints, on seed 0, each design
+idea's residual and its Kalman filter's error on the tip deflection's error (rms of estimate minus truth, the estimate
+mapped by the design model's tip row) beside the true tip error's rms, over 0-5 s, 5-6 s and 6-8 s.
 """
 
 from __future__ import annotations
@@ -31,9 +33,33 @@ from armocp.closed_loop.mpc import design_mpc
 from armocp.ocp import RestToRest, solve_rest_to_rest
 
 ANGLE, DURATION, BOUND, TS, T_FINAL = math.radians(22.5), 5.0, 10.0, 0.005, 8.0
-#: the MPC of the table: the bound on |T|, the cost's weights (design_mpc's defaults, DAMPING_FIRST's) and a design
-#: model with 2 % modal damping (the filter's model: the arm's damping is not known to it)
-MPC_OPTIONS = dict(torque_bound=BOUND, design_damping=0.02)
+#: the MPC of the table (problems/mpc.toml's): the bound on |T|; a Kalman filter whose process noise per state
+#: (1e-6) is of the order of the modal coordinates' own steps, not 1e-2 (design_mpc's default, where the filter sits in
+#: its high-gain limit: its poles at the model's zeros, a real pole at z = 0.995, whatever its noise levels) and an
+#: input-disturbance torque (offset-free); after the manoeuvre's end the cost on the tip and its rate only (the hub
+#: angle's Bryson value 10 rad: a correction of the angle after the end is itself a torque, and 1e-3 N m holds the tip
+#: 4 um off); the filter's model with 0.5 % modal damping
+MPC_OPTIONS = dict(torque_bound=BOUND, state_noise=1e-6, disturbance_noise=1e-2, angle_error=10.0, tip_rate_error=0.05,
+                   design_damping=0.005)
+#: the design of the previous table (design_mpc's defaults but a 2 % damped filter model), for the --ideas rows
+PREVIOUS_OPTIONS = dict(torque_bound=BOUND, design_damping=0.02)
+#: what each idea was measured as (--ideas): name -> (design_mpc's keywords, the loop's noise_std or None: noise off)
+IDEAS = {
+    "previous table": (PREVIOUS_OPTIONS, {}),
+    "+ filter noise 1e-6": ({**PREVIOUS_OPTIONS, "state_noise": 1e-6}, {}),
+    "+ offset-free (d 1e-2)": ({**PREVIOUS_OPTIONS, "state_noise": 1e-6, "disturbance_noise": 1e-2}, {}),
+    "+ no angle cost after": ({**PREVIOUS_OPTIONS, "state_noise": 1e-6, "disturbance_noise": 1e-2, "angle_error": 10.0},
+                              {}),
+    "this table's MPC": (MPC_OPTIONS, {}),
+    "+ track angle moving": ({**MPC_OPTIONS, "moving_angle_error": 2e-3, "moving_tip_error": 5e-3}, {}),
+    "+ torque rate cost 20": ({**MPC_OPTIONS, "torque_rate_weight": 20.0}, {}),
+    "+ torque weight 0.05": ({**MPC_OPTIONS, "torque_weight": 0.05}, {}),
+    "+ filter noise 3e-7": ({**MPC_OPTIONS, "state_noise": 3e-7, "disturbance_noise": 3e-3}, {}),
+    "+ filter noise 1e-7": ({**MPC_OPTIONS, "state_noise": 1e-7}, {}),
+    "this MPC, no noise": (MPC_OPTIONS, None),
+    "this MPC, gauge 1e-4": (MPC_OPTIONS, {"root_moment": 1e-4}),
+    "this MPC, encoder 1e-7": (MPC_OPTIONS, {"hub_angle": 1e-7}),
+}
 
 
 def _plants(design_params: armocp.ArmParameters, zeta: float) -> armocp.ArmModel:
@@ -47,11 +73,16 @@ def main() -> None:
     ap.add_argument("--rows", default="ff,pd,lqg,adaptive,collocated,mpc")
     ap.add_argument("--solvers", default="qpoases,osqp,daqp,qrqp")
     ap.add_argument("--damping", default="0,0.001,0.002,0.005")
+    ap.add_argument("--ideas", default="all")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",") if s]
     rows = [r for r in args.rows.split(",") if r]
     solvers = [s for s in args.solvers.split(",") if s]
     damping = [float(z) for z in args.damping.split(",") if z]
+    ideas = list(IDEAS) if args.ideas == "all" else [i for i in args.ideas.split(",") if i and i != "none"]
+    unknown = [i for i in ideas if i not in IDEAS]
+    if unknown:
+        ap.error(f"--ideas names {unknown}; allowed: all, none or names from {list(IDEAS)}")
 
     p = armocp.ArmParameters.paper().replace(tip_mass=1.20375)
     design = armocp.ArmModel(p, (1, 2, 3, 4, 5))
@@ -147,7 +178,7 @@ def main() -> None:
         print("\nThe MPC's loop after the manoeuvre's end with no bound active (controller_system), closed on the "
               "linearisation of the plant with modes 1-13 (base residualised): largest |z| and where it is")
         print(f"{'damping':>8s} {'max |z|':>10s} {'at [rad/s]':>10s} {'growth [1/s]':>12s}")
-        for zeta in sorted({*damping, 1e-5}):
+        for zeta in sorted({*damping, 1e-5, 3e-5, 1e-4, 3e-4}):
             pz = armocp.ArmModel(_plants(p, zeta).params, tuple(range(1, 14)))
             d = control.c2d(cl.design_linear_model(pz), TS, "zoh")
             rows = [("tip_deflection", "hub_angle", "root_moment").index(s) for s in K.input_labels]
@@ -173,6 +204,27 @@ def main() -> None:
             mean = run.tip_deflection[run.t >= 7.0].mean()        # the quasi-static part: the hub still moving
             print(f"{zeta:8.4f} {m.residual_tip:12.3e} {ffz.residual_tip:12.3e} {ffz.residual_tip / m.residual_tip:8.1f} "
                   f"{late:16.3e} {late / mid:8.2f} {mean:14.3e}", flush=True)
+
+    if ideas:
+        print(f"\nDesign ideas on the plant, seed {seeds[0]}: residual, and the Kalman filter's error on the tip error "
+              "(rms of estimate - truth) beside the true tip error's rms [m]")
+        print(f"{'idea':24s} {'residual [m]':>12s} {'FF/this':>8s} {'angle err':>10s} {'est 0-5 s':>10s} {'true 0-5':>9s} "
+              f"{'est 5-6 s':>10s} {'true 5-6':>9s} {'est 6-8 s':>10s} {'true 6-8':>9s} {'load':>5s}")
+        for name in ideas:
+            kw, noise = IDEAS[name]
+            c = design_mpc(design, **kw) if not noise else design_mpc(design, noise_std=noise, **kw)
+            run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=c, torque_bound=BOUND, seed=seeds[0],
+                                          reference=reference, noise=noise is not None)
+            m = cl.closed_loop_metrics(run, DURATION, ANGLE)
+            c_tip = np.asarray(cl.design_linear_model(design, damping_ratio=kw.get("design_damping")).C)[0]
+            true = run.tip_deflection - reference.tip_deflection[:run.t.size]
+            est = c_tip @ run.estimate[:c_tip.size]
+            cells = []
+            for a, b in ((0.0, 5.0), (5.0, 6.0), (6.0, 8.0 + TS)):
+                s = (run.t >= a) & (run.t < b)
+                cells.append(f"{np.sqrt(np.mean((est - true)[s] ** 2)):10.2e} {np.sqrt(np.mean(true[s] ** 2)):9.2e}")
+            print(f"{name:24s} {m.residual_tip:12.3e} {ff.residual_tip / m.residual_tip:8.1f} "
+                  f"{m.final_angle_error:10.2e} {' '.join(cells)} {os.getloadavg()[0]:5.2f}", flush=True)
 
 
 if __name__ == "__main__":

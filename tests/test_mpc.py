@@ -107,6 +107,36 @@ def test_the_unconstrained_controller_system_is_what_command_does(model1):
     np.testing.assert_allclose(linear, torques, rtol=0, atol=1e-9 * np.abs(torques).max())
 
 
+def _linear_run_with_a_constant_torque_disturbance(model, d, **kwargs):
+    """The MPC on its own zero-order-hold model (no noise) from rest, a constant torque d [N m] added to its command at
+    the hub, after the manoeuvre's end (no feedforward): the hub angles phi_k [rad] and the last command [N m]."""
+    import types
+    c = design_mpc(model, angle_error=3e-4, blocks=(1,) * 4 + (25,) * 4, **kwargs)
+    n = 1000
+    ref = types.SimpleNamespace(state_names=("theta", "q1", "theta_dot", "q1_dot"), x=np.zeros((4, n)),
+                                tip_deflection=np.zeros(n), measurements={s: np.zeros(n) for s in c.sensors})
+    c.reset(np.arange(n) * c.sample_time, np.zeros(n), ref, math.inf)
+    x, phi = np.zeros(c.A_d.shape[0]), []
+    for k in range(n):
+        torque = c.command(k, dict(zip(c.sensors, c.C @ x)))
+        c.applied(k, torque)
+        x = c.A_d @ x + c.B_d * (torque + d)
+        phi.append(x[c.state_names.index("phi")])
+    return np.array(phi), torque
+
+
+def test_the_disturbance_state_makes_it_offset_free(model1):
+    # a constant torque the model does not have: without the disturbance state the loop settles with the hub off its
+    # target (the angle weight's gain balances d); with it the filter estimates d, the plan cancels it, the hub
+    # returns to the target and the command to -d
+    d = 0.2
+    standing, _ = _linear_run_with_a_constant_torque_disturbance(model1, d)
+    phi, torque = _linear_run_with_a_constant_torque_disturbance(model1, d, disturbance_noise=0.1)
+    assert abs(standing[-100:].mean()) > 1e-3 and np.ptp(standing[-100:]) < 0.1 * abs(standing[-100:].mean())
+    assert np.abs(phi[-100:]).max() < 0.02 * abs(standing[-100:].mean())
+    assert abs(torque + d) < 0.05 * d
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"solver": "gurobi"}, "solver='gurobi'"),
     ({"blocks": []}, "blocks=\\[\\]"),
