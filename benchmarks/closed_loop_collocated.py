@@ -8,7 +8,8 @@ Two tables:
     mode the largest pole grew from, for the collocated loop and the LQR/Kalman loops of problems/closed_loop.toml
     (DAMPING_FIRST on modes 1-3) and problems/closed_loop_adaptive.toml (default weights on modes 1-5 with the
     payload); the nominal and EI rows use the designs on Table 1, the payload rows those with the payload; and the
-    same with a modal damping ratio of 1e-5 and 1e-4 on every mode;
+    same with a modal damping ratio of 1e-5 and 1e-4 on every mode; and the collocated loop on the undamped corners
+    payload 0 and 2 m_b by EI x 0.8 and 1.2;
 (b) the residual one second after the manoeuvre (``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``) on the plants of
     problems/closed_loop.toml and problems/closed_loop_adaptive.toml, their feedforward, |T| bound and sensors,
     noise seeds 0-4 (``compare_closed_loop``: FF alone, PD alone, FF + LQR/Kalman, FF + collocated), and FF alone
@@ -37,6 +38,7 @@ from armocp.problems import find_problem, load_problem
 TS = 0.005
 P = armocp.ArmParameters.paper()
 PAYLOAD = 1.20375
+MASS = P.mass_per_length * P.length          # m_b [kg]
 
 
 def stability_table() -> None:
@@ -66,6 +68,14 @@ def stability_table() -> None:
             print(f"{pname:32s}{zeta:9.0e}" + "".join(f"{s:>30s}" for s in cells))
     print("    (! : unstable, |z| >= 1 - 1e-9; nominal/EI rows: designs on Table 1, payload rows: on the payload design;")
     print("     the LQR/Kalman columns are the designs of closed_loop.toml and closed_loop_adaptive.toml)")
+    print("    the corners, undamped, modes 1-13, collocated loop designed on Table 1 (modes 1-3):")
+    c = loops["nominal"]["collocated"]
+    for payload in (0.0, 2.0):
+        for ei in (0.8, 1.2):
+            plant = armocp.ArmModel(P.with_rigidity_error(ei).replace(tip_mass=payload * MASS), tuple(range(1, 14)))
+            a = loop_analysis(c, plant)
+            print(f"    payload {payload:g} m_b, EI x {ei:g}: {a.largest_pole_magnitude:.7f} "
+                  f"({a.largest_pole_open_loop_frequency:.0f}){'' if a.stable else ' !'}")
 
 
 def residual_table(seeds: list[int]) -> None:

@@ -6,6 +6,7 @@ import math
 import pytest
 from conftest import check_bundled_run
 
+from armocp.closed_loop import COLLOCATED_DEFAULTS
 from armocp.problems import ProblemError, find_problem, load_problem, parse_problem
 
 BASE = {"problem": {"task": "closed_loop"}, "model": {"modes": [1]}, "ocp": {"angle_deg": 22.5, "duration": 5.0}}
@@ -90,7 +91,7 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
     assert row["closed_loop.residual_tip_m.collocated"] == case["rows"][3]["residual_tip"]
     assert row["closed_loop.collocated.improvement"] == pytest.approx(case["collocated"]["improvement"])
     assert case["collocated"]["improvement"] == pytest.approx(case["rows"][0]["residual_tip"] / case["rows"][3]["residual_tip"])
-    assert case["collocated"]["strain_gain"] == 0.7 and case["collocated"]["rate_delay"] == 1
+    assert case["collocated"]["strain_gain"] == COLLOCATED_DEFAULTS["strain_gain"] and case["collocated"]["rate_delay"] == 1
 
 
 def test_a_sweep_counts_a_case_whose_loop_is_unstable_and_says_why(tmp_path):

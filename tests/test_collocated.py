@@ -89,9 +89,27 @@ def test_the_default_loop_is_stable_on_the_undamped_softer_arm_with_thirteen_mod
     assert not armocp.closed_loop.loop_analysis(design_tracking_controller(design), plant).stable
 
 
+def test_two_modes_aliased_onto_one_sampled_frequency_stay_inside_the_unit_circle_with_a_weak_hub_loop():
+    """The payload arm with modes 1-13 has arm mode 2 and the 1305 rad/s mode within 2 rad/s of each other at the
+    5 ms sample (the plant's own eigenvalues). With the default weak hub loop every arm mode's first-order shift has the
+    root-moment term's phase and both poles stay inside the unit circle; with hub gains comparable to the moment
+    term (k_p = 3, k_d = 6, k_s = 0.7, b = 0.75) the two shifts differ in phase and the pair grows."""
+    design = armocp.ArmModel(P.replace(tip_mass=1.20375), (1, 2, 3, 4, 5))
+    plant = armocp.ArmModel(design.params, tuple(range(1, 14)))
+    Ts = 0.005
+    s = np.linalg.eigvals(_linear(plant)[0])
+    sampled = np.sort(np.abs(np.angle(np.exp(s[s.imag > 1.0] * Ts))) / Ts)
+    assert np.diff(sampled).min() < 2.0
+    assert collocated_controller(design).analysis(plant).stable
+    strong = collocated_controller(design, hub_gain=3.0, rate_gain=6.0, strain_gain=0.7, strain_filter=0.75)
+    a = strong.analysis(plant)
+    assert not a.stable and abs(a.largest_pole_open_loop_frequency - 1305.0) < 5.0
+
+
 def test_the_loop_damps_a_disturbed_two_mode_arm():
-    """A torque pulse on the undamped two-mode arm, no feedforward: from two seconds after the pulse on, the loop leaves
-    at least 10 x less tip deflection than the open loop (whose tip keeps oscillating) and the hub within 0.02 rad."""
+    """A torque pulse of impulse I on the undamped two-mode arm, no feedforward: from two seconds after the pulse on, the
+    loop leaves at least 10 x less tip deflection than the open loop (whose tip keeps oscillating); the weak hub loop
+    lets the hub drift, but no further than the rate term's momentum balance allows, I / k_d."""
     model = armocp.ArmModel(P, (1, 2))
     ctrl = collocated_controller(model)
     pulse = torque_pulse(2.0, 0.1, 0.1)
@@ -101,7 +119,7 @@ def test_the_loop_damps_a_disturbed_two_mode_arm():
     assert loop.configuration == "collocated" and loop.success
     window = loop.t >= 2.2
     assert np.abs(loop.tip_deflection[window]).max() * 10 <= np.abs(free.tip_deflection[window]).max()
-    assert np.abs(loop.hub_angle).max() < 0.02
+    assert np.abs(loop.hub_angle).max() < 2.0 * 0.1 / ctrl.rate_gain
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [

@@ -32,10 +32,20 @@ at every sampled frequency, proportional to omega_i^2: the high modes and their 
 The difference's extra sample of delay (d = 1) moves the hub term's good band onto the compliant base's tangential
 mode aliased near 513 rad/s, which the root moment reads with the wrong sign.
 
-What is left (docs/guide/closed_loop.md, "Collocated feedback"): on the undamped plant with modes 1-13 two pairs of
-modes fall onto one sampled frequency (an aliased mode 10 next to mode 2 or 3, and the base next to the
-aliased mode 12), and one torque cannot damp both of a pair: the loop is within 2e-6 of |z| = 1 there, stable from
-0.001 % modal damping on. :meth:`CollocatedController.analysis` gives the poles on any plant.
+Why the hub gains are small. The hub term's damping band depends on the sampled frequency only, the root-moment
+term's on the mode too (through rho_i omega_i^2), so with hub gains comparable to the moment term two modes aliased
+onto one sampled frequency (arm mode 3 and mode 13 at 5 ms on Table 1) get first-order shifts of different phase, and
+one torque cannot move both inwards: the pair grows. With k_p and k_d small, every arm mode's shift has the moment
+term's phase, whatever the mode, and such pairs stay inside the unit circle. The small position gain is also what
+keeps the loop from doing harm where the design model is wrong: a hub loop that pulls the arm onto the nominal
+reference (k_p = 3 N m/rad) corrects the angle the feedforward misses on a heavier arm slowly, after the manoeuvre,
+and the hub's acceleration bends the arm quasi-statically in the residual's window (docs/guide/closed_loop.md,
+"Collocated feedback").
+
+What is left: on the undamped plant with modes 1-13 the compliant base's tangential mode, which the hub hardly moves
+and which the strain gauge reads with the sign opposite to an arm mode's on some plants (nominal Table 1; payload 2
+m_b with EI x 1.2), is pumped by the moment term: the loop is within 2e-6 of |z| = 1 there.
+:meth:`CollocatedController.analysis` gives the poles on any plant.
 """
 
 from __future__ import annotations
@@ -56,13 +66,13 @@ from .sampled import SampledController
 
 __all__ = ["CollocatedController", "collocated_controller", "COLLOCATED_DEFAULTS"]
 
-#: The default gains of :func:`collocated_controller`, at 5 ms on Table 1: picked from a grid over k_p, k_d and k_s
-#: (d = 1, b = 0.75) by the largest closed-loop |z| on the undamped arm with modes 1-13 (nominal, EI x 0.8, a tip
-#: payload of 0.1 m_b, and 1.5 x that with EI x 0.8) and the residual on problems/closed_loop.toml's plant; a larger
-#: k_s damps the first mode more but leaves a slow mode in which the arm stays bent (docs/guide/closed_loop.md,
-#: "Collocated feedback"; ``python benchmarks/closed_loop_collocated.py`` prints both figures for these gains).
-COLLOCATED_DEFAULTS: Mapping[str, float] = {"hub_gain": 3.0, "rate_gain": 6.0, "rate_delay": 1, "strain_gain": 0.7,
-                                            "strain_filter": 0.75}
+#: The default gains of :func:`collocated_controller`, at 5 ms: a weak hub loop (k_p, k_d) that holds the rigid body
+#: and a root-moment term (k_s, b) that damps the arm. Picked on Table 1 and its payload and EI variants from the
+#: largest closed-loop |z| on the undamped arm with modes 1-13 and the residual on the plants of
+#: problems/closed_loop.toml and problems/closed_loop_adaptive.toml (``python benchmarks/closed_loop_collocated.py``
+#: prints both for these gains); why the hub gains are small: :mod:`armocp.closed_loop.collocated`.
+COLLOCATED_DEFAULTS: Mapping[str, float] = {"hub_gain": 0.1, "rate_gain": 1.0, "rate_delay": 1, "strain_gain": 0.85,
+                                            "strain_filter": 0.9}
 
 
 class CollocatedController(SampledController):
@@ -286,7 +296,7 @@ def collocated_controller(model: ArmModel, *, sample_time: float = 0.005, noise_
         The design model: its nominal run is the loop's reference, and its linearisation gives
         ``first_mode_damping``.
     sample_time : float
-        T_s [s], > 0 (the defaults are tuned at 0.005 s).
+        T_s [s], > 0 (the defaults are picked at 0.005 s; at another sample time check them with ``analysis``).
     noise_std : mapping, optional
         ``hub_angle`` [rad] and ``root_moment`` [N m] noise standard deviations (default those of
         :data:`~armocp.closed_loop.SENSORS`).
