@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from . import _validate
@@ -273,6 +275,106 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
                  restarts_at=[float(b) for b in run.restarts], equations=model.symbolic.__name__,
                  compiled=run.compiled)
     return _trajectory(model, torque, grid, np.hstack([x0[:, None], xs]), np.r_[0.0, work], t_eval, stats)
+
+
+#: the coast of :func:`simulate_coasting` is propagated by the linearised arm where the nonlinear part of the
+#: right-hand side along it is at most this fraction of the linear part. Measured against CVODES at rtol 1e-12 over
+#: the coast, the paper's arm after the paper's torque: the largest tip error 0.3-0.9 x this fraction x the residual
+#: (3 modes 2.6e-6, 4.2e-10 m of 540 um; 5 and 7 modes 5e-6, 4.4e-10 m of 532 um; one mode 1.2e-5, 1.3e-8 m of
+#: 1.49 mm, which is integrated); tests/test_simulate.py
+COAST_REMAINDER = 1e-5
+
+
+def simulate_coasting(model: ArmModel, torque: object, t_end: float, t_eval: ArrayLike, *, rtol: float, atol: float,
+                      x0: ArrayLike | None = None) -> Trajectory:
+    """:func:`simulate` to ``t_eval[-1]``, the coast after ``t_end`` (the torque zero there) by the linearised arm.
+
+    The manoeuvre, up to ``t_end``, is integrated as :func:`simulate` integrates it. After it the torque is zero and
+    the arm vibrates freely about rest at its hub angle with the amplitudes the manoeuvre left: the linearisation at
+    that rest (:meth:`ArmModel.linear_matrices` at the end's hub angle) propagates the state exactly (a matrix
+    exponential of the output step), its error of the order of the amplitude over the arm's length. Where that does
+    not hold (the torque not zero on the coast, a damped arm, the nonlinear part of the right-hand side above
+    :data:`COAST_REMAINDER` of the linear part at the coast's samples checked, the coast's output times not uniform)
+    the coast is integrated too: the same trajectory as ``simulate(model, torque, t_eval[-1], t_eval=t_eval, ...)``.
+
+    Parameters
+    ----------
+    model : ArmModel
+    torque : TorqueInput, callable T(t) [N m], or a number
+    t_end : float
+        End of the manoeuvre [s].
+    t_eval : array, shape (n,)
+        Output times [s], from 0, increasing, to the end of the coast.
+    rtol, atol : float
+        The integrator's tolerances (the manoeuvre's).
+    x0 : array, shape (n_states,), optional
+        The state at t = 0 (default: at rest).
+
+    Returns
+    -------
+    Trajectory
+        Its ``stats`` as :func:`simulate`'s for the manoeuvre, and ``coast``: "linear" or "integrated", with
+        ``coast_remainder`` (the largest nonlinear part found, relative) where it was measured.
+    """
+    torque = as_torque(torque)
+    t_eval = np.asarray(t_eval, dtype=float).ravel()
+    t_final = float(t_eval[-1])
+    coast_t = t_eval[t_eval > t_end]
+    whole = functools.partial(simulate, model, torque, t_final, t_eval=t_eval, rtol=rtol, atol=atol, x0=x0)
+    if coast_t.size < 3 or model.params.damping_ratio > 0.0 or not 0.0 < t_end < t_final:
+        return _integrated(whole())
+    steps = np.diff(coast_t)
+    step = (coast_t[-1] - coast_t[0]) / (coast_t.size - 1)
+    mid = 0.5 * (coast_t[1:] + coast_t[:-1])
+    if (np.abs(steps - step).max() > 1e-9 * step or np.any(np.asarray(torque(coast_t), dtype=float) != 0.0)
+            or np.any(np.asarray(torque(mid), dtype=float) != 0.0)):
+        return _integrated(whole())
+    head = np.union1d(t_eval[t_eval <= t_end], [t_end])
+    man = simulate(model, torque, t_end, t_eval=head, rtol=rtol, atol=atol, x0=x0)
+    X, remainder = _linear_coast(model, man.x[:, -1], coast_t - t_end, step)
+    if X is None:
+        out = _integrated(whole())
+        out.stats["coast_remainder"] = remainder
+        return out
+    grid = np.r_[man.t, coast_t]
+    xs = np.hstack([man.x, X])
+    work = np.r_[man.work, np.full(coast_t.size, man.work[-1])]         # undamped, no torque: no work
+    stats = {**man.stats, "coast": "linear", "coast_remainder": remainder}
+    return _trajectory(model, torque, grid, xs, work, t_eval, stats)
+
+
+def _integrated(traj: Trajectory) -> Trajectory:
+    traj.stats["coast"] = "integrated"
+    return traj
+
+
+def _linear_coast(model: ArmModel, x_end: NDArray[np.float64], tau: NDArray[np.float64],
+                  step: float) -> tuple[NDArray[np.float64] | None, float]:
+    """The free, undamped arm's states at times ``tau`` (> 0, uniform by ``step`` from tau[0]) after the state
+    ``x_end``, by its linearisation about rest at x_end's hub angle, and the nonlinear part of the right-hand side
+    along them relative to the linear part (at most 11 samples); None for the states where that exceeds
+    :data:`COAST_REMAINDER`."""
+    n = model.n_dof
+    x_eq = np.zeros(model.n_states)
+    x_eq[model.i_theta] = x_end[model.i_theta]
+    M, D, K = model.linear_matrices(x_eq)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:] = -np.linalg.solve(M, np.hstack([K, D]))
+    E = scipy.linalg.expm(A * step)
+    X = np.empty((2 * n, tau.size))
+    X[:, 0] = scipy.linalg.expm(A * tau[0]) @ (x_end - x_eq)
+    for k in range(1, tau.size):
+        X[:, k] = E @ X[:, k - 1]
+    probe = np.unique(np.r_[np.linspace(0, tau.size - 1, 11).astype(int)])
+    samples = np.column_stack([x_end - x_eq, X[:, probe]])
+    f = np.array(model.ode.map(samples.shape[1])(samples + x_eq[:, None], np.zeros((1, samples.shape[1]))))
+    linear = A @ samples
+    scale = float(np.abs(linear).max())
+    remainder = float(np.abs(f - linear).max()) / scale if scale > 0 else 0.0
+    if not np.isfinite(remainder) or remainder > COAST_REMAINDER:
+        return None, remainder
+    return X + x_eq[:, None], remainder
 
 
 _SUMMED = ("nsteps", "nfevals", "nlinsetups", "netfails", "nniters", "nncfails", "n_call_jacF",

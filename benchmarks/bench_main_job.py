@@ -44,10 +44,10 @@ PHASES = {
     "model, design modes": "ArmModel(...) on the problem's modes",
     "model, richer": "ArmModel(...) on the richer verification's modes",
     "solve": "solve_rest_to_rest's own time (the shooting and its simulations)",
-    "verification, design model": "verify(): one simulation to manoeuvre + coast",
+    "verification, design model": "verify(): one simulation of the manoeuvre, the coast by the linearised arm",
     "verification, richer model": "verify_richer(): one simulation on the richer model",
     "baselines: shaping": "shaped_torque (ZV, ZVD)",
-    "baselines: replays": "replay() of each baseline torque on the design and the richer model",
+    "baselines: replays": "replay_coasting() of each baseline torque on the design and the richer model",
     "matplotlib import": "matplotlib's figure and Agg canvas (tasks.common's drawing thread; else the first _plt())",
     "plots": "plot_trajectory: the figures and savefig",
     "files": "Trajectory.save (CSV, NPZ) and numpy.savetxt (torque.csv)",
@@ -174,7 +174,7 @@ def _child(problem: str, out: str) -> None:
 
     for name, label in (("load_problem", "problem file"), ("solve_rest_to_rest", "solve"),
                         ("verify_richer", "verification, richer model"), ("verify", verify_label),
-                        ("replay", replay_label), ("shaped_torque", "baselines: shaping"),
+                        ("replay_coasting", replay_label), ("shaped_torque", "baselines: shaping"),
                         ("plot_trajectory", "plots"), ("_import_matplotlib", "matplotlib import"),
                         ("_plt", plt_label)):
         found = _find(name)

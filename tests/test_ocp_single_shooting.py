@@ -263,3 +263,37 @@ def test_a_stalled_design_goes_on_with_sensitivities_along_its_trajectory():
     assert sol.verification.residual_tip_amplitude < 1e-8
     paper = solve_rest_to_rest(RestToRest(ArmModel(ArmParameters.paper(), (1, 2, 3)), ANGLE, 5.0), richer_modes=0)
     assert paper.stats["relinearised"] == []                           # where the rest linearisation works
+
+
+@pytest.mark.parametrize("case", [dict(modes=(1,)), dict(modes=(1, 2, 3, 4, 5)), dict(modes=(1, 2, 3, 4, 5, 6, 7)),
+                                  dict(modes=(1, 2, 3), damping_ratio=0.02, tip_mass=5.0),
+                                  dict(modes=(1, 2), S1=math.inf, S2=math.inf)],
+                         ids=["one_mode", "five_modes", "seven_modes", "damped_payload", "rigid_base"])
+def test_the_spectral_sensitivity_is_the_matrix_exponentials_one(case):
+    """The range design's route to S (the linear model's spectral decomposition, no exponential per piece) against a
+    matrix exponential per piece, on the arm's free-hub A (its rigid rotation a nilpotent block, the flexible modes
+    diagonalisable): the same S to 1e-12 of its largest entry, on the +-25 % grid of 120 pieces."""
+    from armocp.ocp.shooting.linear_step import _linear, _propagate, _spectral_sensitivity
+
+    modes = case.pop("modes")
+    model = ArmModel(ArmParameters.paper(**case), modes)
+    lin = _linear(model)
+    h = np.diff(torque_knots(5.0, 120))
+    S = _spectral_sensitivity(lin.A, lin.B[:, 0], h)
+    ref = _propagate(lambda k: (lin.A, lin.B[:, 0]), h, terminal=np.eye(2 * lin.n + 2), constant=True)
+    assert S is not None
+    assert np.abs(S - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def test_the_spectral_sensitivity_refuses_a_matrix_it_cannot_diagonalise():
+    """A flexible part with a Jordan block (a double eigenvalue -1 with one eigenvector): None, and _sensitivity then
+    takes the exponentials."""
+    from armocp.ocp.shooting.linear_step import _propagate, _sensitivity, _spectral_sensitivity
+
+    A = np.array([[-1.0, 1.0], [0.0, -1.0]])
+    b = np.array([0.0, 1.0])
+    h = np.diff(torque_knots(2.0, 10))
+    assert _spectral_sensitivity(A, b, h) is None
+    lin = type("Lin", (), {"A": A, "B": b[:, None], "n": 1})()
+    ref = _propagate(lambda k: (A, b), h, terminal=np.eye(4), constant=True)
+    np.testing.assert_array_equal(_sensitivity(lin, h, spectral=True), ref)

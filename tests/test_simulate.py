@@ -363,3 +363,43 @@ def test_the_torque_energy_of_a_summary_is_scipys_trapezoidal_rule_bit_for_bit(m
         assert _trapezoid(y, x) == float(trapezoid(y, x))
     tr = replay(model, cycloidal_torque(model, 0.3, 1.0), 1.0, coast=0.5)
     assert manoeuvre_summary(tr, 1.0)["torque_energy_N2m2s"] == float(trapezoid(tr.u ** 2, tr.t))
+
+
+def test_the_linear_coast_is_cvodes_coast_to_the_nonlinear_remainder():
+    """simulate_coasting's coast (the linearised arm from the manoeuvre's end) against CVODES at rtol 1e-12 through
+    the coast, three modes after the paper's torque (540 um left): the largest tip error at most the nonlinear
+    remainder it measured (2.6e-6) x the residual, the manoeuvre's samples those of simulate() at its tolerance."""
+    from armocp.simulation import COAST_REMAINDER, simulate_coasting
+
+    m = ArmModel(ArmParameters.paper(), (1, 2, 3))
+    T = cycloidal_torque(m, math.radians(22.5), 5.0)
+    grid = np.linspace(0.0, 10.0, 2001)
+    tr = simulate_coasting(m, T, 5.0, grid, rtol=1e-10, atol=1e-13)
+    ref = simulate(m, T, 10.0, t_eval=grid, rtol=1e-12, atol=1e-16)
+    coast = grid >= 5.0
+    residual = np.abs(ref.tip_deflection[coast]).max()
+    assert tr.stats["coast"] == "linear" and 0 < tr.stats["coast_remainder"] <= COAST_REMAINDER
+    np.testing.assert_array_equal(tr.t, grid)
+    assert np.abs(tr.tip_deflection - ref.tip_deflection)[coast].max() <= tr.stats["coast_remainder"] * residual
+    head = simulate(m, T, 5.0, t_eval=grid[~coast | (grid == 5.0)], rtol=1e-10, atol=1e-13)
+    np.testing.assert_array_equal(tr.x[:, : head.t.size], head.x)
+    np.testing.assert_allclose(tr.energy[coast], tr.energy[coast][0], rtol=1e-6)        # free and undamped
+
+
+@pytest.mark.parametrize("case", ["torque_on_the_coast", "damped", "remainder"])
+def test_a_coast_the_linear_arm_does_not_hold_is_integrated(case, monkeypatch):
+    """A torque not zero after t_end, a damped arm, a nonlinear remainder above COAST_REMAINDER: the coast
+    integrated, the trajectory simulate()'s bit for bit."""
+    import armocp.simulation as sim
+
+    params = ArmParameters.paper(damping_ratio=0.01) if case == "damped" else ArmParameters.paper()
+    m = ArmModel(params, (1,))
+    T = cycloidal_torque(m, math.radians(22.5), 1.0)
+    t_end = 0.5 if case == "torque_on_the_coast" else 1.0
+    if case == "remainder":
+        monkeypatch.setattr(sim, "COAST_REMAINDER", 1e-9)
+    grid = np.linspace(0.0, 1.5, 301)
+    tr = sim.simulate_coasting(m, T, t_end, grid, rtol=1e-8, atol=1e-11)
+    ref = simulate(m, T, 1.5, t_eval=grid, rtol=1e-8, atol=1e-11)
+    assert tr.stats["coast"] == "integrated"
+    np.testing.assert_array_equal(tr.x, ref.x)

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from conftest import check_bundled_run
 
-import armocp.report
 from armocp import ArmModel, ArmParameters, Trajectory, cycloidal_torque, simulate
 from armocp.errors import InvalidArgument, ProblemError
 from armocp.problems import SUMMARY_SECTIONS, SWEEP_OUTPUTS, load_problem, parse_problem
@@ -110,15 +109,15 @@ plots = false                # the test reads the summary and torque.csv
 
 
 def test_ocp_summary_matches_the_api_and_names_its_units(tmp_path, monkeypatch):
-    from armocp.ocp import Collocation, RestToRest, solve_rest_to_rest
+    from armocp.ocp import Collocation, RestToRest, solve_rest_to_rest, verification
     replays = []
-    real_replay = armocp.report.replay
+    real_replay = verification.replay_coasting
 
     def spy(model, torque, t_end, **kw):
         replays.append((type(torque).__name__, t_end, kw))
         return real_replay(model, torque, t_end, **kw)
 
-    monkeypatch.setattr(armocp.report, "replay", spy)
+    monkeypatch.setattr(verification, "replay_coasting", spy)
     out = tmp_path / "r"
     f = tmp_path / "one_mode.toml"       # the earlier main job: one mode, 30 x Radau-7, the base in the NLP
     f.write_text(ONE_MODE_COLLOCATION)
@@ -135,7 +134,7 @@ def test_ocp_summary_matches_the_api_and_names_its_units(tmp_path, monkeypatch):
     assert ver["state_mismatch_unit"].startswith("1 (dimensionless")
     assert s["residual_definition"] == RESIDUAL_DEFINITION
     assert s["comparison"]["optimal"]["peak_torque_Nm"] == pytest.approx(r.stats["peak_torque"], rel=1e-3)
-    # every baseline is replayed by report.replay (paper, zv, zvd; the verification replays the optimum too)
+    # every baseline is replayed as the verification replays the optimum (paper, zv, zvd; replay_coasting)
     kinds = [k for k, _, _ in replays]
     assert kinds.count("SinusoidalTorque") == 2 and kinds.count("ShapedTorque") == 4   # design and richer model
     assert all(kw.get("coast") == 5.0 for k, _, kw in replays if k != "PiecewiseQuadraticTorque")

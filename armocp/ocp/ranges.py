@@ -371,12 +371,12 @@ class _RangeDesign:
     def _point(self, values: tuple[float, ...]) -> _Point:
         problem, model = self.problem, self.problem.model
         lin = self.design.lin(values)
-        S = _sensitivity(lin, self.h) * self.u_n
+        S = _sensitivity(lin, self.h, spectral=True) * self.u_n
         target = _terminal(model, problem.x_final)
         if self.rich is not None:
             rich = self.rich.meta
             lr = self.rich.lin(values)
-            S_ext = _sensitivity(lr, self.h)[:-2] * self.u_n
+            S_ext = _sensitivity(lr, self.h, spectral=True)[:-2] * self.u_n
             x_final = np.zeros(rich.n_states)
             x_final[rich.i_theta] = problem.angle
             target_ext = _terminal(rich, x_final)

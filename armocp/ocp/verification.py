@@ -12,8 +12,10 @@ from numpy.typing import NDArray
 from .. import _validate
 from ..inputs import TorqueInput
 from ..model import ArmModel
-from ..report import replay
+from ..report import REPLAY_ATOL, REPLAY_RTOL
 from ..signals import residual_amplitude
+from ..simulation import simulate_coasting
+from ..trajectory import Trajectory
 from .constraints import CONSTRAINT_TOLERANCE, PathConstraint, evaluate
 from .problem import RestToRest
 from .result import ConstraintCheck, OcpResult, Verification
@@ -23,6 +25,39 @@ __all__ = ["verify", "richer_model", "verify_richer", "check_constraints"]
 #: samples per second over the manoeuvre at which a verification measures the path constraints (a peak of
 #: the first mode, ~15 rad/s on the paper's arm, between two samples is missed by (omega dt)^2 / 8 ~ 3e-5 of itself)
 CONSTRAINT_SAMPLES_PER_SECOND = 1000.0
+
+
+def replay_coasting(model: ArmModel, torque: object, t_end: float, *, coast: float = 5.0,
+                    extra_times: NDArray | tuple = (), x0: NDArray | None = None) -> Trajectory:
+    """:func:`armocp.report.replay` (the same time grid and tolerances), the coast by the linearised arm where it
+    holds (:func:`armocp.simulation.simulate_coasting`): the run of every verification and of the baselines beside
+    an optimal torque.
+
+    Parameters
+    ----------
+    model : ArmModel
+    torque : TorqueInput, callable or number
+        Hub torque [N m].
+    t_end : float
+        End of the manoeuvre [s].
+    coast : float
+        Time after ``t_end`` [s].
+    extra_times : array
+        Further output times [s].
+    x0 : array, shape (n_states,), optional
+        The state at t = 0 (default: at rest).
+
+    Returns
+    -------
+    Trajectory
+        From 0 to ``t_end + coast``.
+    """
+    t_end = _validate.positive("t_end", t_end, unit="s")
+    coast = _validate.positive("coast", coast, unit="s")
+    tf = t_end + coast
+    grid = np.linspace(0.0, tf, int(200.0 * tf) + 1)          # armocp.report.replay's samples_per_second
+    t_eval = np.union1d(grid, np.asarray(extra_times, dtype=float))
+    return simulate_coasting(model, torque, t_end, t_eval, rtol=REPLAY_RTOL, atol=REPLAY_ATOL, x0=x0)
 
 
 def verify(problem: RestToRest, torque: TorqueInput, *, x_mesh: NDArray | None = None,
@@ -56,7 +91,7 @@ def verify(problem: RestToRest, torque: TorqueInput, *, x_mesh: NDArray | None =
     if problem.constraints:
         extra.append(np.linspace(0.0, tf, int(CONSTRAINT_SAMPLES_PER_SECOND * tf) + 1))
     x0 = None if problem.initial_state is None else problem.x0
-    traj = replay(model, torque, tf, coast=coast, extra_times=np.concatenate(extra) if extra else (), x0=x0)
+    traj = replay_coasting(model, torque, tf, coast=coast, extra_times=np.concatenate(extra) if extra else (), x0=x0)
     base = np.hypot(traj.outputs["base_X"], traj.outputs["base_Y"])
     i_end = int(np.argmin(np.abs(traj.t - tf)))
     angle_error = abs(float(traj.hub_angle[i_end]) - problem.angle)

@@ -166,8 +166,8 @@ def run_minimum_time(problem: Problem, out: Path, *, progress: bool = False) -> 
 
 class _Baselines:
     """The baseline torques of an OCP task (``[ocp] compare``: the paper's cycloid, input shapers), replayed as the
-    verification replays the optimum (:func:`armocp.report.replay`), on the design model and on ``richer`` more
-    modes (0: none).
+    verification replays the optimum (:func:`armocp.ocp.verification.replay_coasting`: the coast by the linearised
+    arm), on the design model and on ``richer`` more modes (0: none).
 
     Inside :meth:`replaying` the replays run in the background, beside whatever the task does meanwhile (the solve):
     a thread per core (at most one per replay; CasADi lets go of Python's lock while it integrates), and a thread
@@ -198,7 +198,7 @@ class _Baselines:
     def _start(self) -> None:
         from ..inputs import cycloidal_torque
         from ..ocp import richer_model
-        from ..report import replay
+        from ..ocp.verification import replay_coasting
         from ..shaping import shaped_torque
 
         o, model = self._problem.options, self._model
@@ -213,7 +213,8 @@ class _Baselines:
             return
         cases = [(m, T, te) for m in models for T, te in self._torques.values()]
         if cases:
-            self._replays = _Replays([functools.partial(replay, m, T, te, coast=o["coast"]) for m, T, te in cases],
+            self._replays = _Replays([functools.partial(replay_coasting, m, T, te, coast=o["coast"])
+                                      for m, T, te in cases],
                                      _workers(len(cases)))
 
     @property

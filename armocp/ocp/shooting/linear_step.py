@@ -113,9 +113,99 @@ def _linear(model: ArmModel) -> _Linear:
     return model.cached("ocp.single_shooting.linear", lambda: _Linear(model))
 
 
-def _sensitivity(lin: _Linear, h: NDArray) -> NDArray:
-    """S (2 n + 2, P): terminal (z, T, T') per unit jerk on each interval, exact for the linear model."""
+def _sensitivity(lin: _Linear, h: NDArray, *, spectral: bool = False) -> NDArray:
+    """S (2 n + 2, P): terminal (z, T, T') per unit jerk on each interval, exact for the linear model.
+
+    By a matrix exponential per piece (:func:`_propagate`), or with ``spectral`` by the linear model's spectral
+    decomposition where it holds (:func:`_spectral_sensitivity`: no exponential per piece; the same S to 1e-13 of
+    its largest entry, measured on the paper's arm on 1-7 modes, but not to the last bit, and single shooting's
+    Newton iterations at the verification's floor take another path on it: the range design, which builds S at
+    every point of its search grid, takes it; single shooting keeps the exponentials).
+    """
+    if spectral:
+        S = _spectral_sensitivity(lin.A, lin.B[:, 0], h)
+        if S is not None:
+            return S
     return _propagate(lambda k: (lin.A, lin.B[:, 0]), h, terminal=np.eye(2 * lin.n + 2), constant=True)
+
+
+#: the spectral route of :func:`_sensitivity` is taken where its basis's condition number is below this and the
+#: decomposition reproduces A to SPECTRAL_RESIDUAL of its largest entry (else a matrix exponential per piece)
+SPECTRAL_CONDITION, SPECTRAL_RESIDUAL = 1e8, 1e-12
+
+
+def _phi3(z: NDArray) -> NDArray:
+    """phi_3(z) = sum_j z^j / (j + 3)! = (e^z - 1 - z - z^2 / 2) / z^3, elementwise (complex), by its series where
+    |z| < 1 (the closed form cancels there) and by the closed form elsewhere."""
+    z = np.asarray(z, dtype=complex)
+    out = np.empty_like(z)
+    small = np.abs(z) < 1.0
+    zs = z[small]
+    term = np.full(zs.shape, 1.0 / 6.0, dtype=complex)
+    acc = term.copy()
+    for j in range(1, 22):                    # |z|^21 / 24! < 2e-24: the series to rounding
+        term = term * zs / (j + 3)
+        acc += term
+    out[small] = acc
+    zl = z[~small]
+    out[~small] = (np.exp(zl) - 1.0 - zl - 0.5 * zl * zl) / zl**3
+    return out
+
+
+def _spectral_sensitivity(A: NDArray, b: NDArray, h: NDArray) -> NDArray | None:
+    """:func:`_sensitivity` of x' = A x + b T by the spectral decomposition of A, or None where it does not hold.
+
+    The unit jerk on piece k (from t_k to t_(k+1)) gives the torque T(s) = ((s - t_k)_+)^2 / 2 - ((s - t_(k+1))_+)^2 / 2,
+    so x(t_f) = F(t_f - t_k) - F(t_f - t_(k+1)) with F(tau) = tau^3 phi_3(A tau) b, and T, T' at t_f follow in closed
+    form. A = W diag(A_0, Lambda) W^-1: A_0 on the null space of A^2 (the free hub's rigid rotation, a nilpotent
+    block, where phi_3(A_0 tau) = I / 6 + A_0 tau / 24 exactly) and the eigenvalues Lambda of the flexible modes
+    (diagonalisable). None (the caller takes a matrix exponential per piece) where the nilpotent block is not one
+    (A_0^2 != 0), the flexible part is not diagonalisable, or the basis is ill-conditioned (SPECTRAL_CONDITION,
+    SPECTRAL_RESIDUAL). Cost O(n^3) once and O(n^2 P) for the pieces.
+    """
+    A = np.asarray(A, dtype=float)
+    n2 = A.shape[0]
+    scale = float(np.abs(A).max())
+    if not np.all(np.isfinite(A)) or scale == 0.0:
+        return None
+    lam, V = np.linalg.eig(A)
+    big = float(np.abs(lam).max())
+    flexible = np.abs(lam) > 1e-5 * big
+    r = n2 - int(np.count_nonzero(flexible))
+    if r:
+        _, sv, Vt = np.linalg.svd(A @ A)
+        V0 = Vt[n2 - r:].T.astype(complex)     # the null space of A^2 (its r smallest singular values)
+        if sv[n2 - r] > 1e-9 * sv[0]:
+            return None
+    else:
+        V0 = np.zeros((n2, 0), dtype=complex)
+    W = np.hstack([V0, V[:, flexible]])
+    if np.linalg.cond(W) > SPECTRAL_CONDITION:
+        return None
+    Winv = np.linalg.inv(W)
+    Bd = Winv @ A @ W                          # block diagonal: (A_0, Lambda)
+    A0 = Bd[:r, :r]
+    expected = np.zeros_like(Bd)
+    expected[:r, :r] = A0
+    expected[r:, r:] = np.diag(lam[flexible])
+    if (np.abs(W @ expected @ Winv - A).max() > SPECTRAL_RESIDUAL * scale * max(1.0, np.linalg.cond(W))
+            or (r and np.abs(A0 @ A0).max() > SPECTRAL_RESIDUAL * scale**2)):
+        return None
+    beta = Winv @ np.asarray(b, dtype=float)
+    tau = np.r_[np.cumsum(h[::-1])[::-1], 0.0]          # t_f - t_k at the knots k = 0 .. P
+    Y = np.empty((n2, tau.size), dtype=complex)
+    if r:
+        Y[:r] = (beta[:r, None] / 6.0 + (A0 @ beta[:r])[:, None] * (tau / 24.0)) * tau**3
+    Y[r:] = beta[r:, None] * (tau**3 * _phi3(np.outer(lam[flexible], tau)))
+    F = W @ Y
+    if np.abs(F.imag).max() > 1e-9 * max(np.abs(F.real).max(), 1e-300):
+        return None
+    F = F.real
+    S = np.empty((n2 + 2, h.size))
+    S[:n2] = F[:, :-1] - F[:, 1:]
+    S[n2] = 0.5 * (tau[:-1] ** 2 - tau[1:] ** 2)
+    S[n2 + 1] = h
+    return S
 
 
 def _propagate(system: Callable[[int], tuple[NDArray, NDArray]], h: NDArray, *, terminal: NDArray,
