@@ -9,7 +9,8 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
   (omega h <= 8 for the arm's highest free-hub mode) with the compliant base in the NLP (N <= 5; with
   ``--all`` also N = 8);
 - with ``--fatrop``, the same resolving mesh solved by fatrop instead of IPOPT (``SolverOptions(solver="fatrop")``,
-  the NLP stage by stage, armocp.ocp.collocation.fatrop), N <= 5;
+  the NLP stage by stage, armocp.ocp.collocation.fatrop), N <= 3 (on five modes fatrop did not converge in 12
+  iterations where IPOPT takes 4, and fatrop has no time limit);
 - single shooting, the default method;
 - rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
   jerk scaled by the same magnitudes armocp's NLP uses (the warm start's peaks, T_n), the same objective,
@@ -158,7 +159,7 @@ def main() -> None:
     ap.add_argument("--modes", default="1,3,5,8")
     ap.add_argument("--all", action="store_true", help="also the resolving mesh on 8 modes")
     ap.add_argument("--no-rockit", action="store_true")
-    ap.add_argument("--fatrop", action="store_true", help="also the resolving mesh solved by fatrop (N <= 5)")
+    ap.add_argument("--fatrop", action="store_true", help="also the resolving mesh solved by fatrop (N <= 3)")
     ap.add_argument("--cases", default="unconstrained,tip", help="unconstrained, tip (|tip| <= 10 mm) or both")
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(",")]
@@ -191,7 +192,7 @@ def main() -> None:
                 _row(f"collocation {m.intervals} x Radau-5, flexible", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                      _peak_tip(r.verification))
-            if args.fatrop and n <= 5:
+            if args.fatrop and n <= 3:
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
                                   args.runs, base="flexible", solver="fatrop")
                 _row(f"collocation {m.intervals} x Radau-5, fatrop", n, t, r.stats["iterations"], str(r.status),
