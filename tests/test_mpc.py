@@ -137,6 +137,15 @@ def test_the_disturbance_state_makes_it_offset_free(model1):
     assert abs(torque + d) < 0.05 * d
 
 
+def test_a_state_noise_far_above_the_states_steps_is_the_filters_high_gain_limit(model1):
+    # the default 1e-2 per state and sample against modal steps of ~1e-6: ten times more changes the gain by less
+    # than 1e-3 of itself (the limit where the filter's poles sit at the model's zeros); at 1e-6 the gain is another
+    gain = {sn: design_mpc(model1, state_noise=sn).estimator_gain for sn in (1e-1, 1e-2, 1e-6)}
+    scale = np.abs(gain[1e-1]).max()
+    assert np.abs(gain[1e-2] - gain[1e-1]).max() < 1e-3 * scale
+    assert np.abs(gain[1e-6] - gain[1e-1]).max() > 0.5 * scale
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"solver": "gurobi"}, "solver='gurobi'"),
     ({"blocks": []}, "blocks=\\[\\]"),
