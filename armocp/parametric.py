@@ -265,6 +265,10 @@ class ParametricArm:
         B = ca.DM(model.input_matrix)
         gdd = ca.solve(M, f + B * T, "qr")
         x = ca.vertcat(g, gd)
+        #: (M, f + B T) of M(g) g'' = f(g, g') + B T: (x, T, p) -> (n_dof, n_dof), (n_dof,) (no linear solve: it
+        #: expands to scalar expressions, :meth:`casadi.Function.expand`)
+        self.mass_force = ca.Function("parametric_mass_force", [x, T, p], [M, f + B * T], ["x", "T", "p"],
+                                      ["M", "F"])
         xdot = ca.vertcat(gd, gdd)
         self._x, self._T, self._p, self._xdot = x, T, p, xdot
         self.ode = ca.Function("parametric_ode", [x, T, p], [xdot], ["x", "T", "p"], ["x_dot"])
@@ -365,10 +369,12 @@ class ParametricArm:
         if "damping_ratio" in self.names or p0.damping_ratio > 0.0:
             modal_mass = (s_m * p0.arm_mass * l**2 * ca.mtimes((P * P).T, W) + m_t * l**2 * tip * tip
                           + J_t * slope * slope)
-            c = 2.0 * zeta * ca.sqrt(r / s_m) * omega * modal_mass
+            c = 2.0 * zeta * omega * modal_mass          # omega: the clamped frequencies at the values (b)
             f = f - ca.vertcat(ca.DM.zeros(model.i_theta + 1, 1), c) * gd
         gdd = ca.solve(M, f + ca.DM(model.input_matrix) * T, "qr")
         x = ca.vertcat(g, gd)
+        self.mass_force = ca.Function("parametric_mass_force", [x, T, p, b], [M, f + ca.DM(model.input_matrix) * T],
+                                      ["x", "T", "p", "b"], ["M", "F"])
         xdot = ca.vertcat(gd, gdd)
         # the kinetic energy (node_energies) for the energy function
         ud = ca.mtimes(Q, (w1 + 0.5 * w1**3) * w1d)

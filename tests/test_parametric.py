@@ -68,12 +68,13 @@ def test_several_at_once_in_the_payload_basis_and_on_one_mode() -> None:
 
 def test_the_payloads_own_modes_at_each_value() -> None:
     """basis='payload': at each value the payload's own modes (as ArmModel's basis 'auto' takes them), the mode
-    tables the input b; equal to ArmModel there, damped too, and its integrator equal to armocp.simulate."""
+    tables the input b; equal to ArmModel there, damped too (the damping's clamped frequencies with EI and the mass
+    per length off the model's as well), and its integrator equal to armocp.simulate."""
     p = armocp.ArmParameters.paper(damping_ratio=0.02, tip_mass=2.0, tip_inertia=0.1)
-    fam = ParametricArm(armocp.ArmModel(p, modes=(1, 2, 3)), ("tip_mass", "tip_inertia", "damping_ratio"),
-                        basis="payload")
+    fam = ParametricArm(armocp.ArmModel(p, modes=(1, 2, 3)), ("tip_mass", "tip_inertia", "damping_ratio", "rigidity",
+                                                              "mass_per_length"), basis="payload")
     rng = np.random.default_rng(3)
-    for values in ([0.0, 0.0, 0.0], [9.0, 0.3, 0.05]):
+    for values in ([0.0, 0.0, 0.0, 1.0, 1.0], [9.0, 0.3, 0.05, 0.8, 1.2]):
         model, b = fam.model_at(values), fam.basis_at(values)
         assert model.basis == ("payload" if values[0] else "clamped_free") and b.size == fam.n_b
         x = 0.01 * rng.normal(size=fam.n_states)
