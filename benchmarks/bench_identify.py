@@ -76,8 +76,9 @@ def main() -> None:
           f"modes 1-{args.modes}, noise {args.noise}, seeds {args.seeds}")
     design = armocp.ArmModel(NOMINAL, (1, 2, 3))
     feedforward = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
-    header = (f"{'case':11s} {'EI err':>9s} {'m_t err':>9s} {'zeta err':>9s} {'covered':>8s} {'fit s':>6s} "
-              f"{'cpu s':>6s} {'iters':>5s} {'redesign':>10s}  bars: 1 %, 1 %, 10 %, >= 18/20, 30 s, 1 um")
+    header = (f"{'case':11s} {'EI err':>9s} {'m_t err':>9s} {'zeta err':>9s} {'covered':>8s} {'EI/m_t/zeta in':>14s} "
+              f"{'wall s':>6s} {'max':>6s} {'cpu s':>6s} {'max':>6s} {'iters':>5s} {'redesign':>10s}  "
+              "bars: 1 %, 1 %, 10 %, >= 18/20, 30 s, 1 um (times: median and largest over the seeds)")
     rows = []
     for case in args.cases.split(","):
         ei, m_t, zeta, ratio = CASES[case]
@@ -93,6 +94,7 @@ def main() -> None:
         fit_model = armocp.ArmModel(NOMINAL, fit_modes)
         errs = {n: [] for n in names}
         covered, walls, cpus, iters, first = 0, [], [], [], None
+        inside = {n: 0 for n in names}
         for seed in seeds:
             rng = np.random.default_rng(seed)
             y = {k: run.measurements[k] + SENSORS[k][1] * rng.standard_normal(run.t.size) for k in SENSORS}
@@ -106,6 +108,8 @@ def main() -> None:
             lo, hi = fit.intervals.T
             t = np.array([truth[n] for n in names])
             covered += bool(np.all((lo <= t) & (t <= hi)))
+            for n, a, b, v in zip(names, lo, hi, t):
+                inside[n] += bool(a <= v <= b)
             walls.append(fit.wall_time)
             cpus.append(fit.cpu_time)
             iters.append(fit.iterations)
@@ -120,8 +124,10 @@ def main() -> None:
             traj = armocp.simulate(plant, sol.torque, DURATION + COAST, rtol=1e-10, atol=1e-12)
             redesign = residual_amplitude(traj.t, traj.tip_deflection, DURATION)
         row = (f"{case:11s} {100 * max(errs['rigidity']):8.3f}% {100 * max(errs['tip_mass']):8.3f}% "
-               f"{100 * max(errs['damping_ratio']):8.2f}% {covered:4d}/{len(seeds):<3d} {np.median(walls):6.1f} "
-               f"{np.median(cpus):6.1f} {int(np.median(iters)):5d} {redesign:10.3g}")
+               f"{100 * max(errs['damping_ratio']):8.2f}% {covered:4d}/{len(seeds):<3d} "
+               f"{'/'.join(str(inside[n]) for n in ('rigidity', 'tip_mass', 'damping_ratio')):>14s} "
+               f"{np.median(walls):6.1f} {max(walls):6.1f} {np.median(cpus):6.1f} {max(cpus):6.1f} "
+               f"{int(np.median(iters)):5d} {redesign:10.3g}")
         if ratio != 1.0:
             row += (f"  K_X err {100 * max(errs['base_stiffness_x']):.2f}%, K_Y err "
                     f"{100 * max(errs['base_stiffness_y']):.2f}%")

@@ -210,3 +210,37 @@ def test_cli_round_trip(run, tmp_path, capsys):
     assert task["parameters_fitted"]["rigidity"]["value"] == pytest.approx(
         report["parameters_fitted"]["rigidity"]["value"], rel=1e-12)
     capsys.readouterr()
+
+
+def test_sensitivities_match_a_central_difference_of_simulations():
+    """The integrated sensitivities (one CVODES run of x and dx/dtheta) against a central difference of two
+    simulations by armocp.simulate of ArmModels at theta +- h, in the payload's own modes and with damping (the
+    payload's mode shapes and clamped frequencies moving with tip_mass), and the outputs against armocp.simulate."""
+    from armocp.identification.sensitivity import Sensitivities
+
+    nominal = NOMINAL.replace(tip_mass=2.0, damping_ratio=0.01)
+    model = armocp.ArmModel(nominal, (1, 2))
+    names = ("rigidity", "tip_mass", "damping_ratio")
+    sens = Sensitivities(model, names, ("hub_angle", "root_moment"), 1e-9, 1e-11)
+    t = np.linspace(0.0, 0.5, 26)
+    level = 2.0 * np.sin(6.0 * t[:-1])
+    theta = np.array([0.9, 3.0, 0.02])
+    Y, dY = sens.evaluate(theta, t, level, np.ones(t.size, dtype=bool), np.zeros(model.n_states))
+    from scipy.interpolate import PPoly
+
+    torque = armocp.inputs.PiecewisePolynomialTorque(PPoly(level.reshape(1, -1), t))
+
+    def simulated(values):
+        p = nominal.with_rigidity_error(values[0]).replace(tip_mass=values[1], damping_ratio=values[2])
+        traj = armocp.simulate(armocp.ArmModel(p, (1, 2)), torque, 0.5, t_eval=t, rtol=1e-11, atol=1e-13,
+                               method="cvodes")
+        return np.vstack([traj.outputs["hub_angle"], traj.outputs["root_moment"]])
+
+    ref = simulated(theta)
+    assert np.max(np.abs(Y - ref) / np.max(np.abs(ref), axis=1, keepdims=True)) < 1e-7
+    for j, h in enumerate((1e-4, 1e-3, 1e-4)):
+        e = np.zeros(3)
+        e[j] = h
+        cd = (simulated(theta + e) - simulated(theta - e)) / (2 * h)
+        scale = np.max(np.abs(cd), axis=1, keepdims=True)
+        assert np.max(np.abs(dY[:, :, j] - cd) / scale) < 1e-4, names[j]

@@ -1,20 +1,17 @@
 """The arm's physical parameters fitted to a recording, on the nonlinear model (weighted nonlinear least squares).
 
-The model of the fit is the nonlinear :class:`~armocp.ArmModel` given (its modes, formulation, basis rule), at
-the parameter values of each iterate: the recorded torque held between its samples (zero-order hold), the state
-from rest (or ``x0``) at the first sample, integrated by :func:`armocp.simulate` (CVODES BDF, the Newton
-Jacobian at rest) to every sample time, and its outputs compared with the recorded ones, each residual divided
-by that output's noise standard deviation. The Jacobian is by forward differences of those simulations (one per
-parameter, on threads); Levenberg-Marquardt steps (clipped to each parameter's range) until no parameter moved by
-more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first quarter of the
+The model of the fit is the nonlinear :class:`~armocp.ArmModel` given (its modes, formulation, basis rule) with
+the fitted parameters as inputs (:class:`armocp.parametric.ParametricArm`; in the payload's own modes at every
+value when the model's basis rule is "auto", the damping's clamped frequencies the payload's): the recorded torque
+held between its samples (zero-order hold), the state from rest (or ``x0``) at the first sample, integrated with
+its forward sensitivities d outputs / d parameters by one CVODES BDF integrator built once per fit
+(:class:`.sensitivity.Sensitivities`), and its outputs compared with the recorded ones, each residual divided by
+that output's noise standard deviation. Levenberg-Marquardt steps on that Jacobian (clipped to each parameter's
+range; each trial point's outputs and Jacobian from one integration) until no parameter moved by more than
+:data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first quarter of the
 recording, then the first half, then all of it, each from the last answer: over a short window a wrong starting
 frequency has not yet become a phase error that would hold the fit in a local minimum (measured: a one-mode fit
 from EI x 1 to a truth at EI x 0.9 over the whole of a 3 s recording converged to EI x 1.6).
-A model is built at each iterate rather than one whose parameters are inputs
-(:class:`armocp.parametric.ParametricArm`) because the recordings that need identifying carry both a payload
-and damping, which that model refuses together (the damped modes' frequencies are the payload's transcendental
-roots), and its basis is fixed, where a model at each iterate takes the exact mode shapes of its own payload
-(``basis="auto"``), which converge in far fewer modes (docs/guide/identification.md).
 
 Noise: given, or estimated (``None``) from the residuals, per output, as sqrt(RSS / (n - k / n_outputs)) at
 each iterate (iteratively reweighted), the last at the answer. The covariance is the linearised one,
@@ -31,7 +28,6 @@ import math
 import os
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -41,7 +37,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _validate
 from ..errors import IntegrationError, InvalidArgument, InvalidType
-from ..inputs import PiecewisePolynomialTorque
 from ..model import ArmModel
 from ..parameters import ArmParameters
 from .recording import OUTPUT_UNITS, Recording
@@ -121,7 +116,7 @@ class IdentificationResult:
     iterations : int
         Least-squares iterations (Jacobian evaluations), over every noise round.
     evaluations : int
-        Simulations of the model (residual and Jacobian columns).
+        Integrations of the model with its sensitivities (each gives the residuals and the Jacobian).
     wall_time : float
         Wall-clock time of the whole fit [s].
     cpu_time : float
@@ -311,34 +306,40 @@ class _Stop(Exception):
 
 
 class _Fit:
-    """The residuals of one recording on one model family, with their forward-difference Jacobian."""
+    """The residuals of one recording on one model family and their Jacobian (:class:`.sensitivity.Sensitivities`)."""
 
     def __init__(self, model: ArmModel, rec: Recording, names: tuple[str, ...], x0: NDArray[np.float64],
-                 rtol: float, atol: float, step: float, deadline: float) -> None:
+                 rtol: float, atol: float, deadline: float) -> None:
+        from .sensitivity import Sensitivities
+
         self.model, self.rec, self.names, self.x0 = model, rec, names, x0
-        self.rtol, self.atol, self.step, self.deadline = rtol, atol, step, deadline
+        self.deadline = deadline
         self.p0 = model.params
         t = rec.t - rec.t[0]
         tau = np.clip(rec.torque_t - rec.t[0], 0.0, None)
         keep = tau < t[-1]
-        knots = np.append(tau[keep], t[-1] + rec.sample_time)
+        knots = tau[keep]
         if knots[0] > 0.0:
             knots[0] = 0.0
-        from scipy.interpolate import PPoly
-
-        self.torque = PiecewisePolynomialTorque(PPoly(rec.torque[keep].reshape(1, -1), knots))
+        self.knots, self.levels = knots, rec.torque[keep]
         self.t_all = t
         self.outputs = rec.names
         self.Y_all = np.vstack([rec.outputs[k] for k in self.outputs])
-        self.window(t.size)
         self.evaluations = 0
         self.sigma = np.ones(len(self.outputs))
-        self._cache: tuple[bytes, NDArray[np.float64]] | None = None
+        self.sens = Sensitivities(model, names, self.outputs, rtol, atol)
+        self.window(t.size)
 
     def window(self, n: int) -> None:
-        """Fit the first ``n`` samples."""
+        """Fit the first ``n`` samples: the grid of the output samples and the torque's own sample times."""
         self.t, self.Y = self.t_all[:n], self.Y_all[:, :n]
-        self._cache = None
+        end = self.t[-1]
+        knots = self.knots[self.knots < end]
+        grid = np.union1d(self.t, knots)
+        self.grid = grid
+        self.take = np.isin(grid, self.t)
+        idx = np.searchsorted(self.knots, grid[:-1], side="right") - 1      # the torque sample held on each interval
+        self.torque = self.levels[np.clip(idx, 0, None)]
 
     def params(self, values: NDArray[np.float64]) -> ArmParameters:
         return _parameters_at(self.p0, dict(zip(self.names, map(float, values))))
@@ -347,50 +348,14 @@ class _Fit:
         m = self.model
         return ArmModel(self.params(values), m.modes, m.formulation, nodes=m.nodes, basis=m.requested_basis)
 
-    def outputs_at(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The model's recorded outputs at ``values``, shape (n_outputs, n)."""
-        from ..simulation import simulate
-
+    def evaluate(self, values: NDArray[np.float64], scale: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The model's recorded outputs at ``values``, shape (n_outputs, n), and their derivatives in the scaled
+        unknowns (values / scale), shape (n_outputs, n, k)."""
         if time.perf_counter() > self.deadline:
             raise _Stop
-        key = np.asarray(values, dtype=float).tobytes()
-        if self._cache is not None and self._cache[0] == key:
-            return self._cache[1]
-        model = self.model_at(values)
-        traj = simulate(model, self.torque, float(self.t[-1]), t_eval=self.t, x0=self.x0, rtol=self.rtol,
-                        atol=self.atol, method="cvodes")
+        Y, dY = self.sens.evaluate(np.asarray(values, dtype=float), self.grid, self.torque, self.take, self.x0)
         self.evaluations += 1
-        Y = np.vstack([traj.outputs[k] for k in self.outputs])
-        self._cache = (key, Y)
-        return Y
-
-    def sensitivities(self, values: NDArray[np.float64], scale: NDArray[np.float64]) -> NDArray[np.float64]:
-        """d outputs / d (values / scale), shape (n_outputs, n, k): forward differences of step ``step`` in the
-        scaled unknowns (a parameter near its upper bound steps down), the columns on threads."""
-        base = self.outputs_at(values)
-        points = []
-        for i, name in enumerate(self.names):
-            h = self.step * scale[i]
-            if values[i] + h > _BOUNDS[name][1]:
-                h = -h
-            v = values.copy()
-            v[i] += h
-            points.append((v, h))
-        workers = max(1, min(len(points), os.cpu_count() or 1))
-        with ThreadPoolExecutor(workers) as pool:
-            columns = list(pool.map(lambda vh: self._column(vh[0]), points))
-        return np.stack([(Yi - base) / (h / scale[i]) for i, ((_, h), Yi) in enumerate(zip(points, columns))],
-                        axis=-1)
-
-    def _column(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
-        from ..simulation import simulate
-
-        if time.perf_counter() > self.deadline:
-            raise _Stop
-        traj = simulate(self.model_at(values), self.torque, float(self.t[-1]), t_eval=self.t, x0=self.x0,
-                        rtol=self.rtol, atol=self.atol, method="cvodes")
-        self.evaluations += 1
-        return np.vstack([traj.outputs[k] for k in self.outputs])
+        return Y, dY * scale[None, None, :]
 
 
 def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = ("rigidity", "tip_mass"), *,
@@ -423,7 +388,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         Wall-clock limit of the whole fit [s], > 0 (inf: none); reached, the last iterate comes back with
         ``status="time_limit"``.
     step : float
-        Forward-difference step in the scaled unknowns (value / its scale), in (0, 0.1].
+        In (0, 0.1]; not used: the Jacobian is the integrated sensitivities (kept for the signature's callers).
 
     Returns
     -------
@@ -500,7 +465,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     max_time = _validate.positive("max_time", max_time, unit="s", allow_inf=True)
     step = _validate.real("step", step, low=0.0, low_open=True, high=0.1)
 
-    fit = _Fit(model, recording, names, x0v, rtol, atol, step, wall0 + max_time)
+    fit = _Fit(model, recording, names, x0v, rtol, atol, wall0 + max_time)
     scale = np.array([_scale(p0, n, v) for n, v in zip(names, start)])
     lo = np.array([_BOUNDS[n][0] for n in names]) / scale
     hi = np.array([_BOUNDS[n][1] for n in names]) / scale
@@ -520,8 +485,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
             fit.window(n)
             last = w == len(windows) - 1
             dof = max(1.0, n - k / len(fit.outputs))
-            Y = fit.outputs_at(z * scale)
-            S = fit.sensitivities(z * scale, scale)
+            Y, S = fit.evaluate(z * scale, scale)
             lam = 1e-4
             converged = False
             limit = iterations + (max_iterations if last else max(3, max_iterations // 4))
@@ -553,7 +517,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                     else:
                         z_new = np.clip(z + dz, lo, hi)
                         try:
-                            Y_new = fit.outputs_at(z_new * scale)
+                            Y_new, S_new = fit.evaluate(z_new * scale, scale)
                             cost_new = float(np.sum(((fit.Y - Y_new) / sigma[:, None]) ** 2))
                         except IntegrationError:
                             cost_new = math.inf
@@ -569,12 +533,10 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                 if lam > 1e10:
                     break
                 step_z = z_new - z
-                z, Y = z_new, Y_new
+                z, Y, S = z_new, Y_new, S_new
                 sd = np.sqrt(np.clip(np.diag(cov_w), 0.0, None))
                 tol = STEP_TOLERANCE if last else 10 * STEP_TOLERANCE
                 converged = bool(np.all(np.isfinite(sd)) and np.all(np.abs(step_z) <= tol * sd))
-                if not converged or not last:
-                    S = fit.sensitivities(z * scale, scale)
         if status == "success" and estimate.any():
             sigma = np.where(estimate, np.sqrt(np.sum((fit.Y - Y) ** 2, axis=1) / dof), sigma)
     except _Stop:
