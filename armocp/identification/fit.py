@@ -7,9 +7,9 @@ held between its samples (zero-order hold), the state from rest (or ``x0``) at t
 its forward sensitivities d outputs / d parameters by one CVODES BDF integrator built once per fit
 (:class:`.sensitivity.Sensitivities`), and its outputs compared with the recorded ones, each residual divided by
 that output's noise standard deviation. Levenberg-Marquardt steps on that Jacobian (clipped to each parameter's
-range; each trial point's outputs and Jacobian from one integration) until no parameter moved by more than
-:data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first quarter of the
-recording, then the first half, then all of it, each from the last answer: over a short window a wrong starting
+range; each trial point's outputs and Jacobian from one integration) until the Gauss-Newton step moves no
+parameter by more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first
+eighth of the recording, then the first quarter, then all of it, each from the last answer: over a short window a wrong starting
 frequency has not yet become a phase error that would hold the fit in a local minimum (measured: a one-mode fit
 from EI x 1 to a truth at EI x 0.9 over the whole of a 3 s recording converged to EI x 1.6).
 
@@ -58,7 +58,7 @@ IDENTIFIABLE: Mapping[str, tuple[str, str]] = MappingProxyType({
 })
 #: a recording needs at least this many samples (rows) per parameter fitted (and 20 at least)
 MIN_SAMPLES_PER_PARAMETER = 10
-#: the fit has converged when no parameter moved by more than this many of its standard deviations in the last step
+#: the fit has converged when the Gauss-Newton step moves no parameter by more than this many of its standard deviations
 STEP_TOLERANCE = 0.01
 #: a residual rms over the given noise above this is reported in the message (the model's own error shows)
 MISFIT = 1.5
@@ -477,9 +477,9 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     status, message, iterations = "success", "", 0
     Y = S = None
     cov_w = np.full((k, k), np.inf)
-    # windows: the first quarter of the recording, then half, then all of it (each fit starting from the last): a
+    # windows: the first eighth of the recording, then a quarter, then all of it (each fit starting from the last): a
     # short window keeps the start's phase error small where a wrong frequency would land in a local minimum
-    windows = [n for n in (N // 4, N // 2) if n >= max(need, 40)] + [N]
+    windows = [n for n in (N // 8, N // 4) if n >= max(need, 40)] + [N]
     try:
         for w, n in enumerate(windows):
             fit.window(n)
@@ -507,6 +507,15 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                     cov_w = np.linalg.inv(A)
                 except np.linalg.LinAlgError:
                     cov_w = np.full((k, k), np.inf)
+                sd = np.sqrt(np.clip(np.diag(cov_w), 0.0, None))
+                tol = STEP_TOLERANCE if last else 10 * STEP_TOLERANCE
+                try:             # converged where the Gauss-Newton step is below tol standard deviations: no trial
+                    gn = np.clip(z + np.linalg.solve(A, -g), lo, hi) - z
+                except np.linalg.LinAlgError:
+                    gn = np.full(k, np.nan)
+                if np.all(np.isfinite(sd)) and np.all(np.isfinite(gn)) and np.all(np.abs(gn) <= tol * sd):
+                    converged = True
+                    break
                 while True:
                     try:
                         dz = np.linalg.solve(A + lam * np.diag(np.diag(A)), -g)
@@ -532,11 +541,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                         break
                 if lam > 1e10:
                     break
-                step_z = z_new - z
                 z, Y, S = z_new, Y_new, S_new
-                sd = np.sqrt(np.clip(np.diag(cov_w), 0.0, None))
-                tol = STEP_TOLERANCE if last else 10 * STEP_TOLERANCE
-                converged = bool(np.all(np.isfinite(sd)) and np.all(np.abs(step_z) <= tol * sd))
         if status == "success" and estimate.any():
             sigma = np.where(estimate, np.sqrt(np.sum((fit.Y - Y) ** 2, axis=1) / dof), sigma)
     except _Stop:
