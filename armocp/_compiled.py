@@ -168,6 +168,10 @@ REUSE = 3
 EXIT_COMPILES = 16
 #: libraries kept at most (~70 kB each); beyond, the least recently used are removed
 MAX_LIBRARIES = 400
+#: [s] a C source in the cache older than this belongs to a compile that was killed (a compile job waits at most
+#: ten minutes for the ones before it, then takes seconds to a minute): it is removed, and the function compiled
+#: again when it is next used often enough
+STALE_SOURCE = 3600.0
 #: CasADi's generated dense product z += x y (non-transposed), and the same sums as column updates
 #: (axpy: the same order of additions for every entry of z, so the same rounding) that the compiler
 #: vectorises; left as generated if CasADi's text differs
@@ -327,7 +331,7 @@ def _used_before(path: Path) -> bool:
     try:
         if used.exists():
             return not failed.exists()
-        if any(path.parent.glob(f"{path.stem}_*.c")):         # being compiled (by another process)
+        if running_compiles(path.parent, f"{path.stem}_*.c"):   # being compiled (by another process)
             return False
         path.parent.mkdir(parents=True, exist_ok=True)
         used.touch()
@@ -436,6 +440,37 @@ def _compile_queued(owner: int) -> None:
 
 
 atexit.register(_compile_queued, os.getpid())
+
+
+def running_compiles(directory: Path, pattern: str = "*.c") -> list[Path]:
+    """The C sources in ``directory`` of compiles still running (a source is there while its compile runs).
+
+    A source older than :data:`STALE_SOURCE` is a compile that was killed: it is removed (with its compiler log),
+    so that it neither stands for a compile forever nor keeps its function from being compiled again.
+
+    Parameters
+    ----------
+    directory : Path
+        The cache directory (:func:`cache_directory`).
+    pattern : str
+        Which sources (a glob pattern).
+
+    Returns
+    -------
+    list of Path
+    """
+    running = []
+    now = time.time()
+    for src in directory.glob(pattern):
+        try:
+            if now - src.stat().st_mtime <= STALE_SOURCE:
+                running.append(src)
+                continue
+            src.unlink(missing_ok=True)
+            (directory / f"{src.stem}.failed.log").unlink(missing_ok=True)
+        except OSError:                               # gone meanwhile (its compile ended), or not ours to remove
+            pass
+    return running
 
 
 def _prune(directory: Path) -> None:

@@ -213,10 +213,10 @@ def _cache_files() -> set[str]:
 
 def _compiles_done(timeout: float) -> None:
     """Wait until no compile is left in the cache directory (a C source is there while one runs)."""
-    from armocp._compiled import cache_directory
+    from armocp._compiled import cache_directory, running_compiles
 
     deadline = time.monotonic() + timeout
-    while any(cache_directory().glob("*.c")) and time.monotonic() < deadline:
+    while running_compiles(cache_directory()) and time.monotonic() < deadline:
         time.sleep(0.2)
 
 

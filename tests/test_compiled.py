@@ -276,6 +276,28 @@ def test_a_function_used_once_in_each_of_two_processes_is_compiled_when_the_seco
     assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
 
 
+def test_a_killed_compiles_source_is_removed_and_the_function_compiled_again(fresh_cache):
+    """A source older than STALE_SOURCE (its compile was killed: no library, no failure marker) stands for a compile
+    no longer: running_compiles drops it and its log, and the function is marked used again as if it were new; a
+    fresh source still stands for a running compile."""
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("armocp_test_killed", [x], [ca.cos(x) * x[1]])
+    assert _compiled.library(f) is None
+    (used,) = fresh_cache.glob("armocp_test_killed_*.used")
+    used.unlink()                                                # as before its first use
+    stem = used.with_suffix("").name
+    src, log = fresh_cache / f"{stem}_4242.c", fresh_cache / f"{stem}_4242.failed.log"
+    src.write_text("/* a compile that never ended */")
+    log.write_text("")
+    assert _compiled.running_compiles(fresh_cache) == [src]      # fresh: a compile in progress
+    assert _compiled._used_before(used.with_suffix(".so")) is False and not used.exists()
+    old = time.time() - _compiled.STALE_SOURCE - 60
+    os.utime(src, (old, old))
+    assert _compiled.running_compiles(fresh_cache) == []
+    assert not src.exists() and not log.exists()
+    assert _compiled._used_before(used.with_suffix(".so")) is False and used.exists()   # marked used: compiled later
+
+
 @pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler on this machine")
 def test_the_queued_compile_starts_when_the_process_exits(fresh_cache):
     code = ("import casadi as ca; from armocp import _compiled; x = ca.SX.sym('x'); "
