@@ -67,7 +67,7 @@ CONFIDENCE_FACTOR = 1.959963984540054
 _BASE = ("base_stiffness", "base_stiffness_x", "base_stiffness_y")
 _BOUNDS = {"rigidity": (0.05, 20.0), "mass_per_length": (0.05, 20.0), "tip_mass": (0.0, math.inf),
            "tip_inertia": (0.0, math.inf), "damping_ratio": (0.0, 0.5), "base_stiffness": (1e-4, 1e4),
-           "base_stiffness_x": (0.0, math.inf), "base_stiffness_y": (0.0, math.inf)}
+           "base_stiffness_x": (1.0, math.inf), "base_stiffness_y": (1.0, math.inf)}   # N/m: > 0, as ParametricArm takes them
 
 
 @dataclasses.dataclass(frozen=True)
