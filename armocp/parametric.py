@@ -265,10 +265,6 @@ class ParametricArm:
         B = ca.DM(model.input_matrix)
         gdd = ca.solve(M, f + B * T, "qr")
         x = ca.vertcat(g, gd)
-        #: (M, f + B T) of M(g) g'' = f(g, g') + B T: (x, T, p) -> (n_dof, n_dof), (n_dof,) (no linear solve: it
-        #: expands to scalar expressions, :meth:`casadi.Function.expand`)
-        self.mass_force = ca.Function("parametric_mass_force", [x, T, p], [M, f + B * T], ["x", "T", "p"],
-                                      ["M", "F"])
         xdot = ca.vertcat(gd, gdd)
         self._x, self._T, self._p, self._xdot = x, T, p, xdot
         self.ode = ca.Function("parametric_ode", [x, T, p], [xdot], ["x", "T", "p"], ["x_dot"])
@@ -373,8 +369,6 @@ class ParametricArm:
             f = f - ca.vertcat(ca.DM.zeros(model.i_theta + 1, 1), c) * gd
         gdd = ca.solve(M, f + ca.DM(model.input_matrix) * T, "qr")
         x = ca.vertcat(g, gd)
-        self.mass_force = ca.Function("parametric_mass_force", [x, T, p, b], [M, f + ca.DM(model.input_matrix) * T],
-                                      ["x", "T", "p", "b"], ["M", "F"])
         xdot = ca.vertcat(gd, gdd)
         # the kinetic energy (node_energies) for the energy function
         ud = ca.mtimes(Q, (w1 + 0.5 * w1**3) * w1d)

@@ -360,8 +360,7 @@ class _Fit:
 
 def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = ("rigidity", "tip_mass"), *,
              initial: Mapping[str, float] | None = None, x0: ArrayLike | None = None, rtol: float = 1e-8,
-             atol: float = 1e-10, max_iterations: int = 30, max_time: float = math.inf,
-             step: float = 1e-4) -> IdentificationResult:
+             atol: float = 1e-10, max_iterations: int = 30, max_time: float = math.inf) -> IdentificationResult:
     """Fit physical parameters of the nonlinear model to a recording (weighted nonlinear least squares).
 
     Parameters
@@ -387,8 +386,6 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     max_time : float
         Wall-clock limit of the whole fit [s], > 0 (inf: none); reached, the last iterate comes back with
         ``status="time_limit"``.
-    step : float
-        In (0, 0.1]; not used: the Jacobian is the integrated sensitivities (kept for the signature's callers).
 
     Returns
     -------
@@ -463,7 +460,6 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     rtol, atol = _validate.positive("rtol", rtol), _validate.positive("atol", atol)
     max_iterations = _validate.integer("max_iterations", max_iterations, low=1)
     max_time = _validate.positive("max_time", max_time, unit="s", allow_inf=True)
-    step = _validate.real("step", step, low=0.0, low_open=True, high=0.1)
 
     fit = _Fit(model, recording, names, x0v, rtol, atol, wall0 + max_time)
     scale = np.array([_scale(p0, n, v) for n, v in zip(names, start)])
