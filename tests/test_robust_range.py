@@ -115,6 +115,22 @@ def test_the_grid_check_agrees_with_an_independent_replay(ei_design):
     assert chk.residual[j] == pytest.approx(res.verification.residual_tip_amplitude, rel=1e-3, abs=1e-10)
 
 
+def test_the_range_check_tolerance_holds_the_residual_to_a_thousandth_of_the_bar(ei_design, monkeypatch):
+    """The check grid's simulations run at CHECK_RTOL (looser than the verification's 1e-10): on the design's own
+    torque, on the design modes and with a richer mode, its residuals are those of rtol 1e-11 to 1e-3 of the
+    bar (measured on the five-mode EI +- 20 % design: 1.2e-10 m, 1.2e-4 of it)."""
+    from armocp.ocp import check_range, ranges
+    pr, res = ei_design
+    assert ranges.CHECK_RTOL > 1e-11
+    coarse = check_range(pr, res.torque, points=3, richer_modes=1)
+    monkeypatch.setattr(ranges, "CHECK_RTOL", 1e-11)
+    monkeypatch.setattr(ranges, "CHECK_ATOL", 1e-14)
+    fine = check_range(pr, res.torque, points=3, richer_modes=1)
+    assert np.abs(coarse.residual - fine.residual).max() <= 1e-3 * pr.range_tolerance
+    assert np.abs(coarse.residual_richer - fine.residual_richer).max() <= 1e-3 * pr.range_tolerance
+    assert fine.residual.max() > 1e-2 * pr.range_tolerance       # residuals the comparison can tell apart
+
+
 def test_a_range_of_zero_width_is_the_nominal_design(model):
     """A range that is one point: the design model alone, as single shooting solves it."""
     pr = RestToRest(model, ANGLE, DURATION, robust_ranges={"rigidity": (1.0, 1.0)})

@@ -12,15 +12,16 @@ A range design answers for the range: an exchange (semi-infinite) loop
    rigid-body end conditions exact; the richer model's extra modes (``richer_modes``) at each point enter by their
    linear prediction;
 2. predicts the residual (the sum of the modes' amplitudes) at every point of a search grid of the range
-   (:data:`SEARCH_POINTS`) from the same linear models, no simulation, and simulates the worst point (it becomes
-   an anchor and a design point);
+   (:data:`SEARCH_POINTS`) from the same linear models, no simulation, and simulates the worst points (up to
+   :data:`RANGE_ADD`, apart from each other; they become anchors and design points);
 3. solves again from the last torque, until the predicted and the simulated worst are below
    :data:`RANGE_MARGIN` x the bar (``range_tolerance``), every anchor simulated again at that torque; or the
    rounds, ``max_time`` run out, or the loop stalls or diverges (the best round's torque then stands);
 
 and the torque is then checked at every point of the check grid (:meth:`RestToRest.range_grid`), on the design
-modes and on the richer model (:func:`check_range`: each point's manoeuvre simulated at the verification's
-tolerance, the coast from its end by the linearised arm), and fully verified at the design model's value:
+modes and on the richer model (:func:`check_range`: each point's manoeuvre simulated at :data:`CHECK_RTOL`,
+the coast from its end by the linearised arm), and fully verified at the design model's value (the
+verification's rtol 1e-10):
 :class:`~.result.RangeCheck`.
 
 Every point's model is the design model (or the richer one) at other values of its parameters: one
@@ -93,9 +94,14 @@ RANGE_DIVERGED = 100.0
 #: the degree of the polynomial fit of the nonlinear remainder over one parameter at most
 DELTA_DEGREE = 3
 #: points added per round at most (the worst predicted, and others above the bar apart from it), and how far apart
-RANGE_ADD, RANGE_SEPARATION = 1, 0.1
-#: the integrator's tolerances of every simulation of a range design (the verification's, armocp.report.replay)
-CHECK_RTOL, CHECK_ATOL = 1e-10, 1e-13
+#: (two: a round's simulations run on two threads at once; measured on EI +- 20 %, five modes: 10 rounds instead of
+#: 15 for the same CPU)
+RANGE_ADD, RANGE_SEPARATION = 2, 0.1
+#: the integrator's tolerances of every simulation of a range design and its check grid (the full verification at
+#: the design model's value keeps the verification's 1e-10). Measured on the EI +- 20 % design's torque, nine points,
+#: against rtol 1e-11: the residual off by at most 1.2e-10 m on five modes and 7.1e-11 m on seven (3.8e-4 of it;
+#: 1e-10 1.3e-11 m), at three quarters of 1e-10's CPU (tests/test_robust_range.py holds the check to 1e-3 of its bar)
+CHECK_RTOL, CHECK_ATOL = 1e-9, 1e-12
 #: the linear matrices over the range: interpolated from nodes (2 per axis, the corners; else this many Chebyshev
 #: points per axis for 1, 2, 3+ parameters) where they agree with exact linearisations off the nodes to this
 #: fraction of their largest entry
@@ -726,7 +732,7 @@ def check_range(problem: RestToRest, torque: TorqueInput, *, points: int | None 
     ``range_check`` for its own, for another torque (a shaped one, a design on listed models).
 
     At each point of :meth:`RestToRest.range_grid`, the full model (the design modes; the richer model,
-    :func:`~armocp.ocp.richer_model`) is simulated over the manoeuvre (CVODES, rtol 1e-10, as the verification) and
+    :func:`~armocp.ocp.richer_model`) is simulated over the manoeuvre (CVODES at :data:`CHECK_RTOL`) and
     the largest |tip deflection| over the coast is taken from its end state by the linearised arm at that point
     (the free vibration of a residual of um is linear to the order of the amplitude over the arm's length), on the
     200 per second grid of :func:`armocp.report.replay` from the end of ``problem.duration``.
