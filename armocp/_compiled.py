@@ -45,7 +45,8 @@ import casadi as ca
 
 from ._quiet import captured_stderr
 
-__all__ = ["compiled", "compiler", "library", "cache_directory", "wait", "ENV", "CACHE_ENV", "MAX_INSTRUCTIONS"]
+__all__ = ["compiled", "compiler", "library", "cache_directory", "wait", "forked", "ENV", "CACHE_ENV",
+           "MAX_INSTRUCTIONS"]
 
 #: the environment variable that turns compiling off ("0", "off", "false" or "no")
 ENV = "ARMOCP_JIT"
@@ -440,6 +441,20 @@ def _compile_queued(owner: int) -> None:
 
 
 atexit.register(_compile_queued, os.getpid())
+
+
+def forked() -> None:
+    """Call first in a child process forked from one that used libraries (before it builds a simulation).
+
+    The functions the parent queued for its exit stay the parent's to compile; those the child queues are compiled
+    when the child leaves through :mod:`multiprocessing` (its exit runs multiprocessing's finalizers, not the
+    parent's ``atexit`` handlers). The bookkeeping's lock is a new one: another thread of the parent may have held
+    the old one when the process forked.
+    """
+    global _lock
+    _lock = threading.RLock()
+    _queue.clear()
+    multiprocessing.util.Finalize(None, _compile_queued, args=(os.getpid(),), exitpriority=1)
 
 
 def running_compiles(directory: Path, pattern: str = "*.c") -> list[Path]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -48,6 +49,17 @@ def _finish(fig, path: str | Path | None):
     return fig
 
 
+#: the six panels of :func:`plot_trajectory`: (output, axis label, scale from its SI unit)
+_PANELS = [("hub_angle", "hub angle θ [deg]", 180 / math.pi), ("hub_speed", "hub speed θ' [rad/s]", 1.0),
+           ("base_X", "base X [µm]", 1e6), ("base_Y", "base Y [µm]", 1e6),
+           ("tip_deflection", "tip deflection [mm]", 1e3), ("torque", "hub torque T [N m]", 1.0)]
+
+#: figures of :func:`write_trajectory_plot` written and emptied, by whether they have a title: their panels and ticks
+#: are drawn on again (making them is about half of a figure's cost)
+_spare: dict[bool, list] = {}
+_spare_lock = threading.Lock()
+
+
 def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: str = "", labels: Sequence[str] = ()):
     """Hub angle, hub speed, base X and Y, tip deflection and torque against time.
 
@@ -69,29 +81,74 @@ def plot_trajectory(traj: Trajectory, path: str | Path | None = None, *, title: 
     -------
     matplotlib.figure.Figure
     """
-    trajs = [traj] if isinstance(traj, Trajectory) else list(traj)
-    labels = list(labels) or [None] * len(trajs)
-    panels = [("hub_angle", "hub angle θ [deg]", 180 / math.pi), ("hub_speed", "hub speed θ' [rad/s]", 1.0),
-              ("base_X", "base X [µm]", 1e6), ("base_Y", "base Y [µm]", 1e6),
-              ("tip_deflection", "tip deflection [mm]", 1e3), ("torque", "hub torque T [N m]", 1.0)]
+    fig = _trajectory_figure(_figure(path, figsize=(11, 8)), bool(title))
+    _draw_trajectories(fig, traj, title, labels)
+    return _finish(fig, path)
+
+
+def _trajectory_figure(fig, titled: bool):
+    """``fig`` with the six empty panels of :func:`plot_trajectory` (room for a title if ``titled``)."""
     # fixed margins, not a layout engine: constrained layout measures every label in an extra draw and
     # doubled the cost of the figure (the main job draws two)
-    fig = _figure(path, figsize=(11, 8))
     axes = fig.subplots(3, 2, sharex=True)
-    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.93 if title else 0.975, wspace=0.2, hspace=0.08)
-    for ax, (key, label, scale) in zip(axes.ravel(), panels):
-        for tr, lab in zip(trajs, labels):
-            y = tr.u if key == "torque" else tr.outputs[key]
-            ax.plot(tr.t, scale * np.asarray(y), lw=1.0, label=lab)
+    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.93 if titled else 0.975, wspace=0.2, hspace=0.08)
+    for ax, (_, label, _) in zip(axes.ravel(), _PANELS):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
+    return fig
+
+
+def _draw_trajectories(fig, traj, title: str, labels: Sequence[str]) -> None:
+    """The time histories of :func:`plot_trajectory` on the empty panels of :func:`_trajectory_figure`."""
+    trajs = [traj] if isinstance(traj, Trajectory) else list(traj)
+    labels = list(labels) or [None] * len(trajs)
+    axes = fig.axes
+    for ax, (key, _, scale) in zip(axes, _PANELS):
+        for tr, lab in zip(trajs, labels):
+            y = tr.u if key == "torque" else tr.outputs[key]
+            ax.plot(tr.t, scale * np.asarray(y), lw=1.0, label=lab)
     if any(labels):
-        axes[0, 0].legend(fontsize=8)
+        axes[0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    return _finish(fig, path)
+
+
+def write_trajectory_plot(traj: Trajectory | Sequence[Trajectory], path: str | Path, *, title: str = "",
+                      labels: Sequence[str] = ()) -> None:
+    """:func:`plot_trajectory` written to ``path`` (the same file, byte for byte), on the panels of an earlier
+    call's figure where there is one (emptied): the tasks' plots. Returns nothing: the figure is drawn on again.
+
+    Parameters
+    ----------
+    traj : Trajectory or sequence of Trajectory
+        As :func:`plot_trajectory`'s.
+    path : path
+        The PNG to write.
+    title : str
+        Figure title.
+    labels : sequence of str
+        Legend entry of each trajectory (no legend when empty).
+    """
+    key = bool(title)
+    with _spare_lock:
+        spare = _spare.get(key)
+        fig = spare.pop() if spare else None
+    if fig is None:
+        fig = _trajectory_figure(_figure(path, figsize=(11, 8)), key)
+    _draw_trajectories(fig, traj, title, labels)      # (a figure that fails here is not kept: half drawn)
+    _finish(fig, path)
+    for ax in fig.axes:                         # emptied as a new figure is: no lines, no legend, limits unset
+        for line in list(ax.lines):
+            line.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        ax.set_prop_cycle(None)
+        ax.relim()
+        ax.set_autoscale_on(True)
+    with _spare_lock:
+        _spare.setdefault(key, []).append(fig)
 
 
 def plot_tip(trajs: Sequence[Trajectory], labels: Sequence[str], path: str | Path | None = None, *, title: str = ""):

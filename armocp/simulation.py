@@ -213,6 +213,15 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
         A value outside what is allowed (times, tolerances, ``method``, ``t_eval``, ``x0``, ``max_steps``,
         ``jacobian``).
     """
+    return _trajectory(model, *_states(model, torque, t_final, t_eval=t_eval, x0=x0, t0=t0, rtol=rtol, atol=atol,
+                                       method=method, max_steps=max_steps, jacobian=jacobian))
+
+
+def _states(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLike | None, x0: ArrayLike | None,
+            t0: float, rtol: float, atol: float, method: str, max_steps: int,
+            jacobian: str) -> tuple[TorqueInput, NDArray, NDArray, NDArray, NDArray, dict[str, Any]]:
+    """:func:`simulate` up to its outputs: (torque, grid, states on it, work on it, t_eval, stats), what
+    :func:`_trajectory` makes the trajectory of (validated here, as :func:`simulate` documents)."""
     if not isinstance(model, ArmModel):
         raise InvalidType(f"model must be an ArmModel, got {type(model).__name__}")
     torque = as_torque(torque)
@@ -274,7 +283,7 @@ def simulate(model: ArmModel, torque: object, t_final: float, *, t_eval: ArrayLi
                  integrators=1, pieces=int(run.piece_times.size + 1),
                  restarts_at=[float(b) for b in run.restarts], equations=model.symbolic.__name__,
                  compiled=run.compiled)
-    return _trajectory(model, torque, grid, np.hstack([x0[:, None], xs]), np.r_[0.0, work], t_eval, stats)
+    return torque, grid, np.hstack([x0[:, None], xs]), np.r_[0.0, work], t_eval, stats
 
 
 #: the coast of :func:`simulate_coasting` is propagated by the linearised arm where the nonlinear part of the
@@ -330,16 +339,21 @@ def simulate_coasting(model: ArmModel, torque: object, t_end: float, t_eval: Arr
             or np.any(np.asarray(torque(mid), dtype=float) != 0.0)):
         return _integrated(whole())
     head = np.union1d(t_eval[t_eval <= t_end], [t_end])
-    man = simulate(model, torque, t_end, t_eval=head, rtol=rtol, atol=atol, x0=x0)
-    X, remainder = _linear_coast(model, man.x[:, -1], coast_t - t_end, step)
+    # the manoeuvre's states only: its outputs are those of the whole run's first samples, made once below
+    _, man_grid, man_x, man_work, _, man_stats = _states(model, torque, t_end, t_eval=head, rtol=rtol, atol=atol,
+                                                         x0=x0, t0=0.0, method="cvodes_adams", max_steps=200_000,
+                                                         jacobian="auto")
+    keep = np.isin(man_grid, head)
+    man_x, man_work = man_x[:, keep], man_work[keep]
+    X, remainder = _linear_coast(model, man_x[:, -1], coast_t - t_end, step)
     if X is None:
         out = _integrated(whole())
         out.stats["coast_remainder"] = remainder
         return out
-    grid = np.r_[man.t, coast_t]
-    xs = np.hstack([man.x, X])
-    work = np.r_[man.work, np.full(coast_t.size, man.work[-1])]         # undamped, no torque: no work
-    stats = {**man.stats, "coast": "linear", "coast_remainder": remainder}
+    grid = np.r_[man_grid[keep], coast_t]
+    xs = np.hstack([man_x, X])
+    work = np.r_[man_work, np.full(coast_t.size, man_work[-1])]         # undamped, no torque: no work
+    stats = {**man_stats, "coast": "linear", "coast_remainder": remainder}
     return _trajectory(model, torque, grid, xs, work, t_eval, stats)
 
 

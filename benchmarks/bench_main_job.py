@@ -7,17 +7,21 @@ PYTHONDONTWRITEBYTECODE, so that a stale cache does not count as import time); t
 in-process, each timed phase by phase, and as many runs of the command itself (``armocp run rest_to_rest --out
 DIR --force``), timed whole. A phase's time is its own: a call inside another phase's (a simulation inside the
 verification, a model built inside the solve) counts for the inner one. The job runs phases in several threads
-at once (the baselines' replays and the plots beside the solve): each thread's phases are timed in that
-thread, so the wall column adds up to more than the job's wall time, and "in threads" says how much of a phase
-ran outside the main thread. Wall and CPU time (the thread's; a compiler started in the background is another
-process) in seconds, medians over the runs; the job's total CPU is the process's, all threads. The CPU column
+at once (the baselines' replays and the plots beside the solve), and the replays in a child process where
+armocp.tasks.ocp.replay_route says so (the header names the route): each thread's phases are timed in that
+thread, the child's in the child (sent back through a file), so the wall column adds up to more than the job's
+wall time, and "in threads" says how much of a phase ran outside the main thread (the child's included). Wall
+and CPU time (the thread's; a compiler started in the background is another process) in seconds, medians over
+the runs; the job's total CPU is the process's, all threads, and its children's (the replays' process). The CPU column
 is the steadier one on a machine shared with other work; the command's line gives its CPU (the process's and
 its children's) and what the rest of the machine used meanwhile ("others": busy cores from /proc/stat less the
 command's own CPU, averaged over its run; Linux only). The children run numpy's BLAS on one thread unless the
 environment says otherwise, as the ``armocp`` command does (on small matrices its threads cost more than they
 bring); the header says what was set. Prints; asserts nothing.
 
-    python benchmarks/bench_main_job.py [--runs 3] [--problem rest_to_rest]
+    python benchmarks/bench_main_job.py [--runs 3] [--problem rest_to_rest] [--replays auto|threads|process]
+
+``--replays`` sets the baselines' route for every run, the command's included (default: replay_route's choice).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import functools
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -49,7 +54,7 @@ PHASES = {
     "baselines: shaping": "shaped_torque (ZV, ZVD)",
     "baselines: replays": "replay_coasting() of each baseline torque on the design and the richer model",
     "matplotlib import": "matplotlib's figure and Agg canvas (tasks.common's drawing thread; else the first _plt())",
-    "plots": "plot_trajectory: the figures and savefig",
+    "plots": "write_trajectory_plot: the figures and savefig",
     "files": "Trajectory.save (CSV, NPZ) and numpy.savetxt (torque.csv)",
     "rest": "the main thread outside the phases above: summaries, result directory, JSON, waiting for the threads",
 }
@@ -126,7 +131,7 @@ def _replace(old: Any, new: Any) -> None:
                     setattr(mod, key, new)
 
 
-def _child(problem: str, out: str) -> None:
+def _child(problem: str, out: str, replays: str) -> None:
     """One timed run of the job in this (fresh) process; prints the phases as JSON."""
     import armocp.cli  # noqa: F401  (what the command line imports)
     import armocp.ocp
@@ -175,21 +180,59 @@ def _child(problem: str, out: str) -> None:
     for name, label in (("load_problem", "problem file"), ("solve_rest_to_rest", "solve"),
                         ("verify_richer", "verification, richer model"), ("verify", verify_label),
                         ("replay_coasting", replay_label), ("shaped_torque", "baselines: shaping"),
-                        ("plot_trajectory", "plots"), ("_import_matplotlib", "matplotlib import"),
+                        ("write_trajectory_plot", "plots"), ("_import_matplotlib", "matplotlib import"),
                         ("_plt", plt_label)):
         found = _find(name)
         if found is None:
             missing.append(name)
             continue
         _replace(found[0], clock.wrap(found[0], label))
+    from armocp.tasks import ocp as ocp_tasks
+
+    _route(replays)
+    route = ocp_tasks.replay_route()
+    sent = tempfile.mkdtemp(prefix="armocp_bench_child_")
+    serve = getattr(ocp_tasks, "_serve", None)
+    if serve is not None:
+        def served(*args: Any, **kwargs: Any) -> None:        # in the replays' child: its phases to a file
+            before = (dict(clock.wall), dict(clock.cpu))
+            try:
+                serve(*args, **kwargs)
+            finally:
+                clock._charge()
+                delta = {kind: {k: v - start.get(k, 0.0) for k, v in now.items() if k != "rest"}
+                         for kind, now, start in (("wall", clock.wall, before[0]), ("cpu", clock.cpu, before[1]))}
+                with open(os.path.join(sent, f"{os.getpid()}.json"), "w") as f:
+                    json.dump(delta, f)
+        ocp_tasks._serve = served
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = (time.perf_counter(), time.process_time())
     run_problem(problem, out, force=True)
     clock._charge()
-    total = (time.perf_counter() - t0[0] + clock.wall["imports"], time.process_time() - t0[1] + clock.cpu["imports"])
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    children = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
+    for name in sorted(os.listdir(sent)):
+        with open(os.path.join(sent, name)) as f:
+            delta = json.load(f)
+        for phase, wall in delta["wall"].items():
+            clock.wall[phase] += wall
+            clock.wall_threads[phase] += wall
+            clock.cpu[phase] += delta["cpu"].get(phase, 0.0)
+    shutil.rmtree(sent, ignore_errors=True)
+    total = (time.perf_counter() - t0[0] + clock.wall["imports"],
+             time.process_time() - t0[1] + children + clock.cpu["imports"])
     compiles = bool(_compiled._pending or getattr(_compiled, "_queue", None))   # started now, or at this process's exit
     _compiled.wait(300)
     print(json.dumps({"wall": clock.wall, "cpu": clock.cpu, "threads": clock.wall_threads, "total": total,
-                      "compiles": compiles, "missing": missing}))
+                      "compiles": compiles, "missing": missing, "route": route}))
+
+
+def _route(replays: str) -> None:
+    """The baselines' replays in ``replays`` ("threads", "process"; "auto": replay_route's own choice)."""
+    if replays != "auto":
+        from armocp.tasks import ocp as ocp_tasks
+
+        ocp_tasks.replay_route = lambda: replays
 
 
 def _since_exec() -> float:
@@ -220,8 +263,10 @@ def _compiles_done(timeout: float) -> None:
         time.sleep(0.2)
 
 
-#: what the ``armocp`` console script runs
-_CLI = "import sys; from armocp.cli import main; sys.argv[0] = 'armocp'; sys.exit(main())"
+#: what the ``armocp`` console script runs (after the route of ``--replays``, the first argument, is set)
+_CLI = ("import sys; from armocp.cli import main; import armocp.tasks.ocp as o; replays = sys.argv.pop(1); "
+        "o.replay_route = o.replay_route if replays == 'auto' else (lambda: replays); "
+        "sys.argv[0] = 'armocp'; sys.exit(main())")
 
 
 def _busy() -> float:
@@ -255,17 +300,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3, help="timed runs of each kind (medians)")
     parser.add_argument("--problem", default="rest_to_rest", help="the bundled problem (or a path)")
+    parser.add_argument("--replays", choices=("auto", "threads", "process"), default="auto",
+                        help="where the baselines' replays run (default: armocp.tasks.ocp.replay_route's choice)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        _child(args.problem, args.out)
+        _child(args.problem, args.out, args.replays)
         return
     env = dict(os.environ, MPLBACKEND="Agg")
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):      # as the armocp command sets them
         env.setdefault(var, "1")
     with tempfile.TemporaryDirectory(prefix="armocp_bench_main_") as out:
-        child = [sys.executable, __file__, "--child", "--problem", args.problem, "--out", out]
+        child = [sys.executable, __file__, "--child", "--problem", args.problem, "--out", out, "--replays", args.replays]
         warm = 0
         warm_env = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}      # the bytecode cache written
         while warm < 8:                            # until a run leaves the cache as it found it
@@ -278,12 +325,14 @@ def main() -> None:
         timed = [_timed(child, env) for _ in range(args.runs)]
         runs = [json.loads(t[3].splitlines()[-1]) for t in timed]
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-        cli = [_timed([sys.executable, "-c", _CLI, "run", args.problem, "--out", out, "--force"], env)
+        cli = [_timed([sys.executable, "-c", _CLI, args.replays, "run", args.problem, "--out", out, "--force"], env)
                for _ in range(args.runs)]
     blas = {k: env[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in env}
+    routes = sorted({r.get("route", "threads") for r in runs})
     print(f"{args.problem}: phases of the job, medians of {args.runs} runs in fresh processes, libraries kept "
           f"({warm} warm-up run{'s' if warm != 1 else ''} first); BLAS threads: "
-          f"{', '.join(f'{k}={v}' for k, v in blas.items()) or 'the library default'}")
+          f"{', '.join(f'{k}={v}' for k, v in blas.items()) or 'the library default'}; baselines' replays in "
+          f"{' and '.join(routes)}")
     print(f"  {'phase':30s} {'wall [s]':>9s} {'CPU [s]':>9s} {'in threads':>10s}  what")
     for phase, what in PHASES.items():
         wall = statistics.median(r["wall"].get(phase, 0.0) for r in runs)

@@ -34,8 +34,8 @@ def save_trajectory(problem: Problem, traj: Trajectory, out: Path, title: str, *
     if problem.outputs["npz"]:
         traj.save(out / "trajectory.npz")
     if problem.outputs["plots"]:
-        from ..plotting import plot_trajectory
-        (draw.submit if draw is not None else _now)(plot_trajectory, traj, out / "trajectory.png", title=title)
+        from ..plotting import write_trajectory_plot
+        (draw.submit if draw is not None else _now)(write_trajectory_plot, traj, out / "trajectory.png", title=title)
 
 
 def _now(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> None:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import multiprocessing
 import os
+import signal
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
@@ -21,7 +23,7 @@ from .common import drawing as _drawing
 from .common import header as _header
 from .common import save_trajectory as _save_trajectory
 
-__all__ = ["COST_UNIT", "STATE_MISMATCH_UNIT", "run_rest_to_rest", "run_minimum_time", "best_torque"]
+__all__ = ["COST_UNIT", "STATE_MISMATCH_UNIT", "run_rest_to_rest", "run_minimum_time", "best_torque", "replay_route"]
 
 #: units of the dimensionless or composite figures of an OCP summary
 COST_UNIT = {"rest_to_rest": "s (time integral of the weighted, dimensionless torque ratios (T^(k) / T^(k)_n)^2; "
@@ -170,9 +172,10 @@ class _Baselines:
     arm), on the design model and on ``richer`` more modes (0: none).
 
     Inside :meth:`replaying` the replays run in the background, beside whatever the task does meanwhile (the solve):
-    a thread per core (at most one per replay; CasADi lets go of Python's lock while it integrates), and a thread
-    that waits for replays (:meth:`runs`) runs those not started itself instead of waiting idle. The same
-    trajectories, bit for bit, as replays one after another, the design model's first. A simulation captures only
+    in a child process where :func:`replay_route` says so, else in this process's threads; either way a thread per
+    core (at most one per replay; CasADi lets go of Python's lock while it integrates), and a thread that waits for
+    replays (:meth:`runs`) runs those not started itself instead of waiting idle. The same trajectories, bit for
+    bit, on either route and as replays one after another, the design model's first. A simulation captures only
     its own thread's stderr, so what the solve prints meanwhile (``--verbose``, a progress bar) stays on the
     terminal. A task whose OCP left no torque uses none of them: the replays not started are dropped and a shaping
     error is not raised.
@@ -181,7 +184,7 @@ class _Baselines:
     def __init__(self, problem: Problem, model: ArmModel, paper_duration: float, richer: int) -> None:
         self._problem, self._model, self._paper_duration, self.richer = problem, model, paper_duration, richer
         self._torques: dict[str, tuple[Any, float]] = {}
-        self._replays: _Replays | None = None
+        self._replays: _Replays | _ProcessReplays | None = None
         self._error: Exception | None = None
 
     @contextlib.contextmanager
@@ -196,6 +199,7 @@ class _Baselines:
                 self._replays.close()
 
     def _start(self) -> None:
+        from .._compiled import library
         from ..inputs import cycloidal_torque
         from ..ocp import richer_model
         from ..ocp.verification import replay_coasting
@@ -213,9 +217,13 @@ class _Baselines:
             return
         cases = [(m, T, te) for m in models for T, te in self._torques.values()]
         if cases:
-            self._replays = _Replays([functools.partial(replay_coasting, m, T, te, coast=o["coast"])
-                                      for m, T, te in cases],
-                                     _workers(len(cases)))
+            calls = [functools.partial(replay_coasting, m, T, te, coast=o["coast"]) for m, T, te in cases]
+            if replay_route() == "process":
+                for m in models:          # the libraries the replays share with this process's runs, loaded here
+                    library(m.energy, jacobian=False)   # first (one that does not load is reported once, not twice)
+                self._replays: _Replays | _ProcessReplays = _ProcessReplays(calls, _workers(len(cases)))
+            else:
+                self._replays = _Replays(calls, _workers(len(cases)))
 
     @property
     def torques(self) -> dict[str, tuple[Any, float]]:
@@ -233,6 +241,35 @@ class _Baselines:
         trajs = self._replays.results(2 * n if with_richer and self.richer else n) if self._replays is not None else []
         return {name: (T, te, trajs[k], trajs[n + k] if with_richer and self.richer else None)
                 for k, (name, (T, te)) in enumerate(torques.items())}
+
+
+def replay_route() -> str:
+    """Where the baselines' replays run: ``"process"`` (a child forked from this process, which sends back each
+    trajectory's arrays) or ``"threads"`` (background threads of this process).
+
+    A process where forking is safe and is the platform's default way to start one (``multiprocessing``'s start
+    method is ``"fork"``) and the process has one thread only (forking a threaded process may copy a lock another
+    thread holds); threads otherwise, e.g. where processes are spawned (macOS, Windows), inside a sweep's threads
+    or with a progress bar running. Both give the same trajectories, bit for bit. The process route takes the
+    replays' Python work (building integrators, outputs, the coast) off this process's interpreter lock, so that
+    the solve and the plots beside them are not kept waiting for it.
+
+    Returns
+    -------
+    str
+        ``"process"`` or ``"threads"``.
+    """
+    method = multiprocessing.get_start_method(allow_none=True) or multiprocessing.get_all_start_methods()[0]
+    return "process" if method == "fork" and _threads() == 1 else "threads"
+
+
+def _threads() -> int:
+    """The threads of this process: the operating system's count where it says (Linux: C libraries' threads,
+    such as a BLAS pool, included), else Python's."""
+    try:
+        return len(os.listdir("/proc/self/task"))
+    except OSError:
+        return threading.active_count()
 
 
 def _workers(cases: int) -> int:
@@ -299,6 +336,72 @@ class _Replays:
             thread.join()
 
 
+class _ProcessReplays:
+    """:class:`_Replays` in a child process forked now: the child runs the calls in order (in ``workers`` threads of
+    its own, as :class:`_Replays` does) and sends back each return value as it is there, in order; :meth:`results`
+    receives them. A call that fails in the child is run again here, where it raises its own error (the same
+    inputs, the same failure). :meth:`close` stops the child if replays are left that were not asked for.
+
+    The child's libraries (:mod:`armocp._compiled`) are loaded from the cache as this process would load them; what it
+    leaves to compile at its exit it compiles then (:func:`armocp._compiled.forked`).
+    """
+
+    def __init__(self, calls: list[Callable[[], Any]], workers: int) -> None:
+        self._calls = calls
+        self._values: list[Any] = []
+        self._failed: int | None = None
+        receive, send = multiprocessing.Pipe(duplex=False)
+        self._child = multiprocessing.get_context("fork").Process(target=_serve, args=(calls, workers, send),
+                                                                  name="armocp-baselines", daemon=True)
+        self._child.start()
+        send.close()
+        self._receive = receive
+
+    def results(self, n: int) -> list[Any]:
+        """The first ``n`` calls' return values, received from the child (the first failed call raises its error)."""
+        while len(self._values) < n and self._failed is None:
+            try:
+                ok, value = self._receive.recv()
+            except EOFError:            # the child died (killed): what it did not send is run here
+                ok, value = False, None
+            if ok:
+                self._values.append(value)
+            else:
+                self._failed = len(self._values)
+        while len(self._values) < n:    # from the failed call on, here: it raises its error (or, if not, goes on)
+            self._values.append(self._calls[len(self._values)]())
+        return self._values[:n]
+
+    def close(self) -> None:
+        """Stop the child if replays are left that nobody asked for; wait for it (once it has sent everything it
+        leaves by itself: its exit may start compiles)."""
+        if len(self._values) < len(self._calls) and self._failed is None and self._child.is_alive():
+            self._child.terminate()
+        self._child.join()
+        self._receive.close()
+
+
+def _serve(calls: list[Callable[[], Any]], workers: int, send: Any) -> None:
+    """The child of :class:`_ProcessReplays`: each call's value sent as it is there, in order; (False, None) for the
+    first that fails, and nothing after it. Ctrl-C is the parent's to handle (it stops the child)."""
+    from .._compiled import forked
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    forked()
+    replays = _Replays(calls, workers)
+    try:
+        for k in range(len(calls)):
+            try:
+                value = replays.results(k + 1)[k]
+            except Exception:
+                send.send((False, None))
+                break
+            send.send((True, value))
+    finally:
+        send.close()
+        replays.close()
+
+
 def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path, draw: Drawing | None) -> None:
     """The files of an OCP task (none when no torque came out): the optimum's verified trajectory, ``torque.csv``
     (every torque on one grid) and ``comparison.png`` (every torque on the design model); the plots by ``draw``
@@ -315,10 +418,10 @@ def _write_files(problem: Problem, res: Any, baselines: _Baselines, out: Path, d
                    header=",".join(["t [s]"] + [f"{n} [N m]" for n in names]), comments="")
     if problem.outputs["plots"]:
         def comparison() -> None:
-            from ..plotting import plot_trajectory
+            from ..plotting import write_trajectory_plot
 
             runs = {**baselines.runs(with_richer=False), "optimal": (res.torque, res.final_time, v.trajectory, None)}
-            plot_trajectory([runs[n][2] for n in names], out / "comparison.png",
+            write_trajectory_plot([runs[n][2] for n in names], out / "comparison.png",
                             title=f"{problem.name}: optimal and baseline torques", labels=names)
         if draw is not None:
             draw.submit(comparison)
