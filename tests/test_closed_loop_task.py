@@ -177,12 +177,14 @@ def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
 def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(tmp_path, capsys, zeta, fit_damping,
                                                                                second):
     """One design mode, a 1-mode plant with a 1 kg payload the design does not have and EI x 0.9 (and, with
-    fit_damping, 1 % damping the design lacks, the second phase light): the fourth row is the adaptive loop, the
-    summary says what it identified (to 1 %), and the files hold its run."""
+    fit_damping, 1 % damping the design lacks, the second phase light), 10 deg in 2.5 s, re-planned at 1.5 s, the
+    rows compared over 0.1-0.3 s after the end: the fifth row is the adaptive loop, the summary says what it
+    identified (to 1 %), and the files hold its run."""
     from armocp.tasks import run
     problem = parse_problem({**doc(plant={"modes": [1], "tip_mass": 1.0, "rigidity_factor": 0.9, "damping_ratio": zeta},
-                                   replan_at=1.5, torque_bound=10.0, fit_damping=fit_damping, second_weights=second),
-                             "output": {"plots": False}}, source="t.toml")
+                                   replan_at=1.5, torque_bound=10.0, fit_damping=fit_damping, second_weights=second,
+                                   delay=0.1, window=0.2),
+                             "ocp": {"angle_deg": 10.0, "duration": 2.5}, "output": {"plots": False}}, source="t.toml")
     assert problem.options["closed_loop"]["replan_at"] == 1.5
     assert problem.options["closed_loop"]["fit_damping"] is fit_damping
     s = run(problem, tmp_path / "o")
