@@ -4,6 +4,8 @@ import os
 import shutil
 import tempfile
 
+import pytest
+
 os.environ.setdefault("MPLBACKEND", "Agg")
 # one BLAS thread per test process, as the armocp command runs (armocp.cli.app): the suite's parallelism is
 # pytest-xdist's workers, one per core, and BLAS threads beside them only contend for the same cores (set before
@@ -28,6 +30,15 @@ def pytest_addoption(parser):
     parser.addoption("--run-notebooks", action="store_true", default=False,
                      help="also execute the notebooks (tests/test_notebooks.py); the docs build executes them anyway "
                           "(python -m sphinx -W --keep-going -b html docs docs/_build/html, run by .ci/run)")
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(items):
+    """The tests marked slow (over ~10 s each) first, each group in its collected order: pytest-xdist's workers then
+    take the long tests while the short ones are still queued, and the run does not end on one worker finishing a
+    long test alone. (pytest-xdist's --dist loadgroup puts a group of several tests, xdist_group, before single
+    tests anyway.)"""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
 
 def read_table(name):
