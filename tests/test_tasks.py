@@ -19,14 +19,18 @@ from armocp.tasks import STATUS_FILE, TASKS, run, run_problem
 ROOT = Path(__file__).resolve().parent.parent
 #: bundled problems run once each, by the test of their task that also checks their figures (with the same
 #: check_bundled_run as here), or by the benchmark that checks a study's figures: a second run of the same file
-#: would check nothing more
+#: would check nothing more. The benchmarks' files are studies at their size (a 41-point range on five and seven
+#: modes, five payloads on five modes, an eleven-mode plant under MPC), 40-60 s each; the suite tests the same task
+#: paths on small inputs (benchmarks/bundled_problems.py names the tests)
 RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_models_and_which_torque_is_best",
                  "closed_loop": "test_closed_loop_task.py::test_the_bundled_closed_loop_problem_runs_and_feedback_helps",
-                 "closed_loop_adaptive": "benchmarks/closed_loop_adaptive_problem.py"}
+                 "closed_loop_adaptive": "benchmarks/closed_loop_adaptive_problem.py",
+                 "robust_range": "benchmarks/bundled_problems.py", "payload_robust": "benchmarks/bundled_problems.py",
+                 "mpc": "benchmarks/bundled_problems.py"}
 PROBLEMS = sorted(p for p in (ROOT / "problems").glob("*.toml") if p.stem not in RUN_ELSEWHERE)
 #: the bundled problems that take over ~10 s each on 2 cores
-SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "payload_robust",
-        "rest_to_rest_constrained", "rest_to_rest_restart", "robust_range", "mpc"}
+SLOW = {"floquet_anisotropic_base", "robust_rest_to_rest", "sweep_setting_angle", "rest_to_rest_constrained",
+        "rest_to_rest_restart"}
 
 
 def test_every_bundled_problem_is_run_by_a_test():
@@ -61,17 +65,11 @@ def test_run_every_bundled_problem(path, tmp_path):
         assert all(c["design"]["satisfied"] and c["richer"] is not None for c in summary["ocp"]["constraints"])
         start = summary["ocp"].get("start")                      # rest_to_rest_restart: where the paper's torque is
         assert (start and start["simulated"]) == problem.options.get("start")
-        rc = summary.get("range_check")                           # robust_range: EI x 0.8 ... 1.2 on five modes
-        assert (rc is not None) == bool(problem.options.get("robust", {}).get("ranges"))
-        if rc is not None:              # the bar holds over 41 points on the design modes and on seven
-            assert rc["met"] and rc["worst_m"] <= rc["tolerance_m"] and len(rc["points"]) == 41
-            assert (out / "robust_range.png").is_file()
+        # a range check exactly where the problem has a range (the bundled range problem and its 41-point check:
+        # benchmarks/bundled_problems.py; the task's range check: test_a_range_design_reports_its_check_over_the_range)
+        assert (summary.get("range_check") is not None) == bool(problem.options.get("robust", {}).get("ranges"))
     if problem.task in ("simulate", "rest_to_rest", "minimum_time"):
         assert summary["residual_definition"] == RESIDUAL_DEFINITION
-    if problem.task == "mpc":       # docs/guide/closed_loop.md, "Model predictive control": the bound held, no QP failed
-        m = summary["mpc"]
-        assert m["status"] == "done" and m["plant_peaks"]["torque_Nm"] <= 10.0 and m["controller"]["failures"] == 0
-        assert m["improvement"] > 1.0
     if problem.task == "simulate":                 # "auto" resolved: exact on one mode's SX form, rest from two
         assert summary["simulation"]["jacobian"] == ("exact" if len(problem.modes) == 1 else "rest")
 
