@@ -254,12 +254,18 @@ def _cache_files() -> set[str]:
     return {p.name for p in cache_directory().glob("*")} if cache_directory().is_dir() else set()
 
 
-def _compiles_done(timeout: float) -> None:
-    """Wait until no compile is left in the cache directory (a C source is there while one runs)."""
+def _sources() -> set[str]:
+    """The C sources of the compiles running in the cache directory (a source is there while one runs)."""
     from armocp._compiled import cache_directory, running_compiles
 
+    return {p.name for p in running_compiles(cache_directory())} if cache_directory().is_dir() else set()
+
+
+def _compiles_done(timeout: float, others: set[str]) -> None:
+    """Wait until no compile is left in the cache directory but ``others`` (those running before the job: another
+    process's, on a machine shared with other work)."""
     deadline = time.monotonic() + timeout
-    while running_compiles(cache_directory()) and time.monotonic() < deadline:
+    while _sources() - others and time.monotonic() < deadline:
         time.sleep(0.2)
 
 
@@ -317,9 +323,9 @@ def main() -> None:
         warm_env = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}      # the bytecode cache written
         while warm < 8:                            # until a run leaves the cache as it found it
             warm += 1
-            before = _cache_files()
+            before, others = _cache_files(), _sources()
             compiles = json.loads(_run(child, warm_env).stdout.splitlines()[-1])["compiles"]
-            _compiles_done(600)
+            _compiles_done(600, others)
             if not compiles and _cache_files() == before:
                 break
         timed = [_timed(child, env) for _ in range(args.runs)]

@@ -2,6 +2,7 @@
 with a warning when the compiler fails, nothing written where the user works."""
 
 import math
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -274,6 +275,33 @@ def test_a_function_used_once_in_each_of_two_processes_is_compiled_when_the_seco
     assert g is not None
     np.testing.assert_allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
     assert {p.suffix for p in fresh_cache.iterdir()} == {".so"}
+
+
+@pytest.mark.skipif(not HAVE_COMPILER or "fork" not in multiprocessing.get_all_start_methods(),
+                    reason="no C compiler or no fork on this machine")
+def test_a_forked_child_compiles_what_it_queued_when_it_leaves_and_leaves_its_parents_queue_to_it(fresh_cache,
+                                                                                                 monkeypatch):
+    """The OCP task's replays' child (tasks.ocp._serve): after _compiled.forked, the parent's queue is not the
+    child's, and what the child queued is compiled when it leaves through multiprocessing (which skips atexit)."""
+    x = ca.SX.sym("x", 2)
+    parents = ca.Function("armocp_test_parents", [x], [ca.sin(x) * x[1]])
+    childs = ca.Function("armocp_test_childs", [x], [ca.cos(x) * x[0]])
+    assert _compiled.library(parents) is None and _compiled.library(childs) is None     # an earlier process's uses
+    monkeypatch.setattr(_compiled, "_uses", {})                                          # this process
+    assert _compiled.library(parents) is None and len(_compiled._queue) == 1
+
+    def child():
+        _compiled.forked()
+        assert _compiled._queue == {}
+        assert _compiled.library(childs) is None and len(_compiled._queue) == 1
+
+    (used,) = fresh_cache.glob("armocp_test_childs_*.used")
+    run = multiprocessing.get_context("fork").Process(target=child)
+    run.start()
+    run.join(120)
+    assert run.exitcode == 0
+    assert _wait_for(used.with_suffix(".so"))
+    assert not list(fresh_cache.glob("armocp_test_parents_*.so")) and len(_compiled._queue) == 1   # still this one's
 
 
 def test_a_killed_compiles_source_is_removed_and_the_function_compiled_again(fresh_cache):
