@@ -94,6 +94,7 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
     assert case["collocated"]["strain_gain"] == COLLOCATED_DEFAULTS["strain_gain"] and case["collocated"]["rate_delay"] == 1
 
 
+@pytest.mark.slow
 def test_a_sweep_counts_a_case_whose_loop_is_unstable_and_says_why(tmp_path):
     """A one-mode design over the damping (design and plant): undamped, the loop grows in the third arm mode of the plant with
     every mode a 5 ms loop can move (modes 1-10, |z| = 1.024); at 5 % it is stable. The unstable case is counted in

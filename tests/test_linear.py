@@ -333,6 +333,7 @@ def test_continued_from_another_speed_floquet_finds_the_orbit_it_finds_from_rest
     np.testing.assert_allclose(followed.modal_amplitudes, direct.modal_amplitudes, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_at_7_5_rad_s_the_branch_from_10_rad_s_is_the_steady_rotation_and_it_is_stable(paper_base):
     """Two periodic orbits at 7.5 rad/s: the start from rest finds one with the arm bent by 1.25 times its
     length at t = 0 (q1 = -1.25; 1.29 over the period; unstable: 16.52), the branch of steady rotation
@@ -406,6 +407,7 @@ def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails()
     assert np.abs(np.abs(r.multipliers) - 1.0).max() < 1e-6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speeds", [[10.0, 7.5], [7.5, 10.0]])
 def test_a_sweep_keeps_the_steady_rotation_where_several_orbits_exist(paper_base, speeds):
     """At 7.5 rad/s the start from rest finds the bent orbit; the sweep also follows the branch from the
@@ -482,6 +484,7 @@ def test_floquet_compiled_and_interpreted_right_hand_sides_agree(monkeypatch):
     assert abs(fast.max_multiplier - 1.0) < 1e-7 and abs(slow.max_multiplier - 1.0) < 1e-7
 
 
+@pytest.mark.slow
 def test_at_low_speed_shooting_starts_on_the_quasi_static_motion(paper_base):
     """At 0.3 rad/s (base forcing 0.6 rad/s, the frozen system's slowest frequency 5.4 rad/s) the base
     follows the frozen equilibrium: starting from it with its rate puts the first shot 100 times
