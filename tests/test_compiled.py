@@ -279,6 +279,7 @@ def test_a_function_used_once_in_each_of_two_processes_is_compiled_when_the_seco
 
 @pytest.mark.skipif(not HAVE_COMPILER or "fork" not in multiprocessing.get_all_start_methods(),
                     reason="no C compiler or no fork on this machine")
+@pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")     # Python 3.12+
 def test_a_forked_child_compiles_what_it_queued_when_it_leaves_and_leaves_its_parents_queue_to_it(fresh_cache,
                                                                                                  monkeypatch):
     """The OCP task's replays' child (tasks.ocp._serve): after _compiled.forked, the parent's queue is not the

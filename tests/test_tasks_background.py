@@ -15,6 +15,8 @@ from armocp.shaping import shaped_torque
 from armocp.tasks import ocp as ocp_tasks
 
 fork_only = pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(), reason="no fork here")
+#: these tests fork whatever replay_route would choose: Python 3.12+ warns where pytest's process has other threads
+forks_anyway = pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +34,7 @@ def _arrays(traj):
 
 
 @fork_only
+@forks_anyway
 def test_the_process_route_gives_the_thread_routes_replays_bit_for_bit(calls):
     threads = ocp_tasks._Replays(calls, 2)
     child = ocp_tasks._ProcessReplays(calls, 2)
@@ -50,6 +53,7 @@ def test_the_process_route_gives_the_thread_routes_replays_bit_for_bit(calls):
 
 
 @fork_only
+@forks_anyway
 def test_a_replay_that_fails_in_the_child_raises_its_own_error_here_and_close_stops_a_running_child(calls):
     ran_here = []
 
