@@ -33,32 +33,48 @@ from armocp.closed_loop.mpc import design_mpc
 from armocp.ocp import RestToRest, solve_rest_to_rest
 
 ANGLE, DURATION, BOUND, TS, T_FINAL = math.radians(22.5), 5.0, 10.0, 0.005, 8.0
-#: the MPC of the table (problems/mpc.toml's): the bound on |T|; a Kalman filter whose process noise per state
-#: (1e-6) is of the order of the modal coordinates' own steps, not 1e-2 (design_mpc's default, where the filter sits in
-#: its high-gain limit: its poles at the model's zeros, a real pole at z = 0.995, whatever its noise levels) and an
-#: input-disturbance torque (offset-free); after the manoeuvre's end the cost on the tip and its rate only (the hub
-#: angle's Bryson value 10 rad: a correction of the angle after the end is itself a torque, and 1e-3 N m holds the tip
-#: 4 um off); the filter's model with 0.5 % modal damping
-MPC_OPTIONS = dict(torque_bound=BOUND, state_noise=1e-6, disturbance_noise=1e-2, angle_error=10.0, tip_rate_error=0.05,
-                   design_damping=0.005)
-#: the design of the previous table (design_mpc's defaults but a 2 % damped filter model), for the --ideas rows
+#: the MPC of the previous table: the bound on |T|; a Kalman filter whose process noise per state (1e-6) is of the order
+#: of the modal coordinates' own steps, not 1e-2 (design_mpc's default, where the filter sits in its high-gain limit)
+#: and an input-disturbance torque (offset-free); after the manoeuvre's end the cost on the tip and its rate only (the
+#: hub angle's Bryson value 10 rad); the filter's model with 0.5 % modal damping
+PREVIOUS_MPC = dict(torque_bound=BOUND, state_noise=1e-6, disturbance_noise=1e-2, angle_error=10.0, tip_rate_error=0.05,
+                    design_damping=0.005)
+#: the MPC of the table (problems/mpc.toml's): PREVIOUS_MPC without the disturbance state (after the end it only
+#: carried the encoder's noise into the torque), the filter's process noise 3e-6 per state and 0.15 N m on the torque,
+#: and the tip's Bryson value 2.5e-4 m until 6.1 s (1.1 s after the end: the vibration is damped), 1e-3 m after it (a
+#: gentler loop carries less of the sensors' noise onto the tip)
+MPC_OPTIONS = dict(PREVIOUS_MPC, disturbance_noise=0.0, state_noise=3e-6, torque_noise=0.15, tip_error=1e-3,
+                   moving_tip_error=2.5e-4, t_end=6.1)
+#: the filter and weights of MPC_OPTIONS with one set of weights throughout (the tip's 2.5e-4 m)
+ONE_WEIGHT = {k: v for k, v in MPC_OPTIONS.items() if k not in ("tip_error", "moving_tip_error", "t_end")}
+#: the design of the table before (design_mpc's defaults but a 2 % damped filter model), for the --ideas rows
 PREVIOUS_OPTIONS = dict(torque_bound=BOUND, design_damping=0.02)
 #: what each idea was measured as (--ideas): name -> (design_mpc's keywords, the loop's noise_std or None: noise off)
 IDEAS = {
-    "previous table": (PREVIOUS_OPTIONS, {}),
+    "table before": (PREVIOUS_OPTIONS, {}),
     "+ filter noise 1e-6": ({**PREVIOUS_OPTIONS, "state_noise": 1e-6}, {}),
     "+ offset-free (d 1e-2)": ({**PREVIOUS_OPTIONS, "state_noise": 1e-6, "disturbance_noise": 1e-2}, {}),
     "+ no angle cost after": ({**PREVIOUS_OPTIONS, "state_noise": 1e-6, "disturbance_noise": 1e-2, "angle_error": 10.0},
                               {}),
+    "previous MPC": (PREVIOUS_MPC, {}),
+    "+ track angle moving": ({**PREVIOUS_MPC, "moving_angle_error": 2e-3, "moving_tip_error": 5e-3}, {}),
+    "+ torque rate cost 20": ({**PREVIOUS_MPC, "torque_rate_weight": 20.0}, {}),
+    "+ torque weight 0.05": ({**PREVIOUS_MPC, "torque_weight": 0.05}, {}),
+    "+ filter noise 1e-7": ({**PREVIOUS_MPC, "state_noise": 1e-7}, {}),
+    "+ no disturbance state": ({**PREVIOUS_MPC, "disturbance_noise": 0.0}, {}),
+    "+ filter noise 3e-6": ({**PREVIOUS_MPC, "disturbance_noise": 0.0, "state_noise": 3e-6}, {}),
+    "+ torque noise 0.15": (ONE_WEIGHT, {}),
+    "+ tip 1e-3 m from 5 s": ({**ONE_WEIGHT, "tip_error": 1e-3, "moving_tip_error": 2.5e-4}, {}),
     "this table's MPC": (MPC_OPTIONS, {}),
-    "+ track angle moving": ({**MPC_OPTIONS, "moving_angle_error": 2e-3, "moving_tip_error": 5e-3}, {}),
-    "+ torque rate cost 20": ({**MPC_OPTIONS, "torque_rate_weight": 20.0}, {}),
-    "+ torque weight 0.05": ({**MPC_OPTIONS, "torque_weight": 0.05}, {}),
-    "+ filter noise 3e-7": ({**MPC_OPTIONS, "state_noise": 3e-7, "disturbance_noise": 3e-3}, {}),
-    "+ filter noise 1e-7": ({**MPC_OPTIONS, "state_noise": 1e-7}, {}),
+    "+ tip 1e-3 m from 6 s": ({**MPC_OPTIONS, "t_end": 6.0}, {}),
+    "+ tip 2e-3 m from 6.1 s": ({**MPC_OPTIONS, "tip_error": 2e-3}, {}),
+    "+ filter noise 1e-5": ({**MPC_OPTIONS, "state_noise": 1e-5}, {}),
+    "+ offset-free d 1e-2": ({**MPC_OPTIONS, "disturbance_noise": 1e-2}, {}),
+    "+ tip-force d 1e-3 N": ({**MPC_OPTIONS, "disturbance": "tip_force", "disturbance_noise": 1e-3}, {}),
     "this MPC, no noise": (MPC_OPTIONS, None),
     "this MPC, gauge 1e-4": (MPC_OPTIONS, {"root_moment": 1e-4}),
     "this MPC, encoder 1e-7": (MPC_OPTIONS, {"hub_angle": 1e-7}),
+    "one weight, no noise": (ONE_WEIGHT, None),
 }
 
 
@@ -174,20 +190,25 @@ def main() -> None:
     if damping:
         import control
 
-        K = design_mpc(design, **MPC_OPTIONS).controller_system(0)
+        loops = {"from t_end": design_mpc(design, **MPC_OPTIONS).controller_system(0),
+                 "before t_end": design_mpc(design, **ONE_WEIGHT).controller_system(0)}
         print("\nThe MPC's loop after the manoeuvre's end with no bound active (controller_system), closed on the "
-              "linearisation of the plant with modes 1-13 (base residualised): largest |z| and where it is")
-        print(f"{'damping':>8s} {'max |z|':>10s} {'at [rad/s]':>10s} {'growth [1/s]':>12s}")
+              "linearisation of the plant with modes 1-13 (base residualised): largest |z| and where it is, for the "
+              "rest weights (the loop from t_end on) and for the moving weights throughout (the loop before t_end)")
+        print(f"{'damping':>8s} " + " ".join(f"{'max |z| ' + n:>20s} {'at [rad/s]':>10s} {'growth [1/s]':>12s}"
+                                             for n in loops))
         for zeta in sorted({*damping, 1e-5, 3e-5, 1e-4, 3e-4}):
             pz = armocp.ArmModel(_plants(p, zeta).params, tuple(range(1, 14)))
             d = control.c2d(cl.design_linear_model(pz), TS, "zoh")
-            rows = [("tip_deflection", "hub_angle", "root_moment").index(s) for s in K.input_labels]
-            Ap, Bp, Cp = np.asarray(d.A), np.asarray(d.B), np.asarray(d.C)[rows]
-            Acl = np.block([[Ap + Bp @ K.D @ Cp, Bp @ K.C], [K.B @ Cp, K.A]])
-            ev = np.linalg.eigvals(Acl)
-            i = int(np.argmax(np.abs(ev)))
-            print(f"{zeta:8.5f} {abs(ev[i]):10.7f} {abs(np.log(ev[i])) / TS:10.2f} {math.log(abs(ev[i])) / TS:12.2e}",
-                  flush=True)
+            cells = []
+            for K in loops.values():
+                rows = [("tip_deflection", "hub_angle", "root_moment").index(s) for s in K.input_labels]
+                Ap, Bp, Cp = np.asarray(d.A), np.asarray(d.B), np.asarray(d.C)[rows]
+                Acl = np.block([[Ap + Bp @ K.D @ Cp, Bp @ K.C], [K.B @ Cp, K.A]])
+                ev = np.linalg.eigvals(Acl)
+                i = int(np.argmax(np.abs(ev)))
+                cells.append(f"{abs(ev[i]):20.7f} {abs(np.log(ev[i])) / TS:10.2f} {math.log(abs(ev[i])) / TS:12.2e}")
+            print(f"{zeta:8.5f} " + " ".join(cells), flush=True)
         print(f"\nMPC on the plant with other modal damping (modes 1-11), seed {seeds[0]}: the tip over the run's last "
               "two seconds")
         print(f"{'damping':>8s} {'residual [m]':>12s} {'FF alone [m]':>12s} {'FF/this':>8s} {'max |tip| 7-8 s':>16s} "

@@ -87,10 +87,11 @@ def test_the_qp_solvers_agree(model1, soft1, ff, ff_on_soft, solver):
     np.testing.assert_allclose(run.torque, ref.torque, rtol=0, atol=1e-4 if solver == "osqp" else 1e-7)
 
 
-def test_the_unconstrained_controller_system_is_what_command_does(model1):
+@pytest.mark.parametrize("disturbance", ["torque", "tip_force"])
+def test_the_unconstrained_controller_system_is_what_command_does(model1, disturbance):
     # two routes: the QP solved at each sample (no bound, so none active) and the linear system controller_system
     # derives from the QP's matrices, on the same measurements after the manoeuvre's end
-    c = design_mpc(model1, disturbance_noise=0.01, bias_noise=1e-4)
+    c = design_mpc(model1, disturbance_noise=0.01, bias_noise=1e-4, disturbance=disturbance)
     n = 200
     ref = simulate_closed_loop(model1, None, (n - 1) * 0.005, sample_time=0.005, noise=False)
     c.reset(ref.t, np.zeros(n), ref, math.inf)
@@ -105,6 +106,29 @@ def test_the_unconstrained_controller_system_is_what_command_does(model1):
         linear.append(float((K.C @ xc + K.D @ y[k])[0]))
         xc = K.A @ xc + K.B @ y[k]
     np.testing.assert_allclose(linear, torques, rtol=0, atol=1e-9 * np.abs(torques).max())
+
+
+def test_a_tip_force_held_by_the_hub_deflects_the_tip_as_the_cantilever_formula_says():
+    # statics of the sampled model with the tip-force input: F at the tip and the torque -(R_H + l) F that balances
+    # its moment leave the hub at rest, and the arm, clamped to it, deflects F l^3 / (3 EI) (Euler-Bernoulli; five
+    # modes converge to 3e-4 of it); the equilibrium (I - A) x = B T + E F must exist (the hub's integrator balanced)
+    import control
+
+    from armocp.closed_loop import design_linear_model
+    from armocp.closed_loop.mpc import tip_force_input
+
+    p = armocp.ArmParameters.paper()
+    model = armocp.ArmModel(p, (1, 2, 3, 4, 5))
+    e = tip_force_input(model, 0.005)
+    d = control.c2d(design_linear_model(model), 0.005, "zoh")
+    A, B, C = np.asarray(d.A), np.asarray(d.B).ravel(), np.asarray(d.C)
+    rhs = B * (-(p.hub_radius + p.length)) + e
+    x = np.linalg.lstsq(np.eye(A.shape[0]) - A, rhs, rcond=None)[0]
+    assert np.linalg.norm((np.eye(A.shape[0]) - A) @ x - rhs) < 1e-10 * np.linalg.norm(rhs)
+    cantilever = p.length**3 / (3.0 * p.flexural_rigidity)
+    assert abs(C[0] @ x - cantilever) < 1e-3 * cantilever
+    with pytest.raises(InvalidArgument, match="setting_angle"):
+        tip_force_input(armocp.ArmModel(p.replace(setting_angle=0.1), (1,)), 0.005)
 
 
 def _linear_run_with_a_constant_torque_disturbance(model, d, **kwargs):
@@ -155,6 +179,7 @@ def test_a_state_noise_far_above_the_states_steps_is_the_filters_high_gain_limit
     ({"design_damping": 1.0}, "design_damping=1.0"),
     ({"torque_noise": 0.0, "state_noise": 0.0}, "torque_noise=0 and state_noise=0"),
     ({"sensors": ("tip",)}, "sensors"),
+    ({"disturbance": "hub"}, "disturbance='hub'"),
 ])
 def test_bad_input_is_refused_naming_the_key(model1, kwargs, match):
     with pytest.raises(InvalidArgument, match=match):
@@ -215,6 +240,7 @@ def test_the_task_runs_and_writes_its_files(tmp_path):
     ("tip_bound = 0.0", "mpc.tip_bound"),
     ("sample_time = -1.0", "mpc.sample_time"),
     ("unknown_key = 1.0", "unknown_key"),
+    ("t_end = -1.0", "mpc.t_end"),
 ])
 def test_bad_problem_keys_are_refused_naming_them(tmp_path, line, match):
     path = tmp_path / "bad.toml"

@@ -43,6 +43,7 @@ from .metrics import compare_closed_loop as compare_closed_loop
 from .mpc import QP_SOLVERS as QP_SOLVERS
 from .mpc import PredictiveController as PredictiveController
 from .mpc import design_mpc as design_mpc
+from .mpc import tip_force_input as tip_force_input
 from .pd import PDController as PDController
 from .pd import pd_hub_controller as pd_hub_controller
 from .replan import Replan as Replan
@@ -55,4 +56,4 @@ __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_co
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
            "AdaptiveRun", "SECOND_PHASE_LIGHT", "Identification", "Replan", "identify_arm", "replan_feedforward",
            "simulate_adaptive_loop", "SampledController", "CollocatedController", "collocated_controller",
-           "COLLOCATED_DEFAULTS", "PredictiveController", "design_mpc", "QP_SOLVERS"]
+           "COLLOCATED_DEFAULTS", "PredictiveController", "design_mpc", "QP_SOLVERS", "tip_force_input"]

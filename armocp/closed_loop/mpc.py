@@ -41,7 +41,7 @@ from .controller import design_linear_model
 from .design import _check_noise, _check_sensors
 from .sampled import SampledController
 
-__all__ = ["QP_SOLVERS", "PredictiveController", "design_mpc"]
+__all__ = ["QP_SOLVERS", "PredictiveController", "design_mpc", "tip_force_input"]
 
 #: The QP solvers CasADi ships that the predictive controller can use (``solver=``), with the options it gives them.
 QP_SOLVERS: Mapping[str, Mapping[str, Any]] = {
@@ -89,6 +89,8 @@ class PredictiveController(SampledController):
         The filter's process noise.
     design_damping : float or None
         The filter's model's modal damping ratio (None: the model's).
+    disturbance : str
+        ``"torque"`` or ``"tip_force"``: where the disturbance state acts.
 
     Attributes
     ----------
@@ -115,6 +117,10 @@ class PredictiveController(SampledController):
         ``tip`` [m], ``hub_speed`` [rad/s]; inf: none.
     A_d, B_d, C : ndarray
         The zero-order-hold model, shapes (n, n), (n,), and the sensor rows (n_sensors, n).
+    disturbance : str
+        ``"torque"`` or ``"tip_force"``.
+    E_d : ndarray, shape (n,)
+        The disturbance's input vector over a sample (``B_d`` for a torque, :func:`tip_force_input` for a tip force).
     estimator_gain : ndarray, shape (n + 1, n_sensors)
         The current-estimator Kalman gain of the disturbance-augmented model.
     terminal_cost : ndarray, shape (n, n)
@@ -127,7 +133,8 @@ class PredictiveController(SampledController):
                  noise_std: tuple[float, ...], blocks: tuple[int, ...], solver: str, bounds: dict[str, float],
                  Q: NDArray, Q_moving: NDArray, R: float, t_end: float | None, rate_weight: float,
                  torque_noise: float, state_noise: float,
-                 disturbance_noise: float, bias_noise: float, design_damping: float | None) -> None:
+                 disturbance_noise: float, bias_noise: float, design_damping: float | None,
+                 disturbance: str = "torque") -> None:
         self.model, self.sample_time, self.sensors, self.noise_std = model, sample_time, sensors, noise_std
         self.blocks, self.solver, self.bounds = blocks, solver, dict(bounds)
         self.t_end = t_end
@@ -137,6 +144,10 @@ class PredictiveController(SampledController):
         self.estimate_names = self.state_names + ("disturbance", "root_moment_bias")
         dsys = control.c2d(sys, sample_time, "zoh")
         A, B = np.asarray(dsys.A), np.asarray(dsys.B).ravel()
+        self.disturbance = disturbance
+        # the disturbance's input vector (zero-order hold): the motor torque's, or a transverse force at the tip
+        E = B if disturbance == "torque" else tip_force_input(model, sample_time, damping_ratio=design_damping)
+        self.E_d = E
         rows = {"hub_angle": 1, "root_moment": 2}
         C = np.vstack([np.asarray(sys.C)[rows[s]] for s in sensors])
         self.A_d, self.B_d, self.C = A, B, C
@@ -149,7 +160,7 @@ class PredictiveController(SampledController):
         # (a state whose noise is 0 stays 0: it is left out of the filter's design)
         nz = n + 2
         Aa = np.eye(nz)
-        Aa[:n, :n], Aa[:n, n] = A, B
+        Aa[:n, :n], Aa[:n, n] = A, E
         Ca = np.zeros((C.shape[0], nz))
         Ca[:, :n] = C
         if "root_moment" in sensors:
@@ -191,7 +202,9 @@ class PredictiveController(SampledController):
         Pm = _dare("the moving phase's terminal cost", A, B[:, None], Q_moving, np.array([[R]]))
         self.terminal_cost = Pt
         Gu = np.einsum("kij,jb->kib", Gam, S)                  # (Np+1, n, nb): dx_k's map from the moves
-        Gd = Gam.sum(axis=2)                                   # (Np+1, n): dx_k's map from d
+        Gd = np.zeros((Np + 1, n))                             # (Np+1, n): dx_k's map from d, held constant
+        for k in range(1, Np + 1):
+            Gd[k] = A @ Gd[k - 1] + E
         cum = {}
         for key, W in (("m", Q_moving), ("r", Q)):
             h = np.einsum("kib,ij,kjc->kbc", Gu[1:Np], W, Gu[1:Np])
@@ -206,7 +219,7 @@ class PredictiveController(SampledController):
             D[j, j], D[j, j - 1] = 1.0, -1.0
         rw = rate_weight / sample_time**2
         base_h = R * S.T @ S + rw * D.T @ D
-        base_d = R * S.T @ np.ones(Np)
+        base_d = R * S.T @ np.ones(Np) if disturbance == "torque" else np.zeros(nb)   # R (dT + d)^2: d is a torque
         H_all, gx_all, gd_all = [], [], []
         for m in range(Np + 2):                                # m >= Np + 1: the whole horizon before the end
             a = min(max(m - 1, 0), Np - 1)                     # stages 1..a move, a+1..Np-1 rest
@@ -227,10 +240,10 @@ class PredictiveController(SampledController):
         Pe = np.stack([Phi[e] for e in self._ends])                  # (nb, n, n)
         self._tip_u = np.einsum("i,jik->jk", c_tip, Ge) @ S           # (nb, nb)
         self._tip_x = np.einsum("i,jik->jk", c_tip, Pe)               # (nb, n)
-        self._tip_d = np.einsum("i,jik->j", c_tip, Ge)
+        self._tip_d = Gd[self._ends] @ c_tip
         self._spd_u = np.einsum("i,jik->jk", c_speed, Ge) @ S
         self._spd_x = np.einsum("i,jik->jk", c_speed, Pe)
-        self._spd_d = np.einsum("i,jik->j", c_speed, Ge)
+        self._spd_d = Gd[self._ends] @ c_speed
         self._build_qp()
         self._t: NDArray | None = None
 
@@ -507,6 +520,66 @@ class PredictiveController(SampledController):
                 "max_slack": 0.0 if self._t is None else self._max_slack, "sample_time": self.sample_time}
 
 
+def tip_force_input(model: ArmModel, sample_time: float, *, damping_ratio: float | None = None) -> NDArray[np.float64]:
+    """The input vector of a transverse force at the tip in :func:`~armocp.closed_loop.design_linear_model`'s states,
+    held over a sample (zero-order hold).
+
+    A force F normal to the undeformed arm at its tip does the virtual work F (l dY_bar + (R_H + l) dtheta +
+    l sum_i Phi_i(1) dq_i) at rest (Phi_i(1) = 1; setting angle 0): its generalised force is F times that row, the
+    accelerations M^-1 of it (M the model's mass matrix at rest). The base coordinates are residualised as the design
+    model's are (the static gain matched). A tip payload's inertia error acts on the arm as such a force.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The design model (setting angle 0).
+    sample_time : float
+        [s], > 0.
+    damping_ratio : float or None
+        As :func:`~armocp.closed_loop.design_linear_model`'s.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The change of the sampled state over one sample per newton held [state units / N].
+
+    Raises
+    ------
+    InvalidArgument
+        A setting angle other than 0.
+    """
+    from ..linear import linearize
+
+    params = model.params
+    if params.setting_angle != 0.0:
+        raise InvalidArgument(f"setting_angle={params.setting_angle!r}: the tip-force disturbance is derived at "
+                              "setting angle 0; allowed: 0, or disturbance='torque'")
+    source = model
+    if damping_ratio is not None and damping_ratio != model.params.damping_ratio:
+        from .controller import _model_like
+        source = _model_like(model, model.params.replace(damping_ratio=damping_ratio))
+    full = linearize(source, 0.0, hub="free")
+    names = list(full.state_labels)
+    coords = list(model.state_names[:len(model.state_names) // 2])
+    l, R_h = params.length, params.hub_radius
+    work = {"X": 0.0, "Y": l, "theta": R_h + l}
+    Q = np.array([work.get(c, l) for c in coords])                 # q_i: l Phi_i(1) = l
+    M = np.asarray(model.mass_matrix(np.zeros(len(coords))))
+    acc = np.linalg.solve(M, Q)
+    # the linearisation's coordinates (r, s, phi, q..) are the model's (X, Y, theta, q..) at rest in hub axes
+    e = np.zeros(len(names))
+    nc = len(coords)
+    e[nc:] = acc
+    B2 = np.column_stack([np.asarray(full.B).ravel(), e])
+    rows = [list(full.output_labels).index(o) for o in ("tip_deflection", "hub_angle", "root_moment")]
+    two = control.ss(full.A, B2, np.asarray(full.C)[rows], np.zeros((3, 2)), states=names)
+    base = [i for i, nm in enumerate(names) if nm in ("r", "s", "r_dot", "s_dot")]
+    if base:
+        two = control.modred(two, base, method="matchdc", warn_unstable=False)
+    d = control.c2d(control.ss(two.A, two.B, two.C, two.D), sample_time, "zoh")
+    return np.asarray(d.B)[:, 1].copy()
+
+
 def _dare(what: str, A: NDArray, B: NDArray, Q: NDArray, R: NDArray) -> NDArray:
     """scipy's discrete Riccati solution, or an AnalysisError naming what it was for."""
     try:
@@ -529,7 +602,7 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                moving_angle_error: float | None = None, t_end: float | None = None,
                torque_rate_weight: float | None = None, torque_noise: float = 0.075,
                state_noise: float = 1e-2, disturbance_noise: float = 0.0, bias_noise: float = 0.0,
-               design_damping: float | None = None,
+               design_damping: float | None = None, disturbance: str = "torque",
                solver: str = "qpoases") -> PredictiveController:
     """A predictive controller on the design model's tracking error, for :func:`~armocp.closed_loop.simulate_closed_loop`.
 
@@ -556,7 +629,8 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         Bryson values [m, rad] of the stage cost at the predicted samples before the manoeuvre's end (the tip rate's
         term is the same throughout); None: ``tip_error`` / ``angle_error`` (one set of weights throughout).
     t_end : float or None
-        The manoeuvre's end [s] where the weights change; None: after the last sample with a nonzero feedforward.
+        Where the stage weights change from the moving ones to the rest ones [s]; None: the manoeuvre's end, after
+        the last sample with a nonzero feedforward. A later time keeps the moving weights on after the end.
     torque_rate_weight : float or None
         Bryson value [N m/s] of a penalty on the plan's torque rate; None: none.
     torque_noise, state_noise : float
@@ -567,6 +641,10 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         The random walk of a bias state of the root-moment sensor per sample [N m], >= 0; 0: none.
     design_damping : float or None
         Modal damping ratio of the linear model, in [0, 1); None: the design model's own.
+    disturbance : {"torque", "tip_force"}
+        Where the disturbance state acts: on the motor torque [N m] (the plan then cancels it) or as a transverse
+        force at the tip [N] (:func:`tip_force_input`: a payload's inertia error; the plan predicts its deflection
+        and does not cancel it); ``disturbance_noise`` is in its unit.
     solver : str
         A key of :data:`QP_SOLVERS`.
 
@@ -621,6 +699,7 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
     if design_damping is not None:
         design_damping = _validate.real("design_damping", design_damping, low=0.0, high=1.0, high_open=True)
     solver = _validate.choice("solver", solver, tuple(QP_SOLVERS))
+    disturbance = _validate.choice("disturbance", disturbance, ("torque", "tip_force"))
     sys = design_linear_model(model, damping_ratio=design_damping)
     C, A = np.asarray(sys.C), np.asarray(sys.A)
     Q = np.outer(C[0], C[0]) / tip_error**2 + np.outer(C[1], C[1]) / angle_error**2
@@ -634,4 +713,5 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
     return PredictiveController(model, sample_time=Ts, sensors=names, noise_std=sigma, blocks=blk, solver=solver,
                                 bounds=bounds, Q=Q, Q_moving=Q_moving, t_end=t_end, R=1.0 / torque_weight**2, rate_weight=rate_w,
                                 torque_noise=torque_noise, state_noise=state_noise,
-                                disturbance_noise=disturbance_noise, bias_noise=bias_noise, design_damping=design_damping)
+                                disturbance_noise=disturbance_noise, bias_noise=bias_noise, design_damping=design_damping,
+                                disturbance=disturbance)

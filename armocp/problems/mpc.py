@@ -12,8 +12,8 @@ each move's hold; the horizon is their sum), ``tip_bound`` [m], ``hub_speed_boun
 ``torque_rate_bound`` [N m/s], the weights ``tip_error`` [m], ``angle_error`` [rad], ``tip_rate_error`` [m/s],
 ``torque_weight`` [N m], ``moving_tip_error`` [m], ``moving_angle_error`` [rad], ``torque_rate_weight``
 [N m/s], the filter's ``torque_noise`` [N m], ``state_noise``, ``disturbance_noise`` [N m], ``bias_noise``
-[N m], ``design_damping`` (the filter's model's modal damping) and ``solver`` (a key of
-:data:`armocp.closed_loop.QP_SOLVERS`).
+[N m], ``design_damping`` (the filter's model's modal damping), ``t_end`` [s] (where the moving weights give way to
+the rest weights; default the manoeuvre's end) and ``solver`` (a key of :data:`armocp.closed_loop.QP_SOLVERS`).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ _CONTROLLER_KEYS: dict[str, tuple[type, str, float, bool]] = {
     "moving_angle_error": (float, "rad", 0.0, True), "torque_rate_weight": (float, "N m/s", 0.0, True),
     "torque_noise": (float, "N m", 0.0, False), "state_noise": (float, "", 0.0, False),
     "disturbance_noise": (float, "N m", 0.0, False), "bias_noise": (float, "N m", 0.0, False),
-    "design_damping": (float, "", 0.0, False)}
+    "design_damping": (float, "", 0.0, False), "t_end": (float, "s", 0.0, False)}
 #: the keys of ``[mpc]`` and their types
 MPC_KEYS: dict[str, type] = {**_LOOP_KEYS, "blocks": list, "solver": str,
                              **{k: v[0] for k, v in _CONTROLLER_KEYS.items()}}
