@@ -225,7 +225,8 @@ def test_a_loop_unstable_on_the_true_plant_says_feedback_made_it_worse_and_exits
     """One design mode, the default plant of three: the second mode, which the design lacks, goes unstable."""
     from armocp import cli
     f = tmp_path / "unstable.toml"
-    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[closed_loop]\nseed = 1\n[output]\nplots = false\n')
+    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 10.0\nduration = 2.5\n'
+                 '[closed_loop]\nseed = 1\n[output]\nplots = false\n')
     assert cli.main(["run", str(f), "--out", str(tmp_path / "out")]) == cli.EXIT_NOT_SOLVED
     printed = capsys.readouterr().out
     c = json.loads((tmp_path / "out" / "summary.json").read_text())["closed_loop"]
@@ -249,7 +250,7 @@ def test_a_loop_that_grows_only_in_modes_the_plant_leaves_out_is_reported_and_ex
     can move) the third arm mode (192 rad/s) grows; the summary, the printed table and the exit code say so."""
     from armocp import cli
     f = tmp_path / "spill.toml"
-    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 22.5\nduration = 5.0\n'
+    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 10.0\nduration = 2.5\n'
                  '[closed_loop]\ndelay = 0.1\nwindow = 0.2\n[closed_loop.plant]\nmodes = [1]\n[output]\nplots = false\n')
     assert cli.main(["run", str(f), "--out", str(tmp_path / "out")]) == cli.EXIT_NOT_SOLVED
     printed = capsys.readouterr().out
