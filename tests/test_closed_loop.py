@@ -410,8 +410,10 @@ def test_metrics_follow_their_definitions(model1, ctrl1, cycloid):
         closed_loop_metrics(run, 5.0, ANGLE, delay=0.0021, window=0.001)
 
 
-def test_comparison_table_has_the_four_configurations(model1, ctrl1, cycloid):
-    cmp = compare_closed_loop(ctrl1, model1, cycloid, DURATION, ANGLE, torque_bound=10.0, delay=0.5, window=0.5)
+def test_comparison_table_has_the_four_configurations(model1, ctrl1):
+    """The table's rows, texts and ratios (on a 1 s cycloid, the rows compared over 0.1-0.3 s after its end)."""
+    short = armocp.cycloidal_torque(model1, angle=ANGLE, duration=1.0)
+    cmp = compare_closed_loop(ctrl1, model1, short, 1.0, ANGLE, torque_bound=10.0, delay=0.1, window=0.2)
     assert [r.configuration for r in cmp.rows] == ["feedforward", "pd", "lqg", "collocated"]
     text = cmp.table()
     assert "FF alone" in text and "PD alone" in text and "FF + LQR/Kalman" in text and "FF + collocated" in text
