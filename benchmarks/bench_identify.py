@@ -10,10 +10,13 @@ at the samples plus Gaussian noise of the closed loop's sensors (:data:`armocp.c
 payload, no damping) and fits EI, the tip mass and the damping ratio (the anisotropic base: K_X and K_Y too).
 Per case: the worst error over the seeds of EI (bar 1 %), of the payload (bar 1 % of the payload, or of the arm
 mass where there is none), of the damping ratio (bar 10 %), how many seeds' 95 % intervals hold the truth (bar
->= 18 of 20, every fitted parameter), each fit's wall and CPU time (bar 30 s), and (seed 0) the residual on the true
-plant of the torque re-designed on the fitted parameters (``solve_rest_to_rest``, its default method, on modes
-1-5 as the main job designs, ``--design-modes``; bar 1 um, the largest |tip deflection| over the 5 s after the
-manoeuvre).
+>= 18 of 20, every fitted parameter; the intervals hold the noise and the fit's measured truncation term, modes
+1-N against 1-(N+2), :func:`armocp.identification.identify`; a comment line per case gives the noise's intervals
+alone about the fit model's own answer), each fit's wall and CPU time with its truncation check (bar 30 s), and
+(the first seed) the residual on the true plant of the torque re-designed from the fit
+(:func:`armocp.identification.redesign_problem`: held at rest at the fitted damping ratio -+ 2 % too, on modes 1-5
+as the main job designs, ``--design-modes``; bar 1 um, the largest |tip deflection| over the 5 s after the
+manoeuvre; a comment line gives the re-design at the fitted values alone beside it).
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_identify.py [--cases ei0.8,payload2,...] [--seeds 0-19]
         [--modes 5] [--noise given|estimated] [--no-redesign] [--design-modes 5]
@@ -30,7 +33,7 @@ import numpy as np
 
 import armocp
 from armocp.closed_loop import SENSORS, simulate_closed_loop
-from armocp.identification import Recording, identify
+from armocp.identification import DAMPING_MARGIN, Recording, identify, redesign_problem
 from armocp.ocp import RestToRest, solve_rest_to_rest
 from armocp.signals import residual_amplitude
 
@@ -57,6 +60,19 @@ def seeds_of(text: str) -> list[int]:
         a, _, b = part.partition("-")
         out += list(range(int(a), int(b or a) + 1))
     return out
+
+
+def redesign_residuals(fit, plant: armocp.ArmModel, design_modes: int) -> tuple[float, float]:
+    """The residual on ``plant`` of the torque re-designed from ``fit`` on modes 1..``design_modes``: designed at
+    the fitted parameters alone, and (the identify task's route, :data:`armocp.identification.DAMPING_MARGIN`)
+    held at rest on the models at the fitted damping ratio -+ the margin too."""
+    out = []
+    for robust in (False, True):
+        pr = redesign_problem(fit, ANGLE, DURATION, modes=tuple(range(1, design_modes + 1)), robust=robust)
+        sol = solve_rest_to_rest(pr)
+        traj = armocp.simulate(plant, sol.torque, DURATION + COAST, rtol=1e-10, atol=1e-12)
+        out.append(residual_amplitude(traj.t, traj.tip_deflection, DURATION))
+    return out[0], out[1]
 
 
 def main() -> None:
@@ -95,6 +111,7 @@ def main() -> None:
         errs = {n: [] for n in names}
         covered, walls, cpus, iters, first = 0, [], [], [], None
         inside = {n: 0 for n in names}
+        inside_noise = {n: 0 for n in names}
         for seed in seeds:
             rng = np.random.default_rng(seed)
             y = {k: run.measurements[k] + SENSORS[k][1] * rng.standard_normal(run.t.size) for k in SENSORS}
@@ -110,19 +127,24 @@ def main() -> None:
             covered += bool(np.all((lo <= t) & (t <= hi)))
             for n, a, b, v in zip(names, lo, hi, t):
                 inside[n] += bool(a <= v <= b)
+            half = 1.959963984540054 * fit.std_noise     # the noise's interval alone, about the fit model's own answer
+            for n, v, fv, h in zip(names, t, fit.fit_model_values, half):
+                inside_noise[n] += bool(abs(fv - v) <= h)
             walls.append(fit.wall_time)
             cpus.append(fit.cpu_time)
             iters.append(fit.iterations)
             print(f"#   {case} seed {seed}: {fit.status}, " + ", ".join(
-                f"{n} {fit.value(n):.6g} (truth {truth[n]:.6g}, +- {1.96 * s:.2g})" for n, s in zip(names, fit.std))
+                f"{n} {fit.value(n):.7g} (truth {truth[n]:.7g}, +- {1.96 * s:.2g}: noise {1.96 * sn:.2g}, "
+                f"truncation {d:+.2g})" for n, s, sn, d in zip(names, fit.std, fit.std_noise, fit.truncation))
                 + f"; rms/noise {', '.join(f'{v:.2f}' for v in fit.rms.values())}; {fit.wall_time:.1f} s wall, "
                 f"{fit.cpu_time:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
-        redesign = math.nan
+        redesign = plain = math.nan
         if not args.no_redesign and first is not None:
-            redesign_model = armocp.ArmModel(first.parameters, tuple(range(1, args.design_modes + 1)))
-            sol = solve_rest_to_rest(RestToRest(redesign_model, ANGLE, DURATION))
-            traj = armocp.simulate(plant, sol.torque, DURATION + COAST, rtol=1e-10, atol=1e-12)
-            redesign = residual_amplitude(traj.t, traj.tip_deflection, DURATION)
+            c0 = time.process_time()
+            plain, redesign = redesign_residuals(first, plant, args.design_modes)
+            print(f"#   {case} seed {seeds[0]} re-design: {redesign:.3g} m on the true plant (held at the fitted damping "
+                  f"ratio -+ {DAMPING_MARGIN:.0%}), {plain:.3g} m designed at the fitted damping alone; "
+                  f"{time.process_time() - c0:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
         row = (f"{case:11s} {100 * max(errs['rigidity']):8.3f}% {100 * max(errs['tip_mass']):8.3f}% "
                f"{100 * max(errs['damping_ratio']):8.2f}% {covered:4d}/{len(seeds):<3d} "
                f"{'/'.join(str(inside[n]) for n in ('rigidity', 'tip_mass', 'damping_ratio')):>14s} "
@@ -133,7 +155,9 @@ def main() -> None:
                     f"{100 * max(errs['base_stiffness_y']):.2f}%")
         rows.append(row)
         print(f"#   {case}: plant simulated in {sim_cpu:.1f} s cpu; fit times are medians; max fit wall "
-              f"{max(walls):.1f} s", flush=True)
+              f"{max(walls):.1f} s; the noise's intervals alone about the fit model's answer hold EI/m_t/zeta in "
+              + "/".join(str(inside_noise[n]) for n in ("rigidity", "tip_mass", "damping_ratio"))
+              + f" of {len(seeds)}", flush=True)
     print(header)
     for row in rows:
         print(row)

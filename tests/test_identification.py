@@ -49,7 +49,8 @@ UNITS = {"t": "s", "torque": "N m", "hub_angle": "rad", "root_moment": "N m", "t
 
 def test_fit_recovers_the_truth_within_its_intervals(run):
     rec = Recording.from_arrays(run.t, run.torque, _noisy(run, 0), noise=SIGMA)
-    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"))
+    # the truth is the fit model's own structure (one mode): no truncation to measure
+    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"), truncation_modes=0)
     assert fit.status == "success", fit.message
     truth = np.array([0.9, 3.0])
     # one seed: the truth within 3 standard deviations (a 95 % interval misses one seed in twenty by definition;
@@ -67,13 +68,61 @@ def test_fit_recovers_the_truth_within_its_intervals(run):
 
 def test_estimated_noise_is_the_noise(run):
     rec = Recording.from_arrays(run.t, run.torque, _noisy(run, 1))           # no noise given: estimated
-    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"))
+    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"), truncation_modes=0)
     assert fit.status == "success", fit.message
     assert all(fit.noise_estimated.values())
     n = run.t.size
     for k, s in SIGMA.items():       # an estimate of a std from n samples is within a few 1/sqrt(2n) of it
         assert abs(fit.noise[k] / s - 1.0) < 4.0 / math.sqrt(2 * n), (k, fit.noise[k])
     assert np.all(np.abs(fit.values - [0.9, 3.0]) <= 3.0 * fit.std), (fit.values, fit.std)
+
+
+def test_truncation_check_measures_the_fit_models_truncation():
+    """A plant of modes 1-2 fitted on mode 1 (the hub angle, its noise 1e-4 rad): the one-mode answer is biased far
+    beyond its noise interval; the truncation check (modes 1-2, the plant's own structure) removes nine tenths of
+    that bias and its interval holds the truth; the move is the truncation term, and the covariance is the
+    noise's plus its outer product."""
+    truth = NOMINAL.with_rigidity_error(0.9)
+    plant = armocp.ArmModel(truth, (1, 2))
+    torque = armocp.cycloidal_torque(armocp.ArmModel(truth, (1,)), math.radians(22.5), 2.0)
+    run2 = simulate_closed_loop(plant, torque, T_FINAL, sample_time=TS, noise=False)
+    rng = np.random.default_rng(3)
+    rec = Recording.from_arrays(run2.t, run2.torque, {"hub_angle": run2.measurements["hub_angle"]
+                                                      + 1e-4 * rng.standard_normal(run2.t.size)},
+                                noise={"hub_angle": 1e-4})
+    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity",), truncation_modes=1, max_iterations=60)
+    assert fit.status == "success", fit.message
+    assert fit.truncation_model_modes == (1, 2)
+    bias = abs(fit.fit_model_values[0] - 0.9)
+    assert bias > 10.0 * fit.std_noise[0]                                        # the one-mode answer: biased
+    assert abs(fit.value("rigidity") - 0.9) < 0.1 * bias                         # the check removes most of it
+    lo, hi = fit.intervals[0]
+    assert lo <= 0.9 <= hi
+    np.testing.assert_allclose(fit.truncation, fit.values - fit.fit_model_values, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(fit.covariance, fit.covariance_noise + np.outer(fit.truncation, fit.truncation),
+                               rtol=1e-12)
+
+
+def test_redesign_problem_holds_the_fitted_damping_interval():
+    """The re-design's robust models: the fitted damping ratio -+ max(2 %, 3 std), the design model's modes."""
+    from armocp.identification import DAMPING_MARGIN, DAMPING_STDS, redesign_problem
+    from armocp.identification.fit import IdentificationResult
+
+    p = NOMINAL.replace(damping_ratio=0.005)
+    names = ("rigidity", "damping_ratio")
+    for std, half in ((1e-6, DAMPING_MARGIN * 0.005), (1e-4, DAMPING_STDS * 1e-4)):
+        fit = IdentificationResult(
+            names=names, units=("-", "-"), values=np.array([1.0, 0.005]), std=np.array([1e-5, std]),
+            intervals=np.zeros((2, 2)), covariance=np.eye(2), initial=np.zeros(2), parameters=p,
+            model=armocp.ArmModel(p, (1,)), noise={}, noise_estimated={}, residuals={}, fitted={}, rms={},
+            t=np.zeros(1), status="success", message="", iterations=1, evaluations=1, wall_time=0.0, cpu_time=0.0,
+            source="test")
+        pr = redesign_problem(fit, 0.4, 5.0, modes=(1, 2))
+        assert pr.model.modes == (1, 2) and pr.model.params.damping_ratio == 0.005
+        assert [m.params.damping_ratio for m in pr.robust_models] == pytest.approx([0.005 - half, 0.005 + half],
+                                                                                   rel=1e-12)
+        assert all(m.modes == (1, 2) for m in pr.robust_models)
+    assert redesign_problem(fit, 0.4, 5.0, robust=False).robust_models == ()
 
 
 # ------------------------------------------------------------------ bad recordings

@@ -16,9 +16,14 @@ from EI x 1 to a truth at EI x 0.9 over the whole of a 3 s recording converged t
 Noise: given, or estimated (``None``) from the residuals, per output, as sqrt(RSS / (n - k / n_outputs)) at
 each iterate (iteratively reweighted), the last at the answer. The covariance is the linearised one,
 (J^T J)^-1 of the weighted residuals' Jacobian at the answer; the 95 % intervals are value +- 1.96 std. Both
-say what the noise alone leaves: the model's own error (too few modes, the wrong basis, a disturbance the
-recording does not hold) is not in them, and where it is larger than the noise the fitted values are biased
-beyond them.
+say what the noise alone leaves. The model's truncation in modes is measured, not assumed
+(``truncation_modes``, default 2): at the answer the model with that many more modes (the next mode numbers,
+the same basis rule) is simulated once with its sensitivities and one Gauss-Newton step is taken on it; the
+values reported are that richer model's, the change of the estimate from the fit model to it is the truncation
+term (``truncation``), and its outer product is added to the noise's covariance (reported apart,
+``covariance_noise``, ``std_noise``). What neither holds: the model's other errors (the wrong basis, a
+disturbance the recording does not hold), and the richer model's own truncation (measured on the benchmark's
+eleven-mode plant with five fit modes: about the truncation term itself).
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ from ..parameters import ArmParameters
 from .recording import OUTPUT_UNITS, Recording
 
 __all__ = ["identify", "IdentificationResult", "IDENTIFIABLE", "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR",
-           "STEP_TOLERANCE", "MISFIT"]
+           "STEP_TOLERANCE", "MISFIT", "TRUNCATION_MODES"]
 
 #: the parameters :func:`identify` can fit, their units and what they are (the names of
 #: :data:`armocp.parametric.PARAMETRIC_NAMES`, with the same meaning)
@@ -62,8 +67,12 @@ MIN_SAMPLES_PER_PARAMETER = 10
 STEP_TOLERANCE = 0.01
 #: a residual rms over the given noise above this is reported in the message (the model's own error shows)
 MISFIT = 1.5
+#: the modes the truncation check adds above the fit model's highest (:func:`identify`'s ``truncation_modes``)
+TRUNCATION_MODES = 2
 #: the half width of a 95 % interval in standard deviations (normal)
 CONFIDENCE_FACTOR = 1.959963984540054
+#: the windows before the whole recording: its first 1/8, then 1/4
+_WINDOWS = (8, 4)
 _BASE = ("base_stiffness", "base_stiffness_x", "base_stiffness_y")
 _BOUNDS = {"rigidity": (0.05, 20.0), "mass_per_length": (0.05, 20.0), "tip_mass": (0.0, math.inf),
            "tip_inertia": (0.0, math.inf), "damping_ratio": (0.0, 0.5), "base_stiffness": (1e-4, 1e4),
@@ -87,7 +96,7 @@ class IdentificationResult:
     intervals : ndarray, shape (k, 2)
         95 % confidence intervals, value -+ 1.96 std.
     covariance : ndarray, shape (k, k)
-        The linearised covariance (J^T J)^-1 of the weighted residuals at ``values`` (the noise's part only).
+        ``covariance_noise`` plus the outer product of ``truncation`` (``covariance_noise`` without a check).
     initial : ndarray, shape (k,)
         Where the fit started.
     parameters : ArmParameters
@@ -123,6 +132,17 @@ class IdentificationResult:
         CPU time of this process over the fit [s].
     source : str
         The recording's source.
+    covariance_noise : ndarray, shape (k, k)
+        The linearised covariance (J^T J)^-1 of the weighted residuals at the answer: the noise's part only.
+    std_noise : ndarray, shape (k,)
+        One standard deviation of each from ``covariance_noise``.
+    truncation : ndarray, shape (k,)
+        The change of each estimate from the fit model to the model with ``truncation_modes`` more modes (the
+        values are the richer model's); zero without the check.
+    truncation_model_modes : tuple of int
+        The richer model's modes (empty without the check).
+    fit_model_values : ndarray, shape (k,)
+        The fit model's own least-squares answer (``values - truncation``).
     """
 
     names: tuple[str, ...]
@@ -147,6 +167,11 @@ class IdentificationResult:
     wall_time: float
     cpu_time: float
     source: str
+    covariance_noise: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+    std_noise: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
+    truncation: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
+    truncation_model_modes: tuple[int, ...] = ()
+    fit_model_values: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     @property
     def success(self) -> bool:
@@ -180,10 +205,13 @@ class IdentificationResult:
         return {
             "status": self.status, "message": self.message, "source": self.source,
             "parameters_fitted": {n: {"value": float(v), "std": float(s), "interval_95": [float(a), float(b)],
-                                      "initial": float(i), "unit": u}
-                                  for n, u, v, s, (a, b), i in zip(self.names, self.units, self.values, self.std,
-                                                                   self.intervals, self.initial)},
-            "covariance": self.covariance.tolist(),
+                                      "initial": float(i), "unit": u, "std_noise": float(sn),
+                                      "truncation": float(d), "fit_model_value": float(fv)}
+                                  for n, u, v, s, (a, b), i, sn, d, fv in zip(
+                                      self.names, self.units, self.values, self.std, self.intervals, self.initial,
+                                      self.std_noise, self.truncation, self.fit_model_values)},
+            "covariance": self.covariance.tolist(), "covariance_noise": self.covariance_noise.tolist(),
+            "truncation_model_modes": list(self.truncation_model_modes),
             "noise_std": dict(self.noise), "noise_estimated": dict(self.noise_estimated),
             "residual_rms_over_noise": dict(self.rms),
             "residual_max": {k: float(np.max(np.abs(v))) for k, v in self.residuals.items()},
@@ -360,7 +388,8 @@ class _Fit:
 
 def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = ("rigidity", "tip_mass"), *,
              initial: Mapping[str, float] | None = None, x0: ArrayLike | None = None, rtol: float = 1e-8,
-             atol: float = 1e-10, max_iterations: int = 30, max_time: float = math.inf) -> IdentificationResult:
+             atol: float = 1e-10, max_iterations: int = 30, max_time: float = math.inf,
+             truncation_modes: int = TRUNCATION_MODES) -> IdentificationResult:
     """Fit physical parameters of the nonlinear model to a recording (weighted nonlinear least squares).
 
     Parameters
@@ -386,6 +415,11 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     max_time : float
         Wall-clock limit of the whole fit [s], > 0 (inf: none); reached, the last iterate comes back with
         ``status="time_limit"``.
+    truncation_modes : int
+        The truncation check, >= 0 (0: none): at the fit model's answer the model with this many more modes (the
+        mode numbers above its highest, the same basis rule and formulation) is simulated once with its
+        sensitivities, and one Gauss-Newton step on its residuals gives the values reported; the step is the
+        truncation term, its outer product added to the noise's covariance (``covariance_noise`` apart).
 
     Returns
     -------
@@ -460,6 +494,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     rtol, atol = _validate.positive("rtol", rtol), _validate.positive("atol", atol)
     max_iterations = _validate.integer("max_iterations", max_iterations, low=1)
     max_time = _validate.positive("max_time", max_time, unit="s", allow_inf=True)
+    truncation_modes = _validate.integer("truncation_modes", truncation_modes, low=0, high=20)
 
     fit = _Fit(model, recording, names, x0v, rtol, atol, wall0 + max_time)
     scale = np.array([_scale(p0, n, v) for n, v in zip(names, start)])
@@ -475,7 +510,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     cov_w = np.full((k, k), np.inf)
     # windows: the first eighth of the recording, then a quarter, then all of it (each fit starting from the last): a
     # short window keeps the start's phase error small where a wrong frequency would land in a local minimum
-    windows = [n for n in (N // 8, N // 4) if n >= max(need, 40)] + [N]
+    windows = [n for n in (N // d for d in _WINDOWS) if n >= max(need, 40)] + [N]
     try:
         for w, n in enumerate(windows):
             fit.window(n)
@@ -563,6 +598,26 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                        "singular normal matrix): fit fewer parameters, or record more of the motion")
         else:
             message = f"converged in {iterations} iterations"
+    fit_values, cov_noise, std_noise = values.copy(), cov, std
+    delta = np.zeros(k)
+    rich_modes: tuple[int, ...] = ()
+    if status == "success" and truncation_modes:
+        top = max(model.modes)
+        rich_modes = tuple(model.modes) + tuple(range(top + 1, top + 1 + truncation_modes))
+        try:
+            delta = _truncation(model, rich_modes, recording, names, x0v, rtol, atol, wall0 + max_time, values, scale,
+                                sigma)
+        except _Stop:
+            status, message = "time_limit", f"stopped at max_time={max_time:g} s in the truncation check"
+        except (IntegrationError, np.linalg.LinAlgError) as err:
+            status, message = "integrator_failure", f"the truncation check's model (modes {rich_modes}) failed: {err}"
+        else:
+            values = np.clip(values + delta, [_BOUNDS[n][0] for n in names], [_BOUNDS[n][1] for n in names])
+            delta = values - fit_values
+            cov = cov_noise + np.outer(delta, delta)
+            std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+            message += (f"; truncation check on modes {rich_modes}: the estimates changed by "
+                        + ", ".join(f"{n} {d:.3g}" for n, d in zip(names, delta)) + " (values: the richer model's)")
     Yfit = Y
     fit.sigma = sigma
     residuals = {k2: fit.Y[j] - Yfit[j] for j, k2 in enumerate(fit.outputs)}
@@ -585,4 +640,21 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         noise_estimated={k2: bool(e) for k2, e in zip(fit.outputs, estimate)}, residuals=residuals,
         fitted={k2: Yfit[j] for j, k2 in enumerate(fit.outputs)}, rms=rms, t=recording.t.copy(), status=status,
         message=message, iterations=iterations, evaluations=fit.evaluations,
-        wall_time=time.perf_counter() - wall0, cpu_time=time.process_time() - cpu0, source=recording.source)
+        wall_time=time.perf_counter() - wall0, cpu_time=time.process_time() - cpu0, source=recording.source,
+        covariance_noise=cov_noise, std_noise=std_noise, truncation=delta, truncation_model_modes=rich_modes,
+        fit_model_values=fit_values)
+
+
+def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: tuple[str, ...], x0: NDArray[np.float64],
+                rtol: float, atol: float, deadline: float, values: NDArray[np.float64], scale: NDArray[np.float64],
+                sigma: NDArray[np.float64]) -> NDArray[np.float64]:
+    """One Gauss-Newton step from ``values`` on the model in ``modes`` (the same weights): the truncation term."""
+    rich = ArmModel(model.params, modes, model.formulation, basis=model.requested_basis)
+    x0r = np.zeros(rich.n_states)
+    for i, name in enumerate(model.state_names):
+        x0r[rich.state_names.index(name)] = x0[i]
+    fit = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
+    Y, S = fit.evaluate(values, scale)
+    r = ((fit.Y - Y) / sigma[:, None]).ravel()
+    J = -(S / sigma[:, None, None]).reshape(-1, len(names))
+    return np.linalg.solve(J.T @ J, -(J.T @ r)) * scale

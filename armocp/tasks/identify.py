@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..identification.fit import TRUNCATION_MODES
 from ..model import ArmModel
 from ..problems import Problem
 from .common import header as _header
@@ -18,7 +19,8 @@ __all__ = ["run_identify", "identify_into"]
 def identify_into(model: ArmModel, recording: str | Path, out: Path, *, parameters: Sequence[str],
                   noise: Mapping[str, float] | None = None, initial: Mapping[str, float] | None = None,
                   max_time: float = math.inf, rtol: float = 1e-8, ocp: Mapping[str, Any] | None = None,
-                  name: str = "identified", plots: bool = True) -> dict[str, Any]:
+                  name: str = "identified", plots: bool = True,
+                  truncation_modes: int = TRUNCATION_MODES) -> dict[str, Any]:
     """Fit ``model`` to the recording and write ``identified.toml``, ``fit_report.json``, ``fit_report.txt`` and
     (``plots``) ``fit.png`` into ``out``; returns the identification section of the summary.
 
@@ -44,6 +46,8 @@ def identify_into(model: ArmModel, recording: str | Path, out: Path, *, paramete
         The identified problem's name.
     plots : bool
         Draw ``fit.png``.
+    truncation_modes : int
+        The modes the fit's truncation check adds (0: none).
 
     Returns
     -------
@@ -55,7 +59,7 @@ def identify_into(model: ArmModel, recording: str | Path, out: Path, *, paramete
 
     rec = read_recording(recording, noise=noise)
     result = identify(model, rec, tuple(parameters), initial=initial, max_time=max_time, rtol=rtol,
-                      atol=rtol * 1e-2)
+                      atol=rtol * 1e-2, truncation_modes=truncation_modes)
     result.write_problem(out / "identified.toml", name=name, ocp=ocp)
     report = {**result.summary(), "identified_problem": "identified.toml"}
     write_json(out / "fit_report.json", report)
