@@ -69,6 +69,10 @@ STEP_TOLERANCE = 0.01
 MISFIT = 1.5
 #: the modes the truncation check adds above the fit model's highest (:func:`identify`'s ``truncation_modes``)
 TRUNCATION_MODES = 2
+#: with the truncation check, the last Gauss-Newton step on the whole recording is taken without a further
+#: simulation of the fit model when it moves no parameter by more than this many of its standard deviations
+#: (measured on bench_identify's payload2 case: a step of 14 standard deviations left 0.03 of one)
+LAST_STEP = 10.0
 #: the half width of a 95 % interval in standard deviations (normal)
 CONFIDENCE_FACTOR = 1.959963984540054
 #: the windows before the whole recording: its first 1/8, then 1/4
@@ -545,6 +549,14 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                 except np.linalg.LinAlgError:
                     gn = np.full(k, np.nan)
                 if np.all(np.isfinite(sd)) and np.all(np.isfinite(gn)) and np.all(np.abs(gn) <= tol * sd):
+                    converged = True
+                    break
+                if (last and truncation_modes and np.all(np.isfinite(sd)) and np.all(np.isfinite(gn))
+                        and np.all(np.abs(gn) <= LAST_STEP * sd)):
+                    # a step of a few standard deviations, where the model is linear to far below the noise: taken
+                    # without simulating the fit model again (the truncation check simulates there), its outputs
+                    # linearised, its Jacobian and the noise's covariance the last simulated iterate's
+                    z, Y = z + gn, Y + S @ gn
                     converged = True
                     break
                 while True:
