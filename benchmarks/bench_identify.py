@@ -124,12 +124,13 @@ def main() -> None:
                 errs[n].append(abs(fit.value(n) - truth[n]) / ref)
             lo, hi = fit.intervals.T
             t = np.array([truth[n] for n in names])
-            covered += bool(np.all((lo <= t) & (t <= hi)))
+            ok = fit.success                             # a failed fit's infinite intervals hold nothing
+            covered += bool(ok and np.all((lo <= t) & (t <= hi)))
             for n, a, b, v in zip(names, lo, hi, t):
-                inside[n] += bool(a <= v <= b)
+                inside[n] += bool(ok and a <= v <= b)
             half = 1.959963984540054 * fit.std_noise     # the noise's interval alone, about the fit model's own answer
             for n, v, fv, h in zip(names, t, fit.fit_model_values, half):
-                inside_noise[n] += bool(abs(fv - v) <= h)
+                inside_noise[n] += bool(ok and abs(fv - v) <= h)
             walls.append(fit.wall_time)
             cpus.append(fit.cpu_time)
             iters.append(fit.iterations)
