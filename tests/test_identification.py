@@ -125,6 +125,37 @@ def test_redesign_problem_holds_the_fitted_damping_interval():
     assert redesign_problem(fit, 0.4, 5.0, robust=False).robust_models == ()
 
 
+def test_the_identified_problem_file_holds_the_redesigns_damping_ratios(tmp_path):
+    """identified.toml as the identify task writes it: [robust] damping_ratios are redesign_problem's robust models'
+    (a problem file's extra models at those ratios, the rest of the fitted arm kept); an undamped fit writes none."""
+    from armocp.identification import redesign_problem, robust_damping_ratios
+    from armocp.identification.fit import IdentificationResult
+    from armocp.problems import load_problem
+
+    def result(zeta: float) -> IdentificationResult:
+        p = NOMINAL.replace(damping_ratio=zeta)
+        return IdentificationResult(
+            names=("rigidity", "damping_ratio"), units=("-", "-"), values=np.array([1.0, zeta]),
+            std=np.array([1e-5, 1e-4]), intervals=np.zeros((2, 2)), covariance=np.eye(2), initial=np.zeros(2),
+            parameters=p, model=armocp.ArmModel(p, (1,)), noise={}, noise_estimated={}, residuals={}, fitted={},
+            rms={}, t=np.zeros(1), status="success", message="", iterations=1, evaluations=1, wall_time=0.0,
+            cpu_time=0.0, source="test")
+
+    fit = result(0.005)
+    ratios = robust_damping_ratios(fit)
+    assert ratios == pytest.approx([0.005 - 3e-4, 0.005 + 3e-4], rel=1e-12)
+    path = fit.write_problem(tmp_path / "identified.toml", robust={"damping_ratios": list(ratios)})
+    extra = load_problem(path).options["robust"]["variants"]
+    assert [(key, value) for key, value, _ in extra] == [("damping_ratio", ratios[0]), ("damping_ratio", ratios[1])]
+    assert [v.replace(damping_ratio=0.005) for _, _, v in extra] == [NOMINAL.replace(damping_ratio=0.005)] * 2
+    assert [m.params.damping_ratio for m in redesign_problem(fit, 0.4, 5.0).robust_models] == list(ratios)
+    assert robust_damping_ratios(result(0.0)) == ()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(path.read_text().replace(repr(ratios[1]), "1.5"))
+    with pytest.raises(armocp.errors.InvalidArgument, match=r"robust\.damping_ratios\[1\]"):
+        load_problem(bad)
+
+
 # ------------------------------------------------------------------ bad recordings
 def _good(n: int = 50) -> dict[str, np.ndarray]:
     t = np.arange(n) * TS

@@ -23,7 +23,9 @@ from .recording import read_recording as read_recording
 from .redesign import DAMPING_MARGIN as DAMPING_MARGIN
 from .redesign import DAMPING_STDS as DAMPING_STDS
 from .redesign import redesign_problem as redesign_problem
+from .redesign import robust_damping_ratios as robust_damping_ratios
 
 __all__ = ["Recording", "read_recording", "identify", "IdentificationResult", "plot_fit", "IDENTIFIABLE",
            "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR", "STEP_TOLERANCE", "MISFIT", "OUTPUT_UNITS",
-           "TORQUE_HOLD_TOLERANCE", "TRUNCATION_MODES", "redesign_problem", "DAMPING_MARGIN", "DAMPING_STDS"]
+           "TORQUE_HOLD_TOLERANCE", "TRUNCATION_MODES", "redesign_problem", "robust_damping_ratios", "DAMPING_MARGIN",
+           "DAMPING_STDS"]

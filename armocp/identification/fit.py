@@ -229,7 +229,7 @@ class IdentificationResult:
 
     def write_problem(self, path: str | os.PathLike[str], *, name: str = "identified",
                       ocp: Mapping[str, Any] | None = None,
-                      constraints: Mapping[str, Any] | None = None) -> Path:
+                      constraints: Mapping[str, Any] | None = None, robust: Mapping[str, Any] | None = None) -> Path:
         """Write the identified arm as a problem file of task ``rest_to_rest`` (TOML).
 
         ``[parameters]`` holds every field of the fitted :attr:`parameters` in the schema's own keys
@@ -247,6 +247,9 @@ class IdentificationResult:
             default that manoeuvre.
         constraints : mapping, optional
             A ``[constraints]`` table to write as well.
+        robust : mapping, optional
+            A ``[robust]`` table to write as well (the identify task's: ``damping_ratios``,
+            :func:`~armocp.identification.robust_damping_ratios`).
 
         Returns
         -------
@@ -266,6 +269,8 @@ class IdentificationResult:
         }
         if constraints:
             tables["constraints"] = dict(constraints)
+        if robust:
+            tables["robust"] = dict(robust)
         path = Path(path)
         path.write_text(_toml(tables), encoding="utf-8")
         return path

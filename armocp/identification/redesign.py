@@ -22,7 +22,7 @@ from .fit import IdentificationResult
 if TYPE_CHECKING:
     from ..ocp import RestToRest
 
-__all__ = ["redesign_problem", "DAMPING_MARGIN", "DAMPING_STDS"]
+__all__ = ["redesign_problem", "robust_damping_ratios", "DAMPING_MARGIN", "DAMPING_STDS"]
 
 #: the robust models' damping ratios: the fitted one times 1 -+ this (at least)
 DAMPING_MARGIN = 0.02
@@ -60,11 +60,29 @@ def redesign_problem(fit: IdentificationResult, angle: float, duration: float, *
     modes = tuple(m.modes) if modes is None else tuple(modes)
     p = fit.parameters
     mk = lambda params: ArmModel(params, modes, m.formulation, basis=m.requested_basis)  # noqa: E731
-    extra: tuple[ArmModel, ...] = ()
-    zeta = p.damping_ratio
-    if robust and zeta > 0.0:
-        half = DAMPING_MARGIN * zeta
-        if "damping_ratio" in fit.names:
-            half = max(half, DAMPING_STDS * float(fit.std[fit.names.index("damping_ratio")]))
-        extra = tuple(mk(p.replace(damping_ratio=z)) for z in (max(0.0, zeta - half), zeta + half))
+    extra = tuple(mk(p.replace(damping_ratio=z)) for z in robust_damping_ratios(fit)) if robust else ()
     return RestToRest(mk(p), angle, duration, robust_models=extra)
+
+
+def robust_damping_ratios(fit: IdentificationResult) -> tuple[float, ...]:
+    """The damping ratios of :func:`redesign_problem`'s robust models (the identified problem file's ``[robust]
+    damping_ratios``): ``zeta (1 -+ max(DAMPING_MARGIN, DAMPING_STDS std / zeta))``, the lower one clipped at 0;
+    none for an undamped fit.
+
+    Parameters
+    ----------
+    fit : IdentificationResult
+
+    Returns
+    -------
+    tuple of float
+        The lower and the upper ratio, or empty.
+    """
+    fit = _validate.instance("fit", fit, IdentificationResult)
+    zeta = fit.parameters.damping_ratio
+    if zeta <= 0.0:
+        return ()
+    half = DAMPING_MARGIN * zeta
+    if "damping_ratio" in fit.names:
+        half = max(half, DAMPING_STDS * float(fit.std[fit.names.index("damping_ratio")]))
+    return (max(0.0, zeta - half), zeta + half)

@@ -169,7 +169,7 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
 
 #: the [robust] lists: key -> (what one value changes, the summary's key for it)
 ROBUST_VARIATIONS = {"rigidity_factors": "rigidity_factor", "base_stiffness_factors": "base_stiffness_factor",
-                     "tip_masses": "tip_mass_kg"}
+                     "tip_masses": "tip_mass_kg", "damping_ratios": "damping_ratio"}
 
 
 def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any, *,
@@ -177,20 +177,21 @@ def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any, *,
     """[robust]: one extra model per listed value, each changing one thing of the nominal parameters.
 
     ``rigidity_factors``: EI x f at the same physical base stiffness; ``base_stiffness_factors``: the base's
-    K_X and K_Y x f; ``tip_masses`` [kg]: the payload's mass (its rotary inertia kept). Returns
+    K_X and K_Y x f; ``tip_masses`` [kg]: the payload's mass (its rotary inertia kept); ``damping_ratios``: the modal
+    damping ratio (an identified arm's file holds the fitted one's uncertainty so). Returns
     (summary key, value, parameters) per extra model, in that order (none: ``ranges`` says a range was given).
     """
     given = [k for k in ROBUST_VARIATIONS if k in r]
     if not given and not ranges:
         raise check.fail("robust", f"needs at least one of {', '.join(ROBUST_VARIATIONS)} (lists of the extra models' "
-                                   "EI factors, base stiffness factors or tip masses [kg]) or of "
+                                   "EI factors, base stiffness factors, tip masses [kg] or damping ratios) or of "
                                    f"{', '.join(ROBUST_RANGES)} (ranges [lo, hi] the design must hold over)")
     variants = []
     for key in given:
         values = r[key]
         if not values:
-            raise check.fail(f"robust.{key}", f"{values!r} must be a non-empty list (e.g. "
-                                              f"{'[0.5, 2.0]' if key == 'tip_masses' else '[0.9, 1.1]'})")
+            example = {"tip_masses": "[0.5, 2.0]", "damping_ratios": "[0.0049, 0.0051]"}.get(key, "[0.9, 1.1]")
+            raise check.fail(f"robust.{key}", f"{values!r} must be a non-empty list (e.g. {example})")
         for i, v in enumerate(values):
             name = f"robust.{key}[{i}]"
             if key == "rigidity_factors":
@@ -202,6 +203,9 @@ def _robust_variants(r: dict[str, Any], params: ArmParameters, check: Any, *,
                     raise check.fail(name, f"{f!r} has nothing to scale: the base is rigid (S1 = S2 = inf); give a "
                                            "compliant base in [parameters]")
                 variant = check.build(lambda f=f: params.replace(S1=params.S1 * f, S2=params.S2 * f), {}, name)
+            elif key == "damping_ratios":
+                f = check(_validate.real, name, v, **LIMITS["damping_ratio"])
+                variant = check.build(lambda f=f: params.replace(damping_ratio=f), {}, name)
             else:
                 f = check(_validate.real, name, v, **LIMITS["tip_mass"], unit="kg")
                 variant = check.build(lambda f=f: params.replace(tip_mass=f), {}, name)

@@ -54,13 +54,15 @@ def identify_into(model: ArmModel, recording: str | Path, out: Path, *, paramete
     dict
         The fit report (:meth:`~armocp.identification.IdentificationResult.summary`) with the identified file's path.
     """
-    from ..identification import identify, plot_fit, read_recording
+    from ..identification import identify, plot_fit, read_recording, robust_damping_ratios
     from .resultdir import write_json
 
     rec = read_recording(recording, noise=noise)
     result = identify(model, rec, tuple(parameters), initial=initial, max_time=max_time, rtol=rtol,
                       atol=rtol * 1e-2, truncation_modes=truncation_modes)
-    result.write_problem(out / "identified.toml", name=name, ocp=ocp)
+    ratios = robust_damping_ratios(result)       # the re-design held at rest over the fitted damping's uncertainty
+    result.write_problem(out / "identified.toml", name=name, ocp=ocp,
+                         robust={"damping_ratios": list(ratios)} if ratios else None)
     report = {**result.summary(), "identified_problem": "identified.toml"}
     write_json(out / "fit_report.json", report)
     (out / "fit_report.txt").write_text(_text(report), encoding="utf-8")
