@@ -170,6 +170,40 @@ def test_a_state_noise_far_above_the_states_steps_is_the_filters_high_gain_limit
     assert np.abs(gain[1e-6] - gain[1e-1]).max() > 0.5 * scale
 
 
+@pytest.fixture(scope="module")
+def long_reference(model1, ff):
+    return simulate_closed_loop(model1, ff, 10.0, sample_time=0.005, noise=False)
+
+
+def _innovation_response(c, ref, samples):
+    """Run the filter on measurements equal to the reference for ``samples`` samples, then step every sensor's
+    reading by 1 at once: with the prediction at 0 the estimate is the gain in use times that step."""
+    c.reset(ref.t, np.zeros(ref.t.size), ref, 50.0)
+    for k in range(samples):
+        c.command(k, {s: ref.measurements[s][k] for s in c.sensors})
+        c.applied(k, 0.0)
+    c.command(samples, {s: ref.measurements[s][samples] + 1.0 for s in c.sensors})
+    return c.estimate()
+
+
+def test_the_rest_filter_s_gain_moves_from_the_design_s_to_its_own_steady_state(model1, long_reference):
+    # two routes to one gain: the Kalman recursion run sample by sample from filter_switch on, and the steady state
+    # of the rest noise levels' Riccati equation; with the design's own noise levels the design's steady state is
+    # the recursion's fixed point, so the gain does not move (to the Riccati solution's own accuracy, about 2e-9 of
+    # the gain here: process noise 1e-11 per state against sensors' 1e-12 and 1e-6)
+    ones = np.ones(2)
+    same = design_mpc(model1, torque_bound=50.0, state_noise=3e-6, filter_switch=0.0, rest_state_noise=3e-6,
+                      blocks=(1, 5))
+    z = _innovation_response(same, long_reference, 50)
+    assert np.abs(z - same.estimator_gain @ ones).max() <= 1e-7 * np.abs(same.estimator_gain @ ones).max()
+    rest = design_mpc(model1, torque_bound=50.0, state_noise=3e-6, filter_switch=0.0, rest_state_noise=1e-7,
+                      rest_noise_std={"hub_angle": 1e-5}, blocks=(1, 5))
+    want, before = rest.rest_estimator_gain @ ones, rest.estimator_gain @ ones
+    assert np.abs(want - before).max() > 0.1 * np.abs(want).max()           # the two filters differ
+    z = _innovation_response(rest, long_reference, 1900)
+    assert np.abs(z - want).max() <= 1e-6 * np.abs(want).max()
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"solver": "gurobi"}, "solver='gurobi'"),
     ({"blocks": []}, "blocks=\\[\\]"),
@@ -180,6 +214,9 @@ def test_a_state_noise_far_above_the_states_steps_is_the_filters_high_gain_limit
     ({"torque_noise": 0.0, "state_noise": 0.0}, "torque_noise=0 and state_noise=0"),
     ({"sensors": ("tip",)}, "sensors"),
     ({"disturbance": "hub"}, "disturbance='hub'"),
+    ({"rest_state_noise": 1e-6}, "rest_state_noise=1e-06 without filter_switch"),
+    ({"filter_switch": 1.0, "rest_noise_std": {"tip": 1e-6}}, "rest_noise_std="),
+    ({"filter_switch": -1.0}, "filter_switch=-1.0"),
 ])
 def test_bad_input_is_refused_naming_the_key(model1, kwargs, match):
     with pytest.raises(InvalidArgument, match=match):

@@ -134,7 +134,9 @@ class PredictiveController(SampledController):
                  Q: NDArray, Q_moving: NDArray, R: float, t_end: float | None, rate_weight: float,
                  torque_noise: float, state_noise: float,
                  disturbance_noise: float, bias_noise: float, design_damping: float | None,
-                 disturbance: str = "torque") -> None:
+                 disturbance: str = "torque", filter_switch: float | None = None,
+                 rest_torque_noise: float | None = None, rest_state_noise: float | None = None,
+                 rest_noise_std: tuple[float, ...] | None = None) -> None:
         self.model, self.sample_time, self.sensors, self.noise_std = model, sample_time, sensors, noise_std
         self.blocks, self.solver, self.bounds = blocks, solver, dict(bounds)
         self.t_end = t_end
@@ -167,18 +169,34 @@ class PredictiveController(SampledController):
             Ca[sensors.index("root_moment"), n + 1] = 1.0
         G = np.zeros((nz, n + 3))
         G[:n, 0], G[:n, 1:n + 1], G[n, n + 1], G[n + 1, n + 2] = B, np.eye(n), 1.0, 1.0
-        W = G @ np.diag([torque_noise**2] + [state_noise**2] * n + [disturbance_noise**2, bias_noise**2]) @ G.T
-        W = 0.5 * (W + W.T)
-        V = np.diag(np.square(noise_std))
         keep = list(range(n)) + ([n] if disturbance_noise > 0.0 else []) + \
             ([n + 1] if bias_noise > 0.0 and "root_moment" in sensors else [])
-        Ak, Ck, Wk = Aa[np.ix_(keep, keep)], Ca[:, keep], W[np.ix_(keep, keep)]
+
+        def process(tq: float, st: float) -> NDArray:
+            W = G @ np.diag([tq**2] + [st**2] * n + [disturbance_noise**2, bias_noise**2]) @ G.T
+            return (0.5 * (W + W.T))[np.ix_(keep, keep)]
+
+        V = np.diag(np.square(noise_std))
+        Ak, Ck, Wk = Aa[np.ix_(keep, keep)], Ca[:, keep], process(torque_noise, state_noise)
         Pk = _dare("the Kalman filter", Ak.T, Ck.T, Wk, V)
         self.estimator_gain = np.zeros((nz, C.shape[0]))
         self.estimator_gain[keep] = Pk @ Ck.T @ np.linalg.inv(Ck @ Pk @ Ck.T + V)
         self._Aa, self._Ca = Aa, Ca
         self._keep = keep                               # the filter's states (a state without noise stays 0)
         self._has_disturbance = disturbance_noise > 0.0
+        # the rest filter: from filter_switch on, the covariance follows the Riccati recursion of other noise levels
+        # (a time-varying gain from the design filter's steady state towards the rest filter's)
+        self.filter_switch = filter_switch
+        self.rest_estimator_gain = self.estimator_gain
+        self._Ak, self._Ck, self._P0 = Ak, Ck, Pk
+        if filter_switch is not None:
+            Wr = process(torque_noise if rest_torque_noise is None else rest_torque_noise,
+                         state_noise if rest_state_noise is None else rest_state_noise)
+            Vr = V if rest_noise_std is None else np.diag(np.square(rest_noise_std))
+            Pr = _dare("the rest Kalman filter", Ak.T, Ck.T, Wr, Vr)
+            self.rest_estimator_gain = np.zeros((nz, C.shape[0]))
+            self.rest_estimator_gain[keep] = Pr @ Ck.T @ np.linalg.inv(Ck @ Pr @ Ck.T + Vr)
+            self._Wr, self._Vr = Wr, Vr
 
         # the condensed prediction over Np samples: dx_k = A^k dx_0 + sum_i A^(k-1-i) B v_i, v = dT + d
         Np = int(sum(blocks))
@@ -308,6 +326,9 @@ class PredictiveController(SampledController):
         else:
             self._i_end = int(np.searchsorted(t, self.t_end - 1e-9 * max(1.0, abs(self.t_end))))
         self._m = -1
+        self._P = self._P0.copy()                      # the filter's prior covariance (moves after filter_switch)
+        self._i_filter = n + 1 if self.filter_switch is None else \
+            int(np.searchsorted(t, self.filter_switch - 1e-9 * max(1.0, abs(self.filter_switch))))
         nz = self._Aa.shape[0]
         self._zbar = np.zeros(nz)
         self._zhat = np.zeros(nz)
@@ -359,7 +380,16 @@ class PredictiveController(SampledController):
             raise InvalidArgument("command() before reset(); allowed: simulate_closed_loop runs the controller")
         start, cpu = time.perf_counter(), time.process_time()
         dy = np.array([measured[s] - self._y_ref[s][k] for s in self.sensors])
-        z = self._zbar + self.estimator_gain @ (dy - self._Ca @ self._zbar)
+        gain = self.estimator_gain
+        if k >= self._i_filter:                        # the time-varying gain of the rest filter's noise levels
+            P, Ck = self._P, self._Ck
+            Mk = np.linalg.solve(Ck @ P @ Ck.T + self._Vr, Ck @ P).T
+            gain = np.zeros_like(self.estimator_gain)
+            gain[self._keep] = Mk
+            I_MC = np.eye(P.shape[0]) - Mk @ Ck
+            P = I_MC @ P @ I_MC.T + Mk @ self._Vr @ Mk.T
+            self._P = self._Ak @ P @ self._Ak.T + self._Wr
+        z = self._zbar + gain @ (dy - self._Ca @ self._zbar)
         self._zhat = z
         n = self.A_d.shape[0]
         dx0, d = z[:n], z[n]
@@ -603,6 +633,8 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                torque_rate_weight: float | None = None, torque_noise: float = 0.075,
                state_noise: float = 1e-2, disturbance_noise: float = 0.0, bias_noise: float = 0.0,
                design_damping: float | None = None, disturbance: str = "torque",
+               filter_switch: float | None = None, rest_state_noise: float | None = None,
+               rest_torque_noise: float | None = None, rest_noise_std: Mapping[str, float] | None = None,
                solver: str = "qpoases") -> PredictiveController:
     """A predictive controller on the design model's tracking error, for :func:`~armocp.closed_loop.simulate_closed_loop`.
 
@@ -645,6 +677,15 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         Where the disturbance state acts: on the motor torque [N m] (the plan then cancels it) or as a transverse
         force at the tip [N] (:func:`tip_force_input`: a payload's inertia error; the plan predicts its deflection
         and does not cancel it); ``disturbance_noise`` is in its unit.
+    filter_switch : float or None
+        From this time on [s] the filter's gain varies: its covariance follows the Kalman recursion with
+        ``rest_state_noise``, ``rest_torque_noise`` and ``rest_noise_std`` (each None: the design filter's), from the
+        design filter's steady state towards the rest filter's; None: one steady-state gain throughout.
+    rest_state_noise, rest_torque_noise : float or None
+        The rest filter's process noise (as ``state_noise``, ``torque_noise``), >= 0; only with ``filter_switch``.
+    rest_noise_std : mapping of str to float, optional
+        The rest filter's noise standard deviation per sensor (a sensor left out: its ``noise_std``); only with
+        ``filter_switch``. The loop's noise is not changed: a larger value makes the filter rely less on that sensor.
     solver : str
         A key of :data:`QP_SOLVERS`.
 
@@ -698,6 +739,29 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
     bias_noise = _validate.real("bias_noise", bias_noise, low=0.0, unit="N m")
     if design_damping is not None:
         design_damping = _validate.real("design_damping", design_damping, low=0.0, high=1.0, high_open=True)
+    rest = {"rest_state_noise": rest_state_noise, "rest_torque_noise": rest_torque_noise,
+            "rest_noise_std": rest_noise_std}
+    rest_sigma = None
+    if filter_switch is None:
+        given = [k for k, v in rest.items() if v is not None]
+        if given:
+            raise InvalidArgument(f"{given[0]}={rest[given[0]]!r} without filter_switch; allowed: a filter_switch "
+                                  "time [s] with it, or None")
+    else:
+        filter_switch = _validate.real("filter_switch", filter_switch, low=0.0, unit="s")
+        if rest_state_noise is not None:
+            rest_state_noise = _validate.real("rest_state_noise", rest_state_noise, low=0.0)
+        if rest_torque_noise is not None:
+            rest_torque_noise = _validate.real("rest_torque_noise", rest_torque_noise, low=0.0, unit="N m")
+        if (state_noise if rest_state_noise is None else rest_state_noise) == 0.0 and \
+                (torque_noise if rest_torque_noise is None else rest_torque_noise) == 0.0:
+            raise InvalidArgument("rest_state_noise=0 and rest_torque_noise=0: the rest filter would ignore the "
+                                  "measurements; allowed: either > 0")
+        if rest_noise_std is not None:
+            if not isinstance(rest_noise_std, Mapping) or not set(rest_noise_std) <= set(names):
+                raise InvalidArgument(f"rest_noise_std={rest_noise_std!r}; allowed: a mapping of sensor names from "
+                                      f"{names!r} to standard deviations")
+            rest_sigma = _check_noise({**dict(zip(names, sigma)), **dict(rest_noise_std)}, names)
     solver = _validate.choice("solver", solver, tuple(QP_SOLVERS))
     disturbance = _validate.choice("disturbance", disturbance, ("torque", "tip_force"))
     sys = design_linear_model(model, damping_ratio=design_damping)
@@ -714,4 +778,6 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                                 bounds=bounds, Q=Q, Q_moving=Q_moving, t_end=t_end, R=1.0 / torque_weight**2, rate_weight=rate_w,
                                 torque_noise=torque_noise, state_noise=state_noise,
                                 disturbance_noise=disturbance_noise, bias_noise=bias_noise, design_damping=design_damping,
-                                disturbance=disturbance)
+                                disturbance=disturbance, filter_switch=filter_switch,
+                                rest_torque_noise=rest_torque_noise, rest_state_noise=rest_state_noise,
+                                rest_noise_std=rest_sigma)
