@@ -11,6 +11,8 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
 - with ``--fatrop``, the same resolving mesh solved by fatrop instead of IPOPT (``SolverOptions(solver="fatrop")``,
   the NLP stage by stage, armocp.ocp.collocation.fatrop), N <= 3 (on five modes fatrop did not converge in 12
   iterations where IPOPT takes 4, and fatrop has no time limit);
+- with ``--warm``, the same resolving mesh warm-started from single shooting's result
+  (``initial_guess=``: its torque and the states simulated from it); the row's time is the whole of both calls;
 - single shooting, the default method;
 - rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
   jerk scaled by the same magnitudes armocp's NLP uses (the warm start's peaks, T_n), the same objective,
@@ -23,16 +25,18 @@ solve, verification on the design model and on the richer model, N + 2 modes), m
 the residuals are re-simulated (armocp.ocp.verify) for every method alike. Columns: wall time [s],
 the process's CPU time [s] (the wall time moves with the machine's load, the CPU time less), IPOPT (or
 Newton) iterations, status, residual tip amplitude on the design model and on N + 2 modes [m], the
-largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]. Prints, asserts nothing.
+largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]; the machine's load average
+(1 min) after each row. Prints, asserts nothing.
 
     python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--cases unconstrained,tip] [--all]
-                                           [--no-rockit] [--fatrop]
+                                           [--no-rockit] [--fatrop] [--warm]
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import time
 
@@ -56,7 +60,7 @@ def _peak_tip(ver):
     return 1e3 * float(np.abs(tr.tip_deflection[tr.t <= DURATION]).max())
 
 
-def _armocp(n, constrained, method, runs, base="auto", solver="ipopt"):
+def _armocp(n, constrained, method, runs, base="auto", solver="ipopt", warm=False):
     p = armocp.ArmParameters.paper()
     out = []
     for _ in range(runs):
@@ -65,6 +69,8 @@ def _armocp(n, constrained, method, runs, base="auto", solver="ipopt"):
         pr = _problem(model, constrained)
         m = method(pr)
         kw = {"base": base, "options": SolverOptions(solver=solver)} if isinstance(m, Collocation) else {}
+        if warm:                                       # from single shooting's result, timed with it
+            kw["initial_guess"] = solve_rest_to_rest(pr, SingleShooting())
         r = solve_rest_to_rest(pr, m, **kw)
         out.append((time.perf_counter() - t0, time.process_time() - c0, r, m))
     t, c = statistics.median(x[0] for x in out), statistics.median(x[1] for x in out)
@@ -76,7 +82,7 @@ def _row(label, n, t, it, status, own, richer, wh, tip):
     wh_txt = f"{wh:7.3g}" if wh is not None else f"{'-':>7s}"
     wall, cpu = t
     print(f"{n:2d} {label:34s} {wall:8.2f} {cpu:8.2f} {it:>5} {status[:22]:22s} {own:11.3e} {richer:11.3e} {wh_txt} "
-          f"{tip:8.3f}", flush=True)
+          f"{tip:8.3f} {os.getloadavg()[0]:5.1f}", flush=True)
 
 
 def _arm_omega_h(model, intervals):
@@ -160,6 +166,7 @@ def main() -> None:
     ap.add_argument("--all", action="store_true", help="also the resolving mesh on 8 modes")
     ap.add_argument("--no-rockit", action="store_true")
     ap.add_argument("--fatrop", action="store_true", help="also the resolving mesh solved by fatrop (N <= 3)")
+    ap.add_argument("--warm", action="store_true", help="also the resolving mesh warm-started from single shooting")
     ap.add_argument("--cases", default="unconstrained,tip", help="unconstrained, tip (|tip| <= 10 mm) or both")
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(",")]
@@ -172,15 +179,13 @@ def main() -> None:
     except ImportError:
         have_rockit = False
     p = armocp.ArmParameters.paper()
-    import os
-
     blas = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS") if k in os.environ}
     print(f"paper's case, 22.5 deg in 5 s, designed on N modes, verified on N and N + 2 modes; armocp rows: the whole "
           f"call, median of {args.runs} (fresh model each run); rockit: one run; BLAS threads: {blas or 'as set by default'}")
     for constrained in [c == "tip" for c in ("unconstrained", "tip") if c in cases]:
         print(f"\n{'|tip| <= 10 mm over the manoeuvre' if constrained else 'unconstrained'}")
         print(f"{'N':>2s} {'method':34s} {'time [s]':>8s} {'cpu [s]':>8s} {'iter':>5s} {'status':22s} {'own [m]':>11s} "
-              f"{'N+2 [m]':>11s} {'max wh':>7s} {'tip [mm]':>8s}")
+              f"{'N+2 [m]':>11s} {'max wh':>7s} {'tip [mm]':>8s} {'load':>5s}")
         for n in modes:
             t, r, m = _armocp(n, constrained, lambda pr: Collocation(60, 5), args.runs)
             _row("collocation 60 x Radau-5", n, t, r.stats["iterations"], str(r.status),
@@ -190,6 +195,12 @@ def main() -> None:
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
                                   args.runs, base="flexible")
                 _row(f"collocation {m.intervals} x Radau-5, flexible", n, t, r.stats["iterations"], str(r.status),
+                     r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
+                     _peak_tip(r.verification))
+            if args.warm and (n <= 5 or args.all):
+                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
+                                  args.runs, base="flexible", warm=True)
+                _row(f"coll. {m.intervals} x R-5, flex., from SS", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                      _peak_tip(r.verification))
             if args.fatrop and n <= 3:

@@ -87,3 +87,29 @@ def test_the_derivatives_on_fewer_nodes_give_the_same_solution(monkeypatch):
     assert fast.cost == pytest.approx(exact.cost, rel=1e-9)
     a, b = fast.verification.residual_tip_amplitude, exact.verification.residual_tip_amplitude
     assert abs(a - b) <= 0.01 * b + 1e-12
+
+
+def test_the_threaded_point_functions_equal_the_serial_ones(three, monkeypatch):
+    """The point rows mapped over threads (derivatives.POINT_THREADS) give the serial map's values, Jacobian and
+    Hessian bit for bit: the points are split into blocks, each point evaluated by the same function."""
+    import casadi as ca
+
+    n_points, rng = 37, np.random.default_rng(1)
+    functions = derivatives._motion_rows(three)
+    nv, nq = functions[1].size2_out(0), functions[0].size1_in(1)
+    nz = n_points * nv + 5
+    cols = rng.permutation(nz)[: n_points * nv].reshape(n_points, nv).astype(np.int64)
+    z, lam = ca.MX.sym("z", nz), ca.MX.sym("lam", n_points * functions[0].size1_out(0))
+    pars = ca.DM(rng.uniform(0.5, 2.0, (nq, 1)))
+    zv, lv = rng.uniform(-1.0, 1.0, nz), rng.standard_normal(lam.shape[0])
+
+    def evaluate(threads):
+        monkeypatch.setattr(derivatives, "POINT_THREADS", threads)
+        pt = derivatives.PointRows("motion", functions, cols, pars)
+        f = ca.Function("f", [z, lam], [pt.value(z), pt.jacobian(z, nz, lam.shape[0]), pt.hessian(z, lam, nz)])
+        return [np.array(ca.densify(v)) for v in f(zv, lv)]
+
+    serial, threaded = evaluate(1), evaluate(2)
+    for a, b in zip(serial, threaded):
+        assert np.abs(a).max() > 0
+        np.testing.assert_array_equal(a, b)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import warnings
 from typing import Any
 
@@ -29,6 +30,11 @@ from ...modes import cantilever_root
 #: the span nodes of the motion rows' Jacobian and Hessian: "coarse" (:func:`derivative_nodes`) or "model" (the
 #: model's own, as the rows' values)
 DERIVATIVE_NODES = "coarse"
+
+#: threads over which the point functions (the motion rows' values, Jacobian and Hessian, the path constraints')
+#: are mapped: CasADi's ``map(n, "thread", POINT_THREADS)``, the points split into that many contiguous blocks
+#: evaluated at once (the same numbers as a serial map, bit for bit); 1 evaluates them point after point
+POINT_THREADS = min(2, os.cpu_count() or 1)
 
 
 @dataclasses.dataclass
@@ -61,9 +67,16 @@ class PointRows:
     def _pars(self) -> Any:
         return self.pars if self.pars.shape[1] == self.n_points else ca.repmat(self.pars, 1, self.n_points)
 
+    def _map(self, i: int) -> ca.Function:
+        """Function ``i`` of :attr:`functions` mapped over the points (threaded: :data:`POINT_THREADS`)."""
+        f = self.functions[i]
+        if POINT_THREADS > 1 and self.n_points > 1:
+            return f.map(self.n_points, "thread", POINT_THREADS)
+        return f.map(self.n_points)
+
     def value(self, z: Any) -> Any:
         """The rows at every point, point after point (MX column)."""
-        return ca.vec(self.functions[0].map(self.n_points)(self.variables(z), self._pars()))
+        return ca.vec(self._map(0)(self.variables(z), self._pars()))
 
     def selection(self, nz: int) -> ca.DM:
         """S: the points' variables in z (row p * n_v + j is variable j of point p)."""
@@ -78,14 +91,14 @@ class PointRows:
 
     def jacobian(self, z: Any, nz: int, ng: int) -> Any:
         n = self.n_points
-        J = self.functions[1].map(n)(self.variables(z), self._pars())
+        J = self._map(1)(self.variables(z), self._pars())
         sp = ca.diagcat(*[ca.DM(self.functions[1].sparsity_out(0), 1.0)] * n).sparsity()
         return ca.mtimes(self.placement(ng), ca.mtimes(ca.sparsity_cast(J, sp), self.selection(nz)))
 
     def hessian(self, z: Any, lam_g: Any, nz: int) -> Any:
         n, nr = self.n_points, self.n_rows
         lam = ca.reshape(lam_g[self.row0:self.row0 + n * nr], nr, n)
-        Hb = self.functions[2].map(n)(self.variables(z), self._pars(), lam)
+        Hb = self._map(2)(self.variables(z), self._pars(), lam)
         sp = ca.diagcat(*[ca.DM(self.functions[2].sparsity_out(0), 1.0)] * n).sparsity()
         S = self.selection(nz)
         return ca.mtimes(S.T, ca.mtimes(ca.sparsity_cast(Hb, sp), S))
