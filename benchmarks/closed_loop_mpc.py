@@ -71,11 +71,34 @@ IDEAS = {
     "+ filter noise 1e-5": ({**MPC_OPTIONS, "state_noise": 1e-5}, {}),
     "+ offset-free d 1e-2": ({**MPC_OPTIONS, "disturbance_noise": 1e-2}, {}),
     "+ tip-force d 1e-3 N": ({**MPC_OPTIONS, "disturbance": "tip_force", "disturbance_noise": 1e-3}, {}),
+    # a time-varying filter gain: from filter_switch on the Kalman recursion of other noise levels (design_mpc's
+    # rest_* keywords), or a filter that relies less on the encoder
+    "+ rest 1e-6 from 5 s": ({**MPC_OPTIONS, "filter_switch": 5.0, "rest_state_noise": 1e-6}, {}),
+    "+ rest 1.5e-6 from 5.5 s": ({**MPC_OPTIONS, "filter_switch": 5.5, "rest_state_noise": 1.5e-6}, {}),
+    "+ rest 3e-7 from 6.1 s": ({**MPC_OPTIONS, "filter_switch": 6.1, "rest_state_noise": 3e-7}, {}),
+    "+ 1e-5 to 3e-6 at 5 s": ({**MPC_OPTIONS, "state_noise": 1e-5, "filter_switch": 5.0, "rest_state_noise": 3e-6},
+                              {}),
+    "+ encoder 1e-5 from 5 s": ({**MPC_OPTIONS, "filter_switch": 5.0, "rest_noise_std": {"hub_angle": 1e-5}}, {}),
+    "+ encoder 1e-5 in filter": ({**MPC_OPTIONS, "filter_switch": 0.0, "rest_noise_std": {"hub_angle": 1e-5}}, {}),
+    # a scenario MPC: the plan's cost the mean over the design model and variants (EI factor, payload factor)
+    "+ scenarios EI/payload 2": ({**MPC_OPTIONS, "scenarios": ((0.8, 1.5), (1.2, 0.5))}, {}),
+    "+ scenarios EI/payload 4": ({**MPC_OPTIONS, "scenarios": ((0.8, 1.5), (1.2, 0.5), (0.8, 0.5), (1.2, 1.5))}, {}),
+    "+ scenarios half spread": ({**MPC_OPTIONS, "scenarios": ((0.9, 1.25), (1.1, 0.75))}, {}),
     "this MPC, no noise": (MPC_OPTIONS, None),
     "this MPC, gauge 1e-4": (MPC_OPTIONS, {"root_moment": 1e-4}),
     "this MPC, encoder 1e-7": (MPC_OPTIONS, {"hub_angle": 1e-7}),
     "one weight, no noise": (ONE_WEIGHT, None),
 }
+
+
+def _with_scenarios(kw: dict, design: armocp.ArmModel) -> dict:
+    """IDEAS' ``scenarios`` as (EI factor, payload factor) pairs -> the design model's variants."""
+    if "scenarios" not in kw:
+        return kw
+    p = design.params
+    models = tuple(armocp.ArmModel(p.replace(tip_mass=b * p.tip_mass).with_rigidity_error(a), design.modes)
+                   for a, b in kw["scenarios"])
+    return {**kw, "scenarios": models}
 
 
 def _plants(design_params: armocp.ArmParameters, zeta: float) -> armocp.ArmModel:
@@ -233,6 +256,7 @@ def main() -> None:
               f"{'est 5-6 s':>10s} {'true 5-6':>9s} {'est 6-8 s':>10s} {'true 6-8':>9s} {'load':>5s}")
         for name in ideas:
             kw, noise = IDEAS[name]
+            kw = _with_scenarios(kw, design)
             c = design_mpc(design, **kw) if not noise else design_mpc(design, noise_std=noise, **kw)
             run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=c, torque_bound=BOUND, seed=seeds[0],
                                           reference=reference, noise=noise is not None)

@@ -204,6 +204,22 @@ def test_the_rest_filter_s_gain_moves_from_the_design_s_to_its_own_steady_state(
     assert np.abs(z - want).max() <= 1e-6 * np.abs(want).max()
 
 
+def test_a_scenario_mpc_is_the_mean_of_its_models_costs(model1, soft1):
+    # the plan minimises the mean of the cost over the design model and each scenario: the design model given as
+    # its own scenario leaves the controller as it is, and the arm 20 % softer changes it (an independent route to
+    # the same mean: the Hessians of the two one-model controllers, averaged, are the scenario controller's)
+    one = design_mpc(model1, torque_bound=50.0).controller_system(0)
+    same = design_mpc(model1, torque_bound=50.0, scenarios=(model1,)).controller_system(0)
+    for a, b in ((one.A, same.A), (one.B, same.B), (one.C, same.C), (one.D, same.D)):
+        assert np.abs(np.asarray(a) - np.asarray(b)).max() <= 1e-9 * max(1.0, np.abs(np.asarray(a)).max())
+    both = design_mpc(model1, torque_bound=50.0, scenarios=(soft1,))
+    h_nom, h_soft = design_mpc(model1, torque_bound=50.0)._H_all, design_mpc(soft1, torque_bound=50.0)._H_all
+    assert np.abs(both._H_all - 0.5 * (h_nom + h_soft)).max() <= 1e-9 * np.abs(h_nom).max()
+    assert np.abs(h_soft - h_nom).max() > 1e-3 * np.abs(h_nom).max()
+    with pytest.raises(InvalidArgument, match=r"scenarios\[0\] has modes \(1, 2\)"):
+        design_mpc(model1, scenarios=(armocp.ArmModel(armocp.ArmParameters.paper(), (1, 2)),))
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"solver": "gurobi"}, "solver='gurobi'"),
     ({"blocks": []}, "blocks=\\[\\]"),

@@ -136,7 +136,7 @@ class PredictiveController(SampledController):
                  disturbance_noise: float, bias_noise: float, design_damping: float | None,
                  disturbance: str = "torque", filter_switch: float | None = None,
                  rest_torque_noise: float | None = None, rest_state_noise: float | None = None,
-                 rest_noise_std: tuple[float, ...] | None = None) -> None:
+                 rest_noise_std: tuple[float, ...] | None = None, scenarios: tuple[ArmModel, ...] = ()) -> None:
         self.model, self.sample_time, self.sensors, self.noise_std = model, sample_time, sensors, noise_std
         self.blocks, self.solver, self.bounds = blocks, solver, dict(bounds)
         self.t_end = t_end
@@ -206,23 +206,63 @@ class PredictiveController(SampledController):
         S = np.zeros((Np, nb))                                 # v_i = (S U)_i + d
         for j, (s0, s1) in enumerate(zip(self._starts, self._ends)):
             S[s0:s1, j] = 1.0
-        Phi = np.zeros((Np + 1, n, n))
-        Gam = np.zeros((Np + 1, n, Np))
-        Phi[0] = np.eye(n)
-        for k in range(1, Np + 1):
-            Phi[k] = A @ Phi[k - 1]
-            Gam[k] = A @ Gam[k - 1]
-            Gam[k][:, k - 1] = B
+
+        def prediction(A: NDArray, B: NDArray, E: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+            Phi = np.zeros((Np + 1, n, n))
+            Gam = np.zeros((Np + 1, n, Np))
+            Phi[0] = np.eye(n)
+            for k in range(1, Np + 1):
+                Phi[k] = A @ Phi[k - 1]
+                Gam[k] = A @ Gam[k - 1]
+                Gam[k][:, k - 1] = B
+            Gd = np.zeros((Np + 1, n))                         # (Np+1, n): dx_k's map from d, held constant
+            for k in range(1, Np + 1):
+                Gd[k] = A @ Gd[k - 1] + E
+            return Phi, Gam, np.einsum("kij,jb->kib", Gam, S), Gd   # Gu (Np+1, n, nb): dx_k's map from the moves
+
+        Phi, Gam, Gu, Gd = prediction(A, B, E)
         # the cost: stage weights Q_moving before the manoeuvre's end, Q after it (and P, the Riccati solution of
         # the rest weights, on the horizon's last state); for each m = samples left to the end, the QP's Hessian
-        # and gradient maps, from prefix sums over the stages
+        # and gradient maps, from prefix sums over the stages; with scenarios, the mean of this cost over the design
+        # model and each scenario's model (one move sequence, each model's prediction from the one estimate)
         Pt = _dare("the terminal cost", A, B[:, None], Q, np.array([[R]]))
         Pm = _dare("the moving phase's terminal cost", A, B[:, None], Q_moving, np.array([[R]]))
         self.terminal_cost = Pt
-        Gu = np.einsum("kij,jb->kib", Gam, S)                  # (Np+1, n, nb): dx_k's map from the moves
-        Gd = np.zeros((Np + 1, n))                             # (Np+1, n): dx_k's map from d, held constant
-        for k in range(1, Np + 1):
-            Gd[k] = A @ Gd[k - 1] + E
+        self.scenarios = tuple(scenarios)
+        models = [(A, B, E, Phi, Gu, Gd, Pt, Pm)]
+        for sm in self.scenarios:
+            ss = control.c2d(design_linear_model(sm, damping_ratio=design_damping), sample_time, "zoh")
+            As, Bs = np.asarray(ss.A), np.asarray(ss.B).ravel()
+            Es = Bs if disturbance == "torque" else E
+            Phs, _, Gus, Gds = prediction(As, Bs, Es)
+            models.append((As, Bs, Es, Phs, Gus, Gds,
+                           _dare("a scenario's terminal cost", As, Bs[:, None], Q, np.array([[R]])),
+                           _dare("a scenario's moving terminal cost", As, Bs[:, None], Q_moving, np.array([[R]]))))
+        D = np.zeros((nb, nb))
+        D[0, 0] = 1.0
+        for j in range(1, nb):
+            D[j, j], D[j, j - 1] = 1.0, -1.0
+        rw = rate_weight / sample_time**2
+        base_h = R * S.T @ S + rw * D.T @ D
+        base_d = R * S.T @ np.ones(Np) if disturbance == "torque" else np.zeros(nb)   # R (dT + d)^2: d is a torque
+        H_sum = gx_sum = gd_sum = 0.0
+        for (_, _, _, Phi_s, Gu_s, Gd_s, Pt_s, Pm_s) in models:
+            H_s, gx_s, gd_s = self._cost_maps(Np, Q, Q_moving, Phi_s, Gu_s, Gd_s, Pt_s, Pm_s)
+            H_sum, gx_sum, gd_sum = H_sum + H_s, gx_sum + gx_s, gd_sum + gd_s
+        ns = len(models)
+        self._H_all = H_sum / ns + base_h
+        self._gx_all = gx_sum / ns
+        self._gd_all = gd_sum / ns + base_d
+        self._H_all = 0.5 * (self._H_all + np.transpose(self._H_all, (0, 2, 1)))
+        self._H_u = self._H_all[0]
+        self._g_prev = -rw * D.T[:, 0]
+        self._rate_weight = rw
+        self._finish_constraints(c_tip, c_speed, Gam, Phi, Gd, S)
+
+    @staticmethod
+    def _cost_maps(Np: int, Q: NDArray, Q_moving: NDArray, Phi: NDArray, Gu: NDArray, Gd: NDArray, Pt: NDArray,
+                   Pm: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """One model's QP Hessian and gradient maps (from dx0 and d) for each m = samples left to the end."""
         cum = {}
         for key, W in (("m", Q_moving), ("r", Q)):
             h = np.einsum("kib,ij,kjc->kbc", Gu[1:Np], W, Gu[1:Np])
@@ -231,13 +271,6 @@ class PredictiveController(SampledController):
             z = np.zeros((1,) + h.shape[1:]), np.zeros((1,) + fx.shape[1:]), np.zeros((1,) + fd.shape[1:])
             cum[key] = (np.concatenate([z[0], np.cumsum(h, 0)]), np.concatenate([z[1], np.cumsum(fx, 0)]),
                         np.concatenate([z[2], np.cumsum(fd, 0)]))       # index j: stages 1..j
-        D = np.zeros((nb, nb))
-        D[0, 0] = 1.0
-        for j in range(1, nb):
-            D[j, j], D[j, j - 1] = 1.0, -1.0
-        rw = rate_weight / sample_time**2
-        base_h = R * S.T @ S + rw * D.T @ D
-        base_d = R * S.T @ np.ones(Np) if disturbance == "torque" else np.zeros(nb)   # R (dT + d)^2: d is a torque
         H_all, gx_all, gd_all = [], [], []
         for m in range(Np + 2):                                # m >= Np + 1: the whole horizon before the end
             a = min(max(m - 1, 0), Np - 1)                     # stages 1..a move, a+1..Np-1 rest
@@ -245,14 +278,14 @@ class PredictiveController(SampledController):
             hr, fxr, fdr = (c[Np - 1] - c[a] for c in cum["r"])
             T = Pt if m <= Np else Pm
             GN, PN = Gu[Np], Phi[Np]
-            H_all.append(hm + hr + GN.T @ T @ GN + base_h)
+            H_all.append(hm + hr + GN.T @ T @ GN)
             gx_all.append(fxm + fxr + GN.T @ T @ PN)
-            gd_all.append(fdm + fdr + GN.T @ T @ Gd[Np] + base_d)
-        self._H_all, self._gx_all, self._gd_all = np.array(H_all), np.array(gx_all), np.array(gd_all)
-        self._H_all = 0.5 * (self._H_all + np.transpose(self._H_all, (0, 2, 1)))
-        self._H_u = self._H_all[0]
-        self._g_prev = -rw * D.T[:, 0]
-        self._rate_weight = rw
+            gd_all.append(fdm + fdr + GN.T @ T @ Gd[Np])
+        return np.array(H_all), np.array(gx_all), np.array(gd_all)
+
+    def _finish_constraints(self, c_tip: NDArray, c_speed: NDArray, Gam: NDArray, Phi: NDArray, Gd: NDArray,
+                            S: NDArray) -> None:
+        """The state bounds' rows (on the design model's prediction) and the QP."""
         # state rows at the ends of the blocks: tip and hub speed, in U (with d and dx0 as vectors)
         Ge = np.stack([Gam[e] for e in self._ends])                  # (nb, n, Np)
         Pe = np.stack([Phi[e] for e in self._ends])                  # (nb, n, n)
@@ -635,7 +668,7 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                design_damping: float | None = None, disturbance: str = "torque",
                filter_switch: float | None = None, rest_state_noise: float | None = None,
                rest_torque_noise: float | None = None, rest_noise_std: Mapping[str, float] | None = None,
-               solver: str = "qpoases") -> PredictiveController:
+               scenarios: Sequence[ArmModel] = (), solver: str = "qpoases") -> PredictiveController:
     """A predictive controller on the design model's tracking error, for :func:`~armocp.closed_loop.simulate_closed_loop`.
 
     Parameters
@@ -686,6 +719,11 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
     rest_noise_std : mapping of str to float, optional
         The rest filter's noise standard deviation per sensor (a sensor left out: its ``noise_std``); only with
         ``filter_switch``. The loop's noise is not changed: a larger value makes the filter rely less on that sensor.
+    scenarios : sequence of ArmModel
+        Variants of the design model (other EI, payload, ...; the design model's modes) whose predictions join the
+        plan's cost: one move sequence minimises the mean of the cost over the design model and each scenario, each
+        predicted from the one estimate (the filter and the state bounds stay the design model's). Empty: the design
+        model alone.
     solver : str
         A key of :data:`QP_SOLVERS`.
 
@@ -762,6 +800,13 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                 raise InvalidArgument(f"rest_noise_std={rest_noise_std!r}; allowed: a mapping of sensor names from "
                                       f"{names!r} to standard deviations")
             rest_sigma = _check_noise({**dict(zip(names, sigma)), **dict(rest_noise_std)}, names)
+    if isinstance(scenarios, ArmModel) or not isinstance(scenarios, Sequence):
+        raise InvalidArgument(f"scenarios={scenarios!r}; allowed: a sequence of ArmModel (possibly empty)")
+    scen = tuple(_validate.instance(f"scenarios[{i}]", sm, ArmModel) for i, sm in enumerate(scenarios))
+    for i, sm in enumerate(scen):
+        if tuple(sm.modes) != tuple(model.modes) or len(sm.state_names) != len(model.state_names):
+            raise InvalidArgument(f"scenarios[{i}] has modes {tuple(sm.modes)} and states {len(sm.state_names)}; "
+                                  f"allowed: the design model's modes {tuple(model.modes)} and base")
     solver = _validate.choice("solver", solver, tuple(QP_SOLVERS))
     disturbance = _validate.choice("disturbance", disturbance, ("torque", "tip_force"))
     sys = design_linear_model(model, damping_ratio=design_damping)
@@ -780,4 +825,4 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                                 disturbance_noise=disturbance_noise, bias_noise=bias_noise, design_damping=design_damping,
                                 disturbance=disturbance, filter_switch=filter_switch,
                                 rest_torque_noise=rest_torque_noise, rest_state_noise=rest_state_noise,
-                                rest_noise_std=rest_sigma)
+                                rest_noise_std=rest_sigma, scenarios=scen)
