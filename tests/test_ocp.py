@@ -167,10 +167,18 @@ def test_refinement_goes_on_past_a_mesh_that_ipopt_finds_locally_infeasible(pape
         assert r.verification.residual_tip_amplitude <= 1e-6 and r.stats["peak_torque"] <= 20.0 + 1e-6
 
 
-@pytest.mark.slow
-def test_a_manoeuvre_too_short_to_simulate_is_a_status_not_an_exception(paper):
+def test_a_manoeuvre_too_short_to_simulate_is_a_status_not_an_exception(paper, monkeypatch):
+    """0.4 rad in 1 ms: the first iterate simulates, CVODES cannot follow the second (CV_TOO_MUCH_WORK), and the
+    solve returns that as its status. The iterates' simulations get 10 000 steps, 5 % of simulate's default budget:
+    with the default CVODES takes 200 000 steps (14 s) to reach 0.73 ms and stop the same way; the test is the
+    status, not the budget."""
+    import functools
+
+    import armocp.ocp.shooting.single as single
+    monkeypatch.setattr(single, "simulate", functools.partial(single.simulate, max_steps=10_000))
     r = solve_rest_to_rest(RestToRest(paper, 0.4, 0.001), richer_modes=0)
     assert r.status == "failed" and "single shooting stopped" in r.message and "CV_TOO_MUCH_WORK" in r.message
+    assert "of 0.001 s" in r.message
 
 
 @pytest.mark.parametrize("kw,match", [(dict(intervals=1), "intervals"), (dict(degree=8), "degree"),
