@@ -9,7 +9,10 @@ Two tables:
     (DAMPING_FIRST on modes 1-3) and problems/closed_loop_adaptive.toml (default weights on modes 1-5 with the
     payload); the nominal and EI rows use the designs on Table 1, the payload rows those with the payload; and the
     same with a modal damping ratio of 1e-5 and 1e-4 on every mode; and the collocated loop on the undamped corners
-    payload 0 and 2 m_b by EI x 0.8 and 1.2;
+    payload 0 and 2 m_b by EI x 0.8 and 1.2; beside the collocated loop, the same gains without the moment path's
+    shaping at the compliant base's mode (``base_frequencies=()``); and, per plant, what the shaping is designed on:
+    the plant's base mode (``base_mode_frequencies`` of its parameters), its distance from the loop's, and the
+    fraction of the unshaped moment damping left there (``moment_damping_band``, shaped over unshaped);
 (b) the residual one second after the manoeuvre (``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``) on the plants of
     problems/closed_loop.toml and problems/closed_loop_adaptive.toml, their feedforward, |T| bound and sensors,
     noise seeds 0-4 (``compare_closed_loop``: FF alone, PD alone, FF + LQR/Kalman, FF + collocated), and FF alone
@@ -24,6 +27,8 @@ import argparse
 import os
 import time
 
+import numpy as np
+
 import armocp
 from armocp.closed_loop import (
     DAMPING_FIRST,
@@ -32,6 +37,7 @@ from armocp.closed_loop import (
     design_tracking_controller,
     loop_analysis,
 )
+from armocp.closed_loop.collocated import base_mode_frequencies
 from armocp.ocp import RestToRest, solve_rest_to_rest
 from armocp.problems import find_problem, load_problem
 
@@ -41,41 +47,57 @@ PAYLOAD = 1.20375
 MASS = P.mass_per_length * P.length          # m_b [kg]
 
 
+def _cell(a) -> str:
+    return f"{a.largest_pole_magnitude:.9f} ({a.largest_pole_open_loop_frequency:.0f}){'' if a.stable else ' !'}"
+
+
+def _criterion(ctrl, p) -> str:
+    """The plant's base mode (on its parameters, modes 1-10), its offset from the loop's and the moment damping left."""
+    bases = base_mode_frequencies(armocp.ArmModel(p, (1,)), TS)
+    if not bases or not ctrl.base_frequencies:
+        return ""
+    unshaped = collocated_controller(ctrl.model, base_frequencies=())
+    w = np.array(bases)
+    left = ctrl.moment_damping_band(w) / unshaped.moment_damping_band(w)
+    return "  base " + ", ".join(f"{x:.2f} rad/s ({x - ctrl.base_frequencies[0]:+.2f}, {f:.1e} left)"
+                                 for x, f in zip(bases, left))
+
+
 def stability_table() -> None:
     designs = {"nominal": armocp.ArmModel(P, (1, 2, 3)), "payload": armocp.ArmModel(P.replace(tip_mass=PAYLOAD),
                                                                                       (1, 2, 3, 4, 5))}
     lqg = {"LQR/Kalman DAMPING_FIRST": design_tracking_controller(designs["nominal"], **DAMPING_FIRST),
            "LQR/Kalman default": design_tracking_controller(designs["payload"])}
-    loops = {d: {"collocated": collocated_controller(m), **lqg} for d, m in designs.items()}
+    loops = {d: {"collocated": collocated_controller(m), "unshaped": collocated_controller(m, base_frequencies=()),
+                 **lqg} for d, m in designs.items()}
     plants = {"nominal": ("nominal", P), "EI x 0.8": ("nominal", P.with_rigidity_error(0.8)),
               "payload design (m_t = 0.1 m_b)": ("payload", P.replace(tip_mass=PAYLOAD)),
               "payload + 50 %, EI x 0.8": ("payload", P.with_rigidity_error(0.8).replace(tip_mass=1.5 * PAYLOAD))}
     print("(a) largest closed-loop |z| at 5 ms on plants with modes 1-13 (open-loop mode it grew from [rad/s])")
-    c = loops["nominal"]["collocated"]
-    print(f"    collocated on Table 1 (modes 1-3): {c!r}; first-mode damping {c.first_mode_damping:.3f}")
-    c = loops["payload"]["collocated"]
-    print(f"    collocated on the payload design (modes 1-5): first-mode damping {c.first_mode_damping:.3f}")
+    for d, m in designs.items():
+        c = loops[d]["collocated"]
+        print(f"    collocated on the {d} design (modes {m.modes[0]}-{m.modes[-1]}): {c!r}; first-mode damping "
+              f"{c.first_mode_damping:.3f} (unshaped {loops[d]['unshaped'].first_mode_damping:.3f})")
     head = f"{'plant':32s}{'damping':>9s}" + "".join(f"{n:>30s}" for n in loops["nominal"])
     print(head)
     for zeta in (0.0, 1e-5, 1e-4):
         for pname, (dname, p) in plants.items():
             plant = armocp.ArmModel(p.replace(damping_ratio=zeta), tuple(range(1, 14)))
-            cells = []
-            for ctrl in loops[dname].values():
-                a = loop_analysis(ctrl, plant)
-                mark = "" if a.stable else " !"
-                cells.append(f"{a.largest_pole_magnitude:.7f} ({a.largest_pole_open_loop_frequency:.0f}){mark}")
-            print(f"{pname:32s}{zeta:9.0e}" + "".join(f"{s:>30s}" for s in cells))
+            cells = [_cell(loop_analysis(ctrl, plant)) for ctrl in loops[dname].values()]
+            extra = _criterion(loops[dname]["collocated"], p) if zeta == 0.0 else ""
+            print(f"{pname:32s}{zeta:9.0e}" + "".join(f"{s:>30s}" for s in cells) + extra, flush=True)
     print("    (! : unstable, |z| >= 1 - 1e-9; nominal/EI rows: designs on Table 1, payload rows: on the payload design;")
-    print("     the LQR/Kalman columns are the designs of closed_loop.toml and closed_loop_adaptive.toml)")
-    print("    the corners, undamped, modes 1-13, collocated loop designed on Table 1 (modes 1-3):")
-    c = loops["nominal"]["collocated"]
+    print("     unshaped: the collocated loop's gains with base_frequencies=(); the LQR/Kalman columns are the designs")
+    print("     of closed_loop.toml and closed_loop_adaptive.toml; base: the plant's base mode on its parameters, modes")
+    print("     1-10, its offset from the loop's [rad/s] and the fraction of the unshaped moment damping left there)")
+    print("    the corners, undamped, modes 1-13, collocated loop designed on Table 1 (modes 1-3), shaped / unshaped:")
+    c, u = loops["nominal"]["collocated"], loops["nominal"]["unshaped"]
     for payload in (0.0, 2.0):
         for ei in (0.8, 1.2):
-            plant = armocp.ArmModel(P.with_rigidity_error(ei).replace(tip_mass=payload * MASS), tuple(range(1, 14)))
-            a = loop_analysis(c, plant)
-            print(f"    payload {payload:g} m_b, EI x {ei:g}: {a.largest_pole_magnitude:.7f} "
-                  f"({a.largest_pole_open_loop_frequency:.0f}){'' if a.stable else ' !'}")
+            p = P.with_rigidity_error(ei).replace(tip_mass=payload * MASS)
+            plant = armocp.ArmModel(p, tuple(range(1, 14)))
+            print(f"    payload {payload:g} m_b, EI x {ei:g}: {_cell(loop_analysis(c, plant))} / "
+                  f"{_cell(loop_analysis(u, plant))}{_criterion(c, p)}", flush=True)
 
 
 def residual_table(seeds: list[int]) -> None:

@@ -16,6 +16,7 @@ from armocp.closed_loop import (
     simulate_closed_loop,
     torque_pulse,
 )
+from armocp.closed_loop.collocated import base_mode_frequencies
 from armocp.errors import InvalidArgument, InvalidType
 
 P = armocp.ArmParameters.paper()
@@ -82,11 +83,56 @@ def test_the_hold_and_the_difference_take_the_rate_terms_damping_away_above_a_qu
     assert band[0] > 0 > band[1]
 
 
-def test_the_default_loop_is_stable_on_the_undamped_softer_arm_with_thirteen_modes_where_lqg_is_not(design):
-    plant = armocp.ArmModel(P.with_rigidity_error(0.8), tuple(range(1, 14)))
-    a = collocated_controller(design).analysis(plant)
-    assert a.stable and a.largest_pole_magnitude < 1.0 - 1e-5
+def test_the_default_loop_is_stable_on_the_undamped_thirteen_mode_arm_where_the_unshaped_moment_term_pumps_the_base(
+        design):
+    """Table 1 with modes 1-13, no damping: the gauge reads the compliant base's tangential mode with the sign opposite
+    to an arm mode's, so the moment term unshaped (base_frequencies=()) pumps it; shaped to do no work there, the loop
+    is stable, and the LQR/Kalman loop is not (spillover into the seventh arm mode)."""
+    plant = armocp.ArmModel(P, tuple(range(1, 14)))
+    assert collocated_controller(design).analysis(plant).stable
+    a = collocated_controller(design, base_frequencies=()).analysis(plant)
+    assert not a.stable and not a.largest_pole_in_design_model
+    assert abs(a.largest_pole_open_loop_frequency - base_mode_frequencies(design, 0.005)[0]) < 1.0
     assert not armocp.closed_loop.loop_analysis(design_tracking_controller(design), plant).stable
+
+
+def test_the_moment_path_does_no_work_at_the_base_mode_and_damps_every_other_sampled_frequency(design):
+    """The shaping's design property, on its frequency response alone: the moment damping function -Im(C_M e^{-j Omega/2})
+    has a double zero at the base mode's alias (halving the offset quarters it), is >= 0 at every sampled frequency (no
+    mode read with an arm mode's sign is pumped), keeps most of the unshaped value beyond twice the band, and the static
+    gain is k_s (the inertia shaping); controller_system's moment input has that response (a second route)."""
+    Ts = 0.005
+    ctrl = collocated_controller(design)
+    plain = collocated_controller(design, base_frequencies=())
+    (wb,) = ctrl.base_frequencies
+    assert wb > math.pi / Ts                                 # above Nyquist: what the loop sees is its alias
+    w = np.linspace(0.5, math.pi / Ts, 20001)
+    aliased = np.abs(np.angle(np.exp(1j * wb * Ts))) / Ts
+    d, d0 = ctrl.moment_damping_band(w), plain.moment_damping_band(w)
+    assert d.min() >= -1e-12 * d0.max()
+    offsets = np.array([0.02, 0.04]) * ctrl.base_band
+    near = ctrl.moment_damping_band(wb + offsets) / plain.moment_damping_band(wb + offsets)
+    assert abs(near[1] / near[0] - 4.0) < 0.05 and near[1] < 1e-2
+    far = np.abs(w - aliased) > 2.0 * ctrl.base_band
+    assert np.all(d[far] >= 0.5 * d0[far])
+    np.testing.assert_allclose(ctrl.moment_response(np.array([0.0])).real, ctrl.strain_gain, rtol=1e-12)
+    ss = ctrl.controller_system()
+    z = np.exp(1j * w[::4000] * Ts)
+    via = [-(ss.C @ np.linalg.solve(zk * np.eye(ss.nstates) - ss.A, ss.B) + ss.D)[0, 1] for zk in z]
+    np.testing.assert_allclose(via, ctrl.moment_response(w[::4000]), rtol=1e-10)
+
+
+def test_the_base_mode_converges_with_the_arm_modes_and_a_rigid_base_has_none(design):
+    """base_mode_frequencies (on the spillover plant of the design model, modes 1-10 at 5 ms) against the base mode of
+    the 13-mode plant's own linearisation; on a rigid base the law is the unshaped one."""
+    (wb,) = base_mode_frequencies(design, 0.005)
+    plant = armocp.ArmModel(P, tuple(range(1, 14)))
+    A, B, C = _linear(plant)
+    s = np.linalg.eigvals(A)
+    assert np.min(np.abs(np.abs(s) - wb)) < 0.5
+    rigid = armocp.ArmModel(armocp.ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    ctrl = collocated_controller(rigid)
+    assert ctrl.base_frequencies == () and ctrl.controller_system().nstates == ctrl.rate_delay + 2
 
 
 def test_two_modes_aliased_onto_one_sampled_frequency_stay_inside_the_unit_circle_with_a_weak_hub_loop():
@@ -132,6 +178,12 @@ def test_the_loop_damps_a_disturbed_two_mode_arm():
     ({"sample_time": 0.0}, "sample_time"),
     ({"noise_std": {"tip": 1e-6}}, "'tip'"),
     ({"noise_std": {"hub_angle": -1e-6}}, "noise_std"),
+    ({"base_band": 0.0}, r"base_band=0\.0"),
+    ({"base_band": 200.0}, "base_band"),
+    ({"base_frequencies": (-744.0,)}, r"base_frequencies\[0\]"),
+    ({"base_frequencies": "744"}, "base_frequencies='744'"),
+    ({"base_frequencies": (math.pi / 0.005 + 10.0,)}, "Nyquist"),
+    ({"base_frequencies": (744.0, 760.0)}, "of each other"),
 ])
 def test_bad_gains_are_refused_naming_them(design, kwargs, match):
     with pytest.raises(InvalidArgument, match=match):
