@@ -30,6 +30,7 @@ import numpy as np
 import armocp
 from armocp import closed_loop as cl
 from armocp.closed_loop.mpc import design_mpc
+from armocp.closed_loop.sampled import SampledController
 from armocp.ocp import RestToRest, solve_rest_to_rest
 
 ANGLE, DURATION, BOUND, TS, T_FINAL = math.radians(22.5), 5.0, 10.0, 0.005, 8.0
@@ -84,11 +85,45 @@ IDEAS = {
     "+ scenarios EI/payload 2": ({**MPC_OPTIONS, "scenarios": ((0.8, 1.5), (1.2, 0.5))}, {}),
     "+ scenarios EI/payload 4": ({**MPC_OPTIONS, "scenarios": ((0.8, 1.5), (1.2, 0.5), (0.8, 0.5), (1.2, 1.5))}, {}),
     "+ scenarios half spread": ({**MPC_OPTIONS, "scenarios": ((0.9, 1.25), (1.1, 0.75))}, {}),
+    # a crude inner loop: FF + the collocated loop (its defaults) + this MPC, whose plan does not model the inner loop
+    # (its filter sees the total torque); _InnerAndMpc
+    "+ collocated inner loop": ({**MPC_OPTIONS, "inner_collocated": True}, {}),
     "this MPC, no noise": (MPC_OPTIONS, None),
     "this MPC, gauge 1e-4": (MPC_OPTIONS, {"root_moment": 1e-4}),
     "this MPC, encoder 1e-7": (MPC_OPTIONS, {"hub_angle": 1e-7}),
     "one weight, no noise": (ONE_WEIGHT, None),
 }
+
+
+class _InnerAndMpc(SampledController):
+    """The collocated loop and the MPC added (a prototype): T = T_ff + dT_mpc + dT_collocated; the MPC's filter is told
+    the total torque applied, so its estimate stays the design model's; its plan does not know the inner loop."""
+
+    configuration = "mpc_collocated"
+
+    def __init__(self, mpc: SampledController, inner: SampledController) -> None:
+        self.mpc, self.inner = mpc, inner
+        self.model, self.sample_time = mpc.model, mpc.sample_time
+        self.sensors, self.noise_std = mpc.sensors, mpc.noise_std
+        self.estimate_names = mpc.estimate_names
+
+    def reset(self, t, feedforward, reference, torque_bound) -> None:
+        self._uff = np.asarray(feedforward, dtype=float)
+        self.mpc.reset(t, feedforward, reference, torque_bound)
+        self.inner.reset(t, feedforward, reference, torque_bound)
+
+    def command(self, k, measured) -> float:
+        return self.mpc.command(k, measured) + self.inner.command(k, measured) - float(self._uff[k])
+
+    def applied(self, k, torque) -> None:
+        self.mpc.applied(k, torque)
+        self.inner.applied(k, torque)
+
+    def estimate(self):
+        return self.mpc.estimate()
+
+    def stats(self):
+        return self.mpc.stats()
 
 
 def _with_scenarios(kw: dict, design: armocp.ArmModel) -> dict:
@@ -256,8 +291,11 @@ def main() -> None:
               f"{'est 5-6 s':>10s} {'true 5-6':>9s} {'est 6-8 s':>10s} {'true 6-8':>9s} {'load':>5s}")
         for name in ideas:
             kw, noise = IDEAS[name]
-            kw = _with_scenarios(kw, design)
+            kw = dict(_with_scenarios(kw, design))
+            inner = kw.pop("inner_collocated", False)
             c = design_mpc(design, **kw) if not noise else design_mpc(design, noise_std=noise, **kw)
+            if inner:
+                c = _InnerAndMpc(c, cl.collocated_controller(design))
             run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=c, torque_bound=BOUND, seed=seeds[0],
                                           reference=reference, noise=noise is not None)
             m = cl.closed_loop_metrics(run, DURATION, ANGLE)
