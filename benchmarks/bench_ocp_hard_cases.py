@@ -7,14 +7,17 @@ The three timing bars of issue 33 beside the collocation table (``bench_collocat
 * the worst-case robust design on five modes over EI x 0.9, 1.1 (single shooting; ``--collocation`` adds
   Collocation(40, 5) beside it);
 * the one-mode worst-case design over EI x 0.8 ... 1.2 on eight models (the nominal and seven more), the same;
-* what the 1 um over that range on the richer model takes: the one-mode design on 120 torque pieces over
-  seventeen models (every 0.025) with ``robust_weight=10``.
+* the same at ``robust_weight=10``, and with ``SingleShooting(robust_between=0)`` (the listed models alone,
+  without the richer models between them that the worst case takes by default);
+* for reference, the one-mode design on 120 torque pieces over seventeen models (every 0.025) with
+  ``robust_weight=10``.
 
-Printed: the wall time (and the process's CPU time), the status, the verified residual on the design model, on
-the richer model and the largest over the robust models; for the robust designs, after the timed call, the
-largest residual on the richer models (two more modes) of the robust models and over a grid of the design's EI
-range (41 points, the richer model at each). Bars: 30 s, 30 s and 10 s for the call, solved; for the one-mode
-designs also 1 um over the grid on the richer models. Exit 1 when one is missed.
+Printed: the wall time (and the process's CPU time, and the load average when it ended), the status, the
+verified residual on the design model, on the richer model and the largest over the robust models; for the
+robust designs, after the timed call, the largest residual on the richer models (two more modes) of the robust
+models and over a grid of the design's EI range (41 points, the richer model at each). Bars: 30 s, 30 s and 10 s
+for the call, solved; for the one-mode designs also 1 um over the grid on the richer models. Exit 1 when one is
+missed.
 
     python benchmarks/bench_ocp_hard_cases.py [--only SUBSTRING] [--collocation]
 """
@@ -72,6 +75,14 @@ def cases(collocation: bool) -> list[tuple[str, float, float, object, RestToRest
     for label, method in methods:
         out.append((f"worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models; {label})", 10.0, RANGE_BAR,
                     lambda m=method: solve_rest_to_rest(rob1, m, options=opts), rob1))
+    # the same eight models at robust_weight 10, and without the richer models between the listed ones
+    # (SingleShooting(robust_between=0): the listed models only, on the default 60 pieces)
+    rob1w = robust((1,), (0.8, 0.85, 0.9, 0.95, 1.05, 1.1, 1.2), weight=10.0)
+    out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models, robust_weight 10; single shooting)", 10.0,
+                RANGE_BAR, lambda: solve_rest_to_rest(rob1w, SingleShooting(), options=opts), rob1w))
+    out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models, the listed ones only, robust_between=0; "
+                "single shooting)", 10.0, RANGE_BAR,
+                lambda: solve_rest_to_rest(rob1, SingleShooting(robust_between=0), options=opts), rob1))
     dense = robust((1,), tuple(float(f) for f in np.linspace(0.8, 1.2, 17) if abs(f - 1.0) > 1e-9), weight=10.0)
     out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (17 models, robust_weight 10, 120 pieces; single "
                 "shooting)", 10.0, RANGE_BAR,
@@ -119,7 +130,9 @@ def main() -> int:
                 line += f" (bar {range_bar:g} m)"
                 met &= over <= range_bar
         ok &= met
-        print(f"{line}; {res.stats.get('method', '')}; {'meets the bar' if met else 'MISSES the bar'}", flush=True)
+        load = os.getloadavg()[0]
+        print(f"{line}; {res.stats.get('method', '')}; load {load:.1f}; {'meets the bar' if met else 'MISSES the bar'}",
+              flush=True)
     return 0 if ok else 1
 
 

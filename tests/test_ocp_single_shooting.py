@@ -131,7 +131,8 @@ def test_the_worst_case_takes_the_robust_models_richer_models_too():
     """With linear_modes (the default) each robust model's richer model enters the worst case (its extra modes
     predicted by the linearised models): the richer models of the robust ones are then held within the worst
     residual, where the design over the one-mode models alone leaves them a hundred times above it (it excites their
-    modes 2 and 3). Measured: worst 36.6 um, richer 33.2 and 35.4 um; alone: worst 2.61 um, richer up to 311 um."""
+    modes 2 and 3). Measured: worst 25.6 um, richer 25.1 and 8.7 um (with the models between the listed ones, the
+    default); alone: worst 2.61 um, richer up to 311 um."""
     from armocp.ocp import verify
     p = ArmParameters.paper(S1=math.inf, S2=math.inf)
     richer = [richer_model(ArmModel(p.with_rigidity_error(f), (1,))) for f in (0.8, 1.2)]
@@ -142,6 +143,42 @@ def test_the_worst_case_takes_the_robust_models_richer_models_too():
         worst = max(v.residual_tip_amplitude for v in r.robust)
         ratio[modes] = max(verify(RestToRest(m, ANGLE, 5.0), r.torque).residual_tip_amplitude for m in richer) / worst
     assert ratio[2] <= 1.05 and ratio[0] > 30, ratio
+
+
+def test_the_worst_case_holds_the_richer_models_between_the_listed_ones_too():
+    """With linear_modes the worst case also takes richer models between neighbouring listed ones (EI x 0.8, 1, 1.2:
+    33 models, their stiffness matrices interpolated, exact in EI; predicted, not simulated) on enough torque pieces
+    to shape the spectrum above mode 2 (248): the richer models between the listed ones, verified, then stay within
+    the worst case's level (the worst verified on the robust models), where the listed models alone let them swing
+    above it (modes 2 and 3 change phase with EI faster than mode 1). Measured: 23.9 um between against a worst of
+    25.6 um; alone 152 um against 36.6 um (at EI x 0.9)."""
+    from armocp.ocp import verify
+    p = ArmParameters.paper(S1=math.inf, S2=math.inf)
+    between = [richer_model(ArmModel(p.with_rigidity_error(f), (1,))) for f in (0.9, 1.1, 1.15)]
+    ratio = {}
+    for count in (None, 0):
+        r = _worst_case((0.8, 1.2), weight=1e-3, method=SingleShooting(robust_between=count))
+        assert r.success, r.message
+        worst = max(v.residual_tip_amplitude for v in r.robust)
+        ratio[count] = max(verify(RestToRest(m, ANGLE, 5.0), r.torque).residual_tip_amplitude for m in between) / worst
+    assert ratio[None] <= 1.05 and ratio[0] > 3, ratio
+
+
+def test_a_linear_model_from_its_own_matrices_is_the_models_linearisation():
+    """Two routes to the free-hub arm at rest: the linearisation (state_matrices) and the matrices M, D, K that the
+    worst case's models between two listed ones are built from (:class:`_Linear` with ``matrices``)."""
+    from armocp.ocp.shooting.linear_step import _Linear
+    model = richer_model(ArmModel(ArmParameters.paper(damping_ratio=0.01), (1,)))
+    a, b = _Linear(model), _Linear(model, model.linear_matrices())
+    for x, y in ((a.A, b.A), (a.B, b.B), (a.Er, b.Er), (a.frequencies, b.frequencies)):
+        assert np.abs(x - y).max() <= 1e-10 * np.abs(x).max()
+
+
+def test_robust_between_is_validated():
+    from armocp.errors import InvalidArgument
+    with pytest.raises(InvalidArgument, match=r"robust_between=-1 .*allowed: an integer in \[0, 1000\]"):
+        SingleShooting(robust_between=-1)
+    assert SingleShooting(robust_between=3).robust_between == 3 and SingleShooting().robust_between is None
 
 
 @pytest.mark.slow

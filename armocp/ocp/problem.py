@@ -515,7 +515,9 @@ class SingleShooting:
     Parameters
     ----------
     intervals : int, optional
-        Torque pieces (constant jerk on each). Default: 60, or three per terminal condition if more.
+        Torque pieces (constant jerk on each). Default: 60, or three per terminal condition if more; for a
+        worst-case design with models between the listed ones (``robust_between``), also enough that the
+        grid's Nyquist frequency pi / h is 4/3 of the highest frequency of the modes the torque reaches.
     max_iter : int
         Newton iterations at most (each: one simulation of every model).
     rtol : float
@@ -524,12 +526,21 @@ class SingleShooting:
         Modes beyond the design model's (the next ones) that the torque also brings to rest, through
         their linearised model only: the design model's residual is measured, theirs predicted; the
         richer model's verification measures them. 0: the design modes only.
+    robust_between : int, optional
+        A worst-case robust design (``robust_measure="worst"``) with ``linear_modes``: the richer models
+        between neighbouring listed models (the nominal and the robust ones, ordered by their first
+        frequency) that also join the worst case, by their linear prediction, between every two that differ
+        in stiffness or damping only (EI, the base's springs, the damping ratio; not a payload), so that the
+        torque holds between the listed models and not only at them. Default: as many as keep each mode
+        the torque reaches within pi / t_f of its frequency from one to the next (at most 32 between two);
+        0: none, the listed models only.
     """
 
     intervals: int | None = None
     max_iter: int = 15
     rtol: float = 1e-10
     linear_modes: int = 2
+    robust_between: int | None = None
 
     def __post_init__(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -538,6 +549,8 @@ class SingleShooting:
         set_("max_iter", _validate.integer("max_iter", self.max_iter, low=1, high=1000))
         set_("rtol", _validate.real("rtol", self.rtol, low=1e-14, high=1e-4))
         set_("linear_modes", _validate.integer("linear_modes", self.linear_modes, low=0, high=20))
+        if self.robust_between is not None:
+            set_("robust_between", _validate.integer("robust_between", self.robust_between, low=0, high=1000))
 
 
 #: the allowed values of each range's ends (keywords of :func:`armocp._validate.real`)

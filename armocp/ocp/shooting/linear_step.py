@@ -83,14 +83,23 @@ def _terminal(model: ArmModel, x: NDArray) -> NDArray:
 
 
 class _Linear:
-    """The linearised free-hub model at rest in the hub-fixed frame (cached on the model)."""
+    """The linearised free-hub model at rest in the hub-fixed frame (cached on the model); with ``matrices`` =
+    (M, D, K), the arm of ``model``'s coordinates and input with these linear matrices instead of its own (the
+    worst case's models between two listed ones, :func:`_between`)."""
 
-    def __init__(self, model: ArmModel) -> None:
+    def __init__(self, model: ArmModel, matrices: tuple[NDArray, NDArray, NDArray] | None = None) -> None:
         from ...linear import state_matrices
 
-        self.A, self.B = state_matrices(model, 0.0, hub="free")
-        M, _, K = model.linear_matrices()
         n = model.n_dof
+        if matrices is None:
+            self.A, self.B = state_matrices(model, 0.0, hub="free")
+            M, _, K = model.linear_matrices()
+        else:
+            M, D, K = matrices
+            bq = np.asarray(model.input_matrix, dtype=float).ravel()
+            Minv_K, Minv_D, Minv_b = np.split(np.linalg.solve(M, np.column_stack([K, D, bq])), [n, 2 * n], axis=1)
+            self.A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv_K, -Minv_D]])
+            self.B = np.r_[np.zeros(n), Minv_b.ravel()][:, None]
         self.n = n
         self.i_phi = model.i_theta
         # the flexible modes of the free hub at rest (mass-normalised), each weighted by its tip deflection:

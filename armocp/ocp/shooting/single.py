@@ -41,7 +41,11 @@ Newton's steps on the simplex, each a least-squares solve of the linear predicti
 duality gap of 1e-10, where the active models' energies are equal. With ``linear_modes`` each robust model's
 richer model joins the worst case (its shared modes as the measured residual plus the difference of the two
 linear predictions, its extra modes predicted), so the torque is robust on the arm, not only on the truncated
-models. One simulation of every model per iteration, as for the sum.
+models. Between neighbouring listed models (the nominal and the robust ones) further richer models join the
+worst case by their linear prediction alone (``SingleShooting.robust_between``, :func:`_between`: stiffness and
+damping matrices interpolated between the neighbours'), so that the torque holds between the listed models and not
+only at them; the default torque grid then resolves the modes they hold (:func:`_between_intervals`). One
+simulation of every listed model per iteration, as for the sum.
 
 The iterations stop when the nominal model's predicted residual tip amplitude and hub-angle error are
 at the verification's floor (1 nm, 1e-9 rad) with every path constraint met on the grid (within
@@ -125,6 +129,15 @@ ROBUST_SETTLED, ROBUST_ANGLE = 1e-3, 1e-8
 WORST_SETTLED, WORST_FLOOR = 1e-2, 1e-9
 #: the message names the robust models whose energy is within this fraction of the largest (the active ones)
 WORST_ACTIVE = 0.05
+#: by the worst case with ``linear_modes``: richer models between neighbouring listed ones (:func:`_between`) so many
+#: that no mode the torque reaches (tip amplitude per unit jerk at least BETWEEN_GAIN of the largest mode's) moves
+#: by more than BETWEEN_SPACING pi / t_f in frequency from one to the next, at most BETWEEN_MAX between two (a
+#: mode's residual varies with its frequency on the scale 2 pi / t_f, the spacing of the torque spectrum's lobes)
+BETWEEN_SPACING, BETWEEN_GAIN, BETWEEN_MAX = 1.0, 1e-2, 32
+#: their default torque pieces: the grid's Nyquist frequency BETWEEN_PIECES times the highest reached mode's
+#: frequency (measured on one mode over EI x 0.8 ... 1.2, mode 2 up to 56.6 rad/s: 90 pieces, a ratio of 1.0,
+#: leave 1.2 um at robust_weight 100; 120 pieces, 1.33, 0.64 um), at most BETWEEN_MAX_PIECES
+BETWEEN_PIECES, BETWEEN_MAX_PIECES = 4.0 / 3.0, 400
 #: with a "vibration" weight the iterations also wait for its value to change by less than this fraction of itself
 VIBRATION_SETTLED = 1e-3
 
@@ -217,6 +230,11 @@ class _SingleShooting:
         model, tf = problem.model, problem.duration
         # the torque grid: jerks v per unit u_n on P pieces, and the maps to T, T' at the knots
         self.P = method.intervals or default_intervals(model)
+        worst_between = (len(problem.models) > 1 and problem.robust_measure == "worst" and method.linear_modes
+                         and method.robust_between != 0)
+        if worst_between and method.intervals is None:
+            self.P = _between_intervals([richer_model(m, method.linear_modes) for m in problem.models], tf, self.P,
+                                        count=method.robust_between)
         self.knots = torque_knots(tf, self.P)
         self.h = np.diff(self.knots)
         self.u_n = jerk_unit(problem)
@@ -255,6 +273,9 @@ class _SingleShooting:
         # on one mode over EI x 0.8 ... 1.2, 0.41 mm at EI x 0.8 on three modes); their linear predictions join the
         # extra block after the design model's
         self.worst_ext: list[tuple[_Linear, _Linear, int, NDArray]] = []  # (design, richer linear, ext row, cols)
+        #: (the nearer listed model, the two neighbours with their weights, the linear model between them, ext row, cols)
+        self.worst_between: list[tuple[int, tuple[tuple[int, float], ...], _Linear, int, NDArray]] = []
+        self.d_rows: dict[int, int] = {}
         if self.worst and method.linear_modes:
             n_cols = Qr.shape[1]
             row = self.S_ext.shape[0]
@@ -270,6 +291,29 @@ class _SingleShooting:
                 self.target_ext = np.r_[self.target_ext, t_r, t_d]
                 self.worst_ext.append((lin, lin_r, row, _cols_by_name(m, rich)))
                 row += S_r.shape[0] + S_d.shape[0]
+            # between neighbouring listed models, richer models in between (:func:`_between`): each joins the worst
+            # case as a listed model's richer one does, its shared modes from both neighbours' measured residuals less
+            # their design models' linear predictions, weighted by the distance (the nonlinear remainder interpolated;
+            # the nominal model's prediction joins the extra block for it)
+            d_rows = {j + 1: ext + 2 * richer_model(self.models[j + 1], method.linear_modes).n_dof
+                      for j, (_, _, ext, _) in enumerate(self.worst_ext)}
+            listed = [richer_model(m, method.linear_modes) for m in self.models]
+            for a, b, frac, lin_v in _between(listed, self.h, tf, count=method.robust_between) if worst_between else ():
+                if 0 in (a, b) and 0 not in d_rows:        # the nominal model's linear prediction
+                    d_rows[0] = row
+                    self.S_ext = np.vstack([self.S_ext, self.Ss[0][:-2]])
+                    self.target_ext = np.r_[self.target_ext, self.targets[0][:-2] - self.free[0][:-2]]
+                    row += 2 * self.models[0].n_dof
+                rich = listed[a]
+                t_v = (_terminal(rich, _by_name(x_final, model, rich))
+                       - _free_response(lin_v, _start(problem, rich), tf)[:-2])
+                self.S_ext = np.vstack([self.S_ext, _sensitivity(lin_v, self.h, spectral=True)[:-2] * self.u_n])
+                self.target_ext = np.r_[self.target_ext, t_v]
+                near = a if frac <= 0.5 else b
+                self.worst_between.append((near, ((a, 1.0 - frac), (b, frac)), lin_v, row,
+                                           _cols_by_name(self.models[a], rich)))
+                row += 2 * rich.n_dof
+            self.d_rows = d_rows
             Qr = np.hstack([Qr, np.zeros((Qr.shape[0], self.S_ext.shape[0] - (n_cols - sum(2 * m.n_dof
                                                                                             for m in self.models))))])
         # a torque shaped by path constraints excites the design modes harder, and a start mid-manoeuvre is a state
@@ -327,11 +371,12 @@ class _SingleShooting:
         """
         out, row0 = [], 2 * self.models[0].n_dof
         n_z = sum(2 * m.n_dof for m in self.models)
+        blocks, scales = [slice(0, row0)], [self._energy_scale(self.models[0])]
         for j, (m, lin) in enumerate(zip(self.models[1:], self.lins[1:])):
-            x = np.zeros(m.n_states)
-            x[m.i_q.start] = 1e-6 / m.tip_values[0]
-            scale = math.sqrt(self.problem.robust_weight / float(m.energy(x)))
+            scale = self._energy_scale(m)
             block = slice(row0, row0 + 2 * m.n_dof)
+            blocks.append(block)
+            scales.append(scale)
             row0 += 2 * m.n_dof
             W = np.zeros((lin.Er.shape[0], n_cols))
             W[:, block] = scale * lin.Er
@@ -339,25 +384,19 @@ class _SingleShooting:
             if not self.worst_ext:
                 continue
             _, lin_r, ext, cols = self.worst_ext[j]
-            n2r, n2d = lin_r.Er.shape[1], lin.Er.shape[1]
-            at_r, at_d = slice(n_z + ext, n_z + ext + n2r), slice(n_z + ext + n2r, n_z + ext + n2r + n2d)
-            n_r, n_d = lin_r.frequencies.size, lin.frequencies.size
-            rows = []
-            for k_r, w in enumerate(lin_r.frequencies):
-                k = int(np.argmin(np.abs(lin.frequencies - w))) if n_d else -1
-                shared = k >= 0 and abs(lin.frequencies[k] - w) <= 0.1 * w
-                for part in (0, 1):                        # the modal position and rate rows
-                    er = lin_r.Er[part * n_r + k_r]
-                    row = np.zeros(n_cols)
-                    row[at_r] = er                         # the richer model's linear prediction
-                    if shared:
-                        ed = lin.Er[part * n_d + k]
-                        sign = 1.0 if float(er[cols] @ ed) >= 0 else -1.0
-                        row[block] = sign * ed             # the design model's measured residual
-                        row[at_d] = -sign * ed             # less its linear prediction
-                    rows.append(scale * row)
-            out.append(np.array(rows))
+            out.append(_richer_rows(((lin, block, n_z + ext + lin_r.Er.shape[1], 1.0),), lin_r, at_r=n_z + ext,
+                                    cols=cols, scale=scale, n_cols=n_cols))
+        for near, anchors, lin_v, ext, cols in self.worst_between:
+            out.append(_richer_rows(tuple((self.lins[k], blocks[k], n_z + self.d_rows[k], wt) for k, wt in anchors),
+                                    lin_v, at_r=n_z + ext, cols=cols, scale=scales[near], n_cols=n_cols))
         return tuple(out)
+
+    def _energy_scale(self, m: ArmModel) -> float:
+        """sqrt(``robust_weight`` / E_1um) of model m (E_1um the strain energy of its first modal coordinate at a
+        tip deflection of 1e-6 l)."""
+        x = np.zeros(m.n_states)
+        x[m.i_q.start] = 1e-6 / m.tip_values[0]
+        return math.sqrt(self.problem.robust_weight / float(m.energy(x)))
 
     def _shared_mode_rows(self, Qr: NDArray, weight: float) -> NDArray:
         """``Qr`` with rows for the modes the richer model shares with the design model (see :meth:`__init__`);
@@ -638,14 +677,21 @@ class _SingleShooting:
         """What the message says of the worst case: the robust models at the largest energy (with their richer
         models, each model's larger one), the verified worst."""
         e = np.array(self.step.energies(self.best_r))
-        per_model = e.reshape(-1, 2).max(axis=1) if self.worst_ext else e
-        active = [j + 1 for j, ej in enumerate(per_model) if ej >= (1 - WORST_ACTIVE) * e.max()]
+        n_rob = len(self.models) - 1
+        per_model = e[:2 * n_rob].reshape(-1, 2).max(axis=1) if self.worst_ext else e[:n_rob]
+        between = e[per_model.size * (2 if self.worst_ext else 1):]
+        active = [str(j + 1) for j, ej in enumerate(per_model) if ej >= (1 - WORST_ACTIVE) * e.max()]
+        inner = sorted({self.worst_between[i][0] for i, ei in enumerate(between) if ei >= (1 - WORST_ACTIVE) * e.max()})
+        near = ", ".join(("the nominal model" if k == 0 else f"robust model {k}") for k in inner)
         text = f"; the worst case over the {per_model.size} robust models"
         if self.worst_ext:
             text += (f" and their richer models (their extra modes predicted by the linearised models, "
                      f"linear_modes={self.method.linear_modes})")
-        text += (f": robust model{'s' if len(active) > 1 else ''} {', '.join(map(str, active))} at the largest energy "
-                 f"(within {WORST_ACTIVE:.0%})")
+        if self.worst_between:
+            text += f", and {len(self.worst_between)} richer models between the listed ones (predicted)"
+        who = [f"robust model{'s' if len(active) > 1 else ''} {', '.join(active)}"] if active else []
+        who += [f"models between the listed ones next to {near}"] if inner else []
+        text += f": {' and '.join(who)} at the largest energy (within {WORST_ACTIVE:.0%})"
         if robust:
             res = [v.residual_tip_amplitude for v in robust]
             k = int(np.argmax(res))
@@ -826,6 +872,119 @@ def _extra_modes(problem: RestToRest, h: NDArray, *, extra: int, u_n: float, lin
     target = _terminal(rich, _by_name(problem.x_final, design, rich))
     free = _free_response(lin, _start(problem, rich), problem.duration)[:-2]
     return S, Qr, Er, target - free
+
+
+def _richer_rows(anchors: tuple[tuple[_Linear, slice, int, float], ...], lin_r: _Linear, *, at_r: int, cols: NDArray,
+                 scale: float, n_cols: int) -> NDArray:
+    """The rows W of a richer model's energy 1/2 |W r|^2 over the stacked residual r (``n_cols`` rows), weighted by
+    ``scale``: each mode of ``lin_r`` (its linear prediction from row ``at_r`` of r) plus, for each anchor (a listed
+    design model's linear model, the rows ``block`` of r of its measured residual, the row ``at_d`` of its linear
+    prediction, a weight) that shares the mode (the nearest frequency within 10 %), the weighted difference of its
+    measured residual and its prediction (the measured nonlinearity kept); a mode no anchor shares, as predicted."""
+    n2r = lin_r.Er.shape[1]
+    n_r = lin_r.frequencies.size
+    rows = []
+    for k_r, w in enumerate(lin_r.frequencies):
+        for part in (0, 1):                                # the modal position and rate rows
+            er = lin_r.Er[part * n_r + k_r]
+            row = np.zeros(n_cols)
+            row[at_r:at_r + n2r] = er                      # the richer model's linear prediction
+            for lin, block, at_d, weight in anchors:
+                n_d = lin.frequencies.size
+                k = int(np.argmin(np.abs(lin.frequencies - w))) if n_d else -1
+                if k < 0 or abs(lin.frequencies[k] - w) > 0.1 * w:
+                    continue
+                ed = lin.Er[part * n_d + k]
+                sign = 1.0 if float(er[cols] @ ed) >= 0 else -1.0
+                row[block] += weight * sign * ed           # the design model's measured residual
+                row[at_d:at_d + lin.Er.shape[1]] -= weight * sign * ed     # less its linear prediction
+            rows.append(scale * row)
+    return np.array(rows)
+
+
+def _between(listed: list[ArmModel], h: NDArray, duration: float, *,
+             count: int | None) -> list[tuple[int, int, float, _Linear]]:
+    """The worst case's richer models between the listed ones (the nominal model's and the robust models' richer
+    models, ``listed``): (the two neighbours a, b, the fraction s of the way from a to b, its linear model).
+
+    The listed models are ordered by their first flexible frequency; between two neighbours that share their
+    coordinates and their mass matrix (models that differ in stiffness or damping: EI, the base's springs, the damping
+    ratio; not a payload), ``count`` models whose stiffness and damping matrices lie evenly between the two's (linear
+    interpolation: the arm in between where the matrices are affine in what differs, as in EI and the springs).
+    ``count`` None: as many as keep every mode the torque reaches (its tip amplitude
+    per unit jerk at least :data:`BETWEEN_GAIN` of the largest mode's, on the nominal model's richer model) within
+    :data:`BETWEEN_SPACING` pi / t_f of its frequency from one model to the next, at most :data:`BETWEEN_MAX`.
+    """
+    if count == 0 or len(listed) < 2:
+        return []
+    lins = [_linear(m) for m in listed]
+    reached = _reached(lins[0], h)
+    out: list[tuple[int, int, float, _Linear]] = []
+    for a, b in _neighbours(listed):
+        (Ma, Da, Ka), (_, Db, Kb) = listed[a].linear_matrices(), listed[b].linear_matrices()
+        k = _count(lins[a], lins[b], reached, duration, count)
+        for i in range(1, k + 1):
+            s = i / (k + 1)
+            out.append((a, b, s, _Linear(listed[a], (Ma, (1 - s) * Da + s * Db, (1 - s) * Ka + s * Kb))))
+    return out
+
+
+def _reached(lin: _Linear, h: NDArray) -> NDArray:
+    """Which of the linear model's flexible modes a torque on the pieces h reaches: the tip amplitude per unit jerk
+    at least :data:`BETWEEN_GAIN` of the largest mode's (bool, shape (n_modes,))."""
+    n_m = lin.frequencies.size
+    if not n_m:
+        return np.zeros(0, bool)
+    S = _sensitivity(lin, h, spectral=True)[:-2]
+    gain = np.array([np.linalg.norm(lin.Qr[[i, n_m + i]] @ S) for i in range(n_m)])
+    return gain >= BETWEEN_GAIN * gain.max()
+
+
+def _count(lin_a: _Linear, lin_b: _Linear, reached: NDArray, duration: float, count: int | None) -> int:
+    """How many models :func:`_between` puts between two neighbours: ``count``, or (None) as many as keep every
+    reached mode within :data:`BETWEEN_SPACING` pi / t_f of its frequency from one to the next, at most
+    :data:`BETWEEN_MAX`."""
+    if count is not None:
+        return count
+    shift = float(np.max(np.abs(lin_a.frequencies - lin_b.frequencies)[_mask(reached, lin_a)], initial=0.0))
+    return min(BETWEEN_MAX, max(0, math.ceil(shift / (BETWEEN_SPACING * math.pi / duration)) - 1))
+
+
+def _mask(reached: NDArray, lin: _Linear) -> NDArray:
+    """``reached`` (the nominal model's richer model's) for a model with as many flexible modes, else every mode."""
+    return reached if reached.size == lin.frequencies.size else np.ones(lin.frequencies.size, bool)
+
+
+def _neighbours(listed: list[ArmModel]) -> list[tuple[int, int]]:
+    """The pairs of neighbouring listed models (ordered by their first flexible frequency) that models between them
+    can join (:func:`_between`): the same coordinates, flexible modes and mass matrix."""
+    lins = [_linear(m) for m in listed]
+    order = sorted(range(len(listed)), key=lambda k: lins[k].frequencies[0] if lins[k].frequencies.size else 0.0)
+    out = []
+    for a, b in zip(order[:-1], order[1:]):
+        ma, mb = listed[a], listed[b]
+        if ma.state_names != mb.state_names or lins[a].frequencies.size != lins[b].frequencies.size:
+            continue
+        Ma, Mb = ma.linear_matrices()[0], mb.linear_matrices()[0]
+        if np.abs(Ma - Mb).max() <= 1e-12 * np.abs(Ma).max():
+            out.append((a, b))
+    return out
+
+
+def _between_intervals(listed: list[ArmModel], duration: float, intervals: int, *, count: int | None) -> int:
+    """The default torque pieces of a worst-case design with models between the listed ones: at least
+    ``intervals``, and enough that the torque grid's Nyquist frequency pi / h lies :data:`BETWEEN_PIECES` times above
+    the highest frequency a mode the torque reaches takes on a listed model with models between it and a neighbour
+    (a jerk constant on pieces h shapes the torque's spectrum up to pi / h; a mode above it sees the spectrum
+    aliased). ``intervals`` where there are none (listed models that differ in damping or mass only)."""
+    reached = _reached(_linear(listed[0]), np.diff(torque_knots(duration, intervals)))
+    pairs = [(a, b) for a, b in _neighbours(listed)
+             if _count(_linear(listed[a]), _linear(listed[b]), reached, duration, count) > 0]
+    if not pairs:
+        return intervals
+    top = max(float(np.max(_linear(listed[k]).frequencies[_mask(reached, _linear(listed[k]))], initial=0.0))
+              for pair in pairs for k in pair)
+    return max(intervals, min(BETWEEN_MAX_PIECES, math.ceil(BETWEEN_PIECES * duration * top / math.pi)))
 
 
 def _cols_by_name(model: ArmModel, rich: ArmModel) -> NDArray:
