@@ -124,7 +124,8 @@ def test_the_moment_path_does_no_work_at_the_base_mode_and_damps_every_other_sam
 
 def test_the_base_mode_converges_with_the_arm_modes_and_a_rigid_base_has_none(design):
     """base_mode_frequencies (on the spillover plant of the design model, modes 1-10 at 5 ms) against the base mode of
-    the 13-mode plant's own linearisation; on a rigid base the law is the unshaped one."""
+    the 13-mode plant's own linearisation; on a rigid base the law is the unshaped one, and so it is by default at a
+    sample time that aliases the base mode within the band of the Nyquist frequency (given, it is refused)."""
     (wb,) = base_mode_frequencies(design, 0.005)
     plant = armocp.ArmModel(P, tuple(range(1, 14)))
     A, B, C = _linear(plant)
@@ -133,6 +134,10 @@ def test_the_base_mode_converges_with_the_arm_modes_and_a_rigid_base_has_none(de
     rigid = armocp.ArmModel(armocp.ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
     ctrl = collocated_controller(rigid)
     assert ctrl.base_frequencies == () and ctrl.controller_system().nstates == ctrl.rate_delay + 2
+    Ts = math.pi / wb                                        # the base mode sampled at the Nyquist frequency
+    assert collocated_controller(design, sample_time=Ts).base_frequencies == ()
+    with pytest.raises(InvalidArgument, match="Nyquist"):
+        collocated_controller(design, sample_time=Ts, base_frequencies=(wb,))
 
 
 def test_two_modes_aliased_onto_one_sampled_frequency_stay_inside_the_unit_circle_with_a_weak_hub_loop():
@@ -179,11 +184,11 @@ def test_the_loop_damps_a_disturbed_two_mode_arm():
     ({"noise_std": {"tip": 1e-6}}, "'tip'"),
     ({"noise_std": {"hub_angle": -1e-6}}, "noise_std"),
     ({"base_band": 0.0}, r"base_band=0\.0"),
-    ({"base_band": 200.0}, "base_band"),
+    ({"base_band": 400.0}, "base_band"),
     ({"base_frequencies": (-744.0,)}, r"base_frequencies\[0\]"),
     ({"base_frequencies": "744"}, "base_frequencies='744'"),
     ({"base_frequencies": (math.pi / 0.005 + 10.0,)}, "Nyquist"),
-    ({"base_frequencies": (744.0, 760.0)}, "of each other"),
+    ({"base_frequencies": (744.0, 760.0)}, "of 744 rad/s's"),
 ])
 def test_bad_gains_are_refused_naming_them(design, kwargs, match):
     with pytest.raises(InvalidArgument, match=match):

@@ -420,11 +420,12 @@ def collocated_controller(model: ArmModel, *, sample_time: float = 0.005, noise_
     base_frequencies : sequence of float, optional
         The compliant-base modes [rad/s, > 0] at whose sampled frequencies the moment path is shaped to do no work
         (the module's resonators). Default: the base modes the torque moves on the design parameters with every arm
-        mode the loop can move (:func:`~armocp.closed_loop.spillover_plant` of ``model``; 744.2 rad/s on Table 1 at
-        5 ms); none on a rigid base. ``()``: no shaping.
+        mode the loop can move (:func:`base_mode_frequencies`; 744.2 rad/s on Table 1 at 5 ms), but those the
+        resonators cannot be placed at (below; on Table 1 at sample times near 4.2 ms and 8.4 ms); none on a rigid
+        base. ``()``: no shaping.
     base_band : float
-        w_band [rad/s], > 0 and at most a quarter of the Nyquist frequency pi / (4 T_s): the half-width of the band
-        around each base mode where the moment path's damping is taken out.
+        w_band [rad/s], > 0 and at most half the Nyquist frequency, pi / (2 T_s): the half-width of the band around
+        each base mode where the moment path's damping is taken out.
 
     Returns
     -------
@@ -436,8 +437,8 @@ def collocated_controller(model: ArmModel, *, sample_time: float = 0.005, noise_
         ``model`` is not an ArmModel.
     InvalidArgument
         A gain, delay, filter, sample time, band or noise level outside the ranges above, a noise level for a sensor
-        the loop does not read, or base frequencies whose sampled frequencies lie within ``base_band`` of each other
-        or of 0 or pi / T_s (where the resonators cannot be placed).
+        the loop does not read, or base frequencies given whose sampled frequencies lie within ``base_band`` of each
+        other or of 0 or pi / T_s (where the resonators cannot be placed).
 
     Examples
     --------
@@ -461,9 +462,9 @@ def collocated_controller(model: ArmModel, *, sample_time: float = 0.005, noise_
                                   f"{', '.join(CollocatedController.sensors)}")
     sigma = tuple(_validate.positive(f"noise_std[{s!r}]", noise.get(s, SENSORS[s][1]), unit=SENSORS[s][0])
                   for s in CollocatedController.sensors)
-    band = _validate.real("base_band", base_band, low=0.0, low_open=True, high=0.25 * math.pi / Ts, unit="rad/s")
+    band = _validate.real("base_band", base_band, low=0.0, low_open=True, high=0.5 * math.pi / Ts, unit="rad/s")
     if base_frequencies is None:
-        bases = base_mode_frequencies(model, Ts)
+        bases = _placeable(base_mode_frequencies(model, Ts), band, Ts, refuse=False)
     else:
         if isinstance(base_frequencies, np.ndarray) and base_frequencies.ndim == 1:
             base_frequencies = base_frequencies.tolist()
@@ -472,7 +473,7 @@ def collocated_controller(model: ArmModel, *, sample_time: float = 0.005, noise_
                                   f"a tuple of numbers > 0 [rad/s], () or None")
         bases = tuple(_validate.positive(f"base_frequencies[{i}]", w, unit="rad/s")
                       for i, w in enumerate(base_frequencies))
-    _check_base_placement(bases, band, Ts)
+        bases = _placeable(bases, band, Ts, refuse=True)
     ctrl = CollocatedController(model, Ts, sigma, kp, kd, d, ks, b, base_frequencies=bases, base_band=band)
     ctrl.first_mode_damping = _first_mode_damping(ctrl, model)
     return ctrl
@@ -554,22 +555,28 @@ def _base_modes(plant: ArmModel) -> tuple[float, ...]:
     return tuple(sorted(float(abs(s[i])) for i in pick if share[i] > 0.0))
 
 
-def _check_base_placement(bases: tuple[float, ...], band: float, Ts: float) -> None:
-    """Refuse base frequencies whose sampled frequencies the resonators cannot take apart (within the band of each
-    other, of 0 or of pi / T_s)."""
-    sampled = [abs(math.remainder(w * Ts, 2.0 * math.pi)) for w in bases]
+def _placeable(bases: tuple[float, ...], band: float, Ts: float, *, refuse: bool) -> tuple[float, ...]:
+    """The base frequencies the resonators can take apart: sampled frequencies more than the band from 0, from
+    pi / T_s and from one kept before. The others are refused (``refuse``) or left out."""
     h = band * Ts
-    for i, (w, o) in enumerate(zip(bases, sampled)):
+    kept: list[tuple[float, float]] = []
+    for i, w in enumerate(bases):
+        o = abs(math.remainder(w * Ts, 2.0 * math.pi))
         if o < h or o > math.pi - h:
-            raise InvalidArgument(f"base_frequencies[{i}]={w:g} rad/s is sampled at {o / Ts:.4g} rad/s, within "
-                                  f"base_band={band:g} rad/s of 0 or of the Nyquist frequency {math.pi / Ts:.4g} rad/s; "
-                                  f"allowed: sampled frequencies in ({band:g}, {math.pi / Ts - band:.4g}) rad/s "
-                                  f"(another sample_time or a narrower base_band)")
-        for j in range(i):
-            if abs(o - sampled[j]) < 2.0 * h:
-                raise InvalidArgument(f"base_frequencies[{j}]={bases[j]:g} and [{i}]={w:g} rad/s are sampled within "
-                                      f"2 base_band = {2 * band:g} rad/s of each other; allowed: one of them, or a "
-                                      f"narrower base_band")
+            if refuse:
+                raise InvalidArgument(f"base_frequencies[{i}]={w:g} rad/s is sampled at {o / Ts:.4g} rad/s, within "
+                                      f"base_band={band:g} rad/s of 0 or of the Nyquist frequency {math.pi / Ts:.4g} "
+                                      f"rad/s; allowed: sampled frequencies in ({band:g}, {math.pi / Ts - band:.4g}) "
+                                      f"rad/s (another sample_time or a narrower base_band)")
+            continue
+        close = [x for x, ox in kept if abs(o - ox) < h]
+        if close:
+            if refuse:
+                raise InvalidArgument(f"base_frequencies[{i}]={w:g} rad/s is sampled within base_band={band:g} rad/s "
+                                      f"of {close[0]:g} rad/s's; allowed: one of them, or a narrower base_band")
+            continue
+        kept.append((float(w), o))
+    return tuple(w for w, _ in kept)
 
 
 def _moment_shape(Omega: NDArray[np.float64], b: float, resonators: NDArray[np.float64],
