@@ -45,10 +45,22 @@ def doc(**closed_loop):
     ({"collocated": {"rate_gain": 0.0}}, "closed_loop.collocated.rate_gain"),
     ({"collocated": {"strain": 0.5}}, "closed_loop.collocated.strain"),
     ({"collocated": 0.5}, "closed_loop.collocated"),
+    ({"collocated": {"base_band": 0.0}}, "closed_loop.collocated.base_band"),
+    ({"collocated": {"base_band": 400.0}}, "closed_loop.collocated.base_band"),       # over pi / (2 T_s) at 5 ms
+    ({"collocated": {"base_frequencies": 744.0}}, "closed_loop.collocated.base_frequencies"),
+    ({"collocated": {"base_frequencies": [744.0, -1.0]}}, "closed_loop.collocated.base_frequencies[1]"),
 ])
 def test_bad_closed_loop_tables_name_the_key(table, key):
     with pytest.raises(ProblemError, match=f"t.toml: {key.replace('[', '.').replace(']', '.')}"):
         parse_problem(doc(**table), source="t.toml")
+
+
+def test_the_collocated_loops_base_shaping_is_read_from_the_file():
+    """base_frequencies and base_band reach collocated_controller as given ([] turns the shaping off)."""
+    got = parse_problem(doc(collocated={"base_frequencies": [], "base_band": 30.0}), source="t.toml")
+    assert got.options["closed_loop"]["collocated"] == {"base_frequencies": (), "base_band": 30.0}
+    got = parse_problem(doc(collocated={"base_frequencies": [744, 700.5]}), source="t.toml")
+    assert got.options["closed_loop"]["collocated"] == {"base_frequencies": (744.0, 700.5)}
 
 
 def test_what_the_task_would_not_use_is_refused_naming_the_key():

@@ -18,6 +18,7 @@ from .adaptive import AdaptiveRun as AdaptiveRun
 from .adaptive import simulate_adaptive_loop as simulate_adaptive_loop
 from .collocated import COLLOCATED_DEFAULTS as COLLOCATED_DEFAULTS
 from .collocated import CollocatedController as CollocatedController
+from .collocated import base_mode_frequencies as base_mode_frequencies
 from .collocated import collocated_controller as collocated_controller
 from .controller import SENSORS as SENSORS
 from .controller import TrackingController as TrackingController
@@ -56,4 +57,4 @@ __all__ = ["SENSORS", "DAMPING_FIRST", "TrackingController", "design_tracking_co
            "ClosedLoopComparison", "compare_closed_loop", "RESIDUAL_AFTER_DEFINITION", "SETTLING_DEFINITION",
            "AdaptiveRun", "SECOND_PHASE_LIGHT", "Identification", "Replan", "identify_arm", "replan_feedforward",
            "simulate_adaptive_loop", "SampledController", "CollocatedController", "collocated_controller",
-           "COLLOCATED_DEFAULTS", "PredictiveController", "design_mpc", "QP_SOLVERS", "tip_force_input"]
+           "COLLOCATED_DEFAULTS", "base_mode_frequencies", "PredictiveController", "design_mpc", "QP_SOLVERS", "tip_force_input"]

@@ -21,7 +21,8 @@ when the loop stops at the fit: the summary's ``adaptive.status`` and message sa
 :data:`~armocp.closed_loop.SECOND_PHASE_LIGHT`, for a converged design model; only with ``replan_at``);
 ``[closed_loop.collocated]``: the collocated loop's gains (:func:`~armocp.closed_loop.collocated_controller`),
 any of ``hub_gain`` [N m/rad] (>= 0), ``rate_gain`` [N m s/rad] (> 0), ``rate_delay`` (0, 1 or 2 samples),
-``strain_gain`` (in [0, 1)) and ``strain_filter`` (in [0, 1)); default
+``strain_gain`` (in [0, 1)), ``strain_filter`` (in [0, 1)), ``base_frequencies`` (list of rad/s > 0, [] for no
+shaping) and ``base_band`` [rad/s] (in (0, pi / (2 sample_time)]); default
 :data:`~armocp.closed_loop.COLLOCATED_DEFAULTS`. The collocated row runs beside the LQR/Kalman row.
 The feedforward is the ``[ocp]`` table's optimal rest-to-rest torque on the design model, one solve on its
 mesh, verified (``ocp.base`` is read; the refinement, mode-ladder and baseline keys of task rest_to_rest
@@ -51,7 +52,8 @@ CLOSED_LOOP_KEYS: dict[str, type] = {"sample_time": float, "sensors": list, "noi
                                      "fit_damping": bool, "second_weights": str, "collocated": dict}
 _PLANT_KEYS = ("modes", "rigidity_factor", "base_stiffness_factor", "tip_mass", "tip_inertia", "damping_ratio")
 _DISTURBANCE_KEYS = ("amplitude", "start", "duration")
-_COLLOCATED_KEYS = ("hub_gain", "rate_gain", "rate_delay", "strain_gain", "strain_filter")
+_COLLOCATED_KEYS = ("hub_gain", "rate_gain", "rate_delay", "strain_gain", "strain_filter", "base_frequencies",
+                    "base_band")
 WEIGHTS = ("default", "damping_first")
 #: the values of ``second_weights``: the first phase's, or SECOND_PHASE_LIGHT
 SECOND_WEIGHTS = ("same", "light")
@@ -184,6 +186,16 @@ def parse_closed_loop(table: dict[str, Any], model: ArmModel, check: Any, fail: 
     for k in ("strain_gain", "strain_filter"):
         if k in col:
             gains[k] = check(_validate.real, f"closed_loop.collocated.{k}", col[k], low=0.0, high=1.0, high_open=True)
+    if "base_band" in col:
+        gains["base_band"] = check(_validate.real, "closed_loop.collocated.base_band", col["base_band"], low=0.0,
+                                   low_open=True, high=0.5 * math.pi / Ts, unit="rad/s")
+    if "base_frequencies" in col:
+        w = col["base_frequencies"]
+        if not isinstance(w, list):
+            raise fail("closed_loop.collocated.base_frequencies", f"= {w!r} is not a list; allowed: a list of "
+                       f"frequencies > 0 [rad/s], [] for no shaping")
+        gains["base_frequencies"] = tuple(check(_validate.positive, f"closed_loop.collocated.base_frequencies[{i}]", x,
+                                                unit="rad/s") for i, x in enumerate(w))
     o["collocated"] = gains
     for key, unused in (("fit_damping", o["fit_damping"]), ("second_weights", o["second_weights"] != "same")):
         if unused and o["replan_at"] is None:
