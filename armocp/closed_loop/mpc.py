@@ -91,6 +91,15 @@ class PredictiveController(SampledController):
         The filter's model's modal damping ratio (None: the model's).
     disturbance : str
         ``"torque"`` or ``"tip_force"``: where the disturbance state acts.
+    filter_switch : float or None
+        From this time [s] on, the filter's covariance follows the recursion of the rest noise levels (None: a fixed
+        gain).
+    rest_torque_noise, rest_state_noise : float or None
+        The rest filter's process noise (None: the design filter's).
+    rest_noise_std : tuple of float or None
+        The rest filter's sensor noise, one per sensor (None: ``noise_std``).
+    scenarios : tuple of ArmModel
+        Variants of the design model whose predicted costs the plan's cost averages with the design model's.
 
     Attributes
     ----------
