@@ -262,12 +262,26 @@ def paper_base():
     return ArmModel(ArmParameters.paper(**PAPER_BASE), (1,))
 
 
-def test_floquet_unstable_speed_of_the_paper_base_as_the_replaced_route_found(paper_base):
+@pytest.fixture(scope="module")
+def bent_at_7_5(paper_base):
+    """floquet(paper_base, 7.5) from rest (the bent, unstable orbit): shared by the tests of group floquet_7_5."""
+    return floquet(paper_base, 7.5)
+
+
+@pytest.fixture(scope="module")
+def two_modes_at_20():
+    """floquet on modes 1-2 of the paper's base at 20 rad/s, from rest: shared by the tests of group
+    floquet_two_modes."""
+    return floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2)), 20.0)
+
+
+@pytest.mark.xdist_group("floquet_7_5")
+def test_floquet_unstable_speed_of_the_paper_base_as_the_replaced_route_found(bent_at_7_5):
     """7.5 rad/s: benchmarks/floquet_map.csv holds 16.51989356 from armocp 0.1.0's route (state and variational
     equations by CVODES BDF in every Newton shot, rtol 1e-9); the route of Adams state shots, Broyden
     updates and one monodromy integration finds the same orbit and multiplier from rest. That orbit has the
     arm bent by 1.25 times its length: it is not the steady rotation, which is stable there (the next tests)."""
-    r = floquet(paper_base, 7.5)
+    r = bent_at_7_5
     assert r.max_multiplier == pytest.approx(16.51989356, rel=1e-8)
     assert np.log(r.max_multiplier) / r.period == pytest.approx(6.695406521, rel=1e-8)
 
@@ -334,14 +348,15 @@ def test_continued_from_another_speed_floquet_finds_the_orbit_it_finds_from_rest
 
 
 @pytest.mark.slow
-def test_at_7_5_rad_s_the_branch_from_10_rad_s_is_the_steady_rotation_and_it_is_stable(paper_base):
+@pytest.mark.xdist_group("floquet_7_5")
+def test_at_7_5_rad_s_the_branch_from_10_rad_s_is_the_steady_rotation_and_it_is_stable(paper_base, bent_at_7_5):
     """Two periodic orbits at 7.5 rad/s: the start from rest finds one with the arm bent by 1.25 times its
     length at t = 0 (q1 = -1.25; 1.29 over the period; unstable: 16.52), the branch of steady rotation
     followed from 10 rad/s crosses t = 0 with the arm undeflected and the base displaced against it
     (r = -0.575 l, the supercritical side of the soft direction's 6.72 rad/s critical speed), and the
     base's 2 Omega motion bends the arm by 0.134 l over the period; stable. DOP853 closes that orbit and
     gives its multipliers and the amplitude (from its dense output, not floquet's 256 samples)."""
-    rest = floquet(paper_base, 7.5)
+    rest = bent_at_7_5
     assert rest.tip_deflection == pytest.approx(-1.251, abs=1e-3) and rest.max_multiplier > 16
     assert rest.tip_amplitude == pytest.approx(1.290, abs=1e-3)
     r = floquet(paper_base, 7.5, start=floquet(paper_base, 10.0))
@@ -389,7 +404,8 @@ def test_the_steady_rotation_is_the_symmetric_orbit_from_the_rigid_arms_jeffcott
 
 
 @pytest.mark.slow
-def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails():
+@pytest.mark.xdist_group("floquet_two_modes")
+def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails(two_modes_at_20):
     """Three modes, 20 rad/s (the start from rest ends with its residual stuck at 4e-5: docs/guide/linear.md):
     followed from 18 rad/s, the orbit is the one-mode model's steady rotation to 2e-4 of its base offset,
     crossing t = 0 with the arm undeflected; the monodromy matrix of the undamped arm has determinant 1 (Liouville: the flow
@@ -400,7 +416,7 @@ def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails()
     r = floquet(m3, 20.0, start=floquet(m3, 18.0))
     one = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1,)), 20.0)
     assert r.orbit[0] == pytest.approx(one.orbit[0], rel=2e-4) and abs(r.tip_deflection) < 1e-9
-    two = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2)), 20.0)
+    two = two_modes_at_20
     assert r.tip_amplitude == pytest.approx(two.tip_amplitude, rel=1e-2) and r.modal_amplitudes[2] < 0.01 * r.tip_amplitude
     assert r.tip_amplitude > 1.3 * one.tip_amplitude
     assert abs(np.linalg.det(r.monodromy) - 1.0) < 1e-6
@@ -441,12 +457,12 @@ def test_a_sweep_follows_back_only_an_orbit_that_did_not_come_from_the_speed_bef
     assert swept.unstable_ranges == [] and swept.tip_amplitude[1] == pytest.approx(direct.tip_amplitude, rel=1e-6)
 
 
-def test_floquet_start_must_be_a_result_on_the_same_model_and_hub(paper_base):
+@pytest.mark.xdist_group("floquet_two_modes")
+def test_floquet_start_must_be_a_result_on_the_same_model_and_hub(paper_base, two_modes_at_20):
     with pytest.raises(ValueError, match="start=ndarray: expected a FloquetResult"):
         floquet(paper_base, 5.0, start=np.zeros(8))
-    two = floquet(ArmModel(ArmParameters.paper(**PAPER_BASE), (1, 2)), 20.0)
     with pytest.raises(ValueError, match="same model and hub"):
-        floquet(paper_base, 5.0, start=two)
+        floquet(paper_base, 5.0, start=two_modes_at_20)
     from armocp.linear import floquet_sweep
     with pytest.raises(ValueError, match="continuation='yes' is not a bool"):
         floquet_sweep(paper_base, [5.0], continuation="yes")
