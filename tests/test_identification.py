@@ -324,3 +324,30 @@ def test_sensitivities_match_a_central_difference_of_simulations():
         cd = (simulated(theta + e) - simulated(theta - e)) / (2 * h)
         scale = np.max(np.abs(cd), axis=1, keepdims=True)
         assert np.max(np.abs(dY[:, :, j] - cd) / scale) < 1e-4, names[j]
+
+
+def test_plain_simulation_gives_the_sensitivities_outputs():
+    """``Sensitivities(derivatives=False)`` (the truncation check's simulation: the state alone) gives the outputs of
+    the integration with the sensitivities (the same model, torque and grid) and of armocp.simulate, and no
+    derivatives (NaN)."""
+    from scipy.interpolate import PPoly
+
+    from armocp.identification.sensitivity import Sensitivities
+
+    nominal = NOMINAL.replace(tip_mass=2.0, damping_ratio=0.01)
+    model = armocp.ArmModel(nominal, (1, 2))
+    names = ("rigidity", "tip_mass", "damping_ratio")
+    t = np.linspace(0.0, 0.5, 26)
+    level = 2.0 * np.sin(6.0 * t[:-1])
+    theta = np.array([0.9, 3.0, 0.02])
+    args = (theta, t, level, np.ones(t.size, dtype=bool), np.zeros(model.n_states))
+    Y, dY = Sensitivities(model, names, ("hub_angle", "root_moment"), 1e-11, 1e-13).evaluate(*args)
+    Yp, dYp = Sensitivities(model, names, ("hub_angle", "root_moment"), 1e-11, 1e-13, derivatives=False).evaluate(*args)
+    assert dYp.shape == dY.shape and np.all(np.isnan(dYp))
+    p = nominal.with_rigidity_error(0.9).replace(tip_mass=3.0, damping_ratio=0.02)
+    traj = armocp.simulate(armocp.ArmModel(p, (1, 2)), armocp.inputs.PiecewisePolynomialTorque(
+        PPoly(level.reshape(1, -1), t)), 0.5, t_eval=t, rtol=1e-11, atol=1e-13, method="cvodes")
+    ref = np.vstack([traj.outputs["hub_angle"], traj.outputs["root_moment"]])
+    size = np.max(np.abs(ref), axis=1, keepdims=True)
+    assert np.max(np.abs(Yp - Y) / size) < 1e-7
+    assert np.max(np.abs(Yp - ref) / size) < 1e-7

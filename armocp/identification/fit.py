@@ -18,7 +18,8 @@ each iterate (iteratively reweighted), the last at the answer. The covariance is
 (J^T J)^-1 of the weighted residuals' Jacobian at the answer; the 95 % intervals are value +- 1.96 std. Both
 say what the noise alone leaves. The model's truncation in modes is measured, not assumed
 (``truncation_modes``, default 2): at the answer the model with that many more modes (the next mode numbers,
-the same basis rule) is simulated once with its sensitivities and one Gauss-Newton step is taken on it; the
+the same basis rule) is simulated and one Gauss-Newton step is taken on it (on the fit model's Jacobian where the
+two are close, :func:`_truncation`); the
 values reported are that richer model's, the change of the estimate from the fit model to it is the truncation
 term (``truncation``), and its outer product is added to the noise's covariance (reported apart,
 ``covariance_noise``, ``std_noise``). What neither holds: the model's other errors (the wrong basis, a
@@ -73,6 +74,9 @@ TRUNCATION_MODES = 2
 #: simulation of the fit model when it moves no parameter by more than this many of its standard deviations
 #: (measured on bench_identify's payload2 case: a step of 14 standard deviations left 0.03 of one)
 LAST_STEP = 10.0
+#: the truncation check takes its Gauss-Newton steps on the fit model's Jacobian when a second such step moves no
+#: parameter by more than this fraction of the first (or of its standard deviation); else on the richer model's own
+CHORD = 0.1
 #: the half width of a 95 % interval in standard deviations (normal)
 CONFIDENCE_FACTOR = 1.959963984540054
 #: the windows before the whole recording: its first 1/8, then 1/4
@@ -346,7 +350,7 @@ class _Fit:
     """The residuals of one recording on one model family and their Jacobian (:class:`.sensitivity.Sensitivities`)."""
 
     def __init__(self, model: ArmModel, rec: Recording, names: tuple[str, ...], x0: NDArray[np.float64],
-                 rtol: float, atol: float, deadline: float) -> None:
+                 rtol: float, atol: float, deadline: float, *, derivatives: bool = True) -> None:
         from .sensitivity import Sensitivities
 
         self.model, self.rec, self.names, self.x0 = model, rec, names, x0
@@ -364,7 +368,7 @@ class _Fit:
         self.Y_all = np.vstack([rec.outputs[k] for k in self.outputs])
         self.evaluations = 0
         self.sigma = np.ones(len(self.outputs))
-        self.sens = Sensitivities(model, names, self.outputs, rtol, atol)
+        self.sens = Sensitivities(model, names, self.outputs, rtol, atol, derivatives=derivatives)
         self.window(t.size)
 
     def window(self, n: int) -> None:
@@ -426,8 +430,10 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         ``status="time_limit"``.
     truncation_modes : int
         The truncation check, >= 0 (0: none): at the fit model's answer the model with this many more modes (the
-        mode numbers above its highest, the same basis rule and formulation) is simulated once with its
-        sensitivities, and one Gauss-Newton step on its residuals gives the values reported; the step is the
+        mode numbers above its highest, the same basis rule and formulation) is simulated, and one Gauss-Newton
+        step on its residuals (on the fit model's Jacobian where the fit model explains the recording down to its
+        given noise, else verified by a second step or on the richer model's own sensitivities) gives the values
+        reported; the step is the
         truncation term, its outer product added to the noise's covariance (``covariance_noise`` apart).
 
     Returns
@@ -560,7 +566,8 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                         and np.all(np.abs(gn) <= LAST_STEP * sd)):
                     # a step of a few standard deviations, where the model is linear to far below the noise: taken
                     # without simulating the fit model again (the truncation check simulates there), its outputs
-                    # linearised, its Jacobian and the noise's covariance the last simulated iterate's
+                    # linearised, its Jacobian and the noise's covariance the last simulated iterate's (not in the
+                    # windows before: on the test_cli_round_trip recording, one mode, that lands in another minimum)
                     z, Y = z + gn, Y + S @ gn
                     converged = True
                     break
@@ -615,6 +622,17 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                        "singular normal matrix): fit fewer parameters, or record more of the motion")
         else:
             message = f"converged in {iterations} iterations"
+    bounded = [(n, b, s0) for n, v, s0 in zip(names, values, start) for b in _BOUNDS[n]
+               if status != "success" and math.isfinite(b) and v != s0 and math.isclose(v, b, rel_tol=1e-9, abs_tol=1e-15)]
+    if bounded:
+        h = float(np.median(np.diff(recording.t)))
+        message += "; " + ", ".join(f"{n} ran to its bound {b:g} {IDENTIFIABLE[n][0]} (from {s0:g})".replace(" - ", " ")
+                                    for n, b, s0 in bounded)
+        message += (": the recording barely determines it" + (
+            f" (a base stiffness acts through the base modes: those near or above the outputs' Nyquist frequency "
+            f"pi/h = {math.pi / h:.0f} rad/s are not seen, and no base_X/base_Y column is recorded)"
+            if any(n in _BASE for n, _, _ in bounded) and not {"base_X", "base_Y"} & set(fit.outputs) else "")
+            + "; fit it fixed at a known value, start nearer the truth (initial), or record what it moves")
     fit_values, cov_noise, std_noise = values.copy(), cov, std
     delta = np.zeros(k)
     rich_modes: tuple[int, ...] = ()
@@ -622,8 +640,10 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         top = max(model.modes)
         rich_modes = tuple(model.modes) + tuple(range(top + 1, top + 1 + truncation_modes))
         try:
+            close = bool(not estimate.any() and np.all(np.sqrt(np.mean(((fit.Y - Y) / sigma[:, None]) ** 2, axis=1))
+                                                         <= MISFIT))
             delta = _truncation(model, rich_modes, recording, names, x0v, rtol, atol, wall0 + max_time, values, scale,
-                                sigma)
+                                sigma, S, std, close)
         except _Stop:
             status, message = "time_limit", f"stopped at max_time={max_time:g} s in the truncation check"
         except (IntegrationError, np.linalg.LinAlgError) as err:
@@ -664,14 +684,40 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
 
 def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: tuple[str, ...], x0: NDArray[np.float64],
                 rtol: float, atol: float, deadline: float, values: NDArray[np.float64], scale: NDArray[np.float64],
-                sigma: NDArray[np.float64]) -> NDArray[np.float64]:
-    """One Gauss-Newton step from ``values`` on the model in ``modes`` (the same weights): the truncation term."""
+                sigma: NDArray[np.float64], S: NDArray[np.float64], std: NDArray[np.float64],
+                close: bool) -> NDArray[np.float64]:
+    """The Gauss-Newton step from ``values`` on the residuals of the model in ``modes`` (the same weights): the
+    truncation term.
+
+    The richer model is simulated without its sensitivities and the step taken with the fit model's Jacobian
+    ``S`` at ``values`` (scaled unknowns). Where the fit model explains the recording down to its given noise
+    (``close``: every output's residual rms over its noise at most :data:`MISFIT`) the two models, and so their
+    Jacobians, differ by less than the noise, and that step is the answer (measured on bench_identify's ei1.2
+    case, steps of 1-1.5 std: a second step moved the estimates by 0.001-0.003 std). Otherwise a second such step
+    from there measures how far the two Jacobians differ (it is the first one's error, to first order); where it
+    moves no parameter by more than :data:`CHORD` of the first step (or of the noise's standard deviation ``std``)
+    the two steps are the answer, else the step is taken again from ``values`` on the richer model's own
+    sensitivities."""
     rich = ArmModel(model.params, modes, model.formulation, basis=model.requested_basis)
     x0r = np.zeros(rich.n_states)
     for i, name in enumerate(model.state_names):
         x0r[rich.state_names.index(name)] = x0[i]
-    fit = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
-    Y, S = fit.evaluate(values, scale)
-    r = ((fit.Y - Y) / sigma[:, None]).ravel()
+    plain = _Fit(rich, rec, names, x0r, rtol, atol, deadline, derivatives=False)
     J = -(S / sigma[:, None, None]).reshape(-1, len(names))
+    A = J.T @ J
+
+    def residuals(at: NDArray[np.float64]) -> NDArray[np.float64]:
+        Y, _ = plain.evaluate(at, scale)
+        return ((plain.Y - Y) / sigma[:, None]).ravel()
+
+    r = residuals(values)
+    first = np.linalg.solve(A, -(J.T @ r)) * scale
+    if close:
+        return first
+    second = np.linalg.solve(A, -(J.T @ residuals(values + first))) * scale
+    if np.all(np.abs(second) <= CHORD * np.maximum(np.abs(first), std)):
+        return first + second
+    fit = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
+    _, Sr = fit.evaluate(values, scale)
+    J = -(Sr / sigma[:, None, None]).reshape(-1, len(names))
     return np.linalg.solve(J.T @ J, -(J.T @ r)) * scale

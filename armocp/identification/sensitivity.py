@@ -47,15 +47,20 @@ class Sensitivities:
         The recorded outputs (:attr:`ArmModel.output_names`).
     rtol, atol : float
         CVODES tolerances (on x and S).
+    derivatives : bool
+        Integrate the sensitivities S too (default); False: the state alone (a plain simulation of the same
+        model, the same held torque and grid; :meth:`evaluate` gives dY as NaN).
     """
 
     def __init__(self, model: ArmModel, names: tuple[str, ...], outputs: tuple[str, ...], rtol: float,
-                 atol: float) -> None:
+                 atol: float, *, derivatives: bool = True) -> None:
         own = "payload" if model.params.has_payload else "clamped_free"
         basis = "payload" if model.basis == own and model.requested_basis == "auto" else "model"
         self.fam = fam = ParametricArm(model, names, basis=basis)
         self.rtol, self.atol = rtol, atol
         self.k, self.nb, self.ns, self.nd = k, nb, ns, nd = fam.n_p, fam.n_b, fam.n_states, fam.n_dof
+        self.derivatives = derivatives
+        m = k if derivatives else 0          # the sensitivity directions integrated beside the state
         self.rows = [model.output_names.index(o) for o in outputs]
         x, T, th = ca.MX.sym("x", ns), ca.MX.sym("T"), ca.MX.sym("theta", k)
         b0, Db, th0 = ca.MX.sym("b0", nb), ca.MX.sym("Db", nb, k), ca.MX.sym("theta0", k)
@@ -65,16 +70,20 @@ class Sensitivities:
         ext = [b0, Db, th0]
         g = ca.Function("identify_f", [x, T, th, *ext], [f])
         # the augmented right-hand side: (x, vec S), the parameters (theta, b0, vec Db, theta0, M0^-1, K0, D0)
-        z = ca.MX.sym("z", ns * (1 + k))
+        z = ca.MX.sym("z", ns * (1 + m))
         n_ext = k + nb + nb * k + k
         pp = ca.MX.sym("pp", n_ext + 3 * nd * nd)
-        xz, S = z[:ns], ca.reshape(z[ns:], ns, k)
+        xz = z[:ns]
         thp, b0p, th0p = pp[:k], pp[k:k + nb], pp[k + nb + nb * k:n_ext]
         Dbp = ca.reshape(pp[k + nb:k + nb + nb * k], nb, k)
         fx = g(xz, T, thp, b0p, Dbp, th0p)
-        dS = g.forward(k)(xz, T, thp, b0p, Dbp, th0p, fx, S, ca.DM.zeros(1, k), ca.DM.eye(k), ca.DM.zeros(nb, k),
-                          ca.DM.zeros(nb, k * k), ca.DM.zeros(k, k))
-        exact = ca.vertcat(fx, ca.vec(dS))
+        if derivatives:
+            S = ca.reshape(z[ns:], ns, k)
+            dS = g.forward(k)(xz, T, thp, b0p, Dbp, th0p, fx, S, ca.DM.zeros(1, k), ca.DM.eye(k),
+                              ca.DM.zeros(nb, k), ca.DM.zeros(nb, k * k), ca.DM.zeros(k, k))
+            exact, blocks = ca.vertcat(fx, ca.vec(dS)), [xz] + [S[:, j] for j in range(k)]
+        else:
+            exact, blocks = fx, [xz]
         Minv, K0, D0 = (ca.reshape(pp[n_ext + j * nd * nd:n_ext + (j + 1) * nd * nd], nd, nd) for j in range(3))
         th_hub = ca.no_grad(xz[model.i_theta])
         c, s = ca.cos(th_hub), ca.sin(th_hub)
@@ -90,8 +99,9 @@ class Sensitivities:
                 acc = ca.vertcat(c * a[0] - s * a[1], s * a[0] + c * a[1], a[2:])
             return ca.vertcat(zero[nd:], acc)
 
-        approx = ca.vertcat(*[newton(blk) for blk in [xz] + [S[:, j] for j in range(k)]])
-        rhs = ca.Function("armocp_identify_rhs", [z, T, pp], [ca.no_grad(exact) + approx], ["x", "u", "p"], ["ode"])
+        approx = ca.vertcat(*[newton(blk) for blk in blocks])
+        rhs = ca.Function("armocp_identify_rhs" if derivatives else "armocp_identify_sim", [z, T, pp],
+                          [ca.no_grad(exact) + approx], ["x", "u", "p"], ["ode"])
         self._rhs_interpreted = rhs
         self.compiled = False
         for _ in range(3):          # its compile starts now, in the background; interpreted until it is there
@@ -101,8 +111,10 @@ class Sensitivities:
         Ss = ca.MX.sym("S", ns, k)
         dy = ca.mtimes(ca.jacobian(y, x), Ss) + ca.jacobian(y, th)
         per = ca.Function("identify_outputs_xs", [x, Ss, th, *ext], [y, ca.vec(dy)])
-        out = ca.Function("identify_outputs", [z, th, *ext], per(xz, S, th, *ext))
+        out = ca.Function("identify_outputs", [z, th, *ext],
+                          per(xz, S if derivatives else ca.MX.zeros(ns, k), th, *ext))
         self._out = out
+        self._maps: dict[int, ca.Function] = {}
         self._integrators: dict[tuple[float, ...], ca.Function] = {}
 
     def _use(self, found: ca.Function | None) -> None:
@@ -126,7 +138,7 @@ class Sensitivities:
             return np.zeros(0), np.zeros((0, self.k))
         b0 = fam.basis_at(theta)
         Db = np.zeros((self.nb, self.k))
-        for j in range(self.k):
+        for j in range(self.k if self.derivatives else 0):      # b = b0 at theta0 = theta: Db unused without S
             if fam.names[j] not in ("rigidity", "mass_per_length", "tip_mass", "tip_inertia"):
                 continue
             h = 1e-5 * max(abs(theta[j]), {"tip_mass": 0.1 * fam.model.params.arm_mass,
@@ -160,7 +172,7 @@ class Sensitivities:
         -------
         Y : ndarray, shape (n_outputs, n)
         dY : ndarray, shape (n_outputs, n, k)
-            dY / dtheta.
+            dY / dtheta (NaN without ``derivatives``).
 
         Raises
         ------
@@ -181,7 +193,7 @@ class Sensitivities:
         M0, D0, K0 = (np.array(a) for a in (self.fam.linear(theta, b0) if self.nb else self.fam.linear(theta)))
         pp = np.concatenate([theta, b0, Db.ravel(order="F"), theta, np.linalg.inv(M0).ravel(order="F"),
                              K0.ravel(order="F"), D0.ravel(order="F")])
-        z0 = np.concatenate([x0, np.zeros(ns * k)])
+        z0 = np.concatenate([x0, np.zeros(ns * k if self.derivatives else 0)])
         with captured_stderr() as noise:
             try:
                 zf = np.array(F(x0=z0, u=np.asarray(torque, dtype=float).reshape(1, -1), p=pp)["xf"])
@@ -192,6 +204,10 @@ class Sensitivities:
                                        + (f" ({lines[-1]})" if lines else ""), float("nan"), None) from None
         Z = np.hstack([z0[:, None], zf])[:, take]
         n = Z.shape[1]
-        y, dy = self._out.map(n)(Z, theta, b0, Db, theta)
+        if n not in self._maps:
+            self._maps[n] = self._out.map(n)
+        y, dy = self._maps[n](Z, theta, b0, Db, theta)
         m = len(self.rows)
+        if not self.derivatives:
+            return np.array(y), np.full((m, n, k), np.nan)
         return np.array(y), np.array(dy).reshape(m, k, n, order="F").transpose(0, 2, 1)
