@@ -294,6 +294,29 @@ def test_floquet_adams_and_bdf_agree(paper_base):
     np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), rtol=0, atol=1e-7)
 
 
+def numeric(f):
+    """f (a CasADi Function of dense inputs) as a function of numbers returning its outputs as dense arrays, evaluated
+    through CasADi's buffer interface: the same function, without the DM conversions of each f(...) call (70 us a call
+    here, 8 us through the buffers), which made most of the time of the DOP853 routes below."""
+    symbols = f.mx_in()
+    f = ca.Function(f.name(), symbols, [ca.densify(o) for o in f.call(symbols)])
+    args = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+    outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+    buf, _ = f.buffer()
+    for i, a in enumerate(args):
+        buf.set_arg(i, memoryview(a))
+    for i, o in enumerate(outs):
+        buf.set_res(i, memoryview(o))
+    shapes = [f.size_out(i) for i in range(f.n_out())]
+
+    def call(*values):
+        for a, v in zip(args, values):
+            a[:] = np.ravel(v)
+        buf._eval()
+        return [o.reshape(shape, order="F").copy() for o, shape in zip(outs, shapes)]
+    return call
+
+
 def dop853_period(model, Om, orbit, period):
     """z(T) and the monodromy matrix from scipy's DOP853 (explicit Runge-Kutta of order 8, an integrator
     independent of CVODES) on the exact rotating-frame ODE and its variational equations, from z(0) = orbit."""
@@ -301,11 +324,11 @@ def dop853_period(model, Om, orbit, period):
     n2 = 2 * fr.n
     z, t = ca.SX.sym("z", n2), ca.SX.sym("t")
     zd = fr.ode(z, 0.0, Om, t)
-    f = ca.Function("f", [z, t], [zd, ca.jacobian(zd, z)])
+    f = numeric(ca.Function("f", [z, t], [zd, ca.jacobian(zd, z)]))
 
     def rhs(time, y):
         dz, A = f(y[:n2], time)
-        return np.r_[np.array(dz).ravel(), (np.array(A) @ y[n2:].reshape(n2, n2, order="F")).ravel(order="F")]
+        return np.r_[dz.ravel(), (A @ y[n2:].reshape(n2, n2, order="F")).ravel(order="F")]
 
     sol = solve_ivp(rhs, (0.0, period), np.r_[orbit, np.eye(n2).ravel(order="F")], method="DOP853",
                     rtol=1e-12, atol=1e-14, dense_output=True)
@@ -317,8 +340,8 @@ def dop853_tip_amplitude(model, Om, orbit, period):
     """max |sum of q_i| over the period from DOP853's dense output at 4097 times (not the 256 samples floquet takes)."""
     fr = RotatingFrame(model, "prescribed")
     z, t = ca.SX.sym("z", 2 * fr.n), ca.SX.sym("t")
-    f = ca.Function("f", [z, t], [fr.ode(z, 0.0, Om, t)])
-    sol = solve_ivp(lambda time, y: np.array(f(y, time)).ravel(), (0.0, period), orbit, method="DOP853",
+    f = numeric(ca.Function("f", [z, t], [fr.ode(z, 0.0, Om, t)]))
+    sol = solve_ivp(lambda time, y: f(y, time)[0].ravel(), (0.0, period), orbit, method="DOP853",
                     rtol=1e-12, atol=1e-14, dense_output=True)
     q = [i for i, name in enumerate(fr.coordinate_names) if name.startswith("q")]
     return float(np.abs(sol.sol(np.linspace(0.0, period, 4097))[q].sum(axis=0)).max())
@@ -379,13 +402,13 @@ def test_the_steady_rotation_is_the_symmetric_orbit_from_the_rigid_arms_jeffcott
     continuation, finds the orbit floquet_sweep keeps there (the one followed from 10 rad/s at 7.5)."""
     fr = RotatingFrame(paper_base, "prescribed")
     z, t, Om = ca.SX.sym("z", 8), ca.SX.sym("t"), ca.SX.sym("Om")
-    f = ca.Function("f", [t, z, Om], [fr.ode(z, 0.0, Om, t)])
+    f = numeric(ca.Function("f", [t, z, Om], [fr.ode(z, 0.0, Om, t)]))
     p = paper_base.params
     e, M = (p.hub_radius + p.length / 2) / p.length, p.arm_mass + p.hub_mass
 
     def half(u, w):                               # (s, q, r') at T / 2 from z(0) = (r, 0, 0, 0, 0, s', 0, q')
         z0 = np.array([u[0], 0, 0, 0, 0, u[1], 0, u[2]])
-        sol = solve_ivp(lambda tt, y: np.array(f(tt, y, w)).ravel(), (0, math.pi / w / 2), z0, method="DOP853",
+        sol = solve_ivp(lambda tt, y: f(tt, y, w)[0].ravel(), (0, math.pi / w / 2), z0, method="DOP853",
                         rtol=1e-11, atol=1e-13)
         return sol.y[[1, 3, 4], -1], z0
 
