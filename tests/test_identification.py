@@ -77,6 +77,25 @@ def test_estimated_noise_is_the_noise(run):
     assert np.all(np.abs(fit.values - [0.9, 3.0]) <= 3.0 * fit.std), (fit.values, fit.std)
 
 
+def test_a_parameter_driven_to_its_bound_is_named_with_what_its_interval_means():
+    """A fit model 20 % softer than a payload-free arm: only a negative tip mass would stiffen it, so tip_mass runs to
+    its bound 0. Converged there, the message says the interval is not a confidence interval at a bound; stopped
+    there, that the recording barely determines it (and what to do)."""
+    arm = armocp.ArmParameters.paper(S1=math.inf, S2=math.inf)
+    plant = armocp.ArmModel(arm, (1,))
+    truth = simulate_closed_loop(plant, armocp.cycloidal_torque(plant, math.radians(22.5), 2.0), T_FINAL,
+                                 sample_time=TS, noise=False)
+    rec = Recording.from_arrays(truth.t, truth.torque, _noisy(truth, 0), noise=SIGMA)
+    softer = armocp.ArmModel(arm.with_rigidity_error(0.8).replace(tip_mass=1.0), (1,))
+    fit = identify(softer, rec, ("tip_mass",), truncation_modes=0)
+    assert fit.status == "success" and fit.value("tip_mass") == 0.0
+    assert "tip_mass ran to its bound 0 kg (from 1): its interval is not a confidence interval at a bound" in fit.message
+    stopped = identify(softer, rec, ("tip_mass",), truncation_modes=0, max_iterations=1)
+    assert stopped.status == "not_converged" and stopped.value("tip_mass") == 0.0
+    assert "tip_mass ran to its bound 0 kg (from 1): the recording barely determines it" in stopped.message
+    assert "a base stiffness" not in stopped.message                   # that note is for base stiffnesses only
+
+
 def test_truncation_check_measures_the_fit_models_truncation():
     """A plant of modes 1-2 fitted on mode 1 (the hub angle, its noise 1e-4 rad): the one-mode answer is biased far
     beyond its noise interval; the truncation check (modes 1-2, the plant's own structure) removes nine tenths of

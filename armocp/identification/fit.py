@@ -623,12 +623,14 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         else:
             message = f"converged in {iterations} iterations"
     bounded = [(n, b, s0) for n, v, s0 in zip(names, values, start) for b in _BOUNDS[n]
-               if status != "success" and math.isfinite(b) and v != s0 and math.isclose(v, b, rel_tol=1e-9, abs_tol=1e-15)]
+               if math.isfinite(b) and v != s0 and math.isclose(v, b, rel_tol=1e-9, abs_tol=1e-15)]
     if bounded:
         h = float(np.median(np.diff(recording.t)))
         message += "; " + ", ".join(f"{n} ran to its bound {b:g} {IDENTIFIABLE[n][0]} (from {s0:g})".replace(" - ", " ")
                                     for n, b, s0 in bounded)
-        message += (": the recording barely determines it" + (
+        message += (": its interval is not a confidence interval at a bound (the fit would go past it: the model "
+                    "lacks what the recording holds, or the truth is at the bound)" if status == "success" else
+                    ": the recording barely determines it" + (
             f" (a base stiffness acts through the base modes: those near or above the outputs' Nyquist frequency "
             f"pi/h = {math.pi / h:.0f} rad/s are not seen, and no base_X/base_Y column is recorded)"
             if any(n in _BASE for n, _, _ in bounded) and not {"base_X", "base_Y"} & set(fit.outputs) else "")
