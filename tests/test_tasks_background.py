@@ -36,8 +36,10 @@ def _arrays(traj):
 @fork_only
 @forks_anyway
 def test_the_process_route_gives_the_thread_routes_replays_bit_for_bit(calls):
-    threads = ocp_tasks._Replays(calls, 2)
+    # fork first: a fork while this process's replay threads run CasADi may copy a lock one of them holds (CasADi's
+    # SX construction lock), and the child's threads then wait on it for ever
     child = ocp_tasks._ProcessReplays(calls, 2)
+    threads = ocp_tasks._Replays(calls, 2)
     try:
         first = child.results(2)                    # received as they come, then the rest
         by_process, by_threads = child.results(len(calls)), threads.results(len(calls))
