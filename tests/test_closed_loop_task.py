@@ -7,7 +7,7 @@ import pytest
 from conftest import check_bundled_run
 
 from armocp.closed_loop import COLLOCATED_DEFAULTS
-from armocp.problems import ProblemError, find_problem, load_problem, parse_problem
+from armocp.problems import ProblemError, parse_problem
 
 BASE = {"problem": {"task": "closed_loop"}, "model": {"modes": [1]}, "ocp": {"angle_deg": 22.5, "duration": 5.0}}
 
@@ -148,34 +148,12 @@ def test_the_plant_defaults_to_the_design_arm_with_two_more_modes():
     assert plant["params"].K_X == pytest.approx(p.params.K_X)          # EI error at the same base stiffness
 
 
-@pytest.mark.slow
-def test_the_bundled_closed_loop_problem_runs_and_feedback_helps(tmp_path):
-    """problems/closed_loop.toml: EI - 20 %, 5-mode plant, noise on, |T| <= 10 N m (about 40 s)."""
-    from armocp.tasks import run
-    problem = load_problem(find_problem("closed_loop"))
-    s = run(problem, tmp_path / "o")
-    check_bundled_run(find_problem("closed_loop"), tmp_path / "o")      # the checks of every bundled problem's run
-    c = s["closed_loop"]
-    assert c["status"] == "done" and c["controller_status"] == "stable" and c["loop"]["stable"]
-    # the plant's 0.2 % damping keeps the loop stable on every mode it can move (undamped, modes 6-7 grow)
-    assert c["plant"]["damping_ratio"] == 0.002 and c["loop_spillover_plant"]["modes"] == list(range(1, 12))
-    assert c["loop_spillover_plant"]["stable"] and c["loop_spillover_plant"]["growth_rate_per_s"] < 0
-    rows = {r["configuration"]: r for r in c["rows"]}
-    assert set(rows) == {"feedforward", "pd", "lqg", "collocated"}
-    assert rows["lqg"]["peak_torque"] <= 10.0 + 1e-9
-    # the collocated loop: stable on every mode the plant's loop can move, its ratio the rows'
-    col = c["collocated"]
-    assert col["loop_spillover_plant"]["stable"] and col["loop_spillover_plant"]["modes"] == list(range(1, 12))
-    assert col["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["collocated"]["residual_tip"])
-    assert c["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["lqg"]["residual_tip"])
-    assert c["improvement"] > 10.0
-    written = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert written["closed_loop"]["units"]["residual_tip"] == "m"
-    assert written["closed_loop"]["noise_std"] == {"hub_angle": 1e-6, "root_moment": 1e-3}
-    assert written["closed_loop"]["pd"]["encoder_noise_std_rad"] == 1e-6         # the PD row reads the same encoder
-    assert written["closed_loop"]["noise_std_units"] == {"hub_angle": "rad", "root_moment": "N m"}
-    assert {"closed_loop.csv", "closed_loop.npz", "closed_loop.png"} <= {f.name for f in (tmp_path / "o").iterdir()}
-    assert math.isfinite(written["closed_loop"]["loop"]["phase_margin_deg"])
+# The bundled problem closed_loop (a three-mode design's DAMPING_FIRST loop on the five-mode plant with EI - 20 % and
+# 0.2 % damping: stable on every mode the 5 ms loop can move, more than 10x less vibration than the torque alone) is
+# a study's figure at its size: benchmarks/bundled_problems.py runs it as ``armocp run closed_loop`` and checks those
+# bars. The task's path, its files and its written summary are tested here on one mode
+# (test_a_loop_that_grows_only_in_modes_the_plant_leaves_out_is_reported_and_exits_1,
+# test_a_sweep_over_the_closed_loop_task_records_each_rows_figures).
 
 
 # The bundled problem closed_loop_adaptive (five design modes, the plant with eleven, the default sensors: at least
@@ -262,13 +240,26 @@ def test_a_loop_that_grows_only_in_modes_the_plant_leaves_out_is_reported_and_ex
     can move) the third arm mode (192 rad/s) grows; the summary, the printed table and the exit code say so."""
     from armocp import cli
     f = tmp_path / "spill.toml"
-    f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 10.0\nduration = 2.5\n'
-                 '[closed_loop]\ndelay = 0.1\nwindow = 0.2\n[closed_loop.plant]\nmodes = [1]\n[output]\nplots = false\n')
+    f.write_text('[problem]\nname = "spill"\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 10.0\n'
+                 'duration = 2.5\n[closed_loop]\ndelay = 0.1\nwindow = 0.2\n[closed_loop.plant]\nmodes = [1]\n')
     assert cli.main(["run", str(f), "--out", str(tmp_path / "out")]) == cli.EXIT_NOT_SOLVED
     printed = capsys.readouterr().out
+    check_bundled_run(f, tmp_path / "out")          # the task's files (its plot too) and only the task's sections
     c = json.loads((tmp_path / "out" / "summary.json").read_text())["closed_loop"]
     sp = c["loop_spillover_plant"]
     assert c["loop"]["stable"] and not sp["stable"] and sp["modes"] == list(range(1, 11))
+    # what the summary writes of every run (the bundled problem closed_loop's: benchmarks/bundled_problems.py)
+    assert c["status"] == "done" and c["controller_status"] == "stable"
+    assert c["units"]["residual_tip"] == "m" and c["noise_std"] == {"hub_angle": 1e-6, "root_moment": 1e-3}
+    assert c["noise_std_units"] == {"hub_angle": "rad", "root_moment": "N m"}
+    assert c["pd"]["encoder_noise_std_rad"] == 1e-6                  # the PD row reads the same encoder
+    assert math.isfinite(c["loop"]["phase_margin_deg"])
+    rows = {r["configuration"]: r for r in c["rows"]}
+    assert set(rows) == {"feedforward", "pd", "lqg", "collocated"}
+    assert c["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["lqg"]["residual_tip"])
+    col = c["collocated"]                            # the collocated loop analysed on the same modes
+    assert col["loop_spillover_plant"]["modes"] == sp["modes"]
+    assert col["improvement"] == pytest.approx(rows["feedforward"]["residual_tip"] / rows["collocated"]["residual_tip"])
     assert abs(sp["largest_pole_open_loop_frequency_rad_s"] - 192.4) < 1.0 and sp["growth_rate_per_s"] > 1.0
     assert "on modes 1-10" in printed and "UNSTABLE: the mode at 192.4 rad/s grows" in printed
     assert "on modes 1-10 the loop is unstable" in printed

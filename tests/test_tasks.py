@@ -20,10 +20,11 @@ ROOT = Path(__file__).resolve().parent.parent
 #: bundled problems run once each, by the test of their task that also checks their figures (with the same
 #: check_bundled_run as here), or by the benchmark that checks a study's figures: a second run of the same file
 #: would check nothing more. The benchmarks' files are studies at their size (a 41-point range on five and seven
-#: modes, five payloads on five modes, an eleven-mode plant under MPC), 40-60 s each; the suite tests the same task
+#: modes, five payloads on five modes, an eleven-mode plant under MPC, a five-mode plant under the closed loop), 25-60 s
+#: each; the suite tests the same task
 #: paths on small inputs (benchmarks/bundled_problems.py names the tests)
 RUN_ELSEWHERE = {"rest_to_rest": "test_cli.py::test_the_main_job_prints_both_models_and_which_torque_is_best",
-                 "closed_loop": "test_closed_loop_task.py::test_the_bundled_closed_loop_problem_runs_and_feedback_helps",
+                 "closed_loop": "benchmarks/bundled_problems.py",
                  "closed_loop_adaptive": "benchmarks/closed_loop_adaptive_problem.py",
                  "robust_range": "benchmarks/bundled_problems.py", "payload_robust": "benchmarks/bundled_problems.py",
                  "mpc": "benchmarks/bundled_problems.py"}
