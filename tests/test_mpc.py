@@ -204,6 +204,38 @@ def test_the_rest_filter_s_gain_moves_from_the_design_s_to_its_own_steady_state(
     assert np.abs(z - want).max() <= 1e-6 * np.abs(want).max()
 
 
+def test_the_fade_leaves_the_loop_as_it_is_before_and_the_feedforward_alone_after(model1, soft1, ff):
+    # the same seed, the same plant: up to fade_start the two runs are one; after the fade has ended the torque is
+    # the feedforward's (0 after the manoeuvre's end) exactly; at the first sample after fade_start the feedback is
+    # the raised cosine's factor times the unfaded controller's (the same history up to it)
+    plain = simulate_closed_loop(soft1, ff, 3.0, controller=design_mpc(model1, torque_bound=50.0), seed=0)
+    start, span = 2.2, 0.3
+    faded = simulate_closed_loop(soft1, ff, 3.0, controller=design_mpc(model1, torque_bound=50.0, fade_start=start,
+                                                                        fade_duration=span), seed=0)
+    before = plain.t <= start
+    assert np.abs(faded.torque[before] - plain.torque[before]).max() <= 1e-12
+    assert np.all(faded.torque[faded.t >= start + span] == 0.0)
+    k = int(np.flatnonzero(~before)[0])
+    factor = 0.5 * (1.0 + math.cos(math.pi * (plain.t[k] - start) / span))
+    assert abs(plain.torque[k]) > 1e-6
+    assert faded.torque[k] == pytest.approx(factor * plain.torque[k], rel=1e-9)
+
+
+def test_the_tip_band_projects_the_cost_onto_the_low_modes(model1):
+    from armocp.closed_loop.controller import design_linear_model
+    from armocp.closed_loop.mpc import _modal_projector
+    two = armocp.ArmModel(armocp.ArmParameters.paper(), (1, 2))
+    A = np.asarray(design_linear_model(two, damping_ratio=0.005).A)
+    w = np.sort(np.abs(np.linalg.eigvals(A)))
+    band = 0.5 * (w[-1] + w[-3])                       # between the two flexible modes: the hub's and mode 1's
+    P = _modal_projector(A, band)
+    assert np.abs(P @ P - P).max() <= 1e-9 and np.abs(P @ A - A @ P).max() <= 1e-9 * np.abs(A).max()
+    assert np.trace(P) == pytest.approx(np.count_nonzero(w < band), abs=1e-9)
+    # a band above every mode is the whole tip: the same controller as none
+    one, wide = (design_mpc(model1, torque_bound=50.0, tip_band=b).controller_system(0) for b in (None, 1e5))
+    assert np.abs(np.asarray(one.D) - np.asarray(wide.D)).max() <= 1e-9 * np.abs(np.asarray(one.D)).max()
+
+
 def test_a_scenario_mpc_is_the_mean_of_its_models_costs(model1, soft1):
     # the plan minimises the mean of the cost over the design model and each scenario: the design model given as
     # its own scenario leaves the controller as it is, and the arm 20 % softer changes it (an independent route to
@@ -233,6 +265,10 @@ def test_a_scenario_mpc_is_the_mean_of_its_models_costs(model1, soft1):
     ({"rest_state_noise": 1e-6}, "rest_state_noise=1e-06 without filter_switch"),
     ({"filter_switch": 1.0, "rest_noise_std": {"tip": 1e-6}}, "rest_noise_std="),
     ({"filter_switch": -1.0}, "filter_switch=-1.0"),
+    ({"fade_duration": 0.0}, "fade_duration=0.0"),
+    ({"fade_start": -1.0}, "fade_start=-1.0"),
+    ({"tip_band": -5.0}, "tip_band=-5.0"),
+    ({"tip_band": 1.0}, "tip_band=1.0 rad/s lies below every mode"),
 ])
 def test_bad_input_is_refused_naming_the_key(model1, kwargs, match):
     with pytest.raises(InvalidArgument, match=match):

@@ -100,6 +100,10 @@ class PredictiveController(SampledController):
         The rest filter's sensor noise, one per sensor (None: ``noise_std``).
     scenarios : tuple of ArmModel
         Variants of the design model whose predicted costs the plan's cost averages with the design model's.
+    fade_start : float or None
+        From this time [s] on the feedback dT is faded to zero over ``fade_duration`` (None: never).
+    fade_duration : float
+        [s], > 0.
 
     Attributes
     ----------
@@ -145,8 +149,10 @@ class PredictiveController(SampledController):
                  disturbance_noise: float, bias_noise: float, design_damping: float | None,
                  disturbance: str = "torque", filter_switch: float | None = None,
                  rest_torque_noise: float | None = None, rest_state_noise: float | None = None,
-                 rest_noise_std: tuple[float, ...] | None = None, scenarios: tuple[ArmModel, ...] = ()) -> None:
+                 rest_noise_std: tuple[float, ...] | None = None, scenarios: tuple[ArmModel, ...] = (),
+                 fade_start: float | None = None, fade_duration: float = 0.5) -> None:
         self.model, self.sample_time, self.sensors, self.noise_std = model, sample_time, sensors, noise_std
+        self.fade_start, self.fade_duration = fade_start, fade_duration
         self.blocks, self.solver, self.bounds = blocks, solver, dict(bounds)
         self.t_end = t_end
         sys = design_linear_model(model, damping_ratio=design_damping)
@@ -411,7 +417,8 @@ class PredictiveController(SampledController):
         Returns
         -------
         float
-            T_ff(t_k) + dT_0 [N m]; where the QP fails, T_ff(t_k) plus the previous plan's next move.
+            T_ff(t_k) + dT_0 [N m]; where the QP fails, T_ff(t_k) plus the previous plan's next move; from
+            ``fade_start`` on dT times the fade's factor.
 
         Raises
         ------
@@ -491,9 +498,17 @@ class PredictiveController(SampledController):
             self._plan = np.append(self._plan[1:], self._plan[-1])
             Tb = self._torque_bound                        # the fallback holds the torque bound too
             du = min(max(du, -Tb - float(self._uff[k])), Tb - float(self._uff[k]))
+        du *= self._fade(float(self._t[k]))
         self._times.append(time.perf_counter() - start)
         self._cpu.append(time.process_time() - cpu)
         return float(self._uff[k]) + du
+
+    def _fade(self, t: float) -> float:
+        """The feedback's factor at time t: 1, then a raised cosine from ``fade_start`` to 0 over ``fade_duration``."""
+        if self.fade_start is None or t <= self.fade_start:
+            return 1.0
+        s = (t - self.fade_start) / self.fade_duration
+        return 0.0 if s >= 1.0 else 0.5 * (1.0 + math.cos(math.pi * s))
 
     def applied(self, k: int, torque: float) -> None:
         """The filter's prediction with the torque the saturation let through.
@@ -515,7 +530,8 @@ class PredictiveController(SampledController):
 
         With no bound active the QP's answer is linear in the estimate: this is the filter and the first move of
         the plan, closed on itself, with ``samples_to_end`` samples left to the manoeuvre's end (0: after it, where
-        the plan is the rest weights' LQR). Closed on a plant's linearisation it gives the loop's poles.
+        the plan is the rest weights' LQR). Closed on a plant's linearisation it gives the loop's poles. It is the
+        loop before ``fade_start``; once the fade has ended the controller's output is 0.
 
         Parameters
         ----------
@@ -652,6 +668,24 @@ def tip_force_input(model: ArmModel, sample_time: float, *, damping_ratio: float
     return np.asarray(d.B)[:, 1].copy()
 
 
+def _modal_projector(A: NDArray, band: float) -> NDArray[np.float64]:
+    """The projector onto the invariant subspace of A's eigenvalues below ``band`` in magnitude, along the rest's.
+
+    From the ordered real Schur form A = U [[T11, T12], [0, T22]] U' (T11 the eigenvalues below the band) and X with
+    T11 X - X T22 = -T12, which block-diagonalises it: P = U[:, :k] [I, -X] U'. It commutes with A.
+    """
+    T, U, k = scipy.linalg.schur(A, output="real", sort=lambda re, im: math.hypot(re, im) < band)
+    n = A.shape[0]
+    size = np.abs(np.linalg.eigvals(A))
+    if not np.any((size < band) & (size > 1e-6 * size.max())):      # the rigid hub's eigenvalues (0) do not count
+        raise InvalidArgument(f"tip_band={band!r} rad/s lies below every mode of the design model; allowed: a band "
+                              f"above its first flexible mode, {np.sort(size[size > 1e-6 * size.max()])[0]:.4g} rad/s")
+    if k == n:
+        return np.eye(n)
+    X = scipy.linalg.solve_sylvester(T[:k, :k], -T[k:, k:], -T[:k, k:])
+    return U[:, :k] @ np.hstack([np.eye(k), -X]) @ U.T
+
+
 def _dare(what: str, A: NDArray, B: NDArray, Q: NDArray, R: NDArray) -> NDArray:
     """scipy's discrete Riccati solution, or an AnalysisError naming what it was for."""
     try:
@@ -677,7 +711,9 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                design_damping: float | None = None, disturbance: str = "torque",
                filter_switch: float | None = None, rest_state_noise: float | None = None,
                rest_torque_noise: float | None = None, rest_noise_std: Mapping[str, float] | None = None,
-               scenarios: Sequence[ArmModel] = (), solver: str = "qpoases") -> PredictiveController:
+               scenarios: Sequence[ArmModel] = (), tip_band: float | None = None,
+               fade_start: float | None = None, fade_duration: float = 0.5,
+               solver: str = "qpoases") -> PredictiveController:
     """A predictive controller on the design model's tracking error, for :func:`~armocp.closed_loop.simulate_closed_loop`.
 
     Parameters
@@ -733,6 +769,18 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
         plan's cost: one move sequence minimises the mean of the cost over the design model and each scenario, each
         predicted from the one estimate (the filter and the state bounds stay the design model's). Empty: the design
         model alone.
+    tip_band : float or None
+        A frequency [rad/s], > 0: the cost's tip and tip-rate terms weigh only the part of the tip that the design
+        model's modes below it make (the tip row projected onto their invariant subspace), so that the plan does not
+        act on its estimate of the higher modes; None: the whole tip.
+    fade_start : float or None
+        From this time [s] on, the feedback dT is multiplied by a raised cosine that goes from 1 to 0 over
+        ``fade_duration``, after which the torque is the feedforward alone (the filter keeps running on the applied
+        torque): once the vibration is damped, the loop stops putting the sensors' noise on the arm. The torque bound
+        still holds (a convex combination of the feedforward and the plan's torque); the rate bound holds up to the
+        fade's own rate, |dT| pi / (2 ``fade_duration``). None: no fade.
+    fade_duration : float
+        [s], > 0.
     solver : str
         A key of :data:`QP_SOLVERS`.
 
@@ -818,8 +866,15 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                                   f"allowed: the design model's modes {tuple(model.modes)} and base")
     solver = _validate.choice("solver", solver, tuple(QP_SOLVERS))
     disturbance = _validate.choice("disturbance", disturbance, ("torque", "tip_force"))
+    if tip_band is not None:
+        tip_band = _validate.positive("tip_band", tip_band, unit="rad/s")
+    if fade_start is not None:
+        fade_start = _validate.real("fade_start", fade_start, low=0.0, unit="s")
+    fade_duration = _validate.positive("fade_duration", fade_duration, unit="s")
     sys = design_linear_model(model, damping_ratio=design_damping)
-    C, A = np.asarray(sys.C), np.asarray(sys.A)
+    C, A = np.asarray(sys.C).copy(), np.asarray(sys.A)
+    if tip_band is not None:
+        C[0] = C[0] @ _modal_projector(A, tip_band)
     Q = np.outer(C[0], C[0]) / tip_error**2 + np.outer(C[1], C[1]) / angle_error**2
     if tip_rate_error is not None:
         cv = C[0] @ A
@@ -834,4 +889,5 @@ def design_mpc(model: ArmModel, *, sample_time: float = 0.005, sensors: Sequence
                                 disturbance_noise=disturbance_noise, bias_noise=bias_noise, design_damping=design_damping,
                                 disturbance=disturbance, filter_switch=filter_switch,
                                 rest_torque_noise=rest_torque_noise, rest_state_noise=rest_state_noise,
-                                rest_noise_std=rest_sigma, scenarios=scen)
+                                rest_noise_std=rest_sigma, scenarios=scen, fade_start=fade_start,
+                                fade_duration=fade_duration)
