@@ -7,13 +7,15 @@ The three timing bars of issue 33 beside the collocation table (``bench_collocat
 * the worst-case robust design on five modes over EI x 0.9, 1.1 (single shooting; ``--collocation`` adds
   Collocation(40, 5) beside it);
 * the one-mode worst-case design over EI x 0.8 ... 1.2 on eight models (the nominal and seven more), the same;
-* the same at ``robust_weight=10``, and with ``SingleShooting(robust_between=0)`` (the listed models alone,
+* the same with ``robust_target=None`` (the worst traded against the objective at ``robust_weight`` 1 alone, not
+  driven to the default target of 1e-7 m), and with ``SingleShooting(robust_between=0)`` (the listed models alone,
   without the richer models between them that the worst case takes by default);
-* for reference, the one-mode design on 120 torque pieces over seventeen models (every 0.025) with
-  ``robust_weight=10``.
+* for reference, the one-mode design on 120 torque pieces over seventeen models (every 0.025).
 
 Printed: the wall time (and the process's CPU time, and the load average when it ended), the status, the
-verified residual on the design model, on the richer model and the largest over the robust models; for the
+verified residual on the design model, on the richer model and the largest over the robust models, the peak torque,
+for a worst-case design by single shooting its worst case (the residual its largest energy stands for) against
+``robust_target``; for the
 robust designs, after the timed call, the largest residual on the richer models (two more modes) of the robust
 models and over a grid of the design's EI range (41 points, the richer model at each). Bars: 30 s, 30 s and 10 s
 for the call, solved; for the one-mode designs also 1 um over the grid on the richer models. Exit 1 when one is
@@ -30,6 +32,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -75,17 +78,18 @@ def cases(collocation: bool) -> list[tuple[str, float, float, object, RestToRest
     for label, method in methods:
         out.append((f"worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models; {label})", 10.0, RANGE_BAR,
                     lambda m=method: solve_rest_to_rest(rob1, m, options=opts), rob1))
-    # the same eight models at robust_weight 10, and without the richer models between the listed ones
-    # (SingleShooting(robust_between=0): the listed models only, on the default 60 pieces)
-    rob1w = robust((1,), (0.8, 0.85, 0.9, 0.95, 1.05, 1.1, 1.2), weight=10.0)
-    out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models, robust_weight 10; single shooting)", 10.0,
-                RANGE_BAR, lambda: solve_rest_to_rest(rob1w, SingleShooting(), options=opts), rob1w))
+    # the same eight models at robust_weight 1 alone (no target), and without the richer models between the listed
+    # ones (SingleShooting(robust_between=0): the listed models only, on the default 60 pieces)
+    rob1w = dataclasses.replace(rob1, robust_target=None)
+    out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models, robust_target=None: the weight alone; "
+                "single shooting)", 10.0, RANGE_BAR,
+                lambda: solve_rest_to_rest(rob1w, SingleShooting(), options=opts), rob1w))
     out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (8 models, the listed ones only, robust_between=0; "
                 "single shooting)", 10.0, RANGE_BAR,
                 lambda: solve_rest_to_rest(rob1, SingleShooting(robust_between=0), options=opts), rob1))
-    dense = robust((1,), tuple(float(f) for f in np.linspace(0.8, 1.2, 17) if abs(f - 1.0) > 1e-9), weight=10.0)
-    out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (17 models, robust_weight 10, 120 pieces; single "
-                "shooting)", 10.0, RANGE_BAR,
+    dense = robust((1,), tuple(float(f) for f in np.linspace(0.8, 1.2, 17) if abs(f - 1.0) > 1e-9))
+    out.append(("worst-case robust, one mode, EI x 0.8 ... 1.2 (17 models, 120 pieces; single shooting)", 10.0,
+                RANGE_BAR,
                 lambda: solve_rest_to_rest(dense, SingleShooting(intervals=120), options=opts), dense))
     return out
 
@@ -121,7 +125,11 @@ def main() -> int:
         met = res.status == "solved" and wall <= bar
         line = (f"{name}: {wall:.2f} s (CPU {cpu:.2f} s; bar {bar:g} s), {res.status}, final time {res.final_time:.4g} s; "
                 f"residual design {ver.residual_tip_amplitude if ver else math.nan:.3g} m, richer "
-                f"{rich.residual_tip_amplitude if rich else math.nan:.3g} m, worst robust model {worst:.3g} m")
+                f"{rich.residual_tip_amplitude if rich else math.nan:.3g} m, worst robust model {worst:.3g} m; peak "
+                f"torque {res.stats.get('peak_torque', math.nan):.3f} N m")
+        if "robust_target" in res.stats:
+            line += (f"; the worst case at {res.stats['worst_case_residual']:.3g} m (robust_target "
+                     f"{res.stats['robust_target']}, met: {res.stats['robust_target_met']})")
         if problem is not None and ver is not None:
             at_points, over, where = richer_residuals(problem, res.torque)
             line += (f"; on the richer models: worst robust model {at_points:.3g} m, over the EI range "

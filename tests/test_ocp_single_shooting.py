@@ -92,12 +92,13 @@ def test_a_robust_design_brings_every_model_to_rest(rigid2):
     assert isinstance(default_method(RestToRest(rigid2, ANGLE, 5.0, robust_models=others)), SingleShooting)
 
 
-def _worst_case(factors, *, weight, method):
-    """One mode on a rigid base, the nominal arm at rest and EI x ``factors`` by the worst case."""
+def _worst_case(factors, *, weight, method, target=None):
+    """One mode on a rigid base, the nominal arm at rest and EI x ``factors`` by the worst case (by default at
+    ``robust_weight`` alone, ``robust_target=None``, as collocation weighs it)."""
     p = ArmParameters.paper(S1=math.inf, S2=math.inf)
     others = tuple(ArmModel(p.with_rigidity_error(f), (1,)) for f in factors)
     problem = RestToRest(ArmModel(p, (1,)), ANGLE, 5.0, robust_models=others, robust_measure="worst",
-                         robust_weight=weight)
+                         robust_weight=weight, robust_target=target)
     return solve_rest_to_rest(problem, method, richer_modes=0)
 
 
@@ -111,6 +112,38 @@ def test_the_worst_case_by_single_shooting_leaves_its_worst_models_at_one_residu
     assert lo > 1e-6 and hi - lo <= 1e-3 * hi, (lo, hi)
     assert r.verification.residual_tip_amplitude < 1e-8
     assert "robust models 1, 2 at the largest energy" in r.message and f"worst residual is {hi:.3g} m" in r.message
+
+
+def test_the_worst_case_is_driven_to_its_target_whatever_the_weight():
+    """robust_target: the worst model's residual is brought to the target, not traded against the objective at
+    robust_weight. The same problem as above (at the weight alone: 2.61 um on both models) with a target of 1 um:
+    both worst models verified at the target (within the iterations' settling), still equal; a target below what
+    the torque grid can reach (1 pm) is reported missed, the worst then at the target's weight (far below the 1 um
+    design's). Measured: 1.00002 and 0.99998 um; missed, 0.10 nm and 0.035 nm; the objective 8.2987, 8.2996 and
+    8.3002 (the weight alone traded 2.6 um for 1e-4 of it)."""
+    method = SingleShooting(linear_modes=0)
+    free = _worst_case((0.8, 1.2), weight=1e-3, method=method)
+    aimed = _worst_case((0.8, 1.2), weight=1e-3, method=method, target=1e-6)
+    assert free.success and aimed.success, (free.message, aimed.message)
+    lo, hi = sorted(v.residual_tip_amplitude for v in aimed.robust)
+    assert max(v.residual_tip_amplitude for v in free.robust) > 2e-6
+    assert hi == pytest.approx(1e-6, rel=0.02) and hi - lo <= 1e-3 * hi, (lo, hi)
+    assert aimed.stats["robust_target_met"] and "within robust_target=1e-06 m" in aimed.message
+    assert aimed.verification.residual_tip_amplitude < 1e-8
+    floor = _worst_case((0.8, 1.2), weight=1e-3, method=method, target=1e-12)
+    assert floor.success and not floor.stats["robust_target_met"], floor.message
+    assert "robust_target=1e-12 m NOT met" in floor.message
+    assert 1e-12 < max(v.residual_tip_amplitude for v in floor.robust) < 0.5 * lo
+
+
+@pytest.mark.parametrize("bad", [-1e-7, 0.0, math.nan, "1e-7"])
+def test_robust_target_is_validated(bad):
+    from armocp.errors import InvalidArgument
+    model = ArmModel(ArmParameters.paper(S1=math.inf, S2=math.inf), (1,))
+    with pytest.raises(InvalidArgument, match=r"robust_target=.* allowed: \(0, inf\) m \(None: no target\)"):
+        RestToRest(model, ANGLE, 5.0, robust_target=bad)
+    assert RestToRest(model, ANGLE, 5.0).robust_target == 1e-7
+    assert RestToRest(model, ANGLE, 5.0, robust_target=None).robust_target is None
 
 
 @pytest.mark.slow

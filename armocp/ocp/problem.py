@@ -32,6 +32,12 @@ RANGE_KEYS: Mapping[str, str] = {
 }
 #: the grid a range design is verified on by default: points per axis for 1, 2, 3+ parameters
 RANGE_GRID_POINTS = (41, 11, 5)
+#: by the worst case, the weight that each unit of the worst model's E_j / E_1um above
+#: :attr:`RestToRest.robust_target` costs beside ``robust_weight``: a thousand times the manoeuvre's own normalised
+#: objective (about 10 for the robust designs on the paper's arm), so that a target the torque can reach is reached
+#: (measured on one mode over EI x 0.8 ... 1.2, eight models, by the weight alone: the worst falls from 1.4 um at
+#: weight 1 to 23 nm at 1e4, for 23 % more of the objective)
+ROBUST_TARGET_WEIGHT = 1e4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,6 +108,13 @@ class RestToRest:
         (``OcpResult.range_check``). ``robust_models`` are kept beside the range as further points.
     range_tolerance : float
         The bar of a range design [m]: the largest residual tip amplitude over the range (default 1 um).
+    robust_target : float or None
+        By the worst case (``robust_measure="worst"``), the residual [m] the worst model is driven to: its
+        equivalent residual amplitude sqrt(E_j / E_1um) 1e-6 l costs ``robust_weight`` per unit of E_j / E_1um
+        below the target and :data:`ROBUST_TARGET_WEIGHT` more above it (an exact penalty: single shooting's
+        step raises the worst case's weight until the worst model is at the target, or at that weight reports
+        the target missed). Default 1e-7 m; None: ``robust_weight`` alone. Not used by the sum, by collocation
+        or by a range design.
 
     Raises
     ------
@@ -129,6 +142,7 @@ class RestToRest:
     start: tuple[Any, float] | None = None
     robust_ranges: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
     range_tolerance: float = 1e-6
+    robust_target: float | None = 1e-7
 
     def __post_init__(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -177,6 +191,8 @@ class RestToRest:
             _validate.instance(f"robust_models[{k}]", m, ArmModel)
         _validate.choice("robust_measure", self.robust_measure, ("worst", "sum"))
         set_("robust_weight", _validate.positive("robust_weight", self.robust_weight))
+        if self.robust_target is not None:
+            set_("robust_target", _validate.positive("robust_target", self.robust_target, unit="m (None: no target)"))
         self._check_ranges(set_)
         self._check_constraints(set_)
         self._check_ends(set_)

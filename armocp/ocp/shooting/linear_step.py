@@ -437,8 +437,14 @@ class _Step:
         Weight of the residual term.
     worst : tuple of ndarray, each shape (n_e, n_z)
         A robust design by the worst case: rows W_j over the first n_z rows of r, one matrix per robust model,
-        with 1/2 |W_j r|^2 that model's weighted vibration energy; the step then minimises the largest of them
-        beside the terms above (a convex QCQP, :func:`_minimax`). Empty: none.
+        with 1/2 |W_j r|^2 that model's weighted vibration energy; the step then minimises the worst cost
+        :meth:`worst_cost` of the largest of them beside the terms above (a convex QCQP, :func:`_minimax`).
+        Empty: none.
+    worst_target : float
+        The largest energy the worst case aims at (in the units of the energies; inf: none): above it, each unit
+        of the largest energy costs ``worst_cap`` times as much as below it.
+    worst_cap : float
+        That factor (>= 1; 1: the largest energy at its weight alone).
     """
 
     Hr: NDArray
@@ -450,6 +456,10 @@ class _Step:
     upper: NDArray
     weight: float = 1.0
     worst: tuple[NDArray, ...] = ()
+    worst_target: float = math.inf
+    worst_cap: float = 1.0
+    #: the last worst-case step's weights on the models, where the next step's dual iterations start
+    _weights: dict[str, NDArray] = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def solve(self, v: NDArray, r: NDArray, *, S: NDArray, rows: tuple[NDArray, NDArray, NDArray] | None = None,
               ls: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, str]:
@@ -479,7 +489,10 @@ class _Step:
             Cs = [W @ S[:nz] @ Z for W in self.worst]
             cs = [-(W @ (r[:nz] + S[:nz] @ d_p)) for W in self.worst]
             base = G @ d_p
-            y, _, error = _minimax(A, b, Cs, cs, G=G @ Z, lower=lb - base, upper=ub - base)
+            y, lam, error = _minimax(A, b, Cs, cs, G=G @ Z, lower=lb - base, upper=ub - base,
+                                     target=self.worst_target, cap=self.worst_cap, start=self._weights.get("last"))
+            if not error:
+                self._weights["last"] = lam
             return d_p + Z @ y, error
         y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
         if G.shape[0] == 0:
@@ -509,32 +522,52 @@ class _Step:
         worst case): what :meth:`solve` minimises, at v itself."""
         nz = self.Qr.shape[1]
         return (0.5 * float(np.sum((self.Hr @ v + self.c) ** 2)) + 0.5 * float(np.sum((self.Qr @ r[:nz]) ** 2))
-                + max(self.energies(r), default=0.0))
+                + self.worst_cost(r))
 
     def energies(self, r: NDArray) -> list[float]:
         """The robust models' weighted energies 1/2 |W_j r|^2 at the residual r (by the worst case; else none)."""
         nz = self.Qr.shape[1]
         return [0.5 * float(np.sum((W @ r[:nz]) ** 2)) for W in self.worst]
 
+    def worst_cost(self, r: NDArray, *, slack: float = 1.0) -> float:
+        """What the largest energy at the residual r costs in the step's objective (0 without a worst case), its
+        target raised by the factor ``slack``."""
+        return _worst_cost(max(self.energies(r), default=0.0), slack * self.worst_target, self.worst_cap)
+
+
+def _worst_cost(e: float, target: float, cap: float) -> float:
+    """The worst case's cost of its largest energy e: e, and beyond ``target`` (cap - 1) (e - target) more."""
+    return e + (cap - 1.0) * max(0.0, e - target) if math.isfinite(target) and cap > 1.0 else e
+
 
 #: the worst case's step: the dual Newton iterations of :func:`_minimax` stop when the duality gap (the largest
-#: energy less their lambda-weighted mean) is below MINIMAX_GAP of the objective, or after MINIMAX_ITER
+#: weighted energy less their lambda-weighted sum) is below MINIMAX_GAP of the objective, or after MINIMAX_ITER
 MINIMAX_GAP, MINIMAX_ITER = 1e-10, 100
+#: with a target, the search of the weights' sum s (:func:`_minimax`) stops when the largest energy is within
+#: TARGET_TOL of the target in log e (the worst's amplitude within TARGET_TOL / 2), or after TARGET_ITER weights
+TARGET_TOL, TARGET_ITER = 1e-3, 12
 
 
 def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G: NDArray, lower: NDArray,
-             upper: NDArray) -> tuple[NDArray, NDArray, str]:
-    """y minimising 1/2 |A y - b|^2 + max_j e_j(y), e_j = 1/2 |C_j y - c_j|^2, subject to lower <= G y <= upper;
-    the weights lambda of the models at the optimum and "" (or what failed).
+             upper: NDArray, target: float = math.inf, cap: float = 1.0, start: NDArray | None = None
+             ) -> tuple[NDArray, NDArray, str]:
+    """y minimising 1/2 |A y - b|^2 + phi(max_j e_j(y)), e_j = 1/2 |C_j y - c_j|^2, subject to lower <= G y <= upper;
+    the weights lambda of the models at the optimum and "" (or what failed). phi(e) = e, plus (cap - 1)(e - target)
+    above ``target`` (:func:`_worst_cost`; with cap 1 or no target, the largest energy itself).
 
-    A convex problem (a QCQP in epigraph form) solved through its dual: for weights lambda on the simplex,
-    y(lambda) minimises the weighted sum 1/2 |A y - b|^2 + sum_j lambda_j e_j (a least-squares problem, a QP with
-    the bound rows), and phi(lambda), that minimum, is concave with gradient e_j(y(lambda)) and Hessian
-    -Q, Q_ij = grad e_i' H^-1 grad e_j (H the weighted sum's Hessian). Newton's steps on the simplex (a QP in the
-    m weights), with a backtracking line search on phi, to a duality gap max_j e_j - sum_j lambda_j e_j below
-    :data:`MINIMAX_GAP` of the objective: at the optimum the models with lambda_j > 0 (the worst case's active
-    ones) have equal energies, the largest. Everything is in whitened coordinates w = Sigma V' (y - y0)
-    (A = U Sigma V', y0 the least-squares optimum of A y = b), where the first term is 1/2 |w|^2 plus a constant.
+    A convex problem (a QCQP in epigraph form) solved through its dual, whose weights lambda >= 0 sum to s in
+    [1, cap]: for given weights, y(lambda) minimises the weighted sum 1/2 |A y - b|^2 + sum_j lambda_j e_j (a
+    least-squares problem, a QP with the bound rows), and phi(lambda), that minimum, is concave with gradient
+    e_j(y(lambda)) and Hessian -Q, Q_ij = grad e_i' H^-1 grad e_j (H the weighted sum's Hessian). At a sum s, Newton's
+    steps on the weights (a QP in the m weights, their sum kept), with a backtracking line search on phi, to a
+    duality gap max_j s e_j - sum_j lambda_j e_j below :data:`MINIMAX_GAP` of the objective: the minimax at weight s,
+    where the models with lambda_j > 0 (the worst case's active ones) have equal energies, the largest. Without a
+    target s = 1. With one, s is the sum at which that largest energy is at the target (it falls as s grows): a
+    secant search on log e against log s, bracketed, to :data:`TARGET_TOL`; s = 1 where the largest energy is below
+    the target there, s = cap where it is above it there. The iterations start from ``start`` (the weights of the
+    step before, the same models) or from equal weights. Everything is in whitened coordinates
+    w = Sigma V' (y - y0) (A = U Sigma V', y0 the least-squares optimum of A y = b), where the first term is
+    1/2 |w|^2 plus a constant.
     """
     U, sig, Vt = np.linalg.svd(A, full_matrices=False)
     keep = sig > 1e-12 * sig[0]
@@ -562,33 +595,68 @@ def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G:
         e = np.array([0.5 * float(np.sum((C @ w - r) ** 2)) for C, r in zip(CT, R)])
         return w, e, H, 0.5 * float(w @ w) + float(lam @ e), error
 
-    lam = np.full(m, 1.0 / m)
-    w, e, H, phi, error = inner(lam)
-    for _ in range(MINIMAX_ITER):
-        if error or e.max() - lam @ e <= MINIMAX_GAP * (0.5 * float(w @ w) + e.max()):
-            break
-        grads = np.column_stack([C.T @ (C @ w - r) for C, r in zip(CT, R)])
-        Q = grads.T @ scipy.linalg.solve(H, grads, assume_a="pos")
-        delta = _simplex_step(e, Q, lam)
-        slope, t = float(e @ delta), 1.0
-        if slope <= 0.0:
-            break
-        while True:
-            trial = inner(np.clip(lam + t * delta, 0.0, None))
-            if trial[3] >= phi + 1e-4 * t * slope or t < 1e-6:
+    def at_sum(lam: NDArray) -> tuple[NDArray, NDArray, NDArray, str]:
+        """The minimax at the weights' sum (lam's): w, the energies, the weights, "" or what failed."""
+        w, e, H, phi, error = inner(lam)
+        s = float(lam.sum())
+        for _ in range(MINIMAX_ITER):
+            if error or s * e.max() - lam @ e <= MINIMAX_GAP * (0.5 * float(w @ w) + s * e.max()):
                 break
-            t *= 0.5
-        if trial[3] < phi:                   # no ascent left: at the optimum to round-off
-            break
-        lam = np.clip(lam + t * delta, 0.0, None)
-        w, e, H, phi, error = trial
-    else:
-        error = error or f"the worst case's step: no duality gap below {MINIMAX_GAP:g} in {MINIMAX_ITER} iterations"
+            grads = np.column_stack([C.T @ (C @ w - r) for C, r in zip(CT, R)])
+            Q = grads.T @ scipy.linalg.solve(H, grads, assume_a="pos")
+            delta = _simplex_step(e, Q, lam)
+            slope, t = float(e @ delta), 1.0
+            if slope <= 0.0:
+                break
+            while True:
+                trial = inner(np.clip(lam + t * delta, 0.0, None))
+                if trial[3] >= phi + 1e-4 * t * slope or t < 1e-6:
+                    break
+                t *= 0.5
+            if trial[3] < phi:                   # no ascent left: at the optimum to round-off
+                break
+            lam = np.clip(lam + t * delta, 0.0, None)
+            w, e, H, phi, error = trial
+        else:
+            error = error or f"the worst case's step: no duality gap below {MINIMAX_GAP:g} in {MINIMAX_ITER} iterations"
+        return w, e, lam, error
+
+    p = np.full(m, 1.0 / m)
+    s = 1.0
+    if start is not None and start.size == m and start.sum() > 0:
+        p, s = start / start.sum(), float(start.sum())
+    aimed = math.isfinite(target) and cap > 1.0
+    s = min(max(s, 1.0), cap) if aimed else 1.0
+    w, e, lam, error = at_sum(s * p)
+    if aimed and not error:
+        # the sum s at which the largest energy is at the target: f(s) = log(max e / target) falls with s
+        lo_s, hi_s = (1.0, math.nan), (cap, math.nan)          # (s, f) with f > 0 and f < 0 once known
+        for _ in range(TARGET_ITER):
+            f = math.log(max(float(e.max()), 1e-300) / target)
+            if abs(f) <= TARGET_TOL or (f < 0 and s <= 1.0) or (f > 0 and s >= cap):
+                break
+            if f > 0:
+                lo_s = (s, f)
+            else:
+                hi_s = (s, f)
+            if math.isnan(lo_s[1]) or math.isnan(hi_s[1]):
+                guess = s * math.exp(f)                        # e ~ 1 / s where the weight trades it for effort
+            else:                                              # secant in log s between the bracket's ends
+                (s0, f0), (s1, f1) = lo_s, hi_s
+                guess = math.exp(math.log(s0) + f0 * (math.log(s1) - math.log(s0)) / (f0 - f1))
+            if guess >= hi_s[0]:                               # at or past an end of the bracket: that end if it
+                guess = hi_s[0] if math.isnan(hi_s[1]) else math.sqrt(lo_s[0] * hi_s[0])   # is untried, else
+            elif guess <= lo_s[0]:                             # its middle in log s
+                guess = lo_s[0] if math.isnan(lo_s[1]) else math.sqrt(lo_s[0] * hi_s[0])
+            s = min(max(guess, 1.0), cap)
+            w, e, lam, error = at_sum(lam * (s / lam.sum()))
+            if error:
+                break
     return y0 + T @ w, lam, error
 
 
 def _simplex_step(g: NDArray, Q: NDArray, lam: NDArray) -> NDArray:
-    """The Newton step d on the simplex: maximise g' d - 1/2 d' Q d subject to sum(d) = 0, lam + d >= 0 (qpOASES;
+    """The Newton step d on the weights: maximise g' d - 1/2 d' Q d subject to sum(d) = 0, lam + d >= 0 (qpOASES;
     Q regularised by 1e-12 of its trace)."""
     m = lam.size
     reg = 1e-12 * max(float(np.trace(Q)), 1e-300)

@@ -82,7 +82,7 @@ from ...model import ArmModel
 from ...simulation import simulate
 from ..constraints import CONSTRAINT_TOLERANCE
 from ..options import SolverOptions
-from ..problem import RestToRest, SingleShooting
+from ..problem import ROBUST_TARGET_WEIGHT, RestToRest, SingleShooting
 from ..result import OcpResult, Status, Verification
 from ..verification import richer_model, verify
 from .linear_step import (
@@ -129,6 +129,8 @@ ROBUST_SETTLED, ROBUST_ANGLE = 1e-3, 1e-8
 WORST_SETTLED, WORST_FLOOR = 1e-2, 1e-9
 #: the message names the robust models whose energy is within this fraction of the largest (the active ones)
 WORST_ACTIVE = 0.05
+#: a worst case within this factor of ``robust_target`` has met it (the iterations settle the worst to WORST_SETTLED)
+TARGET_MET = 1.05
 #: by the worst case with ``linear_modes``: richer models between neighbouring listed ones (:func:`_between`) so many
 #: that no mode the torque reaches (tip amplitude per unit jerk at least BETWEEN_GAIN of the largest mode's) moves
 #: by more than BETWEEN_SPACING pi / t_f in frequency from one to the next, at most BETWEEN_MAX between two (a
@@ -328,8 +330,14 @@ class _SingleShooting:
             Qr = self._shared_mode_rows(Qr, weights[0])
             self.broyden = False
         exact[2:] = sum(2 * m.n_dof for m in self.models) + self.S_ext.shape[0] + np.array([0, 1])
+        # by the worst case with a target: the largest weighted energy above the target's (robust_weight E_1um's
+        # multiple at the target's amplitude) costs ROBUST_TARGET_WEIGHT more per unit of E / E_1um
+        self.target = problem.robust_target if self.worst else None
+        target_energy = (math.inf if self.target is None else
+                         problem.robust_weight * (self.target / (1e-6 * model.params.length)) ** 2)
         self.step = _Step(Hr=Hr, c=c, Qr=Qr, exact=exact, L=L, lower=lower, upper=upper,
-                          worst=self._worst_rows(Qr.shape[1]) if self.worst else ())
+                          worst=self._worst_rows(Qr.shape[1]) if self.worst else (), worst_target=target_energy,
+                          worst_cap=1.0 + ROBUST_TARGET_WEIGHT / problem.robust_weight)
         # what is sampled along the trajectory (path constraints, the vibration objective), and the sensitivities
         # of the design model's state on its grid (the model at rest, hub-fixed frame; along a trajectory after a
         # relinearisation)
@@ -614,13 +622,15 @@ class _SingleShooting:
             print(f"single shooting, iteration {self.iterations}: predicted residual tip {amp * 1e-6:.4g} m, hub angle "
                   f"error {angle_error:.3g} rad{extra}", file=sys.stderr, flush=True)
         if self.worst:
-            # the manoeuvre's objective and the largest weighted energy, the nominal model's rest a constraint: its
-            # stiff penalty counts above the settled residual only (below, it is the integrator's noise, which would
-            # outweigh the rest)
+            # the manoeuvre's objective and the cost of the largest weighted energy, the nominal model's rest a
+            # constraint: its stiff penalty counts above the settled residual only (below, it is the integrator's
+            # noise, which would outweigh the rest); so does the target's, above TARGET_MET of the target (the steps
+            # aim at it, and the iterates land on it within the noise of their residuals)
             self.worst_residuals.append(self._worst_residual(r_new))
             excess = max(0.0, amp - SETTLED_AMPLITUDE)
             self.objectives.append(0.5 * float(np.sum((self.step.Hr @ self.v + self.step.c) ** 2))
-                                   + max(self.step.energies(r_new)) + 0.5 * VIBRATION_WEIGHT * excess**2)
+                                   + self.step.worst_cost(r_new, slack=TARGET_MET**2)
+                                   + 0.5 * VIBRATION_WEIGHT * excess**2)
             merit = self.objectives[-1] * (1.0 + (angle_error > ROBUST_ANGLE))
         elif self.robust:
             # the summed residuals cannot all vanish: the merit is the objective the steps minimise
@@ -692,11 +702,25 @@ class _SingleShooting:
         who = [f"robust model{'s' if len(active) > 1 else ''} {', '.join(active)}"] if active else []
         who += [f"models between the listed ones next to {near}"] if inner else []
         text += f": {' and '.join(who)} at the largest energy (within {WORST_ACTIVE:.0%})"
+        if self.target is not None:
+            worst, met = self._target_met()
+            if met:
+                text += f", at {worst:.3g} m within robust_target={self.target:g} m"
+            else:
+                text += (f", at {worst:.3g} m: robust_target={self.target:g} m NOT met (the worst this torque grid "
+                         f"reaches for the target's weight {ROBUST_TARGET_WEIGHT:g}; give SingleShooting(intervals=...) "
+                         "more pieces, robust models closer together, or a larger robust_target)")
         if robust:
             res = [v.residual_tip_amplitude for v in robust]
             k = int(np.argmax(res))
             text += f"; verified on the robust models, the worst residual is {res[k]:.3g} m (robust model {k + 1})"
         return text
+
+    def _target_met(self) -> tuple[float, bool]:
+        """The best iterate's worst case as the residual it stands for [m] (:meth:`_worst_residual`), and whether
+        it is within :data:`TARGET_MET` of ``robust_target``."""
+        worst = self._worst_residual(self.best_r)
+        return worst, self.target is not None and worst <= TARGET_MET * self.target
 
     def _worst_residual(self, r: NDArray) -> float:
         """The largest robust energy at the stacked residual r as the tip amplitude it stands for [m]: e =
@@ -839,6 +863,9 @@ class _SingleShooting:
                  "shooting": self.history, "relinearised": self.relinearised}
         if self.path.constraints:
             stats["shooting_constraint_excess"] = self.violations
+        if self.worst:
+            worst, met = self._target_met()
+            stats.update(worst_case_residual=worst, robust_target=self.target, robust_target_met=met)
         knots = self.knots
         x_knots = (np.array([np.interp(knots, ver.trajectory.t, row) for row in ver.trajectory.x]) if ver is not None
                    else np.full((model.n_states, knots.size), np.nan))
