@@ -13,6 +13,17 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
   iterations where IPOPT takes 4, and fatrop has no time limit);
 - with ``--warm``, the same resolving mesh warm-started from single shooting's result
   (``initial_guess=``: its torque and the states simulated from it); the row's time is the whole of both calls;
+- with ``--split``, under each armocp collocation row where its wall time went: the warm start's simulation,
+  the rest of the construction (the NLP's build, or its cache), IPOPT's evaluations of the Lagrangian's Hessian,
+  of the constraints' Jacobian and of the rest (``stats["evaluation_times"]``), IPOPT's own work (the linear
+  algebra, MUMPS, and the rest of the solve), the verification on the design model, and the rest of the call
+  (the verification on the richer model, the model's creation);
+- with ``--condensed`` (unconstrained case), under the resolving mesh's row, a prototype of the condensed
+  transcription on the same mesh and base (``benchmarks/condensed_collocation.py``: IPOPT's variables are the
+  mesh states and the jerk only, each interval's collocation-point states and accelerations the root of its
+  collocation block, with the implicit function theorem's exact derivatives), timed the same way (the whole
+  call: model, build, solve, both verifications); the same discrete equations, so it prints the two torques'
+  largest difference over the torque's peak and both costs;
 - single shooting, the default method;
 - rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
   jerk scaled by the same magnitudes armocp's NLP uses (the warm start's peaks, T_n), the same objective,
@@ -29,7 +40,7 @@ largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]; th
 (1 min) after each row. Prints, asserts nothing.
 
     python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--cases unconstrained,tip] [--all]
-                                           [--no-rockit] [--fatrop] [--warm]
+                                           [--no-rockit] [--fatrop] [--warm] [--split] [--condensed]
 """
 
 from __future__ import annotations
@@ -83,6 +94,44 @@ def _row(label, n, t, it, status, own, richer, wh, tip):
     wall, cpu = t
     print(f"{n:2d} {label:34s} {wall:8.2f} {cpu:8.2f} {it:>5} {status[:22]:22s} {own:11.3e} {richer:11.3e} {wh_txt} "
           f"{tip:8.3f} {os.getloadavg()[0]:5.1f}", flush=True)
+
+
+def _split(t, r):
+    """Where the whole call's wall time ``t[0]`` went (see the module's ``--split``)."""
+    s = r.stats
+    ev = s["evaluation_times"]
+    ipopt_rest = s["solve_time"] - sum(ev.values())
+    known = s["construction_time"] + s["solve_time"] + s["verification_time"]
+    print(f"   split [s]: warm start {s['warm_start_time']:.2f}, build {s['construction_time'] - s['warm_start_time']:.2f}"
+          f"; IPOPT: Hessian {ev['hessian']:.2f}, Jacobian {ev['jacobian']:.2f}, other evaluations {ev['other']:.2f}, "
+          f"its own (linear algebra) {ipopt_rest:.2f}; verification {s['verification_time']:.2f}, "
+          f"richer model and the rest {t[0] - known:.2f}", flush=True)
+
+
+def _condensed_rows(n, t_full, full):
+    """The condensed prototype (``--condensed``) on the resolving mesh, the compliant base in the NLP, beside the
+    full transcription's row ``full`` (its whole-call time ``t_full``)."""
+    import sys
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from condensed_collocation import solve_condensed
+
+    p = armocp.ArmParameters.paper()
+    t0, c0 = time.perf_counter(), time.process_time()
+    model = armocp.ArmModel(p, tuple(range(1, n + 1)))
+    intervals = full.stats["intervals"]
+    torque, st = solve_condensed(model, ANGLE, DURATION, intervals, base="flexible")
+    own = verify(_problem(model, False), torque)
+    richer = verify(_problem(armocp.ArmModel(p, tuple(range(1, n + 3))), False), torque)
+    t = (time.perf_counter() - t0, time.process_time() - c0)
+    _row(f"condensed prototype {intervals} x R-5, flex.", n, t, st["iterations"], st["ipopt_status"],
+         own.residual_tip_amplitude, richer.residual_tip_amplitude, _arm_omega_h(model, intervals), _peak_tip(own))
+    grid = np.linspace(0.0, DURATION, 20 * intervals + 1)
+    ref = full.torque(grid)
+    print(f"   condensed: {st['n_variables']} variables (the full NLP {full.stats['n_variables']}); largest torque "
+          f"difference / peak {np.abs(torque(grid) - ref).max() / np.abs(ref).max():.2e}; cost {st['cost']:.12g} "
+          f"(full {full.cost:.12g}); {st['evaluations']} block solves, {st['jacobians']} block Jacobians, "
+          f"{st['chord']} chord steps", flush=True)
 
 
 def _arm_omega_h(model, intervals):
@@ -167,6 +216,9 @@ def main() -> None:
     ap.add_argument("--no-rockit", action="store_true")
     ap.add_argument("--fatrop", action="store_true", help="also the resolving mesh solved by fatrop (N <= 3)")
     ap.add_argument("--warm", action="store_true", help="also the resolving mesh warm-started from single shooting")
+    ap.add_argument("--split", action="store_true", help="where each collocation row's time went")
+    ap.add_argument("--condensed", action="store_true", help="the condensed prototype beside the resolving mesh "
+                    "(unconstrained)")
     ap.add_argument("--cases", default="unconstrained,tip", help="unconstrained, tip (|tip| <= 10 mm) or both")
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(",")]
@@ -191,12 +243,18 @@ def main() -> None:
             _row("collocation 60 x Radau-5", n, t, r.stats["iterations"], str(r.status),
                  r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                  _peak_tip(r.verification))
+            if args.split:
+                _split(t, r)
             if n <= 5 or args.all:
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
                                   args.runs, base="flexible")
                 _row(f"collocation {m.intervals} x Radau-5, flexible", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                      _peak_tip(r.verification))
+                if args.split:
+                    _split(t, r)
+                if args.condensed and not constrained:
+                    _condensed_rows(n, t, r)
             if args.warm and (n <= 5 or args.all):
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
                                   args.runs, base="flexible", warm=True)

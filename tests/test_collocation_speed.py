@@ -113,3 +113,41 @@ def test_the_threaded_point_functions_equal_the_serial_ones(three, monkeypatch):
     for a, b in zip(serial, threaded):
         assert np.abs(a).max() > 0
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_stats_split_the_solve_time():
+    """``stats["evaluation_times"]`` (the NLP solver's own counters) and ``stats["warm_start_time"]`` split the
+    call's time: each part is positive (the Hessian and the Jacobian are evaluated in every iteration, so a
+    counter name that does not match gives 0 and fails here) and within the time it is part of."""
+    model = ArmModel(ArmParameters.paper(), (1,))
+    res = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), Collocation(20, 5), richer_modes=0)
+    assert res.success, res.message
+    ev = res.stats["evaluation_times"]
+    assert set(ev) == {"hessian", "jacobian", "other"}
+    assert all(v > 0 for v in ev.values()), ev
+    assert sum(ev.values()) <= res.stats["solve_time"]
+    assert 0 < res.stats["warm_start_time"] <= res.stats["construction_time"]
+
+
+def test_the_condensed_prototype_solves_the_same_discrete_equations():
+    """benchmarks/condensed_collocation.py eliminates each interval's collocation-point states and accelerations
+    (Newton on the interval's block, the implicit function theorem's derivatives): IPOPT sees the mesh states and
+    the jerk only, 670 variables instead of 4870 on one mode, 60 x Radau-5, the compliant base in the NLP. The
+    discrete equations are the same, so the optimum is: the torque to 1e-8 of its peak (measured 2e-14) and the
+    cost to 1e-9."""
+    import importlib.util
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "condensed_collocation.py"
+    spec = importlib.util.spec_from_file_location("condensed_collocation", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    model = ArmModel(ArmParameters.paper(), (1,))
+    full = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), Collocation(60, 5), base="flexible", richer_modes=0)
+    torque, stats = module.solve_condensed(model, ANGLE, 5.0, 60, base="flexible")
+    assert full.success and stats["ipopt_status"] == "Solve_Succeeded", (full.message, stats)
+    assert stats["n_variables"] < full.stats["n_variables"] / 5
+    t = np.linspace(0.0, 5.0, 2001)
+    peak = np.abs(full.torque(t)).max()
+    assert np.abs(torque(t) - full.torque(t)).max() <= 1e-8 * peak
+    assert stats["cost"] == pytest.approx(full.cost, rel=1e-9)

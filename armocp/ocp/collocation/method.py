@@ -146,8 +146,10 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     names = problem.model.state_names
     starts = _starts(problem, models)
     t_warm = np.linspace(0, tf0, 20 * method.intervals + 1)
+    tw0 = time.perf_counter()
     warms = [simulate(m, guess, tf0, t_eval=t_warm, rtol=1e-8, atol=1e-11, x0=None if problem.from_rest else x0)
              for m, x0 in zip(models, starts)]
+    t_warm_start = time.perf_counter() - tw0
     Tn = _torque_scale(problem.model, problem.rotation, tf0)
     ys, an, us, rs = _scales(problem, models, warms=warms, torque_scale=Tn, tf=tf0)
     if options.solver == "fatrop" and problem.free_time:
@@ -211,7 +213,8 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     message = _message(problem, nlp, status=status, ret=ret, gval=np.array(sol["g"]).ravel(), h=tf / N)
     stats = {"method": f"collocation ({method.scheme.capitalize()}-{method.degree}, {N} intervals)",
              "ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
-             "solve_time": t_solve, "nlp_cached": cached, "nlp_build_time": nlp.build_time,
+             "warm_start_time": t_warm_start, "solve_time": t_solve, "evaluation_times": _evaluation_times(st),
+             "nlp_cached": cached, "nlp_build_time": nlp.build_time,
              "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
              "intervals": N, "degree": method.degree, "scheme": method.scheme,
              "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
@@ -243,6 +246,16 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     stats["verification_time"] = time.perf_counter() - t2
     return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
                      x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)
+
+
+#: the NLP solver's function evaluations, by kind (:func:`_evaluation_times`): its own callback names
+EVALUATIONS = {"hessian": ("nlp_hess_l",), "jacobian": ("nlp_jac_g",), "other": ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_grad")}
+
+
+def _evaluation_times(st: dict) -> dict[str, float]:
+    """Wall time [s] of the NLP solver's function evaluations in one solve, by kind (:data:`EVALUATIONS`: the
+    Lagrangian's Hessian, the constraints' Jacobian, the rest), from its own counters (``t_wall_<name>``)."""
+    return {kind: float(sum(st.get(f"t_wall_{name}", 0.0) for name in names)) for kind, names in EVALUATIONS.items()}
 
 
 def _starts(problem: RestToRest, models: tuple[ArmModel, ...]) -> list[np.ndarray]:
