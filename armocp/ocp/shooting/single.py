@@ -38,7 +38,12 @@ rigid-body rows and minimises, beside J, the largest of the robust models' weigh
 at the terminal residual; E_1um the strain energy of a tip deflection of 1e-6 l): the step's programme is a
 convex QCQP in the jerks, solved through its dual (:func:`~.linear_step._minimax`: weights on the models,
 Newton's steps on the simplex, each a least-squares solve of the linear prediction, no simulation) to a
-duality gap of 1e-10, where the active models' energies are equal. With ``linear_modes`` each robust model's
+duality gap of 1e-10, where the active models' energies are equal. With ``robust_target`` (default 1e-7 m) the
+largest energy costs :data:`~armocp.ocp.problem.ROBUST_TARGET_WEIGHT` more per unit of E_j / E_1um above the
+target's, an exact penalty: the dual then also searches the weights' sum (from 1 to 1 + ROBUST_TARGET_WEIGHT /
+``robust_weight``) at which the largest predicted energy is at the target, so that the worst model is driven to
+the target rather than traded against J at ``robust_weight``, and the message says whether the best iterate's
+worst case met it (within :data:`TARGET_MET`). With ``linear_modes`` each robust model's
 richer model joins the worst case (its shared modes as the measured residual plus the difference of the two
 linear predictions, its extra modes predicted), so the torque is robust on the arm, not only on the truncated
 models. Between neighbouring listed models (the nominal and the robust ones) further richer models join the
@@ -154,8 +159,8 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
     problem : RestToRest
         A fixed-time problem (``free_time=False``), nominal model and optional robust models (their
         terminal vibration energies enter the objective with ``robust_weight``, summed or by the worst case,
-        ``robust_measure``); its path constraints (on the nominal model), start and end states, start torque
-        and the "vibration" weight.
+        ``robust_measure``, the worst driven to ``robust_target``); its path constraints (on the nominal
+        model), start and end states, start torque and the "vibration" weight.
     method : SingleShooting, optional
         Torque grid, iteration limit and integrator tolerance.
     options : SolverOptions, optional
@@ -173,7 +178,9 @@ def solve_single_shooting(problem: RestToRest, method: SingleShooting | None = N
         ``stats["shooting"]`` lists, per iteration, (predicted residual tip amplitude [m], angle error [rad]);
         ``stats["relinearised"]`` the iterations after which the sensitivities were linearised along the
         best iterate's trajectory; with path constraints ``stats["shooting_constraint_excess"]`` the largest
-        excess over a bound per iteration (relative to the bound, on the 1 ms grid). An iterate the integrator
+        excess over a bound per iteration (relative to the bound, on the 1 ms grid); by the worst case
+        ``stats["worst_case_residual"]`` the residual the best iterate's largest robust energy stands for [m],
+        ``stats["robust_target"]`` and ``stats["robust_target_met"]``. An iterate the integrator
         cannot follow ends the solve with status ``failed`` and a message that says where (not an exception);
         constraints the linearised arm cannot meet end it ``infeasible``, the message naming each and the
         tightest bound it could meet.
