@@ -110,29 +110,23 @@ def test_a_sweep_over_the_closed_loop_task_records_each_rows_figures(tmp_path):
 def test_a_sweep_counts_a_case_whose_loop_is_unstable_and_says_why(tmp_path):
     """A one-mode design over the damping (design and plant): undamped, the loop grows in the third arm mode of the plant with
     every mode a 5 ms loop can move (modes 1-10, |z| = 1.024); at 5 % it is stable. The unstable case is counted in
-    n_unsolved with its reason (as the CLI's exit code 1 for one run: armocp.tasks.outcome.goal_missed), the other not."""
+    n_unsolved with its reason (as the CLI's exit code 1 for one run: armocp.tasks.outcome.goal_missed), the other not,
+    and the command exits 1 for it (a sweep whose every case met its goal exits 0: tests/test_cli.py)."""
     from armocp import cli
-    from armocp.tasks import run
     from armocp.tasks.outcome import goal_missed
-    doc = {"problem": {"task": "sweep"}, "model": {"modes": [1]},
-           "sweep": {"task": "closed_loop", "parameter": "parameters.damping_ratio", "values": [0.0, 0.05],
-                     "executor": "serial"},
-           "ocp": {"angle_deg": 10.0, "duration": 1.0},
-           "closed_loop": {"delay": 0.1, "window": 0.2, "plant": {"modes": [1]}}, "output": {"plots": False}}
-    s = run(parse_problem(doc, source="sw.toml"), tmp_path / "o")
+    f = tmp_path / "sw.toml"
+    f.write_text('[problem]\ntask = "sweep"\n[model]\nmodes = [1]\n[sweep]\ntask = "closed_loop"\n'
+                 'parameter = "parameters.damping_ratio"\nvalues = [0.0, 0.05]\nexecutor = "serial"\n'
+                 '[ocp]\nangle_deg = 10.0\nduration = 1.0\n[closed_loop]\ndelay = 0.1\nwindow = 0.2\n'
+                 '[closed_loop.plant]\nmodes = [1]\n[output]\nplots = false\n')
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o")]) == cli.EXIT_NOT_SOLVED
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["n_failed"] == 0 and s["n_unsolved"] == 1 and list(s["unsolved_cases"]) == ["0"]
     assert s["unsolved_cases"]["0"].startswith("the closed loop is unstable on the plant with every mode it can move "
                                                "(modes 1-10): ")
     cases = sorted((tmp_path / "o" / "cases").glob("*/summary.json"))
     verdicts = [goal_missed(json.loads(c.read_text())) for c in cases]
     assert verdicts[0] == s["unsolved_cases"]["0"] and verdicts[1] == ""
-    assert json.loads((tmp_path / "o" / "summary.json").read_text())["unsolved_cases"] == s["unsolved_cases"]
-    f = tmp_path / "sw.toml"
-    f.write_text('[problem]\ntask = "sweep"\n[model]\nmodes = [1]\n[sweep]\ntask = "closed_loop"\n'
-                 'parameter = "parameters.damping_ratio"\nvalues = [0.05]\nexecutor = "serial"\n'
-                 '[ocp]\nangle_deg = 10.0\nduration = 1.0\n[closed_loop]\ndelay = 0.1\nwindow = 0.2\n'
-                 '[closed_loop.plant]\nmodes = [1]\n[output]\nplots = false\n')
-    assert cli.main(["run", str(f), "--out", str(tmp_path / "stable")]) == 0     # every case stable: exit 0
 
 
 def test_the_closed_loop_table_is_only_for_its_task():
