@@ -438,17 +438,20 @@ def test_the_default_pd_row_reads_the_controllers_encoder_or_the_default_one(mod
 HEADLINE_CASES = {
     # design parameters, true-plant parameters (modes 1-5)
     "EI-20%,K*0.5": (lambda p: p, lambda p: p.with_rigidity_error(0.8).replace(S1=p.S1 * 0.5 / 0.8, S2=p.S2 * 0.5 / 0.8)),
-    "EI-20%,payload+50%": (lambda p: p.replace(tip_mass=0.1 * p.arm_mass),
-                           lambda p: p.replace(tip_mass=0.15 * p.arm_mass).with_rigidity_error(0.8)),
 }
+# The payload case on five plant modes (the design with a tip mass of 0.1 m_b, the plant's 50 % heavier and EI -20 %:
+# both loops stable and within the torque bound, the torque alone 2 deg short and the default loop on the angle, no
+# fixed loop at 100x, the adaptive loop with precision sensors at 100x) is the acceptance figure at its size:
+# benchmarks/closed_loop_payload_acceptance.py checks each of those bars. The suite keeps the mechanism on one mode
+# (tests/test_closed_loop_adaptive.py, test_the_adaptive_loop_removes_what_a_heavier_softer_arm_leaves: the torque
+# alone short of the angle, the adaptive loop on it to 1e-4 rad and at 100x).
 
 
 @pytest.fixture(scope="module", params=list(HEADLINE_CASES))
 def headline(request):
-    """Design on modes 1-3 of Table 1 (S1 = S2 = 1e6; for the payload case with a tip mass of 0.1 m_b): the optimal
-    torque and the LQR/Kalman designs (default weights and DAMPING_FIRST). True plant: modes 1-5 with EI -20 % and
-    the base half as stiff, or EI -20 % and the payload 50 % heavier. |T| <= 10 N m, sensor noise on (the defaults
-    of SENSORS), seed 0."""
+    """Design on modes 1-3 of Table 1 (S1 = S2 = 1e6): the optimal torque and the LQR/Kalman designs (default weights
+    and DAMPING_FIRST). True plant: modes 1-5 with EI -20 % and the base half as stiff. |T| <= 10 N m, sensor noise on
+    (the defaults of SENSORS), seed 0."""
     from armocp.closed_loop import DAMPING_FIRST
     from armocp.ocp import RestToRest, solve_rest_to_rest
 
@@ -503,17 +506,6 @@ def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
     assert abs(headline["first"].final_angle_error) < 1e-3
 
 
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-@pytest.mark.parametrize("headline", ["EI-20%,payload+50%"], indirect=True)
-def test_with_a_heavier_payload_feedback_brings_the_hub_to_its_angle(headline):
-    """The optimal torque alone leaves the heavier arm 2 deg short of its angle (and a smaller residual than the loop
-    that brings it there: docs/guide/closed_loop.md); the default loop ends within 1e-4 rad."""
-    ff, _, fb = headline["cmp"].rows[:3]          # feedforward, PD, LQR/Kalman (the collocated loop is the 4th)
-    assert abs(ff.final_angle_error) > 1e-2
-    assert abs(fb.final_angle_error) < 1e-4
-
-
 #: Precision sensors: a 2^24-count encoder (quantum 3.7e-7 rad / sqrt(12) = 1.1e-7 rad, taken as 2e-7 rad) and a
 #: strain gauge read to 2e-4 N m (0.002 % of a 10 N m range).
 PRECISION_SENSORS = {"hub_angle": 2e-7, "root_moment": 2e-4}
@@ -543,36 +535,6 @@ def test_with_precision_sensors_damping_first_feedback_leaves_100x_less_vibratio
     assert ff.residual_tip / m.residual_tip >= 100.0
 
 
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-@pytest.mark.parametrize("headline", ["EI-20%,payload+50%"], indirect=True)
-def test_with_precision_sensors_the_adaptive_loop_leaves_100x_less_vibration_on_the_heavier_softer_arm(headline):
-    """The acceptance case: the 5-mode arm with EI -20 % and the payload 50 % heavier, |T| <= 10 N m, noise on. The
-    loop identifies the tip mass and EI at 1.5 s, re-plans the feedforward and redesigns the controller on what it
-    found (armocp.closed_loop.simulate_adaptive_loop): one second after the end it leaves at least 100x less tip
-    vibration than the optimal torque alone, the hub on its angle to 1e-4 rad. (Without re-planning no loop of
-    this package gets past 3x here: the heavier arm's hub is still being corrected after the end, docs/guide/closed_loop.md.)"""
-    from armocp.closed_loop import simulate_adaptive_loop
-
-    h = headline
-    ctrl = design_tracking_controller(h["design"], noise_std=PRECISION_SENSORS)
-    ff = h["cmp"].rows[0]
-    adaptive = simulate_adaptive_loop(h["true"], h["torque"], DURATION, ANGLE, h["cmp"].runs[0].t[-1], controller=ctrl,
-                                      replan_at=1.5, torque_bound=10.0, seed=0)
-    m = closed_loop_metrics(adaptive.run, DURATION, ANGLE)
-    print(f"\n{adaptive.message}\nprecision sensors, adaptive: residual {m.residual_tip:.3e} m, settling "
-          f"{m.settling_time:.3f} s, peak torque {m.peak_torque:.4f} N m, final angle error {m.final_angle_error:.3e} "
-          f"rad; FF alone {ff.residual_tip:.3e} m: ratio {ff.residual_tip / m.residual_tip:.1f}")
-    ident = adaptive.identification
-    assert ident.tip_mass == pytest.approx(h["true"].params.tip_mass, rel=1e-2)
-    assert ident.rigidity_factor == pytest.approx(0.8, rel=1e-2)
-    assert adaptive.replan.success and adaptive.controller.stable
-    assert loop_analysis(adaptive.controller, h["true"]).stable
-    assert m.peak_torque <= 10.0
-    assert abs(m.final_angle_error) < 1e-4
-    assert ff.residual_tip / m.residual_tip >= 100.0
-
-
 # The adaptive loop's 100x on the converged damped plant (modes 1-11: a three-mode design with the plant's damping,
 # and a five-mode undamped design that fits it) is a study's figure: benchmarks/closed_loop_converged_plant.py
 # prints it and says whether the bar is met. The mechanism stays here and in tests/test_closed_loop_adaptive.py; the
@@ -588,5 +550,6 @@ def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):
     """The acceptance target with the default sensors for the fixed loops (designed on three modes, no re-plan): at
     least 100x less tip vibration one second after the end of the manoeuvre, with the better of the two designs. (The
     adaptive loop on five modes meets it: the bundled problem closed_loop_adaptive,
-    benchmarks/closed_loop_adaptive_problem.py)"""
+    benchmarks/closed_loop_adaptive_problem.py; nor does a fixed loop on the payload case:
+    benchmarks/closed_loop_payload_acceptance.py)"""
     assert max(headline["cmp"].improvement, headline["ratio"]) >= 100.0
