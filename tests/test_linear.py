@@ -451,16 +451,22 @@ def test_on_three_modes_the_branch_is_followed_where_the_start_from_rest_fails(t
 def test_a_sweep_keeps_the_steady_rotation_where_several_orbits_exist(paper_base, speeds):
     """At 7.5 rad/s the start from rest finds the bent orbit; the sweep also follows the branch from the
     neighbouring speed (before it or after it) and keeps the orbit on which the arm bends least (0.134 l over
-    the period, against 1.29): stable. Without
-    continuation each speed is found from rest, as before (7.5 rad/s: 16.52)."""
+    the period, against 1.29): stable."""
     from armocp.linear import floquet_sweep
     swept = floquet_sweep(paper_base, speeds)
     at = speeds.index(7.5)
     assert swept.found_by[at] == ("previous" if at == 1 else "next") and swept.found_by[1 - at] == "rest"
     assert swept.unstable_ranges == [] and swept.orbits.shape == (2, 8)
     assert swept.tip_amplitude[at] == pytest.approx(0.1336, abs=1e-4) and swept.tip_amplitude[1 - at] < 0.05
-    alone = floquet_sweep(paper_base, speeds, continuation=False)
-    assert alone.found_by.tolist() == ["rest", "rest"] and alone.max_multiplier[at] == pytest.approx(16.51989356, rel=1e-8)
+
+
+def test_without_continuation_a_sweep_finds_each_speed_from_rest(paper_base):
+    """Without continuation each speed is found from rest, as before (7.5 rad/s: 16.52): here in the order where
+    continuation would follow 7.5 rad/s back from the speed after it (the other order takes the same two shootings
+    from rest; its continuation from the speed before: test_a_sweep_keeps_the_steady_rotation_where_several_orbits_exist)."""
+    from armocp.linear import floquet_sweep
+    alone = floquet_sweep(paper_base, [7.5, 10.0], continuation=False)
+    assert alone.found_by.tolist() == ["rest", "rest"] and alone.max_multiplier[0] == pytest.approx(16.51989356, rel=1e-8)
 
 
 def test_a_sweep_follows_back_only_an_orbit_that_did_not_come_from_the_speed_before(paper_base, monkeypatch):
