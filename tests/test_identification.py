@@ -66,6 +66,27 @@ def test_fit_recovers_the_truth_within_its_intervals(run):
     assert fit.parameters.flexural_rigidity == pytest.approx(fit.value("rigidity") * NOMINAL.flexural_rigidity)
 
 
+@pytest.mark.slow
+def test_the_windows_from_a_far_start_end_at_the_minimum_a_start_at_the_truth_reaches():
+    """A recording long enough for every window (651 samples: windows of 40, 81, 162 samples, then all 651): the fit
+    of the payload from none (3 kg the truth), whose earlier windows end at a step of up to WINDOW_TOLERANCE of their
+    standard deviations, converges where the fit started at the truth does, to a few hundredths of a standard
+    deviation (each converged to STEP_TOLERANCE, 0.01)."""
+    from armocp.identification.fit import STEP_TOLERANCE
+
+    plant = armocp.ArmModel(TRUTH, (1,))
+    run4 = simulate_closed_loop(plant, armocp.cycloidal_torque(plant, math.radians(22.5), 2.0), 2.6,
+                                sample_time=0.004, noise=False)
+    rec = Recording.from_arrays(run4.t, run4.torque, _noisy(run4, 2), noise=SIGMA)
+    model = armocp.ArmModel(NOMINAL.with_rigidity_error(0.9), (1,))
+    far = identify(model, rec, ("tip_mass",), truncation_modes=0)
+    near = identify(model, rec, ("tip_mass",), truncation_modes=0, initial={"tip_mass": 3.0})
+    assert far.status == near.status == "success", (far.message, near.message)
+    assert far.iterations > near.iterations                  # the far start did iterate in the windows
+    assert abs(far.value("tip_mass") - near.value("tip_mass")) <= 4 * STEP_TOLERANCE * far.std[0], (far.values,
+                                                                                                   near.values)
+
+
 def test_estimated_noise_is_the_noise(run):
     rec = Recording.from_arrays(run.t, run.torque, _noisy(run, 1))           # no noise given: estimated
     fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity", "tip_mass"), truncation_modes=0)

@@ -9,9 +9,12 @@ its forward sensitivities d outputs / d parameters by one CVODES BDF integrator 
 that output's noise standard deviation. Levenberg-Marquardt steps on that Jacobian (clipped to each parameter's
 range; each trial point's outputs and Jacobian from one integration) until the Gauss-Newton step moves no
 parameter by more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first
-eighth of the recording, then the first quarter, then all of it, each from the last answer: over a short window a wrong starting
-frequency has not yet become a phase error that would hold the fit in a local minimum (measured: a one-mode fit
-from EI x 1 to a truth at EI x 0.9 over the whole of a 3 s recording converged to EI x 1.6).
+sixteenth of the recording, then the first eighth, the first quarter, then all of it (a window of fewer than 40
+samples left out), each from the last answer: over a short window a wrong starting frequency has not yet become a
+phase error that would hold the fit in a local minimum (measured: a one-mode fit from EI x 1 to a truth at EI x 0.9
+over the whole of a 3 s recording converged to EI x 1.6), and the iterations from a far start are cheapest there. A
+window before the last ends where its Gauss-Newton step moves no parameter by more than ``WINDOW_TOLERANCE``
+(1) of that window's standard deviation, the step taken (the next window simulates there).
 
 Noise: given, or estimated (``None``) from the residuals, per output, as sqrt(RSS / (n - k / n_outputs)) at
 each iterate (iteratively reweighted), the last at the answer. The covariance is the linearised one,
@@ -48,7 +51,7 @@ from ..parameters import ArmParameters
 from .recording import OUTPUT_UNITS, Recording
 
 __all__ = ["identify", "IdentificationResult", "IDENTIFIABLE", "MIN_SAMPLES_PER_PARAMETER", "CONFIDENCE_FACTOR",
-           "STEP_TOLERANCE", "MISFIT", "TRUNCATION_MODES"]
+           "STEP_TOLERANCE", "WINDOW_TOLERANCE", "MISFIT", "TRUNCATION_MODES"]
 
 #: the parameters :func:`identify` can fit, their units and what they are (the names of
 #: :data:`armocp.parametric.PARAMETRIC_NAMES`, with the same meaning)
@@ -66,6 +69,9 @@ IDENTIFIABLE: Mapping[str, tuple[str, str]] = MappingProxyType({
 MIN_SAMPLES_PER_PARAMETER = 10
 #: the fit has converged when the Gauss-Newton step moves no parameter by more than this many of its standard deviations
 STEP_TOLERANCE = 0.01
+#: a window before the whole recording ends when its Gauss-Newton step moves no parameter by more than this many of
+#: that window's standard deviations (the step taken without simulating there: the next window starts with that)
+WINDOW_TOLERANCE = 1.0
 #: a residual rms over the given noise above this is reported in the message (the model's own error shows)
 MISFIT = 1.5
 #: the modes the truncation check adds above the fit model's highest (:func:`identify`'s ``truncation_modes``)
@@ -79,8 +85,8 @@ LAST_STEP = 10.0
 CHORD = 0.1
 #: the half width of a 95 % interval in standard deviations (normal)
 CONFIDENCE_FACTOR = 1.959963984540054
-#: the windows before the whole recording: its first 1/8, then 1/4
-_WINDOWS = (8, 4)
+#: the windows before the whole recording: its first 1/16, 1/8, then 1/4
+_WINDOWS = (16, 8, 4)
 _BASE = ("base_stiffness", "base_stiffness_x", "base_stiffness_y")
 _BOUNDS = {"rigidity": (0.05, 20.0), "mass_per_length": (0.05, 20.0), "tip_mass": (0.0, math.inf),
            "tip_inertia": (0.0, math.inf), "damping_ratio": (0.0, 0.5), "base_stiffness": (1e-4, 1e4),
@@ -523,8 +529,8 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     status, message, iterations = "success", "", 0
     Y = S = None
     cov_w = np.full((k, k), np.inf)
-    # windows: the first eighth of the recording, then a quarter, then all of it (each fit starting from the last): a
-    # short window keeps the start's phase error small where a wrong frequency would land in a local minimum
+    # windows: the first sixteenth of the recording, an eighth, a quarter, then all of it (each fit starting from the
+    # last): a short window keeps the start's phase error small where a wrong frequency would land in a local minimum
     windows = [n for n in (N // d for d in _WINDOWS) if n >= max(need, 40)] + [N]
     try:
         for w, n in enumerate(windows):
@@ -554,12 +560,14 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                 except np.linalg.LinAlgError:
                     cov_w = np.full((k, k), np.inf)
                 sd = np.sqrt(np.clip(np.diag(cov_w), 0.0, None))
-                tol = STEP_TOLERANCE if last else 10 * STEP_TOLERANCE
+                tol = STEP_TOLERANCE if last else WINDOW_TOLERANCE
                 try:             # converged where the Gauss-Newton step is below tol standard deviations: no trial
                     gn = np.clip(z + np.linalg.solve(A, -g), lo, hi) - z
                 except np.linalg.LinAlgError:
                     gn = np.full(k, np.nan)
                 if np.all(np.isfinite(sd)) and np.all(np.isfinite(gn)) and np.all(np.abs(gn) <= tol * sd):
+                    if not last:       # the next window starts from the step's end (it simulates there)
+                        z = z + gn
                     converged = True
                     break
                 if (last and truncation_modes and np.all(np.isfinite(sd)) and np.all(np.isfinite(gn))
