@@ -206,11 +206,12 @@ def test_with_replan_at_the_task_adds_the_adaptive_loop_and_what_it_identified(t
 
 @pytest.mark.slow
 def test_a_loop_unstable_on_the_true_plant_says_feedback_made_it_worse_and_exits_1(tmp_path, capsys):
-    """One design mode, the default plant of three: the second mode, which the design lacks, goes unstable."""
+    """One design mode, the default plant of three: the second mode, which the design lacks, goes unstable (the rows
+    compared over 0.1-0.3 s after the end: the loop's tip is already a million times the feedforward's there)."""
     from armocp import cli
     f = tmp_path / "unstable.toml"
     f.write_text('[problem]\ntask = "closed_loop"\n[model]\nmodes = [1]\n[ocp]\nangle_deg = 10.0\nduration = 2.5\n'
-                 '[closed_loop]\nseed = 1\n[output]\nplots = false\n')
+                 '[closed_loop]\nseed = 1\ndelay = 0.1\nwindow = 0.2\n[output]\nplots = false\n')
     assert cli.main(["run", str(f), "--out", str(tmp_path / "out")]) == cli.EXIT_NOT_SOLVED
     printed = capsys.readouterr().out
     c = json.loads((tmp_path / "out" / "summary.json").read_text())["closed_loop"]
