@@ -434,122 +434,18 @@ def test_the_default_pd_row_reads_the_controllers_encoder_or_the_default_one(mod
         assert cmp.pd.noise_std == expected
 
 
-# --------------------------------------------------------------------------- the headline
-HEADLINE_CASES = {
-    # design parameters, true-plant parameters (modes 1-5)
-    "EI-20%,K*0.5": (lambda p: p, lambda p: p.with_rigidity_error(0.8).replace(S1=p.S1 * 0.5 / 0.8, S2=p.S2 * 0.5 / 0.8)),
-}
-# The payload case on five plant modes (the design with a tip mass of 0.1 m_b, the plant's 50 % heavier and EI -20 %:
-# both loops stable and within the torque bound, the torque alone 2 deg short and the default loop on the angle, no
-# fixed loop at 100x, the adaptive loop with precision sensors at 100x) is the acceptance figure at its size:
-# benchmarks/closed_loop_payload_acceptance.py checks each of those bars. The suite keeps the mechanism on one mode
-# (tests/test_closed_loop_adaptive.py, test_the_adaptive_loop_removes_what_a_heavier_softer_arm_leaves: the torque
-# alone short of the angle, the adaptive loop on it to 1e-4 rad and at 100x).
-
-
-@pytest.fixture(scope="module", params=list(HEADLINE_CASES))
-def headline(request):
-    """Design on modes 1-3 of Table 1 (S1 = S2 = 1e6): the optimal torque and the LQR/Kalman designs (default weights
-    and DAMPING_FIRST). True plant: modes 1-5 with EI -20 % and the base half as stiff. |T| <= 10 N m, sensor noise on
-    (the defaults of SENSORS), seed 0."""
-    from armocp.closed_loop import DAMPING_FIRST
-    from armocp.ocp import RestToRest, solve_rest_to_rest
-
-    make_design, make_true = HEADLINE_CASES[request.param]
-    p = armocp.ArmParameters.paper()
-    design = armocp.ArmModel(make_design(p), (1, 2, 3))
-    sol = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION), richer_modes=0)   # its torque only: the loop
-    true = armocp.ArmModel(make_true(p), (1, 2, 3, 4, 5))                         # runs it on the true plant
-    ctrl = design_tracking_controller(design)
-    damping = design_tracking_controller(design, **DAMPING_FIRST)
-    cmp = compare_closed_loop(ctrl, true, sol.torque, DURATION, ANGLE, torque_bound=10.0, seed=0)
-    run = simulate_closed_loop(true, sol.torque, cmp.runs[0].t[-1], controller=damping, reference=cmp.reference,
-                               torque_bound=10.0, seed=0)
-    first = closed_loop_metrics(run, DURATION, ANGLE)
-    ratio = cmp.rows[0].residual_tip / first.residual_tip
-    print(f"\n[{request.param}]\n" + cmp.table())
-    print(f"FF + LQR/Kalman, DAMPING_FIRST: residual {first.residual_tip:.3e} m, peak torque {first.peak_torque:.4f} N m, "
-          f"final angle error {first.final_angle_error:.3e} rad")
-    print(f"FF alone / FF + LQR/Kalman = {cmp.improvement:.1f} (default), {ratio:.1f} (DAMPING_FIRST)")
-    return dict(ctrl=ctrl, damping=damping, true=true, cmp=cmp, first=first, run=run, ratio=ratio, design=design,
-                torque=sol.torque)
-
-
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-def test_feedback_is_stable_on_the_true_plant_and_holds_the_torque_bound(headline):
-    h = headline
-    for c in (h["ctrl"], h["damping"]):
-        assert c.stable and loop_analysis(c, h["true"]).stable
-    assert max(r.peak_torque for r in h["cmp"].rows) <= 10.0 and h["first"].peak_torque <= 10.0
-    assert all(r.success for r in h["cmp"].runs) and h["run"].success
-
-
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-@pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
-def test_default_feedback_leaves_at_least_5x_less_vibration_and_the_hub_on_target(headline):
-    """What the default design achieves (docs/guide/closed_loop.md): one second after the end of the manoeuvre, FF + LQR/Kalman
-    leaves more than five times less tip vibration than the optimal torque alone, and the hub within 1e-4 rad."""
-    cmp = headline["cmp"]
-    assert cmp.improvement >= 5.0
-    assert abs(cmp.rows[2].final_angle_error) < 1e-4
-
-
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-@pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
-def test_damping_first_feedback_leaves_at_least_50x_less_vibration(headline):
-    """What DAMPING_FIRST achieves (docs/guide/closed_loop.md): more than fifty times less tip vibration one second
-    after the end."""
-    assert headline["ratio"] >= 50.0
-    assert abs(headline["first"].final_angle_error) < 1e-3
-
-
-#: Precision sensors: a 2^24-count encoder (quantum 3.7e-7 rad / sqrt(12) = 1.1e-7 rad, taken as 2e-7 rad) and a
-#: strain gauge read to 2e-4 N m (0.002 % of a 10 N m range).
-PRECISION_SENSORS = {"hub_angle": 2e-7, "root_moment": 2e-4}
-
-
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-@pytest.mark.parametrize("headline", ["EI-20%,K*0.5"], indirect=True)
-def test_with_precision_sensors_damping_first_feedback_leaves_100x_less_vibration(headline):
-    """The acceptance target, met with DAMPING_FIRST once the sensors are precise enough (its residual with the
-    default sensors is their noise floor): one second after the end of the manoeuvre, on the 5-mode arm with EI
-    -20 % and the base half as stiff, |T| <= 10 N m, noise on, at least 100x less tip vibration than the optimal
-    torque alone."""
-    from armocp.closed_loop import DAMPING_FIRST
-
-    h = headline
-    ctrl = design_tracking_controller(h["design"], noise_std=PRECISION_SENSORS, **DAMPING_FIRST)
-    assert loop_analysis(ctrl, h["true"]).stable
-    ff = h["cmp"].rows[0]
-    run = simulate_closed_loop(h["true"], h["torque"], h["cmp"].runs[0].t[-1], controller=ctrl,
-                               reference=h["cmp"].reference, torque_bound=10.0, seed=0)
-    m = closed_loop_metrics(run, DURATION, ANGLE)
-    print(f"\nprecision sensors, DAMPING_FIRST: residual {m.residual_tip:.3e} m, peak torque {m.peak_torque:.4f} N m, "
-          f"final angle error {m.final_angle_error:.3e} rad; FF alone {ff.residual_tip:.3e} m: "
-          f"ratio {ff.residual_tip / m.residual_tip:.1f}")
-    assert m.peak_torque <= 10.0
-    assert ff.residual_tip / m.residual_tip >= 100.0
-
-
+# --------------------------------------------------------------------------- the acceptance cases
+# The loops designed on three modes and run on five-mode plants with model error (EI -20 % with the base half as
+# stiff: the default loop >= 5x below the torque alone, DAMPING_FIRST >= 50x and, with precision sensors, >= 100x;
+# the payload 50 % heavier with EI -20 %: the torque alone > 1e-2 rad short of the angle, the default loop on it, the
+# adaptive loop with precision sensors >= 100x; both: the loops stable on the plant and within |T| <= 10 N m, no
+# fixed loop at 100x with the default sensors) are the acceptance figures at their size:
+# benchmarks/closed_loop_acceptance.py checks each of those bars. The mechanism stays here on one mode (the loop on
+# the nonlinear model, the disturbance, the torque bound, the metrics, the comparison table) and in
+# tests/test_closed_loop_adaptive.py (the heavier, softer arm: the torque alone short of the angle, the adaptive loop
+# on it to 1e-4 rad and at 100x).
 # The adaptive loop's 100x on the converged damped plant (modes 1-11: a three-mode design with the plant's damping,
 # and a five-mode undamped design that fits it) is a study's figure: benchmarks/closed_loop_converged_plant.py
 # prints it and says whether the bar is met. The mechanism stays here and in tests/test_closed_loop_adaptive.py; the
 # five-mode fit on the eleven-mode plant also runs as the bundled problem closed_loop_adaptive
-# (tests/test_closed_loop_task.py).
-
-
-@pytest.mark.xdist_group("headline")
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="with the default sensors a fixed loop (no re-plan) on a three-mode design does "
-                                       "not meet the 100x target (docs/guide/closed_loop.md)")
-def test_feedback_leaves_100x_less_vibration_than_feedforward_alone(headline):
-    """The acceptance target with the default sensors for the fixed loops (designed on three modes, no re-plan): at
-    least 100x less tip vibration one second after the end of the manoeuvre, with the better of the two designs. (The
-    adaptive loop on five modes meets it: the bundled problem closed_loop_adaptive,
-    benchmarks/closed_loop_adaptive_problem.py; nor does a fixed loop on the payload case:
-    benchmarks/closed_loop_payload_acceptance.py)"""
-    assert max(headline["cmp"].improvement, headline["ratio"]) >= 100.0
+# (benchmarks/closed_loop_adaptive_problem.py).
