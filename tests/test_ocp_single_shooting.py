@@ -118,8 +118,8 @@ def test_the_worst_case_is_driven_to_its_target_whatever_the_weight():
     """robust_target: the worst model's residual is brought to the target, not traded against the objective at
     robust_weight. The same problem as above (at the weight alone: 2.61 um on both models) with a target of 1 um:
     both worst models verified at the target (within the iterations' settling), still equal; a target below what
-    the torque grid can reach (1 pm) is reported missed, the worst then at the target's weight (far below the 1 um
-    design's). Measured: 1.00002 and 0.99998 um; missed, 0.10 nm and 0.035 nm; the objective 8.2987, 8.2996 and
+    the torque grid can reach (1 pm) is reported missed, the worst then near the floor of the target's weight (far
+    below the 1 um design's). Measured: 1.00002 and 0.99998 um; missed, 0.10 nm and 0.035 nm; the objective 8.2987, 8.2996 and
     8.3002 (the weight alone traded 2.6 um for 1e-4 of it)."""
     method = SingleShooting(linear_modes=0)
     free = _worst_case((0.8, 1.2), weight=1e-3, method=method)

@@ -112,9 +112,9 @@ class RestToRest:
         By the worst case (``robust_measure="worst"``), the residual [m] the worst model is driven to: its
         equivalent residual amplitude sqrt(E_j / E_1um) 1e-6 l costs ``robust_weight`` per unit of E_j / E_1um
         below the target and :data:`ROBUST_TARGET_WEIGHT` more above it (an exact penalty: single shooting's
-        step raises the worst case's weight until the worst model is at the target, or at that weight reports
-        the target missed). Default 1e-7 m; None: ``robust_weight`` alone. Not used by the sum, by collocation
-        or by a range design.
+        step raises the worst case's weight until the worst model is at the target; a target out of reach even
+        at that weight is reported missed, the step then aiming 10 % above the worst that weight reaches).
+        Default 1e-7 m; None: ``robust_weight`` alone. Not used by the sum, by collocation or by a range design.
 
     Raises
     ------

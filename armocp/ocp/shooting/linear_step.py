@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -458,8 +459,9 @@ class _Step:
     worst: tuple[NDArray, ...] = ()
     worst_target: float = math.inf
     worst_cap: float = 1.0
-    #: the last worst-case step's weights on the models, where the next step's dual iterations start
-    _weights: dict[str, NDArray] = dataclasses.field(default_factory=dict, repr=False, compare=False)
+    #: the last worst-case step's weights on the models ("weights", where the next step's dual iterations start) and
+    #: the target it aimed at ("target": ``worst_target``, or above the floor where that is out of reach)
+    _memo: dict[str, Any] = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def solve(self, v: NDArray, r: NDArray, *, S: NDArray, rows: tuple[NDArray, NDArray, NDArray] | None = None,
               ls: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, str]:
@@ -489,10 +491,12 @@ class _Step:
             Cs = [W @ S[:nz] @ Z for W in self.worst]
             cs = [-(W @ (r[:nz] + S[:nz] @ d_p)) for W in self.worst]
             base = G @ d_p
+            info: dict[str, float] = {}
             y, lam, error = _minimax(A, b, Cs, cs, G=G @ Z, lower=lb - base, upper=ub - base,
-                                     target=self.worst_target, cap=self.worst_cap, start=self._weights.get("last"))
+                                     target=self.worst_target, cap=self.worst_cap, start=self._memo.get("weights"),
+                                     info=info)
             if not error:
-                self._weights["last"] = lam
+                self._memo.update(weights=lam, target=info.get("target", self.worst_target))
             return d_p + Z @ y, error
         y = np.linalg.lstsq(A, b, rcond=1e-14)[0]
         if G.shape[0] == 0:
@@ -530,9 +534,15 @@ class _Step:
         return [0.5 * float(np.sum((W @ r[:nz]) ** 2)) for W in self.worst]
 
     def worst_cost(self, r: NDArray, *, slack: float = 1.0) -> float:
-        """What the largest energy at the residual r costs in the step's objective (0 without a worst case), its
-        target raised by the factor ``slack``."""
-        return _worst_cost(max(self.energies(r), default=0.0), slack * self.worst_target, self.worst_cap)
+        """What the largest energy at the residual r costs in the objective of the last step (0 without a worst
+        case): above the target that step aimed at (:attr:`aimed_target`), raised by the factor ``slack``."""
+        return _worst_cost(max(self.energies(r), default=0.0), slack * self.aimed_target, self.worst_cap)
+
+    @property
+    def aimed_target(self) -> float:
+        """The target the last worst-case step aimed at: ``worst_target``, or above the floor where that was out of
+        reach (:func:`_minimax`)."""
+        return float(self._memo.get("target", self.worst_target))
 
 
 def _worst_cost(e: float, target: float, cap: float) -> float:
@@ -545,12 +555,15 @@ def _worst_cost(e: float, target: float, cap: float) -> float:
 MINIMAX_GAP, MINIMAX_ITER = 1e-10, 100
 #: with a target, the search of the weights' sum s (:func:`_minimax`) stops when the largest energy is within
 #: TARGET_TOL of the target in log e (the worst's amplitude within TARGET_TOL / 2), or after TARGET_ITER weights
-TARGET_TOL, TARGET_ITER = 1e-3, 12
+TARGET_TOL, TARGET_ITER = 1e-3, 16
+#: a target below the floor (the largest energy at the largest weight): the worst aimed at is this factor above the
+#: floor in amplitude (its square in energy)
+FLOOR_MARGIN = 1.1
 
 
 def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G: NDArray, lower: NDArray,
-             upper: NDArray, target: float = math.inf, cap: float = 1.0, start: NDArray | None = None
-             ) -> tuple[NDArray, NDArray, str]:
+             upper: NDArray, target: float = math.inf, cap: float = 1.0, start: NDArray | None = None,
+             info: dict[str, float] | None = None) -> tuple[NDArray, NDArray, str]:
     """y minimising 1/2 |A y - b|^2 + phi(max_j e_j(y)), e_j = 1/2 |C_j y - c_j|^2, subject to lower <= G y <= upper;
     the weights lambda of the models at the optimum and "" (or what failed). phi(e) = e, plus (cap - 1)(e - target)
     above ``target`` (:func:`_worst_cost`; with cap 1 or no target, the largest energy itself).
@@ -564,8 +577,11 @@ def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G:
     where the models with lambda_j > 0 (the worst case's active ones) have equal energies, the largest. Without a
     target s = 1. With one, s is the sum at which that largest energy is at the target (it falls as s grows): a
     secant search on log e against log s, bracketed, to :data:`TARGET_TOL`; s = 1 where the largest energy is below
-    the target there, s = cap where it is above it there. The iterations start from ``start`` (the weights of the
-    step before, the same models) or from equal weights. Everything is in whitened coordinates
+    the target there. Where it is above the target even at s = cap (the floor of the torque grid and the models),
+    the target is :data:`FLOOR_MARGIN` (in amplitude) above that floor instead: the least objective whose worst is
+    within that margin of the least worst, not the least worst at any effort (near its floor the worst falls
+    little while the effort grows). ``info["target"]``: the target aimed at. The iterations start from ``start``
+    (the weights of the step before, the same models) or from equal weights. Everything is in whitened coordinates
     w = Sigma V' (y - y0) (A = U Sigma V', y0 the least-squares optimum of A y = b), where the first term is
     1/2 |w|^2 plus a constant.
     """
@@ -631,15 +647,23 @@ def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G:
     if aimed and not error:
         # the sum s at which the largest energy is at the target: f(s) = log(max e / target) falls with s
         lo_s, hi_s = (1.0, math.nan), (cap, math.nan)          # (s, f) with f > 0 and f < 0 once known
+        floored = False
         for _ in range(TARGET_ITER):
             f = math.log(max(float(e.max()), 1e-300) / target)
+            if f > TARGET_TOL and s >= cap and not floored:    # out of reach: the floor's margin is the target,
+                floored = True                                 # the bracket anew
+                target = FLOOR_MARGIN**2 * float(e.max())
+                f = math.log(float(e.max()) / target)
+                lo_s, hi_s = (1.0, math.nan), (cap, f)
             if abs(f) <= TARGET_TOL or (f < 0 and s <= 1.0) or (f > 0 and s >= cap):
                 break
             if f > 0:
                 lo_s = (s, f)
             else:
                 hi_s = (s, f)
-            if math.isnan(lo_s[1]) or math.isnan(hi_s[1]):
+            if floored:                                        # near its floor e is flat in s: bisection in log s
+                guess = math.sqrt(lo_s[0] * hi_s[0])
+            elif math.isnan(lo_s[1]) or math.isnan(hi_s[1]):
                 guess = s * math.exp(f)                        # e ~ 1 / s where the weight trades it for effort
             else:                                              # secant in log s between the bracket's ends
                 (s0, f0), (s1, f1) = lo_s, hi_s
@@ -652,6 +676,8 @@ def _minimax(A: NDArray, b: NDArray, Cs: list[NDArray], cs: list[NDArray], *, G:
             w, e, lam, error = at_sum(lam * (s / lam.sum()))
             if error:
                 break
+    if info is not None:
+        info["target"] = target
     return y0 + T @ w, lam, error
 
 

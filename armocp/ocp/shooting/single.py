@@ -42,8 +42,9 @@ duality gap of 1e-10, where the active models' energies are equal. With ``robust
 largest energy costs :data:`~armocp.ocp.problem.ROBUST_TARGET_WEIGHT` more per unit of E_j / E_1um above the
 target's, an exact penalty: the dual then also searches the weights' sum (from 1 to 1 + ROBUST_TARGET_WEIGHT /
 ``robust_weight``) at which the largest predicted energy is at the target, so that the worst model is driven to
-the target rather than traded against J at ``robust_weight``, and the message says whether the best iterate's
-worst case met it (within :data:`TARGET_MET`). With ``linear_modes`` each robust model's
+the target rather than traded against J at ``robust_weight`` (a target out of reach even at that weight: the
+least J within :data:`~.linear_step.FLOOR_MARGIN` of the least worst case), and the message says whether the best
+iterate's worst case met it (within :data:`TARGET_MET`). With ``linear_modes`` each robust model's
 richer model joins the worst case (its shared modes as the measured residual plus the difference of the two
 linear predictions, its extra modes predicted), so the torque is robust on the arm, not only on the truncated
 models. Between neighbouring listed models (the nominal and the robust ones) further richer models join the
@@ -91,6 +92,7 @@ from ..problem import ROBUST_TARGET_WEIGHT, RestToRest, SingleShooting
 from ..result import OcpResult, Status, Verification
 from ..verification import richer_model, verify
 from .linear_step import (
+    FLOOR_MARGIN,
     VIBRATION_WEIGHT,
     _bound_rows,
     _by_name,
@@ -714,9 +716,10 @@ class _SingleShooting:
             if met:
                 text += f", at {worst:.3g} m within robust_target={self.target:g} m"
             else:
-                text += (f", at {worst:.3g} m: robust_target={self.target:g} m NOT met (the worst this torque grid "
-                         f"reaches for the target's weight {ROBUST_TARGET_WEIGHT:g}; give SingleShooting(intervals=...) "
-                         "more pieces, robust models closer together, or a larger robust_target)")
+                text += (f", at {worst:.3g} m: robust_target={self.target:g} m NOT met (out of reach of this torque "
+                         f"grid and these models even at the target's weight {ROBUST_TARGET_WEIGHT:g}: the least objective "
+                         f"within {FLOOR_MARGIN - 1:.0%} of the least worst case; give SingleShooting(intervals=...) more "
+                         "pieces, robust models closer together, or a larger robust_target)")
         if robust:
             res = [v.residual_tip_amplitude for v in robust]
             k = int(np.argmax(res))
