@@ -12,7 +12,7 @@ Residual: ``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``; "FF/this": the feedf
 its damping ladder (``--damping``).
 
 Run: ``python benchmarks/closed_loop_mpc.py [--seeds 0,1,2,3,4] [--rows ff,pd,lqg,adaptive,collocated,mpc]
-[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005] [--ideas all|none|NAME,...]`` (each plant run
+[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005] [--ideas all|none|NAME,...|NAME;...]`` (each plant run
 takes 15-40 s on a 2-core machine; the wall time of each row is printed). ``--ideas`` prints, on seed 0, each design
 idea's residual and its Kalman filter's error on the tip deflection's error (rms of estimate minus truth, the estimate
 mapped by the design model's tip row) beside the true tip error's rms, over 0-5 s, 5-6 s and 6-8 s.
@@ -40,14 +40,18 @@ ANGLE, DURATION, BOUND, TS, T_FINAL = math.radians(22.5), 5.0, 10.0, 0.005, 8.0
 #: hub angle's Bryson value 10 rad); the filter's model with 0.5 % modal damping
 PREVIOUS_MPC = dict(torque_bound=BOUND, state_noise=1e-6, disturbance_noise=1e-2, angle_error=10.0, tip_rate_error=0.05,
                     design_damping=0.005)
-#: the MPC of the table (problems/mpc.toml's): PREVIOUS_MPC without the disturbance state (after the end it only
-#: carried the encoder's noise into the torque), the filter's process noise 3e-6 per state and 0.15 N m on the torque,
-#: and the tip's Bryson value 2.5e-4 m until 6.1 s (1.1 s after the end: the vibration is damped), 1e-3 m after it (a
-#: gentler loop carries less of the sensors' noise onto the tip)
-MPC_OPTIONS = dict(PREVIOUS_MPC, disturbance_noise=0.0, state_noise=3e-6, torque_noise=0.15, tip_error=1e-3,
+#: the MPC before the fade: PREVIOUS_MPC without the disturbance state (after the end it only carried the encoder's
+#: noise into the torque), the filter's process noise 3e-6 per state and 0.15 N m on the torque, and the tip's Bryson
+#: value 2.5e-4 m until 6.1 s (1.1 s after the end: the vibration is damped), 1e-3 m after it (a gentler loop carries
+#: less of the sensors' noise onto the tip)
+UNFADED_MPC = dict(PREVIOUS_MPC, disturbance_noise=0.0, state_noise=3e-6, torque_noise=0.15, tip_error=1e-3,
                    moving_tip_error=2.5e-4, t_end=6.1)
-#: the filter and weights of MPC_OPTIONS with one set of weights throughout (the tip's 2.5e-4 m)
-ONE_WEIGHT = {k: v for k, v in MPC_OPTIONS.items() if k not in ("tip_error", "moving_tip_error", "t_end")}
+#: the MPC of the table (problems/mpc.toml's): UNFADED_MPC with the tip rate's Bryson value 0.02 m/s and the torque's
+#: 0.1 N m (a loop that damps more gently and turns less of the encoder's noise into torque), and the feedback faded
+#: to zero from 6.1 s over 0.3 s (once the vibration is damped, no noise is put on the arm); chosen on seeds 0 and 3
+MPC_OPTIONS = dict(UNFADED_MPC, tip_rate_error=0.02, torque_weight=0.1, fade_start=6.1, fade_duration=0.3)
+#: the filter and weights of UNFADED_MPC with one set of weights throughout (the tip's 2.5e-4 m)
+ONE_WEIGHT = {k: v for k, v in UNFADED_MPC.items() if k not in ("tip_error", "moving_tip_error", "t_end")}
 #: the design of the table before (design_mpc's defaults but a 2 % damped filter model), for the --ideas rows
 PREVIOUS_OPTIONS = dict(torque_bound=BOUND, design_damping=0.02)
 #: what each idea was measured as (--ideas): name -> (design_mpc's keywords, the loop's noise_std or None: noise off)
@@ -66,32 +70,49 @@ IDEAS = {
     "+ filter noise 3e-6": ({**PREVIOUS_MPC, "disturbance_noise": 0.0, "state_noise": 3e-6}, {}),
     "+ torque noise 0.15": (ONE_WEIGHT, {}),
     "+ tip 1e-3 m from 5 s": ({**ONE_WEIGHT, "tip_error": 1e-3, "moving_tip_error": 2.5e-4}, {}),
-    "this table's MPC": (MPC_OPTIONS, {}),
-    "+ tip 1e-3 m from 6 s": ({**MPC_OPTIONS, "t_end": 6.0}, {}),
-    "+ tip 2e-3 m from 6.1 s": ({**MPC_OPTIONS, "tip_error": 2e-3}, {}),
-    "+ filter noise 1e-5": ({**MPC_OPTIONS, "state_noise": 1e-5}, {}),
-    "+ offset-free d 1e-2": ({**MPC_OPTIONS, "disturbance_noise": 1e-2}, {}),
-    "+ tip-force d 1e-3 N": ({**MPC_OPTIONS, "disturbance": "tip_force", "disturbance_noise": 1e-3}, {}),
+    "unfaded MPC": (UNFADED_MPC, {}),
+    "+ tip 1e-3 m from 6 s": ({**UNFADED_MPC, "t_end": 6.0}, {}),
+    "+ tip 2e-3 m from 6.1 s": ({**UNFADED_MPC, "tip_error": 2e-3}, {}),
+    "+ filter noise 1e-5": ({**UNFADED_MPC, "state_noise": 1e-5}, {}),
+    "+ offset-free d 1e-2": ({**UNFADED_MPC, "disturbance_noise": 1e-2}, {}),
+    "+ tip-force d 1e-3 N": ({**UNFADED_MPC, "disturbance": "tip_force", "disturbance_noise": 1e-3}, {}),
     # a time-varying filter gain: from filter_switch on the Kalman recursion of other noise levels (design_mpc's
     # rest_* keywords), or a filter that relies less on the encoder
-    "+ rest 1e-6 from 5 s": ({**MPC_OPTIONS, "filter_switch": 5.0, "rest_state_noise": 1e-6}, {}),
-    "+ rest 1.5e-6 from 5.5 s": ({**MPC_OPTIONS, "filter_switch": 5.5, "rest_state_noise": 1.5e-6}, {}),
-    "+ rest 3e-7 from 6.1 s": ({**MPC_OPTIONS, "filter_switch": 6.1, "rest_state_noise": 3e-7}, {}),
-    "+ 1e-5 to 3e-6 at 5 s": ({**MPC_OPTIONS, "state_noise": 1e-5, "filter_switch": 5.0, "rest_state_noise": 3e-6},
+    "+ rest 1e-6 from 5 s": ({**UNFADED_MPC, "filter_switch": 5.0, "rest_state_noise": 1e-6}, {}),
+    "+ rest 1.5e-6 from 5.5 s": ({**UNFADED_MPC, "filter_switch": 5.5, "rest_state_noise": 1.5e-6}, {}),
+    "+ rest 3e-7 from 6.1 s": ({**UNFADED_MPC, "filter_switch": 6.1, "rest_state_noise": 3e-7}, {}),
+    "+ 1e-5 to 3e-6 at 5 s": ({**UNFADED_MPC, "state_noise": 1e-5, "filter_switch": 5.0, "rest_state_noise": 3e-6},
                               {}),
-    "+ encoder 1e-5 from 5 s": ({**MPC_OPTIONS, "filter_switch": 5.0, "rest_noise_std": {"hub_angle": 1e-5}}, {}),
-    "+ encoder 1e-5 in filter": ({**MPC_OPTIONS, "filter_switch": 0.0, "rest_noise_std": {"hub_angle": 1e-5}}, {}),
+    "+ encoder 1e-5 from 5 s": ({**UNFADED_MPC, "filter_switch": 5.0, "rest_noise_std": {"hub_angle": 1e-5}}, {}),
+    "+ encoder 1e-5 in filter": ({**UNFADED_MPC, "filter_switch": 0.0, "rest_noise_std": {"hub_angle": 1e-5}}, {}),
     # a scenario MPC: the plan's cost the mean over the design model and variants (EI factor, payload factor)
-    "+ scenarios EI/payload 2": ({**MPC_OPTIONS, "scenarios": ((0.8, 1.5), (1.2, 0.5))}, {}),
-    "+ scenarios EI/payload 4": ({**MPC_OPTIONS, "scenarios": ((0.8, 1.5), (1.2, 0.5), (0.8, 0.5), (1.2, 1.5))}, {}),
-    "+ scenarios half spread": ({**MPC_OPTIONS, "scenarios": ((0.9, 1.25), (1.1, 0.75))}, {}),
+    "+ scenarios EI/payload 2": ({**UNFADED_MPC, "scenarios": ((0.8, 1.5), (1.2, 0.5))}, {}),
+    "+ scenarios EI/payload 4": ({**UNFADED_MPC, "scenarios": ((0.8, 1.5), (1.2, 0.5), (0.8, 0.5), (1.2, 1.5))}, {}),
+    "+ scenarios half spread": ({**UNFADED_MPC, "scenarios": ((0.9, 1.25), (1.1, 0.75))}, {}),
     # a crude inner loop: FF + the collocated loop (its defaults) + this MPC, whose plan does not model the inner loop
     # (its filter sees the total torque); _InnerAndMpc
-    "+ collocated inner loop": ({**MPC_OPTIONS, "inner_collocated": True}, {}),
-    "this MPC, no noise": (MPC_OPTIONS, None),
-    "this MPC, gauge 1e-4": (MPC_OPTIONS, {"root_moment": 1e-4}),
-    "this MPC, encoder 1e-7": (MPC_OPTIONS, {"hub_angle": 1e-7}),
+    "+ collocated inner loop": ({**UNFADED_MPC, "inner_collocated": True}, {}),
+    "unfaded MPC, no noise": (UNFADED_MPC, None),
+    "unfaded MPC, gauge 1e-4": (UNFADED_MPC, {"root_moment": 1e-4}),
+    "unfaded MPC, encoder 1e-7": (UNFADED_MPC, {"hub_angle": 1e-7}),
     "one weight, no noise": (ONE_WEIGHT, None),
+    # where the unfaded MPC's residual comes from: the sensors' noise taken out of the measurements from a time on
+    # (_QuietAfter: the loop's own draws, subtracted)
+    "+ noise off from 6 s": ({**UNFADED_MPC, "quiet_after": 6.0}, {}),
+    "+ noise off from 5 s": ({**UNFADED_MPC, "quiet_after": 5.0}, {}),
+    # the loop's output after the window opens: the feedback faded to zero
+    "+ fade 6.1 s over 0.3 s": ({**UNFADED_MPC, "fade_start": 6.1, "fade_duration": 0.3}, {}),
+    "+ t_end 6.3 and fade 5.9 s": ({**UNFADED_MPC, "t_end": 6.3, "fade_start": 5.9, "fade_duration": 0.3}, {}),
+    # a gentler loop: the torque weighed more, the tip rate more
+    "+ torque weight 0.1": ({**UNFADED_MPC, "torque_weight": 0.1}, {}),
+    "+ tip rate 0.02 m/s": ({**UNFADED_MPC, "tip_rate_error": 0.02}, {}),
+    # a frequency-shaped cost: the tip weighed only in the design model's modes below a frequency
+    "+ tip band 130 rad/s": ({**UNFADED_MPC, "tip_band": 130.0}, {}),
+    "+ tip band 70 rad/s": ({**UNFADED_MPC, "tip_band": 70.0}, {}),
+    "this table's MPC": (MPC_OPTIONS, {}),
+    "+ no fade": ({k: v for k, v in MPC_OPTIONS.items() if not k.startswith("fade")}, {}),
+    "+ torque weight 0.09": ({**MPC_OPTIONS, "torque_weight": 0.09}, {}),
+    "this MPC, no noise": (MPC_OPTIONS, None),
 }
 
 
@@ -118,6 +139,42 @@ class _InnerAndMpc(SampledController):
     def applied(self, k, torque) -> None:
         self.mpc.applied(k, torque)
         self.inner.applied(k, torque)
+
+    def estimate(self):
+        return self.mpc.estimate()
+
+    def stats(self):
+        return self.mpc.stats()
+
+
+class _QuietAfter(SampledController):
+    """The MPC with the sensors' noise taken out of its measurements from ``after`` on (a measurement of where the
+    residual comes from, not a controller): the loop's noise draws, regenerated from its seed, are subtracted."""
+
+    configuration = "mpc"
+
+    def __init__(self, mpc: SampledController, after: float, seed: int) -> None:
+        self.mpc, self.after, self.seed = mpc, after, seed
+        self.model, self.sample_time = mpc.model, mpc.sample_time
+        self.sensors, self.noise_std = mpc.sensors, mpc.noise_std
+        self.estimate_names = mpc.estimate_names
+
+    def reset(self, t, feedforward, reference, torque_bound) -> None:
+        from armocp.closed_loop.loop import NOISE_ORDER
+
+        self._t = t
+        draws = np.random.default_rng(self.seed).standard_normal((t.size, len(NOISE_ORDER)))
+        sigma = dict(zip(self.sensors, self.noise_std))
+        self._noise = {s: sigma[s] * draws[:, NOISE_ORDER.index(s)] for s in self.sensors}
+        self.mpc.reset(t, feedforward, reference, torque_bound)
+
+    def command(self, k, measured) -> float:
+        if self._t[k] >= self.after:
+            measured = {s: v - self._noise[s][k] for s, v in measured.items()}
+        return self.mpc.command(k, measured)
+
+    def applied(self, k, torque) -> None:
+        self.mpc.applied(k, torque)
 
     def estimate(self):
         return self.mpc.estimate()
@@ -153,7 +210,8 @@ def main() -> None:
     rows = [r for r in args.rows.split(",") if r]
     solvers = [s for s in args.solvers.split(",") if s]
     damping = [float(z) for z in args.damping.split(",") if z]
-    ideas = list(IDEAS) if args.ideas == "all" else [i for i in args.ideas.split(",") if i and i != "none"]
+    sep = ";" if ";" in args.ideas else ","                   # names with a comma: separate them by ";"
+    ideas = list(IDEAS) if args.ideas == "all" else [i for i in args.ideas.split(sep) if i and i != "none"]
     unknown = [i for i in ideas if i not in IDEAS]
     if unknown:
         ap.error(f"--ideas names {unknown}; allowed: all, none or names from {list(IDEAS)}")
@@ -249,10 +307,12 @@ def main() -> None:
         import control
 
         loops = {"from t_end": design_mpc(design, **MPC_OPTIONS).controller_system(0),
-                 "before t_end": design_mpc(design, **ONE_WEIGHT).controller_system(0)}
+                 "before t_end": design_mpc(design, **{k: v for k, v in MPC_OPTIONS.items() if k not in (
+                     "tip_error", "moving_tip_error", "t_end", "fade_start", "fade_duration")}).controller_system(0)}
         print("\nThe MPC's loop after the manoeuvre's end with no bound active (controller_system), closed on the "
               "linearisation of the plant with modes 1-13 (base residualised): largest |z| and where it is, for the "
-              "rest weights (the loop from t_end on) and for the moving weights throughout (the loop before t_end)")
+              "rest weights (the loop from t_end on, until the fade has ended; after it the controller's output is 0 and the "
+              "plant runs open) and for the moving weights throughout (the loop before t_end)")
         print(f"{'damping':>8s} " + " ".join(f"{'max |z| ' + n:>20s} {'at [rad/s]':>10s} {'growth [1/s]':>12s}"
                                              for n in loops))
         for zeta in sorted({*damping, 1e-5, 3e-5, 1e-4, 3e-4}):
@@ -293,9 +353,12 @@ def main() -> None:
             kw, noise = IDEAS[name]
             kw = dict(_with_scenarios(kw, design))
             inner = kw.pop("inner_collocated", False)
+            quiet = kw.pop("quiet_after", None)
             c = design_mpc(design, **kw) if not noise else design_mpc(design, noise_std=noise, **kw)
             if inner:
                 c = _InnerAndMpc(c, cl.collocated_controller(design))
+            if quiet is not None:
+                c = _QuietAfter(c, quiet, seeds[0])
             run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=c, torque_bound=BOUND, seed=seeds[0],
                                           reference=reference, noise=noise is not None)
             m = cl.closed_loop_metrics(run, DURATION, ANGLE)

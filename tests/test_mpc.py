@@ -208,9 +208,9 @@ def test_the_fade_leaves_the_loop_as_it_is_before_and_the_feedforward_alone_afte
     # the same seed, the same plant: up to fade_start the two runs are one; after the fade has ended the torque is
     # the feedforward's (0 after the manoeuvre's end) exactly; at the first sample after fade_start the feedback is
     # the raised cosine's factor times the unfaded controller's (the same history up to it)
-    plain = simulate_closed_loop(soft1, ff, 3.0, controller=design_mpc(model1, torque_bound=50.0), seed=0)
-    start, span = 2.2, 0.3
-    faded = simulate_closed_loop(soft1, ff, 3.0, controller=design_mpc(model1, torque_bound=50.0, fade_start=start,
+    plain = simulate_closed_loop(soft1, ff, 2.4, controller=design_mpc(model1, torque_bound=50.0), seed=0)
+    start, span = 2.1, 0.2
+    faded = simulate_closed_loop(soft1, ff, 2.4, controller=design_mpc(model1, torque_bound=50.0, fade_start=start,
                                                                         fade_duration=span), seed=0)
     before = plain.t <= start
     assert np.abs(faded.torque[before] - plain.torque[before]).max() <= 1e-12
@@ -330,6 +330,7 @@ def test_the_task_runs_and_writes_its_files(tmp_path):
     ("sample_time = -1.0", "mpc.sample_time"),
     ("unknown_key = 1.0", "unknown_key"),
     ("t_end = -1.0", "mpc.t_end"),
+    ("fade_duration = 0.0", "mpc.fade_duration"),
 ])
 def test_bad_problem_keys_are_refused_naming_them(tmp_path, line, match):
     path = tmp_path / "bad.toml"

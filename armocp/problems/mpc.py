@@ -13,7 +13,8 @@ each move's hold; the horizon is their sum), ``tip_bound`` [m], ``hub_speed_boun
 ``torque_weight`` [N m], ``moving_tip_error`` [m], ``moving_angle_error`` [rad], ``torque_rate_weight``
 [N m/s], the filter's ``torque_noise`` [N m], ``state_noise``, ``disturbance_noise`` [N m], ``bias_noise``
 [N m], ``design_damping`` (the filter's model's modal damping), ``t_end`` [s] (where the moving weights give way to
-the rest weights; default the manoeuvre's end) and ``solver`` (a key of :data:`armocp.closed_loop.QP_SOLVERS`).
+the rest weights; default the manoeuvre's end), ``fade_start`` [s] and ``fade_duration`` [s] (the feedback faded
+to zero from that time over that span; default no fade) and ``solver`` (a key of :data:`armocp.closed_loop.QP_SOLVERS`).
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ _CONTROLLER_KEYS: dict[str, tuple[type, str, float, bool]] = {
     "moving_angle_error": (float, "rad", 0.0, True), "torque_rate_weight": (float, "N m/s", 0.0, True),
     "torque_noise": (float, "N m", 0.0, False), "state_noise": (float, "", 0.0, False),
     "disturbance_noise": (float, "N m", 0.0, False), "bias_noise": (float, "N m", 0.0, False),
-    "design_damping": (float, "", 0.0, False), "t_end": (float, "s", 0.0, False)}
+    "design_damping": (float, "", 0.0, False), "t_end": (float, "s", 0.0, False),
+    "fade_start": (float, "s", 0.0, False), "fade_duration": (float, "s", 0.0, True)}
 #: the keys of ``[mpc]`` and their types
 MPC_KEYS: dict[str, type] = {**_LOOP_KEYS, "blocks": list, "solver": str,
                              **{k: v[0] for k, v in _CONTROLLER_KEYS.items()}}
