@@ -4,6 +4,7 @@ that own them, degrees in _deg keys, finding bundled problems, sweeps validated 
 import dataclasses
 import math
 import pickle
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -155,6 +156,10 @@ BAD = [
      "is a collocation setting; a range design (robust.tip_mass_range) takes single shooting"),
     (R2R + "[robust]\nrigidity_range = [0.8, 1.2]\nmeasure = \"worst\"\n", "robust.measure",
      "not used by a range design (robust.rigidity_range)"),
+    (R2R + "[robust]\nrigidity_range = [0.8, 1.2]\ntarget = 1e-7\n", "robust.target",
+     "not used by a range design (robust.rigidity_range)"),
+    (R2R + "[robust]\nrigidity_factors = [0.9]\ntarget = 0.0\n", "robust.target=0.0", "is out of range; allowed: (0, inf) m"),
+    (R2R + "[robust]\nrigidity_factors = [0.9]\ntarget = nan\n", "robust.target=nan", "is not finite"),
     (R2R + "[ocp]\nconverged = true\n[robust]\nrigidity_range = [0.8, 1.2]\n", "ocp.converged",
      "true beside robust.rigidity_range"),
     (R2R + "[ocp]\nzero_end_torque = false\n[robust]\nrigidity_range = [0.8, 1.2]\n", "ocp.zero_end_torque",
@@ -365,7 +370,7 @@ def test_the_ocp_options_are_the_solvers_own_objects():
     from armocp.ocp import SingleShooting, SolverOptions
     p = load_problem(ROOT / "problems" / "rest_to_rest.toml")
     assert p.options["method"] == SingleShooting()              # method = "auto" on five modes
-    assert load_problem(ROOT / "problems" / "robust_rest_to_rest.toml").options["method"] == SingleShooting(40)
+    assert load_problem(ROOT / "problems" / "payload_robust.toml").options["method"] == SingleShooting(120)
     assert p.options["solver"] == SolverOptions(max_time=120.0)
 
 
@@ -468,3 +473,27 @@ def test_robust_ranges_are_the_librarys_keys_and_the_bar_defaults_to_the_residua
     assert given.options["robust"]["range_tolerance"] == 1e-7 and len(given.options["robust"]["variants"]) == 1
     # single shooting, the method a range design takes, whatever "auto" would choose for the listed models
     assert given.options["method"] == SingleShooting() and p.options["method"] == SingleShooting()
+
+
+@pytest.mark.parametrize("extra, expected", [("", None), ("target = 2e-7\n", 2e-7)])
+def test_the_robust_target_of_a_file_reaches_the_problem_the_task_solves(tmp_path, monkeypatch, extra, expected):
+    """[robust] target (metres) becomes RestToRest.robust_target; left out, RestToRest's own default."""
+    import armocp.ocp
+    from armocp.ocp import RestToRest
+    from armocp.tasks import run
+
+    built = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(*args, **kwargs):
+        built.append(RestToRest(*args, **kwargs))
+        raise Stop
+
+    monkeypatch.setattr(armocp.ocp, "RestToRest", capture)
+    p = parse_problem(tomllib.loads(R2R + "[model]\nmodes = [1]\n[robust]\nrigidity_factors = [0.9]\n" + extra))
+    with pytest.raises(Stop):
+        run(p, tmp_path / "o")
+    default = RestToRest.__dataclass_fields__["robust_target"].default
+    assert built[0].robust_target == (default if expected is None else expected)

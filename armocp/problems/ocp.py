@@ -128,7 +128,7 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
     opts["compare"] = tuple(dict.fromkeys(compare))
     keys = {"angle": angle_key, "duration": "ocp.duration", "torque_bound": "ocp.torque_bound",
             "rate_bound": "ocp.rate_bound", "objective": "ocp.objective", "robust_measure": "robust.measure",
-            "robust_weight": "robust.weight", "constraints": "constraints",
+            "robust_weight": "robust.weight", "robust_target": "robust.target", "constraints": "constraints",
             "robust_ranges": f"robust.{ranged[0]}" if ranged else "robust", "range_tolerance": "robust.range_tolerance",
             "initial_state": "ocp.start" if opts["start"] else "ocp.initial_state",
             "initial_torque": "ocp.start" if opts["start"] else "ocp.initial_torque", "final_state": "ocp.final_state"}
@@ -157,11 +157,14 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                                             check(_validate.integer, "robust.range_points", r["range_points"], low=2,
                                                   high=1001)),
                               measure=r.get("measure", "worst"), weight=r.get("weight", 1.0))
+        if "target" in r:
+            opts["robust"]["target"] = check(_validate.positive, "robust.target", r["target"], unit="m")
     rb = opts.get("robust", {})
     check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
                                    rate_bound=opts["rate_bound"], zero_end_torque=opts["zero_end_torque"],
                                    objective=opts["objective"], robust_measure=rb.get("measure", "worst"),
                                    robust_weight=rb.get("weight", 1.0), constraints=bounds,
+                                   **({"robust_target": rb["target"]} if "target" in rb else {}),
                                    robust_ranges=rb.get("ranges", {}), range_tolerance=rb.get("range_tolerance", 1e-6),
                                    **boundary), keys, "ocp")
     return opts
@@ -235,7 +238,7 @@ def _range_method(data: dict[str, Any], o: dict[str, Any], kind: str, collocatio
     if collocation_keys:
         raise check.fail(f"ocp.{collocation_keys[0]}", f"is a collocation setting; a range design ({key}) takes single "
                                                       "shooting: leave it out")
-    for k in ("measure", "weight"):
+    for k in ("measure", "weight", "target"):
         if k in data["robust"]:
             raise check.fail(f"robust.{k}", f"not used by a range design ({key}): it designs on the range's points "
                                             "together, and verifies the listed models beside it; leave it out")

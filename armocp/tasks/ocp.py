@@ -67,7 +67,8 @@ def run_rest_to_rest(problem: Problem, out: Path, *, progress: bool = False) -> 
                     zero_end_torque=o["zero_end_torque"], objective=o["objective"], robust_models=robust_models,
                     robust_measure=robust.get("measure", "worst"), robust_weight=robust.get("weight", 1.0),
                     constraints=o.get("constraints", {}), robust_ranges=robust.get("ranges", {}),
-                    range_tolerance=robust.get("range_tolerance", 1e-6), **o.get("boundary", {}))
+                    range_tolerance=robust.get("range_tolerance", 1e-6),
+                    **({"robust_target": robust["target"]} if "target" in robust else {}), **o.get("boundary", {}))
     if o["converged"]:        # the design model is the ladder's last: the baselines are replayed after the solve
         res = solve_converged(pr, o["method"], residual_tol=o["residual_tol"], max_modes=o["max_modes"],
                               step=max(1, o["richer_modes"]), options=o["solver"], coast=o["coast"])
