@@ -221,6 +221,23 @@ def test_the_fade_leaves_the_loop_as_it_is_before_and_the_feedforward_alone_afte
     assert faded.torque[k] == pytest.approx(factor * plain.torque[k], rel=1e-9)
 
 
+def test_during_the_fade_the_torque_rate_stays_within_the_bound_plus_the_fades_own_rate(model1, soft1, ff):
+    # the plan's moves stay one sequence under the rate bound and the fade scales it: the applied rate is at most
+    # R + |dT| pi / (2 fade_duration) (the docstring's allowance; fading the moves twice once reached 93.6 N m/s here)
+    R, start, span = 40.0, DURATION + 0.05, 0.3
+    run = simulate_closed_loop(soft1, ff, DURATION + 0.5, seed=0, controller=design_mpc(
+        model1, torque_bound=50.0, torque_rate_bound=R, torque_rate_weight=5.0, fade_start=start, fade_duration=span))
+    t, h = run.t, run.t[1] - run.t[0]
+    dT = run.torque - np.asarray(ff(t), dtype=float)
+    rate = np.abs(np.diff(run.torque)) / h
+    fading = (t[1:] > start) & (t[1:] <= start + span + h)
+    assert rate[~fading].max() <= R * (1 + 1e-9)
+    assert rate[fading].max() > R                       # the fade's own rate is there: the check can fail
+    allowance = R + np.abs(dT[(t >= start - h) & (t <= start + span)]).max() * math.pi / (2 * span)
+    assert rate[fading].max() <= allowance
+    assert run.stats["controller"]["failures"] == 0
+
+
 def test_the_tip_band_projects_the_cost_onto_the_low_modes(model1):
     from armocp.closed_loop.controller import design_linear_model
     from armocp.closed_loop.mpc import _modal_projector

@@ -384,7 +384,9 @@ class PredictiveController(SampledController):
         self._x_opt = np.zeros(self._nv)
         self._lam_x = np.zeros(self._nv)
         self._lam_a = np.zeros(self._nc)
-        self._du_prev = 0.0
+        self._du_prev = 0.0             # the previous move as the plan made it (before the fade), saturated
+        self._du_plan = 0.0             # this sample's planned move before the fade
+        self._factor = 1.0              # this sample's fade factor
         self._times: list[float] = []
         self._cpu: list[float] = []
         self._iters: list[int] = []
@@ -498,7 +500,8 @@ class PredictiveController(SampledController):
             self._plan = np.append(self._plan[1:], self._plan[-1])
             Tb = self._torque_bound                        # the fallback holds the torque bound too
             du = min(max(du, -Tb - float(self._uff[k])), Tb - float(self._uff[k]))
-        du *= self._fade(float(self._t[k]))
+        self._du_plan, self._factor = du, self._fade(float(self._t[k]))
+        du *= self._factor
         self._times.append(time.perf_counter() - start)
         self._cpu.append(time.process_time() - cpu)
         return float(self._uff[k]) + du
@@ -521,7 +524,10 @@ class PredictiveController(SampledController):
             The applied torque [N m].
         """
         du = float(torque) - float(self._uff[k])
-        self._du_prev = du
+        # the next plan's rate row and rate cost start from this move as the plan made it (the applied one, saturation
+        # included, before the fade), so that the plan stays one sequence whose steps the rate bound holds and the fade
+        # scales it: faded twice, the rate row would chase its own faded moves (factors multiplying sample by sample)
+        self._du_prev = du / self._factor if self._factor > 0.0 else self._du_plan
         Ba = np.concatenate([self.B_d, [0.0, 0.0]])
         self._zbar = self._Aa @ self._zhat + Ba * du
 
