@@ -704,8 +704,10 @@ def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: 
     (``close``: every output's residual rms over its noise at most :data:`MISFIT`) the two models, and so their
     Jacobians, differ by less than the noise, and that step is the answer (measured on bench_identify's ei1.2
     case, steps of 1-1.5 std: a second step moved the estimates by 0.001-0.003 std). Otherwise a second such step
-    from there measures how far the two Jacobians differ (it is the first one's error, to first order); where it
-    moves no parameter by more than :data:`CHORD` of the first step (or of the noise's standard deviation ``std``)
+    from there (held in the parameters' ranges) measures how far the two Jacobians differ (it is the first one's
+    error, to first order); where it
+    moves no parameter by more than :data:`CHORD` of the first step (or of the noise's standard deviation ``std``;
+    a parameter held at its bound and pushed past it again aside)
     the two steps are the answer, else the step is taken again from ``values`` on the richer model's own
     sensitivities."""
     rich = ArmModel(model.params, modes, model.formulation, basis=model.requested_basis)
@@ -724,9 +726,15 @@ def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: 
     first = np.linalg.solve(A, -(J.T @ r)) * scale
     if close:
         return first
-    second = np.linalg.solve(A, -(J.T @ residuals(values + first))) * scale
-    if np.all(np.abs(second) <= CHORD * np.maximum(np.abs(first), std)):
-        return first + second
+    # the second step from the first one's end, held in the parameters' ranges (a tip mass fitted near 0 steps past it)
+    lo, hi = np.array([_BOUNDS[n][0] for n in names]), np.array([_BOUNDS[n][1] for n in names])
+    mid = np.clip(values + first, lo, hi)
+    second = np.linalg.solve(A, -(J.T @ residuals(mid))) * scale
+    # a parameter held at its bound whose second step pushes past it again stays there (the caller clips): not a
+    # measure of the Jacobians' difference
+    held = ((mid <= lo) & (second < 0)) | ((mid >= hi) & (second > 0))
+    if np.all(held | (np.abs(second) <= CHORD * np.maximum(np.abs(first), std))):
+        return mid - values + second
     fit = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
     _, Sr = fit.evaluate(values, scale)
     J = -(Sr / sigma[:, None, None]).reshape(-1, len(names))
