@@ -132,8 +132,18 @@ def test_the_worst_case_is_driven_to_its_target_whatever_the_weight():
     assert aimed.verification.residual_tip_amplitude < 1e-8
     floor = _worst_case((0.8, 1.2), weight=1e-3, method=method, target=1e-12)
     assert floor.success and not floor.stats["robust_target_met"], floor.message
-    assert "robust_target=1e-12 m NOT met" in floor.message
+    assert "robust_target=1e-12 m NOT met (out of reach" in floor.message
     assert 1e-12 < max(v.residual_tip_amplitude for v in floor.robust) < 0.5 * lo
+    assert free.stats["robust_target"] is None and free.stats["robust_target_met"] is None     # no target: no verdict
+
+
+def test_a_target_the_iterations_stopped_short_of_is_not_called_out_of_reach():
+    """The same reachable 1 um target after one Newton iteration (measured: 2.06 um, iteration_limit): missed, but
+    because the iterations stopped, which the message says (not the torque grid's floor)."""
+    short = _worst_case((0.8, 1.2), weight=1e-3, method=SingleShooting(linear_modes=0, max_iter=1), target=1e-6)
+    assert short.status == "iteration_limit" and short.stats["robust_target_met"] is False, short.message
+    assert "robust_target=1e-06 m NOT met (the iterations stopped before" in short.message
+    assert "out of reach" not in short.message
 
 
 @pytest.mark.parametrize("bad", [-1e-7, 0.0, math.nan, "1e-7"])

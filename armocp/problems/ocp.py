@@ -159,6 +159,10 @@ def _ocp(data: dict[str, Any], task: str, model: ArmModel, check: Any) -> dict[s
                               measure=r.get("measure", "worst"), weight=r.get("weight", 1.0))
         if "target" in r:
             opts["robust"]["target"] = check(_validate.positive, "robust.target", r["target"], unit="m")
+            if opts["robust"]["measure"] != "worst" or not isinstance(opts["method"], SingleShooting):
+                raise check.fail("robust.target", "is single shooting's by the worst case (measure = 'worst', method "
+                                                  "'auto' or 'shooting'); collocation and the sum weigh by weight alone: "
+                                                  "leave it out")
     rb = opts.get("robust", {})
     check.build(lambda: RestToRest(model, opts["angle"], opts["duration"], torque_bound=opts["torque_bound"],
                                    rate_bound=opts["rate_bound"], zero_end_torque=opts["zero_end_torque"],

@@ -92,7 +92,6 @@ from ..problem import ROBUST_TARGET_WEIGHT, RestToRest, SingleShooting
 from ..result import OcpResult, Status, Verification
 from ..verification import richer_model, verify
 from .linear_step import (
-    FLOOR_MARGIN,
     VIBRATION_WEIGHT,
     _bound_rows,
     _by_name,
@@ -692,9 +691,10 @@ class _SingleShooting:
                                    f"{abs(obj[-2] - obj[-1]) / obj[-1]:.1e} of itself in the last one)")
         return None
 
-    def _worst_text(self, robust: tuple[Verification, ...]) -> str:
+    def _worst_text(self, robust: tuple[Verification, ...], *, settled: bool = True) -> str:
         """What the message says of the worst case: the robust models at the largest energy (with their richer
-        models, each model's larger one), the verified worst."""
+        models, each model's larger one), the verified worst; a target missed although the iterations ``settled``
+        is out of reach of the torque grid and the models, else the iterations stopped short of it."""
         e = np.array(self.step.energies(self.best_r))
         n_rob = len(self.models) - 1
         per_model = e[:2 * n_rob].reshape(-1, 2).max(axis=1) if self.worst_ext else e[:n_rob]
@@ -715,11 +715,14 @@ class _SingleShooting:
             worst, met = self._target_met()
             if met:
                 text += f", at {worst:.3g} m within robust_target={self.target:g} m"
+            elif not settled:
+                text += (f", at {worst:.3g} m: robust_target={self.target:g} m NOT met (the iterations stopped "
+                         "before the worst case reached it)")
             else:
                 text += (f", at {worst:.3g} m: robust_target={self.target:g} m NOT met (out of reach of this torque "
-                         f"grid and these models even at the target's weight {ROBUST_TARGET_WEIGHT:g}: the least objective "
-                         f"within {FLOOR_MARGIN - 1:.0%} of the least worst case; give SingleShooting(intervals=...) more "
-                         "pieces, robust models closer together, or a larger robust_target)")
+                         f"grid and these models at the target's weight {ROBUST_TARGET_WEIGHT:g}: the iterations settled "
+                         "above it; give SingleShooting(intervals=...) more pieces, robust models closer together, or a "
+                         "larger robust_target)")
         if robust:
             res = [v.residual_tip_amplitude for v in robust]
             k = int(np.argmax(res))
@@ -863,7 +866,7 @@ class _SingleShooting:
             robust = tuple(verify(dataclasses.replace(problem, model=m, robust_models=()), torque, coast=coast)
                            for m in problem.robust_models)
         if self.worst:
-            message += self._worst_text(robust)
+            message += self._worst_text(robust, settled=status == "solved")
         it = self.iterations
         stats = {"method": f"single shooting ({P} torque pieces, {it} Newton iterations)", "iterations": it,
                  "construction_time": self.t_build, "solve_time": t_solve, "verification_time": time.perf_counter() - t2,
@@ -875,7 +878,8 @@ class _SingleShooting:
             stats["shooting_constraint_excess"] = self.violations
         if self.worst:
             worst, met = self._target_met()
-            stats.update(worst_case_residual=worst, robust_target=self.target, robust_target_met=met)
+            stats.update(worst_case_residual=worst, robust_target=self.target,
+                         robust_target_met=met if self.target is not None else None)
         knots = self.knots
         x_knots = (np.array([np.interp(knots, ver.trajectory.t, row) for row in ver.trajectory.x]) if ver is not None
                    else np.full((model.n_states, knots.size), np.nan))
