@@ -268,3 +268,30 @@ def test_a_misspelt_key_of_a_closed_loop_sub_table_gets_the_closest_key(table, m
     with pytest.raises(ProblemError) as info:
         parse_problem(doc(**table), source="cl.toml")
     assert message in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["default", "damping_first"])
+def test_the_files_weights_are_the_controllers_design_weights(tmp_path, monkeypatch, name):
+    """[closed_loop] weights = "damping_first" designs the tracking controller with DAMPING_FIRST's weights, the
+    default with design_tracking_controller's own; the controller so designed is stable on its model."""
+    import armocp.closed_loop
+    from armocp.closed_loop import DAMPING_FIRST, design_tracking_controller, loop_analysis
+    from armocp.tasks import run
+
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(model, **kwargs):
+        seen.append((model, kwargs))
+        raise Stop
+
+    monkeypatch.setattr(armocp.closed_loop, "design_tracking_controller", capture)
+    with pytest.raises(Stop):
+        run(parse_problem(doc(weights=name)), tmp_path / "o")
+    model, kwargs = seen[0]
+    weights = {k: v for k, v in kwargs.items() if k not in ("sample_time", "sensors", "noise_std")}
+    assert weights == (dict(DAMPING_FIRST) if name == "damping_first" else {})
+    monkeypatch.undo()
+    assert loop_analysis(design_tracking_controller(model, **kwargs), model).stable
