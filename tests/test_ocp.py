@@ -150,17 +150,26 @@ def test_a_local_infeasibility_is_not_called_impossible(paper):
     assert "not shown impossible" in r.message
 
 
-def test_refinement_goes_on_past_a_mesh_that_ipopt_finds_locally_infeasible(paper):
+def test_refinement_goes_on_past_a_mesh_that_ipopt_finds_locally_infeasible(paper, monkeypatch):
     """0.4 rad in 2 s under |T| <= 20 N m: IPOPT declares 40 x Radau-5 infeasible, the linearised arm can do it, and
     the refinement goes on to 80 intervals instead of stopping. The base stays rigid in the NLP and 80 intervals are
     the largest mesh: the test is about the step past the infeasible mesh, not the base switch or the meshes after
     (on the default base="auto" the 80-interval NLP then varies between runs: solved in one, IPOPT's iteration
     limit in another, docs/guide/ocp.md). Whatever it ends in is not "infeasible", and a success holds the bound and the
-    tolerance."""
-    first = solve_rest_to_rest(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0)
-    assert first.status == "not_converged" and first.stats["local_infeasibility"]
+    tolerance. The meshes' own results are read where the refinement gets them (one solve of each mesh)."""
+    import armocp.ocp.drivers as drivers
+    seen = []
+
+    def spy(*args, **kwargs):
+        seen.append(drivers_solve(*args, **kwargs))
+        return seen[-1]
+
+    drivers_solve = drivers.solve_rest_to_rest
+    monkeypatch.setattr(drivers, "solve_rest_to_rest", spy)
     r = solve_refined(RestToRest(paper, 0.4, 2.0, torque_bound=20.0), Collocation(40, 5), richer_modes=0,
                       base="rigid", max_intervals=80)
+    first = seen[0]
+    assert first.status == "not_converged" and first.stats["local_infeasibility"]
     assert r.status != "infeasible"
     assert r.stats["refinement"][0][0] == 40 and r.stats["refinement"][-1][0] > 40
     if r.success:
