@@ -7,7 +7,11 @@ by ``solve_rest_to_rest``), sampled every 5 ms and held, then 5 s of coast (zero
 (:func:`armocp.closed_loop.simulate_closed_loop`, CVODES 1e-8), and the recording is its hub angle and root moment
 at the samples plus Gaussian noise of the closed loop's sensors (:data:`armocp.closed_loop.SENSORS`: encoder
 1e-6 rad, strain gauge 1e-3 N m), one noise draw per seed. Each fit starts from the nominal arm (EI x 1, no
-payload, no damping) and fits EI, the tip mass and the damping ratio (the anisotropic base: K_X and K_Y too).
+payload, no damping) on the plant's base stiffnesses (known, as measured on a rig) and fits EI, the tip mass and
+the damping ratio. The anisotropic base (K_Y = 0.3 K_X): ``aniso`` so, its base known; ``aniso_recorded`` fits
+K_X and K_Y too (from the nominal isotropic base), the recording holding the base displacement ``base_X``,
+``base_Y`` (a sensor of ``BASE_NOISE``, 1 nm); ``aniso_unrecorded`` fits them from the hub angle and root moment
+alone (not run by default: what a fit that cannot determine them reports).
 Per case: the worst error over the seeds of EI (bar 1 %), of the payload (bar 1 % of the payload, or of the arm
 mass where there is none), of the damping ratio (bar 10 %), how many seeds' 95 % intervals hold the truth (bar
 >= 18 of 20, every fitted parameter; the intervals hold the noise and the fit's measured truncation term, modes
@@ -41,17 +45,26 @@ ANGLE, DURATION, COAST, TS = math.radians(22.5), 5.0, 5.0, 0.005
 NOMINAL = armocp.ArmParameters.paper()
 ARM_MASS = NOMINAL.arm_mass
 PLANT_MODES = tuple(range(1, 12))
-#: case -> (EI factor, tip mass [kg], damping ratio, S2 / S1): the base case is EI x 1, half an arm mass, 0.5 %
+#: the base displacement sensor of the recorded-base rows (``base_X``, ``base_Y`` columns): noise standard deviation [m]
+BASE_NOISE = 1e-9
+#: case -> (EI factor, tip mass [kg], damping ratio, S2 / S1, base): the base case is EI x 1, half an arm mass, 0.5 %;
+#: base "known": the fit model has the plant's base stiffnesses (as measured on the rig) and fits EI, the payload and
+#: the damping; "recorded": K_X and K_Y fitted too (from the nominal isotropic base), the recording holding base_X and
+#: base_Y (noise ``BASE_NOISE``); "unrecorded": K_X and K_Y fitted from the hub angle and root moment alone
 CASES = {
-    "ei0.8": (0.8, 0.5 * ARM_MASS, 0.005, 1.0),
-    "ei1.2": (1.2, 0.5 * ARM_MASS, 0.005, 1.0),
-    "payload0": (1.0, 0.0, 0.005, 1.0),
-    "payload1": (1.0, ARM_MASS, 0.005, 1.0),
-    "payload2": (1.0, 2 * ARM_MASS, 0.005, 1.0),
-    "damping0.1": (1.0, 0.5 * ARM_MASS, 0.001, 1.0),
-    "damping2": (1.0, 0.5 * ARM_MASS, 0.02, 1.0),
-    "aniso": (1.0, 0.5 * ARM_MASS, 0.005, 0.3),
+    "ei0.8": (0.8, 0.5 * ARM_MASS, 0.005, 1.0, "known"),
+    "ei1.2": (1.2, 0.5 * ARM_MASS, 0.005, 1.0, "known"),
+    "payload0": (1.0, 0.0, 0.005, 1.0, "known"),
+    "payload1": (1.0, ARM_MASS, 0.005, 1.0, "known"),
+    "payload2": (1.0, 2 * ARM_MASS, 0.005, 1.0, "known"),
+    "damping0.1": (1.0, 0.5 * ARM_MASS, 0.001, 1.0, "known"),
+    "damping2": (1.0, 0.5 * ARM_MASS, 0.02, 1.0, "known"),
+    "aniso": (1.0, 0.5 * ARM_MASS, 0.005, 0.3, "known"),
+    "aniso_recorded": (1.0, 0.5 * ARM_MASS, 0.005, 0.3, "recorded"),
+    "aniso_unrecorded": (1.0, 0.5 * ARM_MASS, 0.005, 0.3, "unrecorded"),
 }
+#: the cases run by default (``aniso_unrecorded`` shows what a fit that cannot determine K_X, K_Y reports)
+DEFAULT_CASES = tuple(c for c in CASES if c != "aniso_unrecorded")
 
 
 def seeds_of(text: str) -> list[int]:
@@ -60,6 +73,16 @@ def seeds_of(text: str) -> list[int]:
         a, _, b = part.partition("-")
         out += list(range(int(a), int(b or a) + 1))
     return out
+
+
+def case_parameters(case: str) -> tuple[armocp.ArmParameters, armocp.ArmParameters]:
+    """The plant's parameters of ``case`` and those the fit starts from: the nominal arm (EI x 1, no payload, no
+    damping) on the plant's base (base "known") or on the nominal isotropic base (K_X, K_Y fitted). Both bases are
+    physical: K_X nominal and K_Y = (S2 / S1) K_X whatever the EI factor (:meth:`ArmParameters.with_rigidity_error`)."""
+    ei, m_t, zeta, ratio, base = CASES[case]
+    base_p = NOMINAL.replace(S2=NOMINAL.S2 * ratio)
+    truth = base_p.with_rigidity_error(ei).replace(tip_mass=m_t, damping_ratio=zeta)
+    return truth, base_p if base == "known" else NOMINAL
 
 
 def redesign_residuals(fit, plant: armocp.ArmModel, design_modes: int) -> tuple[float, float]:
@@ -77,7 +100,8 @@ def redesign_residuals(fit, plant: armocp.ArmModel, design_modes: int) -> tuple[
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated, from " + ", ".join(CASES))
+    ap.add_argument("--cases", default=",".join(DEFAULT_CASES),
+                    help="comma-separated, from " + ", ".join(CASES) + " (default: all but aniso_unrecorded)")
     ap.add_argument("--seeds", default="0-19", help="noise seeds, e.g. 0-19 or 0,3,5")
     ap.add_argument("--modes", type=int, default=5, help="the fit model's modes 1..N (default 5)")
     ap.add_argument("--noise", choices=["given", "estimated"], default="given",
@@ -92,30 +116,37 @@ def main() -> None:
           f"modes 1-{args.modes}, noise {args.noise}, seeds {args.seeds}")
     design = armocp.ArmModel(NOMINAL, (1, 2, 3))
     feedforward = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
-    header = (f"{'case':11s} {'EI err':>9s} {'m_t err':>9s} {'zeta err':>9s} {'covered':>8s} {'EI/m_t/zeta in':>14s} "
+    header = (f"{'case':16s} {'EI err':>9s} {'m_t err':>9s} {'zeta err':>9s} {'covered':>8s} {'EI/m_t/zeta in':>14s} "
               f"{'wall s':>6s} {'max':>6s} {'cpu s':>6s} {'max':>6s} {'iters':>5s} {'redesign':>10s}  "
               "bars: 1 %, 1 %, 10 %, >= 18/20, 30 s, 1 um (times: median and largest over the seeds)")
     rows = []
     for case in args.cases.split(","):
-        ei, m_t, zeta, ratio = CASES[case]
-        truth_p = NOMINAL.with_rigidity_error(ei).replace(tip_mass=m_t, damping_ratio=zeta, S2=NOMINAL.S2 * ratio)
+        if case not in CASES:
+            raise SystemExit(f"--cases has {case!r}; allowed: {', '.join(CASES)}")
+        ei, m_t, zeta, ratio, base = CASES[case]
+        truth_p, start_p = case_parameters(case)
         plant = armocp.ArmModel(truth_p, PLANT_MODES)
         c0 = time.process_time()
         run = simulate_closed_loop(plant, feedforward, DURATION + COAST, sample_time=TS, noise=False)
         sim_cpu = time.process_time() - c0
         names = ["rigidity", "tip_mass", "damping_ratio"] + (["base_stiffness_x", "base_stiffness_y"]
-                                                             if ratio != 1.0 else [])
+                                                             if base != "known" else [])
+        sensors = {k: SENSORS[k][1] for k in SENSORS}
+        measured = {k: run.measurements[k] for k in SENSORS}
+        if base == "recorded":       # the base displacement [m] at the samples: l X, l Y of the plant's state
+            sensors.update(base_X=BASE_NOISE, base_Y=BASE_NOISE)
+            measured.update({f"base_{c}": truth_p.length * run.x[run.state_names.index(c)] for c in "XY"})
         truth = {"rigidity": ei, "tip_mass": m_t, "damping_ratio": zeta, "base_stiffness_x": truth_p.K_X,
                  "base_stiffness_y": truth_p.K_Y}
-        fit_model = armocp.ArmModel(NOMINAL, fit_modes)
+        fit_model = armocp.ArmModel(start_p, fit_modes)
         errs = {n: [] for n in names}
-        covered, walls, cpus, iters, first = 0, [], [], [], None
+        covered, walls, cpus, iters, first, statuses = 0, [], [], [], None, {}
         inside = {n: 0 for n in names}
         inside_noise = {n: 0 for n in names}
         for seed in seeds:
             rng = np.random.default_rng(seed)
-            y = {k: run.measurements[k] + SENSORS[k][1] * rng.standard_normal(run.t.size) for k in SENSORS}
-            noise = {k: SENSORS[k][1] for k in SENSORS} if args.noise == "given" else None
+            y = {k: measured[k] + sensors[k] * rng.standard_normal(run.t.size) for k in measured}
+            noise = dict(sensors) if args.noise == "given" else None
             rec = Recording.from_arrays(run.t, run.torque, y, noise=noise, source=f"{case} seed {seed}")
             fit = identify(fit_model, rec, tuple(names))
             first = first or fit
@@ -134,11 +165,14 @@ def main() -> None:
             walls.append(fit.wall_time)
             cpus.append(fit.cpu_time)
             iters.append(fit.iterations)
+            statuses[fit.status] = statuses.get(fit.status, 0) + 1
             print(f"#   {case} seed {seed}: {fit.status}, " + ", ".join(
                 f"{n} {fit.value(n):.7g} (truth {truth[n]:.7g}, +- {1.96 * s:.2g}: noise {1.96 * sn:.2g}, "
                 f"truncation {d:+.2g})" for n, s, sn, d in zip(names, fit.std, fit.std_noise, fit.truncation))
                 + f"; rms/noise {', '.join(f'{v:.2f}' for v in fit.rms.values())}; {fit.wall_time:.1f} s wall, "
                 f"{fit.cpu_time:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
+            if not fit.success:
+                print(f"#     message: {fit.message}", flush=True)
         redesign = plain = math.nan
         if not args.no_redesign and first is not None:
             c0 = time.process_time()
@@ -146,14 +180,17 @@ def main() -> None:
             print(f"#   {case} seed {seeds[0]} re-design: {redesign:.3g} m on the true plant (held at the fitted damping "
                   f"ratio -+ {DAMPING_MARGIN:.0%}), {plain:.3g} m designed at the fitted damping alone; "
                   f"{time.process_time() - c0:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
-        row = (f"{case:11s} {100 * max(errs['rigidity']):8.3f}% {100 * max(errs['tip_mass']):8.3f}% "
+        row = (f"{case:16s} {100 * max(errs['rigidity']):8.3f}% {100 * max(errs['tip_mass']):8.3f}% "
                f"{100 * max(errs['damping_ratio']):8.2f}% {covered:4d}/{len(seeds):<3d} "
                f"{'/'.join(str(inside[n]) for n in ('rigidity', 'tip_mass', 'damping_ratio')):>14s} "
                f"{np.median(walls):6.1f} {max(walls):6.1f} {np.median(cpus):6.1f} {max(cpus):6.1f} "
                f"{int(np.median(iters)):5d} {redesign:10.3g}")
-        if ratio != 1.0:
-            row += (f"  K_X err {100 * max(errs['base_stiffness_x']):.2f}%, K_Y err "
-                    f"{100 * max(errs['base_stiffness_y']):.2f}%")
+        if base != "known":
+            row += (f"  K_X err {100 * max(errs['base_stiffness_x']):.3g}%, K_Y err "
+                    f"{100 * max(errs['base_stiffness_y']):.3g}%, K_X/K_Y in "
+                    f"{inside['base_stiffness_x']}/{inside['base_stiffness_y']}")
+        if statuses.get("success", 0) != len(seeds):
+            row += "  status " + ", ".join(f"{k} {v}" for k, v in statuses.items())
         rows.append(row)
         print(f"#   {case}: plant simulated in {sim_cpu:.1f} s cpu; fit times are medians; max fit wall "
               f"{max(walls):.1f} s; the noise's intervals alone about the fit model's answer hold EI/m_t/zeta in "
