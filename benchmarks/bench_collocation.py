@@ -18,12 +18,13 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
   of the constraints' Jacobian and of the rest (``stats["evaluation_times"]``), IPOPT's own work (the linear
   algebra, MUMPS, and the rest of the solve), the verification on the design model, and the rest of the call
   (the verification on the richer model, the model's creation);
-- with ``--condensed`` (unconstrained case), under the resolving mesh's row, a prototype of the condensed
-  transcription on the same mesh and base (``benchmarks/condensed_collocation.py``: IPOPT's variables are the
-  mesh states and the jerk only, each interval's collocation-point states and accelerations the root of its
-  collocation block, with the implicit function theorem's exact derivatives), timed the same way (the whole
-  call: model, build, solve, both verifications); the same discrete equations, so it prints the two torques'
-  largest difference over the torque's peak and both costs;
+- with ``--condensed`` (unconstrained case), under the resolving mesh's row, the same mesh and base by the
+  condensed transcription (``Collocation(..., condensed=True)``, armocp.ocp.collocation.condensed: IPOPT's
+  variables are the mesh states and the jerk only, each interval's collocation-point accelerations the root of its
+  block, with the implicit function theorem's exact derivatives), timed the same way (the whole call); the same
+  discrete equations, so it prints the two torques' largest difference over the torque's peak, both costs and the
+  block solves' counts; with ``--coarse``, also the condensed transcription on the mesh with omega h <= 10
+  (``resolving_intervals(problem, 10.0)``);
 - single shooting, the default method;
 - rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
   jerk scaled by the same magnitudes armocp's NLP uses (the warm start's peaks, T_n), the same objective,
@@ -40,7 +41,7 @@ largest omega h of the arm's modes on the mesh, the verified peak |tip| [mm]; th
 (1 min) after each row. Prints, asserts nothing.
 
     python benchmarks/bench_collocation.py [--runs 3] [--modes 1,3,5,8] [--cases unconstrained,tip] [--all]
-                                           [--no-rockit] [--fatrop] [--warm] [--split] [--condensed]
+                                           [--no-rockit] [--fatrop] [--warm] [--split] [--condensed] [--coarse]
 """
 
 from __future__ import annotations
@@ -108,30 +109,29 @@ def _split(t, r):
           f"richer model and the rest {t[0] - known:.2f}", flush=True)
 
 
-def _condensed_rows(n, t_full, full):
-    """The condensed prototype (``--condensed``) on the resolving mesh, the compliant base in the NLP, beside the
-    full transcription's row ``full`` (its whole-call time ``t_full``)."""
-    import sys
-
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from condensed_collocation import solve_condensed
-
-    p = armocp.ArmParameters.paper()
-    t0, c0 = time.perf_counter(), time.process_time()
-    model = armocp.ArmModel(p, tuple(range(1, n + 1)))
-    intervals = full.stats["intervals"]
-    torque, st = solve_condensed(model, ANGLE, DURATION, intervals, base="flexible")
-    own = verify(_problem(model, False), torque)
-    richer = verify(_problem(armocp.ArmModel(p, tuple(range(1, n + 3))), False), torque)
-    t = (time.perf_counter() - t0, time.process_time() - c0)
-    _row(f"condensed prototype {intervals} x R-5, flex.", n, t, st["iterations"], st["ipopt_status"],
-         own.residual_tip_amplitude, richer.residual_tip_amplitude, _arm_omega_h(model, intervals), _peak_tip(own))
-    grid = np.linspace(0.0, DURATION, 20 * intervals + 1)
-    ref = full.torque(grid)
-    print(f"   condensed: {st['n_variables']} variables (the full NLP {full.stats['n_variables']}); largest torque "
-          f"difference / peak {np.abs(torque(grid) - ref).max() / np.abs(ref).max():.2e}; cost {st['cost']:.12g} "
-          f"(full {full.cost:.12g}); {st['evaluations']} block solves, {st['jacobians']} block Jacobians, "
-          f"{st['chord']} chord steps", flush=True)
+def _condensed_rows(n, full, runs, split, coarse):
+    """The condensed transcription (``--condensed``) on the resolving mesh, the compliant base in the NLP, beside the
+    full transcription's result ``full`` (on the same mesh); with ``coarse`` also on the mesh with omega h <= 10."""
+    meshes = [lambda pr: Collocation(full.stats["intervals"], 5, condensed=True)]
+    if coarse:
+        meshes.append(lambda pr: Collocation(resolving_intervals(pr, 10.0), 5, condensed=True))
+    for mesh in meshes:
+        t, r, m = _armocp(n, False, mesh, runs, base="flexible")
+        _row(f"condensed {m.intervals} x R-5, flexible", n, t, r.stats["iterations"], str(r.status),
+             r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
+             _peak_tip(r.verification))
+        if split:
+            _split(t, r)
+        c = r.stats["condensed"]
+        text = (f"   condensed: {r.stats['n_variables']} variables; {c['block_solves']} block solves, {c['jacobians']} "
+                f"block Jacobians, {c['chord']} chord steps, {c['hessians']} Hessians")
+        if m.intervals == full.stats["intervals"]:
+            grid = np.linspace(0.0, DURATION, 20 * m.intervals + 1)
+            ref = full.torque(grid)
+            text += (f"; against the full NLP ({full.stats['n_variables']} variables): largest torque difference / "
+                     f"peak {np.abs(r.torque(grid) - ref).max() / np.abs(ref).max():.2e}, cost {r.cost:.12g} "
+                     f"(full {full.cost:.12g})")
+        print(text, flush=True)
 
 
 def _arm_omega_h(model, intervals):
@@ -217,8 +217,9 @@ def main() -> None:
     ap.add_argument("--fatrop", action="store_true", help="also the resolving mesh solved by fatrop (N <= 3)")
     ap.add_argument("--warm", action="store_true", help="also the resolving mesh warm-started from single shooting")
     ap.add_argument("--split", action="store_true", help="where each collocation row's time went")
-    ap.add_argument("--condensed", action="store_true", help="the condensed prototype beside the resolving mesh "
+    ap.add_argument("--condensed", action="store_true", help="the condensed transcription beside the resolving mesh "
                     "(unconstrained)")
+    ap.add_argument("--coarse", action="store_true", help="with --condensed, also on the mesh with omega h <= 10")
     ap.add_argument("--cases", default="unconstrained,tip", help="unconstrained, tip (|tip| <= 10 mm) or both")
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(",")]
@@ -254,7 +255,7 @@ def main() -> None:
                 if args.split:
                     _split(t, r)
                 if args.condensed and not constrained:
-                    _condensed_rows(n, t, r)
+                    _condensed_rows(n, r, args.runs, args.split, args.coarse)
             if args.warm and (n <= 5 or args.all):
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
                                   args.runs, base="flexible", warm=True)

@@ -1,14 +1,18 @@
 """Direct collocation's cheaper derivatives: the motion rows' Jacobian and Hessian on fewer span nodes
-(armocp.ocp.collocation.derivatives) are the model's along a manoeuvre and give the same solution."""
+(armocp.ocp.collocation.derivatives) are the model's along a manoeuvre and give the same solution; the condensed
+transcription (armocp.ocp.collocation.condensed) solves the full one's discrete equations."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
-from armocp.ocp import Collocation, RestToRest, resolving_intervals, solve_rest_to_rest
+from armocp.errors import InvalidArgument
+from armocp.ocp import Collocation, RestToRest, SolverOptions, resolving_intervals, solve_rest_to_rest
 from armocp.ocp.collocation import derivatives
+from armocp.ocp.collocation.nlp_model import _rigid_twin as rigid_twin
 from armocp.ocp.collocation.warmstart import _scales
 from armocp.ocp.problem import _torque_scale
 
@@ -129,25 +133,85 @@ def test_the_stats_split_the_solve_time():
     assert 0 < res.stats["warm_start_time"] <= res.stats["construction_time"]
 
 
-def test_the_condensed_prototype_solves_the_same_discrete_equations():
-    """benchmarks/condensed_collocation.py eliminates each interval's collocation-point states and accelerations
-    (Newton on the interval's block, the implicit function theorem's derivatives): IPOPT sees the mesh states and
-    the jerk only, 670 variables instead of 4870 on one mode, 60 x Radau-5, the compliant base in the NLP. The
-    discrete equations are the same, so the optimum is: the torque to 1e-8 of its peak (measured 2e-14) and the
-    cost to 1e-9."""
-    import importlib.util
-    import pathlib
+def _both(problem, method, **kw):
+    """The problem solved by the full and by the condensed transcription (condensed=False, True)."""
+    full = solve_rest_to_rest(problem, dataclasses.replace(method, condensed=False), richer_modes=0, **kw)
+    cond = solve_rest_to_rest(problem, dataclasses.replace(method, condensed=True), richer_modes=0, **kw)
+    assert (full.stats["transcription"], cond.stats["transcription"]) == ("full", "condensed")
+    return full, cond
 
-    path = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "condensed_collocation.py"
-    spec = importlib.util.spec_from_file_location("condensed_collocation", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    model = ArmModel(ArmParameters.paper(), (1,))
-    full = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), Collocation(60, 5), base="flexible", richer_modes=0)
-    torque, stats = module.solve_condensed(model, ANGLE, 5.0, 60, base="flexible")
-    assert full.success and stats["ipopt_status"] == "Solve_Succeeded", (full.message, stats)
-    assert stats["n_variables"] < full.stats["n_variables"] / 5
-    t = np.linspace(0.0, 5.0, 2001)
+
+def _assert_same_torque(full, cond, duration=5.0):
+    t = np.linspace(0.0, duration, 4001)
     peak = np.abs(full.torque(t)).max()
-    assert np.abs(torque(t) - full.torque(t)).max() <= 1e-8 * peak
-    assert stats["cost"] == pytest.approx(full.cost, rel=1e-9)
+    assert np.abs(cond.torque(t) - full.torque(t)).max() <= 1e-8 * peak
+    assert cond.cost == pytest.approx(full.cost, rel=1e-9)
+
+
+@pytest.mark.parametrize("modes, intervals", [((1,), 60), ((1, 2, 3), 67)])
+def test_the_condensed_transcription_solves_the_same_discrete_equations(modes, intervals):
+    """Collocation(condensed=True) eliminates each interval's collocation-point states and accelerations (the
+    block's root, the implicit function theorem's derivatives): IPOPT sees the mesh states and the jerk only
+    (670 variables instead of 4870 on one mode at 60 x Radau-5, the compliant base in the NLP). The discrete
+    equations are the same, so the optimum is: the torque to 1e-8 of its peak (measured 2e-14 on one mode, 7e-14
+    on three at 67 intervals, the mesh that resolves them) and the cost to 1e-9, and the verified residual."""
+    model = ArmModel(ArmParameters.paper(), modes)
+    full, cond = _both(RestToRest(model, ANGLE, 5.0), Collocation(intervals, 5), base="flexible")
+    assert full.success and cond.success, (full.message, cond.message)
+    assert cond.stats["n_variables"] < full.stats["n_variables"] / 5
+    _assert_same_torque(full, cond)
+    a, b = cond.verification.residual_tip_amplitude, full.verification.residual_tip_amplitude
+    assert abs(a - b) <= 0.01 * b + 1e-12
+
+
+def test_the_condensed_transcription_takes_any_start_and_end_state():
+    """From a state mid-manoeuvre (the cycloid's at 2 s, its torque and rate) to a given end state (rest at the
+    angle with the hub still turning), a torque free at neither end, Legendre-3 on a rigid base: the condensed and
+    the full transcription reach the same torque and cost, and the verification lands on the end state."""
+    model = ArmModel(ArmParameters.paper(), (1,))
+    guess = cycloidal_torque(model, ANGLE, 5.0)
+    x_end = np.zeros(model.n_states)
+    x_end[model.i_theta], x_end[model.n_dof + model.i_theta] = ANGLE, 0.01
+    problem = RestToRest(model, ANGLE, 3.0, start=(guess, 2.0), final_state=tuple(x_end))
+    assert not problem.from_rest and not problem.to_rest
+    full, cond = _both(problem, Collocation(40, 3, "legendre"))
+    assert full.success and cond.success, (full.message, cond.message)
+    _assert_same_torque(full, cond, duration=3.0)
+    nlp_states = rigid_twin(model).state_names                  # the NLP's model: the base rigid ("auto")
+    assert cond.x.shape[0] == len(nlp_states)
+    assert abs(cond.x[nlp_states.index("theta_dot"), -1] - 0.01) <= 1e-12
+
+
+def test_condensed_auto_takes_what_it_can_and_true_refuses_what_it_cannot():
+    """condensed="auto" condenses the paper's problem and transcribes a torque-bounded one in full; condensed=True
+    on the bounded one is refused, naming what it cannot take; a value other than "auto", True, False is refused."""
+    model = ArmModel(ArmParameters.paper(), (1,))
+    plain = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), Collocation(20, 3, condensed="auto"), richer_modes=0)
+    assert plain.success and plain.stats["transcription"] == "condensed"
+    bounded = RestToRest(model, ANGLE, 5.0, torque_bound=8.0, objective={"jerk": 1.0, "effort": 0.1})
+    auto = solve_rest_to_rest(bounded, Collocation(20, 3, condensed="auto"), richer_modes=0)
+    assert auto.success and auto.stats["transcription"] == "full"
+    with pytest.raises(InvalidArgument, match="torque_bound=8.*objective effort"):
+        solve_rest_to_rest(bounded, Collocation(20, 3, condensed=True), richer_modes=0)
+    with pytest.raises(InvalidArgument, match="condensed='yes'.*allowed"):
+        Collocation(20, 3, condensed="yes")
+
+
+def test_the_condensed_nlp_is_reused_and_fails_like_the_full_one():
+    """A second problem on the same model and mesh (another angle and duration) reuses the condensed NLP and gives
+    what a fresh one gives; an iteration limit ends both transcriptions with the same status, and the condensed
+    message names IPOPT's return status."""
+    model = ArmModel(ArmParameters.paper(), (1,))
+    method = Collocation(30, 4, condensed=True)
+    first = solve_rest_to_rest(RestToRest(model, ANGLE, 5.0), method, verify_result=False)
+    assert first.success and not first.stats["nlp_cached"]
+    other = dict(angle=math.radians(10.0), duration=4.0)
+    reused = solve_rest_to_rest(RestToRest(model, **other), method, verify_result=False)
+    fresh = solve_rest_to_rest(RestToRest(ArmModel(ArmParameters.paper(), (1,)), **other), method,
+                               verify_result=False)
+    assert reused.stats["nlp_cached"] and not fresh.stats["nlp_cached"]
+    assert reused.success and reused.cost == pytest.approx(fresh.cost, rel=1e-9)
+    assert reused.cost != pytest.approx(first.cost, rel=1e-3)
+    full, cond = _both(RestToRest(model, ANGLE, 5.0), Collocation(30, 4), options=SolverOptions(max_iter=1))
+    assert full.status == cond.status == "iteration_limit"
+    assert cond.message.startswith("IPOPT: Maximum_Iterations_Exceeded; the largest remaining violation")

@@ -499,6 +499,13 @@ class Collocation:
         Collocation points per interval, 1..7.
     scheme : {"radau", "legendre"}
         Radau IIA (L-stable, the default) or Gauss-Legendre points.
+    condensed : {False, "auto", True}
+        The condensed transcription (:mod:`armocp.ocp.collocation.condensed`: the same discrete equations, IPOPT's
+        variables the mesh states and the jerk only, each interval's collocation points eliminated; faster on
+        five modes and more). "auto" takes it for the problems it takes (a fixed final time, the nominal model,
+        the jerk objective, no path constraints, no torque or rate bound, IPOPT; any start and end state) and the
+        full transcription otherwise; True insists (a problem it cannot take is refused, naming what); False (the
+        default) never. ``result.stats["transcription"]`` says which ran.
 
     Raises
     ------
@@ -509,12 +516,15 @@ class Collocation:
     intervals: int = 60
     degree: int = 5
     scheme: Literal["radau", "legendre"] = "radau"
+    condensed: Literal["auto"] | bool = False
 
     def __post_init__(self) -> None:
         # numpy integers too, held as ints
         object.__setattr__(self, "intervals", _validate.integer("intervals", self.intervals, low=2))
         object.__setattr__(self, "degree", _validate.integer("degree", self.degree, low=1, high=7))
         _validate.choice("scheme", self.scheme, ("radau", "legendre"))
+        if not (self.condensed is True or self.condensed is False or self.condensed == "auto"):
+            raise InvalidArgument(f"condensed={self.condensed!r}; allowed: 'auto', True, False")
 
 
 @dataclasses.dataclass(frozen=True)

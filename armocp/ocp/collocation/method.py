@@ -20,9 +20,10 @@ from ..problem import Collocation, RestToRest, _torque_scale
 from ..result import OcpResult, Status, status_from_ipopt
 from ..shooting.linear_step import linear_feasible
 from ..verification import verify
+from . import condensed
 from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
 from .transcription import _bounds, _message, _nlp_for, _on_model, _path_scale
-from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales
+from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales, _torque_jerk, _torque_rate
 
 __all__ = ["solve_collocation"]
 
@@ -156,6 +157,14 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
         raise InvalidArgument("options.solver='fatrop' with a free final time: fatrop takes a fixed final time; "
                               "allowed: solver='ipopt'")
     solver_opts = options.fatrop() if options.solver == "fatrop" else {**options.ipopt(), **IPOPT_OPTIONS}
+    refused = condensed.refusal(problem, method, options.solver)
+    if method.condensed is True and refused:
+        raise InvalidArgument(f"method.condensed=True: the condensed transcription does not take {refused}; allowed: "
+                              "condensed='auto' or False (the full transcription)")
+    if method.condensed is not False and not refused:
+        return _solve_condensed(problem, method, options=options, coast=coast, verify_result=verify_result, t0=t0,
+                                models=models, pairs=pairs, starts=starts, warms=warms, guess=guess,
+                                scales=(ys, an, us, rs), opts=solver_opts, t_warm_start=t_warm_start)
     nlp, cached = _nlp_for(problem, models, method=method, opts=solver_opts, solver_name=options.solver)
     lay = nlp.layout
     w = problem.objective
@@ -212,14 +221,25 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     torque = PiecewiseQuadraticTorque(tm, Y[lay["iT"], 0], Y[lay["idT"], 0], jerk)
     message = _message(problem, nlp, status=status, ret=ret, gval=np.array(sol["g"]).ravel(), h=tf / N)
     stats = {"method": f"collocation ({method.scheme.capitalize()}-{method.degree}, {N} intervals)",
-             "ipopt_status": ret, "iterations": int(st.get("iter_count", -1)), "construction_time": t_build,
-             "warm_start_time": t_warm_start, "solve_time": t_solve, "evaluation_times": _evaluation_times(st),
+             "transcription": "full", "ipopt_status": ret, "iterations": int(st.get("iter_count", -1)),
+             "construction_time": t_build, "warm_start_time": t_warm_start, "solve_time": t_solve,
+             "evaluation_times": _evaluation_times(st),
              "nlp_cached": cached, "nlp_build_time": nlp.build_time,
              "n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints,
              "intervals": N, "degree": method.degree, "scheme": method.scheme,
              "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if models[0].rigid_base else "flexible",
              "final_time": tf, "angle": problem.angle, "rotation": problem.rotation,
              "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
+    return _finish(problem, status=status, ret=ret, message=message, stats=stats, torque=torque, tm=tm, Y=Y,
+                   cost=float(sol["f"]), xo=lay["xo"], models=models, coast=coast, verify_result=verify_result)
+
+
+def _finish(problem: RestToRest, *, status: Status, ret: str, message: str, stats: dict, torque: PiecewiseQuadraticTorque,
+            tm: np.ndarray, Y: np.ndarray, cost: float, xo: np.ndarray, models: tuple[ArmModel, ...], coast: float,
+            verify_result: bool) -> OcpResult:
+    """The result of either transcription: a local infeasibility told apart, the mesh's hint, the verification."""
+    tf = float(tm[-1])
+    N = tm.size - 1
     if (status == Status.INFEASIBLE and not problem.free_time and not problem.robust_models and not problem.constraints
             and problem.from_rest and problem.to_rest and _linear_feasible(problem)):
         # IPOPT's infeasibility is local: where the linearised arm has a torque of single shooting's pieces within
@@ -237,15 +257,61 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     ver, robust = None, ()
     t2 = time.perf_counter()
     if verify_result:
-        xo = lay["xo"]
         ver = verify(full_tf, torque, x_mesh=Y[: xo[1]], t_mesh=tm, coast=coast, state_names=models[0].state_names)
         robust = tuple(verify(dataclasses.replace(full_tf.on_model(m), robust_models=()), torque,
                               x_mesh=Y[xo[k + 1]: xo[k + 2]], t_mesh=tm, coast=coast,
                               state_names=models[k + 1].state_names)
                        for k, m in enumerate(problem.robust_models))
     stats["verification_time"] = time.perf_counter() - t2
-    return OcpResult(status=status, message=message, cost=float(sol["f"]), torque=torque, t=tm,
-                     x=Y[: lay["xo"][1]], stats=stats, verification=ver, robust=robust)
+    return OcpResult(status=status, message=message, cost=cost, torque=torque, t=tm, x=Y[: xo[1]], stats=stats,
+                     verification=ver, robust=robust)
+
+
+def _solve_condensed(problem: RestToRest, method: Collocation, *, options: SolverOptions, coast: float,
+                     verify_result: bool, t0: float, models: tuple[ArmModel, ...], pairs: list, starts: list[np.ndarray],
+                     warms: list, guess: TorqueInput, scales: tuple, opts: dict, t_warm_start: float) -> OcpResult:
+    """One solve by the condensed transcription (:mod:`.condensed`), its result as the full transcription's."""
+    model = models[0]
+    ys, an, us, rs = scales
+    end = _on_model(model, problem.model.state_names, problem.x_final)
+    t_build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    out = condensed.solve_condensed(problem, method, model=model, opts=opts, warm=warms[0], guess=guess,
+                                    scales=(np.asarray(ys, dtype=float), np.asarray(an, dtype=float), us,
+                                            np.asarray(rs, dtype=float)),
+                                    start=starts[0], end=end, free_base_end=pairs[0][2], torque_rate=_torque_rate,
+                                    torque_jerk=_torque_jerk)
+    t_solve = time.perf_counter() - t1
+    st = out["stats"]
+    ret = st.get("return_status", "") if not out["error"] else f"evaluation error: {out['error']}"
+    status = status_from_ipopt(ret)
+    N, tf = method.intervals, problem.duration
+    tm = np.linspace(0.0, tf, N + 1)
+    Y = out["Y"]
+    torque = PiecewiseQuadraticTorque(tm, Y[model.n_states, 0], Y[model.n_states + 1, 0], out["jerk"])
+    message = "optimal solution found" if status == Status.SOLVED else f"IPOPT: {ret}; " + _gap_text(out["gap"], N, tf)
+    stats = {"method": f"collocation ({method.scheme.capitalize()}-{method.degree}, {N} intervals)",
+             "transcription": "condensed", "ipopt_status": ret, "iterations": int(st.get("iter_count", -1)),
+             "construction_time": t_build, "warm_start_time": t_warm_start, "solve_time": t_solve,
+             "evaluation_times": _evaluation_times(st), "nlp_cached": out["cached"], "nlp_build_time": out["build_time"],
+             "n_variables": out["n_variables"], "n_constraints": out["n_constraints"], "condensed": out["counts"],
+             "intervals": N, "degree": method.degree, "scheme": method.scheme,
+             "transcription_base": pairs[0][1], "base_in_nlp": "rigid" if model.rigid_base else "flexible",
+             "final_time": tf, "angle": problem.angle, "rotation": problem.rotation,
+             "peak_torque": float(np.abs(torque(np.linspace(0.0, tf, 20 * N + 1))).max())}
+    return _finish(problem, status=status, ret=ret, message=message, stats=stats, torque=torque, tm=tm, Y=Y,
+                   cost=out["cost"], xo=np.r_[0, model.n_states], models=models, coast=coast,
+                   verify_result=verify_result)
+
+
+def _gap_text(gap: np.ndarray, N: int, tf: float) -> str:
+    """Where the condensed NLP's largest remaining violation is (its constraints are the continuity alone)."""
+    if not (gap.size and np.all(np.isfinite(gap))):
+        return "the constraint values are not available"
+    i = int(np.argmax(np.abs(gap)))
+    k = i // (gap.size // N)
+    return (f"the largest remaining violation ({abs(gap[i]):.3g}, scaled) is in the continuity on interval {k} "
+            f"(t = {k * tf / N:.3g} s)")
 
 
 #: the NLP solver's function evaluations, by kind (:func:`_evaluation_times`): its own callback names
