@@ -500,7 +500,7 @@ class Collocation:
     scheme : {"radau", "legendre"}
         Radau IIA (L-stable, the default) or Gauss-Legendre points.
     condensed : {False, "auto", True}
-        The condensed transcription (:mod:`armocp.ocp.collocation.condensed`: the same discrete equations, IPOPT's
+        The condensed transcription (``armocp.ocp.collocation.condensed``: the same discrete equations, IPOPT's
         variables the mesh states and the jerk only, each interval's collocation points eliminated; faster on
         five modes and more). "auto" takes it for the problems it takes (a fixed final time, the nominal model,
         the jerk objective, no path constraints, no torque or rate bound, IPOPT; any start and end state) and the
