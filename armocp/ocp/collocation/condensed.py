@@ -42,6 +42,10 @@ __all__ = ["refusal", "solve_condensed"]
 #: :data:`BLOCK_FLOOR` (the chord no longer halving them)
 BLOCK_TOLERANCE = 1e-13
 BLOCK_FLOOR = 1e-9
+#: the chord iteration takes a fresh Jacobian where a step shrinks the rows by less than this factor
+CHORD_RATE = 0.25
+#: steps of the block solve at most
+BLOCK_STEPS = 40
 
 
 def refusal(problem: RestToRest, method: Collocation, solver: str) -> str | None:
@@ -255,38 +259,44 @@ def _build(model: ArmModel, method: Collocation, opts: dict) -> _Condensed:
 
 
 def _at(ctx: dict, z: NDArray) -> None:
-    """Solve every interval's block at ``z`` (the points' accelerations A, then the gaps F(Y_k, U_k) - Y_(k+1));
-    a block that does not converge makes the gaps NaN (IPOPT then shortens its step)."""
+    """Solve every interval's block at ``z`` (the points' accelerations A, then the gaps F(Y_k, U_k) - Y_(k+1)).
+
+    From the last root's first-order prediction (A + dA/dp dp), by the chord iteration with the last inverse
+    Jacobian, made afresh where the iteration contracts by less than :data:`CHORD_RATE` a step; a block that does
+    not converge in :data:`BLOCK_STEPS` steps makes the gaps NaN (IPOPT then shortens its step)."""
     if ctx.get("z") is not None and np.array_equal(z, ctx["z"]):
         return
     N, ny = ctx["N"], ctx["ny"]
     P = z[ctx["Pidx"]]                                          # (N, nb)
     vp = P @ ctx["BvP_flat"].T                                  # the points' variables' part from p, (N, d nv)
-    A = ctx["A"].copy()
+    if ctx.get("dA") is not None:                               # the last sensitivities' first-order prediction
+        A = ctx["A_root"] + np.matmul(ctx["dA"], (P - ctx["P_root"])[:, :, None])[:, :, 0]
+    else:
+        A = ctx["A"].copy()
     Jinv = ctx.get("Jinv")
-    err = np.inf
-    for fresh in (False, True):              # the chord iteration; then Newton, a fresh Jacobian at every step
-        prev = np.inf
-        for _ in range(40):
-            V = vp + A @ ctx["BvA_flat"].T
-            R = _values(ctx, V)
-            err = float(np.abs(R).max()) if np.all(np.isfinite(R)) else np.inf
-            if err < BLOCK_TOLERANCE or (err < BLOCK_FLOOR and err > 0.5 * prev) or not math.isfinite(err):
-                break
-            if Jinv is None or fresh:
-                Jinv, _ = _jacobians(ctx, V)
-                ctx["counts"]["jacobians"] += 1
-            else:
-                ctx["counts"]["chord"] += 1
-            A = A - np.einsum("kij,kj->ki", Jinv, R)
-            prev = err
-        if err < BLOCK_FLOOR:
+    err, prev, converged = np.inf, np.inf, False
+    for _ in range(BLOCK_STEPS):
+        V = vp + A @ ctx["BvA_flat"].T
+        R = _values(ctx, V)
+        err = float(np.abs(R).max()) if np.all(np.isfinite(R)) else np.inf
+        if err < BLOCK_TOLERANCE or (err < BLOCK_FLOOR and err > 0.5 * prev):
+            converged = True                                    # converged, or at the rounding floor
             break
+        if not math.isfinite(err):
+            break
+        if Jinv is None or err > CHORD_RATE * prev:
+            Jinv, _ = _jacobians(ctx, V)
+            ctx["counts"]["jacobians"] += 1
+        else:
+            ctx["counts"]["chord"] += 1
+        A = A - np.matmul(Jinv, R[:, :, None])[:, :, 0]
+        prev = err
+    converged = converged or err < BLOCK_FLOOR
     ctx["counts"]["block_solves"] += 1
     ctx["z"] = z.copy()
     ctx["fresh"] = False                                         # the root's derivatives not yet formed
-    if err >= BLOCK_FLOOR:
-        ctx.update(V=None, P=P, gap=np.full(N * ny, np.nan))
+    if not converged:
+        ctx.update(V=None, gap=np.full(N * ny, np.nan))
         return
     ctx.update(A=A, V=V, P=P, Jinv=Jinv)
     F = P @ ctx["Fp"].T + A @ ctx["Fa"].T                       # (N, ny): each interval's end state
@@ -317,7 +327,7 @@ def _sensitivities(ctx: dict) -> None:
     Jinv, Rp = _jacobians(ctx, ctx["V"])
     ctx["counts"]["jacobians"] += 1
     dA = -Jinv @ Rp                                             # (N, nA, nb)
-    ctx["Jinv"] = Jinv
+    ctx.update(Jinv=Jinv, dA=dA, A_root=ctx["A"], P_root=ctx["P"])
     ctx["S"] = np.matmul(ctx["BvA"], dA[:, None]) + ctx["BvP"][None]        # (N, d, nv, nb)
     ctx["dF"] = ctx["Fp"][None] + ctx["Fa"][None] @ dA           # (N, ny, nb)
     ctx["adj"] = -np.transpose(Jinv, (0, 2, 1)) @ ctx["Fa"].T[None]   # (N, nA, ny): mu = adj lambda
