@@ -12,10 +12,12 @@ Residual: ``armocp.closed_loop.RESIDUAL_AFTER_DEFINITION``; "FF/this": the feedf
 its damping ladder (``--damping``).
 
 Run: ``python benchmarks/closed_loop_mpc.py [--seeds 0,1,2,3,4] [--rows ff,pd,lqg,adaptive,collocated,mpc]
-[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005] [--ideas all|none|NAME,...|NAME;...]`` (each plant run
-takes 15-40 s on a 2-core machine; the wall time of each row is printed). ``--ideas`` prints, on seed 0, each design
-idea's residual and its Kalman filter's error on the tip deflection's error (rms of estimate minus truth, the estimate
-mapped by the design model's tip row) beside the true tip error's rms, over 0-5 s, 5-6 s and 6-8 s.
+[--solvers qpoases,osqp,daqp,qrqp] [--damping 0,0.001,0.002,0.005] [--ideas all|none|NAME,...|NAME;...]
+[--idea-seeds 0,1,2,3,4]`` (each plant run takes 15-40 s on a 2-core machine; the wall time of each row is printed).
+``--ideas`` prints, on the first seed of ``--seeds`` (or on each of ``--idea-seeds``, with the smallest and the mean
+FF/this over them), each design idea's residual and its Kalman filter's error on the tip deflection's error (rms of
+estimate minus truth, the estimate mapped by the design model's tip row) beside the true tip error's rms, over 0-5 s,
+5-6 s and 6-8 s.
 """
 
 from __future__ import annotations
@@ -46,10 +48,14 @@ PREVIOUS_MPC = dict(torque_bound=BOUND, state_noise=1e-6, disturbance_noise=1e-2
 #: less of the sensors' noise onto the tip)
 UNFADED_MPC = dict(PREVIOUS_MPC, disturbance_noise=0.0, state_noise=3e-6, torque_noise=0.15, tip_error=1e-3,
                    moving_tip_error=2.5e-4, t_end=6.1)
-#: the MPC of the table (problems/mpc.toml's): UNFADED_MPC with the tip rate's Bryson value 0.02 m/s and the torque's
-#: 0.1 N m (a loop that damps more gently and turns less of the encoder's noise into torque), and the feedback faded
-#: to zero from 6.1 s over 0.3 s (once the vibration is damped, no noise is put on the arm); chosen on seeds 0 and 3
-MPC_OPTIONS = dict(UNFADED_MPC, tip_rate_error=0.02, torque_weight=0.1, fade_start=6.1, fade_duration=0.3)
+#: the first faded MPC: UNFADED_MPC with the tip rate's Bryson value 0.02 m/s and the torque's 0.1 N m (a loop that
+#: damps more gently and turns less of the encoder's noise into torque), and the feedback faded to zero from 6.1 s over
+#: 0.3 s (once the vibration is damped, no noise is put on the arm); chosen on seeds 0 and 3
+FIRST_FADED = dict(UNFADED_MPC, tip_rate_error=0.02, torque_weight=0.1, fade_start=6.1, fade_duration=0.3)
+#: the MPC of the table (problems/mpc.toml's): FIRST_FADED with the torque's Bryson value 0.09 N m and the fade over
+#: 0.5 s (longer than the plant's first period, 0.44 s), chosen by the smallest FF/this over seeds 0-4 among the
+#: --ideas rows "first faded MPC" to "+ tw 0.085, rest 1e-6 5.5 s" (--idea-seeds 0,1,2,3,4)
+MPC_OPTIONS = dict(FIRST_FADED, torque_weight=0.09, fade_duration=0.5)
 #: the filter and weights of UNFADED_MPC with one set of weights throughout (the tip's 2.5e-4 m)
 ONE_WEIGHT = {k: v for k, v in UNFADED_MPC.items() if k not in ("tip_error", "moving_tip_error", "t_end")}
 #: the design of the table before (design_mpc's defaults but a 2 % damped filter model), for the --ideas rows
@@ -109,9 +115,27 @@ IDEAS = {
     # a frequency-shaped cost: the tip weighed only in the design model's modes below a frequency
     "+ tip band 130 rad/s": ({**UNFADED_MPC, "tip_band": 130.0}, {}),
     "+ tip band 70 rad/s": ({**UNFADED_MPC, "tip_band": 70.0}, {}),
+    "first faded MPC": (FIRST_FADED, {}),
+    "+ no fade": ({k: v for k, v in FIRST_FADED.items() if not k.startswith("fade")}, {}),
+    "+ torque weight 0.09": ({**FIRST_FADED, "torque_weight": 0.09}, {}),
+    "first faded, no noise": (FIRST_FADED, None),
+    # chosen by the worst seed (--idea-seeds 0,1,2,3,4): the torque weight, the fade's start and length, the rest
+    # weight, the rest filter, each a change of the first faded MPC
+    "+ torque weight 0.085": ({**FIRST_FADED, "torque_weight": 0.085}, {}),
+    "+ torque weight 0.08": ({**FIRST_FADED, "torque_weight": 0.08}, {}),
+    "+ torque weight 0.07": ({**FIRST_FADED, "torque_weight": 0.07}, {}),
+    "+ tw 0.09, fade 5.9 s/0.5 s": ({**FIRST_FADED, "torque_weight": 0.09, "fade_start": 5.9, "fade_duration": 0.5},
+                                    {}),
+    "+ tw 0.09, fade 6.0 s/0.6 s": ({**FIRST_FADED, "torque_weight": 0.09, "fade_start": 6.0, "fade_duration": 0.6},
+                                    {}),
+    "+ tw 0.09, fade 0.7 s": ({**FIRST_FADED, "torque_weight": 0.09, "fade_duration": 0.7}, {}),
+    "+ tw 0.09, tip 2e-3 m after": ({**FIRST_FADED, "torque_weight": 0.09, "tip_error": 2e-3}, {}),
+    "+ tw 0.085, fade 0.5 s": ({**FIRST_FADED, "torque_weight": 0.085, "fade_duration": 0.5}, {}),
+    "+ tw 0.085, rest 1.5e-6 5.5 s": ({**FIRST_FADED, "torque_weight": 0.085, "filter_switch": 5.5,
+                                      "rest_state_noise": 1.5e-6}, {}),
+    "+ tw 0.085, rest 1e-6 5.5 s": ({**FIRST_FADED, "torque_weight": 0.085, "filter_switch": 5.5,
+                                    "rest_state_noise": 1e-6}, {}),
     "this table's MPC": (MPC_OPTIONS, {}),
-    "+ no fade": ({k: v for k, v in MPC_OPTIONS.items() if not k.startswith("fade")}, {}),
-    "+ torque weight 0.09": ({**MPC_OPTIONS, "torque_weight": 0.09}, {}),
     "this MPC, no noise": (MPC_OPTIONS, None),
 }
 
@@ -205,6 +229,8 @@ def main() -> None:
     ap.add_argument("--solvers", default="qpoases,osqp,daqp,qrqp")
     ap.add_argument("--damping", default="0,0.001,0.002,0.005")
     ap.add_argument("--ideas", default="all")
+    ap.add_argument("--idea-seeds", default="", help="run each idea on these seeds (default: the first of --seeds) "
+                    "and print its smallest and mean FF/this over them")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",") if s]
     rows = [r for r in args.rows.split(",") if r]
@@ -344,33 +370,44 @@ def main() -> None:
             print(f"{zeta:8.4f} {m.residual_tip:12.3e} {ffz.residual_tip:12.3e} {ffz.residual_tip / m.residual_tip:8.1f} "
                   f"{late:16.3e} {late / mid:8.2f} {mean:14.3e}", flush=True)
 
+    idea_seeds = [int(s) for s in args.idea_seeds.split(",") if s] or seeds[:1]
     if ideas:
-        print(f"\nDesign ideas on the plant, seed {seeds[0]}: residual, and the Kalman filter's error on the tip error "
-              "(rms of estimate - truth) beside the true tip error's rms [m]")
-        print(f"{'idea':24s} {'residual [m]':>12s} {'FF/this':>8s} {'angle err':>10s} {'est 0-5 s':>10s} {'true 0-5':>9s} "
-              f"{'est 5-6 s':>10s} {'true 5-6':>9s} {'est 6-8 s':>10s} {'true 6-8':>9s} {'load':>5s}")
+        print(f"\nDesign ideas on the plant, seeds {idea_seeds}: residual, and the Kalman filter's error on the tip "
+              "error (rms of estimate - truth) beside the true tip error's rms [m]")
+        print(f"{'idea':24s} {'seed':>4s} {'residual [m]':>12s} {'FF/this':>8s} {'angle err':>10s} {'est 0-5 s':>10s} "
+              f"{'true 0-5':>9s} {'est 5-6 s':>10s} {'true 5-6':>9s} {'est 6-8 s':>10s} {'true 6-8':>9s} {'load':>5s}")
         for name in ideas:
-            kw, noise = IDEAS[name]
-            kw = dict(_with_scenarios(kw, design))
-            inner = kw.pop("inner_collocated", False)
-            quiet = kw.pop("quiet_after", None)
-            c = design_mpc(design, **kw) if not noise else design_mpc(design, noise_std=noise, **kw)
-            if inner:
-                c = _InnerAndMpc(c, cl.collocated_controller(design))
-            if quiet is not None:
-                c = _QuietAfter(c, quiet, seeds[0])
-            run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=c, torque_bound=BOUND, seed=seeds[0],
-                                          reference=reference, noise=noise is not None)
-            m = cl.closed_loop_metrics(run, DURATION, ANGLE)
-            c_tip = np.asarray(cl.design_linear_model(design, damping_ratio=kw.get("design_damping")).C)[0]
-            true = run.tip_deflection - reference.tip_deflection[:run.t.size]
-            est = c_tip @ run.estimate[:c_tip.size]
-            cells = []
-            for a, b in ((0.0, 5.0), (5.0, 6.0), (6.0, 8.0 + TS)):
-                s = (run.t >= a) & (run.t < b)
-                cells.append(f"{np.sqrt(np.mean((est - true)[s] ** 2)):10.2e} {np.sqrt(np.mean(true[s] ** 2)):9.2e}")
-            print(f"{name:24s} {m.residual_tip:12.3e} {ff.residual_tip / m.residual_tip:8.1f} "
-                  f"{m.final_angle_error:10.2e} {' '.join(cells)} {os.getloadavg()[0]:5.2f}", flush=True)
+            ratios = [_idea_row(name, seed, design, plant, sol, reference, ff) for seed in idea_seeds]
+            if len(idea_seeds) > 1:
+                print(f"{name:24s} over seeds {idea_seeds}: smallest FF/this {min(ratios):.1f}, mean {np.mean(ratios):.1f}"
+                      , flush=True)
+
+
+def _idea_row(name: str, seed: int, design: armocp.ArmModel, plant: armocp.ArmModel, sol, reference,
+              ff: cl.ClosedLoopMetrics) -> float:
+    """One --ideas row on one seed; returns FF/this."""
+    kw, noise = IDEAS[name]
+    kw = dict(_with_scenarios(kw, design))
+    inner = kw.pop("inner_collocated", False)
+    quiet = kw.pop("quiet_after", None)
+    c = design_mpc(design, **kw) if not noise else design_mpc(design, noise_std=noise, **kw)
+    if inner:
+        c = _InnerAndMpc(c, cl.collocated_controller(design))
+    if quiet is not None:
+        c = _QuietAfter(c, quiet, seed)
+    run = cl.simulate_closed_loop(plant, sol.torque, T_FINAL, controller=c, torque_bound=BOUND, seed=seed,
+                                  reference=reference, noise=noise is not None)
+    m = cl.closed_loop_metrics(run, DURATION, ANGLE)
+    c_tip = np.asarray(cl.design_linear_model(design, damping_ratio=kw.get("design_damping")).C)[0]
+    true = run.tip_deflection - reference.tip_deflection[:run.t.size]
+    est = c_tip @ run.estimate[:c_tip.size]
+    cells = []
+    for a, b in ((0.0, 5.0), (5.0, 6.0), (6.0, 8.0 + TS)):
+        s = (run.t >= a) & (run.t < b)
+        cells.append(f"{np.sqrt(np.mean((est - true)[s] ** 2)):10.2e} {np.sqrt(np.mean(true[s] ** 2)):9.2e}")
+    print(f"{name:24s} {seed:4d} {m.residual_tip:12.3e} {ff.residual_tip / m.residual_tip:8.1f} "
+          f"{m.final_angle_error:10.2e} {' '.join(cells)} {os.getloadavg()[0]:5.2f}", flush=True)
+    return ff.residual_tip / m.residual_tip
 
 
 if __name__ == "__main__":

@@ -304,6 +304,25 @@ def test_qp_solvers_are_the_ones_casadi_has():
     assert all(ca.has_conic(name) for name in QP_SOLVERS)
 
 
+def test_the_bundled_problem_runs_the_benchmarks_mpc():
+    # problems/mpc.toml and benchmarks/closed_loop_mpc.py's MPC_OPTIONS are the one controller the guide's acceptance
+    # table reports (run by the benchmark, armocp run mpc by the other): a value changed in one of them shows here
+    import importlib.util
+    import inspect
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "closed_loop_mpc.py"
+    if not path.is_file():
+        pytest.skip("benchmarks/ is not beside the tests")
+    spec = importlib.util.spec_from_file_location("closed_loop_mpc", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    defaults = {k: p.default for k, p in inspect.signature(design_mpc).parameters.items()}
+    controller = load_problem("mpc").options["mpc"]["controller"]
+    assert {k: controller.get(k, defaults[k]) for k in bench.MPC_OPTIONS} == bench.MPC_OPTIONS
+    assert bench.MPC_OPTIONS["torque_bound"] == controller["torque_bound"] == 10.0
+
+
 _PROBLEM = """
 [problem]
 name = "mpc_small"
