@@ -366,6 +366,58 @@ def test_sensitivities_match_a_central_difference_of_simulations():
         assert np.max(np.abs(dY[:, :, j] - cd) / scale) < 1e-4, names[j]
 
 
+@pytest.mark.parametrize("basis", ["auto", "clamped_free"])
+def test_outputs_from_the_linear_map_equal_the_per_sample_function(basis):
+    """The outputs and their derivatives from y = C(theta) x + y0(theta) (two matrix products over the samples) equal
+    those of the per-sample output function mapped over the samples, to rounding, at random states and
+    sensitivities, on a compliant base with a payload moving the payload's own mode shapes (basis "auto") and in
+    fixed mode shapes, every output the model has."""
+    from armocp.identification.sensitivity import Sensitivities
+
+    nominal = armocp.ArmParameters.paper().replace(tip_mass=2.0)
+    model = armocp.ArmModel(nominal, (1, 2), basis=basis)
+    names = ("rigidity", "tip_mass", "base_stiffness")
+    outputs = ("tip_deflection", "hub_angle", "hub_speed", "base_X", "base_Y", "root_moment")
+    sens = Sensitivities(model, names, outputs, 1e-8, 1e-10)
+    assert sens._linear is not None
+    rng = np.random.default_rng(3)
+    theta = np.array([0.9, 3.0, 1.2])
+    b0, Db = sens._basis(theta)
+    Z = 1e-2 * rng.standard_normal((sens.ns * (1 + sens.k), 9))
+    Y, dY = sens._outputs(Z, theta, b0, Db)
+    sens._linear = None                                 # the per-sample function, mapped
+    Yr, dYr = sens._outputs(Z, theta, b0, Db)
+    assert Y.shape == Yr.shape == (6, 9) and dY.shape == dYr.shape == (6, 9, 3)
+    np.testing.assert_allclose(Y, Yr, rtol=1e-12, atol=1e-14 * np.max(np.abs(Yr)))
+    np.testing.assert_allclose(dY, dYr, rtol=1e-12, atol=1e-14 * np.max(np.abs(dYr)))
+
+
+def test_the_bounded_step_is_the_box_constrained_least_squares_step():
+    """The fit's step with an unknown at its bound that the step pushes past it (a tip mass fitted at 0, correlated
+    with EI) is the minimiser of the linearised residuals over the box (scipy's lsq_linear, another route), not the
+    full step clipped; without a bound reached it is the full Gauss-Newton step."""
+    from scipy.optimize import lsq_linear
+
+    from armocp.identification.fit import _bounded_step
+
+    rng = np.random.default_rng(5)
+    J = rng.standard_normal((40, 3)) @ np.array([[1.0, 0.9, 0.0], [0.0, 0.4, 0.3], [0.0, 0.0, 1.0]])
+    r = rng.standard_normal(40)
+    lo, hi = np.array([0.05, 0.0, 0.0]), np.array([20.0, np.inf, 0.5])
+    full = np.linalg.solve(J.T @ J, -(J.T @ r))
+    z = np.array([1.0, 0.0, 0.2])                      # the second unknown at its bound 0
+    if full[1] > 0:
+        r = -r                                          # the full step pushes it below 0
+        full = -full
+    dz = _bounded_step(J.T @ J, J.T @ r, z, lo, hi)
+    ref = lsq_linear(J, -r, bounds=(lo - z, hi - z), tol=1e-14).x
+    assert dz[1] == 0.0
+    np.testing.assert_allclose(dz, ref, rtol=1e-9, atol=1e-12)
+    assert np.max(np.abs((np.clip(z + full, lo, hi) - z) - ref)) > 1e-3     # the clipped full step is not it
+    inside = np.array([1.0, 5.0, 0.2])                  # far from every bound: the full step
+    np.testing.assert_allclose(_bounded_step(J.T @ J, J.T @ r, inside, lo, hi), full, rtol=1e-12)
+
+
 def test_plain_simulation_gives_the_sensitivities_outputs():
     """``Sensitivities(derivatives=False)`` (the truncation check's simulation: the state alone) gives the outputs of
     the integration with the sensitivities (the same model, torque and grid) and of armocp.simulate, and no

@@ -6,8 +6,9 @@ value when the model's basis rule is "auto", the damping's clamped frequencies t
 held between its samples (zero-order hold), the state from rest (or ``x0``) at the first sample, integrated with
 its forward sensitivities d outputs / d parameters by one CVODES BDF integrator built once per fit
 (:class:`.sensitivity.Sensitivities`), and its outputs compared with the recorded ones, each residual divided by
-that output's noise standard deviation. Levenberg-Marquardt steps on that Jacobian (clipped to each parameter's
-range; each trial point's outputs and Jacobian from one integration) until the Gauss-Newton step moves no
+that output's noise standard deviation. Levenberg-Marquardt steps on that Jacobian (held in each parameter's
+range: a parameter at its bound that the step pushes past it is held there and the step solved for the others,
+``_bounded_step``; each trial point's outputs and Jacobian from one integration) until the Gauss-Newton step moves no
 parameter by more than :data:`STEP_TOLERANCE` (0.01) of its own standard deviation. The fit runs on the first
 sixteenth of the recording, then the first eighth, the first quarter, then all of it (a window of fewer than 40
 samples left out), each from the last answer: over a short window a wrong starting frequency has not yet become a
@@ -78,8 +79,10 @@ MISFIT = 1.5
 TRUNCATION_MODES = 2
 #: with the truncation check, the last Gauss-Newton step on the whole recording is taken without a further
 #: simulation of the fit model when it moves no parameter by more than this many of its standard deviations
-#: (measured on bench_identify's payload2 case: a step of 14 standard deviations left 0.03 of one)
-LAST_STEP = 10.0
+#: (measured on bench_identify's payload2 case: a step of 14 standard deviations left 0.03 of one; on damping0.1,
+#: seeds 7 and 12, steps of up to 26 (the tip mass) moved the values reported by at most 0.003 of one against a
+#: second simulation there)
+LAST_STEP = 30.0
 #: the truncation check takes its Gauss-Newton steps on the fit model's Jacobian when a second such step moves no
 #: parameter by more than this fraction of the first (or of its standard deviation); else on the richer model's own
 CHORD = 0.1
@@ -348,6 +351,28 @@ def _scale(p0: ArmParameters, name: str, value: float) -> float:
     return max(abs(value), 1e-12)
 
 
+def _bounded_step(A: NDArray[np.float64], g: NDArray[np.float64], z: NDArray[np.float64], lo: NDArray[np.float64],
+                  hi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The step dz minimising the quadratic model dz^T g + dz^T A dz / 2 from ``z`` with the unknowns at a bound that
+    the step pushes past it held there (the step solved for the others, again until no held one changes), the rest
+    clipped to [lo, hi]: a parameter at its bound no longer drags the others with it, as the full step clipped did
+    (on bench_identify's payload0, the tip mass at 0 made EI and the damping ratio zigzag for a window's every
+    iteration). Without a bound reached it is the full step, clipped. Raises numpy.linalg.LinAlgError (singular)."""
+    k = z.size
+    at_lo, at_hi = z <= lo, z >= hi
+    held = np.zeros(k, dtype=bool)
+    for _ in range(k + 1):
+        free = ~held
+        dz = np.zeros(k)
+        if free.any():
+            dz[free] = np.linalg.solve(A[np.ix_(free, free)], -g[free])
+        push = free & ((at_lo & (dz < 0.0)) | (at_hi & (dz > 0.0)))
+        if not push.any():
+            break
+        held |= push
+    return np.clip(z + dz, lo, hi) - z
+
+
 class _Stop(Exception):
     """Raised inside the least squares to end it (time limit)."""
 
@@ -562,7 +587,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                 sd = np.sqrt(np.clip(np.diag(cov_w), 0.0, None))
                 tol = STEP_TOLERANCE if last else WINDOW_TOLERANCE
                 try:             # converged where the Gauss-Newton step is below tol standard deviations: no trial
-                    gn = np.clip(z + np.linalg.solve(A, -g), lo, hi) - z
+                    gn = _bounded_step(A, g, z, lo, hi)
                 except np.linalg.LinAlgError:
                     gn = np.full(k, np.nan)
                 if np.all(np.isfinite(sd)) and np.all(np.isfinite(gn)) and np.all(np.abs(gn) <= tol * sd):
@@ -581,13 +606,13 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
                     break
                 while True:
                     try:
-                        dz = np.linalg.solve(A + lam * np.diag(np.diag(A)), -g)
+                        dz = _bounded_step(A + lam * np.diag(np.diag(A)), g, z, lo, hi)
                     except np.linalg.LinAlgError:
                         dz = np.full(k, np.nan)
                     if not np.all(np.isfinite(dz)):
                         lam *= 10.0
                     else:
-                        z_new = np.clip(z + dz, lo, hi)
+                        z_new = z + dz
                         try:
                             Y_new, S_new = fit.evaluate(z_new * scale, scale)
                             cost_new = float(np.sum(((fit.Y - Y_new) / sigma[:, None]) ** 2))
@@ -716,26 +741,29 @@ def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: 
         x0r[rich.state_names.index(name)] = x0[i]
     plain = _Fit(rich, rec, names, x0r, rtol, atol, deadline, derivatives=False)
     J = -(S / sigma[:, None, None]).reshape(-1, len(names))
-    A = J.T @ J
 
     def residuals(at: NDArray[np.float64]) -> NDArray[np.float64]:
         Y, _ = plain.evaluate(at, scale)
         return ((plain.Y - Y) / sigma[:, None]).ravel()
 
+    # each step held in the parameters' ranges, a parameter at its bound that the step pushes past it held there and
+    # the step solved for the others (_bounded_step: a tip mass fitted at 0)
+    lo, hi = np.array([_BOUNDS[n][0] for n in names]), np.array([_BOUNDS[n][1] for n in names])
+
+    def step(at: NDArray[np.float64], J: NDArray[np.float64], r: NDArray[np.float64]) -> NDArray[np.float64]:
+        return _bounded_step(J.T @ J, J.T @ r, at / scale, lo / scale, hi / scale) * scale
+
     r = residuals(values)
-    first = np.linalg.solve(A, -(J.T @ r)) * scale
+    first = step(values, J, r)
     if close:
         return first
-    # the second step from the first one's end, held in the parameters' ranges (a tip mass fitted near 0 steps past it)
-    lo, hi = np.array([_BOUNDS[n][0] for n in names]), np.array([_BOUNDS[n][1] for n in names])
-    mid = np.clip(values + first, lo, hi)
-    second = np.linalg.solve(A, -(J.T @ residuals(mid))) * scale
-    # a parameter held at its bound whose second step pushes past it again stays there (the caller clips): not a
-    # measure of the Jacobians' difference
-    held = ((mid <= lo) & (second < 0)) | ((mid >= hi) & (second > 0))
+    mid = values + first
+    second = step(mid, J, residuals(mid))
+    # a parameter held at its bound whose second step pushes past it again stays there: not a measure of the
+    # Jacobians' difference
+    held = ((mid <= lo) & (second <= 0)) | ((mid >= hi) & (second >= 0))
     if np.all(held | (np.abs(second) <= CHORD * np.maximum(np.abs(first), std))):
         return mid - values + second
     fit = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
     _, Sr = fit.evaluate(values, scale)
-    J = -(Sr / sigma[:, None, None]).reshape(-1, len(names))
-    return np.linalg.solve(J.T @ J, -(J.T @ r)) * scale
+    return step(values, -(Sr / sigma[:, None, None]).reshape(-1, len(names)), r)

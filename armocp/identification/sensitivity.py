@@ -115,6 +115,17 @@ class Sensitivities:
                           per(xz, S if derivatives else ca.MX.zeros(ns, k), th, *ext))
         self._out = out
         self._maps: dict[int, ca.Function] = {}
+        # the outputs are linear in the state, y = C(theta) x + y0(theta) (hub angle and speed, base, l Phi(1) q, the
+        # root moment EI/l Phi''(0) q): then y and dy come from C, dC/dtheta, y0 and dy0/dtheta at theta by two
+        # matrix products over the samples, not by a map of the per-sample function built for each window's length
+        sx = [ca.SX.sym(n, v.sparsity()) for n, v in zip(("x", "theta", "b0", "Db", "theta0"), (x, th, *ext))]
+        ys = ca.Function("identify_y", [x, th, *ext], [y]).expand()(*sx)
+        C = ca.jacobian(ys, sx[0])
+        self._linear: ca.Function | None = None
+        if not ca.depends_on(C, sx[0]):
+            y0 = ca.substitute(ys, sx[0], ca.DM.zeros(ns))
+            self._linear = ca.Function("identify_outputs_linear", sx[1:],
+                                       [C, ca.jacobian(ca.vec(C), sx[1]), y0, ca.jacobian(y0, sx[1])])
         self._integrators: dict[tuple[float, ...], ca.Function] = {}
 
     def _use(self, found: ca.Function | None) -> None:
@@ -203,11 +214,25 @@ class Sensitivities:
                                        f"{str(err).strip().splitlines()[-1] if str(err).strip() else 'failure'}"
                                        + (f" ({lines[-1]})" if lines else ""), float("nan"), None) from None
         Z = np.hstack([z0[:, None], zf])[:, take]
-        n = Z.shape[1]
-        if n not in self._maps:
-            self._maps[n] = self._out.map(n)
-        y, dy = self._maps[n](Z, theta, b0, Db, theta)
-        m = len(self.rows)
+        return self._outputs(Z, theta, b0, Db)
+
+    def _outputs(self, Z: NDArray[np.float64], theta: NDArray[np.float64], b0: NDArray[np.float64],
+                 Db: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The outputs and their derivatives at the integrated (x, vec S) samples ``Z``, shape (n_z, n)."""
+        k, ns, m, n = self.k, self.ns, len(self.rows), Z.shape[1]
+        if self._linear is None:
+            if n not in self._maps:
+                self._maps[n] = self._out.map(n)
+            y, dy = self._maps[n](Z, theta, b0, Db, theta)
+            if not self.derivatives:
+                return np.array(y), np.full((m, n, k), np.nan)
+            return np.array(y), np.array(dy).reshape(m, k, n, order="F").transpose(0, 2, 1)
+        C, dC, y0, dy0 = (np.array(a) for a in self._linear(theta, b0, Db, theta))
+        X = Z[:ns]
+        Y = C @ X + y0
         if not self.derivatives:
-            return np.array(y), np.full((m, n, k), np.nan)
-        return np.array(y), np.array(dy).reshape(m, k, n, order="F").transpose(0, 2, 1)
+            return Y, np.full((m, n, k), np.nan)
+        dY = np.empty((m, n, k))
+        for j in range(k):           # dy_j = C S_j + dC/dtheta_j x + dy0/dtheta_j
+            dY[:, :, j] = C @ Z[ns * (1 + j):ns * (2 + j)] + dC[:, j].reshape(m, ns, order="F") @ X + dy0[:, j:j + 1]
+        return Y, dY
