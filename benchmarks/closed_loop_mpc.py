@@ -137,6 +137,10 @@ IDEAS = {
                                     "rest_state_noise": 1e-6}, {}),
     "this table's MPC": (MPC_OPTIONS, {}),
     "this MPC, no noise": (MPC_OPTIONS, None),
+    # the filter's model more damped than the plant (a wider resonance for the first frequency's error)
+    "+ filter damping 1 %": ({**MPC_OPTIONS, "design_damping": 0.01}, {}),
+    "+ filter damping 2 %": ({**MPC_OPTIONS, "design_damping": 0.02}, {}),
+    "+ filter damping 2 %, 1e-6": ({**MPC_OPTIONS, "design_damping": 0.02, "state_noise": 1e-6}, {}),
 }
 
 
