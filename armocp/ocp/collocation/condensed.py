@@ -395,10 +395,15 @@ def solve_condensed(problem: RestToRest, method: Collocation, *, model: ArmModel
     tau = _lagrange_tables(d, scheme)[0]
     tm = np.linspace(0.0, tf, N + 1)
     tc = (tm[:-1, None] + h * tau[None, 1:]).ravel()
+    nbase = model.i_base.stop          # the warm start's base ringing is not carried by the mesh: the base at rest
+
     def states(t: NDArray) -> NDArray:
-        return np.array([np.interp(t, warm.t, warm.x[i]) for i in range(nx)])
+        x = np.array([np.interp(t, warm.t, warm.x[i]) for i in range(nx)])
+        x[:nbase], x[nd:nd + nbase] = 0.0, 0.0
+        return x
 
     acc = np.array([np.interp(tc, warm.t, np.gradient(warm.x[nd + i], warm.t)) for i in range(nd)])
+    acc[:nbase] = 0.0
     A0 = (acc / an[:, None]).reshape(nd, N, d).transpose(1, 2, 0).reshape(N, nA)
     ctx = nlp.ctx
     ctx.clear()

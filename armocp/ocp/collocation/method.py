@@ -64,7 +64,8 @@ def solve_collocation(problem: RestToRest, method: Collocation | None = None, *,
     InvalidType
         ``problem``, ``method`` or ``options`` of the wrong type.
     InvalidArgument
-        A bad ``base`` or ``coast``.
+        A bad ``base`` or ``coast``; ``method.condensed=True`` on a problem the condensed transcription does not take
+        (:func:`.condensed.refusal` names what).
     """
     res = _solve_once(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
                       verify_result=verify_result)
