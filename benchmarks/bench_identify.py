@@ -167,8 +167,8 @@ def main() -> None:
             iters.append(fit.iterations)
             statuses[fit.status] = statuses.get(fit.status, 0) + 1
             print(f"#   {case} seed {seed}: {fit.status}, " + ", ".join(
-                f"{n} {fit.value(n):.7g} (truth {truth[n]:.7g}, +- {1.96 * s:.2g}: noise {1.96 * sn:.2g}, "
-                f"truncation {d:+.2g})" for n, s, sn, d in zip(names, fit.std, fit.std_noise, fit.truncation))
+                f"{n} {fit.value(n):.10g} (truth {truth[n]:.10g}, +- {1.96 * s:.3g}: noise {1.96 * sn:.3g}, "
+                f"truncation {d:+.3g})" for n, s, sn, d in zip(names, fit.std, fit.std_noise, fit.truncation))
                 + f"; rms/noise {', '.join(f'{v:.2f}' for v in fit.rms.values())}; {fit.wall_time:.1f} s wall, "
                 f"{fit.cpu_time:.1f} s cpu, load {os.getloadavg()[0]:.1f}", flush=True)
             if not fit.success:
