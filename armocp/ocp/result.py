@@ -89,6 +89,18 @@ STATS_KEYS: Mapping[str, str] = {
     "range_rounds": "a range design (robust_ranges): (points used, predicted worst [m], verified worst [m]) per round "
                     "of the exchange loop",
     "range_time": "a range design: wall time of the whole range design and its grid check [s]",
+    "transcription": "collocation: 'full' (every collocation-point variable in the NLP) or 'condensed' (the mesh "
+                     "states and the jerk only; Collocation(condensed=...))",
+    "condensed": "the condensed transcription: counts of its block solves, block Jacobians, chord steps and "
+                 "Hessians",
+    "warm_start_time": "collocation: wall time of the warm start's simulations, within construction_time [s]",
+    "evaluation_times": "collocation: IPOPT's own wall-time counters per evaluated function [s]",
+    "rotation": "RestToRest.rotation: the end angle minus the start's [rad]",
+    "worst_case_residual": "a worst-case robust design by single shooting: the residual the best iterate's largest "
+                           "robust energy stands for [m]",
+    "robust_target": "a worst-case robust design by single shooting: RestToRest.robust_target [m] (None: none)",
+    "robust_target_met": "a worst-case robust design by single shooting with a target: whether the worst case is at "
+                         "it (None without a target)",
 }
 
 

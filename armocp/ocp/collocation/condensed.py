@@ -49,7 +49,22 @@ BLOCK_STEPS = 40
 
 
 def refusal(problem: RestToRest, method: Collocation, solver: str) -> str | None:
-    """What the condensed transcription cannot take in ``problem`` (a sentence naming it), or None."""
+    """What the condensed transcription cannot take in ``problem``.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        The problem to solve.
+    method : Collocation
+        The mesh and scheme.
+    solver : str
+        The NLP solver (``SolverOptions.solver``).
+
+    Returns
+    -------
+    str or None
+        A sentence naming each thing it cannot take, or None when it takes the problem.
+    """
     why = []
     if solver != "ipopt":
         why.append(f"solver={solver!r} (IPOPT only)")
@@ -216,6 +231,8 @@ def _build(model: ArmModel, method: Collocation, opts: dict) -> _Condensed:
 
     def jac_g(z: NDArray, _p: NDArray) -> list:
         _at(ctx, z)
+        if ctx["V"] is None:                                     # the blocks did not converge: IPOPT backs off
+            return [ctx["gap"], np.full(jr_.size, np.nan)]
         _sensitivities(ctx)
         vals = np.full(jr_.size, -1.0)
         vals[inside] = ctx["dF"][jpos]
@@ -234,6 +251,8 @@ def _build(model: ArmModel, method: Collocation, opts: dict) -> _Condensed:
 
     def hess_l(z: NDArray, p: NDArray, lam_f: NDArray, lam_g: NDArray) -> list:
         _at(ctx, z)
+        if ctx["V"] is None:
+            return [np.full(hr_.size, np.nan)]
         _sensitivities(ctx)
         H = _hessian(ctx, lam_g.reshape(N, ny))
         H[:, ny, ny] += 2 * p[0] * lam_f[0]
@@ -253,7 +272,7 @@ def _build(model: ArmModel, method: Collocation, opts: dict) -> _Condensed:
     grad_f = ca.Function("nlp_grad_f", [z, p], [f, ca.gradient(f, z)], ["x", "p"], ["f", "grad_f_x"])
     solver = ca.nlpsol("condensed", "ipopt", {"x": z, "p": p, "f": f, "g": f_g(z, p)},
                        {**opts, "jac_g": f_jac, "hess_lag": f_h, "grad_f": grad_f, "calc_lam_p": False,
-                        "calc_lam_x": False})
+                        "calc_lam_x": False, "show_eval_warnings": False})
     return _Condensed(solver=solver, keep=(f_g, f_jac, f_h, grad_f), ctx=ctx, build_time=time.perf_counter() - t0,
                       n_variables=nz, n_constraints=N * ny)
 
@@ -350,11 +369,37 @@ def solve_condensed(problem: RestToRest, method: Collocation, *, model: ArmModel
                     torque_rate: Any, torque_jerk: Any) -> dict[str, Any]:
     """Solve ``problem`` on the condensed NLP of ``model`` (the NLP's model: the nominal one or its rigid twin).
 
-    ``warm``: the guess ``guess`` simulated on ``model``; ``scales``: (ys, an, us) of the full transcription;
-    ``start``, ``end``: the model's state at t = 0 and at the end (unscaled); ``free_base_end``: no end condition
-    on the base. Returns the mesh states Y (unscaled, (ny, N + 1)), the jerk, the cost, IPOPT's return status
-    and stats, the continuity's values, the NLP's sizes, whether it was cached, its build time and the block
-    solves' counts.
+    Called by :func:`armocp.ocp.collocation.method.solve_collocation`, which verifies and reports the result.
+
+    Parameters
+    ----------
+    problem : RestToRest
+        A problem :func:`refusal` takes.
+    method : Collocation
+        The mesh and scheme.
+    model : ArmModel
+        The NLP's model.
+    opts : dict
+        IPOPT's options (CasADi's nlpsol form).
+    warm : object
+        The guess ``guess`` simulated on ``model``.
+    guess : object
+        The warm start's torque.
+    scales : tuple
+        (ys, an, us, rs) of the full transcription.
+    start, end : ndarray
+        The model's state at t = 0 and at the end (unscaled).
+    free_base_end : bool
+        No end condition on the base.
+    torque_rate, torque_jerk : callable
+        The guess's torque rate and jerk at given times.
+
+    Returns
+    -------
+    dict
+        The mesh states ``"Y"`` (unscaled, (ny, N + 1)), ``"jerk"``, ``"cost"``, ``"error"``, IPOPT's
+        ``"stats"``, the continuity's values ``"gap"`` (NaN where the blocks could not be solved), the NLP's
+        sizes, ``"cached"``, ``"build_time"`` and the block solves' ``"counts"``.
     """
     N, d, scheme = method.intervals, method.degree, method.scheme
     nd, nx = model.n_dof, model.n_states
@@ -436,9 +481,13 @@ def solve_condensed(problem: RestToRest, method: Collocation, *, model: ArmModel
         sol = {"x": np.clip(z0, lb, ub), "f": np.nan, "g": np.full(nlp.n_constraints, np.nan)}
         error = str(err).strip().splitlines()[-1]
     zs = np.array(sol["x"]).ravel()
+    gap = np.array(sol["g"]).ravel()
+    _at(ctx, zs)
+    if ctx["V"] is None:                 # the blocks cannot be solved at the returned point: no continuity there
+        gap = np.full(nlp.n_constraints, np.nan)
     Y = np.vstack([zs[k * nb:k * nb + ny] for k in range(N + 1)]).T * ys[:, None]
     return {"Y": Y, "jerk": zs[np.arange(N) * nb + ny] * us, "cost": float(sol["f"]), "error": error,
-            "stats": nlp.solver.stats(), "gap": np.array(sol["g"]).ravel(), "n_variables": nlp.n_variables,
+            "stats": nlp.solver.stats(), "gap": gap, "n_variables": nlp.n_variables,
             "n_constraints": nlp.n_constraints, "cached": cached, "build_time": nlp.build_time,
             "counts": dict(ctx["counts"])}
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 
 import numpy as np
@@ -35,6 +36,8 @@ def solve_collocation(problem: RestToRest, method: Collocation | None = None, *,
 
     One NLP solve (:func:`_solve_once`); for a free final time that ended on its bracket
     (:data:`TF_BRACKET` x the guessed duration), solved again around that time (:func:`_free_time_bracket`).
+    Solves on one model from several threads take turns (the NLPs cached on the model are one solver's state);
+    solves on distinct models run side by side.
 
     Parameters
     ----------
@@ -67,10 +70,22 @@ def solve_collocation(problem: RestToRest, method: Collocation | None = None, *,
         A bad ``base`` or ``coast``; ``method.condensed=True`` on a problem the condensed transcription does not take
         (:func:`.condensed.refusal` names what).
     """
-    res = _solve_once(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
-                      verify_result=verify_result)
-    return _free_time_bracket(problem, method, res=res, options=options, coast=coast, base=base,
-                              verify_result=verify_result)
+    with _model_lock(problem.model):
+        res = _solve_once(problem, method, options=options, coast=coast, initial_guess=initial_guess, base=base,
+                          verify_result=verify_result)
+        return _free_time_bracket(problem, method, res=res, options=options, coast=coast, base=base,
+                                  verify_result=verify_result)
+
+
+_LOCKS = threading.Lock()
+
+
+def _model_lock(model: ArmModel) -> threading.RLock:
+    """The lock that one collocation solve on ``model`` holds: the NLPs cached on a model (and the condensed
+    route's buffers) are one solver's state, so two threads solving on one model take turns (a fresh model per
+    thread runs them side by side)."""
+    with _LOCKS:
+        return model.cached("ocp.collocation_lock", threading.RLock)
 
 
 #: IPOPT's options for the collocation NLP beyond :meth:`SolverOptions.ipopt`: MUMPS without its own scaling and
@@ -308,7 +323,9 @@ def _solve_condensed(problem: RestToRest, method: Collocation, *, options: Solve
 def _gap_text(gap: np.ndarray, N: int, tf: float) -> str:
     """Where the condensed NLP's largest remaining violation is (its constraints are the continuity alone)."""
     if not (gap.size and np.all(np.isfinite(gap))):
-        return "the constraint values are not available"
+        return ("the collocation blocks (each interval's equations of motion, solved by Newton's method) could not "
+                "be solved at the last iterate, so the continuity has no value there; allowed: a finer mesh, a "
+                "longer duration, or condensed=False (the full transcription)")
     i = int(np.argmax(np.abs(gap)))
     k = i // (gap.size // N)
     return (f"the largest remaining violation ({abs(gap[i]):.3g}, scaled) is in the continuity on interval {k} "
