@@ -343,22 +343,43 @@ def test_robust_ocp_is_insensitive_to_stiffness_error(paper):
 
 def test_nlp_is_reused_for_problems_of_the_same_structure():
     """Problems that differ in angle, duration, bounds, weights and end conditions share one built NLP
-    on a model, and each gives what a freshly built NLP (a new model) gives for it."""
+    on a model, and each gives what a freshly built NLP (a new model) gives for it (the full transcription; the
+    condensed one's reuse: tests/test_collocation_speed.py)."""
     m = ArmModel(ArmParameters.paper(), (1,))
-    first = solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), Collocation(30, 4), verify_result=False)
+    full = Collocation(30, 4, condensed=False)
+    first = solve_rest_to_rest(RestToRest(m, ANGLE, 5.0), full, verify_result=False)
     assert first.success and not first.stats["nlp_cached"]
     variants = [dict(angle=math.radians(10.0), duration=4.0),
                 dict(angle=ANGLE, duration=5.0, rate_bound=6.0, objective={"jerk": 1.0, "effort": 0.5}),
                 dict(angle=-ANGLE, duration=6.0, zero_end_torque=False, objective={"rate": 1.0})]
     for kw in variants:
-        reused = solve_rest_to_rest(RestToRest(m, **kw), Collocation(30, 4), verify_result=False)
-        fresh = solve_rest_to_rest(RestToRest(ArmModel(ArmParameters.paper(), (1,)), **kw), Collocation(30, 4),
-                                   verify_result=False)
+        reused = solve_rest_to_rest(RestToRest(m, **kw), full, verify_result=False)
+        fresh = solve_rest_to_rest(RestToRest(ArmModel(ArmParameters.paper(), (1,)), **kw), full, verify_result=False)
         assert reused.stats["nlp_cached"] and not fresh.stats["nlp_cached"], kw
         assert reused.success and fresh.success, kw
         assert reused.cost == pytest.approx(fresh.cost, rel=1e-9), kw
         assert reused.cost != pytest.approx(first.cost, rel=1e-3), kw       # a different problem was solved
         np.testing.assert_allclose(reused.x, fresh.x, rtol=0, atol=1e-9 * np.abs(fresh.x).max())
+
+
+@pytest.mark.parametrize("condensed", [False, True])
+def test_threads_solving_on_one_model_take_turns(condensed):
+    """Two threads solving by collocation on one model (its cached NLP one solver's state) give each problem's
+    serial answer; unguarded, this aborted the process (malloc: corrupted list)."""
+    import concurrent.futures
+
+    method = Collocation(30, 4, condensed=condensed)
+    shared = ArmModel(ArmParameters.paper(), (1,))
+    angles = [math.radians(a) for a in (22.5, 10.0, 30.0, 15.0)]
+    serial = {a: solve_rest_to_rest(RestToRest(shared, a, 5.0), method, verify_result=False, richer_modes=0).cost
+              for a in angles}
+
+    def one(a):
+        return a, solve_rest_to_rest(RestToRest(shared, a, 5.0), method, verify_result=False, richer_modes=0)
+    with concurrent.futures.ThreadPoolExecutor(2) as pool:
+        for a, r in pool.map(one, angles * 2):
+            assert r.success and r.stats["nlp_cached"], a
+            assert r.cost == pytest.approx(serial[a], rel=1e-12), a
 
 
 def test_warm_start_from_a_previous_mesh(paper, paper_solution):

@@ -504,8 +504,8 @@ class Collocation:
         variables the mesh states and the jerk only, each interval's collocation points eliminated; faster on
         five modes and more). "auto" takes it for the problems it takes (a fixed final time, the nominal model,
         the jerk objective, no path constraints, no torque or rate bound, IPOPT; any start and end state) and the
-        full transcription otherwise; True insists (a problem it cannot take is refused, naming what); False (the
-        default) never. ``result.stats["transcription"]`` says which ran.
+        full transcription otherwise (the default); True insists (a problem it cannot take is refused, naming
+        what); False never. ``result.stats["transcription"]`` says which ran.
 
     Raises
     ------
@@ -516,7 +516,7 @@ class Collocation:
     intervals: int = 60
     degree: int = 5
     scheme: Literal["radau", "legendre"] = "radau"
-    condensed: Literal["auto"] | bool = False
+    condensed: Literal["auto"] | bool = "auto"
 
     def __post_init__(self) -> None:
         # numpy integers too, held as ints
