@@ -18,8 +18,10 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
   of the constraints' Jacobian and of the rest (``stats["evaluation_times"]``), IPOPT's own work (the linear
   algebra, MUMPS, and the rest of the solve), the verification on the design model, and the rest of the call
   (the verification on the richer model, the model's creation);
-- with ``--condensed`` (unconstrained case), under the resolving mesh's row, the same mesh and base by the
-  condensed transcription (``Collocation(..., condensed=True)``, armocp.ocp.collocation.condensed: IPOPT's
+- the collocation rows above are the full transcription (``condensed=False``); with ``--condensed``
+  (unconstrained case), under the resolving mesh's row, the same mesh and base by the condensed transcription
+  (what ``Collocation()``'s default ``condensed="auto"`` takes for this problem; ``condensed=True``,
+  armocp.ocp.collocation.condensed: IPOPT's
   variables are the mesh states and the jerk only, each interval's collocation-point accelerations the root of its
   block, with the implicit function theorem's exact derivatives), timed the same way (the whole call); the same
   discrete equations, so it prints the two torques' largest difference over the torque's peak, both costs and the
@@ -240,16 +242,17 @@ def main() -> None:
         print(f"{'N':>2s} {'method':34s} {'time [s]':>8s} {'cpu [s]':>8s} {'iter':>5s} {'status':22s} {'own [m]':>11s} "
               f"{'N+2 [m]':>11s} {'max wh':>7s} {'tip [mm]':>8s} {'load':>5s}")
         for n in modes:
-            t, r, m = _armocp(n, constrained, lambda pr: Collocation(60, 5), args.runs)
-            _row("collocation 60 x Radau-5", n, t, r.stats["iterations"], str(r.status),
+            t, r, m = _armocp(n, constrained, lambda pr: Collocation(60, 5, condensed=False), args.runs)
+            _row("collocation 60 x Radau-5, full", n, t, r.stats["iterations"], str(r.status),
                  r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                  _peak_tip(r.verification))
             if args.split:
                 _split(t, r)
             if n <= 5 or args.all:
-                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
+                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5,
+                                                                            condensed=False),
                                   args.runs, base="flexible")
-                _row(f"collocation {m.intervals} x Radau-5, flexible", n, t, r.stats["iterations"], str(r.status),
+                _row(f"collocation {m.intervals} x R-5, flex., full", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                      _peak_tip(r.verification))
                 if args.split:
@@ -257,13 +260,15 @@ def main() -> None:
                 if args.condensed and not constrained:
                     _condensed_rows(n, r, args.runs, args.split, args.coarse)
             if args.warm and (n <= 5 or args.all):
-                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
+                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5,
+                                                                            condensed=False),
                                   args.runs, base="flexible", warm=True)
                 _row(f"coll. {m.intervals} x R-5, flex., from SS", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
                      _peak_tip(r.verification))
             if args.fatrop and n <= 3:
-                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5),
+                t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5,
+                                                                            condensed=False),
                                   args.runs, base="flexible", solver="fatrop")
                 _row(f"collocation {m.intervals} x Radau-5, fatrop", n, t, r.stats["iterations"], str(r.status),
                      r.verification.residual_tip_amplitude, r.richer.residual_tip_amplitude, r.stats["arm_omega_h"],
