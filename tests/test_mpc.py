@@ -320,6 +320,9 @@ def test_the_bundled_problem_runs_the_benchmarks_mpc():
     defaults = {k: p.default for k, p in inspect.signature(design_mpc).parameters.items()}
     controller = load_problem("mpc").options["mpc"]["controller"]
     assert {k: controller.get(k, defaults[k]) for k in bench.MPC_OPTIONS} == bench.MPC_OPTIONS
+    # and the other way: what the file sets beyond MPC_OPTIONS is what the benchmark's design_mpc defaults to
+    assert {k: v for k, v in controller.items() if k not in bench.MPC_OPTIONS} == {
+        k: defaults.get(k, "not a design_mpc argument") for k in controller if k not in bench.MPC_OPTIONS}
     assert bench.MPC_OPTIONS["torque_bound"] == controller["torque_bound"] == 10.0
 
 
