@@ -25,7 +25,8 @@ unconstrained and with |tip| <= 10 mm over the manoeuvre, solved by
   variables are the mesh states and the jerk only, each interval's collocation-point accelerations the root of its
   block, with the implicit function theorem's exact derivatives), timed the same way (the whole call); the same
   discrete equations, so it prints the two torques' largest difference over the torque's peak, both costs and the
-  block solves' counts; with ``--coarse``, also the condensed transcription on the mesh with omega h <= 10
+  block solves' counts; on eight modes without ``--all`` the condensed row alone; with ``--coarse``, also the
+  condensed transcription on the mesh with omega h <= 10
   (``resolving_intervals(problem, 10.0)``);
 - single shooting, the default method;
 - rockit-meco's ``DirectCollocation(degree=5, scheme="radau", N=60)`` on the same mesh, states, torque and
@@ -113,8 +114,9 @@ def _split(t, r):
 
 def _condensed_rows(n, full, runs, split, coarse):
     """The condensed transcription (``--condensed``) on the resolving mesh, the compliant base in the NLP, beside the
-    full transcription's result ``full`` (on the same mesh); with ``coarse`` also on the mesh with omega h <= 10."""
-    meshes = [lambda pr: Collocation(full.stats["intervals"], 5, condensed=True)]
+    full transcription's result ``full`` (on the same mesh; None: the condensed row alone); with ``coarse`` also on
+    the mesh with omega h <= 10."""
+    meshes = [lambda pr: Collocation(max(60, resolving_intervals(pr)), 5, condensed=True)]
     if coarse:
         meshes.append(lambda pr: Collocation(resolving_intervals(pr, 10.0), 5, condensed=True))
     for mesh in meshes:
@@ -127,7 +129,7 @@ def _condensed_rows(n, full, runs, split, coarse):
         c = r.stats["condensed"]
         text = (f"   condensed: {r.stats['n_variables']} variables; {c['block_solves']} block solves, {c['jacobians']} "
                 f"block Jacobians, {c['chord']} chord steps, {c['hessians']} Hessians")
-        if m.intervals == full.stats["intervals"]:
+        if full is not None and m.intervals == full.stats["intervals"]:
             grid = np.linspace(0.0, DURATION, 20 * m.intervals + 1)
             ref = full.torque(grid)
             text += (f"; against the full NLP ({full.stats['n_variables']} variables): largest torque difference / "
@@ -259,6 +261,8 @@ def main() -> None:
                     _split(t, r)
                 if args.condensed and not constrained:
                     _condensed_rows(n, r, args.runs, args.split, args.coarse)
+            elif args.condensed and not constrained:          # the default route alone (the full one takes minutes)
+                _condensed_rows(n, None, args.runs, args.split, args.coarse)
             if args.warm and (n <= 5 or args.all):
                 t, r, m = _armocp(n, constrained, lambda pr: Collocation(max(60, resolving_intervals(pr)), 5,
                                                                             condensed=False),

@@ -12,6 +12,7 @@ from armocp import ArmModel, ArmParameters, cycloidal_torque, simulate
 from armocp.errors import InvalidArgument
 from armocp.ocp import Collocation, RestToRest, SolverOptions, resolving_intervals, solve_rest_to_rest
 from armocp.ocp.collocation import derivatives
+from armocp.ocp.collocation.nlp_model import BASE_TRANSITION_ERROR, _base_carried
 from armocp.ocp.collocation.nlp_model import _rigid_twin as rigid_twin
 from armocp.ocp.collocation.warmstart import _scales
 from armocp.ocp.problem import _torque_scale
@@ -215,3 +216,45 @@ def test_the_condensed_nlp_is_reused_and_fails_like_the_full_one():
     full, cond = _both(RestToRest(model, ANGLE, 5.0), Collocation(30, 4), options=SolverOptions(max_iter=1))
     assert full.status == cond.status == "iteration_limit"
     assert cond.message.startswith("IPOPT: Maximum_Iterations_Exceeded; the largest remaining violation")
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3])
+def test_the_base_transition_is_the_schemes_stability_function(degree):
+    """nlp_model._base_carried's one-interval map of y' = i omega y is Radau IIA's stability function, the (s-1, s)
+    Pade approximant of exp (Hairer & Wanner IV.5): 1/(1 - z), (1 + z/3)/(1 - 2z/3 + z^2/6),
+    (1 + 2z/5 + z^2/20)/(1 - 3z/5 + 3z^2/20 - z^3/60); Gauss-Legendre's is of modulus 1 on the imaginary axis."""
+    pade = {1: lambda z: 1 / (1 - z), 2: lambda z: (1 + z / 3) / (1 - 2 * z / 3 + z**2 / 6),
+            3: lambda z: (1 + 2 * z / 5 + z**2 / 20) / (1 - 3 * z / 5 + 3 * z**2 / 20 - z**3 / 60)}[degree]
+    for wh in (0.3, 2.0, 6.3):
+        _, error = _base_carried(wh, 1, degree, "radau")
+        assert error == pytest.approx(abs(pade(1j * wh) - np.exp(1j * wh)), rel=1e-10)
+    _, error = _base_carried(1.0, 1, degree, "legendre")
+    assert error >= abs(abs(np.exp(1j)) - 1.0)                  # the phase error only
+    for wh, intervals in ((0.01, 100), (0.5, 100), (3.0, 500)):         # the flag is the error against the bound
+        carried, error = _base_carried(wh, intervals, degree, "radau")
+        assert carried == (error <= BASE_TRANSITION_ERROR)
+        assert error == pytest.approx(intervals * abs(pade(1j * wh) - np.exp(1j * wh)), rel=1e-10)
+
+
+def test_a_base_the_scheme_damps_away_keeps_no_end_condition():
+    """One mode on a base with S = 1e5 (212.4 rad/s), 110 x Radau-5: omega h = 9.7, within UNRESOLVED_OMEGA_H, so
+    the base is in the NLP, but Radau-5 damps its mode by a third per interval (|R(9.7 i)| = 0.65): its discrete
+    end state is not the real base's. With an end condition on it (BASE_TRANSITION_ERROR patched to inf, measured)
+    the full transcription stopped at its time limit after 252 iterations and the condensed one at 500, neither
+    converged. Its end state is free: both take at most 4 iterations, to the same torque, and the base
+    re-simulated on the compliant model rings below 1e-9 m (2.8e-10 m, as the stalled runs' last iterates)."""
+    model = ArmModel(ArmParameters.paper(S1=1e5, S2=1e5), (1,))
+    full, cond = _both(RestToRest(model, ANGLE, 5.0), Collocation(110, 5))
+    assert full.success and cond.success, (full.message, cond.message)
+    for r in (full, cond):
+        assert r.stats["transcription_base"].startswith("flexible") and "end state is free" in r.stats[
+            "transcription_base"]
+        assert r.stats["iterations"] <= 4
+        assert r.verification.residual_base_amplitude <= 1e-9
+    _assert_same_torque(full, cond)
+    carried, error = _base_carried(671.8 * 5.0 / 532, 532, 5, "radau")
+    assert not carried and error > 10                           # the paper's base on the eight-mode mesh
+    soft = ArmModel(ArmParameters.paper(S1=100.0), (1,))         # a base the mesh carries keeps its end conditions
+    assert _base_carried(0.56, 60, 5, "radau")[0]
+    assert "end state is free" not in solve_rest_to_rest(
+        RestToRest(soft, ANGLE, 5.0), Collocation(60, 5), richer_modes=0).stats["transcription_base"]

@@ -158,7 +158,8 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     guess, tf0 = _guess_torque(problem, initial_guess)
     if base == "auto" and any(c.output in BASE_OUTPUTS for c in problem.constraints):
         base = "flexible"                            # a bound on the base needs the base in the NLP
-    pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base) for m in problem.models]
+    pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base, degree=method.degree,
+                        scheme=method.scheme) for m in problem.models]
     models = tuple(m for m, _, _ in pairs)
     names = problem.model.state_names
     starts = _starts(problem, models)

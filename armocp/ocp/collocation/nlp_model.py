@@ -24,9 +24,35 @@ BASES = ("auto", "flexible", "rigid")
 
 #: a base mode with omega h above this is not resolved by the mesh (see _nlp_model)
 UNRESOLVED_OMEGA_H = 10.0
+#: the base's end conditions are imposed only where the scheme carries the base mode over the manoeuvre:
+#: N |R(i omega h) - exp(i omega h)| at most this (see :func:`_base_carried`)
+BASE_TRANSITION_ERROR = 0.1
 
 
-def _nlp_model(model: ArmModel, duration: float, *, intervals: int, base: str = "auto") -> tuple[ArmModel, str, bool]:
+def _base_carried(omega_h: float, intervals: int, degree: int, scheme: str) -> tuple[bool, float]:
+    """Whether the mesh carries the base mode over the manoeuvre, and the error of its transition over it.
+
+    One interval of the scheme maps a mode y' = i omega y by R(i omega h) (its stability function), the exact
+    flow by exp(i omega h); over the N intervals the discrete mode's state departs from the real one by up to
+    N |R - exp(i omega h)| of its amplitude. Where that is small the discrete base's end state is the real base's
+    and an end condition on it is physics; where it is not (Radau-5 at omega h = 6.3 damps the mode by 5 % a
+    step, 40 over 532 intervals) the end condition constrains the scheme's own ringing of the last intervals,
+    which the jerk there must cancel: IPOPT creeps and the verified residual on the compliant base is no smaller
+    (measured)."""
+    from .transcription import _lagrange_tables
+
+    _, C, D, _ = _lagrange_tables(degree, scheme)
+    z = 1j * omega_h
+    # collocation of y' = z y / h on [0, 1] from y_0 = 1: sum_j C[j, r] y_j = z y_r, r = 1..d; R = sum_j D[j] y_j
+    A = C[1:, 1:].T.astype(complex) - z * np.eye(degree)
+    y = np.linalg.solve(A, -C[0, 1:].astype(complex))
+    R = D[0] + D[1:] @ y
+    error = intervals * abs(R - np.exp(z))
+    return bool(error <= BASE_TRANSITION_ERROR), float(error)
+
+
+def _nlp_model(model: ArmModel, duration: float, *, intervals: int, base: str = "auto", degree: int = 5,
+               scheme: str = "radau") -> tuple[ArmModel, str, bool]:
     """The model the NLP is built on, a note on how the base is treated, and whether the base's end state is free.
 
     Base modes far above what the mesh resolves (omega h > 10; with S = 1e6 they sit near
@@ -40,6 +66,10 @@ def _nlp_model(model: ArmModel, duration: float, *, intervals: int, base: str = 
     falls to a few nm at 60 x Radau-5 (measured; the Legendre scheme, A- but not L-stable, converged
     too: 60 x Legendre-5, 2 iterations, 0.22 nm verified). With one direction resolved (e.g. S1 = 100,
     S2 = 1e6) the full model is used with its end conditions (IPOPT converges in 5-6 iterations).
+    A base within UNRESOLVED_OMEGA_H is in the NLP ("auto" or "flexible"), and its end conditions are kept only
+    where the scheme carries its mode over the manoeuvre (:func:`_base_carried`, ``degree`` and ``scheme`` the
+    mesh's); the paper's base on a mesh resolving eight modes (532 x Radau-5, omega h = 6.3) is in the NLP with
+    its end state free.
     """
     if model.rigid_base:
         return model, "rigid", False
@@ -48,7 +78,12 @@ def _nlp_model(model: ArmModel, duration: float, *, intervals: int, base: str = 
     wh = omega * duration / intervals
     resolved = wh <= UNRESOLVED_OMEGA_H
     if resolved and base in ("auto", "flexible"):
-        return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})", False
+        carried, error = _base_carried(wh, intervals, degree, scheme)
+        if carried:
+            return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})", False
+        return model, (f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g}); the scheme's "
+                       f"transition of the base mode over the {intervals} intervals is {error:.3g} of its amplitude "
+                       f"off the real one's (> {BASE_TRANSITION_ERROR:g}), so the base's end state is free"), True
     if base == "flexible":
         return model, (f"flexible in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
                        f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh, so the base's end state is free"), True
