@@ -3,11 +3,19 @@
 :class:`Sensitivities` builds, once per fit, the forward sensitivity equations of the model whose parameters are
 inputs (:class:`armocp.parametric.ParametricArm`): the state x and its derivatives S = dx/dtheta, shape
 (n_states, k), integrated together, x' = f(x, T, theta), S' = df/dx S + df/dtheta (CasADi's forward derivative of
-f, k directions), by one CVODES BDF integrator over the recording's samples with the torque held between its own
-samples (CasADi's piecewise-constant input). Error control covers S as it covers x, so the sensitivities are those
-of the trajectory to the integrator's tolerance, not a difference of two simulations. The Newton matrix of the
-implicit steps is that of the arm at rest at the current values, turned to the hub angle, for x and each column
-of S alike (as :func:`armocp.simulate` takes it): it sets only how fast Newton converges, not the answer.
+f, k directions), by one CVODES integrator over the recording's samples with the torque held between its own
+samples (CasADi's piecewise-constant input), Adams-Moulton (:data:`MULTISTEP`, as :func:`armocp.simulate`'s
+default). Error control covers S as it covers x, so the sensitivities are those of the trajectory to the
+integrator's tolerance, not a difference of two simulations. The Newton matrix of the implicit steps is that of the
+arm at rest at the current values, turned to the hub angle, for x and each column of S alike (as
+:func:`armocp.simulate` takes it): it sets only how fast Newton converges, not the answer.
+
+Adams rather than BDF: the integrator restarts at every torque sample (every 5 ms on a loop's recording), and on
+this oscillatory arm Adams gets back to its step size in fewer steps after each restart. Measured on
+``benchmarks/bench_identify.py``'s payload1 recording (five fit modes, three parameters, 2001 samples, rtol 1e-8,
+atol 1e-10): 35,711 right-hand-side evaluations against BDF's 55,275, and closer to a reference at rtol 1e-11
+(where Adams and BDF agree to 6e-7 of the noise): the outputs within 0.0012 of the noise standard deviation
+against BDF's 0.0069, the sensitivities within 1.7e-4 of their largest value against 2.5e-4.
 
 With a model in its payload's own modes (an ArmModel of basis "auto"), the mode tables and clamped frequencies b
 follow the parameters (``ParametricArm(basis="payload")``): each evaluation takes them exact at its own values,
@@ -32,6 +40,10 @@ from ..model import ArmModel
 from ..parametric import ParametricArm
 
 __all__ = ["Sensitivities"]
+
+#: the CVODES multistep method of the sensitivity integrator ("adams": Adams-Moulton, Newton iterations on the rest
+#: Jacobian; "bdf" the alternative)
+MULTISTEP = "adams"
 
 
 class Sensitivities:
@@ -198,7 +210,8 @@ class Sensitivities:
         if F is None:
             with captured_stderr():            # CasADi's note that events are experimental
                 F = ca.integrator("identify_sensitivities", "cvodes", self._dae, 0.0, [float(v) for v in grid[1:]],
-                                  {"reltol": self.rtol, "abstol": self.atol, "max_num_steps": 200_000})
+                                  {"reltol": self.rtol, "abstol": self.atol, "max_num_steps": 200_000,
+                                   "linear_multistep_method": MULTISTEP})
             self._integrators[key] = F
         b0, Db = self._basis(theta)
         M0, D0, K0 = (np.array(a) for a in (self.fam.linear(theta, b0) if self.nb else self.fam.linear(theta)))
