@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from ... import _compiled
 from ...errors import InvalidType
 from ...inputs import PiecewiseQuadraticTorque, TorqueInput, cycloidal_torque
 from ...model import ArmModel
@@ -61,7 +62,8 @@ def _scales(problem: RestToRest, models: tuple[ArmModel, ...], *, warms: list[Tr
     for m, warm in zip(models, warms):
         nominal = np.maximum(np.abs(warm.x).max(axis=1), 1e-12)
         nominal[m.i_theta] = max(nominal[m.i_theta], abs(problem.angle))
-        xdot = np.array(m.ode.map(warm.t.size)(warm.x, warm.u))
+        ode = _compiled.library(m.ode, jacobian=False) or m.ode        # the simulation's, once kept: the same values
+        xdot = np.array(ode.map(warm.t.size)(warm.x, warm.u))
         acc = xdot[m.n_dof:]
         nom_acc = np.maximum(np.abs(acc).max(axis=1), 1e-12)
         # equation-of-motion rows scaled by the largest of their inertia, force and torque terms
@@ -83,7 +85,9 @@ def _inertia_force(model: ArmModel, G: NDArray, *, A: NDArray) -> NDArray:
         g, a = model.symbolic.sym("g", model.n_dof), model.symbolic.sym("a", model.n_dof)
         return ca.Function("Ma", [g, a], [ca.mtimes(model.mass_matrix(g), a)])
 
-    return np.array(model.cached("ocp.inertia_force", build).map(G.shape[1])(G, A))
+    f = model.cached("ocp.inertia_force", build)
+    f = _compiled.library(f, jacobian=False) or f                    # compiled once kept: the same values
+    return np.array(f.map(G.shape[1])(G, A))
 
 
 def _initial_point(nlp: _Nlp, warms: list[Trajectory], *, torque: TorqueInput, tf: float, ys: NDArray, an: NDArray,
