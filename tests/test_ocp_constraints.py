@@ -249,3 +249,26 @@ def test_a_start_by_a_torque_is_simulated_on_each_model(model):
     assert abs(q.x0[rich.state_names.index("q3")]) > 0       # the added mode moves: not read as zero by name
     with pytest.raises(InvalidArgument, match=r"start=\(1.0,\); allowed: \(a TorqueInput"):
         RestToRest(model, ANGLE, 2.5, start=(1.0,))
+
+
+@pytest.mark.parametrize("base", ["auto", "flexible"])
+def test_a_final_state_moving_the_base_is_refused_where_the_nlp_cannot_impose_it(model, base):
+    # 40 x Radau-5 on the paper's base: omega h ~ 50, so the NLP takes the base rigid ("auto") or with its end
+    # state free ("flexible"); a final state with the base away from rest would be dropped, so it is refused
+    from armocp.ocp import Collocation
+    from armocp.ocp.collocation import solve_collocation
+    from armocp.ocp.collocation.method import _check_base_end
+    from armocp.ocp.collocation.nlp_model import _nlp_model
+
+    end = np.zeros(model.n_states)
+    end[model.i_theta] = ANGLE
+    end[0] = 1e-6                                    # X at the end: 1 um
+    problem = RestToRest(model, ANGLE, DURATION, final_state=end)
+    with pytest.raises(InvalidArgument, match=r"final_state has the base away from rest \(X=1e-06\).*allowed: the "
+                                              r"base at rest"):
+        solve_collocation(problem, Collocation(40, 5), base=base)
+    end[0] = 0.0                                     # at rest: nothing to drop
+    at_rest = RestToRest(model, ANGLE, DURATION, final_state=end)
+    nlp_model, note, free = _nlp_model(model, DURATION, intervals=40, base=base)
+    assert nlp_model.rigid_base or free
+    _check_base_end(at_rest, Collocation(40, 5), nlp_model, note, free)

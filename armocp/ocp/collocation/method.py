@@ -121,6 +121,26 @@ def _free_time_bracket(problem: RestToRest, method: Collocation | None, *, res: 
         f"{tries} re-solves from a guess of {first:.6g} s: the bracket, not the problem, sets it"))
 
 
+def _check_base_end(problem: RestToRest, method: Collocation, nlp_model: ArmModel, note: str, free: bool) -> None:
+    """Refuse a given final state that moves the base where the NLP cannot impose the base's end state.
+
+    Where the base is rigid in the NLP, or in it with its end state free (:func:`_nlp_model`), the base's end
+    is not a condition of the NLP: a ``final_state`` that puts it anywhere but at rest would be dropped, and the
+    torque solved for another problem."""
+    model = problem.model
+    if problem.final_state is None or model.rigid_base or not (free or nlp_model.rigid_base):
+        return
+    idx = [i for j in range(model.i_base.start, model.i_base.stop) for i in (j, model.n_dof + j)]
+    end = problem.x_final[idx]
+    if np.any(end != 0.0):
+        moved = ", ".join(f"{model.state_names[i]}={v:.6g}" for i, v in zip(idx, end) if v != 0.0)
+        raise InvalidArgument(
+            f"final_state has the base away from rest ({moved}), but on Collocation(intervals={method.intervals}, "
+            f"degree={method.degree}, scheme={method.scheme!r}) the base is {note}: its end state is no condition "
+            "of the NLP; allowed: the base at rest (its entries 0) here, SingleShooting(), or a mesh that carries "
+            "the base mode (more intervals)")
+
+
 def _solve_once(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
                 coast: float = 5.0, initial_guess: OcpResult | TorqueInput | None = None, base: str = "auto",
                 verify_result: bool = True) -> OcpResult:
@@ -161,6 +181,7 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base, degree=method.degree,
                         scheme=method.scheme) for m in problem.models]
     models = tuple(m for m, _, _ in pairs)
+    _check_base_end(problem, method, models[0], pairs[0][1], pairs[0][2])
     names = problem.model.state_names
     starts = _starts(problem, models)
     t_warm = np.linspace(0, tf0, 20 * method.intervals + 1)
