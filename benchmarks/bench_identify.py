@@ -15,7 +15,8 @@ alone (not run by default: what a fit that cannot determine them reports).
 Per case: the worst error over the seeds of EI (bar 1 %), of the payload (bar 1 % of the payload, or of the arm
 mass where there is none), of the damping ratio (bar 10 %), how many seeds' 95 % intervals hold the truth (bar
 >= 18 of 20, every fitted parameter; the intervals hold the noise and the fit's measured truncation term, modes
-1-N against 1-(N+2), :func:`armocp.identification.identify`; a comment line per case gives the noise's intervals
+1-N against 1-(N+2) and on up to the first mode above the sampling frequency 2 pi / 5 ms (``--no-aliased-modes``:
+1-(N+2) alone), :func:`armocp.identification.identify`; a comment line per case gives the noise's intervals
 alone about the fit model's own answer), each fit's wall and CPU time with its truncation check (bar 30 s), and
 (the first seed) the residual on the true plant of the torque re-designed from the fit
 (:func:`armocp.identification.redesign_problem`: held at rest at the fitted damping ratio -+ 2 % too, on modes 1-5
@@ -23,7 +24,7 @@ as the main job designs, ``--design-modes``; bar 1 um, the largest |tip deflecti
 manoeuvre; a comment line gives the re-design at the fitted values alone beside it).
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_identify.py [--cases ei0.8,payload2,...] [--seeds 0-19]
-        [--modes 5] [--noise given|estimated] [--no-redesign] [--design-modes 5]
+        [--modes 5] [--noise given|estimated] [--no-redesign] [--design-modes 5] [--no-aliased-modes]
 """
 
 from __future__ import annotations
@@ -107,13 +108,16 @@ def main() -> None:
     ap.add_argument("--noise", choices=["given", "estimated"], default="given",
                     help="the fit's noise levels: the sensors' (given) or estimated from the residuals")
     ap.add_argument("--no-redesign", action="store_true", help="skip the re-design from the fit")
+    ap.add_argument("--no-aliased-modes", action="store_true", help="the truncation check on modes 1-(N+2) alone "
+                    "(identify's aliased_modes=False), not up to the first mode above the sampling frequency")
     ap.add_argument("--design-modes", type=int, default=5, help="the re-design's modes 1..N on the fitted parameters "
                     "(default 5, the main job's: converged in modes)")
     args = ap.parse_args()
     seeds = seeds_of(args.seeds)
     fit_modes = tuple(range(1, args.modes + 1))
     print(f"# load {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} on {os.cpu_count()} cores; plant modes 1-11, fit "
-          f"modes 1-{args.modes}, noise {args.noise}, seeds {args.seeds}")
+          f"modes 1-{args.modes}, noise {args.noise}, seeds {args.seeds}, truncation check "
+          f"{'modes 1-' + str(args.modes + 2) if args.no_aliased_modes else 'up to the sampling frequency'}")
     design = armocp.ArmModel(NOMINAL, (1, 2, 3))
     feedforward = solve_rest_to_rest(RestToRest(design, ANGLE, DURATION)).torque
     header = (f"{'case':16s} {'EI err':>9s} {'m_t err':>9s} {'zeta err':>9s} {'covered':>8s} {'EI/m_t/zeta in':>14s} "
@@ -148,7 +152,7 @@ def main() -> None:
             y = {k: measured[k] + sensors[k] * rng.standard_normal(run.t.size) for k in measured}
             noise = dict(sensors) if args.noise == "given" else None
             rec = Recording.from_arrays(run.t, run.torque, y, noise=noise, source=f"{case} seed {seed}")
-            fit = identify(fit_model, rec, tuple(names))
+            fit = identify(fit_model, rec, tuple(names), aliased_modes=not args.no_aliased_modes)
             first = first or fit
             for n in names:
                 ref = truth[n] if n != "tip_mass" or truth[n] > 0 else ARM_MASS
@@ -166,7 +170,8 @@ def main() -> None:
             cpus.append(fit.cpu_time)
             iters.append(fit.iterations)
             statuses[fit.status] = statuses.get(fit.status, 0) + 1
-            print(f"#   {case} seed {seed}: {fit.status}, " + ", ".join(
+            print(f"#   {case} seed {seed}: {fit.status}, check modes 1-{max(fit.truncation_model_modes, default=0)}, "
+                  + ", ".join(
                 f"{n} {fit.value(n):.10g} (truth {truth[n]:.10g}, +- {1.96 * s:.3g}: noise {1.96 * sn:.3g}, "
                 f"truncation {d:+.3g})" for n, s, sn, d in zip(names, fit.std, fit.std_noise, fit.truncation))
                 + f"; rms/noise {', '.join(f'{v:.2f}' for v in fit.rms.values())}; {fit.wall_time:.1f} s wall, "

@@ -130,7 +130,8 @@ def test_truncation_check_measures_the_fit_models_truncation():
     rec = Recording.from_arrays(run2.t, run2.torque, {"hub_angle": run2.measurements["hub_angle"]
                                                       + 1e-4 * rng.standard_normal(run2.t.size)},
                                 noise={"hub_angle": 1e-4})
-    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity",), truncation_modes=1, max_iterations=60)
+    fit = identify(armocp.ArmModel(NOMINAL, (1,)), rec, ("rigidity",), truncation_modes=1, aliased_modes=False,
+                   max_iterations=60)
     assert fit.status == "success", fit.message
     assert fit.truncation_model_modes == (1, 2)
     bias = abs(fit.fit_model_values[0] - 0.9)
@@ -443,3 +444,46 @@ def test_plain_simulation_gives_the_sensitivities_outputs():
     size = np.max(np.abs(ref), axis=1, keepdims=True)
     assert np.max(np.abs(Yp - Y) / size) < 1e-7
     assert np.max(np.abs(Yp - ref) / size) < 1e-7
+
+
+def test_the_truncation_checks_modes_reach_past_the_sampling_frequency():
+    """The check's model (``aliased_modes``): the fit model's modes, ``truncation_modes`` more, then the next ones up to
+    the first whose clamped frequency at the fitted values (ArmModel.natural_frequencies, the payload's own) exceeds
+    the sampling frequency 2 pi / h; without the rule (h inf) the extra ones alone; at most ALIAS_MODES above."""
+    from armocp.identification.fit import ALIAS_MODES, _check_modes
+
+    fitted = NOMINAL.replace(tip_mass=3.0)
+    model = armocp.ArmModel(NOMINAL, (1, 2))
+    h = 0.01
+    modes = _check_modes(model, fitted, 1, h)
+    assert modes == tuple(range(1, len(modes) + 1)) and len(modes) > 3
+    freqs = armocp.ArmModel(fitted, modes).natural_frequencies
+    assert freqs[-1] > 2.0 * math.pi / h >= freqs[-2]
+    assert _check_modes(model, fitted, 1, math.inf) == (1, 2, 3)
+    assert _check_modes(model, fitted, 1, 1e-5) == tuple(range(1, 2 + ALIAS_MODES + 1))
+
+
+def test_the_checks_held_simulation_is_armocp_simulate():
+    """The truncation check's plain simulation (``_held_outputs``: an ArmModel at the fitted values, the torque held
+    on the recording's grid, one integrator in scaled time) gives the outputs of armocp.simulate with the same held
+    torque, on a grid whose torque is sampled twice as finely as the outputs."""
+    from scipy.interpolate import PPoly
+
+    from armocp.identification.fit import _Fit, _held_outputs
+
+    p = NOMINAL.replace(tip_mass=2.0, damping_ratio=0.01)
+    model = armocp.ArmModel(p, (1, 2, 3))
+    t = np.linspace(0.0, 0.5, 26)
+    tau = np.linspace(0.0, 0.5, 51)[:-1]
+    level = 2.0 * np.sin(6.0 * tau)
+    rec = Recording.from_arrays(t, level, {"hub_angle": np.zeros(t.size), "root_moment": np.zeros(t.size)},
+                                torque_t=tau)
+    fit = _Fit(model, rec, ("rigidity",), np.zeros(model.n_states), 1e-8, 1e-10, math.inf, derivatives=False)
+    Y = _held_outputs(model, fit, np.zeros(model.n_states), 1e-11, 1e-13)
+    traj = armocp.simulate(model, armocp.inputs.PiecewisePolynomialTorque(PPoly(level.reshape(1, -1),
+                                                                                np.append(tau, 0.5))),
+                           0.5, t_eval=t, rtol=1e-11, atol=1e-13, method="cvodes")
+    ref = np.vstack([traj.outputs["hub_angle"], traj.outputs["root_moment"]])
+    size = np.max(np.abs(ref), axis=1, keepdims=True)
+    assert Y.shape == ref.shape
+    assert np.max(np.abs(Y - ref) / size) < 1e-7

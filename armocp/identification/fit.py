@@ -21,14 +21,19 @@ Noise: given, or estimated (``None``) from the residuals, per output, as sqrt(RS
 each iterate (iteratively reweighted), the last at the answer. The covariance is the linearised one,
 (J^T J)^-1 of the weighted residuals' Jacobian at the answer; the 95 % intervals are value +- 1.96 std. Both
 say what the noise alone leaves. The model's truncation in modes is measured, not assumed
-(``truncation_modes``, default 2): at the answer the model with that many more modes (the next mode numbers,
-the same basis rule) is simulated and one Gauss-Newton step is taken on it (on the fit model's Jacobian where the
+(``truncation_modes``, default 2, and ``aliased_modes``): at the answer the model with that many more modes (the
+next mode numbers, the same basis rule) and on up to the first mode above the outputs' sampling frequency
+(:func:`_check_modes`: a mode near it rings between the samples after each step of the held torque and shows at
+the samples near the arm's low frequencies, where the fit model takes it for damping) is simulated, an ArmModel at
+the answer (:func:`_held_outputs`), and one Gauss-Newton step is taken on it (on the fit model's Jacobian where the
 two are close, :func:`_truncation`); the
 values reported are that richer model's, the change of the estimate from the fit model to it is the truncation
 term (``truncation``), and its outer product is added to the noise's covariance (reported apart,
-``covariance_noise``, ``std_noise``). What neither holds: the model's other errors (the wrong basis, a
-disturbance the recording does not hold), and the richer model's own truncation (measured on the benchmark's
-eleven-mode plant with five fit modes: about the truncation term itself).
+``covariance_noise``, ``std_noise``). What neither holds: the model's other errors (a disturbance the recording
+does not hold, a wrong base), and the richer model's own truncation (measured on bench_identify's damping2 case,
+noise-free, five fit modes: the check's model of modes 1-11 and the eleven-mode plant give the same step to 0.04
+of the noise's standard deviation; models of modes 1-13 and 1-15 move the damping ratio by a further 0.07 and
+0.19 of it, the arm above eleven modes that the plant lacks).
 """
 
 from __future__ import annotations
@@ -77,6 +82,10 @@ WINDOW_TOLERANCE = 1.0
 MISFIT = 1.5
 #: the modes the truncation check adds above the fit model's highest (:func:`identify`'s ``truncation_modes``)
 TRUNCATION_MODES = 2
+#: the truncation check's model holds at most this many mode numbers above the fit model's highest for the modes up to
+#: the sampling frequency (:func:`identify`'s ``aliased_modes``; each mode adds to the check's simulation, the highest
+#: one's frequency sets its step size)
+ALIAS_MODES = 10
 #: with the truncation check, the last Gauss-Newton step on the whole recording is taken without a further
 #: simulation of the fit model when it moves no parameter by more than this many of its standard deviations
 #: (measured on bench_identify's payload2 case: a step of 14 standard deviations left 0.03 of one; on damping0.1,
@@ -433,7 +442,7 @@ class _Fit:
 def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = ("rigidity", "tip_mass"), *,
              initial: Mapping[str, float] | None = None, x0: ArrayLike | None = None, rtol: float = 1e-8,
              atol: float = 1e-10, max_iterations: int = 30, max_time: float = math.inf,
-             truncation_modes: int = TRUNCATION_MODES) -> IdentificationResult:
+             truncation_modes: int = TRUNCATION_MODES, aliased_modes: bool = True) -> IdentificationResult:
     """Fit physical parameters of the nonlinear model to a recording (weighted nonlinear least squares).
 
     Parameters
@@ -461,11 +470,18 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         ``status="time_limit"``.
     truncation_modes : int
         The truncation check, >= 0 (0: none): at the fit model's answer the model with this many more modes (the
-        mode numbers above its highest, the same basis rule and formulation) is simulated, and one Gauss-Newton
+        mode numbers above its highest, the same basis rule and formulation; and further ones, ``aliased_modes``)
+        is simulated without sensitivities (an ArmModel at the answer), and one Gauss-Newton
         step on its residuals (on the fit model's Jacobian where the fit model explains the recording down to its
         given noise, else verified by a second step or on the richer model's own sensitivities) gives the values
         reported; the step is the
         truncation term, its outer product added to the noise's covariance (``covariance_noise`` apart).
+    aliased_modes : bool
+        With the truncation check, its model also holds every mode up to the first whose clamped frequency (at the
+        fitted values) exceeds the outputs' sampling frequency 2 pi / h (h the median sample interval; at most
+        ``ALIAS_MODES`` (10) mode numbers above the fit model's highest): a mode near the sampling frequency rings
+        between the samples after each step of the held torque and appears at the samples near the arm's own low
+        frequencies (docs: the guide's truncation check). False: the ``truncation_modes`` alone.
 
     Returns
     -------
@@ -541,6 +557,7 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     max_iterations = _validate.integer("max_iterations", max_iterations, low=1)
     max_time = _validate.positive("max_time", max_time, unit="s", allow_inf=True)
     truncation_modes = _validate.integer("truncation_modes", truncation_modes, low=0, high=20)
+    aliased_modes = _validate.flag("aliased_modes", aliased_modes)
 
     fit = _Fit(model, recording, names, x0v, rtol, atol, wall0 + max_time)
     scale = np.array([_scale(p0, n, v) for n, v in zip(names, start)])
@@ -672,12 +689,12 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
     delta = np.zeros(k)
     rich_modes: tuple[int, ...] = ()
     if status == "success" and truncation_modes:
-        top = max(model.modes)
-        rich_modes = tuple(model.modes) + tuple(range(top + 1, top + 1 + truncation_modes))
+        rich_modes = _check_modes(model, fit.params(values), truncation_modes,
+                                  float(np.median(np.diff(recording.t))) if aliased_modes else math.inf)
         try:
             close = bool(not estimate.any() and np.all(np.sqrt(np.mean(((fit.Y - Y) / sigma[:, None]) ** 2, axis=1))
                                                          <= MISFIT))
-            delta = _truncation(model, rich_modes, recording, names, x0v, rtol, atol, wall0 + max_time, values, scale,
+            delta = _truncation(model, rich_modes, recording, fit, names, x0v, rtol, atol, wall0 + max_time, values, scale,
                                 sigma, S, std, close)
         except _Stop:
             status, message = "time_limit", f"stopped at max_time={max_time:g} s in the truncation check"
@@ -717,8 +734,65 @@ def identify(model: ArmModel, recording: Recording, parameters: Sequence[str] = 
         fit_model_values=fit_values)
 
 
-def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: tuple[str, ...], x0: NDArray[np.float64],
-                rtol: float, atol: float, deadline: float, values: NDArray[np.float64], scale: NDArray[np.float64],
+def _check_modes(model: ArmModel, values: ArmParameters, extra: int, h: float) -> tuple[int, ...]:
+    """The truncation check's modes: the fit model's, the ``extra`` mode numbers above its highest, then the next
+    ones up to the first whose clamped frequency (the payload's own, at the fitted ``values``) exceeds the
+    outputs' sampling frequency 2 pi / h [rad/s] (h inf: none), at most ``ALIAS_MODES`` (10) above the fit model's
+    highest.
+
+    A mode above the Nyquist frequency pi / h still rings between the samples after each step of the held torque,
+    and at the samples that ringing is a slow oscillation at its alias |omega - 2 pi / h| (the sampled pole
+    exp((-zeta omega + i omega) h)), decaying at zeta omega: a mode near the sampling frequency appears among the
+    arm's own low frequencies, where a fit model without it takes it for their damping (measured on
+    bench_identify's damping2 case, noise-free: mode 10 at 1291 rad/s, h = 5 ms, alias 34 rad/s, moved the damping
+    ratio of fit models of modes 1-5, 1-7 and 1-9 by +2.1-2.2 of its noise's standard deviations; modes 1-5 and 10,
+    +0.15; h = 4.5 or 5.5 ms, modes 1-5, +0.4-0.5)."""
+    from ..payload_modes import payload_mode_shape
+
+    top = max(model.modes)
+    modes = tuple(model.modes) + tuple(range(top + 1, top + 1 + extra))
+    mu, j = values.tip_mass / values.arm_mass, values.tip_inertia / (values.arm_mass * values.length**2)
+    limit = 2.0 * math.pi / h
+    frequency = lambda n: values.beta * payload_mode_shape(n, mu, j).p ** 2      # noqa: E731  [rad/s]
+    while frequency(modes[-1]) <= limit and modes[-1] < top + ALIAS_MODES:
+        modes += (modes[-1] + 1,)
+    return modes
+
+
+def _held_outputs(model: ArmModel, fit: _Fit, x0: NDArray[np.float64], rtol: float,
+                  atol: float) -> NDArray[np.float64]:
+    """The recorded outputs of ``model`` (a plain ArmModel: the truncation check's, at one set of values) on
+    ``fit``'s grid, the torque held, from ``x0``: shape (n_outputs, n). One CVODES integration over the grid with
+    the torque a piecewise-constant input (restarted where it jumps, as :class:`.sensitivity.Sensitivities`
+    integrates), the Newton matrix the arm's at rest (:func:`armocp._newton.rest_jacobian_ode`)."""
+    import casadi as ca
+
+    from .._newton import rest_jacobian_ode, value_ode
+    from .._quiet import captured_stderr
+
+    if time.perf_counter() > fit.deadline:
+        raise _Stop
+    x, T, ts = ca.MX.sym("x", model.n_states), ca.MX.sym("T"), ca.MX.sym("t")
+    # "zero": an event function, so that CVODES restarts where the held torque jumps
+    dae = {"x": x, "t": ts, "u": T, "ode": rest_jacobian_ode(model, x, T, value_ode(model)[0]), "zero": 1 + 0 * ts}
+    grid = fit.grid
+    with captured_stderr():
+        F = ca.integrator("truncation_check", "cvodes", dae, 0.0, [float(v) for v in grid[1:]],
+                          {"reltol": rtol, "abstol": atol, "max_num_steps": 200_000})
+        try:
+            xf = np.array(F(x0=x0, u=np.asarray(fit.torque, dtype=float).reshape(1, -1))["xf"])
+        except RuntimeError as err:
+            raise IntegrationError(f"cvodes (the truncation check's model, modes {model.modes}) failed: "
+                                   f"{str(err).strip().splitlines()[-1] if str(err).strip() else 'failure'}",
+                                   float("nan"), None) from None
+    X = np.hstack([np.asarray(x0, dtype=float)[:, None], xf])[:, fit.take]
+    rows = [model.output_names.index(o) for o in fit.outputs]
+    return np.array(model.outputs.map(X.shape[1])(X))[rows]
+
+
+def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, fit: _Fit, names: tuple[str, ...],
+                x0: NDArray[np.float64], rtol: float, atol: float, deadline: float, values: NDArray[np.float64],
+                scale: NDArray[np.float64],
                 sigma: NDArray[np.float64], S: NDArray[np.float64], std: NDArray[np.float64],
                 close: bool) -> NDArray[np.float64]:
     """The Gauss-Newton step from ``values`` on the residuals of the model in ``modes`` (the same weights): the
@@ -739,12 +813,15 @@ def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: 
     x0r = np.zeros(rich.n_states)
     for i, name in enumerate(model.state_names):
         x0r[rich.state_names.index(name)] = x0[i]
-    plain = _Fit(rich, rec, names, x0r, rtol, atol, deadline, derivatives=False)
     J = -(S / sigma[:, None, None]).reshape(-1, len(names))
 
     def residuals(at: NDArray[np.float64]) -> NDArray[np.float64]:
-        Y, _ = plain.evaluate(at, scale)
-        return ((plain.Y - Y) / sigma[:, None]).ravel()
+        # a plain ArmModel at these values (the model family's member there: its payload's own modes with basis
+        # "auto"), simulated without sensitivities
+        at_model = ArmModel(_parameters_at(model.params, dict(zip(names, map(float, at)))), modes, model.formulation,
+                            nodes=rich.nodes, basis=model.requested_basis)
+        Y = _held_outputs(at_model, fit, x0r, rtol, atol)
+        return ((fit.Y - Y) / sigma[:, None]).ravel()
 
     # each step held in the parameters' ranges, a parameter at its bound that the step pushes past it held there and
     # the step solved for the others (_bounded_step: a tip mass fitted at 0)
@@ -764,6 +841,6 @@ def _truncation(model: ArmModel, modes: tuple[int, ...], rec: Recording, names: 
     held = ((mid <= lo) & (second <= 0)) | ((mid >= hi) & (second >= 0))
     if np.all(held | (np.abs(second) <= CHORD * np.maximum(np.abs(first), std))):
         return mid - values + second
-    fit = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
-    _, Sr = fit.evaluate(values, scale)
+    own = _Fit(rich, rec, names, x0r, rtol, atol, deadline)
+    _, Sr = own.evaluate(values, scale)
     return step(values, -(Sr / sigma[:, None, None]).reshape(-1, len(names)), r)
