@@ -4,7 +4,7 @@ The model of the fit is the nonlinear :class:`~armocp.ArmModel` given (its modes
 the fitted parameters as inputs (:class:`armocp.parametric.ParametricArm`; in the payload's own modes at every
 value when the model's basis rule is "auto", the damping's clamped frequencies the payload's): the recorded torque
 held between its samples (zero-order hold), the state from rest (or ``x0``) at the first sample, integrated with
-its forward sensitivities d outputs / d parameters by one CVODES BDF integrator built once per fit
+its forward sensitivities d outputs / d parameters by one CVODES Adams-Moulton integrator built once per fit
 (:class:`.sensitivity.Sensitivities`), and its outputs compared with the recorded ones, each residual divided by
 that output's noise standard deviation. Levenberg-Marquardt steps on that Jacobian (held in each parameter's
 range: a parameter at its bound that the step pushes past it is held there and the step solved for the others,
