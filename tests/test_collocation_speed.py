@@ -222,14 +222,18 @@ def test_the_condensed_nlp_is_reused_and_fails_like_the_full_one():
 def test_the_base_transition_is_the_schemes_stability_function(degree):
     """nlp_model._base_carried's one-interval map of y' = i omega y is Radau IIA's stability function, the (s-1, s)
     Pade approximant of exp (Hairer & Wanner IV.5): 1/(1 - z), (1 + z/3)/(1 - 2z/3 + z^2/6),
-    (1 + 2z/5 + z^2/20)/(1 - 3z/5 + 3z^2/20 - z^3/60); Gauss-Legendre's is of modulus 1 on the imaginary axis."""
+    (1 + 2z/5 + z^2/20)/(1 - 3z/5 + 3z^2/20 - z^3/60); Gauss-Legendre's is the (s, s) one, P(z)/P(-z) with
+    P = 1 + z/2, 1 + z/2 + z^2/12, 1 + z/2 + z^2/10 + z^3/120 (of modulus 1 on the imaginary axis)."""
     pade = {1: lambda z: 1 / (1 - z), 2: lambda z: (1 + z / 3) / (1 - 2 * z / 3 + z**2 / 6),
             3: lambda z: (1 + 2 * z / 5 + z**2 / 20) / (1 - 3 * z / 5 + 3 * z**2 / 20 - z**3 / 60)}[degree]
+    P = {1: lambda z: 1 + z / 2, 2: lambda z: 1 + z / 2 + z**2 / 12,
+         3: lambda z: 1 + z / 2 + z**2 / 10 + z**3 / 120}[degree]
     for wh in (0.3, 2.0, 6.3):
         _, error = _base_carried(wh, 1, degree, "radau")
         assert error == pytest.approx(abs(pade(1j * wh) - np.exp(1j * wh)), rel=1e-10)
-    _, error = _base_carried(1.0, 1, degree, "legendre")
-    assert error >= abs(abs(np.exp(1j)) - 1.0)                  # the phase error only
+        _, error = _base_carried(wh, 1, degree, "legendre")
+        z = 1j * wh
+        assert error == pytest.approx(abs(P(z) / P(-z) - np.exp(z)), rel=1e-9)
     for wh, intervals in ((0.01, 100), (0.5, 100), (3.0, 500)):         # the flag is the error against the bound
         carried, error = _base_carried(wh, intervals, degree, "radau")
         assert carried == (error <= BASE_TRANSITION_ERROR)

@@ -271,4 +271,4 @@ def test_a_final_state_moving_the_base_is_refused_where_the_nlp_cannot_impose_it
     at_rest = RestToRest(model, ANGLE, DURATION, final_state=end)
     nlp_model, note, free = _nlp_model(model, DURATION, intervals=40, base=base)
     assert nlp_model.rigid_base or free
-    _check_base_end(at_rest, Collocation(40, 5), nlp_model, note, free)
+    _check_base_end(at_rest, Collocation(40, 5), nlp_model, note, free, base)

@@ -22,7 +22,7 @@ from ..result import OcpResult, Status, status_from_ipopt
 from ..shooting.linear_step import linear_feasible
 from ..verification import verify
 from . import condensed
-from .nlp_model import BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
+from .nlp_model import BASE_TRANSITION_ERROR, BASES, UNRESOLVED_OMEGA_H, _highest_arm_frequency, _nlp_model, resolving_intervals
 from .transcription import _bounds, _message, _nlp_for, _on_model, _path_scale
 from .warmstart import _energy_1um, _guess_torque, _initial_point, _scales, _torque_jerk, _torque_rate
 
@@ -121,7 +121,8 @@ def _free_time_bracket(problem: RestToRest, method: Collocation | None, *, res: 
         f"{tries} re-solves from a guess of {first:.6g} s: the bracket, not the problem, sets it"))
 
 
-def _check_base_end(problem: RestToRest, method: Collocation, nlp_model: ArmModel, note: str, free: bool) -> None:
+def _check_base_end(problem: RestToRest, method: Collocation, nlp_model: ArmModel, note: str, free: bool,
+                    base: str) -> None:
     """Refuse a given final state that moves the base where the NLP cannot impose the base's end state.
 
     Where the base is rigid in the NLP, or in it with its end state free (:func:`_nlp_model`), the base's end
@@ -137,8 +138,9 @@ def _check_base_end(problem: RestToRest, method: Collocation, nlp_model: ArmMode
         raise InvalidArgument(
             f"final_state has the base away from rest ({moved}), but on Collocation(intervals={method.intervals}, "
             f"degree={method.degree}, scheme={method.scheme!r}) the base is {note}: its end state is no condition "
-            "of the NLP; allowed: the base at rest (its entries 0) here, SingleShooting(), or a mesh that carries "
-            "the base mode (more intervals)")
+            "of the NLP; allowed: the base at rest (its entries 0) here, SingleShooting()"
+            + (", or base='auto' or 'flexible'" if base == "rigid" else ", or a mesh that carries the base mode "
+               f"(more intervals: N |R(i omega h) - exp(i omega h)| <= {BASE_TRANSITION_ERROR:g})"))
 
 
 def _solve_once(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
@@ -181,7 +183,7 @@ def _solve_once(problem: RestToRest, method: Collocation | None = None, *, optio
     pairs = [_nlp_model(m, tf0, intervals=method.intervals, base=base, degree=method.degree,
                         scheme=method.scheme) for m in problem.models]
     models = tuple(m for m, _, _ in pairs)
-    _check_base_end(problem, method, models[0], pairs[0][1], pairs[0][2])
+    _check_base_end(problem, method, models[0], pairs[0][1], pairs[0][2], base)
     names = problem.model.state_names
     starts = _starts(problem, models)
     t_warm = np.linspace(0, tf0, 20 * method.intervals + 1)

@@ -25,20 +25,24 @@ BASES = ("auto", "flexible", "rigid")
 #: a base mode with omega h above this is not resolved by the mesh (see _nlp_model)
 UNRESOLVED_OMEGA_H = 10.0
 #: the base's end conditions are imposed only where the scheme carries the base mode over the manoeuvre:
-#: N |R(i omega h) - exp(i omega h)| at most this (see :func:`_base_carried`)
-BASE_TRANSITION_ERROR = 0.1
+#: N |R(i omega h) - exp(i omega h)| at most this (see :func:`_base_carried`; measured: kept up to 3.6 they converge in
+#: 5-14 iterations and leave less than the free end, at 22.9 in 33, at 36.9 and above they creep or stall)
+BASE_TRANSITION_ERROR = 10.0
 
 
 def _base_carried(omega_h: float, intervals: int, degree: int, scheme: str) -> tuple[bool, float]:
     """Whether the mesh carries the base mode over the manoeuvre, and the error of its transition over it.
 
     One interval of the scheme maps a mode y' = i omega y by R(i omega h) (its stability function), the exact
-    flow by exp(i omega h); over the N intervals the discrete mode's state departs from the real one by up to
-    N |R - exp(i omega h)| of its amplitude. Where that is small the discrete base's end state is the real base's
-    and an end condition on it is physics; where it is not (Radau-5 at omega h = 6.3 damps the mode by 5 % a
-    step, 40 over 532 intervals) the end condition constrains the scheme's own ringing of the last intervals,
-    which the jerk there must cancel: IPOPT creeps and the verified residual on the compliant base is no smaller
-    (measured)."""
+    flow by exp(i omega h); over the N intervals the discrete mode's state departs from the real one by at most
+    N |R - exp(i omega h)| of its amplitude (a bound: with |R| <= 1 the departure itself never exceeds 2). Up to
+    BASE_TRANSITION_ERROR (10) an end condition on the base converges and brings the real base nearer rest than a
+    free end (measured, one mode, S = 1e5, Radau-5, 22.5 deg in 5 s: 300 intervals, bound 0.15, 5.7e-11 m at the
+    tip kept against 2.5e-9 m free, 5 iterations against 3; 200 intervals, bound 3.6, 6.0e-10 against 1.1e-9 m,
+    14 against 3). Far above it the scheme damps the mode (Radau-5 at omega h = 6.3 by 5 % a step, bound 36.9 over
+    532 intervals) and the end condition constrains the scheme's own ringing of the last intervals, which the
+    jerk there must cancel: IPOPT creeps (150 intervals, bound 22.9: 33 iterations; the eight-mode mesh: 16
+    within 200 s; 110 intervals, bound 81.5: 500), so the end state is left free."""
     from .transcription import _lagrange_tables
 
     _, C, D, _ = _lagrange_tables(degree, scheme)
@@ -82,8 +86,9 @@ def _nlp_model(model: ArmModel, duration: float, *, intervals: int, base: str = 
         if carried:
             return model, f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g})", False
         return model, (f"flexible (softest base frequency {omega:.4g} rad/s, omega h = {wh:.3g}); the scheme's "
-                       f"transition of the base mode over the {intervals} intervals is {error:.3g} of its amplitude "
-                       f"off the real one's (> {BASE_TRANSITION_ERROR:g}), so the base's end state is free"), True
+                       f"transition of the base mode over the {intervals} intervals is off the real one's by at most "
+                       f"{error:.3g} of its amplitude (> {BASE_TRANSITION_ERROR:g}: the scheme damps it), so the "
+                       "base's end state is free"), True
     if base == "flexible":
         return model, (f"flexible in the transcription: base frequency {omega:.4g} rad/s, omega h = {wh:.3g} > "
                        f"{UNRESOLVED_OMEGA_H:g} is not resolved by the mesh, so the base's end state is free"), True
