@@ -139,8 +139,9 @@ def _check_base_end(problem: RestToRest, method: Collocation, nlp_model: ArmMode
             f"final_state has the base away from rest ({moved}), but on Collocation(intervals={method.intervals}, "
             f"degree={method.degree}, scheme={method.scheme!r}) the base is {note}: its end state is no condition "
             "of the NLP; allowed: the base at rest (its entries 0) here, SingleShooting()"
-            + (", or base='auto' or 'flexible'" if base == "rigid" else ", or a mesh that carries the base mode "
-               f"(more intervals: N |R(i omega h) - exp(i omega h)| <= {BASE_TRANSITION_ERROR:g})"))
+            + (", or base='auto' or 'flexible'" if base == "rigid" else "")
+            + f" on a mesh that carries the base mode (more intervals: N |R(i omega h) - exp(i omega h)| <= "
+              f"{BASE_TRANSITION_ERROR:g})")
 
 
 def _solve_once(problem: RestToRest, method: Collocation | None = None, *, options: SolverOptions | None = None,
